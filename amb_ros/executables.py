@@ -1,0 +1,11 @@
+"""The executables of amb_ros, one table for setup.py and the ./amb bootstrap.
+
+ROS_EXECUTABLES: what `ros2 run amb_ros <name>` runs (installed to
+<prefix>/lib/amb_ros/<name>). CONSOLE_SCRIPTS: extra names on PATH.
+Plain data only: this module is imported before amb_ros is installed.
+"""
+ROS_EXECUTABLES = {
+    'hello': 'amb_ros.nodes.hello:main',
+}
+
+CONSOLE_SCRIPTS = {}

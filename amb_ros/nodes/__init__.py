@@ -1,0 +1,1 @@
+"""rclpy adapters: one module per node. Only this package imports rclpy."""

@@ -1,0 +1,34 @@
+"""ament_python package amb_ros (colcon build, or pip install via ./amb)."""
+import os
+from glob import glob
+
+from setuptools import find_packages, setup
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+TABLE = {}
+with open(os.path.join(HERE, 'amb_ros', 'executables.py')) as f:
+    exec(f.read(), TABLE)    # plain data: ROS_EXECUTABLES, CONSOLE_SCRIPTS
+
+PACKAGE = 'amb_ros'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*', 'bench']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
+        ('share/' + PACKAGE, ['package.xml']),
+        ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml'))),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='amb_ros developers',
+    maintainer_email='amb-ros@example.invalid',
+    description='Simulation and control of a rotor in active magnetic bearings on ROS 2 Jazzy',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': ['%s = %s' % kv for kv in sorted(
+            {**TABLE['ROS_EXECUTABLES'], **TABLE['CONSOLE_SCRIPTS']}.items())],
+    },
+)

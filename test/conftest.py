@@ -1,0 +1,20 @@
+"""Shared fixtures. ROS tests run on their own ROS_DOMAIN_ID, localhost only."""
+import os
+
+import pytest
+
+os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+@pytest.fixture
+def ros_context():
+    """One private rclpy Context per test (as rclpy's own test_executor.py does)."""
+    rclpy = pytest.importorskip('rclpy') if os.environ.get('AMB_ALLOW_NO_ROS') else \
+        __import__('rclpy')
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,83 @@
+"""First integration test on the real rclpy: two nodes, one Context, one executor."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from amb_ros.nodes.executor import make_executor, spin
+
+
+def test_jointstate_roundtrip_in_private_context(ros_context):
+    a = Node('amb_test_talker', context=ros_context)
+    b = Node('amb_test_listener', context=ros_context)
+    got = []
+    pub = a.create_publisher(JointState, '/amb/test/js', 10)
+    b.create_subscription(JointState, '/amb/test/js', got.append, 10)
+    ex = make_executor(ros_context)
+    ex.add_node(a)
+    ex.add_node(b)
+    try:
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345_000
+        msg.header.frame_id = 'rotor'
+        msg.name = ['z', 'xa', 'ya', 'xb', 'yb']
+        msg.position = [1e-6, 2e-6, -3e-6, 4e-6, -5e-6]
+        msg.velocity = [0.0, 0.1, 0.2, 0.3, 0.4]
+        t_end = time.monotonic() + 10.0
+        while not got and time.monotonic() < t_end:
+            pub.publish(msg)
+            spin(ex, ros_context, until=lambda: bool(got) or time.monotonic() > t_end,
+                 slice_s=0.05)
+    finally:
+        ex.shutdown()
+        a.destroy_node()
+        b.destroy_node()
+    assert got, 'no JointState arrived within 10 s'
+    m = got[0]
+    assert (m.header.stamp.sec, m.header.stamp.nanosec) == (12, 345_000)
+    assert m.header.frame_id == 'rotor'
+    assert list(m.name) == ['z', 'xa', 'ya', 'xb', 'yb']
+    assert list(m.position) == [1e-6, 2e-6, -3e-6, 4e-6, -5e-6]
+    assert list(m.velocity) == [0.0, 0.1, 0.2, 0.3, 0.4]
+
+
+def _start_hello():
+    return subprocess.Popen([sys.executable, '-m', 'amb_ros.nodes.hello'],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env=dict(os.environ))
+
+
+def _wait_for_line(proc, text, timeout):
+    t_end = time.monotonic() + timeout
+    lines = []
+    os.set_blocking(proc.stdout.fileno(), False)
+    while time.monotonic() < t_end:
+        chunk = proc.stdout.readline()
+        if chunk:
+            lines.append(chunk)
+            if text in chunk:
+                return lines
+        else:
+            time.sleep(0.05)
+    raise AssertionError('no %r within %g s; got %r' % (text, timeout, lines))
+
+
+def test_node_main_stops_on_sigint_and_sigterm():
+    """The spin loop every main() uses must end on both signals, promptly, rc 0."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        p = _start_hello()
+        try:
+            _wait_for_line(p, 'hello 1', 20)
+            t0 = time.monotonic()
+            p.send_signal(sig)
+            rc = p.wait(timeout=10)
+            assert time.monotonic() - t0 < 5.0
+            assert rc == 0, 'exit code %r after %s' % (rc, sig.name)
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
