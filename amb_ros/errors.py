@@ -1,0 +1,36 @@
+"""One error type for every bad parameter, so that callers can report it in one line."""
+
+
+class ParameterError(ValueError):
+    """A parameter is out of its allowed range: names the parameter, value and range."""
+
+    def __init__(self, name, value, allowed):
+        self.name, self.value, self.allowed = name, value, allowed
+        super().__init__('%s = %r is out of range: allowed %s' % (name, value, allowed))
+
+
+def require(name, value, ok, allowed):
+    """Raise ParameterError(name, value, allowed) unless ``ok`` is true."""
+    if not ok:
+        raise ParameterError(name, value, allowed)
+    return value
+
+
+def positive(name, value):
+    return require(name, value, _is_num(value) and value > 0, '> 0')
+
+
+def non_negative(name, value):
+    return require(name, value, _is_num(value) and value >= 0, '>= 0')
+
+
+def finite(name, value):
+    return require(name, value, _is_num(value), 'a finite number')
+
+
+def _is_num(v):
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return False
+    return f == f and abs(f) != float('inf') and not isinstance(v, bool)

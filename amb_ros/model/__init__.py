@@ -1,0 +1,1 @@
+"""Plant models (pure numpy/scipy, no ROS): rigid rotor, actuators, coils, touchdown."""
