@@ -6,7 +6,7 @@ class ParameterError(ValueError):
 
     def __init__(self, name, value, allowed):
         self.name, self.value, self.allowed = name, value, allowed
-        super().__init__('%s = %r is out of range: allowed %s' % (name, value, allowed))
+        super().__init__('%s = %s is out of range: allowed %s' % (name, _fmt(value), allowed))
 
 
 def require(name, value, ok, allowed):
@@ -34,3 +34,10 @@ def _is_num(v):
     except (TypeError, ValueError):
         return False
     return f == f and abs(f) != float('inf') and not isinstance(v, bool)
+
+
+def _fmt(v):
+    if _is_num(v):
+        return repr(float(v)) if float(v) != int(float(v)) or abs(float(v)) > 1e15 else \
+            repr(float(v)) if isinstance(v, float) else str(v)
+    return repr(v)
