@@ -6,6 +6,11 @@ Plain data only: this module is imported before amb_ros is installed.
 """
 ROS_EXECUTABLES = {
     'hello': 'amb_ros.nodes.hello:main',
+    'analyze': 'amb_ros.analyze:main',
+    'run': 'amb_ros.run:main',
 }
 
-CONSOLE_SCRIPTS = {}
+CONSOLE_SCRIPTS = {
+    'amb-analyze': 'amb_ros.analyze:main',
+    'amb-run': 'amb_ros.run:main',
+}

@@ -1,0 +1,107 @@
+"""YAML in the ROS params-file format -> validated parameters (no ROS needed).
+
+A file holds ``<node_name>: {ros__parameters: {...}}`` sections; ``/**`` applies to
+every node. Nested dicts are flattened with dots, as ROS does
+(``voronkov: {kappa: 3}`` is the parameter ``voronkov.kappa``).
+"""
+import os
+
+import yaml
+
+from amb_ros.errors import ParameterError
+
+
+class ConfigError(Exception):
+    """A bad config file: one line that names the file, the key and what is allowed."""
+
+
+def load_params_file(path):
+    """{section: {dotted.name: value}} of a ROS params file."""
+    if not os.path.isfile(path):
+        raise ConfigError('%s: no such config file' % path)
+    try:
+        with open(path) as f:
+            doc = yaml.safe_load(f)
+    except yaml.YAMLError as e:
+        mark = getattr(e, 'problem_mark', None)
+        where = ' (line %d, column %d)' % (mark.line + 1, mark.column + 1) if mark else ''
+        raise ConfigError('%s: malformed YAML%s: %s' % (path, where,
+                                                         getattr(e, 'problem', e)))
+    if not isinstance(doc, dict) or not doc:
+        raise ConfigError('%s: expected a ROS params file: "<node>: {ros__parameters: '
+                          '{...}}" sections' % path)
+    out = {}
+    for section, body in doc.items():
+        if not isinstance(body, dict) or set(body) != {'ros__parameters'} or \
+                not isinstance(body['ros__parameters'], dict):
+            raise ConfigError('%s: section %r must hold exactly one key "ros__parameters" '
+                              'with a mapping' % (path, section))
+        out[str(section)] = flatten(body['ros__parameters'])
+    return out
+
+
+def flatten(d, prefix=''):
+    flat = {}
+    for k, v in d.items():
+        name = prefix + str(k)
+        if isinstance(v, dict):
+            flat.update(flatten(v, name + '.'))
+        else:
+            flat[name] = v
+    return flat
+
+
+def params_for(sections, node_name):
+    """The parameters a node sees: ``/**`` first, then its own section."""
+    merged = dict(sections.get('/**', {}))
+    for key in (node_name, '/' + node_name):
+        merged.update(sections.get(key, {}))
+    return merged
+
+
+class Schema:
+    """Declared parameters: name -> (default, type, check, allowed text, description)."""
+
+    def __init__(self):
+        self.entries = {}
+
+    def add(self, name, default, description, check=None, allowed='any', typ=None):
+        self.entries[name] = (default, typ or type(default), check, allowed, description)
+        return self
+
+    def validate(self, values, where='config', prefix=None):
+        """Apply defaults and check every value; unknown keys are errors."""
+        out = {k: e[0] for k, e in self.entries.items()}
+        for k, v in values.items():
+            if prefix is not None and not k.startswith(prefix):
+                continue
+            if k not in self.entries:
+                near = [n for n in self.entries if n.split('.')[-1] == k.split('.')[-1]]
+                hint = ' (did you mean %s?)' % near[0] if near else ''
+                raise ConfigError('%s: unknown parameter %r%s; known: %s' % (
+                    where, k, hint, ', '.join(sorted(self.entries))))
+            default, typ, check, allowed, _ = self.entries[k]
+            v = coerce(k, v, typ, where)
+            if check is not None and not check(v):
+                raise ConfigError('%s: %s = %r is out of range: allowed %s'
+                                  % (where, k, v, allowed))
+            out[k] = v
+        return out
+
+
+def coerce(name, v, typ, where):
+    if typ is float and isinstance(v, int) and not isinstance(v, bool):
+        return float(v)
+    if typ is list and isinstance(v, list):
+        return v
+    if not isinstance(v, typ) or (typ is not bool and isinstance(v, bool)):
+        raise ConfigError('%s: %s = %r has the wrong type: expected %s'
+                          % (where, name, v, typ.__name__))
+    return v
+
+
+def config_error_from(e, where):
+    """A ParameterError from the core, as a ConfigError naming the file."""
+    if isinstance(e, ParameterError):
+        return ConfigError('%s: %s' % (where, e))
+    return e

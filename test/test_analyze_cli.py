@@ -1,0 +1,81 @@
+"""amb-analyze: JSON output for scripts, one-line errors with exit code 2."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from amb_ros import analyze
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CFG = os.path.join(ROOT, 'config')
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze'] + list(args),
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_offset_and_roots_json_match_the_paper(capsys):
+    assert analyze.main(['offset', '--config', os.path.join(CFG, 'starikov_2023.yaml'),
+                         '--json']) == 0
+    o = json.loads(capsys.readouterr().out)
+    assert o['y_cardano'] == pytest.approx(92e-6, abs=0.5e-6)        # 45-degree case
+    assert o['y_simple'] == pytest.approx(88e-6, abs=0.5e-6)
+    assert analyze.main(['roots', '--config', os.path.join(CFG, 'starikov_2023.yaml'),
+                         '--json']) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r['stable'] and r['stable_printed_a21_reading']
+    assert r['coefficients_printed_a21_reading']['a21'] == pytest.approx(1.841e-5, rel=3e-4)
+    assert all(e['stable'] for e in r['offset_sweep'])
+
+
+def test_roa_and_transient_json_and_png(tmp_path, capsys):
+    cfg = tmp_path / 'v.yaml'
+    cfg.write_text(open(os.path.join(CFG, 'voronkov_1991.yaml')).read()
+                   .replace('grid: 201', 'grid: 61'))
+    png = tmp_path / 'roa.png'
+    assert analyze.main(['roa', '--config', str(cfg), '--json', '--png', str(png)]) == 0
+    o = json.loads(capsys.readouterr().out)
+    assert o['area'] == pytest.approx(o['rhombus_area'], rel=0.05)
+    assert [e['kind'] for e in o['equilibria']].count('saddle') == 4
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b'\x89PNG'
+    png2 = tmp_path / 'fig4.png'
+    assert analyze.main(['transient', '--config', str(cfg), '--json', '--png', str(png2)]) == 0
+    t = json.loads(capsys.readouterr().out)
+    assert t['duration_ratio'] == pytest.approx(t['lambda2'] / t['lambda1'], rel=0.01)
+    assert png2.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize('body,needle', [
+    ('/**:\n  ros__parameters:\n    voronkov:\n      kapa: 3.0\n', "unknown parameter 'voronkov.kapa'"),
+    ('/**:\n  ros__parameters:\n    voronkov:\n      kappa: three\n', 'wrong type: expected float'),
+    ('/**:\n  ros__parameters:\n    voronkov:\n      beta0: 0.5\n', 'voronkov.beta0 = 0.5 is out of range: allowed > 0.5'),
+    ('/**:\n  ros__parameters:\n    voronkov: [1, 2\n', 'malformed YAML (line'),
+    ('voronkov:\n  kappa: 3.0\n', 'ros__parameters'),
+])
+def test_bad_config_is_one_line_and_exit_2(tmp_path, body, needle):
+    cfg = tmp_path / 'bad.yaml'
+    cfg.write_text(body)
+    r = run_cli('roa', '--config', str(cfg))
+    assert r.returncode == 2
+    assert needle in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr
+
+
+def test_missing_config_and_bad_physics(tmp_path):
+    r = run_cli('offset', '--config', str(tmp_path / 'nope.yaml'))
+    assert r.returncode == 2 and 'no such config file' in r.stderr
+    cfg = tmp_path / 's.yaml'
+    cfg.write_text('/**:\n  ros__parameters:\n    starikov:\n      loop:\n        L2: 0.0\n')
+    r = run_cli('roots', '--config', str(cfg))
+    assert r.returncode == 2 and 'L2 = 0.0 is out of range: allowed > 0' in r.stderr
+    assert 'Traceback' not in r.stderr
+
+
+def test_help_lists_the_commands():
+    r = run_cli('--help')
+    assert r.returncode == 0
+    for c in ('roa', 'transient', 'offset', 'roots'):
+        assert c in r.stdout
