@@ -126,7 +126,7 @@ def test_non_proportional_gains_move_the_saddles_off_centre():
     assert np.linalg.norm(eq[5].y - (eq[1].y + eq[2].y) / 2) > 0.05
 
 
-def test_region_of_attraction_is_the_rhombus_of_the_nodes():
+def test_region_of_attraction_spans_the_nodes_with_the_rhombus_area():
     l1, l2 = lam12()
     for b0 in (0.6, 10.0):
         r = v.region_of_attraction(l1, l2, v.proportional_beta(b0, b0, l1, l2), n=121)

@@ -1,0 +1,60 @@
+"""./amb's bootstrap: clear one-line errors for a bad environment, nothing half-built."""
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def copy_project(tmp_path):
+    """The files the bootstrap reads, in a scratch project (so .venv/ here is untouched)."""
+    dst = tmp_path / 'proj'
+    (dst / 'amb_ros').mkdir(parents=True)
+    (dst / 'resource').mkdir()
+    for rel in ('amb', 'requirements.txt', 'setup.py', 'setup.cfg', 'package.xml',
+                'amb_ros/executables.py', 'amb_ros/__init__.py', 'resource/amb_ros'):
+        shutil.copy(os.path.join(ROOT, rel), dst / rel)
+    (dst / 'config').mkdir()
+    return dst
+
+
+def base_env(path):
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(('ROS_', 'AMENT_', 'PYENV', 'VIRTUAL_ENV', 'PIP_'))}
+    env.update(PATH=path, HOME='/nonexistent')
+    return env
+
+
+def test_no_python312_is_one_clear_line(tmp_path):
+    proj = copy_project(tmp_path)
+    empty = tmp_path / 'bin'          # PATH with no python3.12 and no pyenv
+    empty.mkdir()
+    r = subprocess.run([sys.executable, str(proj / 'amb'), 'test'], capture_output=True,
+                       text=True, env=base_env(str(empty)), timeout=120)
+    assert r.returncode == 1
+    assert len(r.stderr.strip().splitlines()) == 1
+    assert 'no Python 3.12 found' in r.stderr and 'Traceback' not in r.stderr
+    assert not (proj / '.venv').exists()
+
+
+def test_unreachable_index_leaves_no_half_built_venv(tmp_path):
+    proj = copy_project(tmp_path)
+    py312 = os.path.realpath(sys.executable)          # the venv's own 3.12
+    bindir = tmp_path / 'bin'
+    bindir.mkdir()
+    os.symlink(py312, bindir / 'python3.12')
+    env = base_env(str(bindir) + ':/usr/bin:/bin')
+    env.update(PIP_INDEX_URL='http://127.0.0.1:9/simple', PIP_EXTRA_INDEX_URL='',
+               PIP_FIND_LINKS='', PIP_NO_CACHE_DIR='1', PIP_RETRIES='0', PIP_TIMEOUT='2',
+               PIP_CONFIG_FILE=os.devnull)
+    r = subprocess.run([sys.executable, str(proj / 'amb'), 'test'], capture_output=True,
+                       text=True, env=env, timeout=300)
+    assert r.returncode == 1
+    last = r.stderr.strip().splitlines()[-1]
+    assert 'pip install of the pinned packages failed' in last
+    assert 'package index reachable' in last
+    assert 'Traceback' not in r.stderr
+    assert not (proj / '.venv').exists()      # removed, so the next run rebuilds it
