@@ -58,3 +58,32 @@ def test_unreachable_index_leaves_no_half_built_venv(tmp_path):
     assert 'package index reachable' in last
     assert 'Traceback' not in r.stderr
     assert not (proj / '.venv').exists()      # removed, so the next run rebuilds it
+
+
+def load_amb(proj):
+    import importlib.machinery
+    import importlib.util
+    loader = importlib.machinery.SourceFileLoader('amb_script', str(proj / 'amb'))
+    spec = importlib.util.spec_from_loader('amb_script', loader)
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    return mod
+
+
+def test_broken_or_outdated_venv_is_detected_for_rebuild(tmp_path):
+    proj = copy_project(tmp_path)
+    amb = load_amb(proj)
+    venv = proj / '.venv'
+    (venv / 'bin').mkdir(parents=True)
+    assert not amb.venv_healthy(False)                       # no python, no stamp
+    os.symlink(sys.executable, venv / 'bin' / 'python')
+    (venv / amb.STAMP_NAME).write_text(amb.wanted_stamp(False) + '\n')
+    assert amb.venv_healthy(False)                           # complete
+    assert not amb.venv_healthy(True)                        # built for another ROS source
+    with open(proj / 'requirements.txt', 'a') as f:          # a changed pin list
+        f.write('# changed\n')
+    assert not amb.venv_healthy(False)
+    (venv / amb.STAMP_NAME).write_text(amb.wanted_stamp(False) + '\n')
+    (venv / 'bin' / 'python').unlink()                       # base Python gone: dangling
+    os.symlink(str(tmp_path / 'gone' / 'python3.12'), venv / 'bin' / 'python')
+    assert not amb.venv_healthy(False)
