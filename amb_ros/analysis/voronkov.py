@@ -366,6 +366,16 @@ def state_from_modal(y_unstable, kappa, h, T):
     return real_if_close(np.linalg.solve(md.D, y))
 
 
+def node_starts(kappa, h, T, u, factor):
+    """Initial states at ``factor`` times nodes 1 (translation) and 2 (tilt), stable part 0."""
+    lam = radial_eigenvalues(kappa, h, T)
+    l1, l2 = lam[0].real, lam[1].real
+    starts = [(name, state_from_modal(y0, kappa, h, T))
+              for name, y0 in (('translation', (factor * 2 * u / l1, 0.0)),
+                               ('tilt', (0.0, factor * 2 * u / l2)))]
+    return l1, l2, starts
+
+
 def section5_transients(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, inside=0.95,
                         t_end=None, dt=1e-3):
     """The experiment of section 5: transients from near nodes 1 and 2.
@@ -374,14 +384,11 @@ def section5_transients(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, inside=0.95,
     with t, x, u and the measured properties the paper states.
     """
     check_beta0(beta0)
-    md = radial_modal(kappa, h, T)
-    l1, l2 = md.lam[0].real, md.lam[1].real
+    l1, l2, starts = node_starts(kappa, h, T, u, inside)
     if t_end is None:
         t_end = 20.0 / l1
     out = {}
-    for name, y0 in (('translation', (inside * 2 * u / l1, 0.0)),
-                     ('tilt', (0.0, inside * 2 * u / l2))):
-        x0 = state_from_modal(y0, kappa, h, T)
+    for name, x0 in starts:
         t, X, U = simulate_full(x0, kappa, h, T, beta0, t_end, dt, u, u)
         x, uu = X[:, 0, :], U[:, 0, :]
         sat_time = dt * np.count_nonzero(np.abs(uu[:, 0]) >= u * (1 - 1e-9))
@@ -404,14 +411,12 @@ def section5_transients(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, inside=0.95,
 def diverging_outside(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, outside=1.05,
                       t_end=None, dt=1e-3):
     """Final max |x| from just outside nodes 1 and 2 (the paper: these diverge)."""
-    md = radial_modal(kappa, h, T)
-    l1, l2 = md.lam[0].real, md.lam[1].real
+    check_beta0(beta0)
+    l1, _, starts = node_starts(kappa, h, T, u, outside)
     if t_end is None:
         t_end = 12.0 / l1
     res = {}
-    for name, y0 in (('translation', (outside * 2 * u / l1, 0.0)),
-                     ('tilt', (0.0, outside * 2 * u / l2))):
-        x0 = state_from_modal(y0, kappa, h, T)
+    for name, x0 in starts:
         _, X, _ = simulate_full(x0, kappa, h, T, beta0, t_end, dt, u, u)
         res[name] = float(np.max(np.abs(X[-1, 0])) / np.max(np.abs(x0)))
     return res
