@@ -101,7 +101,7 @@ def cmd_roa(a):
            'bound_area': v.unstable_region_bound(l1, l2, u),
            'equilibria': [{'number': e.number, 'y': e.y, 'u': e.u, 'kind': e.kind}
                           for e in eq]}
-    best = None
+    rb = None
     if a.optimize:
         best, area = v.optimize_gains(l1, l2, u, n=min(p['grid'], 81))
         rb = v.region_of_attraction(l1, l2, best, u, u, n=p['grid'])
@@ -109,8 +109,7 @@ def cmd_roa(a):
                             'gain_over_proportional': rb.area / r.area,
                             'fraction_of_bound': rb.area / out['bound_area']}
     if a.png:
-        _plot_roa(a.png, r, eq, v.region_of_attraction(l1, l2, best, u, u, n=p['grid'])
-                  if best else None)
+        _plot_roa(a.png, r, eq, rb)
         out['png'] = a.png
     return out, _text_roa
 

@@ -24,10 +24,6 @@ def non_negative(name, value):
     return require(name, value, _is_num(value) and value >= 0, '>= 0')
 
 
-def finite(name, value):
-    return require(name, value, _is_num(value), 'a finite number')
-
-
 def _is_num(v):
     try:
         f = float(v)
@@ -37,7 +33,7 @@ def _is_num(v):
 
 
 def _fmt(v):
-    if _is_num(v):
-        return repr(float(v)) if float(v) != int(float(v)) or abs(float(v)) > 1e15 else \
-            repr(float(v)) if isinstance(v, float) else str(v)
-    return repr(v)
+    """Numbers as plain floats (np.float64(0.5) -> 0.5); anything else as repr."""
+    if isinstance(v, (bool, int, str)) or not _is_num(v):
+        return repr(v)
+    return repr(float(v))

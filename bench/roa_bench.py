@@ -34,8 +34,7 @@ def main():
     t_vec = time.perf_counter() - t0
 
     G = v.gain_matrix(beta)
-    closed = np.linalg.eigvals(np.diag([l1, l2]) - np.array([[1.0, 1.0], [1.0, -1.0]]) @ G)
-    t_end = 30.0 / min(l1, l2, np.min(np.abs(closed.real)))
+    t_end = v.roa_horizon(l1, l2, G)            # the same horizon as the map
     rng = np.random.default_rng(0)
     Y1, Y2 = np.meshgrid(r.y1, r.y2)
     idx = rng.choice(Y1.size, size=a.sample, replace=False)

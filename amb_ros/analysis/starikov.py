@@ -17,7 +17,7 @@ intermediate value):
 * The example's mass is the per-axis mass of the 45-degree case, m = 12.728 kg,
   with every other value as printed: this reproduces a01, a11, a31 and a41.
 """
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import brentq

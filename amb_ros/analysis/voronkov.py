@@ -96,6 +96,21 @@ def proportional_beta(beta1, beta2, lam1, lam2):
     return (beta1 * lam1, beta1 * lam2, beta2 * lam1, beta2 * lam2)
 
 
+# (2.8) in matrix form: y' = Lam y - V u
+V_MODAL = np.array([[1.0, 1.0], [1.0, -1.0]])
+
+
+def closed_loop_matrix(lam1, lam2, G):
+    """Jacobian of (2.8) in the linear zone of u = G y: Lam - V G."""
+    return np.diag([lam1, lam2]) - V_MODAL @ G
+
+
+def roa_horizon(lam1, lam2, G, rates=30.0):
+    """Simulated time long enough to settle: ``rates`` over the slowest open/closed rate."""
+    closed = np.linalg.eigvals(closed_loop_matrix(lam1, lam2, G))
+    return rates / min(lam1, lam2, np.min(np.abs(closed.real)))
+
+
 def gain_matrix(beta):
     """beta of (2.9) restricted to (y1, y2): u = sat(G @ (y1, y2))."""
     b11, b12, b21, b22 = beta
@@ -164,7 +179,7 @@ def equilibria(lam1, lam2, beta, u_plus=1.0, u_minus=1.0):
     """
     G = gain_matrix(beta)
     Lam = np.diag([lam1, lam2])
-    V = np.array([[1.0, 1.0], [1.0, -1.0]])     # y' = Lam y - V u
+    V = V_MODAL
     out = []
     for mode in itertools.product(('lin', '+', '-'), repeat=2):
         # unknowns y (2); u_i = G_i y if linear else the fixed limit
@@ -185,11 +200,9 @@ def equilibria(lam1, lam2, beta, u_plus=1.0, u_minus=1.0):
                  or (md == '-' and u[i] <= -u_minus + 1e-12) for i, md in enumerate(mode))
         if not ok:
             continue
-        Jm = Lam - sum(np.outer(V[:, i], G[i]) for i, md in enumerate(mode) if md == 'lin') \
-            if 'lin' in mode else Lam
         uu = tuple(float(u[i]) if md == 'lin' else (u_plus if md == '+' else -u_minus)
                    for i, md in enumerate(mode))
-        out.append(Equilibrium(_paper_number(mode), y, uu, classify(Jm)))
+        out.append(Equilibrium(_paper_number(mode), y, uu, classify(Mat)))   # Mat is the Jacobian there
     return sorted(out, key=lambda e: e.number)
 
 
@@ -265,9 +278,7 @@ def region_of_attraction(lam1, lam2, beta, u_plus=1.0, u_minus=1.0, n=201, span=
     Y1, Y2 = np.meshgrid(y1, y2)
     Y0 = np.stack([Y1.ravel(), Y2.ravel()], axis=-1)
     if t_end is None:
-        # the slowest rate, open-loop or closed-loop near the origin, sets the horizon
-        closed = np.linalg.eigvals(np.diag([lam1, lam2]) - np.array([[1.0, 1.0], [1.0, -1.0]]) @ G)
-        t_end = 30.0 / min(lam1, lam2, np.min(np.abs(closed.real)))
+        t_end = roa_horizon(lam1, lam2, G)
     scale = np.array([e1, e2])
     Yf = simulate_unstable(Y0, lam1, lam2, G, t_end, dt, u_plus, u_minus,
                            settle=(scale, tol, 1e3))

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from amb_ros.errors import ParameterError, positive, require
+from amb_ros.errors import positive, require
 
 
 @dataclass(frozen=True)
@@ -123,4 +123,4 @@ def char_poly_tilt(kappa, h, T):
 
 __all__ = ['RadialPlaneParams', 'radial_plane_physical', 'radial_plane_dimensionless',
            'axial_dimensionless', 'nondimensionalize', 'char_poly_translation',
-           'char_poly_tilt', 'ParameterError']
+           'char_poly_tilt']
