@@ -22,6 +22,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import brentq
 
+from amb_ros.analysis.cascade import cascade_state_space, inverse_square_axis
+from amb_ros.control.cascade import three_loop_gains
 from amb_ros.errors import ParameterError, non_negative, positive, require
 
 G_STD = 9.81   # the paper's g [m/s^2]
@@ -258,45 +260,24 @@ def closed_loop_state_space(p, axis=None):
     (for (11): ki2 = k_em I40/(I20+I40)^2, ki4 = -k_em I20/(I20+I40)^2), the sensor
     k_os and the regulator (the reading that gives (17)):
         N = -k_pd (T_pd s + 1) (k_v s + k_p + k_p/(T_i s)) k_os y,
-    realised with the states (y, y', i2, i4, integral of y). Returns (A, closed-loop
+    i.e. the cascade of ``control.cascade`` with ``three_loop_gains``, realised with
+    the states (y, y', i2, i4, integral of y). Returns (A, closed-loop
     characteristic polynomial normalised to constant 1, highest power first).
     """
     ax = linear_axis_from_formulas(p) if axis is None else axis
-    Li = np.linalg.inv(np.array([[ax['L2'], ax['L24']], [ax['L42'], ax['L4']]]))
-    g = p.k_pwm * p.U
-    # N = -k_os k_pd [T_pd k_v y'' + (T_pd k_p + k_v) y' + k_p (1 + T_pd/T_i) y + k_p/T_i w]
-    kk = p.k_os * p.k_pd
-    A = np.zeros((5, 5))
-    A[0, 1] = 1.0
-    A[1, 0], A[1, 2], A[1, 3] = ax['k_F'] / p.m, ax['ki2'] / p.m, ax['ki4'] / p.m
-    A[4, 0] = 1.0
-    # y'' = A[1] x does not depend on N, so the y'' term of N is a row over x
-    N = -kk * (np.array([p.k_p * (1 + p.T_pd / p.T_i), p.T_pd * p.k_p + p.k_v, 0.0, 0.0,
-                         p.k_p / p.T_i]) + p.T_pd * p.k_v * A[1])
-    rhs = np.zeros((2, 5))
-    rhs[0] = g * N
-    rhs[0, 2] -= ax['R2']
-    rhs[0, 1] -= ax['k_E2']
-    rhs[1] = -g * N
-    rhs[1, 3] -= ax['R4']
-    rhs[1, 1] += ax['k_E4']
-    A[2:4] = Li @ rhs
+    A = cascade_state_space(p.m, ax, loop_gains(p))
     poly = np.poly(A)
     return A, poly / poly[-1]
 
 
-def linear_axis_inverse_square(k_em2, delta, y, I2, I4, R, L_leak):
-    """Linearisation of the force law (1) and its coils at offset y, currents I2, I4.
+def loop_gains(p):
+    """The SI cascade gains of the paper's three loops for ThreeLoopParams p."""
+    return three_loop_gains(p.k_pwm, p.U, p.k_os, p.k_pd, p.T_pd, p.k_p, p.k_v, p.T_i)
 
-    L_j = L_leak + 2 k/g_j, so dL/dy gives the force (k i^2/g^2, the eq. (1) law)
-    and the back-EMF k_E = i dL/dy; the upper coil 2 has gap delta - y.
-    """
-    g2, g4 = delta - y, delta + y
-    return {'ki2': 2 * k_em2 * I2 / g2 ** 2, 'ki4': -2 * k_em2 * I4 / g4 ** 2,
-            'k_F': 2 * k_em2 * (I2 ** 2 / g2 ** 3 + I4 ** 2 / g4 ** 3),
-            'L2': L_leak + 2 * k_em2 / g2, 'L4': L_leak + 2 * k_em2 / g4, 'L24': 0.0,
-            'L42': 0.0, 'k_E2': 2 * k_em2 * I2 / g2 ** 2, 'k_E4': 2 * k_em2 * I4 / g4 ** 2,
-            'R2': R, 'R4': R}
+
+def linear_axis_inverse_square(k_em2, delta, y, I2, I4, R, L_leak):
+    """Linearisation of the force law (1) and its coils at offset y, currents I2, I4."""
+    return inverse_square_axis(k_em2, delta, y, I2, I4, R, L_leak)
 
 
 def offset_sweep(p, k_em2, delta, fractions, L_leak=0.9, g=G_STD):

@@ -1,0 +1,113 @@
+"""The cascade (position PID with a second derivative) that Starikov & Kostyukov's
+three-loop controller reduces to, and the PID baseline as its special case.
+
+Per axis, with the error e = x - x_set [m], the differential voltage
+  dV = -(Kdd e'' + Kd e' + Kp e + Ki int e)   [V]
+drives the pair around the bias voltage U0: v+ = U0 + dV, v- = U0 - dV (the +
+magnet pulls towards +x, so a positive error lowers its voltage). The paper's
+three loops N = -k_pd (T_pd p + 1)(k_v p + k_p + k_p/(T_i p)) k_os e, dU = k_pwm U N
+(the reading that reproduces its (17), see ``analysis.starikov``) expand to
+  Kdd = g T_pd k_v, Kd = g (T_pd k_p + k_v), Kp = g k_p (1 + T_pd/T_i),
+  Ki = g k_p / T_i,  g = k_pwm U k_os k_pd;
+a PID is Kdd = 0 (T_pd = 0).
+
+Discrete form at the control period dt: backward-Euler filtered derivatives
+s/(tau s + 1) applied twice for e'' (tau: ``derivative_filter``), rectangular
+integral with conditional anti-windup (the integral stops while the output is
+saturated in the direction the error pushes), each coil voltage clipped to the
+amplifier range and, for a PWM, rounded to its step U k_pwm (12 bits).
+"""
+from dataclasses import dataclass, replace
+
+from amb_ros.errors import non_negative, positive, require
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    Kp: float          # [V/m]
+    Ki: float = 0.0    # [V/(m s)]
+    Kd: float = 0.0    # [V s/m]
+    Kdd: float = 0.0   # [V s^2/m]
+
+    def __post_init__(self):
+        positive('Kp', self.Kp)
+        for k in ('Ki', 'Kd', 'Kdd'):
+            non_negative(k, getattr(self, k))
+
+    def with_(self, **kw):
+        return replace(self, **kw)
+
+
+def three_loop_gains(k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i):
+    """SI cascade gains of the paper's three loops (expansion in the module docstring)."""
+    for name, v in (('k_pwm', k_pwm), ('U', U), ('k_os', k_os), ('k_pd', k_pd),
+                    ('k_p', k_p), ('T_i', T_i)):
+        positive(name, v)
+    non_negative('T_pd', T_pd)
+    non_negative('k_v', k_v)
+    g = k_pwm * U * k_os * k_pd
+    return CascadeGains(Kp=g * k_p * (1.0 + T_pd / T_i), Ki=g * k_p / T_i,
+                        Kd=g * (T_pd * k_p + k_v), Kdd=g * T_pd * k_v)
+
+
+class CascadeAxis:
+    """One axis of the cascade: ``step(x) -> (v+, v-)`` every control period."""
+
+    def __init__(self, gains, dt, bias_voltage, v_min, v_max, setpoint=0.0,
+                 derivative_filter=None, pwm_step=0.0, ramp_time=0.0):
+        positive('dt', dt)
+        require('v_max', v_max, v_max > v_min, '> v_min = %g V' % v_min)
+        require('bias_voltage', bias_voltage, v_min <= bias_voltage <= v_max,
+                '[v_min, v_max] = [%g, %g] V' % (v_min, v_max))
+        non_negative('pwm_step', pwm_step)
+        self.dt = dt
+        self.tau = 0.5 * dt if derivative_filter is None else non_negative(
+            'derivative_filter', derivative_filter)
+        self.U0, self.v_min, self.v_max = bias_voltage, v_min, v_max
+        self.target = setpoint
+        self.ramp_time = non_negative('ramp_time', ramp_time)
+        self.pwm_step = pwm_step
+        self.set_gains(gains)
+        self.reset()
+
+    def set_gains(self, gains):
+        self.gains = gains
+        self._g = (gains.Kp, gains.Ki, gains.Kd, gains.Kdd)
+
+    def reset(self):
+        self.start = None
+        self.k = 0
+        self.setpoint = self.target
+        self.e_prev = None
+        self.d1 = self.d2 = 0.0
+        self.w = 0.0
+        self.saturated = False
+
+    def step(self, x):
+        Kp, Ki, Kd, Kdd = self._g
+        if self.start is None:
+            self.start = x
+        if self.ramp_time:
+            f = min(1.0, self.k * self.dt / self.ramp_time)
+            self.setpoint = self.start + f * (self.target - self.start)
+        self.k += 1
+        e = x - self.setpoint
+        if self.e_prev is None:
+            self.e_prev = e
+        a = self.tau + self.dt
+        d1 = (self.tau * self.d1 + (e - self.e_prev)) / a
+        d2 = (self.tau * self.d2 + (d1 - self.d1)) / a
+        self.e_prev, self.d1, self.d2 = e, d1, d2
+        w = self.w + e * self.dt
+        dv = -(Kdd * d2 + Kd * d1 + Kp * e + Ki * w)
+        if self.pwm_step:
+            dv = self.pwm_step * round(dv / self.pwm_step)
+        vp, vm = self.U0 + dv, self.U0 - dv
+        lo, hi = self.v_min, self.v_max
+        sat = not (lo <= vp <= hi and lo <= vm <= hi)
+        # conditional integration: hold the integral while it would deepen saturation
+        if not sat or (e > 0) == (dv > 0):
+            self.w = w
+        self.saturated = sat
+        return (lo if vp < lo else hi if vp > hi else vp,
+                lo if vm < lo else hi if vm > hi else vm)

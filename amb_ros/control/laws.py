@@ -1,0 +1,39 @@
+"""Control-law objects the controller nodes run; one interface for all of them:
+
+``law.step(t, positions, velocities, currents) -> voltages`` for the law's own
+axes (axial: z; radial: xa, ya, xb, yb) and coils (2 per axis, + then -), in SI
+units (Voronkov's units for his dimensionless experiment); ``law.saturated`` tells
+whether the last output hit a limit.
+"""
+from amb_ros.control.cascade import CascadeAxis
+
+
+class PerAxisCascade:
+    """One ``CascadeAxis`` per axis (the three-loop controller or the PID baseline)."""
+
+    def __init__(self, axes):
+        self.axes = list(axes)
+        self.saturated = False
+
+    def set_gains(self, gains):
+        for a in self.axes:
+            a.set_gains(gains)
+
+    def step(self, t, pos, vel, cur):
+        out = []
+        sat = False
+        for a, x in zip(self.axes, pos):
+            out.extend(a.step(x))
+            sat = sat or a.saturated
+        self.saturated = sat
+        return out
+
+
+def cascade_law(n_axes, gains, dt, bias_voltage, v_min, v_max, setpoints=None,
+                derivative_filter=None, pwm_step=0.0, ramp_time=0.0):
+    sp = setpoints or [0.0] * n_axes
+    return PerAxisCascade(CascadeAxis(gains, dt, bias_voltage, v_min, v_max, sp[j],
+                                      derivative_filter, pwm_step, ramp_time) for j in range(n_axes))
+
+
+__all__ = ['PerAxisCascade', 'cascade_law', 'CascadeAxis']

@@ -1,0 +1,332 @@
+"""The simulated AMB rotor: 5-DOF rigid rotor, five magnet pairs, touchdown bearing.
+
+State (21): positions (z, xa, ya, xb, yb) [m], their velocities [m/s], the flux
+linkages of the ten coils (z+, z-, xa+, xa-, ..., yb-) [Wb] and the spin angle
+theta [rad]. Inputs: the ten coil voltages [V], held over a control period (zero-
+order hold) and clipped to the amplifier limits; with a bipolar voltage range
+(v_min < 0) the amplifier is two-quadrant: a coil current decays to zero, never
+below (the flux linkage is clamped at 0). Gravity is given in the machine
+frame (X, Y horizontal/vertical across the shaft, Z along it) and projected on the
+bearing axes, which are rotated by ``axes_angle`` from X (45 degrees puts each
+magnet pair at 45 degrees to the vertical, as in Starikov & Kostyukov).
+
+The derivative is written in plain arithmetic, so one code path serves two uses:
+Python floats (one trajectory, about 4x faster than numpy on 21 states, the plant
+node's path) and numpy arrays of shape (n,) per state (n trajectories at once, for
+maps and sweeps: ``step_batch``).
+
+``LinearVoronkovPlant`` is Voronkov's (2.2) and its axial analogue, exactly
+discretised, with the same interface, for the 1991 experiment.
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+from amb_ros.errors import require
+from amb_ros.model.channels import AXES, COILS
+from amb_ros.model.linear import (RadialPlaneParams, axial_dimensionless,
+                                  radial_plane_dimensionless)
+from amb_ros.model.magnet import MagnetPair
+from amb_ros.model.rotor import RotorParams, SpinProfile
+from amb_ros.model.touchdown import (TouchdownBearing, project_axial, project_axial_array,
+                                     project_radial, project_radial_array)
+
+G_STD = 9.80665
+N_STATES = 21
+POS, VEL, PSI, THETA = slice(0, 5), slice(5, 10), slice(10, 20), 20
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    rotor: RotorParams
+    axial: MagnetPair
+    radial: MagnetPair
+    touchdown: TouchdownBearing
+    gravity: tuple = (0.0, -G_STD, 0.0)   # machine frame (X, Y, Z) [m/s^2]
+    axes_angle: float = math.pi / 4      # bearing x axis from machine X [rad]
+    spin: SpinProfile = field(default_factory=SpinProfile)
+    axial_force: float = 0.0             # constant external thrust along +z [N]
+
+    def __post_init__(self):
+        require('gravity', self.gravity, len(self.gravity) == 3 and all(
+            isinstance(g, (int, float)) and abs(g) < 1e3 for g in self.gravity),
+            'three numbers (X, Y, Z), each |g| < 1000 m/s^2')
+        self.touchdown.check_inside(self.radial.gap, self.axial.gap)
+
+    @property
+    def gravity_bearing_axes(self):
+        """(g_x, g_y, g_z) on the bearing axes [m/s^2]."""
+        gX, gY, gZ = self.gravity
+        c, s = math.cos(self.axes_angle), math.sin(self.axes_angle)
+        return (gX * c + gY * s, -gX * s + gY * c, gZ)
+
+    def radial_plane(self):
+        """Voronkov's RadialPlaneParams of this machine (needs bearings at +-l/2)."""
+        r = self.rotor
+        require('rotor.s_a', r.s_a, r.symmetric, '= -s_b (bearings at +-l/2 for the model '
+                '(2.1))')
+        L, R = self.radial.differential_circuit
+        return RadialPlaneParams(m=r.m, J=r.Jt, l=r.span, a=self.radial.ks, b=self.radial.ki,
+                                 L=L, R=R, u_m=self.radial.v_max - self.radial.bias_voltage)
+
+
+def _pair(x, psi_p, psi_m, k, g0, Ll):
+    """(force towards +x, i+, i-) of one magnet pair; plain arithmetic (floats or arrays)."""
+    gp = g0 - x
+    gm = g0 + x
+    ip = psi_p * gp / (Ll * gp + 2.0 * k)
+    im = psi_m * gm / (Ll * gm + 2.0 * k)
+    return k * (ip * ip / (gp * gp) - im * im / (gm * gm)), ip, im
+
+
+class NonlinearPlant:
+    """The 5-DOF rotor with the 1/gap^2 magnets (Starikov & Kostyukov (1)) and backup bearing."""
+
+    n_states = N_STATES
+    positions_names = AXES
+    coil_names = COILS
+
+    def __init__(self, p: PlantParams):
+        self.p = p
+        r = p.rotor
+        self.m, self.Jt, self.Jp = r.m, r.Jt, r.Jp
+        self.sa, self.sb, self.span = r.s_a, r.s_b, r.span
+        self.g = p.gravity_bearing_axes
+        self.me = r.m * r.unbalance
+        self.phase = r.unbalance_phase
+        self.ax, self.rad = p.axial, p.radial
+        self.v_lo = [p.axial.v_min] * 2 + [p.radial.v_min] * 8
+        self.v_hi = [p.axial.v_max] * 2 + [p.radial.v_max] * 8
+        # a two-quadrant amplifier cannot drive a coil current below zero
+        self.clamp = p.axial.v_min < 0 or p.radial.v_min < 0
+        td = p.touchdown
+        self.c_r, self.c_a, self.e = td.radial_clearance, td.axial_clearance, td.restitution
+
+    # ------------------------------------------------------------ states
+    def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, currents=None, theta=0.0):
+        """A state from positions, velocities and coil currents (default: bias currents)."""
+        if currents is None:
+            currents = [self.ax.bias_current] * 2 + [self.rad.bias_current] * 8
+        psi = []
+        for j, x in enumerate(positions):
+            mp = self.ax if j == 0 else self.rad
+            psi.extend(mp.flux(x, currents[2 * j], currents[2 * j + 1]))
+        return [float(v) for v in (*positions, *velocities, *psi, theta)]
+
+    def resting_state(self):
+        """At rest on the backup bearing along gravity, coils off (the lift-off start)."""
+        gx, gy, gz = self.g
+        gr = math.hypot(gx, gy)
+        ux, uy = (gx / gr, gy / gr) if gr > 0 else (0.0, 0.0)
+        z = math.copysign(self.c_a, gz) if gz != 0 else 0.0
+        pos = (z, self.c_r * ux, self.c_r * uy, self.c_r * ux, self.c_r * uy)
+        return self.state(pos, currents=[0.0] * 10)
+
+    def positions(self, s):
+        return list(s[POS])
+
+    def velocities(self, s):
+        return list(s[VEL])
+
+    def currents(self, s):
+        out = []
+        for j in range(5):
+            mp = self.ax if j == 0 else self.rad
+            _, ip, im = _pair(s[j], s[10 + 2 * j], s[11 + 2 * j], mp.k, mp.gap, mp.L_leak)
+            out += [ip, im]
+        return out
+
+    def forces(self, s):
+        """Magnet forces on the five axes [N]."""
+        out = []
+        for j in range(5):
+            mp = self.ax if j == 0 else self.rad
+            out.append(_pair(s[j], s[10 + 2 * j], s[11 + 2 * j], mp.k, mp.gap, mp.L_leak)[0])
+        return out
+
+    def clip(self, v):
+        """The amplifier: each coil voltage within its limits [V]."""
+        lo, hi = self.v_lo, self.v_hi
+        return [lo[j] if v[j] < lo[j] else hi[j] if v[j] > hi[j] else float(v[j])
+                for j in range(10)]
+
+    # ------------------------------------------------------------ dynamics
+    def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
+        """ds/dt for voltages v (10), spin speed om and acceleration dom."""
+        z, xa, ya, xb, yb, vz, vxa, vya, vxb, vyb = s[:10]
+        ax, rd = self.ax, self.rad
+        k, g0, Ll, R = rd.k, rd.gap, rd.L_leak, rd.R
+        fz, iz1, iz2 = _pair(z, s[10], s[11], ax.k, ax.gap, ax.L_leak)
+        fxa, ixa1, ixa2 = _pair(xa, s[12], s[13], k, g0, Ll)
+        fya, iya1, iya2 = _pair(ya, s[14], s[15], k, g0, Ll)
+        fxb, ixb1, ixb2 = _pair(xb, s[16], s[17], k, g0, Ll)
+        fyb, iyb1, iyb2 = _pair(yb, s[18], s[19], k, g0, Ll)
+        m, sa, sb, L = self.m, self.sa, self.sb, self.span
+        gx, gy, gz = self.g
+        Fx = fxa + fxb + m * gx
+        Fy = fya + fyb + m * gy
+        if self.me:
+            th = s[20] + self.phase
+            c, sn = cos(th), sin(th)
+            Fx = Fx + self.me * (om * om * c + dom * sn)
+            Fy = Fy + self.me * (om * om * sn - dom * c)
+        Jp, Jt = self.Jp, self.Jt
+        # tilt angles and rates of the axis
+        bx, by = (xb - xa) / L, (yb - ya) / L
+        wbx, wby = (vxb - vxa) / L, (vyb - vya) / L
+        ddbx = (sa * fxa + sb * fxb - Jp * (om * wby + dom * by)) / Jt
+        ddby = (sa * fya + sb * fyb + Jp * (om * wbx + dom * bx)) / Jt
+        ax_c, ay_c = Fx / m, Fy / m
+        Ra = ax.R
+        return [vz, vxa, vya, vxb, vyb,
+                (fz + m * gz + self.p.axial_force) / m,
+                ax_c + sa * ddbx, ay_c + sa * ddby, ax_c + sb * ddbx, ay_c + sb * ddby,
+                v[0] - Ra * iz1, v[1] - Ra * iz2,
+                v[2] - R * ixa1, v[3] - R * ixa2, v[4] - R * iya1, v[5] - R * iya2,
+                v[6] - R * ixb1, v[7] - R * ixb2, v[8] - R * iyb1, v[9] - R * iyb2,
+                om]
+
+    def step(self, s, t, v, dt, substeps=1):
+        """Advance one control period with voltages v held (ZOH); RK4 sub-steps.
+
+        Returns (state, contact) with contact = (axial, bearing A, bearing B) true if
+        the rotor touched the backup bearing during the period.
+        """
+        v = self.clip(v)
+        h = dt / substeps
+        spin = self.p.spin.at
+        f = self.derivative
+        ca = cA = cB = False
+        for j in range(substeps):
+            t0 = t + j * h
+            om0, dom0 = spin(t0)
+            om1, dom1 = spin(t0 + 0.5 * h)
+            om2, dom2 = spin(t0 + h)
+            k1 = f(s, v, om0, dom0)
+            k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1)
+            k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1)
+            k4 = f([a + h * b for a, b in zip(s, k3)], v, om2, dom2)
+            h6 = h / 6.0
+            s = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                 for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+            s, c0, c1, c2 = self._contact(s)
+            ca, cA, cB = ca or c0, cA or c1, cB or c2
+        return s, (ca, cA, cB)
+
+    def _contact(self, s):
+        cr, e = self.c_r, self.e
+        if self.clamp:
+            for j in range(10, 20):
+                if s[j] < 0.0:
+                    s[j] = 0.0
+        s[0], s[5], c0 = project_axial(s[0], s[5], self.c_a, e)
+        s[1], s[2], s[6], s[7], c1 = project_radial(s[1], s[2], s[6], s[7], cr, e)
+        s[3], s[4], s[8], s[9], c2 = project_radial(s[3], s[4], s[8], s[9], cr, e)
+        return s, c0, c1, c2
+
+    def step_batch(self, S, t, V, dt, substeps=1):
+        """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n, 3))."""
+        S = np.asarray(S, dtype=float)
+        V = np.clip(np.broadcast_to(np.asarray(V, dtype=float), (S.shape[0], 10)),
+                    self.v_lo, self.v_hi)
+        s = [S[:, j].copy() for j in range(N_STATES)]
+        v = [V[:, j] for j in range(10)]
+        h = dt / substeps
+        contact = np.zeros((S.shape[0], 3), dtype=bool)
+        for j in range(substeps):
+            t0 = t + j * h
+            om0, dom0 = self.p.spin.at(t0)
+            om1, dom1 = self.p.spin.at(t0 + 0.5 * h)
+            om2, dom2 = self.p.spin.at(t0 + h)
+            f = self.derivative
+            k1 = f(s, v, om0, dom0, np.cos, np.sin)
+            k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1, np.cos, np.sin)
+            k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1, np.cos, np.sin)
+            k4 = f([a + h * b for a, b in zip(s, k3)], v, om2, dom2, np.cos, np.sin)
+            s = [a + (h / 6.0) * (b1 + 2.0 * (b2 + b3) + b4)
+                 for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+            s = [np.broadcast_to(a, S[:, 0].shape).astype(float) for a in s]
+            s[0], s[5], c0 = project_axial_array(s[0], s[5], self.c_a, self.e)
+            s[1], s[2], s[6], s[7], c1 = project_radial_array(s[1], s[2], s[6], s[7],
+                                                              self.c_r, self.e)
+            s[3], s[4], s[8], s[9], c2 = project_radial_array(s[3], s[4], s[8], s[9],
+                                                              self.c_r, self.e)
+            if self.clamp:
+                s[10:20] = [np.maximum(a, 0.0) for a in s[10:20]]
+            contact |= np.stack([c0, c1, c2], axis=1)
+        return np.stack(s, axis=1), contact
+
+
+class LinearVoronkovPlant:
+    """Voronkov's dimensionless (2.2) in both radial planes and the axial analogue.
+
+    State (15): plane x (xa, xa', I_xa, xb, xb', I_xb), plane y (same for ya, yb),
+    axial (z, z', I_z); I is the current difference (i- - i+)/2 and u = v- - v+ the
+    voltage difference of a pair, both in Voronkov's units. Coil currents are
+    reported as i+/- = bias -/+ I. Exact zero-order-hold discretisation.
+    """
+
+    n_states = 15
+    positions_names = AXES
+    coil_names = COILS
+
+    def __init__(self, kappa, h, T, axial_h=None, axial_T=None, bias=0.0):
+        self.A_r, self.B_r = radial_plane_dimensionless(kappa, h, T)
+        self.A_z, self.B_z = axial_dimensionless(h if axial_h is None else axial_h,
+                                                 T if axial_T is None else axial_T)
+        A = np.zeros((15, 15))
+        B = np.zeros((15, 5))
+        A[:6, :6] = A[6:12, 6:12] = self.A_r
+        A[12:, 12:] = self.A_z
+        B[:6, 0:2] = B[6:12, 2:4] = self.B_r
+        B[12:, 4:5] = self.B_z
+        self.A, self.B = A, B
+        self.bias = bias
+        self._disc = {}
+
+    # index of (position, velocity, I) per axis z, xa, ya, xb, yb
+    _IDX = ((12, 13, 14), (0, 1, 2), (6, 7, 8), (3, 4, 5), (9, 10, 11))
+    # column of B per axis (plane x: xa, xb; plane y: ya, yb; axial)
+    _U = (4, 0, 2, 1, 3)
+
+    def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, I=(0.0,) * 5):
+        s = [0.0] * 15
+        for j, (ip, iv, ii) in enumerate(self._IDX):
+            s[ip], s[iv], s[ii] = float(positions[j]), float(velocities[j]), float(I[j])
+        return s
+
+    def state_from_planes(self, x_plane=(0.0,) * 6, y_plane=(0.0,) * 6, axial=(0.0,) * 3):
+        return [float(v) for v in (*x_plane, *y_plane, *axial)]
+
+    def positions(self, s):
+        return [s[i[0]] for i in self._IDX]
+
+    def velocities(self, s):
+        return [s[i[1]] for i in self._IDX]
+
+    def currents(self, s):
+        out = []
+        for i in self._IDX:
+            out += [self.bias - s[i[2]], self.bias + s[i[2]]]
+        return out
+
+    def clip(self, v):
+        return [float(x) for x in v]
+
+    def discretised(self, dt):
+        """(Ad, Bd) of the exact ZOH discretisation, cached per dt."""
+        if dt not in self._disc:
+            M = np.zeros((20, 20))
+            M[:15, :15], M[:15, 15:] = self.A * dt, self.B * dt
+            E = expm(M)
+            self._disc[dt] = (E[:15, :15], E[:15, 15:])
+        return self._disc[dt]
+
+    def step(self, s, t, v, dt, substeps=1):
+        Ad, Bd = self.discretised(dt)
+        u = np.empty(5)
+        for j, c in enumerate(self._U):
+            u[c] = v[2 * j + 1] - v[2 * j]
+        return (Ad @ np.asarray(s) + Bd @ u).tolist(), (False, False, False)

@@ -1,0 +1,109 @@
+"""Sensor emulation: what a position probe or a current sensor reports of the truth.
+
+Per channel, in this order: the true value (for positions, interpolated from the
+bearings to the sensor planes, since a rigid shaft is a straight line), plus an
+offset, plus runout (an error that turns with the shaft: a_r cos(theta + phi_r)),
+then a first-order low-pass of the probe bandwidth (exact discretisation,
+a = exp(-2 pi f_c dt)), then a delay of whole samples, then seeded Gaussian noise,
+then quantisation to the converter's counts. With every effect zero the truth
+comes back unchanged (bit for bit).
+"""
+import math
+import random
+from collections import deque
+from dataclasses import dataclass
+
+from amb_ros.errors import non_negative, require
+
+
+@dataclass(frozen=True)
+class ProbeEffects:
+    noise: float = 0.0             # standard deviation of white noise [unit]
+    counts_per_unit: float = 0.0   # converter resolution (0: none) [1/unit]
+    offset: float = 0.0            # constant error [unit]
+    runout: float = 0.0            # once-per-revolution error amplitude [unit]
+    runout_phase: float = 0.0      # [rad]
+    delay: int = 0                 # samples
+    bandwidth: float = 0.0         # -3 dB frequency of the probe (0: infinite) [Hz]
+
+    def __post_init__(self):
+        for k in ('noise', 'counts_per_unit', 'runout', 'bandwidth'):
+            non_negative(k, getattr(self, k))
+        require('delay', self.delay, isinstance(self.delay, int) and 0 <= self.delay <= 1000,
+                'an integer 0..1000 samples')
+
+    @property
+    def ideal(self):
+        return self == ProbeEffects()
+
+
+class ChannelBank:
+    """The same effects on n channels; ``apply(values, theta) -> measured``."""
+
+    def __init__(self, n, effects, dt, seed=0):
+        self.n, self.fx = n, effects
+        self.ideal = effects.ideal
+        self.a = math.exp(-2.0 * math.pi * effects.bandwidth * dt) if effects.bandwidth else 0.0
+        self.lp = None
+        self.buf = deque(maxlen=effects.delay + 1)
+        self.rng = random.Random(seed)
+        self.q = effects.counts_per_unit
+
+    def apply(self, values, theta=0.0):
+        if self.ideal:
+            return list(values)
+        fx = self.fx
+        v = [x + fx.offset for x in values]
+        if fx.runout:
+            r = fx.runout * math.cos(theta + fx.runout_phase)
+            v = [x + r for x in v]
+        if self.a:
+            if self.lp is None:
+                self.lp = list(v)
+            a = self.a
+            self.lp = v = [a * y + (1.0 - a) * x for y, x in zip(self.lp, v)]
+        self.buf.append(v)
+        v = self.buf[0]                   # the oldest of delay + 1 samples
+        if fx.noise:
+            g, s = self.rng.gauss, fx.noise
+            v = [x + g(0.0, s) for x in v]
+        if self.q:
+            q = self.q
+            v = [round(x * q) / q for x in v]
+        return v
+
+
+class SensorModel:
+    """Positions (5) and coil currents (10) as the controllers see them.
+
+    ``sensor_planes`` = (s_sa, s_sb) are the axial positions of the radial probes,
+    ``bearing_planes`` = (s_a, s_b) those of the bearings (non-collocation).
+    Velocities are the true ones through the same offset-free path (delay, bandwidth).
+    """
+
+    def __init__(self, dt, position=ProbeEffects(), current=ProbeEffects(), seed=0,
+                 bearing_planes=(0.0, 1.0), sensor_planes=None):
+        self.pos = ChannelBank(5, position, dt, seed)
+        self.cur = ChannelBank(10, current, dt, seed + 1)
+        self.vel = ChannelBank(5, ProbeEffects(delay=position.delay,
+                                               bandwidth=position.bandwidth), dt, seed + 2)
+        sa, sb = bearing_planes
+        pa, pb = sensor_planes if sensor_planes is not None else bearing_planes
+        require('sensor_planes', sensor_planes, sensor_planes is None or pb != pa,
+                'two different axial positions')
+        self.interp = None if (pa, pb) == (sa, sb) else ((pa - sa) / (sb - sa),
+                                                         (pb - sa) / (sb - sa))
+
+    def _planes(self, v):
+        if self.interp is None:
+            return v
+        fa, fb = self.interp
+        z, xa, ya, xb, yb = v
+        return [z, xa + fa * (xb - xa), ya + fa * (yb - ya), xa + fb * (xb - xa),
+                ya + fb * (yb - ya)]
+
+    def measure(self, positions, velocities, currents, theta=0.0):
+        """(positions, velocities, currents) measured."""
+        return (self.pos.apply(self._planes(positions), theta),
+                self.vel.apply(self._planes(velocities)),
+                self.cur.apply(currents))
