@@ -5,7 +5,7 @@ axes (axial: z; radial: xa, ya, xb, yb) and coils (2 per axis, + then -), in SI
 units (Voronkov's units for his dimensionless experiment); ``law.saturated`` tells
 whether the last output hit a limit.
 """
-from amb_ros.control.cascade import CascadeAxis
+from amb_ros.control.cascade import CascadeAxis, three_loop_gains
 
 
 class PerAxisCascade:
@@ -36,4 +36,16 @@ def cascade_law(n_axes, gains, dt, bias_voltage, v_min, v_max, setpoints=None,
                                       derivative_filter, pwm_step, ramp_time) for j in range(n_axes))
 
 
-__all__ = ['PerAxisCascade', 'cascade_law', 'CascadeAxis']
+def three_loop_law(n_axes, dt, k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i, setpoints=None,
+                   derivative_filter=None, ramp_time=0.0):
+    """Starikov & Kostyukov's three-loop controller on a 12-bit PWM of supply U.
+
+    Coil voltages in [0, U] around U/2, in steps of U k_pwm (k_pwm = 1/8190 for 12
+    bits); the gains are the paper's, expanded by ``three_loop_gains``.
+    """
+    gains = three_loop_gains(k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i)
+    return cascade_law(n_axes, gains, dt, 0.5 * U, 0.0, U, setpoints, derivative_filter,
+                       pwm_step=k_pwm * U, ramp_time=ramp_time)
+
+
+__all__ = ['PerAxisCascade', 'cascade_law', 'three_loop_law', 'CascadeAxis']

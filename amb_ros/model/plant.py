@@ -97,6 +97,8 @@ class NonlinearPlant:
         self.me = r.m * r.unbalance
         self.phase = r.unbalance_phase
         self.ax, self.rad = p.axial, p.radial
+        # external load on each axis (z, xa, ya, xb, yb) [N], e.g. a weight step
+        self.load = [0.0] * 5
         self.v_lo = [p.axial.v_min] * 2 + [p.radial.v_min] * 8
         self.v_hi = [p.axial.v_max] * 2 + [p.radial.v_max] * 8
         # a two-quadrant amplifier cannot drive a coil current below zero
@@ -165,6 +167,8 @@ class NonlinearPlant:
         fyb, iyb1, iyb2 = _pair(yb, s[18], s[19], k, g0, Ll)
         m, sa, sb, L = self.m, self.sa, self.sb, self.span
         gx, gy, gz = self.g
+        ld = self.load
+        fz, fxa, fya, fxb, fyb = fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3], fyb + ld[4]
         Fx = fxa + fxb + m * gx
         Fy = fya + fyb + m * gy
         if self.me:
