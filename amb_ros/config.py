@@ -60,14 +60,44 @@ def params_for(sections, node_name):
 
 
 class Schema:
-    """Declared parameters: name -> (default, type, check, allowed text, description)."""
+    """Declared parameters: name -> (default, type, check, allowed text, description).
+
+    ``lo``/``hi`` (numbers; ``open_lo`` excludes lo) or ``choices`` build the check
+    and its text; ``meta[name]`` keeps them (and ``read_only``) for ROS descriptors.
+    """
 
     def __init__(self):
         self.entries = {}
+        self.meta = {}
 
-    def add(self, name, default, description, check=None, allowed='any', typ=None):
+    def add(self, name, default, description, check=None, allowed='any', typ=None, lo=None,
+            hi=None, open_lo=False, choices=None, read_only=True):
+        if check is None and choices is not None:
+            check, allowed = (lambda v: v in choices), ' | '.join(map(str, choices))
+        elif check is None and (lo is not None or hi is not None):
+            check, allowed = _range_check(lo, hi, open_lo)
         self.entries[name] = (default, typ or type(default), check, allowed, description)
+        self.meta[name] = {'lo': lo, 'hi': hi, 'open_lo': open_lo, 'choices': choices,
+                           'read_only': read_only}
         return self
+
+    def merged(self, *others):
+        out = Schema()
+        for sch in (self,) + others:
+            out.entries.update(sch.entries)
+            out.meta.update(sch.meta)
+        return out
+
+    def check_one(self, name, value, where='parameter'):
+        """Coerce and check one value (a live ``ros2 param set``); ConfigError if bad."""
+        if name not in self.entries:
+            raise ConfigError('%s: unknown parameter %r' % (where, name))
+        _, typ, check, allowed, _ = self.entries[name]
+        v = coerce(name, value, typ, where)
+        if check is not None and not check(v):
+            raise ConfigError('%s: %s = %r is out of range: allowed %s' % (where, name, v,
+                                                                          allowed))
+        return v
 
     def validate(self, values, where='config', prefix=None):
         """Apply defaults and check every value; unknown keys are errors."""
@@ -89,11 +119,25 @@ class Schema:
         return out
 
 
+def _range_check(lo, hi, open_lo):
+    def check(v):
+        if lo is not None and (v < lo or (open_lo and v == lo)):
+            return False
+        return hi is None or v <= hi
+    if lo is not None and hi is not None:
+        text = '%s%g, %g]' % ('(' if open_lo else '[', lo, hi)
+    elif lo is not None:
+        text = '%s %g' % ('>' if open_lo else '>=', lo)
+    else:
+        text = '<= %g' % hi
+    return check, text
+
+
 def coerce(name, v, typ, where):
     if typ is float and isinstance(v, int) and not isinstance(v, bool):
         return float(v)
-    if typ is list and isinstance(v, list):
-        return v
+    if typ is list and isinstance(v, (list, tuple)):
+        return [float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v]
     if not isinstance(v, typ) or (typ is not bool and isinstance(v, bool)):
         raise ConfigError('%s: %s = %r has the wrong type: expected %s'
                           % (where, name, v, typ.__name__))

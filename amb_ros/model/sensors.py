@@ -9,11 +9,14 @@ then quantisation to the converter's counts. With every effect zero the truth
 comes back unchanged (bit for bit).
 """
 import math
-import random
 from collections import deque
 from dataclasses import dataclass
 
+import numpy as np
+
 from amb_ros.errors import non_negative, require
+
+NOISE_BLOCK = 4096      # samples of noise drawn at once per channel bank
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,8 @@ class ChannelBank:
         self.a = math.exp(-2.0 * math.pi * effects.bandwidth * dt) if effects.bandwidth else 0.0
         self.lp = None
         self.buf = deque(maxlen=effects.delay + 1)
-        self.rng = random.Random(seed)
+        self.rng = np.random.default_rng(seed)
+        self.noise = []
         self.q = effects.counts_per_unit
 
     def apply(self, values, theta=0.0):
@@ -65,8 +69,12 @@ class ChannelBank:
         self.buf.append(v)
         v = self.buf[0]                   # the oldest of delay + 1 samples
         if fx.noise:
-            g, s = self.rng.gauss, fx.noise
-            v = [x + g(0.0, s) for x in v]
+            if not self.noise:
+                # one numpy draw per NOISE_BLOCK steps, handed out as Python floats
+                blk = self.rng.normal(0.0, fx.noise, (NOISE_BLOCK, self.n)).tolist()
+                blk.reverse()
+                self.noise = blk
+            v = [x + e for x, e in zip(v, self.noise.pop())]
         if self.q:
             q = self.q
             v = [round(x * q) / q for x in v]

@@ -1,0 +1,101 @@
+"""sensor_msgs/JointState as CDR bytes, for the loop's hot path.
+
+Building and taking a JointState through rclpy's Python message classes costs about
+12 us per message here (object construction and conversion), more than the
+physics of a step; the loop exchanges six of them per step. The nodes therefore
+publish the serialized bytes (``Publisher.publish(bytes)``) and subscribe with
+``raw=True``, and this module packs and unpacks them: plain XCDR1 little endian
+(the ROS 2 / Fast DDS wire format: 4-byte encapsulation header, primitives aligned
+to their size from the start of the payload). On the wire they are ordinary
+JointState messages: ``ros2 topic echo``, ``ros2 bag record`` and rclpy's own
+``deserialize_message`` read them (test_cdr.py checks both directions).
+"""
+import struct
+
+_ENCAPSULATION = b'\x00\x01\x00\x00'        # CDR little endian, no options
+_U32 = struct.Struct('<I')
+_I32U32 = struct.Struct('<iI')
+
+
+def _pad(n, a):
+    return (-n) % a
+
+
+def _string(s, off):
+    b = s.encode() + b'\x00'
+    pre = b'\x00' * _pad(off, 4)
+    return pre + _U32.pack(len(b)) + b, off + len(pre) + 4 + len(b)
+
+
+class JointStateCodec:
+    """Pack/unpack JointState messages with fixed ``names`` and ``frame_id``."""
+
+    def __init__(self, names, frame_id=''):
+        self.names = list(names)
+        body, off = b'', 8                  # after stamp (sec, nanosec)
+        part, off = _string(frame_id, off)
+        body += part
+        pad = _pad(off, 4)
+        body += b'\x00' * pad + _U32.pack(len(self.names))
+        off += pad + 4
+        for n in self.names:
+            part, off = _string(n, off)
+            body += part
+        self.prefix_tail = body             # everything between the stamp and position
+        self.off_arrays = off
+        self._packers = {}
+
+    def _packer(self, counts):
+        """struct for (position, velocity, effort) of the given lengths, with padding."""
+        if counts not in self._packers:
+            fmt, off = '<', self.off_arrays
+            for n in counts:
+                p = _pad(off, 4)
+                fmt += '%dxI' % p if p else 'I'
+                off += p + 4
+                if n:
+                    p = _pad(off, 8)
+                    fmt += ('%dx' % p if p else '') + '%dd' % n
+                    off += p + 8 * n
+            self._packers[counts] = struct.Struct(fmt)
+        return self._packers[counts]
+
+    def encode(self, stamp_ns, position=(), velocity=(), effort=()):
+        sec, nsec = divmod(stamp_ns, 1_000_000_000)
+        pk = self._packer((len(position), len(velocity), len(effort)))
+        return (_ENCAPSULATION + _I32U32.pack(sec, nsec) + self.prefix_tail
+                + pk.pack(len(position), *position, len(velocity), *velocity,
+                          len(effort), *effort))
+
+
+def decode_joint_state(raw):
+    """(stamp_ns, position, velocity, effort) of any JointState's CDR bytes (tuples)."""
+    mv = memoryview(raw)
+    sec, nsec = _I32U32.unpack_from(mv, 4)
+    off = 8                                  # payload offset (after the 4-byte header)
+    n = _U32.unpack_from(mv, 4 + off)[0]     # frame_id
+    off += 4 + n
+    off += _pad(off, 4)
+    count = _U32.unpack_from(mv, 4 + off)[0]
+    off += 4
+    for _ in range(count):
+        off += _pad(off, 4)
+        n = _U32.unpack_from(mv, 4 + off)[0]
+        off += 4 + n
+    arrays = []
+    for _ in range(3):
+        off += _pad(off, 4)
+        n = _U32.unpack_from(mv, 4 + off)[0]
+        off += 4
+        if n:
+            off += _pad(off, 8)
+            arrays.append(struct.unpack_from('<%dd' % n, mv, 4 + off))
+            off += 8 * n
+        else:
+            arrays.append(())
+    return sec * 1_000_000_000 + nsec, arrays[0], arrays[1], arrays[2]
+
+
+def clock_bytes(stamp_ns):
+    """rosgraph_msgs/Clock of a sim time [ns]."""
+    return _ENCAPSULATION + _I32U32.pack(*divmod(stamp_ns, 1_000_000_000))

@@ -1,0 +1,113 @@
+"""axial_controller and radial_controller: a control law (amb_ros.control) on the
+measurements; one voltage message per step, stamped like the measurement.
+
+The law is chosen by ``law`` (cascade, pid, three_loop, voronkov). Gains can be
+changed live with ``ros2 param set``; a change is refused, with the reason, when a
+value is out of range or when the sampled closed loop with the new gains is not
+stable at the operating point (amb_ros.analysis.cascade) or leaves Voronkov's
+stability region (beta0 > 0.5 radial, > 1 axial).
+"""
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from amb_ros.errors import ParameterError
+from amb_ros.model.channels import AXIAL_COILS, RADIAL_COILS
+from amb_ros.nodes.cdr import JointStateCodec, decode_joint_state
+from amb_ros.nodes.common import QOS, TOPICS, declare_schema, live_parameters, node_main
+from amb_ros.stack import NODE_SCHEMAS, build_law, check_stability, law_gains
+
+
+class Controller(Node):
+    def __init__(self, axial, **kw):
+        name = 'axial_controller' if axial else 'radial_controller'
+        super().__init__(name, **kw)
+        self.axial = axial
+        schema = NODE_SCHEMAS[name]
+        self.params = p = declare_schema(self, schema)
+        try:
+            self.stability = check_stability(p, axial)
+        except ParameterError as e:
+            raise ParameterError('%s gains' % name, p['law'], e.allowed)
+        self.law = build_law(p, axial)
+        live_parameters(self, schema, self.params, self._apply)
+        self.sel = slice(0, 1) if axial else slice(1, 5)
+        self.csel = slice(0, 2) if axial else slice(2, 10)
+        self.needs_current = p['law'] == 'voronkov'
+        self.pub = self.create_publisher(
+            JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS)
+        self.enc = JointStateCodec(AXIAL_COILS if axial else RADIAL_COILS).encode
+        self.out = None
+        self.pos = self.cur = None
+        self.last = -1
+        self.saturated_steps = 0
+        if self.needs_current:
+            self.create_subscription(JointState, TOPICS['sensor_current'], self.on_current, QOS,
+                                     raw=True)
+        self.create_subscription(JointState, TOPICS['sensor_position'], self.on_position, QOS,
+                                 raw=True)
+
+    def _apply(self, new):
+        """Validate and apply a live parameter change (raises to refuse it)."""
+        if new['law'] == 'voronkov':
+            key = 'voronkov.beta0'
+            if self.axial and new[key] <= 1.0:
+                raise ParameterError(key, new[key], '> 1 for the axial law (one input)')
+            self.law.set_beta0(new[key])
+            return
+        gains = law_gains(new)
+        check_stability(new, self.axial, gains)
+        self.law.set_gains(gains)
+        for a in self.law.axes:
+            if self.axial:
+                a.target = new['setpoint']
+
+    def on_current(self, raw):
+        self.cur = decode_joint_state(raw)
+        self._try()
+
+    def on_position(self, raw):
+        pm = decode_joint_state(raw)
+        if pm[0] == self.last:
+            self.pub.publish(self.out)      # a re-published step: the same answer again
+            return
+        self.pos = pm
+        self._try()
+
+    def _try(self):
+        pm = self.pos
+        if pm is None:
+            return
+        ns = pm[0]
+        if ns <= self.last:
+            return
+        if self.needs_current:
+            cm = self.cur
+            if cm is None or cm[0] != ns:
+                return
+            cur = cm[3][self.csel]
+        else:
+            cur = ()
+        self.last = ns
+        v = self.law.step(ns * 1e-9, pm[1][self.sel], pm[2][self.sel], cur)
+        if self.law.saturated:
+            self.saturated_steps += 1
+        self.out = self.enc(ns, (), (), v)
+        self.pub.publish(self.out)
+
+
+class AxialController(Controller):
+    def __init__(self, **kw):
+        super().__init__(True, **kw)
+
+
+class RadialController(Controller):
+    def __init__(self, **kw):
+        super().__init__(False, **kw)
+
+
+def main_axial(args=None):
+    return node_main(AxialController, args)
+
+
+def main_radial(args=None):
+    return node_main(RadialController, args)

@@ -1,0 +1,208 @@
+"""monitor: listens to the loop and publishes /diagnostics (DiagnosticArray) every
+``status_period`` of sim time, plus a one-line status in the log.
+
+Statuses: levitation (levitating / on the touchdown bearing), orbit (per axis the
+mean, the peak deviation (half peak-to-peak) and RMS deviation over the period,
+against the backup-bearing clearance, with the ISO 14839-2 zone A-D), coils
+(mean and max current), saturation (fraction of steps with a coil voltage at the
+amplifier limit) and lockstep (steps whose commands were missing or late).
+"""
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from amb_ros.model.channels import AXES, COILS
+from amb_ros.nodes.cdr import decode_joint_state
+from amb_ros.nodes.common import QOS, TOPICS, declare_schema, node_main, set_stamp
+from amb_ros.stack import NODE_SCHEMAS
+
+ZONES = 'ABCD'
+
+
+def iso_zone(peak_over_clearance, limits):
+    """ISO 14839-2 zone of a displacement given as a fraction of the clearance."""
+    for z, lim in zip(ZONES, limits):
+        if peak_over_clearance <= lim:
+            return z
+    return 'D'
+
+
+class Window:
+    """Running statistics of n channels."""
+
+    def __init__(self, n):
+        self.n = n
+        self.reset()
+
+    def reset(self):
+        self.count = 0
+        self.s = [0.0] * self.n
+        self.s2 = [0.0] * self.n
+        self.lo = [math.inf] * self.n
+        self.hi = [-math.inf] * self.n
+
+    def add(self, values):
+        self.count += 1
+        s, s2, lo, hi = self.s, self.s2, self.lo, self.hi
+        for j in range(self.n):
+            v = values[j]
+            s[j] += v
+            s2[j] += v * v
+            if v < lo[j]:
+                lo[j] = v
+            if v > hi[j]:
+                hi[j] = v
+
+    def mean(self, j):
+        return self.s[j] / self.count
+
+    def rms_dev(self, j):
+        m = self.mean(j)
+        return math.sqrt(max(self.s2[j] / self.count - m * m, 0.0))
+
+    def peak_dev(self, j):
+        return 0.5 * (self.hi[j] - self.lo[j])
+
+
+class Monitor(Node):
+    def __init__(self, **kw):
+        super().__init__('monitor', **kw)
+        self.p = p = declare_schema(self, NODE_SCHEMAS['monitor'])
+        self.dt_ns = int(round(p['dt'] * 1e9))
+        self.period_ns = int(round(p['status_period'] * 1e9))
+        self.c_r, self.c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
+        self.linear = p['model'] == 'voronkov_linear'
+        self.margin = p['levitation_margin']
+        self.limits = p['iso_zone_limits']
+        lim = []
+        for b in ('axial_bearing', 'radial_bearing'):
+            lim.append((p[b + '.v_min'], p[b + '.v_max']))
+        self.v_lim = lim
+        self.pos = Window(5)
+        self.cur = Window(10)
+        self.steps = self.sat_steps = 0
+        self.missing = 0
+        self.k_state = -1
+        self.k_ax = self.k_rad = -1
+        self.sat_now = False
+        self.levitating = False
+        self.lift_off_time = None
+        self.touchdown_steps = 0
+        self.next_ns = self.period_ns
+        self.last_line = ''
+        self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
+        for topic, cb in (('state', self.on_state), ('coil_current', self.on_current),
+                          ('axial_voltage', self.on_axial), ('radial_voltage', self.on_radial)):
+            self.create_subscription(JointState, TOPICS[topic], cb, QOS, raw=True)
+
+    def on_state(self, raw):
+        ns, x, _, _ = decode_joint_state(raw)
+        k = ns // self.dt_ns
+        if k <= self.k_state:
+            return                          # re-published step
+        if self.k_state >= 0 and (self.k_ax < self.k_state or self.k_rad < self.k_state):
+            self.missing += 1               # the last step went on without its commands
+        self.k_state = k
+        self.pos.add(x)
+        self.steps += 1
+        if self.sat_now:
+            self.sat_steps += 1
+        self.sat_now = False
+        if not self.linear:
+            m = self.margin
+            inside = (abs(x[0]) < m * self.c_a and math.hypot(x[1], x[2]) < m * self.c_r
+                      and math.hypot(x[3], x[4]) < m * self.c_r)
+            if inside and not self.levitating and self.lift_off_time is None:
+                self.lift_off_time = ns * 1e-9
+            if not inside:
+                self.touchdown_steps += 1
+            self.levitating = inside
+        if ns >= self.next_ns:
+            self.next_ns += self.period_ns
+            self.report(ns)
+
+    def on_current(self, raw):
+        self.cur.add(decode_joint_state(raw)[3])
+
+    def _saturated(self, v, lim):
+        lo, hi = lim
+        return any(x <= lo + 1e-9 or x >= hi - 1e-9 for x in v)
+
+    def on_axial(self, raw):
+        ns, _, _, v = decode_joint_state(raw)
+        self.k_ax = ns // self.dt_ns
+        if not self.linear and self._saturated(v, self.v_lim[0]):
+            self.sat_now = True
+
+    def on_radial(self, raw):
+        ns, _, _, v = decode_joint_state(raw)
+        self.k_rad = ns // self.dt_ns
+        if not self.linear and self._saturated(v, self.v_lim[1]):
+            self.sat_now = True
+
+    def report(self, ns):
+        if self.pos.count == 0:
+            return
+        arr = DiagnosticArray()
+        set_stamp(arr.header.stamp, ns)
+        lev = DiagnosticStatus(name='amb_ros/levitation', hardware_id='amb_ros')
+        if self.linear:
+            lev.level, lev.message = DiagnosticStatus.OK, 'linear model (no backup bearing)'
+        elif self.levitating:
+            lev.level, lev.message = DiagnosticStatus.OK, 'levitating'
+        else:
+            lev.level, lev.message = DiagnosticStatus.WARN, 'on the touchdown bearing'
+        lev.values = [KeyValue(key='lift_off_time', value='%.6f' % self.lift_off_time
+                               if self.lift_off_time is not None else 'none'),
+                      KeyValue(key='touchdown_steps', value=str(self.touchdown_steps))]
+        orbit = DiagnosticStatus(name='amb_ros/orbit', hardware_id='amb_ros')
+        worst = 0.0
+        for j, a in enumerate(AXES):
+            c = self.c_a if j == 0 else self.c_r
+            pk = self.pos.peak_dev(j)
+            worst = max(worst, pk / c)
+            orbit.values += [KeyValue(key=a + '.mean_m', value='%.6e' % self.pos.mean(j)),
+                             KeyValue(key=a + '.peak_m', value='%.6e' % pk),
+                             KeyValue(key=a + '.rms_m', value='%.6e' % self.pos.rms_dev(j))]
+        zone = iso_zone(worst, self.limits)
+        orbit.level = (DiagnosticStatus.OK if zone in 'AB' else
+                       DiagnosticStatus.WARN if zone == 'C' else DiagnosticStatus.ERROR)
+        orbit.message = 'ISO 14839-2 zone %s (peak %.1f %% of clearance)' % (zone, 100 * worst)
+        orbit.values.append(KeyValue(key='zone', value=zone))
+        coils = DiagnosticStatus(name='amb_ros/coils', hardware_id='amb_ros',
+                                 level=DiagnosticStatus.OK, message='coil currents')
+        if self.cur.count:
+            coils.values = [KeyValue(key=c + '.mean_A', value='%.4f' % self.cur.mean(j))
+                            for j, c in enumerate(COILS)] + [
+                KeyValue(key=c + '.max_A', value='%.4f' % self.cur.hi[j])
+                for j, c in enumerate(COILS)]
+        frac = self.sat_steps / self.steps if self.steps else 0.0
+        sat = DiagnosticStatus(name='amb_ros/saturation', hardware_id='amb_ros',
+                               level=DiagnosticStatus.OK if frac < 0.5 else DiagnosticStatus.WARN,
+                               message='%.1f %% of steps with a voltage at its limit' % (100 * frac))
+        sat.values = [KeyValue(key='fraction', value='%.6f' % frac)]
+        lock = DiagnosticStatus(name='amb_ros/lockstep', hardware_id='amb_ros',
+                                level=DiagnosticStatus.OK if self.missing == 0 else
+                                DiagnosticStatus.WARN,
+                                message='%d steps, %d with missing or late commands' % (
+                                    self.steps, self.missing))
+        lock.values = [KeyValue(key='steps', value=str(self.steps)),
+                       KeyValue(key='missing', value=str(self.missing))]
+        arr.status = [lev, orbit, coils, sat, lock]
+        self.pub.publish(arr)
+        self.last_line = 't=%.3f s %s zone %s peak %.1f um sat %.1f %%' % (
+            ns * 1e-9, lev.message, zone, 1e6 * worst * self.c_r, 100 * frac)
+        self.get_logger().info(self.last_line, throttle_duration_sec=1.0)
+        self.pos.reset()
+        self.cur.reset()
+        self.steps = self.sat_steps = 0
+
+
+def main(args=None):
+    return node_main(Monitor, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

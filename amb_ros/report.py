@@ -1,0 +1,200 @@
+"""The run summary and plots, computed from the recorded bag (read with rosbags).
+
+Lift-off time: the step after the last contact with the backup bearing. At the
+setpoint: from then on every axis stays within 5 % of its clearance of its
+setpoint. Steady error: mean and RMS of (position - setpoint) over the last 10 %
+of the run. Peak orbit: the largest distance from the setpoint from 0.1 s after
+reaching it, per bearing, as a fraction of the clearance, with its ISO 14839-2 zone.
+"""
+import math
+
+import numpy as np
+
+from amb_ros.bag import joint_arrays, read_bag
+
+ZONES = 'ABCD'
+SETTLE_S = 0.1      # the orbit is judged from this long after reaching the setpoint
+
+
+def _zone(frac, limits):
+    for z, lim in zip(ZONES, limits):
+        if frac <= lim:
+            return z
+    return 'D'
+
+
+def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None):
+    from amb_ros.stack import radial_setpoints
+    p = cfg['plant']
+    linear = p['model'] == 'voronkov_linear'
+    out = {'steps_per_s': steps_per_s, 'wall_s': wall_s, 'fault': fault,
+           'stopped': bool(stopped), 'model': p['model'], 'bag': str(bag_dir) if bag_dir else None}
+    lines = ['', 'amb-run summary', '-' * 64]
+    if bag_dir is None:
+        out['ok'] = fault is None and not stopped
+        lines.append('no bag recorded (--no-record): %.0f steps/s' % steps_per_s)
+        out['text'] = '\n'.join(lines)
+        return out
+    data = read_bag(str(bag_dir), ['/amb/rotor/state', '/amb/coil/current',
+                                   '/amb/axial/voltage', '/amb/radial/voltage'])
+    t, names, X = joint_arrays(data.get('/amb/rotor/state', []), 'position')
+    _, cnames, I = joint_arrays(data.get('/amb/coil/current', []), 'effort')
+    tv, _, Va = joint_arrays(data.get('/amb/axial/voltage', []), 'effort')
+    _, _, Vr = joint_arrays(data.get('/amb/radial/voltage', []), 'effort')
+    out['steps_recorded'] = int(len(t))
+    if len(t) < 2:
+        out['ok'] = False
+        lines.append('the bag holds %d steps: nothing to summarize' % len(t))
+        out['text'] = '\n'.join(lines)
+        return out
+    X = X[:, :5]
+    c_r, c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
+    margin = cfg['monitor']['levitation_margin']
+    limits = cfg['monitor']['iso_zone_limits']
+    if linear:
+        sp = np.zeros(5)
+    else:
+        sp = np.array([cfg['axial_controller']['setpoint']] + radial_setpoints(
+            cfg['radial_controller']))
+    rA, rB = np.hypot(X[:, 1], X[:, 2]), np.hypot(X[:, 3], X[:, 4])
+    inside = (np.abs(X[:, 0]) < margin * c_a) & (rA < margin * c_r) & (rB < margin * c_r)
+    contact = (np.abs(X[:, 0]) >= c_a * (1 - 1e-9)) | (rA >= c_r * (1 - 1e-9)) | \
+        (rB >= c_r * (1 - 1e-9))
+    lift = settled = None
+    if not linear and inside[-1]:
+        # lift-off: the rotor leaves the backup bearing for good
+        bad = np.nonzero(contact)[0]
+        lift = float(t[0 if len(bad) == 0 else min(bad[-1] + 1, len(t) - 1)])
+        # settled: from then on every axis within 5 % of its clearance of the setpoint
+        far = np.nonzero(np.any(np.abs(X - sp) > 0.05 * np.array([c_a] + [c_r] * 4), axis=1))[0]
+        settled = float(t[0 if len(far) == 0 else min(far[-1] + 1, len(t) - 1)])
+    n_tail = max(1, len(t) // 10)
+    err = X[-n_tail:] - sp
+    # the orbit is judged once the rotor is at its setpoint; touching is judged from lift-off
+    k_after = np.searchsorted(t, settled + SETTLE_S) if settled is not None else len(t)
+    k_lift = np.searchsorted(t, lift) if lift is not None else len(t)
+    dev = X[k_after:] - sp
+    peakA = float(np.max(np.hypot(dev[:, 1], dev[:, 2]))) if len(dev) else math.nan
+    peakB = float(np.max(np.hypot(dev[:, 3], dev[:, 4]))) if len(dev) else math.nan
+    peakZ = float(np.max(np.abs(dev[:, 0]))) if len(dev) else math.nan
+    worst = max(peakA / c_r, peakB / c_r, peakZ / c_a) if len(dev) else math.nan
+    zone = _zone(worst, limits) if len(dev) else '-'
+    contact_after = bool(np.any(contact[k_lift:])) if lift is not None else True
+    lo_a, hi_a = p['axial_bearing.v_min'], p['axial_bearing.v_max']
+    lo_r, hi_r = p['radial_bearing.v_min'], p['radial_bearing.v_max']
+    n = min(len(Va), len(Vr))
+    if n and not linear:
+        sat = (np.any((Va[:n] <= lo_a + 1e-9) | (Va[:n] >= hi_a - 1e-9), axis=1)
+               | np.any((Vr[:n] <= lo_r + 1e-9) | (Vr[:n] >= hi_r - 1e-9), axis=1))
+        sat_frac = float(np.mean(sat))
+    elif n:
+        # Voronkov's u = v- - v+ of each pair at its saturation u_max
+        V = np.hstack([Va[:n], Vr[:n]])
+        u = np.abs(V[:, 1::2] - V[:, 0::2])
+        sat_frac = float(np.mean(np.any(u >= p['voronkov.u_max'] * (1 - 1e-9), axis=1)))
+    else:
+        sat_frac = 0.0
+    out.update({
+        'lift_off_time_s': lift, 'settled_time_s': settled,
+        'levitated': lift is not None and bool(inside[-1]),
+        'clear_of_touchdown_after_lift_off': not contact_after,
+        'steady_error_mean_m': dict(zip(names[:5], err.mean(axis=0).tolist())),
+        'steady_error_rms_m': dict(zip(names[:5], np.sqrt((err ** 2).mean(axis=0)).tolist())),
+        'peak_orbit_m': {'A': peakA, 'B': peakB, 'z': peakZ},
+        'peak_over_clearance': worst, 'iso_zone': zone,
+        'coil_current_mean_A': dict(zip(cnames, I[-n_tail:].mean(axis=0).tolist())) if len(I) else {},
+        'coil_current_max_A': dict(zip(cnames, I.max(axis=0).tolist())) if len(I) else {},
+        'saturated_fraction': sat_frac, 'sim_time_s': float(t[-1]),
+    })
+    ok = fault is None and not stopped and (linear or (lift is not None and not contact_after))
+    out['ok'] = bool(ok)
+    u = 1e6 if not linear else 1.0
+    unit = 'um' if not linear else '(Voronkov units)'
+    lines += ['simulated                 %.4f s in %.2f s wall: %.0f steps/s, real-time factor %.3f'
+              % (t[-1], wall_s, steps_per_s, steps_per_s * p['dt']),
+              'lift-off                  %s' % ('%.4f s' % lift if lift is not None else
+                                                 ('n/a (linear model)' if linear else 'NO')),
+              'at the setpoint (5 %%)     %s' % ('%.4f s' % settled if settled is not None
+                                                 else '-'),
+              'steady error (last 10 %)  ' + '  '.join(
+                  '%s %+.3f' % (a, u * e) for a, e in zip(names[:5], err.mean(axis=0))) + ' ' + unit,
+              '   rms                    ' + '  '.join(
+                  '%s %.3f' % (a, u * e) for a, e in zip(names[:5], np.sqrt((err ** 2).mean(axis=0))))
+              + ' ' + unit]
+    if not linear:
+        lines += ['peak orbit at setpoint    A %.2f um, B %.2f um, z %.2f um: %.1f %% of the '
+                  'clearance, ISO 14839-2 zone %s' % (1e6 * peakA, 1e6 * peakB, 1e6 * peakZ,
+                                                      100 * worst, zone),
+                  'backup bearing            %s' % ('clear after lift-off' if not contact_after
+                                                   else 'TOUCHED after lift-off'),
+                  'coil currents (mean, end) ' + '  '.join(
+                      '%s %.3f' % (c, v) for c, v in zip(cnames, I[-n_tail:].mean(axis=0))) + ' A']
+    lines.append('saturated voltage         %.2f %% of steps' % (100 * sat_frac))
+    lines.append('result                    %s' % ('OK' if ok else 'FAILED' + (
+        ': ' + fault if fault else ' (stopped)' if stopped else '')))
+    out['text'] = '\n'.join(lines)
+    if plots_dir is not None:
+        out['plots'] = plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear)
+    return out
+
+
+def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+    d = Path(plots_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    s = 1.0 if linear else 1e6
+    unit = '' if linear else ' [um]'
+    files = []
+
+    def save(fig, name):
+        f = d / name
+        fig.tight_layout()
+        fig.savefig(f, dpi=110)
+        plt.close(fig)
+        files.append(str(f))
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for j, a in enumerate(names[:5]):
+        ax.plot(t, s * X[:, j], lw=0.8, label=a)
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('position' + unit)
+    ax.legend(ncol=5)
+    ax.grid(alpha=0.3)
+    save(fig, 'positions.png')
+    if len(I):
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        for j, c in enumerate(cnames):
+            ax.plot(t[:len(I)], I[:, j], lw=0.7, label=c)
+        ax.set_xlabel('t [s]')
+        ax.set_ylabel('coil current [A]')
+        ax.legend(ncol=5, fontsize=8)
+        ax.grid(alpha=0.3)
+        save(fig, 'currents.png')
+    if len(Va) and len(Vr):
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        V = np.hstack([Va[:len(Vr)], Vr[:len(Va)]])
+        for j, c in enumerate(cnames[:V.shape[1]]):
+            ax.plot(tv[:len(V)], V[:, j], lw=0.6, label=c)
+        ax.set_xlabel('t [s]')
+        ax.set_ylabel('coil voltage [V]')
+        ax.legend(ncol=5, fontsize=8)
+        ax.grid(alpha=0.3)
+        save(fig, 'voltages.png')
+    fig, axs = plt.subplots(1, 2, figsize=(9, 4.5))
+    th = np.linspace(0, 2 * np.pi, 361)
+    for ax, (jx, jy, b) in zip(axs, ((1, 2, 'A'), (3, 4, 'B'))):
+        ax.plot(s * X[:, jx], s * X[:, jy], lw=0.5)
+        if not linear:
+            ax.plot(s * c_r * np.cos(th), s * c_r * np.sin(th), 'k--', lw=0.8,
+                    label='backup bearing')
+            ax.plot(s * sp[jx], s * sp[jy], 'r+', ms=10, label='setpoint')
+            ax.legend(fontsize=8)
+        ax.set_aspect('equal')
+        ax.set_title('bearing %s orbit' % b)
+        ax.set_xlabel(names[jx] + unit)
+        ax.set_ylabel(names[jy] + unit)
+        ax.grid(alpha=0.3)
+    save(fig, 'orbit.png')
+    return files

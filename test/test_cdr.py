@@ -1,0 +1,33 @@
+"""The loop's hand-packed JointState bytes are real JointState messages (rclpy's
+own serialization both ways), including empty arrays and odd name lengths."""
+import pytest
+
+rclpy = pytest.importorskip('rclpy')
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from amb_ros.nodes.cdr import JointStateCodec, decode_joint_state  # noqa: E402
+
+
+@pytest.mark.parametrize('names, frame, pos, vel, eff', [
+    (['z', 'xa', 'ya', 'xb', 'yb', 'spin'], '', [1e-6, -2.5e-4, 3.0, 4.0, 5.0, 6.0],
+     [0.1] * 6, []),
+    (['z+', 'z-'], '', [], [], [2.0, -1.5]),
+    (['a', 'bbb', 'cc'], 'frame7', [1.0, 2.0, 3.0], [], [7.0, 8.0, 9.0]),
+    ([], '', [], [], []),
+])
+def test_codec_matches_rclpy(names, frame, pos, vel, eff):
+    stamp = 1_234_567_891_011
+    raw = JointStateCodec(names, frame).encode(stamp, pos, vel, eff)
+    m = deserialize_message(raw, JointState)
+    assert list(m.name) == names and m.header.frame_id == frame
+    assert (m.header.stamp.sec, m.header.stamp.nanosec) == divmod(stamp, 10 ** 9)
+    assert list(m.position) == pos and list(m.velocity) == vel and list(m.effort) == eff
+    # and rclpy's bytes decode to the same numbers
+    m2 = JointState(name=names, position=pos, velocity=vel, effort=eff)
+    m2.header.frame_id = frame
+    m2.header.stamp.sec, m2.header.stamp.nanosec = divmod(stamp, 10 ** 9)
+    t, p, v, e = decode_joint_state(serialize_message(m2))
+    assert t == stamp and list(p) == pos and list(v) == vel and list(e) == eff
+    # (byte equality is not expected: padding bytes are unspecified, and rclpy's
+    # serialize_message returns a buffer longer than the message for some layouts)

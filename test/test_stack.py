@@ -1,0 +1,246 @@
+"""The node graph on the real rclpy: in-process stacks (private Context, one
+executor), the entry script, bags read back with rosbags."""
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from amb_ros.analysis.simulate import run_loop
+from amb_ros.bag import joint_arrays, read_bag
+from amb_ros.run import InProcessStack
+from amb_ros.stack import build_law, build_plant, build_sensors, load_stack
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
+VORONKOV = os.path.join(HERE, '..', 'config', 'voronkov_1991.yaml')
+
+
+def config(path=DEFAULT, duration=0.3, **plant):
+    cfg = load_stack(path)
+    cfg['plant']['duration'] = duration
+    cfg['plant'].update(plant)
+    return cfg
+
+
+def run_stack(cfg, bag=None, monitor=True, timeout=120):
+    st = InProcessStack(cfg, bag, monitor)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, timeout), 'stack did not finish'
+        st.drain()
+        return st.plant.k, st.plant.fault
+    finally:
+        st.close()
+
+
+def positions(bag):
+    t, _, X = joint_arrays(read_bag(str(bag), ['/amb/rotor/state'])['/amb/rotor/state'],
+                           'position')
+    return t, X
+
+
+def core(cfg, steps):
+    pl, s0 = build_plant(cfg['plant'])
+    out = run_loop(pl, build_sensors(cfg['sensors']), build_law(cfg['axial_controller'], True),
+                   build_law(cfg['radial_controller'], False), s0, cfg['plant']['dt'], steps,
+                   cfg['plant']['substeps'], theta_index=20 if pl.n_states == 21 else None)
+    return out['positions']
+
+
+def test_default_scenario_lifts_off_and_levitates(tmp_path):
+    cfg = config(duration=0.4)
+    k, fault = run_stack(cfg, tmp_path / 'bag')
+    assert fault is None and k == 4000
+    t, X = positions(tmp_path / 'bag')
+    c = cfg['plant']['touchdown.radial_clearance']
+    rA = np.hypot(X[:, 1], X[:, 2])
+    assert rA[0] == pytest.approx(c)                 # resting on the backup bearing
+    from amb_ros.stack import radial_setpoints
+    sp = radial_setpoints(cfg['radial_controller'])
+    k_lift = np.argmax(rA < 0.99 * c)
+    assert 0 < t[k_lift] < 0.05                       # lifted within 50 ms
+    assert np.all(rA[k_lift:] < 0.99 * c)             # and never back
+    assert np.max(np.abs(X[-500:, 1:5] - sp)) < 0.5e-6  # held at the offset to 0.5 um
+
+
+def test_graph_equals_core_loop_and_runs_are_deterministic(tmp_path):
+    """The node graph reproduces the core sampled-data loop, and twice the same."""
+    cfg = config(duration=0.25)
+    run_stack(cfg, tmp_path / 'a', monitor=False)
+    run_stack(cfg, tmp_path / 'b', monitor=False)
+    _, Xa = positions(tmp_path / 'a')
+    _, Xb = positions(tmp_path / 'b')
+    assert np.array_equal(Xa, Xb)
+    ref = core(cfg, 2500)
+    np.testing.assert_allclose(Xa[:, :5], ref, rtol=0, atol=1e-15)
+
+
+def test_voronkov_1991_through_the_graph_equals_the_core_simulation(tmp_path):
+    cfg = config(VORONKOV, duration=4.0)
+    run_stack(cfg, tmp_path / 'bag', monitor=False)
+    t, X = positions(tmp_path / 'bag')
+    ref = core(cfg, 4000)
+    assert len(X) == 4001
+    assert np.max(np.abs(X[:, :5] - ref)) <= 1e-9 * np.max(np.abs(ref))
+    # and it is the paper's experiment: the saturated translation transient from node 1
+    from amb_ros.analysis.voronkov import simulate_full
+    x0 = build_plant(cfg['plant'])[1][:6]            # plane x of the start near node 1
+    _, Xc, _ = simulate_full(x0, 3.0, 0.4, 2.0, 10.0, 4.0, 1e-3)
+    assert np.max(np.abs(X[:, 1] - Xc[:, 0, 0])) < 0.02 * np.max(np.abs(Xc[:, 0, 0]))
+
+
+def test_bag_has_one_message_per_step_per_topic_and_no_gap(tmp_path):
+    cfg = config(duration=0.2, clock_every=1)
+    run_stack(cfg, tmp_path / 'bag')
+    data = read_bag(str(tmp_path / 'bag'))
+    for topic in ('/clock', '/amb/rotor/state', '/amb/coil/current', '/amb/sensor/position',
+                  '/amb/sensor/current', '/amb/axial/voltage', '/amb/radial/voltage'):
+        stamps = np.array([s for s, _ in data[topic]])
+        assert len(stamps) == 2001, topic            # steps 0..2000, each once
+        assert stamps[0] == 0 and np.all(np.diff(stamps) == 100_000), topic
+    diag = data['/diagnostics']
+    names = {s.name for _, m in diag for s in m.status}
+    assert {'amb_ros/levitation', 'amb_ros/orbit', 'amb_ros/lockstep', 'amb_ros/plant'} <= names
+
+
+def test_live_gain_change_takes_effect_and_unstable_one_is_refused():
+    from rclpy.parameter import Parameter
+    cfg = config(duration=0.0)
+    st = InProcessStack(cfg, None, monitor=False)
+    try:
+        ctl = st.nodes['radial_controller']
+        kp = ctl.law.axes[0].gains.Kp
+        ok = ctl.set_parameters([Parameter('cascade.Kp', value=1.1 * kp)])[0]
+        assert ok.successful and ctl.law.axes[0].gains.Kp == pytest.approx(1.1 * kp)
+        assert ctl.get_parameter('cascade.Kp').value == pytest.approx(1.1 * kp)
+        bad = ctl.set_parameters([Parameter('cascade.Kdd', value=40.0)])[0]
+        assert not bad.successful and 'spectral radius' in bad.reason
+        assert ctl.law.axes[0].gains.Kdd == pytest.approx(cfg['radial_controller']['cascade.Kdd'])
+        neg = ctl.set_parameters([Parameter('cascade.Ki', value=-1.0)])[0]
+        assert not neg.successful and 'cascade.Ki' in neg.reason and '>= 0' in neg.reason
+        ro = ctl.set_parameters([Parameter('law', value='pid')])[0]
+        assert not ro.successful                            # read-only
+        # the plant runs on with the new gain
+        st.plant.n_end = 500
+        assert st.spin_until(lambda: st.plant.finished, 60)
+    finally:
+        st.close()
+
+
+def test_missing_controller_is_a_fault_within_the_timeout():
+    cfg = config(duration=1.0)
+    st = InProcessStack(cfg, None, monitor=False,
+                        only=['sensors', 'axial_controller', 'plant'],
+                        extra={'plant': {'startup_timeout': 1.0, 'lockstep_timeout': 0.5}})
+    try:
+        t0 = time.monotonic()
+        assert st.spin_until(lambda: st.plant.finished, 10)
+        assert time.monotonic() - t0 < 3.0
+        assert 'radial_controller' in st.plant.fault and 'axial' not in st.plant.fault
+    finally:
+        st.close()
+
+
+def _amb_run(*args, timeout=300):
+    return subprocess.run([sys.executable, '-m', 'amb_ros.run', *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize('yaml_text, words', [
+    ('/**:\n  ros__parameters:\n    rotor: {masss: 3.0}\n', ["'rotor.masss'", 'rotor.mass']),
+    ('/**:\n  ros__parameters:\n    rotor: {mass: heavy}\n', ['rotor.mass', 'wrong type',
+                                                               'float']),
+    ('/**:\n  ros__parameters:\n    rotor: {mass: -1.0}\n', ['rotor.mass = -1.0',
+                                                              'allowed > 0']),
+    ('/**:\n  ros__parameters:\n    touchdown: {radial_clearance: 1.0e-3}\n',
+     ['radial_clearance', '< the radial air gap']),
+    ('/**:\n  ros__parameters:\n    rotor: [1, 2\n', ['malformed YAML', 'line']),
+    ('plantt:\n  ros__parameters: {duration: 1.0}\n', ["unknown section 'plantt'"]),
+    (None, ['no such config file']),
+])
+def test_bad_config_is_one_line_and_exit_2(tmp_path, yaml_text, words):
+    path = tmp_path / 'c.yaml'
+    if yaml_text is not None:
+        path.write_text(yaml_text)
+    r = _amb_run('--config', str(path), '--duration', '0.1', '--out', str(tmp_path / 'runs'))
+    assert r.returncode == 2, r.stderr
+    assert 'Traceback' not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    for w in words:
+        assert w in r.stderr
+    assert not (tmp_path / 'runs').exists()             # nothing half-made
+
+
+def test_bad_command_line_values(tmp_path):
+    r = _amb_run('--duration', '-1', '--out', str(tmp_path))
+    assert r.returncode == 2 and '--duration' in r.stderr and 'Traceback' not in r.stderr
+    r = _amb_run('--mode', 'fast')
+    assert r.returncode == 2 and 'invalid choice' in r.stderr
+
+
+def test_one_process_and_process_per_node_give_the_same_trajectory(tmp_path):
+    r = _amb_run('--duration', '0.2', '--processes', '--quiet', '--out', str(tmp_path / 'runs'),
+                 '--record', str(tmp_path / 'multi'))
+    assert r.returncode == 0, r.stdout + r.stderr
+    run_stack(config(duration=0.2), tmp_path / 'single')
+    _, Xm = positions(tmp_path / 'multi')
+    _, Xs = positions(tmp_path / 'single')
+    assert len(Xm) == 2001 and np.array_equal(Xm, Xs)
+
+
+def _wait_for(pred, timeout):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if pred():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_the_run_and_closes_the_bag(tmp_path, sig):
+    bag = tmp_path / 'bag'
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '60', '--out',
+                          str(tmp_path / 'runs'), '--record', str(bag)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert _wait_for(lambda: (bag / 'bag.mcap').exists(), 60)
+        time.sleep(1.5)
+        p.send_signal(sig)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 128 + sig, err
+    assert 'Traceback' not in err and 'the bag is closed' in err
+    t, X = positions(bag)                              # readable: metadata written
+    assert len(t) > 100 and np.all(np.diff(t) > 0)
+
+
+def test_killed_node_is_named_and_the_bag_closed(tmp_path):
+    bag = tmp_path / 'bag'
+    runs = tmp_path / 'runs'
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '60',
+                          '--processes', '--out', str(runs), '--record', str(bag)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert _wait_for(lambda: (bag / 'bag.mcap').exists() and
+                         (bag / 'bag.mcap').stat().st_size > 200_000, 90)
+        pids = subprocess.run(['pgrep', '-f', 'amb_ros.nodes.sensors.*%s' % runs],
+                              capture_output=True, text=True).stdout.split()
+        assert pids
+        os.kill(int(pids[0]), signal.SIGKILL)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1
+    assert 'node sensors was killed by signal 9' in err
+    t, X = positions(bag)
+    assert len(t) > 10
+    left = subprocess.run(['pgrep', '-f', 'amb_ros.nodes.*%s' % runs], capture_output=True,
+                          text=True).stdout.split()
+    assert left == []                                  # every child stopped
