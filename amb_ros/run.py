@@ -15,6 +15,7 @@ linear 1991 model: the run completed); 1 it did not, or a node faulted/crashed;
 SIGINT/SIGTERM (the bag is closed and readable up to the stop).
 """
 import argparse
+import gc
 import json
 import os
 import signal
@@ -206,6 +207,9 @@ class InProcessStack:
             self.ex = make_executor(self.ctx)
             for n in self.nodes.values():
                 self.ex.add_node(n)
+            # everything built so far lives as long as the run: keep it out of the
+            # garbage collector's scans (about +15 % steps/s, bench/stack_bench.py)
+            gc.freeze()
         except BaseException:
             self.close()
             raise

@@ -31,3 +31,13 @@ def test_codec_matches_rclpy(names, frame, pos, vel, eff):
     assert t == stamp and list(p) == pos and list(v) == vel and list(e) == eff
     # (byte equality is not expected: padding bytes are unspecified, and rclpy's
     # serialize_message returns a buffer longer than the message for some layouts)
+
+
+def test_fast_decoder_equals_general_and_falls_back():
+    from amb_ros.nodes.cdr import JointStateDecoder
+    enc = JointStateCodec(['z', 'xa', 'ya', 'xb', 'yb', 'spin']).encode
+    dec = JointStateDecoder(['z', 'xa', 'ya', 'xb', 'yb', 'spin']).decode
+    raw = enc(123, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [7.0] * 6)
+    assert dec(raw) == decode_joint_state(raw)
+    other = JointStateCodec(['a', 'b'], 'map').encode(5, [1.0, 2.0], [], [3.0])
+    assert dec(other) == (5, (1.0, 2.0), (), (3.0,))

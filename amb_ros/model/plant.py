@@ -98,13 +98,29 @@ class NonlinearPlant:
         self.phase = r.unbalance_phase
         self.ax, self.rad = p.axial, p.radial
         # external load on each axis (z, xa, ya, xb, yb) [N], e.g. a weight step
-        self.load = [0.0] * 5
+        self._load = [0.0] * 5
+        self.loaded = False
+        ax, rd = p.axial, p.radial
+        self._consts = (ax.k, ax.gap, ax.L_leak, 2.0 * ax.k, ax.R,
+                        rd.k, rd.gap, rd.L_leak, 2.0 * rd.k, rd.R)
+        self.mg = (r.m * self.g[0], r.m * self.g[1], r.m * self.g[2] + p.axial_force)
+        self.inv_span, self.inv_Jt = 1.0 / r.span, 1.0 / r.Jt
         self.v_lo = [p.axial.v_min] * 2 + [p.radial.v_min] * 8
         self.v_hi = [p.axial.v_max] * 2 + [p.radial.v_max] * 8
         # a two-quadrant amplifier cannot drive a coil current below zero
         self.clamp = p.axial.v_min < 0 or p.radial.v_min < 0
         td = p.touchdown
         self.c_r, self.c_a, self.e = td.radial_clearance, td.axial_clearance, td.restitution
+
+    @property
+    def load(self):
+        return self._load
+
+    @load.setter
+    def load(self, forces):
+        """External forces on (z, xa, ya, xb, yb) [N] from now on (e.g. a weight step)."""
+        self._load = [float(f) for f in forces]
+        self.loaded = any(self._load)
 
     # ------------------------------------------------------------ states
     def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, currents=None, theta=0.0):
@@ -156,38 +172,56 @@ class NonlinearPlant:
 
     # ------------------------------------------------------------ dynamics
     def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
-        """ds/dt for voltages v (10), spin speed om and acceleration dom."""
+        """ds/dt for voltages v (10), spin speed om and acceleration dom.
+
+        Per magnet, with a = psi/(L_leak g + 2k): i = a g and F = k i^2/g^2 = k a^2
+        (``_pair`` written out five times: this is the plant node's inner loop).
+        """
         z, xa, ya, xb, yb, vz, vxa, vya, vxb, vyb = s[:10]
-        ax, rd = self.ax, self.rad
-        k, g0, Ll, R = rd.k, rd.gap, rd.L_leak, rd.R
-        fz, iz1, iz2 = _pair(z, s[10], s[11], ax.k, ax.gap, ax.L_leak)
-        fxa, ixa1, ixa2 = _pair(xa, s[12], s[13], k, g0, Ll)
-        fya, iya1, iya2 = _pair(ya, s[14], s[15], k, g0, Ll)
-        fxb, ixb1, ixb2 = _pair(xb, s[16], s[17], k, g0, Ll)
-        fyb, iyb1, iyb2 = _pair(yb, s[18], s[19], k, g0, Ll)
-        m, sa, sb, L = self.m, self.sa, self.sb, self.span
-        gx, gy, gz = self.g
-        ld = self.load
-        fz, fxa, fya, fxb, fyb = fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3], fyb + ld[4]
-        Fx = fxa + fxb + m * gx
-        Fy = fya + fyb + m * gy
+        kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = self._consts
+        # axial pair
+        gp, gm = gz0 - z, gz0 + z
+        a1, a2 = s[10] / (Lz * gp + k2z), s[11] / (Lz * gm + k2z)
+        fz, iz1, iz2 = kz * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+        # radial pairs
+        gp, gm = g0 - xa, g0 + xa
+        a1, a2 = s[12] / (Ll * gp + k2), s[13] / (Ll * gm + k2)
+        fxa, ixa1, ixa2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+        gp, gm = g0 - ya, g0 + ya
+        a1, a2 = s[14] / (Ll * gp + k2), s[15] / (Ll * gm + k2)
+        fya, iya1, iya2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+        gp, gm = g0 - xb, g0 + xb
+        a1, a2 = s[16] / (Ll * gp + k2), s[17] / (Ll * gm + k2)
+        fxb, ixb1, ixb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+        gp, gm = g0 - yb, g0 + yb
+        a1, a2 = s[18] / (Ll * gp + k2), s[19] / (Ll * gm + k2)
+        fyb, iyb1, iyb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+        if self.loaded:
+            ld = self.load
+            fz, fxa, fya, fxb, fyb = (fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3],
+                                      fyb + ld[4])
+        m, sa, sb, iL = self.m, self.sa, self.sb, self.inv_span
+        Fx = fxa + fxb + self.mg[0]
+        Fy = fya + fyb + self.mg[1]
         if self.me:
             th = s[20] + self.phase
             c, sn = cos(th), sin(th)
             Fx = Fx + self.me * (om * om * c + dom * sn)
             Fy = Fy + self.me * (om * om * sn - dom * c)
-        Jp, Jt = self.Jp, self.Jt
-        # tilt angles and rates of the axis
-        bx, by = (xb - xa) / L, (yb - ya) / L
-        wbx, wby = (vxb - vxa) / L, (vyb - vya) / L
-        ddbx = (sa * fxa + sb * fxb - Jp * (om * wby + dom * by)) / Jt
-        ddby = (sa * fya + sb * fyb + Jp * (om * wbx + dom * bx)) / Jt
+        # tilt: Jt beta'' = sum s F -/+ Jp (Omega beta' + Omega' beta) of the other plane
+        Jp, iJt = self.Jp, self.inv_Jt
+        if om or dom:
+            gyx = Jp * (om * (vyb - vya) + dom * (yb - ya)) * iL
+            gyy = Jp * (om * (vxb - vxa) + dom * (xb - xa)) * iL
+        else:
+            gyx = gyy = 0.0
+        ddbx = (sa * fxa + sb * fxb - gyx) * iJt
+        ddby = (sa * fya + sb * fyb + gyy) * iJt
         ax_c, ay_c = Fx / m, Fy / m
-        Ra = ax.R
         return [vz, vxa, vya, vxb, vyb,
-                (fz + m * gz + self.p.axial_force) / m,
+                (fz + self.mg[2]) / m,
                 ax_c + sa * ddbx, ay_c + sa * ddby, ax_c + sb * ddbx, ay_c + sb * ddby,
-                v[0] - Ra * iz1, v[1] - Ra * iz2,
+                v[0] - Rz * iz1, v[1] - Rz * iz2,
                 v[2] - R * ixa1, v[3] - R * ixa2, v[4] - R * iya1, v[5] - R * iya2,
                 v[6] - R * ixb1, v[7] - R * ixb2, v[8] - R * iyb1, v[9] - R * iyb2,
                 om]
@@ -201,13 +235,16 @@ class NonlinearPlant:
         v = self.clip(v)
         h = dt / substeps
         spin = self.p.spin.at
+        spinning = self.p.spin.speed > 0.0
+        om0 = dom0 = om1 = dom1 = om2 = dom2 = 0.0
         f = self.derivative
         ca = cA = cB = False
         for j in range(substeps):
             t0 = t + j * h
-            om0, dom0 = spin(t0)
-            om1, dom1 = spin(t0 + 0.5 * h)
-            om2, dom2 = spin(t0 + h)
+            if spinning:
+                om0, dom0 = spin(t0)
+                om1, dom1 = spin(t0 + 0.5 * h)
+                om2, dom2 = spin(t0 + h)
             k1 = f(s, v, om0, dom0)
             k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1)
             k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1)

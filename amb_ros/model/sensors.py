@@ -57,7 +57,7 @@ class ChannelBank:
         if self.ideal:
             return list(values)
         fx = self.fx
-        v = [x + fx.offset for x in values]
+        v = [x + fx.offset for x in values] if fx.offset else list(values)
         if fx.runout:
             r = fx.runout * math.cos(theta + fx.runout_phase)
             v = [x + r for x in v]
@@ -66,8 +66,9 @@ class ChannelBank:
                 self.lp = list(v)
             a = self.a
             self.lp = v = [a * y + (1.0 - a) * x for y, x in zip(self.lp, v)]
-        self.buf.append(v)
-        v = self.buf[0]                   # the oldest of delay + 1 samples
+        if fx.delay:
+            self.buf.append(v)
+            v = self.buf[0]               # the oldest of delay + 1 samples
         if fx.noise:
             if not self.noise:
                 # one numpy draw per NOISE_BLOCK steps, handed out as Python floats

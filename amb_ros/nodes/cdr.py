@@ -68,6 +68,41 @@ class JointStateCodec:
                           len(effort), *effort))
 
 
+class JointStateDecoder:
+    """``decode(raw)`` like ``decode_joint_state``, fast for messages whose frame_id and
+    names are those given (the loop's own): the bytes between the stamp and the arrays
+    are compared with the expected ones in one go and the arrays read at their known
+    offset. Any other JointState falls back to the general parser."""
+
+    def __init__(self, names, frame_id=''):
+        codec = JointStateCodec(names, frame_id)
+        self.tail = codec.prefix_tail
+        self.end = 12 + len(self.tail)
+        self.off = codec.off_arrays          # payload offset of the position count
+        self._structs = {}
+
+    def decode(self, raw):
+        if raw[12:self.end] != self.tail:
+            return decode_joint_state(raw)
+        sec, nsec = _I32U32.unpack_from(raw, 4)
+        off = self.off
+        arrays = []
+        for _ in range(3):
+            off += (-off) % 4
+            n = _U32.unpack_from(raw, 4 + off)[0]
+            off += 4
+            if n:
+                off += (-off) % 8
+                st = self._structs.get(n)
+                if st is None:
+                    st = self._structs[n] = struct.Struct('<%dd' % n)
+                arrays.append(st.unpack_from(raw, 4 + off))
+                off += 8 * n
+            else:
+                arrays.append(())
+        return sec * 1_000_000_000 + nsec, arrays[0], arrays[1], arrays[2]
+
+
 def decode_joint_state(raw):
     """(stamp_ns, position, velocity, effort) of any JointState's CDR bytes (tuples)."""
     mv = memoryview(raw)

@@ -11,8 +11,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.errors import ParameterError
-from amb_ros.model.channels import AXIAL_COILS, RADIAL_COILS
-from amb_ros.nodes.cdr import JointStateCodec, decode_joint_state
+from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import QOS, TOPICS, declare_schema, live_parameters, node_main
 from amb_ros.stack import NODE_SCHEMAS, build_law, check_stability, law_gains
 
@@ -36,6 +36,8 @@ class Controller(Node):
         self.pub = self.create_publisher(
             JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS)
         self.enc = JointStateCodec(AXIAL_COILS if axial else RADIAL_COILS).encode
+        self.dec_pos = JointStateDecoder(AXES).decode
+        self.dec_cur = JointStateDecoder(COILS).decode
         self.out = None
         self.pos = self.cur = None
         self.last = -1
@@ -62,11 +64,11 @@ class Controller(Node):
                 a.target = new['setpoint']
 
     def on_current(self, raw):
-        self.cur = decode_joint_state(raw)
+        self.cur = self.dec_cur(raw)
         self._try()
 
     def on_position(self, raw):
-        pm = decode_joint_state(raw)
+        pm = self.dec_pos(raw)
         if pm[0] == self.last:
             self.pub.publish(self.out)      # a re-published step: the same answer again
             return

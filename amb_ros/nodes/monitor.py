@@ -13,8 +13,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from amb_ros.model.channels import AXES, COILS
-from amb_ros.nodes.cdr import decode_joint_state
+from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import QOS, TOPICS, declare_schema, node_main, set_stamp
 from amb_ros.stack import NODE_SCHEMAS
 
@@ -93,12 +93,16 @@ class Monitor(Node):
         self.next_ns = self.period_ns
         self.last_line = ''
         self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
+        self.dec_state = JointStateDecoder(list(AXES) + ['spin']).decode
+        self.dec_cur = JointStateDecoder(COILS).decode
+        self.dec_ax = JointStateDecoder(AXIAL_COILS).decode
+        self.dec_rad = JointStateDecoder(RADIAL_COILS).decode
         for topic, cb in (('state', self.on_state), ('coil_current', self.on_current),
                           ('axial_voltage', self.on_axial), ('radial_voltage', self.on_radial)):
             self.create_subscription(JointState, TOPICS[topic], cb, QOS, raw=True)
 
     def on_state(self, raw):
-        ns, x, _, _ = decode_joint_state(raw)
+        ns, x, _, _ = self.dec_state(raw)
         k = ns // self.dt_ns
         if k <= self.k_state:
             return                          # re-published step
@@ -124,20 +128,20 @@ class Monitor(Node):
             self.report(ns)
 
     def on_current(self, raw):
-        self.cur.add(decode_joint_state(raw)[3])
+        self.cur.add(self.dec_cur(raw)[3])
 
     def _saturated(self, v, lim):
         lo, hi = lim
         return any(x <= lo + 1e-9 or x >= hi - 1e-9 for x in v)
 
     def on_axial(self, raw):
-        ns, _, _, v = decode_joint_state(raw)
+        ns, _, _, v = self.dec_ax(raw)
         self.k_ax = ns // self.dt_ns
         if not self.linear and self._saturated(v, self.v_lim[0]):
             self.sat_now = True
 
     def on_radial(self, raw):
-        ns, _, _, v = decode_joint_state(raw)
+        ns, _, _, v = self.dec_rad(raw)
         self.k_rad = ns // self.dt_ns
         if not self.linear and self._saturated(v, self.v_lim[1]):
             self.sat_now = True

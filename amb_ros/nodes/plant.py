@@ -14,8 +14,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from amb_ros.model.channels import AXES, COILS
-from amb_ros.nodes.cdr import JointStateCodec, clock_bytes, decode_joint_state
+from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (QOS, TOPICS, declare_schema, live_parameters, node_main,
                                   set_stamp)
 from amb_ros.stack import NODE_SCHEMAS, build_plant
@@ -52,6 +52,8 @@ class Plant(Node):
                                  raw=True)
         self.create_subscription(JointState, TOPICS['radial_voltage'], self.on_radial, QOS,
                                  raw=True)
+        self.dec_axial = JointStateDecoder(AXIAL_COILS).decode
+        self.dec_radial = JointStateDecoder(RADIAL_COILS).decode
         self.enc_state = JointStateCodec(list(AXES) + ['spin']).encode
         self.enc_cur = JointStateCodec(COILS).encode
         self.mode = p['mode']
@@ -104,7 +106,7 @@ class Plant(Node):
     def on_axial(self, raw):
         if self.finished:
             return
-        ns, _, _, msg = decode_joint_state(raw)
+        ns, _, _, msg = self.dec_axial(raw)
         k = ns // self.dt_ns
         if self.mode == 'realtime':
             self._take(msg, 0, 2)
@@ -120,7 +122,7 @@ class Plant(Node):
     def on_radial(self, raw):
         if self.finished:
             return
-        ns, _, _, msg = decode_joint_state(raw)
+        ns, _, _, msg = self.dec_radial(raw)
         k = ns // self.dt_ns
         if self.mode == 'realtime':
             self._take(msg, 2, 8)

@@ -9,7 +9,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXES, COILS
-from amb_ros.nodes.cdr import JointStateCodec, decode_joint_state
+from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import QOS, TOPICS, declare_schema, live_parameters, node_main
 from amb_ros.stack import NODE_SCHEMAS, build_sensors
 
@@ -29,6 +29,8 @@ class Sensors(Node):
         self.state = self.current = None
         self.last = -1
         self.out_pos = self.out_cur = None
+        self.dec_state = JointStateDecoder(list(AXES) + ['spin']).decode
+        self.dec_cur = JointStateDecoder(COILS).decode
         self.enc_pos = JointStateCodec(AXES).encode
         self.enc_cur = JointStateCodec(COILS).encode
 
@@ -36,7 +38,7 @@ class Sensors(Node):
         self.model = build_sensors(new)
 
     def on_state(self, raw):
-        st = decode_joint_state(raw)
+        st = self.dec_state(raw)
         if st[0] == self.last:
             # the plant re-published a step (a late joiner, a lost sample): answer
             # again with the same measurement, without touching the probes' state
@@ -47,7 +49,7 @@ class Sensors(Node):
         self._try()
 
     def on_current(self, raw):
-        self.current = decode_joint_state(raw)
+        self.current = self.dec_cur(raw)
         self._try()
 
     def _try(self):

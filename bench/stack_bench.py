@@ -1,0 +1,194 @@
+"""Steps per second of the amb_ros node graph, next to a bare loop of the same topology.
+
+  python bench/stack_bench.py [--duration 1.0] [--mp-duration 0.3] [--repeat 3]
+
+Cases (lockstep, 10 kHz, the default config with its plant sub-steps):
+  stack-1p      plant, sensors, axial + radial controller in one process (EventsExecutor)
+  bare-1p       the same nodes, topics, messages and QoS with the physics, the probe
+                model and the control laws replaced by no-ops (the floor of this machine)
+  stack+mon+rec-1p / bare+mon+rec-1p   the same with the monitor and the bag recorder
+  stack-np / bare-np   one process per node
+Prints a table and one line ``RESULT {...}`` (medians of --repeat runs).
+Run it with the project venv: ./amb shell, then python bench/stack_bench.py.
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+
+from amb_ros.run import InProcessStack, params_file  # noqa: E402
+from amb_ros.stack import load_stack  # noqa: E402
+
+DEFAULT = os.path.join(os.path.dirname(HERE), 'config', 'default.yaml')
+
+
+class NullPlant:
+    """The plant's interface with no physics: the state never changes."""
+
+    def __init__(self, real, s):
+        self.n_states = real.n_states
+        self.p = real.p
+        self._pos, self._vel = real.positions(s), real.velocities(s)
+        self._cur = real.currents(s)
+
+    def positions(self, s):
+        return list(self._pos)
+
+    def velocities(self, s):
+        return list(self._vel)
+
+    def currents(self, s):
+        return list(self._cur)
+
+    def clip(self, v):
+        return v
+
+    def step(self, s, t, v, dt, substeps=1):
+        return s, (False, False, False)
+
+
+class NullSensors:
+    def measure(self, p, v, c, theta=0.0):
+        return p, v, c
+
+
+class NullLaw:
+    saturated = False
+
+    def __init__(self, n):
+        self.out = [0.0] * n
+
+    def step(self, t, pos, vel, cur):
+        return self.out
+
+
+def make_bare(nodes):
+    if 'plant' in nodes:
+        pl = nodes['plant']
+        pl.model = NullPlant(pl.model, pl.s)
+    if 'sensors' in nodes:
+        nodes['sensors'].model = NullSensors()
+    for name, n in (('axial_controller', 2), ('radial_controller', 8)):
+        if name in nodes:
+            nodes[name].law = NullLaw(n)
+
+
+def one_process(cfg, bare, listeners, duration):
+    cfg = {k: dict(v) for k, v in cfg.items()}
+    cfg['plant']['duration'] = duration
+    with tempfile.TemporaryDirectory() as d:
+        st = InProcessStack(cfg, os.path.join(d, 'bag') if listeners else None, listeners)
+        try:
+            if bare:
+                make_bare(st.nodes)
+            pl = st.plant
+            st.spin_until(lambda: pl.started, 30)
+            k0, t0 = pl.k, time.perf_counter()
+            st.spin_until(lambda: pl.finished, 600)
+            return (pl.k - k0) / (time.perf_counter() - t0)
+        finally:
+            st.close()
+
+
+CHILD = r'''
+import sys, time, rclpy
+sys.path.insert(0, %(root)r)
+sys.path.insert(0, %(bench)r)
+from amb_ros.nodes.executor import make_executor, spin
+import stack_bench as sb
+name, bare = sys.argv[1], sys.argv[2] == '1'
+rclpy.init(args=['--ros-args', '--params-file', sys.argv[3]])
+mod = {'plant': 'Plant', 'sensors': 'Sensors', 'axial_controller': 'AxialController',
+       'radial_controller': 'RadialController'}[name]
+import importlib
+m = importlib.import_module('amb_ros.nodes.' + ('controller' if 'controller' in name else name))
+node = getattr(m, mod)()
+if bare:
+    sb.make_bare({name: node})
+ex = make_executor()
+ex.add_node(node)
+if name == 'plant':
+    spin(ex, until=lambda: node.started or node.finished)
+    k0, t0 = node.k, time.perf_counter()
+    spin(ex, until=lambda: node.finished)
+    print('RATE %%f' %% ((node.k - k0) / (time.perf_counter() - t0)), flush=True)
+else:
+    try:
+        spin(ex)
+    except KeyboardInterrupt:
+        pass
+'''
+
+
+def per_process(cfg, bare, duration):
+    cfg = {k: dict(v) for k, v in cfg.items()}
+    cfg['plant']['duration'] = duration
+    cfg['plant']['min_subscribers'] = 1
+    cfg['plant']['start_settle'] = 0.3
+    with tempfile.TemporaryDirectory() as d:
+        path = params_file(cfg, d, True)
+        code = CHILD % {'root': os.path.dirname(HERE), 'bench': HERE}
+        procs = {n: subprocess.Popen([sys.executable, '-c', code, n, '1' if bare else '0',
+                                      str(path)], stdout=subprocess.PIPE, text=True)
+                 for n in ('sensors', 'axial_controller', 'radial_controller', 'plant')}
+        try:
+            out, _ = procs['plant'].communicate(timeout=600)
+        finally:
+            for p in procs.values():
+                if p.poll() is None:
+                    p.send_signal(2)
+            for p in procs.values():
+                try:
+                    p.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+        rate = [float(l.split()[1]) for l in out.splitlines() if l.startswith('RATE')]
+        return rate[0] if rate else float('nan')
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--config', default=DEFAULT)
+    ap.add_argument('--duration', type=float, default=1.0, help='sim s per one-process run')
+    ap.add_argument('--mp-duration', type=float, default=0.3, help='sim s per multi-process run')
+    ap.add_argument('--repeat', type=int, default=3)
+    ap.add_argument('--cases', default='all', help='comma-separated case names (default all)')
+    a = ap.parse_args()
+    cfg = load_stack(a.config)
+    cases = [('stack-1p', lambda: one_process(cfg, False, False, a.duration)),
+             ('bare-1p', lambda: one_process(cfg, True, False, a.duration)),
+             ('stack+mon+rec-1p', lambda: one_process(cfg, False, True, a.duration)),
+             ('bare+mon+rec-1p', lambda: one_process(cfg, True, True, a.duration)),
+             ('stack-np', lambda: per_process(cfg, False, a.mp_duration)),
+             ('bare-np', lambda: per_process(cfg, True, a.mp_duration))]
+    if a.cases != 'all':
+        want = a.cases.split(',')
+        cases = [c for c in cases if c[0] in want]
+    res = {}
+    for name, f in cases:
+        runs = [f() for _ in range(a.repeat)]
+        res[name] = statistics.median(runs)
+        print('%-18s %8.0f steps/s  (runs: %s)' % (name, res[name],
+                                                   ', '.join('%.0f' % r for r in runs)),
+              flush=True)
+    ratios = {k: res['stack' + s] / res['bare' + s]
+              for k, s in (('1p', '-1p'), ('mon+rec-1p', '+mon+rec-1p'), ('np', '-np'))
+              if 'stack' + s in res and 'bare' + s in res}
+    for k, v in ratios.items():
+        print('ratio stack/bare %-12s %.2f' % (k, v))
+    print('RESULT ' + json.dumps({'steps_s': res, 'ratio': ratios,
+                                  'dt': cfg['plant']['dt'],
+                                  'substeps': cfg['plant']['substeps']}))
+
+
+if __name__ == '__main__':
+    main()
