@@ -139,8 +139,16 @@ def coerce(name, v, typ, where):
     if typ is list and isinstance(v, (list, tuple)):
         return [float(x) if isinstance(x, int) and not isinstance(x, bool) else x for x in v]
     if not isinstance(v, typ) or (typ is not bool and isinstance(v, bool)):
-        raise ConfigError('%s: %s = %r has the wrong type: expected %s'
-                          % (where, name, v, typ.__name__))
+        hint = ''
+        if typ is float and isinstance(v, str):
+            try:
+                float(v)
+                hint = ' (YAML reads %s as a string: write it with a dot and a signed ' \
+                       'exponent, e.g. 1.2e+6)' % v
+            except ValueError:
+                pass
+        raise ConfigError('%s: %s = %r has the wrong type: expected %s%s'
+                          % (where, name, v, typ.__name__, hint))
     return v
 
 

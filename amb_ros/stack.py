@@ -195,6 +195,10 @@ def load_stack(path):
         build_sensors(out['sensors'])
         for axial, key in ((True, 'axial_controller'), (False, 'radial_controller')):
             build_law(out[key], axial)
+            try:
+                check_stability(out[key], axial)
+            except ParameterError as e:
+                raise ParameterError('%s.%s' % (key, e.name), e.value, e.allowed)
     except ParameterError as e:
         raise config_error_from(e, path)
     return out
@@ -373,9 +377,9 @@ def modal_masses(p, axial):
             r.Jt / (-r.s_a * r.span)]
 
 
-def check_stability(p, axial, gains=None):
+def check_stability(p, axial, gains=None, changed=None):
     """Spectral radius of the sampled loop (analysis.cascade) for every modal mass at
-    each setpoint; ParameterError naming the law's gains if any is >= 1."""
+    each setpoint; ParameterError naming the (``changed``) gains if any is >= 1."""
     if p['law'] == 'voronkov':
         return None
     mp = magnet_pair(p, 'axial_bearing' if axial else 'radial_bearing')
@@ -387,6 +391,11 @@ def check_stability(p, axial, gains=None):
             worst = max(worst, sampled_spectral_radius(m, magnet_axis(mp, y), gains, p['dt'],
                                                        p['derivative_filter']))
     if worst >= 1.0:
-        raise ParameterError(p['law'], gains, 'gains whose sampled closed loop is stable '
-                             '(spectral radius %.6f >= 1 at the operating point)' % worst)
+        names = changed or [p['law'] + ' gains']
+        value = (p[names[0]] if len(names) == 1 else tuple(p[n] for n in names)) \
+            if changed else gains
+        raise ParameterError(', '.join(names), value,
+                             'values that keep the sampled closed loop stable: with these '
+                             'its spectral radius is %.4f >= 1 at the operating point '
+                             '(amb_ros.analysis.cascade)' % worst)
     return worst

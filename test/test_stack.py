@@ -119,6 +119,7 @@ def test_live_gain_change_takes_effect_and_unstable_one_is_refused():
         assert ctl.get_parameter('cascade.Kp').value == pytest.approx(1.1 * kp)
         bad = ctl.set_parameters([Parameter('cascade.Kdd', value=40.0)])[0]
         assert not bad.successful and 'spectral radius' in bad.reason
+        assert bad.reason.startswith('cascade.Kdd = 40')
         assert ctl.law.axes[0].gains.Kdd == pytest.approx(cfg['radial_controller']['cascade.Kdd'])
         neg = ctl.set_parameters([Parameter('cascade.Ki', value=-1.0)])[0]
         assert not neg.successful and 'cascade.Ki' in neg.reason and '>= 0' in neg.reason
@@ -161,6 +162,8 @@ def _amb_run(*args, timeout=300):
     ('/**:\n  ros__parameters:\n    rotor: [1, 2\n', ['malformed YAML', 'line']),
     ('plantt:\n  ros__parameters: {duration: 1.0}\n', ["unknown section 'plantt'"]),
     (None, ['no such config file']),
+    ('radial_controller:\n  ros__parameters:\n    cascade: {Kdd: 40.0}\n',
+     ['radial_controller.cascade gains', 'spectral radius']),
 ])
 def test_bad_config_is_one_line_and_exit_2(tmp_path, yaml_text, words):
     path = tmp_path / 'c.yaml'

@@ -57,7 +57,8 @@ class Controller(Node):
             self.law.set_beta0(new[key])
             return
         gains = law_gains(new)
-        check_stability(new, self.axial, gains)
+        changed = [k for k in new if new[k] != self.params.get(k)]
+        check_stability(new, self.axial, gains, changed)
         self.law.set_gains(gains)
         for a in self.law.axes:
             if self.axial:
