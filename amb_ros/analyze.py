@@ -4,6 +4,7 @@
   amb-analyze transient --config config/voronkov_1991.yaml [--png fig4.png]
   amb-analyze offset --config config/starikov_2023.yaml
   amb-analyze roots --config config/starikov_2023.yaml
+  amb-analyze loop --config config/default.yaml [--place=-350+606j,-350-606j,-700,-87.5]
 
 Every command takes --json and then prints one JSON object with its numbers.
 Exit codes: 0 done, 2 bad input (one line on stderr naming the key and range).
@@ -264,8 +265,84 @@ def _text_roots(r):
     return '\n'.join(lines)
 
 
+def cmd_loop(a):
+    """The stack's controllers on their linearised axes: roots, sampled stability, and
+    (``--place``) the cascade gains for chosen poles."""
+    from amb_ros.analysis.cascade import (cascade_roots, magnet_axis, place_cascade,
+                                          sampled_spectral_radius)
+    from amb_ros import stack
+    from amb_ros.analysis.starikov import sort_roots
+    cfg = stack.load_stack(a.config, check_gains=False)
+    poles = None
+    if a.place:
+        try:
+            poles = [complex(x.replace(' ', '').replace('i', 'j')) for x in a.place.split(',')]
+        except ValueError:
+            raise ParameterError('--place', a.place, 'four poles, e.g. '
+                                 '"-350+606j,-350-606j,-700,-87.5"')
+        if len(poles) != 4 or any(p.real >= 0 for p in poles):
+            raise ParameterError('--place', a.place, 'four poles with negative real parts')
+    out = {}
+    for name, axial in (('axial_controller', True), ('radial_controller', False)):
+        p = cfg[name]
+        if p['law'] == 'voronkov':
+            out[name] = {'law': 'voronkov', 'note': 'see amb-analyze roa / transient'}
+            continue
+        pair = stack.magnet_pair(p, 'axial_bearing' if axial else 'radial_bearing')
+        gains = stack.law_gains(p)
+        sps = [p['setpoint']] if axial else stack.radial_setpoints(p)
+        masses = stack.modal_masses(p, axial)
+        rows = []
+        for y in sorted(set(round(y, 12) for y in sps)):
+            ax = magnet_axis(pair, y)
+            for m in sorted(set(round(m, 9) for m in masses)):
+                r = sort_roots(cascade_roots(m, ax, gains, p['derivative_filter']))
+                rho = sampled_spectral_radius(m, ax, gains, p['dt'], p['derivative_filter'])
+                rows.append({'setpoint': y, 'mass': m, 'roots': r, 'spectral_radius': rho,
+                             'stable': rho < 1})
+        o = {'law': p['law'], 'gains': gains.__dict__, 'setpoints': sps, 'ks': pair.ks,
+             'ki': pair.ki, 'L0': pair.L0, 'cases': rows}
+        if poles is not None:
+            m0 = masses[0]
+            g = place_cascade(m0, magnet_axis(pair, sps[0]), poles)
+            o['placed'] = {'poles': poles, 'mass': m0, 'gains': g.__dict__,
+                           'spectral_radius': max(
+                               sampled_spectral_radius(m, magnet_axis(pair, y), g, p['dt'],
+                                                       p['derivative_filter'])
+                               for y in set(sps) for m in masses)}
+        out[name] = o
+    return out, _text_loop
+
+
+def _text_loop(o):
+    f = lambda rs: ', '.join('%.1f%+.1fj' % tuple(z) if abs(z[1]) > 0 else '%.1f' % z[0]
+                             for z in rs)
+    lines = []
+    for name, c in o.items():
+        if c.get('law') == 'voronkov':
+            lines.append('%s: voronkov law (%s)' % (name, c['note']))
+            continue
+        g = c['gains']
+        lines.append('%s: %s, Kp %.5g V/m, Ki %.5g V/(m s), Kd %.5g V s/m, Kdd %.5g V s^2/m; '
+                     'pair ks %.4g N/m, ki %.4g N/A, L0 %.4g H' % (
+                         name, c['law'], g['Kp'], g['Ki'], g['Kd'], g['Kdd'], c['ks'], c['ki'],
+                         c['L0']))
+        for r in c['cases']:
+            lines.append('  setpoint %+.2f um, mass %.3f kg: roots %s; sampled spectral radius '
+                         '%.6f -> %s' % (1e6 * r['setpoint'], r['mass'], f(r['roots']),
+                                         r['spectral_radius'],
+                                         'stable' if r['stable'] else 'UNSTABLE'))
+        if 'placed' in c:
+            pg = c['placed']['gains']
+            lines.append('  placed for %.3f kg: cascade: {Kp: %.5g, Ki: %.5g, Kd: %.5g, '
+                         'Kdd: %.5g}  (worst sampled spectral radius %.6f)' % (
+                             c['placed']['mass'], pg['Kp'], pg['Ki'], pg['Kd'], pg['Kdd'],
+                             c['placed']['spectral_radius']))
+    return '\n'.join(lines)
+
+
 COMMANDS = {'roa': cmd_roa, 'transient': cmd_transient, 'offset': cmd_offset,
-            'roots': cmd_roots}
+            'roots': cmd_roots, 'loop': cmd_loop}
 
 
 def build_parser():
@@ -277,7 +354,9 @@ def build_parser():
             ('roa', 'region of attraction of the Voronkov law (Fig. 3)', 'voronkov_1991.yaml'),
             ('transient', 'the section-5 transients (Fig. 4)', 'voronkov_1991.yaml'),
             ('offset', 'rational magnetic-centre offset (Starikov 2023)', 'starikov_2023.yaml'),
-            ('roots', 'characteristic polynomial (17) and its roots', 'starikov_2023.yaml')):
+            ('roots', 'characteristic polynomial (17) and its roots', 'starikov_2023.yaml'),
+            ('loop', "the stack's controllers: roots, sampled stability, pole placement",
+             'default.yaml')):
         sp = sub.add_parser(name, help=helptext, description=helptext)
         sp.add_argument('--config', default=default_config(default),
                         help='ROS params-file YAML (default: %(default)s)')
@@ -287,6 +366,10 @@ def build_parser():
         if name == 'roa':
             sp.add_argument('--optimize', action='store_true',
                             help='search the admissible gains (3.2) for the largest region')
+        if name == 'loop':
+            sp.add_argument('--place', metavar='POLES',
+                            help='four closed-loop poles [1/s], e.g. --place=-350+606j,-350-606j,'
+                            '-700,-87.5 (with =): print the cascade gains that place them')
     return ap
 
 

@@ -173,7 +173,7 @@ def node_section(name, values):
     return {k: v for k, v in values.items() if k in own.entries}
 
 
-def load_stack(path):
+def load_stack(path, check_gains=True):
     """Validate a whole stack YAML: {node: {param: value}} with defaults filled in.
 
     Unknown sections or keys, wrong types and out-of-range values raise ConfigError
@@ -196,7 +196,8 @@ def load_stack(path):
         for axial, key in ((True, 'axial_controller'), (False, 'radial_controller')):
             build_law(out[key], axial)
             try:
-                check_stability(out[key], axial)
+                if check_gains:
+                    check_stability(out[key], axial)
             except ParameterError as e:
                 raise ParameterError('%s.%s' % (key, e.name), e.value, e.allowed)
     except ParameterError as e:

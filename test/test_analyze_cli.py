@@ -79,3 +79,18 @@ def test_help_lists_the_commands():
     assert r.returncode == 0
     for c in ('roa', 'transient', 'offset', 'roots'):
         assert c in r.stdout
+
+
+def test_loop_reports_the_stack_controllers_and_places_poles():
+    import json
+    r = run_cli('loop', '--json', '--place=-350+606j,-350-606j,-700,-87.5')
+    assert r.returncode == 0, r.stderr
+    o = json.loads(r.stdout)
+    rad = o['radial_controller']
+    assert rad['law'] == 'cascade' and all(c['stable'] for c in rad['cases'])
+    assert len(rad['cases']) == 2                      # translation and tilt masses
+    assert rad['setpoints'][0] > 0                     # the rational offset, upwards
+    g = rad['placed']['gains']
+    assert g['Kp'] == pytest.approx(rad['gains']['Kp'], rel=0.01)   # the config's own design
+    bad = run_cli('loop', '--place=1,2')
+    assert bad.returncode == 2 and '--place' in bad.stderr and 'Traceback' not in bad.stderr
