@@ -400,3 +400,26 @@ def check_stability(p, axial, gains=None, changed=None):
                              'its spectral radius is %.4f >= 1 at the operating point '
                              '(amb_ros.analysis.cascade)' % worst)
     return worst
+
+
+# ------------------------------------------------------------------ docs
+
+def markdown_tables():
+    """The parameter tables of the README (``python -m amb_ros.stack``; a test keeps
+    the README in step with the schemas)."""
+    out = []
+    for title, sch in (('shared (`/**`)', SHARED), ('plant', PLANT), ('sensors', SENSORS),
+                       ('axial_controller', AXIAL), ('radial_controller', RADIAL),
+                       ('monitor', MONITOR), ('recorder', RECORDER)):
+        out += ['#### %s' % title, '', '| parameter | default | allowed | live | meaning |',
+                '|---|---|---|---|---|']
+        for name, (default, _, _, allowed, desc) in sch.entries.items():
+            live = '' if sch.meta[name]['read_only'] else 'yes'
+            out.append('| `%s` | `%s` | %s | %s | %s |' % (
+                name, default, allowed.replace('|', '\\|'), live, desc.replace('|', '\\|')))
+        out.append('')
+    return '\n'.join(out)
+
+
+if __name__ == '__main__':
+    print(markdown_tables())

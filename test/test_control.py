@@ -72,19 +72,21 @@ def test_three_loop_gains_are_the_papers_loop():
 
 def test_offset_centre_carries_the_weight_with_equal_currents():
     """At the rational offset the steady currents of opposite magnets are equal
-    (to 0.1 %); held at the centre the same weight needs clearly unequal ones."""
+    (to 0.01 %); held at the centre the same weight needs clearly unequal ones."""
     y = rational_offset()
     out, pl, _ = levitate(y, 6000)
     i = out['currents'][-1]
     assert np.max(np.abs(out['positions'][-1, 1:] - y)) < 1e-9
     for a in range(1, 5):
         ip, im = i[2 * a], i[2 * a + 1]
-        assert abs(ip - im) / BTK.bias_current < 1e-3
+        assert abs(ip - im) / BTK.bias_current < 1e-4      # measured: 4e-6
     # from the offset equilibrium, move the setpoint to the centre (0.3 s ramp)
     out0, _, _ = levitate(0.0, 8000, start=y, ramp=0.3)
     i0 = out0['currents'][-1]
     assert np.max(np.abs(out0['positions'][-1, 1:])) < 1e-9
     assert (i0[2] - i0[3]) / BTK.bias_current > 0.1       # the upper (+) magnet works harder
+    # the paper measured 0.373 A / 0.248 A for this bearing at the centre (before (15))
+    assert i0[2] == pytest.approx(0.373, rel=0.02) and i0[3] == pytest.approx(0.248, rel=0.02)
 
 
 def test_step_response_settles():
