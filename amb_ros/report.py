@@ -122,10 +122,14 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                   '%s %.3f' % (a, u * e) for a, e in zip(names[:5], np.sqrt((err ** 2).mean(axis=0))))
               + ' ' + unit]
     if not linear:
-        lines += ['peak orbit at setpoint    A %.2f um, B %.2f um, z %.2f um: %.1f %% of the '
-                  'clearance, ISO 14839-2 zone %s' % (1e6 * peakA, 1e6 * peakB, 1e6 * peakZ,
-                                                      100 * worst, zone),
-                  'backup bearing            %s' % ('clear after lift-off' if not contact_after
+        if settled is None or not len(dev):
+            lines.append('peak orbit at setpoint    - (not within 5 %% of the clearance of the '
+                         'setpoint for the last %.1f s)' % SETTLE_S)
+        else:
+            lines.append('peak orbit at setpoint    A %.2f um, B %.2f um, z %.2f um: %.1f %% of '
+                         'the clearance, ISO 14839-2 zone %s' % (
+                             1e6 * peakA, 1e6 * peakB, 1e6 * peakZ, 100 * worst, zone))
+        lines += ['backup bearing            %s' % ('clear after lift-off' if not contact_after
                                                    else 'TOUCHED after lift-off'),
                   'coil currents (mean, end) ' + '  '.join(
                       '%s %.3f' % (c, v) for c, v in zip(cnames, I[-n_tail:].mean(axis=0))) + ' A']

@@ -128,7 +128,7 @@ def _controller_schema(axial):
     for g, d, desc in (('Kp', 1.0e6, 'V/m'), ('Ki', 7.6e7, 'V/(m s)'), ('Kd', 2.7e3, 'V s/m'),
                        ('Kdd', 3.6, 'V s^2/m')):
         c.add('cascade.' + g, d, 'cascade gain [%s]' % desc, lo=0.0, read_only=False)
-    for g, d, desc in (('Kp', 2.0e4, 'V/m'), ('Ki', 2.0e5, 'V/(m s)'), ('Kd', 1.0e2, 'V s/m')):
+    for g, d, desc in (('Kp', 6.2e3, 'V/m'), ('Ki', 2.5e5, 'V/(m s)'), ('Kd', 184.0, 'V s/m')):
         c.add('pid.' + g, d, 'PID gain [%s]' % desc, lo=0.0, read_only=False)
     for g, d, desc in (('k_pwm', 1.221e-4, 'PWM gain, 1/8190 for 12 bits'),
                        ('U', 60.0, 'PWM supply [V]'), ('k_os', 1e7, 'sensor gain [counts/m]'),
@@ -338,6 +338,14 @@ def build_law(p, axial):
     setpoints = [p['setpoint']] if axial else radial_setpoints(p)
     if law == 'three_loop':
         U, k_pwm = p['three_loop.U'], p['three_loop.k_pwm']
+        # the paper's PWM holds U/2 on both coils: that must be the bearing's bias
+        if abs(0.5 * U - mp.bias_voltage) > 0.01 * mp.bias_voltage + 1e-12:
+            raise ParameterError('three_loop.U', U, '2 R I0 = %g V for this bearing (the PWM '
+                                 'holds U/2 on both coils at the bias current %g A)'
+                                 % (2 * mp.bias_voltage, mp.bias_current))
+        if U > mp.v_max + 1e-12:
+            raise ParameterError('three_loop.U', U, '<= the amplifier limit v_max = %g V'
+                                 % mp.v_max)
         return cascade_law(1 if axial else 4, gains, dt, 0.5 * U, 0.0, U, setpoints,
                            p['derivative_filter'], pwm_step=k_pwm * U, ramp_time=p['ramp_time'])
     return cascade_law(1 if axial else 4, gains, dt, mp.bias_voltage, mp.v_min, mp.v_max,
