@@ -78,6 +78,8 @@ PLANT = Schema()
 PLANT.add('substeps', 2, 'RK4 sub-steps per control period', lo=1, hi=1000)
 PLANT.add('mode', 'lockstep', 'lockstep: advance when both commands arrived; realtime: on a '
           'wall timer with the latest commands', choices=('lockstep', 'realtime'))
+PLANT.add('realtime_factor', 0.1, 'realtime mode: simulated seconds per wall second (the '
+          'wall timer period is dt / realtime_factor)', lo=0.0, hi=10.0, open_lo=True)
 PLANT.add('duration', 0.0, 'simulated time to run, 0 = until stopped [s]', lo=0.0)
 PLANT.add('initial', 'resting', 'initial state: resting on the backup bearing, centred '
           '(levitated at bias), or near Voronkov node 1 / node 2', choices=(

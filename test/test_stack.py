@@ -247,3 +247,14 @@ def test_killed_node_is_named_and_the_bag_closed(tmp_path):
     left = subprocess.run(['pgrep', '-f', 'amb_ros.nodes.*%s' % runs], capture_output=True,
                           text=True).stdout.split()
     assert left == []                                  # every child stopped
+
+
+def test_realtime_mode_runs_on_the_wall_clock_with_the_latest_commands(tmp_path):
+    cfg = config(duration=0.1, mode='realtime', realtime_factor=0.1)
+    t0 = time.monotonic()
+    k, fault = run_stack(cfg, tmp_path / 'bag', monitor=False)
+    wall = time.monotonic() - t0
+    assert fault is None and k == 1000
+    assert wall > 0.9                                 # 0.1 s simulated at 0.1x real time
+    t, X = positions(tmp_path / 'bag')
+    assert np.hypot(X[-1, 1], X[-1, 2]) < 0.9 * cfg['plant']['touchdown.radial_clearance']

@@ -65,7 +65,7 @@ class Plant(Node):
         self.settle = p['start_settle']
         self.gate_since = None
         if self.mode == 'realtime':
-            self.create_timer(self.dt, self.on_tick)
+            self.create_timer(self.dt / p['realtime_factor'], self.on_tick)
         self.create_timer(0.05, self.on_watchdog)
         self.publish()
 
