@@ -167,25 +167,20 @@ def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
     ax.legend(ncol=5)
     ax.grid(alpha=0.3)
     save(fig, 'positions.png')
+    def channels(tt, Y, names, ylabel, name):
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        for j, c in enumerate(names[:Y.shape[1]]):
+            ax.plot(tt[:len(Y)], Y[:, j], lw=0.7, label=c)
+        ax.set_xlabel('t [s]')
+        ax.set_ylabel(ylabel)
+        ax.legend(ncol=5, fontsize=8)
+        ax.grid(alpha=0.3)
+        save(fig, name)
     if len(I):
-        fig, ax = plt.subplots(figsize=(9, 4.5))
-        for j, c in enumerate(cnames):
-            ax.plot(t[:len(I)], I[:, j], lw=0.7, label=c)
-        ax.set_xlabel('t [s]')
-        ax.set_ylabel('coil current [A]')
-        ax.legend(ncol=5, fontsize=8)
-        ax.grid(alpha=0.3)
-        save(fig, 'currents.png')
+        channels(t, I, cnames, 'coil current [A]', 'currents.png')
     if len(Va) and len(Vr):
-        fig, ax = plt.subplots(figsize=(9, 4.5))
-        V = np.hstack([Va[:len(Vr)], Vr[:len(Va)]])
-        for j, c in enumerate(cnames[:V.shape[1]]):
-            ax.plot(tv[:len(V)], V[:, j], lw=0.6, label=c)
-        ax.set_xlabel('t [s]')
-        ax.set_ylabel('coil voltage [V]')
-        ax.legend(ncol=5, fontsize=8)
-        ax.grid(alpha=0.3)
-        save(fig, 'voltages.png')
+        n = min(len(Va), len(Vr))
+        channels(tv, np.hstack([Va[:n], Vr[:n]]), cnames, 'coil voltage [V]', 'voltages.png')
     fig, axs = plt.subplots(1, 2, figsize=(9, 4.5))
     th = np.linspace(0, 2 * np.pi, 361)
     for ax, (jx, jy, b) in zip(axs, ((1, 2, 'A'), (3, 4, 'B'))):

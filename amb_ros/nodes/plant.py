@@ -104,35 +104,24 @@ class Plant(Node):
             self.v[offset + j] = d[j]
 
     def on_axial(self, raw):
-        if self.finished:
-            return
-        ns, _, _, msg = self.dec_axial(raw)
-        k = ns // self.dt_ns
-        if self.mode == 'realtime':
-            self._take(msg, 0, 2)
-            self.got_axial = k
-            return
-        if k != self.k:
-            return                         # a duplicate answer to a re-published step
-        self._take(msg, 0, 2)
-        self.got_axial = k
-        if self.got_radial == k:
-            self._both()
+        self._command(self.dec_axial(raw), 0, 2)
 
     def on_radial(self, raw):
+        self._command(self.dec_radial(raw), 2, 8)
+
+    def _command(self, msg, offset, n):
+        """Voltages for coils offset..offset+n of the step they are stamped with."""
         if self.finished:
             return
-        ns, _, _, msg = self.dec_radial(raw)
-        k = ns // self.dt_ns
-        if self.mode == 'realtime':
-            self._take(msg, 2, 8)
+        k = msg[0] // self.dt_ns
+        if self.mode != 'realtime' and k != self.k:
+            return                         # a duplicate answer to a re-published step
+        self._take(msg[3], offset, n)
+        if offset == 0:
+            self.got_axial = k
+        else:
             self.got_radial = k
-            return
-        if k != self.k:
-            return
-        self._take(msg, 2, 8)
-        self.got_radial = k
-        if self.got_axial == k:
+        if self.mode != 'realtime' and self.got_axial == k == self.got_radial:
             self._both()
 
     def _both(self):
