@@ -51,8 +51,8 @@ def parse_args(argv):
     ap = argparse.ArgumentParser(prog='amb-run', description=__doc__.split('\n\n')[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split('\n\n', 1)[1])
-    ap.add_argument('--config', default=None, help='ROS params file (default: %(default)s '
-                    '-> config/default.yaml)')
+    ap.add_argument('--config', default=None, help='ROS params file (default: the '
+                    "package's config/default.yaml)")
     ap.add_argument('--duration', type=float, help='simulated time [s] (default: plant.duration '
                     'of the config)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), help='default: plant.mode')
