@@ -187,3 +187,24 @@ def test_voronkov_laws_on_the_linear_plant_match_the_continuous_experiment():
     got = out['positions'][:, 1]
     assert np.max(np.abs(got - ref)) < 0.02 * np.max(np.abs(ref))
     assert abs(got[-1]) < 1e-3 * abs(got[0])
+
+
+def test_voronkov_law_scaled_to_the_physical_machine_levitates_the_nonlinear_rotor():
+    """Voronkov's law in SI (his scales from the machine's linearisation, (kappa, h, T)
+    from its bearings) on the 1/gap^2 plant without gravity: a 20 um start decays."""
+    import os
+    from amb_ros.stack import build_law, build_plant, build_sensors, load_stack, voronkov_machine
+    cfg = load_stack(os.path.join(os.path.dirname(__file__), '..', 'config', 'default.yaml'))
+    for name in cfg:
+        cfg[name].update({'gravity': [0.0, 0.0, 0.0], 'law': 'voronkov', 'initial': 'centred',
+                          'voronkov.beta0': 10.0, 'voronkov.u_max': 1.0})
+    cfg['plant']['rotor.unbalance'] = 0.0
+    kappa, h, T, sc = voronkov_machine(cfg['radial_controller'], False)
+    assert kappa == pytest.approx(36.0 * 0.6 ** 2 / (4 * 2.9))
+    pl, _ = build_plant(cfg['plant'])
+    s0 = pl.state((2e-5, 2e-5, -1e-5, 0.0, 1e-5))
+    out = run_loop(pl, build_sensors(cfg['sensors']), build_law(cfg['axial_controller'], True),
+                   build_law(cfg['radial_controller'], False), s0, 1e-4, 3000, 1)
+    x = out['positions']
+    assert np.max(np.abs(x[-300:])) < 1e-2 * 2e-5          # down to the probe noise (20 nm)
+    assert not out['contact'].any()
