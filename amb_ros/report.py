@@ -181,19 +181,25 @@ def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
     if len(Va) and len(Vr):
         n = min(len(Va), len(Vr))
         channels(tv, np.hstack([Va[:n], Vr[:n]]), cnames, 'coil voltage [V]', 'voltages.png')
-    fig, axs = plt.subplots(1, 2, figsize=(9, 4.5))
+    fig, axs = plt.subplots(2, 2, figsize=(9, 9))
     th = np.linspace(0, 2 * np.pi, 361)
-    for ax, (jx, jy, b) in zip(axs, ((1, 2, 'A'), (3, 4, 'B'))):
+    tail = slice(max(0, len(t) - max(2, len(t) // 10)), None)     # the last 10 % of the run
+    for col, (jx, jy, b) in enumerate(((1, 2, 'A'), (3, 4, 'B'))):
+        ax = axs[0, col]
         ax.plot(s * X[:, jx], s * X[:, jy], lw=0.5)
         if not linear:
             ax.plot(s * c_r * np.cos(th), s * c_r * np.sin(th), 'k--', lw=0.8,
                     label='backup bearing')
             ax.plot(s * sp[jx], s * sp[jy], 'r+', ms=10, label='setpoint')
             ax.legend(fontsize=8)
-        ax.set_aspect('equal')
-        ax.set_title('bearing %s orbit' % b)
-        ax.set_xlabel(names[jx] + unit)
-        ax.set_ylabel(names[jy] + unit)
-        ax.grid(alpha=0.3)
+        ax.set_title('bearing %s: the whole run' % b)
+        zoom = axs[1, col]
+        zoom.plot(s * (X[tail, jx] - sp[jx]), s * (X[tail, jy] - sp[jy]), lw=0.5)
+        zoom.set_title('bearing %s: last 10 %%, about the setpoint' % b)
+        for a in (ax, zoom):
+            a.set_aspect('equal')
+            a.set_xlabel(names[jx] + unit)
+            a.set_ylabel(names[jy] + unit)
+            a.grid(alpha=0.3)
     save(fig, 'orbit.png')
     return files
