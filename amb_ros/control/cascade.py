@@ -65,10 +65,19 @@ class CascadeAxis:
             'derivative_filter', derivative_filter)
         self.U0, self.v_min, self.v_max = bias_voltage, v_min, v_max
         self.target = setpoint
-        self.ramp_time = non_negative('ramp_time', ramp_time)
+        self.ramp_time = ramp_time
         self.pwm_step = pwm_step
         self.set_gains(gains)
         self.reset()
+
+    @property
+    def ramp_time(self):
+        return self.k_ramp * self.dt
+
+    @ramp_time.setter
+    def ramp_time(self, seconds):
+        """Setpoint ramp from the first measurement to the target over this time [s]."""
+        self.k_ramp = int(round(non_negative('ramp_time', seconds) / self.dt))
 
     def set_gains(self, gains):
         self.gains = gains
@@ -87,9 +96,10 @@ class CascadeAxis:
         Kp, Ki, Kd, Kdd = self._g
         if self.start is None:
             self.start = x
-        if self.ramp_time:
-            f = min(1.0, self.k * self.dt / self.ramp_time)
-            self.setpoint = self.start + f * (self.target - self.start)
+        if self.k < self.k_ramp:
+            self.setpoint = self.start + self.k / self.k_ramp * (self.target - self.start)
+        elif self.k == self.k_ramp:
+            self.setpoint = self.target
         self.k += 1
         e = x - self.setpoint
         if self.e_prev is None:

@@ -149,11 +149,16 @@ class NonlinearPlant:
         return list(s[VEL])
 
     def currents(self, s):
-        out = []
-        for j in range(5):
-            mp = self.ax if j == 0 else self.rad
-            _, ip, im = _pair(s[j], s[10 + 2 * j], s[11 + 2 * j], mp.k, mp.gap, mp.L_leak)
-            out += [ip, im]
+        """Coil currents (z+, z-, xa+, ..., yb-) [A]: i = psi g/(L_leak g + 2k)."""
+        kz, gz0, Lz, k2z, _, k, g0, Ll, k2, _ = self._consts
+        z = s[0]
+        gp, gm = gz0 - z, gz0 + z
+        out = [s[10] * gp / (Lz * gp + k2z), s[11] * gm / (Lz * gm + k2z)]
+        for j in range(1, 5):
+            x = s[j]
+            gp, gm = g0 - x, g0 + x
+            out.append(s[10 + 2 * j] * gp / (Ll * gp + k2))
+            out.append(s[11 + 2 * j] * gm / (Ll * gm + k2))
         return out
 
     def forces(self, s):
@@ -166,9 +171,8 @@ class NonlinearPlant:
 
     def clip(self, v):
         """The amplifier: each coil voltage within its limits [V]."""
-        lo, hi = self.v_lo, self.v_hi
-        return [lo[j] if v[j] < lo[j] else hi[j] if v[j] > hi[j] else float(v[j])
-                for j in range(10)]
+        return [lo if x < lo else hi if x > hi else float(x)
+                for x, lo, hi in zip(v, self.v_lo, self.v_hi)]
 
     # ------------------------------------------------------------ dynamics
     def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):

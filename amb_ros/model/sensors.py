@@ -75,6 +75,9 @@ class ChannelBank:
                 blk = self.rng.normal(0.0, fx.noise, (NOISE_BLOCK, self.n)).tolist()
                 blk.reverse()
                 self.noise = blk
+            if self.q:
+                q = self.q
+                return [round((x + e) * q) / q for x, e in zip(v, self.noise.pop())]
             v = [x + e for x, e in zip(v, self.noise.pop())]
         if self.q:
             q = self.q
