@@ -98,10 +98,12 @@ PLANT.add('start_settle', 0.0, 'then keep re-publishing step 0 this long (wall s
 PLANT.add('clock_every', 10, 'publish /clock every N steps', lo=1, hi=1000000)
 
 SENSORS = Schema()
-for _grp, _unit in (('position', 'm'), ('current', 'A')):
+for _grp, _unit, _counts in (('position', 'm', 'counts_per_metre'),
+                             ('current', 'A', 'counts_per_ampere')):
     SENSORS.add(_grp + '.noise', 0.0, 'white noise standard deviation [%s]' % _unit, lo=0.0,
                 read_only=False)
-    SENSORS.add(_grp + '.resolution', 0.0, 'converter step, 0 = none [%s]' % _unit, lo=0.0)
+    SENSORS.add(_grp + '.' + _counts, 0.0, 'quantisation of the converter, 0 = none '
+                '[1/%s]' % _unit, lo=0.0)
     SENSORS.add(_grp + '.offset', 0.0, 'constant error [%s]' % _unit, read_only=False)
     SENSORS.add(_grp + '.delay', 0, 'delay [samples]', lo=0, hi=1000)
     SENSORS.add(_grp + '.bandwidth', 0.0, 'probe -3 dB frequency, 0 = infinite [Hz]', lo=0.0)
@@ -252,11 +254,11 @@ def build_plant(p):
 
 def build_sensors(p):
     dt = p['dt']
-    pos = ProbeEffects(noise=p['position.noise'], counts_per_unit=_counts(p['position.resolution']),
+    pos = ProbeEffects(noise=p['position.noise'], counts_per_unit=p['position.counts_per_metre'],
                        offset=p['position.offset'], runout=p['position.runout'],
                        runout_phase=p['position.runout_phase'], delay=p['position.delay'],
                        bandwidth=p['position.bandwidth'])
-    cur = ProbeEffects(noise=p['current.noise'], counts_per_unit=_counts(p['current.resolution']),
+    cur = ProbeEffects(noise=p['current.noise'], counts_per_unit=p['current.counts_per_ampere'],
                        offset=p['current.offset'], delay=p['current.delay'],
                        bandwidth=p['current.bandwidth'])
     planes = None
@@ -264,10 +266,6 @@ def build_sensors(p):
         planes = (p['rotor.s_a'] + p['sensor_offset_a'], p['rotor.s_b'] + p['sensor_offset_b'])
     return SensorModel(dt, pos, cur, seed=p['seed'], bearing_planes=(p['rotor.s_a'], p['rotor.s_b']),
                        sensor_planes=planes)
-
-
-def _counts(resolution):
-    return 1.0 / resolution if resolution > 0 else 0.0
 
 
 def rational_setpoints(p):

@@ -57,10 +57,10 @@ sensors:
   ros__parameters:
     position:
       noise: 2.0e-8            # [m] rms
-      resolution: 1.0e-8       # [m] per count
+      counts_per_metre: 1.0e+8 # 10 nm per count
     current:
       noise: 1.0e-3            # [A] rms
-      resolution: 1.0e-3       # [A] per count
+      counts_per_ampere: 1000.0  # 1 mA per count
     seed: 1
 
 # Cascade gains placed (amb_ros.analysis.cascade.place_cascade) at the poles
