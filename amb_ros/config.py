@@ -81,6 +81,18 @@ class Schema:
                            'read_only': read_only}
         return self
 
+    def unknown(self, name):
+        """'unknown parameter ...' with the closest known names (same group first)."""
+        import difflib
+        near = difflib.get_close_matches(name, list(self.entries), n=1, cutoff=0.6)
+        hint = ' (did you mean %s?)' % near[0] if near else ''
+        group = name.rsplit('.', 1)[0] + '.' if '.' in name else None
+        same = sorted(n for n in self.entries if group and n.startswith(group))
+        known = same if same else sorted(n for n in self.entries if '.' not in n) + sorted(
+            {n.split('.')[0] + '.*' for n in self.entries if '.' in n})
+        return 'unknown parameter %r%s; known%s: %s' % (
+            name, hint, ' in %s*' % group if same else '', ', '.join(known))
+
     def merged(self, *others):
         out = Schema()
         for sch in (self,) + others:
@@ -91,7 +103,7 @@ class Schema:
     def check_one(self, name, value, where='parameter'):
         """Coerce and check one value (a live ``ros2 param set``); ConfigError if bad."""
         if name not in self.entries:
-            raise ConfigError('%s: unknown parameter %r' % (where, name))
+            raise ConfigError('%s: %s' % (where, self.unknown(name)))
         _, typ, check, allowed, _ = self.entries[name]
         v = coerce(name, value, typ, where)
         if check is not None and not check(v):
@@ -106,10 +118,7 @@ class Schema:
             if prefix is not None and not k.startswith(prefix):
                 continue
             if k not in self.entries:
-                near = [n for n in self.entries if n.split('.')[-1] == k.split('.')[-1]]
-                hint = ' (did you mean %s?)' % near[0] if near else ''
-                raise ConfigError('%s: unknown parameter %r%s; known: %s' % (
-                    where, k, hint, ', '.join(sorted(self.entries))))
+                raise ConfigError('%s: %s' % (where, self.unknown(k)))
             default, typ, check, allowed, _ = self.entries[k]
             v = coerce(k, v, typ, where)
             if check is not None and not check(v):

@@ -189,6 +189,12 @@ def load_stack(path, check_gains=True):
         if sec.lstrip('/') not in NODES and sec != '/**':
             raise ConfigError('%s: unknown section %r; known: /**, %s' % (path, sec,
                                                                          ', '.join(NODES)))
+    for key in sections.get('/**', {}):
+        owners = [n for n in NODES if key in NODE_SCHEMAS[n].entries]
+        if key != 'use_sim_time' and key not in SHARED.entries and owners:
+            raise ConfigError('%s: %r is a parameter of %s, not a shared one: put it under '
+                              '"%s: ros__parameters:" instead of "/**"' % (
+                                  path, key, ' and '.join(owners), owners[0]))
     out = {}
     for name in NODES:
         vals = params_for(sections, name)

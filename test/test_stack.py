@@ -161,6 +161,8 @@ def _amb_run(*args, timeout=300):
      ['radial_clearance', '< the radial air gap']),
     ('/**:\n  ros__parameters:\n    rotor: [1, 2\n', ['malformed YAML', 'line']),
     ('plantt:\n  ros__parameters: {duration: 1.0}\n', ["unknown section 'plantt'"]),
+    ('/**:\n  ros__parameters: {substeps: 2}\n', ["'substeps' is a parameter of plant",
+                                                  'plant: ros__parameters']),
     (None, ['no such config file']),
     ('radial_controller:\n  ros__parameters:\n    cascade: {Kdd: 40.0}\n',
      ['radial_controller.cascade gains', 'spectral radius']),

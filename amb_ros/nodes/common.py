@@ -70,8 +70,7 @@ def declare_schema(node, schema):
     unknown = [k for k in getattr(node, '_parameter_overrides', {})
                if k not in schema.entries and k != 'use_sim_time']
     if unknown:
-        raise ConfigError('%s: unknown parameter %r; known: %s' % (
-            node.get_name(), unknown[0], ', '.join(sorted(schema.entries))))
+        raise ConfigError('%s: %s' % (node.get_name(), schema.unknown(unknown[0])))
     return values
 
 
