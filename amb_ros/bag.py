@@ -25,7 +25,7 @@ TYPES = {
     '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 _ZERO = QosTime(0, 0)
-QOS = Qos(QosHistory.KEEP_LAST, 100, QosReliability.RELIABLE, QosDurability.VOLATILE, _ZERO,
+QOS = Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, _ZERO,
           _ZERO, QosLiveliness.AUTOMATIC, _ZERO, False)
 _STAMP = struct.Struct('<iI')
 

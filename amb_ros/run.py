@@ -316,10 +316,13 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
         total = int(round(cfg['plant']['duration'] / dt))
         last_k = 0
         while stop.signum is None:
-            if ex is not None:
-                ex.spin_once(timeout_sec=0.05)
-            else:
-                time.sleep(0.05)
+            # record for 50 ms between two looks at the children
+            t_look = time.monotonic() + 0.05
+            while time.monotonic() < t_look:
+                if ex is not None:
+                    ex.spin_once(timeout_sec=0.01)
+                else:
+                    time.sleep(0.01)
             if rec is not None and '/amb/rotor/state' in rec.bag.count:
                 last_k = rec.bag.count['/amb/rotor/state'] - 1
             progress(max(last_k, 0), total)
@@ -336,10 +339,15 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
                     n, 'was killed by signal %d' % -rc if rc < 0 else 'exited with code %d' % rc,
                     run_dir, n)
                 break
-        # drain what is still in flight to the recorder
-        t_drain = time.monotonic() + 0.5
-        while ex is not None and time.monotonic() < t_drain:
-            ex.spin_once(timeout_sec=0.05)
+        # drain what is still in flight to the recorder: until 0.3 s without news
+        t_end, t_quiet, last = time.monotonic() + 5.0, time.monotonic(), -1
+        while ex is not None and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.02)
+            n = sum(rec.bag.count.values())
+            if n != last:
+                last, t_quiet = n, time.monotonic()
+            elif time.monotonic() - t_quiet > 0.3:
+                break
         wall = time.monotonic() - t0
         k_end = total if fault is None and stop.signum is None else max(last_k, 0)
         return k_end, wall, fault, k_end

@@ -14,10 +14,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from amb_ros.config import ConfigError
 from amb_ros.errors import ParameterError
 
-# Every topic: RELIABLE, VOLATILE, KEEP_LAST 100. Reliable so that lockstep never loses
+# Every topic: RELIABLE, VOLATILE, KEEP_LAST 1000. Reliable so that lockstep never loses
 # a step; volatile and keep-last so that ``ros2 bag record`` and ``ros2 topic echo``
-# (their default QoS) match without overrides; depth 100 rides out a slow listener.
-QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+# (their default QoS) match without overrides; depth 1000 (0.1 s of steps) so that a
+# listener in another process (the recorder of --processes) that falls behind for a
+# moment still gets every sample: with keep-last, reliable only holds within the depth.
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 TOPICS = {
