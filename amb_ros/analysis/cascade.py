@@ -5,10 +5,29 @@ k_F, coils R, L, mutual L24 = L42, back-EMF k_E, as ``starikov.linear_axis_*``):
     m y'' = ki2 i2 + ki4 i4 + k_F y
     +dV = R2 i2 + L2 i2' + L24 i4' + k_E2 y'
     -dV = R4 i4 + L4 i4' + L42 i2' - k_E4 y'
-regulator dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y; states (y, y', i2, i4, w).
-The derivative filter of the discrete law is left out (its poles are far faster).
+regulator dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y; states (y, y', i2, i4, w),
+optionally with the law's derivative filters; and the sampled loop exactly as the
+law runs it (``sampled_loop_matrix``).
 """
 import numpy as np
+from scipy.linalg import expm
+
+
+def axis_plant(m, axis):
+    """Open-loop (Ap, Bp) of one axis: states (y, y', i2, i4), input dV (+dV on coil 2,
+    -dV on coil 4), from the module docstring's equations."""
+    ax = axis
+    Li = np.linalg.inv(np.array([[ax['L2'], ax['L24']], [ax['L42'], ax['L4']]]))
+    Ap = np.zeros((4, 4))
+    Ap[0, 1] = 1.0
+    Ap[1, 0], Ap[1, 2], Ap[1, 3] = ax['k_F'] / m, ax['ki2'] / m, ax['ki4'] / m
+    coils = np.zeros((2, 4))
+    coils[0, 1], coils[0, 2] = -ax['k_E2'], -ax['R2']
+    coils[1, 1], coils[1, 3] = ax['k_E4'], -ax['R4']
+    Ap[2:4] = Li @ coils
+    Bp = np.zeros(4)
+    Bp[2:4] = Li @ np.array([1.0, -1.0])
+    return Ap, Bp
 
 
 def cascade_state_space(m, axis, gains, tau=0.0):
@@ -18,19 +37,17 @@ def cascade_state_space(m, axis, gains, tau=0.0):
     derivatives s/(tau s + 1) applied twice, with the filter states f1 = y/(tau s + 1)
     and f2 = d1/(tau s + 1) (d1 = (y - f1)/tau, d2 = (d1 - f2)/tau) appended.
     """
-    ax = axis
-    Li = np.linalg.inv(np.array([[ax['L2'], ax['L24']], [ax['L42'], ax['L4']]]))
+    Ap, Bp = axis_plant(m, axis)
     n = 5 if tau <= 0 else 7
     A = np.zeros((n, n))
-    A[0, 1] = 1.0
-    A[1, 0], A[1, 2], A[1, 3] = ax['k_F'] / m, ax['ki2'] / m, ax['ki4'] / m
+    A[:4, :4] = Ap
     A[4, 0] = 1.0
-    dV = np.zeros(n)
+    dV = np.zeros(n)                       # dV as a row over the closed-loop state
     dV[0], dV[4] = -gains.Kp, -gains.Ki
     if tau <= 0:
-        # y'' = A[1] x does not depend on dV, so the y'' term is a row over the state
+        # y'' = Ap[1] x does not depend on dV, so the y'' term is a row over the state
         dV[1] -= gains.Kd
-        dV -= gains.Kdd * A[1]
+        dV[:4] -= gains.Kdd * Ap[1]
     else:
         d1 = np.zeros(n)
         d1[0], d1[5] = 1.0 / tau, -1.0 / tau
@@ -41,14 +58,7 @@ def cascade_state_space(m, axis, gains, tau=0.0):
         A[6] = d1 / tau
         A[6, 6] -= 1.0 / tau
         dV -= gains.Kd * d1 + gains.Kdd * d2
-    rhs = np.zeros((2, n))
-    rhs[0] = dV
-    rhs[0, 2] -= ax['R2']
-    rhs[0, 1] -= ax['k_E2']
-    rhs[1] = -dV
-    rhs[1, 3] -= ax['R4']
-    rhs[1, 1] += ax['k_E4']
-    A[2:4] = Li @ rhs
+    A[:4] += np.outer(Bp, dV)
     return A
 
 
@@ -86,19 +96,7 @@ def sampled_loop_matrix(m, axis, gains, dt, tau):
     period), without its saturation and quantisation. z = (plant, e_k-1, d1_k-1,
     d2_k-1, w_k-1). Stable when the spectral radius of M is below 1.
     """
-    from scipy.linalg import expm
-    A = cascade_state_space(m, axis, gains.with_(Kp=1.0, Ki=0.0, Kd=0.0, Kdd=0.0))
-    # open loop: rebuild the plant without the regulator rows
-    ax = axis
-    Li = np.linalg.inv(np.array([[ax['L2'], ax['L24']], [ax['L42'], ax['L4']]]))
-    Ap = np.zeros((4, 4))
-    Ap[:2] = A[:2, :4]
-    rhs = np.zeros((2, 4))
-    rhs[0, 2], rhs[0, 1] = -ax['R2'], -ax['k_E2']
-    rhs[1, 3], rhs[1, 1] = -ax['R4'], ax['k_E4']
-    Ap[2:4] = Li @ rhs
-    Bp = np.zeros(4)
-    Bp[2:4] = Li @ np.array([1.0, -1.0])
+    Ap, Bp = axis_plant(m, axis)
     E = expm(np.block([[Ap * dt, Bp[:, None] * dt], [np.zeros((1, 5))]]))
     Phi, Gam = E[:4, :4], E[:4, 4]
     a = tau + dt
