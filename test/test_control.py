@@ -208,3 +208,22 @@ def test_voronkov_law_scaled_to_the_physical_machine_levitates_the_nonlinear_rot
     x = out['positions']
     assert np.max(np.abs(x[-300:])) < 1e-2 * 2e-5          # down to the probe noise (20 nm)
     assert not out['contact'].any()
+
+
+def test_the_papers_loop_does_not_survive_a_lift_off_on_its_own_coils():
+    """Finding (README): from the backup bearing, with the coils off, the paper's gains
+    on its 2.9 H coils and 60 V PWM lift the rotor but do not hold it: the saturated
+    voltages end in a limit cycle that hits the backup bearing again, even with a
+    0.3 s setpoint ramp. The default scenario therefore uses another bearing."""
+    y = rational_offset()
+    pl_rest = btk_plant()                               # horizontal shaft, 45-degree axes
+    ax, rl = paper_law(1, [0.0]), paper_law(4, [y] * 4)
+    for a in rl.axes:
+        a.ramp_time = 0.3
+    out = run_loop(pl_rest, SensorModel(DT, bearing_planes=(-0.3, 0.3)), ax, rl,
+                   pl_rest.resting_state(), DT, 10000, 1)
+    c = out['contact'][:, 1]
+    first_free = np.argmax(~c)
+    assert first_free > 0                               # it did leave the bearing ...
+    assert c[first_free:].any()                         # ... and came back to it
+    assert np.mean(np.abs(out['voltages'][-2000:, 2] - 30.0) > 29.9) > 0.3   # bang-bang
