@@ -41,6 +41,18 @@ def test_linearisation_is_the_derivative_of_the_force_law():
     assert 2 * emf == pytest.approx(-PAIR.ki, rel=1e-7)
 
 
+def test_plant_currents_are_the_magnet_pairs():
+    """The plant's inlined i = psi/L(g) equals MagnetPair.currents of each pair."""
+    pl = plant()
+    s = pl.state((1e-5, -2e-5, 3e-5, 4e-5, -5e-5), currents=[1.0, 2.0, 1.5, 2.5, 0.5,
+                                                            3.0, 1.1, 1.2, 1.3, 1.4])
+    want = []
+    for j in range(5):
+        want += PAIR.currents(s[j], s[10 + 2 * j], s[11 + 2 * j])
+    assert pl.currents(s) == pytest.approx(want, rel=1e-14)
+    assert want == pytest.approx([1.0, 2.0, 1.5, 2.5, 0.5, 3.0, 1.1, 1.2, 1.3, 1.4])
+
+
 def test_small_motion_follows_voronkov_linear_model():
     """Open loop at the bias voltage from 0.1 um: the nonlinear plant's x plane follows
     (2.1) built from the same pair (L = 2 L0, R = 2 R) for 20 ms of divergence."""

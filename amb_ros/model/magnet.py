@@ -89,7 +89,9 @@ class MagnetPair:
         """(L, R) of Voronkov's circuit -b x' + L I' + R I = u for u = v- - v+."""
         return 2.0 * self.L0, 2.0 * self.R
 
-    def max_force(self, clearance=0.0):
-        """Largest pull of one magnet at the amplifier limit and the smallest gap [N]."""
-        i = self.v_max / self.R
-        return self.k * i * i / (self.gap - clearance) ** 2
+    @property
+    def max_voltage_difference(self):
+        """Largest u = v- - v+ the amplifier gives symmetrically around the bias (Voronkov's
+        saturation level u_m): 2 min(v_max - R I0, R I0 - v_min) [V]."""
+        U0 = self.bias_voltage
+        return 2.0 * min(self.v_max - U0, U0 - self.v_min)

@@ -25,7 +25,6 @@ import numpy as np
 from scipy.linalg import expm
 
 from amb_ros.errors import require
-from amb_ros.model.channels import AXES, COILS
 from amb_ros.model.linear import (RadialPlaneParams, axial_dimensionless,
                                   radial_plane_dimensionless)
 from amb_ros.model.magnet import MagnetPair
@@ -35,7 +34,7 @@ from amb_ros.model.touchdown import (TouchdownBearing, project_axial, project_ax
 
 G_STD = 9.80665
 N_STATES = 21
-POS, VEL, PSI, THETA = slice(0, 5), slice(5, 10), slice(10, 20), 20
+POS, VEL = slice(0, 5), slice(5, 10)
 
 
 @dataclass(frozen=True)
@@ -69,30 +68,19 @@ class PlantParams:
                 '(2.1))')
         L, R = self.radial.differential_circuit
         return RadialPlaneParams(m=r.m, J=r.Jt, l=r.span, a=self.radial.ks, b=self.radial.ki,
-                                 L=L, R=R, u_m=self.radial.v_max - self.radial.bias_voltage)
-
-
-def _pair(x, psi_p, psi_m, k, g0, Ll):
-    """(force towards +x, i+, i-) of one magnet pair; plain arithmetic (floats or arrays)."""
-    gp = g0 - x
-    gm = g0 + x
-    ip = psi_p * gp / (Ll * gp + 2.0 * k)
-    im = psi_m * gm / (Ll * gm + 2.0 * k)
-    return k * (ip * ip / (gp * gp) - im * im / (gm * gm)), ip, im
+                                 L=L, R=R, u_m=self.radial.max_voltage_difference)
 
 
 class NonlinearPlant:
     """The 5-DOF rotor with the 1/gap^2 magnets (Starikov & Kostyukov (1)) and backup bearing."""
 
     n_states = N_STATES
-    positions_names = AXES
-    coil_names = COILS
 
     def __init__(self, p: PlantParams):
         self.p = p
         r = p.rotor
-        self.m, self.Jt, self.Jp = r.m, r.Jt, r.Jp
-        self.sa, self.sb, self.span = r.s_a, r.s_b, r.span
+        self.m, self.Jp = r.m, r.Jp
+        self.sa, self.sb = r.s_a, r.s_b
         self.g = p.gravity_bearing_axes
         self.me = r.m * r.unbalance
         self.phase = r.unbalance_phase
@@ -161,14 +149,6 @@ class NonlinearPlant:
             out.append(s[11 + 2 * j] * gm / (Ll * gm + k2))
         return out
 
-    def forces(self, s):
-        """Magnet forces on the five axes [N]."""
-        out = []
-        for j in range(5):
-            mp = self.ax if j == 0 else self.rad
-            out.append(_pair(s[j], s[10 + 2 * j], s[11 + 2 * j], mp.k, mp.gap, mp.L_leak)[0])
-        return out
-
     def clip(self, v):
         """The amplifier: each coil voltage within its limits [V]."""
         return [lo if x < lo else hi if x > hi else float(x)
@@ -179,7 +159,8 @@ class NonlinearPlant:
         """ds/dt for voltages v (10), spin speed om and acceleration dom.
 
         Per magnet, with a = psi/(L_leak g + 2k): i = a g and F = k i^2/g^2 = k a^2
-        (``_pair`` written out five times: this is the plant node's inner loop).
+        (``MagnetPair.force`` written out for the five pairs: this is the plant node's
+        inner loop, and a call per pair would cost a fifth of it).
         """
         z, xa, ya, xb, yb, vz, vxa, vya, vxb, vyb = s[:10]
         kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = self._consts
@@ -230,6 +211,22 @@ class NonlinearPlant:
                 v[6] - R * ixb1, v[7] - R * ixb2, v[8] - R * iyb1, v[9] - R * iyb2,
                 om]
 
+    def _rk4(self, s, v, t0, h, cos, sin):
+        """One RK4 sub-step of length h from t0 (lists of floats or of arrays)."""
+        f = self.derivative
+        if self.p.spin.speed > 0.0:
+            spin = self.p.spin.at
+            (om0, dom0), (om1, dom1), (om2, dom2) = spin(t0), spin(t0 + 0.5 * h), spin(t0 + h)
+        else:
+            om0 = dom0 = om1 = dom1 = om2 = dom2 = 0.0
+        k1 = f(s, v, om0, dom0, cos, sin)
+        k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1, cos, sin)
+        k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1, cos, sin)
+        k4 = f([a + h * b for a, b in zip(s, k3)], v, om2, dom2, cos, sin)
+        h6 = h / 6.0
+        return [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+
     def step(self, s, t, v, dt, substeps=1):
         """Advance one control period with voltages v held (ZOH); RK4 sub-steps.
 
@@ -238,25 +235,9 @@ class NonlinearPlant:
         """
         v = self.clip(v)
         h = dt / substeps
-        spin = self.p.spin.at
-        spinning = self.p.spin.speed > 0.0
-        om0 = dom0 = om1 = dom1 = om2 = dom2 = 0.0
-        f = self.derivative
         ca = cA = cB = False
         for j in range(substeps):
-            t0 = t + j * h
-            if spinning:
-                om0, dom0 = spin(t0)
-                om1, dom1 = spin(t0 + 0.5 * h)
-                om2, dom2 = spin(t0 + h)
-            k1 = f(s, v, om0, dom0)
-            k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1)
-            k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1)
-            k4 = f([a + h * b for a, b in zip(s, k3)], v, om2, dom2)
-            h6 = h / 6.0
-            s = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                 for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
-            s, c0, c1, c2 = self._contact(s)
+            s, c0, c1, c2 = self._contact(self._rk4(s, v, t + j * h, h, math.cos, math.sin))
             ca, cA, cB = ca or c0, cA or c1, cB or c2
         return s, (ca, cA, cB)
 
@@ -281,25 +262,16 @@ class NonlinearPlant:
         h = dt / substeps
         contact = np.zeros((S.shape[0], 3), dtype=bool)
         for j in range(substeps):
-            t0 = t + j * h
-            om0, dom0 = self.p.spin.at(t0)
-            om1, dom1 = self.p.spin.at(t0 + 0.5 * h)
-            om2, dom2 = self.p.spin.at(t0 + h)
-            f = self.derivative
-            k1 = f(s, v, om0, dom0, np.cos, np.sin)
-            k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1, np.cos, np.sin)
-            k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1, np.cos, np.sin)
-            k4 = f([a + h * b for a, b in zip(s, k3)], v, om2, dom2, np.cos, np.sin)
-            s = [a + (h / 6.0) * (b1 + 2.0 * (b2 + b3) + b4)
-                 for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+            s = self._rk4(s, v, t + j * h, h, np.cos, np.sin)
+            # entries that do not depend on the state (theta' = Omega) come back scalar
             s = [np.broadcast_to(a, S[:, 0].shape).astype(float) for a in s]
+            if self.clamp:
+                s[10:20] = [np.maximum(a, 0.0) for a in s[10:20]]
             s[0], s[5], c0 = project_axial_array(s[0], s[5], self.c_a, self.e)
             s[1], s[2], s[6], s[7], c1 = project_radial_array(s[1], s[2], s[6], s[7],
                                                               self.c_r, self.e)
             s[3], s[4], s[8], s[9], c2 = project_radial_array(s[3], s[4], s[8], s[9],
                                                               self.c_r, self.e)
-            if self.clamp:
-                s[10:20] = [np.maximum(a, 0.0) for a in s[10:20]]
             contact |= np.stack([c0, c1, c2], axis=1)
         return np.stack(s, axis=1), contact
 
@@ -314,8 +286,6 @@ class LinearVoronkovPlant:
     """
 
     n_states = 15
-    positions_names = AXES
-    coil_names = COILS
 
     def __init__(self, kappa, h, T, axial_h=None, axial_T=None, bias=0.0):
         self.A_r, self.B_r = radial_plane_dimensionless(kappa, h, T)
