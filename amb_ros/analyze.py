@@ -288,18 +288,18 @@ def cmd_loop(a):
         if p['law'] == 'voronkov':
             out[name] = {'law': 'voronkov', 'note': 'see amb-analyze roa / transient'}
             continue
-        pair = stack.magnet_pair(p, 'axial_bearing' if axial else 'radial_bearing')
+        pair = stack.axis_pair(p, axial)
         gains = stack.law_gains(p)
         sps = [p['setpoint']] if axial else stack.radial_setpoints(p)
         masses = stack.modal_masses(p, axial)
+        points = stack.operating_points(p, axial)
         rows = []
-        for y in sorted(set(round(y, 12) for y in sps)):
+        for y, m in points:
             ax = magnet_axis(pair, y)
-            for m in sorted(set(round(m, 9) for m in masses)):
-                r = sort_roots(cascade_roots(m, ax, gains, p['derivative_filter']))
-                rho = sampled_spectral_radius(m, ax, gains, p['dt'], p['derivative_filter'])
-                rows.append({'setpoint': y, 'mass': m, 'roots': r, 'spectral_radius': rho,
-                             'stable': rho < 1})
+            r = sort_roots(cascade_roots(m, ax, gains, p['derivative_filter']))
+            rho = sampled_spectral_radius(m, ax, gains, p['dt'], p['derivative_filter'])
+            rows.append({'setpoint': y, 'mass': m, 'roots': r, 'spectral_radius': rho,
+                         'stable': rho < 1})
         o = {'law': p['law'], 'gains': gains.__dict__, 'setpoints': sps, 'ks': pair.ks,
              'ki': pair.ki, 'L0': pair.L0, 'cases': rows}
         if poles is not None:
@@ -309,7 +309,7 @@ def cmd_loop(a):
                            'spectral_radius': max(
                                sampled_spectral_radius(m, magnet_axis(pair, y), g, p['dt'],
                                                        p['derivative_filter'])
-                               for y in set(sps) for m in masses)}
+                               for y, m in points)}
         out[name] = o
     return out, _text_loop
 

@@ -223,6 +223,11 @@ def magnet_pair(p, prefix):
                       v_max=p[prefix + '.v_max'], v_min=p[prefix + '.v_min'])
 
 
+def axis_pair(p, axial):
+    """The MagnetPair of the axial or of the radial bearing."""
+    return magnet_pair(p, 'axial_bearing' if axial else 'radial_bearing')
+
+
 def plant_params(p):
     rotor = RotorParams(m=p['rotor.mass'], Jt=p['rotor.Jt'], Jp=p['rotor.Jp'],
                         s_a=p['rotor.s_a'], s_b=p['rotor.s_b'], unbalance=p['rotor.unbalance'],
@@ -330,16 +335,14 @@ def build_law(p, axial):
             scales, bias = None, 0.0
         else:
             kappa, h, T, scales = voronkov_machine(p, axial)
-            bias = magnet_pair(p, 'axial_bearing' if axial else 'radial_bearing').bias_voltage
+            bias = axis_pair(p, axial).bias_voltage
         beta0, u_max = p['voronkov.beta0'], p['voronkov.u_max']
         if axial:
-            if beta0 <= 1.0:
-                raise ParameterError('voronkov.beta0', beta0, '> 1 for the axial law (one input)')
-            return VoronkovAxialLaw(h, T, beta0, u_max, bias, scales)
-        return VoronkovRadialLaw(kappa, h, T, beta0, u_max, bias, scales)
+            return voronkov_param(VoronkovAxialLaw, h, T, beta0, u_max, bias, scales)
+        return voronkov_param(VoronkovRadialLaw, kappa, h, T, beta0, u_max, bias, scales)
     if p['model'] == 'voronkov_linear':
         raise ParameterError('law', law, "'voronkov' with model voronkov_linear")
-    mp = magnet_pair(p, 'axial_bearing' if axial else 'radial_bearing')
+    mp = axis_pair(p, axial)
     gains = law_gains(p)
     setpoints = [p['setpoint']] if axial else radial_setpoints(p)
     if law == 'three_loop':
@@ -364,13 +367,12 @@ def voronkov_machine(p, axial):
     with t_m^2 = m/a; u_m is the largest voltage difference of a pair around its bias."""
     pp = plant_params(p)
     mp = pp.axial if axial else pp.radial
-    u_m = 2 * min(mp.v_max - mp.bias_voltage, mp.bias_voltage - mp.v_min)
+    u_m = mp.max_voltage_difference
     if u_m <= 0:
         raise ParameterError('bias_current', mp.bias_current, 'with R * bias_current strictly '
                              'inside [v_min, v_max] for the modal law')
     if not axial:
-        from dataclasses import replace
-        rp = replace(pp.radial_plane(), u_m=u_m)
+        rp = pp.radial_plane()
         kappa, h, T = rp.dimensionless
         sc = rp.scales
         return kappa, h, T, {'eta_m': sc['eta_m'], 't_m': sc['t_m'], 'I_m': sc['I_m'],
@@ -392,19 +394,32 @@ def modal_masses(p, axial):
             r.Jt / (-r.s_a * r.span)]
 
 
+def voronkov_param(f, *args):
+    """Call a Voronkov law constructor or setter; its ParameterError (the core's own
+    stability rule, e.g. beta0 > 1 for the axial law) names the ROS parameter."""
+    try:
+        return f(*args)
+    except ParameterError as e:
+        raise ParameterError('voronkov.' + e.name, e.value, e.allowed) from None
+
+
+def operating_points(p, axial):
+    """The (setpoint [m], modal mass [kg]) pairs a controller's axes work at, once each."""
+    setpoints = [p['setpoint']] if axial else radial_setpoints(p)
+    return sorted({(round(y, 12), round(m, 9)) for y in setpoints
+                   for m in modal_masses(p, axial)})
+
+
 def check_stability(p, axial, gains=None, changed=None):
-    """Spectral radius of the sampled loop (analysis.cascade) for every modal mass at
-    each setpoint; ParameterError naming the (``changed``) gains if any is >= 1."""
+    """Spectral radius of the sampled loop (analysis.cascade) at every operating point;
+    ParameterError naming the (``changed``) gains if any is >= 1."""
     if p['law'] == 'voronkov':
         return None
-    mp = magnet_pair(p, 'axial_bearing' if axial else 'radial_bearing')
+    mp = axis_pair(p, axial)
     gains = gains or law_gains(p)
-    offsets = [p['setpoint']] if axial else radial_setpoints(p)
-    worst = 0.0
-    for y in set(offsets):
-        for m in modal_masses(p, axial):
-            worst = max(worst, sampled_spectral_radius(m, magnet_axis(mp, y), gains, p['dt'],
-                                                       p['derivative_filter']))
+    worst = max(sampled_spectral_radius(m, magnet_axis(mp, y), gains, p['dt'],
+                                        p['derivative_filter'])
+                for y, m in operating_points(p, axial))
     if worst >= 1.0:
         names = changed or [p['law'] + ' gains']
         value = (p[names[0]] if len(names) == 1 else tuple(p[n] for n in names)) \

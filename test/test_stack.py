@@ -166,6 +166,10 @@ def _amb_run(*args, timeout=300):
     (None, ['no such config file']),
     ('radial_controller:\n  ros__parameters:\n    cascade: {Kdd: 40.0}\n',
      ['radial_controller.cascade gains', 'spectral radius']),
+    ('/**:\n  ros__parameters: {model: voronkov_linear, voronkov: {beta0: 0.8}}\n'
+     'axial_controller:\n  ros__parameters: {law: voronkov}\n'
+     'radial_controller:\n  ros__parameters: {law: voronkov}\n',
+     ['voronkov.beta0 = 0.8', 'allowed > 1 (the axial law: one input)']),
 ])
 def test_bad_config_is_one_line_and_exit_2(tmp_path, yaml_text, words):
     path = tmp_path / 'c.yaml'

@@ -71,9 +71,9 @@ def real_if_close(a, tol=1e-9):
 
 # ----------------------------------------------------------------- the law (2.7)-(3.6)
 
-def check_beta0(beta0, minimum=0.5, name='beta0'):
+def check_beta0(beta0, minimum=0.5, name='beta0', why='stability region (3.5)'):
     require(name, beta0, isinstance(beta0, (int, float)) and beta0 > minimum,
-            '> %g (stability region (3.5))' % minimum)
+            '> %g (%s)' % (minimum, why))
     return float(beta0)
 
 
@@ -442,7 +442,7 @@ def axial_law_gain(h, T, beta0):
     the stability condition is beta0 > 1 (the radial pair shares the work: 0.5).
     Returns the row c with sigma = c x, u = sat(beta0 * sigma).
     """
-    check_beta0(beta0, 1.0)
+    check_beta0(beta0, 1.0, why='the axial law: one input')
     md = axial_modal(h, T)
     return md.lam[0].real * md.D[0].real
 

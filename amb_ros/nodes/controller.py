@@ -14,7 +14,7 @@ from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import QOS, TOPICS, declare_schema, live_parameters, node_main
-from amb_ros.stack import NODE_SCHEMAS, build_law, check_stability, law_gains
+from amb_ros.stack import NODE_SCHEMAS, build_law, check_stability, law_gains, voronkov_param
 
 
 class Controller(Node):
@@ -51,10 +51,7 @@ class Controller(Node):
     def _apply(self, new):
         """Validate and apply a live parameter change (raises to refuse it)."""
         if new['law'] == 'voronkov':
-            key = 'voronkov.beta0'
-            if self.axial and new[key] <= 1.0:
-                raise ParameterError(key, new[key], '> 1 for the axial law (one input)')
-            self.law.set_beta0(new[key])
+            voronkov_param(self.law.set_beta0, new['voronkov.beta0'])
             return
         gains = law_gains(new)
         changed = [k for k in new if new[k] != self.params.get(k)]
