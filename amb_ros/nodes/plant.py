@@ -43,7 +43,6 @@ class Plant(Node):
         self.fault = None
         self.late = 0                      # realtime: steps taken without a fresh command
         self.contacts = 0
-        self.steps_done = 0
         self.pub_clock = self.create_publisher(Clock, TOPICS['clock'], QOS)
         self.pub_state = self.create_publisher(JointState, TOPICS['state'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['coil_current'], QOS)
@@ -59,8 +58,6 @@ class Plant(Node):
         self.mode = p['mode']
         self.t_progress = time.monotonic()
         self.started = False
-        self.timeout = p['lockstep_timeout']
-        self.startup_timeout = p['startup_timeout']
         self.min_subs = p['min_subscribers']
         self.settle = p['start_settle']
         self.gate_since = None
@@ -90,13 +87,10 @@ class Plant(Node):
         if contact[0] or contact[1] or contact[2]:
             self.contacts += 1
         self.k += 1
-        self.steps_done += 1
         self.t_progress = time.monotonic()
-        if self.n_end is not None and self.k >= self.n_end:
-            self.publish()
-            self.finish()
-            return
         self.publish()
+        if self.n_end is not None and self.k >= self.n_end:
+            self.finish()
 
     # ---------------------------------------------------------------- commands
     def _take(self, d, offset, n):
@@ -153,7 +147,8 @@ class Plant(Node):
             return
         now = time.monotonic()
         idle = now - self.t_progress
-        limit = self.timeout if self.started else self.startup_timeout
+        # from the live parameters: lockstep_timeout can be changed with ros2 param set
+        limit = self.params['lockstep_timeout' if self.started else 'startup_timeout']
         if idle > limit:
             missing = [n for n, got in (('/amb/axial/voltage (axial_controller)', self.got_axial),
                                         ('/amb/radial/voltage (radial_controller)',
@@ -172,7 +167,7 @@ class Plant(Node):
     def finish(self):
         self.finished = True
         self.report(DiagnosticStatus.OK, 'finished at t = %.6f s after %d steps' % (
-            self.k * self.dt, self.steps_done))
+            self.k * self.dt, self.k))
 
     def report(self, level, message):
         arr = DiagnosticArray()
