@@ -117,14 +117,7 @@ class Schema:
         for k, v in values.items():
             if prefix is not None and not k.startswith(prefix):
                 continue
-            if k not in self.entries:
-                raise ConfigError('%s: %s' % (where, self.unknown(k)))
-            default, typ, check, allowed, _ = self.entries[k]
-            v = coerce(k, v, typ, where)
-            if check is not None and not check(v):
-                raise ConfigError('%s: %s = %r is out of range: allowed %s'
-                                  % (where, k, v, allowed))
-            out[k] = v
+            out[k] = self.check_one(k, v, where)
         return out
 
 

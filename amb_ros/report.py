@@ -10,17 +10,10 @@ import math
 
 import numpy as np
 
+from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.bag import joint_arrays, read_bag
 
-ZONES = 'ABCD'
 SETTLE_S = 0.1      # the orbit is judged from this long after reaching the setpoint
-
-
-def _zone(frac, limits):
-    for z, lim in zip(ZONES, limits):
-        if frac <= lim:
-            return z
-    return 'D'
 
 
 def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None):
@@ -78,7 +71,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     peakB = float(np.max(np.hypot(dev[:, 3], dev[:, 4]))) if len(dev) else math.nan
     peakZ = float(np.max(np.abs(dev[:, 0]))) if len(dev) else math.nan
     worst = max(peakA / c_r, peakB / c_r, peakZ / c_a) if len(dev) else math.nan
-    zone = _zone(worst, limits) if len(dev) else '-'
+    zone = iso_zone(worst, limits) if len(dev) else '-'
     contact_after = bool(np.any(contact[k_lift:])) if lift is not None else True
     lo_a, hi_a = p['axial_bearing.v_min'], p['axial_bearing.v_max']
     lo_r, hi_r = p['radial_bearing.v_min'], p['radial_bearing.v_max']

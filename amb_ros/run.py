@@ -153,6 +153,20 @@ class Progress:
               % (k * self.dt, total * self.dt, rate, rate * self.dt), flush=True)
 
 
+def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True):
+    """Spin ``ex`` until the recorder ``rec`` got nothing new for ``quiet_s`` (the
+    messages still in flight at the end of a run), at most ``timeout`` s."""
+    t_end = time.monotonic() + timeout
+    last, t_quiet = -1, time.monotonic()
+    while time.monotonic() < t_end and ok():
+        ex.spin_once(timeout_sec=0.02)
+        n = sum(rec.bag.count.values())
+        if n != last:
+            last, t_quiet = n, time.monotonic()
+        elif time.monotonic() - t_quiet > quiet_s:
+            return
+
+
 class InProcessStack:
     """Every node of the stack in one process, on one executor of a private Context.
 
@@ -230,17 +244,8 @@ class InProcessStack:
     def drain(self, quiet_s=0.2, timeout=3.0):
         """Spin until the recorder got nothing new for ``quiet_s`` (messages in flight)."""
         rec = self.nodes.get('recorder')
-        if rec is None or self.ex is None:
-            return
-        t_end = time.monotonic() + timeout
-        last, t_quiet = -1, time.monotonic()
-        while time.monotonic() < t_end and self.ctx.ok():
-            self.ex.spin_once(timeout_sec=0.02)
-            n = sum(rec.bag.count.values())
-            if n != last:
-                last, t_quiet = n, time.monotonic()
-            elif time.monotonic() - t_quiet > quiet_s:
-                return
+        if rec is not None and self.ex is not None:
+            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok)
 
     def close(self):
         import rclpy
@@ -339,15 +344,8 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
                     n, 'was killed by signal %d' % -rc if rc < 0 else 'exited with code %d' % rc,
                     run_dir, n)
                 break
-        # drain what is still in flight to the recorder: until 0.3 s without news
-        t_end, t_quiet, last = time.monotonic() + 5.0, time.monotonic(), -1
-        while ex is not None and time.monotonic() < t_end:
-            ex.spin_once(timeout_sec=0.02)
-            n = sum(rec.bag.count.values())
-            if n != last:
-                last, t_quiet = n, time.monotonic()
-            elif time.monotonic() - t_quiet > 0.3:
-                break
+        if ex is not None:
+            drain_recorder(ex, rec, 0.3, 5.0)
         wall = time.monotonic() - t0
         k_end = total if fault is None and stop.signum is None else max(last_k, 0)
         return k_end, wall, fault, k_end

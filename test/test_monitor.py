@@ -4,7 +4,8 @@ import math
 import pytest
 
 pytest.importorskip('rclpy')
-from amb_ros.nodes.monitor import Window, iso_zone  # noqa: E402
+from amb_ros.analysis.iso14839 import iso_zone  # noqa: E402
+from amb_ros.nodes.monitor import Window  # noqa: E402
 
 
 def test_iso_zone_boundaries():

@@ -68,6 +68,29 @@ class JointStateCodec:
                           len(effort), *effort))
 
 
+_DOUBLES = {}
+
+
+def _read_arrays(buf, off):
+    """(position, velocity, effort) tuples of a JointState whose position count sits at
+    payload offset ``off`` (sequences of float64, each count aligned to 4, data to 8)."""
+    arrays = []
+    for _ in range(3):
+        off += (-off) % 4
+        n = _U32.unpack_from(buf, 4 + off)[0]
+        off += 4
+        if n:
+            off += (-off) % 8
+            st = _DOUBLES.get(n)
+            if st is None:
+                st = _DOUBLES[n] = struct.Struct('<%dd' % n)
+            arrays.append(st.unpack_from(buf, 4 + off))
+            off += 8 * n
+        else:
+            arrays.append(())
+    return arrays
+
+
 class JointStateDecoder:
     """``decode(raw)`` like ``decode_joint_state``, fast for messages whose frame_id and
     names are those given (the loop's own): the bytes between the stamp and the arrays
@@ -79,28 +102,13 @@ class JointStateDecoder:
         self.tail = codec.prefix_tail
         self.end = 12 + len(self.tail)
         self.off = codec.off_arrays          # payload offset of the position count
-        self._structs = {}
 
     def decode(self, raw):
         if raw[12:self.end] != self.tail:
             return decode_joint_state(raw)
         sec, nsec = _I32U32.unpack_from(raw, 4)
-        off = self.off
-        arrays = []
-        for _ in range(3):
-            off += (-off) % 4
-            n = _U32.unpack_from(raw, 4 + off)[0]
-            off += 4
-            if n:
-                off += (-off) % 8
-                st = self._structs.get(n)
-                if st is None:
-                    st = self._structs[n] = struct.Struct('<%dd' % n)
-                arrays.append(st.unpack_from(raw, 4 + off))
-                off += 8 * n
-            else:
-                arrays.append(())
-        return sec * 1_000_000_000 + nsec, arrays[0], arrays[1], arrays[2]
+        p, v, e = _read_arrays(raw, self.off)
+        return sec * 1_000_000_000 + nsec, p, v, e
 
 
 def decode_joint_state(raw):
@@ -117,18 +125,8 @@ def decode_joint_state(raw):
         off += _pad(off, 4)
         n = _U32.unpack_from(mv, 4 + off)[0]
         off += 4 + n
-    arrays = []
-    for _ in range(3):
-        off += _pad(off, 4)
-        n = _U32.unpack_from(mv, 4 + off)[0]
-        off += 4
-        if n:
-            off += _pad(off, 8)
-            arrays.append(struct.unpack_from('<%dd' % n, mv, 4 + off))
-            off += 8 * n
-        else:
-            arrays.append(())
-    return sec * 1_000_000_000 + nsec, arrays[0], arrays[1], arrays[2]
+    p, v, e = _read_arrays(mv, off)
+    return sec * 1_000_000_000 + nsec, p, v, e
 
 
 def clock_bytes(stamp_ns):

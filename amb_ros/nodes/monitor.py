@@ -13,21 +13,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import QOS, TOPICS, declare_schema, node_main, set_stamp
 from amb_ros.stack import NODE_SCHEMAS
-
-ZONES = 'ABCD'
-
-
-def iso_zone(peak_over_clearance, limits):
-    """ISO 14839-2 zone of a displacement given as a fraction of the clearance."""
-    for z, lim in zip(ZONES, limits):
-        if peak_over_clearance <= lim:
-            return z
-    return 'D'
-
 
 class Window:
     """Running statistics of n channels."""
