@@ -6,7 +6,8 @@ class ParameterError(ValueError):
 
     def __init__(self, name, value, allowed):
         self.name, self.value, self.allowed = name, value, allowed
-        super().__init__('%s = %s is out of range: allowed %s' % (name, _fmt(value), allowed))
+        super().__init__('%s = %s is out of range: allowed %s' % (name, _fmt(value),
+                                                                  clip(allowed, 300)))
 
 
 def require(name, value, ok, allowed):
@@ -33,7 +34,19 @@ def _is_num(v):
 
 
 def _fmt(v):
-    """Numbers as plain floats (np.float64(0.5) -> 0.5); anything else as repr."""
+    """Numbers as plain floats (np.float64(0.5) -> 0.5); anything else as a bounded repr."""
     if isinstance(v, (bool, int, str)) or not _is_num(v):
-        return repr(v)
+        return short(v)
     return repr(float(v))
+
+
+def short(v, limit=80):
+    """repr of a value (the text of an exception), cut to ``limit`` characters: error
+    lines stay one bounded line whatever a file or a message held."""
+    return clip(str(v) if isinstance(v, BaseException) else repr(v), limit)
+
+
+def clip(text, limit=200):
+    """Text on one line, at most ``limit`` characters."""
+    text = ' '.join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 3] + '...'

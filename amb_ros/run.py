@@ -93,7 +93,7 @@ def configure(a):
 
 def params_file(cfg, run_dir, lockstep):
     """The validated stack as a ROS params file (what --processes children read)."""
-    from amb_ros.stack import SHARED, node_section
+    from amb_ros.params import SHARED, node_section
     shared = {k: v for k, v in cfg['plant'].items() if k in SHARED.entries}
     doc = {'/**': {'ros__parameters': _nest(shared)}}
     for name in ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor',
@@ -101,7 +101,7 @@ def params_file(cfg, run_dir, lockstep):
         own = node_section(name, cfg[name])
         if name != 'plant' and lockstep:
             own['use_sim_time'] = True
-        doc[name] = {'ros__parameters': _nest(own)}
+        doc['/**/' + name] = {'ros__parameters': _nest(own)}
     path = Path(run_dir) / 'params.yaml'
     path.write_text('# validated by amb-run from the config; every value explicit\n'
                     + yaml.safe_dump(doc, sort_keys=False))

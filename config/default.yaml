@@ -45,7 +45,7 @@
       axial_clearance: 2.5e-4
       restitution: 0.0
 
-plant:
+/**/plant:
   ros__parameters:
     substeps: 1                # RK4 sub-steps per control period (1 is converged: see test_stack)
     mode: lockstep
@@ -53,7 +53,7 @@ plant:
     initial: resting           # on the backup bearing, coils off
     lockstep_timeout: 2.0      # [s] wall time before a missing command is a fault
 
-sensors:
+/**/sensors:
   ros__parameters:
     position:
       noise: 2.0e-8            # [m] rms
@@ -65,20 +65,20 @@ sensors:
 
 # Cascade gains placed (amb_ros.analysis.cascade.place_cascade) at the poles
 # -350 +- 606j, -700, -87.5 rad/s: radial for 18 kg at the rational offset, axial for 36 kg.
-axial_controller:
+/**/axial_controller:
   ros__parameters:
     law: cascade
     setpoint: 0.0
     ramp_time: 0.2
     cascade: {Kp: 2.2425e+6, Ki: 1.5669e+8, Kd: 5776.2, Kdd: 7.6222}
 
-radial_controller:
+/**/radial_controller:
   ros__parameters:
     law: cascade
     centre_offset: rational    # equal currents carry the weight (Starikov & Kostyukov)
     ramp_time: 0.2             # [s] soft lift-off
     cascade: {Kp: 1.0577e+6, Ki: 7.5999e+7, Kd: 2737.2, Kdd: 3.5954}
 
-monitor:
+/**/monitor:
   ros__parameters:
     status_period: 0.1         # [s] sim time

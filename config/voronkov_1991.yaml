@@ -17,16 +17,16 @@
       grid: 201         # region-of-attraction grid, points per axis (amb-analyze)
       dt: 0.001         # transient integration step (amb-analyze)
 
-plant:
+/**/plant:
   ros__parameters:
     duration: 21.5      # about 20 / lambda1
     initial: voronkov_node1   # 0.95 x node 1 in both planes (section 5)
     initial_factor: 0.95
 
-axial_controller:
+/**/axial_controller:
   ros__parameters:
     law: voronkov
 
-radial_controller:
+/**/radial_controller:
   ros__parameters:
     law: voronkov

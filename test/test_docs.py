@@ -1,7 +1,7 @@
 """The README's parameter tables are the schemas' (no drift between docs and code)."""
 import os
 
-from amb_ros.stack import markdown_tables
+from amb_ros.params import markdown_tables
 
 README = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'README.md')
 
@@ -12,4 +12,4 @@ def test_readme_parameter_tables_match_the_schemas():
     assert begin in text and end in text
     doc = text.split(begin, 1)[1].split(end, 1)[0]
     assert doc.strip() == markdown_tables().strip(), \
-        'README parameter tables are stale: paste the output of python -m amb_ros.stack'
+        'README parameter tables are stale: paste the output of python -m amb_ros.params'

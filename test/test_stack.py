@@ -119,10 +119,11 @@ def test_live_gain_change_takes_effect_and_unstable_one_is_refused():
         assert ctl.get_parameter('cascade.Kp').value == pytest.approx(1.1 * kp)
         bad = ctl.set_parameters([Parameter('cascade.Kdd', value=40.0)])[0]
         assert not bad.successful and 'spectral radius' in bad.reason
-        assert bad.reason.startswith('cascade.Kdd = 40')
+        assert bad.reason.startswith('/radial_controller: cascade.Kdd = 40')
         assert ctl.law.axes[0].gains.Kdd == pytest.approx(cfg['radial_controller']['cascade.Kdd'])
         neg = ctl.set_parameters([Parameter('cascade.Ki', value=-1.0)])[0]
-        assert not neg.successful and 'cascade.Ki' in neg.reason and '>= 0' in neg.reason
+        assert not neg.successful and neg.reason.startswith(
+            '/radial_controller: cascade.Ki = -1.0 is out of range: allowed [0, ')
         ro = ctl.set_parameters([Parameter('law', value='pid')])[0]
         assert not ro.successful                            # read-only
         # the plant runs on with the new gain
@@ -156,11 +157,11 @@ def _amb_run(*args, timeout=300):
     ('/**:\n  ros__parameters:\n    rotor: {mass: heavy}\n', ['rotor.mass', 'wrong type',
                                                                'float']),
     ('/**:\n  ros__parameters:\n    rotor: {mass: -1.0}\n', ['rotor.mass = -1.0',
-                                                              'allowed > 0']),
+                                                              'allowed (0, 100000]']),
     ('/**:\n  ros__parameters:\n    touchdown: {radial_clearance: 1.0e-3}\n',
      ['radial_clearance', '< the radial air gap']),
     ('/**:\n  ros__parameters:\n    rotor: [1, 2\n', ['malformed YAML', 'line']),
-    ('plantt:\n  ros__parameters: {duration: 1.0}\n', ["unknown section 'plantt'"]),
+    ('plantt:\n  ros__parameters: {duration: 1.0}\n', ["unknown node 'plantt'"]),
     ('/**:\n  ros__parameters: {substeps: 2}\n', ["'substeps' is a parameter of plant",
                                                   'plant: ros__parameters']),
     (None, ['no such config file']),

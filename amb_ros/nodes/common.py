@@ -1,17 +1,15 @@
 """What every amb_ros node shares: QoS, stamps, parameter declaration from the
 stack schemas (amb_ros.stack), and the standard ``main``."""
 import gc
-import math
 import sys
 
 import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from amb_ros.config import ConfigError
+from amb_ros.config import ROS_OWN, ConfigError, split_ros_own
 from amb_ros.errors import ParameterError
 
 # Every topic: RELIABLE, VOLATILE, KEEP_LAST 1000. Reliable so that lockstep never loses
@@ -42,55 +40,104 @@ def stamp_ns(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
+_PTYPE = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, str: Parameter.Type.STRING,
+          bool: Parameter.Type.BOOL}
+
+
+def _param_type(schema, name):
+    default, typ = schema.entries[name][:2]
+    if typ is list:
+        return (Parameter.Type.STRING_ARRAY if default and isinstance(default[0], str)
+                else Parameter.Type.DOUBLE_ARRAY)
+    return _PTYPE[typ]
+
+
 def _descriptor(name, schema):
-    default, typ, _, allowed, desc = schema.entries[name]
+    """Static type, description, the allowed range as text (the schema checks it, so
+    that every refusal has one form), read-only where a live change makes no sense."""
+    _, _, _, allowed, desc = schema.entries[name]
     meta = schema.meta.get(name, {})
-    d = ParameterDescriptor(description=desc, additional_constraints='allowed: %s' % allowed,
-                            read_only=meta.get('read_only', True), dynamic_typing=True)
-    lo, hi = meta.get('lo'), meta.get('hi')
-    if lo is not None and hi is not None and not meta.get('open_lo'):
-        if typ is int:
-            d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
-        elif typ is float and math.isfinite(lo) and math.isfinite(hi):
-            d.floating_point_range = [FloatingPointRange(from_value=float(lo),
-                                                         to_value=float(hi), step=0.0)]
-    return d
+    return ParameterDescriptor(description=desc, additional_constraints='allowed: %s' % allowed,
+                               read_only=meta.get('read_only', True), dynamic_typing=False,
+                               type=_param_type(schema, name).value)
+
+
+def where_of(node):
+    """How refusals name a node: its fully qualified name (``/amb2/plant``)."""
+    return node.get_fully_qualified_name()
 
 
 def declare_schema(node, schema):
-    """Declare every parameter of ``schema`` on ``node`` and return the validated values.
+    """Declare every parameter of ``schema`` on ``node`` (static types) and return the
+    validated values.
 
     Values come from the node's overrides (``--params-file``, ``-p`` or the entry
-    script); ints are accepted for doubles. Raises ConfigError naming the parameter.
+    script), validated by the schema before anything is declared: an int given for
+    a double is converted, NaN/inf and out-of-range values are refused; ROS's own
+    parameters (``use_sim_time``, ``start_type_description_service``) pass. Raises
+    ConfigError naming the node and the parameter.
     """
-    raw = {}
-    for name in schema.entries:
-        default = schema.entries[name][0]
-        node.declare_parameter(name, default, _descriptor(name, schema))
-        raw[name] = node.get_parameter(name).value
-    values = schema.validate(raw, where=node.get_name())
-    unknown = [k for k in getattr(node, '_parameter_overrides', {})
-               if k not in schema.entries and k != 'use_sim_time']
+    where = where_of(node)
+    given = {k: p.value for k, p in getattr(node, '_parameter_overrides', {}).items()}
+    given, _ = split_ros_own(given, where)
+    unknown = sorted(k for k in given if k not in schema.entries)
     if unknown:
-        raise ConfigError('%s: %s' % (node.get_name(), schema.unknown(unknown[0])))
+        raise ConfigError('%s: %s' % (where, schema.unknown(unknown[0])))
+    values = schema.validate(given, where=where)
+    for name in schema.entries:
+        node.declare_parameter(name, values[name], _descriptor(name, schema),
+                               ignore_override=True)
     return values
 
 
 def live_parameters(node, schema, values, apply):
-    """Validate ``ros2 param set``: coerce and range-check with the schema, then let
-    ``apply(new_values)`` accept or raise (ParameterError/ConfigError -> refused)."""
+    """Validate ``ros2 param set`` with the schema (one path and one message form for
+    every refusal), then let ``apply(new_values)`` accept or raise
+    (ParameterError/ConfigError -> refused, the old values stay in force).
+
+    An int given for a double is converted before rclpy's static type check; any
+    other wrong type is held back from rclpy and refused here, in the same form.
+    """
+    where = where_of(node)
+    held = {}
+
+    def pre_set(params):
+        out = []
+        for p in params:
+            if p.name not in schema.entries:
+                out.append(p)
+                continue
+            want = _param_type(schema, p.name)
+            if p.type_ == want:
+                out.append(p)
+            elif want == Parameter.Type.DOUBLE and p.type_ == Parameter.Type.INTEGER:
+                out.append(Parameter(p.name, want, float(p.value)))
+            elif want == Parameter.Type.DOUBLE_ARRAY and p.type_ == Parameter.Type.INTEGER_ARRAY:
+                out.append(Parameter(p.name, want, [float(x) for x in p.value]))
+            else:
+                held[p.name] = p.value          # refused by on_set below, in our form
+                out.append(Parameter(p.name, want, values[p.name]))
+        return out
+
     def on_set(params):
         new = dict(values)
         try:
             for p in params:
-                if p.name == 'use_sim_time':
+                if p.name in ROS_OWN:
                     continue
-                new[p.name] = schema.check_one(p.name, p.value, where=node.get_name())
+                raw = held.pop(p.name, p.value)
+                new[p.name] = schema.check_one(p.name, raw, where=where)
             apply(new)
-        except (ConfigError, ParameterError) as e:
+        except ConfigError as e:
+            held.clear()
             return SetParametersResult(successful=False, reason=str(e))
+        except ParameterError as e:
+            held.clear()
+            return SetParametersResult(successful=False, reason=str(ConfigError(
+                '%s: %s' % (where, e))))
         values.update(new)
         return SetParametersResult(successful=True)
+    node.add_pre_set_parameters_callback(pre_set)
     node.add_on_set_parameters_callback(on_set)
 
 

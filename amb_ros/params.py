@@ -1,0 +1,204 @@
+"""The stack's parameters: one schema per node, ``/**`` shared (no ROS, no physics).
+
+The nodes declare these with ROS descriptors, the entry script validates a whole
+YAML with them (``stack.load_stack``), and the README's tables are generated from
+them (``python -m amb_ros.params``). Dotted ROS names (``rotor.mass``), SI units
+(Voronkov's dimensionless units for ``model: voronkov_linear``). Every number has a
+finite range: NaN and inf are refused everywhere (``config.Schema``).
+"""
+from amb_ros.config import Schema
+from amb_ros.model.plant import G_STD
+
+NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
+MODELS = ('nonlinear', 'voronkov_linear')
+LAWS = ('three_loop', 'cascade', 'pid', 'voronkov')
+
+# ------------------------------------------------------------------ schemas
+
+SHARED = Schema()
+_S = SHARED.add
+_S('dt', 1e-4, 'control period (one lockstep step) [s]', lo=1e-6, hi=0.1)
+_S('model', 'nonlinear', 'plant model', choices=MODELS)
+for _n, _d, _desc, _lo, _hi, _open in (
+        ('mass', 36.0, 'rotor mass [kg]', 0.0, 1e5, True),
+        ('Jt', 2.9, 'transverse inertia [kg m^2]', 0.0, 1e4, True),
+        ('Jp', 0.3, 'polar inertia [kg m^2]', 0.0, 1e4, False),
+        ('s_a', -0.3, 'bearing A from the centre of mass along the shaft [m]', -10.0, 10.0,
+         False),
+        ('s_b', 0.3, 'bearing B from the centre of mass [m]', -10.0, 10.0, False),
+        ('unbalance', 0.0, 'eccentricity of the centre of mass [m]', 0.0, 0.01, False),
+        ('unbalance_phase', 0.0, 'angle of the unbalance at theta = 0 [rad]', -100.0, 100.0,
+         False)):
+    _S('rotor.' + _n, _d, _desc, lo=_lo, hi=_hi, open_lo=_open)
+_S('spin.speed', 0.0, 'final spin speed [rad/s]', lo=0.0, hi=1e5)
+_S('spin.rate', 0.0, 'spin-up acceleration [rad/s^2]', lo=0.0, hi=1e6)
+_S('spin.start', 0.0, 'time the spin-up starts [s]', lo=0.0, hi=1e6)
+_S('gravity', [0.0, -G_STD, 0.0], 'gravity in the machine frame (X, Y across, Z along the '
+   'shaft) [m/s^2]', check=lambda v: len(v) == 3 and all(
+       isinstance(x, float) and abs(x) < 1e3 for x in v), allowed='three numbers, |g| < 1000',
+   typ=list)
+_S('axes_angle_deg', 45.0, 'bearing x axis from machine X [deg]', lo=-180.0, hi=180.0)
+_S('axial_force', 0.0, 'constant external thrust along +z [N]', lo=-1e6, hi=1e6)
+for _b, _k, _bias, _vmax in (('radial_bearing', 7.8e-6, 2.0, 100.0),
+                             ('axial_bearing', 7.8e-6, 2.0, 100.0)):
+    _S(_b + '.k', _k, 'force constant of F = k i^2/g^2 [N m^2/A^2]', lo=0.0, hi=1.0,
+       open_lo=True)
+    _S(_b + '.gap', 5e-4, 'air gap of each magnet at the centre [m]', lo=0.0, hi=0.1,
+       open_lo=True)
+    _S(_b + '.R', 1.0, 'resistance of one coil [Ohm]', lo=0.0, hi=1e4, open_lo=True)
+    _S(_b + '.L_leak', 0.005, 'leakage inductance of one coil [H]', lo=0.0, hi=100.0)
+    _S(_b + '.bias_current', _bias, 'bias current of both coils [A]', lo=0.0, hi=1e3)
+    _S(_b + '.v_max', _vmax, 'amplifier upper limit per coil [V]', lo=0.0, hi=1e5,
+       open_lo=True)
+    _S(_b + '.v_min', -_vmax, 'amplifier lower limit per coil (0: unipolar PWM) [V]',
+       lo=-1e5, hi=1e5)
+_S('touchdown.radial_clearance', 2.5e-4, 'radius of the radial backup bearing [m]', lo=0.0,
+   hi=0.1, open_lo=True)
+_S('touchdown.axial_clearance', 2.5e-4, 'axial play of the backup bearing [m]', lo=0.0,
+   hi=0.1, open_lo=True)
+_S('touchdown.restitution', 0.0, 'coefficient of restitution', lo=0.0, hi=1.0)
+_S('voronkov.kappa', 3.0, 'm l^2/(4J) of the dimensionless model (2.2)', lo=0.0, hi=1e3,
+   open_lo=True)
+_S('voronkov.h', 0.4, 'back-EMF damping b^2/(a R t_m)', lo=0.0, hi=1e3)
+_S('voronkov.T', 2.0, 'coil time constant L/(R t_m)', lo=0.0, hi=1e3, open_lo=True)
+_S('voronkov.u_max', 1.0, 'saturation u+ = u- of the modal law', lo=0.0, hi=1e3, open_lo=True,
+   read_only=False)
+_S('voronkov.beta0', 10.0, 'amplifier gain (3.5) of the modal law; > 0.5 radial, > 1 axial',
+   lo=0.5, hi=1e6, open_lo=True, read_only=False)
+_S('voronkov.grid', 201, 'region-of-attraction grid (amb-analyze)', lo=11, hi=2001)
+_S('voronkov.dt', 0.001, 'transient integration step (amb-analyze)', lo=0.0, hi=0.05,
+   open_lo=True)
+
+PLANT = Schema()
+PLANT.add('substeps', 2, 'RK4 sub-steps per control period', lo=1, hi=1000)
+PLANT.add('mode', 'lockstep', 'lockstep: advance when both commands arrived; realtime: on a '
+          'wall timer with the latest commands', choices=('lockstep', 'realtime'))
+PLANT.add('realtime_factor', 0.1, 'realtime mode: simulated seconds per wall second (the '
+          'wall timer period is dt / realtime_factor)', lo=0.0, hi=10.0, open_lo=True)
+PLANT.add('duration', 0.0, 'simulated time to run, 0 = until stopped [s]', lo=0.0,
+          hi=1e6)
+PLANT.add('initial', 'resting', 'initial state: resting on the backup bearing, centred '
+          '(levitated at bias), or near Voronkov node 1 / node 2', choices=(
+              'resting', 'centred', 'voronkov_node1', 'voronkov_node2'))
+PLANT.add('initial_factor', 0.95, 'Voronkov starts: fraction of the node distance',
+          lo=0.0, hi=10.0)
+PLANT.add('lockstep_timeout', 2.0, 'wall time a command may be missing before a fault [s]',
+          lo=0.0, hi=3600.0, open_lo=True, read_only=False)
+PLANT.add('startup_timeout', 20.0, 'wall time to wait for the first commands [s]', lo=0.0,
+          hi=3600.0, open_lo=True)
+PLANT.add('min_subscribers', 0, 'before the first step, wait until /amb/rotor/state has this '
+          'many subscriptions matched (the entry script: sensors, monitor, recorder)',
+          lo=0, hi=100)
+PLANT.add('start_settle', 0.0, 'then keep re-publishing step 0 this long (wall s) so that '
+          'every listener matched every publisher', lo=0.0, hi=60.0)
+PLANT.add('clock_every', 10, 'publish /clock every N steps', lo=1, hi=1000000)
+
+SENSORS = Schema()
+for _grp, _unit, _counts in (('position', 'm', 'counts_per_metre'),
+                             ('current', 'A', 'counts_per_ampere')):
+    SENSORS.add(_grp + '.noise', 0.0, 'white noise standard deviation [%s]' % _unit, lo=0.0,
+                hi=1.0 if _unit == 'm' else 1e3, read_only=False)
+    SENSORS.add(_grp + '.' + _counts, 0.0, 'quantisation of the converter, 0 = none '
+                '[1/%s]' % _unit, lo=0.0, hi=1e15)
+    SENSORS.add(_grp + '.offset', 0.0, 'constant error [%s]' % _unit,
+                lo=-0.01 if _unit == 'm' else -1e3, hi=0.01 if _unit == 'm' else 1e3,
+                read_only=False)
+    SENSORS.add(_grp + '.delay', 0, 'delay [samples]', lo=0, hi=1000)
+    SENSORS.add(_grp + '.bandwidth', 0.0, 'probe -3 dB frequency, 0 = infinite [Hz]', lo=0.0,
+                hi=1e9)
+SENSORS.add('position.runout', 0.0, 'once-per-revolution error amplitude [m]', lo=0.0,
+            hi=0.01)
+SENSORS.add('position.runout_phase', 0.0, 'runout phase [rad]', lo=-100.0, hi=100.0)
+SENSORS.add('seed', 0, 'seed of the noise', lo=0, hi=2 ** 31 - 1)
+SENSORS.add('sensor_offset_a', 0.0, 'axial distance from bearing A to its probe plane '
+            '(non-collocation) [m]', lo=-10.0, hi=10.0)
+SENSORS.add('sensor_offset_b', 0.0, 'axial distance from bearing B to its probe plane [m]',
+            lo=-10.0, hi=10.0)
+
+
+def _controller_schema(axial):
+    c = Schema()
+    c.add('law', 'cascade', 'control law', choices=LAWS)
+    if axial:
+        c.add('setpoint', 0.0, 'axial position to hold, inside the axial clearance [m]',
+              lo=-0.1, hi=0.1, read_only=False)
+    else:
+        c.add('centre_offset', 'rational', 'radial setpoints: rational = Starikov & '
+              'Kostyukov offset that carries the weight with equal currents; none = the '
+              'centre; manual = ``setpoints``', choices=('rational', 'none', 'manual'))
+        c.add('setpoints', [0.0, 0.0, 0.0, 0.0], 'manual setpoints xa, ya, xb, yb [m]',
+              check=lambda v: len(v) == 4 and all(abs(x) <= 0.1 for x in v),
+              allowed='four numbers in [-0.1, 0.1]', typ=list)
+    c.add('ramp_time', 0.2, 'lift-off: the setpoint moves from the first measurement to the '
+          'target in this time [s]', lo=0.0, hi=1e3)
+    c.add('derivative_filter', 5e-5, 'time constant of the derivative filters [s]', lo=0.0,
+          hi=1.0)
+    for g, d, desc in (('Kp', 1.0e6, 'V/m'), ('Ki', 7.6e7, 'V/(m s)'), ('Kd', 2.7e3, 'V s/m'),
+                       ('Kdd', 3.6, 'V s^2/m')):
+        c.add('cascade.' + g, d, 'cascade gain [%s]' % desc, lo=0.0, hi=1e15, read_only=False)
+    for g, d, desc in (('Kp', 6.2e3, 'V/m'), ('Ki', 2.5e5, 'V/(m s)'), ('Kd', 184.0, 'V s/m')):
+        c.add('pid.' + g, d, 'PID gain [%s]' % desc, lo=0.0, hi=1e15, read_only=False)
+    for g, d, desc in (('k_pwm', 1.221e-4, 'PWM gain, 1/8190 for 12 bits'),
+                       ('U', 60.0, 'PWM supply [V]'), ('k_os', 1e7, 'sensor gain [counts/m]'),
+                       ('k_pd', 2.0, 'PD gain'), ('T_pd', 0.079, 'PD time constant [s]'),
+                       ('k_p', 2.0, 'P gain'), ('k_v', 0.0008, 'derivative term [s]'),
+                       ('T_i', 0.008, 'integral time constant [s]')):
+        c.add('three_loop.' + g, d, 'three-loop controller: %s' % desc, lo=0.0, hi=1e9,
+              open_lo=g not in ('T_pd', 'k_v'), read_only=g in ('k_pwm', 'U', 'k_os'))
+    return c
+
+
+AXIAL = _controller_schema(True)
+RADIAL = _controller_schema(False)
+
+MONITOR = Schema()
+MONITOR.add('status_period', 0.1, 'period of diagnostics and the status line [s, sim time]',
+            lo=0.0, hi=1e3, open_lo=True)
+MONITOR.add('iso_zone_limits', [0.3, 0.4, 0.5], 'ISO 14839-2 zone boundaries A/B, B/C, C/D '
+            'as fractions of the backup-bearing clearance', typ=list,
+            check=lambda v: len(v) == 3 and 0 < v[0] < v[1] < v[2] <= 1,
+            allowed='three increasing fractions in (0, 1]')
+MONITOR.add('levitation_margin', 0.9, 'levitating while every bearing stays within this '
+            'fraction of its clearance', lo=0.0, hi=1.0, open_lo=True)
+RECORDER = Schema()
+RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
+RECORDER.add('topics', ['/clock', '/amb/rotor/state', '/amb/coil/current',
+                        '/amb/sensor/position', '/amb/sensor/current', '/amb/axial/voltage',
+                        '/amb/radial/voltage', '/diagnostics'], 'topics to record', typ=list,
+             check=lambda v: all(isinstance(x, str) and x.startswith('/') for x in v),
+             allowed='absolute topic names')
+
+NODE_SCHEMAS = {'plant': SHARED.merged(PLANT), 'sensors': SHARED.merged(SENSORS),
+                'axial_controller': SHARED.merged(AXIAL),
+                'radial_controller': SHARED.merged(RADIAL),
+                'monitor': SHARED.merged(MONITOR), 'recorder': SHARED.merged(RECORDER)}
+
+
+def node_section(name, values):
+    """Only the parameters of ``name``'s own schema (without the shared ones)."""
+    own = {'plant': PLANT, 'sensors': SENSORS, 'axial_controller': AXIAL,
+           'radial_controller': RADIAL, 'monitor': MONITOR, 'recorder': RECORDER}[name]
+    return {k: v for k, v in values.items() if k in own.entries}
+
+
+# ------------------------------------------------------------------ docs
+
+def markdown_tables():
+    """The parameter tables of the README (``python -m amb_ros.params``; a test keeps
+    the README in step with the schemas)."""
+    out = []
+    for title, sch in (('shared (`/**`)', SHARED), ('plant', PLANT), ('sensors', SENSORS),
+                       ('axial_controller', AXIAL), ('radial_controller', RADIAL),
+                       ('monitor', MONITOR), ('recorder', RECORDER)):
+        out += ['#### %s' % title, '', '| parameter | default | allowed | live | meaning |',
+                '|---|---|---|---|---|']
+        for name, (default, _, _, allowed, desc) in sch.entries.items():
+            live = '' if sch.meta[name]['read_only'] else 'yes'
+            out.append('| `%s` | `%s` | %s | %s | %s |' % (
+                name, default, allowed.replace('|', '\\|'), live, desc.replace('|', '\\|')))
+        out.append('')
+    return '\n'.join(out)
+
+
+if __name__ == '__main__':
+    print(markdown_tables())

@@ -1,0 +1,172 @@
+"""Hostile and careless params files: every one is one bounded line naming the file and
+what is wrong, before anything is created (no ROS needed for most)."""
+import math
+import os
+import time
+
+import pytest
+import yaml
+
+from amb_ros.config import MAX_MESSAGE, ConfigError, load_params_file, section_node
+from amb_ros.params import NODE_SCHEMAS, NODES
+from amb_ros.stack import load_stack
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
+
+
+def refused(tmp_path, data, *words):
+    path = tmp_path / 'c.yaml'
+    path.write_bytes(data if isinstance(data, bytes) else data.encode())
+    t0 = time.monotonic()
+    with pytest.raises(ConfigError) as e:
+        load_stack(str(path))
+    assert time.monotonic() - t0 < 5.0                  # never a hang
+    msg = str(e.value)
+    assert '\n' not in msg and len(msg) <= MAX_MESSAGE, msg
+    for w in words:
+        assert w in msg, msg
+    return msg
+
+
+@pytest.mark.parametrize('value', ['.nan', '.inf', '-.inf', '.NaN'])
+@pytest.mark.parametrize('name', ['rotor.mass', 'rotor.s_a', 'axial_force',
+                                  'radial_bearing.v_min', 'spin.start'])
+def test_nan_and_inf_are_refused_for_shared_numbers(tmp_path, name, value):
+    group, key = name.split('.') if '.' in name else (None, name)
+    body = ('%s: {%s: %s}' % (group, key, value)) if group else '%s: %s' % (key, value)
+    refused(tmp_path, '/**:\n  ros__parameters:\n    %s\n' % body, name, 'not a finite number')
+
+
+def _every_float_parameter():
+    for node in NODES:
+        for name, (default, typ, *_rest) in NODE_SCHEMAS[node].entries.items():
+            if typ is float and name not in NODE_SCHEMAS['plant'].entries or \
+                    (node == 'plant' and typ is float):
+                yield node, name
+
+
+@pytest.mark.parametrize('node, name', sorted(set(_every_float_parameter())))
+def test_nan_is_refused_for_every_float_parameter_of_every_node(tmp_path, node, name):
+    """Whether the law that owns it is in use or not."""
+    from amb_ros.params import SHARED
+    section = '/**' if name in SHARED.entries else '/**/' + node
+    parts = name.split('.')
+    body = ''.join('%s%s:\n' % ('  ' * (3 + i), p) for i, p in enumerate(parts[:-1]))
+    body += '%s%s: .nan\n' % ('  ' * (3 + len(parts) - 1), parts[-1])
+    refused(tmp_path, '%s:\n  ros__parameters:\n%s' % (section, body), name,
+            'not a finite number')
+
+
+def test_nan_in_a_list_and_huge_numbers(tmp_path):
+    refused(tmp_path, '/**:\n  ros__parameters:\n    gravity: [0.0, .nan, 0.0]\n', 'gravity',
+            'not a finite number')
+    refused(tmp_path, '/**/plant:\n  ros__parameters:\n    duration: 1.0e+300\n',
+            'duration = 1e+300', 'allowed [0, 1e+06]')
+    refused(tmp_path, '/**:\n  ros__parameters:\n    rotor: {mass: %s}\n' % ('9' * 400),
+            'rotor.mass', 'not a finite number')
+
+
+def test_duplicate_keys_and_duplicate_node_sections(tmp_path):
+    refused(tmp_path, '/**:\n  ros__parameters:\n    rotor:\n      mass: 3.0\n      mass: 4.0\n',
+            "key 'mass' appears twice", 'lines 4 and 5')
+    refused(tmp_path, 'plant:\n  ros__parameters: {duration: 1.0}\n'
+            '/**/plant:\n  ros__parameters: {duration: 2.0}\n',
+            "sections 'plant' and '/**/plant' both configure node plant")
+    refused(tmp_path, 'plant:\n  ros__parameters: {duration: 1.0}\n'
+            'plant:\n  ros__parameters: {duration: 2.0}\n', "key 'plant' appears twice")
+
+
+def test_alias_bombs_and_deep_nesting_fail_fast(tmp_path):
+    bomb = 'a: &a {x: 1, y: 1}\n' + ''.join(
+        '%s: &%s {a: *%s, b: *%s, c: *%s, d: *%s}\n' % ((chr(98 + i),) * 2 + (chr(97 + i),) * 4)
+        for i in range(20))
+    refused(tmp_path, bomb, 'YAML aliases', 'not supported')
+    refused(tmp_path, '/**:\n  ros__parameters: {x: ' + '[' * 5000 + ']' * 5000 + '}\n',
+            'nested deeper than 32 levels')
+    refused(tmp_path, '/**:\n  ros__parameters:\n    rotor: {mass: 3.0}\n' + '#' * (2 << 20),
+            'too large for a params file')
+
+
+def test_bytes_that_are_not_utf8_text(tmp_path):
+    refused(tmp_path, b'/**:\n  ros__parameters: {dt: 1.0e-4}\n\xff\xfe', 'not UTF-8 text',
+            'offset')
+    refused(tmp_path, '/**:\n  ros__parameters: {dt: 1.0e-4}\n'.encode('utf-16'), 'UTF-16')
+    refused(tmp_path, b'/**:\n  ros__parameters: {model: "a\x00b"}\n', 'NUL')
+    # a UTF-8 byte-order mark is fine
+    path = tmp_path / 'bom.yaml'
+    path.write_bytes(b'\xef\xbb\xbf/**/plant:\n  ros__parameters: {duration: 1.0}\n')
+    assert load_stack(str(path))['plant']['duration'] == 1.0
+
+
+def test_unreadable_paths(tmp_path):
+    with pytest.raises(ConfigError, match='is a directory'):
+        load_stack(str(tmp_path))
+    with pytest.raises(ConfigError, match='no such config file'):
+        load_stack(str(tmp_path / 'missing.yaml'))
+    link = tmp_path / 'dangling.yaml'
+    link.symlink_to(tmp_path / 'nowhere.yaml')
+    with pytest.raises(ConfigError, match='no such config file'):
+        load_stack(str(link))
+
+
+def test_error_lines_stay_bounded_whatever_the_file_holds(tmp_path):
+    msg = refused(tmp_path, '/**:\n  ros__parameters:\n    rotor: {mass: "%s"}\n' % ('x' * 100000),
+                  'rotor.mass', 'wrong type')
+    assert len(msg) < 400
+    msg = refused(tmp_path, '/**:\n  ros__parameters:\n    %s: 1.0\n' % ('q' * 1000),
+                  'unknown parameter')
+    assert len(msg) < MAX_MESSAGE
+
+
+def test_a_shared_parameter_has_one_value_for_every_node(tmp_path):
+    refused(tmp_path, '/**:\n  ros__parameters: {dt: 1.0e-4}\n'
+            '/**/sensors:\n  ros__parameters: {dt: 2.0e-4}\n', 'dt = 0.0001 for plant but '
+            '0.0002 for sensors')
+    # given once, in one node's section (as ros2 param dump writes it), it holds for all
+    path = tmp_path / 'one.yaml'
+    path.write_text('/plant:\n  ros__parameters: {dt: 2.0e-4, duration: 0.5, '
+                    'use_sim_time: false, start_type_description_service: true}\n')
+    cfg = load_stack(str(path))
+    assert {cfg[n]['dt'] for n in NODES} == {2e-4}
+
+
+def test_ros_own_parameters_are_accepted_and_type_checked(tmp_path):
+    path = tmp_path / 'ros.yaml'
+    path.write_text('/**:\n  ros__parameters: {use_sim_time: true}\n'
+                    '/**/plant:\n  ros__parameters: {start_type_description_service: true}\n')
+    load_stack(str(path))
+    refused(tmp_path, '/**:\n  ros__parameters: {use_sim_time: 3}\n', 'use_sim_time = 3',
+            'expected bool')
+
+
+@pytest.mark.parametrize('key, node', [('/**', '/**'), ('plant', 'plant'), ('/plant', 'plant'),
+                                       ('/**/plant', 'plant'), ('/rig2/plant', 'plant'),
+                                       ('/a/b_2/radial_controller', 'radial_controller'),
+                                       ('rig2/plant', None), ('/*/plant', None), ('', None),
+                                       ('/rig 2/plant', None), (3, None)])
+def test_section_keys_as_ros_matches_them(key, node):
+    assert section_node(key) == node
+
+
+def test_the_shipped_configs_use_keys_that_apply_under_any_namespace():
+    cfgdir = os.path.join(HERE, '..', 'config')
+    for f in sorted(os.listdir(cfgdir)):
+        if not f.endswith('.yaml') or f.startswith('bag_qos'):
+            continue
+        doc = yaml.safe_load(open(os.path.join(cfgdir, f)))
+        for key in doc:
+            assert key == '/**' or key.startswith('/**/'), (f, key)
+        load_params_file(os.path.join(cfgdir, f))
+
+
+def test_setpoints_must_be_inside_the_clearance(tmp_path):
+    refused(tmp_path, '/**/axial_controller:\n  ros__parameters: {setpoint: 3.0e-4}\n',
+            'axial_controller.setpoint = 0.0003', 'inside the axial clearance')
+    refused(tmp_path, '/**/radial_controller:\n  ros__parameters: {centre_offset: manual, '
+            'setpoints: [2.0e-4, 2.0e-4, 0.0, 0.0]}\n', 'setpoints', 'bearing A')
+
+
+def test_the_default_config_still_loads():
+    cfg = load_stack(DEFAULT)
+    assert math.isfinite(cfg['plant']['dt'])
