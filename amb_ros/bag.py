@@ -2,11 +2,21 @@
 
 The recorder hands over the CDR bytes exactly as DDS delivered them (rclpy
 subscriptions with ``raw=True``), so nothing is re-serialized (rclpy's
-``serialize_message`` mis-sizes empty float64[] fields). The log time of a message
-is its sim-time stamp: every message type of the contract starts with a
-builtin_interfaces/Time (header.stamp, or clock for /clock), read from the bytes.
+``serialize_message`` mis-sizes empty float64[] fields). Every message received is
+written, in arrival order, with its receive time as the log time (as rosbag2 does);
+the sim-time stamps inside are checked when the bag is read (``step_series``:
+duplicates, gaps and invalid messages are counted, not silently fixed).
+
+A full disk or a write error never leaves an unreadable bag: a space reserve is
+kept beside the MCAP file and freed on close, a chunk that fails to reach the disk
+is cut off the file and kept in memory, and ``close()`` writes it, the summary and
+``metadata.yaml`` into the freed space. The writer then reports the error
+(``BagWriter.error``) and drops, counting, whatever arrives later.
 """
+import os
 import struct
+import time
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
@@ -14,20 +24,22 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+# The contract's topics, relative (DESIGN.md section 3); a bag names them resolved.
 TYPES = {
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    '/amb/rotor/state': 'sensor_msgs/msg/JointState',
-    '/amb/coil/current': 'sensor_msgs/msg/JointState',
-    '/amb/sensor/position': 'sensor_msgs/msg/JointState',
-    '/amb/sensor/current': 'sensor_msgs/msg/JointState',
-    '/amb/axial/voltage': 'sensor_msgs/msg/JointState',
-    '/amb/radial/voltage': 'sensor_msgs/msg/JointState',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    'clock': 'rosgraph_msgs/msg/Clock',
+    'amb/rotor/state': 'sensor_msgs/msg/JointState',
+    'amb/coil/current': 'sensor_msgs/msg/JointState',
+    'amb/sensor/position': 'sensor_msgs/msg/JointState',
+    'amb/sensor/current': 'sensor_msgs/msg/JointState',
+    'amb/axial/voltage': 'sensor_msgs/msg/JointState',
+    'amb/radial/voltage': 'sensor_msgs/msg/JointState',
+    'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 _ZERO = QosTime(0, 0)
 QOS = Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, _ZERO,
           _ZERO, QosLiveliness.AUTOMATIC, _ZERO, False)
 _STAMP = struct.Struct('<iI')
+RESERVE_BYTES = 4 << 20        # > one MCAP chunk (1 MiB) + the summary + metadata.yaml
 
 
 def typestore():
@@ -40,44 +52,167 @@ def stamp_of(raw):
     return sec * 1_000_000_000 + nsec
 
 
+def relative(topic):
+    """'/rig2/amb/rotor/state' -> 'amb/rotor/state' (the contract's name)."""
+    for t in TYPES:
+        if topic == '/' + t or topic.endswith('/' + t):
+            return t
+    return topic
+
+
+class _At(BytesIO):
+    """A chunk assembled in memory whose tell() is the file offset it will land at."""
+
+    def __init__(self, base):
+        super().__init__()
+        self.base = base
+
+    def tell(self):
+        return self.base + super().tell()
+
+
 class BagWriter:
-    """An MCAP bag of the given topics; ``write(topic, raw)``; ``close()`` always safe."""
+    """An MCAP bag of ``topics`` ({resolved name: type}); ``write(topic, raw)``;
+    ``close()`` always safe; ``error`` names a write failure (then ``dropped``
+    counts what came after)."""
 
     def __init__(self, path, topics):
         self.path = Path(path)
-        unknown = [t for t in topics if t not in TYPES]
+        unknown = [t for t in topics if relative(t) not in TYPES]
         if unknown:
             raise ValueError('topics %s are not in the contract: %s' % (unknown, sorted(TYPES)))
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
+        self.reserve = self.path / '.space-reserve'
+        with open(self.reserve, 'wb') as f:
+            try:
+                os.posix_fallocate(f.fileno(), 0, RESERVE_BYTES)
+            except OSError:
+                f.write(b'\0' * RESERVE_BYTES)
+        self._guard(self.writer.storage)
         ts = typestore()
-        self.conn = {t: self.writer.add_connection(t, TYPES[t], typestore=ts,
+        self.conn = {t: self.writer.add_connection(t, topics[t], typestore=ts,
                                                    offered_qos_profiles=[QOS]) for t in topics}
         self.count = {t: 0 for t in topics}
         self.closed = False
+        self.error = None
+        self.dropped = 0
+
+    def _guard(self, st):
+        """Chunks reach the file whole or not at all (see the module docstring)."""
+        st.bio.flush()
+        raw = open(st.path, 'r+b', buffering=0)
+        raw.seek(0, 2)
+        st.bio.close()
+        st.bio = raw
+        orig = st.close_chunk
+
+        def close_chunk():
+            start = raw.seek(0, 1)
+            pending = st.chunk
+            st.bio = buf = _At(start)
+            try:
+                orig()
+            finally:
+                st.bio = raw
+            mv = memoryview(buf.getvalue())
+            try:
+                while mv:
+                    n = raw.write(mv)
+                    if not n:
+                        raise OSError(28, 'No space left on device')
+                    mv = mv[n:]
+            except OSError:
+                st.chunks.pop()            # not in the file: keep it for close()
+                st.chunk = pending
+                os.ftruncate(raw.fileno(), start)
+                raw.seek(start)
+                raise
+        st.close_chunk = close_chunk
 
     def write(self, topic, raw):
         if self.closed:
             return
+        if self.error is not None:
+            self.dropped += 1
+            return
         raw = bytes(raw)
-        self.writer.write(self.conn[topic], stamp_of(raw), raw)
+        t = time.time_ns()
+        try:
+            self.writer.write(self.conn[topic], t, raw)
+        except OSError as e:
+            # the message is in the chunk kept in memory: count it as written
+            w = self.writer
+            w.counts[self.conn[topic].id] += 1
+            w.min_timestamp, w.max_timestamp = min(t, w.min_timestamp), max(t, w.max_timestamp)
+            self.count[topic] += 1
+            self.error = 'writing the bag %s failed after %d messages: %s' % (
+                self.path, sum(self.count.values()), e.strerror or e)
+            return
         self.count[topic] += 1
 
     def close(self):
-        if not self.closed:
-            self.closed = True
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self.reserve.unlink()
+        except OSError:
+            pass
+        try:
             self.writer.close()
+        except OSError as e:
+            self.error = self.error or 'closing the bag %s failed: %s' % (self.path,
+                                                                          e.strerror or e)
+            return
+        meta = self.path / 'metadata.yaml'
+        try:                               # marked as rosbag2 marks its bags
+            text = meta.read_text()
+            meta.write_text(text.replace('ros_distro: rosbags', 'ros_distro: jazzy'))
+        except OSError:
+            pass
 
 
 def read_bag(path, topics=None):
-    """{topic: [(stamp_ns, message), ...]} of a rosbag2 bag, with the rosbags typestore."""
+    """{relative topic: [(stamp_ns, message), ...]} of a rosbag2 bag in the order the
+    messages were recorded (their arrival), the stamp being the message's own."""
     ts = typestore()
     out = {}
     with Reader(path) as r:
-        conns = [c for c in r.connections if topics is None or c.topic in topics]
-        for c, t, raw in r.messages(connections=conns):
-            out.setdefault(c.topic, []).append((t, ts.deserialize_cdr(raw, c.msgtype)))
+        conns = [c for c in r.connections if topics is None or relative(c.topic) in topics]
+        for c, _, raw in r.messages(connections=conns):
+            out.setdefault(relative(c.topic), []).append(
+                (stamp_of(raw), ts.deserialize_cdr(raw, c.msgtype)))
     return out
+
+
+def step_series(messages, field, dt, n=None):
+    """(t [s], names, values (steps, channels), integrity) of JointState messages on the
+    step grid: invalid messages (other length, NaN/inf, off the grid) and repeated
+    stamps (the first kept) are counted, not used; ``integrity`` also counts the
+    steps missing between the first and the last."""
+    dt_ns = int(round(dt * 1e9))
+    first = {}
+    invalid = dup = 0
+    names = []
+    for stamp, m in messages:
+        vals = np.asarray(getattr(m, field), dtype=float)
+        if n is None:
+            n = len(vals)
+        if len(vals) != n or not np.all(np.isfinite(vals)) or stamp < 0 or stamp % dt_ns:
+            invalid += 1
+            continue
+        if stamp in first:
+            dup += 1
+            continue
+        first[stamp] = vals
+        names = names or list(m.name)
+    stamps = sorted(first)
+    gaps = (stamps[-1] - stamps[0]) // dt_ns + 1 - len(stamps) if stamps else 0
+    t = np.array(stamps, dtype=float) * 1e-9
+    vals = np.array([first[s] for s in stamps]) if stamps else np.zeros((0, n or 0))
+    return t, names, vals, {'messages': len(messages), 'steps': len(stamps),
+                            'duplicates': dup, 'invalid': invalid, 'missing_steps': int(gaps)}
 
 
 def joint_arrays(messages, field):

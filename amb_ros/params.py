@@ -9,6 +9,8 @@ finite range: NaN and inf are refused everywhere (``config.Schema``).
 from amb_ros.config import Schema
 from amb_ros.model.plant import G_STD
 
+_CONTRACT = ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
+             'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage', 'diagnostics')
 NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
 MODELS = ('nonlinear', 'voronkov_linear')
 LAWS = ('three_loop', 'cascade', 'pid', 'voronkov')
@@ -162,11 +164,11 @@ MONITOR.add('levitation_margin', 0.9, 'levitating while every bearing stays with
             'fraction of its clearance', lo=0.0, hi=1.0, open_lo=True)
 RECORDER = Schema()
 RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
-RECORDER.add('topics', ['/clock', '/amb/rotor/state', '/amb/coil/current',
-                        '/amb/sensor/position', '/amb/sensor/current', '/amb/axial/voltage',
-                        '/amb/radial/voltage', '/diagnostics'], 'topics to record', typ=list,
-             check=lambda v: all(isinstance(x, str) and x.startswith('/') for x in v),
-             allowed='absolute topic names')
+RECORDER.add('topics', ['clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
+                        'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage',
+                        'diagnostics'], 'topics to record (relative: in the node namespace)',
+             typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
+             allowed='distinct contract topics: ' + ', '.join(_CONTRACT))
 
 NODE_SCHEMAS = {'plant': SHARED.merged(PLANT), 'sensors': SHARED.merged(SENSORS),
                 'axial_controller': SHARED.merged(AXIAL),

@@ -11,12 +11,25 @@ import math
 import numpy as np
 
 from amb_ros.analysis.iso14839 import iso_zone
-from amb_ros.bag import joint_arrays, read_bag
+from amb_ros.bag import read_bag, step_series
 
 SETTLE_S = 0.1      # the orbit is judged from this long after reaching the setpoint
 
 
-def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None):
+def _inside(cfg, X):
+    """Per step: every bearing within ``levitation_margin`` of its clearance."""
+    p = cfg['plant']
+    c_r, c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
+    m = cfg['monitor']['levitation_margin']
+    X = np.atleast_2d(X)
+    return (np.abs(X[:, 0]) < m * c_a) & (np.hypot(X[:, 1], X[:, 2]) < m * c_r) & \
+        (np.hypot(X[:, 3], X[:, 4]) < m * c_r)
+
+
+def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None,
+              k_end=None, final=None):
+    """The run's summary; ``final`` (the plant's end state and contacts) judges
+    levitation when there is no bag, ``k_end`` (its last step) what the bag must hold."""
     from amb_ros.stack import radial_setpoints
     p = cfg['plant']
     linear = p['model'] == 'voronkov_linear'
@@ -24,16 +37,48 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
            'stopped': bool(stopped), 'model': p['model'], 'bag': str(bag_dir) if bag_dir else None}
     lines = ['', 'amb-run summary', '-' * 64]
     if bag_dir is None:
-        out['ok'] = fault is None and not stopped
-        lines.append('no bag recorded (--no-record): %.0f steps/s' % steps_per_s)
+        final = final or {}
+        pos = final.get('positions')
+        levitated = bool(linear or (pos is not None and _inside(cfg, pos[:5])[0]
+                                    and final.get('last_contact_step', 0) < final.get('step', 0)))
+        out['levitated'] = levitated
+        out['ok'] = fault is None and not stopped and levitated
+        lines.append('no bag recorded (--no-record): %.0f steps/s; %s at the end (the plant\'s '
+                     'own report)' % (steps_per_s, 'levitating' if levitated else
+                                      'NOT levitating'))
+        lines.append('result                    %s' % ('OK' if out['ok'] else 'FAILED' + (
+            ': ' + fault if fault else ' (stopped)' if stopped else '')))
         out['text'] = '\n'.join(lines)
         return out
-    data = read_bag(str(bag_dir), ['/amb/rotor/state', '/amb/coil/current',
-                                   '/amb/axial/voltage', '/amb/radial/voltage'])
-    t, names, X = joint_arrays(data.get('/amb/rotor/state', []), 'position')
-    _, cnames, I = joint_arrays(data.get('/amb/coil/current', []), 'effort')
-    tv, _, Va = joint_arrays(data.get('/amb/axial/voltage', []), 'effort')
-    _, _, Vr = joint_arrays(data.get('/amb/radial/voltage', []), 'effort')
+    try:
+        data = read_bag(str(bag_dir), ['amb/rotor/state', 'amb/coil/current',
+                                       'amb/sensor/position', 'amb/axial/voltage',
+                                       'amb/radial/voltage'])
+    except Exception as e:  # noqa: BLE001 - a bag that cannot be read is reported, not raised
+        out['ok'] = False
+        lines.append('the bag %s cannot be read: %s' % (bag_dir, e))
+        out['text'] = '\n'.join(lines)
+        return out
+    dt = p['dt']
+    t, names, X, i_state = step_series(data.get('amb/rotor/state', []), 'position', dt, 6)
+    _, cnames, I, i_cur = step_series(data.get('amb/coil/current', []), 'effort', dt, 10)
+    _, _, _, i_pos = step_series(data.get('amb/sensor/position', []), 'position', dt, 5)
+    tv, _, Va, i_ax = step_series(data.get('amb/axial/voltage', []), 'effort', dt, 2)
+    _, _, Vr, i_rad = step_series(data.get('amb/radial/voltage', []), 'effort', dt, 8)
+    integrity = {'amb/rotor/state': i_state, 'amb/coil/current': i_cur,
+                 'amb/sensor/position': i_pos, 'amb/axial/voltage': i_ax,
+                 'amb/radial/voltage': i_rad}
+    out['bag_integrity'] = integrity
+    lost = []
+    for topic, i in integrity.items():
+        # every step 0..k_end on the plant's topics, and on the answers unless stopped
+        want = None if k_end is None else k_end + 1 - (
+            1 if (stopped or fault) and topic not in ('amb/rotor/state',
+                                                     'amb/coil/current') else 0)
+        short = (want - i['steps']) if want is not None and i['steps'] < want else 0
+        if i['missing_steps'] or short > 0:
+            lost.append('%s: %d steps missing' % (topic, i['missing_steps'] + max(short, 0)))
+    out['bag_complete'] = not lost
     out['steps_recorded'] = int(len(t))
     if len(t) < 2:
         out['ok'] = False
@@ -99,7 +144,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         'coil_current_max_A': dict(zip(cnames, I.max(axis=0).tolist())) if len(I) else {},
         'saturated_fraction': sat_frac, 'sim_time_s': float(t[-1]),
     })
-    ok = fault is None and not stopped and (linear or (lift is not None and not contact_after))
+    ok = fault is None and not stopped and (linear or (lift is not None and not contact_after)) \
+        and not lost
     out['ok'] = bool(ok)
     u = 1e6 if not linear else 1.0
     unit = 'um' if not linear else '(Voronkov units)'
@@ -127,8 +173,13 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                   'coil currents (mean, end) ' + '  '.join(
                       '%s %.3f' % (c, v) for c, v in zip(cnames, I[-n_tail:].mean(axis=0))) + ' A']
     lines.append('saturated voltage         %.2f %% of steps' % (100 * sat_frac))
+    extra = sum(i['duplicates'] + i['invalid'] for i in integrity.values())
+    lines.append('bag                       %d steps of each topic%s%s' % (
+        len(t), '; INCOMPLETE: ' + '; '.join(lost) if lost else ', none missing',
+        '; %d repeated or invalid messages kept as received' % extra if extra else ''))
     lines.append('result                    %s' % ('OK' if ok else 'FAILED' + (
-        ': ' + fault if fault else ' (stopped)' if stopped else '')))
+        ': ' + fault if fault else ' (stopped)' if stopped else
+        ' (the bag is incomplete)' if lost else '')))
     out['text'] = '\n'.join(lines)
     if plots_dir is not None:
         out['plots'] = plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear)

@@ -1,7 +1,8 @@
 """amb-run: start, supervise and report the whole amb_ros stack from one YAML.
 
   amb-run [--config config/default.yaml] [--duration S] [--mode lockstep|realtime]
-          [--processes] [--record DIR] [--plots DIR] [--seed N] [--out runs]
+          [--processes] [--namespace NS] [--record DIR] [--plots DIR] [--seed N]
+          [--out runs]
 
 Builds plant, sensors, axial and radial controllers, monitor and a bag recorder
 from one ROS params file, runs them in one process on one executor (default) or
@@ -9,14 +10,23 @@ one process per node (--processes), prints progress (sim time, steps/s, real-
 time factor), then a summary, and writes into a run folder: the validated
 params.yaml, the bag (MCAP), PNG plots, summary.txt and summary.json.
 
+Discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless
+the environment says otherwise. The stack refuses to start beside another
+publisher on its topics (another stack in the same namespace: give each its own
+--namespace).
+
 Exit codes: 0 the rotor levitated and stayed clear of the backup bearing (for the
-linear 1991 model: the run completed); 1 it did not, or a node faulted/crashed;
-2 bad input (one line naming the key, value and allowed range); 130/143 stopped by
-SIGINT/SIGTERM (the bag is closed and readable up to the stop).
+linear 1991 model: the run completed) and every step was recorded; 1 it did not,
+a node faulted or crashed, or the bag could not be written (a full disk: the bag is
+closed readable up to its last complete message); 2 bad input (one line naming
+the key, value and allowed range, before anything is created); 130/143 stopped
+by SIGINT/SIGTERM (the bag is closed and readable up to the stop; further signals
+are quiet).
 """
 import argparse
 import gc
 import json
+import math
 import os
 import signal
 import subprocess
@@ -57,6 +67,8 @@ def parse_args(argv):
                     'of the config)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), help='default: plant.mode')
     ap.add_argument('--processes', action='store_true', help='one process per node')
+    ap.add_argument('--namespace', metavar='NS', default='/', help='ROS namespace of the '
+                    'whole stack: every node and topic under it (default: /)')
     ap.add_argument('--record', metavar='DIR', help='bag directory (default: RUN/bag)')
     ap.add_argument('--plots', metavar='DIR', help='plot directory (default: RUN/plots)')
     ap.add_argument('--seed', type=int, help='sensor noise seed (default: sensors.seed)')
@@ -75,8 +87,8 @@ def configure(a):
     path = a.config or default_config()
     cfg = load_stack(path)
     if a.duration is not None:
-        if not (a.duration > 0 and a.duration < 1e6):
-            raise ConfigError('--duration = %r is out of range: allowed (0, 1e6) s'
+        if not (a.duration > 0 and a.duration <= 1e6):
+            raise ConfigError('--duration = %r is out of range: allowed (0, 1e6] s'
                               % a.duration)
         cfg['plant']['duration'] = a.duration
     if cfg['plant']['duration'] <= 0:
@@ -88,11 +100,30 @@ def configure(a):
         if not 0 <= a.seed < 2 ** 31:
             raise ConfigError('--seed = %d is out of range: allowed 0..2147483647' % a.seed)
         cfg['sensors']['seed'] = a.seed
+    a.namespace = check_namespace(a.namespace)
     return path, cfg
 
 
+def check_namespace(ns):
+    """'/rig2' from 'rig2' or '/rig2/'; ConfigError unless a valid ROS namespace."""
+    ns = '/' + ns.strip('/') if ns.strip('/') else '/'
+    toks = ns.strip('/').split('/') if ns != '/' else []
+    if len(ns) > 200 or not all(t and (t[0].isalpha() or t[0] == '_') and
+                                t.replace('_', 'a').isalnum() for t in toks):
+        raise ConfigError('--namespace = %r is not a ROS namespace: allowed /name/... with '
+                          'letters, digits and _ (not starting with a digit)' % ns[:80])
+    return ns
+
+
+def node_args(ns):
+    """The ROS arguments every node of the stack gets: its namespace, and its sim clock
+    (``clock`` in that namespace) as the time source of use_sim_time."""
+    return ['--ros-args', '-r', '__ns:=%s' % ns, '-r', '/clock:=clock']
+
+
 def params_file(cfg, run_dir, lockstep):
-    """The validated stack as a ROS params file (what --processes children read)."""
+    """The validated stack as a ROS params file (what --processes children read); keys
+    ``/**/<node>`` so that it applies under any namespace."""
     from amb_ros.params import SHARED, node_section
     shared = {k: v for k, v in cfg['plant'].items() if k in SHARED.entries}
     doc = {'/**': {'ros__parameters': _nest(shared)}}
@@ -117,23 +148,6 @@ def _nest(flat):
             d = d.setdefault(p, {})
         d[parts[-1]] = v
     return out
-
-
-class Stop:
-    """SIGINT/SIGTERM set a flag; the spin loop sees it and winds everything down."""
-
-    def __init__(self):
-        self.signum = None
-        self.old = {s: signal.signal(s, self.handler) for s in (signal.SIGINT, signal.SIGTERM)}
-
-    def handler(self, signum, frame):
-        if self.signum is not None:
-            raise KeyboardInterrupt        # a second Ctrl-C: stop now
-        self.signum = signum
-
-    def restore(self):
-        for s, h in self.old.items():
-            signal.signal(s, h)
 
 
 class Progress:
@@ -167,6 +181,95 @@ def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True):
             return
 
 
+# ------------------------------------------------------------------ outputs
+
+def check_outputs(dirs):
+    """One line (ConfigError) for an output directory that cannot be made: it exists
+    (also as a dangling symlink), a path component is a file, or the place is not
+    writable. Checked before anything is created."""
+    for what, d in dirs:
+        if d is None:
+            continue
+        d = Path(d)
+        if os.path.lexists(d):
+            kind = 'a dangling symlink' if d.is_symlink() and not d.exists() else \
+                'a file' if not d.is_dir() else 'a directory'
+            if what != '--out' or not d.is_dir():
+                raise ConfigError('%s %s already exists (%s)%s' % (
+                    what, d, kind, '; a bag is never overwritten' if what == '--record'
+                    else ''))
+            continue
+        up = d.parent
+        while not os.path.lexists(up) and up != up.parent:
+            up = up.parent
+        if not up.is_dir():
+            raise ConfigError('%s %s: %s is not a directory' % (what, d, up))
+        try:
+            ro = os.statvfs(up).f_flag & os.ST_RDONLY
+        except OSError:
+            ro = False
+        if ro or not os.access(up, os.W_OK | os.X_OK):
+            raise ConfigError('%s %s: %s is not writable' % (what, d, up))
+
+
+def make_dirs(created, *dirs):
+    """mkdir each (parents too), remembering what was new so that a failure removes it."""
+    for d in dirs:
+        if d is None:
+            continue
+        d = Path(d)
+        missing = []
+        up = d
+        while not up.exists():
+            missing.append(up)
+            up = up.parent
+        d.mkdir(parents=True, exist_ok=True)
+        created.extend(reversed(missing))
+
+
+def remove_created(created):
+    import shutil
+    for d in reversed(created):
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def jsonable(o):
+    """NaN/inf -> None (JSON has no NaN), recursively."""
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [jsonable(v) for v in o]
+    return o
+
+
+# ------------------------------------------------------------------ the graph
+
+def other_publishers(ns, wait_s=0.7):
+    """[(topic, node)] already publishing on the stack's topics in ``ns`` (another stack,
+    a hand-started node): a probe node of its own Context listens for ``wait_s``."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    from amb_ros.nodes.graph import foreign_publishers
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        probe = Node('amb_run_probe', namespace=ns, context=ctx,
+                     start_parameter_services=False, enable_rosout=False)
+        t_end = time.monotonic() + wait_s
+        found = []
+        while time.monotonic() < t_end and not found:
+            time.sleep(0.05)
+            found = foreign_publishers(probe, ours={})
+        probe.destroy_node()
+        return found
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
 class InProcessStack:
     """Every node of the stack in one process, on one executor of a private Context.
 
@@ -175,7 +278,7 @@ class InProcessStack:
     and shuts the Context down. Used by amb-run and by the integration tests.
     """
 
-    def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None):
+    def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None, namespace='/'):
         import rclpy
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
@@ -217,7 +320,8 @@ class InProcessStack:
                 ov = overrides(vals)
                 if name != 'plant' and lockstep:
                     ov.append(Parameter('use_sim_time', value=True))
-                self.nodes[name] = cls(context=self.ctx, parameter_overrides=ov)
+                self.nodes[name] = cls(context=self.ctx, parameter_overrides=ov,
+                                       cli_args=node_args(namespace))
             self.ex = make_executor(self.ctx)
             for n in self.nodes.values():
                 self.ex.add_node(n)
@@ -231,6 +335,14 @@ class InProcessStack:
     @property
     def plant(self):
         return self.nodes['plant']
+
+    def fault(self):
+        """The first fault any node reports (the plant's first), else None."""
+        for n in ('plant', 'recorder', 'axial_controller', 'radial_controller'):
+            f = getattr(self.nodes.get(n), 'fault', None)
+            if f:
+                return f
+        return None
 
     def spin_once(self, timeout=0.1):
         self.ex.spin_once(timeout_sec=timeout)
@@ -249,45 +361,59 @@ class InProcessStack:
 
     def close(self):
         import rclpy
+        if getattr(self, 'closed', False):
+            return
+        self.closed = True
         if self.ex is not None:
             self.ex.shutdown()
             self.ex = None
         for n in self.nodes.values():
             n.destroy_node()                # the recorder closes its bag here
-        self.nodes = {}
         rclpy.try_shutdown(context=self.ctx)
 
 
-def run_in_process(cfg, bag_dir, monitor, stop, progress):
-    """The whole stack on one executor. Returns (steps, wall_s, fault, k_end)."""
-    st = InProcessStack(cfg, bag_dir, monitor)
+def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/'):
+    """The whole stack on one executor. Returns (steps, wall_s, fault, k_end, final)."""
+    st = InProcessStack(cfg, bag_dir, monitor, namespace=namespace)
     try:
         plant = st.plant
         total = plant.n_end
         t0 = None
         k_start = 0
+        fault = None
         while st.ctx.ok() and not plant.finished and stop.signum is None:
             st.spin_once(0.1)
             if t0 is None and plant.started:
                 t0, k_start = time.monotonic(), plant.k
             progress(plant.k, total)
+            fault = st.fault()
+            if fault:
+                break
         wall = time.monotonic() - t0 if t0 else 0.0
         st.drain()
-        return plant.k - k_start, wall, plant.fault, plant.k
+        fault = st.fault()
+        return plant.k - k_start, wall, fault, plant.k, plant.final()
     finally:
         st.close()
+        rec = st.nodes.get('recorder')
+        if rec is not None and rec.fault:
+            stop.late_fault = rec.fault
 
 
-def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
+def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/'):
     """One process per node; the recorder stays here so that the bag is always closed.
 
     A child that exits before the plant finished (crash, kill) stops the run with a
-    message naming it. Returns (steps, wall_s, fault, k_end).
+    message naming it. At the end (or on a signal) the plant stops first, the
+    recorder drains what is in flight, then the others stop: no tail is lost.
+    Returns (steps, wall_s, fault, k_end, final).
     """
     import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
-    from amb_ros.nodes.common import overrides
+    from amb_ros.nodes.common import QOS, TOPICS, overrides
     from amb_ros.nodes.executor import make_executor
     from amb_ros.nodes.recorder import Recorder
 
@@ -300,21 +426,35 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
     names = [n for n in NODE_MODULES if monitor or n != 'monitor']
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
-    rec = ex = None
+    rec = None
     children = {}
     fault = None
     k_end = 0
+    final = {}
     try:
+        ex = make_executor(ctx)
+        # the plant's final report (diagnostics) tells the summary how the run ended
+        listener = Node('amb_run', namespace=namespace, context=ctx,
+                        start_parameter_services=False)
+
+        def on_diag(msg):
+            for s in msg.status:
+                if s.name == 'amb_ros/plant':
+                    final.update({kv.key: kv.value for kv in s.values})
+                    final['message'] = s.message
+        listener.create_subscription(DiagnosticArray, TOPICS['diagnostics'], on_diag, QOS)
+        ex.add_node(listener)
         if bag_dir is not None:
             vals = dict(cfg['recorder'], path=str(bag_dir))
-            rec = Recorder(context=ctx, parameter_overrides=overrides(vals))
-            ex = make_executor(ctx)
+            rec = Recorder(context=ctx, parameter_overrides=overrides(vals),
+                           cli_args=node_args(namespace))
             ex.add_node(rec)
         for n in names:
-            cmd = [sys.executable, '-m', NODE_MODULES[n], '--ros-args', '--params-file',
-                   str(path)]
+            cmd = [sys.executable, '-m', NODE_MODULES[n]] + node_args(namespace) + [
+                '--params-file', str(path)]
             log = open(Path(run_dir) / ('%s.log' % n), 'w')
             children[n] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                            stdin=subprocess.DEVNULL,
                                             start_new_session=True), log)
         t0 = time.monotonic()
         dt = cfg['plant']['dt']
@@ -324,12 +464,14 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
             # record for 50 ms between two looks at the children
             t_look = time.monotonic() + 0.05
             while time.monotonic() < t_look:
-                if ex is not None:
-                    ex.spin_once(timeout_sec=0.01)
-                else:
-                    time.sleep(0.01)
-            if rec is not None and '/amb/rotor/state' in rec.bag.count:
-                last_k = rec.bag.count['/amb/rotor/state'] - 1
+                ex.spin_once(timeout_sec=0.01)
+            if rec is not None:
+                state = rec.names.get('amb/rotor/state')
+                if state in rec.bag.count:
+                    last_k = rec.bag.count[state] - 1
+                if rec.fault:
+                    fault = rec.fault
+                    break
             progress(max(last_k, 0), total)
             rc = children['plant'][0].poll()
             if rc is not None:
@@ -344,11 +486,28 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
                     n, 'was killed by signal %d' % -rc if rc < 0 else 'exited with code %d' % rc,
                     run_dir, n)
                 break
-        if ex is not None:
+        plant = children['plant'][0]
+        if plant.poll() is None:            # a signal or a fault elsewhere: plant first
+            plant.send_signal(signal.SIGINT)
+            try:
+                plant.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                plant.kill()
+        if rec is not None:
             drain_recorder(ex, rec, 0.3, 5.0)
+        else:
+            t_end = time.monotonic() + 0.5  # the plant's final report
+            while time.monotonic() < t_end and 'step' not in final:
+                ex.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - t0
-        k_end = total if fault is None and stop.signum is None else max(last_k, 0)
-        return k_end, wall, fault, k_end
+        if 'step' in final:
+            k_end = int(final['step'])
+        else:
+            k_end = total if fault is None and stop.signum is None else max(last_k, 0)
+        if fault is None and final.get('message', '').startswith(('lockstep fault',
+                                                                  'plant fault', 'start-up')):
+            fault = final['message']
+        return k_end, wall, fault, k_end, _final(final)
     finally:
         for n, (p, log) in children.items():
             if p.poll() is None:
@@ -360,65 +519,102 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress):
                 p.kill()
                 p.wait()
             log.close()
-        if ex is not None:
-            ex.shutdown()
         if rec is not None:
             rec.destroy_node()
+            if rec.fault and not fault:
+                stop.late_fault = rec.fault
         rclpy.try_shutdown(context=ctx)
 
 
+def _final(report):
+    """The plant's final diagnostics values as plant.final() gives them."""
+    if 'positions' not in report:
+        return {}
+    return {'step': int(report['step']), 'positions': [float(x) for x in
+                                                        report['positions'].split()],
+            'contact_steps': int(report['contact_steps']),
+            'last_contact_step': int(report['last_contact_step']),
+            'invalid_commands': int(report.get('invalid_commands', 0))}
+
+
 def main(argv=None):
+    from amb_ros.nodes.common import Signals
     a = parse_args(argv)
     try:
         path, cfg = configure(a)
+        stamp = time.strftime('%Y%m%d-%H%M%S')
+        run_dir = Path(a.out) / stamp
+        i = 1
+        while os.path.lexists(run_dir):
+            run_dir = Path(a.out) / ('%s-%d' % (stamp, i))
+            i += 1
+        bag_dir = None if a.no_record else Path(a.record) if a.record else run_dir / 'bag'
+        plots_dir = None if a.no_record else Path(a.plots) if a.plots else run_dir / 'plots'
+        check_outputs([('--out', a.out), ('--record', a.record), ('--plots', a.plots)])
     except ConfigError as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE
-    stamp = time.strftime('%Y%m%d-%H%M%S')
-    run_dir = Path(a.out) / stamp
-    i = 1
-    while run_dir.exists():
-        run_dir = Path(a.out) / ('%s-%d' % (stamp, i))
-        i += 1
-    bag_dir = None if a.no_record else Path(a.record) if a.record else run_dir / 'bag'
-    if bag_dir is not None and bag_dir.exists():
-        print('amb-run: --record %s already exists; a bag is never overwritten' % bag_dir,
-              file=sys.stderr)
-        return EXIT_USAGE
-    run_dir.mkdir(parents=True)
-    plots_dir = None if a.no_record else Path(a.plots) if a.plots else run_dir / 'plots'
+    # DDS stays on this machine unless the user chose otherwise (README: across hosts)
+    if not any(k in os.environ for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY',
+                                         'ROS_STATIC_PEERS')):
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    sig = Signals()
+    sig.late_fault = None
+    try:
+        others = other_publishers(a.namespace)
+        if others:
+            print('amb-run: another publisher is already on this stack\'s topics (%s): %s; '
+                  'stop it, or run this stack with its own --namespace' % (
+                      a.namespace, ', '.join('%s on %s' % (w, t) for t, w in others[:4])),
+                  file=sys.stderr)
+            return EXIT_USAGE
+        created = []
+        try:
+            make_dirs(created, run_dir, bag_dir.parent if bag_dir else None, plots_dir)
+            params_file(cfg, run_dir, cfg['plant']['mode'] == 'lockstep')
+        except OSError as e:
+            remove_created(created)
+            print('amb-run: cannot create the run folder %s: %s' % (run_dir, e.strerror or e),
+                  file=sys.stderr)
+            return EXIT_USAGE
+        return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig)
+    finally:
+        sig.restore()
+
+
+def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     p = cfg['plant']
-    print('amb-run: %s, %s, %g s simulated at dt = %g s, %s%s' % (
+    print('amb-run: %s, %s, %g s simulated at dt = %g s, %s%s%s' % (
         path, p['model'], p['duration'], p['dt'], p['mode'],
-        ', one process per node' if a.processes else ', one process'), flush=True)
+        ', one process per node' if a.processes else ', one process',
+        ', namespace %s' % a.namespace if a.namespace != '/' else ''), flush=True)
     print('  run folder %s' % run_dir, flush=True)
-    stop = Stop()
     progress = Progress(p['dt'], a.quiet)
     try:
         if a.processes:
-            steps, wall, fault, k_end = run_processes(cfg, run_dir, bag_dir, not a.no_monitor,
-                                                      stop, progress)
+            steps, wall, fault, k_end, final = run_processes(
+                cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)
         else:
-            params_file(cfg, run_dir, p['mode'] == 'lockstep')
-            steps, wall, fault, k_end = run_in_process(cfg, bag_dir, not a.no_monitor, stop,
-                                                       progress)
-    except KeyboardInterrupt:
-        steps, wall, fault, k_end = 0, 0.0, 'interrupted twice', 0
-        stop.signum = stop.signum or signal.SIGINT
+            steps, wall, fault, k_end, final = run_in_process(
+                cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace)
     except (ConfigError, ValueError) as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE
-    finally:
-        stop.restore()
+    fault = fault or stop.late_fault
     rate = steps / wall if wall > 0 else 0.0
     from amb_ros.report import summarize
     summary = summarize(cfg, bag_dir, plots_dir, steps_per_s=rate, wall_s=wall, fault=fault,
-                        stopped=stop.signum)
+                        stopped=stop.signum, k_end=k_end, final=final)
     text = summary.pop('text')
-    (run_dir / 'summary.json').write_text(json.dumps(summary, indent=1))
-    (run_dir / 'summary.txt').write_text(text + '\n')
+    summary = jsonable(summary)
+    try:
+        (run_dir / 'summary.json').write_text(json.dumps(summary, indent=1, allow_nan=False))
+        (run_dir / 'summary.txt').write_text(text + '\n')
+    except OSError as e:
+        print('amb-run: could not write the summary into %s: %s' % (run_dir, e.strerror or e),
+              file=sys.stderr)
     if a.json:
-        print(json.dumps(summary))
+        print(json.dumps(summary, allow_nan=False))
     else:
         print(text)
     if stop.signum is not None:

@@ -39,5 +39,35 @@ def test_fast_decoder_equals_general_and_falls_back():
     dec = JointStateDecoder(['z', 'xa', 'ya', 'xb', 'yb', 'spin']).decode
     raw = enc(123, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [7.0] * 6)
     assert dec(raw) == decode_joint_state(raw)
+    # another frame_id, the same names: the general parser, the same result
+    framed = JointStateCodec(['z', 'xa', 'ya', 'xb', 'yb', 'spin'], 'map').encode(
+        123, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [7.0] * 6)
+    assert dec(framed) == dec(raw)
+    # the names in another order are mapped by name
+    rev = JointStateCodec(['spin', 'yb', 'xb', 'ya', 'xa', 'z']).encode(
+        123, [6.0, 5.0, 4.0, 3.0, 2.0, 1.0], [7.0] * 6)
+    assert dec(rev) == dec(raw)
+    # other names are refused, never applied by index
     other = JointStateCodec(['a', 'b'], 'map').encode(5, [1.0, 2.0], [], [3.0])
-    assert dec(other) == (5, (1.0, 2.0), (), (3.0,))
+    with pytest.raises(ValueError, match='not the contract'):
+        dec(other)
+    dup = JointStateCodec(['z', 'z', 'ya', 'xb', 'yb', 'spin']).encode(5, [0.0] * 6, [0.0] * 6)
+    with pytest.raises(ValueError, match='not the contract'):
+        dec(dup)
+
+
+@pytest.mark.parametrize('cut', [5, 13, 40, 90, -9, -1])
+def test_truncated_or_forged_lengths_are_malformed_never_a_crash_or_an_allocation(cut):
+    import struct
+
+    from amb_ros.nodes.cdr import JointStateDecoder
+    names = ['z', 'xa', 'ya', 'xb', 'yb', 'spin']
+    raw = JointStateCodec(names).encode(100, [1.0] * 6, [2.0] * 6)
+    dec = JointStateDecoder(names).decode
+    with pytest.raises((ValueError, struct.error)):
+        dec(raw[:cut])
+    # a forged count of 2**32 - 1 names or values is refused before any allocation
+    huge = bytearray(raw)
+    huge[24:28] = b'\xff\xff\xff\xff'            # the names' count
+    with pytest.raises((ValueError, struct.error)):
+        dec(bytes(huge))

@@ -37,7 +37,7 @@ def test_monitor_reports_levitation_zone_and_healthy_lockstep(tmp_path):
         st.drain()
     finally:
         st.close()
-    diag = [m for _, m in read_bag(str(tmp_path / 'bag'), ['/diagnostics'])['/diagnostics']]
+    diag = [m for _, m in read_bag(str(tmp_path / 'bag'), ['diagnostics'])['diagnostics']]
     by = {}
     for m in diag:
         for s in m.status:

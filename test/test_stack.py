@@ -38,7 +38,7 @@ def run_stack(cfg, bag=None, monitor=True, timeout=120):
 
 
 def positions(bag):
-    t, _, X = joint_arrays(read_bag(str(bag), ['/amb/rotor/state'])['/amb/rotor/state'],
+    t, _, X = joint_arrays(read_bag(str(bag), ['amb/rotor/state'])['amb/rotor/state'],
                            'position')
     return t, X
 
@@ -97,12 +97,12 @@ def test_bag_has_one_message_per_step_per_topic_and_no_gap(tmp_path):
     cfg = config(duration=0.2, clock_every=1)
     run_stack(cfg, tmp_path / 'bag')
     data = read_bag(str(tmp_path / 'bag'))
-    for topic in ('/clock', '/amb/rotor/state', '/amb/coil/current', '/amb/sensor/position',
-                  '/amb/sensor/current', '/amb/axial/voltage', '/amb/radial/voltage'):
+    for topic in ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
+                  'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage'):
         stamps = np.array([s for s, _ in data[topic]])
         assert len(stamps) == 2001, topic            # steps 0..2000, each once
         assert stamps[0] == 0 and np.all(np.diff(stamps) == 100_000), topic
-    diag = data['/diagnostics']
+    diag = data['diagnostics']
     names = {s.name for _, m in diag for s in m.status}
     assert {'amb_ros/levitation', 'amb_ros/orbit', 'amb_ros/lockstep', 'amb_ros/plant'} <= names
 

@@ -19,6 +19,11 @@ class PerAxisCascade:
         for a in self.axes:
             a.set_gains(gains)
 
+    def reset(self):
+        """Start again (a restarted plant): integrators, filters and the ramp."""
+        for a in self.axes:
+            a.reset()
+
     def step(self, t, pos, vel, cur):
         out = []
         sat = False

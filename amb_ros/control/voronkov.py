@@ -40,6 +40,9 @@ class VoronkovRadialLaw:
         self.sc = _Scales(**(scales or {}))
         self.saturated = False
 
+    def reset(self):
+        """Stateless: the modal law needs no reset after a restart."""
+
     def set_beta0(self, beta0):
         self.beta0 = check_beta0(beta0)
 
@@ -72,6 +75,9 @@ class VoronkovAxialLaw:
         self.u_max, self.U0 = u_max, bias_voltage
         self.sc = _Scales(**(scales or {}))
         self.saturated = False
+
+    def reset(self):
+        """Stateless: the modal law needs no reset after a restart."""
 
     def set_beta0(self, beta0):
         self.c = axial_law_gain(*self.params, beta0)

@@ -73,17 +73,24 @@ _DOUBLES = {}
 
 def _read_arrays(buf, off):
     """(position, velocity, effort) tuples of a JointState whose position count sits at
-    payload offset ``off`` (sequences of float64, each count aligned to 4, data to 8)."""
+    payload offset ``off`` (sequences of float64, each count aligned to 4, data to 8).
+    A count larger than the bytes left is malformed (ValueError), never allocated."""
     arrays = []
+    size = len(buf) - 4
     for _ in range(3):
         off += (-off) % 4
         n = _U32.unpack_from(buf, 4 + off)[0]
         off += 4
         if n:
             off += (-off) % 8
+            if off + 8 * n > size:
+                raise ValueError('a float64[] of %d values overruns the %d-byte message'
+                                 % (n, size + 4))
             st = _DOUBLES.get(n)
             if st is None:
-                st = _DOUBLES[n] = struct.Struct('<%dd' % n)
+                st = struct.Struct('<%dd' % n)
+                if len(_DOUBLES) < 64:       # the loop's own sizes; forged ones not kept
+                    _DOUBLES[n] = st
             arrays.append(st.unpack_from(buf, 4 + off))
             off += 8 * n
         else:
@@ -92,41 +99,87 @@ def _read_arrays(buf, off):
 
 
 class JointStateDecoder:
-    """``decode(raw)`` like ``decode_joint_state``, fast for messages whose frame_id and
-    names are those given (the loop's own): the bytes between the stamp and the arrays
-    are compared with the expected ones in one go and the arrays read at their known
-    offset. Any other JointState falls back to the general parser."""
+    """``decode(raw)`` -> (stamp_ns, position, velocity, effort) in the order of
+    ``names``, fast for messages whose frame_id and names are those given (the loop's
+    own: the bytes between the stamp and the arrays are compared with the expected
+    ones in one go and the arrays read at their known offset). Any other JointState
+    is parsed in full and mapped by name; a message whose names are not the expected
+    ones (missing, extra, repeated) raises ValueError, and so do malformed bytes
+    (struct.error, UnicodeDecodeError)."""
 
     def __init__(self, names, frame_id=''):
         codec = JointStateCodec(names, frame_id)
+        self.names = tuple(names)
+        self.index = {n: j for j, n in enumerate(self.names)}
         self.tail = codec.prefix_tail
         self.end = 12 + len(self.tail)
         self.off = codec.off_arrays          # payload offset of the position count
 
     def decode(self, raw):
         if raw[12:self.end] != self.tail:
-            return decode_joint_state(raw)
+            return self._by_name(raw)
         sec, nsec = _I32U32.unpack_from(raw, 4)
         p, v, e = _read_arrays(raw, self.off)
         return sec * 1_000_000_000 + nsec, p, v, e
 
+    def _by_name(self, raw):
+        ns, names, p, v, e = parse_joint_state(raw)
+        if tuple(names) == self.names:
+            return ns, p, v, e
+        if len(names) != len(self.names) or set(names) != set(self.names):
+            raise ValueError('names %s are not the contract\'s %s' % (
+                _names(names), _names(self.names)))
+        order = [names.index(n) for n in self.names]
+        return (ns, _pick(p, order, 'position'), _pick(v, order, 'velocity'),
+                _pick(e, order, 'effort'))
 
-def decode_joint_state(raw):
-    """(stamp_ns, position, velocity, effort) of any JointState's CDR bytes (tuples)."""
+
+def _names(names):
+    text = ','.join(names)
+    return '[%s]' % (text if len(text) <= 60 else text[:57] + '...')
+
+
+def _pick(arr, order, field):
+    """``arr`` reordered by name; an empty array stays empty (the receiver checks it)."""
+    if not arr:
+        return arr
+    if len(arr) != len(order):
+        raise ValueError('%s has %d values for %d names' % (field, len(arr), len(order)))
+    return tuple(arr[j] for j in order)
+
+
+def parse_joint_state(raw):
+    """(stamp_ns, names, position, velocity, effort) of any JointState's CDR bytes,
+    bounded by the message's own length (ValueError/struct.error if malformed)."""
     mv = memoryview(raw)
+    size = len(mv) - 4
     sec, nsec = _I32U32.unpack_from(mv, 4)
     off = 8                                  # payload offset (after the 4-byte header)
     n = _U32.unpack_from(mv, 4 + off)[0]     # frame_id
+    if off + 4 + n > size:
+        raise ValueError('frame_id overruns the message')
     off += 4 + n
     off += _pad(off, 4)
     count = _U32.unpack_from(mv, 4 + off)[0]
     off += 4
+    if count * 5 > size - off:
+        raise ValueError('%d names cannot fit in a %d-byte message' % (count, size + 4))
+    names = []
     for _ in range(count):
         off += _pad(off, 4)
         n = _U32.unpack_from(mv, 4 + off)[0]
+        if n == 0 or off + 4 + n > size:
+            raise ValueError('a name overruns the message')
+        names.append(bytes(mv[4 + off + 4:4 + off + 4 + n - 1]).decode('utf-8'))
         off += 4 + n
     p, v, e = _read_arrays(mv, off)
-    return sec * 1_000_000_000 + nsec, p, v, e
+    return sec * 1_000_000_000 + nsec, names, p, v, e
+
+
+def decode_joint_state(raw):
+    """(stamp_ns, position, velocity, effort) of any JointState's CDR bytes (tuples)."""
+    ns, _, p, v, e = parse_joint_state(raw)
+    return ns, p, v, e
 
 
 def clock_bytes(stamp_ns):

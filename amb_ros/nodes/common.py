@@ -20,16 +20,71 @@ from amb_ros.errors import ParameterError
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                  reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
+# Relative names (DESIGN.md section 3): a stack started under a namespace (``__ns``,
+# ``amb-run --namespace``) has every topic there, so stacks share one ROS domain.
+# In the root namespace they are /clock, /amb/rotor/state, ..., /diagnostics.
 TOPICS = {
-    'clock': '/clock',
-    'state': '/amb/rotor/state',
-    'coil_current': '/amb/coil/current',
-    'sensor_position': '/amb/sensor/position',
-    'sensor_current': '/amb/sensor/current',
-    'axial_voltage': '/amb/axial/voltage',
-    'radial_voltage': '/amb/radial/voltage',
-    'diagnostics': '/diagnostics',
+    'clock': 'clock',
+    'state': 'amb/rotor/state',
+    'coil_current': 'amb/coil/current',
+    'sensor_position': 'amb/sensor/position',
+    'sensor_current': 'amb/sensor/current',
+    'axial_voltage': 'amb/axial/voltage',
+    'radial_voltage': 'amb/radial/voltage',
+    'diagnostics': 'diagnostics',
 }
+# Magnitudes no real message reaches: a finite but absurd value is refused on receipt.
+BOUND_VOLTAGE = 1e6          # [V]
+BOUND_CURRENT = 1e4          # [A]
+BOUND_VELOCITY = 1e4         # [m/s]
+
+
+def wall_timer(node, period, callback):
+    """A timer on the steady clock (with use_sim_time a plain timer follows /clock)."""
+    from rclpy.clock import Clock, ClockType
+    return node.create_timer(period, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
+class InputHealth:
+    """Publishes, at most once a wall second, what a node's inboxes refused: one
+    DiagnosticStatus ``amb_ros/<node>/inputs`` (WARN) naming each topic, the count per
+    reason and the last reason; nothing while all is well."""
+
+    def __init__(self, node, inboxes, publisher=None, period=1.0):
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.node = node
+        self.inboxes = list(inboxes)
+        self.pub = publisher or node.create_publisher(DiagnosticArray, TOPICS['diagnostics'],
+                                                      QOS)
+        self.sent = 0
+        self.stamp_ns = 0
+        wall_timer(node, period, self.report)
+
+    @property
+    def invalid(self):
+        return sum(ib.invalid for ib in self.inboxes)
+
+    def text(self):
+        return '; '.join('%s: %s' % (ib.topic, ib.summary()) for ib in self.inboxes
+                         if ib.invalid)
+
+    def report(self):
+        n = self.invalid
+        if n == self.sent:
+            return
+        self.sent = n
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        arr = DiagnosticArray()
+        set_stamp(arr.header.stamp, self.stamp_ns)
+        st = DiagnosticStatus(level=DiagnosticStatus.WARN, hardware_id='amb_ros',
+                              name='amb_ros/%s/inputs' % self.node.get_name(),
+                              message='%d invalid messages ignored' % n)
+        st.values = [KeyValue(key=ib.topic, value=ib.summary()) for ib in self.inboxes
+                     if ib.invalid]
+        arr.status = [st]
+        self.pub.publish(arr)
+        self.node.get_logger().warning('ignored invalid input: %s' % self.text(),
+                                       throttle_duration_sec=5.0)
 
 
 def set_stamp(stamp, ns):
@@ -146,23 +201,64 @@ def overrides(values):
     return [Parameter(k, value=v) for k, v in values.items()]
 
 
-def node_main(make_node, args=None):
-    """The standard main(): init, one node, spin until done or Ctrl-C, clean up.
+def flush(node, timeout_s=1.0):
+    """Wait (bounded) until every subscriber acknowledged what ``node`` published, so
+    that stopping a node never loses its last messages."""
+    from rclpy.duration import Duration
+    for pub in list(node.publishers):
+        try:
+            pub.wait_for_all_acked(Duration(seconds=timeout_s))
+        except Exception:   # noqa: BLE001 - a context already shut down has nothing to flush
+            return
 
-    Exit 0 on a normal end or Ctrl-C/SIGTERM (as the ROS demos), 2 on a parameter
+
+class Signals:
+    """SIGINT/SIGTERM set a flag that the spin loop reads between callbacks: no
+    callback is ever cut short by a shut-down context (the traceback "publisher's
+    context is invalid" on Ctrl-C), and every further signal is quiet."""
+
+    def __init__(self):
+        import signal
+        self.signum = None
+        self.old = {s: signal.signal(s, self._handler) for s in (signal.SIGINT,
+                                                                  signal.SIGTERM)}
+
+    def _handler(self, signum, frame):
+        if self.signum is None:
+            self.signum = signum
+
+    def restore(self):
+        import signal
+        for s, h in self.old.items():
+            signal.signal(s, h)
+
+
+def node_main(make_node, args=None):
+    """The standard main(): init, one node, spin until done or a signal, clean up.
+
+    Exit 0 on a normal end or SIGINT/SIGTERM (as the ROS demos), 2 on a parameter
     error (one line, no traceback), 1 if the node reports a fault.
     """
-    from amb_ros.nodes.executor import make_executor, spin
-    rclpy.init(args=args)
+    from rclpy.signals import SignalHandlerOptions
+
+    from amb_ros.nodes.executor import make_executor
+    sig = Signals()
     node = None
     code = 0
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = make_node()
         ex = make_executor()
         ex.add_node(node)
         gc.freeze()             # start-up objects out of the GC's scans (+15 % steps/s)
-        spin(ex, until=lambda: getattr(node, 'finished', False))
-        code = 1 if getattr(node, 'fault', None) else 0
+        while rclpy.ok() and sig.signum is None and not getattr(node, 'finished', False):
+            ex.spin_once(timeout_sec=0.1)
+        fault = getattr(node, 'fault', None)
+        code = 1 if fault else 0
+        if sig.signum is not None:
+            node.get_logger().info('stopped by signal %d' % sig.signum)
+        elif not fault:
+            node.get_logger().info('finished')
     except (ConfigError, ParameterError) as e:
         print('amb_ros: %s' % e, file=sys.stderr)
         code = 2
@@ -170,6 +266,8 @@ def node_main(make_node, args=None):
         pass
     finally:
         if node is not None:
+            flush(node)
             node.destroy_node()
         rclpy.try_shutdown()
+        sig.restore()
     return code

@@ -13,8 +13,12 @@ from sensor_msgs.msg import JointState
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import QOS, TOPICS, declare_schema, live_parameters, node_main
-from amb_ros.stack import NODE_SCHEMAS, build_law, check_stability, law_gains, voronkov_param
+from amb_ros.nodes.common import (BOUND_CURRENT, QOS, TOPICS, InputHealth, declare_schema,
+                                  live_parameters, node_main)
+from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
+                                 Inbox, StepGate)
+from amb_ros.params import NODE_SCHEMAS
+from amb_ros.stack import build_law, check_stability, law_gains, voronkov_param
 
 
 class Controller(Node):
@@ -33,20 +37,31 @@ class Controller(Node):
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
         self.needs_current = p['law'] == 'voronkov'
+        self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub = self.create_publisher(
             JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS)
         self.enc = JointStateCodec(AXIAL_COILS if axial else RADIAL_COILS).encode
-        self.dec_pos = JointStateDecoder(AXES).decode
-        self.dec_cur = JointStateDecoder(COILS).decode
+        bound = 1e6 if p['model'] == 'voronkov_linear' else 100.0 * max(
+            p['radial_bearing.gap'], p['axial_bearing.gap'])
+        sub = self.create_subscription(JointState, TOPICS['sensor_position'], self.on_position,
+                                       QOS, raw=True)
+        self.in_pos = Inbox(sub.topic_name, JointStateDecoder(AXES), (POSITION, VELOCITY),
+                            bound, self.dt_ns)
+        inboxes = [self.in_pos]
+        if self.needs_current:
+            sub = self.create_subscription(JointState, TOPICS['sensor_current'],
+                                           self.on_current, QOS, raw=True)
+            self.in_cur = Inbox(sub.topic_name, JointStateDecoder(COILS), (EFFORT,),
+                                BOUND_CURRENT, self.dt_ns)
+            inboxes.append(self.in_cur)
+        self.health = InputHealth(self, inboxes)
+        self.gate = StepGate(self.dt_ns)
         self.out = None
         self.pos = self.cur = None
-        self.last = -1
         self.saturated_steps = 0
-        if self.needs_current:
-            self.create_subscription(JointState, TOPICS['sensor_current'], self.on_current, QOS,
-                                     raw=True)
-        self.create_subscription(JointState, TOPICS['sensor_position'], self.on_position, QOS,
-                                 raw=True)
+        self.fault = None
+        self.get_logger().info('%s: law %s at dt %g s, sampled-loop spectral radius %s' % (
+            name, p['law'], p['dt'], '%.4f' % self.stability if self.stability else 'n/a'))
 
     def _apply(self, new):
         """Validate and apply a live parameter change (raises to refuse it)."""
@@ -62,14 +77,30 @@ class Controller(Node):
                 a.target = new['setpoint']
 
     def on_current(self, raw):
-        self.cur = self.dec_cur(raw)
-        self._try()
+        cm = self.in_cur.take(raw)
+        if cm is not None:
+            self.cur = cm
+            self._try()
 
     def on_position(self, raw):
-        pm = self.dec_pos(raw)
-        if pm[0] == self.last:
-            self.pub.publish(self.out)      # a re-published step: the same answer again
+        pm = self.in_pos.take(raw)
+        if pm is None:
             return
+        ns = pm[0]
+        kind = self.gate.classify(ns)
+        if kind == REPEAT:
+            if self.out is not None:
+                self.pub.publish(self.out)  # a re-published step: the same answer again
+            return
+        if kind in (STALE, FUTURE):
+            self.in_pos.refuse(StepGate.reason(kind, ns, self.gate.last))
+            return
+        if kind == RESTART:
+            self.get_logger().info('the plant restarted (t went from %.6f s to 0): the law '
+                                   'starts again (integrators, filters, ramp)' % (
+                                       self.gate.last * 1e-9))
+            self.law.reset()
+            self.gate.last = None
         self.pos = pm
         self._try()
 
@@ -78,7 +109,7 @@ class Controller(Node):
         if pm is None:
             return
         ns = pm[0]
-        if ns <= self.last:
+        if self.gate.last is not None and ns <= self.gate.last:
             return
         if self.needs_current:
             cm = self.cur
@@ -87,8 +118,16 @@ class Controller(Node):
             cur = cm[3][self.csel]
         else:
             cur = ()
-        self.last = ns
         v = self.law.step(ns * 1e-9, pm[1][self.sel], pm[2][self.sel], cur)
+        x = sum(v)
+        if x - x != 0.0:                    # never send a NaN to the amplifier
+            if self.fault is None:
+                self.fault = '%s fault: the law gave non-finite voltages %s at t = %.6f s' % (
+                    self.get_name(), list(v), ns * 1e-9)
+                self.get_logger().error(self.fault)
+            return
+        self.gate.last = ns
+        self.health.stamp_ns = ns
         if self.law.saturated:
             self.saturated_steps += 1
         self.out = self.enc(ns, (), (), v)

@@ -1,4 +1,4 @@
-"""hello: publishes a sensor_msgs/JointState on /amb/hello once a second.
+"""hello: publishes a sensor_msgs/JointState on amb/hello (relative) once a second.
 
 The smallest node of the package, kept as a check that `ros2 run amb_ros hello`
 works on an install: ros2 topic echo /amb/hello shows it.
@@ -14,7 +14,7 @@ from amb_ros.nodes.executor import run_nodes
 class Hello(Node):
     def __init__(self, context=None, period_s=1.0):
         super().__init__('amb_hello', context=context)
-        self.pub = self.create_publisher(JointState, '/amb/hello', 10)
+        self.pub = self.create_publisher(JointState, 'amb/hello', 10)
         self.count = 0
         self.timer = self.create_timer(period_s, self.tick)
 

@@ -16,8 +16,12 @@ from sensor_msgs.msg import JointState
 from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateDecoder
-from amb_ros.nodes.common import QOS, TOPICS, declare_schema, node_main, set_stamp
-from amb_ros.stack import NODE_SCHEMAS
+from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
+                                  declare_schema, node_main, set_stamp, wall_timer)
+from amb_ros.nodes.graph import foreign_publishers
+from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, Inbox,
+                                 StepGate)
+from amb_ros.params import NODE_SCHEMAS
 
 class Window:
     """Running statistics of n channels."""
@@ -83,19 +87,67 @@ class Monitor(Node):
         self.next_ns = self.period_ns
         self.last_line = ''
         self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
-        self.dec_state = JointStateDecoder(list(AXES) + ['spin']).decode
-        self.dec_cur = JointStateDecoder(COILS).decode
-        self.dec_ax = JointStateDecoder(AXIAL_COILS).decode
-        self.dec_rad = JointStateDecoder(RADIAL_COILS).decode
+        bound = 1e6 if self.linear else 1e5 * max(p['radial_bearing.gap'],
+                                                  p['axial_bearing.gap'])
+        subs = {}
         for topic, cb in (('state', self.on_state), ('coil_current', self.on_current),
                           ('axial_voltage', self.on_axial), ('radial_voltage', self.on_radial)):
-            self.create_subscription(JointState, TOPICS[topic], cb, QOS, raw=True)
+            subs[topic] = self.create_subscription(JointState, TOPICS[topic], cb, QOS,
+                                                   raw=True).topic_name
+        self.in_state = Inbox(subs['state'], JointStateDecoder(list(AXES) + ['spin']),
+                              (POSITION,), bound, self.dt_ns)
+        self.in_cur = Inbox(subs['coil_current'], JointStateDecoder(COILS), (EFFORT,),
+                            BOUND_CURRENT, self.dt_ns)
+        self.in_ax = Inbox(subs['axial_voltage'], JointStateDecoder(AXIAL_COILS), (EFFORT,),
+                           BOUND_VOLTAGE, self.dt_ns)
+        self.in_rad = Inbox(subs['radial_voltage'], JointStateDecoder(RADIAL_COILS),
+                            (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
+        self.health = InputHealth(self, (self.in_state, self.in_cur, self.in_ax, self.in_rad),
+                                  self.pub)
+        self.gate = StepGate(self.dt_ns)
+        self.foreign = []                   # [(topic, node)] seen publishing on our topics
+        wall_timer(self, 1.0, self.check_graph)
+        self.get_logger().info('monitor: diagnostics every %g s of sim time, ISO 14839-2 '
+                               'zone limits %s of the clearance' % (p['status_period'],
+                                                                    self.limits))
+
+    def check_graph(self):
+        """A publisher on the stack's topics that is not the stack's: a named warning."""
+        found = foreign_publishers(self)
+        new = [f for f in found if f not in self.foreign]
+        if new:
+            self.foreign = sorted(set(self.foreign) | set(new))
+            self.get_logger().warning('foreign publisher on the stack\'s topics: %s' % ', '.join(
+                '%s on %s' % (who, t) for t, who in new))
+
+    def reset(self):
+        self.pos.reset()
+        self.cur.reset()
+        self.steps = self.sat_steps = self.missing = 0
+        self.k_state = self.k_ax = self.k_rad = -1
+        self.levitating = False
+        self.lift_off_time = None
+        self.touchdown_steps = 0
+        self.next_ns = self.period_ns
 
     def on_state(self, raw):
-        ns, x, _, _ = self.dec_state(raw)
-        k = ns // self.dt_ns
-        if k <= self.k_state:
+        msg = self.in_state.take(raw)
+        if msg is None:
+            return
+        ns, x = msg[0], msg[1]
+        kind = self.gate.classify(ns)
+        if kind == REPEAT:
             return                          # re-published step
+        if kind in (STALE, FUTURE):
+            self.in_state.refuse(StepGate.reason(kind, ns, self.gate.last))
+            return
+        if kind == RESTART:
+            self.get_logger().info('the plant restarted (t went from %.6f s to 0): statistics '
+                                   'start again' % (self.gate.last * 1e-9))
+            self.reset()
+        self.gate.last = ns
+        self.health.stamp_ns = ns
+        k = ns // self.dt_ns
         if self.k_state >= 0 and (self.k_ax < self.k_state or self.k_rad < self.k_state):
             self.missing += 1               # the last step went on without its commands
         self.k_state = k
@@ -118,22 +170,28 @@ class Monitor(Node):
             self.report(ns)
 
     def on_current(self, raw):
-        self.cur.add(self.dec_cur(raw)[3])
+        msg = self.in_cur.take(raw)
+        if msg is not None:
+            self.cur.add(msg[3])
 
     def _saturated(self, v, lim):
         lo, hi = lim
         return any(x <= lo + 1e-9 or x >= hi - 1e-9 for x in v)
 
     def on_axial(self, raw):
-        ns, _, _, v = self.dec_ax(raw)
-        self.k_ax = ns // self.dt_ns
-        if not self.linear and self._saturated(v, self.v_lim[0]):
+        msg = self.in_ax.take(raw)
+        if msg is None:
+            return
+        self.k_ax = msg[0] // self.dt_ns
+        if not self.linear and self._saturated(msg[3], self.v_lim[0]):
             self.sat_now = True
 
     def on_radial(self, raw):
-        ns, _, _, v = self.dec_rad(raw)
-        self.k_rad = ns // self.dt_ns
-        if not self.linear and self._saturated(v, self.v_lim[1]):
+        msg = self.in_rad.take(raw)
+        if msg is None:
+            return
+        self.k_rad = msg[0] // self.dt_ns
+        if not self.linear and self._saturated(msg[3], self.v_lim[1]):
             self.sat_now = True
 
     def report(self, ns):
@@ -184,7 +242,14 @@ class Monitor(Node):
                                     self.steps, self.missing))
         lock.values = [KeyValue(key='steps', value=str(self.steps)),
                        KeyValue(key='missing', value=str(self.missing))]
-        arr.status = [lev, orbit, coils, sat, lock]
+        graph = DiagnosticStatus(name='amb_ros/graph', hardware_id='amb_ros',
+                                 level=DiagnosticStatus.WARN if self.foreign else
+                                 DiagnosticStatus.OK,
+                                 message='foreign publishers: %s' % ', '.join(
+                                     '%s on %s' % (w, t) for t, w in self.foreign)
+                                 if self.foreign else 'only the stack publishes on its topics')
+        graph.values = [KeyValue(key=t, value=w) for t, w in self.foreign]
+        arr.status = [lev, orbit, coils, sat, lock, graph]
         self.pub.publish(arr)
         self.last_line = 't=%.3f s %s zone %s peak %.1f um sat %.1f %%' % (
             ns * 1e-9, lev.message, zone, 1e6 * worst * self.c_r, 100 * frac)

@@ -1,11 +1,17 @@
-"""plant: the simulated rotor. Owns sim time; publishes /clock, the true state and
+"""plant: the simulated rotor. Owns sim time; publishes ``clock``, the true state and
 the coil currents of step k; applies the controllers' voltages of step k.
 
-Lockstep (default): it integrates to k+1 only when /amb/axial/voltage and
-/amb/radial/voltage stamped t_k both arrived. Until then it re-publishes step k
-every 0.25 s (late joiners, lost samples); after ``lockstep_timeout`` it reports a
-fault naming the missing command (log, /diagnostics, exit 1) instead of hanging.
-Real time: a wall timer of period dt advances with the latest commands.
+Lockstep (default): it integrates to k+1 only when ``amb/axial/voltage`` and
+``amb/radial/voltage`` stamped t_k both arrived valid (amb_ros.nodes.inbox: names,
+lengths, finite values; a command stamped ahead of the plant is refused and
+counted, one stamped behind is a repeat). Before step 0 it waits until its
+listeners and both controllers are matched (``min_subscribers``, ``start_settle``);
+while waiting for an answer it re-publishes step k every 0.25 s (a late joiner);
+after ``lockstep_timeout`` it reports a fault naming the missing command, and, if
+invalid commands arrived on that topic, the topic and the reason (log,
+``diagnostics``, exit 1) instead of hanging. A rotor state that ever becomes
+non-finite is a fault too. Real time: a wall timer of period dt / realtime_factor
+advances with the latest valid commands.
 """
 import time
 
@@ -16,9 +22,11 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
-from amb_ros.nodes.common import (QOS, TOPICS, declare_schema, live_parameters, node_main,
-                                  set_stamp)
-from amb_ros.stack import NODE_SCHEMAS, build_plant
+from amb_ros.nodes.common import (BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
+                                  live_parameters, node_main, set_stamp, wall_timer)
+from amb_ros.nodes.inbox import EFFORT, Inbox
+from amb_ros.params import NODE_SCHEMAS
+from amb_ros.stack import build_plant
 
 REPUBLISH_S = 0.25
 
@@ -43,28 +51,39 @@ class Plant(Node):
         self.fault = None
         self.late = 0                      # realtime: steps taken without a fresh command
         self.contacts = 0
+        self.last_contact = -1             # the last step that touched the backup bearing
+        self.repeats = 0                   # answers to a step already taken
         self.pub_clock = self.create_publisher(Clock, TOPICS['clock'], QOS)
         self.pub_state = self.create_publisher(JointState, TOPICS['state'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['coil_current'], QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
-        self.create_subscription(JointState, TOPICS['axial_voltage'], self.on_axial, QOS,
-                                 raw=True)
-        self.create_subscription(JointState, TOPICS['radial_voltage'], self.on_radial, QOS,
-                                 raw=True)
-        self.dec_axial = JointStateDecoder(AXIAL_COILS).decode
-        self.dec_radial = JointStateDecoder(RADIAL_COILS).decode
+        self.sub_axial = self.create_subscription(JointState, TOPICS['axial_voltage'],
+                                                  self.on_axial, QOS, raw=True)
+        self.sub_radial = self.create_subscription(JointState, TOPICS['radial_voltage'],
+                                                   self.on_radial, QOS, raw=True)
+        self.in_axial = Inbox(self.sub_axial.topic_name, JointStateDecoder(AXIAL_COILS),
+                              (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
+        self.in_radial = Inbox(self.sub_radial.topic_name, JointStateDecoder(RADIAL_COILS),
+                               (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
+        self.health = InputHealth(self, (self.in_axial, self.in_radial), self.pub_diag)
         self.enc_state = JointStateCodec(list(AXES) + ['spin']).encode
         self.enc_cur = JointStateCodec(COILS).encode
         self.mode = p['mode']
         self.t_progress = time.monotonic()
+        self.t_pub = None                  # nothing published before the start gate opens
         self.started = False
         self.min_subs = p['min_subscribers']
         self.settle = p['start_settle']
         self.gate_since = None
         if self.mode == 'realtime':
-            self.create_timer(self.dt / p['realtime_factor'], self.on_tick)
-        self.create_timer(0.05, self.on_watchdog)
-        self.publish()
+            wall_timer(self, self.dt / p['realtime_factor'], self.on_tick)
+        wall_timer(self, 0.05, self.on_watchdog)
+        self.get_logger().info(
+            'plant: %s model, dt %g s, %d RK4 sub-steps, %s, %s; waiting for %d listeners and '
+            'both controllers' % (p['model'], self.dt, self.substeps, self.mode,
+                                  'duration %g s' % p['duration'] if self.n_end else
+                                  'no end (duration 0)', self.min_subs))
+        self.on_watchdog()
 
     # ---------------------------------------------------------------- publish
     def publish(self):
@@ -86,47 +105,59 @@ class Plant(Node):
                                           self.substeps)
         if contact[0] or contact[1] or contact[2]:
             self.contacts += 1
+            self.last_contact = self.k + 1
         self.k += 1
+        x = sum(self.s)
+        if x - x != 0.0:                   # NaN/inf: never published, never integrated on
+            self.fail('plant fault: the rotor state became non-finite at step %d (t = %.6f s)'
+                      ' with the coil voltages %s' % (self.k, self.k * self.dt,
+                                                      ['%.4g' % v for v in self.v]))
+            return
         self.t_progress = time.monotonic()
         self.publish()
         if self.n_end is not None and self.k >= self.n_end:
             self.finish()
 
     # ---------------------------------------------------------------- commands
-    def _take(self, d, offset, n):
-        for j in range(n):
-            self.v[offset + j] = d[j]
-
     def on_axial(self, raw):
-        self._command(self.dec_axial(raw), 0, 2)
+        self._command(self.in_axial, raw, 0, 2)
 
     def on_radial(self, raw):
-        self._command(self.dec_radial(raw), 2, 8)
+        self._command(self.in_radial, raw, 2, 8)
 
-    def _command(self, msg, offset, n):
-        """Voltages for coils offset..offset+n of the step they are stamped with."""
+    def _command(self, inbox, raw, offset, n):
+        """Valid voltages for coils offset..offset+n of the step they are stamped with."""
         if self.finished:
             return
+        msg = inbox.take(raw)
+        if msg is None:
+            return
         k = msg[0] // self.dt_ns
-        if self.mode != 'realtime' and k != self.k:
-            return                         # a duplicate answer to a re-published step
-        self._take(msg[3], offset, n)
+        got = self.got_axial if offset == 0 else self.got_radial
+        if k > self.k:
+            inbox.refuse('future stamp: step %d while the plant is at step %d' % (k, self.k))
+            return
+        if k <= got or (self.mode != 'realtime' and k < self.k):
+            self.repeats += 1              # an answer to a re-published or earlier step
+            return
+        e = msg[3]
+        for j in range(n):
+            self.v[offset + j] = e[j]
         if offset == 0:
             self.got_axial = k
         else:
             self.got_radial = k
         if self.mode != 'realtime' and self.got_axial == k == self.got_radial:
-            self._both()
-
-    def _both(self):
-        if not self.started and not self.gate_open():
-            return                         # the watchdog re-publishes step 0 meanwhile
-        self.started = True
-        self.advance()
+            if self.started or self.gate_open():
+                self.started = True
+                self.advance()
 
     def gate_open(self):
-        """Before the first step: enough listeners matched, then a settle time."""
-        if self.pub_state.get_subscription_count() < self.min_subs:
+        """Before step 0: enough listeners and both controllers matched, then a settle."""
+        if self.pub_state.get_subscription_count() < self.min_subs or \
+                self.count_publishers(self.sub_axial.topic_name) < 1 or \
+                self.count_publishers(self.sub_radial.topic_name) < 1:
+            self.gate_since = None
             return False
         now = time.monotonic()
         if self.gate_since is None:
@@ -135,7 +166,7 @@ class Plant(Node):
 
     # ---------------------------------------------------------------- timers
     def on_tick(self):
-        if self.finished:
+        if self.finished or self.t_pub is None:
             return
         if self.got_axial < self.k - 1 or self.got_radial < self.k - 1:
             self.late += 1
@@ -143,40 +174,82 @@ class Plant(Node):
         self.advance()
 
     def on_watchdog(self):
-        if self.finished or self.mode == 'realtime':
+        if self.finished:
             return
+        self.health.stamp_ns = self.k * self.dt_ns
         now = time.monotonic()
+        if self.t_pub is None:             # step 0 goes out once the listeners are there
+            if self.gate_open():
+                self.t_progress = now
+                self.publish()
+            elif now - self.t_progress > self.params['startup_timeout']:
+                n = self.pub_state.get_subscription_count()
+                missing = ['%d of %d listeners on %s' % (n, self.min_subs,
+                                                         self.pub_state.topic_name)
+                           ] if n < self.min_subs else []
+                missing += ['a publisher on %s (%s)' % (t.topic_name, who) for t, who in (
+                    (self.sub_axial, 'axial_controller'), (self.sub_radial, 'radial_controller'))
+                    if self.count_publishers(t.topic_name) < 1]
+                self.fail('start-up fault: within %.3g s, still missing %s' % (
+                    self.params['startup_timeout'], '; '.join(missing) or 'the settle time'))
+            return
+        if self.mode == 'realtime':
+            return
         idle = now - self.t_progress
         # from the live parameters: lockstep_timeout can be changed with ros2 param set
         limit = self.params['lockstep_timeout' if self.started else 'startup_timeout']
         if idle > limit:
-            missing = [n for n, got in (('/amb/axial/voltage (axial_controller)', self.got_axial),
-                                        ('/amb/radial/voltage (radial_controller)',
-                                         self.got_radial)) if got != self.k]
-            self.fault = ('lockstep fault: no %s for step %d (t = %.6f s) within %.3g s' % (
+            missing = []
+            for ib, who, got in ((self.in_axial, 'axial_controller', self.got_axial),
+                                 (self.in_radial, 'radial_controller', self.got_radial)):
+                if got != self.k:
+                    missing.append('%s (%s)%s' % (
+                        ib.topic, who, ': its messages were refused, %s' % ib.summary()
+                        if ib.invalid else ''))
+            self.fail('lockstep fault: no valid %s for step %d (t = %.6f s) within %.3g s' % (
                 ' and no '.join(missing) or 'progress', self.k, self.k * self.dt, limit))
-            self.get_logger().error(self.fault)
-            self.report(DiagnosticStatus.ERROR, self.fault)
-            self.finished = True
+        elif self.started and self.got_axial == self.k == self.got_radial:
+            pass                           # both answers in: advance() runs on the second
         elif not self.started and self.got_axial == self.k == self.got_radial \
                 and self.gate_open():
-            self._both()
-        elif now - self.t_pub > (REPUBLISH_S if self.started else 0.05):
-            self.publish()                 # late joiners and lost samples
+            self.started = True
+            self.advance()
+        elif now - self.t_pub > REPUBLISH_S:
+            self.publish()                 # a late joiner, a restarted node
+
+    def fail(self, message):
+        self.fault = message
+        self.get_logger().error(message)
+        self.report(DiagnosticStatus.ERROR, message)
+        self.finished = True
 
     def finish(self):
         self.finished = True
-        self.report(DiagnosticStatus.OK, 'finished at t = %.6f s after %d steps' % (
-            self.k * self.dt, self.k))
+        msg = 'finished at t = %.6f s after %d steps' % (self.k * self.dt, self.k)
+        self.report(DiagnosticStatus.OK, msg)
+        self.get_logger().info(msg + (', %s' % self.health.text() if self.health.invalid
+                                      else ''))
+
+    def final(self):
+        """What the run summary needs without a bag: end state, contacts, inputs."""
+        return {'step': self.k, 'positions': self.model.positions(self.s),
+                'contact_steps': self.contacts, 'last_contact_step': self.last_contact,
+                'invalid_commands': self.health.invalid, 'repeated_commands': self.repeats,
+                'fault': self.fault}
 
     def report(self, level, message):
         arr = DiagnosticArray()
         set_stamp(arr.header.stamp, self.k * self.dt_ns)
         st = DiagnosticStatus(level=level, name='amb_ros/plant', message=message,
                               hardware_id='amb_ros')
+        fin = self.final()
         st.values = [KeyValue(key='step', value=str(self.k)),
                      KeyValue(key='late_commands', value=str(self.late)),
-                     KeyValue(key='contact_steps', value=str(self.contacts))]
+                     KeyValue(key='contact_steps', value=str(self.contacts)),
+                     KeyValue(key='last_contact_step', value=str(self.last_contact)),
+                     KeyValue(key='invalid_commands', value=str(self.health.invalid)),
+                     KeyValue(key='positions', value=' '.join('%.9e' % x
+                                                              for x in fin['positions']))]
         arr.status = [st]
         self.pub_diag.publish(arr)
 

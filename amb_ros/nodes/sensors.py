@@ -1,68 +1,108 @@
 """sensors: what the probes and current sensors report of the plant's truth.
 
-For each step it takes /amb/rotor/state and /amb/coil/current with the same stamp,
-applies the configured effects (amb_ros.model.sensors: offset, runout, bandwidth,
-delay, seeded noise, resolution; probe planes apart from the bearings) and
-publishes /amb/sensor/current, then /amb/sensor/position, stamped like the truth.
+For each step it takes ``amb/rotor/state`` and ``amb/coil/current`` with the same
+stamp (both validated on receipt: amb_ros.nodes.inbox), applies the configured
+effects (amb_ros.model.sensors: offset, runout, bandwidth, delay, seeded noise,
+resolution; probe planes apart from the bearings) and publishes
+``amb/sensor/current``, then ``amb/sensor/position``, stamped like the truth. A step
+the plant re-publishes is answered again with the same measurement; time going
+back to 0 (a restarted plant) resets the probes' state; other stamps are refused.
 """
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXES, COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import QOS, TOPICS, declare_schema, live_parameters, node_main
-from amb_ros.stack import NODE_SCHEMAS, build_sensors
+from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
+                                  declare_schema, live_parameters, node_main)
+from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
+                                 Inbox, StepGate)
+from amb_ros.params import NODE_SCHEMAS
+from amb_ros.stack import build_sensors
 
 
 class Sensors(Node):
     def __init__(self, **kw):
         super().__init__('sensors', **kw)
         schema = NODE_SCHEMAS['sensors']
-        self.params = declare_schema(self, schema)
-        self.model = build_sensors(self.params)
+        self.params = p = declare_schema(self, schema)
+        self.model = build_sensors(p)
         live_parameters(self, schema, self.params, self._apply)
+        self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub_pos = self.create_publisher(JointState, TOPICS['sensor_position'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['sensor_current'], QOS)
-        self.create_subscription(JointState, TOPICS['state'], self.on_state, QOS, raw=True)
-        self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
-                                 raw=True)
+        s1 = self.create_subscription(JointState, TOPICS['state'], self.on_state, QOS, raw=True)
+        s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
+                                      raw=True)
+        # the state's bound: positions within any air gap, in the model's own units
+        self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(AXES) + ['spin']),
+                              (POSITION, VELOCITY), self._state_bound(p), self.dt_ns)
+        self.in_cur = Inbox(s2.topic_name, JointStateDecoder(COILS), (EFFORT,), BOUND_CURRENT,
+                            self.dt_ns)
+        self.health = InputHealth(self, (self.in_state, self.in_cur))
+        self.gate = StepGate(self.dt_ns)
         self.state = self.current = None
-        self.last = -1
         self.out_pos = self.out_cur = None
-        self.dec_state = JointStateDecoder(list(AXES) + ['spin']).decode
-        self.dec_cur = JointStateDecoder(COILS).decode
         self.enc_pos = JointStateCodec(AXES).encode
         self.enc_cur = JointStateCodec(COILS).encode
+        self.get_logger().info('sensors: position noise %g m, delay %d samples, bandwidth %g '
+                               'Hz; current noise %g A' % (
+                                   p['position.noise'], p['position.delay'],
+                                   p['position.bandwidth'], p['current.noise']))
+
+    @staticmethod
+    def _state_bound(p):
+        if p['model'] == 'voronkov_linear':
+            return 1e6                      # dimensionless: only absurd values are refused
+        return max(BOUND_VELOCITY, 1e5 * max(p['radial_bearing.gap'], p['axial_bearing.gap'],
+                                             1e-3))
 
     def _apply(self, new):
         self.model = build_sensors(new)
 
     def on_state(self, raw):
-        st = self.dec_state(raw)
-        if st[0] == self.last:
-            # the plant re-published a step (a late joiner, a lost sample): answer
-            # again with the same measurement, without touching the probes' state
-            self.pub_cur.publish(self.out_cur)
-            self.pub_pos.publish(self.out_pos)
+        st = self.in_state.take(raw)
+        if st is None:
             return
+        ns = st[0]
+        kind = self.gate.classify(ns)
+        if kind == REPEAT:
+            # the plant re-published a step (a late joiner): answer again with the same
+            # measurement, without touching the probes' state
+            if self.out_pos is not None:
+                self.pub_cur.publish(self.out_cur)
+                self.pub_pos.publish(self.out_pos)
+            return
+        if kind in (STALE, FUTURE):
+            self.in_state.refuse(StepGate.reason(kind, ns, self.gate.last))
+            return
+        if kind == RESTART:
+            self.get_logger().info('the plant restarted (t went from %.6f s to 0): the probes '
+                                   'start again' % (self.gate.last * 1e-9))
+            self.model = build_sensors(self.params)
+            self.gate.last = None
         self.state = st
         self._try()
 
     def on_current(self, raw):
-        self.current = self.dec_cur(raw)
-        self._try()
+        cu = self.in_cur.take(raw)
+        if cu is not None:
+            self.current = cu
+            self._try()
 
     def _try(self):
         st, cu = self.state, self.current
         if st is None or cu is None:
             return
         ns = st[0]
-        if ns != cu[0] or ns <= self.last:
+        if ns != cu[0]:
             return                          # wait for the pair of this step
-        self.last = ns
+        if self.gate.last is not None and ns <= self.gate.last:
+            return
+        self.gate.last = ns
+        self.health.stamp_ns = ns
         p, v = st[1], st[2]
-        pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cu[3]),
-                                           p[5] if len(p) > 5 else 0.0)
+        pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cu[3]), p[5])
         self.out_cur = self.enc_cur(ns, (), (), cur)
         self.out_pos = self.enc_pos(ns, pos, vel)
         self.pub_cur.publish(self.out_cur)

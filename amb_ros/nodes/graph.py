@@ -1,0 +1,32 @@
+"""Who may publish on the contract's topics (DESIGN.md section 3), and who does.
+
+``foreign_publishers(node)`` lists the publishers on the stack's topics (in the
+node's namespace) that are not the stack's own node for that topic: another
+stack in the same namespace, a hand-started node, ``ros2 topic pub``. The entry
+script refuses to start beside one; the monitor reports one that appears mid-run.
+"""
+from amb_ros.nodes.common import TOPICS
+
+OWNERS = {'clock': 'plant', 'state': 'plant', 'coil_current': 'plant',
+          'sensor_position': 'sensors', 'sensor_current': 'sensors',
+          'axial_voltage': 'axial_controller', 'radial_voltage': 'radial_controller'}
+
+
+def _fqn(ns, name):
+    return (ns.rstrip('/') + '/' + name) if ns != '/' else '/' + name
+
+
+def foreign_publishers(node, ours=None):
+    """[(topic, publisher node fqn)] on the contract topics of ``node``'s namespace
+    whose publisher is not the owner (``ours``: {key: allowed fqn}, default the owner
+    node of that name in the same namespace)."""
+    ns = node.get_namespace()
+    out = []
+    for key, owner in OWNERS.items():
+        topic = node.resolve_topic_name(TOPICS[key])
+        allowed = (ours or {}).get(key, _fqn(ns, owner))
+        for info in node.get_publishers_info_by_topic(topic):
+            who = _fqn(info.node_namespace, info.node_name)
+            if who != allowed:
+                out.append((topic, who))
+    return sorted(set(out))

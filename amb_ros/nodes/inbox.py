@@ -1,0 +1,99 @@
+"""Validation of every message a node takes from the network: one mechanism for all
+nodes (DESIGN.md section 3: "every message is validated on receipt").
+
+``Inbox.take(raw)`` returns the decoded (stamp_ns, position, velocity, effort), in
+the contract's channel order (mapped by name), or None for a message that is
+malformed, has other names, arrays of the wrong length, a NaN/inf or an absurd
+value, or a stamp off the step grid; it never raises. Each refusal is counted per
+reason and the last one kept, for ``/diagnostics`` and for the fault that a stream
+of them ends in. ``StepGate`` says what a stamp means in lockstep: the next step,
+a repeat (the plant re-published), a restart (time back to 0), or stale / future
+(counted and ignored).
+"""
+import struct
+
+FIELDS = ('position', 'velocity', 'effort')
+POSITION, VELOCITY, EFFORT = 0, 1, 2
+
+
+class Inbox:
+    """One subscribed contract topic: ``names`` in contract order, the ``fields`` that
+    must hold one finite value per name, each at most ``bound`` in magnitude."""
+
+    def __init__(self, topic, decoder, fields, bound=float('inf'), dt_ns=None):
+        self.topic = topic
+        self.decode = decoder.decode
+        self.n = len(decoder.names)
+        self.fields = tuple(fields)
+        self.bound = bound
+        self.dt_ns = dt_ns
+        self.invalid = 0
+        self.reasons = {}
+        self.last_reason = None
+
+    def refuse(self, reason):
+        """Count a refused message (also used by the node for stamp refusals)."""
+        self.invalid += 1
+        key = reason.split(':', 1)[0]
+        self.reasons[key] = self.reasons.get(key, 0) + 1
+        self.last_reason = reason
+        return None
+
+    def take(self, raw):
+        try:
+            msg = self.decode(raw)
+        except (ValueError, struct.error, UnicodeDecodeError, IndexError, TypeError) as e:
+            return self.refuse('malformed: %s' % (str(e)[:80] or type(e).__name__))
+        ns = msg[0]
+        if ns < 0 or (self.dt_ns and ns % self.dt_ns):
+            return self.refuse('stamp off the step grid: %d ns' % ns)
+        bound = self.bound
+        for f in self.fields:
+            arr = msg[1 + f]
+            if len(arr) != self.n:
+                return self.refuse('%s length: %d values for %d names' % (
+                    FIELDS[f], len(arr), self.n))
+            s = sum(arr)
+            if s - s != 0.0:                     # NaN, inf, or an overflow to inf
+                j = next((j for j, x in enumerate(arr) if x - x != 0.0), 0)
+                return self.refuse('not finite: %s[%d] = %r' % (FIELDS[f], j, arr[j]))
+            if max(arr) > bound or -min(arr) > bound:
+                j = max(range(len(arr)), key=lambda i: abs(arr[i]))
+                return self.refuse('out of range: |%s[%d]| = %g > %g' % (
+                    FIELDS[f], j, abs(arr[j]), bound))
+        return msg
+
+    def summary(self):
+        """'12 invalid (not finite 10, malformed 2); last: ...' or '' if none."""
+        if not self.invalid:
+            return ''
+        parts = ', '.join('%s %d' % kv for kv in sorted(self.reasons.items()))
+        return '%d invalid (%s); last: %s' % (self.invalid, parts, self.last_reason)
+
+
+NEXT, REPEAT, RESTART, FIRST, STALE, FUTURE = range(6)
+
+
+class StepGate:
+    """Lockstep stamps as a receiver sees them: after step k only k+1 is new."""
+
+    def __init__(self, dt_ns):
+        self.dt_ns = dt_ns
+        self.last = None
+
+    def classify(self, ns):
+        last = self.last
+        if last is None:
+            return FIRST
+        if ns == last + self.dt_ns:
+            return NEXT
+        if ns == last:
+            return REPEAT
+        if ns == 0:
+            return RESTART
+        return STALE if ns < last else FUTURE
+
+    @staticmethod
+    def reason(kind, ns, last):
+        return '%s stamp: %.6f s after step %.6f s' % (
+            'stale' if kind == STALE else 'future', ns * 1e-9, last * 1e-9)
