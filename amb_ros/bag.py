@@ -175,14 +175,20 @@ class BagWriter:
 
 def read_bag(path, topics=None):
     """{relative topic: [(stamp_ns, message), ...]} of a rosbag2 bag in the order the
-    messages were recorded (their arrival), the stamp being the message's own."""
+    messages were recorded (their arrival), the stamp being the message's own. A
+    message that cannot be deserialized (a forged one was recorded as received) is
+    (-1, None): counted as invalid by ``step_series``, never raised."""
+    from rosbags.serde import SerdeError
     ts = typestore()
     out = {}
     with Reader(path) as r:
         conns = [c for c in r.connections if topics is None or relative(c.topic) in topics]
         for c, _, raw in r.messages(connections=conns):
-            out.setdefault(relative(c.topic), []).append(
-                (stamp_of(raw), ts.deserialize_cdr(raw, c.msgtype)))
+            try:
+                item = (stamp_of(raw), ts.deserialize_cdr(raw, c.msgtype))
+            except (SerdeError, struct.error, ValueError):
+                item = (-1, None)
+            out.setdefault(relative(c.topic), []).append(item)
     return out
 
 
@@ -196,6 +202,9 @@ def step_series(messages, field, dt, n=None):
     invalid = dup = 0
     names = []
     for stamp, m in messages:
+        if m is None:
+            invalid += 1
+            continue
         vals = np.asarray(getattr(m, field), dtype=float)
         if n is None:
             n = len(vals)

@@ -338,7 +338,8 @@ class InProcessStack:
 
     def fault(self):
         """The first fault any node reports (the plant's first), else None."""
-        for n in ('plant', 'recorder', 'axial_controller', 'radial_controller'):
+        for n in ('plant', 'recorder', 'sensors', 'axial_controller', 'radial_controller',
+                  'monitor'):
             f = getattr(self.nodes.get(n), 'fault', None)
             if f:
                 return f

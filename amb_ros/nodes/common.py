@@ -87,6 +87,23 @@ class InputHealth:
                                        throttle_duration_sec=5.0)
 
 
+def fail(node, message, publisher=None, stamp_ns=0):
+    """A node's fault: named in its log and on diagnostics (ERROR); the node stops
+    (``finished``), and amb-run ends the run with it (exit 1)."""
+    if getattr(node, 'fault', None):
+        return
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    node.fault = message
+    node.finished = True
+    node.get_logger().error(message)
+    if publisher is not None:
+        arr = DiagnosticArray()
+        set_stamp(arr.header.stamp, stamp_ns)
+        arr.status = [DiagnosticStatus(level=DiagnosticStatus.ERROR, hardware_id='amb_ros',
+                                       name='amb_ros/%s' % node.get_name(), message=message)]
+        publisher.publish(arr)
+
+
 def set_stamp(stamp, ns):
     stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
 

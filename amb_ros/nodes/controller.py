@@ -14,7 +14,7 @@ from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, QOS, TOPICS, InputHealth, declare_schema,
-                                  live_parameters, node_main)
+                                  fail, live_parameters, node_main)
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
                                  Inbox, StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -60,6 +60,7 @@ class Controller(Node):
         self.pos = self.cur = None
         self.saturated_steps = 0
         self.fault = None
+        self.finished = False
         self.get_logger().info('%s: law %s at dt %g s, sampled-loop spectral radius %s' % (
             name, p['law'], p['dt'], '%.4f' % self.stability if self.stability else 'n/a'))
 
@@ -78,7 +79,9 @@ class Controller(Node):
 
     def on_current(self, raw):
         cm = self.in_cur.take(raw)
-        if cm is not None:
+        if cm is not None and cm[0] != 0 and not self.in_cur.agree(cm):
+            fail(self, self.in_cur.conflict, self.health.pub, cm[0])
+        elif cm is not None:
             self.cur = cm
             self._try()
 
@@ -88,12 +91,17 @@ class Controller(Node):
             return
         ns = pm[0]
         kind = self.gate.classify(ns)
+        if kind in (STALE, FUTURE):
+            self.in_pos.refuse(StepGate.reason(kind, ns, self.gate.last))
+            return
+        if kind == RESTART:
+            self.in_pos.forget()
+        if not self.in_pos.agree(pm):
+            fail(self, self.in_pos.conflict, self.health.pub, ns)
+            return
         if kind == REPEAT:
             if self.out is not None:
                 self.pub.publish(self.out)  # a re-published step: the same answer again
-            return
-        if kind in (STALE, FUTURE):
-            self.in_pos.refuse(StepGate.reason(kind, ns, self.gate.last))
             return
         if kind == RESTART:
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): the law '
@@ -121,10 +129,8 @@ class Controller(Node):
         v = self.law.step(ns * 1e-9, pm[1][self.sel], pm[2][self.sel], cur)
         x = sum(v)
         if x - x != 0.0:                    # never send a NaN to the amplifier
-            if self.fault is None:
-                self.fault = '%s fault: the law gave non-finite voltages %s at t = %.6f s' % (
-                    self.get_name(), list(v), ns * 1e-9)
-                self.get_logger().error(self.fault)
+            fail(self, '%s fault: the law gave non-finite voltages %s at t = %.6f s' % (
+                self.get_name(), list(v), ns * 1e-9), self.health.pub, ns)
             return
         self.gate.last = ns
         self.health.stamp_ns = ns

@@ -11,8 +11,10 @@ a repeat (the plant re-published), a restart (time back to 0), or stale / future
 (counted and ignored).
 """
 import struct
+from collections import deque
 
 FIELDS = ('position', 'velocity', 'effort')
+HISTORY = 8                  # steps an inbox remembers to tell a repeat from a conflict
 POSITION, VELOCITY, EFFORT = 0, 1, 2
 
 
@@ -30,6 +32,9 @@ class Inbox:
         self.invalid = 0
         self.reasons = {}
         self.last_reason = None
+        self.seen = {}                    # stamp -> payload of the last HISTORY steps taken
+        self.order = deque()
+        self.conflict = None
 
     def refuse(self, reason):
         """Count a refused message (also used by the node for stamp refusals)."""
@@ -62,6 +67,32 @@ class Inbox:
                 return self.refuse('out of range: |%s[%d]| = %g > %g' % (
                     FIELDS[f], j, abs(arr[j]), bound))
         return msg
+
+    def agree(self, msg):
+        """Remember what was taken for this stamp; False (and ``conflict`` set) when a
+        different message for the same step was taken before: two publishers disagree,
+        and which is real cannot be told, so the node faults instead of being steered."""
+        ns = msg[0]
+        payload = msg[1:]
+        old = self.seen.get(ns)
+        if old is None:
+            self.seen[ns] = payload
+            self.order.append(ns)
+            if len(self.order) > HISTORY:
+                self.seen.pop(self.order.popleft(), None)
+            return True
+        if old == payload:
+            return True
+        if self.conflict is None:
+            self.conflict = ('conflicting messages on %s for t = %.6f s: two publishers send '
+                             'different values for one step (a foreign publisher?)' % (
+                                 self.topic, ns * 1e-9))
+        return False
+
+    def forget(self):
+        """A restart: the stamps start again."""
+        self.seen.clear()
+        self.order.clear()
 
     def summary(self):
         """'12 invalid (not finite 10, malformed 2); last: ...' or '' if none."""

@@ -17,7 +17,7 @@ from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
-                                  declare_schema, node_main, set_stamp, wall_timer)
+                                  declare_schema, fail, node_main, set_stamp, wall_timer)
 from amb_ros.nodes.graph import foreign_publishers
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, Inbox,
                                  StepGate)
@@ -106,6 +106,8 @@ class Monitor(Node):
                                   self.pub)
         self.gate = StepGate(self.dt_ns)
         self.foreign = []                   # [(topic, node)] seen publishing on our topics
+        self.fault = None
+        self.finished = False
         wall_timer(self, 1.0, self.check_graph)
         self.get_logger().info('monitor: diagnostics every %g s of sim time, ISO 14839-2 '
                                'zone limits %s of the clearance' % (p['status_period'],
@@ -136,11 +138,16 @@ class Monitor(Node):
             return
         ns, x = msg[0], msg[1]
         kind = self.gate.classify(ns)
-        if kind == REPEAT:
-            return                          # re-published step
         if kind in (STALE, FUTURE):
             self.in_state.refuse(StepGate.reason(kind, ns, self.gate.last))
             return
+        if kind == RESTART:
+            self.in_state.forget()
+        if not self.in_state.agree(msg):
+            fail(self, self.in_state.conflict, self.pub, ns)
+            return
+        if kind == REPEAT:
+            return                          # re-published step
         if kind == RESTART:
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): statistics '
                                    'start again' % (self.gate.last * 1e-9))

@@ -24,7 +24,7 @@ from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
                                   live_parameters, node_main, set_stamp, wall_timer)
-from amb_ros.nodes.inbox import EFFORT, Inbox
+from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import build_plant
 
@@ -136,6 +136,12 @@ class Plant(Node):
         got = self.got_axial if offset == 0 else self.got_radial
         if k > self.k:
             inbox.refuse('future stamp: step %d while the plant is at step %d' % (k, self.k))
+            return
+        if k < self.k - HISTORY:
+            self.repeats += 1              # too old to compare: an answer to an old step
+            return
+        if not inbox.agree(msg):
+            self.fail(inbox.conflict)
             return
         if k <= got or (self.mode != 'realtime' and k < self.k):
             self.repeats += 1              # an answer to a re-published or earlier step

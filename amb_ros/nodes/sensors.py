@@ -14,7 +14,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.model.channels import AXES, COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
-                                  declare_schema, live_parameters, node_main)
+                                  declare_schema, fail, live_parameters, node_main)
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
                                  Inbox, StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -43,6 +43,8 @@ class Sensors(Node):
         self.gate = StepGate(self.dt_ns)
         self.state = self.current = None
         self.out_pos = self.out_cur = None
+        self.fault = None
+        self.finished = False
         self.enc_pos = JointStateCodec(AXES).encode
         self.enc_cur = JointStateCodec(COILS).encode
         self.get_logger().info('sensors: position noise %g m, delay %d samples, bandwidth %g '
@@ -66,15 +68,21 @@ class Sensors(Node):
             return
         ns = st[0]
         kind = self.gate.classify(ns)
+        if kind in (STALE, FUTURE):
+            self.in_state.refuse(StepGate.reason(kind, ns, self.gate.last))
+            return
+        if kind == RESTART:
+            self.in_state.forget()
+            self.in_cur.forget()
+        if not self.in_state.agree(st):
+            fail(self, self.in_state.conflict, self.health.pub, ns)
+            return
         if kind == REPEAT:
             # the plant re-published a step (a late joiner): answer again with the same
             # measurement, without touching the probes' state
             if self.out_pos is not None:
                 self.pub_cur.publish(self.out_cur)
                 self.pub_pos.publish(self.out_pos)
-            return
-        if kind in (STALE, FUTURE):
-            self.in_state.refuse(StepGate.reason(kind, ns, self.gate.last))
             return
         if kind == RESTART:
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): the probes '
@@ -86,7 +94,9 @@ class Sensors(Node):
 
     def on_current(self, raw):
         cu = self.in_cur.take(raw)
-        if cu is not None:
+        if cu is not None and cu[0] != 0 and not self.in_cur.agree(cu):
+            fail(self, self.in_cur.conflict, self.health.pub, cu[0])
+        elif cu is not None:
             self.current = cu
             self._try()
 

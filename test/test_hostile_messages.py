@@ -1,0 +1,225 @@
+"""Forged and malformed messages on every contract topic, from a foreign node in the
+same process (real rclpy, real DDS): the stack keeps levitating, or ends in a fault
+that names the topic and the reason; nothing raises; the bag keeps every real
+sample; NaN never reaches the physics."""
+import math
+import os
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from amb_ros.bag import read_bag, step_series
+from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.nodes.cdr import JointStateCodec
+from amb_ros.nodes.common import QOS
+from amb_ros.run import InProcessStack
+from amb_ros.stack import load_stack
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
+NAN = float('nan')
+
+TOPICS = {'amb/rotor/state': list(AXES) + ['spin'], 'amb/coil/current': COILS,
+          'amb/sensor/position': AXES, 'amb/sensor/current': COILS,
+          'amb/axial/voltage': AXIAL_COILS, 'amb/radial/voltage': RADIAL_COILS}
+
+
+PLAUSIBLE = ('reversed names', 'next step')     # well-formed, stamped where real data goes
+
+
+def forgeries(names, k, dt_ns, plausible=False):
+    """Each way a message on a topic of these channel names can be wrong, at step k:
+    the invalid ones, or (``plausible``) the well-formed ones with a current stamp."""
+    for kind, raw in _forgeries(names, k, dt_ns):
+        if (kind in PLAUSIBLE) == plausible:
+            yield kind, raw
+
+
+def _forgeries(names, k, dt_ns):
+    n = len(names)
+    enc = JointStateCodec(names).encode
+    ok_pos = [0.0] * n
+    now = k * dt_ns
+    yield 'nan', enc(now, [NAN] * n, [0.0] * n, [NAN] * n)
+    yield 'inf', enc(now, [math.inf] * n, [0.0] * n, [-math.inf] * n)
+    yield 'short', enc(now, ok_pos[:-1], [0.0] * (n - 1), [0.0] * (n - 1))
+    yield 'long', enc(now, ok_pos + [0.0], [0.0] * (n + 1), [0.0] * (n + 1))
+    yield 'reversed names', JointStateCodec(list(reversed(names))).encode(
+        now, [1e-3] * n, [0.0] * n, [50.0] * n)
+    yield 'wrong names', JointStateCodec(['q%d' % j for j in range(n)]).encode(
+        now, ok_pos, [0.0] * n, [0.0] * n)
+    yield 'future', enc(now + 50 * dt_ns, ok_pos, [0.0] * n, [1.0] * n)
+    yield 'next step', enc(now + dt_ns, [1e-4] * n, [0.0] * n, [90.0] * n)
+    if k >= 10:                            # older than the receivers remember
+        yield 'past', enc(now - 9 * dt_ns, ok_pos, [0.0] * n, [1.0] * n)
+    yield 'off grid', enc(now + 7, ok_pos, [0.0] * n, [1.0] * n)
+    yield 'absurd', enc(now, [1e200] * n, [1e200] * n, [1e200] * n)
+    yield 'truncated', enc(now, ok_pos, [0.0] * n, [0.0] * n)[:17]
+    yield 'garbage', bytes(range(256)) * 3
+
+
+def run_with_forger(cfg, bag, topics, per_tick=3, steps=3000, plausible=False):
+    """The stack runs ``steps``; a foreign node publishes every forgery on ``topics``
+    ``per_tick`` times each 2 ms of wall time (a flood at the loop's own rate)."""
+    st = InProcessStack(cfg, bag, monitor=True)
+    try:
+        forger = Node('forger', context=st.ctx)
+        pubs = {t: forger.create_publisher(JointState, t, QOS) for t in topics}
+        st.ex.add_node(forger)
+        dt_ns = st.plant.dt_ns
+        sent = [0]
+
+        def flood():
+            # from the first step on: before it a receiver has no step to judge a stamp
+            # by (a well-formed forgery then is a conflict fault, as plausible ones are)
+            if not st.plant.started:
+                return
+            k = st.plant.k
+            for t, pub in pubs.items():
+                for _ in range(per_tick):
+                    for _, raw in forgeries(TOPICS[t], k, dt_ns, plausible):
+                        pub.publish(raw)
+                        sent[0] += 1
+        forger.create_timer(0.002, flood)
+        st.plant.n_end = steps
+        assert st.spin_until(lambda: st.plant.finished or st.fault(), 240), 'no end'
+        st.drain()
+        inputs = {n: getattr(node, 'health', None) for n, node in st.nodes.items()}
+        return st.fault(), {n: h.invalid for n, h in inputs.items() if h}, sent[0], \
+            st.plant.final()
+    finally:
+        st.close()
+
+
+def config(duration=0.3):
+    cfg = load_stack(DEFAULT)
+    cfg['plant']['duration'] = duration
+    return cfg
+
+
+def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_path):
+    cfg = config()
+    fault, invalid, sent, final = run_with_forger(cfg, tmp_path / 'bag', list(TOPICS))
+    assert fault is None
+    assert sent > 1000
+    # every receiver refused and counted what it got
+    for node in ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor'):
+        assert invalid[node] > 0, node
+    # the physics never saw a NaN and the rotor still levitates at its setpoint
+    assert all(math.isfinite(x) for x in final['positions'])
+    c = cfg['plant']['touchdown.radial_clearance']
+    assert math.hypot(*final['positions'][1:3]) < 0.9 * c
+    # the bag holds every forged message (as received) and every real step, once each
+    data = read_bag(str(tmp_path / 'bag'))
+    for topic, names in TOPICS.items():
+        field = 'effort' if 'voltage' in topic or 'current' in topic else 'position'
+        t, _, X, integ = step_series(data[topic], field, cfg['plant']['dt'], len(names))
+        assert integ['missing_steps'] == 0, (topic, integ)
+        assert integ['steps'] >= 3001, (topic, integ)   # steps 0..3000, forgeries besides
+        assert integ['invalid'] > 0 or integ['duplicates'] > 0, topic
+
+
+# (amb/sensor/current has no reader on the default config: only the voronkov law takes it)
+@pytest.mark.parametrize('topic', sorted(set(TOPICS) - {'amb/sensor/current'}))
+def test_a_plausible_forgery_is_a_named_conflict_fault_not_a_steered_rotor(tmp_path, topic):
+    """Well-formed messages stamped where the real ones go cannot be told from the real
+    ones by content: the receiver sees two different messages for one step and stops
+    the stack with a fault naming the topic, before the rotor is moved."""
+    cfg = config(duration=1.0)
+    fault, _, sent, final = run_with_forger(cfg, None, [topic], per_tick=1, steps=10000,
+                                            plausible=True)
+    assert sent > 0
+    assert fault is not None and 'conflicting messages on /%s' % topic in fault, fault
+    assert all(math.isfinite(x) for x in final['positions'])
+
+
+def test_the_forged_values_did_not_move_the_rotor(tmp_path):
+    """Valid-looking forgeries stamped ahead are refused: the trajectory is the same as
+    an undisturbed run's to the last bit."""
+    cfg = config(duration=0.2)
+    run_with_forger(cfg, tmp_path / 'a', ['amb/sensor/position', 'amb/radial/voltage'],
+                    per_tick=1, steps=2000)
+    st = InProcessStack(cfg, tmp_path / 'b', monitor=False)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 120)
+        st.drain()
+    finally:
+        st.close()
+
+    def traj(bag):
+        d = read_bag(str(bag), ['amb/rotor/state'])['amb/rotor/state']
+        return step_series(d, 'position', cfg['plant']['dt'], 6)[2]
+    np.testing.assert_array_equal(traj(tmp_path / 'a'), traj(tmp_path / 'b'))
+
+
+def test_a_stream_of_invalid_commands_alone_ends_in_a_fault_naming_the_topic():
+    """No radial controller: only NaN commands arrive on its topic. The fault names
+    that topic and the reason (not a missing controller)."""
+    cfg = config(duration=1.0)
+    st = InProcessStack(cfg, None, monitor=False, only=['sensors', 'axial_controller', 'plant'],
+                        extra={'plant': {'startup_timeout': 5.0, 'lockstep_timeout': 0.5}})
+    try:
+        forger = Node('radial_impostor', context=st.ctx)
+        pub = forger.create_publisher(JointState, 'amb/radial/voltage', QOS)
+        st.ex.add_node(forger)
+        enc = JointStateCodec(RADIAL_COILS).encode
+        forger.create_timer(0.001, lambda: pub.publish(
+            enc(st.plant.k * st.plant.dt_ns, (), (), [NAN] * 8)))
+        assert st.spin_until(lambda: st.plant.finished, 20)
+        f = st.plant.fault
+        assert f.startswith('lockstep fault: no valid /amb/radial/voltage'), f
+        assert 'refused' in f and 'not finite' in f and 'axial' not in f.split('refused')[0]
+    finally:
+        st.close()
+
+
+@pytest.mark.parametrize('name, value', [
+    ('cascade.Kp', NAN), ('cascade.Kd', math.inf), ('pid.Ki', NAN), ('three_loop.k_p', NAN),
+    ('voronkov.beta0', math.inf), ('voronkov.u_max', NAN),
+    ('cascade.Kp', 1.0e20), ('cascade.Kdd', -1.0)])
+def test_nan_inf_and_out_of_range_live_sets_are_refused_with_the_old_value_in_force(name,
+                                                                                    value):
+    from rclpy.parameter import Parameter
+    cfg = config(duration=0.0)
+    st = InProcessStack(cfg, None, monitor=False)
+    try:
+        ctl = st.nodes['radial_controller']
+        before = ctl.get_parameter(name).value
+        gains = ctl.law.axes[0].gains
+        r = ctl.set_parameters([Parameter(name, value=value)])[0]
+        assert not r.successful
+        assert r.reason.startswith('/radial_controller: %s = ' % name), r.reason
+        assert ('not a finite number' in r.reason) != ('out of range' in r.reason)
+        assert '\n' not in r.reason
+        after = ctl.get_parameter(name).value
+        assert list(after) == list(before) if isinstance(before, (list, tuple)) or \
+            hasattr(before, 'tolist') else after == before
+        assert ctl.law.axes[0].gains == gains
+    finally:
+        st.close()
+
+
+def test_an_int_for_a_double_is_converted_and_the_type_stays():
+    from rclpy.parameter import Parameter
+    cfg = config(duration=0.0)
+    st = InProcessStack(cfg, None, monitor=False)
+    try:
+        ctl = st.nodes['radial_controller']
+        r = ctl.set_parameters([Parameter('cascade.Kp', value=1100000)])[0]
+        assert r.successful, r.reason
+        p = ctl.get_parameter('cascade.Kp')
+        assert p.type_ == Parameter.Type.DOUBLE and p.value == 1.1e6
+        assert ctl.law.axes[0].gains.Kp == 1.1e6
+        bad = ctl.set_parameters([Parameter('cascade.Kp', value='fast')])[0]
+        assert not bad.successful
+        assert bad.reason.startswith("/radial_controller: cascade.Kp = 'fast' has the wrong "
+                                     "type: expected float"), bad.reason
+        assert ctl.get_parameter('cascade.Kp').value == 1.1e6
+        plant = st.plant
+        bad = plant.set_parameters([Parameter('lockstep_timeout', value=NAN)])[0]
+        assert not bad.successful and 'not a finite number' in bad.reason
+        assert plant.params['lockstep_timeout'] == cfg['plant']['lockstep_timeout']
+    finally:
+        st.close()
