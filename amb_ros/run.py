@@ -253,7 +253,7 @@ def other_publishers(ns, wait_s=0.7):
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
-    from amb_ros.nodes.graph import foreign_publishers
+    from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     try:
@@ -264,6 +264,10 @@ def other_publishers(ns, wait_s=0.7):
         while time.monotonic() < t_end and not found:
             time.sleep(0.05)
             found = foreign_publishers(probe, ours={})
+        t_end = time.monotonic() + 1.0      # a little longer for their node names
+        while found and any(UNKNOWN in w for _, w in found) and time.monotonic() < t_end:
+            time.sleep(0.05)
+            found = foreign_publishers(probe, ours={}) or found
         probe.destroy_node()
         return found
     finally:
@@ -564,9 +568,12 @@ def main(argv=None):
     try:
         others = other_publishers(a.namespace)
         if others:
-            print('amb-run: another publisher is already on this stack\'s topics (%s): %s; '
-                  'stop it, or run this stack with its own --namespace' % (
-                      a.namespace, ', '.join('%s on %s' % (w, t) for t, w in others[:4])),
+            topics = sorted({t for t, _ in others})
+            who = sorted({w for _, w in others if 'not yet named' not in w})
+            print('amb-run: another publisher is already on this stack\'s topics in namespace '
+                  '%s: %s%s (%s); stop it, or run this stack with its own --namespace' % (
+                      a.namespace, ', '.join(topics[:3]), ' ...' if len(topics) > 3 else '',
+                      'nodes ' + ', '.join(who[:3]) if who else 'from another process'),
                   file=sys.stderr)
             return EXIT_USAGE
         created = []

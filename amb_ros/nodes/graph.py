@@ -16,6 +16,9 @@ def _fqn(ns, name):
     return (ns.rstrip('/') + '/' + name) if ns != '/' else '/' + name
 
 
+UNKNOWN = '_NODE_NAME_UNKNOWN_'          # what the graph says before a node's name arrives
+
+
 def foreign_publishers(node, ours=None):
     """[(topic, publisher node fqn)] on the contract topics of ``node``'s namespace
     whose publisher is not the owner (``ours``: {key: allowed fqn}, default the owner
@@ -27,6 +30,8 @@ def foreign_publishers(node, ours=None):
         allowed = (ours or {}).get(key, _fqn(ns, owner))
         for info in node.get_publishers_info_by_topic(topic):
             who = _fqn(info.node_namespace, info.node_name)
+            if UNKNOWN in who:
+                who = 'a node not yet named (%s)' % UNKNOWN
             if who != allowed:
                 out.append((topic, who))
     return sorted(set(out))

@@ -18,7 +18,7 @@ from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, node_main, set_stamp, wall_timer)
-from amb_ros.nodes.graph import foreign_publishers
+from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -115,7 +115,7 @@ class Monitor(Node):
 
     def check_graph(self):
         """A publisher on the stack's topics that is not the stack's: a named warning."""
-        found = foreign_publishers(self)
+        found = [f for f in foreign_publishers(self) if UNKNOWN not in f[1]]  # named next time
         new = [f for f in found if f not in self.foreign]
         if new:
             self.foreign = sorted(set(self.foreign) | set(new))

@@ -1,0 +1,255 @@
+"""ROS conventions: namespaces, params files under a namespace, ros2-param-dump round
+trips, a restarted plant, many SIGINTs mid-flow, a second stack refused, a full disk."""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from rcl_interfaces.srv import GetParameters, ListParameters
+from rclpy.node import Node
+
+from amb_ros.bag import read_bag, step_series
+from amb_ros.nodes.executor import make_executor
+from rclpy.parameter import parameter_value_to_python as value_of
+from amb_ros.run import InProcessStack
+from amb_ros.stack import load_stack
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
+
+
+def amb_run(*args, timeout=300, **kw):
+    return subprocess.Popen([sys.executable, '-m', 'amb_ros.run', *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def states(bag, dt=1e-4):
+    d = read_bag(str(bag), ['amb/rotor/state'])['amb/rotor/state']
+    return step_series(d, 'position', dt, 6)[2]
+
+
+def test_two_namespaced_stacks_on_one_domain_equal_two_lone_runs(tmp_path):
+    procs = [amb_run('--duration', '0.15', '--quiet', '--namespace', ns, '--out',
+                     str(tmp_path / ns), '--record', str(tmp_path / (ns + '.bag')))
+             for ns in ('rig1', 'rig2')]
+    outs = [p.communicate(timeout=300) for p in procs]
+    for p, (out, err) in zip(procs, outs):
+        assert p.returncode == 0, err
+    meta = (tmp_path / 'rig1.bag' / 'metadata.yaml').read_text()
+    assert '/rig1/amb/rotor/state' in meta and 'ros_distro: jazzy' in meta
+    cfg = load_stack(DEFAULT)
+    cfg['plant']['duration'] = 0.15
+    st = InProcessStack(cfg, tmp_path / 'lone.bag', monitor=True)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 120)
+        st.drain()
+    finally:
+        st.close()
+    lone = states(tmp_path / 'lone.bag')
+    assert len(lone) == 1501
+    for ns in ('rig1', 'rig2'):
+        np.testing.assert_array_equal(states(tmp_path / (ns + '.bag')), lone)
+
+
+def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
+    first = amb_run('--duration', '30', '--quiet', '--no-record', '--out', str(tmp_path / 'a'))
+    try:
+        time.sleep(4.0)
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--duration', '0.1', '--out',
+                            str(tmp_path / 'b')], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and 'another publisher is already on' in lines[0]
+        assert '/amb/coil/current' in lines[0] and '--namespace' in lines[0]
+        assert not (tmp_path / 'b').exists()             # nothing created
+    finally:
+        first.send_signal(signal.SIGINT)
+        out, err = first.communicate(timeout=60)
+    assert first.returncode == 130 and 'Traceback' not in err
+
+
+def _node(ctx, args):
+    """A plant node as `ros2 run amb_ros plant --ros-args ARGS` makes it."""
+    from amb_ros.nodes.plant import Plant
+    rclpy.init(context=ctx, args=['plant', '--ros-args'] + args)
+    return Plant(context=ctx)
+
+
+def test_the_params_file_applies_under_a_namespace(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters: {dt: 2.0e-4}\n'
+                    '/**/plant:\n  ros__parameters: {duration: 0.7, substeps: 3}\n')
+    ctx = rclpy.Context()
+    try:
+        n = _node(ctx, ['-r', '__ns:=/amb2', '--params-file', str(path)])
+        assert n.get_fully_qualified_name() == '/amb2/plant'
+        assert (n.params['duration'], n.params['substeps'], n.params['dt']) == (0.7, 3, 2e-4)
+        assert n.pub_state.topic_name == '/amb2/amb/rotor/state'
+        assert n.pub_clock.topic_name == '/amb2/clock'
+        n.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def dump(node_fqn, ctx):
+    """What `ros2 param dump <node>` prints: every parameter through the node's own
+    services, nested by dots (as ros2param's dump verb writes it)."""
+    cli = Node('dumper', context=ctx)
+    ex = make_executor(ctx)
+    ex.add_node(cli)
+    lp = cli.create_client(ListParameters, node_fqn + '/list_parameters')
+    gp = cli.create_client(GetParameters, node_fqn + '/get_parameters')
+
+    def call(client, req):
+        assert client.wait_for_service(timeout_sec=10)
+        fut = client.call_async(req)
+        t_end = time.monotonic() + 10
+        while not fut.done() and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        return fut.result()
+    names = sorted(call(lp, ListParameters.Request()).result.names)
+    values = call(gp, GetParameters.Request(names=names)).values
+    tree = {}
+    for name, v in zip(names, values):
+        d = tree
+        parts = name.split('.')
+        for p in parts[:-1]:
+            d = d.setdefault(p, {})
+        d[parts[-1]] = value_of(v)
+    cli.destroy_node()
+    return {node_fqn: {'ros__parameters': tree}}
+
+
+def test_a_dumped_params_file_round_trips_unchanged(tmp_path):
+    cfg = load_stack(DEFAULT)
+    cfg['plant']['duration'] = 0.0
+    st = InProcessStack(cfg, None, monitor=False, namespace='/rig3')
+    try:
+        ctl = st.nodes['radial_controller']
+        from rclpy.parameter import Parameter
+        assert ctl.set_parameters([Parameter('cascade.Kp', value=1100000)])[0].successful
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        try:
+            import threading
+            stop = threading.Event()
+            th = threading.Thread(target=lambda: [st.spin_once(0.02) for _ in iter(
+                lambda: stop.is_set(), True)])
+            th.start()
+            try:
+                doc = dump('/rig3/radial_controller', ctx)
+            finally:
+                stop.set()
+                th.join()
+        finally:
+            rclpy.try_shutdown(context=ctx)
+        text = yaml.safe_dump(doc)
+        assert 'start_type_description_service' in text and 'use_sim_time' in text
+        path = tmp_path / 'dump.yaml'
+        path.write_text(text)
+        before = dict(ctl.params)
+    finally:
+        st.close()
+    # fed back unchanged: to a node (rcl parses it) and to amb-run's loader
+    from amb_ros.nodes.controller import RadialController
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, args=['x', '--ros-args', '-r', '__ns:=/rig3', '--params-file',
+                                  str(path)])
+    try:
+        n = RadialController(context=ctx)
+        assert n.params == before and n.params['cascade.Kp'] == 1.1e6
+        assert n.get_parameter('cascade.Kp').type_ == Parameter.Type.DOUBLE
+        n.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert load_stack(str(path))['radial_controller']['cascade.Kp'] == 1.1e6
+
+
+def test_a_restarted_plant_is_followed(tmp_path):
+    """The plant node is replaced mid-run (time goes back to 0): the controllers,
+    sensors and monitor reset and the new run is the same as a fresh one."""
+    from rclpy.parameter import Parameter
+
+    from amb_ros.nodes.common import overrides
+    from amb_ros.nodes.plant import Plant
+    cfg = load_stack(DEFAULT)
+    cfg['plant']['duration'] = 0.05
+    st = InProcessStack(cfg, None, monitor=True)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 60) and st.plant.fault is None
+        first = st.plant.final()['positions']
+        old = st.nodes.pop('plant')
+        st.ex.remove_node(old)
+        old.destroy_node()
+        vals = dict(cfg['plant'], min_subscribers=2, start_settle=0.2)
+        new = Plant(context=st.ctx, parameter_overrides=overrides(vals))
+        st.nodes['plant'] = new
+        st.ex.add_node(new)
+        assert st.spin_until(lambda: new.finished, 60)
+        assert new.fault is None, new.fault
+        assert new.final()['positions'] == first          # the same run again, to the bit
+        ctl = st.nodes['radial_controller']
+        assert st.spin_until(lambda: ctl.gate.last == new.k * new.dt_ns, 5)
+        assert st.nodes['monitor'].steps > 0
+    finally:
+        st.close()
+
+
+def test_twenty_sigints_of_nodes_mid_flow_give_no_traceback(tmp_path):
+    """Four --processes runs; in each, SIGINT reaches all five nodes at once while data
+    flows (20 SIGINTs): every node stops quietly, rc 0."""
+    for i in range(4):
+        runs = tmp_path / ('runs%d' % i)
+        p = amb_run('--duration', '60', '--processes', '--quiet', '--no-record', '--out',
+                    str(runs))
+        try:
+            t_end = time.monotonic() + 60
+            logs = []
+            while time.monotonic() < t_end:
+                logs = list(runs.glob('*/plant.log'))
+                if logs and 'plant:' in logs[0].read_text():
+                    break
+                time.sleep(0.2)
+            time.sleep(1.0 + 0.3 * i)
+            pids = subprocess.run(['pgrep', '-f', 'amb_ros.nodes.*%s' % runs],
+                                  capture_output=True, text=True).stdout.split()
+            assert len(pids) == 5, pids
+            for pid in pids:
+                os.kill(int(pid), signal.SIGINT)
+            p.communicate(timeout=60)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        for log in runs.glob('*/*.log'):
+            text = log.read_text()
+            assert 'Traceback' not in text and 'context is invalid' not in text, (log, text)
+            assert 'stopped by signal 2' in text, (log, text[-500:])
+
+
+@pytest.mark.skipif(os.geteuid() != 0 and shutil.which('unshare') is None,
+                    reason='needs root or unshare to mount a small tmpfs')
+def test_a_full_disk_gives_a_readable_partial_bag_and_a_named_fault(tmp_path):
+    """The run folder on a 6 MiB tmpfs: the bag fills it, the run ends with the named
+    fault (exit 1), and the bag opens up to its last complete message."""
+    mnt = tmp_path / 'small'
+    mnt.mkdir()
+    out = tmp_path / 'copy'
+    script = ('mount -t tmpfs -o size=6m tmpfs %s && %s -m amb_ros.run --duration 30 --quiet '
+              '--out %s/runs --record %s/bag; rc=$?; cp -r %s %s; exit $rc' % (
+                  mnt, sys.executable, mnt, mnt, mnt, out))
+    cmd = ['unshare', '-m', 'sh', '-c', script] if os.geteuid() == 0 else \
+        ['unshare', '-rm', 'sh', '-c', script]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert 'recorder fault: writing the bag' in r.stderr and 'No space left' in r.stderr
+    assert 'Traceback' not in r.stderr
+    X = states(out / 'bag')
+    assert len(X) > 1000 and np.all(np.isfinite(X))
+    assert (out / 'bag' / 'metadata.yaml').exists()
+    assert not (out / 'bag' / '.space-reserve').exists()
