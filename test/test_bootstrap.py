@@ -70,13 +70,20 @@ def load_amb(proj):
     return mod
 
 
+def sound_python(venv):
+    """bin/python of a scratch venv: this test venv's interpreter, with its packages."""
+    py = venv / 'bin' / 'python'
+    py.write_text('#!/bin/sh\nexec %s "$@"\n' % sys.executable)
+    py.chmod(0o755)
+
+
 def test_broken_or_outdated_venv_is_detected_for_rebuild(tmp_path):
     proj = copy_project(tmp_path)
     amb = load_amb(proj)
     venv = proj / '.venv'
     (venv / 'bin').mkdir(parents=True)
     assert not amb.venv_healthy(False)                       # no python, no stamp
-    os.symlink(sys.executable, venv / 'bin' / 'python')
+    sound_python(venv)
     (venv / amb.STAMP_NAME).write_text(amb.wanted_stamp(False) + '\n')
     assert amb.venv_healthy(False)                           # complete
     assert not amb.venv_healthy(True)                        # built for another ROS source
@@ -87,3 +94,27 @@ def test_broken_or_outdated_venv_is_detected_for_rebuild(tmp_path):
     (venv / 'bin' / 'python').unlink()                       # base Python gone: dangling
     os.symlink(str(tmp_path / 'gone' / 'python3.12'), venv / 'bin' / 'python')
     assert not amb.venv_healthy(False)
+
+
+def test_a_damaged_venv_is_noticed_and_rebuilt(tmp_path):
+    """A venv whose files are in place but whose rclpy no longer imports (a deleted
+    module, a truncated .so) fails the import check, and ./amb rebuilds it."""
+    proj = copy_project(tmp_path)
+    amb = load_amb(proj)
+    venv = proj / '.venv'
+    (venv / 'bin').mkdir(parents=True)
+    (venv / amb.STAMP_NAME).write_text(amb.wanted_stamp(False) + '\n')
+    sound_python(venv)
+    assert amb.venv_healthy(False)                           # a sound venv passes
+    broken = tmp_path / 'broken' / 'rclpy'
+    broken.mkdir(parents=True)
+    (broken / '__init__.py').write_text('raise ImportError("librclpy.so: file too short")\n')
+    (venv / 'bin' / 'python').unlink()
+    wrapper = venv / 'bin' / 'python'
+    wrapper.write_text('#!/bin/sh\nPYTHONPATH=%s exec %s "$@"\n' % (broken.parent, sys.executable))
+    wrapper.chmod(0o755)
+    assert not amb.venv_healthy(False)
+    rebuilt = []
+    amb.build_venv = lambda: rebuilt.append(True)
+    amb.ensure_venv()
+    assert rebuilt == [True]
