@@ -454,13 +454,28 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
             rec = Recorder(context=ctx, parameter_overrides=overrides(vals),
                            cli_args=node_args(namespace))
             ex.add_node(rec)
-        for n in names:
+        def start(n):
             cmd = [sys.executable, '-m', NODE_MODULES[n]] + node_args(namespace) + [
                 '--params-file', str(path)]
             log = open(Path(run_dir) / ('%s.log' % n), 'w')
             children[n] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                             stdin=subprocess.DEVNULL,
                                             start_new_session=True), log)
+        for n in names:
+            if n != 'plant':
+                start(n)
+        # the plant starts last, once the recorder has matched every other node's
+        # publishers (its own start gate covers its own topics): no early step is lost
+        if rec is not None:
+            others = [s for t, s in rec.subs.items()
+                      if t in ('amb/sensor/position', 'amb/sensor/current', 'amb/axial/voltage',
+                               'amb/radial/voltage')]
+            t_end = time.monotonic() + cfg['plant']['startup_timeout']
+            while time.monotonic() < t_end and stop.signum is None and \
+                    any(s.get_publisher_count() < 1 for s in others) and \
+                    all(p.poll() is None for p, _ in children.values()):
+                ex.spin_once(timeout_sec=0.05)
+        start('plant')
         t0 = time.monotonic()
         dt = cfg['plant']['dt']
         total = int(round(cfg['plant']['duration'] / dt))

@@ -26,10 +26,12 @@ class Recorder(Node):
         p = declare_schema(self, NODE_SCHEMAS['recorder'])
         self.fault = None
         resolved = {}
+        self.subs = {}
         for topic in p['topics']:
             sub = self.create_subscription(MSG.get(topic, JointState), topic,
                                            self._writer(topic), QOS, raw=True)
             resolved[topic] = sub.topic_name
+            self.subs[topic] = sub
         self.names = resolved
         self.bag = BagWriter(p['path'], {resolved[t]: TYPES[t] for t in p['topics']})
         self.get_logger().info('recorder: %d topics into %s' % (len(resolved), p['path']))
