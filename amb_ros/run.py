@@ -104,6 +104,20 @@ def configure(a):
     return path, cfg
 
 
+def localhost_only(env=os.environ):
+    """DDS stays on this machine unless the user chose otherwise (README: across hosts):
+    localhost discovery, and Fast DDS's sockets bound to 127.0.0.1
+    (config/fastdds_localhost.xml). Inherited by the --processes children."""
+    chose = any(k in env for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY',
+                                   'ROS_STATIC_PEERS'))
+    if not chose:
+        env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    profile = Path(default_config()).parent / 'fastdds_localhost.xml'
+    if not chose and profile.is_file() and not any(
+            k in env for k in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')):
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
+
+
 def check_namespace(ns):
     """'/rig2' from 'rig2' or '/rig2/'; ConfigError unless a valid ROS namespace."""
     ns = '/' + ns.strip('/') if ns.strip('/') else '/'
@@ -574,10 +588,7 @@ def main(argv=None):
     except ConfigError as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE
-    # DDS stays on this machine unless the user chose otherwise (README: across hosts)
-    if not any(k in os.environ for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY',
-                                         'ROS_STATIC_PEERS')):
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    localhost_only()
     sig = Signals()
     sig.late_fault = None
     try:

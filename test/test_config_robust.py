@@ -170,3 +170,24 @@ def test_setpoints_must_be_inside_the_clearance(tmp_path):
 def test_the_default_config_still_loads():
     cfg = load_stack(DEFAULT)
     assert math.isfinite(cfg['plant']['dt'])
+
+
+def test_amb_run_keeps_dds_on_this_machine_unless_told_otherwise():
+    from pathlib import Path
+
+    from amb_ros.run import localhost_only
+    env = {}
+    localhost_only(env)
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    profile = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE'])
+    text = profile.read_text()
+    assert '<address>127.0.0.1</address>' in text and \
+        '<useBuiltinTransports>false</useBuiltinTransports>' in text
+    for chose in ({'ROS_STATIC_PEERS': '10.0.0.2'}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
+                  {'ROS_LOCALHOST_ONLY': '0'}):
+        env = dict(chose)
+        localhost_only(env)
+        assert env == chose                   # the user's choice stands
+    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': '/my/profile.xml'}
+    localhost_only(env)
+    assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == '/my/profile.xml'
