@@ -341,8 +341,149 @@ def _text_loop(o):
     return '\n'.join(lines)
 
 
+def starikov_stack(path):
+    """The stack of Starikov & Kostyukov's BTK-E bearing from a starikov_2023.yaml:
+    the default stack with the paper's magnets (k_em2 (15), gap delta, R, the
+    leakage inductance, bias U/2R, a PWM of 0..U), its 36 kg rotor on 45-degree axes,
+    and the three-loop law with the paper's gains on every axis (derivative filter
+    dt/2, the README's finding)."""
+    from amb_ros import stack
+    off = section(path, STARIKOV, 'starikov.offset.')
+    lp = section(path, STARIKOV, 'starikov.loop.')
+    leak = section(path, STARIKOV, 'starikov.')['leakage_inductance']
+    cfg = stack.load_stack(default_config('default.yaml'), check_gains=False)
+    for p in cfg.values():
+        for b in ('radial_bearing', 'axial_bearing'):
+            p.update({b + '.k': off['k_em2'], b + '.gap': off['delta'], b + '.R': off['R'],
+                      b + '.L_leak': leak, b + '.bias_current': 0.5 * off['U'] / off['R'],
+                      b + '.v_max': off['U'], b + '.v_min': 0.0})
+        p.update({'rotor.mass': 2 * off['m'], 'axes_angle_deg': off['angle_deg'],
+                  'rotor.unbalance': 0.0})
+    for key in ('axial_controller', 'radial_controller'):
+        c = cfg[key]
+        c['law'] = 'three_loop'
+        c['derivative_filter'] = 0.5 * c['dt']
+        for g in ('k_pwm', 'U', 'k_os', 'k_pd', 'T_pd', 'k_p', 'k_v', 'T_i'):
+            c['three_loop.' + g] = lp[g]
+    return cfg
+
+
+def _is_starikov(path):
+    sections = load_params_file(path)
+    return any(k.startswith('starikov.') for v in sections.values() for k in v)
+
+
+def cmd_sensitivity(a):
+    """ISO 14839-3 sensitivity of the stack's implemented sampled loop, per axis."""
+    import math
+
+    from amb_ros import stack
+    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    if a.speed is not None and not (math.isfinite(a.speed) and 0 <= a.speed <= 1e5):
+        raise ParameterError('--speed', a.speed, '[0, 1e5] rad/s')
+    starikov = _is_starikov(a.config)
+    cfg = starikov_stack(a.config) if starikov else stack.load_stack(a.config,
+                                                                      check_gains=False)
+    p = cfg['plant']
+    speed = p['spin.speed'] if a.speed is None else a.speed
+    limits = cfg['monitor']['sensitivity_zone_limits']
+    axes = ['xa', 'ya', 'xb', 'yb'] if starikov else None   # the paper's bearing is radial
+    if a.axis:
+        axes = [x.strip() for x in a.axis.split(',')]
+        bad = [x for x in axes if x not in ('z', 'xa', 'ya', 'xb', 'yb')]
+        if bad:
+            raise ParameterError('--axis', a.axis, 'a comma list of z, xa, ya, xb, yb')
+    lps = stack.sensitivity_loops(cfg['axial_controller'], cfg['radial_controller'], speed,
+                                  cfg['sensors'], substeps=p['substeps'])
+    rows, curves = [], {}
+    f = frequency_grid(p['dt'])
+    for key in ('axial', 'radial'):
+        lp = lps[key]
+        for m in margins(lp, limits, f):
+            if axes and m['axis'] not in axes:
+                continue
+            rows.append(m)
+            if m['stable']:
+                i = [n for n in ('z', 'xa', 'ya', 'xb', 'yb')].index(m['axis'])
+                curves[m['axis']] = lp.S(f)[:, lp.axes.index(i), lp.axes.index(i)]
+    out = {'config': a.config, 'bearing': 'Starikov & Kostyukov BTK-E, three-loop law'
+           if starikov else 'the stack of the config', 'speed_rad_s': speed,
+           'injection': 'added to the measured position at the controller input (ISO 14839-3)',
+           'zone_limits': limits, 'axes': rows}
+    if a.png:
+        out['plots'] = _sensitivity_plots(a.png, f, curves, limits)
+    return out, _text_sensitivity
+
+
+def _sensitivity_plots(d, f, curves, limits):
+    import os
+
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    os.makedirs(d, exist_ok=True)
+    files = []
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for ax, S in curves.items():
+        L = 1 / S - 1
+        a1.semilogx(f, 20 * np.log10(np.abs(S)), label='|S| ' + ax)
+        a2.semilogx(f, 20 * np.log10(np.abs(L)), label='|L| ' + ax)
+    for z, lim in zip('ABC', limits):
+        a1.axhline(20 * np.log10(lim), ls='--', lw=0.8, color='k')
+        a1.text(f[0], 20 * np.log10(lim), ' zone %s/%s' % (z, chr(ord(z) + 1)), va='bottom',
+                fontsize=8)
+    a1.set_ylabel('sensitivity [dB]')
+    a2.set_ylabel('open loop L [dB]')
+    a2.set_xlabel('f [Hz]')
+    for a in (a1, a2):
+        a.grid(alpha=0.3, which='both')
+        a.legend(fontsize=8, ncol=3)
+    fig.tight_layout()
+    files.append(os.path.join(d, 'sensitivity_bode.png'))
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    th = np.linspace(0, 2 * np.pi, 361)
+    for name, S in curves.items():
+        L = 1 / S - 1
+        ax.plot(L.real, L.imag, lw=0.8, label=name)
+    r = 1 / limits[1]
+    ax.plot(-1 + r * np.cos(th), r * np.sin(th), 'k--', lw=0.8,
+            label='|S| = %g circle (zone B/C)' % limits[1])
+    ax.plot([-1], [0], 'r+', ms=12)
+    ax.set_xlim(-3, 1)
+    ax.set_ylim(-2, 2)
+    ax.set_aspect('equal')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title('Nyquist of L at the injection point')
+    files.append(os.path.join(d, 'sensitivity_nyquist.png'))
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    return files
+
+
+def _text_sensitivity(o):
+    lines = ['%s at %.1f rad/s; injection %s' % (o['bearing'], o['speed_rad_s'],
+                                                 o['injection']),
+             'axis  peak |S|        at        gain margin  gain-reduction  phase margin  zone']
+    for m in o['axes']:
+        if not m['stable']:
+            lines.append('%-4s  UNSTABLE (spectral radius %.4f)' % (m['axis'],
+                                                                    m['spectral_radius']))
+            continue
+        fmt = lambda v, u: ('%.1f %s' % (v, u)) if v is not None else '-'
+        lines.append('%-4s  %.2f (%.1f dB)  %7.1f Hz  %11s  %14s  %12s  %s' % (
+            m['axis'], m['peak'], m['peak_db'], m['f_peak_hz'],
+            fmt(m['gain_margin_db'], 'dB'), fmt(m['gain_reduction_margin_db'], 'dB'),
+            fmt(m['phase_margin_deg'], 'deg'), m['zone']))
+    lines.append('ISO 14839-3 zones by peak |S|: A < %g <= B < %g <= C < %g <= D' % tuple(
+        o['zone_limits']))
+    return '\n'.join(lines)
+
+
 COMMANDS = {'roa': cmd_roa, 'transient': cmd_transient, 'offset': cmd_offset,
-            'roots': cmd_roots, 'loop': cmd_loop}
+            'roots': cmd_roots, 'loop': cmd_loop, 'sensitivity': cmd_sensitivity}
 
 
 def build_parser():
@@ -356,7 +497,9 @@ def build_parser():
             ('offset', 'rational magnetic-centre offset (Starikov 2023)', 'starikov_2023.yaml'),
             ('roots', 'characteristic polynomial (17) and its roots', 'starikov_2023.yaml'),
             ('loop', "the stack's controllers: roots, sampled stability, pole placement",
-             'default.yaml')):
+             'default.yaml'),
+            ('sensitivity', 'ISO 14839-3 sensitivity of the implemented sampled loop per '
+             'axis: peak |S|, margins, zone', 'default.yaml')):
         sp = sub.add_parser(name, help=helptext, description=helptext)
         sp.add_argument('--config', default=default_config(default),
                         help='ROS params-file YAML (default: %(default)s)')
@@ -366,6 +509,12 @@ def build_parser():
         if name == 'roa':
             sp.add_argument('--optimize', action='store_true',
                             help='search the admissible gains (3.2) for the largest region')
+        if name == 'sensitivity':
+            sp.add_argument('--speed', type=float, metavar='RAD_S',
+                            help='spin speed of the linearisation [rad/s] (default: spin.speed '
+                            'of the config)')
+            sp.add_argument('--axis', help='only these axes, e.g. xa,yb (default: all)')
+            sp.add_argument('--png', metavar='DIR', help='write Bode and Nyquist plots here')
         if name == 'loop':
             sp.add_argument('--place', metavar='POLES',
                             help='four closed-loop poles [1/s], e.g. --place=-350+606j,-350-606j,'

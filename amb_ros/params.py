@@ -147,6 +147,10 @@ def _controller_schema(axial):
                        ('T_i', 0.008, 'integral time constant [s]')):
         c.add('three_loop.' + g, d, 'three-loop controller: %s' % desc, lo=0.0, hi=1e9,
               open_lo=g not in ('T_pd', 'k_v'), read_only=g in ('k_pwm', 'U', 'k_os'))
+    c.add('margin.peak_limit', 4.0, 'a live or configured gain set is refused when the '
+          'computed peak sensitivity |S| of any of its axes reaches this (ISO 14839-3: 3, 4, '
+          '5 are the zone A/B, B/C, C/D boundaries)', lo=1.0, hi=100.0, open_lo=True,
+          read_only=False)
     return c
 
 
@@ -160,6 +164,10 @@ MONITOR.add('iso_zone_limits', [0.3, 0.4, 0.5], 'ISO 14839-2 zone boundaries A/B
             'as fractions of the backup-bearing clearance', typ=list,
             check=lambda v: len(v) == 3 and 0 < v[0] < v[1] < v[2] <= 1,
             allowed='three increasing fractions in (0, 1]')
+MONITOR.add('sensitivity_zone_limits', [3.0, 4.0, 5.0], 'ISO 14839-3 zone boundaries A/B, '
+            'B/C, C/D of the peak sensitivity |S| (3, 4, 5 = 9.5, 12, 14 dB)', typ=list,
+            check=lambda v: len(v) == 3 and 1 < v[0] < v[1] < v[2] <= 100,
+            allowed='three increasing ratios in (1, 100]')
 MONITOR.add('levitation_margin', 0.9, 'levitating while every bearing stays within this '
             'fraction of its clearance', lo=0.0, hi=1.0, open_lo=True)
 RECORDER = Schema()

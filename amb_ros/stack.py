@@ -66,6 +66,7 @@ def load_stack(path, check_gains=True):
                 build_law(out[key], axial)
                 if check_gains:
                     check_stability(out[key], axial)
+                    check_margin(out[key], axial)
             except ParameterError as e:
                 raise ParameterError('%s.%s' % (key, e.name), e.value, e.allowed)
     except ParameterError as e:
@@ -306,3 +307,58 @@ def check_stability(p, axial, gains=None, changed=None):
     return worst
 
 
+
+
+# ------------------------------------------------------------------ margins
+
+def setpoints_of(cfg_axial, cfg_radial):
+    """The five setpoints (z, xa, ya, xb, yb) the stack's laws hold."""
+    return [cfg_axial['setpoint']] + radial_setpoints(cfg_radial)
+
+
+def sensitivity_loops(p_axial, p_radial, speed=0.0, sensors=None, only=None, substeps=2):
+    """{'axial'|'radial': analysis.sensitivity.Loop} of the implemented sampled loop at
+    spin speed ``speed`` [rad/s]; ``p_*`` the controllers' parameters (each holds the
+    shared ones), ``sensors`` the sensors' parameters (None: ideal probes), ``only``
+    one of 'axial'/'radial'. The nonlinear model only."""
+    from amb_ros.analysis.sensitivity import loops
+    p = p_radial if p_radial is not None else p_axial
+    if p['model'] != 'nonlinear':
+        raise ParameterError('model', p['model'], 'nonlinear for the sensitivity analysis '
+                             '(the 1991 model is dimensionless)')
+    ax = build_law(p_axial, True) if only in (None, 'axial') else None
+    rd = build_law(p_radial, False) if only in (None, 'radial') else None
+    sp = [p_axial['setpoint'] if p_axial is not None else 0.0] + (
+        radial_setpoints(p_radial) if p_radial is not None else [0.0] * 4)
+    bias = [axis_pair(p, True).bias_voltage] + [axis_pair(p, False).bias_voltage] * 4
+    sm = build_sensors(sensors) if sensors is not None else None
+    return loops(plant_params(p), sm, ax, rd, sp, bias, p['dt'], substeps, speed,
+                 sm.interp if sm is not None else None)
+
+
+def check_margin(p, axial, changed=None, limit=None):
+    """The acceptance of a gain set by its margin (ISO 14839-3): the computed peak |S|
+    of every axis of this controller, with ideal probes, must stay below ``limit``
+    (``margin.peak_limit``); ParameterError naming the (changed) parameters, the axis,
+    the peak and its zone otherwise. Returns the worst peak (None for Voronkov's
+    saturating law, judged by its own stability rule)."""
+    from amb_ros.analysis.sensitivity import margins, zone
+    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
+        return None
+    limit = p['margin.peak_limit'] if limit is None else limit
+    key = 'axial' if axial else 'radial'
+    loop = sensitivity_loops(p if axial else None, None if axial else p, only=key)[key]
+    ms = margins(loop)
+    bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
+    if bad:
+        m = max(bad, key=lambda m: m.get('peak', math.inf))
+        names = changed or [p['law'] + ' gains']
+        value = (p[names[0]] if len(names) == 1 else tuple(p[n] for n in names)) \
+            if changed else law_gains(p)
+        what = ('the sampled loop is unstable' if not m['stable'] else
+                'axis %s has a peak sensitivity |S| = %.2f (%.1f dB at %.0f Hz), ISO 14839-3 '
+                'zone %s' % (m['axis'], m['peak'], m['peak_db'], m['f_peak_hz'],
+                             zone(m['peak'])))
+        raise ParameterError(', '.join(names), value, 'gains with a peak |S| below '
+                             'margin.peak_limit = %g: %s' % (limit, what))
+    return max(m['peak'] for m in ms)

@@ -53,9 +53,9 @@ def main():
                                      text=True)
                 if mode == 'sigint':
                     t_end = time.monotonic() + 60
+                    mcap = bag / (bag.name + '.mcap')       # rosbags names it after the bag
                     while time.monotonic() < t_end and not (
-                            (bag / 'bag.mcap').exists() and
-                            (bag / 'bag.mcap').stat().st_size > 1_500_000):
+                            mcap.exists() and mcap.stat().st_size > 1_500_000):
                         time.sleep(0.1)
                     time.sleep(0.2 * (i % 5))
                     p.send_signal(signal.SIGINT)

@@ -83,6 +83,27 @@ class CascadeAxis:
         self.gains = gains
         self._g = (gains.Kp, gains.Ki, gains.Kd, gains.Kdd)
 
+    def linear_form(self):
+        """(A, B, C, D) of the law without saturation and quantisation, from the error
+        e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): exactly ``step``'s
+        equations (the sampled-loop and sensitivity analyses use it)."""
+        import numpy as np
+        Kp, Ki, Kd, Kdd = self._g
+        tau, dt = self.tau, self.dt
+        a = tau + dt
+
+        def update(z, e):
+            e_prev, d1p, d2p, wp = z
+            d1 = (tau * d1p + e - e_prev) / a
+            d2 = (tau * d2p + d1 - d1p) / a
+            w = wp + e * dt
+            return np.array([e, d1, d2, w]), -(Kdd * d2 + Kd * d1 + Kp * e + Ki * w)
+        cols = [update(col, 0.0) for col in np.eye(4)]
+        A = np.column_stack([c[0] for c in cols])
+        C = np.array([[c[1] for c in cols]])
+        zB, dD = update(np.zeros(4), 1.0)
+        return A, zB[:, None], C, np.array([[dD]])
+
     def reset(self):
         self.start = None
         self.k = 0

@@ -5,6 +5,8 @@ axes (axial: z; radial: xa, ya, xb, yb) and coils (2 per axis, + then -), in SI
 units (Voronkov's units for his dimensionless experiment); ``law.saturated`` tells
 whether the last output hit a limit.
 """
+import numpy as np
+
 from amb_ros.control.cascade import CascadeAxis, three_loop_gains
 
 
@@ -23,6 +25,18 @@ class PerAxisCascade:
         """Start again (a restarted plant): integrators, filters and the ramp."""
         for a in self.axes:
             a.reset()
+
+    def linear_form(self):
+        """Discrete form from the axes' positions to the coil voltages (+, - per axis;
+        v+ = U0 + dV, v- = U0 - dV), one ``CascadeAxis.linear_form`` per axis."""
+        from scipy.linalg import block_diag
+
+        from amb_ros.analysis.sensitivity import Discrete
+        forms = [a.linear_form() for a in self.axes]
+        pm = np.array([[1.0], [-1.0]])
+        return Discrete(block_diag(*[f[0] for f in forms]), block_diag(*[f[1] for f in forms]),
+                        block_diag(*[pm @ f[2] for f in forms]),
+                        block_diag(*[pm @ f[3] for f in forms]))
 
     def step(self, t, pos, vel, cur):
         out = []

@@ -18,7 +18,7 @@ from amb_ros.nodes.common import (BOUND_CURRENT, QOS, TOPICS, InputHealth, decla
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
                                  Inbox, StepGate)
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import build_law, check_stability, law_gains, voronkov_param
+from amb_ros.stack import build_law, check_margin, check_stability, law_gains, voronkov_param
 
 
 class Controller(Node):
@@ -33,6 +33,7 @@ class Controller(Node):
         except ParameterError as e:
             raise ParameterError('%s gains' % name, p['law'], e.allowed)
         self.law = build_law(p, axial)
+        self.peak = check_margin(p, axial)
         live_parameters(self, schema, self.params, self._apply)
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
@@ -61,8 +62,10 @@ class Controller(Node):
         self.saturated_steps = 0
         self.fault = None
         self.finished = False
-        self.get_logger().info('%s: law %s at dt %g s, sampled-loop spectral radius %s' % (
-            name, p['law'], p['dt'], '%.4f' % self.stability if self.stability else 'n/a'))
+        self.get_logger().info('%s: law %s at dt %g s, sampled-loop spectral radius %s, peak '
+                               '|S| %s' % (name, p['law'], p['dt'], '%.4f' % self.stability
+                                           if self.stability else 'n/a',
+                                           '%.2f' % self.peak if self.peak else 'n/a'))
 
     def _apply(self, new):
         """Validate and apply a live parameter change (raises to refuse it)."""
@@ -71,7 +74,8 @@ class Controller(Node):
             return
         gains = law_gains(new)
         changed = [k for k in new if new[k] != self.params.get(k)]
-        check_stability(new, self.axial, gains, changed)
+        check_stability(new, self.axial, gains, changed)      # the hard floor
+        self.peak = check_margin(new, self.axial, changed)     # ISO 14839-3 peak |S|
         self.law.set_gains(gains)
         for a in self.law.axes:
             if self.axial:

@@ -1,0 +1,348 @@
+"""Sensitivity of the implemented sampled-data loop, as ISO 14839-3 measures it.
+
+The injection point is the controller input: a signal d is added to the measured
+position of one axis, e = y_measured + d, as a commissioning engineer adds a sine to
+the sensor signal of one bearing axis (ISO 14839-3; ROSS's ``run_amb_sensitivity``
+does the same), with every other loop closed. Then
+
+    S_ii(z) = e_i / d_i,   L_i = 1/S_ii - 1,   T_i = 1 - S_ii,
+
+the loop seen at that point. Everything is the discrete loop the stack runs at dt:
+
+- the plant's own step map (``NonlinearPlant.step``: RK4 sub-steps with the voltages
+  held) linearised by central differences at the operating point (the setpoints,
+  levitated, the weight carried as the stack's laws carry it), at a constant spin
+  speed (gyroscopics), so coils L/R, back-EMF, the rigid rotor's coupling of the
+  bearings and the offset operating point are all in;
+- the sensor chain of ``model.sensors`` (probe planes, first-order probe bandwidth,
+  delay in samples) on positions, velocities and currents;
+- the law's exact discrete form (``law.linear_form``: filtered derivatives,
+  rectangular integral; a stateless law such as Voronkov's by central differences
+  of its step), without saturation and quantisation;
+- no extra computation delay: in lockstep the voltages computed from the
+  measurement of step k are held over [t_k, t_k+1], as the plant applies them.
+
+Zones: ISO 14839-3 judges the peak of |S| (A/B 3 = 9.5 dB, B/C 4 = 12 dB, C/D 5 =
+14 dB by default; parameters). No rclpy here.
+"""
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import root
+
+ZONE_LIMITS = (3.0, 4.0, 5.0)      # ISO 14839-3 peak |S| at the A/B, B/C, C/D boundaries
+AXIAL_STATES = (0, 5, 10, 11)
+RADIAL_STATES = (1, 2, 3, 4, 6, 7, 8, 9, 12, 13, 14, 15, 16, 17, 18, 19)
+AXIAL_COILS, RADIAL_COILS = (0, 1), tuple(range(2, 10))
+
+
+def zone(peak, limits=ZONE_LIMITS):
+    """ISO 14839-3 zone of a peak sensitivity (|S| as a ratio)."""
+    for z, lim in zip('ABC', limits):
+        if peak < lim:
+            return z
+    return 'D'
+
+
+# ------------------------------------------------------------------ blocks
+
+@dataclass
+class Discrete:
+    """x+ = A x + B u, y = C x + D u (sampled at dt)."""
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    @staticmethod
+    def gain(D):
+        D = np.atleast_2d(np.asarray(D, dtype=float))
+        return Discrete(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D)
+
+    @property
+    def n(self):
+        return self.A.shape[0]
+
+
+def block_diag(*blocks):
+    """One Discrete of independent blocks (inputs and outputs stacked)."""
+    from scipy.linalg import block_diag as bd
+    return Discrete(bd(*[b.A for b in blocks]) if any(b.n for b in blocks) else np.zeros((0, 0)),
+                    bd(*[b.B for b in blocks]), bd(*[b.C for b in blocks]),
+                    bd(*[b.D for b in blocks]))
+
+
+def probe_chain(effects, dt, n):
+    """The linear part of ``model.sensors.ChannelBank`` on n channels: low-pass
+    y_k = a y_k-1 + (1 - a) x_k (a = exp(-2 pi f_c dt)), then a delay of d samples."""
+    a = math.exp(-2.0 * math.pi * effects.bandwidth * dt) if effects.bandwidth else 0.0
+    d = effects.delay
+    # one channel, states: (y_k-1 of the low-pass, the last d outputs of it, newest first)
+    ns = (1 if a else 0) + d
+    A, B, C, D = np.zeros((ns, ns)), np.zeros((ns, 1)), np.zeros((1, ns)), np.zeros((1, 1))
+    # the low-pass output as a row over (state, input)
+    lp_x = np.zeros(ns)
+    if a:
+        lp_x[0], lp_u = a, 1.0 - a
+        A[0, 0], B[0, 0] = a, 1.0 - a
+    else:
+        lp_u = 1.0
+    o = 1 if a else 0
+    if d:
+        A[o] = lp_x                      # newest delayed value: the low-pass output now
+        B[o, 0] = lp_u
+        for j in range(1, d):
+            A[o + j, o + j - 1] = 1.0
+        C[0, o + d - 1] = 1.0            # the value of d steps ago
+    else:
+        C[0], D[0, 0] = lp_x, lp_u
+    one = Discrete(A, B, C, D)
+    return block_diag(*[one] * n) if n > 1 else one
+
+
+# ------------------------------------------------------------------ the plant
+
+def _constant_spin(plant_params, speed):
+    from amb_ros.model.rotor import SpinProfile
+    return replace(plant_params, rotor=plant_params.rotor.with_(unbalance=0.0),
+                   spin=SpinProfile(speed, 1e12, 0.0) if speed > 0 else SpinProfile())
+
+
+def operating_point(plant, positions, bias_voltages):
+    """(state, voltages): levitated at ``positions`` (bearing axes), each pair at its
+    bias voltage +/- the difference that carries the load (steady currents v/R)."""
+    R = [plant.ax.R] * 2 + [plant.rad.R] * 8
+
+    def state(dv):
+        v = []
+        for j in range(5):
+            v += [bias_voltages[j] + dv[j], bias_voltages[j] - dv[j]]
+        cur = [max(x / r, 0.0) for x, r in zip(v, R)]
+        return plant.state(positions, (0.0,) * 5, cur), v
+
+    def acc(dv):
+        s, v = state(dv)
+        return plant.derivative(s, v, 0.0, 0.0)[5:10]
+    scale = np.array([abs(plant.mg[2]) + 1.0] + [abs(plant.m * 9.81) + 1.0] * 4)
+    sol = root(lambda x: np.asarray(acc(x)) / scale, np.zeros(5), method='hybr',
+               options={'xtol': 1e-12})
+    s, v = state(sol.x)
+    res = np.max(np.abs(np.asarray(acc(sol.x))))
+    if not res < 1e-6:
+        raise ValueError('no levitated equilibrium at the setpoints %s: acceleration residual '
+                         '%.3g m/s^2 (can the bias currents carry the load?)' % (
+                             [float('%.4g' % x) for x in positions], res))
+    return s, v
+
+
+def plant_map(plant, s0, v0, dt, substeps):
+    """(Phi, Gamma, C_currents) of the step map at (s0, v0): states 0..19 (the angle
+    drops out without unbalance), inputs the 10 coil voltages."""
+    s0 = list(s0)
+    n, m = 20, 10
+    scale = np.array([1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
+    hv = 1e-4
+
+    def f(s, v):
+        out, _ = plant.step(s + [s0[20]], 1.0, v, dt, substeps)
+        return np.array(out[:20])
+    base = s0[:20]
+    Phi = np.zeros((n, n))
+    for j in range(n):
+        sp, sm = list(base), list(base)
+        sp[j] += scale[j]
+        sm[j] -= scale[j]
+        Phi[:, j] = (f(sp, v0) - f(sm, v0)) / (2 * scale[j])
+    Gam = np.zeros((n, m))
+    for j in range(m):
+        vp, vm = list(v0), list(v0)
+        vp[j] += hv
+        vm[j] -= hv
+        Gam[:, j] = (f(base, vp) - f(base, vm)) / (2 * hv)
+    Ci = np.zeros((10, n))
+    for j in range(n):
+        sp, sm = list(s0), list(s0)
+        sp[j] += scale[j]
+        sm[j] -= scale[j]
+        Ci[:, j] = (np.array(plant.currents(sp)) - np.array(plant.currents(sm))) / (2 * scale[j])
+    return Phi, Gam, Ci
+
+
+# ------------------------------------------------------------------ the loop
+
+@dataclass
+class Loop:
+    """The closed sampled loop of one bearing type with the injection d (inputs) at the
+    controller input and e (outputs) there: S(z) = C (zI - A)^-1 B + I."""
+    axes: tuple
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    dt: float
+    spectral_radius: float = field(init=False)
+
+    def __post_init__(self):
+        self.spectral_radius = float(np.max(np.abs(np.linalg.eigvals(self.A)))) if len(
+            self.A) else 0.0
+
+    @property
+    def stable(self):
+        return self.spectral_radius < 1.0
+
+    def S(self, f):
+        """S(e^{j 2 pi f dt}) for frequencies f [Hz]: array (len(f), n, n)."""
+        f = np.atleast_1d(np.asarray(f, dtype=float))
+        z = np.exp(2j * np.pi * f * self.dt)
+        n = self.A.shape[0]
+        M = z[:, None, None] * np.eye(n)[None] - self.A[None]
+        X = np.linalg.solve(M, np.broadcast_to(self.B, (len(f),) + self.B.shape))
+        return np.einsum('ij,fjk->fik', self.C, X) + np.eye(self.B.shape[1])[None]
+
+
+def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
+    """The loop of the module docstring: plant (Phi, Gam), sensor inputs Hs x (positions
+    first), sensor block, law block (inputs: measured positions + d, then the other
+    measured channels; outputs: the coil voltages)."""
+    ns, nk, nx = sensor.n, law.n, Phi.shape[0]
+    Ed = np.zeros((law.D.shape[1], n_pos))
+    Ed[:n_pos] = np.eye(n_pos)
+    W_x, W_s = sensor.D @ Hs, sensor.C           # w = W_x x + W_s sigma + Ed d
+    Dk, Ck = law.D, law.C
+    A = np.zeros((nx + ns + nk,) * 2)
+    A[:nx, :nx] = Phi + Gam @ Dk @ W_x
+    A[:nx, nx:nx + ns] = Gam @ Dk @ W_s
+    A[:nx, nx + ns:] = Gam @ Ck
+    A[nx:nx + ns, :nx] = sensor.B @ Hs
+    A[nx:nx + ns, nx:nx + ns] = sensor.A
+    A[nx + ns:, :nx] = law.B @ W_x
+    A[nx + ns:, nx:nx + ns] = law.B @ W_s
+    A[nx + ns:, nx + ns:] = law.A
+    B = np.zeros((nx + ns + nk, n_pos))
+    B[:nx] = Gam @ Dk @ Ed
+    B[nx + ns:] = law.B @ Ed
+    C = np.zeros((n_pos, nx + ns + nk))
+    C[:, :nx] = W_x[:n_pos]
+    C[:, nx:nx + ns] = W_s[:n_pos]
+    return Loop(tuple(axes), A, B, C, dt)
+
+
+def law_form(law, pos0, vel0, cur0, n_axes, n_coils):
+    """The law's Discrete: inputs (positions, velocities, currents), outputs voltages.
+    ``law.linear_form()`` where it has one, else central differences of a stateless
+    step at the operating point."""
+    if hasattr(law, 'linear_form'):
+        lf = law.linear_form()                  # inputs: positions only
+        D = np.zeros((lf.D.shape[0], n_axes * 2 + n_coils))
+        D[:, :n_axes] = lf.D
+        B = np.zeros((lf.n, n_axes * 2 + n_coils))
+        B[:, :n_axes] = lf.B
+        return Discrete(lf.A, B, lf.C, D)
+    x0 = list(pos0) + list(vel0) + list(cur0)
+    h = [1e-9] * n_axes + [1e-7] * n_axes + [1e-6] * n_coils
+
+    def out(x):
+        return np.array(law.step(0.0, x[:n_axes], x[n_axes:2 * n_axes], x[2 * n_axes:]))
+    D = np.zeros((n_coils, len(x0)))
+    for j in range(len(x0)):
+        xp, xm = list(x0), list(x0)
+        xp[j] += h[j]
+        xm[j] -= h[j]
+        D[:, j] = (out(xp) - out(xm)) / (2 * h[j])
+    return Discrete.gain(D)
+
+
+def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, substeps,
+          speed=0.0, sensor_interp=None):
+    """{'axial': Loop, 'radial': Loop} of the stack at spin speed ``speed`` [rad/s].
+
+    ``setpoints`` (5, in the sensor planes), ``bias`` the 5 pairs' bias voltages,
+    ``sensors`` a ``SensorModel``-like object with ``pos``/``vel``/``cur`` effects
+    (or None: ideal), ``sensor_interp`` the probe planes' (fa, fb) of SensorModel."""
+    from amb_ros.model.plant import NonlinearPlant
+    from amb_ros.model.sensors import ProbeEffects
+    plant = NonlinearPlant(_constant_spin(plant_params, speed))
+    P = np.eye(5)
+    if sensor_interp is not None:
+        fa, fb = sensor_interp
+        for row, f in ((1, fa), (3, fb)):
+            P[row, 1], P[row, 3] = 1 - f, f
+            P[row + 1, 2], P[row + 1, 4] = 1 - f, f
+    positions = np.linalg.solve(P, np.asarray(setpoints, dtype=float))
+    s0, v0 = operating_point(plant, list(positions), bias)
+    Phi, Gam, Ci = plant_map(plant, s0, v0, dt, substeps)
+    pos_fx, cur_fx = ((sensors.pos.fx, sensors.cur.fx) if sensors is not None else
+                      (ProbeEffects(), ProbeEffects()))
+    vel_fx = ProbeEffects(delay=pos_fx.delay, bandwidth=pos_fx.bandwidth)
+    out = {}
+    for name, law, sx, coils, ax in (('axial', axial_law, AXIAL_STATES, AXIAL_COILS, (0,)),
+                                     ('radial', radial_law, RADIAL_STATES, RADIAL_COILS,
+                                      (1, 2, 3, 4))):
+        if law is None:
+            continue
+        sx, coils, ax = list(sx), list(coils), list(ax)
+        ph, gm = Phi[np.ix_(sx, sx)], Gam[np.ix_(sx, coils)]
+        Cpos = P[np.ix_(ax, range(5))] @ np.eye(20)[:5][:, sx]
+        Cvel = P[np.ix_(ax, range(5))] @ np.eye(20)[5:10][:, sx]
+        Ccur = Ci[np.ix_(coils, sx)]
+        Hs = np.vstack([Cpos, Cvel, Ccur])
+        sensor = block_diag(probe_chain(pos_fx, dt, len(ax)), probe_chain(vel_fx, dt, len(ax)),
+                            probe_chain(cur_fx, dt, len(coils)))
+        lf = law_form(law, Cpos @ np.array(s0)[sx], np.zeros(len(ax)),
+                      [plant.currents(s0)[c] for c in coils], len(ax), len(coils))
+        out[name] = closed_loop(ph, gm, Hs, sensor, lf, len(ax), ax, dt)
+    return out
+
+
+# ------------------------------------------------------------------ margins
+
+AXIS_NAMES = ('z', 'xa', 'ya', 'xb', 'yb')
+
+
+def frequency_grid(dt, f_min=1.0, n=800):
+    return np.geomspace(f_min, 0.5 / dt * 0.999, n)
+
+
+def margins(loop, limits=ZONE_LIMITS, f=None):
+    """Per axis: peak |S| and its frequency, gain margins (up and down) and phase margin
+    of L = 1/S - 1, and the zone; {'stable': False, ...} when the loop is not."""
+    f = frequency_grid(loop.dt) if f is None else f
+    out = []
+    if not loop.stable:
+        return [{'axis': AXIS_NAMES[a], 'stable': False,
+                 'spectral_radius': loop.spectral_radius} for a in loop.axes]
+    S = loop.S(f)
+    for i, a in enumerate(loop.axes):
+        s = S[:, i, i]
+        k = int(np.argmax(np.abs(s)))
+        # refine the peak on a fine grid around it
+        lo, hi = f[max(k - 1, 0)], f[min(k + 1, len(f) - 1)]
+        ff = np.linspace(lo, hi, 201)
+        sf = loop.S(ff)[:, i, i]
+        kk = int(np.argmax(np.abs(sf)))
+        peak, f_peak = float(np.abs(sf[kk])), float(ff[kk])
+        L = 1.0 / s - 1.0
+        gm_up = gm_down = pm = None
+        ph = np.angle(L)
+        for j in range(len(f) - 1):
+            # phase crossing of -180 deg (the sign of Im L changes with Re L < 0)
+            if L[j].imag * L[j + 1].imag < 0 and (L[j].real + L[j + 1].real) < 0:
+                t = L[j].imag / (L[j].imag - L[j + 1].imag)
+                mag = abs(L[j] + t * (L[j + 1] - L[j]))
+                gm = 1.0 / mag
+                if gm > 1 and (gm_up is None or gm < gm_up):
+                    gm_up = gm
+                if gm < 1 and (gm_down is None or gm > gm_down):
+                    gm_down = gm
+            if (abs(L[j]) - 1.0) * (abs(L[j + 1]) - 1.0) < 0:
+                t = (abs(L[j]) - 1.0) / (abs(L[j]) - abs(L[j + 1]))
+                p = math.degrees(abs(math.remainder(ph[j] + t * (ph[j + 1] - ph[j]) - math.pi,
+                                                    2 * math.pi)))
+                pm = p if pm is None else min(pm, p)
+        out.append({'axis': AXIS_NAMES[a], 'stable': True, 'peak': peak,
+                    'peak_db': 20 * math.log10(peak), 'f_peak_hz': f_peak,
+                    'gain_margin_db': 20 * math.log10(gm_up) if gm_up else None,
+                    'gain_reduction_margin_db': -20 * math.log10(gm_down) if gm_down else None,
+                    'phase_margin_deg': pm, 'zone': zone(peak, limits),
+                    'spectral_radius': loop.spectral_radius})
+    return out

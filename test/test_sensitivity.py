@@ -1,0 +1,152 @@
+"""ISO 14839-3 sensitivity of the implemented sampled loop: computed, checked against a
+time-domain lock-in on the nonlinear core loop, and used to refuse live gain changes."""
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from amb_ros import stack
+from amb_ros.analysis.sensitivity import margins, operating_point, zone
+from amb_ros.model.plant import NonlinearPlant
+from amb_ros.stack import load_stack
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
+STARIKOV = os.path.join(HERE, '..', 'config', 'starikov_2023.yaml')
+
+
+def lock_in_S(cfg, axis, f, amp=2e-7, settle=0.3, periods=20):
+    """S_ii at f [Hz] measured on the nonlinear core loop: a sine added to the measured
+    position of ``axis`` at the controller input, e = y + d, demodulated at f."""
+    p = cfg['plant']
+    pp = stack.plant_params(p)
+    from dataclasses import replace
+
+    from amb_ros.model.rotor import SpinProfile
+    pp = replace(pp, rotor=pp.rotor.with_(unbalance=0.0), spin=SpinProfile())
+    plant = NonlinearPlant(pp)
+    sp = stack.setpoints_of(cfg['axial_controller'], cfg['radial_controller'])
+    bias = [stack.axis_pair(p, True).bias_voltage] + [stack.axis_pair(p, False).bias_voltage] * 4
+    s, _ = operating_point(plant, sp, bias)
+    # the probes' linear effects (bandwidth, delay) as configured; no noise, no counts
+    quiet = dict(cfg['sensors'], **{'position.noise': 0.0, 'current.noise': 0.0,
+                                    'position.counts_per_metre': 0.0,
+                                    'current.counts_per_ampere': 0.0, 'position.runout': 0.0})
+    sens = stack.build_sensors(quiet)
+    ax, rd = stack.build_law(cfg['axial_controller'], True), stack.build_law(
+        cfg['radial_controller'], False)
+    dt = p['dt']
+    n_settle = int(settle / dt)
+    n_meas = int(round(periods / f / dt))
+    w = 2 * math.pi * f
+    D = E = 0j
+    for k in range(n_settle + n_meas):
+        t = k * dt
+        pos, vel, cur = sens.measure(plant.positions(s), plant.velocities(s), plant.currents(s))
+        d = amp * math.sin(w * t)
+        e = list(pos)
+        e[axis] += d
+        v = ax.step(t, e[:1], vel[:1], cur[:2]) + rd.step(t, e[1:], vel[1:], cur[2:])
+        if k >= n_settle:
+            ph = complex(math.cos(w * t), -math.sin(w * t))
+            D += d * ph
+            E += (e[axis] - sp[axis]) * ph
+        s, _ = plant.step(s, t, v, dt, p['substeps'])
+    return E / D
+
+
+def test_computed_sensitivity_equals_a_lock_in_on_the_nonlinear_loop_within_one_percent():
+    cfg = load_stack(DEFAULT)
+    lp = stack.sensitivity_loops(cfg['axial_controller'], cfg['radial_controller'], 0.0,
+                                 cfg['sensors'])
+    peak = margins(lp['radial'])[0]['f_peak_hz']
+    # frequencies with whole samples per period (no leakage in the lock-in); 1e4/24 Hz
+    # is next to the radial peak
+    assert abs(peak - 1e4 / 24) < 20
+    for axis, key, f in ((1, 'radial', 62.5), (1, 'radial', 1e4 / 24), (1, 'radial', 1250.0),
+                         (3, 'radial', 200.0), (0, 'axial', 1e4 / 27)):
+        loop = lp[key]
+        i = loop.axes.index(axis)
+        computed = loop.S([f])[0, i, i]
+        measured = lock_in_S(cfg, axis, f)
+        assert abs(measured / computed - 1) < 0.01, (axis, f, computed, measured)
+
+
+def test_the_default_bearing_is_zone_a_and_a_raised_kdd_is_zone_d_at_the_same_radius():
+    """The issue's case: only cascade.Kdd from 3.6 to 16; the spectral radius does not
+    move (the common-mode coil pole), the peak |S| goes from zone A to zone D."""
+    cfg = load_stack(DEFAULT)
+    base = margins(stack.sensitivity_loops(None, cfg['radial_controller'],
+                                           only='radial')['radial'])
+    r = dict(cfg['radial_controller'], **{'cascade.Kdd': 16.0})
+    raised = margins(stack.sensitivity_loops(None, r, only='radial')['radial'])
+    assert all(m['zone'] == 'A' and m['peak'] < 2.0 for m in base)
+    assert all(m['zone'] == 'D' and m['peak'] > 5.0 for m in raised)
+    assert all(m['gain_margin_db'] < 3.0 and m['phase_margin_deg'] < 20 for m in raised)
+    assert abs(stack.check_stability(r, False) - stack.check_stability(
+        cfg['radial_controller'], False)) < 1e-6 < 1 - stack.check_stability(r, False)
+
+
+def test_a_live_change_that_keeps_the_radius_below_one_but_not_the_margin_is_refused():
+    from rclpy.parameter import Parameter
+
+    from amb_ros.run import InProcessStack
+    cfg = load_stack(DEFAULT)
+    cfg['plant']['duration'] = 0.0
+    st = InProcessStack(cfg, None, monitor=False)
+    try:
+        ctl = st.nodes['radial_controller']
+        r = ctl.set_parameters([Parameter('cascade.Kdd', value=16.0)])[0]
+        assert not r.successful
+        assert r.reason.startswith('/radial_controller: cascade.Kdd = 16.0 is out of range')
+        assert 'peak sensitivity |S| = 5.' in r.reason and 'zone D' in r.reason
+        assert ctl.law.axes[0].gains.Kdd == cfg['radial_controller']['cascade.Kdd']
+        assert ctl.get_parameter('cascade.Kdd').value == cfg['radial_controller']['cascade.Kdd']
+        # a limit raised live lets it through: the limit is the operator's
+        assert ctl.set_parameters([Parameter('margin.peak_limit', value=6.0)])[0].successful
+        assert ctl.set_parameters([Parameter('cascade.Kdd', value=16.0)])[0].successful
+        assert ctl.law.axes[0].gains.Kdd == 16.0
+    finally:
+        st.close()
+
+
+def _analyze(*args):
+    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze', 'sensitivity', *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize('config, zones', [(DEFAULT, {'A'}), (STARIKOV, {'D'})])
+def test_cli_json_per_axis(config, zones, tmp_path):
+    r = _analyze('--config', config, '--json', '--png', str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    axes = out['axes']
+    assert {m['axis'] for m in axes} >= {'xa', 'ya', 'xb', 'yb'}
+    for m in axes:
+        assert m['stable'] and {m['zone']} <= zones
+        assert m['zone'] == zone(m['peak'])
+        assert 20 * math.log10(m['peak']) == pytest.approx(m['peak_db'])
+        assert 10 < m['f_peak_hz'] < 5000 and m['phase_margin_deg'] > 0
+    assert len(out['plots']) == 2 and all(os.path.getsize(f) > 10000 for f in out['plots'])
+
+
+def test_spin_speed_changes_the_radial_sensitivity_through_the_gyroscopics():
+    cfg = load_stack(DEFAULT)
+    rest = margins(stack.sensitivity_loops(None, cfg['radial_controller'], 0.0,
+                                           only='radial')['radial'])
+    fast = margins(stack.sensitivity_loops(None, cfg['radial_controller'], 3000.0,
+                                           only='radial')['radial'])
+    assert fast[0]['peak'] != pytest.approx(rest[0]['peak'], rel=1e-4)
+
+
+@pytest.mark.parametrize('args, words', [(('--speed', 'nan'), '--speed'),
+                                         (('--speed', '-5'), '--speed'),
+                                         (('--axis', 'xa,q'), '--axis')])
+def test_bad_input_is_one_line_and_exit_2(args, words):
+    r = _analyze(*args)
+    assert r.returncode == 2 and words in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr
