@@ -381,6 +381,8 @@ def cmd_sensitivity(a):
     from amb_ros.analysis.sensitivity import frequency_grid, margins
     if a.speed is not None and not (math.isfinite(a.speed) and 0 <= a.speed <= 1e5):
         raise ParameterError('--speed', a.speed, '[0, 1e5] rad/s')
+    if a.measure:
+        return measure_sensitivity(a)
     starikov = _is_starikov(a.config)
     cfg = starikov_stack(a.config) if starikov else stack.load_stack(a.config,
                                                                       check_gains=False)
@@ -413,6 +415,116 @@ def cmd_sensitivity(a):
     if a.png:
         out['plots'] = _sensitivity_plots(a.png, f, curves, limits)
     return out, _text_sensitivity
+
+
+def measured_sensitivity(messages, dt, settle=1.0 / 3.0):
+    """{f: (S, coherence)} from the ``amb/injection`` messages of a stepped-sine run:
+    per frequency window, after ``settle`` of it, a Hann-windowed lock-in over whole
+    periods of e - mean(e) against d; the coherence is the share of e's power at f."""
+    from amb_ros.bag import step_series
+    t, _, E, _ = step_series(messages, 'effort', dt, 1)
+    _, _, F, _ = step_series(messages, 'velocity', dt, 1)
+    _, _, Dd, _ = step_series(messages, 'position', dt, 1)
+    out = {}
+    if not len(t):
+        return out
+    f_all, e_all, d_all = F[:, 0], E[:, 0], Dd[:, 0]
+    edges = np.nonzero(np.diff(f_all))[0] + 1
+    for seg in np.split(np.arange(len(t)), edges):
+        f = float(f_all[seg[0]])
+        seg = seg[int(len(seg) * settle):]
+        n = int(np.floor(len(seg) * f * dt) / (f * dt))
+        if n < 8:
+            continue
+        seg = seg[-n:]
+        # a Hann window keeps other lines (the unbalance response at speed, noise) out
+        w = np.hanning(len(seg))
+        ph = w * np.exp(-2j * np.pi * f * t[seg])
+        e = e_all[seg] - np.mean(e_all[seg])
+        Ef, Df = np.sum(e * ph), np.sum(d_all[seg] * ph)
+        coh = float(min(1.0, 2 * abs(Ef) ** 2 / np.sum(w * w) / max(np.sum(e * e), 1e-300)))
+        out[f] = (complex(Ef / Df), coh)
+    return out
+
+
+def measure_sensitivity(a):
+    """The sensitivity measured in a recorded run (``amb-run`` with ``injection.axis``
+    set), next to the one computed for the same stack and spin speed."""
+    import os
+
+    from amb_ros import stack
+    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    from amb_ros.bag import read_bag
+    run = a.measure
+    params = os.path.join(run, 'params.yaml')
+    bag = a.bag or os.path.join(run, 'bag')
+    if not os.path.isfile(params):
+        raise ConfigError('%s: no params.yaml: give the folder of an amb-run run' % run)
+    cfg = stack.load_stack(params, check_gains=False)
+    which = [(k, cfg[k]['injection.axis']) for k in ('axial_controller', 'radial_controller')
+             if cfg[k]['injection.axis']]
+    if not which:
+        raise ConfigError('%s: no injection in this run (set injection.axis of a controller)'
+                          % params)
+    try:
+        msgs = read_bag(bag, ['amb/injection']).get('amb/injection', [])
+    except Exception as e:  # noqa: BLE001 - a missing or damaged bag is one line
+        raise ConfigError('%s: cannot read the bag: %s' % (bag, e))
+    p = cfg['plant']
+    meas = measured_sensitivity(msgs, p['dt'])
+    if not meas:
+        raise ConfigError('%s: no complete injection window recorded' % bag)
+    key, axis = which[0]
+    speed = p['spin.speed'] if a.speed is None else a.speed
+    lps = stack.sensitivity_loops(cfg['axial_controller'], cfg['radial_controller'], speed,
+                                  cfg['sensors'], substeps=p['substeps'])
+    loop = lps['axial' if key == 'axial_controller' else 'radial']
+    i = loop.axes.index(('z', 'xa', 'ya', 'xb', 'yb').index(axis))
+    fs = sorted(meas)
+    comp = loop.S(fs)[:, i, i]
+    m = [x for x in margins(loop, cfg['monitor']['sensitivity_zone_limits'],
+                            frequency_grid(p['dt'])) if x['axis'] == axis][0]
+    k = int(np.argmax([abs(meas[f][0]) for f in fs]))
+    out = {'run': run, 'axis': axis, 'speed_rad_s': speed,
+           'points': [{'f_hz': f, 'measured': abs(meas[f][0]), 'computed': abs(c),
+                       'coherence': meas[f][1],
+                       'phase_measured_deg': float(np.degrees(np.angle(meas[f][0]))),
+                       'phase_computed_deg': float(np.degrees(np.angle(c)))}
+                      for f, c in zip(fs, comp)],
+           'measured_peak': abs(meas[fs[k]][0]), 'measured_peak_hz': fs[k],
+           'computed_peak': m['peak'], 'computed_peak_hz': m['f_peak_hz']}
+    out['peak_difference_db'] = 20 * np.log10(out['measured_peak'] / out['computed_peak'])
+    if a.png:
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+        os.makedirs(a.png, exist_ok=True)
+        f = frequency_grid(p['dt'])
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        ax.semilogx(f, 20 * np.log10(np.abs(loop.S(f)[:, i, i])), label='computed')
+        ax.semilogx(fs, [20 * np.log10(abs(meas[x][0])) for x in fs], 'o', label='measured')
+        ax.set_xlabel('f [Hz]')
+        ax.set_ylabel('|S| %s [dB]' % axis)
+        ax.grid(alpha=0.3, which='both')
+        ax.legend()
+        fig.tight_layout()
+        out['plots'] = [os.path.join(a.png, 'sensitivity_measured.png')]
+        fig.savefig(out['plots'][0], dpi=110)
+        plt.close(fig)
+    return out, _text_measured
+
+
+def _text_measured(o):
+    lines = ['measured sensitivity of axis %s in %s at %.1f rad/s' % (o['axis'], o['run'],
+                                                                     o['speed_rad_s']),
+             '      f [Hz]  measured |S|  computed |S|  coherence']
+    for q in o['points']:
+        lines.append('  %10.1f  %12.3f  %12.3f  %9.3f' % (q['f_hz'], q['measured'],
+                                                          q['computed'], q['coherence']))
+    lines.append('peak: measured %.3f at %.1f Hz, computed %.3f at %.1f Hz (%+.2f dB)' % (
+        o['measured_peak'], o['measured_peak_hz'], o['computed_peak'], o['computed_peak_hz'],
+        o['peak_difference_db']))
+    return '\n'.join(lines)
 
 
 def _sensitivity_plots(d, f, curves, limits):
@@ -515,6 +627,9 @@ def build_parser():
                             'of the config)')
             sp.add_argument('--axis', help='only these axes, e.g. xa,yb (default: all)')
             sp.add_argument('--png', metavar='DIR', help='write Bode and Nyquist plots here')
+            sp.add_argument('--measure', metavar='RUN', help='estimate S from a recorded run '
+                            'folder (amb-run with injection.axis set) and compare')
+            sp.add_argument('--bag', help='the bag of --measure (default: RUN/bag)')
         if name == 'loop':
             sp.add_argument('--place', metavar='POLES',
                             help='four closed-loop poles [1/s], e.g. --place=-350+606j,-350-606j,'

@@ -10,7 +10,8 @@ from amb_ros.config import Schema
 from amb_ros.model.plant import G_STD
 
 _CONTRACT = ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
-             'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage', 'diagnostics')
+             'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage', 'diagnostics',
+             'amb/injection')
 NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
 MODELS = ('nonlinear', 'voronkov_linear')
 LAWS = ('three_loop', 'cascade', 'pid', 'voronkov')
@@ -147,6 +148,21 @@ def _controller_schema(axial):
                        ('T_i', 0.008, 'integral time constant [s]')):
         c.add('three_loop.' + g, d, 'three-loop controller: %s' % desc, lo=0.0, hi=1e9,
               open_lo=g not in ('T_pd', 'k_v'), read_only=g in ('k_pwm', 'U', 'k_os'))
+    c.add('injection.axis', '', 'ISO 14839-3 sweep: the axis whose measured position gets the '
+          'stepped sine at the controller input (z for the axial controller; xa, ya, xb, yb '
+          'for the radial one; empty = off)', choices=('',) + (('z',) if axial else
+                                                                ('xa', 'ya', 'xb', 'yb')))
+    c.add('injection.amplitude', 1e-6, 'amplitude of the injected sine [m]', lo=0.0, hi=1e-3,
+          open_lo=True)
+    c.add('injection.frequencies', [50.0, 100.0, 200.0, 300.0, 350.0, 380.0, 400.0, 410.0,
+                                    420.0, 430.0, 450.0, 500.0, 700.0, 1000.0, 2000.0],
+          'stepped-sine frequencies, in this order [Hz]', typ=list,
+          check=lambda v: 0 < len(v) <= 200 and all(0 < x for x in v),
+          allowed='1 to 200 positive frequencies below Nyquist')
+    c.add('injection.dwell', 0.1, 'time at each frequency [s] (the first third settles)',
+          lo=0.005, hi=100.0)
+    c.add('injection.start', 0.5, 'sim time the sweep starts, after lift-off [s]', lo=0.0,
+          hi=1e6)
     c.add('margin.peak_limit', 4.0, 'a live or configured gain set is refused when the '
           'computed peak sensitivity |S| of any of its axes reaches this (ISO 14839-3: 3, 4, '
           '5 are the zone A/B, B/C, C/D boundaries)', lo=1.0, hi=100.0, open_lo=True,
@@ -174,7 +190,8 @@ RECORDER = Schema()
 RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
 RECORDER.add('topics', ['clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
                         'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage',
-                        'diagnostics'], 'topics to record (relative: in the node namespace)',
+                        'diagnostics', 'amb/injection'],
+             'topics to record (relative: in the node namespace)',
              typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
              allowed='distinct contract topics: ' + ', '.join(_CONTRACT))
 

@@ -205,6 +205,7 @@ def build_law(p, axial):
     gains = law_gains(p)
     setpoints = [p['setpoint']] if axial else radial_setpoints(p)
     check_setpoints(p, axial, setpoints)
+    injection_plan(p, axial)
     if law == 'three_loop':
         U, k_pwm = p['three_loop.U'], p['three_loop.k_pwm']
         # the paper's PWM holds U/2 on both coils: that must be the bearing's bias
@@ -219,6 +220,30 @@ def build_law(p, axial):
                            p['derivative_filter'], pwm_step=k_pwm * U, ramp_time=p['ramp_time'])
     return cascade_law(1 if axial else 4, gains, dt, mp.bias_voltage, mp.v_min, mp.v_max,
                        setpoints, p['derivative_filter'], ramp_time=p['ramp_time'])
+
+
+def injection_plan(p, axial):
+    """(channel, amplitude, frequencies, dwell, start) of the controller's ISO 14839-3
+    sweep, or None; frequencies must be below Nyquist."""
+    axis = p['injection.axis']
+    if not axis:
+        return None
+    nyq = 0.5 / p['dt']
+    bad = [f for f in p['injection.frequencies'] if f >= nyq]
+    if bad:
+        raise ParameterError('injection.frequencies', bad[0], 'below the Nyquist frequency '
+                             '%g Hz of dt = %g s' % (nyq, p['dt']))
+    j = 0 if axial else ('xa', 'ya', 'xb', 'yb').index(axis)
+    amp = p['injection.amplitude']
+    sp = [p['setpoint']] if axial else radial_setpoints(p)
+    c = p['touchdown.axial_clearance' if axial else 'touchdown.radial_clearance']
+    room = c - (abs(sp[0]) if axial else max(math.hypot(*sp[:2]), math.hypot(*sp[2:])))
+    if 2.0 * amp >= room:
+        raise ParameterError('injection.amplitude', amp, '< %.3g m: twice the amplitude (the '
+                             'response near the peak) would touch the backup bearing, %.3g m '
+                             'from the setpoint' % (0.5 * room, room))
+    return (j, amp, list(p['injection.frequencies']),
+            p['injection.dwell'], p['injection.start'])
 
 
 def check_setpoints(p, axial, setpoints):

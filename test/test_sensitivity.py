@@ -150,3 +150,57 @@ def test_bad_input_is_one_line_and_exit_2(args, words):
     r = _analyze(*args)
     assert r.returncode == 2 and words in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr
+
+
+@pytest.mark.parametrize('speed, unbalance', [(0.0, 0.0), (1570.8, 0.0), (1570.8, 5e-6)])
+def test_the_sensitivity_measured_through_the_node_graph_matches_the_computed(
+        tmp_path, speed, unbalance):
+    """A stepped sine injected at the radial controller's input inside the running graph
+    (published on amb/injection, recorded), estimated from the bag: the peak within 0.5 dB
+    and 5 % of the computed one, at rest and at 250 Hz (gyroscopics). With the default
+    5 um unbalance at 250 Hz the synchronous current ripple (1-1.5 A on 2 A) modulates the
+    force gain, and the measured curve sits up to 6 % under the linearisation (README):
+    the peak value still agrees within 0.5 dB, its place on a top flat to 0.5 % does not."""
+    import argparse
+
+    from amb_ros import analyze
+    from amb_ros.run import InProcessStack, params_file
+    cfg = load_stack(os.path.join(HERE, '..', 'config', 'commissioning.yaml'))
+    freqs = [300.0, 370.0, 390.0, 400.0, 410.0, 420.0, 430.0, 450.0, 520.0]
+    dwell = 0.06 if not unbalance else 0.2     # the unbalance orbit is in the signal
+    cfg['radial_controller'].update({'injection.frequencies': freqs, 'injection.dwell': dwell,
+                                     'injection.start': 0.35})
+    cfg['plant']['duration'] = 0.35 + dwell * len(freqs)
+    for p in cfg.values():
+        p.update({'spin.speed': speed, 'spin.rate': 1e6, 'spin.start': 0.0,
+                  'rotor.unbalance': unbalance})
+    params_file(cfg, tmp_path, True)
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=False)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 240) and st.plant.fault is None
+        st.drain()
+    finally:
+        st.close()
+    out, _ = analyze.measure_sensitivity(argparse.Namespace(
+        measure=str(tmp_path), bag=None, speed=None, png=None))
+    assert out['speed_rad_s'] == speed
+    assert abs(out['peak_difference_db']) < 0.5, out
+    tol = 0.01 if not unbalance else 0.07
+    for q in out['points']:
+        assert abs(q['measured'] / q['computed'] - 1) < tol, q
+    if not unbalance:
+        assert abs(out['measured_peak_hz'] / out['computed_peak_hz'] - 1) < 0.05, out
+
+
+def test_bad_injections_are_refused(tmp_path):
+    from amb_ros.config import ConfigError
+    base = open(os.path.join(HERE, '..', 'config', 'commissioning.yaml')).read()
+    for repl, words in ((('amplitude: 1.0e-6', 'amplitude: 1.0e-4'), 'touch the backup'),
+                        (('frequencies: [50.0,', 'frequencies: [6000.0,'), 'Nyquist'),
+                        (('axis: xa', 'axis: q'), 'injection.axis')):
+        path = tmp_path / 'c.yaml'
+        path.write_text(base.replace(*repl))
+        with pytest.raises(ConfigError, match=words.replace('.', r'\.')):
+            load_stack(str(path))
+    r = _analyze('--measure', str(tmp_path / 'nowhere'))
+    assert r.returncode == 2 and 'no params.yaml' in r.stderr

@@ -32,6 +32,7 @@ TOPICS = {
     'axial_voltage': 'amb/axial/voltage',
     'radial_voltage': 'amb/radial/voltage',
     'diagnostics': 'diagnostics',
+    'injection': 'amb/injection',
 }
 # Magnitudes no real message reaches: a finite but absurd value is refused on receipt.
 BOUND_VOLTAGE = 1e6          # [V]

@@ -7,6 +7,8 @@ value is out of range or when the sampled closed loop with the new gains is not
 stable at the operating point (amb_ros.analysis.cascade) or leaves Voronkov's
 stability region (beta0 > 0.5 radial, > 1 axial).
 """
+import math
+
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -18,7 +20,8 @@ from amb_ros.nodes.common import (BOUND_CURRENT, QOS, TOPICS, InputHealth, decla
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
                                  Inbox, StepGate)
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import build_law, check_margin, check_stability, law_gains, voronkov_param
+from amb_ros.stack import (build_law, check_margin, check_stability, injection_plan, law_gains,
+                           voronkov_param)
 
 
 class Controller(Node):
@@ -56,6 +59,10 @@ class Controller(Node):
                                 BOUND_CURRENT, self.dt_ns)
             inboxes.append(self.in_cur)
         self.health = InputHealth(self, inboxes)
+        self.injection = injection_plan(p, axial)
+        if self.injection is not None:
+            self.pub_inj = self.create_publisher(JointState, TOPICS['injection'], QOS)
+            self.enc_inj = JointStateCodec([p['injection.axis']]).encode
         self.gate = StepGate(self.dt_ns)
         self.out = None
         self.pos = self.cur = None
@@ -130,7 +137,10 @@ class Controller(Node):
             cur = cm[3][self.csel]
         else:
             cur = ()
-        v = self.law.step(ns * 1e-9, pm[1][self.sel], pm[2][self.sel], cur)
+        pos = pm[1][self.sel]
+        if self.injection is not None:
+            pos = self._inject(ns, list(pos))
+        v = self.law.step(ns * 1e-9, pos, pm[2][self.sel], cur)
         x = sum(v)
         if x - x != 0.0:                    # never send a NaN to the amplifier
             fail(self, '%s fault: the law gave non-finite voltages %s at t = %.6f s' % (
@@ -142,6 +152,21 @@ class Controller(Node):
             self.saturated_steps += 1
         self.out = self.enc(ns, (), (), v)
         self.pub.publish(self.out)
+
+
+    def _inject(self, ns, pos):
+        """The stepped sine added at the controller input (ISO 14839-3), published on
+        ``amb/injection``: position d [m], velocity the frequency [Hz], effort e = the
+        measured position + d [m], the law's input."""
+        j, amp, freqs, dwell, start = self.injection
+        t = ns * 1e-9 - start
+        if 0.0 <= t < len(freqs) * dwell:
+            i = int(t // dwell)
+            f = freqs[i]
+            d = amp * math.sin(2.0 * math.pi * f * (t - i * dwell))
+            pos[j] += d
+            self.pub_inj.publish(self.enc_inj(ns, [d], [f], [pos[j]]))
+        return pos
 
 
 class AxialController(Controller):
