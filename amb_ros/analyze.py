@@ -268,8 +268,8 @@ def _text_roots(r):
 def cmd_loop(a):
     """The stack's controllers on their linearised axes: roots, sampled stability, and
     (``--place``) the cascade gains for chosen poles."""
-    from amb_ros.analysis.cascade import (cascade_roots, magnet_axis, place_cascade,
-                                          sampled_spectral_radius)
+    from amb_ros.analysis.cascade import (cascade_roots, magnet_axis, place_sampled,
+                                          sampled_poles, sampled_spectral_radius)
     from amb_ros import stack
     from amb_ros.analysis.starikov import sort_roots
     cfg = stack.load_stack(a.config, check_gains=False)
@@ -299,13 +299,19 @@ def cmd_loop(a):
             r = sort_roots(cascade_roots(m, ax, gains, p['derivative_filter']))
             rho = sampled_spectral_radius(m, ax, gains, p['dt'], p['derivative_filter'])
             rows.append({'setpoint': y, 'mass': m, 'roots': r, 'spectral_radius': rho,
-                         'stable': rho < 1})
+                         'stable': rho < 1, 'sampled_poles': sort_roots(sampled_poles(
+                             m, ax, gains, p['dt'], p['derivative_filter']))})
         o = {'law': p['law'], 'gains': gains.__dict__, 'setpoints': sps, 'ks': pair.ks,
              'ki': pair.ki, 'L0': pair.L0, 'cases': rows}
         if poles is not None:
             m0 = masses[0]
-            g = place_cascade(m0, magnet_axis(pair, sps[0]), poles)
+            ax0 = magnet_axis(pair, sps[0])
+            g = place_sampled(m0, ax0, poles, p['dt'], p['derivative_filter'])
             o['placed'] = {'poles': poles, 'mass': m0, 'gains': g.__dict__,
+                           'what': 'the implemented sampled loop (dt, ZOH, derivative filter, '
+                                   'the coils at the setpoint) of the first operating point',
+                           'sampled_poles': sort_roots(sampled_poles(
+                               m0, ax0, g, p['dt'], p['derivative_filter'])),
                            'spectral_radius': max(
                                sampled_spectral_radius(m, magnet_axis(pair, y), g, p['dt'],
                                                        p['derivative_filter'])
@@ -332,10 +338,12 @@ def _text_loop(o):
                          '%.6f -> %s' % (1e6 * r['setpoint'], r['mass'], f(r['roots']),
                                          r['spectral_radius'],
                                          'stable' if r['stable'] else 'UNSTABLE'))
+            lines.append('    the implemented 10 kHz loop: poles %s' % f(r['sampled_poles']))
         if 'placed' in c:
             pg = c['placed']['gains']
             lines.append('  placed for %.3f kg: cascade: {Kp: %.5g, Ki: %.5g, Kd: %.5g, '
-                         'Kdd: %.5g}  (worst sampled spectral radius %.6f)' % (
+                         'Kdd: %.5g}  (on the implemented sampled loop; worst sampled '
+                         'spectral radius %.6f)' % (
                              c['placed']['mass'], pg['Kp'], pg['Ki'], pg['Kd'], pg['Kdd'],
                              c['placed']['spectral_radius']))
     return '\n'.join(lines)
@@ -480,18 +488,40 @@ def measure_sensitivity(a):
                                   cfg['sensors'], substeps=p['substeps'])
     loop = lps['axial' if key == 'axial_controller' else 'radial']
     i = loop.axes.index(('z', 'xa', 'ya', 'xb', 'yb').index(axis))
-    fs = sorted(meas)
+    # a line at the running speed is the unbalance response, not the injection's
+    f_run = speed / (2 * np.pi)
+    # (within five lock-in resolutions of the analysed two thirds of a window)
+    res = 5.0 / (cfg[key]['injection.dwell'] * (2.0 / 3.0))
+    synchronous = sorted(f for f in meas if f_run > 0 and p['rotor.unbalance'] > 0
+                         and abs(f - f_run) < res)
+    fs = sorted(f for f in meas if f not in synchronous)
+    if not fs:
+        raise ConfigError('%s: every injected frequency is at the running speed %.1f Hz'
+                          % (bag, f_run))
     comp = loop.S(fs)[:, i, i]
     m = [x for x in margins(loop, cfg['monitor']['sensitivity_zone_limits'],
                             frequency_grid(p['dt'])) if x['axis'] == axis][0]
-    k = int(np.argmax([abs(meas[f][0]) for f in fs]))
+    mags = np.array([abs(meas[f][0]) for f in fs])
+    k = int(np.argmax(mags))
+    f_peak, peak = fs[k], mags[k]
+    if 0 < k < len(fs) - 1:
+        # a parabola in log f through the top three points: on a flat top the stepped
+        # maximum alone says little about where the peak is
+        x = np.log(fs[k - 1:k + 2])
+        c = np.polyfit(x, mags[k - 1:k + 2], 2)
+        if c[0] < 0:
+            xv = -c[1] / (2 * c[0])
+            top = float(np.polyval(c, xv))
+            if x[0] <= xv <= x[2] and top <= 1.02 * mags[k]:
+                f_peak, peak = float(np.exp(xv)), top
     out = {'run': run, 'axis': axis, 'speed_rad_s': speed,
            'points': [{'f_hz': f, 'measured': abs(meas[f][0]), 'computed': abs(c),
                        'coherence': meas[f][1],
                        'phase_measured_deg': float(np.degrees(np.angle(meas[f][0]))),
                        'phase_computed_deg': float(np.degrees(np.angle(c)))}
                       for f, c in zip(fs, comp)],
-           'measured_peak': abs(meas[fs[k]][0]), 'measured_peak_hz': fs[k],
+           'measured_peak': peak, 'measured_peak_hz': f_peak,
+           'excluded_synchronous_hz': synchronous,
            'computed_peak': m['peak'], 'computed_peak_hz': m['f_peak_hz']}
     out['peak_difference_db'] = 20 * np.log10(out['measured_peak'] / out['computed_peak'])
     if a.png:

@@ -361,12 +361,13 @@ def sensitivity_loops(p_axial, p_radial, speed=0.0, sensors=None, only=None, sub
                  sm.interp if sm is not None else None)
 
 
-def check_margin(p, axial, changed=None, limit=None):
+def check_margin(p, axial, changed=None, limit=None, details=None):
     """The acceptance of a gain set by its margin (ISO 14839-3): the computed peak |S|
     of every axis of this controller, with ideal probes, must stay below ``limit``
     (``margin.peak_limit``); ParameterError naming the (changed) parameters, the axis,
     the peak and its zone otherwise. Returns the worst peak (None for Voronkov's
-    saturating law, judged by its own stability rule)."""
+    saturating law, judged by its own stability rule); ``details`` ([] first) gets the
+    per-axis margins."""
     from amb_ros.analysis.sensitivity import margins, zone
     if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
         return None
@@ -374,6 +375,8 @@ def check_margin(p, axial, changed=None, limit=None):
     key = 'axial' if axial else 'radial'
     loop = sensitivity_loops(p if axial else None, None if axial else p, only=key)[key]
     ms = margins(loop)
+    if details is not None:
+        details[:] = ms
     bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
     if bad:
         m = max(bad, key=lambda m: m.get('peak', math.inf))

@@ -62,26 +62,29 @@
       counts_per_ampere: 1000.0  # 1 mA per count
     seed: 1
 
-# Cascade gains placed (amb_ros.analysis.cascade.place_cascade) at the poles
-# -350 +- 606j, -700, -87.5 rad/s: radial for 18 kg at the rational offset, axial for 36 kg.
+# Cascade gains placed on the implemented 10 kHz sampled loop (ZOH, derivative filters,
+# the two unequal coils at the offset: amb_ros.analysis.cascade.place_sampled, as
+# `amb-analyze loop --place=-350+606j,-350-606j,-700,-87.5` prints them): its poles are
+# -350 +- 606j, -700, -87.5 1/s (radial: 18 kg at the rational offset; axial: 36 kg),
+# besides the common-mode coil current (-28.8) and the filters (-4960, -16360).
 /**/axial_controller:
   ros__parameters:
     law: cascade
     setpoint: 0.0
     ramp_time: 0.2
-    cascade: {Kp: 2.2425e+6, Ki: 1.5669e+8, Kd: 5776.2, Kdd: 7.6222}
+    cascade: {Kp: 1.4876e+6, Ki: 1.0326e+8, Kd: 4006.9, Kdd: 5.8661}
 
 /**/radial_controller:
   ros__parameters:
     law: cascade
     centre_offset: rational    # equal currents carry the weight (Starikov & Kostyukov)
     ramp_time: 0.2             # [s] soft lift-off
-    cascade: {Kp: 1.0577e+6, Ki: 7.5999e+7, Kd: 2737.2, Kdd: 3.5954}
+    cascade: {Kp: 7.0258e+5, Ki: 4.8595e+7, Kd: 1898.6, Kdd: 2.7663}
     injection:                 # the sweep (ISO 14839-3)
       axis: xa
       amplitude: 1.0e-6        # [m]
-      frequencies: [50.0, 100.0, 200.0, 300.0, 350.0, 380.0, 400.0, 410.0, 420.0, 430.0,
-                    450.0, 500.0, 700.0, 1000.0, 2000.0]   # [Hz]
+      frequencies: [50.0, 100.0, 150.0, 200.0, 240.0, 260.0, 270.0, 280.0, 290.0, 300.0,
+                    320.0, 360.0, 500.0, 1000.0, 2000.0]   # [Hz]
       dwell: 0.1               # [s] per frequency
       start: 0.5               # [s]
 

@@ -63,21 +63,24 @@
       counts_per_ampere: 1000.0  # 1 mA per count
     seed: 1
 
-# Cascade gains placed (amb_ros.analysis.cascade.place_cascade) at the poles
-# -350 +- 606j, -700, -87.5 rad/s: radial for 18 kg at the rational offset, axial for 36 kg.
+# Cascade gains placed on the implemented 10 kHz sampled loop (ZOH, derivative filters,
+# the two unequal coils at the offset: amb_ros.analysis.cascade.place_sampled, as
+# `amb-analyze loop --place=-350+606j,-350-606j,-700,-87.5` prints them): its poles are
+# -350 +- 606j, -700, -87.5 1/s (radial: 18 kg at the rational offset; axial: 36 kg),
+# besides the common-mode coil current (-28.8) and the filters (-4960, -16360).
 /**/axial_controller:
   ros__parameters:
     law: cascade
     setpoint: 0.0
     ramp_time: 0.2
-    cascade: {Kp: 2.2425e+6, Ki: 1.5669e+8, Kd: 5776.2, Kdd: 7.6222}
+    cascade: {Kp: 1.4876e+6, Ki: 1.0326e+8, Kd: 4006.9, Kdd: 5.8661}
 
 /**/radial_controller:
   ros__parameters:
     law: cascade
     centre_offset: rational    # equal currents carry the weight (Starikov & Kostyukov)
     ramp_time: 0.2             # [s] soft lift-off
-    cascade: {Kp: 1.0577e+6, Ki: 7.5999e+7, Kd: 2737.2, Kdd: 3.5954}
+    cascade: {Kp: 7.0258e+5, Ki: 4.8595e+7, Kd: 1898.6, Kdd: 2.7663}
 
 /**/monitor:
   ros__parameters:

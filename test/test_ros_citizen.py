@@ -58,9 +58,13 @@ def test_two_namespaced_stacks_on_one_domain_equal_two_lone_runs(tmp_path):
 
 
 def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
+    from amb_ros.run import other_publishers
     first = amb_run('--duration', '30', '--quiet', '--no-record', '--out', str(tmp_path / 'a'))
     try:
-        time.sleep(4.0)
+        t_end = time.monotonic() + 60              # until the first stack is on the graph
+        while time.monotonic() < t_end and not other_publishers('/', 0.5):
+            time.sleep(0.2)
+        time.sleep(1.0)
         r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--duration', '0.1', '--out',
                             str(tmp_path / 'b')], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2, r.stderr

@@ -64,11 +64,11 @@ def test_computed_sensitivity_equals_a_lock_in_on_the_nonlinear_loop_within_one_
     lp = stack.sensitivity_loops(cfg['axial_controller'], cfg['radial_controller'], 0.0,
                                  cfg['sensors'])
     peak = margins(lp['radial'])[0]['f_peak_hz']
-    # frequencies with whole samples per period (no leakage in the lock-in); 1e4/24 Hz
-    # is next to the radial peak
-    assert abs(peak - 1e4 / 24) < 20
-    for axis, key, f in ((1, 'radial', 62.5), (1, 'radial', 1e4 / 24), (1, 'radial', 1250.0),
-                         (3, 'radial', 200.0), (0, 'axial', 1e4 / 27)):
+    # frequencies with whole samples per period (no leakage in the lock-in); 1e4/36 Hz
+    # is next to the radial peak, 1e4/45 Hz to the axial one
+    assert abs(peak - 1e4 / 36) < 10
+    for axis, key, f in ((1, 'radial', 62.5), (1, 'radial', 1e4 / 36), (1, 'radial', 1250.0),
+                         (3, 'radial', 200.0), (0, 'axial', 1e4 / 45)):
         loop = lp[key]
         i = loop.axes.index(axis)
         computed = loop.S([f])[0, i, i]
@@ -77,18 +77,21 @@ def test_computed_sensitivity_equals_a_lock_in_on_the_nonlinear_loop_within_one_
 
 
 def test_the_default_bearing_is_zone_a_and_a_raised_kdd_is_zone_d_at_the_same_radius():
-    """The issue's case: only cascade.Kdd from 3.6 to 16; the spectral radius does not
-    move (the common-mode coil pole), the peak |S| goes from zone A to zone D."""
+    """The issue's case, on the gains it was found with (before the sampled-loop
+    placement): only cascade.Kdd from 3.6 to 16; the spectral radius does not move
+    (the common-mode coil pole), the peak |S| goes from zone A to zone D."""
     cfg = load_stack(DEFAULT)
-    base = margins(stack.sensitivity_loops(None, cfg['radial_controller'],
-                                           only='radial')['radial'])
-    r = dict(cfg['radial_controller'], **{'cascade.Kdd': 16.0})
+    old = dict(cfg['radial_controller'], **{'cascade.Kp': 1.0577e6, 'cascade.Ki': 7.5999e7,
+                                            'cascade.Kd': 2737.2, 'cascade.Kdd': 3.5954})
+    for p in (cfg['radial_controller'], old):
+        base = margins(stack.sensitivity_loops(None, p, only='radial')['radial'])
+        assert all(m['zone'] == 'A' and m['peak'] < 2.0 for m in base)
+    r = dict(old, **{'cascade.Kdd': 16.0})
     raised = margins(stack.sensitivity_loops(None, r, only='radial')['radial'])
-    assert all(m['zone'] == 'A' and m['peak'] < 2.0 for m in base)
     assert all(m['zone'] == 'D' and m['peak'] > 5.0 for m in raised)
     assert all(m['gain_margin_db'] < 3.0 and m['phase_margin_deg'] < 20 for m in raised)
     assert abs(stack.check_stability(r, False) - stack.check_stability(
-        cfg['radial_controller'], False)) < 1e-6 < 1 - stack.check_stability(r, False)
+        old, False)) < 1e-6 < 1 - stack.check_stability(r, False)
 
 
 def test_a_live_change_that_keeps_the_radius_below_one_but_not_the_margin_is_refused():
@@ -166,7 +169,7 @@ def test_the_sensitivity_measured_through_the_node_graph_matches_the_computed(
     from amb_ros import analyze
     from amb_ros.run import InProcessStack, params_file
     cfg = load_stack(os.path.join(HERE, '..', 'config', 'commissioning.yaml'))
-    freqs = [300.0, 370.0, 390.0, 400.0, 410.0, 420.0, 430.0, 450.0, 520.0]
+    freqs = [200.0, 240.0, 260.0, 270.0, 280.0, 290.0, 300.0, 330.0, 420.0]
     dwell = 0.06 if not unbalance else 0.2     # the unbalance orbit is in the signal
     cfg['radial_controller'].update({'injection.frequencies': freqs, 'injection.dwell': dwell,
                                      'injection.start': 0.35})
@@ -204,3 +207,48 @@ def test_bad_injections_are_refused(tmp_path):
             load_stack(str(path))
     r = _analyze('--measure', str(tmp_path / 'nowhere'))
     assert r.returncode == 2 and 'no params.yaml' in r.stderr
+
+
+def test_the_controllers_publish_the_computed_zone_per_axis_on_diagnostics(tmp_path):
+    from amb_ros.bag import read_bag
+    from amb_ros.run import InProcessStack
+    cfg = load_stack(DEFAULT)
+    cfg['plant']['duration'] = 1.2
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=False)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 120)
+        st.drain()
+    finally:
+        st.close()
+    found = {}
+    for _, m in read_bag(str(tmp_path / 'bag'), ['diagnostics'])['diagnostics']:
+        for s in m.status:
+            if s.name.endswith('/margin'):
+                found[s.name] = {kv.key: kv.value for kv in s.values}
+    rad = found['amb_ros/radial_controller/margin']
+    assert {rad[a + '.zone'] for a in ('xa', 'ya', 'xb', 'yb')} == {'A'}
+    assert 1.4 < float(rad['xa.peak']) < 1.6
+    assert found['amb_ros/axial_controller/margin']['z.zone'] == 'A'
+
+
+def test_the_default_gains_put_the_implemented_loop_at_the_configured_poles():
+    """The comment of config/default.yaml: the poles of the 10 kHz sampled loop as the
+    law runs it (ZOH, derivative filters, the unequal coils at the offset) are
+    -350 +- 606j, -700, -87.5 1/s; and place_sampled puts any reachable set exactly."""
+    from amb_ros.analysis.cascade import magnet_axis, place_sampled, sampled_poles
+    cfg = load_stack(DEFAULT)
+    want = np.array([-350 + 606j, -350 - 606j, -700, -87.5])
+    for key, axial, m in (('radial_controller', False, 18.0), ('axial_controller', True, 36.0)):
+        p = cfg[key]
+        y = p['setpoint'] if axial else stack.radial_setpoints(p)[0]
+        ax = magnet_axis(stack.axis_pair(p, axial), y)
+        got = sampled_poles(m, ax, stack.law_gains(p), p['dt'], p['derivative_filter'])
+        for w in want:
+            assert np.min(np.abs(got - w)) / abs(w) < 2e-4, (key, w, got)
+        other = [-500 + 500j, -500 - 500j, -900, -120.0]
+        g = place_sampled(m, ax, other, p['dt'], p['derivative_filter'])
+        got = sampled_poles(m, ax, g, p['dt'], p['derivative_filter'])
+        for w in other:
+            assert np.min(np.abs(got - w)) / abs(w) < 1e-5   # the 8th-degree polynomial
+    with pytest.raises(ValueError, match='negative gain'):
+        place_sampled(18.0, ax, [-5 + 5j, -5 - 5j, -10, -3], 1e-4, 5e-5)

@@ -149,3 +149,45 @@ def place_cascade(m, axis, poles, tau=0.0):
     sol = sol / cs
     Kp, Ki, Kd, Kdd = (float(v) for v in sol)
     return CascadeGains(Kp=Kp, Ki=max(Ki, 0.0), Kd=max(Kd, 0.0), Kdd=max(Kdd, 0.0))
+
+
+def sampled_poles(m, axis, gains, dt, tau):
+    """Equivalent continuous poles log(z)/dt [1/s] of the implemented sampled loop
+    (``sampled_loop_matrix``: ZOH, filtered derivatives, rectangular integral)."""
+    z = np.linalg.eigvals(sampled_loop_matrix(m, axis, gains, dt, tau))
+    z = z[np.abs(z) > 1e-12]                # the law's pure delays (z = 0) have none
+    return np.log(z.astype(complex)) / dt
+
+
+def place_sampled(m, axis, poles, dt, tau):
+    """Cascade gains (Kp, Ki, Kd, Kdd) that put four poles of the implemented sampled loop
+    at ``poles`` (continuous [1/s], placed as z = exp(p dt)).
+
+    The gains enter the loop as one row of ``sampled_loop_matrix`` (single input), so
+    its characteristic polynomial is affine in them, and so is the remainder of its
+    division by the wanted quartic: four linear equations in four gains. The other
+    roots (the common-mode coil current, the derivative filters, the law's delay) are
+    where the law puts them; ``sampled_poles`` lists all. ValueError if a gain comes
+    out negative (the poles are not reachable with this law)."""
+    from amb_ros.control.cascade import CascadeGains
+    want = np.real(np.poly(np.exp(np.asarray(poles, dtype=complex) * dt)))
+
+    def rem(Kp, Ki, Kd, Kdd):
+        g = CascadeGains.__new__(CascadeGains)
+        object.__setattr__(g, 'Kp', Kp)
+        object.__setattr__(g, 'Ki', Ki)
+        object.__setattr__(g, 'Kd', Kd)
+        object.__setattr__(g, 'Kdd', Kdd)
+        c = np.real(np.poly(sampled_loop_matrix(m, axis, g, dt, tau)))
+        _, r = np.polydiv(c, want)
+        return np.concatenate([np.zeros(len(want) - 1 - len(r)), r])
+    r0 = rem(0.0, 0.0, 0.0, 0.0)
+    scale = (1e6, 1e8, 1e3, 1.0)           # typical magnitudes: a well-conditioned system
+    M = np.column_stack([(rem(*[scale[i] if i == j else 0.0 for i in range(4)]) - r0)
+                         for j in range(4)])
+    x = np.linalg.solve(M, -r0) * np.array(scale)
+    if np.any(x < 0):
+        raise ValueError('the poles %s need a negative gain on the sampled loop (Kp, Ki, Kd, '
+                         'Kdd = %s): not reachable with the cascade law' % (
+                             list(poles), ', '.join('%.4g' % v for v in x)))
+    return CascadeGains(Kp=float(x[0]), Ki=float(x[1]), Kd=float(x[2]), Kdd=float(x[3]))

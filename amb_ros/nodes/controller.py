@@ -16,7 +16,7 @@ from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, QOS, TOPICS, InputHealth, declare_schema,
-                                  fail, live_parameters, node_main)
+                                  fail, live_parameters, node_main, set_stamp, wall_timer)
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
                                  Inbox, StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -36,7 +36,8 @@ class Controller(Node):
         except ParameterError as e:
             raise ParameterError('%s gains' % name, p['law'], e.allowed)
         self.law = build_law(p, axial)
-        self.peak = check_margin(p, axial)
+        self.margins = []
+        self.peak = check_margin(p, axial, details=self.margins)
         live_parameters(self, schema, self.params, self._apply)
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
@@ -59,6 +60,8 @@ class Controller(Node):
                                 BOUND_CURRENT, self.dt_ns)
             inboxes.append(self.in_cur)
         self.health = InputHealth(self, inboxes)
+        self.margin_sent = False
+        wall_timer(self, 1.0, self.report_margin)
         self.injection = injection_plan(p, axial)
         if self.injection is not None:
             self.pub_inj = self.create_publisher(JointState, TOPICS['injection'], QOS)
@@ -74,6 +77,30 @@ class Controller(Node):
                                            if self.stability else 'n/a',
                                            '%.2f' % self.peak if self.peak else 'n/a'))
 
+    def report_margin(self):
+        """The computed ISO 14839-3 margin per axis on diagnostics (``amb_ros/<node>/margin``),
+        once after start and after every accepted gain change."""
+        if self.margin_sent or not self.margins:
+            return
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        self.margin_sent = True
+        worst = max(self.margins, key=lambda m: m.get('peak', 0.0))
+        lvl = {'A': DiagnosticStatus.OK, 'B': DiagnosticStatus.OK, 'C': DiagnosticStatus.WARN}
+        st = DiagnosticStatus(level=lvl.get(worst.get('zone'), DiagnosticStatus.ERROR),
+                              name='amb_ros/%s/margin' % self.get_name(), hardware_id='amb_ros',
+                              message='ISO 14839-3 zone %s: peak |S| %.2f on %s (computed)' % (
+                                  worst.get('zone', '-'), worst.get('peak', float('nan')),
+                                  worst['axis']))
+        for m in self.margins:
+            st.values += [KeyValue(key=m['axis'] + '.zone', value=m.get('zone', 'unstable')),
+                          KeyValue(key=m['axis'] + '.peak', value='%.4f' % m.get('peak', 0.0)),
+                          KeyValue(key=m['axis'] + '.f_peak_hz',
+                                   value='%.1f' % m.get('f_peak_hz', 0.0))]
+        arr = DiagnosticArray()
+        set_stamp(arr.header.stamp, self.gate.last or 0)
+        arr.status = [st]
+        self.health.pub.publish(arr)
+
     def _apply(self, new):
         """Validate and apply a live parameter change (raises to refuse it)."""
         if new['law'] == 'voronkov':
@@ -82,7 +109,10 @@ class Controller(Node):
         gains = law_gains(new)
         changed = [k for k in new if new[k] != self.params.get(k)]
         check_stability(new, self.axial, gains, changed)      # the hard floor
-        self.peak = check_margin(new, self.axial, changed)     # ISO 14839-3 peak |S|
+        details = []
+        self.peak = check_margin(new, self.axial, changed, details=details)  # ISO 14839-3
+        self.margins = details
+        self.margin_sent = False
         self.law.set_gains(gains)
         for a in self.law.axes:
             if self.axial:
