@@ -223,3 +223,35 @@ def test_an_int_for_a_double_is_converted_and_the_type_stays():
         assert plant.params['lockstep_timeout'] == cfg['plant']['lockstep_timeout']
     finally:
         st.close()
+
+
+def test_bounds_are_per_field_and_plausible_motion_passes():
+    """A transient at 5 cm/s is real motion (it was refused when one bound served
+    positions and velocities), 1e5 m/s is not."""
+    from amb_ros.nodes.cdr import JointStateDecoder
+    from amb_ros.nodes.inbox import POSITION, VELOCITY, Inbox
+    ib = Inbox('t', JointStateDecoder(AXES), (POSITION, VELOCITY), (0.05, 1e4), 100000)
+    enc = JointStateCodec(AXES).encode
+    assert ib.take(enc(100000, [1e-4] * 5, [0.05, -0.3, 2.0, 0.0, 0.0])) is not None
+    assert ib.take(enc(100000, [1e-4] * 5, [1e5, 0.0, 0.0, 0.0, 0.0])) is None
+    assert ib.take(enc(100000, [0.06, 0.0, 0.0, 0.0, 0.0], [0.0] * 5)) is None
+    assert ib.reasons == {'out of range': 2}
+
+
+def test_at_speed_the_shaft_angle_stays_a_bounded_joint_angle(tmp_path):
+    """The spin angle grows as Omega t inside the plant; on the wire it is in [0, 2 pi),
+    so no receiver ever refuses the state of a long run at speed."""
+    cfg = config(duration=0.25)
+    for p in cfg.values():
+        p.update({'spin.speed': 1570.8, 'spin.rate': 1e6, 'spin.start': 0.0})
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 120) and st.plant.fault is None
+        st.drain()
+        assert st.plant.s[20] > 300.0                     # the internal angle, unwrapped
+        assert all(n.health.invalid == 0 for n in st.nodes.values() if hasattr(n, 'health'))
+    finally:
+        st.close()
+    d = read_bag(str(tmp_path / 'bag'), ['amb/rotor/state'])['amb/rotor/state']
+    th = np.array([m.position[5] for _, m in d])
+    assert th.min() >= 0.0 and th.max() < 2 * math.pi and th.max() > 6.0

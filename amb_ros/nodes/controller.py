@@ -15,7 +15,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import (BOUND_CURRENT, QOS, TOPICS, InputHealth, declare_schema,
+from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
                                   fail, live_parameters, node_main, set_stamp, wall_timer)
 from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
                                  Inbox, StepGate)
@@ -51,7 +51,7 @@ class Controller(Node):
         sub = self.create_subscription(JointState, TOPICS['sensor_position'], self.on_position,
                                        QOS, raw=True)
         self.in_pos = Inbox(sub.topic_name, JointStateDecoder(AXES), (POSITION, VELOCITY),
-                            bound, self.dt_ns)
+                            (bound, BOUND_VELOCITY), self.dt_ns)
         inboxes = [self.in_pos]
         if self.needs_current:
             sub = self.create_subscription(JointState, TOPICS['sensor_current'],

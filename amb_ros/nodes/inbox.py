@@ -20,14 +20,19 @@ POSITION, VELOCITY, EFFORT = 0, 1, 2
 
 class Inbox:
     """One subscribed contract topic: ``names`` in contract order, the ``fields`` that
-    must hold one finite value per name, each at most ``bound`` in magnitude."""
+    must hold one finite value per name, each at most its bound in magnitude
+    (``bounds``: one number per field, in the field's unit)."""
 
-    def __init__(self, topic, decoder, fields, bound=float('inf'), dt_ns=None):
+    def __init__(self, topic, decoder, fields, bounds, dt_ns=None):
         self.topic = topic
         self.decode = decoder.decode
         self.n = len(decoder.names)
         self.fields = tuple(fields)
-        self.bound = bound
+        bounds = tuple(bounds) if isinstance(bounds, (tuple, list)) else (bounds,)
+        if len(bounds) != len(self.fields):
+            raise ValueError('one bound per field: %d fields, %d bounds' % (
+                len(self.fields), len(bounds)))
+        self.checks = tuple(zip(self.fields, bounds))
         self.dt_ns = dt_ns
         self.invalid = 0
         self.reasons = {}
@@ -52,8 +57,7 @@ class Inbox:
         ns = msg[0]
         if ns < 0 or (self.dt_ns and ns % self.dt_ns):
             return self.refuse('stamp off the step grid: %d ns' % ns)
-        bound = self.bound
-        for f in self.fields:
+        for f, bound in self.checks:
             arr = msg[1 + f]
             if len(arr) != self.n:
                 return self.refuse('%s length: %d values for %d names' % (

@@ -13,6 +13,7 @@ invalid commands arrived on that topic, the topic and the reason (log,
 non-finite is a fault too. Real time: a wall timer of period dt / realtime_factor
 advances with the latest valid commands.
 """
+import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -29,6 +30,7 @@ from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import build_plant
 
 REPUBLISH_S = 0.25
+TWO_PI = 2.0 * math.pi
 
 
 class Plant(Node):
@@ -92,7 +94,8 @@ class Plant(Node):
         if self.k % self.clock_every == 0:
             self.pub_clock.publish(clock_bytes(ns))
         if self.theta_index is not None:
-            th, om = s[self.theta_index], model.p.spin.at(self.k * self.dt)[0]
+            # the shaft angle as a joint angle in [0, 2 pi): a bounded value on the wire
+            th, om = s[self.theta_index] % TWO_PI, model.p.spin.at(self.k * self.dt)[0]
         else:
             th = om = 0.0
         self.pub_state.publish(self.enc_state(ns, model.positions(s) + [th],

@@ -34,9 +34,10 @@ class Sensors(Node):
         s1 = self.create_subscription(JointState, TOPICS['state'], self.on_state, QOS, raw=True)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
-        # the state's bound: positions within any air gap, in the model's own units
+        # positions within any air gap (the spin angle grows without bound: its own)
         self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(AXES) + ['spin']),
-                              (POSITION, VELOCITY), self._state_bound(p), self.dt_ns)
+                              (POSITION, VELOCITY), (self._state_bound(p), BOUND_VELOCITY),
+                              self.dt_ns)
         self.in_cur = Inbox(s2.topic_name, JointStateDecoder(COILS), (EFFORT,), BOUND_CURRENT,
                             self.dt_ns)
         self.health = InputHealth(self, (self.in_state, self.in_cur))
