@@ -339,9 +339,10 @@ def coerce(name, v, typ, where, strings=False):
         hint = ''
         if typ is float and isinstance(v, str):
             try:
-                float(v)
+                x = float(v)
                 hint = ' (YAML reads %s as a string: write it with a dot and a signed ' \
-                       'exponent, e.g. 1.2e+6)' % clip(v, 40)
+                       'exponent, e.g. 1.2e+6)' % clip(v, 40) if math.isfinite(x) else \
+                    ' (NaN and infinity are never accepted)'
             except ValueError:
                 pass
         raise ConfigError('%s: %s = %s has the wrong type: expected %s%s'

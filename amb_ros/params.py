@@ -136,8 +136,11 @@ def _controller_schema(axial):
           'target in this time [s]', lo=0.0, hi=1e3)
     c.add('derivative_filter', 5e-5, 'time constant of the derivative filters [s]', lo=0.0,
           hi=1.0)
-    for g, d, desc in (('Kp', 1.0e6, 'V/m'), ('Ki', 7.6e7, 'V/(m s)'), ('Kd', 2.7e3, 'V s/m'),
-                       ('Kdd', 3.6, 'V s^2/m')):
+    # the gains config/default.yaml places on the implemented sampled loop (its comment)
+    placed = (1.4876e6, 1.0326e8, 4006.9, 5.8661) if axial else (7.0258e5, 4.8595e7, 1898.6,
+                                                                 2.7663)
+    for g, d, desc in zip(('Kp', 'Ki', 'Kd', 'Kdd'), placed,
+                          ('V/m', 'V/(m s)', 'V s/m', 'V s^2/m')):
         c.add('cascade.' + g, d, 'cascade gain [%s]' % desc, lo=0.0, hi=1e15, read_only=False)
     for g, d, desc in (('Kp', 6.2e3, 'V/m'), ('Ki', 2.5e5, 'V/(m s)'), ('Kd', 184.0, 'V s/m')):
         c.add('pid.' + g, d, 'PID gain [%s]' % desc, lo=0.0, hi=1e15, read_only=False)
