@@ -260,9 +260,24 @@ def jsonable(o):
 
 # ------------------------------------------------------------------ the graph
 
-def other_publishers(ns, wait_s=0.7):
+def discovery_wait():
+    """How long amb-run looks for another stack before starting [s]: AMB_DISCOVERY_WAIT,
+    default 1.5 (DDS discovery between processes on a loaded 2-core machine)."""
+    try:
+        w = float(os.environ.get('AMB_DISCOVERY_WAIT', '1.5'))
+    except ValueError:
+        raise ConfigError('AMB_DISCOVERY_WAIT = %r is not a number of seconds'
+                          % os.environ['AMB_DISCOVERY_WAIT'][:40]) from None
+    if not (math.isfinite(w) and 0 <= w <= 60):
+        raise ConfigError('AMB_DISCOVERY_WAIT = %r is out of range: allowed [0, 60] s' % w)
+    return w
+
+
+def other_publishers(ns, wait_s=None):
     """[(topic, node)] already publishing on the stack's topics in ``ns`` (another stack,
-    a hand-started node): a probe node of its own Context listens for ``wait_s``."""
+    a hand-started node): a probe node of its own Context listens for ``wait_s``
+    (default ``discovery_wait()``)."""
+    wait_s = discovery_wait() if wait_s is None else wait_s
     import rclpy
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
@@ -585,6 +600,7 @@ def main(argv=None):
         bag_dir = None if a.no_record else Path(a.record) if a.record else run_dir / 'bag'
         plots_dir = None if a.no_record else Path(a.plots) if a.plots else run_dir / 'plots'
         check_outputs([('--out', a.out), ('--record', a.record), ('--plots', a.plots)])
+        discovery_wait()
     except ConfigError as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE

@@ -65,8 +65,10 @@ def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
         while time.monotonic() < t_end and not other_publishers('/', 0.5):
             time.sleep(0.2)
         time.sleep(1.0)
+        # a generous discovery wait: CI runs this on a loaded 2-core machine
         r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--duration', '0.1', '--out',
-                            str(tmp_path / 'b')], capture_output=True, text=True, timeout=60)
+                            str(tmp_path / 'b')], capture_output=True, text=True, timeout=60,
+                           env=dict(os.environ, AMB_DISCOVERY_WAIT='5'))
         assert r.returncode == 2, r.stderr
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and 'another publisher is already on' in lines[0]
