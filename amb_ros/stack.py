@@ -361,6 +361,25 @@ def sensitivity_loops(p_axial, p_radial, speed=0.0, sensors=None, only=None, sub
                  sm.interp if sm is not None else None)
 
 
+_MARGIN_CACHE = {}
+
+
+def _margins_of(p, axial):
+    """analysis.sensitivity.margins of this controller's loop, remembered per parameter
+    set (a burst of live sets that repeats values costs nothing the second time)."""
+    from amb_ros.analysis.sensitivity import margins
+    key = (axial,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                                  for k, v in p.items() if not k.startswith(
+                                      ('injection.', 'margin.'))))
+    if key not in _MARGIN_CACHE:
+        which = 'axial' if axial else 'radial'
+        loop = sensitivity_loops(p if axial else None, None if axial else p, only=which)[which]
+        if len(_MARGIN_CACHE) >= 64:
+            _MARGIN_CACHE.pop(next(iter(_MARGIN_CACHE)))
+        _MARGIN_CACHE[key] = margins(loop)
+    return [dict(m) for m in _MARGIN_CACHE[key]]
+
+
 def check_margin(p, axial, changed=None, limit=None, details=None):
     """The acceptance of a gain set by its margin (ISO 14839-3): the computed peak |S|
     of every axis of this controller, with ideal probes, must stay below ``limit``
@@ -368,13 +387,11 @@ def check_margin(p, axial, changed=None, limit=None, details=None):
     the peak and its zone otherwise. Returns the worst peak (None for Voronkov's
     saturating law, judged by its own stability rule); ``details`` ([] first) gets the
     per-axis margins."""
-    from amb_ros.analysis.sensitivity import margins, zone
+    from amb_ros.analysis.sensitivity import zone
     if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
         return None
     limit = p['margin.peak_limit'] if limit is None else limit
-    key = 'axial' if axial else 'radial'
-    loop = sensitivity_loops(p if axial else None, None if axial else p, only=key)[key]
-    ms = margins(loop)
+    ms = _margins_of(p, axial)
     if details is not None:
         details[:] = ms
     bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]

@@ -5,7 +5,7 @@ does each take, and what does it do to the loop's rate?
 
 Starts `amb-run` (one process, 30 s simulated), then from its own node sends
 ``--sets`` SetParameters requests to /radial_controller as fast as they are answered
-(one in flight), alternating two accepted values, and reads the plant's sim time
+(one in flight), each a new accepted value (``--repeat``: two alternating), and reads the plant's sim time
 from /clock before, during and after. Prints answers, latencies and steps/s.
 """
 import argparse
@@ -22,6 +22,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--sets', type=int, default=300)
     ap.add_argument('--param', default='cascade.Kp')
+    ap.add_argument('--repeat', action='store_true', help='alternate two values')
     a = ap.parse_args()
     import rclpy
     from rcl_interfaces.msg import Parameter as PMsg
@@ -58,7 +59,8 @@ def main():
         lat, ok, refused = [], 0, 0
         t_start, s_start = time.monotonic(), sim[0]
         for i in range(a.sets):
-            v = 7.0258e5 * (1.0 + 0.01 * (i % 2))
+            # distinct values (no cache hit), or two alternating ones (--repeat)
+            v = 7.0258e5 * (1.0 + (0.01 * (i % 2) if a.repeat else 1e-4 * i))
             req = SetParameters.Request(parameters=[PMsg(name=a.param, value=ParameterValue(
                 type=ParameterType.PARAMETER_DOUBLE, double_value=v))])
             t0 = time.monotonic()

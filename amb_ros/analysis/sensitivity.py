@@ -191,9 +191,22 @@ class Loop:
         return self.spectral_radius < 1.0
 
     def S(self, f):
-        """S(e^{j 2 pi f dt}) for frequencies f [Hz]: array (len(f), n, n)."""
+        """S(e^{j 2 pi f dt}) for frequencies f [Hz]: array (len(f), n, n).
+
+        Through the loop's eigenvectors once (S = C V diag(1/(z - lam)) V^-1 B + I: a
+        sweep costs little, so a live gain change is judged in milliseconds), or by a
+        solve per frequency when V is ill-conditioned (a delay chain is defective)."""
         f = np.atleast_1d(np.asarray(f, dtype=float))
         z = np.exp(2j * np.pi * f * self.dt)
+        if not hasattr(self, '_modal'):
+            self._modal = None
+            lam, V = np.linalg.eig(self.A)
+            if np.linalg.cond(V) < 1e8:
+                self._modal = (lam, self.C @ V, np.linalg.solve(V, self.B.astype(complex)))
+        if self._modal is not None:
+            lam, CV, VB = self._modal
+            r = 1.0 / (z[:, None] - lam[None, :])
+            return np.einsum('in,fn,nk->fik', CV, r, VB) + np.eye(self.B.shape[1])[None]
         n = self.A.shape[0]
         M = z[:, None, None] * np.eye(n)[None] - self.A[None]
         X = np.linalg.solve(M, np.broadcast_to(self.B, (len(f),) + self.B.shape))
@@ -252,6 +265,9 @@ def law_form(law, pos0, vel0, cur0, n_axes, n_coils):
     return Discrete.gain(D)
 
 
+_PLANT_CACHE = {}      # the plant's linearisation does not depend on the gains
+
+
 def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, substeps,
           speed=0.0, sensor_interp=None):
     """{'axial': Loop, 'radial': Loop} of the stack at spin speed ``speed`` [rad/s].
@@ -269,8 +285,13 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
             P[row, 1], P[row, 3] = 1 - f, f
             P[row + 1, 2], P[row + 1, 4] = 1 - f, f
     positions = np.linalg.solve(P, np.asarray(setpoints, dtype=float))
-    s0, v0 = operating_point(plant, list(positions), bias)
-    Phi, Gam, Ci = plant_map(plant, s0, v0, dt, substeps)
+    key = (repr(plant_params), tuple(positions), tuple(bias), dt, substeps, speed)
+    if key not in _PLANT_CACHE:
+        s0, v0 = operating_point(plant, list(positions), bias)
+        if len(_PLANT_CACHE) >= 16:
+            _PLANT_CACHE.pop(next(iter(_PLANT_CACHE)))
+        _PLANT_CACHE[key] = (s0, v0) + plant_map(plant, s0, v0, dt, substeps)
+    s0, v0, Phi, Gam, Ci = _PLANT_CACHE[key]
     pos_fx, cur_fx = ((sensors.pos.fx, sensors.cur.fx) if sensors is not None else
                       (ProbeEffects(), ProbeEffects()))
     vel_fx = ProbeEffects(delay=pos_fx.delay, bandwidth=pos_fx.bandwidth)
@@ -299,7 +320,7 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
 AXIS_NAMES = ('z', 'xa', 'ya', 'xb', 'yb')
 
 
-def frequency_grid(dt, f_min=1.0, n=800):
+def frequency_grid(dt, f_min=1.0, n=300):
     return np.geomspace(f_min, 0.5 / dt * 0.999, n)
 
 
@@ -312,15 +333,17 @@ def margins(loop, limits=ZONE_LIMITS, f=None):
         return [{'axis': AXIS_NAMES[a], 'stable': False,
                  'spectral_radius': loop.spectral_radius} for a in loop.axes]
     S = loop.S(f)
+    # each axis's peak refined between the grid's neighbours, all axes in one sweep
+    fine = []
+    for i in range(len(loop.axes)):
+        k = int(np.argmax(np.abs(S[:, i, i])))
+        fine.append(np.linspace(f[max(k - 1, 0)], f[min(k + 1, len(f) - 1)], 101))
+    Sf = loop.S(np.concatenate(fine))
     for i, a in enumerate(loop.axes):
         s = S[:, i, i]
-        k = int(np.argmax(np.abs(s)))
-        # refine the peak on a fine grid around it
-        lo, hi = f[max(k - 1, 0)], f[min(k + 1, len(f) - 1)]
-        ff = np.linspace(lo, hi, 201)
-        sf = loop.S(ff)[:, i, i]
+        sf = Sf[101 * i:101 * (i + 1), i, i]
         kk = int(np.argmax(np.abs(sf)))
-        peak, f_peak = float(np.abs(sf[kk])), float(ff[kk])
+        peak, f_peak = float(np.abs(sf[kk])), float(fine[i][kk])
         L = 1.0 / s - 1.0
         gm_up = gm_down = pm = None
         ph = np.angle(L)
