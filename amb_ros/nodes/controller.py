@@ -17,8 +17,8 @@ from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
                                   fail, live_parameters, node_main, set_stamp, wall_timer)
-from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
-                                 Inbox, StepGate)
+from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
+                                 StepGate)
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import (build_law, check_margin, check_stability, injection_plan, law_gains,
                            voronkov_param)
@@ -127,17 +127,11 @@ class Controller(Node):
             self._try()
 
     def on_position(self, raw):
-        pm = self.in_pos.take(raw)
-        if pm is None:
+        kind, pm = self.in_pos.admit(raw, self.gate)
+        if kind is None:
             return
         ns = pm[0]
-        kind = self.gate.classify(ns)
-        if kind in (STALE, FUTURE):
-            self.in_pos.refuse(StepGate.reason(kind, ns, self.gate.last))
-            return
-        if kind == RESTART:
-            self.in_pos.forget()
-        if not self.in_pos.agree(pm):
+        if kind == CONFLICT:
             fail(self, self.in_pos.conflict, self.health.pub, ns)
             return
         if kind == REPEAT:

@@ -93,6 +93,24 @@ class Inbox:
                                  self.topic, ns * 1e-9))
         return False
 
+    def admit(self, raw, gate):
+        """(kind, msg) of a lockstep stream (the state, the measured positions): the
+        message taken, its ``StepGate`` kind, stale and future stamps refused, a
+        restart forgetting the old steps; (CONFLICT, msg) when two different messages
+        came for one step (``conflict`` names it); (None, None) when refused."""
+        msg = self.take(raw)
+        if msg is None:
+            return None, None
+        kind = gate.classify(msg[0])
+        if kind in (STALE, FUTURE):
+            self.refuse(StepGate.reason(kind, msg[0], gate.last))
+            return None, None
+        if kind == RESTART:
+            self.forget()
+        if not self.agree(msg):
+            return CONFLICT, msg
+        return kind, msg
+
     def forget(self):
         """A restart: the stamps start again."""
         self.seen.clear()
@@ -106,7 +124,7 @@ class Inbox:
         return '%d invalid (%s); last: %s' % (self.invalid, parts, self.last_reason)
 
 
-NEXT, REPEAT, RESTART, FIRST, STALE, FUTURE = range(6)
+NEXT, REPEAT, RESTART, FIRST, STALE, FUTURE, CONFLICT = range(7)
 
 
 class StepGate:

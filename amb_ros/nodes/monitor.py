@@ -19,8 +19,7 @@ from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, node_main, set_stamp, wall_timer)
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
-from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, Inbox,
-                                 StepGate)
+from amb_ros.nodes.inbox import CONFLICT, EFFORT, POSITION, REPEAT, RESTART, Inbox, StepGate
 from amb_ros.params import NODE_SCHEMAS
 
 class Window:
@@ -133,17 +132,11 @@ class Monitor(Node):
         self.next_ns = self.period_ns
 
     def on_state(self, raw):
-        msg = self.in_state.take(raw)
-        if msg is None:
+        kind, msg = self.in_state.admit(raw, self.gate)
+        if kind is None:
             return
         ns, x = msg[0], msg[1]
-        kind = self.gate.classify(ns)
-        if kind in (STALE, FUTURE):
-            self.in_state.refuse(StepGate.reason(kind, ns, self.gate.last))
-            return
-        if kind == RESTART:
-            self.in_state.forget()
-        if not self.in_state.agree(msg):
+        if kind == CONFLICT:
             fail(self, self.in_state.conflict, self.pub, ns)
             return
         if kind == REPEAT:

@@ -15,8 +15,8 @@ from amb_ros.model.channels import AXES, COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, live_parameters, node_main)
-from amb_ros.nodes.inbox import (EFFORT, FUTURE, POSITION, REPEAT, RESTART, STALE, VELOCITY,
-                                 Inbox, StepGate)
+from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
+                                 StepGate)
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import build_sensors
 
@@ -64,18 +64,11 @@ class Sensors(Node):
         self.model = build_sensors(new)
 
     def on_state(self, raw):
-        st = self.in_state.take(raw)
-        if st is None:
+        kind, st = self.in_state.admit(raw, self.gate)
+        if kind is None:
             return
         ns = st[0]
-        kind = self.gate.classify(ns)
-        if kind in (STALE, FUTURE):
-            self.in_state.refuse(StepGate.reason(kind, ns, self.gate.last))
-            return
-        if kind == RESTART:
-            self.in_state.forget()
-            self.in_cur.forget()
-        if not self.in_state.agree(st):
+        if kind == CONFLICT:
             fail(self, self.in_state.conflict, self.health.pub, ns)
             return
         if kind == REPEAT:
@@ -89,6 +82,7 @@ class Sensors(Node):
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): the probes '
                                    'start again' % (self.gate.last * 1e-9))
             self.model = build_sensors(self.params)
+            self.in_cur.forget()
             self.gate.last = None
         self.state = st
         self._try()
