@@ -320,7 +320,7 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
 AXIS_NAMES = ('z', 'xa', 'ya', 'xb', 'yb')
 
 
-def frequency_grid(dt, f_min=1.0, n=300):
+def frequency_grid(dt, f_min=1.0, n=160):
     return np.geomspace(f_min, 0.5 / dt * 0.999, n)
 
 
@@ -337,11 +337,11 @@ def margins(loop, limits=ZONE_LIMITS, f=None):
     fine = []
     for i in range(len(loop.axes)):
         k = int(np.argmax(np.abs(S[:, i, i])))
-        fine.append(np.linspace(f[max(k - 1, 0)], f[min(k + 1, len(f) - 1)], 101))
+        fine.append(np.linspace(f[max(k - 1, 0)], f[min(k + 1, len(f) - 1)], 61))
     Sf = loop.S(np.concatenate(fine))
     for i, a in enumerate(loop.axes):
         s = S[:, i, i]
-        sf = Sf[101 * i:101 * (i + 1), i, i]
+        sf = Sf[61 * i:61 * (i + 1), i, i]
         kk = int(np.argmax(np.abs(sf)))
         peak, f_peak = float(np.abs(sf[kk])), float(fine[i][kk])
         L = 1.0 / s - 1.0
