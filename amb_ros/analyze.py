@@ -450,7 +450,9 @@ def measured_sensitivity(messages, dt, settle=1.0 / 3.0):
         ph = w * np.exp(-2j * np.pi * f * t[seg])
         e = e_all[seg] - np.mean(e_all[seg])
         Ef, Df = np.sum(e * ph), np.sum(d_all[seg] * ph)
-        coh = float(min(1.0, 2 * abs(Ef) ** 2 / np.sum(w * w) / max(np.sum(e * e), 1e-300)))
+        # the line's power (amplitude^2 / 2, from the Hann-weighted sum) over e's variance
+        coh = float(min(1.0, 2 * abs(Ef) ** 2 / np.sum(w) ** 2 /
+                        max(np.sum(e * e) / len(seg), 1e-300)))
         out[f] = (complex(Ef / Df), coh)
     return out
 
