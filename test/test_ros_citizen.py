@@ -180,7 +180,6 @@ def test_a_dumped_params_file_round_trips_unchanged(tmp_path):
 def test_a_restarted_plant_is_followed(tmp_path):
     """The plant node is replaced mid-run (time goes back to 0): the controllers,
     sensors and monitor reset and the new run is the same as a fresh one."""
-    from rclpy.parameter import Parameter
 
     from amb_ros.nodes.common import overrides
     from amb_ros.nodes.plant import Plant

@@ -173,11 +173,7 @@ def place_sampled(m, axis, poles, dt, tau):
     want = np.real(np.poly(np.exp(np.asarray(poles, dtype=complex) * dt)))
 
     def rem(Kp, Ki, Kd, Kdd):
-        g = CascadeGains.__new__(CascadeGains)
-        object.__setattr__(g, 'Kp', Kp)
-        object.__setattr__(g, 'Ki', Ki)
-        object.__setattr__(g, 'Kd', Kd)
-        object.__setattr__(g, 'Kdd', Kdd)
+        g = CascadeGains(Kp=max(Kp, 1e-300), Ki=Ki, Kd=Kd, Kdd=Kdd)   # Kp > 0, as ZERO above
         c = np.real(np.poly(sampled_loop_matrix(m, axis, g, dt, tau)))
         _, r = np.polydiv(c, want)
         return np.concatenate([np.zeros(len(want) - 1 - len(r)), r])

@@ -191,22 +191,11 @@ class Loop:
         return self.spectral_radius < 1.0
 
     def S(self, f):
-        """S(e^{j 2 pi f dt}) for frequencies f [Hz]: array (len(f), n, n).
-
-        Through the loop's eigenvectors once (S = C V diag(1/(z - lam)) V^-1 B + I: a
-        sweep costs little, so a live gain change is judged in milliseconds), or by a
-        solve per frequency when V is ill-conditioned (a delay chain is defective)."""
+        """S(e^{j 2 pi f dt}) for frequencies f [Hz]: array (len(f), n, n), one batched
+        solve (the law's delay states make the loop defective at z = 0: no eigenvector
+        shortcut)."""
         f = np.atleast_1d(np.asarray(f, dtype=float))
         z = np.exp(2j * np.pi * f * self.dt)
-        if not hasattr(self, '_modal'):
-            self._modal = None
-            lam, V = np.linalg.eig(self.A)
-            if np.linalg.cond(V) < 1e8:
-                self._modal = (lam, self.C @ V, np.linalg.solve(V, self.B.astype(complex)))
-        if self._modal is not None:
-            lam, CV, VB = self._modal
-            r = 1.0 / (z[:, None] - lam[None, :])
-            return np.einsum('in,fn,nk->fik', CV, r, VB) + np.eye(self.B.shape[1])[None]
         n = self.A.shape[0]
         M = z[:, None, None] * np.eye(n)[None] - self.A[None]
         X = np.linalg.solve(M, np.broadcast_to(self.B, (len(f),) + self.B.shape))

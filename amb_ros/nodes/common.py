@@ -1,6 +1,7 @@
 """What every amb_ros node shares: QoS, stamps, parameter declaration from the
 stack schemas (amb_ros.stack), and the standard ``main``."""
 import gc
+import math
 import sys
 
 import rclpy
@@ -38,6 +39,16 @@ TOPICS = {
 BOUND_VOLTAGE = 1e6          # [V]
 BOUND_CURRENT = 1e4          # [A]
 BOUND_VELOCITY = 1e4         # [m/s]
+
+
+def position_bound(p, spin=False):
+    """The largest plausible |position| on a position topic: 100 air gaps (probe offsets,
+    runout and sensor planes included), the shaft angle's 2 pi on the state (``spin``),
+    any finite value of the dimensionless 1991 model up to 1e6."""
+    if p['model'] == 'voronkov_linear':
+        return 1e6
+    b = 100.0 * max(p['radial_bearing.gap'], p['axial_bearing.gap'])
+    return max(b, 2.0 * math.pi) if spin else b
 
 
 def wall_timer(node, period, callback):

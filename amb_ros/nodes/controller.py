@@ -16,7 +16,8 @@ from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
-                                  fail, live_parameters, node_main, set_stamp, wall_timer)
+                                  fail, live_parameters, node_main, position_bound, set_stamp,
+                                  wall_timer)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -46,12 +47,10 @@ class Controller(Node):
         self.pub = self.create_publisher(
             JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS)
         self.enc = JointStateCodec(AXIAL_COILS if axial else RADIAL_COILS).encode
-        bound = 1e6 if p['model'] == 'voronkov_linear' else 100.0 * max(
-            p['radial_bearing.gap'], p['axial_bearing.gap'])
         sub = self.create_subscription(JointState, TOPICS['sensor_position'], self.on_position,
                                        QOS, raw=True)
         self.in_pos = Inbox(sub.topic_name, JointStateDecoder(AXES), (POSITION, VELOCITY),
-                            (bound, BOUND_VELOCITY), self.dt_ns)
+                            (position_bound(p), BOUND_VELOCITY), self.dt_ns)
         inboxes = [self.in_pos]
         if self.needs_current:
             sub = self.create_subscription(JointState, TOPICS['sensor_current'],
@@ -119,10 +118,10 @@ class Controller(Node):
                 a.target = new['setpoint']
 
     def on_current(self, raw):
-        cm = self.in_cur.take(raw)
-        if cm is not None and cm[0] != 0 and not self.in_cur.agree(cm):
+        kind, cm = self.in_cur.admit(raw)
+        if kind == CONFLICT:
             fail(self, self.in_cur.conflict, self.health.pub, cm[0])
-        elif cm is not None:
+        elif kind is not None:
             self.cur = cm
             self._try()
 

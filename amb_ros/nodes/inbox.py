@@ -93,14 +93,19 @@ class Inbox:
                                  self.topic, ns * 1e-9))
         return False
 
-    def admit(self, raw, gate):
-        """(kind, msg) of a lockstep stream (the state, the measured positions): the
-        message taken, its ``StepGate`` kind, stale and future stamps refused, a
-        restart forgetting the old steps; (CONFLICT, msg) when two different messages
-        came for one step (``conflict`` names it); (None, None) when refused."""
+    def admit(self, raw, gate=None):
+        """(kind, msg) of a lockstep stream: the message taken, its ``StepGate`` kind
+        (with ``gate``, for the stream that paces the node: stale and future stamps
+        refused, a restart forgetting the old steps; without, a paired stream such as
+        the currents: NEXT, stamp 0 starting again); (CONFLICT, msg) when two different
+        messages came for one step (``conflict`` names it); (None, None) when refused."""
         msg = self.take(raw)
         if msg is None:
             return None, None
+        if gate is None:
+            if msg[0] == 0:
+                self.forget()               # step 0 again: a restarted plant
+            return (NEXT if self.agree(msg) else CONFLICT), msg
         kind = gate.classify(msg[0])
         if kind in (STALE, FUTURE):
             self.refuse(StepGate.reason(kind, msg[0], gate.last))

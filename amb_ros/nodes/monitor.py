@@ -17,7 +17,8 @@ from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
-                                  declare_schema, fail, node_main, set_stamp, wall_timer)
+                                  declare_schema, fail, node_main, position_bound, set_stamp,
+                                  wall_timer)
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
 from amb_ros.nodes.inbox import CONFLICT, EFFORT, POSITION, REPEAT, RESTART, Inbox, StepGate
 from amb_ros.params import NODE_SCHEMAS
@@ -86,15 +87,13 @@ class Monitor(Node):
         self.next_ns = self.period_ns
         self.last_line = ''
         self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
-        bound = 1e6 if self.linear else 1e5 * max(p['radial_bearing.gap'],
-                                                  p['axial_bearing.gap'])
         subs = {}
         for topic, cb in (('state', self.on_state), ('coil_current', self.on_current),
                           ('axial_voltage', self.on_axial), ('radial_voltage', self.on_radial)):
             subs[topic] = self.create_subscription(JointState, TOPICS[topic], cb, QOS,
                                                    raw=True).topic_name
         self.in_state = Inbox(subs['state'], JointStateDecoder(list(AXES) + ['spin']),
-                              (POSITION,), bound, self.dt_ns)
+                              (POSITION,), position_bound(p, spin=True), self.dt_ns)
         self.in_cur = Inbox(subs['coil_current'], JointStateDecoder(COILS), (EFFORT,),
                             BOUND_CURRENT, self.dt_ns)
         self.in_ax = Inbox(subs['axial_voltage'], JointStateDecoder(AXIAL_COILS), (EFFORT,),

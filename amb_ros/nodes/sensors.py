@@ -14,7 +14,8 @@ from sensor_msgs.msg import JointState
 from amb_ros.model.channels import AXES, COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
-                                  declare_schema, fail, live_parameters, node_main)
+                                  declare_schema, fail, live_parameters, node_main,
+                                  position_bound)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -34,10 +35,9 @@ class Sensors(Node):
         s1 = self.create_subscription(JointState, TOPICS['state'], self.on_state, QOS, raw=True)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
-        # positions within any air gap (the spin angle grows without bound: its own)
         self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(AXES) + ['spin']),
-                              (POSITION, VELOCITY), (self._state_bound(p), BOUND_VELOCITY),
-                              self.dt_ns)
+                              (POSITION, VELOCITY), (position_bound(p, spin=True),
+                                                     BOUND_VELOCITY), self.dt_ns)
         self.in_cur = Inbox(s2.topic_name, JointStateDecoder(COILS), (EFFORT,), BOUND_CURRENT,
                             self.dt_ns)
         self.health = InputHealth(self, (self.in_state, self.in_cur))
@@ -52,13 +52,6 @@ class Sensors(Node):
                                'Hz; current noise %g A' % (
                                    p['position.noise'], p['position.delay'],
                                    p['position.bandwidth'], p['current.noise']))
-
-    @staticmethod
-    def _state_bound(p):
-        if p['model'] == 'voronkov_linear':
-            return 1e6                      # dimensionless: only absurd values are refused
-        return max(BOUND_VELOCITY, 1e5 * max(p['radial_bearing.gap'], p['axial_bearing.gap'],
-                                             1e-3))
 
     def _apply(self, new):
         self.model = build_sensors(new)
@@ -82,16 +75,15 @@ class Sensors(Node):
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): the probes '
                                    'start again' % (self.gate.last * 1e-9))
             self.model = build_sensors(self.params)
-            self.in_cur.forget()
             self.gate.last = None
         self.state = st
         self._try()
 
     def on_current(self, raw):
-        cu = self.in_cur.take(raw)
-        if cu is not None and cu[0] != 0 and not self.in_cur.agree(cu):
+        kind, cu = self.in_cur.admit(raw)
+        if kind == CONFLICT:
             fail(self, self.in_cur.conflict, self.health.pub, cu[0])
-        elif cu is not None:
+        elif kind is not None:
             self.current = cu
             self._try()
 
