@@ -316,6 +316,8 @@ def _range_check(lo, hi, open_lo):
 def coerce(name, v, typ, where, strings=False):
     """An int given for a float becomes the float (the parameter keeps its type); a
     list is of numbers, or of strings (``strings``)."""
+    if typ is list and v is None:
+        v = []                       # rcl reads a params file's [] as "not set"
     if typ is list and strings and isinstance(v, (list, tuple)):
         if not all(isinstance(x, str) and len(x) <= 1024 for x in v) or len(v) > 1000:
             raise ConfigError('%s: %s = %s has the wrong type: expected a list of strings'

@@ -14,7 +14,7 @@ _CONTRACT = ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/positio
              'amb/injection')
 NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
 MODELS = ('nonlinear', 'voronkov_linear')
-LAWS = ('three_loop', 'cascade', 'pid', 'voronkov')
+LAWS = ('three_loop', 'cascade', 'pid', 'voronkov', 'lti')
 
 # ------------------------------------------------------------------ schemas
 
@@ -119,6 +119,58 @@ SENSORS.add('sensor_offset_b', 0.0, 'axial distance from bearing B to its probe 
             lo=-10.0, hi=10.0)
 
 
+def _pid_tf(Kp, Ki, Kd, Kdd, tau):
+    """num, den in s of Kp + Ki/s + Kd s/(tau s + 1) + Kdd s^2/(tau s + 1)^2: the
+    continuous cascade with its derivatives rolled off at 1/tau (the ``lti`` default)."""
+    import numpy as np
+    r = np.array([tau, 1.0])                      # tau s + 1
+    r2 = np.polymul(r, r)
+    num = (np.polyadd(np.polyadd(np.polymul([Kp, Ki], r2), np.polymul([Kd, 0.0, 0.0], r)),
+                      [Kdd, 0.0, 0.0, 0.0]))
+    den = np.polymul([1.0, 0.0], r2)
+    return [float('%.6g' % x) for x in num], [float('%.6g' % x) for x in den]
+
+
+def _array(n_max=64):
+    return dict(typ=list, check=lambda v: len(v) <= n_max,
+                allowed='at most %d finite numbers' % n_max)
+
+
+def _lti_schema(c, prefix, num, den, what):
+    """The ``lti`` law's keys under ``prefix`` (amb_ros.control.lti)."""
+    from amb_ros.control.lti import FORMS, METHODS
+    c.add(prefix + '.form', 'tf', 'lti law, %s: how the controller C (u = -C e) is given: '
+          'tf (num/den in s), zpk (zeros/poles/gain in s), ss (A, B, C, D in s), z_tf '
+          '(num/den in z at dt)' % what, choices=FORMS)
+    c.add(prefix + '.num', num, 'numerator, descending powers of s (or z) [V/m]',
+          read_only=False, **_array())
+    c.add(prefix + '.den', den, 'denominator, descending powers of s (or z)',
+          read_only=False, **_array())
+    c.add(prefix + '.zeros', [], 'zpk: zeros as (re, im) pairs [rad/s]; im != 0 adds the '
+          'conjugate', read_only=False, **_array())
+    c.add(prefix + '.poles', [], 'zpk: poles as (re, im) pairs [rad/s]', read_only=False,
+          **_array())
+    c.add(prefix + '.gain', 1.0, 'zpk: gain', lo=-1e15, hi=1e15, read_only=False)
+    for m, desc in (('A', 'n x n, row-major'), ('B', 'n'), ('C', 'n'), ('D', '1')):
+        c.add(prefix + '.' + m, [], 'ss: %s (%s)' % (m, desc), read_only=False,
+              **_array(256 if m == 'A' else 16))
+    c.add(prefix + '.discretisation', 'tustin', 'tustin (with prewarp) or zoh at dt',
+          choices=METHODS)
+    c.add(prefix + '.prewarp', 0.0, 'Tustin exact at this frequency, 0 = none [Hz]', lo=0.0,
+          hi=1e6, read_only=False)
+    for key, desc in (('notch.frequencies', 'notch centre frequencies [Hz]'),
+                      ('notch.depths', 'notch depths at the centre [dB]'),
+                      ('notch.widths', 'notch -3 dB widths [Hz]'),
+                      ('lead_lag.zeros', 'lead-lag zero frequencies [Hz]'),
+                      ('lead_lag.poles', 'lead-lag pole frequencies [Hz]'),
+                      ('lowpass.frequencies', 'second-order low-pass corners [Hz]'),
+                      ('lowpass.damping', 'low-pass damping ratios')):
+        c.add(prefix + '.' + key, [], desc + ' (sections in series)', read_only=False,
+              **_array(16))
+    c.add(prefix + '.allow_unstable', False, 'accept a controller with poles outside the '
+          'unit circle (an integrator on it is always accepted)')
+
+
 def _controller_schema(axial):
     c = Schema()
     c.add('law', 'cascade', 'control law', choices=LAWS)
@@ -151,6 +203,18 @@ def _controller_schema(axial):
                        ('T_i', 0.008, 'integral time constant [s]')):
         c.add('three_loop.' + g, d, 'three-loop controller: %s' % desc, lo=0.0, hi=1e9,
               open_lo=g not in ('T_pd', 'k_v'), read_only=g in ('k_pwm', 'U', 'k_os'))
+    # the lti default: the placed cascade in continuous form, derivatives rolled off at
+    # 1/tau = 10^4 1/s (1.6 kHz); the tilt default the same (the modal pair is then the
+    # per-bearing law: control.lti)
+    tau = 1e-4
+    num, den = _pid_tf(*placed, tau)
+    _lti_schema(c, 'lti', num, den, 'the axial axis' if axial else 'each bearing axis, or '
+                'the translation mode')
+    if not axial:
+        c.add('lti.coordinates', 'bearings', 'lti law: bearings = one controller per axis '
+              'xa, ya, xb, yb; modes = translation of the centre of mass (lti) and tilt '
+              '(lti_tilt) per plane', choices=('bearings', 'modes'))
+        _lti_schema(c, 'lti_tilt', num, den, 'the tilt mode [V/rad per m of lever]')
     c.add('injection.axis', '', 'ISO 14839-3 sweep: the axis whose measured position gets the '
           'stepped sine at the controller input (z for the axial controller; xa, ya, xb, yb '
           'for the radial one; empty = off)', choices=('',) + (('z',) if axial else

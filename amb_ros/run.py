@@ -135,6 +135,14 @@ def node_args(ns):
     return ['--ros-args', '-r', '__ns:=%s' % ns, '-r', '/clock:=clock']
 
 
+class _PlainDumper(yaml.SafeDumper):
+    """No anchors and aliases (a list shared by two keys is written twice): params
+    files have none (rcl's parser and ours refuse them)."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
 def params_file(cfg, run_dir, lockstep):
     """The validated stack as a ROS params file (what --processes children read); keys
     ``/**/<node>`` so that it applies under any namespace."""
@@ -149,7 +157,7 @@ def params_file(cfg, run_dir, lockstep):
         doc['/**/' + name] = {'ros__parameters': _nest(own)}
     path = Path(run_dir) / 'params.yaml'
     path.write_text('# validated by amb-run from the config; every value explicit\n'
-                    + yaml.safe_dump(doc, sort_keys=False))
+                    + yaml.dump(doc, Dumper=_PlainDumper, sort_keys=False))
     return path
 
 

@@ -4,11 +4,11 @@ benchmarks build the same plant, sensors and laws without any node.
 """
 import math
 
-from amb_ros.analysis.cascade import magnet_axis, sampled_spectral_radius
 from amb_ros.config import (ConfigError, config_error_from, load_params_file, params_for,
                             split_ros_own)
 from amb_ros.control.cascade import CascadeGains, three_loop_gains
 from amb_ros.control.laws import cascade_law
+from amb_ros.control.lti import LtiLaw, LtiSpec
 from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
 from amb_ros.errors import ParameterError, clip, short
 from amb_ros.model.magnet import MagnetPair
@@ -65,8 +65,7 @@ def load_stack(path, check_gains=True):
             try:
                 build_law(out[key], axial)
                 if check_gains:
-                    check_stability(out[key], axial)
-                    check_margin(out[key], axial)
+                    accept(out[key], axial)
             except ParameterError as e:
                 raise ParameterError('%s.%s' % (key, e.name), e.value, e.allowed)
     except ParameterError as e:
@@ -202,10 +201,16 @@ def build_law(p, axial):
     if p['model'] == 'voronkov_linear':
         raise ParameterError('law', law, "'voronkov' with model voronkov_linear")
     mp = axis_pair(p, axial)
-    gains = law_gains(p)
     setpoints = [p['setpoint']] if axial else radial_setpoints(p)
     check_setpoints(p, axial, setpoints)
     injection_plan(p, axial)
+    if law == 'lti':
+        modes = None
+        if not axial and p['lti.coordinates'] == 'modes':
+            modes = (p['rotor.s_a'], p['rotor.s_b'])
+        return LtiLaw(lti_specs(p, axial), dt, mp.bias_voltage, mp.v_min, mp.v_max,
+                      setpoints, p['ramp_time'], modes)
+    gains = law_gains(p)
     if law == 'three_loop':
         U, k_pwm = p['three_loop.U'], p['three_loop.k_pwm']
         # the paper's PWM holds U/2 on both coils: that must be the bearing's bias
@@ -220,6 +225,28 @@ def build_law(p, axial):
                            p['derivative_filter'], pwm_step=k_pwm * U, ramp_time=p['ramp_time'])
     return cascade_law(1 if axial else 4, gains, dt, mp.bias_voltage, mp.v_min, mp.v_max,
                        setpoints, p['derivative_filter'], ramp_time=p['ramp_time'])
+
+
+def lti_spec(p, prefix):
+    """control.lti.LtiSpec of the keys under ``prefix`` (lti or lti_tilt)."""
+    g = {k: p[prefix + '.' + k] for k in ('form', 'gain', 'discretisation', 'prewarp',
+                                          'allow_unstable')}
+    lists = {k.replace('.', '_'): tuple(p[prefix + '.' + k]) for k in (
+        'num', 'den', 'zeros', 'poles', 'A', 'B', 'C', 'D', 'notch.frequencies',
+        'notch.depths', 'notch.widths', 'lead_lag.zeros', 'lead_lag.poles',
+        'lowpass.frequencies', 'lowpass.damping')}
+    return LtiSpec(prefix=prefix, **g, **lists)
+
+
+def lti_specs(p, axial):
+    """One LtiSpec per coordinate the law runs: z; or xa, ya, xb, yb; or the modes
+    (translation x, y, tilt x, y)."""
+    if axial:
+        return [lti_spec(p, 'lti')]
+    if p['lti.coordinates'] == 'modes':
+        t, r = lti_spec(p, 'lti'), lti_spec(p, 'lti_tilt')
+        return [t, t, r, r]
+    return [lti_spec(p, 'lti')] * 4
 
 
 def injection_plan(p, axial):
@@ -311,29 +338,6 @@ def operating_points(p, axial):
                    for m in modal_masses(p, axial)})
 
 
-def check_stability(p, axial, gains=None, changed=None):
-    """Spectral radius of the sampled loop (analysis.cascade) at every operating point;
-    ParameterError naming the (``changed``) gains if any is >= 1."""
-    if p['law'] == 'voronkov':
-        return None
-    mp = axis_pair(p, axial)
-    gains = gains or law_gains(p)
-    worst = max(sampled_spectral_radius(m, magnet_axis(mp, y), gains, p['dt'],
-                                        p['derivative_filter'])
-                for y, m in operating_points(p, axial))
-    if worst >= 1.0:
-        names = changed or [p['law'] + ' gains']
-        value = (p[names[0]] if len(names) == 1 else tuple(p[n] for n in names)) \
-            if changed else gains
-        raise ParameterError(', '.join(names), value,
-                             'values that keep the sampled closed loop stable: with these '
-                             'its spectral radius is %.4f >= 1 at the operating point '
-                             '(amb_ros.analysis.cascade)' % worst)
-    return worst
-
-
-
-
 # ------------------------------------------------------------------ margins
 
 def setpoints_of(cfg_axial, cfg_radial):
@@ -361,49 +365,85 @@ def sensitivity_loops(p_axial, p_radial, speed=0.0, sensors=None, only=None, sub
                  sm.interp if sm is not None else None)
 
 
-_MARGIN_CACHE = {}
+_LOOP_CACHE = {}
 
 
-def _margins_of(p, axial):
-    """analysis.sensitivity.margins of this controller's loop, remembered per parameter
-    set (a burst of live sets that repeats values costs nothing the second time)."""
+def _key(p, axial):
+    return (axial,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                                   for k, v in p.items() if not k.startswith(
+                                       ('injection.', 'margin.'))))
+
+
+def _loop_and_margins(p, axial):
+    """(Loop, analysis.sensitivity.margins) of this controller's loop as implemented
+    (ideal probes, at rest), remembered per parameter set: a burst of live sets that
+    repeats values costs nothing the second time."""
     from amb_ros.analysis.sensitivity import margins
-    key = (axial,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
-                                  for k, v in p.items() if not k.startswith(
-                                      ('injection.', 'margin.'))))
-    if key not in _MARGIN_CACHE:
+    key = _key(p, axial)
+    if key not in _LOOP_CACHE:
         which = 'axial' if axial else 'radial'
         loop = sensitivity_loops(p if axial else None, None if axial else p, only=which)[which]
-        if len(_MARGIN_CACHE) >= 64:
-            _MARGIN_CACHE.pop(next(iter(_MARGIN_CACHE)))
-        _MARGIN_CACHE[key] = margins(loop)
-    return [dict(m) for m in _MARGIN_CACHE[key]]
+        if len(_LOOP_CACHE) >= 64:
+            _LOOP_CACHE.pop(next(iter(_LOOP_CACHE)))
+        _LOOP_CACHE[key] = (loop, margins(loop))
+    loop, ms = _LOOP_CACHE[key]
+    return loop, [dict(m) for m in ms]
+
+
+def _refused(p, changed, allowed):
+    """The refusal of a law: named by the changed parameters, or by the law's gains
+    (or the lti controller's form) when a whole configuration is judged."""
+    if changed:
+        value = p[changed[0]] if len(changed) == 1 else tuple(p[n] for n in changed)
+        return ParameterError(', '.join(changed), value, allowed)
+    if p['law'] == 'lti':
+        return ParameterError('lti controller', p['lti.form'], allowed)
+    return ParameterError(p['law'] + ' gains', law_gains(p), allowed)
+
+
+def check_stability(p, axial, changed=None):
+    """The hard floor, for every law but Voronkov's saturating one (judged by its own
+    rule): the spectral radius of the sampled loop as implemented (the plant's step
+    map at the operating point with the law's ``linear_form``) must be < 1;
+    ParameterError naming the (``changed``) parameters otherwise. Returns it."""
+    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
+        return None
+    loop, _ = _loop_and_margins(p, axial)
+    if not loop.stable:
+        raise _refused(p, changed, 'values that keep the sampled closed loop stable: with '
+                       'these its spectral radius is %.4f >= 1 at the operating point '
+                       '(amb_ros.analysis.sensitivity)' % loop.spectral_radius)
+    return loop.spectral_radius
 
 
 def check_margin(p, axial, changed=None, limit=None, details=None):
-    """The acceptance of a gain set by its margin (ISO 14839-3): the computed peak |S|
-    of every axis of this controller, with ideal probes, must stay below ``limit``
-    (``margin.peak_limit``); ParameterError naming the (changed) parameters, the axis,
-    the peak and its zone otherwise. Returns the worst peak (None for Voronkov's
-    saturating law, judged by its own stability rule); ``details`` ([] first) gets the
-    per-axis margins."""
+    """The acceptance of a law by its margin (ISO 14839-3), one path for every linear
+    law (cascade, pid, three_loop, lti): the computed peak |S| of every axis of this
+    controller, with ideal probes, must stay below ``limit`` (``margin.peak_limit``);
+    ParameterError naming the (changed) parameters, the axis, the peak and its zone
+    otherwise. Returns the worst peak (None for Voronkov's saturating law); ``details``
+    ([] first) gets the per-axis margins."""
     from amb_ros.analysis.sensitivity import zone
     if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
         return None
     limit = p['margin.peak_limit'] if limit is None else limit
-    ms = _margins_of(p, axial)
+    _, ms = _loop_and_margins(p, axial)
     if details is not None:
         details[:] = ms
     bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
     if bad:
         m = max(bad, key=lambda m: m.get('peak', math.inf))
-        names = changed or [p['law'] + ' gains']
-        value = (p[names[0]] if len(names) == 1 else tuple(p[n] for n in names)) \
-            if changed else law_gains(p)
         what = ('the sampled loop is unstable' if not m['stable'] else
                 'axis %s has a peak sensitivity |S| = %.2f (%.1f dB at %.0f Hz), ISO 14839-3 '
                 'zone %s' % (m['axis'], m['peak'], m['peak_db'], m['f_peak_hz'],
                              zone(m['peak'])))
-        raise ParameterError(', '.join(names), value, 'gains with a peak |S| below '
-                             'margin.peak_limit = %g: %s' % (limit, what))
+        raise _refused(p, changed, 'a law with a peak |S| below margin.peak_limit = %g: %s'
+                       % (limit, what))
     return max(m['peak'] for m in ms)
+
+
+def accept(p, axial, changed=None, details=None):
+    """The one acceptance path of a configured or live law: (spectral radius, worst
+    peak |S|), or ParameterError (floor first, then the margin)."""
+    return check_stability(p, axial, changed), check_margin(p, axial, changed,
+                                                           details=details)

@@ -97,7 +97,7 @@ def test_step_response_settles():
     sens = SensorModel(DT, bearing_planes=(ROTOR.s_a, ROTOR.s_b))
     out = run_loop(pl, sens, ax, rl, s, DT, 100, 1)
     for a in rl.axes:
-        a.target = a.setpoint = y + 5e-6        # a 5 um step of every radial setpoint
+        a.target = y + 5e-6        # a 5 um step of every radial setpoint
     out = run_loop(pl, sens, ax, rl, out['state'], DT, 8000, 1, t0=0.01)
     x = out['positions'][:, 1] - y
     assert np.max(x) < 5e-6 * 1.6              # overshoot below 60 %

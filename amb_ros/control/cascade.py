@@ -50,6 +50,42 @@ def three_loop_gains(k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i):
                         Kd=g * (T_pd * k_p + k_v), Kdd=g * T_pd * k_v)
 
 
+class SetpointRamp:
+    """Lift-off: the setpoint moves linearly from the first measurement to ``target``
+    over ``time`` [s] (whole control periods), then holds the target (which may be
+    changed live)."""
+
+    def __init__(self, target, dt, time=0.0):
+        self.dt = dt
+        self.target = target
+        self.time = time
+        self.reset()
+
+    @property
+    def time(self):
+        return self.k_ramp * self.dt
+
+    @time.setter
+    def time(self, seconds):
+        self.k_ramp = int(round(non_negative('ramp_time', seconds) / self.dt))
+
+    def reset(self):
+        self.start = None
+        self.k = 0
+        self.setpoint = self.target
+
+    def next(self, x):
+        """The setpoint of this step, ``x`` the measurement."""
+        if self.start is None:
+            self.start = x
+        if self.k < self.k_ramp:
+            self.setpoint = self.start + self.k / self.k_ramp * (self.target - self.start)
+        else:
+            self.setpoint = self.target
+        self.k += 1
+        return self.setpoint
+
+
 class CascadeAxis:
     """One axis of the cascade: ``step(x) -> (v+, v-)`` every control period."""
 
@@ -64,20 +100,30 @@ class CascadeAxis:
         self.tau = 0.5 * dt if derivative_filter is None else non_negative(
             'derivative_filter', derivative_filter)
         self.U0, self.v_min, self.v_max = bias_voltage, v_min, v_max
-        self.target = setpoint
-        self.ramp_time = ramp_time
+        self.ramp = SetpointRamp(setpoint, dt, ramp_time)
         self.pwm_step = pwm_step
         self.set_gains(gains)
         self.reset()
 
     @property
     def ramp_time(self):
-        return self.k_ramp * self.dt
+        return self.ramp.time
 
     @ramp_time.setter
     def ramp_time(self, seconds):
-        """Setpoint ramp from the first measurement to the target over this time [s]."""
-        self.k_ramp = int(round(non_negative('ramp_time', seconds) / self.dt))
+        self.ramp.time = seconds
+
+    @property
+    def target(self):
+        return self.ramp.target
+
+    @target.setter
+    def target(self, value):
+        self.ramp.target = value
+
+    @property
+    def setpoint(self):
+        return self.ramp.setpoint
 
     def set_gains(self, gains):
         self.gains = gains
@@ -105,9 +151,7 @@ class CascadeAxis:
         return A, zB[:, None], C, np.array([[dD]])
 
     def reset(self):
-        self.start = None
-        self.k = 0
-        self.setpoint = self.target
+        self.ramp.reset()
         self.e_prev = None
         self.d1 = self.d2 = 0.0
         self.w = 0.0
@@ -115,14 +159,7 @@ class CascadeAxis:
 
     def step(self, x):
         Kp, Ki, Kd, Kdd = self._g
-        if self.start is None:
-            self.start = x
-        if self.k < self.k_ramp:
-            self.setpoint = self.start + self.k / self.k_ramp * (self.target - self.start)
-        elif self.k == self.k_ramp:
-            self.setpoint = self.target
-        self.k += 1
-        e = x - self.setpoint
+        e = x - self.ramp.next(x)
         if self.e_prev is None:
             self.e_prev = e
         a = self.tau + self.dt

@@ -169,8 +169,15 @@ def declare_schema(node, schema):
         raise ConfigError('%s: %s' % (where, schema.unknown(unknown[0])))
     values = schema.validate(given, where=where)
     for name in schema.entries:
-        node.declare_parameter(name, values[name], _descriptor(name, schema),
-                               ignore_override=True)
+        v = values[name]
+        if isinstance(v, list) and not v:
+            # an empty list has no type of its own in rclpy (it would become a byte
+            # array): declare the static type, then set the value
+            node.declare_parameter(name, _param_type(schema, name), _descriptor(name, schema),
+                                   ignore_override=True)
+            node.set_parameters([Parameter(name, _param_type(schema, name), [])])
+        else:
+            node.declare_parameter(name, v, _descriptor(name, schema), ignore_override=True)
     return values
 
 

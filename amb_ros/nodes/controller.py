@@ -1,11 +1,12 @@
 """axial_controller and radial_controller: a control law (amb_ros.control) on the
 measurements; one voltage message per step, stamped like the measurement.
 
-The law is chosen by ``law`` (cascade, pid, three_loop, voronkov). Gains can be
-changed live with ``ros2 param set``; a change is refused, with the reason, when a
-value is out of range or when the sampled closed loop with the new gains is not
-stable at the operating point (amb_ros.analysis.cascade) or leaves Voronkov's
-stability region (beta0 > 0.5 radial, > 1 axial).
+The law is chosen by ``law`` (cascade, pid, three_loop, voronkov, lti). Gains and
+lti coefficients can be changed live with ``ros2 param set``; a change is refused,
+with the reason, when a value is out of range, when the sampled closed loop with it
+is not stable at the operating point or its peak sensitivity reaches
+``margin.peak_limit`` (``stack.accept``: one path for every linear law), or when it
+leaves Voronkov's stability region (beta0 > 0.5 radial, > 1 axial).
 """
 import math
 
@@ -21,7 +22,8 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, In
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import (build_law, check_margin, check_stability, injection_plan, law_gains,
+from amb_ros.control.lti import sos_of
+from amb_ros.stack import (accept, build_law, injection_plan, law_gains, lti_specs,
                            voronkov_param)
 
 
@@ -32,13 +34,12 @@ class Controller(Node):
         self.axial = axial
         schema = NODE_SCHEMAS[name]
         self.params = p = declare_schema(self, schema)
-        try:
-            self.stability = check_stability(p, axial)
-        except ParameterError as e:
-            raise ParameterError('%s gains' % name, p['law'], e.allowed)
         self.law = build_law(p, axial)
         self.margins = []
-        self.peak = check_margin(p, axial, details=self.margins)
+        try:
+            self.stability, self.peak = accept(p, axial, details=self.margins)
+        except ParameterError as e:
+            raise ParameterError('%s %s law' % (name, p['law']), p['law'], e.allowed)
         live_parameters(self, schema, self.params, self._apply)
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
@@ -105,14 +106,22 @@ class Controller(Node):
         if new['law'] == 'voronkov':
             voronkov_param(self.law.set_beta0, new['voronkov.beta0'])
             return
-        gains = law_gains(new)
         changed = [k for k in new if new[k] != self.params.get(k)]
-        check_stability(new, self.axial, gains, changed)      # the hard floor
+        if new['law'] == 'lti':
+            specs = lti_specs(new, self.axial)
+            for sp in specs:
+                sos_of(sp, new['dt'])                       # a named refusal, before all
         details = []
-        self.peak = check_margin(new, self.axial, changed, details=details)  # ISO 14839-3
+        # the floor (spectral radius), then ISO 14839-3's peak |S|: one path for all laws
+        self.stability, self.peak = accept(new, self.axial, changed, details=details)
         self.margins = details
         self.margin_sent = False
-        self.law.set_gains(gains)
+        if new['law'] == 'lti':
+            self.law.set_specs(specs)
+            if self.axial:
+                self.law.set_targets([new['setpoint']])
+            return
+        self.law.set_gains(law_gains(new))
         for a in self.law.axes:
             if self.axial:
                 a.target = new['setpoint']
