@@ -215,6 +215,23 @@ def _controller_schema(axial):
               'xa, ya, xb, yb; modes = translation of the centre of mass (lti) and tilt '
               '(lti_tilt) per plane', choices=('bearings', 'modes'))
         _lti_schema(c, 'lti_tilt', num, den, 'the tilt mode [V/rad per m of lever]')
+        c.add('unbalance.mode', 'off', 'unbalance control at speed (control.unbalance): '
+              'force_free = no synchronous bearing force (the rotor turns about its axis of '
+              'inertia), displacement_free = no synchronous orbit (about its geometric '
+              'axis); needs the keyphasor (amb/sensor/keyphasor)',
+              choices=('off', 'force_free', 'displacement_free'), read_only=False)
+        c.add('unbalance.time_constant', 0.02, 'convergence time constant of the '
+              'synchronous coefficients [s] (gain mu = dt / this; stable for mu < 2 Re '
+              'lambda / |lambda|^2, logged at start)', lo=1e-4, hi=100.0, read_only=False)
+        c.add('unbalance.min_speed', 188.5, 'below this keyphasor speed the compensation is '
+              'frozen or off [rad/s] (188.5 = 30 Hz)', lo=0.0, hi=1e5, open_lo=True)
+        c.add('unbalance.below', 'freeze', 'below min_speed: freeze = hold the coefficients, '
+              'off = forget them', choices=('freeze', 'off'), read_only=False)
+        c.add('unbalance.max_voltage', 80.0, 'displacement_free: largest synchronous '
+              'feed-forward per axis [V]', lo=0.0, hi=1e5, open_lo=True, read_only=False)
+        c.add('unbalance.table_points', 24, 'speeds between min_speed and spin.speed at '
+              'which the loop maps S and G are computed for the gain schedule', lo=2,
+              hi=400)
     c.add('injection.axis', '', 'ISO 14839-3 sweep: the axis whose measured position gets the '
           'stepped sine at the controller input (z for the axial controller; xa, ya, xb, yb '
           'for the radial one; empty = off)', choices=('',) + (('z',) if axial else

@@ -249,6 +249,74 @@ def lti_specs(p, axial):
     return [lti_spec(p, 'lti')] * 4
 
 
+def unbalance_schedule(p):
+    """The radial controller's synchronous compensation planned (``unbalance.*``):
+    {'table': control.unbalance.SpeedTable of Phi = S^-1 (force_free) or -G^-1
+    (displacement_free) at the 1x frequency over min_speed .. 1.05 spin.speed,
+    'checks': per table speed and midpoint the exact compensated spectral radius at
+    the configured gain and the largest stable gain (analysis.synchronous)}."""
+    import numpy as np
+
+    from amb_ros.analysis.synchronous import compensated_radius, mu_bound
+    from amb_ros.control.unbalance import SpeedTable
+    mode = p['unbalance.mode']
+    w0 = p['unbalance.min_speed']
+    w1 = max(p['spin.speed'], w0) * 1.05
+    n = p['unbalance.table_points']
+    speeds = np.linspace(w0, w1, n)
+    grid = np.sort(np.concatenate([speeds, 0.5 * (speeds[1:] + speeds[:-1])]))
+    loops = {w: sensitivity_loops(None, p, speed=w, only='radial')['radial'] for w in grid}
+
+    def local(w):
+        f = w / (2 * math.pi)
+        return loops[w].S(f)[0] if mode == 'force_free' else -loops[w].G(f)[0]
+    table = SpeedTable(speeds, [np.linalg.inv(local(w)) for w in speeds])
+    mu = p['dt'] / p['unbalance.time_constant']
+    checks = []
+    for w in grid:
+        phi = table(w)
+        checks.append({'speed': float(w), 'mu_max': mu_bound(loops[w], phi, mode, w),
+                       'lambda_min_re': float(np.min(np.linalg.eigvals(phi @ local(w)).real))})
+    # the gain used at each table speed: the configured one, or half the exact bound
+    # of its neighbourhood (the speed and the midpoints on either side)
+    bound = [c['mu_max'] for c in checks]
+    used = [min(mu, 0.5 * min(bound[max(2 * i - 1, 0):2 * i + 2])) for i in range(n)]
+    mu_limit = SpeedTable(speeds, [[u] for u in used])
+    for c in checks:
+        m = min(mu, float(mu_limit(c['speed'])[0].real))
+        c['mu'] = m
+        c['radius'] = compensated_radius(loops[c['speed']], table(c['speed']), m, mode,
+                                         c['speed'])
+    return {'table': table, 'checks': checks, 'mu': mu,
+            'mu_limit': lambda w: float(mu_limit(w)[0].real)}
+
+
+def build_compensator(p):
+    """(control.unbalance.SynchronousCompensator, its schedule) of the radial controller
+    (mode off: (None, None)); refused, naming the parameter, when the compensated loop
+    is unstable at some speed of the range (analysis.synchronous)."""
+    from amb_ros.control.unbalance import SynchronousCompensator
+    if p['unbalance.mode'] == 'off':
+        return None, None
+    if p['law'] == 'voronkov':
+        raise ParameterError('unbalance.mode', p['unbalance.mode'], "off for law voronkov "
+                             "(the synchronous compensation needs a linear law)")
+    sched = unbalance_schedule(p)
+    bad = [c for c in sched['checks'] if not c['radius'] < 1.0]
+    if bad:
+        c = max(bad, key=lambda c: c['speed'])
+        raise ParameterError('unbalance.min_speed', p['unbalance.min_speed'], 'a speed above '
+                             '%.0f rad/s (%.1f Hz): there no gain keeps the compensated loop '
+                             'stable (largest stable gain %.3g, spectral radius %.4f)' % (
+                                 c['speed'], c['speed'] / (2 * math.pi), c['mu_max'],
+                                 c['radius']))
+    comp = SynchronousCompensator(p['unbalance.mode'], p['dt'], p['unbalance.time_constant'],
+                                  p['unbalance.min_speed'], sched['table'],
+                                  p['unbalance.below'], p['unbalance.max_voltage'],
+                                  sched['mu_limit'])
+    return comp, sched
+
+
 def injection_plan(p, axial):
     """(channel, amplitude, frequencies, dwell, start) of the controller's ISO 14839-3
     sweep, or None; frequencies must be below Nyquist."""

@@ -180,6 +180,7 @@ class Loop:
     B: np.ndarray
     C: np.ndarray
     dt: float
+    Bu: np.ndarray = None           # a differential voltage added at the law's output
     spectral_radius: float = field(init=False)
 
     def __post_init__(self):
@@ -194,12 +195,20 @@ class Loop:
         """S(e^{j 2 pi f dt}) for frequencies f [Hz]: array (len(f), n, n), one batched
         solve (the law's delay states make the loop defective at z = 0: no eigenvector
         shortcut)."""
+        return self._response(f, self.B) + np.eye(self.B.shape[1])[None]
+
+    def G(self, f):
+        """G(e^{j 2 pi f dt}): the controller input per differential voltage added at
+        the law's output (v+ += u, v- -= u), the other loops closed: (len(f), n, n)."""
+        return self._response(f, self.Bu)
+
+    def _response(self, f, B):
         f = np.atleast_1d(np.asarray(f, dtype=float))
         z = np.exp(2j * np.pi * f * self.dt)
         n = self.A.shape[0]
         M = z[:, None, None] * np.eye(n)[None] - self.A[None]
-        X = np.linalg.solve(M, np.broadcast_to(self.B, (len(f),) + self.B.shape))
-        return np.einsum('ij,fjk->fik', self.C, X) + np.eye(self.B.shape[1])[None]
+        X = np.linalg.solve(M, np.broadcast_to(B, (len(f),) + B.shape))
+        return np.einsum('ij,fjk->fik', self.C, X)
 
 
 def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
@@ -226,7 +235,9 @@ def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
     C = np.zeros((n_pos, nx + ns + nk))
     C[:, :nx] = W_x[:n_pos]
     C[:, nx:nx + ns] = W_s[:n_pos]
-    return Loop(tuple(axes), A, B, C, dt)
+    Bu = np.zeros((nx + ns + nk, n_pos))
+    Bu[:nx] = Gam @ np.kron(np.eye(n_pos), [[1.0], [-1.0]])
+    return Loop(tuple(axes), A, B, C, dt, Bu)
 
 
 def law_form(law, pos0, vel0, cur0, n_axes, n_coils):

@@ -9,22 +9,30 @@ import numpy as np
 
 
 def run_loop(plant, sensors, axial_law, radial_law, s0, dt, steps, substeps=1, t0=0.0,
-             theta_index=None):
+             theta_index=None, keyphasor=None):
     """Returns a dict of arrays: t (steps+1), positions/velocities (steps+1, 5),
     currents (steps+1, 10), measured (steps+1, 5), voltages (steps, 10) as applied
-    by the amplifier, contact (steps, 3)."""
+    by the amplifier, contact (steps, 3), theta (steps+1). ``keyphasor``
+    (model.sensors.Keyphasor) feeds a radial law that has ``sync`` (unbalance
+    control), as the sensors node does."""
     s = list(s0)
     n = steps
     T = t0 + dt * np.arange(n + 1)
     P, Vel, I, M = (np.empty((n + 1, 5)), np.empty((n + 1, 5)), np.empty((n + 1, 10)),
                     np.empty((n + 1, 5)))
     U, C = np.empty((n, 10)), np.zeros((n, 3), dtype=bool)
+    TH = np.zeros(n + 1)
     for k in range(n + 1):
         t = T[k]
         pos, vel, cur = plant.positions(s), plant.velocities(s), plant.currents(s)
         P[k], Vel[k], I[k] = pos, vel, cur
         th = s[theta_index] if theta_index is not None else 0.0
+        TH[k] = th
         mp, mv, mc = sensors.measure(pos, vel, cur, th)
+        if keyphasor is not None:
+            kp = keyphasor.measure(t, th % (2.0 * np.pi))
+            if hasattr(radial_law, 'sync'):
+                radial_law.sync(*kp)
         M[k] = mp
         if k == n:
             break
@@ -33,4 +41,4 @@ def run_loop(plant, sensors, axial_law, radial_law, s0, dt, steps, substeps=1, t
         U[k] = plant.clip(v)
         s, C[k] = plant.step(s, t, v, dt, substeps)
     return {'t': T, 'positions': P, 'velocities': Vel, 'currents': I, 'measured': M,
-            'voltages': U, 'contact': C, 'state': s}
+            'voltages': U, 'contact': C, 'state': s, 'theta': TH}

@@ -26,6 +26,11 @@ class PerAxisCascade:
         for a in self.axes:
             a.reset()
 
+    @property
+    def setpoints(self):
+        """The setpoint each axis holds now (the lift-off ramp's)."""
+        return [a.setpoint for a in self.axes]
+
     def linear_form(self):
         """Discrete form from the axes' positions to the coil voltages (+, - per axis;
         v+ = U0 + dV, v- = U0 - dV), one ``CascadeAxis.linear_form`` per axis."""

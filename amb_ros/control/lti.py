@@ -403,6 +403,10 @@ class LtiLaw:
             f.set_sos(s, keep_state=True)
 
     @property
+    def setpoints(self):
+        return [r.setpoint for r in self.ramps]
+
+    @property
     def targets(self):
         return [r.target for r in self.ramps]
 

@@ -119,3 +119,42 @@ class SensorModel:
         return (self.pos.apply(self._planes(positions), theta),
                 self.vel.apply(self._planes(velocities)),
                 self.cur.apply(currents))
+
+
+class Keyphasor:
+    """A once-per-revolution mark on the shaft and the speed/phase signal derived from
+    it, as a commissioning rig's keyphasor gives it: a pulse when the shaft angle
+    passes 0 (its time captured between samples, as a hardware timer does); from the
+    last three pulses the speed at the last one and the acceleration (two periods),
+    and the phase since the last pulse extrapolated with both (a constant-speed
+    extrapolation is 1 rad wrong within a revolution at 37 Hz on a 250 Hz/s ramp).
+    Until two pulses have been seen both are 0 (the rotor is not known to turn).
+    ``measure(t, angle) -> (phase [rad], speed [rad/s])``, the angle the plant's, in
+    [0, 2 pi)."""
+
+    def __init__(self):
+        self.reset()
+
+    def reset(self):
+        self.t_prev = self.a_prev = None
+        self.marks = []
+        self.w = self.acc = 0.0
+
+    def measure(self, t, angle):
+        if self.a_prev is not None and angle < self.a_prev:      # passed the mark
+            step = angle + 2.0 * math.pi - self.a_prev
+            self.marks = (self.marks + [self.t_prev + (t - self.t_prev) *
+                                        (2.0 * math.pi - self.a_prev) / step])[-3:]
+            m = self.marks
+            if len(m) == 3:
+                w1, w2 = 2.0 * math.pi / (m[1] - m[0]), 2.0 * math.pi / (m[2] - m[1])
+                self.acc = (w2 - w1) / (0.5 * (m[2] - m[0]))
+                self.w = w2 + self.acc * 0.5 * (m[2] - m[1])      # the speed at the mark
+            elif len(m) == 2:
+                self.w, self.acc = 2.0 * math.pi / (m[1] - m[0]), 0.0
+        self.t_prev, self.a_prev = t, angle
+        if len(self.marks) < 2:
+            return 0.0, 0.0
+        tau = t - self.marks[-1]
+        return (math.fmod(self.w * tau + 0.5 * self.acc * tau * tau, 2.0 * math.pi),
+                self.w + self.acc * tau)

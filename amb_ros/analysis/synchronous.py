@@ -1,0 +1,69 @@
+"""Exact stability of the loop with its synchronous (unbalance) compensator at a
+constant spin speed W (control.unbalance).
+
+Written with the rotating coefficients c_k = C_k e^{j theta_k} = a_k + j b_k, the
+compensator is linear and time-invariant at constant speed:
+    c_k+1 = e^{j W dt} (c_k + 2 mu Phi r_k),   estimate or feed-forward = a_k,
+so the loop (analysis.sensitivity.Loop: x+ = A x + B d + Bu u, w = C x + d) and the
+compensator are one real LTI system:
+- force_free: d = -a (the estimate taken out of the controller input), r = w;
+- displacement_free: u = a (the feed-forward at the law's output), r = w.
+Its spectral radius decides stability exactly, not only for slow adaptation: below
+the speed where the magnets' negative stiffness needs the loop's own stiffness
+(sqrt(ks/m)), a notch in the loop (force-free) destabilises it unless the
+adaptation is slow, which the averaged rule Re(eig(Phi S)) > 0 does not see.
+``mu_bound`` is the largest stable gain mu = dt / time_constant at one speed.
+"""
+import math
+
+import numpy as np
+
+
+def compensated_matrix(loop, phi, mu, mode, speed):
+    """The closed-loop matrix of (loop state, a, b) at spin speed ``speed`` [rad/s]."""
+    A, B, C, Bu = loop.A, loop.B, loop.C, loop.Bu
+    nx, n = A.shape[0], C.shape[0]
+    c, s = math.cos(speed * loop.dt), math.sin(speed * loop.dt)
+    Pr, Pi = 2.0 * mu * phi.real, 2.0 * mu * phi.imag
+    M = np.zeros((nx + 2 * n,) * 2)
+    ia, ib = slice(nx, nx + n), slice(nx + n, nx + 2 * n)
+    M[:nx, :nx] = A
+    if mode == 'force_free':
+        M[:nx, ia] = -B
+        rx, ra = C, -np.eye(n)          # r = C x - a
+    else:
+        M[:nx, ia] = Bu
+        rx, ra = C, np.zeros((n, n))    # r = C x
+    # (a + Pr r, b + Pi r), then rotated by W dt
+    ua_x, ua_a, ub_x, ub_a = Pr @ rx, np.eye(n) + Pr @ ra, Pi @ rx, Pi @ ra
+    M[ia, :nx] = c * ua_x - s * ub_x
+    M[ia, ia] = c * ua_a - s * ub_a
+    M[ia, ib] = -s * np.eye(n)
+    M[ib, :nx] = s * ua_x + c * ub_x
+    M[ib, ia] = s * ua_a + c * ub_a
+    M[ib, ib] = c * np.eye(n)
+    return M
+
+
+def compensated_radius(loop, phi, mu, mode, speed):
+    return float(np.max(np.abs(np.linalg.eigvals(compensated_matrix(loop, phi, mu, mode,
+                                                                     speed)))))
+
+
+def mu_bound(loop, phi, mode, speed, hi=2.0, tol=1e-3):
+    """The largest mu in (0, hi] for which the compensated loop is stable (bisection on
+    a log scale to ``tol`` relative; 0 if even 1e-7 is unstable)."""
+    def ok(mu):
+        return compensated_radius(loop, phi, mu, mode, speed) < 1.0
+    lo = 1e-7
+    if not ok(lo):
+        return 0.0
+    if ok(hi):
+        return hi
+    while hi / lo > 1.0 + tol:
+        mid = math.sqrt(lo * hi)
+        if ok(mid):
+            lo = mid
+        else:
+            hi = mid
+    return lo
