@@ -35,6 +35,7 @@ TYPES = {
     'amb/radial/voltage': 'sensor_msgs/msg/JointState',
     'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     'amb/injection': 'sensor_msgs/msg/JointState',
+    'amb/sensor/keyphasor': 'sensor_msgs/msg/JointState',
 }
 _ZERO = QosTime(0, 0)
 QOS = Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, _ZERO,

@@ -11,7 +11,7 @@ from amb_ros.model.plant import G_STD
 
 _CONTRACT = ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
              'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage', 'diagnostics',
-             'amb/injection')
+             'amb/injection', 'amb/sensor/keyphasor')
 NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
 MODELS = ('nonlinear', 'voronkov_linear')
 LAWS = ('three_loop', 'cascade', 'pid', 'voronkov', 'lti')
@@ -274,7 +274,7 @@ RECORDER = Schema()
 RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
 RECORDER.add('topics', ['clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
                         'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage',
-                        'diagnostics', 'amb/injection'],
+                        'diagnostics', 'amb/injection', 'amb/sensor/keyphasor'],
              'topics to record (relative: in the node namespace)',
              typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
              allowed='distinct contract topics: ' + ', '.join(_CONTRACT))

@@ -67,3 +67,54 @@ def mu_bound(loop, phi, mode, speed, hi=2.0, tol=1e-3):
         else:
             hi = mid
     return lo
+
+
+class SynchronousFit:
+    """The 1x (once-per-revolution) part of n channels over a window, by least squares
+    x = m + p cos(theta) + q sin(theta) on every sample (the mean fitted with it, so a
+    window of any length does not leak the offset into 1x). The complex amplitude is
+    X = p - j q (x = m + Re(X e^{j theta})): ``result() -> [(|X|, arg X)]`` or None
+    when the window did not turn the shaft (its normal equations are singular)."""
+
+    def __init__(self, n):
+        self.n = n
+        self.reset()
+
+    def reset(self):
+        self.k = 0
+        self.sc = self.ss = self.scc = self.sss = self.scs = 0.0
+        self.sx = [0.0] * self.n
+        self.sxc = [0.0] * self.n
+        self.sxs = [0.0] * self.n
+        self.turned = 0.0
+        self.last = None
+
+    def add(self, theta, values):
+        c, s = math.cos(theta), math.sin(theta)
+        self.k += 1
+        self.sc += c
+        self.ss += s
+        self.scc += c * c
+        self.sss += s * s
+        self.scs += c * s
+        sx, sxc, sxs = self.sx, self.sxc, self.sxs
+        for j in range(self.n):
+            v = values[j]
+            sx[j] += v
+            sxc[j] += v * c
+            sxs[j] += v * s
+        if self.last is not None:
+            self.turned += math.remainder(theta - self.last, 2.0 * math.pi)
+        self.last = theta
+
+    def result(self):
+        if self.k < 8 or abs(self.turned) < math.pi:
+            return None
+        N = np.array([[self.k, self.sc, self.ss], [self.sc, self.scc, self.scs],
+                      [self.ss, self.scs, self.sss]])
+        if np.linalg.cond(N) > 1e10:
+            return None
+        rhs = np.array([self.sx, self.sxc, self.sxs])
+        m, p, q = np.linalg.solve(N, rhs)
+        X = p - 1j * q
+        return [(float(abs(x)), float(np.angle(x))) for x in X]

@@ -34,11 +34,13 @@ TOPICS = {
     'radial_voltage': 'amb/radial/voltage',
     'diagnostics': 'diagnostics',
     'injection': 'amb/injection',
+    'keyphasor': 'amb/sensor/keyphasor',
 }
 # Magnitudes no real message reaches: a finite but absurd value is refused on receipt.
 BOUND_VOLTAGE = 1e6          # [V]
 BOUND_CURRENT = 1e4          # [A]
 BOUND_VELOCITY = 1e4         # [m/s]
+BOUND_SPEED = 1e6            # [rad/s]
 
 
 def position_bound(p, spin=False):

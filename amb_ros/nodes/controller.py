@@ -16,15 +16,16 @@ from sensor_msgs.msg import JointState
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
+from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
                                   fail, live_parameters, node_main, position_bound, set_stamp,
                                   wall_timer)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.control.lti import sos_of
-from amb_ros.stack import (accept, build_law, injection_plan, law_gains, lti_specs,
-                           voronkov_param)
+from amb_ros.control.unbalance import CompensatedLaw
+from amb_ros.stack import (accept, axis_pair, build_compensator, build_law, injection_plan,
+                           law_gains, lti_specs, voronkov_param)
 
 
 class Controller(Node):
@@ -59,6 +60,19 @@ class Controller(Node):
             self.in_cur = Inbox(sub.topic_name, JointStateDecoder(COILS), (EFFORT,),
                                 BOUND_CURRENT, self.dt_ns)
             inboxes.append(self.in_cur)
+        self.comp = None
+        self._schedules = {}
+        self.needs_key = False
+        if not axial:
+            sub = self.create_subscription(JointState, TOPICS['keyphasor'], self.on_keyphasor,
+                                           QOS, raw=True)
+            self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
+                                (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
+            inboxes.append(self.in_key)
+            self.key = None
+            self.base_law = self.law
+            if p['unbalance.mode'] != 'off':
+                self._unbalance(p)
         self.health = InputHealth(self, inboxes)
         self.margin_sent = False
         wall_timer(self, 1.0, self.report_margin)
@@ -101,10 +115,57 @@ class Controller(Node):
         arr.status = [st]
         self.health.pub.publish(arr)
 
+    def _unbalance(self, p):
+        """Unbalance control as ``unbalance.*`` says (radial controller): the
+        compensator in front of or behind the law, its gain schedule from the loop at
+        each speed (stack.build_compensator; built once per mode and gain set)."""
+        mode = p['unbalance.mode']
+        self.needs_key = mode != 'off'
+        if mode == 'off':
+            if self.comp is not None:
+                self.comp.set_mode('off')
+            return
+        key = (mode,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
+                                     for k, v in p.items() if not k.startswith(
+                                         ('injection.', 'margin.', 'unbalance.below',
+                                          'unbalance.max_voltage'))))
+        if key not in self._schedules:
+            comp, sched = build_compensator(p)
+            if len(self._schedules) >= 4:
+                self._schedules.pop(next(iter(self._schedules)))
+            self._schedules[key] = comp
+            worst = min(sched['checks'], key=lambda c: c['mu_max'] / max(c['mu'], 1e-30))
+            self.get_logger().info(
+                'unbalance control %s from %.0f rad/s: gain mu = dt/time_constant = %.3g, '
+                'scheduled to at most half the exact stability bound (%.3g at %.0f rad/s, '
+                'the tightest); compensated loop spectral radius <= %.4f' % (
+                    mode, p['unbalance.min_speed'], sched['mu'], worst['mu_max'],
+                    worst['speed'], max(c['radius'] for c in sched['checks'])))
+        comp = self._schedules[key]
+        comp.below, comp.max_voltage = p['unbalance.below'], p['unbalance.max_voltage']
+        comp.set_time_constant(p['unbalance.time_constant'])
+        if comp is not self.comp:
+            self.comp = comp
+            mp = axis_pair(p, False)
+            self.law = CompensatedLaw(self.base_law, comp, mp.v_min, mp.v_max)
+
+    def on_keyphasor(self, raw):
+        kind, km = self.in_key.admit(raw)
+        if kind == CONFLICT:
+            fail(self, self.in_key.conflict, self.health.pub, km[0])
+        elif kind is not None:
+            self.key = km
+            self._try()
+
     def _apply(self, new):
         """Validate and apply a live parameter change (raises to refuse it)."""
         if new['law'] == 'voronkov':
             voronkov_param(self.law.set_beta0, new['voronkov.beta0'])
+            return
+        law_changed = any(new[k] != self.params.get(k) for k in new
+                          if not k.startswith(('unbalance.', 'injection.')))
+        if not law_changed:
+            self._unbalance(new)              # a mode switch or a new gain: no re-check
             return
         changed = [k for k in new if new[k] != self.params.get(k)]
         if new['law'] == 'lti':
@@ -120,11 +181,13 @@ class Controller(Node):
             self.law.set_specs(specs)
             if self.axial:
                 self.law.set_targets([new['setpoint']])
-            return
-        self.law.set_gains(law_gains(new))
-        for a in self.law.axes:
-            if self.axial:
-                a.target = new['setpoint']
+        else:
+            self.law.set_gains(law_gains(new))
+            for a in self.law.axes:
+                if self.axial:
+                    a.target = new['setpoint']
+        if not self.axial:
+            self._unbalance(new)              # the loop changed: a new gain schedule
 
     def on_current(self, raw):
         kind, cm = self.in_cur.admit(raw)
@@ -169,6 +232,11 @@ class Controller(Node):
             cur = cm[3][self.csel]
         else:
             cur = ()
+        if self.needs_key:
+            km = self.key
+            if km is None or km[0] != ns:
+                return
+            self.law.sync(km[1][0], km[2][0])
         pos = pm[1][self.sel]
         if self.injection is not None:
             pos = self._inject(ns, list(pos))

@@ -5,7 +5,9 @@ Statuses: levitation (levitating / on the touchdown bearing), orbit (per axis th
 mean, the peak deviation (half peak-to-peak) and RMS deviation over the period,
 against the backup-bearing clearance, with the ISO 14839-2 zone A-D), coils
 (mean and max current), saturation (fraction of steps with a coil voltage at the
-amplifier limit) and lockstep (steps whose commands were missing or late).
+amplifier limit), lockstep (steps whose commands were missing or late) and
+synchronous (the 1x amplitude and phase of the orbit and of the coil currents per
+axis and bearing, by a least-squares fit on the shaft angle).
 """
 import math
 
@@ -14,6 +16,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.analysis.iso14839 import iso_zone
+from amb_ros.analysis.synchronous import SynchronousFit
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
@@ -76,6 +79,11 @@ class Monitor(Node):
         self.v_lim = lim
         self.pos = Window(5)
         self.cur = Window(10)
+        self.sync_pos = SynchronousFit(4)          # xa, ya, xb, yb
+        self.sync_cur = SynchronousFit(8)          # the radial coils
+        self.angle = (None, 0.0)                   # (stamp, shaft angle) of the last state
+        self.early_cur = None                      # a current that came before its state
+        self.synchronous = None                    # the last 1x report (dict)
         self.steps = self.sat_steps = 0
         self.missing = 0
         self.k_state = -1
@@ -123,6 +131,10 @@ class Monitor(Node):
     def reset(self):
         self.pos.reset()
         self.cur.reset()
+        self.sync_pos.reset()
+        self.sync_cur.reset()
+        self.angle = (None, 0.0)
+        self.early_cur = None
         self.steps = self.sat_steps = self.missing = 0
         self.k_state = self.k_ax = self.k_rad = -1
         self.levitating = False
@@ -151,6 +163,11 @@ class Monitor(Node):
             self.missing += 1               # the last step went on without its commands
         self.k_state = k
         self.pos.add(x)
+        self.angle = (ns, x[5])
+        self.sync_pos.add(x[5], x[1:5])
+        if self.early_cur is not None and self.early_cur[0] == ns:
+            self.sync_cur.add(x[5], self.early_cur[3][2:10])
+        self.early_cur = None
         self.steps += 1
         if self.sat_now:
             self.sat_steps += 1
@@ -172,6 +189,10 @@ class Monitor(Node):
         msg = self.in_cur.take(raw)
         if msg is not None:
             self.cur.add(msg[3])
+            if msg[0] == self.angle[0]:
+                self.sync_cur.add(self.angle[1], msg[3][2:10])
+            else:
+                self.early_cur = msg
 
     def _saturated(self, v, lim):
         lo, hi = lim
@@ -248,14 +269,45 @@ class Monitor(Node):
                                      '%s on %s' % (w, t) for t, w in self.foreign)
                                  if self.foreign else 'only the stack publishes on its topics')
         graph.values = [KeyValue(key=t, value=w) for t, w in self.foreign]
-        arr.status = [lev, orbit, coils, sat, lock, graph]
+        arr.status = [lev, orbit, coils, sat, lock, graph, self._synchronous(ns)]
         self.pub.publish(arr)
         self.last_line = 't=%.3f s %s zone %s peak %.1f um sat %.1f %%' % (
             ns * 1e-9, lev.message, zone, 1e6 * worst * self.c_r, 100 * frac)
         self.get_logger().info(self.last_line, throttle_duration_sec=1.0)
         self.pos.reset()
         self.cur.reset()
+        self.sync_pos.reset()
+        self.sync_cur.reset()
         self.steps = self.sat_steps = 0
+
+    def _synchronous(self, ns):
+        """``amb_ros/synchronous``: the 1x amplitude and phase (x = mean + |X| cos(theta +
+        arg X), theta the shaft angle) of the orbit per radial axis and of every radial
+        coil current over the status period, and per bearing the larger of its two axes
+        and the largest of its four coils (analysis.synchronous.SynchronousFit)."""
+        st = DiagnosticStatus(name='amb_ros/synchronous', hardware_id='amb_ros',
+                              level=DiagnosticStatus.OK)
+        po, cu = self.sync_pos.result(), self.sync_cur.result()
+        turned = self.sync_pos.turned
+        if po is None or cu is None:
+            st.message = 'no rotation in this period: no 1x'
+            self.synchronous = None
+            return st
+        f = abs(turned) / (2 * math.pi * self.sync_pos.k * self.p['dt'])
+        rep = {'speed_hz': f}
+        for j, a in enumerate(AXES[1:]):
+            rep[a + '.orbit_1x_m'], rep[a + '.orbit_1x_phase_rad'] = po[j]
+        for j, c in enumerate(RADIAL_COILS):
+            rep[c + '.current_1x_A'], rep[c + '.current_1x_phase_rad'] = cu[j]
+        for b, axes, coils in (('A', (0, 1), range(0, 4)), ('B', (2, 3), range(4, 8))):
+            rep[b + '.orbit_1x_m'] = max(po[j][0] for j in axes)
+            rep[b + '.current_1x_A'] = max(cu[j][0] for j in coils)
+        self.synchronous = rep
+        st.message = '1x at %.1f Hz: orbit A %.3g um, B %.3g um; coil current A %.3g A, B %.3g A' % (
+            f, 1e6 * rep['A.orbit_1x_m'], 1e6 * rep['B.orbit_1x_m'], rep['A.current_1x_A'],
+            rep['B.current_1x_A'])
+        st.values = [KeyValue(key=k, value='%.6g' % v) for k, v in rep.items()]
+        return st
 
 
 def main(args=None):

@@ -4,7 +4,10 @@ For each step it takes ``amb/rotor/state`` and ``amb/coil/current`` with the sam
 stamp (both validated on receipt: amb_ros.nodes.inbox), applies the configured
 effects (amb_ros.model.sensors: offset, runout, bandwidth, delay, seeded noise,
 resolution; probe planes apart from the bearings) and publishes
-``amb/sensor/current``, then ``amb/sensor/position``, stamped like the truth. A step
+``amb/sensor/keyphasor`` (joint ``shaft``: position = the phase since the
+once-per-revolution mark [rad], velocity = the speed [rad/s], from the mark's
+timing: model.sensors.Keyphasor), ``amb/sensor/current``, then
+``amb/sensor/position``, stamped like the truth. A step
 the plant re-publishes is answered again with the same measurement; time going
 back to 0 (a restarted plant) resets the probes' state; other stamps are refused.
 """
@@ -19,6 +22,7 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, In
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
+from amb_ros.model.sensors import Keyphasor
 from amb_ros.stack import build_sensors
 
 
@@ -32,6 +36,10 @@ class Sensors(Node):
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub_pos = self.create_publisher(JointState, TOPICS['sensor_position'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['sensor_current'], QOS)
+        self.pub_key = self.create_publisher(JointState, TOPICS['keyphasor'], QOS)
+        self.keyphasor = Keyphasor()
+        self.enc_key = JointStateCodec(['shaft']).encode
+        self.out_key = None
         s1 = self.create_subscription(JointState, TOPICS['state'], self.on_state, QOS, raw=True)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
@@ -68,6 +76,7 @@ class Sensors(Node):
             # the plant re-published a step (a late joiner): answer again with the same
             # measurement, without touching the probes' state
             if self.out_pos is not None:
+                self.pub_key.publish(self.out_key)
                 self.pub_cur.publish(self.out_cur)
                 self.pub_pos.publish(self.out_pos)
             return
@@ -75,6 +84,7 @@ class Sensors(Node):
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): the probes '
                                    'start again' % (self.gate.last * 1e-9))
             self.model = build_sensors(self.params)
+            self.keyphasor.reset()
             self.gate.last = None
         self.state = st
         self._try()
@@ -100,8 +110,11 @@ class Sensors(Node):
         self.health.stamp_ns = ns
         p, v = st[1], st[2]
         pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cu[3]), p[5])
+        phase, speed = self.keyphasor.measure(ns * 1e-9, p[5])
+        self.out_key = self.enc_key(ns, [phase], [speed])
         self.out_cur = self.enc_cur(ns, (), (), cur)
         self.out_pos = self.enc_pos(ns, pos, vel)
+        self.pub_key.publish(self.out_key)
         self.pub_cur.publish(self.out_cur)
         self.pub_pos.publish(self.out_pos)
 
