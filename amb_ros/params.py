@@ -141,16 +141,16 @@ def _lti_schema(c, prefix, num, den, what):
     from amb_ros.control.lti import FORMS, METHODS
     c.add(prefix + '.form', 'tf', 'lti law, %s: how the controller C (u = -C e) is given: '
           'tf (num/den in s), zpk (zeros/poles/gain in s), ss (A, B, C, D in s), z_tf '
-          '(num/den in z at dt)' % what, choices=FORMS)
+          '(num/den in z at dt), z_zpk (zeros/poles/gain in z at dt)' % what, choices=FORMS)
     c.add(prefix + '.num', num, 'numerator, descending powers of s (or z) [V/m]',
           read_only=False, **_array())
     c.add(prefix + '.den', den, 'denominator, descending powers of s (or z)',
           read_only=False, **_array())
-    c.add(prefix + '.zeros', [], 'zpk: zeros as (re, im) pairs [rad/s]; im != 0 adds the '
-          'conjugate', read_only=False, **_array())
-    c.add(prefix + '.poles', [], 'zpk: poles as (re, im) pairs [rad/s]', read_only=False,
+    c.add(prefix + '.zeros', [], 'zpk, z_zpk: zeros as (re, im) pairs [rad/s, or in z]; '
+          'im != 0 adds the conjugate', read_only=False, **_array())
+    c.add(prefix + '.poles', [], 'zpk, z_zpk: poles as (re, im) pairs', read_only=False,
           **_array())
-    c.add(prefix + '.gain', 1.0, 'zpk: gain', lo=-1e15, hi=1e15, read_only=False)
+    c.add(prefix + '.gain', 1.0, 'zpk, z_zpk: gain', lo=-1e15, hi=1e15, read_only=False)
     for m, desc in (('A', 'n x n, row-major'), ('B', 'n'), ('C', 'n'), ('D', '1')):
         c.add(prefix + '.' + m, [], 'ss: %s (%s)' % (m, desc), read_only=False,
               **_array(256 if m == 'A' else 16))

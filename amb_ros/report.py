@@ -85,6 +85,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         lines.append('the bag holds %d steps: nothing to summarize' % len(t))
         out['text'] = '\n'.join(lines)
         return out
+    theta = X[:, 5] if X.shape[1] > 5 else None
     X = X[:, :5]
     c_r, c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
     margin = cfg['monitor']['levitation_margin']
@@ -147,6 +148,21 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     ok = fault is None and not stopped and (linear or (lift is not None and not contact_after)) \
         and not lost
     out['ok'] = bool(ok)
+    sync = None
+    if theta is not None and not linear and len(I) >= len(t):
+        from amb_ros.analysis.synchronous import SynchronousFit
+        fo, fc = SynchronousFit(4), SynchronousFit(8)
+        for k in range(len(t) - n_tail, len(t)):
+            fo.add(theta[k], X[k, 1:5])
+            fc.add(theta[k], I[k, 2:10])
+        ro, rc = fo.result(), fc.result()
+        if ro is not None and rc is not None:
+            f = abs(fo.turned) / (2 * math.pi * (n_tail - 1) * dt)
+            sync = {'speed_hz': f, 'orbit_1x_m': {'A': max(ro[0][0], ro[1][0]),
+                                                  'B': max(ro[2][0], ro[3][0])},
+                    'current_1x_A': {'A': max(x[0] for x in rc[:4]),
+                                     'B': max(x[0] for x in rc[4:])}}
+    out['synchronous_last_10pct'] = sync
     u = 1e6 if not linear else 1.0
     unit = 'um' if not linear else '(Voronkov units)'
     lines += ['simulated                 %.4f s in %.2f s wall: %.0f steps/s, real-time factor %.3f'
@@ -172,6 +188,14 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                                                    else 'TOUCHED after lift-off'),
                   'coil currents (mean, end) ' + '  '.join(
                       '%s %.3f' % (c, v) for c, v in zip(cnames, I[-n_tail:].mean(axis=0))) + ' A']
+        if sync is not None:
+            e = cfg['plant']['rotor.unbalance']
+            lines.append('1x (last 10 %%, %.1f Hz)   orbit A %.3f um, B %.3f um%s; coil current '
+                         'A %.4f A, B %.4f A' % (
+                             sync['speed_hz'], 1e6 * sync['orbit_1x_m']['A'],
+                             1e6 * sync['orbit_1x_m']['B'],
+                             ' (%.2f e)' % (sync['orbit_1x_m']['A'] / e) if e > 0 else '',
+                             sync['current_1x_A']['A'], sync['current_1x_A']['B']))
     lines.append('saturated voltage         %.2f %% of steps' % (100 * sat_frac))
     extra = sum(i['duplicates'] + i['invalid'] for i in integrity.values())
     lines.append('bag                       %d steps of each topic%s%s' % (

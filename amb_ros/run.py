@@ -34,7 +34,6 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
 
 from amb_ros.config import ConfigError
 
@@ -135,41 +134,14 @@ def node_args(ns):
     return ['--ros-args', '-r', '__ns:=%s' % ns, '-r', '/clock:=clock']
 
 
-class _PlainDumper(yaml.SafeDumper):
-    """No anchors and aliases (a list shared by two keys is written twice): params
-    files have none (rcl's parser and ours refuse them)."""
-
-    def ignore_aliases(self, data):
-        return True
-
-
 def params_file(cfg, run_dir, lockstep):
     """The validated stack as a ROS params file (what --processes children read); keys
     ``/**/<node>`` so that it applies under any namespace."""
-    from amb_ros.params import SHARED, node_section
-    shared = {k: v for k, v in cfg['plant'].items() if k in SHARED.entries}
-    doc = {'/**': {'ros__parameters': _nest(shared)}}
-    for name in ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor',
-                 'recorder'):
-        own = node_section(name, cfg[name])
-        if name != 'plant' and lockstep:
-            own['use_sim_time'] = True
-        doc['/**/' + name] = {'ros__parameters': _nest(own)}
+    from amb_ros.stack import stack_yaml
     path = Path(run_dir) / 'params.yaml'
-    path.write_text('# validated by amb-run from the config; every value explicit\n'
-                    + yaml.dump(doc, Dumper=_PlainDumper, sort_keys=False))
+    path.write_text(stack_yaml(cfg, '# validated by amb-run from the config; every value '
+                               'explicit\n', sim_time=lockstep))
     return path
-
-
-def _nest(flat):
-    out = {}
-    for k, v in flat.items():
-        d = out
-        parts = k.split('.')
-        for p in parts[:-1]:
-            d = d.setdefault(p, {})
-        d[parts[-1]] = v
-    return out
 
 
 class Progress:

@@ -73,6 +73,38 @@ def load_stack(path, check_gains=True):
     return out
 
 
+def stack_yaml(cfg, header='', sim_time=False):
+    """A validated stack ({node: params}) as the text of a ROS params file: the shared
+    values under ``/**``, each node's own under ``/**/<node>`` (so that it applies in
+    any namespace), every value explicit; ``sim_time``: use_sim_time for all but the
+    plant (which owns the clock)."""
+    import yaml
+
+    from amb_ros.params import SHARED, node_section
+
+    class Plain(yaml.SafeDumper):          # no anchors/aliases: params files have none
+        def ignore_aliases(self, data):
+            return True
+
+    def nest(flat):
+        out = {}
+        for k, v in flat.items():
+            d = out
+            parts = k.split('.')
+            for part in parts[:-1]:
+                d = d.setdefault(part, {})
+            d[parts[-1]] = v
+        return out
+    shared = {k: v for k, v in cfg['plant'].items() if k in SHARED.entries}
+    doc = {'/**': {'ros__parameters': nest(shared)}}
+    for name in NODES:
+        own = node_section(name, cfg[name])
+        if name != 'plant' and sim_time:
+            own['use_sim_time'] = True
+        doc['/**/' + name] = {'ros__parameters': nest(own)}
+    return header + yaml.dump(doc, Dumper=Plain, sort_keys=False)
+
+
 # ------------------------------------------------------------------ builders
 
 def magnet_pair(p, prefix):

@@ -252,3 +252,104 @@ def test_saturation_holds_the_integrator_and_the_state_stays_bounded():
         if not law.saturated or v[0] < 10.0:
             break
     assert k < 10
+
+
+CONFIGS = os.path.join(HERE, '..', 'config')
+
+
+@pytest.mark.parametrize('name, sections', [
+    ('lti_example', {'radial_controller'}),
+    ('unbalance_force_free', {'radial_controller'}),
+    ('unbalance_displacement_free', {'radial_controller'}),
+    ('lqg_designed', {'axial_controller', 'radial_controller'})])
+def test_the_shipped_controller_configs_are_the_default_machine_with_their_law(name, sections):
+    """Each is accepted by the one path, and equals config/default.yaml outside its
+    controller sections (no drift of the machine between the files)."""
+    cfg = stack.load_stack(os.path.join(CONFIGS, name + '.yaml'))
+    ref = stack.load_stack(DEFAULT)
+    for sec in ref:
+        if sec not in sections:
+            assert cfg[sec] == ref[sec], (name, sec)
+    for key, axial in (('axial_controller', True), ('radial_controller', False)):
+        rho, peak = stack.accept(cfg[key], axial)
+        assert rho < 1 and peak < 3                                  # ISO 14839-3 zone A
+
+
+def _analyze(*args):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze'] + list(args),
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_design_writes_the_shipped_lqg_controller_and_compares_it(tmp_path):
+    """amb-analyze design on default.yaml gives config/lqg_designed.yaml's controllers
+    (the design is deterministic), and its comparison table is computed: the LQG's
+    peak |S| is zone A, and it lifts off, settles and is quieter in current than the
+    cascade on this machine (numbers from the core loop)."""
+    import json
+    out = tmp_path / 'd.yaml'
+    r = _analyze('design', '--config', DEFAULT, '--out', str(out), '--json')
+    assert r.returncode == 0, r.stderr
+    o = json.loads(r.stdout)
+    new, shipped = stack.load_stack(str(out)), stack.load_stack(
+        os.path.join(CONFIGS, 'lqg_designed.yaml'))
+    for sec in ('axial_controller', 'radial_controller'):
+        for k, v in shipped[sec].items():
+            if isinstance(v, list):
+                np.testing.assert_allclose(new[sec][k], v, rtol=1e-9, atol=1e-12, err_msg=k)
+            elif isinstance(v, float):
+                assert new[sec][k] == pytest.approx(v, rel=1e-9), k
+            else:
+                assert new[sec][k] == v, k
+    c, d = o['compare']['config'], o['compare']['designed']
+    assert all(d[a] < 3 for a in ('z', 'xa', 'ya', 'xb', 'yb'))
+    assert d['lift_off_s'] is not None and d['step_settling_s'] < 0.1
+    assert 0 < d['current_noise_rms_A'] < c['current_noise_rms_A']
+    assert {m['model_states'] for m in o['models'].values()} <= {3, 4}
+
+
+@pytest.mark.parametrize('args, words', [
+    (['--volt-scale', '-1'], ['--volt-scale', 'positive']),
+    (['--method', 'place', '--poles=-100,-200'], ['--poles', 'state-feedback poles']),
+    (['--method', 'place', '--poles', 'abc'], ['--poles', 'comma-separated'])])
+def test_bad_design_input_is_one_line_and_exit_2(args, words):
+    r = _analyze('design', '--config', DEFAULT, *args)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert 'Traceback' not in r.stderr
+    for w in words:
+        assert w in r.stderr
+
+
+def test_pole_placement_design_puts_the_sampled_poles_where_asked():
+    """--method place: the closed loop of the model with the compensator has exactly the
+    state-feedback and observer poles asked (separation principle), as z = e^{s dt}."""
+    from amb_ros.analysis import design
+    cfg = stack.load_stack(DEFAULT)
+    r = cfg['radial_controller']
+    sp = stack.setpoints_of(cfg['axial_controller'], r)
+    bias = [stack.axis_pair(r, True).bias_voltage] + [stack.axis_pair(r, False).bias_voltage] * 4
+    m = design.coordinate_models(stack.plant_params(r), sp, bias, r['dt'])['axial']
+    poles = [-300 + 300j, -300 - 300j, -600, -80]
+    obs = [-2000, -2500, -3000]
+    Ac, Bc, Cc, _ = design.place(m, poles, obs)
+    A, B, C = (np.asarray(x, float) for x in (m.A, m.B, m.C))
+    n, nc = A.shape[0], Ac.shape[0]
+    M = np.zeros((n + nc, n + nc))             # plant x+ = A x - B Cc xc, xc+ = Ac xc + Bc C x
+    M[:n, :n], M[:n, n:] = A, -B @ Cc
+    M[n:, :n], M[n:, n:] = Bc @ C, Ac
+    got = np.sort_complex(np.linalg.eigvals(M))
+    want = np.sort_complex(np.exp(np.array(poles + obs, complex) * r['dt']))
+    np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def test_the_designed_controller_lifts_off_and_holds_through_the_graph(tmp_path):
+    from test_stack import config, positions, run_stack
+    cfg = config(os.path.join(CONFIGS, 'lqg_designed.yaml'), duration=0.4)
+    k, fault = run_stack(cfg, tmp_path / 'bag', monitor=False)
+    assert fault is None and k == 4000
+    _, X = positions(tmp_path / 'bag')
+    sp = stack.setpoints_of(cfg['axial_controller'], cfg['radial_controller'])
+    c = cfg['plant']['touchdown.radial_clearance']
+    assert np.hypot(X[0, 1], X[0, 2]) == pytest.approx(c)          # it started resting
+    assert np.max(np.abs(X[-500:, :5] - sp)) < 0.5e-6

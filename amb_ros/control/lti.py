@@ -12,7 +12,9 @@ the position. C is given as
   conjugate) and the gain, or ``ss``: A (n x n, row-major), B (n), C (n), D (1);
   discretised at dt by Tustin (``prewarp``: the frequency where it is exact) or
   ZOH;
-- ``z_tf``: numerator and denominator in z (descending powers), sampled at dt;
+- ``z_tf``: numerator and denominator in z (descending powers), or ``z_zpk``: its
+  zeros, poles ((re, im) pairs) and gain in z, sampled at dt (what
+  ``amb-analyze design`` writes: exact and well conditioned);
 
 in series with notch filters (centre f0, depth [dB] at f0, -3 dB width [Hz]:
 (s^2 + 2 zeta_z w s + w^2)/(s^2 + 2 zeta_p w s + w^2), zeta_p = width/(2 f0),
@@ -43,7 +45,7 @@ from scipy import signal
 from amb_ros.control.cascade import SetpointRamp
 from amb_ros.errors import ParameterError
 
-FORMS = ('tf', 'zpk', 'ss', 'z_tf')
+FORMS = ('tf', 'zpk', 'ss', 'z_tf', 'z_zpk')
 METHODS = ('tustin', 'zoh')
 
 
@@ -255,7 +257,18 @@ def discrete_zpk(spec, dt):
         raise _err(spec, 'prewarp', spec.prewarp, '[0, %g) Hz: below the Nyquist frequency'
                    % nyq)
     zs, ps, ks = _sections(spec, nyq)
-    if spec.form == 'z_tf':
+    if spec.form == 'z_zpk':
+        z, p = _pairs(spec, 'zeros', spec.zeros), _pairs(spec, 'poles', spec.poles)
+        if len(z) > len(p):
+            raise _err(spec, 'zeros', list(spec.zeros), 'a causal controller: at most as many '
+                       'zeros (%d) as poles (%d) in z' % (len(z), len(p)))
+        if spec.gain == 0.0:
+            raise _err(spec, 'gain', spec.gain, 'a non-zero gain')
+        k = float(spec.gain)
+        if zs or ps:
+            sz, sp, sk = signal.bilinear_zpk(zs, ps, ks, 1.0 / dt)
+            z, p, k = z + list(sz), p + list(sp), k * sk
+    elif spec.form == 'z_tf':
         num, den = _strip(spec.num), _strip(spec.den)
         if not den or not num:
             raise _err(spec, 'den' if not den else 'num', list(spec.den if not den else
@@ -287,7 +300,7 @@ def discrete_zpk(spec, dt):
     worst = max((abs(x) for x in p), default=0.0)
     if worst > 1.0 + 1e-9 and not spec.allow_unstable:
         raise _err(spec, 'den' if spec.form in ('tf', 'z_tf') else
-                   'poles' if spec.form == 'zpk' else 'A', 'unstable',
+                   'poles' if spec.form in ('zpk', 'z_zpk') else 'A', 'unstable',
                    'a stable controller (poles |z| <= 1 at dt = %g s; this one has |z| = '
                    '%.6g) or allow_unstable: true' % (dt, worst))
     return z, p, float(k)
