@@ -311,5 +311,19 @@ def markdown_tables():
     return '\n'.join(out)
 
 
+def write_tables(path):
+    """Replace the tables between the markers of ``path`` (docs/parameters.md)."""
+    begin, end = '<!-- parameters:begin -->\n', '<!-- parameters:end -->'
+    text = open(path).read()
+    head, rest = text.split(begin, 1)
+    tail = rest.split(end, 1)[1]
+    with open(path, 'w') as f:
+        f.write(head + begin + markdown_tables() + '\n' + end + tail)
+
+
 if __name__ == '__main__':
-    print(markdown_tables())
+    import sys
+    if sys.argv[1:2] == ['--write']:
+        write_tables(sys.argv[2])
+    else:
+        print(markdown_tables())

@@ -13,4 +13,4 @@ def test_the_parameter_tables_match_the_schemas():
     assert begin in text and end in text
     doc = text.split(begin, 1)[1].split(end, 1)[0]
     assert doc.strip() == markdown_tables().strip(), \
-        'docs/parameters.md is stale: paste the output of python -m amb_ros.params'
+        'docs/parameters.md is stale: python -m amb_ros.params --write docs/parameters.md'
