@@ -404,8 +404,8 @@ def cmd_sensitivity(a):
         bad = [x for x in axes if x not in ('z', 'xa', 'ya', 'xb', 'yb')]
         if bad:
             raise ParameterError('--axis', a.axis, 'a comma list of z, xa, ya, xb, yb')
-    lps = stack.sensitivity_loops(cfg['axial_controller'], cfg['radial_controller'], speed,
-                                  cfg['sensors'], substeps=p['substeps'])
+    lps = stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], speed,
+                             cfg['sensors'], substeps=p['substeps'])
     rows, curves = [], {}
     f = frequency_grid(p['dt'])
     for key in ('axial', 'radial'):
@@ -420,7 +420,9 @@ def cmd_sensitivity(a):
     out = {'config': a.config, 'bearing': 'Starikov & Kostyukov BTK-E, three-loop law'
            if starikov else 'the stack of the config', 'speed_rad_s': speed,
            'injection': 'added to the measured position at the controller input (ISO 14839-3)',
-           'zone_limits': limits, 'axes': rows}
+           'zone_limits': limits, 'axes': rows,
+           'unbalance_control': cfg['radial_controller']['unbalance.mode']
+           if speed >= cfg['radial_controller']['unbalance.min_speed'] else 'off'}
     if a.png:
         out['plots'] = _sensitivity_plots(a.png, f, curves, limits)
     return out, _text_sensitivity
@@ -487,8 +489,8 @@ def measure_sensitivity(a):
         raise ConfigError('%s: no complete injection window recorded' % bag)
     key, axis = which[0]
     speed = p['spin.speed'] if a.speed is None else a.speed
-    lps = stack.sensitivity_loops(cfg['axial_controller'], cfg['radial_controller'], speed,
-                                  cfg['sensors'], substeps=p['substeps'])
+    lps = stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], speed,
+                             cfg['sensors'], substeps=p['substeps'])
     loop = lps['axial' if key == 'axial_controller' else 'radial']
     i = loop.axes.index(('z', 'xa', 'ya', 'xb', 'yb').index(axis))
     # a line at the running speed is the unbalance response, not the injection's

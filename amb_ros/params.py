@@ -81,8 +81,10 @@ PLANT.add('realtime_factor', 0.1, 'realtime mode: simulated seconds per wall sec
 PLANT.add('duration', 0.0, 'simulated time to run, 0 = until stopped [s]', lo=0.0,
           hi=1e6)
 PLANT.add('initial', 'resting', 'initial state: resting on the backup bearing, centred '
-          '(levitated at bias), or near Voronkov node 1 / node 2', choices=(
-              'resting', 'centred', 'voronkov_node1', 'voronkov_node2'))
+          '(at the centre, coils at bias), levitated (at the rational offset with every coil '
+          'at its bias current: the equilibrium of equal currents, a commissioning sweep '
+          'from the operating point), or near Voronkov node 1 / node 2', choices=(
+              'resting', 'centred', 'levitated', 'voronkov_node1', 'voronkov_node2'))
 PLANT.add('initial_factor', 0.95, 'Voronkov starts: fraction of the node distance',
           lo=0.0, hi=10.0)
 PLANT.add('lockstep_timeout', 2.0, 'wall time a command may be missing before a fault [s]',

@@ -150,7 +150,11 @@ def build_plant(p):
         return pl, pl.resting_state()
     if init == 'centred':
         return pl, pl.state()
-    raise ParameterError('initial', init, 'resting | centred for model nonlinear')
+    if init == 'levitated':
+        mp = pl.rad
+        cur = [pl.ax.bias_current] * 2 + [mp.bias_current] * 8
+        return pl, pl.state([0.0] + rational_setpoints(p), (0.0,) * 5, cur)
+    raise ParameterError('initial', init, 'resting | centred | levitated for model nonlinear')
 
 
 def build_sensors(p):
@@ -463,6 +467,21 @@ def sensitivity_loops(p_axial, p_radial, speed=0.0, sensors=None, only=None, sub
     sm = build_sensors(sensors) if sensors is not None else None
     return loops(plant_params(p), sm, ax, rd, sp, bias, p['dt'], substeps, speed,
                  sm.interp if sm is not None else None)
+
+
+def loops_as_run(p_axial, p_radial, speed, sensors=None, substeps=2):
+    """sensitivity_loops with the radial loop's unbalance compensator in it when
+    ``unbalance.mode`` is on and ``speed`` is at or above its min_speed (the loop the
+    graph runs at that speed: analysis.synchronous.compensated_loop)."""
+    from amb_ros.analysis.synchronous import compensated_loop
+    out = sensitivity_loops(p_axial, p_radial, speed, sensors, substeps=substeps)
+    r = p_radial
+    if r is not None and r['unbalance.mode'] != 'off' and speed >= r['unbalance.min_speed']:
+        _, sched = build_compensator(r)
+        mu = min(sched['mu'], sched['mu_limit'](speed))
+        out['radial'] = compensated_loop(out['radial'], sched['table'](speed), mu,
+                                         r['unbalance.mode'], speed)
+    return out
 
 
 _LOOP_CACHE = {}

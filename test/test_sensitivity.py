@@ -155,25 +155,39 @@ def test_bad_input_is_one_line_and_exit_2(args, words):
     assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr
 
 
-@pytest.mark.parametrize('speed, unbalance', [(0.0, 0.0), (1570.8, 0.0), (1570.8, 5e-6)])
+@pytest.mark.parametrize('speed, unbalance, mode', [
+    (0.0, 0.0, 'off'), (1570.8, 0.0, 'off'), (1570.8, 5e-6, 'off'),
+    (1570.8, 5e-6, 'displacement_free'), (1570.8, 0.0, 'force_free')])
 def test_the_sensitivity_measured_through_the_node_graph_matches_the_computed(
-        tmp_path, speed, unbalance):
+        tmp_path, speed, unbalance, mode):
     """A stepped sine injected at the radial controller's input inside the running graph
     (published on amb/injection, recorded), estimated from the bag: the peak within 0.5 dB
-    and 5 % of the computed one, at rest and at 250 Hz (gyroscopics). With the default
-    5 um unbalance at 250 Hz the synchronous current ripple (1-1.5 A on 2 A) modulates the
-    force gain, and the measured curve sits up to 6 % under the linearisation (README):
-    the peak value still agrees within 0.5 dB, its place on a top flat to 0.5 % does not."""
+    and 5 % of the computed one, at rest and at 250 Hz (gyroscopics).
+
+    At 250 Hz with the default 5 um unbalance and no unbalance control, the synchronous
+    current ripple (1.1 A on 2 A) modulates the force gain and the measured curve sits up
+    to 6 % under the linearisation: the peak value agrees within 0.5 dB, its place on a
+    top flat to 0.5 % does not. With unbalance control the ripple is gone and the loop
+    as run, the compensator in it (analysis.synchronous.compensated_loop), is measured
+    as computed: force-free (here without unbalance, so that its peak at 237 Hz, next
+    to the 1x line, can be read) raises the peak from 1.45 to 1.71, displacement-free
+    (with the unbalance: it carries the 1x current) to 2.0 at 125 Hz."""
     import argparse
 
     from amb_ros import analyze
     from amb_ros.run import InProcessStack, params_file
     cfg = load_stack(os.path.join(HERE, '..', 'config', 'commissioning.yaml'))
     freqs = [200.0, 240.0, 260.0, 270.0, 280.0, 290.0, 300.0, 330.0, 420.0]
-    dwell = 0.06 if not unbalance else 0.2     # the unbalance orbit is in the signal
+    if mode == 'displacement_free':
+        freqs = [80.0, 100.0, 115.0, 125.0, 135.0, 150.0, 180.0, 330.0]
+    elif mode == 'force_free':       # its notch at 1x puts the peak just below it
+        freqs = [200.0, 220.0, 228.0, 234.0, 240.0, 246.0, 270.0, 300.0]
+    # the unbalance orbit is in the signal, the compensator has a slow (~30 ms) mode
+    dwell = 0.06 if not unbalance and mode == 'off' else 0.2
+    start = 0.35 if mode == 'off' else 0.6      # the compensator converged by then
     cfg['radial_controller'].update({'injection.frequencies': freqs, 'injection.dwell': dwell,
-                                     'injection.start': 0.35})
-    cfg['plant']['duration'] = 0.35 + dwell * len(freqs)
+                                     'injection.start': start, 'unbalance.mode': mode})
+    cfg['plant']['duration'] = start + dwell * len(freqs)
     for p in cfg.values():
         p.update({'spin.speed': speed, 'spin.rate': 1e6, 'spin.start': 0.0,
                   'rotor.unbalance': unbalance})
@@ -188,11 +202,55 @@ def test_the_sensitivity_measured_through_the_node_graph_matches_the_computed(
         measure=str(tmp_path), bag=None, speed=None, png=None))
     assert out['speed_rad_s'] == speed
     assert abs(out['peak_difference_db']) < 0.5, out
-    tol = 0.01 if not unbalance else 0.07
+    ripple = unbalance and mode != 'force_free'     # a 1x coil current modulates ki
+    tol = 0.07 if ripple else 0.01
     for q in out['points']:
         assert abs(q['measured'] / q['computed'] - 1) < tol, q
-    if not unbalance:
+    if not (unbalance and mode == 'off'):   # the plain loop's top is flat to 0.5 %
         assert abs(out['measured_peak_hz'] / out['computed_peak_hz'] - 1) < 0.05, out
+
+
+@pytest.mark.parametrize('speed', [0.0, 1570.8])
+def test_the_starikov_bearing_measured_through_the_graph_matches_the_computed(tmp_path, speed):
+    """The paper's three-loop gains on its BTK-E bearing (zone D, peak 5.7 at 176 Hz with
+    the default probes) measured through the graph from the operating point
+    (``initial: levitated``: the rational offset with equal bias currents, which the
+    three-loop law holds without a transient; a lift-off ends in the saturated limit
+    cycle documented in the README), a 50 nm stepped sine on xa through the 12-bit PWM:
+    the peak within 0.5 dB and 5 % of the computed one, every point within 2 %, at rest
+    and at 250 Hz. The margin limit is raised for the run: the bearing is known bad."""
+    import argparse
+
+    from amb_ros import analyze
+    from amb_ros.run import InProcessStack, params_file
+    cfg = analyze.starikov_stack(STARIKOV)
+    freqs = [120.0, 150.0, 165.0, 172.0, 178.0, 185.0, 200.0, 250.0]
+    for p in cfg.values():
+        p.update({'spin.speed': speed, 'spin.rate': 1e6, 'spin.start': 0.0})
+    cfg['plant'].update({'initial': 'levitated', 'duration': 0.1 + 0.1 * len(freqs)})
+    cfg['radial_controller'].update({'injection.axis': 'xa', 'injection.amplitude': 5e-8,
+                                     'injection.frequencies': freqs, 'injection.dwell': 0.1,
+                                     'injection.start': 0.1, 'margin.peak_limit': 10.0})
+    cfg['axial_controller']['margin.peak_limit'] = 100.0     # the paper has no axial design
+    # noise-free probes: the paper's derivative gains (Kd 2.3e4 V s/m, Kdd 9.3 V s^2/m)
+    # turn the default probes' 20 nm rms into about 19 V rms on the 0..60 V PWM, which
+    # then clips most of the time: no linear loop is left to measure (README, findings)
+    cfg['sensors'].update({'position.noise': 0.0, 'current.noise': 0.0,
+                           'position.counts_per_metre': 0.0, 'current.counts_per_ampere': 0.0})
+    params_file(cfg, tmp_path, True)
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=False)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 240) and st.plant.fault is None
+        st.drain()
+    finally:
+        st.close()
+    out, _ = analyze.measure_sensitivity(argparse.Namespace(
+        measure=str(tmp_path), bag=None, speed=None, png=None))
+    assert out['computed_peak'] > 5                              # zone D
+    assert abs(out['peak_difference_db']) < 0.5, out
+    assert abs(out['measured_peak_hz'] / out['computed_peak_hz'] - 1) < 0.05, out
+    for q in out['points']:
+        assert abs(q['measured'] / q['computed'] - 1) < 0.02, q
 
 
 def test_bad_injections_are_refused(tmp_path):

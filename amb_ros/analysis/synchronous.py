@@ -118,3 +118,25 @@ class SynchronousFit:
         m, p, q = np.linalg.solve(N, rhs)
         X = p - 1j * q
         return [(float(abs(x)), float(np.angle(x))) for x in X]
+
+
+def compensated_loop(loop, phi, mu, mode, speed):
+    """analysis.sensitivity.Loop of the loop with its compensator at a constant spin
+    speed: the injection d added to the measured position before the compensator (as
+    ISO 14839-3 adds it to the sensor signal), the output that sum w = y + d (the
+    compensator is part of the controller: S = 1/(1 + P K) with K the law and its
+    compensator). Its S shows the compensator at 1x; margins() judge it like any
+    loop."""
+    from amb_ros.analysis.sensitivity import Loop
+    M = compensated_matrix(loop, phi, mu, mode, speed)
+    nx, n = loop.A.shape[0], loop.C.shape[0]
+    c, s = math.cos(speed * loop.dt), math.sin(speed * loop.dt)
+    Pr, Pi = 2.0 * mu * phi.real, 2.0 * mu * phi.imag
+    B = np.zeros((nx + 2 * n, n))
+    B[:nx] = loop.B                                  # d into the law's input
+    # d reaches the compensator's residual r too (r = w = C x + d - a, or C x + d)
+    B[nx:nx + n] = c * Pr - s * Pi
+    B[nx + n:] = s * Pr + c * Pi
+    C = np.zeros((n, nx + 2 * n))
+    C[:, :nx] = loop.C                               # w = C x + d (the identity of Loop.S)
+    return Loop(loop.axes, M, B, C, loop.dt, None)
