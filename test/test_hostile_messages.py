@@ -23,7 +23,8 @@ NAN = float('nan')
 
 TOPICS = {'amb/rotor/state': list(AXES) + ['spin'], 'amb/coil/current': COILS,
           'amb/sensor/position': AXES, 'amb/sensor/current': COILS,
-          'amb/axial/voltage': AXIAL_COILS, 'amb/radial/voltage': RADIAL_COILS}
+          'amb/axial/voltage': AXIAL_COILS, 'amb/radial/voltage': RADIAL_COILS,
+          'amb/sensor/keyphasor': ['shaft']}
 
 
 PLAUSIBLE = ('reversed names', 'next step')     # well-formed, stamped where real data goes
@@ -255,3 +256,41 @@ def test_at_speed_the_shaft_angle_stays_a_bounded_joint_angle(tmp_path):
     d = read_bag(str(tmp_path / 'bag'), ['amb/rotor/state'])['amb/rotor/state']
     th = np.array([m.position[5] for _, m in d])
     assert th.min() >= 0.0 and th.max() < 2 * math.pi and th.max() > 6.0
+
+
+def test_forged_margin_reports_on_diagnostics_are_counted_not_used(tmp_path):
+    """The monitor gathers the controllers' computed zones from diagnostics: a forged
+    report (an unknown zone, a NaN or absurd peak), garbage bytes and an oversized
+    message are counted and dropped; the controllers' own reports stay in force."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from rclpy.serialization import serialize_message
+    cfg = config(duration=0.0)
+    st = InProcessStack(cfg, None, monitor=True)
+    try:
+        forger = Node('forger', context=st.ctx)
+        pub = forger.create_publisher(DiagnosticArray, 'diagnostics', QOS)
+        st.ex.add_node(forger)
+        bad = []
+        for zone, peak in (('Z', '1.0'), ('A', 'nan'), ('A', '1e300'), ('A', 'x')):
+            arr = DiagnosticArray()
+            arr.status = [DiagnosticStatus(name='amb_ros/radial_controller/margin', values=[
+                KeyValue(key='xa.zone', value=zone), KeyValue(key='xa.peak', value=peak)])]
+            bad.append(serialize_message(arr))
+        bad += [bytes(range(256)) * 3, b'\x00' * 70000]
+        st.plant.n_end = 3000
+        sent = [0]
+
+        def flood():
+            if st.plant.started and sent[0] < 60:
+                for raw in bad:
+                    pub.publish(raw)
+                sent[0] += 1
+        forger.create_timer(0.005, flood)
+        assert st.spin_until(lambda: st.plant.finished or st.fault(), 240)
+        st.drain()
+        mon = st.nodes['monitor']
+        assert st.fault() is None and mon.fault is None
+        assert mon.bad_margin_msgs >= 6
+        assert mon.margins['xa'][0] == 'A' and 1.4 < mon.margins['xa'][1] < 1.6
+    finally:
+        st.close()

@@ -272,7 +272,7 @@ def test_the_controllers_publish_the_computed_zone_per_axis_on_diagnostics(tmp_p
     from amb_ros.run import InProcessStack
     cfg = load_stack(DEFAULT)
     cfg['plant']['duration'] = 1.2
-    st = InProcessStack(cfg, tmp_path / 'bag', monitor=False)
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
     try:
         assert st.spin_until(lambda: st.plant.finished, 120)
         st.drain()
@@ -281,12 +281,16 @@ def test_the_controllers_publish_the_computed_zone_per_axis_on_diagnostics(tmp_p
     found = {}
     for _, m in read_bag(str(tmp_path / 'bag'), ['diagnostics'])['diagnostics']:
         for s in m.status:
-            if s.name.endswith('/margin'):
+            if s.name.endswith('margin') and s.values:
                 found[s.name] = {kv.key: kv.value for kv in s.values}
     rad = found['amb_ros/radial_controller/margin']
     assert {rad[a + '.zone'] for a in ('xa', 'ya', 'xb', 'yb')} == {'A'}
     assert 1.4 < float(rad['xa.peak']) < 1.6
     assert found['amb_ros/axial_controller/margin']['z.zone'] == 'A'
+    # and the monitor publishes the zone of every axis with its status
+    mon = found['amb_ros/margin']
+    assert {mon[a + '.zone'] for a in ('z', 'xa', 'ya', 'xb', 'yb')} == {'A'}
+    assert mon['xa.peak'] == rad['xa.peak']
 
 
 def test_the_default_gains_put_the_implemented_loop_at_the_configured_poles():

@@ -5,9 +5,10 @@ Statuses: levitation (levitating / on the touchdown bearing), orbit (per axis th
 mean, the peak deviation (half peak-to-peak) and RMS deviation over the period,
 against the backup-bearing clearance, with the ISO 14839-2 zone A-D), coils
 (mean and max current), saturation (fraction of steps with a coil voltage at the
-amplifier limit), lockstep (steps whose commands were missing or late) and
+amplifier limit), lockstep (steps whose commands were missing or late),
 synchronous (the 1x amplitude and phase of the orbit and of the coil currents per
-axis and bearing, by a least-squares fit on the shaft angle).
+axis and bearing, by a least-squares fit on the shaft angle) and margin (the ISO
+14839-3 zone per axis that the controllers computed for the gains in force).
 """
 import math
 
@@ -110,6 +111,11 @@ class Monitor(Node):
                             (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
         self.health = InputHealth(self, (self.in_state, self.in_cur, self.in_ax, self.in_rad),
                                   self.pub)
+        # the controllers' computed ISO 14839-3 margins, gathered from diagnostics
+        self.margins = {}                          # axis -> (zone, peak, f_peak, controller)
+        self.bad_margin_msgs = 0
+        self.create_subscription(DiagnosticArray, TOPICS['diagnostics'], self.on_diagnostics,
+                                 QOS, raw=True)
         self.gate = StepGate(self.dt_ns)
         self.foreign = []                   # [(topic, node)] seen publishing on our topics
         self.fault = None
@@ -184,6 +190,39 @@ class Monitor(Node):
         if ns >= self.next_ns:
             self.next_ns += self.period_ns
             self.report(ns)
+
+    def on_diagnostics(self, raw):
+        """Keep the latest ``amb_ros/<controller>/margin`` per axis. The message is
+        bounded (64 KiB) and every field checked: a forged one is counted, not used."""
+        if len(raw) > 65536:
+            self.bad_margin_msgs += 1
+            return
+        try:
+            from rclpy.serialization import deserialize_message
+            arr = deserialize_message(raw, DiagnosticArray)
+        except Exception:  # noqa: BLE001 - a malformed message is counted and dropped
+            self.bad_margin_msgs += 1
+            return
+        for st in arr.status[:16]:
+            name = st.name
+            if not (name.startswith('amb_ros/') and name.endswith('_controller/margin')):
+                continue
+            ctl = name.split('/')[1]
+            vals = {kv.key: kv.value for kv in st.values[:64]}
+            for a in AXES:
+                z, pk = vals.get(a + '.zone'), vals.get(a + '.peak')
+                if z is None:
+                    continue
+                try:
+                    peak = float(pk)
+                    f_pk = float(vals.get(a + '.f_peak_hz', 'nan'))
+                except (TypeError, ValueError):
+                    self.bad_margin_msgs += 1
+                    continue
+                if z not in ('A', 'B', 'C', 'D', 'unstable') or not 0.0 <= peak < 1e6:
+                    self.bad_margin_msgs += 1
+                    continue
+                self.margins[a] = (z, peak, f_pk, ctl)
 
     def on_current(self, raw):
         msg = self.in_cur.take(raw)
@@ -269,7 +308,8 @@ class Monitor(Node):
                                      '%s on %s' % (w, t) for t, w in self.foreign)
                                  if self.foreign else 'only the stack publishes on its topics')
         graph.values = [KeyValue(key=t, value=w) for t, w in self.foreign]
-        arr.status = [lev, orbit, coils, sat, lock, graph, self._synchronous(ns)]
+        arr.status = [lev, orbit, coils, sat, lock, graph, self._synchronous(ns),
+                      self._margin_status()]
         self.pub.publish(arr)
         self.last_line = 't=%.3f s %s zone %s peak %.1f um sat %.1f %%' % (
             ns * 1e-9, lev.message, zone, 1e6 * worst * self.c_r, 100 * frac)
@@ -279,6 +319,27 @@ class Monitor(Node):
         self.sync_pos.reset()
         self.sync_cur.reset()
         self.steps = self.sat_steps = 0
+
+    def _margin_status(self):
+        """``amb_ros/margin``: the ISO 14839-3 zone and peak |S| per axis as the
+        controllers computed them for the gains in force (they own the gains; every
+        accepted live change is reported again)."""
+        st = DiagnosticStatus(name='amb_ros/margin', hardware_id='amb_ros',
+                              level=DiagnosticStatus.OK)
+        if not self.margins:
+            st.message = 'no computed margin reported (yet)'
+            return st
+        worst = max(self.margins.items(), key=lambda kv: (kv[1][0] == 'unstable', kv[1][1]))
+        zone = worst[1][0]
+        st.level = (DiagnosticStatus.OK if zone in 'AB' and zone != 'unstable' else
+                    DiagnosticStatus.WARN if zone == 'C' else DiagnosticStatus.ERROR)
+        st.message = 'ISO 14839-3 zone %s: peak |S| %.2f on %s (computed by %s)' % (
+            zone, worst[1][1], worst[0], worst[1][3])
+        for a, (z, pk, f, _) in sorted(self.margins.items(), key=lambda kv: AXES.index(kv[0])):
+            st.values += [KeyValue(key=a + '.zone', value=z),
+                          KeyValue(key=a + '.peak', value='%.4f' % pk),
+                          KeyValue(key=a + '.f_peak_hz', value='%.1f' % f)]
+        return st
 
     def _synchronous(self, ns):
         """``amb_ros/synchronous``: the 1x amplitude and phase (x = mean + |X| cos(theta +
