@@ -611,8 +611,9 @@ def _sensitivity_plots(d, f, curves, limits):
 
 
 def _text_sensitivity(o):
-    lines = ['%s at %.1f rad/s; injection %s' % (o['bearing'], o['speed_rad_s'],
-                                                 o['injection']),
+    lines = ['%s at %.1f rad/s%s; injection %s' % (
+        o['bearing'], o['speed_rad_s'], '' if o.get('unbalance_control', 'off') == 'off' else
+        ' with %s unbalance control in the loop' % o['unbalance_control'], o['injection']),
              'axis  peak |S|        at        gain margin  gain-reduction  phase margin  zone']
     for m in o['axes']:
         if not m['stable']:

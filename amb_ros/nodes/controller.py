@@ -63,17 +63,13 @@ class Controller(Node):
         self.comp = None
         self._schedules = {}
         self.needs_key = False
+        self.in_key = None
+        self.key = None
+        self.health = InputHealth(self, inboxes)
         if not axial:
-            sub = self.create_subscription(JointState, TOPICS['keyphasor'], self.on_keyphasor,
-                                           QOS, raw=True)
-            self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
-                                (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
-            inboxes.append(self.in_key)
-            self.key = None
             self.base_law = self.law
             if p['unbalance.mode'] != 'off':
                 self._unbalance(p)
-        self.health = InputHealth(self, inboxes)
         self.margin_sent = False
         wall_timer(self, 1.0, self.report_margin)
         self.injection = injection_plan(p, axial)
@@ -125,6 +121,15 @@ class Controller(Node):
             if self.comp is not None:
                 self.comp.set_mode('off')
             return
+        if self.in_key is None:
+            # subscribed when first needed: with unbalance control off the keyphasor
+            # costs this node nothing (a step's keyphasor that came before the match is
+            # re-sent with the plant's re-published step)
+            sub = self.create_subscription(JointState, TOPICS['keyphasor'], self.on_keyphasor,
+                                           QOS, raw=True)
+            self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
+                                (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
+            self.health.inboxes.append(self.in_key)
         key = (mode,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
                                      for k, v in p.items() if not k.startswith(
                                          ('injection.', 'margin.', 'unbalance.below',
