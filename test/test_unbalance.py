@@ -146,6 +146,7 @@ def test_the_compensator_switches_live_and_follows_the_graph(tmp_path):
         st.plant.finished = False
         st.plant.n_end = 9000
         assert st.spin_until(lambda: st.plant.finished, 120)
+        assert st.fault() is None and st.plant.k == 9000
         st.drain()
     finally:
         st.close()

@@ -65,6 +65,15 @@ class Controller(Node):
         self.needs_key = False
         self.in_key = None
         self.key = None
+        if not axial:
+            # always subscribed (the unbalance mode switches live; rclpy's EventsExecutor
+            # does not service a subscription created after the node joined it); read
+            # only while unbalance control is on
+            sub = self.create_subscription(JointState, TOPICS['keyphasor'], self.on_keyphasor,
+                                           QOS, raw=True)
+            self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
+                                (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
+            inboxes.append(self.in_key)
         self.health = InputHealth(self, inboxes)
         if not axial:
             self.base_law = self.law
@@ -121,15 +130,6 @@ class Controller(Node):
             if self.comp is not None:
                 self.comp.set_mode('off')
             return
-        if self.in_key is None:
-            # subscribed when first needed: with unbalance control off the keyphasor
-            # costs this node nothing (a step's keyphasor that came before the match is
-            # re-sent with the plant's re-published step)
-            sub = self.create_subscription(JointState, TOPICS['keyphasor'], self.on_keyphasor,
-                                           QOS, raw=True)
-            self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
-                                (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
-            self.health.inboxes.append(self.in_key)
         key = (mode,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
                                      for k, v in p.items() if not k.startswith(
                                          ('injection.', 'margin.', 'unbalance.below',
