@@ -353,3 +353,61 @@ def test_the_designed_controller_lifts_off_and_holds_through_the_graph(tmp_path)
     c = cfg['plant']['touchdown.radial_clearance']
     assert np.hypot(X[0, 1], X[0, 2]) == pytest.approx(c)          # it started resting
     assert np.max(np.abs(X[-500:, :5] - sp)) < 0.5e-6
+
+
+def test_a_live_lti_change_goes_through_the_one_acceptance_path():
+    """ros2 param set on an lti coefficient: a change that keeps the loop in zone A is
+    applied to the running sections; one that leaves it stable but past the margin
+    limit, one that makes the controller unstable, and a notch above Nyquist are
+    refused with the key named, the old controller in force."""
+    from rclpy.parameter import Parameter
+
+    from amb_ros.run import InProcessStack
+    from test_stack import config
+    cfg = config(duration=0.0)
+    cfg['radial_controller']['law'] = 'lti'
+    st = InProcessStack(cfg, None, monitor=False)
+    try:
+        ctl = st.nodes['radial_controller']
+        num = list(cfg['radial_controller']['lti.num'])
+        before = [list(f.sos.ravel()) for f in ctl.law.filters]
+        ok = ctl.set_parameters([Parameter('lti.num', value=[1.1 * x for x in num])])[0]
+        assert ok.successful, ok.reason
+        assert [list(f.sos.ravel()) for f in ctl.law.filters] != before
+        applied = [list(f.sos.ravel()) for f in ctl.law.filters]
+        for name, value, words in (
+                ('lti.num', [0.45 * x for x in num], ['lti.num', 'zone D']),   # radius < 1
+                ('lti.den', [1e-8, 2e-4, 1.0, -1.0], ['lti.den', 'stable controller']),
+                ('lti.notch.frequencies', [6000.0], ['lti.notch', 'Nyquist'])):
+            if name == 'lti.notch.frequencies':
+                bad = ctl.set_parameters_atomically([   # a notch is three lists at once
+                    Parameter(name, value=value), Parameter('lti.notch.depths', value=[20.0]),
+                    Parameter('lti.notch.widths', value=[100.0])])
+            else:
+                bad = ctl.set_parameters([Parameter(name, value=value)])[0]
+            assert not bad.successful, name
+            for w in words:
+                assert w in bad.reason, (w, bad.reason)
+            assert [list(f.sos.ravel()) for f in ctl.law.filters] == applied
+        st.plant.n_end = 300
+        assert st.spin_until(lambda: st.plant.finished, 60) and st.fault() is None
+    finally:
+        st.close()
+
+
+def test_nan_or_a_list_too_long_in_an_lti_config_is_one_line(tmp_path):
+    import subprocess
+    import sys
+    text = open(DEFAULT).read()
+    old = '    law: cascade\n    centre_offset: rational'
+    for lti, words in (('num: [1.0, .nan]', ['lti.num', 'not a finite number']),
+                       ('den: [%s]' % ', '.join(['1.0'] * 70), ['lti.den', 'at most 64'])):
+        path = tmp_path / 'c.yaml'
+        path.write_text(text.replace(old, '    law: lti\n    lti: {%s}\n    centre_offset: '
+                                          'rational' % lti))
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', str(path),
+                            '--duration', '0.1', '--out', str(tmp_path / 'runs')],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        for w in words:
+            assert w in r.stderr, (w, r.stderr)

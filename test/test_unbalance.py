@@ -159,3 +159,24 @@ def test_unbalance_control_with_voronkovs_law_is_refused():
     with pytest.raises(ParameterError) as e:
         stack.build_compensator(p)
     assert 'unbalance.mode' in str(e.value) and 'linear law' in str(e.value)
+
+
+@pytest.mark.parametrize('below', ['freeze', 'off'])
+def test_below_min_speed_the_coefficients_are_held_or_forgotten(below):
+    """The compensator learns at 250 Hz; when the keyphasor speed falls below
+    min_speed, ``freeze`` holds the coefficients (and keeps applying them), ``off``
+    forgets them."""
+    from amb_ros.control.unbalance import SpeedTable, SynchronousCompensator
+    table = SpeedTable([100.0, 2000.0], [np.eye(4, dtype=complex)] * 2)
+    comp = SynchronousCompensator('force_free', 1e-4, 0.01, 188.5, table, below)
+    w = 1570.8
+    for k in range(3000):
+        th = (w * k * 1e-4) % (2 * math.pi)
+        comp.step([1e-6 * math.cos(th)] * 4, th, w)
+    learnt = comp.C.copy()
+    assert abs(learnt[0] - 1e-6) < 1e-8                          # it found the 1x
+    comp.step([0.0] * 4, 0.3, 100.0)                             # below min_speed
+    if below == 'freeze':
+        assert np.array_equal(comp.C, learnt) and not comp.active
+    else:
+        assert not np.any(comp.C)
