@@ -155,6 +155,25 @@ def test_bad_input_is_one_line_and_exit_2(args, words):
     assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr
 
 
+def sweep_and_measure(cfg, run_dir):
+    """Run the stack in-process as amb-run would (its params.yaml in ``run_dir``, the bag
+    in run_dir/bag) and estimate S from the bag as ``amb-analyze sensitivity --measure``."""
+    import argparse
+
+    from amb_ros import analyze
+    from amb_ros.run import InProcessStack, params_file
+    params_file(cfg, run_dir, True)
+    st = InProcessStack(cfg, run_dir / 'bag', monitor=False)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 240) and st.plant.fault is None
+        st.drain()
+    finally:
+        st.close()
+    out, _ = analyze.measure_sensitivity(argparse.Namespace(
+        measure=str(run_dir), bag=None, speed=None, png=None))
+    return out
+
+
 @pytest.mark.parametrize('speed, unbalance, mode', [
     (0.0, 0.0, 'off'), (1570.8, 0.0, 'off'), (1570.8, 5e-6, 'off'),
     (1570.8, 5e-6, 'displacement_free'), (1570.8, 0.0, 'force_free')])
@@ -172,10 +191,6 @@ def test_the_sensitivity_measured_through_the_node_graph_matches_the_computed(
     as computed: force-free (here without unbalance, so that its peak at 237 Hz, next
     to the 1x line, can be read) raises the peak from 1.45 to 1.71, displacement-free
     (with the unbalance: it carries the 1x current) to 2.0 at 125 Hz."""
-    import argparse
-
-    from amb_ros import analyze
-    from amb_ros.run import InProcessStack, params_file
     cfg = load_stack(os.path.join(HERE, '..', 'config', 'commissioning.yaml'))
     freqs = [200.0, 240.0, 260.0, 270.0, 280.0, 290.0, 300.0, 330.0, 420.0]
     if mode == 'displacement_free':
@@ -191,15 +206,7 @@ def test_the_sensitivity_measured_through_the_node_graph_matches_the_computed(
     for p in cfg.values():
         p.update({'spin.speed': speed, 'spin.rate': 1e6, 'spin.start': 0.0,
                   'rotor.unbalance': unbalance})
-    params_file(cfg, tmp_path, True)
-    st = InProcessStack(cfg, tmp_path / 'bag', monitor=False)
-    try:
-        assert st.spin_until(lambda: st.plant.finished, 240) and st.plant.fault is None
-        st.drain()
-    finally:
-        st.close()
-    out, _ = analyze.measure_sensitivity(argparse.Namespace(
-        measure=str(tmp_path), bag=None, speed=None, png=None))
+    out = sweep_and_measure(cfg, tmp_path)
     assert out['speed_rad_s'] == speed
     assert abs(out['peak_difference_db']) < 0.5, out
     ripple = unbalance and mode != 'force_free'     # a 1x coil current modulates ki
@@ -219,10 +226,7 @@ def test_the_starikov_bearing_measured_through_the_graph_matches_the_computed(tm
     cycle documented in the README), a 50 nm stepped sine on xa through the 12-bit PWM:
     the peak within 0.5 dB and 5 % of the computed one, every point within 2 %, at rest
     and at 250 Hz. The margin limit is raised for the run: the bearing is known bad."""
-    import argparse
-
     from amb_ros import analyze
-    from amb_ros.run import InProcessStack, params_file
     cfg = analyze.starikov_stack(STARIKOV)
     freqs = [120.0, 150.0, 165.0, 172.0, 178.0, 185.0, 200.0, 250.0]
     for p in cfg.values():
@@ -237,15 +241,7 @@ def test_the_starikov_bearing_measured_through_the_graph_matches_the_computed(tm
     # then clips most of the time: no linear loop is left to measure (README, findings)
     cfg['sensors'].update({'position.noise': 0.0, 'current.noise': 0.0,
                            'position.counts_per_metre': 0.0, 'current.counts_per_ampere': 0.0})
-    params_file(cfg, tmp_path, True)
-    st = InProcessStack(cfg, tmp_path / 'bag', monitor=False)
-    try:
-        assert st.spin_until(lambda: st.plant.finished, 240) and st.plant.fault is None
-        st.drain()
-    finally:
-        st.close()
-    out, _ = analyze.measure_sensitivity(argparse.Namespace(
-        measure=str(tmp_path), bag=None, speed=None, png=None))
+    out = sweep_and_measure(cfg, tmp_path)
     assert out['computed_peak'] > 5                              # zone D
     assert abs(out['peak_difference_db']) < 0.5, out
     assert abs(out['measured_peak_hz'] / out['computed_peak_hz'] - 1) < 0.05, out

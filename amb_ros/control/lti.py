@@ -159,13 +159,7 @@ def _continuous(spec):
         z, p, k = signal.tf2zpk(num, den)
         return list(z), list(p), float(k)
     if spec.form == 'zpk':
-        z, p = _pairs(spec, 'zeros', spec.zeros), _pairs(spec, 'poles', spec.poles)
-        if len(z) > len(p):
-            raise _err(spec, 'zeros', list(spec.zeros), 'a proper controller: at most as '
-                       'many zeros (%d) as poles (%d)' % (len(z), len(p)))
-        if spec.gain == 0.0:
-            raise _err(spec, 'gain', spec.gain, 'a non-zero gain')
-        return z, p, float(spec.gain)
+        return _given_zpk(spec, 'a proper controller')
     # ss
     n = int(round(math.sqrt(len(spec.A))))
     if n * n != len(spec.A) or n == 0:
@@ -236,6 +230,17 @@ def _series_ss(z, p, k):
     return A, B, C, D
 
 
+def _given_zpk(spec, what, where=''):
+    """(zeros, poles, gain) of a zpk or z_zpk form, checked."""
+    z, p = _pairs(spec, 'zeros', spec.zeros), _pairs(spec, 'poles', spec.poles)
+    if len(z) > len(p):
+        raise _err(spec, 'zeros', list(spec.zeros), '%s: at most as many zeros (%d) as poles '
+                   '(%d)%s' % (what, len(z), len(p), where))
+    if spec.gain == 0.0:
+        raise _err(spec, 'gain', spec.gain, 'a non-zero gain')
+    return z, p, float(spec.gain)
+
+
 def _tustin_fs(spec, dt):
     """The sample rate of scipy's bilinear map: 1/dt, or prewarped at ``prewarp``."""
     if spec.prewarp <= 0.0:
@@ -257,29 +262,22 @@ def discrete_zpk(spec, dt):
         raise _err(spec, 'prewarp', spec.prewarp, '[0, %g) Hz: below the Nyquist frequency'
                    % nyq)
     zs, ps, ks = _sections(spec, nyq)
-    if spec.form == 'z_zpk':
-        z, p = _pairs(spec, 'zeros', spec.zeros), _pairs(spec, 'poles', spec.poles)
-        if len(z) > len(p):
-            raise _err(spec, 'zeros', list(spec.zeros), 'a causal controller: at most as many '
-                       'zeros (%d) as poles (%d) in z' % (len(z), len(p)))
-        if spec.gain == 0.0:
-            raise _err(spec, 'gain', spec.gain, 'a non-zero gain')
-        k = float(spec.gain)
-        if zs or ps:
-            sz, sp, sk = signal.bilinear_zpk(zs, ps, ks, 1.0 / dt)
-            z, p, k = z + list(sz), p + list(sp), k * sk
-    elif spec.form == 'z_tf':
-        num, den = _strip(spec.num), _strip(spec.den)
-        if not den or not num:
-            raise _err(spec, 'den' if not den else 'num', list(spec.den if not den else
-                                                             spec.num),
-                       'coefficients in descending powers of z with a non-zero one')
-        if len(num) > len(den):
-            raise _err(spec, 'num', list(spec.num), 'a causal controller: degree %d of the '
-                       'numerator <= %d of the denominator in z' % (len(num) - 1, len(den) - 1))
-        z, p, k = signal.tf2zpk(num, den)
-        z, p = list(z), list(p)
-        if zs or ps:
+    if spec.form in ('z_zpk', 'z_tf'):
+        if spec.form == 'z_zpk':
+            z, p, k = _given_zpk(spec, 'a causal controller', ' in z')
+        else:
+            num, den = _strip(spec.num), _strip(spec.den)
+            if not den or not num:
+                raise _err(spec, 'den' if not den else 'num', list(spec.den if not den else
+                                                                 spec.num),
+                           'coefficients in descending powers of z with a non-zero one')
+            if len(num) > len(den):
+                raise _err(spec, 'num', list(spec.num), 'a causal controller: degree %d of '
+                           'the numerator <= %d of the denominator in z' % (len(num) - 1,
+                                                                            len(den) - 1))
+            z, p, k = signal.tf2zpk(num, den)
+            z, p = list(z), list(p)
+        if zs or ps:                    # the sections, by Tustin at dt
             sz, sp, sk = signal.bilinear_zpk(zs, ps, ks, 1.0 / dt)
             z, p, k = z + list(sz), p + list(sp), k * sk
     else:
