@@ -203,12 +203,30 @@ class Loop:
         return self._response(f, self.Bu)
 
     def _response(self, f, B):
+        """C (zI - A)^-1 B on the unit circle, by the complex Schur form of the balanced
+        A (D^-1 A D = U T U^H, computed once per loop; A spans 1e-8 to 4e7 without the
+        balancing, and the Schur solution then loses 4 % against a dense solve, 4e-10
+        with it): one back-substitution over all frequencies at once, O(n^2) per
+        frequency instead of a dense O(n^3) solve; exact where the loop is defective
+        (the law's delay states), unlike an eigenvector basis."""
+        from scipy.linalg import matrix_balance, schur
         f = np.atleast_1d(np.asarray(f, dtype=float))
         z = np.exp(2j * np.pi * f * self.dt)
         n = self.A.shape[0]
-        M = z[:, None, None] * np.eye(n)[None] - self.A[None]
-        X = np.linalg.solve(M, np.broadcast_to(B, (len(f),) + B.shape))
-        return np.einsum('ij,fjk->fik', self.C, X)
+        if n == 0:
+            return np.zeros((len(f), self.C.shape[0], B.shape[1]), dtype=complex)
+        if getattr(self, '_schur', None) is None:
+            _, (sc, _) = matrix_balance(self.A, permute=False, separate=True)
+            Ab = self.A / sc[:, None] * sc[None, :]
+            self._schur = schur(Ab.astype(complex), output='complex') + (sc,)
+        T, U, sc = self._schur
+        Bt = U.conj().T @ (B / sc[:, None])                   # (n, m)
+        X = np.empty((len(f), n, B.shape[1]), dtype=complex)
+        d = z[:, None] - np.diag(T)[None, :]                  # (F, n)
+        for i in range(n - 1, -1, -1):
+            acc = Bt[i][None, :] + (T[i, i + 1:] @ X[:, i + 1:, :] if i + 1 < n else 0.0)
+            X[:, i, :] = acc / d[:, i:i + 1]
+        return np.einsum('ij,fjk->fik', (self.C * sc[None, :]) @ U, X)
 
 
 def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
@@ -266,6 +284,7 @@ def law_form(law, pos0, vel0, cur0, n_axes, n_coils):
 
 
 _PLANT_CACHE = {}      # the plant's linearisation does not depend on the gains
+_SENSOR_CACHE = {}     # nor the probes' chain (a few kinds of probes per process)
 
 
 def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, substeps,
@@ -307,8 +326,12 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
         Cvel = P[np.ix_(ax, range(5))] @ np.eye(20)[5:10][:, sx]
         Ccur = Ci[np.ix_(coils, sx)]
         Hs = np.vstack([Cpos, Cvel, Ccur])
-        sensor = block_diag(probe_chain(pos_fx, dt, len(ax)), probe_chain(vel_fx, dt, len(ax)),
-                            probe_chain(cur_fx, dt, len(coils)))
+        skey = (pos_fx, vel_fx, cur_fx, dt, len(ax), len(coils))
+        if skey not in _SENSOR_CACHE:
+            _SENSOR_CACHE[skey] = block_diag(probe_chain(pos_fx, dt, len(ax)),
+                                             probe_chain(vel_fx, dt, len(ax)),
+                                             probe_chain(cur_fx, dt, len(coils)))
+        sensor = _SENSOR_CACHE[skey]
         lf = law_form(law, Cpos @ np.array(s0)[sx], np.zeros(len(ax)),
                       [plant.currents(s0)[c] for c in coils], len(ax), len(coils))
         out[name] = closed_loop(ph, gm, Hs, sensor, lf, len(ax), ax, dt)
