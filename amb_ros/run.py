@@ -75,6 +75,10 @@ def parse_args(argv):
     ap.add_argument('--no-monitor', action='store_true', help='leave the monitor out '
                     '(benchmarks)')
     ap.add_argument('--no-record', action='store_true', help='no bag, no plots (benchmarks)')
+    ap.add_argument('--nodes', metavar='LIST', help='run only these nodes here, e.g. '
+                    'plant,sensors,recorder on one host and axial_controller,'
+                    'radial_controller,monitor on another (same config and ROS_DOMAIN_ID; '
+                    'the side with the plant writes the run folder); default: all')
     ap.add_argument('--quiet', action='store_true', help='no progress lines')
     ap.add_argument('--json', action='store_true', help='print the summary as one JSON object')
     return ap.parse_args(argv)
@@ -100,6 +104,23 @@ def configure(a):
             raise ConfigError('--seed = %d is out of range: allowed 0..2147483647' % a.seed)
         cfg['sensors']['seed'] = a.seed
     a.namespace = check_namespace(a.namespace)
+    stack_nodes = [n for n in NODE_MODULES if not (a.no_monitor and n == 'monitor')] + (
+        [] if a.no_record else ['recorder'])
+    if a.nodes is None:
+        a.local = list(stack_nodes)
+    else:
+        names = [x.strip() for x in a.nodes.split(',') if x.strip()]
+        bad = [x for x in names if x not in stack_nodes]
+        if bad or not names or len(set(names)) != len(names):
+            raise ConfigError('--nodes = %r: allowed distinct names of %s' % (
+                a.nodes[:200], ', '.join(stack_nodes)))
+        if a.processes:
+            raise ConfigError('--nodes runs its nodes in one process: leave out --processes')
+        if 'recorder' in names and 'plant' not in names:
+            raise ConfigError('--nodes = %r: the recorder runs beside the plant (that side '
+                              'writes the run folder)' % a.nodes[:200])
+        a.local = names
+    a.stack_nodes = stack_nodes
     return path, cfg
 
 
@@ -253,10 +274,10 @@ def discovery_wait():
     return w
 
 
-def other_publishers(ns, wait_s=None):
+def other_publishers(ns, wait_s=None, owners=None):
     """[(topic, node)] already publishing on the stack's topics in ``ns`` (another stack,
     a hand-started node): a probe node of its own Context listens for ``wait_s``
-    (default ``discovery_wait()``)."""
+    (default ``discovery_wait()``); ``owners``: only the topics of these nodes."""
     wait_s = discovery_wait() if wait_s is None else wait_s
     import rclpy
     from rclpy.node import Node
@@ -272,11 +293,11 @@ def other_publishers(ns, wait_s=None):
         found = []
         while time.monotonic() < t_end and not found:
             time.sleep(0.05)
-            found = foreign_publishers(probe, ours={})
+            found = foreign_publishers(probe, ours={}, owners=owners)
         t_end = time.monotonic() + 1.0      # a little longer for their node names
         while found and any(UNKNOWN in w for _, w in found) and time.monotonic() < t_end:
             time.sleep(0.05)
-            found = foreign_publishers(probe, ours={}) or found
+            found = foreign_publishers(probe, ours={}, owners=owners) or found
         probe.destroy_node()
         return found
     finally:
@@ -291,7 +312,8 @@ class InProcessStack:
     and shuts the Context down. Used by amb-run and by the integration tests.
     """
 
-    def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None, namespace='/'):
+    def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None, namespace='/',
+                 listeners=None):
         import rclpy
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
@@ -318,7 +340,8 @@ class InProcessStack:
             wanted.discard('recorder')
         if not monitor:
             wanted.discard('monitor')
-        listeners = len(wanted & {'sensors', 'monitor', 'recorder'})
+        if listeners is None:
+            listeners = len(wanted & {'sensors', 'monitor', 'recorder'})
         try:
             for name, cls in classes:
                 if name not in wanted:
@@ -386,9 +409,13 @@ class InProcessStack:
         rclpy.try_shutdown(context=self.ctx)
 
 
-def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/'):
-    """The whole stack on one executor. Returns (steps, wall_s, fault, k_end, final)."""
-    st = InProcessStack(cfg, bag_dir, monitor, namespace=namespace)
+def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=None,
+                   listeners=None):
+    """The whole stack (or the nodes ``only``, the plant among them, with ``listeners``
+    state subscribers in the whole stack) on one executor. Returns (steps, wall_s,
+    fault, k_end, final)."""
+    st = InProcessStack(cfg, bag_dir, monitor, only=only, namespace=namespace,
+                        listeners=listeners)
     try:
         plant = st.plant
         total = plant.n_end
@@ -588,7 +615,8 @@ def main(argv=None):
     sig = Signals()
     sig.late_fault = None
     try:
-        others = other_publishers(a.namespace)
+        split = set(a.local) != set(a.stack_nodes)
+        others = other_publishers(a.namespace, owners=set(a.local) if split else None)
         if others:
             topics = sorted({t for t, _ in others})
             who = sorted({w for _, w in others if 'not yet named' not in w})
@@ -598,6 +626,10 @@ def main(argv=None):
                       'nodes ' + ', '.join(who[:3]) if who else 'from another process'),
                   file=sys.stderr)
             return EXIT_USAGE
+        if 'plant' not in a.local:
+            return run_remote(a, path, cfg, sig)
+        if 'recorder' not in a.local:
+            bag_dir = plots_dir = None          # recorded on the other host
         created = []
         try:
             make_dirs(created, run_dir, bag_dir.parent if bag_dir else None, plots_dir)
@@ -610,6 +642,93 @@ def main(argv=None):
         return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig)
     finally:
         sig.restore()
+
+
+def run_remote(a, path, cfg, stop):
+    """The part of a split stack without the plant (``--nodes`` on another host): its
+    nodes run until the plant reports that it finished (its final diagnostics), and a
+    plant that never appears within its startup timeout, or whose state stops
+    arriving for its lockstep timeout, is a named fault (exit 1). No run folder: the
+    plant's side writes it."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+
+    from amb_ros.nodes.common import QOS, TOPICS
+    p = cfg['plant']
+    here = ', '.join(a.local)
+    there = ', '.join(n for n in a.stack_nodes if n not in a.local)
+    print('amb-run: %s, nodes %s here (the plant and %s on another host), namespace %s' % (
+        path, here, there.replace('plant, ', '') or 'nothing else', a.namespace), flush=True)
+    try:
+        st = InProcessStack(cfg, None, 'monitor' in a.local, only=a.local,
+                            namespace=a.namespace)
+    except (ConfigError, ValueError) as e:
+        print('amb-run: %s' % e, file=sys.stderr)
+        return EXIT_USAGE
+    final = {}
+    seen = {'t': None, 'k': -1}
+    fault = None
+    t_start = time.monotonic()
+    try:
+        watch = Node('amb_run_%s' % '_'.join(sorted(a.local))[:40], namespace=a.namespace,
+                     context=st.ctx, start_parameter_services=False)
+
+        def on_state(raw):
+            seen['t'] = time.monotonic()
+            seen['k'] += 1
+
+        def on_diag(msg):
+            for s in msg.status:
+                if s.name == 'amb_ros/plant':
+                    final.update({kv.key: kv.value for kv in s.values})
+                    final['message'] = s.message
+        watch.create_subscription(JointState, TOPICS['state'], on_state, QOS, raw=True)
+        watch.create_subscription(DiagnosticArray, TOPICS['diagnostics'], on_diag, QOS)
+        st.ex.add_node(watch)
+        # the plant waits startup_timeout for its listeners: wait that and a margin
+        first = p['startup_timeout'] + 2.0 * discovery_wait() + 5.0
+        while stop.signum is None and st.ctx.ok():
+            st.spin_once(0.05)
+            fault = st.fault()
+            if fault or 'step' in final:
+                break
+            now = time.monotonic()
+            if seen['t'] is None and now - t_start > first:
+                fault = ('no plant: nothing on %s for %.0f s (the nodes %s were expected on '
+                         'another host with the same ROS_DOMAIN_ID and namespace)' % (
+                             watch.resolve_topic_name(TOPICS['state']), first, there))
+                break
+            if seen['t'] is not None and now - seen['t'] > p['lockstep_timeout'] + 1.0:
+                fault = ('the plant stopped publishing %s %.1f s ago after %d messages (its '
+                         'host left or the link is down): stopping %s' % (
+                             watch.resolve_topic_name(TOPICS['state']), now - seen['t'],
+                             seen['k'] + 1, here))
+                break
+        if 'step' in final and fault is None:
+            # the plant's final report can overtake its last measurement: answer it too
+            last_ns = int(final['step']) * int(round(p['dt'] * 1e9))
+            ctls = [st.nodes[n] for n in ('axial_controller', 'radial_controller')
+                    if n in st.nodes]
+            t_end = time.monotonic() + 2.0
+            while time.monotonic() < t_end and any((c.gate.last or -1) < last_ns
+                                                   for c in ctls):
+                st.spin_once(0.02)
+    finally:
+        st.close()
+    msg = final.get('message', '')
+    if fault is None and msg.startswith(('lockstep fault', 'plant fault', 'start-up')):
+        fault = 'the plant reported: ' + msg
+    if stop.signum is not None:
+        print('amb-run: stopped by %s' % signal.Signals(stop.signum).name, file=sys.stderr)
+        return 128 + stop.signum
+    if fault:
+        print('amb-run: %s' % fault, file=sys.stderr)
+        return EXIT_FAIL
+    print('amb-run: %s done: the plant finished at step %s (%s); its host has the run '
+          'folder' % (here, final.get('step', '?'), msg or 'finished'), flush=True)
+    return EXIT_OK
 
 
 def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
@@ -625,8 +744,12 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
             steps, wall, fault, k_end, final = run_processes(
                 cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)
         else:
+            split = set(a.local) != set(a.stack_nodes)
             steps, wall, fault, k_end, final = run_in_process(
-                cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace)
+                cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
+                only=a.local if split else None,
+                listeners=len(set(a.stack_nodes) & {'sensors', 'monitor', 'recorder'})
+                if split else None)
     except (ConfigError, ValueError) as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE

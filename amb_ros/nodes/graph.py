@@ -9,7 +9,8 @@ from amb_ros.nodes.common import TOPICS
 
 OWNERS = {'clock': 'plant', 'state': 'plant', 'coil_current': 'plant',
           'sensor_position': 'sensors', 'sensor_current': 'sensors',
-          'axial_voltage': 'axial_controller', 'radial_voltage': 'radial_controller'}
+          'axial_voltage': 'axial_controller', 'radial_voltage': 'radial_controller',
+          'keyphasor': 'sensors'}
 
 
 def _fqn(ns, name):
@@ -19,13 +20,16 @@ def _fqn(ns, name):
 UNKNOWN = '_NODE_NAME_UNKNOWN_'          # what the graph says before a node's name arrives
 
 
-def foreign_publishers(node, ours=None):
+def foreign_publishers(node, ours=None, owners=None):
     """[(topic, publisher node fqn)] on the contract topics of ``node``'s namespace
     whose publisher is not the owner (``ours``: {key: allowed fqn}, default the owner
-    node of that name in the same namespace)."""
+    node of that name in the same namespace); ``owners``: only the topics of these
+    nodes (a split run: the other host publishes the rest)."""
     ns = node.get_namespace()
     out = []
     for key, owner in OWNERS.items():
+        if owners is not None and owner not in owners:
+            continue
         topic = node.resolve_topic_name(TOPICS[key])
         allowed = (ours or {}).get(key, _fqn(ns, owner))
         for info in node.get_publishers_info_by_topic(topic):
