@@ -123,6 +123,10 @@ def test_a_link_cut_mid_run_is_a_named_fault_on_both_sides(hosts, tmp_path):
     assert 'Traceback' not in err_a + err_b
     X = positions(tmp_path / 'bag')                               # closed and readable
     assert len(X) > 1000
+    for ns, _, _ in hosts.values():                               # nothing left running
+        left = subprocess.run(['ip', 'netns', 'pids', ns], capture_output=True,
+                              text=True).stdout.split()
+        assert not left, (ns, left)
 
 
 def test_a_host_that_never_shows_up_is_named_on_each_side(hosts, tmp_path):
