@@ -7,10 +7,43 @@ k_F, coils R, L, mutual L24 = L42, back-EMF k_E, as ``starikov.linear_axis_*``):
     -dV = R4 i4 + L4 i4' + L42 i2' - k_E4 y'
 regulator dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y; states (y, y', i2, i4, w),
 optionally with the law's derivative filters; and the sampled loop exactly as the
-law runs it (``sampled_loop_matrix``).
+law runs it (``sampled_loop_matrix``). The gains (``CascadeGains``) and the
+paper's three-loop expansion live here, below the control layer that runs them.
 """
+from dataclasses import dataclass, replace
+
 import numpy as np
 from scipy.linalg import expm
+
+from amb_ros.errors import non_negative, positive
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    Kp: float          # [V/m]
+    Ki: float = 0.0    # [V/(m s)]
+    Kd: float = 0.0    # [V s/m]
+    Kdd: float = 0.0   # [V s^2/m]
+
+    def __post_init__(self):
+        positive('Kp', self.Kp)
+        for k in ('Ki', 'Kd', 'Kdd'):
+            non_negative(k, getattr(self, k))
+
+    def with_(self, **kw):
+        return replace(self, **kw)
+
+
+def three_loop_gains(k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i):
+    """SI cascade gains of the paper's three loops (expansion in the module docstring)."""
+    for name, v in (('k_pwm', k_pwm), ('U', U), ('k_os', k_os), ('k_pd', k_pd),
+                    ('k_p', k_p), ('T_i', T_i)):
+        positive(name, v)
+    non_negative('T_pd', T_pd)
+    non_negative('k_v', k_v)
+    g = k_pwm * U * k_os * k_pd
+    return CascadeGains(Kp=g * k_p * (1.0 + T_pd / T_i), Ki=g * k_p / T_i,
+                        Kd=g * (T_pd * k_p + k_v), Kdd=g * T_pd * k_v)
 
 
 def axis_plant(m, axis):
@@ -125,7 +158,6 @@ def place_cascade(m, axis, poles, tau=0.0):
     by the law and is kept. With tau > 0 the two filter poles are kept as well
     (approximately: they are taken from the tau = 0 design). Returns CascadeGains.
     """
-    from amb_ros.control.cascade import CascadeGains
     ZERO = CascadeGains(Kp=1e-300)
 
     def coeffs(g):
@@ -169,7 +201,6 @@ def place_sampled(m, axis, poles, dt, tau):
     roots (the common-mode coil current, the derivative filters, the law's delay) are
     where the law puts them; ``sampled_poles`` lists all. ValueError if a gain comes
     out negative (the poles are not reachable with this law)."""
-    from amb_ros.control.cascade import CascadeGains
     want = np.real(np.poly(np.exp(np.asarray(poles, dtype=complex) * dt)))
 
     def rem(Kp, Ki, Kd, Kdd):

@@ -22,8 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import brentq
 
-from amb_ros.analysis.cascade import cascade_state_space, inverse_square_axis
-from amb_ros.control.cascade import three_loop_gains
+from amb_ros.analysis.cascade import cascade_state_space, inverse_square_axis, three_loop_gains
 from amb_ros.errors import ParameterError, non_negative, positive, require
 
 G_STD = 9.81   # the paper's g [m/s^2]

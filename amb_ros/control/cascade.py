@@ -17,37 +17,8 @@ integral with conditional anti-windup (the integral stops while the output is
 saturated in the direction the error pushes), each coil voltage clipped to the
 amplifier range and, for a PWM, rounded to its step U k_pwm (12 bits).
 """
-from dataclasses import dataclass, replace
-
+from amb_ros.analysis.cascade import CascadeGains, three_loop_gains  # noqa: F401 (re-export)
 from amb_ros.errors import non_negative, positive, require
-
-
-@dataclass(frozen=True)
-class CascadeGains:
-    Kp: float          # [V/m]
-    Ki: float = 0.0    # [V/(m s)]
-    Kd: float = 0.0    # [V s/m]
-    Kdd: float = 0.0   # [V s^2/m]
-
-    def __post_init__(self):
-        positive('Kp', self.Kp)
-        for k in ('Ki', 'Kd', 'Kdd'):
-            non_negative(k, getattr(self, k))
-
-    def with_(self, **kw):
-        return replace(self, **kw)
-
-
-def three_loop_gains(k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i):
-    """SI cascade gains of the paper's three loops (expansion in the module docstring)."""
-    for name, v in (('k_pwm', k_pwm), ('U', U), ('k_os', k_os), ('k_pd', k_pd),
-                    ('k_p', k_p), ('T_i', T_i)):
-        positive(name, v)
-    non_negative('T_pd', T_pd)
-    non_negative('k_v', k_v)
-    g = k_pwm * U * k_os * k_pd
-    return CascadeGains(Kp=g * k_p * (1.0 + T_pd / T_i), Ki=g * k_p / T_i,
-                        Kd=g * (T_pd * k_p + k_v), Kdd=g * T_pd * k_v)
 
 
 class SetpointRamp:
