@@ -766,13 +766,8 @@ def cmd_design(a):
                     max(m['peak'] for m in details['axial_controller']),
                     max(m['peak'] for m in details['radial_controller']), a.out))
         with open(a.out, 'w') as f:
-            f.write(stack_yaml_of(new, head))
+            f.write(stack.stack_yaml(new, head))
     return out, _text_design
-
-
-def stack_yaml_of(cfg, head):
-    from amb_ros.stack import stack_yaml
-    return stack_yaml(cfg, head)
 
 
 def _text_design(o):

@@ -121,6 +121,7 @@ def configure(a):
                               'writes the run folder)' % a.nodes[:200])
         a.local = names
     a.stack_nodes = stack_nodes
+    a.split = set(a.local) != set(stack_nodes)
     return path, cfg
 
 
@@ -450,11 +451,10 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
     Returns (steps, wall_s, fault, k_end, final).
     """
     import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
-    from amb_ros.nodes.common import QOS, TOPICS, overrides
+    from amb_ros.nodes.common import overrides
     from amb_ros.nodes.executor import make_executor
     from amb_ros.nodes.recorder import Recorder
 
@@ -477,13 +477,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
         # the plant's final report (diagnostics) tells the summary how the run ended
         listener = Node('amb_run', namespace=namespace, context=ctx,
                         start_parameter_services=False)
-
-        def on_diag(msg):
-            for s in msg.status:
-                if s.name == 'amb_ros/plant':
-                    final.update({kv.key: kv.value for kv in s.values})
-                    final['message'] = s.message
-        listener.create_subscription(DiagnosticArray, TOPICS['diagnostics'], on_diag, QOS)
+        listen_to_plant_report(listener, final)
         ex.add_node(listener)
         if bag_dir is not None:
             vals = dict(cfg['recorder'], path=str(bag_dir))
@@ -560,9 +554,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
             k_end = int(final['step'])
         else:
             k_end = total if fault is None and stop.signum is None else max(last_k, 0)
-        if fault is None and final.get('message', '').startswith(('lockstep fault',
-                                                                  'plant fault', 'start-up')):
-            fault = final['message']
+        fault = fault or plant_reported_fault(final)
         return k_end, wall, fault, k_end, _final(final)
     finally:
         for n, (p, log) in children.items():
@@ -580,6 +572,27 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
             if rec.fault and not fault:
                 stop.late_fault = rec.fault
         rclpy.try_shutdown(context=ctx)
+
+
+def listen_to_plant_report(node, final):
+    """Subscribe ``node`` to diagnostics and keep the plant's final report
+    (``amb_ros/plant``: its values and message) in the dict ``final``."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from amb_ros.nodes.common import QOS, TOPICS
+
+    def on_diag(msg):
+        for s in msg.status:
+            if s.name == 'amb_ros/plant':
+                final.update({kv.key: kv.value for kv in s.values})
+                final['message'] = s.message
+    node.create_subscription(DiagnosticArray, TOPICS['diagnostics'], on_diag, QOS)
+
+
+def plant_reported_fault(final):
+    """The plant's final message if it reports a fault, else None."""
+    msg = final.get('message', '')
+    return msg if msg.startswith(('lockstep fault', 'plant fault', 'start-up')) else None
 
 
 def _final(report):
@@ -615,8 +628,7 @@ def main(argv=None):
     sig = Signals()
     sig.late_fault = None
     try:
-        split = set(a.local) != set(a.stack_nodes)
-        others = other_publishers(a.namespace, owners=set(a.local) if split else None)
+        others = other_publishers(a.namespace, owners=set(a.local) if a.split else None)
         if others:
             topics = sorted({t for t, _ in others})
             who = sorted({w for _, w in others if 'not yet named' not in w})
@@ -651,7 +663,6 @@ def run_remote(a, path, cfg, stop):
     arriving for its lockstep timeout, is a named fault (exit 1). No run folder: the
     plant's side writes it."""
     import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
@@ -678,14 +689,8 @@ def run_remote(a, path, cfg, stop):
         def on_state(raw):
             seen['t'] = time.monotonic()
             seen['k'] += 1
-
-        def on_diag(msg):
-            for s in msg.status:
-                if s.name == 'amb_ros/plant':
-                    final.update({kv.key: kv.value for kv in s.values})
-                    final['message'] = s.message
         watch.create_subscription(JointState, TOPICS['state'], on_state, QOS, raw=True)
-        watch.create_subscription(DiagnosticArray, TOPICS['diagnostics'], on_diag, QOS)
+        listen_to_plant_report(watch, final)
         st.ex.add_node(watch)
         # the plant waits startup_timeout for its listeners: wait that and a margin
         first = p['startup_timeout'] + 2.0 * discovery_wait() + 5.0
@@ -718,7 +723,7 @@ def run_remote(a, path, cfg, stop):
     finally:
         st.close()
     msg = final.get('message', '')
-    if fault is None and msg.startswith(('lockstep fault', 'plant fault', 'start-up')):
+    if fault is None and plant_reported_fault(final):
         fault = 'the plant reported: ' + msg
     if stop.signum is not None:
         print('amb-run: stopped by %s' % signal.Signals(stop.signum).name, file=sys.stderr)
@@ -744,12 +749,11 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
             steps, wall, fault, k_end, final = run_processes(
                 cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)
         else:
-            split = set(a.local) != set(a.stack_nodes)
             steps, wall, fault, k_end, final = run_in_process(
                 cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
-                only=a.local if split else None,
+                only=a.local if a.split else None,
                 listeners=len(set(a.stack_nodes) & {'sensors', 'monitor', 'recorder'})
-                if split else None)
+                if a.split else None)
     except (ConfigError, ValueError) as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE

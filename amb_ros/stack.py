@@ -487,10 +487,15 @@ def loops_as_run(p_axial, p_radial, speed, sensors=None, substeps=2):
 _LOOP_CACHE = {}
 
 
+def params_key(p, skip=()):
+    """A hashable key of a parameter set, without the keys starting with ``skip``
+    (what a cached analysis of these parameters does not depend on)."""
+    return tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in p.items()
+                        if not k.startswith(tuple(skip))))
+
+
 def _key(p, axial):
-    return (axial,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
-                                   for k, v in p.items() if not k.startswith(
-                                       ('injection.', 'margin.'))))
+    return (axial,) + params_key(p, ('injection.', 'margin.'))
 
 
 def _loop_and_margins(p, axial):

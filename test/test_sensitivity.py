@@ -161,14 +161,11 @@ def sweep_and_measure(cfg, run_dir):
     import argparse
 
     from amb_ros import analyze
-    from amb_ros.run import InProcessStack, params_file
+    from amb_ros.run import params_file
+    from test_stack import run_stack
     params_file(cfg, run_dir, True)
-    st = InProcessStack(cfg, run_dir / 'bag', monitor=False)
-    try:
-        assert st.spin_until(lambda: st.plant.finished, 240) and st.plant.fault is None
-        st.drain()
-    finally:
-        st.close()
+    _, fault = run_stack(cfg, run_dir / 'bag', monitor=False, timeout=240)
+    assert fault is None
     out, _ = analyze.measure_sensitivity(argparse.Namespace(
         measure=str(run_dir), bag=None, speed=None, png=None))
     return out
@@ -265,15 +262,10 @@ def test_bad_injections_are_refused(tmp_path):
 
 def test_the_controllers_publish_the_computed_zone_per_axis_on_diagnostics(tmp_path):
     from amb_ros.bag import read_bag
-    from amb_ros.run import InProcessStack
+    from test_stack import run_stack
     cfg = load_stack(DEFAULT)
     cfg['plant']['duration'] = 1.2
-    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
-    try:
-        assert st.spin_until(lambda: st.plant.finished, 120)
-        st.drain()
-    finally:
-        st.close()
+    run_stack(cfg, tmp_path / 'bag', monitor=True)
     found = {}
     for _, m in read_bag(str(tmp_path / 'bag'), ['diagnostics'])['diagnostics']:
         for s in m.status:

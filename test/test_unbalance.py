@@ -125,7 +125,9 @@ def test_the_gain_schedule_keeps_the_exact_compensated_loop_stable_where_a_fixed
 
 
 def test_the_compensator_switches_live_and_follows_the_graph(tmp_path):
-    """ros2 param set unbalance.mode mid-run: off -> force_free; the 1x current falls."""
+    """ros2 param set unbalance.mode mid-run: off -> force_free, the 1x current falls;
+    off and on again, the cached compensator runs again; a refused mode leaves the
+    controller as it was."""
     from rclpy.parameter import Parameter
 
     from amb_ros.run import InProcessStack
@@ -143,6 +145,11 @@ def test_the_compensator_switches_live_and_follows_the_graph(tmp_path):
         assert r.successful, r.reason
         bad = ctl.set_parameters([Parameter('unbalance.mode', value='sideways')])[0]
         assert not bad.successful and 'unbalance.mode' in bad.reason
+        comp = ctl.comp
+        for mode in ('off', 'force_free'):
+            r = ctl.set_parameters([Parameter('unbalance.mode', value=mode)])[0]
+            assert r.successful, r.reason
+        assert ctl.comp is comp and comp.mode == 'force_free' and ctl.needs_key
         st.plant.finished = False
         st.plant.n_end = 9000
         assert st.spin_until(lambda: st.plant.finished, 120)
@@ -180,3 +187,15 @@ def test_below_min_speed_the_coefficients_are_held_or_forgotten(below):
         assert np.array_equal(comp.C, learnt) and not comp.active
     else:
         assert not np.any(comp.C)
+
+
+def test_a_new_time_constant_takes_effect_at_a_constant_speed():
+    """The gain is part of the cached Phi: a live time constant recomputes it."""
+    from amb_ros.control.unbalance import SpeedTable, SynchronousCompensator
+    table = SpeedTable([100.0, 2000.0], [np.eye(4, dtype=complex)] * 2)
+    comp = SynchronousCompensator('force_free', 1e-4, 0.01, 188.5, table)
+    comp.step([1e-6] * 4, 0.0, 1570.8)
+    assert comp._phi[0, 0] == pytest.approx(2 * 1e-4 / 0.01)
+    comp.set_time_constant(0.05)
+    comp.step([1e-6] * 4, 0.1, 1570.8)                       # the same speed
+    assert comp._phi[0, 0] == pytest.approx(2 * 1e-4 / 0.05)

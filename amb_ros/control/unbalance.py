@@ -19,7 +19,7 @@ The update per step is C += mu Phi(W) 2 r e^{-j theta}, with Phi = S^-1
 (force-free) or -G^-1 (displacement-free) interpolated in a table over speed.
 Averaged, C_k+1 = C_k + mu M (C* - C_k), M = Phi S (or -Phi G), the identity
 where the table is exact: every eigenvalue lambda of M must satisfy |1 - mu lambda|
-< 1 (``condition``). That holds only for slow adaptation; the exact condition at a
+< 1. That holds only for slow adaptation; the exact condition at a
 constant speed is the spectral radius of the loop with the compensator
 (analysis.synchronous), and its largest stable gain mu_max(W) falls steeply at low
 speed for force-free (where the loop's stiffness is needed against the magnets'
@@ -58,20 +58,6 @@ class SpeedTable:
         return (1.0 - t) * self.mats[i] + t * self.mats[i + 1]
 
 
-def condition(table, exact):
-    """The convergence condition of the module docstring on a table, checked against
-    the exact loop maps ``exact`` = [(speed, S or -G at that speed)] (between the
-    table's points): per speed the eigenvalues of M = Phi(W) S(W), and the largest
-    stable mu = min 2 Re(lambda) / |lambda|^2 (0 where some Re(lambda) <= 0)."""
-    out = []
-    for w, m in exact:
-        lam = np.linalg.eigvals(table(w) @ m)
-        mu_max = 0.0 if np.min(lam.real) <= 0 else float(np.min(2 * lam.real / np.abs(lam) ** 2))
-        out.append({'speed': float(w), 'lambda_min_re': float(np.min(lam.real)),
-                    'lambda_max_abs': float(np.max(np.abs(lam))), 'mu_max': mu_max})
-    return out
-
-
 class SynchronousCompensator:
     """``step(e, phase, speed) -> (controller input, feed-forward voltages)`` for the
     radial axes (lists of 4), per the module docstring."""
@@ -95,6 +81,7 @@ class SynchronousCompensator:
         if not tau > 0:
             raise ParameterError('unbalance.time_constant', tau, '> 0 s')
         self.mu = self.dt / tau
+        self._phi_speed = None              # the gain is in the cached Phi: recompute it
 
     def reset(self):
         self.C = np.zeros(self.n, dtype=complex)

@@ -13,19 +13,18 @@ import math
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from amb_ros.control.unbalance import CompensatedLaw
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
-                                  fail, live_parameters, node_main, position_bound, set_stamp,
-                                  wall_timer)
+from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QOS, TOPICS,
+                                  InputHealth, declare_schema, fail, live_parameters, node_main,
+                                  position_bound, set_stamp, wall_timer)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.control.lti import sos_of
-from amb_ros.control.unbalance import CompensatedLaw
 from amb_ros.stack import (accept, axis_pair, build_compensator, build_law, injection_plan,
-                           law_gains, lti_specs, voronkov_param)
+                           law_gains, lti_specs, params_key, voronkov_param)
 
 
 class Controller(Node):
@@ -125,15 +124,13 @@ class Controller(Node):
         compensator in front of or behind the law, its gain schedule from the loop at
         each speed (stack.build_compensator; built once per mode and gain set)."""
         mode = p['unbalance.mode']
-        self.needs_key = mode != 'off'
         if mode == 'off':
+            self.needs_key = False
             if self.comp is not None:
                 self.comp.set_mode('off')
             return
-        key = (mode,) + tuple(sorted((k, tuple(v) if isinstance(v, list) else v)
-                                     for k, v in p.items() if not k.startswith(
-                                         ('injection.', 'margin.', 'unbalance.below',
-                                          'unbalance.max_voltage'))))
+        key = params_key(p, ('injection.', 'margin.', 'unbalance.below',
+                             'unbalance.max_voltage'))
         if key not in self._schedules:
             comp, sched = build_compensator(p)
             if len(self._schedules) >= 4:
@@ -147,12 +144,14 @@ class Controller(Node):
                     mode, p['unbalance.min_speed'], sched['mu'], worst['mu_max'],
                     worst['speed'], max(c['radius'] for c in sched['checks'])))
         comp = self._schedules[key]
+        comp.set_mode(mode)                 # a cached one may have been switched off
         comp.below, comp.max_voltage = p['unbalance.below'], p['unbalance.max_voltage']
         comp.set_time_constant(p['unbalance.time_constant'])
         if comp is not self.comp:
             self.comp = comp
             mp = axis_pair(p, False)
             self.law = CompensatedLaw(self.base_law, comp, mp.v_min, mp.v_max)
+        self.needs_key = True               # only once the compensator is in place
 
     def on_keyphasor(self, raw):
         kind, km = self.in_key.admit(raw)
@@ -170,20 +169,20 @@ class Controller(Node):
         law_changed = any(new[k] != self.params.get(k) for k in new
                           if not k.startswith(('unbalance.', 'injection.')))
         if not law_changed:
-            self._unbalance(new)              # a mode switch or a new gain: no re-check
+            self._unbalance(new)              # only unbalance.*: the law's acceptance stands
             return
         changed = [k for k in new if new[k] != self.params.get(k)]
-        if new['law'] == 'lti':
-            specs = lti_specs(new, self.axial)
-            for sp in specs:
-                sos_of(sp, new['dt'])                       # a named refusal, before all
         details = []
         # the floor (spectral radius), then ISO 14839-3's peak |S|: one path for all laws
-        self.stability, self.peak = accept(new, self.axial, changed, details=details)
-        self.margins = details
+        # (an ill-posed lti controller is refused there too, by the law's own builder)
+        stability, peak = accept(new, self.axial, changed, details=details)
+        if not self.axial:
+            # the new loop's gain schedule (it may refuse too), before anything changes
+            self._unbalance(new)
+        self.stability, self.peak, self.margins = stability, peak, details
         self.margin_sent = False
         if new['law'] == 'lti':
-            self.law.set_specs(specs)
+            self.law.set_specs(lti_specs(new, self.axial))
             if self.axial:
                 self.law.set_targets([new['setpoint']])
         else:
@@ -191,8 +190,6 @@ class Controller(Node):
             for a in self.law.axes:
                 if self.axial:
                     a.target = new['setpoint']
-        if not self.axial:
-            self._unbalance(new)              # the loop changed: a new gain schedule
 
     def on_current(self, raw):
         kind, cm = self.in_cur.admit(raw)

@@ -331,7 +331,7 @@ class Monitor(Node):
             return st
         worst = max(self.margins.items(), key=lambda kv: (kv[1][0] == 'unstable', kv[1][1]))
         zone = worst[1][0]
-        st.level = (DiagnosticStatus.OK if zone in 'AB' and zone != 'unstable' else
+        st.level = (DiagnosticStatus.OK if zone in ('A', 'B') else
                     DiagnosticStatus.WARN if zone == 'C' else DiagnosticStatus.ERROR)
         st.message = 'ISO 14839-3 zone %s: peak |S| %.2f on %s (computed by %s)' % (
             zone, worst[1][1], worst[0], worst[1][3])
