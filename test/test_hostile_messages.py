@@ -179,7 +179,10 @@ def test_a_stream_of_invalid_commands_alone_ends_in_a_fault_naming_the_topic():
 @pytest.mark.parametrize('name, value', [
     ('cascade.Kp', NAN), ('cascade.Kd', math.inf), ('pid.Ki', NAN), ('three_loop.k_p', NAN),
     ('voronkov.beta0', math.inf), ('voronkov.u_max', NAN),
-    ('cascade.Kp', 1.0e20), ('cascade.Kdd', -1.0)])
+    ('cascade.Kp', 1.0e20), ('cascade.Kdd', -1.0),
+    ('lti.num', [1.0, NAN]), ('lti.notch.frequencies', [math.inf]), ('lti.prewarp', NAN),
+    ('lti.den', [1.0] * 65), ('unbalance.time_constant', NAN),
+    ('unbalance.max_voltage', -1.0), ('margin.peak_limit', math.inf)])
 def test_nan_inf_and_out_of_range_live_sets_are_refused_with_the_old_value_in_force(name,
                                                                                     value):
     from rclpy.parameter import Parameter
@@ -198,6 +201,24 @@ def test_nan_inf_and_out_of_range_live_sets_are_refused_with_the_old_value_in_fo
         assert list(after) == list(before) if isinstance(before, (list, tuple)) or \
             hasattr(before, 'tolist') else after == before
         assert ctl.law.axes[0].gains == gains
+    finally:
+        st.close()
+
+
+@pytest.mark.parametrize('name, value', [('unbalance.mode', 3), ('lti.num', 'abc'),
+                                         ('unbalance.time_constant', 'fast')])
+def test_a_wrong_type_for_a_new_parameter_is_one_line(name, value):
+    from rclpy.parameter import Parameter
+    st = InProcessStack(config(duration=0.0), None, monitor=False)
+    try:
+        ctl = st.nodes['radial_controller']
+        before = ctl.get_parameter(name).value
+        r = ctl.set_parameters([Parameter(name, value=value)])[0]
+        assert not r.successful and 'wrong type' in r.reason and '\n' not in r.reason
+        assert r.reason.startswith('/radial_controller: %s = ' % name), r.reason
+        after = ctl.get_parameter(name).value
+        assert (list(after) == list(before)) if isinstance(before, (list, tuple)) else \
+            after == before
     finally:
         st.close()
 
