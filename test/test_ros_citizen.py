@@ -80,6 +80,31 @@ def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
     assert first.returncode == 130 and 'Traceback' not in err
 
 
+def test_the_start_probe_counts_a_namesake_node_as_another_stack():
+    """Before its own nodes exist, amb-run must see a node named like one of its own
+    (another stack's /plant) as foreign, whether or not its name has arrived yet; a
+    running stack's monitor allows the namesake owner (CI once raced on this)."""
+    from sensor_msgs.msg import JointState
+
+    from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
+    ctx_a, ctx_b = rclpy.Context(), rclpy.Context()
+    rclpy.init(context=ctx_a)
+    rclpy.init(context=ctx_b)
+    try:
+        other = Node('plant', context=ctx_a)
+        other.create_publisher(JointState, 'amb/rotor/state', 10)
+        probe = Node('probe', context=ctx_b)
+        t_end = time.monotonic() + 30          # until the name is known, not only the topic
+        while time.monotonic() < t_end and not any(
+                '/plant' == w for _, w in foreign_publishers(probe, ours={})):
+            time.sleep(0.05)
+        assert ('/amb/rotor/state', '/plant') in foreign_publishers(probe, ours={})
+        assert not [f for f in foreign_publishers(probe) if UNKNOWN not in f[1]]
+    finally:
+        rclpy.try_shutdown(context=ctx_a)
+        rclpy.try_shutdown(context=ctx_b)
+
+
 def _node(ctx, args):
     """A plant node as `ros2 run amb_ros plant --ros-args ARGS` makes it."""
     from amb_ros.nodes.plant import Plant

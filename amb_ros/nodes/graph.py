@@ -22,16 +22,17 @@ UNKNOWN = '_NODE_NAME_UNKNOWN_'          # what the graph says before a node's n
 
 def foreign_publishers(node, ours=None, owners=None):
     """[(topic, publisher node fqn)] on the contract topics of ``node``'s namespace
-    whose publisher is not the owner (``ours``: {key: allowed fqn}, default the owner
-    node of that name in the same namespace); ``owners``: only the topics of these
-    nodes (a split run: the other host publishes the rest)."""
+    whose publisher is not the owner (``ours``: {key: allowed fqn}, a key missing from
+    it allows no publisher; default None: the owner node of that name in the same
+    namespace); ``owners``: only the topics of these nodes (a split run: the other host
+    publishes the rest)."""
     ns = node.get_namespace()
     out = []
     for key, owner in OWNERS.items():
         if owners is not None and owner not in owners:
             continue
         topic = node.resolve_topic_name(TOPICS[key])
-        allowed = (ours or {}).get(key, _fqn(ns, owner))
+        allowed = _fqn(ns, owner) if ours is None else ours.get(key)
         for info in node.get_publishers_info_by_topic(topic):
             who = _fqn(info.node_namespace, info.node_name)
             if UNKNOWN in who:
