@@ -19,6 +19,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml') + glob('config/*.xml'))),
+        ('share/' + PACKAGE + '/config/faults', sorted(glob('config/faults/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

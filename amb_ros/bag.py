@@ -36,6 +36,7 @@ TYPES = {
     'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     'amb/injection': 'sensor_msgs/msg/JointState',
     'amb/sensor/keyphasor': 'sensor_msgs/msg/JointState',
+    'amb/protection/trip': 'diagnostic_msgs/msg/DiagnosticArray',
 }
 _ZERO = QosTime(0, 0)
 QOS = Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, _ZERO,

@@ -7,11 +7,13 @@ them (``python -m amb_ros.params``). Dotted ROS names (``rotor.mass``), SI units
 finite range: NaN and inf are refused everywhere (``config.Schema``).
 """
 from amb_ros.config import Schema
+from amb_ros.model.channels import AXES
+from amb_ros.model.faults import coil_choices as _coil_choices
 from amb_ros.model.plant import G_STD
 
 _CONTRACT = ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
              'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage', 'diagnostics',
-             'amb/injection', 'amb/sensor/keyphasor')
+             'amb/injection', 'amb/sensor/keyphasor', 'amb/protection/trip')
 NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
 MODELS = ('nonlinear', 'voronkov_linear')
 LAWS = ('three_loop', 'cascade', 'pid', 'voronkov', 'lti')
@@ -60,6 +62,23 @@ _S('touchdown.radial_clearance', 2.5e-4, 'radius of the radial backup bearing [m
 _S('touchdown.axial_clearance', 2.5e-4, 'axial play of the backup bearing [m]', lo=0.0,
    hi=0.1, open_lo=True)
 _S('touchdown.restitution', 0.0, 'coefficient of restitution', lo=0.0, hi=1.0)
+_S('touchdown.model', 'projection', 'radial backup bearing: projection = put back on the '
+   'clearance circle, no friction (lift-off studies); contact = stiffness, damping, Coulomb '
+   'friction and a race with inertia (drops at speed, backward whirl: model.touchdown)',
+   choices=('projection', 'contact'))
+_S('touchdown.stiffness', 1e8, 'contact: radial stiffness of the backup bearing [N/m]',
+   lo=1e3, hi=1e11)
+_S('touchdown.damping', 2e4, 'contact: damping of the contact [N s/m]', lo=0.0, hi=1e9)
+_S('touchdown.friction', 0.2, 'contact: Coulomb coefficient between shaft and race (0: none)',
+   lo=0.0, hi=2.0)
+_S('touchdown.shaft_radius', 0.05, 'contact: journal radius at the backup bearing [m]', lo=0.0,
+   hi=10.0, open_lo=True)
+_S('touchdown.race_inertia', 0.0, 'contact: polar inertia of the inner race, 0 = a fixed '
+   'sleeve [kg m^2]', lo=0.0, hi=1e3)
+_S('touchdown.race_drag', 0.0, 'contact: viscous drag torque of the race [N m s]', lo=0.0,
+   hi=1e6)
+_S('touchdown.slip_velocity', 0.1, 'contact: slip speed over which the Coulomb force builds up '
+   '(regularisation) [m/s]', lo=0.0, hi=100.0, open_lo=True)
 _S('voronkov.kappa', 3.0, 'm l^2/(4J) of the dimensionless model (2.2)', lo=0.0, hi=1e3,
    open_lo=True)
 _S('voronkov.h', 0.4, 'back-EMF damping b^2/(a R t_m)', lo=0.0, hi=1e3)
@@ -98,6 +117,47 @@ PLANT.add('start_settle', 0.0, 'then keep re-publishing step 0 this long (wall s
           'every listener matched every publisher', lo=0.0, hi=60.0)
 PLANT.add('clock_every', 10, 'publish /clock every N steps', lo=1, hi=1000000)
 
+PLANT.add('silent_controller', 'fault', 'a controller silent for lockstep_timeout: fault = '
+          'end the run with a fault (a crashed node); trip = the amplifiers of its coils '
+          'switch off (their watchdog), amb/protection/trip is published and the run goes '
+          'on with the other controller (a controller that stops: fault matrix)',
+          choices=('fault', 'trip'), read_only=False)
+_F = 'faults (model.faults): '
+PLANT.add('fault.shock.at', -1.0, _F + 'onset of an external shock force, < 0 = none [s]',
+          lo=-1.0, hi=1e6, read_only=False)
+PLANT.add('fault.shock.force', 1000.0, _F + 'peak shock force [N]', lo=0.0, hi=1e7,
+          read_only=False)
+PLANT.add('fault.shock.duration', 0.002, _F + 'shock duration [s]', lo=1e-6, hi=10.0,
+          read_only=False)
+PLANT.add('fault.shock.shape', 'half_sine', _F + 'shock pulse shape', choices=(
+    'half_sine', 'rectangular'), read_only=False)
+PLANT.add('fault.shock.direction_deg', -90.0, _F + 'shock direction in the machine frame, '
+          'from X towards Y (-90 = downwards) [deg]', lo=-360.0, hi=360.0, read_only=False)
+PLANT.add('fault.shock.plane', 'both', _F + 'where the shock acts: both bearing planes '
+          'equally, or bearing a or b', choices=('both', 'a', 'b'), read_only=False)
+PLANT.add('fault.blade_loss.at', -1.0, _F + 'onset of a sudden unbalance (blade loss), < 0 = '
+          'none [s]', lo=-1.0, hi=1e6, read_only=False)
+PLANT.add('fault.blade_loss.eccentricity', 5e-5, _F + 'added eccentricity of the centre of '
+          'mass [m]', lo=0.0, hi=0.01, read_only=False)
+PLANT.add('fault.blade_loss.phase', 0.0, _F + 'its angle at theta = 0 [rad]', lo=-100.0,
+          hi=100.0, read_only=False)
+PLANT.add('fault.amplifier.at', -1.0, _F + 'onset of an amplifier failure, < 0 = none [s]',
+          lo=-1.0, hi=1e6, read_only=False)
+PLANT.add('fault.amplifier.kind', 'open', _F + 'open = coil circuit open (no current); stuck = '
+          'the output stuck at fault.amplifier.voltage; supply_lost = no drive (0 V)',
+          choices=('open', 'stuck', 'supply_lost'), read_only=False)
+PLANT.add('fault.amplifier.coils', 'ya', _F + 'the failed amplifiers: a coil (ya+), both coils '
+          'of an axis (ya) or all', choices=None, check=lambda v: v in _coil_choices(),
+          allowed='all, an axis or a coil: ' + ' | '.join(_coil_choices()), read_only=False)
+PLANT.add('fault.amplifier.voltage', 0.0, _F + 'stuck: the voltage it is stuck at [V]',
+          lo=-1e5, hi=1e5, read_only=False)
+PLANT.add('fault.supply.at', -1.0, _F + 'onset of a supply voltage sag, < 0 = none [s]',
+          lo=-1.0, hi=1e6, read_only=False)
+PLANT.add('fault.supply.duration', 0.05, _F + 'length of the sag [s]', lo=0.0, hi=1e6,
+          open_lo=True, read_only=False)
+PLANT.add('fault.supply.fraction', 0.3, _F + 'supply during the sag, as a fraction of '
+          'nominal (all amplifiers)', lo=0.0, hi=1.0, read_only=False)
+
 SENSORS = Schema()
 for _grp, _unit, _counts in (('position', 'm', 'counts_per_metre'),
                              ('current', 'A', 'counts_per_ampere')):
@@ -117,6 +177,33 @@ SENSORS.add('position.runout_phase', 0.0, 'runout phase [rad]', lo=-100.0, hi=10
 SENSORS.add('seed', 0, 'seed of the noise', lo=0, hi=2 ** 31 - 1)
 SENSORS.add('sensor_offset_a', 0.0, 'axial distance from bearing A to its probe plane '
             '(non-collocation) [m]', lo=-10.0, hi=10.0)
+SENSORS.add('position.full_scale', 1e-3, 'what a probe reads when open (its full scale) [m]',
+            lo=0.0, hi=0.1, open_lo=True)
+SENSORS.add('fault.position.at', -1.0, _F + 'onset of a position probe failure, < 0 = none '
+            '[s]', lo=-1.0, hi=1e6, read_only=False)
+SENSORS.add('fault.position.axis', 'ya', _F + 'the failed probe', choices=AXES,
+            read_only=False)
+SENSORS.add('fault.position.kind', 'stuck', _F + 'stuck = holds its last reading; open = full '
+            'scale; noisy = fault.position.noise added; intermittent = open every other half '
+            'of fault.position.period', choices=('stuck', 'open', 'noisy', 'intermittent'),
+            read_only=False)
+SENSORS.add('fault.position.duration', 0.0, _F + 'how long it lasts, 0 = for good [s]',
+            lo=0.0, hi=1e6, read_only=False)
+SENSORS.add('fault.position.noise', 2e-5, _F + 'noisy: standard deviation [m]', lo=0.0,
+            hi=0.01, read_only=False)
+SENSORS.add('fault.position.period', 0.01, _F + 'intermittent: period [s]', lo=1e-5, hi=100.0,
+            read_only=False)
+SENSORS.add('fault.current.at', -1.0, _F + 'onset of a current sensor failure, < 0 = none [s]',
+            lo=-1.0, hi=1e6, read_only=False)
+SENSORS.add('fault.current.coils', 'ya', _F + 'the failed current sensors: a coil, an axis or '
+            'all', check=lambda v: v in _coil_choices(), allowed=' | '.join(_coil_choices()),
+            read_only=False)
+SENSORS.add('fault.current.kind', 'stuck', _F + 'stuck, open (reads 0) or noisy', choices=(
+    'stuck', 'open', 'noisy'), read_only=False)
+SENSORS.add('fault.current.duration', 0.0, _F + 'how long it lasts, 0 = for good [s]', lo=0.0,
+            hi=1e6, read_only=False)
+SENSORS.add('fault.current.noise', 1.0, _F + 'noisy: standard deviation [A]', lo=0.0, hi=1e3,
+            read_only=False)
 SENSORS.add('sensor_offset_b', 0.0, 'axial distance from bearing B to its probe plane [m]',
             lo=-10.0, hi=10.0)
 
@@ -249,6 +336,38 @@ def _controller_schema(axial):
           lo=0.005, hi=100.0)
     c.add('injection.start', 0.5, 'sim time the sweep starts, after lift-off [s]', lo=0.0,
           hi=1e6)
+    c.add('fault.stop_at', -1.0, _F + 'this controller stops answering at this sim time (its '
+          'processor halted), < 0 = never [s]', lo=-1.0, hi=1e6, read_only=False)
+    c.add('protection.enabled', True, 'trip rules (control.protection), armed once every axis '
+          'stayed within protection.arm_zone of its setpoint for 0.05 s; a trip here or on '
+          'amb/protection/trip de-levitates', read_only=False)
+    c.add('protection.orbit_limit', 0.5, 'trip: a bearing further than this fraction of its '
+          'clearance from its setpoint (ISO 14839-2 zone C/D) ...', lo=0.0, hi=10.0,
+          open_lo=True, read_only=False)
+    c.add('protection.orbit_time', 0.01, '... for this long [s]', lo=0.0, hi=1e3,
+          read_only=False)
+    c.add('protection.max_current', 10.0, 'trip: a measured coil current above this rating '
+          '... [A], 0 = no current rule', lo=0.0, hi=1e4, read_only=False)
+    c.add('protection.current_time', 0.02, '... for this long [s]', lo=0.0, hi=1e3,
+          read_only=False)
+    c.add('protection.sensor_range', 1.5, 'trip: a position reading beyond this many '
+          'clearances from the centre (the rotor cannot be there: a failed probe)', lo=0.0,
+          hi=1e3, open_lo=True, read_only=False)
+    c.add('protection.sensor_jump', 1e-4, 'trip: a reading further than this from the '
+          'prediction 2 x[k-1] - x[k-2], an acceleration of sensor_jump / dt^2 (1e4 m/s^2 '
+          'at 10 kHz: more than the magnets at their rating and the unbalance give; a '
+          'failed probe) [m], 0 = off', lo=0.0, hi=1.0, read_only=False)
+    c.add('protection.frozen_samples', 0, 'trip: a reading unchanged for this many samples '
+          '(a stuck probe: needs probe noise), 0 = off', lo=0, hi=10 ** 7, read_only=False)
+    c.add('protection.arm_zone', 0.4, 'the rules arm once every axis is this fraction of its '
+          'clearance from its setpoint (ISO 14839-2 zone B/C)', lo=0.0, hi=10.0, open_lo=True,
+          read_only=False)
+    c.add('protection.action', 'coils_off', 'on a trip: coils_off = every coil driven at the '
+          'amplifier\'s lowest voltage (fastest de-excitation); ramp = every coil current '
+          'ramped to zero in protection.ramp_time by a current loop', choices=(
+              'coils_off', 'ramp'), read_only=False)
+    c.add('protection.ramp_time', 0.05, 'ramp: time for the coil currents to reach zero [s]',
+          lo=0.0, hi=100.0, open_lo=True, read_only=False)
     c.add('margin.peak_limit', 4.0, 'a live or configured gain set is refused when the '
           'computed peak sensitivity |S| of any of its axes reaches this (ISO 14839-3: 3, 4, '
           '5 are the zone A/B, B/C, C/D boundaries)', lo=1.0, hi=100.0, open_lo=True,
@@ -276,7 +395,8 @@ RECORDER = Schema()
 RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
 RECORDER.add('topics', ['clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
                         'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage',
-                        'diagnostics', 'amb/injection', 'amb/sensor/keyphasor'],
+                        'diagnostics', 'amb/injection', 'amb/sensor/keyphasor',
+                        'amb/protection/trip'],
              'topics to record (relative: in the node namespace)',
              typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
              allowed='distinct contract topics: ' + ', '.join(_CONTRACT))

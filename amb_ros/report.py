@@ -26,6 +26,60 @@ def _inside(cfg, X):
         (np.hypot(X[:, 3], X[:, 4]) < m * c_r)
 
 
+def _protection(out, data, final):
+    """The trips (amb/protection/trip) and injected faults (diagnostics ``*/fault``) the
+    bag holds, and the backup bearing's contact figures of the plant's final report."""
+    from amb_ros.control.protection import describe
+    trips, faults = [], []
+    for stamp, m in data.get('amb/protection/trip', []):
+        if m is None or not m.status:
+            continue
+        st = m.status[0]
+        v = {kv.key: kv.value for kv in st.values}
+        try:
+            trips.append({'t': float(v['t']), 'rule': v['rule'], 'channel': v['channel'],
+                          'value': float(v['value']), 'limit': float(v['limit']),
+                          'by': st.name.split('/')[1] if st.name.count('/') >= 2 else st.name})
+        except (KeyError, ValueError):
+            trips.append({'t': stamp * 1e-9, 'rule': 'external', 'channel': '-', 'value': 0.0,
+                          'limit': 0.0, 'by': st.name[:80]})
+    for stamp, m in data.get('diagnostics', []):
+        for st in (m.status if m is not None else []):
+            if st.name.endswith('/fault') and st.message not in [f['text'] for f in faults]:
+                faults.append({'t': stamp * 1e-9, 'text': st.message, 'by': st.name})
+    trips.sort(key=lambda tr: tr['t'])
+    out['trips'] = trips
+    out['tripped'] = bool(trips)
+    out['trip'] = dict(trips[0], text=describe(trips[0])) if trips else None
+    out['faults_injected'] = faults
+    out['backup_bearing'] = (final or {}).get('backup_bearing')
+
+
+def _protection_lines(out):
+    lines = []
+    for f in out['faults_injected'][:8]:
+        lines.append('fault                     %s' % f['text'])
+    if out['trip']:
+        tr = out['trip']
+        lines.append('protection                TRIPPED: %s' % tr['text'])
+        if out['faults_injected']:
+            lines.append('   detected after         %.1f ms of sim time' % (
+                abs(1e3 * (tr['t'] - out['faults_injected'][0]['t']))))
+    else:
+        lines.append('protection                no trip')
+    bb = out.get('backup_bearing')
+    if bb:
+        lines.append('backup bearing contact    peak force A %.0f N, B %.0f N; friction energy '
+                     'A %.1f J, B %.1f J; whirl in contact A %+.1f Hz, B %+.1f Hz (- = '
+                     'backward)%s' % (
+                         bb['peak_contact_force_N'][0], bb['peak_contact_force_N'][1],
+                         bb['friction_energy_J'][0], bb['friction_energy_J'][1],
+                         bb['whirl_hz'][0], bb['whirl_hz'][1],
+                         '; %d sub-steps at the hard stop (stiffness exceeded)' % bb['hard_stops']
+                         if bb.get('hard_stops') else ''))
+    return lines
+
+
 def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None,
               k_end=None, final=None):
     """The run's summary; ``final`` (the plant's end state and contacts) judges
@@ -53,7 +107,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     try:
         data = read_bag(str(bag_dir), ['amb/rotor/state', 'amb/coil/current',
                                        'amb/sensor/position', 'amb/axial/voltage',
-                                       'amb/radial/voltage'])
+                                       'amb/radial/voltage', 'amb/protection/trip',
+                                       'diagnostics'])
     except Exception as e:  # noqa: BLE001 - a bag that cannot be read is reported, not raised
         out['ok'] = False
         lines.append('the bag %s cannot be read: %s' % (bag_dir, e))
@@ -69,12 +124,20 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                  'amb/sensor/position': i_pos, 'amb/axial/voltage': i_ax,
                  'amb/radial/voltage': i_rad}
     out['bag_integrity'] = integrity
+    _protection(out, data, final)
     lost = []
+    # a controller the plant declared silent answered up to the step it went silent
+    silent = {{'axial_controller': 'amb/axial/voltage',
+               'radial_controller': 'amb/radial/voltage'}.get(tr['channel']):
+              int(round(tr['t'] / p['dt'])) for tr in out['trips']
+              if tr['rule'] == 'silent controller'}
     for topic, i in integrity.items():
         # every step 0..k_end on the plant's topics, and on the answers unless stopped
         want = None if k_end is None else k_end + 1 - (
             1 if (stopped or fault) and topic not in ('amb/rotor/state',
                                                      'amb/coil/current') else 0)
+        if topic in silent:
+            want = silent[topic]
         short = (want - i['steps']) if want is not None and i['steps'] < want else 0
         if i['missing_steps'] or short > 0:
             lost.append('%s: %d steps missing' % (topic, i['missing_steps'] + max(short, 0)))
@@ -95,6 +158,13 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     else:
         sp = np.array([cfg['axial_controller']['setpoint']] + radial_setpoints(
             cfg['radial_controller']))
+    if out['faults_injected']:
+        # the largest excursion from the setpoint from the first fault on, per clearance
+        k0 = int(np.searchsorted(t, out['faults_injected'][0]['t'] - 1e-9))
+        d = X[k0:, :5] - sp
+        out['peak_orbit_after_fault'] = float(max(
+            np.max(np.abs(d[:, 0])) / c_a, np.max(np.hypot(d[:, 1], d[:, 2])) / c_r,
+            np.max(np.hypot(d[:, 3], d[:, 4])) / c_r)) if len(d) else None
     rA, rB = np.hypot(X[:, 1], X[:, 2]), np.hypot(X[:, 3], X[:, 4])
     inside = (np.abs(X[:, 0]) < margin * c_a) & (rA < margin * c_r) & (rB < margin * c_r)
     contact = (np.abs(X[:, 0]) >= c_a * (1 - 1e-9)) | (rA >= c_r * (1 - 1e-9)) | \
@@ -146,7 +216,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         'saturated_fraction': sat_frac, 'sim_time_s': float(t[-1]),
     })
     ok = fault is None and not stopped and (linear or (lift is not None and not contact_after)) \
-        and not lost
+        and not lost and not out['tripped']
     out['ok'] = bool(ok)
     sync = None
     if theta is not None and not linear and len(I) >= len(t):
@@ -197,13 +267,15 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                              ' (%.2f e)' % (sync['orbit_1x_m']['A'] / e) if e > 0 else '',
                              sync['current_1x_A']['A'], sync['current_1x_A']['B']))
     lines.append('saturated voltage         %.2f %% of steps' % (100 * sat_frac))
+    lines += _protection_lines(out)
     extra = sum(i['duplicates'] + i['invalid'] for i in integrity.values())
     lines.append('bag                       %d steps of each topic%s%s' % (
         len(t), '; INCOMPLETE: ' + '; '.join(lost) if lost else ', none missing',
         '; %d repeated or invalid messages kept as received' % extra if extra else ''))
     lines.append('result                    %s' % ('OK' if ok else 'FAILED' + (
         ': ' + fault if fault else ' (stopped)' if stopped else
-        ' (the bag is incomplete)' if lost else '')))
+        ' (the bag is incomplete)' if lost else '') if not out['tripped'] or fault or lost
+        else 'TRIPPED (exit 3): %s' % out['trip']['text']))
     out['text'] = '\n'.join(lines)
     if plots_dir is not None:
         out['plots'] = plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear)

@@ -37,7 +37,7 @@ from pathlib import Path
 
 from amb_ros.config import ConfigError
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_TRIPPED = 0, 1, 2, 3
 NODE_MODULES = {'plant': 'amb_ros.nodes.plant', 'sensors': 'amb_ros.nodes.sensors',
                 'axial_controller': 'amb_ros.nodes.axial_controller',
                 'radial_controller': 'amb_ros.nodes.radial_controller',
@@ -60,8 +60,14 @@ def parse_args(argv):
     ap = argparse.ArgumentParser(prog='amb-run', description=__doc__.split('\n\n')[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split('\n\n', 1)[1])
-    ap.add_argument('--config', default=None, help='ROS params file (default: the '
-                    "package's config/default.yaml)")
+    ap.add_argument('--config', default=None, action='append', metavar='FILE',
+                    help='ROS params file (default: the package\'s config/default.yaml); '
+                    'repeated, later files override earlier ones (a scenario over a base, as '
+                    'repeated --params-file)')
+    ap.add_argument('--faults', metavar='DIR', help='the fault matrix: run every scenario '
+                    'DIR/*.yaml over the config, print a table (fault, detected after, '
+                    'action, outcome, peak orbit, peak contact force), write it as JSON '
+                    'and the plots of each case into the run folder')
     ap.add_argument('--duration', type=float, help='simulated time [s] (default: plant.duration '
                     'of the config)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), help='default: plant.mode')
@@ -87,8 +93,9 @@ def parse_args(argv):
 def configure(a):
     """Validated {node: params} with the command-line overrides applied."""
     from amb_ros.stack import load_stack
-    path = a.config or default_config()
-    cfg = load_stack(path)
+    paths = a.config or [default_config()]
+    cfg = load_stack(paths if len(paths) > 1 else paths[0])
+    path = ' + '.join(paths)
     if a.duration is not None:
         if not (a.duration > 0 and a.duration <= 1e6):
             raise ConfigError('--duration = %r is out of range: allowed (0, 1e6] s'
@@ -638,6 +645,14 @@ def main(argv=None):
                       'nodes ' + ', '.join(who[:3]) if who else 'from another process'),
                   file=sys.stderr)
             return EXIT_USAGE
+        if a.faults:
+            try:
+                run_dir.mkdir(parents=True)
+            except OSError as e:
+                print('amb-run: cannot create the run folder %s: %s' % (
+                    run_dir, e.strerror or e), file=sys.stderr)
+                return EXIT_USAGE
+            return run_matrix(a, a.config or [default_config()], run_dir, sig)
         if 'plant' not in a.local:
             return run_remote(a, path, cfg, sig)
         if 'recorder' not in a.local:
@@ -736,6 +751,75 @@ def run_remote(a, path, cfg, stop):
     return EXIT_OK
 
 
+def outcome(summary):
+    """rode through / recovered / tripped safely / touchdown / FAULT of one fault-matrix
+    case: 'recovered' touched the backup bearing and levitates again without a trip;
+    'touchdown' is on the backup bearing at the end without a trip (missed)."""
+    if summary.get('fault') or not summary.get('bag_complete', False):
+        return 'FAULT'
+    if summary.get('tripped'):
+        return 'tripped safely'
+    if summary.get('levitated'):
+        return 'rode through' if (summary.get('peak_orbit_after_fault') or 0.0) < 1.0 \
+            else 'recovered'
+    return 'touchdown'
+
+
+def run_matrix(a, paths, run_dir, stop):
+    """Every scenario of ``a.faults`` over ``paths``: a table, faults.json, plots per case."""
+    from amb_ros.report import summarize
+    from amb_ros.stack import load_stack
+    scen = sorted(Path(a.faults).glob('*.yaml'))
+    if not scen:
+        print('amb-run: --faults %s holds no *.yaml scenario' % a.faults, file=sys.stderr)
+        return EXIT_USAGE
+    try:
+        cfgs = [(f.stem, load_stack(list(paths) + [str(f)])) for f in scen]
+    except ConfigError as e:
+        print('amb-run: %s' % e, file=sys.stderr)
+        return EXIT_USAGE
+    rows = []
+    head = '%-26s %-44s %9s %-10s %-15s %7s %9s' % (
+        'case', 'fault', 'detected', 'action', 'outcome', 'orbit', 'contact')
+    print(head + '\n' + '-' * len(head), flush=True)
+    for name, cfg in cfgs:
+        if stop.signum is not None:
+            break
+        case = run_dir / name
+        case.mkdir(parents=True)
+        progress = Progress(cfg['plant']['dt'], True)
+        steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
+                                                          progress)
+        sm = summarize(cfg, case / 'bag', case / 'plots', steps_per_s=steps / max(wall, 1e-9),
+                       wall_s=wall, fault=fault, stopped=stop.signum, k_end=k_end, final=final)
+        (case / 'summary.txt').write_text(sm.pop('text') + '\n')
+        sm = jsonable(sm)
+        faults, trip, bb = sm.get('faults_injected') or [], sm.get('trip'), sm.get('backup_bearing')
+        row = {'case': name, 'fault': faults[0]['text'].split(': ', 1)[-1] if faults else '-',
+               'fault_t': faults[0]['t'] if faults else None,
+               'detected_after_s': round(trip['t'] - faults[0]['t'], 9) + 0.0 if trip and faults
+               else None,
+               'trip': trip, 'action': cfg['radial_controller']['protection.action']
+               if trip else '-', 'outcome': outcome(sm),
+               'peak_orbit_over_clearance': sm.get('peak_orbit_after_fault'),
+               'peak_contact_force_N': max(bb['peak_contact_force_N']) if bb else None,
+               'whirl_hz': bb['whirl_hz'] if bb else None, 'summary': sm}
+        rows.append(row)
+        det = row['detected_after_s']
+        print('%-26s %-44s %9s %-10s %-15s %7s %9s' % (
+            name[:26], row['fault'][:44], '%.1f ms' % (1e3 * det) if det is not None else '-',
+            row['action'], row['outcome'], '%.2f' % row['peak_orbit_over_clearance']
+            if row['peak_orbit_over_clearance'] is not None else '-',
+            '%.0f N' % row['peak_contact_force_N'] if bb else '-'), flush=True)
+    (run_dir / 'faults.json').write_text(json.dumps(jsonable(rows), indent=1, allow_nan=False))
+    print('amb-run: %d cases; orbit = peak distance from the setpoint after the fault / '
+          'clearance; faults.json and each case\'s bag, plots and summary in %s' % (
+              len(rows), run_dir), flush=True)
+    if stop.signum is not None:
+        return 128 + stop.signum
+    return EXIT_FAIL if any(r['outcome'] == 'FAULT' for r in rows) else EXIT_OK
+
+
 def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     p = cfg['plant']
     print('amb-run: %s, %s, %g s simulated at dt = %g s, %s%s%s' % (
@@ -781,6 +865,8 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     if fault:
         print('amb-run: %s' % fault, file=sys.stderr)
         return EXIT_FAIL
+    if summary.get('tripped') and summary.get('bag_complete', True):
+        return EXIT_TRIPPED
     return EXIT_OK if summary['ok'] else EXIT_FAIL
 
 

@@ -3,6 +3,7 @@ objects, and the validation of a whole stack YAML. No ROS here: tests and
 benchmarks build the same plant, sensors and laws without any node.
 """
 import math
+import os
 
 from amb_ros.config import (ConfigError, config_error_from, load_params_file, params_for,
                             split_ros_own)
@@ -15,11 +16,12 @@ from amb_ros.model.magnet import MagnetPair
 from amb_ros.model.plant import G_STD, LinearVoronkovPlant, NonlinearPlant, PlantParams
 from amb_ros.model.rotor import RotorParams, SpinProfile
 from amb_ros.model.sensors import ProbeEffects, SensorModel
-from amb_ros.model.touchdown import TouchdownBearing
+from amb_ros.model.touchdown import ContactModel, TouchdownBearing
 from amb_ros.params import NODE_SCHEMAS, NODES, SHARED
 
 def load_stack(path, check_gains=True):
     """Validate a whole stack YAML: {node: {param: value}} with defaults filled in.
+    ``path``: one file, or a list of files applied in order (a scenario over a base).
 
     Unknown sections or keys, wrong types, non-finite and out-of-range values raise
     ConfigError naming the file, the key, the value and the allowed range; so do a
@@ -29,8 +31,12 @@ def load_stack(path, check_gains=True):
     ``start_type_description_service``) are accepted, as ``ros2 param dump``
     writes them.
     """
-    sections = load_params_file(path)
-    where = clip(path)
+    paths = [path] if isinstance(path, (str, os.PathLike)) else list(path)
+    sections = {}
+    for one in paths:                # later files override earlier ones, as ros2's
+        for sec, vals in load_params_file(one).items():   # repeated --params-file does
+            sections.setdefault(sec, {}).update(vals)
+    where = clip(' + '.join(str(x) for x in paths))
     for sec in sections:
         if sec not in NODES and sec != '/**':
             raise ConfigError('%s: unknown node %s; known: /**, %s' % (
@@ -129,7 +135,17 @@ def plant_params(p):
                                                   p['touchdown.restitution']),
                        gravity=tuple(p['gravity']), axes_angle=math.radians(p['axes_angle_deg']),
                        spin=SpinProfile(p['spin.speed'], p['spin.rate'], p['spin.start']),
-                       axial_force=p['axial_force'])
+                       axial_force=p['axial_force'], contact=contact_model(p))
+
+
+def contact_model(p):
+    """The radial backup bearing's contact model, or None for the projection."""
+    if p.get('touchdown.model', 'projection') != 'contact':
+        return None
+    return ContactModel(p['touchdown.radial_clearance'], p['touchdown.stiffness'],
+                        p['touchdown.damping'], p['touchdown.friction'],
+                        p['touchdown.shaft_radius'], p['touchdown.race_inertia'],
+                        p['touchdown.race_drag'], p['touchdown.slip_velocity'])
 
 
 def build_plant(p):

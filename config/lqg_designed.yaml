@@ -1,6 +1,6 @@
 # amb_ros: lqg controllers designed by amb-analyze design from the model of default.yaml
 # (analysis.design; settings {'pos_scale': 1e-06, 'volt_scale': 0.3, 'int_time': 0.01, 'sensor_noise': 1e-09, 'process_noise': 1.0}). Worst peak |S|: axial 1.41, radial 1.43.
-# Run it as it is: amb-run --config config/lqg_designed.yaml
+# Run it as it is: amb-run --config /tmp/lqg_new.yaml
 /**:
   ros__parameters:
     dt: 0.0001
@@ -43,6 +43,14 @@
       radial_clearance: 0.00025
       axial_clearance: 0.00025
       restitution: 0.0
+      model: projection
+      stiffness: 100000000.0
+      damping: 20000.0
+      friction: 0.2
+      shaft_radius: 0.05
+      race_inertia: 0.0
+      race_drag: 0.0
+      slip_velocity: 0.1
     voronkov:
       kappa: 3.0
       h: 0.4
@@ -64,6 +72,28 @@
     min_subscribers: 0
     start_settle: 0.0
     clock_every: 10
+    silent_controller: fault
+    fault:
+      shock:
+        at: -1.0
+        force: 1000.0
+        duration: 0.002
+        shape: half_sine
+        direction_deg: -90.0
+        plane: both
+      blade_loss:
+        at: -1.0
+        eccentricity: 5.0e-05
+        phase: 0.0
+      amplifier:
+        at: -1.0
+        kind: open
+        coils: ya
+        voltage: 0.0
+      supply:
+        at: -1.0
+        duration: 0.05
+        fraction: 0.3
 /**/sensors:
   ros__parameters:
     position:
@@ -74,6 +104,7 @@
       bandwidth: 0.0
       runout: 0.0
       runout_phase: 0.0
+      full_scale: 0.001
     current:
       noise: 0.001
       counts_per_ampere: 1000.0
@@ -82,6 +113,20 @@
       bandwidth: 0.0
     seed: 1
     sensor_offset_a: 0.0
+    fault:
+      position:
+        at: -1.0
+        axis: ya
+        kind: stuck
+        duration: 0.0
+        noise: 2.0e-05
+        period: 0.01
+      current:
+        at: -1.0
+        coils: ya
+        kind: stuck
+        duration: 0.0
+        noise: 1.0
     sensor_offset_b: 0.0
 /**/axial_controller:
   ros__parameters:
@@ -170,6 +215,20 @@
       - 2000.0
       dwell: 0.1
       start: 0.5
+    fault:
+      stop_at: -1.0
+    protection:
+      enabled: true
+      orbit_limit: 0.5
+      orbit_time: 0.01
+      max_current: 10.0
+      current_time: 0.02
+      sensor_range: 1.5
+      sensor_jump: 2.0e-05
+      frozen_samples: 0
+      arm_zone: 0.4
+      action: coils_off
+      ramp_time: 0.05
     margin:
       peak_limit: 4.0
 /**/radial_controller:
@@ -322,6 +381,20 @@
       - 2000.0
       dwell: 0.1
       start: 0.5
+    fault:
+      stop_at: -1.0
+    protection:
+      enabled: true
+      orbit_limit: 0.5
+      orbit_time: 0.01
+      max_current: 10.0
+      current_time: 0.02
+      sensor_range: 1.5
+      sensor_jump: 2.0e-05
+      frozen_samples: 0
+      arm_zone: 0.4
+      action: coils_off
+      ramp_time: 0.05
     margin:
       peak_limit: 4.0
 /**/monitor:
@@ -350,3 +423,4 @@
     - diagnostics
     - amb/injection
     - amb/sensor/keyphasor
+    - amb/protection/trip

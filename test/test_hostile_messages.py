@@ -122,8 +122,8 @@ def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_pat
         assert integ['invalid'] > 0 or integ['duplicates'] > 0, topic
 
 
-# (amb/sensor/current has no reader on the default config: only the voronkov law takes it)
-@pytest.mark.parametrize('topic', sorted(set(TOPICS) - {'amb/sensor/current'}))
+# (every topic has a reader: the controllers take amb/sensor/current for their protection)
+@pytest.mark.parametrize("topic", sorted(TOPICS))
 def test_a_plausible_forgery_is_a_named_conflict_fault_not_a_steered_rotor(tmp_path, topic):
     """Well-formed messages stamped where the real ones go cannot be told from the real
     ones by content: the receiver sees two different messages for one step and stops

@@ -29,8 +29,8 @@ from amb_ros.model.linear import (RadialPlaneParams, axial_dimensionless,
                                   radial_plane_dimensionless)
 from amb_ros.model.magnet import MagnetPair
 from amb_ros.model.rotor import RotorParams, SpinProfile
-from amb_ros.model.touchdown import (TouchdownBearing, project_axial, project_axial_array,
-                                     project_radial, project_radial_array)
+from amb_ros.model.touchdown import (ContactModel, ContactState, TouchdownBearing, project_axial,
+                                     project_axial_array, project_radial, project_radial_array)
 
 G_STD = 9.80665
 N_STATES = 21
@@ -47,6 +47,7 @@ class PlantParams:
     axes_angle: float = math.pi / 4      # bearing x axis from machine X [rad]
     spin: SpinProfile = field(default_factory=SpinProfile)
     axial_force: float = 0.0             # constant external thrust along +z [N]
+    contact: ContactModel = None         # None: the radial backup bearing is a projection
 
     def __post_init__(self):
         require('gravity', self.gravity, len(self.gravity) == 3 and all(
@@ -99,6 +100,20 @@ class NonlinearPlant:
         self.clamp = p.axial.v_min < 0 or p.radial.v_min < 0
         td = p.touchdown
         self.c_r, self.c_a, self.e = td.radial_clearance, td.axial_clearance, td.restitution
+        # the contact model (touchdown.model: contact): forces in the derivative; a hard
+        # stop half-way to the magnets catches what its stiffness did not
+        self.contact = ContactState(p.contact) if p.contact is not None else None
+        self.c_hard = 0.5 * (self.c_r + p.radial.gap)
+        self.hard_stops = 0
+        self.open_coils = ()               # coils whose circuit is open (a fault): i = 0
+
+    def add_unbalance(self, eccentricity, phase):
+        """A sudden unbalance (blade loss): m e_new e^(i phase_new) = m e e^(i phase) +
+        m eccentricity e^(i phase), from now on."""
+        m = self.m
+        zx = self.me * math.cos(self.phase) + m * eccentricity * math.cos(phase)
+        zy = self.me * math.sin(self.phase) + m * eccentricity * math.sin(phase)
+        self.me, self.phase = math.hypot(zx, zy), math.atan2(zy, zx)
 
     @property
     def load(self):
@@ -185,6 +200,9 @@ class NonlinearPlant:
             ld = self.load
             fz, fxa, fya, fxb, fyb = (fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3],
                                       fyb + ld[4])
+        if self.contact is not None:
+            ca, cya, cb, cyb = self.contact.forces(xa, ya, vxa, vya, xb, yb, vxb, vyb, om)
+            fxa, fya, fxb, fyb = fxa + ca, fya + cya, fxb + cb, fyb + cyb
         m, sa, sb, iL = self.m, self.sa, self.sb, self.inv_span
         Fx = fxa + fxb + self.mg[0]
         Fy = fya + fyb + self.mg[1]
@@ -238,6 +256,9 @@ class NonlinearPlant:
         ca = cA = cB = False
         for j in range(substeps):
             s, c0, c1, c2 = self._contact(self._rk4(s, v, t + j * h, h, math.cos, math.sin))
+            if self.contact is not None:
+                om = self.p.spin.at(t + (j + 1) * h)[0] if self.p.spin.speed > 0 else 0.0
+                self.contact.after_substep(s, om, h)
             ca, cA, cB = ca or c0, cA or c1, cB or c2
         return s, (ca, cA, cB)
 
@@ -247,13 +268,31 @@ class NonlinearPlant:
             for j in range(10, 20):
                 if s[j] < 0.0:
                     s[j] = 0.0
+        for j in self.open_coils:
+            s[10 + j] = 0.0                # an open circuit carries no current
         s[0], s[5], c0 = project_axial(s[0], s[5], self.c_a, e)
-        s[1], s[2], s[6], s[7], c1 = project_radial(s[1], s[2], s[6], s[7], cr, e)
-        s[3], s[4], s[8], s[9], c2 = project_radial(s[3], s[4], s[8], s[9], cr, e)
-        return s, c0, c1, c2
+        if self.contact is None:
+            s[1], s[2], s[6], s[7], c1 = project_radial(s[1], s[2], s[6], s[7], cr, e)
+            s[3], s[4], s[8], s[9], c2 = project_radial(s[3], s[4], s[8], s[9], cr, e)
+            return s, c0, c1, c2
+        ch = self.c_hard
+        s[1], s[2], s[6], s[7], h1 = project_radial(s[1], s[2], s[6], s[7], ch, 0.0)
+        s[3], s[4], s[8], s[9], h2 = project_radial(s[3], s[4], s[8], s[9], ch, 0.0)
+        self.hard_stops += h1 + h2
+        cr2 = cr * cr
+        return (s, c0, s[1] * s[1] + s[2] * s[2] > cr2 or h1,
+                s[3] * s[3] + s[4] * s[4] > cr2 or h2)
 
     def step_batch(self, S, t, V, dt, substeps=1):
-        """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n, 3))."""
+        """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n, 3)).
+        The backup bearing is the projection here (maps and sweeps), whatever the
+        contact model of the plant node."""
+        if self.contact is not None:
+            saved, self.contact = self.contact, None
+            try:
+                return self.step_batch(S, t, V, dt, substeps)
+            finally:
+                self.contact = saved
         S = np.asarray(S, dtype=float)
         V = np.clip(np.broadcast_to(np.asarray(V, dtype=float), (S.shape[0], 10)),
                     self.v_lo, self.v_hi)

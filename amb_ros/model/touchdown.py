@@ -6,6 +6,18 @@ interval |z| <= c_a. A displacement outside is put back on the boundary and the
 outward normal velocity v_n is replaced by -e v_n (restitution e; 0 = the rotor
 stays on the bearing). No interpenetration, no stiff contact spring, no NaN.
 Friction on the backup bearing is not modelled (the rotor is lifted before it spins).
+
+``ContactModel`` is the backup bearing that can be studied (``touchdown.model:
+contact``): a penalty contact of stiffness k and damping c on the penetration
+delta = r - c_r (normal force N = k delta + c delta', never pulling), Coulomb
+friction mu N against the slip of the shaft surface on the race, and the race's
+own inertia and drag (race_inertia 0: a fixed sleeve). The friction is what drives
+a rotor dropped at speed into backward whirl (dry-friction whip: the shaft surface
+slips forward on the race, the reaction pushes the centre the other way round).
+Slip v_s = v_t + Omega R_s - omega_race R_race at the contact point; the friction
+force is -mu N tanh(v_s / slip_velocity) along the tangent (regularised Coulomb).
+The spin stays as prescribed (the drive holds it); the friction energy it spends is
+counted. The axial backup bearing stays a projection.
 """
 import math
 from dataclasses import dataclass
@@ -32,6 +44,109 @@ class TouchdownBearing:
                 '< the radial air gap %g m' % radial_gap)
         require('axial_clearance', self.axial_clearance, self.axial_clearance < axial_gap,
                 '< the axial air gap %g m' % axial_gap)
+
+
+@dataclass(frozen=True)
+class ContactModel:
+    """A radial backup bearing with stiffness, damping, friction and a race (module doc)."""
+    clearance: float              # radial clearance c_r [m]
+    stiffness: float = 1e8        # contact stiffness k [N/m]
+    damping: float = 2e4          # contact damping c [N s/m]
+    friction: float = 0.2         # Coulomb coefficient mu between shaft and race
+    shaft_radius: float = 0.05    # journal radius at the backup bearing R_s [m]
+    race_inertia: float = 0.0     # polar inertia of the inner race [kg m^2]; 0 = fixed sleeve
+    race_drag: float = 0.0        # viscous drag torque of the race's rolling elements [N m s]
+    slip_velocity: float = 0.1    # regularisation of the Coulomb law [m/s]
+
+    def __post_init__(self):
+        positive('touchdown.radial_clearance', self.clearance)
+        positive('touchdown.stiffness', self.stiffness)
+        require('touchdown.damping', self.damping, 0.0 <= self.damping, '>= 0')
+        require('touchdown.friction', self.friction, 0.0 <= self.friction <= 2.0, '[0, 2]')
+        positive('touchdown.shaft_radius', self.shaft_radius)
+        require('touchdown.race_inertia', self.race_inertia, self.race_inertia >= 0, '>= 0')
+        require('touchdown.race_drag', self.race_drag, self.race_drag >= 0, '>= 0')
+        positive('touchdown.slip_velocity', self.slip_velocity)
+
+    def force(self, x, y, vx, vy, om, race):
+        """(fx, fy, N, slip) on the shaft of one bearing plane; race: its speed [rad/s]."""
+        r2 = x * x + y * y
+        c = self.clearance
+        if r2 <= c * c:
+            return 0.0, 0.0, 0.0, 0.0
+        r = math.sqrt(r2)
+        nx, ny = x / r, y / r
+        N = self.stiffness * (r - c) + self.damping * (vx * nx + vy * ny)
+        if N <= 0.0:
+            return 0.0, 0.0, 0.0, 0.0
+        # tangent (-ny, nx): the direction of positive spin
+        vs = -vx * ny + vy * nx + om * self.shaft_radius - race * (self.shaft_radius + c)
+        f = -self.friction * N * math.tanh(vs / self.slip_velocity)
+        return -N * nx - f * ny, -N * ny + f * nx, N, vs
+
+
+class ContactState:
+    """What a ``ContactModel`` keeps per radial bearing (A, B) during a run: the race
+    speeds, and for the summary the peak normal force, the friction energy, the
+    time in contact and the whirl angle turned while in contact."""
+
+    def __init__(self, model):
+        self.model = model
+        self.race = [0.0, 0.0]
+        self.peak_force = [0.0, 0.0]
+        self.energy = [0.0, 0.0]
+        self.time = [0.0, 0.0]
+        self.whirl = [0.0, 0.0]
+        self._last = [None, None]
+
+    def forces(self, xa, ya, vxa, vya, xb, yb, vxb, vyb, om):
+        m, r = self.model, self.race
+        fa = m.force(xa, ya, vxa, vya, om, r[0])
+        fb = m.force(xb, yb, vxb, vyb, om, r[1])
+        return fa[0], fa[1], fb[0], fb[1]
+
+    def after_substep(self, s, om, h):
+        """Book-keeping at the end of a sub-step of length h: race speeds (never past
+        rolling: the sign of the slip is kept, the race sticks at the no-slip speed),
+        peak force, friction energy, whirl angle."""
+        m = self.model
+        for j, (ix, iy) in enumerate(((1, 2), (3, 4))):
+            x, y, vx, vy = s[ix], s[iy], s[ix + 5], s[iy + 5]
+            _, _, N, vs = m.force(x, y, vx, vy, om, self.race[j])
+            if N > 0.0:
+                mu_n = m.friction * N * math.tanh(vs / m.slip_velocity)
+                self.energy[j] += abs(mu_n * vs) * h
+                self.peak_force[j] = max(self.peak_force[j], N)
+                self.time[j] += h
+                last = self._last[j]
+                if last is not None:
+                    self.whirl[j] += math.atan2(last[0] * y - last[1] * x,
+                                                last[0] * x + last[1] * y)
+                self._last[j] = (x, y)
+            else:
+                self._last[j] = None
+            if m.race_inertia > 0.0:
+                Rr = m.shaft_radius + m.clearance
+                w = self.race[j]
+                torque = (mu_n * Rr if N > 0.0 else 0.0) - m.race_drag * w
+                w_new = w + h * torque / m.race_inertia
+                if N > 0.0:
+                    w_roll = (-vx * y / math.hypot(x, y) + vy * x / math.hypot(x, y)
+                              + om * m.shaft_radius) / Rr
+                    if (w_new - w_roll) * (w - w_roll) < 0.0:
+                        w_new = w_roll          # it reached rolling: it sticks, no overshoot
+                self.race[j] = w_new
+
+    def whirl_hz(self):
+        """Mean whirl frequency of each bearing's centre while in contact [Hz]
+        (negative: backward, against the spin)."""
+        return [w / (2.0 * math.pi * t) if t > 0 else 0.0 for w, t in zip(self.whirl, self.time)]
+
+    def summary(self):
+        return {'peak_contact_force_N': list(self.peak_force),
+                'friction_energy_J': list(self.energy),
+                'contact_time_s': list(self.time), 'whirl_hz': self.whirl_hz(),
+                'race_speed_rad_s': list(self.race)}
 
 
 def project_radial(x, y, vx, vy, c, e):

@@ -35,6 +35,7 @@ TOPICS = {
     'diagnostics': 'diagnostics',
     'injection': 'amb/injection',
     'keyphasor': 'amb/sensor/keyphasor',
+    'trip': 'amb/protection/trip',
 }
 # Magnitudes no real message reaches: a finite but absurd value is refused on receipt.
 BOUND_VOLTAGE = 1e6          # [V]
@@ -309,3 +310,53 @@ def node_main(make_node, args=None):
         rclpy.try_shutdown()
         sig.restore()
     return code
+
+
+# ------------------------------------------------------------------ trips
+
+def trip_message(stamp, trip, by):
+    """The ``amb/protection/trip`` message of a trip (control.protection): a
+    DiagnosticArray stamped with the step, one ERROR status named ``amb_ros/<by>/trip``
+    whose values are the rule, channel, value, limit and t."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from amb_ros.control.protection import describe
+    arr = DiagnosticArray()
+    set_stamp(arr.header.stamp, stamp)
+    st = DiagnosticStatus(level=DiagnosticStatus.ERROR, name='amb_ros/%s/trip' % by,
+                          hardware_id='amb_ros', message=describe(dict(trip, by=by)))
+    st.values = [KeyValue(key=k, value=str(trip[k])) for k in ('rule', 'channel', 'value',
+                                                               'limit', 't')]
+    arr.status = [st]
+    return arr
+
+
+def read_trip(raw):
+    """The trip of a serialized ``amb/protection/trip`` message, or None when it is not
+    one (bounded: any peer may publish here; a trip from anyone is obeyed, like an
+    emergency stop)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    if len(raw) > 65536:
+        return None
+    try:
+        msg = deserialize_message(raw, DiagnosticArray)
+    except Exception:  # noqa: BLE001 - a malformed message is not a trip
+        return None
+    if len(msg.status) < 1 or len(msg.status) > 8:
+        return None
+    st = msg.status[0]
+    vals = {kv.key[:40]: kv.value[:200] for kv in st.values[:16]}
+    try:
+        t = float(vals.get('t', 'nan'))
+        value, limit = float(vals.get('value', 'nan')), float(vals.get('limit', 'nan'))
+    except ValueError:
+        t = value = limit = float('nan')
+    by = st.name[:80]
+    by = by[len('amb_ros/'):-len('/trip')] if by.startswith('amb_ros/') and \
+        by.endswith('/trip') else by or 'an unnamed publisher'
+    return {'rule': vals.get('rule', 'external')[:60], 'channel': vals.get('channel', '-')[:20],
+            'value': value if math.isfinite(value) else 0.0,
+            'limit': limit if math.isfinite(limit) else 0.0,
+            't': t if math.isfinite(t) and abs(t) < 1e9 else stamp_ns(msg.header.stamp) * 1e-9,
+            'by': by}

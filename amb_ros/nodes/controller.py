@@ -10,21 +10,23 @@ leaves Voronkov's stability region (beta0 > 0.5 radial, > 1 axial).
 """
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from amb_ros.control.protection import Delevitation, Protection, describe
 from amb_ros.control.unbalance import CompensatedLaw
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QOS, TOPICS,
                                   InputHealth, declare_schema, fail, live_parameters, node_main,
-                                  position_bound, set_stamp, wall_timer)
+                                  position_bound, read_trip, set_stamp, trip_message, wall_timer)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import (accept, axis_pair, build_compensator, build_law, injection_plan,
-                           law_gains, lti_specs, params_key, voronkov_param)
+                           law_gains, lti_specs, params_key, radial_setpoints, voronkov_param)
 
 
 class Controller(Node):
@@ -44,6 +46,9 @@ class Controller(Node):
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
         self.needs_current = p['law'] == 'voronkov'
+        # the protection's current rule and ramp read every coil's measured current
+        # (subscribed whenever the machine is physical: protection can be enabled live)
+        self.use_current = self.needs_current or p['model'] != 'voronkov_linear'
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub = self.create_publisher(
             JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS)
@@ -53,7 +58,7 @@ class Controller(Node):
         self.in_pos = Inbox(sub.topic_name, JointStateDecoder(AXES), (POSITION, VELOCITY),
                             (position_bound(p), BOUND_VELOCITY), self.dt_ns)
         inboxes = [self.in_pos]
-        if self.needs_current:
+        if self.use_current:
             sub = self.create_subscription(JointState, TOPICS['sensor_current'],
                                            self.on_current, QOS, raw=True)
             self.in_cur = Inbox(sub.topic_name, JointStateDecoder(COILS), (EFFORT,),
@@ -84,6 +89,11 @@ class Controller(Node):
         if self.injection is not None:
             self.pub_inj = self.create_publisher(JointState, TOPICS['injection'], QOS)
             self.enc_inj = JointStateCodec([p['injection.axis']]).encode
+        self.pub_trip = self.create_publisher(DiagnosticArray, TOPICS['trip'], QOS)
+        self.create_subscription(DiagnosticArray, TOPICS['trip'], self.on_trip, QOS, raw=True)
+        self.trip = None
+        self.stopped = False
+        self._protection(p)
         self.gate = StepGate(self.dt_ns)
         self.out = None
         self.pos = self.cur = None
@@ -153,6 +163,42 @@ class Controller(Node):
             self.law = CompensatedLaw(self.base_law, comp, mp.v_min, mp.v_max)
         self.needs_key = True               # only once the compensator is in place
 
+    def _protection(self, p):
+        """The trip rules and the de-levitation of ``p`` (control.protection)."""
+        sp = [p['setpoint'], None, None, None, None] if self.axial else \
+            [None] + radial_setpoints(p)
+        self.protect = Protection(p, sp, p['dt']) if self._protected(p) else None
+        mp = axis_pair(p, self.axial)
+        n = 2 if self.axial else 8
+        L0 = mp.L_leak + 2.0 * mp.k / mp.gap
+        self.delev = Delevitation(p['protection.action'], p['protection.ramp_time'],
+                                  [mp.v_min] * n, [mp.v_max] * n, [mp.R] * n, [L0] * n, p['dt'])
+
+    @staticmethod
+    def _protected(p):
+        """Trip rules on the physical machine (the 1991 model is dimensionless, without a
+        backup bearing)."""
+        return p['protection.enabled'] and p['model'] != 'voronkov_linear'
+
+    def on_trip(self, raw):
+        """A trip from the other controller, the monitor, the plant or an operator: obeyed
+        from the next step (an emergency stop: anyone on the graph may send one)."""
+        if self.trip is not None:
+            return
+        trip = read_trip(raw)
+        if trip is None:
+            self.get_logger().warning('ignored a message on %s without a trip status' %
+                                      TOPICS['trip'], throttle_duration_sec=1.0)
+            return
+        self.trip = trip
+        self.get_logger().error('obeying %s' % describe(trip))
+
+    def _trip(self, trip, ns):
+        trip['by'] = self.get_name()
+        self.trip = trip
+        self.get_logger().error(describe(trip))
+        self.pub_trip.publish(trip_message(ns, trip, self.get_name()))
+
     def on_keyphasor(self, raw):
         kind, km = self.in_key.admit(raw)
         if kind == CONFLICT:
@@ -166,8 +212,11 @@ class Controller(Node):
         if new['law'] == 'voronkov':
             voronkov_param(self.law.set_beta0, new['voronkov.beta0'])
             return
+        if any(new[k] != self.params.get(k) for k in new if k.startswith('protection.')):
+            self._protection(new)
         law_changed = any(new[k] != self.params.get(k) for k in new
-                          if not k.startswith(('unbalance.', 'injection.')))
+                          if not k.startswith(('unbalance.', 'injection.', 'protection.',
+                                               'fault.')))
         if not law_changed:
             self._unbalance(new)              # only unbalance.*: the law's acceptance stands
             return
@@ -217,6 +266,9 @@ class Controller(Node):
                                        self.gate.last * 1e-9))
             self.law.reset()
             self.gate.last = None
+            self.trip = None                # a new run: the trip rules arm again
+            self.stopped = False
+            self._protection(self.params)
         self.pos = pm
         self._try()
 
@@ -227,13 +279,37 @@ class Controller(Node):
         ns = pm[0]
         if self.gate.last is not None and ns <= self.gate.last:
             return
-        if self.needs_current:
+        cur = all_cur = ()
+        if self.use_current:
             cm = self.cur
             if cm is None or cm[0] != ns:
                 return
-            cur = cm[3][self.csel]
-        else:
-            cur = ()
+            all_cur = cm[3]
+            if self.needs_current:
+                cur = all_cur[self.csel]
+        stop = self.params['fault.stop_at']
+        if 0.0 <= stop <= ns * 1e-9:
+            if not self.stopped:              # the processor halted: nothing more is sent
+                self.stopped = True
+                msg = 'fault injected at t = %.4f s: %s stops answering (fault.stop_at)' % (
+                    ns * 1e-9, self.get_name())
+                self.get_logger().error(msg)
+                from diagnostic_msgs.msg import DiagnosticStatus
+                arr = DiagnosticArray()
+                set_stamp(arr.header.stamp, ns)
+                arr.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, message=msg,
+                                               hardware_id='amb_ros',
+                                               name='amb_ros/%s/fault' % self.get_name())]
+                self.health.pub.publish(arr)
+            return
+        if self.trip is None and self.protect is not None:
+            trip = self.protect.check(ns * 1e-9, pm[1][:5], all_cur or None)
+            if trip is not None:
+                self._trip(trip, ns)
+        if self.trip is not None:
+            self._send(ns, self.delev.step(ns * 1e-9, list(all_cur[self.csel]) if all_cur
+                                           else None))
+            return
         if self.needs_key:
             km = self.key
             if km is None or km[0] != ns:
@@ -248,10 +324,13 @@ class Controller(Node):
             fail(self, '%s fault: the law gave non-finite voltages %s at t = %.6f s' % (
                 self.get_name(), list(v), ns * 1e-9), self.health.pub, ns)
             return
-        self.gate.last = ns
-        self.health.stamp_ns = ns
         if self.law.saturated:
             self.saturated_steps += 1
+        self._send(ns, v)
+
+    def _send(self, ns, v):
+        self.gate.last = ns
+        self.health.stamp_ns = ns
         self.out = self.enc(ns, (), (), v)
         self.pub.publish(self.out)
 

@@ -116,6 +116,10 @@ class Monitor(Node):
         self.bad_margin_msgs = 0
         self.create_subscription(DiagnosticArray, TOPICS['diagnostics'], self.on_diagnostics,
                                  QOS, raw=True)
+        # trips (amb/protection/trip) and injected faults (diagnostics */fault), in order
+        self.trips = []
+        self.fault_events = []
+        self.create_subscription(DiagnosticArray, TOPICS['trip'], self.on_trip, QOS, raw=True)
         self.gate = StepGate(self.dt_ns)
         self.foreign = []                   # [(topic, node)] seen publishing on our topics
         self.fault = None
@@ -124,6 +128,26 @@ class Monitor(Node):
         self.get_logger().info('monitor: diagnostics every %g s of sim time, ISO 14839-2 '
                                'zone limits %s of the clearance' % (p['status_period'],
                                                                     self.limits))
+
+    def on_trip(self, raw):
+        from amb_ros.nodes.common import read_trip
+        trip = read_trip(raw)
+        if trip is not None and len(self.trips) < 64:
+            self.trips.append(trip)
+
+    def _protection_status(self):
+        """``amb_ros/protection``: the trips so far (the first one decides) and the faults
+        injected."""
+        from amb_ros.control.protection import describe
+        st = DiagnosticStatus(name='amb_ros/protection', hardware_id='amb_ros')
+        if self.trips:
+            st.level, st.message = DiagnosticStatus.ERROR, describe(self.trips[0])
+        else:
+            st.level, st.message = DiagnosticStatus.OK, 'no trip'
+        st.values = [KeyValue(key='trips', value=str(len(self.trips)))] + [
+            KeyValue(key='trip.%d' % j, value=describe(tr)) for j, tr in enumerate(self.trips[:8])
+        ] + [KeyValue(key='fault.%d' % j, value=ev) for j, ev in enumerate(self.fault_events[:8])]
+        return st
 
     def check_graph(self):
         """A publisher on the stack's topics that is not the stack's: a named warning."""
@@ -205,6 +229,9 @@ class Monitor(Node):
             return
         for st in arr.status[:16]:
             name = st.name
+            if name.endswith('/fault') and len(self.fault_events) < 64:
+                self.fault_events.append(st.message[:200])
+                continue
             if not (name.startswith('amb_ros/') and name.endswith('_controller/margin')):
                 continue
             ctl = name.split('/')[1]
@@ -309,7 +336,7 @@ class Monitor(Node):
                                  if self.foreign else 'only the stack publishes on its topics')
         graph.values = [KeyValue(key=t, value=w) for t, w in self.foreign]
         arr.status = [lev, orbit, coils, sat, lock, graph, self._synchronous(ns),
-                      self._margin_status()]
+                      self._margin_status(), self._protection_status()]
         self.pub.publish(arr)
         self.last_line = 't=%.3f s %s zone %s peak %.1f um sat %.1f %%' % (
             ns * 1e-9, lev.message, zone, 1e6 * worst * self.c_r, 100 * frac)

@@ -22,9 +22,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.model.faults import PlantFaults
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
-from amb_ros.nodes.common import (BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
-                                  live_parameters, node_main, set_stamp, wall_timer)
+from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
+                                  live_parameters, node_main, set_stamp, trip_message,
+                                  wall_timer)
 from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import build_plant
@@ -38,8 +40,12 @@ class Plant(Node):
         super().__init__('plant', **kw)
         schema = NODE_SCHEMAS['plant']
         self.params = p = declare_schema(self, schema)
-        live_parameters(self, schema, self.params, lambda new: None)
+        live_parameters(self, schema, self.params, self._apply)
         self.model, self.s = build_plant(p)
+        self.faults = None
+        self.events = []                   # (t, text) of the faults that fired
+        self._apply(p)
+        self.dead = set()                  # controllers declared silent (their coils off)
         self.theta_index = 20 if self.model.n_states == 21 else None
         self.dt = p['dt']
         self.dt_ns = int(round(self.dt * 1e9))
@@ -59,6 +65,7 @@ class Plant(Node):
         self.pub_state = self.create_publisher(JointState, TOPICS['state'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['coil_current'], QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
+        self.pub_trip = self.create_publisher(DiagnosticArray, TOPICS['trip'], QOS)
         self.sub_axial = self.create_subscription(JointState, TOPICS['axial_voltage'],
                                                   self.on_axial, QOS, raw=True)
         self.sub_radial = self.create_subscription(JointState, TOPICS['radial_voltage'],
@@ -87,6 +94,17 @@ class Plant(Node):
                                   'no end (duration 0)', self.min_subs))
         self.on_watchdog()
 
+    def _apply(self, new):
+        """The faults of the (new) parameters; the ones that fired stay fired."""
+        if self.model.n_states != 21:
+            return
+        old = self.faults
+        self.faults = PlantFaults(new, self.model.p.axes_angle)
+        if old is not None:
+            self.faults.events = old.events
+            self.faults.blade_done = old.blade_done and \
+                new['fault.blade_loss.at'] == old.blade_at
+
     # ---------------------------------------------------------------- publish
     def publish(self):
         ns = self.k * self.dt_ns
@@ -104,7 +122,22 @@ class Plant(Node):
         self.t_pub = time.monotonic()
 
     def advance(self):
-        self.s, contact = self.model.step(self.s, self.k * self.dt, self.v, self.dt,
+        v = self.v
+        fa = self.faults
+        if fa is not None:
+            t, model = self.k * self.dt, self.model
+            shock = fa.shock(t)
+            model.load = shock or (0.0,) * 5
+            fa.blade_loss(t, model)
+            model.open_coils = fa.open_coils(t)
+            v = fa.voltages(t, model.clip(v), model.v_lo, model.v_hi)
+            if len(fa.events) > len(self.events):
+                for ev in fa.events[len(self.events):]:
+                    self.get_logger().warning('fault injected at t = %.4f s: %s' % ev)
+                    self.report(DiagnosticStatus.WARN, 'fault injected at t = %.4f s: %s' % ev,
+                                name='amb_ros/plant/fault')
+                self.events = list(fa.events)
+        self.s, contact = self.model.step(self.s, self.k * self.dt, v, self.dt,
                                           self.substeps)
         if contact[0] or contact[1] or contact[2]:
             self.contacts += 1
@@ -115,6 +148,16 @@ class Plant(Node):
             self.fail('plant fault: the rotor state became non-finite at step %d (t = %.6f s)'
                       ' with the coil voltages %s' % (self.k, self.k * self.dt,
                                                       ['%.4g' % v for v in self.v]))
+            return
+        vel = self.s[5:10] if self.theta_index is not None else ()
+        if vel and max(vel) > BOUND_VELOCITY or vel and min(vel) < -BOUND_VELOCITY:
+            # what no receiver would take: the model left its validity (e.g. an unsaturated
+            # magnet at a current far beyond its rating); named, not published
+            self.fail('plant fault: the rotor speed reached %.3g m/s at step %d (t = %.6f s), '
+                      'beyond the %g m/s any node accepts: the magnet model is unsaturated '
+                      '(coil currents %s A)' % (
+                          max(map(abs, vel)), self.k, self.k * self.dt, BOUND_VELOCITY,
+                          ['%.3g' % i for i in self.model.currents(self.s)]))
             return
         self.t_progress = time.monotonic()
         self.publish()
@@ -156,10 +199,15 @@ class Plant(Node):
             self.got_axial = k
         else:
             self.got_radial = k
-        if self.mode != 'realtime' and self.got_axial == k == self.got_radial:
+        if self.mode != 'realtime' and self._both(k):
             if self.started or self.gate_open():
                 self.started = True
                 self.advance()
+
+    def _both(self, k):
+        """Both commands of step k in (a controller declared silent counts as in)."""
+        return (self.got_axial == k or 0 in self.dead) and (self.got_radial == k or
+                                                            2 in self.dead)
 
     def gate_open(self):
         """Before step 0: enough listeners and both controllers matched, then a settle."""
@@ -207,7 +255,9 @@ class Plant(Node):
         idle = now - self.t_progress
         # from the live parameters: lockstep_timeout can be changed with ros2 param set
         limit = self.params['lockstep_timeout' if self.started else 'startup_timeout']
-        if idle > limit:
+        if idle > limit and self.started and self.params['silent_controller'] == 'trip':
+            self.silent(limit)
+        elif idle > limit:
             missing = []
             for ib, who, got in ((self.in_axial, 'axial_controller', self.got_axial),
                                  (self.in_radial, 'radial_controller', self.got_radial)):
@@ -217,7 +267,7 @@ class Plant(Node):
                         if ib.invalid else ''))
             self.fail('lockstep fault: no valid %s for step %d (t = %.6f s) within %.3g s' % (
                 ' and no '.join(missing) or 'progress', self.k, self.k * self.dt, limit))
-        elif self.started and self.got_axial == self.k == self.got_radial:
+        elif self.started and self._both(self.k):
             pass                           # both answers in: advance() runs on the second
         elif not self.started and self.got_axial == self.k == self.got_radial \
                 and self.gate_open():
@@ -225,6 +275,25 @@ class Plant(Node):
             self.advance()
         elif now - self.t_pub > REPUBLISH_S:
             self.publish()                 # a late joiner, a restarted node
+
+    def silent(self, limit):
+        """A controller silent for ``limit``: the amplifiers of its coils switch off (their
+        command watchdog), a trip goes out, and lockstep goes on without it."""
+        for off, got, who, n in ((0, self.got_axial, 'axial_controller', 2),
+                                 (2, self.got_radial, 'radial_controller', 8)):
+            if got != self.k and off not in self.dead:
+                self.dead.add(off)
+                for j in range(off, off + n):
+                    self.v[j] = self.model.v_lo[j]
+                trip = {'rule': 'silent controller', 'channel': who, 'value': limit,
+                        'limit': limit, 't': self.k * self.dt}
+                self.get_logger().error('%s silent for %.3g s at t = %.4f s: its amplifiers '
+                                        'switch off (silent_controller: trip)' % (
+                                            who, limit, self.k * self.dt))
+                self.pub_trip.publish(trip_message(self.k * self.dt_ns, trip, 'plant'))
+        self.t_progress = time.monotonic()
+        if self._both(self.k):
+            self.advance()
 
     def fail(self, message):
         self.fault = message
@@ -241,15 +310,19 @@ class Plant(Node):
 
     def final(self):
         """What the run summary needs without a bag: end state, contacts, inputs."""
-        return {'step': self.k, 'positions': self.model.positions(self.s),
-                'contact_steps': self.contacts, 'last_contact_step': self.last_contact,
-                'invalid_commands': self.health.invalid, 'repeated_commands': self.repeats,
-                'fault': self.fault}
+        out = {'step': self.k, 'positions': self.model.positions(self.s),
+               'contact_steps': self.contacts, 'last_contact_step': self.last_contact,
+               'invalid_commands': self.health.invalid, 'repeated_commands': self.repeats,
+               'fault': self.fault, 'faults_injected': [list(e) for e in self.events]}
+        contact = getattr(self.model, 'contact', None)
+        if contact is not None:
+            out['backup_bearing'] = dict(contact.summary(), hard_stops=self.model.hard_stops)
+        return out
 
-    def report(self, level, message):
+    def report(self, level, message, name='amb_ros/plant'):
         arr = DiagnosticArray()
         set_stamp(arr.header.stamp, self.k * self.dt_ns)
-        st = DiagnosticStatus(level=level, name='amb_ros/plant', message=message,
+        st = DiagnosticStatus(level=level, name=name, message=message,
                               hardware_id='amb_ros')
         fin = self.final()
         st.values = [KeyValue(key='step', value=str(self.k)),
@@ -259,6 +332,10 @@ class Plant(Node):
                      KeyValue(key='invalid_commands', value=str(self.health.invalid)),
                      KeyValue(key='positions', value=' '.join('%.9e' % x
                                                               for x in fin['positions']))]
+        if 'backup_bearing' in fin:
+            for k, v in fin['backup_bearing'].items():
+                st.values.append(KeyValue(key='backup_bearing.' + k, value=' '.join(
+                    '%.6g' % x for x in v) if isinstance(v, list) else str(v)))
         arr.status = [st]
         self.pub_diag.publish(arr)
 

@@ -17,7 +17,7 @@ from amb_ros.bag import TYPES, BagWriter
 from amb_ros.nodes.common import QOS, declare_schema, node_main
 from amb_ros.params import NODE_SCHEMAS
 
-MSG = {'clock': Clock, 'diagnostics': DiagnosticArray}
+MSG = {'clock': Clock, 'diagnostics': DiagnosticArray, 'amb/protection/trip': DiagnosticArray}
 
 
 class Recorder(Node):

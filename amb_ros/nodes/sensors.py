@@ -22,6 +22,7 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, In
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
+from amb_ros.model.faults import SensorFaults
 from amb_ros.model.sensors import Keyphasor
 from amb_ros.stack import build_sensors
 
@@ -32,6 +33,8 @@ class Sensors(Node):
         schema = NODE_SCHEMAS['sensors']
         self.params = p = declare_schema(self, schema)
         self.model = build_sensors(p)
+        self.faults = SensorFaults(p)
+        self.n_events = 0
         live_parameters(self, schema, self.params, self._apply)
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub_pos = self.create_publisher(JointState, TOPICS['sensor_position'], QOS)
@@ -62,7 +65,11 @@ class Sensors(Node):
                                    p['position.bandwidth'], p['current.noise']))
 
     def _apply(self, new):
-        self.model = build_sensors(new)
+        if any(new[k] != self.params[k] for k in new if not k.startswith('fault.')):
+            self.model = build_sensors(new)
+        events = self.faults.events
+        self.faults = SensorFaults(new)
+        self.faults.events = events
 
     def on_state(self, raw):
         kind, st = self.in_state.admit(raw, self.gate)
@@ -110,6 +117,10 @@ class Sensors(Node):
         self.health.stamp_ns = ns
         p, v = st[1], st[2]
         pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cu[3]), p[5])
+        fa, t = self.faults, ns * 1e-9
+        pos, cur = fa.position(t, pos), fa.current(t, cur)
+        if len(fa.events) > self.n_events:
+            self._report_faults(ns)
         phase, speed = self.keyphasor.measure(ns * 1e-9, p[5])
         self.out_key = self.enc_key(ns, [phase], [speed])
         self.out_cur = self.enc_cur(ns, (), (), cur)
@@ -117,6 +128,21 @@ class Sensors(Node):
         self.pub_key.publish(self.out_key)
         self.pub_cur.publish(self.out_cur)
         self.pub_pos.publish(self.out_pos)
+
+
+    def _report_faults(self, ns):
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+        from amb_ros.nodes.common import set_stamp
+        for ev in self.faults.events[self.n_events:]:
+            msg = 'fault injected at t = %.4f s: %s' % ev
+            self.get_logger().warning(msg)
+            arr = DiagnosticArray()
+            set_stamp(arr.header.stamp, ns)
+            arr.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, message=msg,
+                                           name='amb_ros/sensors/fault', hardware_id='amb_ros')]
+            self.health.pub.publish(arr)
+        self.n_events = len(self.faults.events)
 
 
 def main(args=None):

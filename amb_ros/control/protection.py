@@ -1,0 +1,140 @@
+"""Protection: the trip rules of an AMB controller and the de-levitation after a trip.
+
+Both controllers run the sensor and current rules on the same measurements (every
+axis's position, every coil's current), so both trip on the same step without
+waiting for each other: the rules run in the control cycle, as they do in a
+commercial AMB controller's processor. The orbit rule needs the setpoints: each
+controller judges its own bearings and the other obeys its trip on
+``amb/protection/trip``. The rules arm once the rotor levitates (every axis within
+``arm_zone`` of its clearance from its setpoint for ``ARM_S``); before that the lift-off
+is judged by the start-up, not by trips.
+
+Rules (each names the axis or coil, the value and the limit):
+- orbit: a bearing beyond ``orbit_limit`` x clearance from its setpoint (ISO 14839-2
+  zone C/D) for ``orbit_time`` (the time out there, leaking at a quarter of the rate
+  while inside: an orbit crossing the limit a fifth of each turn or more trips);
+- current: a coil current above ``max_current`` for ``current_time``;
+- sensor range: a reading beyond ``sensor_range`` clearances from the centre, where the
+  backup bearing cannot let the rotor be;
+- sensor jump: a reading further than ``sensor_jump`` from the prediction
+  2 x[k-1] - x[k-2] (the largest magnet force moves the rotor far less in one step),
+  judged while the readings are within ``JUMP_ZONE`` of the clearance (no impact);
+- sensor frozen: a reading unchanged for ``frozen_samples`` samples.
+
+``Delevitation`` is what the controller sends after a trip: every coil at the
+amplifier's lowest voltage (``coils_off``), or every coil current ramped from its
+value at the trip to zero in ``ramp_time`` by a proportional current loop (``ramp``).
+"""
+import math
+
+from amb_ros.model.channels import AXES, COILS
+
+ARM_S = 0.05
+JUMP_ZONE = 0.8             # the jump rule judges readings within this of the clearance
+GROUPS = (('z', (0,)), ('A', (1, 2)), ('B', (3, 4)))
+
+
+class Protection:
+    def __init__(self, p, setpoints, dt):
+        """``setpoints``: z, xa, ya, xb, yb [m], None for the axes another controller
+        judges (their bearing is left out of the orbit rule and of arming)."""
+        self.p = p
+        self.dt = dt
+        self.sp = list(setpoints)
+        self.groups = [(n, ix) for n, ix in GROUPS if all(setpoints[i] is not None for i in ix)]
+        c_r, c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
+        self.clear = [c_a, c_r, c_r, c_r, c_r]
+        self.armed = False
+        self.arm_count = 0
+        self.orbit_count = [0, 0, 0]                # z, A, B
+        self.current_count = [0] * 10
+        self.frozen = [0] * 5
+        self.hist = None                            # (x[k-1], x[k-2])
+
+    def check(self, t, pos, cur):
+        """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample."""
+        p, c = self.p, self.clear
+        pos = list(pos)
+        dev = [math.sqrt(sum((pos[i] - self.sp[i]) ** 2 for i in ix)) / c[ix[0]]
+               for _, ix in self.groups]
+        if not self.armed:
+            self.arm_count = self.arm_count + 1 if max(dev) < p['protection.arm_zone'] else 0
+            self.armed = self.arm_count * self.dt >= ARM_S
+            self.hist = (pos, pos)
+            return None
+        trip = None
+        rng = p['protection.sensor_range']
+        for j, x in enumerate(pos):
+            if abs(x) > rng * c[j]:
+                trip = trip or ('sensor range', AXES[j], abs(x), rng * c[j])
+        jump = p['protection.sensor_jump']
+        if jump > 0:
+            x1, x2 = self.hist
+            for j, x in enumerate(pos):
+                e = abs(x - 2.0 * x1[j] + x2[j])
+                # away from the backup bearing only magnets, gravity and unbalance act (an
+                # impact there is a real jump of the velocity)
+                far = JUMP_ZONE * c[j]
+                if e > jump and abs(x) < far and abs(x1[j]) < far and abs(x2[j]) < far:
+                    trip = trip or ('sensor jump', AXES[j], e, jump)
+        nf = p['protection.frozen_samples']
+        if nf > 0:
+            for j, x in enumerate(pos):
+                self.frozen[j] = self.frozen[j] + 1 if x == self.hist[0][j] else 0
+                if self.frozen[j] >= nf:
+                    trip = trip or ('sensor frozen', AXES[j], self.frozen[j], nf)
+        self.hist = (pos, self.hist[0])
+        lim, n_orbit = p['protection.orbit_limit'], p['protection.orbit_time'] / self.dt
+        for j, (name, _) in enumerate(self.groups):
+            # time beyond the limit, leaking at a quarter of its rate: a whirling orbit
+            # out there a fifth of each turn or more trips too
+            self.orbit_count[j] = self.orbit_count[j] + 1 if dev[j] > lim else \
+                max(0.0, self.orbit_count[j] - 0.25)
+            if self.orbit_count[j] > n_orbit:
+                trip = trip or ('orbit', name, dev[j], lim)
+        imax = p['protection.max_current']
+        if imax > 0 and cur is not None:
+            n_cur = p['protection.current_time'] / self.dt
+            for j, i in enumerate(cur):
+                self.current_count[j] = self.current_count[j] + 1 if abs(i) > imax else 0
+                if self.current_count[j] > n_cur:
+                    trip = trip or ('coil current', COILS[j], abs(i), imax)
+        if trip is None:
+            return None
+        return {'rule': trip[0], 'channel': trip[1], 'value': float(trip[2]),
+                'limit': float(trip[3]), 't': t}
+
+
+def describe(trip):
+    """One line of a trip: the rule, its channel, the value and the limit."""
+    unit = {'orbit': 'of the clearance', 'coil current': 'A', 'sensor frozen': 'samples',
+            'silent controller': 's of wall time'}.get(trip['rule'], 'm')
+    return 'trip at t = %.4f s: %s on %s, %.4g > %.4g %s (%s)' % (
+        trip['t'], trip['rule'], trip['channel'], trip['value'], trip['limit'], unit,
+        trip.get('by', 'this controller'))
+
+
+class Delevitation:
+    """The voltages after a trip for the coils ``coils`` (indices into the ten)."""
+
+    def __init__(self, action, ramp_time, v_lo, v_hi, R, L0, dt):
+        self.action, self.T = action, ramp_time
+        self.v_lo, self.v_hi, self.R, self.L0, self.dt = v_lo, v_hi, R, L0, dt
+        self.t0 = self.i0 = None
+
+    def step(self, t, cur):
+        """Coil voltages at t; ``cur``: the measured currents of these coils (ramp)."""
+        if self.action == 'coils_off' or cur is None:
+            return list(self.v_lo)
+        if self.t0 is None:
+            self.t0, self.i0 = t, list(cur)
+        f = max(0.0, 1.0 - (t - self.t0) / self.T)
+        if f == 0.0:
+            return list(self.v_lo)
+        out = []
+        tc = 5.0 * self.dt                  # the current loop's time constant
+        for i0, i, lo, hi, R, L in zip(self.i0, cur, self.v_lo, self.v_hi, self.R, self.L0):
+            ref = f * i0
+            v = R * ref + L * (ref - i) / tc - L * i0 / self.T
+            out.append(min(max(v, lo), hi))
+        return out
