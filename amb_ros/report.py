@@ -279,6 +279,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     out['text'] = '\n'.join(lines)
     if plots_dir is not None:
         out['plots'] = plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear)
+        if p.get('touchdown.model') == 'contact':
+            out['plots'].append(plot_whirl(plots_dir, t, X, c_r))
     return out
 
 
@@ -343,3 +345,41 @@ def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
             a.grid(alpha=0.3)
     save(fig, 'orbit.png')
     return files
+
+
+def plot_whirl(plots_dir, t, X, c_r):
+    """``whirl.png``: the turns of each bearing's centre about the housing while it is on
+    the backup bearing (r > 0.9 c_r): a falling line is backward whirl (against the spin,
+    which turns positive), with the orbit of the contact period beside it."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+    d = Path(plots_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    fig, (ax, orb) = plt.subplots(1, 2, figsize=(11, 4.5))
+    th = np.linspace(0, 2 * np.pi, 361)
+    for jx, jy, b in ((1, 2, 'A'), (3, 4, 'B')):
+        r = np.hypot(X[:, jx], X[:, jy])
+        on = r > 0.9 * c_r
+        if not on.any():
+            continue
+        turns = np.unwrap(np.arctan2(X[:, jy], X[:, jx])) / (2 * np.pi)
+        ax.plot(t[on], turns[on] - turns[on][0], '.', ms=1, label='bearing %s' % b)
+        orb.plot(1e6 * X[on, jx], 1e6 * X[on, jy], lw=0.3, label='bearing %s' % b)
+    orb.plot(1e6 * c_r * np.cos(th), 1e6 * c_r * np.sin(th), 'k--', lw=0.8,
+             label='clearance')
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel('whirl of the centre [turns] (spin is +)')
+    ax.set_title('on the backup bearing: falling = backward whirl')
+    orb.set_aspect('equal')
+    orb.set_xlabel('x [um]')
+    orb.set_ylabel('y [um]')
+    for a in (ax, orb):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    f = d / 'whirl.png'
+    fig.tight_layout()
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    return str(f)

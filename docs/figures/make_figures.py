@@ -1,4 +1,4 @@
-"""The figures of docs/controllers.md, from the core loop (the node graph runs the same
+"""The figures of docs/controllers.md and docs/faults.md, from the core loop (the node graph runs the same
 loop: test_stack.py checks it to 1e-15): ``python docs/figures/make_figures.py``."""
 import copy
 import math
@@ -104,5 +104,26 @@ def main():
     plt.close(fig)
 
 
+def drop_figure():
+    """whirl_drop_250hz.png: the drop of config/faults/drop_at_speed.yaml in the core (the
+    supply lost at t = 0 from levitation at 250 Hz, every coil freewheeling at 0 V),
+    with friction 0.3 and 0, as report.plot_whirl draws a run's."""
+    from amb_ros.report import plot_whirl
+    base = stack.load_stack([CONFIG, os.path.join(HERE, '..', '..', 'config', 'faults',
+                                                  'drop_at_speed.yaml')])['plant']
+    for mu, name in ((0.3, 'whirl_drop_250hz.png'), (0.0, 'whirl_drop_250hz_no_friction.png')):
+        p = dict(base, **{'touchdown.friction': mu})
+        pl, s = stack.build_plant(p)
+        dt, X, t = p['dt'], [], []
+        for k in range(int(0.25 / dt)):
+            s, _ = pl.step(s, k * dt, [0.0] * 10, dt, p['substeps'])
+            X.append(s[:5])
+            t.append((k + 1) * dt)
+        f = plot_whirl(HERE, np.array(t), np.array(X), p['touchdown.radial_clearance'])
+        os.replace(f, os.path.join(HERE, name))
+        print(name, pl.contact.summary()['whirl_hz'])
+
+
 if __name__ == '__main__':
     main()
+    drop_figure()
