@@ -5,6 +5,7 @@
   amb-analyze offset --config config/starikov_2023.yaml
   amb-analyze roots --config config/starikov_2023.yaml
   amb-analyze loop --config config/default.yaml [--place=-350+606j,-350-606j,-700,-87.5]
+  amb-analyze modes --config config/default.yaml [--speeds 0:3200:81] [--png DIR]
 
 Every command takes --json and then prints one JSON object with its numbers.
 Exit codes: 0 done, 2 bad input (one line on stderr naming the key and range).
@@ -793,9 +794,137 @@ def _text_design(o):
     return '\n'.join(lines)
 
 
+def cmd_modes(a):
+    """The finite-element rotor (shaft.*, disks.*): its rigid-body properties beside the
+    rigid model's, free-free and pinned natural frequencies, the Campbell diagram on
+    bearing springs with the critical speeds, and the modal reduction's accuracy."""
+    from amb_ros import stack
+    from amb_ros.analysis.modes import campbell, critical_speeds, mode_table
+    from amb_ros.model.shaft import modal_reduction
+    cfg = stack.load_stack(a.config, check_gains=False)
+    p = cfg['plant']
+    rotor, bn, sn = stack.shaft_rotor(p)
+    nb = p['shaft.bending_modes']
+    modal_reduction(rotor, nb)                           # refuses a count the model lacks
+    k = a.bearing_stiffness if a.bearing_stiffness is not None else \
+        abs(stack.axis_pair(p, False).ks)
+    if a.speeds:
+        try:
+            lo, hi, n = a.speeds.split(':')
+            speeds = np.linspace(float(lo), float(hi), int(n))
+            if not (0 <= float(lo) < float(hi) <= 1e5 and 2 <= int(n) <= 2001):
+                raise ValueError
+        except ValueError:
+            raise ParameterError('--speeds', a.speeds, 'LO:HI:N rad/s, 0 <= LO < HI <= 1e5, '
+                                 'N in 2..2001') from None
+    else:
+        speeds = np.linspace(0.0, max(2.0 * p['spin.speed'], 1000.0), 81)
+    full = campbell(rotor, bn, k, speeds, 4)
+    # the reduced model against the full one on the modes it keeps (2 rigid + nb)
+    red = campbell(rotor, bn, k, speeds, 2 + nb, reduced=nb)
+    ref = campbell(rotor, bn, k, speeds, 2 + nb)
+    m, zc, Jt, Jp = rotor.rigid_properties()
+    z = rotor.nodes_z
+    err = float(np.nanmax(np.abs(red['forward'] - ref['forward']) / ref['forward']))
+    out = {'rigid': {'fe': {'mass': m, 'Jt': Jt, 'Jp': Jp, 's_a': z[bn[0]] - zc,
+                            's_b': z[bn[1]] - zc},
+                     'config': {'mass': p['rotor.mass'], 'Jt': p['rotor.Jt'],
+                                'Jp': p['rotor.Jp'], 's_a': p['rotor.s_a'],
+                                's_b': p['rotor.s_b']}},
+           'bending': mode_table(rotor, bn),
+           'bearing_stiffness_N_m': k, 'speeds_rad_s': speeds.tolist(),
+           'forward_hz': full['forward'].tolist(), 'backward_hz': full['backward'].tolist(),
+           'critical_speeds_rad_s': critical_speeds(full),
+           'reduced_modes_kept': 2 + nb, 'reduced_max_rel_error': float(err),
+           'spin_speed_rad_s': p['spin.speed']}
+    if a.png:
+        out['png'] = _modes_png(a.png, rotor, bn, sn, full, out)
+
+    def text(o):
+        r, c = o['rigid']['fe'], o['rigid']['config']
+        lines = ['finite-element rotor: %d elements, %.3f m; bearings at nodes %s, probes at '
+                 '%s' % (len(rotor.elements), z[-1], bn, sn),
+                 '  rigid-body properties   FE: m %.3f kg, Jt %.4f, Jp %.4f kg m^2, bearings '
+                 'at %+.3f / %+.3f m' % (r['mass'], r['Jt'], r['Jp'], r['s_a'], r['s_b']),
+                 '                      config: m %.3f kg, Jt %.4f, Jp %.4f kg m^2, bearings '
+                 'at %+.3f / %+.3f m' % (c['mass'], c['Jt'], c['Jp'], c['s_a'], c['s_b']),
+                 '  free-free bending       ' + ', '.join('%.1f' % f for f in
+                                                          o['bending']['free_free_hz']) + ' Hz',
+                 '  pinned at the bearings  ' + ', '.join(
+                     '%.1f' % f for f in o['bending']['pinned_at_bearings_hz']) + ' Hz',
+                 '  on bearing springs %.3g N/m, forward whirl at 0 and %.0f rad/s: %s / %s Hz'
+                 % (o['bearing_stiffness_N_m'], o['speeds_rad_s'][-1],
+                    ', '.join('%.1f' % f for f in o['forward_hz'][0]),
+                    ', '.join('%.1f' % f for f in o['forward_hz'][-1])),
+                 '  critical speeds (forward whirl = 1x): %s' % (
+                     ', '.join('%.0f rad/s (%.1f Hz)' % (w, w / (2 * math.pi))
+                               for w in o['critical_speeds_rad_s']) or 'none in the range'),
+                 '  modal reduction: %d modes per plane (2 rigid + shaft.bending_modes), their '
+                 'forward frequencies within %.2g %% of the full model over the speeds' % (
+                     o['reduced_modes_kept'], 100 * o['reduced_max_rel_error'])]
+        if 'png' in o:
+            lines.append('  figures: ' + ', '.join(o['png']))
+        return '\n'.join(lines)
+    return out, text
+
+
+def _modes_png(d, rotor, bn, sn, camp, out):
+    import os
+
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from scipy.linalg import eigh
+    os.makedirs(d, exist_ok=True)
+    files = []
+    sp = camp['speeds']
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    for j in range(camp['forward'].shape[1]):
+        ax.plot(sp, camp['forward'][:, j], 'b-', lw=1, label='forward' if j == 0 else None)
+        ax.plot(sp, camp['backward'][:, j], 'r--', lw=1, label='backward' if j == 0 else None)
+    ax.plot(sp, sp / (2 * math.pi), 'k:', label='1x')
+    for w in out['critical_speeds_rad_s']:
+        ax.plot([w], [w / (2 * math.pi)], 'ko')
+    if out['spin_speed_rad_s'] > 0:
+        ax.axvline(out['spin_speed_rad_s'], color='g', lw=0.8, label='spin.speed')
+    ax.set_xlabel('spin speed [rad/s]')
+    ax.set_ylabel('whirl frequency [Hz]')
+    ax.set_title('Campbell diagram on bearing springs %.3g N/m' % out['bearing_stiffness_N_m'])
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    f = os.path.join(d, 'campbell.png')
+    fig.tight_layout()
+    fig.savefig(f, dpi=100)
+    plt.close(fig)
+    files.append(f)
+    M, K, _ = rotor.plane_matrices()
+    w2, V = eigh(K, M)
+    z = rotor.nodes_z
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for j in range(2, 5):
+        u = V[0::2, j]
+        ax.plot(z, u / np.max(np.abs(u)), '-o', ms=3,
+                label='%.1f Hz' % (math.sqrt(max(w2[j], 0)) / (2 * math.pi)))
+    for n, lab in zip(bn, ('bearing A', 'bearing B')):
+        ax.axvline(z[n], color='k', lw=0.8)
+        ax.text(z[n], 1.05, lab, ha='center', fontsize=8)
+    for n in sn:
+        ax.axvline(z[n], color='g', lw=0.6, ls='--')
+    ax.set_xlabel('z along the shaft [m]')
+    ax.set_ylabel('mode shape (free-free)')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    f = os.path.join(d, 'mode_shapes.png')
+    fig.tight_layout()
+    fig.savefig(f, dpi=100)
+    plt.close(fig)
+    files.append(f)
+    return files
+
+
 COMMANDS = {'roa': cmd_roa, 'transient': cmd_transient, 'offset': cmd_offset,
             'roots': cmd_roots, 'loop': cmd_loop, 'sensitivity': cmd_sensitivity,
-            'design': cmd_design}
+            'design': cmd_design, 'modes': cmd_modes}
 
 
 def build_parser():
@@ -813,7 +942,9 @@ def build_parser():
             ('sensitivity', 'ISO 14839-3 sensitivity of the implemented sampled loop per '
              'axis: peak |S|, margins, zone', 'default.yaml'),
             ('design', 'design lti controllers from the model (python-control LQG or pole '
-             'placement), write a runnable stack YAML, compare with the config', 'default.yaml')):
+             'placement), write a runnable stack YAML, compare with the config', 'default.yaml'),
+            ('modes', 'the finite-element rotor (shaft.*, disks.*): natural frequencies, mode '
+             'shapes, Campbell diagram and critical speeds', 'default.yaml')):
         sp = sub.add_parser(name, help=helptext, description=helptext)
         sp.add_argument('--config', default=default_config(default),
                         help='ROS params-file YAML (default: %(default)s)')
@@ -849,6 +980,15 @@ def build_parser():
                             'included (n + 1 for an n-state model), with =: '
                             '--poles=-300+300j,-300-300j,-600,-80')
             sp.add_argument('--observer', help='place: observer poles [1/s] (n)')
+        if name == 'modes':
+            sp.add_argument('--speeds', metavar='LO:HI:N', help='spin speeds of the Campbell '
+                            'diagram [rad/s] (default: 0 to 2 spin.speed, 81)')
+            sp.add_argument('--bearing-stiffness', dest='bearing_stiffness', type=float,
+                            metavar='N_M', help='isotropic bearing springs [N/m] (default: '
+                            '|k_s| of the radial bearing, the negative stiffness a controller '
+                            'typically turns into a positive one of the same size)')
+            sp.add_argument('--png', metavar='DIR', help='write campbell.png and '
+                            'mode_shapes.png here')
         if name == 'loop':
             sp.add_argument('--place', metavar='POLES',
                             help='four closed-loop poles [1/s], e.g. --place=-350+606j,-350-606j,'

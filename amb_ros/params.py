@@ -79,6 +79,39 @@ _S('touchdown.race_drag', 0.0, 'contact: viscous drag torque of the race [N m s]
    hi=1e6)
 _S('touchdown.slip_velocity', 0.1, 'contact: slip speed over which the Coulomb force builds up '
    '(regularisation) [m/s]', lo=0.0, hi=100.0, open_lo=True)
+# The finite-element rotor (model.shaft) of amb-analyze modes: by default a model of
+# the default machine: a 0.8 m hollow steel shaft (110/80 mm) with a 3.95 kg disk at
+# each end, 36.0 kg, Jt 2.91, Jp 0.300 about the centre, bearings at +-0.3 m; its first
+# free-free bending mode is at 587 Hz, 2.3 times the 250 Hz running speed.
+def _floats(n_max, ok, allowed):
+    return dict(typ=list, check=lambda v: 1 <= len(v) <= n_max and all(ok(x) for x in v),
+                allowed=allowed)
+
+
+_S('shaft.lengths', [0.05] * 16, 'finite-element rotor: element lengths from one end [m]',
+   **_floats(400, lambda x: 0 < x <= 10, '1 to 400 lengths in (0, 10] m'))
+_S('shaft.outer_diameters', [0.11] * 16, 'element outer diameters [m] (one per element)',
+   **_floats(400, lambda x: 0 < x <= 10, '1 to 400 diameters in (0, 10] m'))
+_S('shaft.inner_diameters', [0.08] * 16, 'element inner diameters, 0 = solid [m]',
+   **_floats(400, lambda x: 0 <= x <= 10, '1 to 400 diameters in [0, 10] m'))
+_S('shaft.E', 2.1e11, "shaft Young's modulus [Pa]", lo=1e6, hi=1e13)
+_S('shaft.nu', 0.3, "shaft Poisson's ratio", lo=0.0, hi=0.5)
+_S('shaft.density', 7850.0, 'shaft density [kg/m^3]', lo=1.0, hi=1e5)
+_S('shaft.bearing_nodes', [2.0, 14.0], 'nodes of the magnet planes A and B',
+   **_floats(2, lambda x: x >= 0 and x == int(x), 'two node numbers'))
+_S('shaft.sensor_nodes', [2.0, 14.0], 'nodes of the probe planes A and B',
+   **_floats(2, lambda x: x >= 0 and x == int(x), 'two node numbers'))
+_S('shaft.bending_modes', 2, 'bending modes kept per plane by the modal reduction', lo=0,
+   hi=100)
+_S('shaft.modal_damping', 0.01, 'damping ratio of each bending mode', lo=0.0, hi=1.0)
+_S('disks.nodes', [0.0, 16.0], 'nodes of the rigid disks',
+   **_floats(100, lambda x: x >= 0 and x == int(x), 'up to 100 node numbers'))
+_S('disks.masses', [3.95, 3.95], 'disk masses [kg]', **_floats(100, lambda x: 0 <= x <= 1e5,
+                                                             'masses in [0, 1e5] kg'))
+_S('disks.Ip', [0.1175, 0.1175], 'disk polar inertias [kg m^2]',
+   **_floats(100, lambda x: 0 <= x <= 1e4, 'inertias in [0, 1e4] kg m^2'))
+_S('disks.It', [0.059, 0.059], 'disk transverse inertias about their centres [kg m^2]',
+   **_floats(100, lambda x: 0 <= x <= 1e4, 'inertias in [0, 1e4] kg m^2'))
 _S('voronkov.kappa', 3.0, 'm l^2/(4J) of the dimensionless model (2.2)', lo=0.0, hi=1e3,
    open_lo=True)
 _S('voronkov.h', 0.4, 'back-EMF damping b^2/(a R t_m)', lo=0.0, hi=1e3)

@@ -138,6 +138,31 @@ def plant_params(p):
                        axial_force=p['axial_force'], contact=contact_model(p))
 
 
+def shaft_rotor(p):
+    """(ShaftRotor, bearing nodes, sensor nodes) of ``shaft.*`` and ``disks.*`` (model.shaft),
+    every list checked against the others: one clear error per mistake."""
+    from amb_ros.model.shaft import Disk, Element, Material, ShaftRotor
+    L, od, idd = p['shaft.lengths'], p['shaft.outer_diameters'], p['shaft.inner_diameters']
+    n = len(L)
+    for key, v in (('shaft.outer_diameters', od), ('shaft.inner_diameters', idd)):
+        if len(v) != n:
+            raise ParameterError(key, v, '%d numbers, one per element of shaft.lengths' % n)
+    dk = [p['disks.' + k] for k in ('nodes', 'masses', 'Ip', 'It')]
+    if len({len(x) for x in dk}) != 1:
+        raise ParameterError('disks.masses', dk[1], 'as many as disks.nodes (%d), and Ip, It '
+                             'too' % len(dk[0]))
+    for key in ('shaft.bearing_nodes', 'shaft.sensor_nodes', 'disks.nodes'):
+        for x in p[key]:
+            if not 0 <= x <= n:
+                raise ParameterError(key, p[key], 'nodes of the shaft: 0 to %d (%d elements)'
+                                     % (n, n))
+    els = [Element(a, b, c) for a, b, c in zip(L, od, idd)]
+    disks = [Disk(int(j), m, ip, it) for j, m, ip, it in zip(*dk)]
+    rotor = ShaftRotor(els, Material(p['shaft.E'], p['shaft.nu'], p['shaft.density']), disks)
+    return rotor, [int(x) for x in p['shaft.bearing_nodes']], \
+        [int(x) for x in p['shaft.sensor_nodes']]
+
+
 def contact_model(p):
     """The radial backup bearing's contact model, or None for the projection."""
     if p.get('touchdown.model', 'projection') != 'contact':

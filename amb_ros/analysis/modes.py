@@ -1,0 +1,47 @@
+"""Natural frequencies, mode shapes and the Campbell diagram of the finite-element
+rotor (model.shaft): free-free, pinned at the bearings, and on bearing springs
+against spin speed with the 1x line and the critical speeds (where a forward whirl
+frequency equals the speed)."""
+import math
+
+import numpy as np
+
+from amb_ros.model.shaft import (free_free_frequencies, modal_reduction, pinned_frequencies,
+                                 whirl_frequencies)
+
+
+def campbell(rotor, bearing_nodes, k_bearing, speeds, n_modes=6, reduced=None):
+    """{'speeds': [rad/s], 'forward': (n_speeds, n) [Hz], 'backward': (...)}: the whirl
+    frequencies on isotropic bearing springs k_bearing [N/m]; ``reduced`` (a number of
+    bending modes): the modal model (model.shaft.modal_reduction) instead of the full."""
+    M, K, Gp = rotor.plane_matrices()
+    for node in bearing_nodes:
+        K[2 * node, 2 * node] += k_bearing
+    if reduced is not None:
+        P = modal_reduction(rotor, reduced, damping=0.0).Phi
+        M, K, Gp = P.T @ M @ P, P.T @ K @ P, P.T @ Gp @ P
+    fw, bw = [], []
+    for om in speeds:
+        f, b = whirl_frequencies(M, K, Gp, om)
+        fw.append((list(f / (2 * math.pi)) + [math.nan] * n_modes)[:n_modes])
+        bw.append((list(b / (2 * math.pi)) + [math.nan] * n_modes)[:n_modes])
+    return {'speeds': np.asarray(speeds, float), 'forward': np.array(fw),
+            'backward': np.array(bw)}
+
+
+def critical_speeds(camp):
+    """Speeds [rad/s] where a forward whirl frequency crosses the 1x line."""
+    sp = camp['speeds']
+    out = []
+    for j in range(camp['forward'].shape[1]):
+        d = camp['forward'][:, j] * 2 * math.pi - sp
+        for k in range(len(sp) - 1):
+            if np.isfinite(d[k]) and np.isfinite(d[k + 1]) and d[k] * d[k + 1] < 0:
+                out.append(float(sp[k] - d[k] * (sp[k + 1] - sp[k]) / (d[k + 1] - d[k])))
+    return sorted(out)
+
+
+def mode_table(rotor, bearing_nodes, n=4):
+    """The free-free and pinned-at-the-bearings bending frequencies [Hz]."""
+    return {'free_free_hz': free_free_frequencies(rotor, n).tolist(),
+            'pinned_at_bearings_hz': pinned_frequencies(rotor, bearing_nodes, n).tolist()}
