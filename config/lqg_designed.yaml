@@ -1,6 +1,6 @@
 # amb_ros: lqg controllers designed by amb-analyze design from the model of default.yaml
 # (analysis.design; settings {'pos_scale': 1e-06, 'volt_scale': 0.3, 'int_time': 0.01, 'sensor_noise': 1e-09, 'process_noise': 1.0}). Worst peak |S|: axial 1.41, radial 1.43.
-# Run it as it is: amb-run --config /tmp/lqg_new.yaml
+# Run it as it is: amb-run --config /tmp/lqg_new2.yaml
 /**:
   ros__parameters:
     dt: 0.0001
@@ -51,6 +51,82 @@
       race_inertia: 0.0
       race_drag: 0.0
       slip_velocity: 0.1
+    shaft:
+      lengths:
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      - 0.05
+      outer_diameters:
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      - 0.11
+      inner_diameters:
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      - 0.08
+      E: 210000000000.0
+      nu: 0.3
+      density: 7850.0
+      bearing_nodes:
+      - 2.0
+      - 14.0
+      sensor_nodes:
+      - 2.0
+      - 14.0
+      bending_modes: 2
+      modal_damping: 0.01
+    disks:
+      nodes:
+      - 0.0
+      - 16.0
+      masses:
+      - 3.95
+      - 3.95
+      Ip:
+      - 0.1175
+      - 0.1175
+      It:
+      - 0.059
+      - 0.059
     voronkov:
       kappa: 3.0
       h: 0.4
@@ -224,7 +300,7 @@
       max_current: 10.0
       current_time: 0.02
       sensor_range: 1.5
-      sensor_jump: 2.0e-05
+      sensor_jump: 0.0001
       frozen_samples: 0
       arm_zone: 0.4
       action: coils_off
@@ -390,7 +466,7 @@
       max_current: 10.0
       current_time: 0.02
       sensor_range: 1.5
-      sensor_jump: 2.0e-05
+      sensor_jump: 0.0001
       frozen_samples: 0
       arm_zone: 0.4
       action: coils_off

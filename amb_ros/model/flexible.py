@@ -1,0 +1,278 @@
+"""The simulated AMB rotor with a flexible shaft: the reduced finite-element rotor
+(model.shaft: rigid-body modes and the first bending modes per plane) with the same
+nonlinear magnets, amplifiers and backup bearing as the rigid plant (model.plant).
+
+State: [z, eta_x (n), eta_y (n), z', eta_x', eta_y', psi (10 fluxes), theta] with
+the modal coordinates eta of each plane (mass-normalised: eta'' + C eta' + K eta = f).
+Per plane,
+
+    eta_x'' + C eta_x' + Omega G eta_y' + Omega' G eta_y + K eta_x = Pb^T F_x + f_g,x + f_u,x
+    eta_y'' + C eta_y' - Omega G eta_x' - Omega' G eta_x + K eta_y = Pb^T F_y + f_g,y + f_u,y
+
+with Pb the modal displacements at the magnet planes A, B (the magnets act there, the
+backup bearing too), f_g = Phi^T M 1 g the gravity on every section and f_u the same
+vector times e (Omega^2 cos, sin) of a uniform eccentricity e of every section (the
+rigid rotor's eccentricity of the centre of mass, spread over the shaft). The axial
+motion is the rigid one. ``FlexiblePlant`` has the interface of ``NonlinearPlant``:
+positions and velocities at the bearing planes, and ``probe_positions`` at the probe
+nodes (the sensors read those: non-collocation comes from the model).
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from amb_ros.model.plant import NonlinearPlant
+from amb_ros.model.touchdown import project_axial, project_radial
+
+
+@dataclass(frozen=True)
+class FlexibleRotor:
+    """What the plant needs of a reduced finite-element rotor (stack.flexible_rotor)."""
+    omega: tuple          # modal natural frequencies of the free rotor (rigid ones 0) [rad/s]
+    damping: tuple        # modal damping ratios
+    G: tuple              # projected gyroscopic matrix (rows)
+    Pb: tuple             # modal displacements at the bearing nodes A, B (2 rows)
+    Ps: tuple             # at the probe nodes A, B
+    gvec: tuple           # Phi^T M 1: modal participation of a uniform translation
+    n_rigid: int = 2
+
+    @property
+    def n(self):
+        return len(self.omega)
+
+
+class FlexiblePlant(NonlinearPlant):
+    """``NonlinearPlant`` on the reduced flexible rotor (module docstring)."""
+
+    def __init__(self, p, fe):
+        super().__init__(p)
+        self.fe = fe
+        n = fe.n
+        self.nm = n
+        self.n_states = 2 + 4 * n + 11
+        self.theta_index = self.n_states - 1
+        w = np.asarray(fe.omega, float)
+        self.K = np.diag(w * w)
+        self.C = np.diag(2.0 * np.asarray(fe.damping) * w)
+        self.Gm = np.asarray(fe.G, float)
+        self.Pb = np.asarray(fe.Pb, float)
+        self.Ps = np.asarray(fe.Ps, float)
+        self.gv = np.asarray(fe.gvec, float)
+        self.Pb_rigid_inv = np.linalg.inv(self.Pb[:, :fe.n_rigid])
+        # slices of the state
+        self.iz, self.ix, self.iy = 0, slice(1, 1 + n), slice(1 + n, 1 + 2 * n)
+        o = 1 + 2 * n
+        self.ivz, self.ivx, self.ivy = o, slice(o + 1, o + 1 + n), slice(o + 1 + n, o + 1 + 2 * n)
+        self.ipsi = slice(2 + 4 * n, 12 + 4 * n)
+        self.e_uniform = p.rotor.unbalance
+
+    # ------------------------------------------------------------ states
+    def _split(self, s):
+        s = np.asarray(s, float)
+        return s[self.ix], s[self.iy], s[self.ivx], s[self.ivy]
+
+    def positions(self, s):
+        qx, qy, _, _ = self._split(s)
+        a, b = self.Pb @ qx, self.Pb @ qy
+        return [float(s[0]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+
+    def velocities(self, s):
+        _, _, vx, vy = self._split(s)
+        a, b = self.Pb @ vx, self.Pb @ vy
+        return [float(s[self.ivz]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+
+    def probe_positions(self, s):
+        qx, qy, _, _ = self._split(s)
+        a, b = self.Ps @ qx, self.Ps @ qy
+        return [float(s[0]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+
+    def probe_velocities(self, s):
+        _, _, vx, vy = self._split(s)
+        a, b = self.Ps @ vx, self.Ps @ vy
+        return [float(s[self.ivz]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+
+    def _rigid(self, xa, xb):
+        """Rigid modal coordinates with these bearing displacements (elastic ones 0)."""
+        q = np.zeros(self.nm)
+        q[:self.fe.n_rigid] = self.Pb_rigid_inv @ np.array([xa, xb])
+        return q
+
+    def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, currents=None, theta=0.0):
+        """A state from bearing-plane positions, velocities (the shaft straight) and
+        coil currents (default: bias currents)."""
+        if currents is None:
+            currents = [self.ax.bias_current] * 2 + [self.rad.bias_current] * 8
+        z, xa, ya, xb, yb = positions
+        vz, vxa, vya, vxb, vyb = velocities
+        psi = []
+        for j, x in enumerate(positions):
+            mp = self.ax if j == 0 else self.rad
+            psi.extend(mp.flux(x, currents[2 * j], currents[2 * j + 1]))
+        out = np.concatenate([[z], self._rigid(xa, xb), self._rigid(ya, yb), [vz],
+                              self._rigid(vxa, vxb), self._rigid(vya, vyb), psi, [theta]])
+        return [float(v) for v in out]
+
+    def currents(self, s):
+        return super().currents(self._bearing_view(s))
+
+    def _bearing_view(self, s):
+        """The 21-entry rigid-plant view (bearing positions, velocities, fluxes, theta)."""
+        return self.positions(s) + self.velocities(s) + [float(x) for x in
+                                                         np.asarray(s)[self.ipsi]] + \
+            [float(s[-1])]
+
+    # ------------------------------------------------------------ dynamics
+    def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
+        s = np.asarray(s, float)
+        qx, qy, vx, vy = self._split(s)
+        xa_, xb_ = self.Pb @ qx
+        ya_, yb_ = self.Pb @ qy
+        vxa, vxb = self.Pb @ vx
+        vya, vyb = self.Pb @ vy
+        # the magnet forces and flux derivatives of the rigid plant at these bearing-plane
+        # motions (its derivative on a 21-entry view; the rigid accelerations are unused)
+        view = [s[0], xa_, ya_, xb_, yb_, s[self.ivz], vxa, vya, vxb, vyb] + \
+            list(s[self.ipsi]) + [s[-1]]
+        F = self._magnet_forces(view)
+        fz, fxa, fya, fxb, fyb = F
+        if self.loaded:
+            ld = self.load
+            fz, fxa, fya, fxb, fyb = (fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3],
+                                      fyb + ld[4])
+        if self.contact is not None:
+            ca, cya, cb, cyb = self.contact.forces(xa_, ya_, vxa, vya, xb_, yb_, vxb, vyb, om)
+            fxa, fya, fxb, fyb = fxa + ca, fya + cya, fxb + cb, fyb + cyb
+        m = self.m
+        gx, gy = self.mg[0] / m, self.mg[1] / m
+        fx = self.Pb.T @ np.array([fxa, fxb]) + self.gv * gx
+        fy = self.Pb.T @ np.array([fya, fyb]) + self.gv * gy
+        if self.me:
+            e = self.me / m
+            th = s[-1] + self.phase
+            c, sn = cos(th), sin(th)
+            fx = fx + self.gv * e * (om * om * c + dom * sn)
+            fy = fy + self.gv * e * (om * om * sn - dom * c)
+        G, K, C = self.Gm, self.K, self.C
+        ax = fx - C @ vx - K @ qx - G @ (om * vy + dom * qy)
+        ay = fy - C @ vy - K @ qy + G @ (om * vx + dom * qx)
+        dpsi = self._flux_rates(view, v)
+        return np.concatenate([[s[self.ivz]], vx, vy, [(fz + self.mg[2]) / m], ax, ay, dpsi,
+                               [om]])
+
+    def _magnet_forces(self, view):
+        """(fz, fxa, fya, fxb, fyb) [N] of the five magnet pairs (model.plant, eq. (1))."""
+        kz, gz0, Lz, k2z, _, k, g0, Ll, k2, _ = self._consts
+        out = []
+        for j in range(5):
+            x = view[j]
+            if j == 0:
+                kk, gg, LL, KK = kz, gz0, Lz, k2z
+            else:
+                kk, gg, LL, KK = k, g0, Ll, k2
+            gp, gm = gg - x, gg + x
+            a1, a2 = view[10 + 2 * j] / (LL * gp + KK), view[11 + 2 * j] / (LL * gm + KK)
+            out.append(kk * (a1 * a1 - a2 * a2))
+        return out
+
+    def _flux_rates(self, view, v):
+        kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = self._consts
+        out = []
+        for j in range(5):
+            x = view[j]
+            if j == 0:
+                gg, LL, KK, RR = gz0, Lz, k2z, Rz
+            else:
+                gg, LL, KK, RR = g0, Ll, k2, R
+            gp, gm = gg - x, gg + x
+            i1 = view[10 + 2 * j] * gp / (LL * gp + KK)
+            i2 = view[11 + 2 * j] * gm / (LL * gm + KK)
+            out += [v[2 * j] - RR * i1, v[2 * j + 1] - RR * i2]
+        return out
+
+    def step(self, s, t, v, dt, substeps=1):
+        v = self.clip(v)
+        h = dt / substeps
+        s = np.asarray(s, float)
+        spin = self.p.spin
+        ca = cA = cB = False
+        for j in range(substeps):
+            t0 = t + j * h
+            if spin.speed > 0.0:
+                (o0, d0), (o1, d1), (o2, d2) = spin.at(t0), spin.at(t0 + 0.5 * h), \
+                    spin.at(t0 + h)
+            else:
+                o0 = d0 = o1 = d1 = o2 = d2 = 0.0
+            f = self.derivative
+            k1 = f(s, v, o0, d0)
+            k2 = f(s + 0.5 * h * k1, v, o1, d1)
+            k3 = f(s + 0.5 * h * k2, v, o1, d1)
+            k4 = f(s + h * k3, v, o2, d2)
+            s = s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+            s, c0, c1, c2 = self._contact_flex(s)
+            if self.contact is not None:
+                self.contact.after_substep(self._bearing_view(s), o2, h)
+            ca, cA, cB = ca or c0, cA or c1, cB or c2
+        return [float(x) for x in s], (ca, cA, cB)
+
+    def _contact_flex(self, s):
+        """Coil clamps and open coils as the rigid plant; the backup bearing at the
+        magnet planes: a bearing plane outside is put back by moving the rigid-body
+        modal coordinates (the bending shape kept)."""
+        ps = self.ipsi
+        if self.clamp:
+            s[ps] = np.maximum(s[ps], 0.0)
+        for j in self.open_coils:
+            s[ps.start + j] = 0.0
+        s[0], s[self.ivz], c0 = project_axial(s[0], s[self.ivz], self.c_a, self.e)
+        c = self.c_r if self.contact is None else self.c_hard
+        e = self.e if self.contact is None else 0.0
+        pos, vel = self.positions(s), self.velocities(s)
+        hit = []
+        new = list(pos), list(vel)
+        for b, (i, k) in enumerate(((1, 2), (3, 4))):
+            x, y, vx_, vy_, inside = project_radial(pos[i], pos[k], vel[i], vel[k], c, e)
+            out = inside
+            if out:
+                new[0][i], new[0][k], new[1][i], new[1][k] = x, y, vx_, vy_
+            hit.append(out)
+        if hit[0] or hit[1]:
+            nr = self.fe.n_rigid
+            for (ia, ib), (sl, vsl) in (((1, 3), (self.ix, self.ivx)),
+                                        ((2, 4), (self.iy, self.ivy))):
+                dq = self.Pb_rigid_inv @ np.array([new[0][ia] - pos[ia], new[0][ib] - pos[ib]])
+                dv = self.Pb_rigid_inv @ np.array([new[1][ia] - vel[ia], new[1][ib] - vel[ib]])
+                s[sl.start:sl.start + nr] += dq
+                s[vsl.start:vsl.start + nr] += dv
+            if self.contact is not None:
+                self.hard_stops += hit[0] + hit[1]
+        if self.contact is None:
+            return s, c0, hit[0], hit[1]
+        cr2 = self.c_r * self.c_r
+        p2 = self.positions(s)
+        return s, c0, p2[1] ** 2 + p2[2] ** 2 > cr2 or hit[0], p2[3] ** 2 + p2[4] ** 2 > cr2 \
+            or hit[1]
+
+    def step_batch(self, S, t, V, dt, substeps=1):
+        S = np.asarray(S, float)
+        V = np.broadcast_to(np.asarray(V, float), (S.shape[0], 10))
+        out, contact = [], []
+        for s, v in zip(S, V):
+            s2, c = self.step(list(s), t, list(v), dt, substeps)
+            out.append(s2)
+            contact.append(c)
+        return np.array(out), np.array(contact, dtype=bool)
+
+    def resting_state(self):
+        gx, gy, gz = self.g
+        gr = math.hypot(gx, gy)
+        ux, uy = (gx / gr, gy / gr) if gr > 0 else (0.0, 0.0)
+        z = math.copysign(self.c_a, gz) if gz != 0 else 0.0
+        pos = (z, self.c_r * ux, self.c_r * uy, self.c_r * ux, self.c_r * uy)
+        return self.state(pos, currents=[0.0] * 10)
+
+    # ------------------------------------------------------------ equilibrium
+    def accelerations(self, s, v):
+        """Every second derivative of the positions (axial and modal) at rest, spin 0."""
+        d = self.derivative(s, v, 0.0, 0.0)
+        return np.concatenate([[d[self.ivz]], d[self.ivx], d[self.ivy]])
