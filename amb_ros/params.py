@@ -88,6 +88,9 @@ def _floats(n_max, ok, allowed):
                 allowed=allowed)
 
 
+_S('rotor.model', 'rigid', 'rigid = the 5-DOF rigid rotor (rotor.*); flexible = the reduced '
+   'finite-element rotor of shaft.* and disks.* (model.flexible): rotor.mass, Jt, Jp, s_a, '
+   's_b must then be its rigid-body properties (within 1 %)', choices=('rigid', 'flexible'))
 _S('shaft.lengths', [0.05] * 16, 'finite-element rotor: element lengths from one end [m]',
    **_floats(400, lambda x: 0 < x <= 10, '1 to 400 lengths in (0, 10] m'))
 _S('shaft.outer_diameters', [0.11] * 16, 'element outer diameters [m] (one per element)',
@@ -401,6 +404,9 @@ def _controller_schema(axial):
               'coils_off', 'ramp'), read_only=False)
     c.add('protection.ramp_time', 0.05, 'ramp: time for the coil currents to reach zero [s]',
           lo=0.0, hi=100.0, open_lo=True, read_only=False)
+    c.add('margin.enforce', True, 'refuse a law whose computed loop is unstable or reaches '
+          'margin.peak_limit (false: run it anyway and warn, to watch it fail on the '
+          'simulated machine with the protection on)', read_only=False)
     c.add('margin.peak_limit', 4.0, 'a live or configured gain set is refused when the '
           'computed peak sensitivity |S| of any of its axes reaches this (ISO 14839-3: 3, 4, '
           '5 are the zone A/B, B/C, C/D boundaries)', lo=1.0, hi=100.0, open_lo=True,

@@ -115,7 +115,10 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         out['text'] = '\n'.join(lines)
         return out
     dt = p['dt']
-    t, names, X, i_state = step_series(data.get('amb/rotor/state', []), 'position', dt, 6)
+    from amb_ros.model.channels import state_joints
+    t, names, X, i_state = step_series(data.get('amb/rotor/state', []), 'position', dt,
+                                       len(state_joints(p)))
+    X = X[:, :6] if len(X) else X
     _, cnames, I, i_cur = step_series(data.get('amb/coil/current', []), 'effort', dt, 10)
     _, _, _, i_pos = step_series(data.get('amb/sensor/position', []), 'position', dt, 5)
     tv, _, Va, i_ax = step_series(data.get('amb/axial/voltage', []), 'effort', dt, 2)

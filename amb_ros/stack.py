@@ -5,6 +5,8 @@ benchmarks build the same plant, sensors and laws without any node.
 import math
 import os
 
+import numpy as np
+
 from amb_ros.config import (ConfigError, config_error_from, load_params_file, params_for,
                             split_ros_own)
 from amb_ros.control.cascade import CascadeGains, three_loop_gains
@@ -135,7 +137,37 @@ def plant_params(p):
                                                   p['touchdown.restitution']),
                        gravity=tuple(p['gravity']), axes_angle=math.radians(p['axes_angle_deg']),
                        spin=SpinProfile(p['spin.speed'], p['spin.rate'], p['spin.start']),
-                       axial_force=p['axial_force'], contact=contact_model(p))
+                       axial_force=p['axial_force'], contact=contact_model(p),
+                       flexible=flexible_rotor(p) if p.get('rotor.model') == 'flexible'
+                       else None)
+
+
+def flexible_rotor(p):
+    """The reduced finite-element rotor (model.flexible.FlexibleRotor) of ``shaft.*``,
+    ``disks.*``: its rigid-body properties must be the rotor.* the rest of the stack
+    uses (the rational offset, the laws' models)."""
+    from amb_ros.model.flexible import FlexibleRotor
+    from amb_ros.model.shaft import modal_reduction
+    rotor, bn, sn = shaft_rotor(p)
+    m, zc, Jt, Jp = rotor.rigid_properties()
+    z = rotor.nodes_z
+    for key, fe in (('rotor.mass', m), ('rotor.Jt', Jt), ('rotor.Jp', Jp),
+                    ('rotor.s_a', z[bn[0]] - zc), ('rotor.s_b', z[bn[1]] - zc)):
+        if not abs(p[key] - fe) <= 0.01 * abs(fe) + 1e-6:
+            raise ParameterError(key, p[key], '%.6g, the finite-element rotor\'s (within 1 %%; '
+                                 'rotor.model: flexible)' % fe)
+    if p.get('sensor_offset_a', 0.0) or p.get('sensor_offset_b', 0.0):
+        raise ParameterError('sensor_offset_a', p['sensor_offset_a'], '0 with rotor.model: '
+                             'flexible (the probes sit at shaft.sensor_nodes)')
+    mm = modal_reduction(rotor, p['shaft.bending_modes'], p['shaft.modal_damping'])
+    M, _, _ = rotor.plane_matrices()
+    one = np.zeros(M.shape[0])
+    one[0::2] = 1.0
+    rows = lambda nodes: tuple(tuple(r) for r in mm.at_nodes(nodes))  # noqa: E731
+    return FlexibleRotor(omega=tuple(mm.omega), damping=tuple(
+        0.0 if j < mm.n_rigid else mm.damping for j in range(len(mm.omega))),
+        G=tuple(tuple(r) for r in mm.G), Pb=rows(bn), Ps=rows(sn),
+        gvec=tuple(mm.Phi.T @ M @ one), n_rigid=mm.n_rigid)
 
 
 def shaft_rotor(p):
@@ -185,7 +217,16 @@ def build_plant(p):
             x = starts[0 if init == 'voronkov_node1' else 1][1]
             return pl, pl.state_from_planes(x, x)
         return pl, pl.state()
-    pl = NonlinearPlant(plant_params(p))
+    from amb_ros.model.flexible import make_plant
+    pl = make_plant(plant_params(p))
+    if pl.p.flexible is not None and 'substeps' in p:
+        # RK4 is stable for w h < 2.8: the stiffest bending mode kept sets the sub-steps
+        w, h = max(pl.p.flexible.omega), p['dt'] / p['substeps']
+        if w * h > 2.5:
+            raise ParameterError('substeps', p['substeps'], '>= %d for the stiffest mode kept '
+                                 '(%.0f Hz with dt %g s: RK4 needs w dt / substeps <= 2.5), or '
+                                 'fewer shaft.bending_modes' % (
+                                     math.ceil(w * p['dt'] / 2.5), w / (2 * math.pi), p['dt']))
     init = p.get('initial', 'resting')
     if init == 'resting':
         return pl, pl.resting_state()
@@ -607,8 +648,21 @@ def check_margin(p, axial, changed=None, limit=None, details=None):
     return max(m['peak'] for m in ms)
 
 
-def accept(p, axial, changed=None, details=None):
+def accept(p, axial, changed=None, details=None, refusals=None):
     """The one acceptance path of a configured or live law: (spectral radius, worst
-    peak |S|), or ParameterError (floor first, then the margin)."""
-    return check_stability(p, axial, changed), check_margin(p, axial, changed,
-                                                           details=details)
+    peak |S|), or ParameterError (floor first, then the margin). With
+    ``margin.enforce`` false (studies: watch an unstable loop fail, the protection
+    trips) the verdict is appended to ``refusals`` instead and the law runs."""
+    try:
+        return check_stability(p, axial, changed), check_margin(p, axial, changed,
+                                                               details=details)
+    except ParameterError as e:
+        if p.get('margin.enforce', True) or p['law'] == 'voronkov':
+            raise
+        if refusals is not None:
+            refusals.append(str(e))
+        loop, ms = _loop_and_margins(p, axial)
+        if details is not None:
+            details[:] = ms
+        return loop.spectral_radius, max((m.get('peak', math.inf) for m in ms),
+                                         default=None)

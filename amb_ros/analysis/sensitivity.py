@@ -137,17 +137,19 @@ def operating_point(plant, positions, bias_voltages):
 
 
 def plant_map(plant, s0, v0, dt, substeps):
-    """(Phi, Gamma, C_currents) of the step map at (s0, v0): states 0..19 (the angle
-    drops out without unbalance), inputs the 10 coil voltages."""
+    """(Phi, Gamma, C_currents) of the step map at (s0, v0): every state but the angle
+    (it drops out without unbalance), inputs the 10 coil voltages."""
     s0 = list(s0)
-    n, m = 20, 10
-    scale = np.array([1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
+    n, m = plant.n_states - 1, 10
+    scale = plant.fd_scale(s0) if hasattr(plant, 'fd_scale') else np.array(
+        [1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
     hv = 1e-4
+    th = s0[n]
 
     def f(s, v):
-        out, _ = plant.step(s + [s0[20]], 1.0, v, dt, substeps)
-        return np.array(out[:20])
-    base = s0[:20]
+        out, _ = plant.step(s + [th], 1.0, v, dt, substeps)
+        return np.array(out[:n])
+    base = s0[:n]
     Phi = np.zeros((n, n))
     for j in range(n):
         sp, sm = list(base), list(base)
@@ -184,7 +186,8 @@ class Loop:
     spectral_radius: float = field(init=False)
 
     def __post_init__(self):
-        self.spectral_radius = float(np.max(np.abs(np.linalg.eigvals(self.A)))) if len(
+        self.poles = np.linalg.eigvals(self.A) if len(self.A) else np.zeros(0)
+        self.spectral_radius = float(np.max(np.abs(self.poles))) if len(
             self.A) else 0.0
 
     @property
@@ -294,23 +297,30 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
     ``setpoints`` (5, in the sensor planes), ``bias`` the 5 pairs' bias voltages,
     ``sensors`` a ``SensorModel``-like object with ``pos``/``vel``/``cur`` effects
     (or None: ideal), ``sensor_interp`` the probe planes' (fa, fb) of SensorModel."""
-    from amb_ros.model.plant import NonlinearPlant
+    from amb_ros.model.flexible import make_plant
     from amb_ros.model.sensors import ProbeEffects
-    plant = NonlinearPlant(_constant_spin(plant_params, speed))
+    plant = make_plant(_constant_spin(plant_params, speed))
+    flexible = hasattr(plant, 'probe_rows')
     P = np.eye(5)
-    if sensor_interp is not None:
+    if sensor_interp is not None and not flexible:
         fa, fb = sensor_interp
         for row, f in ((1, fa), (3, fb)):
             P[row, 1], P[row, 3] = 1 - f, f
             P[row + 1, 2], P[row + 1, 4] = 1 - f, f
-    positions = np.linalg.solve(P, np.asarray(setpoints, dtype=float))
+    setpoints = np.asarray(setpoints, dtype=float)
+    positions = setpoints if flexible else np.linalg.solve(P, setpoints)
     key = (repr(plant_params), tuple(positions), tuple(bias), dt, substeps, speed)
     if key not in _PLANT_CACHE:
-        s0, v0 = operating_point(plant, list(positions), bias)
+        s0, v0 = plant.operating_point(positions, bias) if flexible else \
+            operating_point(plant, list(positions), bias)
         if len(_PLANT_CACHE) >= 16:
             _PLANT_CACHE.pop(next(iter(_PLANT_CACHE)))
         _PLANT_CACHE[key] = (s0, v0) + plant_map(plant, s0, v0, dt, substeps)
     s0, v0, Phi, Gam, Ci = _PLANT_CACHE[key]
+    if flexible:                       # the probes' rows of the modal state
+        Cp_all, Cv_all = plant.probe_rows()
+    else:
+        Cp_all, Cv_all = P @ np.eye(20)[:5], P @ np.eye(20)[5:10]
     pos_fx, cur_fx = ((sensors.pos.fx, sensors.cur.fx) if sensors is not None else
                       (ProbeEffects(), ProbeEffects()))
     vel_fx = ProbeEffects(delay=pos_fx.delay, bandwidth=pos_fx.bandwidth)
@@ -320,10 +330,12 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
                                       (1, 2, 3, 4))):
         if law is None:
             continue
+        if flexible:
+            sx = plant.loop_states(name == 'axial')
         sx, coils, ax = list(sx), list(coils), list(ax)
         ph, gm = Phi[np.ix_(sx, sx)], Gam[np.ix_(sx, coils)]
-        Cpos = P[np.ix_(ax, range(5))] @ np.eye(20)[:5][:, sx]
-        Cvel = P[np.ix_(ax, range(5))] @ np.eye(20)[5:10][:, sx]
+        Cpos = Cp_all[np.ix_(ax, sx)]
+        Cvel = Cv_all[np.ix_(ax, sx)]
         Ccur = Ci[np.ix_(coils, sx)]
         Hs = np.vstack([Cpos, Cvel, Ccur])
         skey = (pos_fx, vel_fx, cur_fx, dt, len(ax), len(coils))
@@ -347,10 +359,23 @@ def frequency_grid(dt, f_min=1.0, n=160):
     return np.geomspace(f_min, 0.5 / dt * 0.999, n)
 
 
+def resonances(loop, radius=0.98):
+    """Frequencies [Hz] at and around the loop's lightly damped poles (|z| > radius):
+    a bending mode's peak of |S| is narrower than the log grid's 5 % spacing, so the
+    grid gets these points (each pole's frequency and +-0.05 .. 1 % of it)."""
+    p = getattr(loop, 'poles', np.zeros(0))
+    ang = np.angle(p[(np.abs(p) > radius) & (p.imag > 0)])
+    f0 = ang / (2 * math.pi * loop.dt)
+    f0 = f0[(f0 > 0.5) & (f0 < 0.4995 / loop.dt)]
+    rel = np.array([-0.01, -0.003, -0.001, -0.0005, 0.0, 0.0005, 0.001, 0.003, 0.01])
+    return (f0[:, None] * (1.0 + rel[None, :])).ravel() if len(f0) else np.zeros(0)
+
+
 def margins(loop, limits=ZONE_LIMITS, f=None):
     """Per axis: peak |S| and its frequency, gain margins (up and down) and phase margin
     of L = 1/S - 1, and the zone; {'stable': False, ...} when the loop is not."""
     f = frequency_grid(loop.dt) if f is None else f
+    f = np.union1d(f, resonances(loop))
     out = []
     if not loop.stable:
         return [{'axis': AXIS_NAMES[a], 'stable': False,

@@ -22,13 +22,19 @@ def run_loop(plant, sensors, axial_law, radial_law, s0, dt, steps, substeps=1, t
                     np.empty((n + 1, 5)))
     U, C = np.empty((n, 10)), np.zeros((n, 3), dtype=bool)
     TH = np.zeros(n + 1)
+    # a flexible rotor is read at its probe nodes, a rigid one at its bearing planes
+    probe = getattr(plant, 'probe_positions', None)
+    probe_v = getattr(plant, 'probe_velocities', None)
     for k in range(n + 1):
         t = T[k]
         pos, vel, cur = plant.positions(s), plant.velocities(s), plant.currents(s)
         P[k], Vel[k], I[k] = pos, vel, cur
         th = s[theta_index] if theta_index is not None else 0.0
         TH[k] = th
-        mp, mv, mc = sensors.measure(pos, vel, cur, th)
+        if probe is not None:
+            mp, mv, mc = sensors.measure(probe(s), probe_v(s), cur, th)
+        else:
+            mp, mv, mc = sensors.measure(pos, vel, cur, th)
         if keyphasor is not None:
             kp = keyphasor.measure(t, th % (2.0 * np.pi))
             if hasattr(radial_law, 'sync'):

@@ -6,5 +6,14 @@ Coils: one pair per axis, ``+`` pulls towards +axis, ``-`` towards -axis.
 AXES = ('z', 'xa', 'ya', 'xb', 'yb')
 RADIAL_AXES = AXES[1:]
 COILS = tuple(a + s for a in AXES for s in ('+', '-'))
+# /amb/rotor/state: the bearing planes and the shaft angle; a flexible rotor adds its
+# probe planes (the probes do not sit on the rigid line through the bearings)
+STATE_JOINTS = AXES + ('spin',)
+PROBE_JOINTS = ('xa_probe', 'ya_probe', 'xb_probe', 'yb_probe')
+
+
+def state_joints(p):
+    """The joint names of /amb/rotor/state for parameters ``p``."""
+    return STATE_JOINTS + (PROBE_JOINTS if p.get('rotor.model') == 'flexible' else ())
 AXIAL_COILS = COILS[:2]
 RADIAL_COILS = COILS[2:]

@@ -230,9 +230,8 @@ class FlexiblePlant(NonlinearPlant):
         pos, vel = self.positions(s), self.velocities(s)
         hit = []
         new = list(pos), list(vel)
-        for b, (i, k) in enumerate(((1, 2), (3, 4))):
-            x, y, vx_, vy_, inside = project_radial(pos[i], pos[k], vel[i], vel[k], c, e)
-            out = inside
+        for i, k in ((1, 2), (3, 4)):
+            x, y, vx_, vy_, out = project_radial(pos[i], pos[k], vel[i], vel[k], c, e)
             if out:
                 new[0][i], new[0][k], new[1][i], new[1][k] = x, y, vx_, vy_
             hit.append(out)
@@ -271,8 +270,81 @@ class FlexiblePlant(NonlinearPlant):
         pos = (z, self.c_r * ux, self.c_r * uy, self.c_r * ux, self.c_r * uy)
         return self.state(pos, currents=[0.0] * 10)
 
-    # ------------------------------------------------------------ equilibrium
+    # ------------------------------------------------------------ linear analysis
     def accelerations(self, s, v):
         """Every second derivative of the positions (axial and modal) at rest, spin 0."""
         d = self.derivative(s, v, 0.0, 0.0)
         return np.concatenate([[d[self.ivz]], d[self.ivx], d[self.ivy]])
+
+    def operating_point(self, setpoints, bias_voltages):
+        """(state, voltages): levitated with the probes at ``setpoints`` (z, xa, ya, xb,
+        yb), the shaft bent by its weight as it is, each pair at its bias voltage +/- the
+        difference that carries the load (steady currents v/R)."""
+        from scipy.optimize import root
+        n = self.nm
+        R = [self.ax.R] * 2 + [self.rad.R] * 8
+
+        def build(x):
+            z, qx, qy, dv = x[0], x[1:1 + n], x[1 + n:1 + 2 * n], x[1 + 2 * n:]
+            v = []
+            for j in range(5):
+                v += [bias_voltages[j] + dv[j], bias_voltages[j] - dv[j]]
+            cur = [max(a / r, 0.0) for a, r in zip(v, R)]
+            s = np.zeros(self.n_states)
+            s[0], s[self.ix], s[self.iy] = z, qx, qy
+            pos = self.positions(s)
+            psi = []
+            for j, x_ in enumerate(pos):
+                mp = self.ax if j == 0 else self.rad
+                psi.extend(mp.flux(x_, cur[2 * j], cur[2 * j + 1]))
+            s[self.ipsi] = psi
+            return s, v
+
+        def res(x):
+            s, v = build(x)
+            pr = self.probe_positions(s)
+            scale_a = abs(self.mg[1]) / self.m + 1.0
+            return np.concatenate([1e6 * (np.array(pr) - setpoints),
+                                   self.accelerations(s, v) / scale_a])
+        x0 = np.zeros(2 * n + 6)
+        x0[1:1 + n] = self._rigid(setpoints[1], setpoints[3])
+        x0[1 + n:1 + 2 * n] = self._rigid(setpoints[2], setpoints[4])
+        sol = root(res, x0, method='hybr', options={'xtol': 1e-13})
+        s, v = build(sol.x)
+        acc = np.max(np.abs(self.accelerations(s, v)))
+        if not acc < 1e-5:
+            raise ValueError('no levitated equilibrium of the flexible rotor at the setpoints '
+                             '%s: acceleration residual %.3g (can the bias currents carry the '
+                             'load?)' % ([float('%.4g' % x) for x in setpoints], acc))
+        return [float(x) for x in s], v
+
+    def fd_scale(self, s0):
+        """Finite-difference steps per state (without theta) for the step map."""
+        n = self.nm
+        return np.array([1e-9] * (1 + 2 * n) + [1e-7] * (1 + 2 * n) +
+                        [max(abs(x), 1e-6) * 1e-6 for x in s0[self.ipsi]])
+
+    def loop_states(self, axial):
+        n = self.nm
+        if axial:
+            return [0, self.ivz, self.ipsi.start, self.ipsi.start + 1]
+        return (list(range(1, 1 + 2 * n)) + list(range(self.ivz + 1, self.ivz + 1 + 2 * n))
+                + list(range(self.ipsi.start + 2, self.ipsi.stop)))
+
+    def probe_rows(self):
+        """(Cp, Cv): the probe positions and velocities (z, xa, ya, xb, yb) as linear maps
+        of the state without theta."""
+        N = self.n_states - 1
+        Cp, Cv = np.zeros((5, N)), np.zeros((5, N))
+        Cp[0, 0] = Cv[0, self.ivz] = 1.0
+        for r, (plane, b) in enumerate(((self.ix, 0), (self.iy, 0), (self.ix, 1), (self.iy, 1)),
+                                       start=1):
+            Cp[r, plane] = self.Ps[b]
+            vpl = self.ivx if plane == self.ix else self.ivy
+            Cv[r, vpl] = self.Ps[b]
+        return Cp, Cv
+
+
+def make_plant(p):
+    """The plant of PlantParams ``p``: flexible when ``p.flexible`` is given."""
+    return FlexiblePlant(p, p.flexible) if p.flexible is not None else NonlinearPlant(p)

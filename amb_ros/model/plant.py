@@ -48,6 +48,7 @@ class PlantParams:
     spin: SpinProfile = field(default_factory=SpinProfile)
     axial_force: float = 0.0             # constant external thrust along +z [N]
     contact: ContactModel = None         # None: the radial backup bearing is a projection
+    flexible: object = None              # model.flexible.FlexibleRotor, None: rigid
 
     def __post_init__(self):
         require('gravity', self.gravity, len(self.gravity) == 3 and all(
@@ -76,6 +77,7 @@ class NonlinearPlant:
     """The 5-DOF rotor with the 1/gap^2 magnets (Starikov & Kostyukov (1)) and backup bearing."""
 
     n_states = N_STATES
+    theta_index = 20
 
     def __init__(self, p: PlantParams):
         self.p = p

@@ -38,10 +38,15 @@ class Controller(Node):
         self.params = p = declare_schema(self, schema)
         self.law = build_law(p, axial)
         self.margins = []
+        refusals = []
         try:
-            self.stability, self.peak = accept(p, axial, details=self.margins)
+            self.stability, self.peak = accept(p, axial, details=self.margins,
+                                               refusals=refusals)
         except ParameterError as e:
             raise ParameterError('%s %s law' % (name, p['law']), p['law'], e.allowed)
+        for r in refusals:
+            self.get_logger().warning('margin.enforce is false: running a law the analysis '
+                                      'refuses: %s' % r)
         live_parameters(self, schema, self.params, self._apply)
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
@@ -224,7 +229,11 @@ class Controller(Node):
         details = []
         # the floor (spectral radius), then ISO 14839-3's peak |S|: one path for all laws
         # (an ill-posed lti controller is refused there too, by the law's own builder)
-        stability, peak = accept(new, self.axial, changed, details=details)
+        refusals = []
+        stability, peak = accept(new, self.axial, changed, details=details, refusals=refusals)
+        for r in refusals:
+            self.get_logger().warning('margin.enforce is false: running a law the analysis '
+                                      'refuses: %s' % r)
         if not self.axial:
             # the new loop's gain schedule (it may refuse too), before anything changes
             self._unbalance(new)

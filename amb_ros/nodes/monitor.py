@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.analysis.synchronous import SynchronousFit
-from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS, state_joints
 from amb_ros.nodes.cdr import JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, node_main, position_bound, set_stamp,
@@ -101,7 +101,7 @@ class Monitor(Node):
                           ('axial_voltage', self.on_axial), ('radial_voltage', self.on_radial)):
             subs[topic] = self.create_subscription(JointState, TOPICS[topic], cb, QOS,
                                                    raw=True).topic_name
-        self.in_state = Inbox(subs['state'], JointStateDecoder(list(AXES) + ['spin']),
+        self.in_state = Inbox(subs['state'], JointStateDecoder(list(state_joints(p))),
                               (POSITION,), position_bound(p, spin=True), self.dt_ns)
         self.in_cur = Inbox(subs['coil_current'], JointStateDecoder(COILS), (EFFORT,),
                             BOUND_CURRENT, self.dt_ns)

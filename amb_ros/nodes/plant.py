@@ -21,7 +21,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS, state_joints
 from amb_ros.model.faults import PlantFaults
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
@@ -46,7 +46,8 @@ class Plant(Node):
         self.events = []                   # (t, text) of the faults that fired
         self._apply(p)
         self.dead = set()                  # controllers declared silent (their coils off)
-        self.theta_index = 20 if self.model.n_states == 21 else None
+        self.theta_index = getattr(self.model, 'theta_index', None)
+        self.probes = getattr(self.model, 'probe_positions', None)
         self.dt = p['dt']
         self.dt_ns = int(round(self.dt * 1e9))
         self.substeps = p['substeps']
@@ -75,7 +76,7 @@ class Plant(Node):
         self.in_radial = Inbox(self.sub_radial.topic_name, JointStateDecoder(RADIAL_COILS),
                                (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
         self.health = InputHealth(self, (self.in_axial, self.in_radial), self.pub_diag)
-        self.enc_state = JointStateCodec(list(AXES) + ['spin']).encode
+        self.enc_state = JointStateCodec(list(state_joints(p))).encode
         self.enc_cur = JointStateCodec(COILS).encode
         self.mode = p['mode']
         self.t_progress = time.monotonic()
@@ -116,8 +117,13 @@ class Plant(Node):
             th, om = s[self.theta_index] % TWO_PI, model.p.spin.at(self.k * self.dt)[0]
         else:
             th = om = 0.0
-        self.pub_state.publish(self.enc_state(ns, model.positions(s) + [th],
-                                              model.velocities(s) + [om]))
+        if self.probes is None:
+            self.pub_state.publish(self.enc_state(ns, model.positions(s) + [th],
+                                                  model.velocities(s) + [om]))
+        else:
+            self.pub_state.publish(self.enc_state(
+                ns, model.positions(s) + [th] + model.probe_positions(s)[1:],
+                model.velocities(s) + [om] + model.probe_velocities(s)[1:]))
         self.pub_cur.publish(self.enc_cur(ns, (), (), model.currents(s)))
         self.t_pub = time.monotonic()
 
@@ -149,7 +155,7 @@ class Plant(Node):
                       ' with the coil voltages %s' % (self.k, self.k * self.dt,
                                                       ['%.4g' % v for v in self.v]))
             return
-        vel = self.s[5:10] if self.theta_index is not None else ()
+        vel = self.model.velocities(self.s) if self.theta_index is not None else ()
         if vel and max(vel) > BOUND_VELOCITY or vel and min(vel) < -BOUND_VELOCITY:
             # what no receiver would take: the model left its validity (e.g. an unsaturated
             # magnet at a current far beyond its rating); named, not published

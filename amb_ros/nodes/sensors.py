@@ -14,7 +14,7 @@ back to 0 (a restarted plant) resets the probes' state; other stamps are refused
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from amb_ros.model.channels import AXES, COILS
+from amb_ros.model.channels import AXES, COILS, state_joints
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, live_parameters, node_main,
@@ -46,7 +46,8 @@ class Sensors(Node):
         s1 = self.create_subscription(JointState, TOPICS['state'], self.on_state, QOS, raw=True)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
-        self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(AXES) + ['spin']),
+        self.flexible = p['rotor.model'] == 'flexible'
+        self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(state_joints(p))),
                               (POSITION, VELOCITY), (position_bound(p, spin=True),
                                                      BOUND_VELOCITY), self.dt_ns)
         self.in_cur = Inbox(s2.topic_name, JointStateDecoder(COILS), (EFFORT,), BOUND_CURRENT,
@@ -116,7 +117,11 @@ class Sensors(Node):
         self.gate.last = ns
         self.health.stamp_ns = ns
         p, v = st[1], st[2]
-        pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cu[3]), p[5])
+        if self.flexible:                   # the probe nodes' truth (joints 6..9)
+            pos, vel, cur = self.model.measure([p[0]] + list(p[6:10]), [v[0]] + list(v[6:10]),
+                                               list(cu[3]), p[5])
+        else:
+            pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cu[3]), p[5])
         fa, t = self.faults, ns * 1e-9
         pos, cur = fa.position(t, pos), fa.current(t, cur)
         if len(fa.events) > self.n_events:
