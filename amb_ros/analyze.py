@@ -393,7 +393,7 @@ def cmd_sensitivity(a):
         raise ParameterError('--speed', a.speed, '[0, 1e5] rad/s')
     if a.measure:
         return measure_sensitivity(a)
-    starikov = _is_starikov(a.config)
+    starikov = isinstance(a.config, str) and _is_starikov(a.config)
     cfg = starikov_stack(a.config) if starikov else stack.load_stack(a.config,
                                                                       check_gains=False)
     p = cfg['plant']
@@ -763,7 +763,8 @@ def cmd_design(a):
         head = ('# amb_ros: %s controllers designed by amb-analyze design from the model of %s\n'
                 '# (analysis.design; settings %s). Worst peak |S|: axial %.2f, radial %.2f.\n'
                 '# Run it as it is: amb-run --config %s\n' % (
-                    a.method, os.path.basename(a.config), kw,
+                    a.method, ' + '.join(os.path.basename(c) for c in (
+                        [a.config] if isinstance(a.config, str) else a.config)), kw,
                     max(m['peak'] for m in details['axial_controller']),
                     max(m['peak'] for m in details['radial_controller']), a.out))
         with open(a.out, 'w') as f:
@@ -837,6 +838,21 @@ def cmd_modes(a):
            'critical_speeds_rad_s': critical_speeds(full),
            'reduced_modes_kept': 2 + nb, 'reduced_max_rel_error': float(err),
            'spin_speed_rad_s': p['spin.speed']}
+    # the closed loops with the configured controllers (the flexible model when
+    # rotor.model is flexible): their least damped poles
+    out['closed_loop_poles'] = {}
+    for name, axial in (('axial', True), ('radial', False)):
+        sec = cfg['axial_controller' if axial else 'radial_controller']
+        if sec['law'] == 'voronkov':
+            continue
+        loop = stack.sensitivity_loops(sec if axial else None, None if axial else sec,
+                                       only=name)[name]
+        z = loop.poles[loop.poles.imag >= 0]
+        sp = np.log(z.astype(complex)) / p['dt']
+        rows = sorted(({'f_hz': abs(x.imag) / (2 * math.pi), 'damping': -x.real / abs(x),
+                        '|z|': abs(zz)} for x, zz in zip(sp, z) if abs(x) > 1.0),
+                      key=lambda r: r['damping'])[:4]
+        out['closed_loop_poles'][name] = rows
     if a.png:
         out['png'] = _modes_png(a.png, rotor, bn, sn, full, out)
 
@@ -862,6 +878,11 @@ def cmd_modes(a):
                  '  modal reduction: %d modes per plane (2 rigid + shaft.bending_modes), their '
                  'forward frequencies within %.2g %% of the full model over the speeds' % (
                      o['reduced_modes_kept'], 100 * o['reduced_max_rel_error'])]
+        for name, rows in o['closed_loop_poles'].items():
+            lines.append('  closed loop (%s, %s model), least damped poles: %s' % (
+                name, p['rotor.model'], '; '.join(
+                    '%.1f Hz zeta %.4f%s' % (r['f_hz'], r['damping'], ' UNSTABLE'
+                                             if r['|z|'] >= 1 else '') for r in rows)))
         if 'png' in o:
             lines.append('  figures: ' + ', '.join(o['png']))
         return '\n'.join(lines)
@@ -946,8 +967,10 @@ def build_parser():
             ('modes', 'the finite-element rotor (shaft.*, disks.*): natural frequencies, mode '
              'shapes, Campbell diagram and critical speeds', 'default.yaml')):
         sp = sub.add_parser(name, help=helptext, description=helptext)
-        sp.add_argument('--config', default=default_config(default),
-                        help='ROS params-file YAML (default: %(default)s)')
+        sp.add_argument('--config', action='append', metavar='FILE',
+                        help='ROS params-file YAML (default: %s); repeated, later files '
+                        'override earlier ones' % default_config(default))
+        sp.set_defaults(default_config=default_config(default))
         sp.add_argument('--json', action='store_true', help='print one JSON object')
         if name in ('roa', 'transient'):
             sp.add_argument('--png', help='write the figure to this PNG file')
@@ -1008,10 +1031,17 @@ def default_config(name):
 
 def main(argv=None):
     a = build_parser().parse_args(argv)
+    paths = a.config or [a.default_config]
+    if len(paths) > 1 and a.command in ('roa', 'transient', 'offset', 'roots'):
+        print('amb-analyze: %s reads one --config (the paper\'s section of it)' % a.command,
+              file=sys.stderr)
+        return 2
+    a.config = paths[0] if len(paths) == 1 else paths
     try:
         out, text = COMMANDS[a.command](a)
     except (ConfigError, ParameterError) as e:
-        print('amb-analyze: %s' % config_error_from(e, a.config), file=sys.stderr)
+        where = a.config if isinstance(a.config, str) else ' + '.join(a.config)
+        print('amb-analyze: %s' % config_error_from(e, where), file=sys.stderr)
         return 2
     if a.json:
         print(json.dumps(to_jsonable(out)))

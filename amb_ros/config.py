@@ -232,6 +232,8 @@ class Schema:
         elif check is None and (lo is not None or hi is not None):
             check, allowed = _range_check(lo, hi, open_lo)
         typ = typ or type(default)
+        if typ is bool and allowed == 'any finite number':
+            allowed = 'true | false'
         if typ is str:
             base = check
             check = (lambda v: len(v) <= max_len and (base is None or base(v)))

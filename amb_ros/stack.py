@@ -156,9 +156,6 @@ def flexible_rotor(p):
         if not abs(p[key] - fe) <= 0.01 * abs(fe) + 1e-6:
             raise ParameterError(key, p[key], '%.6g, the finite-element rotor\'s (within 1 %%; '
                                  'rotor.model: flexible)' % fe)
-    if p.get('sensor_offset_a', 0.0) or p.get('sensor_offset_b', 0.0):
-        raise ParameterError('sensor_offset_a', p['sensor_offset_a'], '0 with rotor.model: '
-                             'flexible (the probes sit at shaft.sensor_nodes)')
     mm = modal_reduction(rotor, p['shaft.bending_modes'], p['shaft.modal_damping'])
     M, _, _ = rotor.plane_matrices()
     one = np.zeros(M.shape[0])
@@ -241,6 +238,11 @@ def build_plant(p):
 
 def build_sensors(p):
     dt = p['dt']
+    if p.get('rotor.model') == 'flexible':
+        for key in ('sensor_offset_a', 'sensor_offset_b'):
+            if p[key]:
+                raise ParameterError(key, p[key], '0 with rotor.model: flexible (the probes '
+                                     'sit at shaft.sensor_nodes)')
     pos = ProbeEffects(noise=p['position.noise'], counts_per_unit=p['position.counts_per_metre'],
                        offset=p['position.offset'], runout=p['position.runout'],
                        runout_phase=p['position.runout_phase'], delay=p['position.delay'],

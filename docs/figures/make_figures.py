@@ -124,6 +124,59 @@ def drop_figure():
         print(name, pl.contact.summary()['whirl_hz'])
 
 
+def flexible_figures():
+    """flexible_campbell.png and flexible_sensitivity.png: config/flexible.yaml's rotor on
+    its bearings, and the computed |S| of bearing A's x axis with the notched lti law and
+    with the cascade alone (unstable: its curve is the formal frequency response, the
+    bending mode's peak where the loop has no margin left)."""
+    from amb_ros.analysis.modes import campbell, critical_speeds
+    from amb_ros.analysis.sensitivity import frequency_grid, resonances
+    flex = os.path.join(HERE, '..', '..', 'config', 'flexible.yaml')
+    cfg = stack.load_stack(flex)
+    p = cfg['plant']
+    rotor, bn, _ = stack.shaft_rotor(p)
+    k = abs(stack.axis_pair(p, False).ks)
+    sp = np.linspace(0.0, 3141.6, 81)
+    camp = campbell(rotor, bn, k, sp, 4)
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    for j in range(4):
+        ax.plot(sp, camp['forward'][:, j], 'b-', lw=1, label='forward' if j == 0 else None)
+        ax.plot(sp, camp['backward'][:, j], 'r--', lw=1, label='backward' if j == 0 else None)
+    ax.plot(sp, sp / (2 * math.pi), 'k:', label='1x')
+    for w in critical_speeds(camp):
+        ax.plot([w], [w / (2 * math.pi)], 'ko')
+    ax.axhspan(365 - 75, 365 + 75, color='g', alpha=0.15, label='the notch (365 Hz, 150 Hz)')
+    ax.set_xlabel('spin speed [rad/s]')
+    ax.set_ylabel('whirl frequency [Hz]')
+    ax.set_title('config/flexible.yaml on bearing springs %.3g N/m' % k)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(HERE, 'flexible_campbell.png'), dpi=90)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    r = cfg['radial_controller']
+    for law, lab, st in ((r, 'lti with the notch (zone A)', 'b-'),
+                         (dict(r, law='cascade'), 'cascade alone (unstable)', 'r-')):
+        loop = stack.sensitivity_loops(None, law, only='radial')['radial']
+        f = np.union1d(frequency_grid(p['dt'], 10.0, 600), resonances(loop, 0.9))
+        S = np.abs(loop.S(f)[:, 0, 0])
+        ax.semilogx(f, 20 * np.log10(S), st, lw=1,
+                    label='%s: spectral radius %.4f' % (lab, loop.spectral_radius))
+    for lim, z in ((3, 'A/B'), (4, 'B/C'), (5, 'C/D')):
+        ax.axhline(20 * math.log10(lim), color='k', lw=0.5, ls=':')
+        ax.text(12, 20 * math.log10(lim) + 0.3, 'ISO 14839-3 %s' % z, fontsize=7)
+    ax.set_xlabel('frequency [Hz]')
+    ax.set_ylabel('|S| of xa [dB]')
+    ax.set_title('config/flexible.yaml: the computed sensitivity at rest')
+    ax.grid(alpha=0.3, which='both')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(HERE, 'flexible_sensitivity.png'), dpi=90)
+    plt.close(fig)
+
+
 if __name__ == '__main__':
     main()
     drop_figure()
+    flexible_figures()
