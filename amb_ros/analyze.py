@@ -838,6 +838,16 @@ def cmd_modes(a):
            'critical_speeds_rad_s': critical_speeds(full),
            'reduced_modes_kept': 2 + nb, 'reduced_max_rel_error': float(err),
            'spin_speed_rad_s': p['spin.speed']}
+    from amb_ros.analysis.modes import unbalance_response
+    e = p['rotor.unbalance'] if p['rotor.unbalance'] > 0 else 1e-6
+    # the bearings' damping: 0.3 of critical for the rotor's translation on the springs
+    cb = 2 * 0.3 * math.sqrt(k * m / len(bn))
+    ur = unbalance_response(rotor, bn, k, speeds, e, list(sn), p['shaft.modal_damping'], cb)
+    out['unbalance_response'] = {'eccentricity_m': e, 'bearing_damping_N_s_m': cb,
+                                 'probe_orbit_m': ur.tolist(),
+                                 'peak_m': float(np.max(ur)),
+                                 'at_speed_rad_s': float(speeds[int(np.argmax(ur) //
+                                                                    ur.shape[1])])}
     # the closed loops with the configured controllers (the flexible model when
     # rotor.model is flexible): their least damped poles
     out['closed_loop_poles'] = {}
@@ -878,6 +888,11 @@ def cmd_modes(a):
                  '  modal reduction: %d modes per plane (2 rigid + shaft.bending_modes), their '
                  'forward frequencies within %.2g %% of the full model over the speeds' % (
                      o['reduced_modes_kept'], 100 * o['reduced_max_rel_error'])]
+        u = o['unbalance_response']
+        lines.append('  unbalance response (uniform eccentricity %.3g m, on the springs with '
+                     'dampers %.3g N s/m, 0.3 of critical): largest probe orbit %.3g um at %.0f '
+                     'rad/s' % (u['eccentricity_m'], u['bearing_damping_N_s_m'],
+                                1e6 * u['peak_m'], u['at_speed_rad_s']))
         for name, rows in o['closed_loop_poles'].items():
             lines.append('  closed loop (%s, %s model), least damped poles: %s' % (
                 name, p['rotor.model'], '; '.join(
@@ -914,6 +929,21 @@ def _modes_png(d, rotor, bn, sn, camp, out):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     f = os.path.join(d, 'campbell.png')
+    fig.tight_layout()
+    fig.savefig(f, dpi=100)
+    plt.close(fig)
+    files.append(f)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ur = np.array(out['unbalance_response']['probe_orbit_m'])
+    for j, lab in enumerate(('probe A', 'probe B')):
+        ax.semilogy(sp, 1e6 * ur[:, j], label=lab)
+    ax.set_xlabel('spin speed [rad/s]')
+    ax.set_ylabel('synchronous orbit [um]')
+    ax.set_title('unbalance response, eccentricity %.3g m on every section' %
+                 out['unbalance_response']['eccentricity_m'])
+    ax.grid(alpha=0.3, which='both')
+    ax.legend(fontsize=8)
+    f = os.path.join(d, 'unbalance_response.png')
     fig.tight_layout()
     fig.savefig(f, dpi=100)
     plt.close(fig)

@@ -174,3 +174,20 @@ def test_a_bad_shaft_is_one_line_exit_2(tmp_path, yaml_text, key):
     assert r.returncode == 2, r.stdout + r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and key in lines[0] and 'allowed' in lines[0], lines
+
+
+def test_the_unbalance_response_of_a_stiff_rotor_is_jeffcotts():
+    """A 1e4 times stiffer default rotor on springs k and dampers c at its bearings, with
+    a uniform eccentricity e: the cylindrical mode only, |x| / e = m W^2 / |2k - m W^2 +
+    2 i c W| at every speed (within 0.5 %)."""
+    from amb_ros.analysis.modes import unbalance_response
+    p = dict(load_stack(DEFAULT)['plant'])
+    p['shaft.E'] *= 1e4
+    rotor, bn, sn = shaft_rotor(p)
+    m = rotor.rigid_properties()[0]
+    k, c, e = 1e6, 3e3, 5e-6
+    W = np.linspace(50.0, 1000.0, 20)
+    got = unbalance_response(rotor, bn, k, W, e, sn, damping=0.0, c_bearing=c)
+    want = e * m * W ** 2 / np.abs(2 * k - m * W ** 2 + 2j * c * W)
+    np.testing.assert_allclose(got[:, 0], want, rtol=5e-3)
+    np.testing.assert_allclose(got[:, 1], want, rtol=5e-3)

@@ -45,3 +45,28 @@ def mode_table(rotor, bearing_nodes, n=4):
     """The free-free and pinned-at-the-bearings bending frequencies [Hz]."""
     return {'free_free_hz': free_free_frequencies(rotor, n).tolist(),
             'pinned_at_bearings_hz': pinned_frequencies(rotor, bearing_nodes, n).tolist()}
+
+
+def unbalance_response(rotor, bearing_nodes, k_bearing, speeds, eccentricity, nodes,
+                       damping=0.01, c_bearing=0.0):
+    """Synchronous orbit radius [m] at ``nodes`` against speed, of the rotor on isotropic
+    bearing springs k_bearing [N/m] and dampers c_bearing [N s/m] with a uniform
+    eccentricity of every section: with p = u + i v,
+    (K - W^2 M + i W C + W^2 Gp) P = e W^2 M 1, C the bearing dampers plus a
+    stiffness-proportional shaft damping of ``damping`` at the first bending mode."""
+    M, K, Gp = rotor.plane_matrices()
+    Cb = np.zeros_like(M)
+    for node in bearing_nodes:
+        K[2 * node, 2 * node] += k_bearing
+        Cb[2 * node, 2 * node] += c_bearing
+    one = np.zeros(M.shape[0])
+    one[0::2] = 1.0
+    # stiffness-proportional damping that gives ``damping`` at the first bending mode
+    w1 = 2 * math.pi * free_free_frequencies(rotor, 1)[0]
+    C = (2 * damping / w1) * rotor.plane_matrices()[1] + Cb
+    out = []
+    for W in speeds:
+        A = K - W * W * M + 1j * W * C + W * W * Gp
+        P = np.linalg.solve(A, eccentricity * W * W * (M @ one))
+        out.append([abs(P[2 * n]) for n in nodes])
+    return np.array(out)
