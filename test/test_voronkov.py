@@ -194,3 +194,19 @@ def test_bad_parameters_name_the_parameter(kw, name):
 def test_beta0_at_or_below_half_is_refused():
     with pytest.raises(ParameterError, match=r'beta0 = 0.5 .*> 0.5'):
         v.section5_transients(beta0=0.5)
+
+
+def test_the_exact_early_exits_leave_the_region_of_attraction_unchanged():
+    """decided(): an attracted trajectory ends once it is in a set the linear loop
+    never leaves inside the unsaturated zone, a diverged one once no control can turn
+    it; the map is the full-horizon map, point for point (the optimum's slow gains
+    included: 0.2 s instead of 37 s at 201 x 201)."""
+    lam = v.radial_eigenvalues(3.0, 0.4, 2.0)
+    l1, l2 = lam[0].real, lam[1].real
+    for beta in (v.proportional_beta(10, 10, l1, l2), v.proportional_beta(1, 1, l1, l2),
+                 (1.2, 0.3, 0.4, 2.0), (0.4731, 3.553, 0.4787, 3.239),
+                 (2.12, 0.52, 0.96, 4.23)):              # a focus: the ellipsoid test
+        fast = v.region_of_attraction(l1, l2, beta, n=41, exact=True)
+        full = v.region_of_attraction(l1, l2, beta, n=41, exact=False)
+        assert np.array_equal(fast.attracted, full.attracted), beta
+        assert 0 < fast.attracted.sum() < 41 * 41

@@ -218,13 +218,51 @@ def _paper_number(mode):
 
 # ------------------------------------------------------------ region of attraction
 
+def decided(lam1, lam2, G, u_plus=1.0, u_minus=1.0):
+    """(attracted(Y), diverged(Y)): two exact tests of (2.8) for early exits.
+
+    Attracted: in a set the linear zone's closed loop (A = Lam - V G) never leaves
+    and that lies where neither control saturates: for real eigenvalues the box of
+    the modal coordinates |z_i| <= |z_i(t)|, else the largest Lyapunov ellipsoid
+    (A^T P + P A = -I) there; the loop is linear inside, so the state converges. Diverged: |y_i| > 2 max(u+, u-)/lam_i: no admissible control can turn
+    that mode back (y_i' = lam_i y_i -+ u1 -+ u2 keeps its sign). Both never change
+    a classification the full horizon would give; they end the simulation early."""
+    from scipy.linalg import solve_continuous_lyapunov
+    A = closed_loop_matrix(lam1, lam2, G)
+    um = min(u_plus, u_minus)
+    big = 2.0 * max(u_plus, u_minus) * 1.0001
+    lim = np.array([big / lam1, big / lam2])
+    ev, W = np.linalg.eig(A)
+    if np.all(np.abs(ev.imag) < 1e-12):
+        # a node: each modal coordinate z = W^-1 y decays on its own, so the box
+        # |z_i| <= |z_i(t)| holds the future; inside the linear zone if for both rows
+        # sum_i |(g^T W)_i| |z_i| <= u
+        Wi, GW = np.linalg.inv(W.real), np.abs(G @ W.real)
+
+        def attracted(Y):
+            return np.all(np.abs(Y @ Wi.T) @ GW.T < 0.999 * um, axis=-1)
+    else:
+        P = solve_continuous_lyapunov(A.T, -np.eye(2))
+        Pi = np.linalg.inv(P)
+        c = 0.99 * min(um * um / float(g @ Pi @ g) for g in G)
+
+        def attracted(Y):
+            return np.einsum('ij,jk,ik->i', Y, P, Y) < c
+
+    def diverged(Y):
+        return np.any(np.abs(Y) > lim, axis=-1)
+    return attracted, diverged
+
+
 def simulate_unstable(Y0, lam1, lam2, G, t_end, dt, u_plus=1.0, u_minus=1.0,
-                      settle=None, check_every=25):
+                      settle=None, check_every=25, exact=None):
     """Vectorised RK4 of (2.8) from Y0 (n, 2); returns Y(t_end).
 
     With ``settle=(scale, tol, escape)`` a trajectory leaves the batch once it is
     within tol*scale of the origin (kept as converged) or beyond escape*scale
-    (diverged), so the cost follows the slow trajectories only.
+    (diverged), so the cost follows the slow trajectories only. With ``exact``
+    (``decided``'s pair of tests) a trajectory leaves as soon as its fate is certain:
+    an attracted one is returned as 0, a diverged one as it was.
     """
     Y = np.array(Y0, dtype=float)
     out = Y.copy()
@@ -242,6 +280,11 @@ def simulate_unstable(Y0, lam1, lam2, G, t_end, dt, u_plus=1.0, u_minus=1.0,
             scale, tol, escape = settle
             r = np.max(np.abs(Y) / scale, axis=-1)
             done = (r < 0.1 * tol) | (r > escape)
+            if exact is not None:
+                inn, out_ = exact[0](Y), exact[1](Y)
+                Y[inn] = 0.0
+                done |= inn | out_
+                Y[out_] = np.sign(Y[out_]) * escape * 2 * scale
             if done.any():
                 out[active[done]] = Y[done]
                 keep = ~done
@@ -264,11 +307,12 @@ class RegionOfAttraction:
 
 
 def region_of_attraction(lam1, lam2, beta, u_plus=1.0, u_minus=1.0, n=201, span=1.3,
-                         t_end=None, dt=0.01, tol=1e-3):
+                         t_end=None, dt=0.01, tol=1e-3, exact=True):
     """Region of attraction of the origin of (2.8) on an n x n grid.
 
     The grid covers +-span times the node coordinates (2u/l1, 2u/l2). A point is
-    attracted when |y| < tol (relative to the node scale) after t_end.
+    attracted when |y| < tol (relative to the node scale) after t_end; ``exact``
+    ends each trajectory as soon as ``decided`` knows its fate (the same map, faster).
     """
     positive('n', n)
     G = gain_matrix(beta)
@@ -281,7 +325,8 @@ def region_of_attraction(lam1, lam2, beta, u_plus=1.0, u_minus=1.0, n=201, span=
         t_end = roa_horizon(lam1, lam2, G)
     scale = np.array([e1, e2])
     Yf = simulate_unstable(Y0, lam1, lam2, G, t_end, dt, u_plus, u_minus,
-                           settle=(scale, tol, 1e3))
+                           settle=(scale, tol, 1e3),
+                           exact=decided(lam1, lam2, G, u_plus, u_minus) if exact else None)
     att = (np.max(np.abs(Yf) / scale, axis=-1) < tol).reshape(Y1.shape)
     cell = (y1[1] - y1[0]) * (y2[1] - y2[0])
     mid1, mid2 = n // 2, n // 2
