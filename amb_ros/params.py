@@ -158,6 +158,11 @@ PLANT.add('silent_controller', 'fault', 'a controller silent for lockstep_timeou
           'switch off (their watchdog), amb/protection/trip is published and the run goes '
           'on with the other controller (a controller that stops: fault matrix)',
           choices=('fault', 'trip'), read_only=False)
+PLANT.add('amplifier.max_current', 0.0, 'the amplifiers\' over-current trip: a coil current '
+          'above this rating for amplifier.current_time switches every amplifier off and '
+          'publishes the trip [A], 0 = none', lo=0.0, hi=1e4, read_only=False)
+PLANT.add('amplifier.current_time', 0.02, '... for this long [s]', lo=0.0, hi=1e3,
+          read_only=False)
 _F = 'faults (model.faults): '
 PLANT.add('fault.shock.at', -1.0, _F + 'onset of an external shock force, < 0 = none [s]',
           lo=-1.0, hi=1e6, read_only=False)
@@ -382,10 +387,6 @@ def _controller_schema(axial):
           open_lo=True, read_only=False)
     c.add('protection.orbit_time', 0.01, '... for this long [s]', lo=0.0, hi=1e3,
           read_only=False)
-    c.add('protection.max_current', 10.0, 'trip: a measured coil current above this rating '
-          '... [A], 0 = no current rule', lo=0.0, hi=1e4, read_only=False)
-    c.add('protection.current_time', 0.02, '... for this long [s]', lo=0.0, hi=1e3,
-          read_only=False)
     c.add('protection.sensor_range', 1.5, 'trip: a position reading beyond this many '
           'clearances from the centre (the rotor cannot be there: a failed probe)', lo=0.0,
           hi=1e3, open_lo=True, read_only=False)
@@ -400,8 +401,9 @@ def _controller_schema(axial):
           read_only=False)
     c.add('protection.action', 'coils_off', 'on a trip: coils_off = every coil driven at the '
           'amplifier\'s lowest voltage (fastest de-excitation); ramp = every coil current '
-          'ramped to zero in protection.ramp_time by a current loop', choices=(
-              'coils_off', 'ramp'), read_only=False)
+          'ramped to zero in protection.ramp_time by a current loop (it reads '
+          'amb/sensor/current: subscribed when ramp is configured at start, else the trip '
+          'falls back to coils_off)', choices=('coils_off', 'ramp'), read_only=False)
     c.add('protection.ramp_time', 0.05, 'ramp: time for the coil currents to reach zero [s]',
           lo=0.0, hi=100.0, open_lo=True, read_only=False)
     c.add('margin.enforce', True, 'refuse a law whose computed loop is unstable or reaches '

@@ -1,6 +1,6 @@
 # amb_ros: lqg controllers designed by amb-analyze design from the model of default.yaml
 # (analysis.design; settings {'pos_scale': 1e-06, 'volt_scale': 0.3, 'int_time': 0.01, 'sensor_noise': 1e-09, 'process_noise': 1.0}). Worst peak |S|: axial 1.41, radial 1.43.
-# Run it as it is: amb-run --config /tmp/lqg_new2.yaml
+# Run it as it is: amb-run --config /tmp/lqg3.yaml
 /**:
   ros__parameters:
     dt: 0.0001
@@ -13,6 +13,7 @@
       s_b: 0.3
       unbalance: 5.0e-06
       unbalance_phase: 0.0
+      model: rigid
     spin:
       speed: 1570.8
       rate: 1570.8
@@ -149,6 +150,9 @@
     start_settle: 0.0
     clock_every: 10
     silent_controller: fault
+    amplifier:
+      max_current: 10.0
+      current_time: 0.02
     fault:
       shock:
         at: -1.0
@@ -297,8 +301,6 @@
       enabled: true
       orbit_limit: 0.5
       orbit_time: 0.01
-      max_current: 10.0
-      current_time: 0.02
       sensor_range: 1.5
       sensor_jump: 0.0001
       frozen_samples: 0
@@ -306,6 +308,7 @@
       action: coils_off
       ramp_time: 0.05
     margin:
+      enforce: true
       peak_limit: 4.0
 /**/radial_controller:
   ros__parameters:
@@ -463,8 +466,6 @@
       enabled: true
       orbit_limit: 0.5
       orbit_time: 0.01
-      max_current: 10.0
-      current_time: 0.02
       sensor_range: 1.5
       sensor_jump: 0.0001
       frozen_samples: 0
@@ -472,6 +473,7 @@
       action: coils_off
       ramp_time: 0.05
     margin:
+      enforce: true
       peak_limit: 4.0
 /**/monitor:
   ros__parameters:

@@ -51,6 +51,7 @@
     duration: 2.5              # [s] simulated
     initial: resting           # on the backup bearing, coils off
     lockstep_timeout: 2.0      # [s] wall time before a missing command is a fault
+    amplifier: {max_current: 10.0, current_time: 0.02}   # over-current trip [A, s]
 
 /**/sensors:
   ros__parameters:

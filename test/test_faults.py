@@ -17,7 +17,7 @@ import rclpy
 from rclpy.parameter import Parameter
 
 from amb_ros.bag import read_bag, step_series
-from amb_ros.control.protection import Delevitation, Protection
+from amb_ros.control.protection import Delevitation, OverCurrent, Protection
 from amb_ros.model.faults import PlantFaults, SensorFaults
 from amb_ros.model.touchdown import ContactModel, ContactState
 from amb_ros.run import InProcessStack
@@ -92,7 +92,7 @@ def _prot(**kw):
 
 def _armed(prot, sp):
     for k in range(600):                   # readings that move a little, as probes do
-        assert prot.check(k * 1e-4, [x + 1e-9 * (k % 3) for x in sp], [2.0] * 10) is None
+        assert prot.check(k * 1e-4, [x + 1e-9 * (k % 3) for x in sp]) is None
     assert prot.armed
 
 
@@ -104,41 +104,41 @@ def test_each_trip_rule_names_its_channel_value_and_limit():
     _armed(pr, sp)
     far = list(sp)
     far[1] = sp[1] + 0.6 * c
-    trips = [pr.check(0.1 + k * 1e-4, far, [2.0] * 10) for k in range(200)]
+    trips = [pr.check(0.1 + k * 1e-4, far) for k in range(200)]
     first = next(k for k, t in enumerate(trips) if t)
     assert first == 100 and trips[first]['rule'] == 'orbit' and trips[first]['channel'] == 'A'
     assert trips[first]['value'] == pytest.approx(0.6) and trips[first]['limit'] == 0.5
-    # coil current above its rating for current_time
-    pr = Protection(_prot(), [None] + sp[1:], 1e-4)
-    _armed(pr, sp)
+    # the amplifiers' over-current trip: a coil above its rating for 20 ms
+    oc = OverCurrent(10.0, 0.02, 1e-4)
     cur = [2.0] * 10
     cur[5] = 12.0
-    trips = [pr.check(0.1, sp, cur) for _ in range(400)]
+    trips = [oc.check(0.1, cur) for _ in range(400)]
     t = next(t for t in trips if t)
     assert t['rule'] == 'coil current' and t['channel'] == 'ya-' and t['value'] == 12.0
     assert trips.index(t) == 200                                  # 20 ms
+    assert OverCurrent(0.0, 0.02, 1e-4).check(0.1, [1e3] * 10) is None
     # a reading where the rotor cannot be: at once
     pr = Protection(_prot(), [None] + sp[1:], 1e-4)
     _armed(pr, sp)
     bad = list(sp)
     bad[4] = 1e-3
-    t = pr.check(0.1, bad, None)
+    t = pr.check(0.1, bad)
     assert t['rule'] == 'sensor range' and t['channel'] == 'yb' and t['limit'] == 1.5 * c
     # a jump no force gives
     pr = Protection(_prot(), [None] + sp[1:], 1e-4)
     _armed(pr, sp)
     bad = list(sp)
     bad[2] += 1.5e-4
-    assert pr.check(0.1, bad, None)['rule'] == 'sensor jump'
+    assert pr.check(0.1, bad)['rule'] == 'sensor jump'
     # frozen: only when asked for
     pr = Protection(_prot(**{'protection.frozen_samples': 50}), [None] + sp[1:], 1e-4)
     _armed(pr, sp)
-    trips = [pr.check(0.1, sp, None) for _ in range(60)]
+    trips = [pr.check(0.1, sp) for _ in range(60)]
     assert next(t for t in trips if t)['rule'] == 'sensor frozen'
     # not armed before the rotor levitated: a resting rotor never trips
     pr = Protection(_prot(), [None] + sp[1:], 1e-4)
     rest = [0.0, -1.77e-4, -1.77e-4, -1.77e-4, -1.77e-4]
-    assert all(pr.check(k * 1e-4, rest, [0.0] * 10) is None for k in range(2000))
+    assert all(pr.check(k * 1e-4, rest) is None for k in range(2000))
     assert not pr.armed
 
 
@@ -255,6 +255,18 @@ def test_the_fault_matrix_rides_through_or_trips_and_lands_and_the_bags_hold_it(
         assert t[-1] == pytest.approx(load_stack([DEFAULT, os.path.join(
             FAULTS, name + '.yaml')])['plant']['duration']), name
         assert (run / name / 'plots').is_dir()
+        if row['outcome'] == 'tripped safely' and row['action'] == 'coils_off':
+            # every controller obeys the trip within one step: all its coils at the
+            # amplifier's lowest voltage from then on
+            k = int(round(row['trip']['t'] / 1e-4))
+            d = read_bag(str(run / name / 'bag'), ['amb/axial/voltage', 'amb/radial/voltage'])
+            for topic, n in (('amb/axial/voltage', 2), ('amb/radial/voltage', 8)):
+                tv, _, V, _ = step_series(d[topic], 'effort', 1e-4, n)
+                after = np.round(tv / 1e-4).astype(int) >= k + 1
+                if name == 'controller_stops' and topic == 'amb/axial/voltage':
+                    assert not after.any()            # it stopped answering
+                    continue
+                assert after.any() and np.all(V[after] <= -100.0 + 1e-9), (name, topic)
     bw, nf = rows['drop_at_speed'], rows['drop_at_speed_no_friction']
     assert max(bw['whirl_hz']) < -100.0 and min(nf['whirl_hz']) > -5.0
     assert bw['peak_contact_force_N'] > 0 and nf['peak_contact_force_N'] > 0

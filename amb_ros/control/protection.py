@@ -1,8 +1,7 @@
 """Protection: the trip rules of an AMB controller and the de-levitation after a trip.
 
-Both controllers run the sensor and current rules on the same measurements (every
-axis's position, every coil's current), so both trip on the same step without
-waiting for each other: the rules run in the control cycle, as they do in a
+Both controllers run the sensor rules on the same measurements (every axis's
+position), so both trip on the same step without waiting for each other: the rules run in the control cycle, as they do in a
 commercial AMB controller's processor. The orbit rule needs the setpoints: each
 controller judges its own bearings and the other obeys its trip on
 ``amb/protection/trip``. The rules arm once the rotor levitates (every axis within
@@ -13,7 +12,6 @@ Rules (each names the axis or coil, the value and the limit):
 - orbit: a bearing beyond ``orbit_limit`` x clearance from its setpoint (ISO 14839-2
   zone C/D) for ``orbit_time`` (the time out there, leaking at a quarter of the rate
   while inside: an orbit crossing the limit a fifth of each turn or more trips);
-- current: a coil current above ``max_current`` for ``current_time``;
 - sensor range: a reading beyond ``sensor_range`` clearances from the centre, where the
   backup bearing cannot let the rotor be;
 - sensor jump: a reading further than ``sensor_jump`` from the prediction
@@ -47,11 +45,10 @@ class Protection:
         self.armed = False
         self.arm_count = 0
         self.orbit_count = [0, 0, 0]                # z, A, B
-        self.current_count = [0] * 10
         self.frozen = [0] * 5
         self.hist = None                            # (x[k-1], x[k-2])
 
-    def check(self, t, pos, cur):
+    def check(self, t, pos):
         """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample."""
         p, c = self.p, self.clear
         pos = list(pos)
@@ -92,17 +89,29 @@ class Protection:
                 max(0.0, self.orbit_count[j] - 0.25)
             if self.orbit_count[j] > n_orbit:
                 trip = trip or ('orbit', name, dev[j], lim)
-        imax = p['protection.max_current']
-        if imax > 0 and cur is not None:
-            n_cur = p['protection.current_time'] / self.dt
-            for j, i in enumerate(cur):
-                self.current_count[j] = self.current_count[j] + 1 if abs(i) > imax else 0
-                if self.current_count[j] > n_cur:
-                    trip = trip or ('coil current', COILS[j], abs(i), imax)
         if trip is None:
             return None
         return {'rule': trip[0], 'channel': trip[1], 'value': float(trip[2]),
                 'limit': float(trip[3]), 't': t}
+
+
+class OverCurrent:
+    """The amplifiers' own over-current trip (the plant's ``amplifier.max_current``):
+    a coil current above ``limit`` [A] for ``duration`` [s] (0 = never)."""
+
+    def __init__(self, limit, duration, dt):
+        self.limit, self.n, self.count = limit, duration / dt, [0] * 10
+
+    def check(self, t, cur):
+        if self.limit <= 0:
+            return None
+        trip = None
+        for j, i in enumerate(cur):
+            self.count[j] = self.count[j] + 1 if abs(i) > self.limit else 0
+            if self.count[j] > self.n and trip is None:
+                trip = {'rule': 'coil current', 'channel': COILS[j], 'value': float(abs(i)),
+                        'limit': float(self.limit), 't': t}
+        return trip
 
 
 def describe(trip):

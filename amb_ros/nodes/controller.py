@@ -51,9 +51,9 @@ class Controller(Node):
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
         self.needs_current = p['law'] == 'voronkov'
-        # the protection's current rule and ramp read every coil's measured current
-        # (subscribed whenever the machine is physical: protection can be enabled live)
-        self.use_current = self.needs_current or p['model'] != 'voronkov_linear'
+        # the ramp after a trip reads every coil's measured current
+        self.use_current = self.needs_current or (self._protected(p) and
+                                                  p['protection.action'] == 'ramp')
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub = self.create_publisher(
             JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS)
@@ -312,7 +312,7 @@ class Controller(Node):
                 self.health.pub.publish(arr)
             return
         if self.trip is None and self.protect is not None:
-            trip = self.protect.check(ns * 1e-9, pm[1][:5], all_cur or None)
+            trip = self.protect.check(ns * 1e-9, pm[1][:5])
             if trip is not None:
                 self._trip(trip, ns)
         if self.trip is not None:

@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS, state_joints
+from amb_ros.control.protection import OverCurrent
 from amb_ros.model.faults import PlantFaults
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
@@ -43,6 +44,9 @@ class Plant(Node):
         live_parameters(self, schema, self.params, self._apply)
         self.model, self.s = build_plant(p)
         self.faults = None
+        self.overcurrent = None
+        self.amps_off = False              # the over-current trip switched them off
+        self._cur, self._cur_k = None, -1  # the coil currents of step _cur_k
         self.events = []                   # (t, text) of the faults that fired
         self._apply(p)
         self.dead = set()                  # controllers declared silent (their coils off)
@@ -96,10 +100,17 @@ class Plant(Node):
         self.on_watchdog()
 
     def _apply(self, new):
-        """The faults of the (new) parameters; the ones that fired stay fired."""
-        if self.model.n_states != 21:
+        """The faults and the over-current trip of the (new) parameters; the faults that
+        fired stay fired."""
+        if getattr(self.model, 'theta_index', None) is None:
             return
+        self.overcurrent = OverCurrent(new['amplifier.max_current'],
+                                       new['amplifier.current_time'], new['dt']) \
+            if new['amplifier.max_current'] > 0 else None
         old = self.faults
+        if old is None and all(new[k] < 0 for k in ('fault.shock.at', 'fault.blade_loss.at',
+                                                     'fault.amplifier.at', 'fault.supply.at')):
+            return                         # none configured: nothing to do per step
         self.faults = PlantFaults(new, self.model.p.axes_angle)
         if old is not None:
             self.faults.events = old.events
@@ -124,7 +135,8 @@ class Plant(Node):
             self.pub_state.publish(self.enc_state(
                 ns, model.positions(s) + [th] + model.probe_positions(s)[1:],
                 model.velocities(s) + [om] + model.probe_velocities(s)[1:]))
-        self.pub_cur.publish(self.enc_cur(ns, (), (), model.currents(s)))
+        cur = self._cur if self._cur_k == self.k else model.currents(s)
+        self.pub_cur.publish(self.enc_cur(ns, (), (), cur))
         self.t_pub = time.monotonic()
 
     def advance(self):
@@ -143,6 +155,8 @@ class Plant(Node):
                     self.report(DiagnosticStatus.WARN, 'fault injected at t = %.4f s: %s' % ev,
                                 name='amb_ros/plant/fault')
                 self.events = list(fa.events)
+        if self.amps_off:
+            v = self.model.v_lo
         self.s, contact = self.model.step(self.s, self.k * self.dt, v, self.dt,
                                           self.substeps)
         if contact[0] or contact[1] or contact[2]:
@@ -166,6 +180,16 @@ class Plant(Node):
                           ['%.3g' % i for i in self.model.currents(self.s)]))
             return
         self.t_progress = time.monotonic()
+        if self.overcurrent is not None and not self.amps_off:
+            self._cur, self._cur_k = self.model.currents(self.s), self.k   # publish reuses it
+            trip = self.overcurrent.check(self.k * self.dt, self._cur)
+            if trip is not None:
+                self.amps_off = True       # every amplifier off from the next step
+                self.get_logger().error('amplifier over-current trip at t = %.4f s: %s %.4g A '
+                                        '> %.4g A for %g s' % (
+                                            trip['t'], trip['channel'], trip['value'],
+                                            trip['limit'], self.params['amplifier.current_time']))
+                self.pub_trip.publish(trip_message(self.k * self.dt_ns, trip, 'plant'))
         self.publish()
         if self.n_end is not None and self.k >= self.n_end:
             self.finish()
