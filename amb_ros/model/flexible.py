@@ -72,25 +72,25 @@ class FlexiblePlant(NonlinearPlant):
         s = np.asarray(s, float)
         return s[self.ix], s[self.iy], s[self.ivx], s[self.ivy]
 
+    def _at(self, rows, s, velocity):
+        """(z, xa, ya, xb, yb) at the planes of ``rows`` (Pb or Ps): displacements or
+        velocities."""
+        qx, qy, vx, vy = self._split(s)
+        a, b = (rows @ vx, rows @ vy) if velocity else (rows @ qx, rows @ qy)
+        z = s[self.ivz] if velocity else s[0]
+        return [float(z), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+
     def positions(self, s):
-        qx, qy, _, _ = self._split(s)
-        a, b = self.Pb @ qx, self.Pb @ qy
-        return [float(s[0]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+        return self._at(self.Pb, s, False)
 
     def velocities(self, s):
-        _, _, vx, vy = self._split(s)
-        a, b = self.Pb @ vx, self.Pb @ vy
-        return [float(s[self.ivz]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+        return self._at(self.Pb, s, True)
 
     def probe_positions(self, s):
-        qx, qy, _, _ = self._split(s)
-        a, b = self.Ps @ qx, self.Ps @ qy
-        return [float(s[0]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+        return self._at(self.Ps, s, False)
 
     def probe_velocities(self, s):
-        _, _, vx, vy = self._split(s)
-        a, b = self.Ps @ vx, self.Ps @ vy
-        return [float(s[self.ivz]), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+        return self._at(self.Ps, s, True)
 
     def _rigid(self, xa, xb):
         """Rigid modal coordinates with these bearing displacements (elastic ones 0)."""
@@ -135,14 +135,7 @@ class FlexiblePlant(NonlinearPlant):
         view = [s[0], xa_, ya_, xb_, yb_, s[self.ivz], vxa, vya, vxb, vyb] + \
             list(s[self.ipsi]) + [s[-1]]
         F = self._magnet_forces(view)
-        fz, fxa, fya, fxb, fyb = F
-        if self.loaded:
-            ld = self.load
-            fz, fxa, fya, fxb, fyb = (fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3],
-                                      fyb + ld[4])
-        if self.contact is not None:
-            ca, cya, cb, cyb = self.contact.forces(xa_, ya_, vxa, vya, xb_, yb_, vxb, vyb, om)
-            fxa, fya, fxb, fyb = fxa + ca, fya + cya, fxb + cb, fyb + cyb
+        fz, fxa, fya, fxb, fyb = self.external(*F, xa_, ya_, vxa, vya, xb_, yb_, vxb, vyb, om)
         m = self.m
         gx, gy = self.mg[0] / m, self.mg[1] / m
         fx = self.Pb.T @ np.array([fxa, fxb]) + self.gv * gx

@@ -198,13 +198,9 @@ class NonlinearPlant:
         gp, gm = g0 - yb, g0 + yb
         a1, a2 = s[18] / (Ll * gp + k2), s[19] / (Ll * gm + k2)
         fyb, iyb1, iyb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-        if self.loaded:
-            ld = self.load
-            fz, fxa, fya, fxb, fyb = (fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3],
-                                      fyb + ld[4])
-        if self.contact is not None:
-            ca, cya, cb, cyb = self.contact.forces(xa, ya, vxa, vya, xb, yb, vxb, vyb, om)
-            fxa, fya, fxb, fyb = fxa + ca, fya + cya, fxb + cb, fyb + cyb
+        if self.loaded or self.contact is not None:
+            fz, fxa, fya, fxb, fyb = self.external(fz, fxa, fya, fxb, fyb, xa, ya, vxa, vya,
+                                                   xb, yb, vxb, vyb, om)
         m, sa, sb, iL = self.m, self.sa, self.sb, self.inv_span
         Fx = fxa + fxb + self.mg[0]
         Fy = fya + fyb + self.mg[1]
@@ -230,6 +226,18 @@ class NonlinearPlant:
                 v[2] - R * ixa1, v[3] - R * ixa2, v[4] - R * iya1, v[5] - R * iya2,
                 v[6] - R * ixb1, v[7] - R * ixb2, v[8] - R * iyb1, v[9] - R * iyb2,
                 om]
+
+    def external(self, fz, fxa, fya, fxb, fyb, xa, ya, vxa, vya, xb, yb, vxb, vyb, om):
+        """The bearing-plane forces plus the external load and the backup bearing's
+        contact forces (at the bearing-plane motion; spin om)."""
+        if self.loaded:
+            ld = self.load
+            fz, fxa, fya, fxb, fyb = (fz + ld[0], fxa + ld[1], fya + ld[2], fxb + ld[3],
+                                      fyb + ld[4])
+        if self.contact is not None:
+            ca, cya, cb, cyb = self.contact.forces(xa, ya, vxa, vya, xb, yb, vxb, vyb, om)
+            fxa, fya, fxb, fyb = fxa + ca, fya + cya, fxb + cb, fyb + cyb
+        return fz, fxa, fya, fxb, fyb
 
     def _rk4(self, s, v, t0, h, cos, sin):
         """One RK4 sub-step of length h from t0 (lists of floats or of arrays)."""
