@@ -134,7 +134,7 @@ class FlexiblePlant(NonlinearPlant):
         # motions (its derivative on a 21-entry view; the rigid accelerations are unused)
         view = [s[0], xa_, ya_, xb_, yb_, s[self.ivz], vxa, vya, vxb, vyb] + \
             list(s[self.ipsi]) + [s[-1]]
-        F = self._magnet_forces(view)
+        F, dpsi = self._magnets(view, v)
         fz, fxa, fya, fxb, fyb = self.external(*F, xa_, ya_, vxa, vya, xb_, yb_, vxb, vyb, om)
         m = self.m
         gx, gy = self.mg[0] / m, self.mg[1] / m
@@ -149,39 +149,22 @@ class FlexiblePlant(NonlinearPlant):
         G, K, C = self.Gm, self.K, self.C
         ax = fx - C @ vx - K @ qx - G @ (om * vy + dom * qy)
         ay = fy - C @ vy - K @ qy + G @ (om * vx + dom * qx)
-        dpsi = self._flux_rates(view, v)
         return np.concatenate([[s[self.ivz]], vx, vy, [(fz + self.mg[2]) / m], ax, ay, dpsi,
                                [om]])
 
-    def _magnet_forces(self, view):
-        """(fz, fxa, fya, fxb, fyb) [N] of the five magnet pairs (model.plant, eq. (1))."""
-        kz, gz0, Lz, k2z, _, k, g0, Ll, k2, _ = self._consts
-        out = []
+    def _magnets(self, view, v):
+        """((fz, fxa, fya, fxb, fyb) [N], the ten flux rates [V]) of the five magnet pairs
+        at the bearing-plane view (model.plant, eq. (1) and psi' = v - R i)."""
+        kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = self._consts
+        forces, rates = [], []
         for j in range(5):
+            kk, gg, LL, KK, RR = (kz, gz0, Lz, k2z, Rz) if j == 0 else (k, g0, Ll, k2, R)
             x = view[j]
-            if j == 0:
-                kk, gg, LL, KK = kz, gz0, Lz, k2z
-            else:
-                kk, gg, LL, KK = k, g0, Ll, k2
             gp, gm = gg - x, gg + x
             a1, a2 = view[10 + 2 * j] / (LL * gp + KK), view[11 + 2 * j] / (LL * gm + KK)
-            out.append(kk * (a1 * a1 - a2 * a2))
-        return out
-
-    def _flux_rates(self, view, v):
-        kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = self._consts
-        out = []
-        for j in range(5):
-            x = view[j]
-            if j == 0:
-                gg, LL, KK, RR = gz0, Lz, k2z, Rz
-            else:
-                gg, LL, KK, RR = g0, Ll, k2, R
-            gp, gm = gg - x, gg + x
-            i1 = view[10 + 2 * j] * gp / (LL * gp + KK)
-            i2 = view[11 + 2 * j] * gm / (LL * gm + KK)
-            out += [v[2 * j] - RR * i1, v[2 * j + 1] - RR * i2]
-        return out
+            forces.append(kk * (a1 * a1 - a2 * a2))
+            rates += [v[2 * j] - RR * a1 * gp, v[2 * j + 1] - RR * a2 * gm]
+        return forces, rates
 
     def step(self, s, t, v, dt, substeps=1):
         v = self.clip(v)
@@ -254,14 +237,6 @@ class FlexiblePlant(NonlinearPlant):
             out.append(s2)
             contact.append(c)
         return np.array(out), np.array(contact, dtype=bool)
-
-    def resting_state(self):
-        gx, gy, gz = self.g
-        gr = math.hypot(gx, gy)
-        ux, uy = (gx / gr, gy / gr) if gr > 0 else (0.0, 0.0)
-        z = math.copysign(self.c_a, gz) if gz != 0 else 0.0
-        pos = (z, self.c_r * ux, self.c_r * uy, self.c_r * ux, self.c_r * uy)
-        return self.state(pos, currents=[0.0] * 10)
 
     # ------------------------------------------------------------ linear analysis
     def accelerations(self, s, v):
