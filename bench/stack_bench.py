@@ -8,6 +8,9 @@ Cases (lockstep, 10 kHz, the default config with its plant sub-steps):
                 model and the control laws replaced by no-ops (the floor of this machine)
   stack+mon+rec-1p / bare+mon+rec-1p   the same with the monitor and the bag recorder
   stack-np / bare-np   one process per node
+  amb-run-default   the default scenario exactly as ./amb run runs it (amb-run as a
+                subprocess: 2.5 s simulated, monitor and recorder on, a bag and plots
+                written): its own steps/s from summary.json
 Prints a table and one line ``RESULT {...}`` (medians of --repeat runs).
 Run it with the project venv: ./amb shell, then python bench/stack_bench.py.
 """
@@ -155,6 +158,20 @@ def per_process(cfg, bare, duration):
         return rate[0] if rate else float('nan')
 
 
+def amb_run_default(config):
+    """steps/s of ``amb-run --config CONFIG`` (the whole default run) from its summary."""
+    with tempfile.TemporaryDirectory() as d:
+        subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', config, '--quiet',
+                        '--out', d, '--json'], capture_output=True, text=True, timeout=900,
+                       cwd=os.path.dirname(HERE))
+        runs = [os.path.join(d, x) for x in os.listdir(d)]
+        try:
+            with open(os.path.join(runs[0], 'summary.json')) as f:
+                return float(json.load(f)['steps_per_s'])
+        except (IndexError, OSError, ValueError, KeyError):
+            return float('nan')
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--config', default=DEFAULT)
@@ -169,7 +186,8 @@ def main():
              ('stack+mon+rec-1p', lambda: one_process(cfg, False, True, a.duration)),
              ('bare+mon+rec-1p', lambda: one_process(cfg, True, True, a.duration)),
              ('stack-np', lambda: per_process(cfg, False, a.mp_duration)),
-             ('bare-np', lambda: per_process(cfg, True, a.mp_duration))]
+             ('bare-np', lambda: per_process(cfg, True, a.mp_duration)),
+             ('amb-run-default', lambda: amb_run_default(a.config))]
     if a.cases != 'all':
         want = a.cases.split(',')
         cases = [c for c in cases if c[0] in want]
