@@ -122,13 +122,16 @@ def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_pat
         assert integ['invalid'] > 0 or integ['duplicates'] > 0, topic
 
 
-# (every topic has a reader: the controllers take amb/sensor/current for their protection)
+# (amb/sensor/current is read by the controllers when their trip action is the ramp)
 @pytest.mark.parametrize("topic", sorted(TOPICS))
 def test_a_plausible_forgery_is_a_named_conflict_fault_not_a_steered_rotor(tmp_path, topic):
     """Well-formed messages stamped where the real ones go cannot be told from the real
     ones by content: the receiver sees two different messages for one step and stops
     the stack with a fault naming the topic, before the rotor is moved."""
     cfg = config(duration=1.0)
+    if topic == 'amb/sensor/current':
+        for c in ('axial_controller', 'radial_controller'):
+            cfg[c]['protection.action'] = 'ramp'
     fault, _, sent, final = run_with_forger(cfg, None, [topic], per_tick=1, steps=10000,
                                             plausible=True)
     assert sent > 0
