@@ -52,3 +52,74 @@ def test_monitor_reports_levitation_zone_and_healthy_lockstep(tmp_path):
     lock = {k.key: k.value for k in last['amb_ros/lockstep'].values}
     assert lock['missing'] == '0' and int(lock['steps']) == 1000    # 0.1 s status period
     assert last['amb_ros/plant'].message.startswith('finished at t = 0.4')
+
+
+def test_the_monitor_statistics_equal_those_of_the_bag_at_full_speed(tmp_path):
+    """A full-speed lockstep run (0.5 s: the lift-off and the unbalance-free levitation):
+    the bag holds every step of every stepped topic once and in order, and every
+    amb_ros/orbit and amb_ros/coils report of the monitor equals the statistics
+    recomputed from the bag over the same window (the steps after the previous report
+    up to its stamp; for the currents, which arrive after the state that triggers the
+    report, one step earlier): mean, peak deviation and rms deviation of each axis, mean
+    and maximum of each coil current."""
+    import os
+
+    import numpy as np
+
+    from amb_ros.bag import read_bag, step_series
+    from amb_ros.model.channels import AXES, COILS
+    from amb_ros.run import InProcessStack
+    from amb_ros.stack import load_stack
+    cfg = load_stack(os.path.join(os.path.dirname(__file__), '..', 'config', 'default.yaml'))
+    cfg['plant']['duration'] = 0.5
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 180)
+        st.drain()
+    finally:
+        st.close()
+    data = read_bag(str(tmp_path / 'bag'))
+    dt = cfg['plant']['dt']
+    series = {}
+    for topic, field, n in (('amb/rotor/state', 'position', 6),
+                            ('amb/coil/current', 'effort', 10),
+                            ('amb/sensor/position', 'position', 5),
+                            ('amb/sensor/current', 'effort', 10),
+                            ('amb/axial/voltage', 'effort', 2),
+                            ('amb/radial/voltage', 'effort', 8),
+                            ('amb/sensor/keyphasor', 'position', 1)):
+        stamps = [s for s, _ in data[topic]]
+        assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps), topic
+        t, _, X, integ = step_series(data[topic], field, dt, n)
+        assert integ['missing_steps'] == 0 and integ['duplicates'] == 0, (topic, integ)
+        assert integ['invalid'] == 0 and len(t) >= 5000, (topic, integ)
+        series[topic] = (np.round(t / dt).astype(int), X)
+    ks, X = series['amb/rotor/state']
+    kc, I = series['amb/coil/current']
+    reports = []
+    for stamp, m in data['diagnostics']:
+        for s in m.status:
+            if s.name in ('amb_ros/orbit', 'amb_ros/coils'):
+                reports.append((int(round(stamp * 1e-9 / dt)), s))
+    orbit = [(k, s) for k, s in reports if s.name == 'amb_ros/orbit']
+    assert len(orbit) == 5
+    prev = -1
+    for k, s in orbit:
+        w = X[(ks > prev) & (ks <= k), :5]
+        v = {kv.key: float(kv.value) for kv in s.values if kv.key != 'zone'}
+        for j, a in enumerate(AXES):
+            assert v[a + '.mean_m'] == pytest.approx(w[:, j].mean(), rel=1e-5, abs=1e-12)
+            assert v[a + '.peak_m'] == pytest.approx(0.5 * np.ptp(w[:, j]), rel=1e-5,
+                                                     abs=1e-12)
+            assert v[a + '.rms_m'] == pytest.approx(w[:, j].std(), rel=1e-4, abs=1e-11)
+        prev = k
+    # the currents of step k arrive after its state, which triggers the report: the
+    # coils' window ends one step earlier
+    prev = -2
+    for k, s in [(k, s) for k, s in reports if s.name == 'amb_ros/coils']:
+        w = I[(kc > prev) & (kc <= k - 1)]
+        v = {kv.key: float(kv.value) for kv in s.values}
+        for j, c in enumerate(COILS):
+            assert v[c + '.mean_A'] == pytest.approx(w[:, j].mean(), abs=6e-5)
+            assert v[c + '.max_A'] == pytest.approx(w[:, j].max(), abs=6e-5)
+        prev = k - 1
