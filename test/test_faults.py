@@ -353,3 +353,17 @@ def test_a_bad_fault_or_protection_value_is_one_line_exit_2(tmp_path):
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and key in lines[0] and 'allowed' in lines[0], lines
         assert not (tmp_path / 'o').exists()
+
+
+def test_a_fault_fired_again_live_with_a_new_onset_is_reported_again():
+    p = dict(load_stack(DEFAULT)['plant'], **{'fault.shock.at': 0.1})
+    pl, _ = build_plant(p)
+    fa = PlantFaults(p, pl.p.axes_angle)
+    for k in range(30):
+        fa.shock(0.1 + k * 1e-4)
+    assert len(fa.events) == 1                         # once per firing, not per step
+    again = PlantFaults(dict(p, **{'fault.shock.at': 0.3}), pl.p.axes_angle)
+    again.events, again.fired = fa.events, fa.fired    # as the plant node rebuilds them
+    again.shock(0.3)
+    again.shock(0.3001)
+    assert [round(t, 4) for t, _ in again.events] == [0.1, 0.3]

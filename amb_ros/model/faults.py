@@ -47,9 +47,12 @@ class PlantFaults:
         self.shock_dir = (math.cos(d), math.sin(d))
         self.blade_done = False
         self.events = []                   # (t, text) of the faults that fired
+        self.fired = set()                 # (kind, onset): each firing reported once
 
-    def _fire(self, t, text):
-        self.events.append((t, text))
+    def _fire(self, key, t, text):
+        if key not in self.fired:
+            self.fired.add(key)
+            self.events.append((t, text))
 
     def shock(self, t):
         """The shock load on (z, xa, ya, xb, yb) [N] at t, or None."""
@@ -59,10 +62,9 @@ class PlantFaults:
         F = self.p['fault.shock.force']
         if self.p['fault.shock.shape'] == 'half_sine':
             F *= math.sin(math.pi * (t - at) / T)
-        if not any(e[1].startswith('shock') for e in self.events):
-            self._fire(t, 'shock %g N %s for %g s at %g deg, plane %s' % (
-                self.p['fault.shock.force'], self.p['fault.shock.shape'], T,
-                self.p['fault.shock.direction_deg'], self.p['fault.shock.plane']))
+        self._fire(('shock', at), t, 'shock %g N %s for %g s at %g deg, plane %s' % (
+            self.p['fault.shock.force'], self.p['fault.shock.shape'], T,
+            self.p['fault.shock.direction_deg'], self.p['fault.shock.plane']))
         plane = self.p['fault.shock.plane']
         wa = 0.5 if plane == 'both' else 1.0 if plane == 'a' else 0.0
         wb = 0.5 if plane == 'both' else 1.0 - wa
@@ -76,7 +78,8 @@ class PlantFaults:
         self.blade_done = True
         e, ph = self.p['fault.blade_loss.eccentricity'], self.p['fault.blade_loss.phase']
         plant.add_unbalance(e, ph)
-        self._fire(t, 'blade loss: %g m more eccentricity at %g rad' % (e, ph))
+        self._fire(('blade', self.blade_at), t, 'blade loss: %g m more eccentricity at %g rad'
+                   % (e, ph))
 
     def open_coils(self, t):
         if self.amp_at >= 0 and t >= self.amp_at and self.p['fault.amplifier.kind'] == 'open':
@@ -88,13 +91,12 @@ class PlantFaults:
         if self.sag_at >= 0 and self.sag_at <= t < self.sag_at + self.p['fault.supply.duration']:
             f = self.p['fault.supply.fraction']
             v = [min(max(x, f * lo), f * hi) for x, lo, hi in zip(v, v_lo, v_hi)]
-            if not any(e[1].startswith('supply') for e in self.events):
-                self._fire(t, 'supply sag to %g of nominal for %g s' % (
-                    f, self.p['fault.supply.duration']))
+            self._fire(('supply', self.sag_at), t, 'supply sag to %g of nominal for %g s' % (
+                f, self.p['fault.supply.duration']))
         if self.amp_at >= 0 and t >= self.amp_at:
             kind = self.p['fault.amplifier.kind']
-            if not any(e[1].startswith('amplifier') for e in self.events):
-                self._fire(t, 'amplifier %s on %s' % (kind, self.p['fault.amplifier.coils']))
+            self._fire(('amplifier', self.amp_at), t, 'amplifier %s on %s' % (
+                kind, self.p['fault.amplifier.coils']))
             if kind != 'open':
                 u = self.p['fault.amplifier.voltage'] if kind == 'stuck' else 0.0
                 v = list(v)
@@ -114,6 +116,12 @@ class SensorFaults:
         self.rng = random.Random(p['seed'] + 7919)
         self.held_pos = self.held_cur = None
         self.events = []
+        self.fired = set()                 # (kind, onset): each firing reported once
+
+    def _fire(self, key, t, text):
+        if key not in self.fired:
+            self.fired.add(key)
+            self.events.append((t, text))
 
     def _active(self, at, duration, t):
         return at >= 0 and t >= at and (duration <= 0 or t < at + duration)
@@ -124,8 +132,8 @@ class SensorFaults:
             self.held_pos = None
             return pos
         kind, j = p['fault.position.kind'], self.pos_axis
-        if not self.events or not any(e[1].startswith('position') for e in self.events):
-            self.events.append((t, 'position probe %s %s' % (p['fault.position.axis'], kind)))
+        self._fire(('position', self.pos_at), t, 'position probe %s %s' % (
+            p['fault.position.axis'], kind))
         pos = list(pos)
         if kind == 'stuck':
             if self.held_pos is None:
@@ -147,8 +155,8 @@ class SensorFaults:
             self.held_cur = None
             return cur
         kind = p['fault.current.kind']
-        if not any(e[1].startswith('current') for e in self.events):
-            self.events.append((t, 'current sensor %s %s' % (p['fault.current.coils'], kind)))
+        self._fire(('current', self.cur_at), t, 'current sensor %s %s' % (
+            p['fault.current.coils'], kind))
         cur = list(cur)
         if kind == 'stuck' and self.held_cur is None:
             self.held_cur = [cur[j] for j in self.cur_coils]

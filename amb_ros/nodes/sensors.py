@@ -68,9 +68,9 @@ class Sensors(Node):
     def _apply(self, new):
         if any(new[k] != self.params[k] for k in new if not k.startswith('fault.')):
             self.model = build_sensors(new)
-        events = self.faults.events
+        old = self.faults
         self.faults = SensorFaults(new)
-        self.faults.events = events
+        self.faults.events, self.faults.fired = old.events, old.fired
 
     def on_state(self, raw):
         kind, st = self.in_state.admit(raw, self.gate)
