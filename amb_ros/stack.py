@@ -158,13 +158,11 @@ def flexible_rotor(p):
                                  'rotor.model: flexible)' % fe)
     mm = modal_reduction(rotor, p['shaft.bending_modes'], p['shaft.modal_damping'])
     M, _, _ = rotor.plane_matrices()
-    one = np.zeros(M.shape[0])
-    one[0::2] = 1.0
     rows = lambda nodes: tuple(tuple(r) for r in mm.at_nodes(nodes))  # noqa: E731
     return FlexibleRotor(omega=tuple(mm.omega), damping=tuple(
         0.0 if j < mm.n_rigid else mm.damping for j in range(len(mm.omega))),
         G=tuple(tuple(r) for r in mm.G), Pb=rows(bn), Ps=rows(sn),
-        gvec=tuple(mm.Phi.T @ M @ one), n_rigid=mm.n_rigid)
+        gvec=tuple(mm.Phi.T @ M @ rotor.translation()), n_rigid=mm.n_rigid)
 
 
 def shaft_rotor(p):

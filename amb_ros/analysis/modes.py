@@ -10,13 +10,22 @@ from amb_ros.model.shaft import (free_free_frequencies, modal_reduction, pinned_
                                  whirl_frequencies)
 
 
+def on_bearings(rotor, bearing_nodes, k_bearing, c_bearing=0.0):
+    """(M, K, C, Gp) of one plane with isotropic springs k_bearing [N/m] and dampers
+    c_bearing [N s/m] at the bearing nodes (K and C: the bearings' only)."""
+    M, K, Gp = rotor.plane_matrices()
+    C = np.zeros_like(M)
+    for node in bearing_nodes:
+        K[2 * node, 2 * node] += k_bearing
+        C[2 * node, 2 * node] += c_bearing
+    return M, K, C, Gp
+
+
 def campbell(rotor, bearing_nodes, k_bearing, speeds, n_modes=6, reduced=None):
     """{'speeds': [rad/s], 'forward': (n_speeds, n) [Hz], 'backward': (...)}: the whirl
     frequencies on isotropic bearing springs k_bearing [N/m]; ``reduced`` (a number of
     bending modes): the modal model (model.shaft.modal_reduction) instead of the full."""
-    M, K, Gp = rotor.plane_matrices()
-    for node in bearing_nodes:
-        K[2 * node, 2 * node] += k_bearing
+    M, K, _, Gp = on_bearings(rotor, bearing_nodes, k_bearing)
     if reduced is not None:
         P = modal_reduction(rotor, reduced, damping=0.0).Phi
         M, K, Gp = P.T @ M @ P, P.T @ K @ P, P.T @ Gp @ P
@@ -54,19 +63,15 @@ def unbalance_response(rotor, bearing_nodes, k_bearing, speeds, eccentricity, no
     eccentricity of every section: with p = u + i v,
     (K - W^2 M + i W C + W^2 Gp) P = e W^2 M 1, C the bearing dampers plus a
     stiffness-proportional shaft damping of ``damping`` at the first bending mode."""
-    M, K, Gp = rotor.plane_matrices()
-    Cb = np.zeros_like(M)
-    for node in bearing_nodes:
-        K[2 * node, 2 * node] += k_bearing
-        Cb[2 * node, 2 * node] += c_bearing
-    one = np.zeros(M.shape[0])
-    one[0::2] = 1.0
+    _, K_shaft, _ = rotor.plane_matrices()
+    M, K, Cb, Gp = on_bearings(rotor, bearing_nodes, k_bearing, c_bearing)
     # stiffness-proportional damping that gives ``damping`` at the first bending mode
     w1 = 2 * math.pi * free_free_frequencies(rotor, 1)[0]
-    C = (2 * damping / w1) * rotor.plane_matrices()[1] + Cb
+    C = (2 * damping / w1) * K_shaft + Cb
+    F = M @ rotor.translation()
     out = []
     for W in speeds:
         A = K - W * W * M + 1j * W * C + W * W * Gp
-        P = np.linalg.solve(A, eccentricity * W * W * (M @ one))
+        P = np.linalg.solve(A, eccentricity * W * W * F)
         out.append([abs(P[2 * n]) for n in nodes])
     return np.array(out)

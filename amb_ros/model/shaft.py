@@ -154,21 +154,18 @@ class ShaftRotor:
             G[2 * d.node + 1, 2 * d.node + 1] += d.Ip
         return M, K, G
 
-    def matrices(self):
-        """(M, K, G) of both planes, q = [x plane, y plane]."""
-        M, K, Gp = self.plane_matrices()
-        Z = np.zeros_like(M)
-        return (np.block([[M, Z], [Z, M]]), np.block([[K, Z], [Z, K]]),
-                np.block([[Z, Gp], [-Gp, Z]]))
+    def translation(self):
+        """One plane's DOF vector of a unit rigid translation (u = 1, a = 0)."""
+        one = np.zeros(2 * self.n_nodes)
+        one[0::2] = 1.0
+        return one
 
     def rigid_properties(self):
         """(mass, z of the centre of mass, Jt about it, Jp) of the whole rotor."""
         M, _, G = self.plane_matrices()
-        z = self.nodes_z
-        n = self.n_nodes
-        T = np.zeros((2 * n, 2))               # rigid translation and rotation about z=0
-        T[0::2, 0] = 1.0
-        T[0::2, 1] = z
+        T = np.zeros((2 * self.n_nodes, 2))    # rigid translation and rotation about z=0
+        T[:, 0] = self.translation()
+        T[0::2, 1] = self.nodes_z
         T[1::2, 1] = 1.0
         Mr = T.T @ M @ T
         m = Mr[0, 0]
@@ -176,16 +173,6 @@ class ShaftRotor:
         Jt = Mr[1, 1] - m * zc * zc
         Jp = (T.T @ G @ T)[1, 1]
         return m, zc, Jt, Jp
-
-
-def support_stiffness(rotor, nodes, k):
-    """K of both planes with isotropic springs k [N/m] at these nodes (one per node)."""
-    n = 2 * rotor.n_nodes
-    K = np.zeros((2 * n, 2 * n))
-    for node, kk in zip(nodes, k):
-        K[2 * node, 2 * node] += kk
-        K[n + 2 * node, n + 2 * node] += kk
-    return K
 
 
 def whirl_frequencies(M, K, Gp, speed, C=None):
@@ -211,16 +198,6 @@ class ModalModel:
     G: np.ndarray              # projected Gp (n_modes x n_modes)
     damping: float
     n_rigid: int
-
-    def matrices(self):
-        """(M, C, G, K) of both planes in modal coordinates [x modes, y modes]."""
-        n = len(self.omega)
-        Z = np.zeros((n, n))
-        c = np.diag([0.0 if j < self.n_rigid else 2 * self.damping * w
-                     for j, w in enumerate(self.omega)])
-        k = np.diag(self.omega ** 2)
-        return (np.eye(2 * n), np.block([[c, Z], [Z, c]]), np.block([[Z, self.G], [-self.G, Z]]),
-                np.block([[k, Z], [Z, k]]))
 
     def at_nodes(self, nodes):
         """Rows of Phi giving the displacement u at these nodes (one plane)."""
