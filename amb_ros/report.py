@@ -29,20 +29,11 @@ def _inside(cfg, X):
 def _protection(out, data, final):
     """The trips (amb/protection/trip) and injected faults (diagnostics ``*/fault``) the
     bag holds, and the backup bearing's contact figures of the plant's final report."""
-    from amb_ros.control.protection import describe
-    trips, faults = [], []
-    for stamp, m in data.get('amb/protection/trip', []):
-        if m is None or not m.status:
-            continue
-        st = m.status[0]
-        v = {kv.key: kv.value for kv in st.values}
-        try:
-            trips.append({'t': float(v['t']), 'rule': v['rule'], 'channel': v['channel'],
-                          'value': float(v['value']), 'limit': float(v['limit']),
-                          'by': st.name.split('/')[1] if st.name.count('/') >= 2 else st.name})
-        except (KeyError, ValueError):
-            trips.append({'t': stamp * 1e-9, 'rule': 'external', 'channel': '-', 'value': 0.0,
-                          'limit': 0.0, 'by': st.name[:80]})
+    from amb_ros.control.protection import describe, trip_of
+    faults = []
+    # read as the controllers read them: what they did not obey is not a trip here
+    trips = [tr for tr in (trip_of(m, stamp) for stamp, m in
+                           data.get('amb/protection/trip', []) if m is not None) if tr]
     for stamp, m in data.get('diagnostics', []):
         for st in (m.status if m is not None else []):
             if st.name.endswith('/fault') and st.message not in [f['text'] for f in faults]:

@@ -114,6 +114,29 @@ class OverCurrent:
         return trip
 
 
+def trip_of(msg, stamp_ns):
+    """The trip of an ``amb/protection/trip`` DiagnosticArray (rclpy's or a bag's: any
+    object with its fields) stamped ``stamp_ns``, or None when it is not one. Bounded:
+    any peer may publish there, and a trip from anyone is obeyed, like an emergency
+    stop; a field that is missing or not a number gets a neutral value."""
+    if len(msg.status) < 1 or len(msg.status) > 8:
+        return None
+    st = msg.status[0]
+    vals = {kv.key[:40]: kv.value[:200] for kv in st.values[:16]}
+    try:
+        t = float(vals.get('t', 'nan'))
+        value, limit = float(vals.get('value', 'nan')), float(vals.get('limit', 'nan'))
+    except ValueError:
+        t = value = limit = float('nan')
+    by = st.name[:80]
+    by = by[len('amb_ros/'):-len('/trip')] if by.startswith('amb_ros/') and \
+        by.endswith('/trip') else by or 'an unnamed publisher'
+    return {'rule': vals.get('rule', 'external')[:60], 'channel': vals.get('channel', '-')[:20],
+            'value': value if math.isfinite(value) else 0.0,
+            'limit': limit if math.isfinite(limit) else 0.0,
+            't': t if math.isfinite(t) and abs(t) < 1e9 else stamp_ns * 1e-9, 'by': by}
+
+
 def describe(trip):
     """One line of a trip: the rule, its channel, the value and the limit."""
     unit = {'orbit': 'of the clearance', 'coil current': 'A', 'sensor frozen': 'samples',

@@ -343,20 +343,5 @@ def read_trip(raw):
         msg = deserialize_message(raw, DiagnosticArray)
     except Exception:  # noqa: BLE001 - a malformed message is not a trip
         return None
-    if len(msg.status) < 1 or len(msg.status) > 8:
-        return None
-    st = msg.status[0]
-    vals = {kv.key[:40]: kv.value[:200] for kv in st.values[:16]}
-    try:
-        t = float(vals.get('t', 'nan'))
-        value, limit = float(vals.get('value', 'nan')), float(vals.get('limit', 'nan'))
-    except ValueError:
-        t = value = limit = float('nan')
-    by = st.name[:80]
-    by = by[len('amb_ros/'):-len('/trip')] if by.startswith('amb_ros/') and \
-        by.endswith('/trip') else by or 'an unnamed publisher'
-    return {'rule': vals.get('rule', 'external')[:60], 'channel': vals.get('channel', '-')[:20],
-            'value': value if math.isfinite(value) else 0.0,
-            'limit': limit if math.isfinite(limit) else 0.0,
-            't': t if math.isfinite(t) and abs(t) < 1e9 else stamp_ns(msg.header.stamp) * 1e-9,
-            'by': by}
+    from amb_ros.control.protection import trip_of
+    return trip_of(msg, stamp_ns(msg.header.stamp))
