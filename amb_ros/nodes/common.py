@@ -107,16 +107,24 @@ def fail(node, message, publisher=None, stamp_ns=0):
     (``finished``), and amb-run ends the run with it (exit 1)."""
     if getattr(node, 'fault', None):
         return
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from diagnostic_msgs.msg import DiagnosticStatus
     node.fault = message
     node.finished = True
     node.get_logger().error(message)
     if publisher is not None:
-        arr = DiagnosticArray()
-        set_stamp(arr.header.stamp, stamp_ns)
-        arr.status = [DiagnosticStatus(level=DiagnosticStatus.ERROR, hardware_id='amb_ros',
-                                       name='amb_ros/%s' % node.get_name(), message=message)]
-        publisher.publish(arr)
+        publish_status(publisher, stamp_ns, DiagnosticStatus.ERROR,
+                       'amb_ros/%s' % node.get_name(), message)
+
+
+def publish_status(publisher, stamp_ns, level, name, message):
+    """One DiagnosticStatus (``amb_ros`` hardware) in a DiagnosticArray stamped with the
+    step, on ``publisher``."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    arr = DiagnosticArray()
+    set_stamp(arr.header.stamp, stamp_ns)
+    arr.status = [DiagnosticStatus(level=level, hardware_id='amb_ros', name=name,
+                                   message=message)]
+    publisher.publish(arr)
 
 
 def set_stamp(stamp, ns):

@@ -21,7 +21,8 @@ from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QOS, TOPICS,
                                   InputHealth, declare_schema, fail, live_parameters, node_main,
-                                  position_bound, read_trip, set_stamp, trip_message, wall_timer)
+                                  position_bound, publish_status, read_trip, set_stamp,
+                                  trip_message, wall_timer)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -304,12 +305,8 @@ class Controller(Node):
                     ns * 1e-9, self.get_name())
                 self.get_logger().error(msg)
                 from diagnostic_msgs.msg import DiagnosticStatus
-                arr = DiagnosticArray()
-                set_stamp(arr.header.stamp, ns)
-                arr.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, message=msg,
-                                               hardware_id='amb_ros',
-                                               name='amb_ros/%s/fault' % self.get_name())]
-                self.health.pub.publish(arr)
+                publish_status(self.health.pub, ns, DiagnosticStatus.WARN,
+                               'amb_ros/%s/fault' % self.get_name(), msg)
             return
         if self.trip is None and self.protect is not None:
             trip = self.protect.check(ns * 1e-9, pm[1][:5])

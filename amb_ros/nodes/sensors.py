@@ -136,17 +136,14 @@ class Sensors(Node):
 
 
     def _report_faults(self, ns):
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        from diagnostic_msgs.msg import DiagnosticStatus
 
-        from amb_ros.nodes.common import set_stamp
+        from amb_ros.nodes.common import publish_status
         for ev in self.faults.events[self.n_events:]:
             msg = 'fault injected at t = %.4f s: %s' % ev
             self.get_logger().warning(msg)
-            arr = DiagnosticArray()
-            set_stamp(arr.header.stamp, ns)
-            arr.status = [DiagnosticStatus(level=DiagnosticStatus.WARN, message=msg,
-                                           name='amb_ros/sensors/fault', hardware_id='amb_ros')]
-            self.health.pub.publish(arr)
+            publish_status(self.health.pub, ns, DiagnosticStatus.WARN, 'amb_ros/sensors/fault',
+                           msg)
         self.n_events = len(self.faults.events)
 
 
