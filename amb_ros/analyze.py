@@ -911,28 +911,23 @@ def _modes_png(d, rotor, bn, sn, camp, out):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     from scipy.linalg import eigh
+
+    from amb_ros.analysis.modes import draw_campbell
     os.makedirs(d, exist_ok=True)
     files = []
+
+    def save(fig, ax, name):
+        ax.legend(fontsize=8)
+        f = os.path.join(d, name)
+        fig.tight_layout()
+        fig.savefig(f, dpi=100)
+        plt.close(fig)
+        files.append(f)
     sp = camp['speeds']
     fig, ax = plt.subplots(figsize=(8, 5.5))
-    for j in range(camp['forward'].shape[1]):
-        ax.plot(sp, camp['forward'][:, j], 'b-', lw=1, label='forward' if j == 0 else None)
-        ax.plot(sp, camp['backward'][:, j], 'r--', lw=1, label='backward' if j == 0 else None)
-    ax.plot(sp, sp / (2 * math.pi), 'k:', label='1x')
-    for w in out['critical_speeds_rad_s']:
-        ax.plot([w], [w / (2 * math.pi)], 'ko')
-    if out['spin_speed_rad_s'] > 0:
-        ax.axvline(out['spin_speed_rad_s'], color='g', lw=0.8, label='spin.speed')
-    ax.set_xlabel('spin speed [rad/s]')
-    ax.set_ylabel('whirl frequency [Hz]')
+    draw_campbell(ax, camp, out['critical_speeds_rad_s'], out['spin_speed_rad_s'])
     ax.set_title('Campbell diagram on bearing springs %.3g N/m' % out['bearing_stiffness_N_m'])
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    f = os.path.join(d, 'campbell.png')
-    fig.tight_layout()
-    fig.savefig(f, dpi=100)
-    plt.close(fig)
-    files.append(f)
+    save(fig, ax, 'campbell.png')
     fig, ax = plt.subplots(figsize=(8, 4))
     ur = np.array(out['unbalance_response']['probe_orbit_m'])
     for j, lab in enumerate(('probe A', 'probe B')):
@@ -942,12 +937,7 @@ def _modes_png(d, rotor, bn, sn, camp, out):
     ax.set_title('unbalance response, eccentricity %.3g m on every section' %
                  out['unbalance_response']['eccentricity_m'])
     ax.grid(alpha=0.3, which='both')
-    ax.legend(fontsize=8)
-    f = os.path.join(d, 'unbalance_response.png')
-    fig.tight_layout()
-    fig.savefig(f, dpi=100)
-    plt.close(fig)
-    files.append(f)
+    save(fig, ax, 'unbalance_response.png')
     M, K, _ = rotor.plane_matrices()
     w2, V = eigh(K, M)
     z = rotor.nodes_z
@@ -964,12 +954,7 @@ def _modes_png(d, rotor, bn, sn, camp, out):
     ax.set_xlabel('z along the shaft [m]')
     ax.set_ylabel('mode shape (free-free)')
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    f = os.path.join(d, 'mode_shapes.png')
-    fig.tight_layout()
-    fig.savefig(f, dpi=100)
-    plt.close(fig)
-    files.append(f)
+    save(fig, ax, 'mode_shapes.png')
     return files
 
 

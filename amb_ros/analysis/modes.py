@@ -75,3 +75,20 @@ def unbalance_response(rotor, bearing_nodes, k_bearing, speeds, eccentricity, no
         P = np.linalg.solve(A, eccentricity * W * W * F)
         out.append([abs(P[2 * n]) for n in nodes])
     return np.array(out)
+
+
+def draw_campbell(ax, camp, critical=(), spin_speed=0.0):
+    """The Campbell diagram on a matplotlib axes: forward (solid) and backward (dashed)
+    whirl, the 1x line, the critical speeds and the running speed."""
+    sp = camp['speeds']
+    for j in range(camp['forward'].shape[1]):
+        ax.plot(sp, camp['forward'][:, j], 'b-', lw=1, label='forward' if j == 0 else None)
+        ax.plot(sp, camp['backward'][:, j], 'r--', lw=1, label='backward' if j == 0 else None)
+    ax.plot(sp, sp / (2 * math.pi), 'k:', label='1x')
+    for w in critical:
+        ax.plot([w], [w / (2 * math.pi)], 'ko')
+    if spin_speed > 0:
+        ax.axvline(spin_speed, color='g', lw=0.8, label='spin.speed')
+    ax.set_xlabel('spin speed [rad/s]')
+    ax.set_ylabel('whirl frequency [Hz]')
+    ax.grid(alpha=0.3)

@@ -129,7 +129,7 @@ def flexible_figures():
     its bearings, and the computed |S| of bearing A's x axis with the notched lti law and
     with the cascade alone (unstable: its curve is the formal frequency response, the
     bending mode's peak where the loop has no margin left)."""
-    from amb_ros.analysis.modes import campbell, critical_speeds
+    from amb_ros.analysis.modes import campbell, critical_speeds, draw_campbell
     from amb_ros.analysis.sensitivity import frequency_grid, resonances
     flex = os.path.join(HERE, '..', '..', 'config', 'flexible.yaml')
     cfg = stack.load_stack(flex)
@@ -139,17 +139,9 @@ def flexible_figures():
     sp = np.linspace(0.0, 3141.6, 81)
     camp = campbell(rotor, bn, k, sp, 4)
     fig, ax = plt.subplots(figsize=(8, 5.5))
-    for j in range(4):
-        ax.plot(sp, camp['forward'][:, j], 'b-', lw=1, label='forward' if j == 0 else None)
-        ax.plot(sp, camp['backward'][:, j], 'r--', lw=1, label='backward' if j == 0 else None)
-    ax.plot(sp, sp / (2 * math.pi), 'k:', label='1x')
-    for w in critical_speeds(camp):
-        ax.plot([w], [w / (2 * math.pi)], 'ko')
+    draw_campbell(ax, camp, critical_speeds(camp))
     ax.axhspan(365 - 75, 365 + 75, color='g', alpha=0.15, label='the notch (365 Hz, 150 Hz)')
-    ax.set_xlabel('spin speed [rad/s]')
-    ax.set_ylabel('whirl frequency [Hz]')
     ax.set_title('config/flexible.yaml on bearing springs %.3g N/m' % k)
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(os.path.join(HERE, 'flexible_campbell.png'), dpi=90)
