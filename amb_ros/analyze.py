@@ -857,10 +857,10 @@ def cmd_modes(a):
             continue
         loop = stack.sensitivity_loops(sec if axial else None, None if axial else sec,
                                        only=name)[name]
-        z = loop.poles[loop.poles.imag >= 0]
-        sp = np.log(z.astype(complex)) / p['dt']
+        zp = loop.poles[loop.poles.imag >= 0]
+        sp = np.log(zp.astype(complex)) / p['dt']
         rows = sorted(({'f_hz': abs(x.imag) / (2 * math.pi), 'damping': -x.real / abs(x),
-                        '|z|': abs(zz)} for x, zz in zip(sp, z) if abs(x) > 1.0),
+                        '|z|': abs(zz)} for x, zz in zip(sp, zp) if abs(x) > 1.0),
                       key=lambda r: r['damping'])[:4]
         out['closed_loop_poles'][name] = rows
     if a.png:

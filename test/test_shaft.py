@@ -150,6 +150,9 @@ def test_amb_analyze_modes_prints_and_draws_the_default_rotor(tmp_path):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     fe, cfg = out['rigid']['fe'], out['rigid']['config']
+    r2 = _analyze('modes', '--config', DEFAULT)
+    assert 'finite-element rotor: 16 elements, 0.800 m' in r2.stdout, r2.stdout
+    assert 'Warning' not in r2.stderr, r2.stderr
     # the default shaft models the default rigid rotor
     for k in ('mass', 'Jt', 'Jp', 's_a', 's_b'):
         assert fe[k] == pytest.approx(cfg[k], rel=1e-2, abs=1e-3), k
