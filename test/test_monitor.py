@@ -62,22 +62,13 @@ def test_the_monitor_statistics_equal_those_of_the_bag_at_full_speed(tmp_path):
     up to its stamp; for the currents, which arrive after the state that triggers the
     report, one step earlier): mean, peak deviation and rms deviation of each axis, mean
     and maximum of each coil current."""
-    import os
-
     import numpy as np
 
     from amb_ros.bag import read_bag, step_series
     from amb_ros.model.channels import AXES, COILS
-    from amb_ros.run import InProcessStack
-    from amb_ros.stack import load_stack
-    cfg = load_stack(os.path.join(os.path.dirname(__file__), '..', 'config', 'default.yaml'))
-    cfg['plant']['duration'] = 0.5
-    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
-    try:
-        assert st.spin_until(lambda: st.plant.finished, 180)
-        st.drain()
-    finally:
-        st.close()
+    from test_stack import config, run_stack
+    cfg = config(duration=0.5)
+    assert run_stack(cfg, tmp_path / 'bag', timeout=180) == (5000, None)
     data = read_bag(str(tmp_path / 'bag'))
     dt = cfg['plant']['dt']
     series = {}
