@@ -42,6 +42,8 @@ _ZERO = QosTime(0, 0)
 QOS = Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, _ZERO,
           _ZERO, QosLiveliness.AUTOMATIC, _ZERO, False)
 _STAMP = struct.Struct('<iI')
+_RECORD = struct.Struct('<BQHIQQ')        # MCAP Message: opcode, length, channel, seq, times
+_CHUNK_BYTES = 1 << 20     # rosbags' McapWriter cuts a chunk beyond this
 RESERVE_BYTES = 4 << 20        # > one MCAP chunk (1 MiB) + the summary + metadata.yaml
 
 
@@ -153,6 +155,56 @@ class BagWriter:
                 self.path, sum(self.count.values()), e.strerror or e)
             return
         self.count[topic] += 1
+
+    def write_batch(self, topic, raws, times):
+        """``write`` for many messages of one topic at once (the recorder's tap): the same
+        bytes as one ``write`` per message (rosbags' McapWriter record layout, chunk cut
+        after 1 MiB), with ``times`` [ns] the log times (the DDS reception times),
+        packed in one join instead of a dozen calls per message (test_bag.py compares
+        the files byte for byte)."""
+        if self.closed:
+            return
+        if self.error is not None:
+            self.dropped += len(raws)
+            return
+        w = self.writer
+        st, cid = w.storage, self.conn[topic].id
+        i, n = 0, len(raws)
+        while i < n:
+            chunk = st.chunk
+            offsets = chunk.msgs[cid]
+            pos = chunk.bio.tell()
+            parts = []
+            j = i
+            while j < n:
+                raw, t = raws[j], times[j]
+                offsets.append((t, pos))
+                size = 22 + len(raw)
+                parts.append(_RECORD.pack(0x05, size, cid, 0, t, t))
+                parts.append(raw)
+                pos += 9 + size
+                j += 1
+                if pos > _CHUNK_BYTES:
+                    break
+            chunk.bio.write(b''.join(parts))
+            lo, hi = min(times[i:j]), max(times[i:j])
+            chunk.message_start_time = min(lo, chunk.message_start_time)
+            chunk.message_end_time = max(hi, chunk.message_end_time)
+            st.message_start_time = min(lo, st.message_start_time)
+            st.message_end_time = max(hi, st.message_end_time)
+            st.channel_stats[cid] += j - i
+            w.counts[cid] += j - i
+            w.min_timestamp, w.max_timestamp = min(lo, w.min_timestamp), max(hi, w.max_timestamp)
+            self.count[topic] += j - i
+            i = j
+            if pos > _CHUNK_BYTES:
+                try:
+                    st.close_chunk()
+                except OSError as e:       # the chunk stays in memory, written by close()
+                    self.error = 'writing the bag %s failed after %d messages: %s' % (
+                        self.path, sum(self.count.values()), e.strerror or e)
+                    self.dropped += n - i
+                    return
 
     def close(self):
         if self.closed:

@@ -197,6 +197,7 @@ def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True):
     last, t_quiet = -1, time.monotonic()
     while time.monotonic() < t_end and ok():
         ex.spin_once(timeout_sec=0.02)
+        rec.drain()
         n = sum(rec.bag.count.values())
         if n != last:
             last, t_quiet = n, time.monotonic()

@@ -49,6 +49,8 @@ def main():
     ap.add_argument('--config', default=os.path.join(os.path.dirname(HERE), 'config',
                                                      'default.yaml'))
     ap.add_argument('--duration', type=float, default=0.6)
+    ap.add_argument('--top', type=int, default=0, help='also list the N functions of most '
+                    'own time')
     a = ap.parse_args()
     cfg = load_stack(a.config)
     cfg['plant']['duration'] = a.duration
@@ -72,6 +74,11 @@ def main():
     print('%d steps profiled, %.0f us a step under cProfile' % (steps, 1e6 * tot / steps))
     for g, t in sorted(groups.items(), key=lambda x: -x[1]):
         print('  %-52s %6.1f us  %5.1f %%' % (g, 1e6 * t / steps, 100 * t / tot))
+    if a.top:
+        rows = sorted(pstats.Stats(pr).stats.items(), key=lambda kv: -kv[1][2])[:a.top]
+        for (fn, line, name), (_, nc, tt, _, _) in rows:
+            print('  %7.1f us  %5.2f calls  %s:%d %s' % (1e6 * tt / steps, nc / steps,
+                                                       os.path.basename(fn), line, name))
 
 
 if __name__ == '__main__':

@@ -114,3 +114,78 @@ def test_the_monitor_statistics_equal_those_of_the_bag_at_full_speed(tmp_path):
             assert v[c + '.mean_A'] == pytest.approx(w[:, j].mean(), abs=6e-5)
             assert v[c + '.max_A'] == pytest.approx(w[:, j].max(), abs=6e-5)
         prev = k - 1
+
+
+def _monitor_reports(cfg, bag, slow, monkeypatch):
+    """The monitor's statuses of one run ({name: [{key: value}]}, from the bag), and its
+    count of batches taken at once and one at a time."""
+    from amb_ros.bag import read_bag
+    from amb_ros.nodes.monitor import Monitor
+    from amb_ros.run import InProcessStack
+    if slow:
+        monkeypatch.setattr(Monitor, '_decode_fast', lambda self, got: None)
+    st = InProcessStack(cfg, bag, monitor=True)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 180)
+        st.drain()
+        mon = st.nodes['monitor']
+        batches = (mon.fast_batches, mon.slow_batches)
+    finally:
+        st.close()
+        monkeypatch.undo()
+    out = {}
+    for _, m in read_bag(str(bag), ['diagnostics'])['diagnostics']:
+        for s in m.status:
+            if s.name.startswith('amb_ros/') and s.name.count('/') == 1 and \
+                    s.name not in ('amb_ros/plant', 'amb_ros/margin'):
+                out.setdefault(s.name, []).append(
+                    dict({kv.key: kv.value for kv in s.values}, message=s.message))
+    return out, batches
+
+
+def _same(a, b):
+    try:
+        return float(a) == pytest.approx(float(b), rel=1e-6, abs=1e-12)
+    except ValueError:
+        return a == b
+
+
+@pytest.mark.parametrize('scenario', ['spinning', 'controller_stops'])
+def test_the_batched_monitor_equals_the_monitor_one_message_at_a_time(tmp_path, monkeypatch,
+                                                                      scenario):
+    """The monitor drains its topics in batches and computes on each batch at once; when
+    a batch is not the normal stream it takes the messages one at a time through the
+    handlers a callback would run. Both give the same statuses: a run at 150 Hz with
+    unbalance (orbit, coils, 1x fit, saturation) and a run whose axial controller
+    halts (the plant goes on without it: missing commands, saturated coils, the rotor
+    on the backup bearing) report the same in every status window either way."""
+    import os
+    from amb_ros.stack import load_stack
+    here = os.path.join(os.path.dirname(__file__), '..', 'config')
+    if scenario == 'spinning':
+        cfg = load_stack(os.path.join(here, 'unbalance_force_free.yaml'))
+        cfg['plant']['duration'] = 0.3
+        for vals in cfg.values():          # spun up to 150 Hz from lift-off
+            if 'spin.start' in vals:
+                vals.update({'spin.start': 0.05, 'spin.rate': 5000.0, 'spin.speed': 942.5})
+    else:
+        cfg = load_stack([os.path.join(here, 'default.yaml'),
+                          os.path.join(here, 'faults', 'controller_stops.yaml')])
+    fast, nb_fast = _monitor_reports(cfg, tmp_path / 'fast', False, monkeypatch)
+    slow, nb_slow = _monitor_reports(cfg, tmp_path / 'slow', True, monkeypatch)
+    assert nb_fast[0] > 5 and nb_slow[0] == 0 and nb_slow[1] > 5, (nb_fast, nb_slow)
+    assert sorted(fast) == sorted(slow)
+    assert len(fast['amb_ros/orbit']) >= 3
+    for name in fast:
+        assert len(fast[name]) == len(slow[name]), name
+        for f, s in zip(fast[name], slow[name]):
+            assert f.keys() == s.keys(), name
+            bad = [k for k in f if not _same(f[k], s[k])]
+            assert not bad, (name, [(k, f[k], s[k]) for k in bad])
+    if scenario == 'spinning':
+        sync = fast['amb_ros/synchronous'][-1]
+        assert float(sync['speed_hz']) > 1.0 and float(sync['A.orbit_1x_m']) > 0.0
+    else:
+        lock = fast['amb_ros/lockstep'][-1]
+        assert int(lock['missing']) > 0
+        assert any(float(s['fraction']) > 0.1 for s in fast['amb_ros/saturation'])

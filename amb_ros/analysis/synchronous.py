@@ -107,6 +107,25 @@ class SynchronousFit:
             self.turned += math.remainder(theta - self.last, 2.0 * math.pi)
         self.last = theta
 
+    def add_batch(self, theta, values):
+        """``add`` for m samples at once: ``theta`` (m,), ``values`` (m, n) arrays."""
+        if len(theta) == 0:
+            return
+        c, s = np.cos(theta), np.sin(theta)
+        self.k += len(theta)
+        self.sc += float(c.sum())
+        self.ss += float(s.sum())
+        self.scc += float(c @ c)
+        self.sss += float(s @ s)
+        self.scs += float(c @ s)
+        self.sx = [a + b for a, b in zip(self.sx, values.sum(axis=0).tolist())]
+        self.sxc = [a + b for a, b in zip(self.sxc, (c @ values).tolist())]
+        self.sxs = [a + b for a, b in zip(self.sxs, (s @ values).tolist())]
+        d = np.diff(theta) if self.last is None else np.diff(theta, prepend=self.last)
+        two_pi = 2.0 * math.pi
+        self.turned += float((d - two_pi * np.round(d / two_pi)).sum())   # math.remainder
+        self.last = float(theta[-1])
+
     def result(self):
         if self.k < 8 or abs(self.turned) < math.pi:
             return None

@@ -185,3 +185,57 @@ def decode_joint_state(raw):
 def clock_bytes(stamp_ns):
     """rosgraph_msgs/Clock of a sim time [ns]."""
     return _ENCAPSULATION + _I32U32.pack(*divmod(stamp_ns, 1_000_000_000))
+
+
+class JointStateBatch:
+    """Many JointState messages of the loop's own layout at once (numpy): ``names`` and
+    the value counts ``counts`` = (position, velocity, effort), as the stack's own
+    publishers send them. ``decode(raws)`` -> (stamps_ns int64 (m,), [position,
+    velocity, effort] float64 arrays (m, count)), or None when any message is not of
+    that layout byte for byte outside the stamp and the values (another length, names,
+    frame_id, counts or padding): the caller then takes them one at a time with a
+    ``JointStateDecoder`` (which maps by name or refuses). Validation of the values is
+    the caller's (finite, bounds, the step grid)."""
+
+    def __init__(self, names, counts):
+        import numpy as np
+        codec = JointStateCodec(names)
+        zeros = [[0.0] * n for n in counts]
+        template = codec.encode(0, *zeros)
+        self.size = len(template)
+        self.counts = tuple(counts)
+        fixed = np.ones(self.size, dtype=bool)
+        fixed[4:12] = False                       # the stamp
+        self.spans = []                           # byte span of each field's values
+        off = codec.off_arrays
+        for n in counts:
+            off += _pad(off, 4) + 4
+            if n:
+                off += _pad(off, 8)
+                a = 4 + off
+                fixed[a:a + 8 * n] = False
+                self.spans.append((a, a + 8 * n))
+                off += 8 * n
+            else:
+                self.spans.append(None)
+        self.fixed = np.flatnonzero(fixed)
+        self.expected = np.frombuffer(template, dtype=np.uint8)[self.fixed]
+
+    def decode(self, raws):
+        import numpy as np
+        size = self.size
+        if any(len(r) != size for r in raws):
+            return None
+        m = len(raws)
+        buf = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(m, size)
+        if not (buf[:, self.fixed] == self.expected).all():
+            return None
+        sec = buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
+        nsec = buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+        fields = []
+        for n, span in zip(self.counts, self.spans):
+            if span is None:
+                fields.append(np.zeros((m, 0)))
+            else:
+                fields.append(buf[:, span[0]:span[1]].copy().view('<f8'))
+        return sec * 1_000_000_000 + nsec, fields

@@ -12,6 +12,8 @@ axis and bearing, by a least-squares fit on the shaft angle) and margin (the ISO
 """
 import math
 
+import numpy as np
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -19,13 +21,20 @@ from sensor_msgs.msg import JointState
 from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.analysis.synchronous import SynchronousFit
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS, state_joints
-from amb_ros.nodes.cdr import JointStateDecoder
+from amb_ros.nodes.cdr import JointStateBatch, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, node_main, position_bound, set_stamp,
                                   wall_timer)
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
-from amb_ros.nodes.inbox import CONFLICT, EFFORT, POSITION, REPEAT, RESTART, Inbox, StepGate
+from amb_ros.nodes.inbox import (CONFLICT, EFFORT, HISTORY, POSITION, REPEAT, RESTART, Inbox,
+                                 StepGate)
+from amb_ros.nodes.tap import Tap
 from amb_ros.params import NODE_SCHEMAS
+
+# the stepped topics the monitor taps, in the order a step publishes them (ties in the
+# arrival time go to the earlier one)
+STEPPED = ('state', 'coil_current', 'axial_voltage', 'radial_voltage')
+
 
 class Window:
     """Running statistics of n channels."""
@@ -52,6 +61,17 @@ class Window:
                 lo[j] = v
             if v > hi[j]:
                 hi[j] = v
+
+    def add_batch(self, values):
+        """``add`` for each row of ``values`` (m, >= n), at once."""
+        if len(values) == 0:
+            return
+        X = values[:, :self.n]
+        self.count += len(X)
+        self.s = [a + b for a, b in zip(self.s, X.sum(axis=0).tolist())]
+        self.s2 = [a + b for a, b in zip(self.s2, np.einsum('ij,ij->j', X, X).tolist())]
+        self.lo = [min(a, b) for a, b in zip(self.lo, X.min(axis=0).tolist())]
+        self.hi = [max(a, b) for a, b in zip(self.hi, X.max(axis=0).tolist())]
 
     def mean(self, j):
         return self.s[j] / self.count
@@ -96,11 +116,21 @@ class Monitor(Node):
         self.next_ns = self.period_ns
         self.last_line = ''
         self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
+        # the four stepped topics through a tap: drained in batches, not a callback each
+        self.tap = Tap(self, after=self.process)
+        self.pending = {}
         subs = {}
-        for topic, cb in (('state', self.on_state), ('coil_current', self.on_current),
-                          ('axial_voltage', self.on_axial), ('radial_voltage', self.on_radial)):
-            subs[topic] = self.create_subscription(JointState, TOPICS[topic], cb, QOS,
-                                                   raw=True).topic_name
+        for topic in STEPPED:
+            self.pending[topic] = ([], [])
+            subs[topic] = self.tap.subscribe(JointState, TOPICS[topic],
+                                             self._pend(self.pending[topic])).topic_name
+        n_state = len(state_joints(p))
+        self.batch = {'state': JointStateBatch(state_joints(p), (n_state, n_state, 0)),
+                      'coil_current': JointStateBatch(COILS, (0, 0, len(COILS))),
+                      'axial_voltage': JointStateBatch(AXIAL_COILS, (0, 0, len(AXIAL_COILS))),
+                      'radial_voltage': JointStateBatch(RADIAL_COILS,
+                                                        (0, 0, len(RADIAL_COILS)))}
+        self.fast_batches = self.slow_batches = 0
         self.in_state = Inbox(subs['state'], JointStateDecoder(list(state_joints(p))),
                               (POSITION,), position_bound(p, spin=True), self.dt_ns)
         self.in_cur = Inbox(subs['coil_current'], JointStateDecoder(COILS), (EFFORT,),
@@ -109,6 +139,10 @@ class Monitor(Node):
                            BOUND_VOLTAGE, self.dt_ns)
         self.in_rad = Inbox(subs['radial_voltage'], JointStateDecoder(RADIAL_COILS),
                             (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
+        self.inbox = {'state': self.in_state, 'coil_current': self.in_cur,
+                      'axial_voltage': self.in_ax, 'radial_voltage': self.in_rad}
+        self.handler = {'state': self.on_state, 'coil_current': self.on_current,
+                        'axial_voltage': self.on_axial, 'radial_voltage': self.on_radial}
         self.health = InputHealth(self, (self.in_state, self.in_cur, self.in_ax, self.in_rad),
                                   self.pub)
         # the controllers' computed ISO 14839-3 margins, gathered from diagnostics
@@ -128,6 +162,200 @@ class Monitor(Node):
         self.get_logger().info('monitor: diagnostics every %g s of sim time, ISO 14839-2 '
                                'zone limits %s of the clearance' % (p['status_period'],
                                                                     self.limits))
+
+    # ------------------------------------------------------------ the tapped batches
+    @staticmethod
+    def _pend(pending):
+        raws, times = pending
+
+        def on_batch(r, t):
+            raws.extend(r)
+            times.extend(t)
+        return on_batch
+
+    def process(self):
+        """What the tap drained of the stepped topics: at once (numpy) when every message
+        is of the loop's own layout and valid and the states follow on step by step (the
+        normal stream); else one message at a time in arrival order through the same
+        handlers a callback would run (refusals counted, repeats, restarts and
+        conflicts judged). Both give the same statistics (test_monitor.py)."""
+        got = {t: self.pending[t] for t in STEPPED}
+        try:
+            fast = self._decode_fast(got)
+            if fast is not None:
+                self.fast_batches += 1
+                self._process_fast(fast)
+            else:
+                self.slow_batches += 1
+                self._process_slow(got)
+        finally:
+            for raws, times in got.values():
+                raws.clear()
+                times.clear()
+
+    def _decode_fast(self, got):
+        """{topic: (stamps_ns, values, recv_ns)} or None (then one at a time)."""
+        out = {}
+        for topic in STEPPED:
+            raws, times = got[topic]
+            if not raws:
+                out[topic] = None
+                continue
+            d = self.batch[topic].decode(raws)
+            if d is None:
+                return None
+            ns, fields = d
+            ib = self.inbox[topic]
+            if (ns < 0).any() or (ns % self.dt_ns).any():
+                return None
+            for f, bound in ib.checks:
+                a = fields[f]
+                if not np.isfinite(a).all() or (np.abs(a) > bound).any():
+                    return None
+            t = np.maximum.accumulate(np.asarray(times, dtype=np.int64))
+            out[topic] = (ns, fields[EFFORT] if topic != 'state' else fields[POSITION], t)
+        st = out['state']
+        if st is not None:
+            k = st[0] // self.dt_ns
+            if (np.diff(k) != 1).any() or (self.gate.last is not None and
+                                           k[0] != self.gate.last // self.dt_ns + 1):
+                return None                 # a repeat, a restart or a gap: one at a time
+        return out
+
+    def _process_slow(self, got):
+        events = []
+        for rank, topic in enumerate(STEPPED):
+            raws, times = got[topic]
+            events += [(t, rank, i) for i, t in enumerate(times)]
+        events.sort()
+        for _, rank, i in events:
+            topic = STEPPED[rank]
+            self.handler[topic](got[topic][0][i])
+
+    def _process_fast(self, d):
+        """The handlers' arithmetic over the batch: a message belongs to the status window
+        open when it arrived (ties: state, current, commands), a command's saturation
+        counts at the next state, a state whose previous step's commands had not
+        arrived counts as missing."""
+        dt_ns = self.dt_ns
+        st, cu, ax, rad = (d[t] for t in STEPPED)
+        if st is None:
+            ns = np.zeros(0, dtype=np.int64)
+            X = np.zeros((0, 6))
+            ts = np.zeros(0, dtype=np.int64)
+        else:
+            ns, X, ts = st
+        m = len(ns)
+        # report boundaries (the state that closes each window), as on_state decides them
+        ends = []
+        next_ns = self.next_ns
+        while True:
+            i = int(np.searchsorted(ns, next_ns, 'left'))
+            if ends:
+                i = max(i, ends[-1] + 1)
+            if i >= m:
+                break
+            ends.append(i)
+            next_ns += self.period_ns
+
+        # commands: saturation at the next state, the last stamp before each state
+        sat_state = np.zeros(m + 1, dtype=bool)     # [m]: after the last state
+        sat_state[0] = self.sat_now                 # a command of the previous batch
+        last_cmd = []
+        for cmd, lim, carried in ((ax, self.v_lim[0], self.k_ax), (rad, self.v_lim[1],
+                                                                   self.k_rad)):
+            if cmd is None:
+                last_cmd.append(np.full(m, carried, dtype=np.int64))
+                continue
+            cns, V, ct = cmd
+            if not self.linear:
+                sat = ((V <= lim[0] + 1e-9) | (V >= lim[1] - 1e-9)).any(axis=1)
+                sat_state[np.searchsorted(ts, ct[sat], 'right')] = True
+            idx = np.searchsorted(ct, ts, 'left')
+            k_cmd = cns // dt_ns
+            last_cmd.append(np.where(idx > 0, k_cmd[np.maximum(idx - 1, 0)], carried))
+            if cmd is ax:
+                self.k_ax = int(k_cmd[-1])
+            else:
+                self.k_rad = int(k_cmd[-1])
+        self.sat_now = bool(sat_state[m])
+        k = ns // dt_ns
+        k_prev = np.concatenate(([self.k_state], k[:-1])) if m else k
+        missing = (k_prev >= 0) & ((last_cmd[0] < k_prev) | (last_cmd[1] < k_prev))
+        # currents: the window open at arrival; 1x paired with the state of their stamp
+        cur_win = pair_theta = None
+        if cu is not None:
+            cns, I, ct = cu
+            j = np.searchsorted(ts, ct, 'right')       # the next state after each current
+            cur_win = np.searchsorted(ends, j, 'left')
+            prev_ns = np.where(j > 0, ns[np.maximum(j - 1, 0)] if m else 0, self.angle[0]
+                               if self.angle[0] is not None else -1)
+            prev_th = np.where(j > 0, X[np.maximum(j - 1, 0), 5] if m else 0.0,
+                               self.angle[1])
+            pair = cns == prev_ns
+            pair_theta = np.where(pair, prev_th, np.nan)
+            # an early current (it came before its state): the last unpaired one before a
+            # state is paired with it if their stamps agree
+            u = np.flatnonzero(~pair)
+            ju = j[u]
+            last_u = u[np.append(ju[1:] != ju[:-1], True) & (ju < m)]
+            if len(last_u):
+                jn = j[last_u]
+                hit = last_u[cns[last_u] == ns[jn]]
+                pair_theta[hit] = X[j[hit], 5]
+        early_in = self.early_cur
+        if early_in is not None and m and early_in[0] == ns[0] and not (
+                cu is not None and (j[~pair] == 0).any()):
+            self.sync_cur.add(X[0, 5], early_in[3][2:10])
+        if m:
+            self.early_cur = None
+        if cu is not None:
+            after = (j == m) & ~pair
+            if after.any():
+                i = int(np.flatnonzero(after)[-1])
+                self.early_cur = (int(cns[i]), (), (), tuple(I[i].tolist()))
+        # window by window, in order: add, then report at the state that closes it
+        c_a, c_r, mg = self.c_a, self.c_r, self.margin
+        if not self.linear and m:
+            inside = ((np.abs(X[:, 0]) < mg * c_a) & (np.hypot(X[:, 1], X[:, 2]) < mg * c_r)
+                      & (np.hypot(X[:, 3], X[:, 4]) < mg * c_r))
+        a = 0
+        for w in range(len(ends) + 1):
+            b = ends[w] + 1 if w < len(ends) else m
+            if b > a:
+                seg = slice(a, b)
+                self.pos.add_batch(X[seg])
+                self.sync_pos.add_batch(X[seg, 5], X[seg, 1:5])
+                self.steps += b - a
+                self.sat_steps += int(sat_state[a:b].sum())
+                self.missing += int(missing[seg].sum())
+                if not self.linear:
+                    ins = inside[seg]
+                    if self.lift_off_time is None and ins.any():
+                        self.lift_off_time = float(ns[a + int(np.argmax(ins))]) * 1e-9
+                    self.touchdown_steps += int((~ins).sum())
+                    self.levitating = bool(ins[-1])
+            if cu is not None:
+                sel = cur_win == w
+                if sel.any():
+                    self.cur.add_batch(I[sel])
+                    ok = sel & ~np.isnan(pair_theta)
+                    self.sync_cur.add_batch(pair_theta[ok], I[ok][:, 2:10])
+            if w < len(ends):
+                self.next_ns += self.period_ns
+                self.report(int(ns[ends[w]]))
+            a = b
+        if m:
+            last = int(ns[-1])
+            self.gate.last = last
+            self.health.stamp_ns = last
+            self.k_state = last // dt_ns
+            self.angle = (last, float(X[-1, 5]))
+            # the inbox remembers the last steps as the one-at-a-time path would
+            for raw in self.pending['state'][0][-HISTORY:]:
+                msg = self.in_state.take(raw)
+                if msg is not None:
+                    self.in_state.agree(msg)
 
     def on_trip(self, raw):
         from amb_ros.nodes.common import read_trip
@@ -396,6 +624,10 @@ class Monitor(Node):
             rep['B.current_1x_A'])
         st.values = [KeyValue(key=k, value='%.6g' % v) for k, v in rep.items()]
         return st
+
+    def destroy_node(self):
+        self.tap.close()                    # the last drain, processed
+        return super().destroy_node()
 
 
 def main(args=None):

@@ -1,23 +1,31 @@
 """recorder: writes the contract's topics to a rosbag2 MCAP bag with ``rosbags``.
 
-Subscribes with ``raw=True`` (the CDR bytes as delivered; nothing is re-serialized)
-with the same QoS as the publishers, records every message it receives in arrival
-order (stamps are checked when the bag is read, not here: a foreign publisher
-cannot displace real data), and closes the bag on every way out (end of run,
-Ctrl-C, SIGTERM, an error), so that it is readable up to the stop. A write error
-(a full disk) is a named fault; the bag is closed readable up to its last
-complete message.
+Listens through a tap (amb_ros.nodes.tap: subscriptions drained in batches from a
+20 ms wall timer, with the same reliability as the publishers and a queue of over a
+second of steps) instead of a callback per message, and writes each batch in one go
+(``BagWriter.write_batch``): the CDR bytes as DDS delivered them (nothing is
+re-serialized), in arrival order per topic, each with its DDS reception time as the
+log time (as rosbag2 does). Stamps are checked when the bag is read, not here: a
+foreign publisher cannot displace real data. The bag is closed on every way out (end
+of run, Ctrl-C, SIGTERM, an error) after a last drain, so that it is readable up to
+the stop. A write error (a full disk) is a named fault; the bag is closed readable up
+to its last complete message.
 """
+import time
+
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.bag import TYPES, BagWriter
-from amb_ros.nodes.common import QOS, declare_schema, node_main
+from amb_ros.nodes.common import declare_schema, node_main
+from amb_ros.nodes.tap import Tap
 from amb_ros.params import NODE_SCHEMAS
 
 MSG = {'clock': Clock, 'diagnostics': DiagnosticArray, 'amb/protection/trip': DiagnosticArray}
+# topics with more than one publisher: no sequence-number gap check (amb_ros.nodes.tap)
+SHARED = ('diagnostics', 'amb/protection/trip')
 
 
 class Recorder(Node):
@@ -25,11 +33,12 @@ class Recorder(Node):
         super().__init__('recorder', **kw)
         p = declare_schema(self, NODE_SCHEMAS['recorder'])
         self.fault = None
+        self.tap = Tap(self)
         resolved = {}
         self.subs = {}
         for topic in p['topics']:
-            sub = self.create_subscription(MSG.get(topic, JointState), topic,
-                                           self._writer(topic), QOS, raw=True)
+            sub = self.tap.subscribe(MSG.get(topic, JointState), topic, self._writer(topic),
+                                     sequenced=topic not in SHARED)
             resolved[topic] = sub.topic_name
             self.subs[topic] = sub
         self.names = resolved
@@ -37,18 +46,34 @@ class Recorder(Node):
         self.get_logger().info('recorder: %d topics into %s' % (len(resolved), p['path']))
 
     def _writer(self, topic):
-        def on_raw(raw):
+        def on_batch(raws, times):
             bag = self.bag
-            bag.write(self.names[topic], raw)
+            if not all(times):             # an rmw without reception times: now
+                now = time.time_ns()
+                times = [t or now for t in times]
+            bag.write_batch(self.names[topic], raws, times)
             if bag.error is not None and self.fault is None:
                 self.fault = 'recorder fault: %s' % bag.error
                 self.get_logger().error(self.fault)
-        return on_raw
+        return on_batch
+
+    def drain(self):
+        """Write what is queued now (the run's end waits for the tail with it)."""
+        return self.tap.drain()
+
+    @property
+    def lost(self):
+        """Messages the tap saw missing (sequence gaps) or may have lost (a full queue)."""
+        return self.tap.lost + self.tap.overflows
 
     def destroy_node(self):
+        self.tap.close()                   # the last drain, into the bag
         self.bag.close()
         if self.bag.error is not None and self.fault is None:
             self.fault = 'recorder fault: %s' % self.bag.error
+        if self.tap.lost or self.tap.overflows:
+            self.get_logger().error('recorder: %d messages lost in DDS (sequence gaps), %d '
+                                    'full queues' % (self.tap.lost, self.tap.overflows))
         return super().destroy_node()
 
 

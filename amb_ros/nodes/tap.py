@@ -1,0 +1,180 @@
+"""Listening without a callback per message: the monitor's and the recorder's taps.
+
+A listener that needs every sample but not at once (the monitor, the bag recorder)
+costs the loop a take and a Python callback per message when it subscribes as usual:
+about 15-17 us each with the events executor, 11 per step, which halved the loop
+(DESIGN.md section 2, bench/stack_bench.py). A ``Tap`` subscribes for real (the
+graph, ``ros2 node info`` and the plant's start gate see it; DDS delivers into its
+queue) but keeps the subscriptions out of the executor, and drains their queues in
+batches from a wall timer (``period``, 20 ms), handing each batch to the listener at
+once: a take is about 3 us, and the listener's work can be vectorised over the batch.
+
+Nothing is dropped: the queue holds ``DEPTH`` messages (KEEP_LAST, RELIABLE), over a
+second of a 10 kHz loop at any speed it runs, against the 20 ms between drains; each
+message's DDS publication sequence number is checked per topic (one publisher, the
+usual case: a gap is counted as ``lost``; a number going back shows a second publisher,
+and that topic is then not judged) and a drain that found a queue full is
+counted as ``overflows``. Both stay 0 in every test and benchmark; a run that saw one
+says so in its summary. ``close()`` drains a last time before the subscriptions go.
+"""
+import time
+import weakref
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+DEPTH = 20000
+TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+
+
+def _never(_msg):                                 # pragma: no cover - never dispatched
+    raise AssertionError('a hidden subscription is taken from, never dispatched')
+
+
+def hidden_subscription(node, msg_type, topic, qos):
+    """A real subscription of ``node`` (raw CDR bytes) that no executor waits on: DDS
+    delivers into its queue, the graph shows it, the node takes from it itself. Create
+    it before the node joins an executor."""
+    sub = node.create_subscription(msg_type, topic, _never, qos, raw=True)
+    node._subscriptions.remove(sub)
+    sub.callback_group.entities.discard(weakref.ref(sub))
+    return sub
+
+
+def destroy_hidden(node, sub):
+    node._subscriptions.append(sub)       # back, so that rclpy destroys it whole
+    node.destroy_subscription(sub)
+
+
+class Tap:
+    """Subscriptions of ``node`` drained every ``period`` wall seconds.
+
+    ``subscribe(msg_type, topic, on_batch)`` -> the (rclpy) subscription;
+    ``on_batch(raws, recv_ns)`` gets the CDR bytes of the messages taken (in their
+    arrival order) and their DDS reception times [ns, system clock]. Create a tap
+    before the node joins an executor. ``after()``, if given, runs after each drain that
+    took something (a listener that joins the topics' batches).
+    """
+
+    def __init__(self, node, period=0.02, after=None):
+        from amb_ros.nodes.common import wall_timer
+        self.node = node
+        self.entries = []                        # [subscription, msg_type, on_batch, stats]
+        self.overflows = 0
+        self.taken = 0
+        self.closed = False
+        self.after = after                       # called after a drain that took something
+        self.timer = wall_timer(node, period, self.drain)
+
+    def subscribe(self, msg_type, topic, on_batch, sequenced=True):
+        """``sequenced``: the topic has one publisher (the loop's stepped topics), so a gap
+        in the publication sequence numbers is a lost message."""
+        sub = hidden_subscription(self.node, msg_type, topic, TAP_QOS)
+        self.entries.append([sub, msg_type, on_batch, {'last_seq': None, 'seq': sequenced, 'gaps': 0}])
+        return sub
+
+    def drain(self):
+        """Take everything queued on every subscription; one ``on_batch`` per topic that
+        had messages. Returns the number of messages taken."""
+        if self.closed:
+            return 0
+        n = 0
+        for sub, msg_type, on_batch, st in self.entries:
+            take = sub.handle.take_message
+            raws, times = [], []
+            last = st['last_seq']
+            while True:
+                got = take(msg_type, True)
+                if got is None:
+                    break
+                raw, info = got
+                seq = info['publication_sequence_number'] if st['seq'] else None
+                if seq is not None and last is not None:
+                    if seq > last + 1:
+                        st['gaps'] += seq - last - 1
+                    elif seq <= last:
+                        # a second publisher (its own numbering): gaps cannot be told
+                        st['seq'], st['gaps'], seq = False, 0, None
+                last = seq
+                raws.append(raw)
+                times.append(info['received_timestamp'])
+            if len(raws) >= DEPTH:
+                self.overflows += 1            # the queue was full: samples may be gone
+            st['last_seq'] = last
+            if raws:
+                n += len(raws)
+                on_batch(raws, times)
+        self.taken += n
+        if n and self.after is not None:
+            self.after()
+        return n
+
+    @property
+    def lost(self):
+        """Gaps in the publication sequence numbers of the single-publisher topics."""
+        return sum(st['gaps'] for *_, st in self.entries)
+
+    def close(self):
+        """A last drain, then the subscriptions go (safe twice)."""
+        if self.closed:
+            return
+        self.drain()
+        self.closed = True
+        for sub, *_ in self.entries:
+            destroy_hidden(self.node, sub)
+
+
+class Companion:
+    """A subscription read from inside the callback of another one, instead of by a
+    callback of its own: for a message that each step publishes to a node *before*
+    the message that triggers the node's work (the plant sends the state, then the
+    coil currents; the sensors send the keyphasor and the currents, then the
+    position). Such a message is already queued when the trigger arrives (in one
+    process always; across processes one participant's messages are received in
+    order), so the loop saves a take and a dispatch by the executor (about 15 us) per
+    step. ``take(ready, step)`` hands every queued message to ``on_raw`` in order and,
+    if ``ready()`` is still false, polls for up to ``wait_s`` (a message still in
+    flight from another process), once per ``step``: a forged trigger cannot make the
+    node wait twice for one step. After that the node waits for the step to be sent
+    again, as it would for any lost pair (the plant re-publishes an unanswered step)."""
+
+    def __init__(self, node, msg_type, topic, qos, on_raw, wait_s=0.002):
+        self.node = node
+        self.sub = hidden_subscription(node, msg_type, topic, qos)
+        self.msg_type = msg_type
+        self.on_raw = on_raw
+        self.wait_s = wait_s
+        self.waits = 0                    # takes that had to poll (a pair in flight)
+        self.waited = None                # the step polled for last
+
+    @property
+    def topic_name(self):
+        return self.sub.topic_name
+
+    def _drain(self):
+        take, n = self.sub.handle.take_message, 0
+        while True:
+            got = take(self.msg_type, True)
+            if got is None:
+                return n
+            self.on_raw(got[0])
+            n += 1
+
+    def take(self, ready=None, step=None):
+        self._drain()
+        if ready is None or ready():
+            return True
+        if step == self.waited:
+            return False
+        self.waited = step
+        self.waits += 1
+        t_end = time.monotonic() + self.wait_s
+        while time.monotonic() < t_end:
+            if self._drain() and ready():
+                return True
+            time.sleep(0)
+        return ready()
+
+    def destroy(self):
+        destroy_hidden(self.node, self.sub)
