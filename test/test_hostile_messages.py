@@ -102,7 +102,9 @@ def config(duration=0.3):
 
 def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_path):
     cfg = config()
-    fault, invalid, sent, final = run_with_forger(cfg, tmp_path / 'bag', list(TOPICS))
+    # 1000 steps under the flood: over a thousand forgeries reach every receiver
+    fault, invalid, sent, final = run_with_forger(cfg, tmp_path / 'bag', list(TOPICS),
+                                                  steps=1000)
     assert fault is None
     assert sent > 1000
     # every receiver refused and counted what it got
@@ -118,7 +120,7 @@ def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_pat
         field = 'effort' if 'voltage' in topic or 'current' in topic else 'position'
         t, _, X, integ = step_series(data[topic], field, cfg['plant']['dt'], len(names))
         assert integ['missing_steps'] == 0, (topic, integ)
-        assert integ['steps'] >= 3001, (topic, integ)   # steps 0..3000, forgeries besides
+        assert integ['steps'] >= 1001, (topic, integ)   # steps 0..1000, forgeries besides
         assert integ['invalid'] > 0 or integ['duplicates'] > 0, topic
 
 

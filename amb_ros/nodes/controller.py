@@ -23,6 +23,7 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QO
                                   InputHealth, declare_schema, fail, live_parameters, node_main,
                                   position_bound, publish_status, read_trip, set_stamp,
                                   trip_message, wall_timer)
+from amb_ros.nodes.tap import Companion
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -64,9 +65,13 @@ class Controller(Node):
         self.in_pos = Inbox(sub.topic_name, JointStateDecoder(AXES), (POSITION, VELOCITY),
                             (position_bound(p), BOUND_VELOCITY), self.dt_ns)
         inboxes = [self.in_pos]
+        # the sensors publish a step's keyphasor and currents, then its position: the
+        # position triggers the step, the others are taken from their queues then
+        # (amb_ros.nodes.tap.Companion)
+        self.companions = []
         if self.use_current:
-            sub = self.create_subscription(JointState, TOPICS['sensor_current'],
-                                           self.on_current, QOS, raw=True)
+            sub = Companion(self, JointState, TOPICS['sensor_current'], QOS, self.on_current)
+            self.companions.append(sub)
             self.in_cur = Inbox(sub.topic_name, JointStateDecoder(COILS), (EFFORT,),
                                 BOUND_CURRENT, self.dt_ns)
             inboxes.append(self.in_cur)
@@ -79,8 +84,8 @@ class Controller(Node):
             # always subscribed (the unbalance mode switches live; rclpy's EventsExecutor
             # does not service a subscription created after the node joined it); read
             # only while unbalance control is on
-            sub = self.create_subscription(JointState, TOPICS['keyphasor'], self.on_keyphasor,
-                                           QOS, raw=True)
+            sub = Companion(self, JointState, TOPICS['keyphasor'], QOS, self.on_keyphasor)
+            self.companions.append(sub)
             self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
                                 (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
             inboxes.append(self.in_key)
@@ -259,6 +264,8 @@ class Controller(Node):
             self._try()
 
     def on_position(self, raw):
+        for c in self.companions:          # what the sensors sent before this message
+            c.take()
         kind, pm = self.in_pos.admit(raw, self.gate)
         if kind is None:
             return
@@ -280,7 +287,17 @@ class Controller(Node):
             self.stopped = False
             self._protection(self.params)
         self.pos = pm
+        ns = pm[0]
+        if self.use_current and (self.cur is None or self.cur[0] < ns):
+            self.companions[0].take(lambda: self.cur is not None and self.cur[0] >= ns, ns)
+        if self.needs_key and (self.key is None or self.key[0] < ns):
+            self.companions[-1].take(lambda: self.key is not None and self.key[0] >= ns, ns)
         self._try()
+
+    def destroy_node(self):
+        for c in self.companions:
+            c.destroy()
+        return super().destroy_node()
 
     def _try(self):
         pm = self.pos

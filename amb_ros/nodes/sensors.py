@@ -19,6 +19,7 @@ from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, live_parameters, node_main,
                                   position_bound)
+from amb_ros.nodes.tap import Companion
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
 from amb_ros.params import NODE_SCHEMAS
@@ -43,7 +44,9 @@ class Sensors(Node):
         self.keyphasor = Keyphasor()
         self.enc_key = JointStateCodec(['shaft']).encode
         self.out_key = None
-        s1 = self.create_subscription(JointState, TOPICS['state'], self.on_state, QOS, raw=True)
+        # the plant publishes a step's state, then its currents: the currents trigger the
+        # step, the state is taken from its queue then (amb_ros.nodes.tap.Companion)
+        s1 = self.comp_state = Companion(self, JointState, TOPICS['state'], QOS, self.on_state)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
         self.flexible = p['rotor.model'] == 'flexible'
@@ -98,12 +101,21 @@ class Sensors(Node):
         self._try()
 
     def on_current(self, raw):
+        self.comp_state.take()              # the states sent before this message
         kind, cu = self.in_cur.admit(raw)
         if kind == CONFLICT:
             fail(self, self.in_cur.conflict, self.health.pub, cu[0])
         elif kind is not None:
             self.current = cu
+            ns = cu[0]
+            if self.state is None or self.state[0] < ns:
+                self.comp_state.take(lambda: self.state is not None and self.state[0] >= ns,
+                                     ns)
             self._try()
+
+    def destroy_node(self):
+        self.comp_state.destroy()
+        return super().destroy_node()
 
     def _try(self):
         st, cu = self.state, self.current
