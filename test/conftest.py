@@ -5,6 +5,12 @@ import pytest
 
 os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+# pytest-xdist workers (gw0, gw1, ...) each get a domain of their own next to the run's,
+# so that two workers' stacks (same namespace, same topics) never meet
+_worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+if _worker.startswith('gw') and _worker[2:].isdigit():
+    os.environ['ROS_DOMAIN_ID'] = str(101 + (int(os.environ['ROS_DOMAIN_ID']) - 101 + 1 +
+                                             int(_worker[2:])) % 100)
 
 
 @pytest.fixture

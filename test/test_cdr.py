@@ -71,3 +71,18 @@ def test_truncated_or_forged_lengths_are_malformed_never_a_crash_or_an_allocatio
     huge[24:28] = b'\xff\xff\xff\xff'            # the names' count
     with pytest.raises((ValueError, struct.error)):
         dec(bytes(huge))
+
+
+def test_a_learned_layout_never_misreads_a_message_of_the_same_length():
+    """The decoder unpacks a length it has seen in one go, but only when the counts
+    agree: a message of the same length with other counts is read field by field."""
+    from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
+    names = ['z', 'xa', 'ya', 'xb', 'yb', 'spin']
+    enc, dec = JointStateCodec(names).encode, JointStateDecoder(names)
+    real = enc(300, [0.5] * 6, [1.5] * 6)
+    forged = enc(400, [2.0] * 7, [3.0] * 5)
+    assert len(forged) == len(real)
+    assert dec.decode(real) == (300, (0.5,) * 6, (1.5,) * 6, ())
+    assert dec.decode(real) == (300, (0.5,) * 6, (1.5,) * 6, ())      # the learned path
+    assert dec.decode(forged) == (400, (2.0,) * 7, (3.0,) * 5, ())
+    assert dec.decode(real) == (300, (0.5,) * 6, (1.5,) * 6, ())

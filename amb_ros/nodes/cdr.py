@@ -108,19 +108,38 @@ class JointStateDecoder:
     (struct.error, UnicodeDecodeError)."""
 
     def __init__(self, names, frame_id=''):
-        codec = JointStateCodec(names, frame_id)
+        self.codec = codec = JointStateCodec(names, frame_id)
         self.names = tuple(names)
         self.index = {n: j for j, n in enumerate(self.names)}
         self.tail = codec.prefix_tail
         self.end = 12 + len(self.tail)
         self.off = codec.off_arrays          # payload offset of the position count
+        self._layouts = {}                   # message length -> (struct, counts, slices)
 
     def decode(self, raw):
         if raw[12:self.end] != self.tail:
             return self._by_name(raw)
         sec, nsec = _I32U32.unpack_from(raw, 4)
+        lay = self._layouts.get(len(raw))
+        if lay is not None:
+            # a length seen before: counts and values in one unpack, the counts checked
+            st, counts, (a, b, c) = lay
+            vals = st.unpack_from(raw, 4 + self.off)
+            if (vals[0], vals[a - 1], vals[b - 1]) == counts:
+                return sec * 1_000_000_000 + nsec, vals[1:a - 1], vals[a:b - 1], vals[b:c]
         p, v, e = _read_arrays(raw, self.off)
+        self._learn(len(raw), (len(p), len(v), len(e)))
         return sec * 1_000_000_000 + nsec, p, v, e
+
+    def _learn(self, size, counts):
+        """Remember the one-unpack layout of a message of ``size`` bytes with ``counts``
+        values (the loop's own few; forged lengths are not kept beyond 8)."""
+        st = self.codec._packer(counts)
+        if size != 4 + self.off + st.size or size in self._layouts or len(self._layouts) >= 8:
+            return
+        a = 1 + counts[0] + 1
+        b = a + counts[1] + 1
+        self._layouts[size] = (st, counts, (a, b, b + counts[2]))
 
     def _by_name(self, raw):
         ns, names, p, v, e = parse_joint_state(raw)
