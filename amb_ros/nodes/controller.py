@@ -296,6 +296,9 @@ class Controller(Node):
 
     def destroy_node(self):
         for c in self.companions:
+            if c.waits:
+                self.get_logger().info('%d steps whose %s was still in flight when their '
+                                       'position came (polled for)' % (c.waits, c.topic_name))
             c.destroy()
         return super().destroy_node()
 

@@ -114,6 +114,9 @@ class Sensors(Node):
             self._try()
 
     def destroy_node(self):
+        if self.comp_state.waits:
+            self.get_logger().info('%d steps whose state was still in flight when their '
+                                   'currents came (polled for)' % self.comp_state.waits)
         self.comp_state.destroy()
         return super().destroy_node()
 

@@ -9,20 +9,23 @@ queue) but keeps the subscriptions out of the executor, and drains their queues 
 batches from a wall timer (``period``, 20 ms), handing each batch to the listener at
 once: a take is about 3 us, and the listener's work can be vectorised over the batch.
 
-Nothing is dropped: the queue holds ``DEPTH`` messages (KEEP_LAST, RELIABLE), over a
-second of a 10 kHz loop at any speed it runs, against the 20 ms between drains; each
-message's DDS publication sequence number is checked per topic (one publisher, the
-usual case: a gap is counted as ``lost``; a number going back shows a second publisher,
-and that topic is then not judged) and a drain that found a queue full is
-counted as ``overflows``. Both stay 0 in every test and benchmark; a run that saw one
-says so in its summary. ``close()`` drains a last time before the subscriptions go.
+Nothing is dropped: the queue holds ``DEPTH`` = 5,000 messages (KEEP_LAST, RELIABLE;
+Fast DDS keeps no more per reader by default, test_tap.py), 0.5 s of a 10 kHz loop in
+real time, 25 times the 20 ms between drains (a queue that long would also slow every
+publisher: docs/benchmarks.md). Each message's DDS publication sequence number is
+checked per topic (one publisher, the usual case: a gap is counted as ``lost``; a
+number going back shows a second publisher, and that topic is then not judged), and a
+drain that found a queue full is counted as ``overflows``. Both stay 0 in every test
+and benchmark; the recorder logs them at its end, and the run summary's bag line
+counts any missing step from the bag itself. ``close()`` drains a last time before
+the subscriptions go.
 """
 import time
 import weakref
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-DEPTH = 20000
+DEPTH = 5000                 # Fast DDS holds at most 5,000 samples a reader (its default limit)
 TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)

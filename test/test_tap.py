@@ -1,0 +1,152 @@
+"""Taps and companions on the real rclpy and Fast DDS: subscriptions no executor waits
+on, drained in batches (the monitor, the recorder) or taken when another message
+arrives (the sensors, the controllers)."""
+import threading
+import time
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
+from amb_ros.nodes.common import QOS
+from amb_ros.nodes.executor import make_executor
+from amb_ros.nodes.tap import Companion, Tap
+
+ENC = JointStateCodec(['z']).encode
+DEC = JointStateDecoder(['z']).decode
+
+
+def _wait_matched(pub, n=1, timeout=10.0):
+    t_end = time.monotonic() + timeout
+    while pub.get_subscription_count() < n and time.monotonic() < t_end:
+        time.sleep(0.01)
+    assert pub.get_subscription_count() >= n
+
+
+def test_a_tap_gets_every_message_in_order_without_a_callback(ros_context):
+    """5,000 messages, drained in three batches by hand and the rest by the tap's own
+    timer under the executor: every one once, in order, none dispatched as a callback,
+    the reception times non-decreasing, no sequence gap, no full queue; the graph sees
+    the subscription."""
+    talker = Node('amb_tap_talker', context=ros_context)
+    listener = Node('amb_tap_listener', context=ros_context)
+    got, times = [], []
+    tap = Tap(listener, period=0.01)
+    sub = tap.subscribe(JointState, 'amb/test/tap', lambda r, t: (got.extend(r),
+                                                                 times.extend(t)))
+    pub = talker.create_publisher(JointState, 'amb/test/tap', QOS)
+    ex = make_executor(ros_context)
+    ex.add_node(talker)
+    ex.add_node(listener)
+    try:
+        _wait_matched(pub)
+        assert talker.count_subscribers(sub.topic_name) == 1
+        for k in range(3000):
+            pub.publish(ENC(k * 100, [float(k)]))
+            if k in (500, 1700):
+                tap.drain()
+        for k in range(3000, 5000):
+            pub.publish(ENC(k * 100, [float(k)]))
+            ex.spin_once(timeout_sec=0)
+        t_end = time.monotonic() + 10.0
+        while len(got) < 5000 and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.02)
+    finally:
+        ex.shutdown()
+        tap.close()
+        talker.destroy_node()
+        listener.destroy_node()
+    assert [DEC(r)[0] for r in got] == [k * 100 for k in range(5000)]
+    assert all(b >= a for a, b in zip(times, times[1:])) and times[0] > 0
+    assert tap.lost == 0 and tap.overflows == 0 and tap.taken == 5000
+
+
+def test_a_full_queue_and_its_lost_messages_are_counted(ros_context):
+    """More messages between two drains than the queue holds: the oldest are gone, and
+    the tap says so (a full queue, and the gap in the publisher's sequence numbers)."""
+    from amb_ros.nodes.tap import DEPTH
+    a = Node('amb_tap_flood', context=ros_context)
+    lone = Node('amb_tap_slow', context=ros_context)
+    tap = Tap(lone)
+    taken = []
+    tap.subscribe(JointState, 'amb/test/full', lambda r, t: taken.extend(r))
+    pub = a.create_publisher(JointState, 'amb/test/full', QOS)
+    try:
+        _wait_matched(pub)
+        pub.publish(ENC(0, [0.0]))
+        time.sleep(0.05)
+        tap.drain()
+        for k in range(1, DEPTH + 101):
+            pub.publish(ENC(k, [0.0]))
+        time.sleep(0.1)
+        tap.drain()
+    finally:
+        tap.close()
+        a.destroy_node()
+        lone.destroy_node()
+    assert len(taken) == 1 + DEPTH
+    assert tap.overflows == 1 and tap.lost == 100
+    assert DEC(taken[1])[0] == 101
+
+
+def test_a_second_publisher_turns_the_gap_check_off(ros_context):
+    """With one publisher a skipped sequence number is a lost message; a second
+    publisher's own numbering is not taken for gaps."""
+    a = Node('amb_tap_a', context=ros_context)
+    lone = Node('amb_tap_lone', context=ros_context)
+    tap = Tap(lone)
+    taken = []
+    tap.subscribe(JointState, 'amb/test/gap', lambda r, t: taken.extend(r))
+    pub = a.create_publisher(JointState, 'amb/test/gap', QOS)
+    try:
+        _wait_matched(pub)
+        for k in range(10):
+            pub.publish(ENC(k, [0.0]))
+        time.sleep(0.1)
+        tap.drain()
+        assert len(taken) == 10 and tap.lost == 0
+        # a message of a second publisher: its numbering starts again
+        b = Node('amb_tap_b', context=ros_context)
+        pub_b = b.create_publisher(JointState, 'amb/test/gap', QOS)
+        _wait_matched(pub_b)
+        pub_b.publish(ENC(99, [0.0]))
+        for k in range(10, 20):
+            pub.publish(ENC(k, [0.0]))
+        time.sleep(0.1)
+        tap.drain()
+        assert len(taken) == 21 and tap.lost == 0
+    finally:
+        tap.close()
+        a.destroy_node()
+        lone.destroy_node()
+
+
+def test_a_companion_polls_once_per_step_for_a_message_in_flight(ros_context):
+    """The trigger came first and its partner is still in flight (another thread
+    publishes it 1 ms later): the companion polls for it (here for up to 0.3 s) and gets
+    it. Asked again for
+    the same step with nothing coming, it does not poll twice."""
+    talker = Node('amb_comp_talker', context=ros_context)
+    node = Node('amb_comp_node', context=ros_context)
+    seen = []
+    comp = Companion(node, JointState, 'amb/test/partner', QOS,
+                     lambda r: seen.append(DEC(r)[0]), wait_s=0.3)
+    pub = talker.create_publisher(JointState, 'amb/test/partner', QOS)
+    try:
+        _wait_matched(pub)
+        pub.publish(ENC(100, [1.0]))
+        time.sleep(0.05)
+        assert comp.take(lambda: seen and seen[-1] >= 100, 100) and comp.waits == 0
+        late = threading.Timer(0.001, lambda: pub.publish(ENC(200, [2.0])))
+        late.start()
+        assert comp.take(lambda: seen and seen[-1] >= 200, 200)
+        late.join()
+        assert seen == [100, 200] and comp.waits == 1
+        t0 = time.monotonic()
+        assert not comp.take(lambda: seen[-1] >= 300, 300)       # polls, in vain
+        assert not comp.take(lambda: seen[-1] >= 300, 300)       # not again for step 300
+        assert comp.waits == 2 and 0.3 <= time.monotonic() - t0 < 0.6
+    finally:
+        comp.destroy()
+        talker.destroy_node()
+        node.destroy_node()
