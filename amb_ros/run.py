@@ -68,6 +68,9 @@ def parse_args(argv):
                     'DIR/*.yaml over the config, print a table (fault, detected after, '
                     'action, outcome, peak orbit, peak contact force), write it as JSON '
                     'and the plots of each case into the run folder')
+    ap.add_argument('--jobs', type=int, default=1, metavar='N',
+                    help='with --faults: run N cases at once, each in a process and a '
+                    'namespace of its own (default 1; the results do not depend on it)')
     ap.add_argument('--duration', type=float, help='simulated time [s] (default: plant.duration '
                     'of the config)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), help='default: plant.mode')
@@ -111,6 +114,11 @@ def configure(a):
             raise ConfigError('--seed = %d is out of range: allowed 0..2147483647' % a.seed)
         cfg['sensors']['seed'] = a.seed
     a.namespace = check_namespace(a.namespace)
+    if not 1 <= a.jobs <= 64:
+        raise ConfigError('--jobs = %d is out of range: allowed 1..64 (cases at once, with '
+                          '--faults)' % a.jobs)
+    if a.jobs > 1 and not a.faults:
+        raise ConfigError('--jobs runs fault-matrix cases at once: give --faults DIR too')
     stack_nodes = [n for n in NODE_MODULES if not (a.no_monitor and n == 'monitor')] + (
         [] if a.no_record else ['recorder'])
     if a.nodes is None:
@@ -766,9 +774,119 @@ def outcome(summary):
     return 'touchdown'
 
 
+def matrix_case(name, cfg, case, namespace, stop):
+    """One case of the fault matrix through the node graph: its bag, plots and summary
+    in ``case``; the row of the table (jsonable)."""
+    from amb_ros.report import summarize
+    case.mkdir(parents=True)
+    progress = Progress(cfg['plant']['dt'], True)
+    steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop, progress,
+                                                      namespace)
+    sm = summarize(cfg, case / 'bag', case / 'plots', steps_per_s=steps / max(wall, 1e-9),
+                   wall_s=wall, fault=fault, stopped=stop.signum, k_end=k_end, final=final)
+    (case / 'summary.txt').write_text(sm.pop('text') + '\n')
+    sm = jsonable(sm)
+    faults, trip, bb = sm.get('faults_injected') or [], sm.get('trip'), sm.get('backup_bearing')
+    return {'case': name, 'fault': faults[0]['text'].split(': ', 1)[-1] if faults else '-',
+            'fault_t': faults[0]['t'] if faults else None,
+            'detected_after_s': round(trip['t'] - faults[0]['t'], 9) + 0.0 if trip and faults
+            else None,
+            'trip': trip, 'action': cfg['radial_controller']['protection.action']
+            if trip else '-', 'outcome': outcome(sm),
+            'peak_orbit_over_clearance': sm.get('peak_orbit_after_fault'),
+            'peak_contact_force_N': max(bb['peak_contact_force_N']) if bb else None,
+            'whirl_hz': bb['whirl_hz'] if bb else None, 'summary': sm}
+
+
+def matrix_line(row):
+    det, bb = row['detected_after_s'], row['peak_contact_force_N']
+    return '%-26s %-44s %9s %-10s %-15s %7s %9s' % (
+        row['case'][:26], row['fault'][:44], '%.1f ms' % (1e3 * det) if det is not None
+        else '-', row['action'], row['outcome'], '%.2f' % row['peak_orbit_over_clearance']
+        if row['peak_orbit_over_clearance'] is not None else '-',
+        '%.0f N' % bb if bb is not None else '-')
+
+
+_STOP_ALL = None                      # a worker's view of the parent's stop (an Event)
+
+
+def _matrix_init(event):
+    """A fault-matrix worker: SIGINT is the parent's to decide between cases."""
+    global _STOP_ALL
+    _STOP_ALL = event
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class _WorkerStop:
+    """The stop flags of a case in a worker: its own SIGINT/SIGTERM (a Ctrl-C reaches the
+    whole process group) or the parent's stop, whichever comes first."""
+
+    def __init__(self):
+        from amb_ros.nodes.common import Signals
+        self.sig = Signals()
+        self.late_fault = None
+
+    @property
+    def signum(self):
+        if self.sig.signum is None and _STOP_ALL is not None and _STOP_ALL.is_set():
+            return signal.SIGINT
+        return self.sig.signum
+
+    def restore(self):
+        self.sig.restore()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _matrix_worker(name, cfg, case, namespace):
+    """A case in a worker process, ended early with its bag closed on a stop."""
+    if _STOP_ALL is not None and _STOP_ALL.is_set():
+        return None, signal.SIGINT
+    stop = _WorkerStop()
+    try:
+        return matrix_case(name, cfg, case, namespace, stop), stop.signum
+    finally:
+        stop.restore()
+
+
+def _matrix_parallel(cfgs, run_dir, a, stop):
+    """The cases on ``a.jobs`` worker processes (spawned: a fresh rclpy each), case i in
+    the namespace <namespace>/matrix_<i> so that concurrent stacks never meet; lockstep
+    makes each case's result the same as in one process. Rows as they finish; on a
+    signal the running cases end (their bags closed) and no other starts."""
+    import concurrent.futures as cf
+    import multiprocessing
+    mp = multiprocessing.get_context('spawn')
+    event = mp.Event()
+    rows = {}
+    base = a.namespace.rstrip('/')
+    with cf.ProcessPoolExecutor(max_workers=a.jobs, mp_context=mp, initializer=_matrix_init,
+                                initargs=(event,)) as pool:
+        pending = {pool.submit(_matrix_worker, name, cfg, run_dir / name,
+                               '%s/matrix_%d' % (base, i))
+                   for i, (name, cfg) in enumerate(cfgs)}
+        try:
+            while pending:
+                done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
+                for f in done:
+                    if f.cancelled():
+                        continue
+                    row, signum = f.result()
+                    if row is not None:
+                        rows[row['case']] = row
+                        print(matrix_line(row), flush=True)
+                    if signum is not None and stop.signum is None:
+                        stop.signum = signum
+                if stop.signum is not None and not event.is_set():
+                    event.set()
+                    for f in pending:
+                        f.cancel()
+        except cf.process.BrokenProcessPool as e:
+            print('amb-run: a fault-matrix worker died: %s' % e, file=sys.stderr)
+    return rows
+
+
 def run_matrix(a, paths, run_dir, stop):
     """Every scenario of ``a.faults`` over ``paths``: a table, faults.json, plots per case."""
-    from amb_ros.report import summarize
     from amb_ros.stack import load_stack
     scen = sorted(Path(a.faults).glob('*.yaml'))
     if not scen:
@@ -779,39 +897,19 @@ def run_matrix(a, paths, run_dir, stop):
     except ConfigError as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE
-    rows = []
     head = '%-26s %-44s %9s %-10s %-15s %7s %9s' % (
         'case', 'fault', 'detected', 'action', 'outcome', 'orbit', 'contact')
     print(head + '\n' + '-' * len(head), flush=True)
-    for name, cfg in cfgs:
-        if stop.signum is not None:
-            break
-        case = run_dir / name
-        case.mkdir(parents=True)
-        progress = Progress(cfg['plant']['dt'], True)
-        steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
-                                                          progress)
-        sm = summarize(cfg, case / 'bag', case / 'plots', steps_per_s=steps / max(wall, 1e-9),
-                       wall_s=wall, fault=fault, stopped=stop.signum, k_end=k_end, final=final)
-        (case / 'summary.txt').write_text(sm.pop('text') + '\n')
-        sm = jsonable(sm)
-        faults, trip, bb = sm.get('faults_injected') or [], sm.get('trip'), sm.get('backup_bearing')
-        row = {'case': name, 'fault': faults[0]['text'].split(': ', 1)[-1] if faults else '-',
-               'fault_t': faults[0]['t'] if faults else None,
-               'detected_after_s': round(trip['t'] - faults[0]['t'], 9) + 0.0 if trip and faults
-               else None,
-               'trip': trip, 'action': cfg['radial_controller']['protection.action']
-               if trip else '-', 'outcome': outcome(sm),
-               'peak_orbit_over_clearance': sm.get('peak_orbit_after_fault'),
-               'peak_contact_force_N': max(bb['peak_contact_force_N']) if bb else None,
-               'whirl_hz': bb['whirl_hz'] if bb else None, 'summary': sm}
-        rows.append(row)
-        det = row['detected_after_s']
-        print('%-26s %-44s %9s %-10s %-15s %7s %9s' % (
-            name[:26], row['fault'][:44], '%.1f ms' % (1e3 * det) if det is not None else '-',
-            row['action'], row['outcome'], '%.2f' % row['peak_orbit_over_clearance']
-            if row['peak_orbit_over_clearance'] is not None else '-',
-            '%.0f N' % row['peak_contact_force_N'] if bb else '-'), flush=True)
+    rows = {}
+    if a.jobs == 1:
+        for name, cfg in cfgs:
+            if stop.signum is not None:
+                break
+            rows[name] = matrix_case(name, cfg, run_dir / name, a.namespace, stop)
+            print(matrix_line(rows[name]), flush=True)
+    else:
+        rows = _matrix_parallel(cfgs, run_dir, a, stop)
+    rows = [rows[name] for name, _ in cfgs if name in rows]
     (run_dir / 'faults.json').write_text(json.dumps(jsonable(rows), indent=1, allow_nan=False))
     print('amb-run: %d cases; orbit = peak distance from the setpoint after the fault / '
           'clearance; faults.json and each case\'s bag, plots and summary in %s' % (

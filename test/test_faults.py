@@ -226,8 +226,10 @@ def test_the_fault_matrix_rides_through_or_trips_and_lands_and_the_bags_hold_it(
     and land the rotor; nothing crashes, nothing non-finite; each bag holds every step
     of the event; the drop at speed whirls backward with friction only."""
     env = dict(os.environ, AMB_DISCOVERY_WAIT='0.5')
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--faults', FAULTS, '--out',
-                        str(tmp_path)], capture_output=True, text=True, timeout=900, env=env)
+    # two cases at once, each in a worker process and a namespace of its own
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--faults', FAULTS, '--jobs', '2',
+                        '--out', str(tmp_path)], capture_output=True, text=True, timeout=900,
+                       env=env)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert 'Traceback' not in r.stderr
     (run,) = tmp_path.iterdir()
@@ -367,3 +369,60 @@ def test_a_fault_fired_again_live_with_a_new_onset_is_reported_again():
     again.shock(0.3)
     again.shock(0.3001)
     assert [round(t, 4) for t, _ in again.events] == [0.1, 0.3]
+
+
+@pytest.mark.parametrize('args, key', [(['--jobs', '0'], '--jobs = 0'),
+                                       (['--jobs', '2'], '--faults DIR')])
+def test_a_bad_jobs_value_is_one_line_exit_2(tmp_path, args, key):
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--out', str(tmp_path / 'o')] +
+                       args, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0], lines
+    assert not (tmp_path / 'o').exists()
+
+
+def test_sigint_stops_a_parallel_fault_matrix_with_its_bags_closed(tmp_path):
+    """Ctrl-C (SIGINT to the process group) while two cases run at once: the run ends
+    with 130, no traceback, the cases that ran have readable bags, no other case
+    starts and no worker process is left."""
+    import shutil
+    import signal
+    cases = tmp_path / 'cases'
+    cases.mkdir()
+    for name in ('probe_open', 'probe_stuck', 'shock_small', 'supply_lost', 'supply_sag'):
+        shutil.copy(os.path.join(FAULTS, name + '.yaml'), cases)
+    env = dict(os.environ, AMB_DISCOVERY_WAIT='0.5')
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--faults', str(cases),
+                          '--jobs', '2', '--out', str(tmp_path / 'o')], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        line = ''
+        t_end = time.monotonic() + 120
+        while 'tripped safely' not in line and time.monotonic() < t_end:
+            line = p.stdout.readline()            # the first case's row
+            assert line or p.poll() is None
+        time.sleep(0.5)                           # the next two cases are running
+        os.killpg(p.pid, signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 130, err[-2000:]
+    assert 'Traceback' not in err
+    (run,) = (tmp_path / 'o').iterdir()
+    ran = sorted(d.name for d in run.iterdir() if d.is_dir())
+    assert 1 <= len(ran) < 5, ran
+    for name in ran:
+        data = read_bag(str(run / name / 'bag'), ['amb/rotor/state'])
+        assert len(data['amb/rotor/state']) > 100, name
+    rows = json.loads((run / 'faults.json').read_text())
+    assert {r['case'] for r in rows} <= set(ran)
+    # nothing left behind (multiprocessing's resource tracker ends just after its parent)
+    t_end = time.monotonic() + 10
+    while time.monotonic() < t_end:
+        r = subprocess.run(['pgrep', '-a', '-s', str(p.pid)], capture_output=True, text=True)
+        if not r.stdout.strip():
+            break
+        time.sleep(0.2)
+    assert r.stdout.strip() == '', 'processes left in the session: %s' % r.stdout
