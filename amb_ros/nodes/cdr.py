@@ -243,7 +243,7 @@ class JointStateBatch:
     def decode(self, raws):
         import numpy as np
         size = self.size
-        if any(len(r) != size for r in raws):
+        if set(map(len, raws)) != {size}:
             return None
         m = len(raws)
         buf = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(m, size)
