@@ -103,13 +103,15 @@ def test_a_link_cut_mid_run_is_a_named_fault_on_both_sides(hosts, tmp_path):
                           '--out', str(tmp_path / 'runs'), '--record', str(tmp_path / 'bag')])
     b = side(hosts, 'b', ['--nodes', 'axial_controller,radial_controller,monitor',
                           '--duration', '60', '--quiet'])
-    # let it run: the plant side prints its progress once a second
+    # let it run past 0.15 s simulated (the plant side prints its progress once a second;
+    # on a loaded machine that can take more than one line)
     t_end = time.monotonic() + 90
-    line = ''
-    while time.monotonic() < t_end and 'steps/s' not in line and a.poll() is None:
+    line, t_sim = '', 0.0
+    while time.monotonic() < t_end and t_sim < 0.15 and a.poll() is None:
         line = a.stdout.readline()
-    assert 'steps/s' in line, 'the split stack did not start'
-    time.sleep(1.0)
+        if 'steps/s' in line:
+            t_sim = float(line.split('t =')[1].split('/')[0])
+    assert t_sim >= 0.15, 'the split stack did not start or crawled: %r' % line
     ns, dev, _ = hosts['a']
     t_cut = time.monotonic()
     _ip('-n', ns, 'link', 'set', dev, 'down')

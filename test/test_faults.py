@@ -413,9 +413,11 @@ def test_sigint_stops_a_parallel_fault_matrix_with_its_bags_closed(tmp_path):
     (run,) = (tmp_path / 'o').iterdir()
     ran = sorted(d.name for d in run.iterdir() if d.is_dir())
     assert 1 <= len(ran) < 5, ran
-    for name in ran:
-        data = read_bag(str(run / name / 'bag'), ['amb/rotor/state'])
-        assert len(data['amb/rotor/state']) > 100, name
+    states = {}
+    for name in ran:                 # every bag readable; a case stopped before its first
+        data = read_bag(str(run / name / 'bag'), ['amb/rotor/state'])    # step is empty
+        states[name] = len(data.get('amb/rotor/state', []))
+    assert max(states.values()) > 100, states
     rows = json.loads((run / 'faults.json').read_text())
     assert {r['case'] for r in rows} <= set(ran)
     # nothing left behind (multiprocessing's resource tracker ends just after its parent)

@@ -23,9 +23,9 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QO
                                   InputHealth, declare_schema, fail, live_parameters, node_main,
                                   position_bound, publish_status, read_trip, set_stamp,
                                   trip_message, wall_timer)
-from amb_ros.nodes.tap import Companion
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
+from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import (accept, axis_pair, build_compensator, build_law, injection_plan,
                            law_gains, lti_specs, params_key, radial_setpoints, voronkov_param)
@@ -70,7 +70,8 @@ class Controller(Node):
         # (amb_ros.nodes.tap.Companion)
         self.companions = []
         if self.use_current:
-            sub = Companion(self, JointState, TOPICS['sensor_current'], QOS, self.on_current)
+            sub = Companion(self, JointState, TOPICS['sensor_current'], TAP_QOS,
+                            self.on_current)
             self.companions.append(sub)
             self.in_cur = Inbox(sub.topic_name, JointStateDecoder(COILS), (EFFORT,),
                                 BOUND_CURRENT, self.dt_ns)
@@ -84,7 +85,8 @@ class Controller(Node):
             # always subscribed (the unbalance mode switches live; rclpy's EventsExecutor
             # does not service a subscription created after the node joined it); read
             # only while unbalance control is on
-            sub = Companion(self, JointState, TOPICS['keyphasor'], QOS, self.on_keyphasor)
+            sub = Companion(self, JointState, TOPICS['keyphasor'], TAP_QOS,
+                            self.on_keyphasor)
             self.companions.append(sub)
             self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
                                 (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)

@@ -9,6 +9,11 @@ amplifier limit), lockstep (steps whose commands were missing or late),
 synchronous (the 1x amplitude and phase of the orbit and of the coil currents per
 axis and bearing, by a least-squares fit on the shaft angle) and margin (the ISO
 14839-3 zone per axis that the controllers computed for the gains in force).
+
+The four stepped topics (state, coil currents, both voltages) come through a tap
+(amb_ros.nodes.tap): drained every 20 ms and computed on a batch at once, not a
+callback per message. A status window holds what arrived after the state that closed
+the previous one, as it would with callbacks.
 """
 import math
 

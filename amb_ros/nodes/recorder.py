@@ -1,8 +1,8 @@
 """recorder: writes the contract's topics to a rosbag2 MCAP bag with ``rosbags``.
 
 Listens through a tap (amb_ros.nodes.tap: subscriptions drained in batches from a
-20 ms wall timer, with the same reliability as the publishers and a queue of over a
-second of steps) instead of a callback per message, and writes each batch in one go
+20 ms wall timer, with the same reliability as the publishers and a queue of 5,000
+messages) instead of a callback per message, and writes each batch in one go
 (``BagWriter.write_batch``): the CDR bytes as DDS delivered them (nothing is
 re-serialized), in arrival order per topic, each with its DDS reception time as the
 log time (as rosbag2 does). Stamps are checked when the bag is read, not here: a
@@ -60,11 +60,6 @@ class Recorder(Node):
     def drain(self):
         """Write what is queued now (the run's end waits for the tail with it)."""
         return self.tap.drain()
-
-    @property
-    def lost(self):
-        """Messages the tap saw missing (sequence gaps) or may have lost (a full queue)."""
-        return self.tap.lost + self.tap.overflows
 
     def destroy_node(self):
         self.tap.close()                   # the last drain, into the bag

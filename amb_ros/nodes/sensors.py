@@ -19,9 +19,9 @@ from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, live_parameters, node_main,
                                   position_bound)
-from amb_ros.nodes.tap import Companion
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
+from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.model.faults import SensorFaults
 from amb_ros.model.sensors import Keyphasor
@@ -46,7 +46,8 @@ class Sensors(Node):
         self.out_key = None
         # the plant publishes a step's state, then its currents: the currents trigger the
         # step, the state is taken from its queue then (amb_ros.nodes.tap.Companion)
-        s1 = self.comp_state = Companion(self, JointState, TOPICS['state'], QOS, self.on_state)
+        s1 = self.comp_state = Companion(self, JointState, TOPICS['state'], TAP_QOS,
+                                             self.on_state)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
         self.flexible = p['rotor.model'] == 'flexible'

@@ -140,7 +140,11 @@ class Companion:
     if ``ready()`` is still false, polls for up to ``wait_s`` (a message still in
     flight from another process), once per ``step``: a forged trigger cannot make the
     node wait twice for one step. After that the node waits for the step to be sent
-    again, as it would for any lost pair (the plant re-publishes an unanswered step)."""
+    again, as it would for any lost pair (the plant re-publishes an unanswered step).
+    Its messages are validated when taken, as a callback would; with ``TAP_QOS`` a
+    flood of up to 5,000 forgeries between two triggers cannot push a real message out
+    of the queue. (A limit: messages on it that no trigger follows are counted only
+    when the next trigger comes.)"""
 
     def __init__(self, node, msg_type, topic, qos, on_raw, wait_s=0.002):
         self.node = node
