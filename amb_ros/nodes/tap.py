@@ -119,10 +119,12 @@ class Tap:
         return sum(st['gaps'] for *_, st in self.entries)
 
     def close(self):
-        """A last drain, then the subscriptions go (safe twice)."""
+        """A last drain (while the context is up: after a shutdown nothing can be taken
+        or published), then the subscriptions go (safe twice)."""
         if self.closed:
             return
-        self.drain()
+        if self.node.context.ok():
+            self.drain()
         self.closed = True
         for sub, *_ in self.entries:
             destroy_hidden(self.node, sub)
