@@ -321,6 +321,11 @@ def other_publishers(ns, wait_s=None, owners=None):
         rclpy.try_shutdown(context=ctx)
 
 
+# callbacks per InProcessStack.spin_once: 16 are about 1 ms of the loop, so a signal or a
+# fault is acted on within about a millisecond
+SPIN_BATCH = 16
+
+
 class InProcessStack:
     """Every node of the stack in one process, on one executor of a private Context.
 
@@ -398,13 +403,21 @@ class InProcessStack:
                 return f
         return None
 
-    def spin_once(self, timeout=0.1):
-        self.ex.spin_once(timeout_sec=timeout)
+    def spin_once(self, timeout=0.1, more=SPIN_BATCH - 1, until=None):
+        """One callback (waiting up to ``timeout``), then up to ``more`` that are ready
+        at once, stopping early when ``until()`` holds: the caller's checks (signals,
+        faults, progress) then run once per batch of callbacks, not per callback."""
+        spin = self.ex.spin_once
+        spin(timeout_sec=timeout)
+        for _ in range(more):
+            if until is not None and until():
+                return
+            spin(timeout_sec=0.0)
 
     def spin_until(self, cond, timeout):
         t_end = time.monotonic() + timeout
         while not cond() and time.monotonic() < t_end and self.ctx.ok():
-            self.ex.spin_once(timeout_sec=0.05)
+            self.spin_once(0.05, until=cond)
         return cond()
 
     def drain(self, quiet_s=0.2, timeout=3.0):
@@ -440,7 +453,7 @@ def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=No
         k_start = 0
         fault = None
         while st.ctx.ok() and not plant.finished and stop.signum is None:
-            st.spin_once(0.1)
+            st.spin_once(0.1, until=lambda: plant.finished or t0 is None and plant.started)
             if t0 is None and plant.started:
                 t0, k_start = time.monotonic(), plant.k
             progress(plant.k, total)
