@@ -23,6 +23,19 @@ def _wait_matched(pub, n=1, timeout=10.0):
     assert pub.get_subscription_count() >= n
 
 
+def _tapped(ctx, topic):
+    """A publisher node, a node with a tap on ``topic`` (no executor), the list the tap
+    fills, and the publisher, matched."""
+    a = Node('amb_tap_pub', context=ctx)
+    lone = Node('amb_tap_sub', context=ctx)
+    tap = Tap(lone)
+    taken = []
+    tap.subscribe(JointState, topic, lambda r, t: taken.extend(r))
+    pub = a.create_publisher(JointState, topic, QOS)
+    _wait_matched(pub)
+    return a, lone, tap, taken, pub
+
+
 def test_a_tap_gets_every_message_in_order_without_a_callback(ros_context):
     """5,000 messages, drained in three batches by hand and the rest by the tap's own
     timer under the executor: every one once, in order, none dispatched as a callback,
@@ -65,14 +78,8 @@ def test_a_full_queue_and_its_lost_messages_are_counted(ros_context):
     """More messages between two drains than the queue holds: the oldest are gone, and
     the tap says so (a full queue, and the gap in the publisher's sequence numbers)."""
     from amb_ros.nodes.tap import DEPTH
-    a = Node('amb_tap_flood', context=ros_context)
-    lone = Node('amb_tap_slow', context=ros_context)
-    tap = Tap(lone)
-    taken = []
-    tap.subscribe(JointState, 'amb/test/full', lambda r, t: taken.extend(r))
-    pub = a.create_publisher(JointState, 'amb/test/full', QOS)
+    a, lone, tap, taken, pub = _tapped(ros_context, 'amb/test/full')
     try:
-        _wait_matched(pub)
         pub.publish(ENC(0, [0.0]))
         time.sleep(0.05)
         tap.drain()
@@ -92,14 +99,8 @@ def test_a_full_queue_and_its_lost_messages_are_counted(ros_context):
 def test_a_second_publisher_turns_the_gap_check_off(ros_context):
     """With one publisher a skipped sequence number is a lost message; a second
     publisher's own numbering is not taken for gaps."""
-    a = Node('amb_tap_a', context=ros_context)
-    lone = Node('amb_tap_lone', context=ros_context)
-    tap = Tap(lone)
-    taken = []
-    tap.subscribe(JointState, 'amb/test/gap', lambda r, t: taken.extend(r))
-    pub = a.create_publisher(JointState, 'amb/test/gap', QOS)
+    a, lone, tap, taken, pub = _tapped(ros_context, 'amb/test/gap')
     try:
-        _wait_matched(pub)
         for k in range(10):
             pub.publish(ENC(k, [0.0]))
         time.sleep(0.1)
