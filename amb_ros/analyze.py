@@ -569,6 +569,8 @@ def _sensitivity_plots(d, f, curves, limits):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
+    from amb_ros.analysis.sensitivity import draw_zone_limits
     os.makedirs(d, exist_ok=True)
     files = []
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
@@ -576,10 +578,7 @@ def _sensitivity_plots(d, f, curves, limits):
         L = 1 / S - 1
         a1.semilogx(f, 20 * np.log10(np.abs(S)), label='|S| ' + ax)
         a2.semilogx(f, 20 * np.log10(np.abs(L)), label='|L| ' + ax)
-    for z, lim in zip('ABC', limits):
-        a1.axhline(20 * np.log10(lim), ls='--', lw=0.8, color='k')
-        a1.text(f[0], 20 * np.log10(lim), ' zone %s/%s' % (z, chr(ord(z) + 1)), va='bottom',
-                fontsize=8)
+    draw_zone_limits(a1, f[0], limits)
     a1.set_ylabel('sensitivity [dB]')
     a2.set_ylabel('open loop L [dB]')
     a2.set_xlabel('f [Hz]')

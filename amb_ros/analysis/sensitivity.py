@@ -355,6 +355,15 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
 AXIS_NAMES = ('z', 'xa', 'ya', 'xb', 'yb')
 
 
+def draw_zone_limits(ax, x, limits=ZONE_LIMITS):
+    """The ISO 14839-3 zone boundaries of |S| [dB] on a matplotlib axes, labelled at
+    abscissa ``x`` (A/B, B/C, C/D)."""
+    for z, lim in zip('ABC', limits):
+        ax.axhline(20 * math.log10(lim), ls='--', lw=0.8, color='k')
+        ax.text(x, 20 * math.log10(lim), ' zone %s/%s' % (z, chr(ord(z) + 1)), va='bottom',
+                fontsize=8)
+
+
 def frequency_grid(dt, f_min=1.0, n=160):
     return np.geomspace(f_min, 0.5 / dt * 0.999, n)
 

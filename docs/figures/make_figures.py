@@ -11,6 +11,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
 from amb_ros import stack  # noqa: E402
+from amb_ros.analysis.sensitivity import draw_zone_limits  # noqa: E402
 from amb_ros.analysis.simulate import run_loop  # noqa: E402
 from amb_ros.analysis.synchronous import compensated_loop  # noqa: E402
 from amb_ros.control.unbalance import CompensatedLaw  # noqa: E402
@@ -91,9 +92,7 @@ def main():
             loop = compensated_loop(loop, sched['table'](w), min(sched['mu'],
                                                                  sched['mu_limit'](w)), mode, w)
         ax.semilogx(f, 20 * np.log10(np.abs(loop.S(f)[:, 0, 0]) + 1e-12), style, label=mode)
-    for lim, name in ((3, 'A/B'), (4, 'B/C'), (5, 'C/D')):
-        ax.axhline(20 * math.log10(lim), color='gray', ls=':', lw=0.8)
-        ax.text(22, 20 * math.log10(lim) + 0.3, name, color='gray', fontsize=8)
+    draw_zone_limits(ax, 22)
     ax.set_ylim(-30, 16)
     ax.set_xlabel('f [Hz]')
     ax.set_ylabel('|S| xa at 250 Hz [dB]')
@@ -155,9 +154,7 @@ def flexible_figures():
         S = np.abs(loop.S(f)[:, 0, 0])
         ax.semilogx(f, 20 * np.log10(S), st, lw=1,
                     label='%s: spectral radius %.4f' % (lab, loop.spectral_radius))
-    for lim, z in ((3, 'A/B'), (4, 'B/C'), (5, 'C/D')):
-        ax.axhline(20 * math.log10(lim), color='k', lw=0.5, ls=':')
-        ax.text(12, 20 * math.log10(lim) + 0.3, 'ISO 14839-3 %s' % z, fontsize=7)
+    draw_zone_limits(ax, 12)
     ax.set_xlabel('frequency [Hz]')
     ax.set_ylabel('|S| of xa [dB]')
     ax.set_title('config/flexible.yaml: the computed sensitivity at rest')
