@@ -46,9 +46,7 @@ class Controller(Node):
                                                refusals=refusals)
         except ParameterError as e:
             raise ParameterError('%s %s law' % (name, p['law']), p['law'], e.allowed)
-        for r in refusals:
-            self.get_logger().warning('margin.enforce is false: running a law the analysis '
-                                      'refuses: %s' % r)
+        self._warn_refused(refusals)
         live_parameters(self, schema, self.params, self._apply)
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
@@ -68,11 +66,11 @@ class Controller(Node):
         # the sensors publish a step's keyphasor and currents, then its position: the
         # position triggers the step, the others are taken from their queues then
         # (amb_ros.nodes.tap.Companion)
-        self.companions = []
+        self.cur_companion = self.key_companion = None
         if self.use_current:
-            sub = Companion(self, JointState, TOPICS['sensor_current'], TAP_QOS,
-                            self.on_current)
-            self.companions.append(sub)
+            sub = self.cur_companion = Companion(self, JointState,
+                                                 TOPICS['sensor_current'], TAP_QOS,
+                                                 self.on_current)
             self.in_cur = Inbox(sub.topic_name, JointStateDecoder(COILS), (EFFORT,),
                                 BOUND_CURRENT, self.dt_ns)
             inboxes.append(self.in_cur)
@@ -85,12 +83,12 @@ class Controller(Node):
             # always subscribed (the unbalance mode switches live; rclpy's EventsExecutor
             # does not service a subscription created after the node joined it); read
             # only while unbalance control is on
-            sub = Companion(self, JointState, TOPICS['keyphasor'], TAP_QOS,
-                            self.on_keyphasor)
-            self.companions.append(sub)
+            sub = self.key_companion = Companion(self, JointState, TOPICS['keyphasor'],
+                                                 TAP_QOS, self.on_keyphasor)
             self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
                                 (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
             inboxes.append(self.in_key)
+        self.companions = [c for c in (self.cur_companion, self.key_companion) if c is not None]
         self.health = InputHealth(self, inboxes)
         if not axial:
             self.base_law = self.law
@@ -176,6 +174,11 @@ class Controller(Node):
             self.law = CompensatedLaw(self.base_law, comp, mp.v_min, mp.v_max)
         self.needs_key = True               # only once the compensator is in place
 
+    def _warn_refused(self, refusals):
+        for r in refusals:
+            self.get_logger().warning('margin.enforce is false: running a law the analysis '
+                                      'refuses: %s' % r)
+
     def _protection(self, p):
         """The trip rules and the de-levitation of ``p`` (control.protection)."""
         sp = [p['setpoint'], None, None, None, None] if self.axial else \
@@ -239,9 +242,7 @@ class Controller(Node):
         # (an ill-posed lti controller is refused there too, by the law's own builder)
         refusals = []
         stability, peak = accept(new, self.axial, changed, details=details, refusals=refusals)
-        for r in refusals:
-            self.get_logger().warning('margin.enforce is false: running a law the analysis '
-                                      'refuses: %s' % r)
+        self._warn_refused(refusals)
         if not self.axial:
             # the new loop's gain schedule (it may refuse too), before anything changes
             self._unbalance(new)
@@ -291,9 +292,9 @@ class Controller(Node):
         self.pos = pm
         ns = pm[0]
         if self.use_current and (self.cur is None or self.cur[0] < ns):
-            self.companions[0].take(lambda: self.cur is not None and self.cur[0] >= ns, ns)
+            self.cur_companion.take(lambda: self.cur is not None and self.cur[0] >= ns, ns)
         if self.needs_key and (self.key is None or self.key[0] < ns):
-            self.companions[-1].take(lambda: self.key is not None and self.key[0] >= ns, ns)
+            self.key_companion.take(lambda: self.key is not None and self.key[0] >= ns, ns)
         self._try()
 
     def destroy_node(self):
@@ -361,7 +362,6 @@ class Controller(Node):
         self.health.stamp_ns = ns
         self.out = self.enc(ns, (), (), v)
         self.pub.publish(self.out)
-
 
     def _inject(self, ns, pos):
         """The stepped sine added at the controller input (ISO 14839-3), published on

@@ -46,8 +46,8 @@ class Sensors(Node):
         self.out_key = None
         # the plant publishes a step's state, then its currents: the currents trigger the
         # step, the state is taken from its queue then (amb_ros.nodes.tap.Companion)
-        s1 = self.comp_state = Companion(self, JointState, TOPICS['state'], TAP_QOS,
-                                             self.on_state)
+        s1 = self.state_companion = Companion(self, JointState, TOPICS['state'], TAP_QOS,
+                                              self.on_state)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
         self.flexible = p['rotor.model'] == 'flexible'
@@ -102,7 +102,7 @@ class Sensors(Node):
         self._try()
 
     def on_current(self, raw):
-        self.comp_state.take()              # the states sent before this message
+        self.state_companion.take()         # the states sent before this message
         kind, cu = self.in_cur.admit(raw)
         if kind == CONFLICT:
             fail(self, self.in_cur.conflict, self.health.pub, cu[0])
@@ -110,15 +110,15 @@ class Sensors(Node):
             self.current = cu
             ns = cu[0]
             if self.state is None or self.state[0] < ns:
-                self.comp_state.take(lambda: self.state is not None and self.state[0] >= ns,
-                                     ns)
+                self.state_companion.take(
+                    lambda: self.state is not None and self.state[0] >= ns, ns)
             self._try()
 
     def destroy_node(self):
-        if self.comp_state.waits:
+        if self.state_companion.waits:
             self.get_logger().info('%d steps whose state was still in flight when their '
-                                   'currents came (polled for)' % self.comp_state.waits)
-        self.comp_state.destroy()
+                                   'currents came (polled for)' % self.state_companion.waits)
+        self.state_companion.destroy()
         return super().destroy_node()
 
     def _try(self):
