@@ -365,7 +365,7 @@ def test_a_fault_fired_again_live_with_a_new_onset_is_reported_again():
         fa.shock(0.1 + k * 1e-4)
     assert len(fa.events) == 1                         # once per firing, not per step
     again = PlantFaults(dict(p, **{'fault.shock.at': 0.3}), pl.p.axes_angle)
-    again.events, again.fired = fa.events, fa.fired    # as the plant node rebuilds them
+    again.keep(fa)                                     # as the plant node rebuilds them
     again.shock(0.3)
     again.shock(0.3001)
     assert [round(t, 4) for t, _ in again.events] == [0.1, 0.3]

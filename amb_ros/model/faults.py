@@ -32,10 +32,29 @@ def coil_choices():
     return ('all',) + tuple(AXES) + tuple(COILS)
 
 
-class PlantFaults:
+class _Firings:
+    """What fired, each firing once: ``events`` [(t, text)] and the (kind, onset) keys.
+    A node rebuilds its faults on a live parameter change and ``keep``s the old
+    firings, so that a fault that fired stays reported once (a new onset fires anew)."""
+
+    def __init__(self):
+        self.events = []                   # (t, text) of the faults that fired
+        self.fired = set()                 # (kind, onset): each firing reported once
+
+    def keep(self, old):
+        self.events, self.fired = old.events, old.fired
+
+    def _fire(self, key, t, text):
+        if key not in self.fired:
+            self.fired.add(key)
+            self.events.append((t, text))
+
+
+class PlantFaults(_Firings):
     """The plant's faults of one parameter set: shock, blade loss, amplifier, supply."""
 
     def __init__(self, p, axes_angle):
+        super().__init__()
         self.p = p
         self.shock_at = p['fault.shock.at']
         self.blade_at = p['fault.blade_loss.at']
@@ -46,13 +65,6 @@ class PlantFaults:
         d = math.radians(p['fault.shock.direction_deg']) - axes_angle
         self.shock_dir = (math.cos(d), math.sin(d))
         self.blade_done = False
-        self.events = []                   # (t, text) of the faults that fired
-        self.fired = set()                 # (kind, onset): each firing reported once
-
-    def _fire(self, key, t, text):
-        if key not in self.fired:
-            self.fired.add(key)
-            self.events.append((t, text))
 
     def shock(self, t):
         """The shock load on (z, xa, ya, xb, yb) [N] at t, or None."""
@@ -105,23 +117,17 @@ class PlantFaults:
         return v
 
 
-class SensorFaults:
+class SensorFaults(_Firings):
     """The sensors' faults of one parameter set: a position probe and a current sensor."""
 
     def __init__(self, p):
+        super().__init__()
         self.p = p
         self.pos_at, self.cur_at = p['fault.position.at'], p['fault.current.at']
         self.pos_axis = AXES.index(p['fault.position.axis'])
         self.cur_coils = _coils(p['fault.current.coils'])
         self.rng = random.Random(p['seed'] + 7919)
         self.held_pos = self.held_cur = None
-        self.events = []
-        self.fired = set()                 # (kind, onset): each firing reported once
-
-    def _fire(self, key, t, text):
-        if key not in self.fired:
-            self.fired.add(key)
-            self.events.append((t, text))
 
     def _active(self, at, duration, t):
         return at >= 0 and t >= at and (duration <= 0 or t < at + duration)

@@ -113,7 +113,7 @@ class Plant(Node):
             return                         # none configured: nothing to do per step
         self.faults = PlantFaults(new, self.model.p.axes_angle)
         if old is not None:
-            self.faults.events, self.faults.fired = old.events, old.fired
+            self.faults.keep(old)
             self.faults.blade_done = old.blade_done and \
                 new['fault.blade_loss.at'] == old.blade_at
 

@@ -74,7 +74,7 @@ class Sensors(Node):
             self.model = build_sensors(new)
         old = self.faults
         self.faults = SensorFaults(new)
-        self.faults.events, self.faults.fired = old.events, old.fired
+        self.faults.keep(old)
 
     def on_state(self, raw):
         kind, st = self.in_state.admit(raw, self.gate)
