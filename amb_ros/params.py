@@ -8,7 +8,7 @@ finite range: NaN and inf are refused everywhere (``config.Schema``).
 """
 from amb_ros.config import Schema
 from amb_ros.model.channels import AXES
-from amb_ros.model.faults import coil_choices as _coil_choices
+from amb_ros.model import faults as _faults
 from amb_ros.model.plant import G_STD
 
 _CONTRACT = ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
@@ -170,12 +170,13 @@ PLANT.add('fault.shock.force', 1000.0, _F + 'peak shock force [N]', lo=0.0, hi=1
           read_only=False)
 PLANT.add('fault.shock.duration', 0.002, _F + 'shock duration [s]', lo=1e-6, hi=10.0,
           read_only=False)
-PLANT.add('fault.shock.shape', 'half_sine', _F + 'shock pulse shape', choices=(
-    'half_sine', 'rectangular'), read_only=False)
+PLANT.add('fault.shock.shape', 'half_sine', _F + 'shock pulse shape',
+          choices=_faults.SHOCK_SHAPES, read_only=False)
 PLANT.add('fault.shock.direction_deg', -90.0, _F + 'shock direction in the machine frame, '
           'from X towards Y (-90 = downwards) [deg]', lo=-360.0, hi=360.0, read_only=False)
 PLANT.add('fault.shock.plane', 'both', _F + 'where the shock acts: both bearing planes '
-          'equally, or bearing a or b', choices=('both', 'a', 'b'), read_only=False)
+          'equally, or bearing a or b', choices=_faults.SHOCK_PLANES,
+          read_only=False)
 PLANT.add('fault.blade_loss.at', -1.0, _F + 'onset of a sudden unbalance (blade loss), < 0 = '
           'none [s]', lo=-1.0, hi=1e6, read_only=False)
 PLANT.add('fault.blade_loss.eccentricity', 5e-5, _F + 'added eccentricity of the centre of '
@@ -186,10 +187,12 @@ PLANT.add('fault.amplifier.at', -1.0, _F + 'onset of an amplifier failure, < 0 =
           lo=-1.0, hi=1e6, read_only=False)
 PLANT.add('fault.amplifier.kind', 'open', _F + 'open = coil circuit open (no current); stuck = '
           'the output stuck at fault.amplifier.voltage; supply_lost = no drive (0 V)',
-          choices=('open', 'stuck', 'supply_lost'), read_only=False)
+          choices=_faults.AMPLIFIER_KINDS, read_only=False)
 PLANT.add('fault.amplifier.coils', 'ya', _F + 'the failed amplifiers: a coil (ya+), both coils '
-          'of an axis (ya) or all', choices=None, check=lambda v: v in _coil_choices(),
-          allowed='all, an axis or a coil: ' + ' | '.join(_coil_choices()), read_only=False)
+          'of an axis (ya) or all', choices=None,
+          check=lambda v: v in _faults.coil_choices(),
+          allowed='all, an axis or a coil: ' + ' | '.join(_faults.coil_choices()),
+          read_only=False)
 PLANT.add('fault.amplifier.voltage', 0.0, _F + 'stuck: the voltage it is stuck at [V]',
           lo=-1e5, hi=1e5, read_only=False)
 PLANT.add('fault.supply.at', -1.0, _F + 'onset of a supply voltage sag, < 0 = none [s]',
@@ -226,7 +229,7 @@ SENSORS.add('fault.position.axis', 'ya', _F + 'the failed probe', choices=AXES,
             read_only=False)
 SENSORS.add('fault.position.kind', 'stuck', _F + 'stuck = holds its last reading; open = full '
             'scale; noisy = fault.position.noise added; intermittent = open every other half '
-            'of fault.position.period', choices=('stuck', 'open', 'noisy', 'intermittent'),
+            'of fault.position.period', choices=_faults.POSITION_KINDS,
             read_only=False)
 SENSORS.add('fault.position.duration', 0.0, _F + 'how long it lasts, 0 = for good [s]',
             lo=0.0, hi=1e6, read_only=False)
@@ -237,10 +240,11 @@ SENSORS.add('fault.position.period', 0.01, _F + 'intermittent: period [s]', lo=1
 SENSORS.add('fault.current.at', -1.0, _F + 'onset of a current sensor failure, < 0 = none [s]',
             lo=-1.0, hi=1e6, read_only=False)
 SENSORS.add('fault.current.coils', 'ya', _F + 'the failed current sensors: a coil, an axis or '
-            'all', check=lambda v: v in _coil_choices(), allowed=' | '.join(_coil_choices()),
+            'all', check=lambda v: v in _faults.coil_choices(),
+            allowed=' | '.join(_faults.coil_choices()),
             read_only=False)
-SENSORS.add('fault.current.kind', 'stuck', _F + 'stuck, open (reads 0) or noisy', choices=(
-    'stuck', 'open', 'noisy'), read_only=False)
+SENSORS.add('fault.current.kind', 'stuck', _F + 'stuck, open (reads 0) or noisy',
+            choices=_faults.CURRENT_KINDS, read_only=False)
 SENSORS.add('fault.current.duration', 0.0, _F + 'how long it lasts, 0 = for good [s]', lo=0.0,
             hi=1e6, read_only=False)
 SENSORS.add('fault.current.noise', 1.0, _F + 'noisy: standard deviation [A]', lo=0.0, hi=1e3,
