@@ -909,9 +909,9 @@ def _modes_png(d, rotor, bn, sn, camp, out):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from scipy.linalg import eigh
 
     from amb_ros.analysis.modes import draw_campbell
+    from amb_ros.model.shaft import modal_reduction
     os.makedirs(d, exist_ok=True)
     files = []
 
@@ -937,14 +937,14 @@ def _modes_png(d, rotor, bn, sn, camp, out):
                  out['unbalance_response']['eccentricity_m'])
     ax.grid(alpha=0.3, which='both')
     save(fig, ax, 'unbalance_response.png')
-    M, K, _ = rotor.plane_matrices()
-    w2, V = eigh(K, M)
+    # the first three free-free bending modes, as the modal reduction has them
+    mm = modal_reduction(rotor, min(3, 2 * rotor.n_nodes - 2))
     z = rotor.nodes_z
     fig, ax = plt.subplots(figsize=(8, 4))
-    for j in range(2, 5):
-        u = V[0::2, j]
+    for j in range(2, len(mm.omega)):
+        u = mm.Phi[0::2, j]
         ax.plot(z, u / np.max(np.abs(u)), '-o', ms=3,
-                label='%.1f Hz' % (math.sqrt(max(w2[j], 0)) / (2 * math.pi)))
+                label='%.1f Hz' % (mm.omega[j] / (2 * math.pi)))
     for n, lab in zip(bn, ('bearing A', 'bearing B')):
         ax.axvline(z[n], color='k', lw=0.8)
         ax.text(z[n], 1.05, lab, ha='center', fontsize=8)
