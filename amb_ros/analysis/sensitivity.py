@@ -141,8 +141,7 @@ def plant_map(plant, s0, v0, dt, substeps):
     (it drops out without unbalance), inputs the 10 coil voltages."""
     s0 = list(s0)
     n, m = plant.n_states - 1, 10
-    scale = plant.fd_scale(s0) if hasattr(plant, 'fd_scale') else np.array(
-        [1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
+    scale = plant.fd_scale(s0)
     hv = 1e-4
     th = s0[n]
 

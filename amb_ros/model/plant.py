@@ -153,6 +153,11 @@ class NonlinearPlant:
     def velocities(self, s):
         return list(s[VEL])
 
+    def fd_scale(self, s0):
+        """Finite-difference steps per state (without theta) for the step map
+        (analysis.sensitivity.plant_map): positions, velocities, flux linkages."""
+        return np.array([1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
+
     def currents(self, s):
         """Coil currents (z+, z-, xa+, ..., yb-) [A]: i = psi g/(L_leak g + 2k)."""
         kz, gz0, Lz, k2z, _, k, g0, Ll, k2, _ = self._consts
