@@ -36,12 +36,11 @@ from pathlib import Path
 
 
 from amb_ros.config import ConfigError
+from amb_ros.entry import command, signals_blocked
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_TRIPPED = 0, 1, 2, 3
-NODE_MODULES = {'plant': 'amb_ros.nodes.plant', 'sensors': 'amb_ros.nodes.sensors',
-                'axial_controller': 'amb_ros.nodes.axial_controller',
-                'radial_controller': 'amb_ros.nodes.radial_controller',
-                'monitor': 'amb_ros.nodes.monitor'}
+# the nodes of --processes, one child each (amb_ros.entry: quiet on a signal at any time)
+NODE_MODULES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor')
 
 
 def default_config():
@@ -514,12 +513,13 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
                            cli_args=node_args(namespace))
             ex.add_node(rec)
         def start(n):
-            cmd = [sys.executable, '-m', NODE_MODULES[n]] + node_args(namespace) + [
+            cmd = command(n) + node_args(namespace) + [
                 '--params-file', str(path)]
             log = open(Path(run_dir) / ('%s.log' % n), 'w')
-            children[n] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                            stdin=subprocess.DEVNULL,
-                                            start_new_session=True), log)
+            with signals_blocked():     # quiet even in the child's interpreter start-up
+                children[n] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                stdin=subprocess.DEVNULL,
+                                                start_new_session=True), log)
         for n in names:
             if n != 'plant':
                 start(n)

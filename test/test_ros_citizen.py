@@ -247,7 +247,7 @@ def test_twenty_sigints_of_nodes_mid_flow_give_no_traceback(tmp_path):
                     break
                 time.sleep(0.2)
             time.sleep(1.0 + 0.3 * i)
-            pids = subprocess.run(['pgrep', '-f', 'amb_ros.nodes.*%s' % runs],
+            pids = subprocess.run(['pgrep', '-f', 'amb_ros.entry.*%s' % runs],
                                   capture_output=True, text=True).stdout.split()
             assert len(pids) == 5, pids
             for pid in pids:

@@ -239,7 +239,7 @@ def test_killed_node_is_named_and_the_bag_closed(tmp_path):
     try:
         assert _wait_for(lambda: (bag / 'bag.mcap').exists() and
                          (bag / 'bag.mcap').stat().st_size > 200_000, 90)
-        pids = subprocess.run(['pgrep', '-f', 'amb_ros.nodes.sensors.*%s' % runs],
+        pids = subprocess.run(['pgrep', '-f', "start\\('sensors'\\).*%s" % runs],
                               capture_output=True, text=True).stdout.split()
         assert pids
         os.kill(int(pids[0]), signal.SIGKILL)
@@ -251,7 +251,7 @@ def test_killed_node_is_named_and_the_bag_closed(tmp_path):
     assert 'node sensors was killed by signal 9' in err
     t, X = positions(bag)
     assert len(t) > 10
-    left = subprocess.run(['pgrep', '-f', 'amb_ros.nodes.*%s' % runs], capture_output=True,
+    left = subprocess.run(['pgrep', '-f', 'amb_ros.entry.*%s' % runs], capture_output=True,
                           text=True).stdout.split()
     assert left == []                                  # every child stopped
 

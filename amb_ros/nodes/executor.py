@@ -7,7 +7,7 @@ is always ready. A loop of bounded ``spin_once`` calls on the EventsExecutor
 works and lets rclpy's SIGINT/SIGTERM handler end it (test_executor_spin.py).
 """
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 
 try:
     from rclpy.experimental import EventsExecutor
@@ -37,29 +37,3 @@ def spin(executor, context=None, until=None, slice_s=SPIN_SLICE_S):
         executor.spin_once(timeout_sec=slice_s)
         if until is not None and until():
             return
-
-
-def run_nodes(factories, args=None, name='amb_ros'):
-    """The standard main(): init, build the nodes, spin, clean up.
-
-    ``factories`` is a list of callables ``f(context) -> Node``. Returns the exit
-    code: 0 on a normal stop (Ctrl-C or SIGTERM included, as the demo nodes do).
-    """
-    rclpy.init(args=args)
-    nodes = []
-    executor = None
-    try:
-        nodes = [f(None) for f in factories]
-        executor = make_executor()
-        for n in nodes:
-            executor.add_node(n)
-        spin(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        for n in nodes:
-            n.destroy_node()
-        rclpy.try_shutdown()
-    return 0

@@ -8,7 +8,7 @@ import sys
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from amb_ros.nodes.executor import run_nodes
+from amb_ros.nodes.common import node_main
 
 
 class Hello(Node):
@@ -29,7 +29,7 @@ class Hello(Node):
 
 
 def main(args=None):
-    return run_nodes([lambda ctx: Hello(ctx)], args=args)
+    return node_main(Hello, args)
 
 
 if __name__ == '__main__':

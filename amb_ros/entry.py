@@ -1,0 +1,147 @@
+"""The entry of every executable: quiet on SIGINT/SIGTERM from its first instruction.
+
+A node or amb-run spends its first second importing rclpy, numpy and scipy. A
+signal then would print a KeyboardInterrupt traceback, or surface as rclpy's
+misleading "The C extension ... isn't present" ImportError. So each executable
+enters here: ``start(name)`` installs a handler that ends the process at once
+(one line, exit 130) while nothing can be lost, completes ``site`` when the
+launcher ran Python with ``-S`` (the bootstrap's launchers do, so that even the
+site-packages scan is covered), imports the target, and from then on turns
+SIGINT/SIGTERM into KeyboardInterrupt, which the target's own handling replaces
+(the nodes and amb-run set a flag and close their bags) and ``start`` reports as
+one line and exit 130 where the target does not catch it.
+
+This module imports only the standard library: it must run before site-packages.
+"""
+import os
+import signal
+import sys
+
+from amb_ros.executables import ALIASES, TARGETS
+
+EXIT_SIGNAL = 130
+
+
+def _say_stopped(name, signum):
+    try:
+        os.write(2, ('%s: stopped by %s\n' % (name, signal.Signals(signum).name)).encode())
+    except OSError:
+        pass
+
+
+def _early_handler(name):
+    def handler(signum, frame):
+        _say_stopped(name, signum)
+        os._exit(EXIT_SIGNAL)          # nothing open yet: no file, no bag, no node
+    return handler
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def quiet_start(name):
+    """From now until the target runs, a signal ends the process: one line, exit 130."""
+    h = _early_handler(name)
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, h)
+
+
+def start(name, argv=None):
+    """Run executable ``name`` of executables.TARGETS; its exit code."""
+    quiet_start(name)
+    if sys.flags.no_site:               # the bootstrap's launchers: python -S
+        import site
+        site.main()
+    target = TARGETS[ALIASES.get(name, name)]
+    mod, func = target.split(':')
+    import importlib
+    main = getattr(importlib.import_module(mod), func)
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, _raise_interrupt)
+    try:
+        code = main() if argv is None else main(argv)
+    except KeyboardInterrupt:
+        _say_stopped(name, signal.SIGINT)
+        code = EXIT_SIGNAL
+    # the work is done and its exit code stands: a signal while Python shuts down
+    # ends the process at once with that code, silently
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, lambda signum, frame: os._exit(code if isinstance(code, int) else 1))
+    return code
+
+
+def _program(name, root):
+    """The launcher's Python: its first statements make a signal quiet, before even this
+    module is imported (``_signal`` and ``posix`` are built in: nothing to load)."""
+    lines = ['import _signal, posix',
+             'def _stop(n, f):',
+             "    posix.write(2, %r + (b'SIGINT' if n == 2 else b'SIGTERM') + b'\\n')" % (
+                 ('%s: stopped by ' % name).encode(),),
+             '    posix._exit(%d)' % EXIT_SIGNAL,
+             '_signal.signal(_signal.SIGINT, _stop)',
+             '_signal.signal(_signal.SIGTERM, _stop)',
+             # a parent that started us with both blocked (signals_blocked) kept a signal
+             # of Python's own start-up pending: it lands here, on _stop
+             '_signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_signal.SIGINT, _signal.SIGTERM))',
+             'import sys']
+    if root:
+        lines.append('sys.path.append(%r)' % root)
+    lines += ['from amb_ros.entry import start', "if __name__ == '__main__':",
+              '    sys.exit(start(%r))' % name, '']
+    return '\n'.join(lines)
+
+
+class signals_blocked:
+    """``with signals_blocked(): subprocess.Popen(...)``: the child starts with SIGINT and
+    SIGTERM blocked (the mask survives fork and exec), so that one arriving while
+    CPython itself initialises, before any line of Python can run, waits until the
+    launcher's first lines unblock it (``command``/``launcher``), and ends the child
+    quietly there. In the parent they are blocked only for the fork: one sent meanwhile
+    is delivered when the block ends."""
+
+    def __enter__(self):
+        self.old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        return self
+
+    def __exit__(self, *exc):
+        signal.pthread_sigmask(signal.SIG_SETMASK, self.old)
+        return False
+
+
+def package_root():
+    """The directory that holds the amb_ros package (a source tree or site-packages)."""
+    return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def launcher(name, python, root=None):
+    """The text of lib/amb_ros/<name> for the ./amb bootstrap: Python with -S, so that a
+    signal during the site-packages scan is quiet too; ``root`` (the source tree of an
+    editable install) goes on sys.path so that this module imports before site."""
+    return '#!%s -S\n' % python + _program(name, root)
+
+
+def command(name, python=None, root=None):
+    """The argv that runs executable ``name`` the same way (amb-run's --processes
+    children, ./amb run): ``python -S -c <launcher>``; append the arguments."""
+    return [python or sys.executable, '-S', '-c', _program(name, root or package_root())]
+
+
+def _entry_function(name):
+    def entry():
+        return start(name)
+    entry.__name__ = entry.__qualname__ = name.replace('-', '_')
+    entry.__doc__ = 'The %s executable (%s).' % (name, TARGETS[ALIASES.get(name, name)])
+    return entry
+
+
+# the console_scripts' functions: amb_ros.entry:plant, amb_ros.entry:amb_run, ...
+for _name in list(TARGETS) + list(ALIASES):
+    globals()[_name.replace('-', '_')] = _entry_function(_name)
+del _name
+
+if __name__ == '__main__':
+    # python -S -m amb_ros.entry NAME ARGS...: amb-run's children (--processes)
+    _n = sys.argv[1]
+    del sys.argv[1]
+    sys.exit(start(_n))
