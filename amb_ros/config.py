@@ -212,6 +212,10 @@ def split_ros_own(values, where):
 
 # ------------------------------------------------------------------ schema
 
+# the spellings YAML 1.1 reads as a boolean
+_YAML_BOOLS = {True: ('true', 'on', 'yes', 'y'), False: ('false', 'off', 'no', 'n')}
+
+
 class Schema:
     """Declared parameters: name -> (default, type, check, allowed text, description).
 
@@ -256,8 +260,9 @@ class Schema:
             {n.split('.')[0] + '.*' for n in self.entries if '.' in n})
         if len(known) > 24:
             known = known[:24] + ['...']
-        return 'unknown parameter %s%s; known%s: %s' % (
-            short(name, 80), hint, ' in %s*' % group if same else '', ', '.join(known))
+        return 'unknown parameter %s%s: allowed %s' % (
+            short(name, 80), hint, ('the names in %s*: ' % group if same else '') +
+            ', '.join(known))
 
     def merged(self, *others):
         out = Schema()
@@ -273,7 +278,12 @@ class Schema:
             raise ConfigError('%s: %s' % (where, self.unknown(name)))
         default, typ, check, allowed, _ = self.entries[name]
         strings = typ is list and bool(default) and isinstance(default[0], str)
-        v = coerce(name, value, typ, where, strings)
+        if typ is str and isinstance(value, bool):
+            value = self._choice_of_bool(name, value)
+        try:
+            v = coerce(name, value, typ, where, strings)
+        except ConfigError as e:
+            raise ConfigError('%s: allowed %s' % (e, allowed)) from None
         if not finite(v):
             raise ConfigError('%s: %s = %s is not a finite number: allowed %s'
                               % (where, name, short(v), allowed))
@@ -281,6 +291,14 @@ class Schema:
             raise ConfigError('%s: %s = %s is out of range: allowed %s' % (where, name,
                                                                           short(v), allowed))
         return v
+
+    def _choice_of_bool(self, name, value):
+        """The string choice a YAML boolean stands for: YAML 1.1 (PyYAML, ``ros2 param
+        set``, rcl's params files) reads an unquoted off/on/yes/no/true/false as a
+        boolean, so ``unbalance.mode: off`` arrives as False and means 'off'."""
+        spelled = _YAML_BOOLS[bool(value)]
+        hits = [c for c in self.meta[name].get('choices') or () if str(c).lower() in spelled]
+        return hits[0] if len(hits) == 1 else value
 
     def validate(self, values, where='config', prefix=None):
         """Apply defaults and check every value; unknown keys are errors."""

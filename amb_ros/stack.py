@@ -41,7 +41,7 @@ def load_stack(path, check_gains=True):
     where = clip(' + '.join(str(x) for x in paths))
     for sec in sections:
         if sec not in NODES and sec != '/**':
-            raise ConfigError('%s: unknown node %s; known: /**, %s' % (
+            raise ConfigError('%s: unknown node %s: allowed /**, %s' % (
                 where, short(sec, 80), ', '.join(NODES)))
     for key in sections.get('/**', {}):
         owners = [n for n in NODES if key in NODE_SCHEMAS[n].entries]

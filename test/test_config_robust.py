@@ -191,3 +191,32 @@ def test_amb_run_keeps_dds_on_this_machine_unless_told_otherwise():
     env = {'FASTRTPS_DEFAULT_PROFILES_FILE': '/my/profile.xml'}
     localhost_only(env)
     assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == '/my/profile.xml'
+
+
+def test_yaml_booleans_read_as_the_string_choice_they_spell(tmp_path):
+    """`unbalance.mode: off` (YAML 1.1: the boolean false) is the choice 'off', in a file
+    and live; a boolean with no such choice, and every other wrong type, is refused
+    with what is allowed."""
+    schema = NODE_SCHEMAS['radial_controller']
+    assert schema.check_one('unbalance.mode', False) == 'off'
+    assert schema.check_one('unbalance.mode', 'off') == 'off'
+    with pytest.raises(ConfigError) as e:
+        schema.check_one('unbalance.mode', True)        # no 'on' among the choices
+    assert 'unbalance.mode = True has the wrong type' in str(e.value)
+    assert ': allowed off | ' in str(e.value)
+    with pytest.raises(ConfigError) as e:
+        schema.check_one('cascade.Kp', '1e16')          # YAML 1.1 reads it as a string
+    assert 'write it with a dot' in str(e.value) and ': allowed ' in str(e.value)
+    cfg = tmp_path / 'c.yaml'
+    head = '/**/radial_controller:\n  ros__parameters:\n'
+    text = open(DEFAULT).read()
+    assert head in text and 'unbalance.mode' not in text
+    cfg.write_text(text.replace(head, head + '    unbalance.mode: off\n'))
+    assert load_stack(str(cfg))['radial_controller']['unbalance.mode'] == 'off'
+
+
+def test_an_unknown_name_says_which_are_allowed():
+    with pytest.raises(ConfigError) as e:
+        NODE_SCHEMAS['radial_controller'].check_one('cascade.kp', 1.0, where='/rc')
+    assert str(e.value).startswith("/rc: unknown parameter 'cascade.kp' (did you mean "
+                                   "cascade.Kp?): allowed the names in cascade.*: ")

@@ -5,7 +5,7 @@ import math
 import sys
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -139,7 +139,7 @@ _PTYPE = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, str: Parame
           bool: Parameter.Type.BOOL}
 
 
-def _param_type(schema, name):
+def param_type(schema, name):
     default, typ = schema.entries[name][:2]
     if typ is list:
         return (Parameter.Type.STRING_ARRAY if default and isinstance(default[0], str)
@@ -154,7 +154,7 @@ def _descriptor(name, schema):
     meta = schema.meta.get(name, {})
     return ParameterDescriptor(description=desc, additional_constraints='allowed: %s' % allowed,
                                read_only=meta.get('read_only', True), dynamic_typing=False,
-                               type=_param_type(schema, name).value)
+                               type=param_type(schema, name).value)
 
 
 def where_of(node):
@@ -184,63 +184,23 @@ def declare_schema(node, schema):
         if isinstance(v, list) and not v:
             # an empty list has no type of its own in rclpy (it would become a byte
             # array): declare the static type, then set the value
-            node.declare_parameter(name, _param_type(schema, name), _descriptor(name, schema),
+            node.declare_parameter(name, param_type(schema, name), _descriptor(name, schema),
                                    ignore_override=True)
-            node.set_parameters([Parameter(name, _param_type(schema, name), [])])
+            node.set_parameters([Parameter(name, param_type(schema, name), [])])
         else:
             node.declare_parameter(name, v, _descriptor(name, schema), ignore_override=True)
     return values
 
 
-def live_parameters(node, schema, values, apply):
-    """Validate ``ros2 param set`` with the schema (one path and one message form for
-    every refusal), then let ``apply(new_values)`` accept or raise
-    (ParameterError/ConfigError -> refused, the old values stay in force).
-
-    An int given for a double is converted before rclpy's static type check; any
-    other wrong type is held back from rclpy and refused here, in the same form.
-    """
-    where = where_of(node)
-    held = {}
-
-    def pre_set(params):
-        out = []
-        for p in params:
-            if p.name not in schema.entries:
-                out.append(p)
-                continue
-            want = _param_type(schema, p.name)
-            if p.type_ == want:
-                out.append(p)
-            elif want == Parameter.Type.DOUBLE and p.type_ == Parameter.Type.INTEGER:
-                out.append(Parameter(p.name, want, float(p.value)))
-            elif want == Parameter.Type.DOUBLE_ARRAY and p.type_ == Parameter.Type.INTEGER_ARRAY:
-                out.append(Parameter(p.name, want, [float(x) for x in p.value]))
-            else:
-                held[p.name] = p.value          # refused by on_set below, in our form
-                out.append(Parameter(p.name, want, values[p.name]))
-        return out
-
-    def on_set(params):
-        new = dict(values)
-        try:
-            for p in params:
-                if p.name in ROS_OWN:
-                    continue
-                raw = held.pop(p.name, p.value)
-                new[p.name] = schema.check_one(p.name, raw, where=where)
-            apply(new)
-        except ConfigError as e:
-            held.clear()
-            return SetParametersResult(successful=False, reason=str(e))
-        except ParameterError as e:
-            held.clear()
-            return SetParametersResult(successful=False, reason=str(ConfigError(
-                '%s: %s' % (where, e))))
-        values.update(new)
-        return SetParametersResult(successful=True)
-    node.add_pre_set_parameters_callback(pre_set)
-    node.add_on_set_parameters_callback(on_set)
+def live_parameters(node, schema, values, prepare):
+    """Live ``ros2 param set`` of ``node`` (amb_ros.nodes.live): the schema validates,
+    ``prepare(new, old)`` accepts (returns the steps that put the set in force) or
+    raises ParameterError/ConfigError to refuse, off the loop's executor; the node
+    calls ``.apply()`` of the returned LiveSets at its step boundaries and
+    ``.destroy()`` when it is destroyed. The node is created with
+    ``start_parameter_services=False``: the LiveSets serve them."""
+    from amb_ros.nodes.live import LiveSets
+    return LiveSets(node, schema, values, prepare, where_of(node))
 
 
 def overrides(values):

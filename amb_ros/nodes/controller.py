@@ -8,6 +8,7 @@ is not stable at the operating point or its peak sensitivity reaches
 ``margin.peak_limit`` (``stack.accept``: one path for every linear law), or when it
 leaves Voronkov's stability region (beta0 > 0.5 radial, > 1 axial).
 """
+import copy
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -34,7 +35,7 @@ from amb_ros.stack import (accept, axis_pair, build_compensator, build_law, inje
 class Controller(Node):
     def __init__(self, axial, **kw):
         name = 'axial_controller' if axial else 'radial_controller'
-        super().__init__(name, **kw)
+        super().__init__(name, start_parameter_services=False, **kw)
         self.axial = axial
         schema = NODE_SCHEMAS[name]
         self.params = p = declare_schema(self, schema)
@@ -47,7 +48,7 @@ class Controller(Node):
         except ParameterError as e:
             raise ParameterError('%s %s law' % (name, p['law']), p['law'], e.allowed)
         self._warn_refused(refusals)
-        live_parameters(self, schema, self.params, self._apply)
+        self.live = live_parameters(self, schema, self.params, self._prepare)
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
         self.needs_current = p['law'] == 'voronkov'
@@ -93,7 +94,7 @@ class Controller(Node):
         if not axial:
             self.base_law = self.law
             if p['unbalance.mode'] != 'off':
-                self._unbalance(p)
+                self._unbalance(p)()
         self.margin_sent = False
         wall_timer(self, 1.0, self.report_margin)
         self.injection = injection_plan(p, axial)
@@ -143,16 +144,19 @@ class Controller(Node):
     def _unbalance(self, p):
         """Unbalance control as ``unbalance.*`` says (radial controller): the
         compensator in front of or behind the law, its gain schedule from the loop at
-        each speed (stack.build_compensator; built once per mode and gain set)."""
+        each speed (stack.build_compensator; built once per mode and gain set, and it
+        may refuse). Builds what is needed and returns the step that switches to it."""
         mode = p['unbalance.mode']
         if mode == 'off':
-            self.needs_key = False
-            if self.comp is not None:
-                self.comp.set_mode('off')
-            return
+            def off():
+                self.needs_key = False
+                if self.comp is not None:
+                    self.comp.set_mode('off')
+            return off
         key = params_key(p, ('injection.', 'margin.', 'unbalance.below',
                              'unbalance.max_voltage'))
-        if key not in self._schedules:
+        comp = self._schedules.get(key)
+        if comp is None:
             comp, sched = build_compensator(p)
             if len(self._schedules) >= 4:
                 self._schedules.pop(next(iter(self._schedules)))
@@ -164,15 +168,17 @@ class Controller(Node):
                 'the tightest); compensated loop spectral radius <= %.4f' % (
                     mode, p['unbalance.min_speed'], sched['mu'], worst['mu_max'],
                     worst['speed'], max(c['radius'] for c in sched['checks'])))
-        comp = self._schedules[key]
-        comp.set_mode(mode)                 # a cached one may have been switched off
-        comp.below, comp.max_voltage = p['unbalance.below'], p['unbalance.max_voltage']
-        comp.set_time_constant(p['unbalance.time_constant'])
-        if comp is not self.comp:
-            self.comp = comp
-            mp = axis_pair(p, False)
-            self.law = CompensatedLaw(self.base_law, comp, mp.v_min, mp.v_max)
-        self.needs_key = True               # only once the compensator is in place
+
+        def switch():
+            comp.set_mode(mode)                 # a cached one may have been switched off
+            comp.below, comp.max_voltage = p['unbalance.below'], p['unbalance.max_voltage']
+            comp.set_time_constant(p['unbalance.time_constant'])
+            if comp is not self.comp:
+                self.comp = comp
+                mp = axis_pair(p, False)
+                self.law = CompensatedLaw(self.base_law, comp, mp.v_min, mp.v_max)
+            self.needs_key = True               # only once the compensator is in place
+        return switch
 
     def _warn_refused(self, refusals):
         for r in refusals:
@@ -223,29 +229,38 @@ class Controller(Node):
             self.key = km
             self._try()
 
-    def _apply(self, new):
-        """Validate and apply a live parameter change (raises to refuse it)."""
+    def _prepare(self, new, old):
+        """A live set (on-set, off the loop): check ``new`` and build what it needs
+        without touching the running law; the steps that put it in force run in the
+        loop at a step boundary (post-set). Raises to refuse: nothing has changed."""
+        changed = [k for k in new if new[k] != old.get(k)]
+        steps = []
+        if any(k.startswith('protection.') for k in changed):
+            steps.append(lambda: self._protection(new))
         if new['law'] == 'voronkov':
-            voronkov_param(self.law.set_beta0, new['voronkov.beta0'])
-            return
-        if any(new[k] != self.params.get(k) for k in new if k.startswith('protection.')):
-            self._protection(new)
-        law_changed = any(new[k] != self.params.get(k) for k in new
-                          if not k.startswith(('unbalance.', 'injection.', 'protection.',
-                                               'fault.')))
-        if not law_changed:
-            self._unbalance(new)              # only unbalance.*: the law's acceptance stands
-            return
-        changed = [k for k in new if new[k] != self.params.get(k)]
-        details = []
-        # the floor (spectral radius), then ISO 14839-3's peak |S|: one path for all laws
-        # (an ill-posed lti controller is refused there too, by the law's own builder)
-        refusals = []
-        stability, peak = accept(new, self.axial, changed, details=details, refusals=refusals)
-        self._warn_refused(refusals)
-        if not self.axial:
+            if 'voronkov.beta0' in changed:
+                voronkov_param(copy.copy(self.law).set_beta0, new['voronkov.beta0'])
+                steps.append(lambda: self.law.set_beta0(new['voronkov.beta0']))
+            return steps
+        law_changed = any(not k.startswith(('unbalance.', 'injection.', 'protection.',
+                                            'fault.')) for k in changed)
+        if law_changed:
+            # the floor (spectral radius), then ISO 14839-3's peak |S|: one path for all
+            # laws (an ill-posed lti controller is refused there too, by its own builder)
+            details, refusals = [], []
+            stability, peak = accept(new, self.axial, changed, details=details,
+                                     refusals=refusals)
+        if not self.axial and (law_changed or any(k.startswith('unbalance.')
+                                                  for k in changed)):
             # the new loop's gain schedule (it may refuse too), before anything changes
-            self._unbalance(new)
+            steps.append(self._unbalance(new))
+        if law_changed:
+            steps.append(lambda: self._new_law(new, stability, peak, details, refusals))
+        return steps
+
+    def _new_law(self, new, stability, peak, details, refusals):
+        """The accepted gains or lti coefficients of ``new`` in force (loop thread)."""
+        self._warn_refused(refusals)
         self.stability, self.peak, self.margins = stability, peak, details
         self.margin_sent = False
         if new['law'] == 'lti':
@@ -267,6 +282,8 @@ class Controller(Node):
             self._try()
 
     def on_position(self, raw):
+        if self.live.pending:              # accepted live sets: in force from this step
+            self.live.apply(self.gate.last)
         for c in self.companions:          # what the sensors sent before this message
             c.take()
         kind, pm = self.in_pos.admit(raw, self.gate)
@@ -303,6 +320,7 @@ class Controller(Node):
                 self.get_logger().info('%d steps whose %s was still in flight when their '
                                        'position came (polled for)' % (c.waits, c.topic_name))
             c.destroy()
+        self.live.destroy()
         return super().destroy_node()
 
     def _try(self):

@@ -38,17 +38,17 @@ TWO_PI = 2.0 * math.pi
 
 class Plant(Node):
     def __init__(self, **kw):
-        super().__init__('plant', **kw)
+        super().__init__('plant', start_parameter_services=False, **kw)
         schema = NODE_SCHEMAS['plant']
         self.params = p = declare_schema(self, schema)
-        live_parameters(self, schema, self.params, self._apply)
+        self.live = live_parameters(self, schema, self.params, self._prepare)
         self.model, self.s = build_plant(p)
         self.faults = None
         self.overcurrent = None
         self.amps_off = False              # the over-current trip switched them off
         self._cur, self._cur_k = None, -1  # the coil currents of step _cur_k
         self.events = []                   # (t, text) of the faults that fired
-        self._apply(p)
+        self._faults_and_trips(p)
         self.dead = set()                  # controllers declared silent (their coils off)
         self.theta_index = getattr(self.model, 'theta_index', None)
         self.probes = getattr(self.model, 'probe_positions', None)
@@ -66,6 +66,7 @@ class Plant(Node):
         self.contacts = 0
         self.last_contact = -1             # the last step that touched the backup bearing
         self.repeats = 0                   # answers to a step already taken
+        self.overdue = None                # the step found overdue at the last look
         self.pub_clock = self.create_publisher(Clock, TOPICS['clock'], QOS)
         self.pub_state = self.create_publisher(JointState, TOPICS['state'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['coil_current'], QOS)
@@ -99,7 +100,12 @@ class Plant(Node):
                                   'no end (duration 0)', self.min_subs))
         self.on_watchdog()
 
-    def _apply(self, new):
+    def _prepare(self, new, old):
+        """A live set (on-set): the schema has checked every value, and what it changes
+        is cheap to build, so the step that puts it in force builds it, in the loop."""
+        return [lambda: self._faults_and_trips(new)]
+
+    def _faults_and_trips(self, new):
         """The faults and the over-current trip of the (new) parameters; the faults that
         fired stay fired."""
         if getattr(self.model, 'theta_index', None) is None:
@@ -205,6 +211,8 @@ class Plant(Node):
         """Valid voltages for coils offset..offset+n of the step they are stamped with."""
         if self.finished:
             return
+        if self.live.pending:              # accepted live sets: in force from this step
+            self.live.apply(self.k * self.dt_ns)
         msg = inbox.take(raw)
         if msg is None:
             return
@@ -263,6 +271,8 @@ class Plant(Node):
     def on_watchdog(self):
         if self.finished:
             return
+        if self.live.pending:              # a set while no command comes (start-up, a stall)
+            self.live.apply(self.k * self.dt_ns)
         self.health.stamp_ns = self.k * self.dt_ns
         now = time.monotonic()
         if self.t_pub is None:             # step 0 goes out once the listeners are there
@@ -285,6 +295,12 @@ class Plant(Node):
         idle = now - self.t_progress
         # from the live parameters: lockstep_timeout can be changed with ros2 param set
         limit = self.params['lockstep_timeout' if self.started else 'startup_timeout']
+        if idle > limit and self.overdue != self.k:
+            # judged at the next look: when this process itself was held up (a slow or
+            # loaded machine), what arrived meanwhile is taken first, and a peer that did
+            # answer is never called silent
+            self.overdue = self.k
+            return
         if idle > limit and self.started and self.params['silent_controller'] == 'trip':
             self.silent(limit)
         elif idle > limit:
@@ -330,6 +346,10 @@ class Plant(Node):
         self.get_logger().error(message)
         self.report(DiagnosticStatus.ERROR, message)
         self.finished = True
+
+    def destroy_node(self):
+        self.live.destroy()
+        return super().destroy_node()
 
     def finish(self):
         self.finished = True

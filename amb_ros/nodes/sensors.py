@@ -30,13 +30,13 @@ from amb_ros.stack import build_sensors
 
 class Sensors(Node):
     def __init__(self, **kw):
-        super().__init__('sensors', **kw)
+        super().__init__('sensors', start_parameter_services=False, **kw)
         schema = NODE_SCHEMAS['sensors']
         self.params = p = declare_schema(self, schema)
         self.model = build_sensors(p)
         self.faults = SensorFaults(p)
         self.n_events = 0
-        live_parameters(self, schema, self.params, self._apply)
+        self.live = live_parameters(self, schema, self.params, self._prepare)
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub_pos = self.create_publisher(JointState, TOPICS['sensor_position'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['sensor_current'], QOS)
@@ -69,12 +69,19 @@ class Sensors(Node):
                                    p['position.noise'], p['position.delay'],
                                    p['position.bandwidth'], p['current.noise']))
 
-    def _apply(self, new):
-        if any(new[k] != self.params[k] for k in new if not k.startswith('fault.')):
-            self.model = build_sensors(new)
-        old = self.faults
-        self.faults = SensorFaults(new)
-        self.faults.keep(old)
+    def _prepare(self, new, old):
+        """A live set (on-set): the new probe and current-sensor models are built here
+        (build_sensors may refuse), put in force by the loop between two steps."""
+        model = build_sensors(new) if any(new[k] != old[k] for k in new
+                                          if not k.startswith('fault.')) else None
+
+        def install():
+            if model is not None:
+                self.model = model
+            faults = SensorFaults(new)
+            faults.keep(self.faults)
+            self.faults = faults
+        return [install]
 
     def on_state(self, raw):
         kind, st = self.in_state.admit(raw, self.gate)
@@ -102,6 +109,8 @@ class Sensors(Node):
         self._try()
 
     def on_current(self, raw):
+        if self.live.pending:               # accepted live sets: in force from this step
+            self.live.apply(self.gate.last)
         self.state_companion.take()         # the states sent before this message
         kind, cu = self.in_cur.admit(raw)
         if kind == CONFLICT:
@@ -119,6 +128,7 @@ class Sensors(Node):
             self.get_logger().info('%d steps whose state was still in flight when their '
                                    'currents came (polled for)' % self.state_companion.waits)
         self.state_companion.destroy()
+        self.live.destroy()
         return super().destroy_node()
 
     def _try(self):

@@ -1,0 +1,157 @@
+"""amb_ros.nodes.live: live sets through the parameter services, as `ros2 param set`
+sends them, never stall the lockstep loop; what is refused says what is allowed;
+what is accepted is put in force between two steps (validate in on-set, act in
+post-set)."""
+import os
+import subprocess
+import sys
+
+import pytest
+from rclpy.parameter import Parameter
+
+from amb_ros import stack
+from amb_ros.nodes.live import IN_FORCE
+from amb_ros.run import InProcessStack
+
+from param_client import ParamClient
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
+RADIAL = '/radial_controller'
+
+
+def spinning_scenario():
+    """The default machine spun up from 0.2 s (250 Hz by 0.36 s), no end of its own; the
+    shipped lockstep_timeout (2 s): what a stalled loop would miss."""
+    cfg = stack.load_stack(DEFAULT)
+    for sec in cfg.values():
+        sec['spin.start'] = 0.2
+        sec['spin.rate'] = 1e4
+    cfg['plant']['duration'] = 0.0
+    assert cfg['plant']['lockstep_timeout'] == 2.0
+    return cfg
+
+
+def busy_loops(n=2):
+    """n processes that each keep a core busy: the machine made about twice as slow."""
+    return [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(n)]
+
+
+def test_unbalance_mode_switched_live_three_times_on_a_loaded_machine(tmp_path):
+    """force_free, off (typed as the CLI sends it: YAML's boolean false), then
+    displacement_free, each through the parameter service while the stack steps with
+    two busy loops beside it: each set is answered 'in force from the next step', the
+    loop advances while the schedule is being built, and the run has no fault."""
+    st = InProcessStack(spinning_scenario(), monitor=False)
+    client = ParamClient()
+    load = busy_loops()
+    try:
+        ctl, plant = st.nodes['radial_controller'], st.plant
+        assert st.spin_until(lambda: plant.k >= 3000, 180)
+        comps = {}
+        for text, mode in (('force_free', 'force_free'), ('off', 'off'),
+                           ('displacement_free', 'displacement_free'),
+                           ('force_free', 'force_free')):
+            k0 = plant.k
+            fut = client.request(RADIAL, 'unbalance.mode', text)
+            assert st.spin_until(fut.done, 180)
+            r = fut.result().results[0]
+            assert r.successful and r.reason == IN_FORCE, r.reason
+            k_answer = plant.k
+            assert st.spin_until(lambda: ctl.params['unbalance.mode'] == mode, 60)
+            assert ctl.needs_key == (mode != 'off')
+            if mode != 'off':
+                assert ctl.comp.mode == mode
+                comps.setdefault(mode, ctl.comp)
+                assert ctl.comp is comps[mode]        # built once, cached for the way back
+            if mode == 'force_free' and len(comps) == 1:
+                # the loop stepped on while the gain schedule was built (seconds of work)
+                assert k_answer > k0 + 100, (k0, k_answer)
+            assert st.fault() is None
+        k_end = plant.k + 3000
+        assert st.spin_until(lambda: plant.k >= k_end, 180)
+        assert st.fault() is None
+    finally:
+        for p in load:
+            p.kill()
+            p.wait()
+        client.close()
+        st.close()
+
+
+@pytest.fixture
+def radial():
+    """The radial controller alone (its parameter services on their own thread)."""
+    st = InProcessStack(stack.load_stack(DEFAULT), monitor=False, only=['radial_controller'])
+    client = ParamClient()
+    try:
+        yield st, st.nodes['radial_controller'], client
+    finally:
+        client.close()
+        st.close()
+
+
+def _set(st, client, name, text):
+    fut = client.request(RADIAL, name, text)
+    assert st.spin_until(fut.done, 120)
+    return fut.result().results[0]
+
+
+def test_every_refusal_through_the_service_says_what_is_allowed(radial):
+    st, ctl, client = radial
+    kp = ctl.params['cascade.Kp']
+    for name, text, words in (
+            ('cascade.Kp', '1e16', ('cascade.Kp', 'wrong type', ': allowed')),
+            ('cascade.Kp', '1.0e+16', ('cascade.Kp', 'out of range', ': allowed')),
+            ('unbalance.mode', 'sideways', ('unbalance.mode', ': allowed off | ')),
+            ('unbalance.mode', 'on', ('unbalance.mode', ': allowed')),
+            ('cascade.kp', '1.0', ("unknown parameter 'cascade.kp'", 'did you mean cascade.Kp',
+                                   ': allowed the names in cascade.*: cascade.Kd')),
+            ('cascade.Kp', '.nan', ('cascade.Kp', 'not a finite number', ': allowed'))):
+        r = _set(st, client, name, text)
+        assert not r.successful, (name, text)
+        assert all(w in r.reason for w in words), (name, text, r.reason)
+        assert r.reason.startswith('/radial_controller: '), r.reason
+    assert ctl.params['cascade.Kp'] == kp and not ctl.live.pending
+
+
+def test_off_typed_as_the_cli_sends_it_restores_the_default(radial):
+    st, ctl, client = radial
+    assert ctl.params['unbalance.mode'] == 'off'
+    assert _set(st, client, 'unbalance.mode', 'force_free').successful
+    assert st.spin_until(lambda: not ctl.live.pending, 10) or True
+    r = _set(st, client, 'unbalance.mode', 'off')          # YAML: the boolean false
+    assert r.successful, r.reason
+    ctl.live.apply()
+    assert ctl.params['unbalance.mode'] == 'off' and not ctl.needs_key
+    assert ctl.get_parameter('unbalance.mode').value == 'off'
+
+
+def test_an_accepted_set_waits_for_the_loop_and_a_refused_one_changes_nothing():
+    """Validate in on-set, act in post-set: a refused set that also changes protection.*
+    leaves the protection as it was; an accepted one from another thread changes the
+    law only when the node's loop applies it."""
+    import threading
+    st = InProcessStack(stack.load_stack(DEFAULT), monitor=False, only=['radial_controller'])
+    try:
+        ctl = st.nodes['radial_controller']
+        protect, gains = ctl.protect, ctl.law.axes[0].__dict__.copy()
+        bad = ctl.set_parameters_atomically([
+            Parameter('protection.orbit_limit', value=0.3),
+            Parameter('cascade.Kp', value=ctl.params['cascade.Kp'] * 1e-3)])
+        assert not bad.successful and 'cascade.Kp' in bad.reason
+        assert ctl.protect is protect and ctl.params['protection.orbit_limit'] == 0.5
+        out = []
+        t = threading.Thread(target=lambda: out.append(ctl.set_parameters_atomically([
+            Parameter('protection.orbit_limit', value=0.3),
+            Parameter('cascade.Kp', value=ctl.params['cascade.Kp'] * 1.01)])))
+        t.start()
+        t.join(60)
+        assert out and out[0].successful, out
+        assert ctl.protect is protect and ctl.law.axes[0].__dict__ == gains
+        assert len(ctl.live.pending) == 1
+        ctl.live.apply()
+        assert ctl.protect is not protect and ctl.params['protection.orbit_limit'] == 0.3
+        assert ctl.law.axes[0].__dict__ != gains
+    finally:
+        st.close()
