@@ -247,36 +247,81 @@ def read_bag(path, topics=None):
     return out
 
 
-def step_series(messages, field, dt, n=None):
+def step_series(messages, field, dt, n=None, horizon=None):
     """(t [s], names, values (steps, channels), integrity) of JointState messages on the
-    step grid: invalid messages (other length, NaN/inf, off the grid) and repeated
-    stamps (the first kept) are counted, not used; ``integrity`` also counts the
-    steps missing between the first and the last."""
+    step grid, from the stream of the stack's own publisher.
+
+    A stack's publisher sends one message per step, in step order, so its messages
+    arrive each one step after the one before (reliable, in-order DDS). A message is
+    taken as the stack's when it continues that sequence: its stamp is one step after
+    the last one taken, or the next valid message on the topic is one step after it
+    (a new start, or the stream again after a lost message). Everything else is
+    counted as what it is and not used: ``invalid`` (undecodable, other length,
+    NaN/inf), ``off_grid`` (a negative stamp or one between two steps), ``future``
+    (beyond ``horizon``, the run's last step [s]), ``out_of_sequence`` (a lone stamp
+    in the past or ahead: a forgery, a stale publisher) and ``duplicates`` (a step
+    taken already; ``conflicting`` of them with other values). ``missing_steps``
+    counts the steps between the first and the last taken that no message of the
+    stream covers: only those are lost.
+    """
     dt_ns = int(round(dt * 1e9))
-    first = {}
-    invalid = dup = 0
-    names = []
+    end_ns = None if horizon is None else int(round(horizon / dt)) * dt_ns
+    counts = dict.fromkeys(('invalid', 'off_grid', 'future', 'out_of_sequence',
+                            'duplicates', 'conflicting'), 0)
+    valid = []                                   # (stamp, values, names), arrival order
     for stamp, m in messages:
         if m is None:
-            invalid += 1
+            counts['invalid'] += 1
             continue
         vals = np.asarray(getattr(m, field), dtype=float)
         if n is None:
             n = len(vals)
-        if len(vals) != n or not np.all(np.isfinite(vals)) or stamp < 0 or stamp % dt_ns:
-            invalid += 1
+        if len(vals) != n or not np.all(np.isfinite(vals)):
+            counts['invalid'] += 1
+        elif stamp < 0 or stamp % dt_ns:
+            counts['off_grid'] += 1
+        elif end_ns is not None and stamp > end_ns:
+            counts['future'] += 1
+        else:
+            valid.append((stamp, vals, m.name))
+    first = {}
+    names = []
+    last = None
+    for j, (stamp, vals, nm) in enumerate(valid):
+        follows = last is not None and stamp == last + dt_ns
+        followed = j + 1 < len(valid) and valid[j + 1][0] == stamp + dt_ns
+        if not (follows or followed or (last is None and len(valid) == 1)):
+            counts['out_of_sequence'] += 1
             continue
+        last = stamp
         if stamp in first:
-            dup += 1
+            counts['duplicates'] += 1
+            if not np.array_equal(first[stamp], vals):
+                counts['conflicting'] += 1
             continue
         first[stamp] = vals
-        names = names or list(m.name)
+        names = names or list(nm)
     stamps = sorted(first)
     gaps = (stamps[-1] - stamps[0]) // dt_ns + 1 - len(stamps) if stamps else 0
     t = np.array(stamps, dtype=float) * 1e-9
     vals = np.array([first[s] for s in stamps]) if stamps else np.zeros((0, n or 0))
-    return t, names, vals, {'messages': len(messages), 'steps': len(stamps),
-                            'duplicates': dup, 'invalid': invalid, 'missing_steps': int(gaps)}
+    return t, names, vals, dict(counts, messages=len(messages), steps=len(stamps),
+                                missing_steps=int(gaps))
+
+
+FOREIGN = ('off_grid', 'future', 'out_of_sequence', 'conflicting')
+
+
+def foreign_text(integrity):
+    """One line part per topic naming the messages that were not the stack's stream
+    (``step_series``' counts): '' when there were none."""
+    parts = []
+    for topic, i in integrity.items():
+        what = ['%d %s' % (i[k], k.replace('_', ' ')) for k in ('invalid',) + FOREIGN
+                if i.get(k)]
+        if what:
+            parts.append('%s: %s' % (topic, ', '.join(what)))
+    return '; '.join(parts)
 
 
 def joint_arrays(messages, field):

@@ -11,7 +11,7 @@ import math
 import numpy as np
 
 from amb_ros.analysis.iso14839 import iso_zone
-from amb_ros.bag import read_bag, step_series
+from amb_ros.bag import foreign_text, read_bag, step_series
 
 SETTLE_S = 0.1      # the orbit is judged from this long after reaching the setpoint
 
@@ -107,13 +107,15 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         return out
     dt = p['dt']
     from amb_ros.model.channels import state_joints
+    # the run's last step bounds every stamp: beyond it a message is not the stack's
+    end = None if k_end is None else k_end * dt
     t, names, X, i_state = step_series(data.get('amb/rotor/state', []), 'position', dt,
-                                       len(state_joints(p)))
+                                       len(state_joints(p)), end)
     X = X[:, :6] if len(X) else X
-    _, cnames, I, i_cur = step_series(data.get('amb/coil/current', []), 'effort', dt, 10)
-    _, _, _, i_pos = step_series(data.get('amb/sensor/position', []), 'position', dt, 5)
-    tv, _, Va, i_ax = step_series(data.get('amb/axial/voltage', []), 'effort', dt, 2)
-    _, _, Vr, i_rad = step_series(data.get('amb/radial/voltage', []), 'effort', dt, 8)
+    _, cnames, I, i_cur = step_series(data.get('amb/coil/current', []), 'effort', dt, 10, end)
+    _, _, _, i_pos = step_series(data.get('amb/sensor/position', []), 'position', dt, 5, end)
+    tv, _, Va, i_ax = step_series(data.get('amb/axial/voltage', []), 'effort', dt, 2, end)
+    _, _, Vr, i_rad = step_series(data.get('amb/radial/voltage', []), 'effort', dt, 8, end)
     integrity = {'amb/rotor/state': i_state, 'amb/coil/current': i_cur,
                  'amb/sensor/position': i_pos, 'amb/axial/voltage': i_ax,
                  'amb/radial/voltage': i_rad}
@@ -262,10 +264,15 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                              sync['current_1x_A']['A'], sync['current_1x_A']['B']))
     lines.append('saturated voltage         %.2f %% of steps' % (100 * sat_frac))
     lines += _protection_lines(out)
-    extra = sum(i['duplicates'] + i['invalid'] for i in integrity.values())
+    repeats = sum(i['duplicates'] - i['conflicting'] for i in integrity.values())
     lines.append('bag                       %d steps of each topic%s%s' % (
         len(t), '; INCOMPLETE: ' + '; '.join(lost) if lost else ', none missing',
-        '; %d repeated or invalid messages kept as received' % extra if extra else ''))
+        '; %d repeated messages kept as received' % repeats if repeats else ''))
+    foreign = foreign_text(integrity)
+    out['foreign'] = foreign
+    if foreign:
+        lines.append('not the stack\'s messages  %s (kept in the bag as received, not used)'
+                     % foreign)
     lines.append('result                    %s' % ('OK' if ok else 'FAILED' + (
         ': ' + fault if fault else ' (stopped)' if stopped else
         ' (the bag is incomplete)' if lost else '') if not out['tripped'] or fault or lost

@@ -1,5 +1,6 @@
 """The recorder's batch writing: the same MCAP bytes as rosbags writing one message at a
 time, chunks cut at the same place; the bag reads back whole and in order."""
+import numpy as np
 import pytest
 
 pytest.importorskip('rosbags')
@@ -50,6 +51,38 @@ def test_batches_write_the_same_bytes_as_one_message_at_a_time(tmp_path):
     data = read_bag(str(tmp_path / 'many' / 'bag'))
     _, _, X, integ = step_series(data['amb/rotor/state'], 'position', 1e-4, 6)
     assert integ == {'messages': 20000, 'steps': 20000, 'duplicates': 0, 'invalid': 0,
-                     'missing_steps': 0}
+                     'missing_steps': 0, 'off_grid': 0, 'future': 0, 'out_of_sequence': 0,
+                     'conflicting': 0}
     assert X[12345, 0] == pytest.approx(1e-6 * 12345)
     assert [s for s, _ in data['clock']] == [k * 1_000_000 for k in range(2000)]
+
+
+class _Msg:
+    def __init__(self, k):
+        self.name, self.position = ['z'], [1e-6 * k]
+
+
+def test_forged_stamps_are_told_from_lost_steps():
+    """The stack's stream (steps 0..99, one lost at 50), with a far-future, a past, a
+    duplicated-but-different and an off-grid message among them: only step 50 is
+    missing, each forgery is counted as what it is, the values are the stream's."""
+    dt_ns = 100_000
+    stream = [(k * dt_ns, _Msg(k)) for k in range(100) if k != 50]
+    forged = _Msg(-7)
+    stream.insert(30, (10 ** 9 * dt_ns, forged))          # far future
+    stream.insert(60, (12 * dt_ns, forged))               # in the past, different
+    stream.insert(70, (65 * dt_ns, forged))               # a step already sent, different
+    stream.insert(80, (77 * dt_ns + 3, forged))           # between two steps
+    stream.append((10 * dt_ns, _Msg(10)))                 # a stale copy of step 10, late
+    t, _, X, integ = step_series(stream, 'position', 1e-4, 1, horizon=99e-4)
+    assert integ['missing_steps'] == 1 and integ['steps'] == 99
+    assert integ['future'] == 1 and integ['off_grid'] == 1
+    assert integ['out_of_sequence'] == 3 and integ['conflicting'] == 0
+    assert np.allclose(X[:, 0], 1e-6 * np.round(t / 1e-4))
+    # without the run's horizon the far-future one is a lone stamp ahead
+    integ = step_series(stream, 'position', 1e-4, 1)[3]
+    assert integ['out_of_sequence'] == 4 and integ['missing_steps'] == 1
+    # a stream that starts again after a lost stretch is followed, not dropped
+    integ = step_series([(k * dt_ns, _Msg(k)) for k in list(range(10)) + list(range(20, 30))],
+                        'position', 1e-4, 1)[3]
+    assert integ['steps'] == 20 and integ['missing_steps'] == 10
