@@ -79,8 +79,8 @@ def main():
             a.sets, ok, refused, a.sets - ok - refused))
         print('latency per set: median %.1f ms, p95 %.1f ms, max %.1f ms' % (
             1e3 * lat[len(lat) // 2], 1e3 * lat[int(0.95 * len(lat))], 1e3 * lat[-1]))
-        print('loop: %.0f steps/s before, %.0f during the burst, %.0f after' % (
-            before, during, after))
+        print('loop: %.0f steps/s before, %.0f during the burst, %.0f after; '
+              'during / before = %.2f' % (before, during, after, during / before))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

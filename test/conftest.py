@@ -24,3 +24,24 @@ def ros_context():
         yield ctx
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+# What a test needs: `core` (physics, laws, analyses, config: no DDS, no process) or
+# `graph` (real rclpy and Fast DDS, stacks, amb-run as a subprocess). `./amb test` runs
+# both; `./amb test -m core` only what needs no middleware, in seconds.
+_GRAPH = ('rclpy', 'InProcessStack', 'amb_ros.run', 'subprocess', 'param_client')
+_kind_of_module = {}
+
+
+def _kind(module):
+    path = getattr(module, '__file__', None)
+    if path not in _kind_of_module:
+        with open(path, encoding='utf-8') as f:
+            src = f.read()
+        _kind_of_module[path] = 'graph' if any(w in src for w in _GRAPH) else 'core'
+    return _kind_of_module[path]
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        item.add_marker(getattr(pytest.mark, _kind(item.module)))
