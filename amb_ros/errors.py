@@ -9,6 +9,9 @@ class ParameterError(ValueError):
         super().__init__('%s = %s is out of range: allowed %s' % (name, _fmt(value),
                                                                   clip(allowed, 300)))
 
+    def __reduce__(self):               # across processes (the live sets' worker)
+        return type(self), (self.name, self.value, self.allowed)
+
 
 def require(name, value, ok, allowed):
     """Raise ParameterError(name, value, allowed) unless ``ok`` is true."""

@@ -666,3 +666,11 @@ def accept(p, axial, changed=None, details=None, refusals=None):
             details[:] = ms
         return loop.spectral_radius, max((m.get('peak', math.inf) for m in ms),
                                          default=None)
+
+
+def acceptance(p, axial, changed=None):
+    """``accept`` as one value, (spectral radius, worst peak, per-axis margins, refusals),
+    for a worker process (amb_ros.nodes.live.compute); ParameterError to refuse."""
+    details, refusals = [], []
+    stability, peak = accept(p, axial, changed, details=details, refusals=refusals)
+    return stability, peak, details, refusals

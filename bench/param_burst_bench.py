@@ -1,11 +1,11 @@
 """A burst of live parameter sets against a running stack: are all answered, how long
 does each take, and what does it do to the loop's rate?
 
-    python bench/param_burst_bench.py [--sets 300] [--param cascade.Kp]
+    python bench/param_burst_bench.py [--sets 300] [--param cascade.Kp] [--rate 10]
 
 Starts `amb-run` (one process, 30 s simulated), then from its own node sends
 ``--sets`` SetParameters requests to /radial_controller as fast as they are answered
-(one in flight), each a new accepted value (``--repeat``: two alternating), and reads the plant's sim time
+(one in flight; ``--rate``: at most that many a second), each a new accepted value (``--repeat``: two alternating), and reads the plant's sim time
 from /clock before, during and after. Prints answers, latencies and steps/s.
 """
 import argparse
@@ -23,6 +23,8 @@ def main():
     ap.add_argument('--sets', type=int, default=300)
     ap.add_argument('--param', default='cascade.Kp')
     ap.add_argument('--repeat', action='store_true', help='alternate two values')
+    ap.add_argument('--rate', type=float, default=0.0,
+                    help='sets per second at most (default: as fast as answered)')
     a = ap.parse_args()
     import rclpy
     from rcl_interfaces.msg import Parameter as PMsg
@@ -63,6 +65,9 @@ def main():
             v = 7.0258e5 * (1.0 + (0.01 * (i % 2) if a.repeat else 1e-4 * i))
             req = SetParameters.Request(parameters=[PMsg(name=a.param, value=ParameterValue(
                 type=ParameterType.PARAMETER_DOUBLE, double_value=v))])
+            if a.rate > 0:
+                while time.monotonic() < t_start + i / a.rate:
+                    ex.spin_once(timeout_sec=0.01)
             t0 = time.monotonic()
             fut = cli.call_async(req)
             while not fut.done() and time.monotonic() - t0 < 10:

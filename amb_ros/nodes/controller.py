@@ -26,9 +26,10 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QO
                                   trip_message, wall_timer)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
+from amb_ros.nodes.live import compute
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import (accept, axis_pair, build_compensator, build_law, injection_plan,
+from amb_ros.stack import (accept, acceptance, axis_pair, build_compensator, build_law, injection_plan,
                            law_gains, lti_specs, params_key, radial_setpoints, voronkov_param)
 
 
@@ -247,9 +248,7 @@ class Controller(Node):
         if law_changed:
             # the floor (spectral radius), then ISO 14839-3's peak |S|: one path for all
             # laws (an ill-posed lti controller is refused there too, by its own builder)
-            details, refusals = [], []
-            stability, peak = accept(new, self.axial, changed, details=details,
-                                     refusals=refusals)
+            stability, peak, details, refusals = compute(acceptance, new, self.axial, changed)
         if not self.axial and (law_changed or any(k.startswith('unbalance.')
                                                   for k in changed)):
             # the new loop's gain schedule (it may refuse too), before anything changes

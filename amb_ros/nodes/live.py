@@ -33,6 +33,42 @@ from amb_ros.errors import ParameterError
 
 IN_FORCE = 'in force from the next control step (the old values run until then)'
 
+_local = threading.local()              # .off_loop: this thread serves a live set
+_worker = {'pool': None}
+_worker_lock = threading.Lock()
+
+
+def _quiet_worker():
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)    # the node's own signal ends it
+
+
+def compute(fn, *args):
+    """``fn(*args)``: in this process's worker process when called while a live set is
+    served off the loop (CPU-heavy acceptance holds no GIL the loop needs), else here.
+
+    The worker (one spawned process, started at the first such call) imports only the
+    core; if it dies, the next call starts another."""
+    if not getattr(_local, 'off_loop', False):
+        return fn(*args)
+    import concurrent.futures
+    import multiprocessing
+    from concurrent.futures.process import BrokenProcessPool
+    for _ in range(2):
+        with _worker_lock:
+            if _worker['pool'] is None:
+                _worker['pool'] = concurrent.futures.ProcessPoolExecutor(
+                    1, mp_context=multiprocessing.get_context('spawn'),
+                    initializer=_quiet_worker)
+            pool = _worker['pool']
+        try:
+            return pool.submit(fn, *args).result()
+        except BrokenProcessPool:
+            with _worker_lock:
+                if _worker['pool'] is pool:
+                    _worker['pool'] = None
+    return fn(*args)
+
 
 class ParameterThread:
     """The parameter services of every node of one Context, spun in one daemon thread."""
@@ -183,6 +219,7 @@ class LiveSets:
         old = self.staged
         new = dict(old)
         self._prepared = None
+        _local.off_loop = threading.get_ident() != self.loop_thread
         try:
             for p in params:
                 if p.name in ROS_OWN:
@@ -196,6 +233,7 @@ class LiveSets:
             return self._refuse(str(ConfigError('%s: %s' % (self.where, e))))
         finally:
             self.held.clear()
+            _local.off_loop = False
         changed = [k for k in new if new[k] != old.get(k)]
         self._prepared = (new, steps or [], changed)
         self.answer = IN_FORCE if changed else ''
