@@ -136,6 +136,10 @@ def test_the_compensator_switches_live_and_follows_the_graph(tmp_path):
         sec['spin.start'] = 0.2
         sec['spin.rate'] = 1e4                       # at 250 Hz by 0.36 s
     cfg['plant']['duration'] = 0.0
+    # the sets below run in this (the loop's) thread while the plant is held: a machine 5x
+    # slower than this one builds a schedule for about 10 s (test_live sets through the
+    # service, with the shipped timeout, while the loop runs)
+    cfg['plant']['lockstep_timeout'] = 60.0
     st = InProcessStack(cfg, tmp_path / 'bag', True)
     try:
         ctl = st.nodes['radial_controller']
