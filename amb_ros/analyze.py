@@ -481,7 +481,8 @@ def measure_sensitivity(a):
         raise ConfigError('%s: no injection in this run (set injection.axis of a controller)'
                           % params)
     try:
-        msgs = read_bag(bag, ['amb/injection']).get('amb/injection', [])
+        from amb_ros.interfaces import NAMES
+        msgs = read_bag(bag, [NAMES['injection']]).get(NAMES['injection'], [])
     except Exception as e:  # noqa: BLE001 - a missing or damaged bag is one line
         raise ConfigError('%s: cannot read the bag: %s' % (bag, e))
     p = cfg['plant']

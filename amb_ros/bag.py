@@ -24,20 +24,10 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-# The contract's topics, relative (DESIGN.md section 3); a bag names them resolved.
-TYPES = {
-    'clock': 'rosgraph_msgs/msg/Clock',
-    'amb/rotor/state': 'sensor_msgs/msg/JointState',
-    'amb/coil/current': 'sensor_msgs/msg/JointState',
-    'amb/sensor/position': 'sensor_msgs/msg/JointState',
-    'amb/sensor/current': 'sensor_msgs/msg/JointState',
-    'amb/axial/voltage': 'sensor_msgs/msg/JointState',
-    'amb/radial/voltage': 'sensor_msgs/msg/JointState',
-    'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-    'amb/injection': 'sensor_msgs/msg/JointState',
-    'amb/sensor/keyphasor': 'sensor_msgs/msg/JointState',
-    'amb/protection/trip': 'diagnostic_msgs/msg/DiagnosticArray',
-}
+from amb_ros.interfaces import TOPICS
+
+# the contract's topics, relative (amb_ros.interfaces); a bag names them resolved
+TYPES = {t.name: t.type for t in TOPICS}
 _ZERO = QosTime(0, 0)
 QOS = Qos(QosHistory.KEEP_LAST, 1000, QosReliability.RELIABLE, QosDurability.VOLATILE, _ZERO,
           _ZERO, QosLiveliness.AUTOMATIC, _ZERO, False)
@@ -58,7 +48,7 @@ def stamp_of(raw):
 
 
 def relative(topic):
-    """'/rig2/amb/rotor/state' -> 'amb/rotor/state' (the contract's name)."""
+    """A resolved name, /rig2/amb/rotor/state, as the contract's relative one."""
     for t in TYPES:
         if topic == '/' + t or topic.endswith('/' + t):
             return t

@@ -7,13 +7,12 @@ them (``python -m amb_ros.params``). Dotted ROS names (``rotor.mass``), SI units
 finite range: NaN and inf are refused everywhere (``config.Schema``).
 """
 from amb_ros.config import Schema
+from amb_ros.interfaces import RECORDED
 from amb_ros.model.channels import AXES
 from amb_ros.model import faults as _faults
 from amb_ros.model.plant import G_STD
 
-_CONTRACT = ('clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
-             'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage', 'diagnostics',
-             'amb/injection', 'amb/sensor/keyphasor', 'amb/protection/trip')
+_CONTRACT = RECORDED
 NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
 MODELS = ('nonlinear', 'voronkov_linear')
 LAWS = ('three_loop', 'cascade', 'pid', 'voronkov', 'lti')
@@ -438,10 +437,7 @@ MONITOR.add('levitation_margin', 0.9, 'levitating while every bearing stays with
             'fraction of its clearance', lo=0.0, hi=1.0, open_lo=True)
 RECORDER = Schema()
 RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
-RECORDER.add('topics', ['clock', 'amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
-                        'amb/sensor/current', 'amb/axial/voltage', 'amb/radial/voltage',
-                        'diagnostics', 'amb/injection', 'amb/sensor/keyphasor',
-                        'amb/protection/trip'],
+RECORDER.add('topics', list(RECORDED),
              'topics to record (relative: in the node namespace)',
              typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
              allowed='distinct contract topics: ' + ', '.join(_CONTRACT))

@@ -12,6 +12,7 @@ import numpy as np
 
 from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.bag import foreign_text, read_bag, step_series
+from amb_ros.interfaces import BY_NAME, JUDGED, NAMES
 
 SETTLE_S = 0.1      # the orbit is judged from this long after reaching the setpoint
 
@@ -33,8 +34,8 @@ def _protection(out, data, final):
     faults = []
     # read as the controllers read them: what they did not obey is not a trip here
     trips = [tr for tr in (trip_of(m, stamp) for stamp, m in
-                           data.get('amb/protection/trip', []) if m is not None) if tr]
-    for stamp, m in data.get('diagnostics', []):
+                           data.get(NAMES['trip'], []) if m is not None) if tr]
+    for stamp, m in data.get(NAMES['diagnostics'], []):
         for st in (m.status if m is not None else []):
             if st.name.endswith('/fault') and st.message not in [f['text'] for f in faults]:
                 faults.append({'t': stamp * 1e-9, 'text': st.message, 'by': st.name})
@@ -96,10 +97,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         out['text'] = '\n'.join(lines)
         return out
     try:
-        data = read_bag(str(bag_dir), ['amb/rotor/state', 'amb/coil/current',
-                                       'amb/sensor/position', 'amb/axial/voltage',
-                                       'amb/radial/voltage', 'amb/protection/trip',
-                                       'diagnostics'])
+        data = read_bag(str(bag_dir), [t.name for t in JUDGED] + [NAMES['trip'],
+                                                                   NAMES['diagnostics']])
     except Exception as e:  # noqa: BLE001 - a bag that cannot be read is reported, not raised
         out['ok'] = False
         lines.append('the bag %s cannot be read: %s' % (bag_dir, e))
@@ -109,29 +108,25 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     from amb_ros.model.channels import state_joints
     # the run's last step bounds every stamp: beyond it a message is not the stack's
     end = None if k_end is None else k_end * dt
-    t, names, X, i_state = step_series(data.get('amb/rotor/state', []), 'position', dt,
-                                       len(state_joints(p)), end)
+    series = {t.key: step_series(data.get(t.name, []), t.field, dt, len(
+        state_joints(p)) if t.key == 'state' else len(t.names), end) for t in JUDGED}
+    t, names, X, _ = series['state']
     X = X[:, :6] if len(X) else X
-    _, cnames, I, i_cur = step_series(data.get('amb/coil/current', []), 'effort', dt, 10, end)
-    _, _, _, i_pos = step_series(data.get('amb/sensor/position', []), 'position', dt, 5, end)
-    tv, _, Va, i_ax = step_series(data.get('amb/axial/voltage', []), 'effort', dt, 2, end)
-    _, _, Vr, i_rad = step_series(data.get('amb/radial/voltage', []), 'effort', dt, 8, end)
-    integrity = {'amb/rotor/state': i_state, 'amb/coil/current': i_cur,
-                 'amb/sensor/position': i_pos, 'amb/axial/voltage': i_ax,
-                 'amb/radial/voltage': i_rad}
+    _, cnames, I, _ = series['coil_current']
+    tv, _, Va, _ = series['axial_voltage']
+    _, _, Vr, _ = series['radial_voltage']
+    integrity = {tp.name: series[tp.key][3] for tp in JUDGED}
     out['bag_integrity'] = integrity
     _protection(out, data, final)
     lost = []
     # a controller the plant declared silent answered up to the step it went silent
-    silent = {{'axial_controller': 'amb/axial/voltage',
-               'radial_controller': 'amb/radial/voltage'}.get(tr['channel']):
-              int(round(tr['t'] / p['dt'])) for tr in out['trips']
+    answers = {tp.owner: tp.name for tp in JUDGED}
+    silent = {answers.get(tr['channel']): int(round(tr['t'] / p['dt'])) for tr in out['trips']
               if tr['rule'] == 'silent controller'}
     for topic, i in integrity.items():
         # every step 0..k_end on the plant's topics, and on the answers unless stopped
         want = None if k_end is None else k_end + 1 - (
-            1 if (stopped or fault) and topic not in ('amb/rotor/state',
-                                                     'amb/coil/current') else 0)
+            1 if (stopped or fault) and BY_NAME[topic].owner != 'plant' else 0)
         if topic in silent:
             want = silent[topic]
         short = (want - i['steps']) if want is not None and i['steps'] < want else 0

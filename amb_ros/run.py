@@ -37,6 +37,7 @@ from pathlib import Path
 
 from amb_ros.config import ConfigError
 from amb_ros.entry import command, signals_blocked
+from amb_ros.interfaces import BY_NAME, NAMES
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_TRIPPED = 0, 1, 2, 3
 # the nodes of --processes, one child each (amb_ros.entry: quiet on a signal at any time)
@@ -527,8 +528,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
         # publishers (its own start gate covers its own topics): no early step is lost
         if rec is not None:
             others = [s for t, s in rec.subs.items()
-                      if t in ('amb/sensor/position', 'amb/sensor/current', 'amb/axial/voltage',
-                               'amb/radial/voltage')]
+                      if BY_NAME[t].owner not in ('', 'plant')]
             t_end = time.monotonic() + cfg['plant']['startup_timeout']
             while time.monotonic() < t_end and stop.signum is None and \
                     any(s.get_publisher_count() < 1 for s in others) and \
@@ -545,7 +545,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
             while time.monotonic() < t_look:
                 ex.spin_once(timeout_sec=0.01)
             if rec is not None:
-                state = rec.names.get('amb/rotor/state')
+                state = rec.names.get(NAMES['state'])
                 if state in rec.bag.count:
                     last_k = rec.bag.count[state] - 1
                 if rec.fault:

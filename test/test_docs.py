@@ -1,4 +1,5 @@
-"""docs/parameters.md's tables are the schemas' (no drift between docs and code)."""
+"""docs/parameters.md's tables are the schemas', docs/interfaces.md the topic registry's
+(no drift between docs and code)."""
 import os
 
 from amb_ros.params import markdown_tables
@@ -14,3 +15,25 @@ def test_the_parameter_tables_match_the_schemas():
     doc = text.split(begin, 1)[1].split(end, 1)[0]
     assert doc.strip() == markdown_tables().strip(), \
         'docs/parameters.md is stale: python -m amb_ros.params --write docs/parameters.md'
+
+
+def test_the_interfaces_page_is_the_registry():
+    from amb_ros.interfaces import interfaces_markdown
+    path = os.path.join(os.path.dirname(DOC), 'interfaces.md')
+    assert open(path).read() == interfaces_markdown(), \
+        'docs/interfaces.md is stale: python -m amb_ros.interfaces > docs/interfaces.md'
+
+
+def test_each_contract_topic_name_is_written_in_one_module():
+    """The registry is the only module of amb_ros that spells a contract topic's name."""
+    import glob
+    import re
+    from amb_ros.interfaces import TOPICS
+    root = os.path.join(os.path.dirname(os.path.dirname(DOC)), 'amb_ros')
+    for path in glob.glob(os.path.join(root, '**', '*.py'), recursive=True):
+        if path.endswith('interfaces.py'):
+            continue
+        src = open(path).read()
+        for t in TOPICS:
+            if '/' in t.name:
+                assert not re.search(r"['\"]%s['\"]" % re.escape(t.name), src), (path, t.name)

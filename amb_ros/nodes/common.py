@@ -12,6 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from amb_ros.config import ROS_OWN, ConfigError, split_ros_own
 from amb_ros.errors import ParameterError
+from amb_ros.interfaces import NAMES
 
 # Every topic: RELIABLE, VOLATILE, KEEP_LAST 1000. Reliable so that lockstep never loses
 # a step; volatile and keep-last so that ``ros2 bag record`` and ``ros2 topic echo``
@@ -24,19 +25,7 @@ QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 # Relative names (DESIGN.md section 3): a stack started under a namespace (``__ns``,
 # ``amb-run --namespace``) has every topic there, so stacks share one ROS domain.
 # In the root namespace they are /clock, /amb/rotor/state, ..., /diagnostics.
-TOPICS = {
-    'clock': 'clock',
-    'state': 'amb/rotor/state',
-    'coil_current': 'amb/coil/current',
-    'sensor_position': 'amb/sensor/position',
-    'sensor_current': 'amb/sensor/current',
-    'axial_voltage': 'amb/axial/voltage',
-    'radial_voltage': 'amb/radial/voltage',
-    'diagnostics': 'diagnostics',
-    'injection': 'amb/injection',
-    'keyphasor': 'amb/sensor/keyphasor',
-    'trip': 'amb/protection/trip',
-}
+TOPICS = NAMES                 # key -> relative name (amb_ros.interfaces)
 # Magnitudes no real message reaches: a finite but absurd value is refused on receipt.
 BOUND_VOLTAGE = 1e6          # [V]
 BOUND_CURRENT = 1e4          # [A]

@@ -5,12 +5,10 @@ node's namespace) that are not the stack's own node for that topic: another
 stack in the same namespace, a hand-started node, ``ros2 topic pub``. The entry
 script refuses to start beside one; the monitor reports one that appears mid-run.
 """
+from amb_ros.interfaces import TOPICS as _CONTRACT
 from amb_ros.nodes.common import TOPICS
 
-OWNERS = {'clock': 'plant', 'state': 'plant', 'coil_current': 'plant',
-          'sensor_position': 'sensors', 'sensor_current': 'sensors',
-          'axial_voltage': 'axial_controller', 'radial_voltage': 'radial_controller',
-          'keyphasor': 'sensors'}
+OWNERS = {t.key: t.owner for t in _CONTRACT if t.owner}     # key -> its one publisher
 
 
 def _fqn(ns, name):

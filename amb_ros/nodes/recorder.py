@@ -19,13 +19,15 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.bag import TYPES, BagWriter
+from amb_ros.interfaces import CLOCK, DIAGNOSTIC_ARRAY, JOINT_STATE, TOPICS
 from amb_ros.nodes.common import declare_schema, node_main
 from amb_ros.nodes.tap import Tap
 from amb_ros.params import NODE_SCHEMAS
 
-MSG = {'clock': Clock, 'diagnostics': DiagnosticArray, 'amb/protection/trip': DiagnosticArray}
+_CLASSES = {CLOCK: Clock, DIAGNOSTIC_ARRAY: DiagnosticArray, JOINT_STATE: JointState}
+MSG = {t.name: _CLASSES[t.type] for t in TOPICS}
 # topics with more than one publisher: no sequence-number gap check (amb_ros.nodes.tap)
-SHARED = ('diagnostics', 'amb/protection/trip')
+SHARED = tuple(t.name for t in TOPICS if t.many)
 
 
 class Recorder(Node):
@@ -37,7 +39,7 @@ class Recorder(Node):
         resolved = {}
         self.subs = {}
         for topic in p['topics']:
-            sub = self.tap.subscribe(MSG.get(topic, JointState), topic, self._writer(topic),
+            sub = self.tap.subscribe(MSG[topic], topic, self._writer(topic),
                                      sequenced=topic not in SHARED)
             resolved[topic] = sub.topic_name
             self.subs[topic] = sub
