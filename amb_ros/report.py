@@ -30,7 +30,7 @@ def _inside(cfg, X):
 def _protection(out, data, final):
     """The trips (amb/protection/trip) and injected faults (diagnostics ``*/fault``) the
     bag holds, and the backup bearing's contact figures of the plant's final report."""
-    from amb_ros.control.protection import describe, trip_of
+    from amb_ros.control.protection import trip_of
     faults = []
     # read as the controllers read them: what they did not obey is not a trip here
     trips = [tr for tr in (trip_of(m, stamp) for stamp, m in
@@ -39,12 +39,27 @@ def _protection(out, data, final):
         for st in (m.status if m is not None else []):
             if st.name.endswith('/fault') and st.message not in [f['text'] for f in faults]:
                 faults.append({'t': stamp * 1e-9, 'text': st.message, 'by': st.name})
-    trips.sort(key=lambda tr: tr['t'])
+    _trips(out, trips)
+    out['faults_injected'] = faults
+    out['backup_bearing'] = (final or {}).get('backup_bearing')
+
+
+def _trips(out, trips):
+    """The run's trips (each as control.protection.trip_of gives it), the first named."""
+    from amb_ros.control.protection import describe
+    trips = sorted(trips, key=lambda tr: tr['t'])
     out['trips'] = trips
     out['tripped'] = bool(trips)
     out['trip'] = dict(trips[0], text=describe(trips[0])) if trips else None
-    out['faults_injected'] = faults
-    out['backup_bearing'] = (final or {}).get('backup_bearing')
+
+
+def _verdict(out, fault, stopped, lost):
+    """The result line's verdict: OK, FAILED with why, or TRIPPED (exit 3) naming it."""
+    if out['tripped'] and not fault and not lost:
+        return 'TRIPPED (exit 3): %s' % out['trip']['text']
+    return 'OK' if out['ok'] else 'FAILED' + (
+        ': ' + fault if fault else ' (stopped)' if stopped else
+        ' (the bag is incomplete)' if lost else '')
 
 
 def _protection_lines(out):
@@ -88,12 +103,16 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         levitated = bool(linear or (pos is not None and _inside(cfg, pos[:5])[0]
                                     and final.get('last_contact_step', 0) < final.get('step', 0)))
         out['levitated'] = levitated
-        out['ok'] = fault is None and not stopped and levitated
+        _trips(out, final.get('trips') or [])
+        out['faults_injected'] = [{'t': t, 'text': text, 'by': 'amb_ros/plant/fault'}
+                                  for t, text in final.get('faults_injected') or []]
+        out['backup_bearing'] = final.get('backup_bearing')
+        out['ok'] = fault is None and not stopped and levitated and not out['tripped']
         lines.append('no bag recorded (--no-record): %.0f steps/s; %s at the end (the plant\'s '
                      'own report)' % (steps_per_s, 'levitating' if levitated else
                                       'NOT levitating'))
-        lines.append('result                    %s' % ('OK' if out['ok'] else 'FAILED' + (
-            ': ' + fault if fault else ' (stopped)' if stopped else '')))
+        lines += _protection_lines(out)
+        lines.append('result                    %s' % _verdict(out, fault, stopped, False))
         out['text'] = '\n'.join(lines)
         return out
     try:
@@ -268,10 +287,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     if foreign:
         lines.append('not the stack\'s messages  %s (kept in the bag as received, not used)'
                      % foreign)
-    lines.append('result                    %s' % ('OK' if ok else 'FAILED' + (
-        ': ' + fault if fault else ' (stopped)' if stopped else
-        ' (the bag is incomplete)' if lost else '') if not out['tripped'] or fault or lost
-        else 'TRIPPED (exit 3): %s' % out['trip']['text']))
+    lines.append('result                    %s' % _verdict(out, fault, stopped, lost))
     out['text'] = '\n'.join(lines)
     if plots_dir is not None:
         out['plots'] = plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear)

@@ -632,7 +632,17 @@ def _final(report):
                                                         report['positions'].split()],
             'contact_steps': int(report['contact_steps']),
             'last_contact_step': int(report['last_contact_step']),
-            'invalid_commands': int(report.get('invalid_commands', 0))}
+            'invalid_commands': int(report.get('invalid_commands', 0)),
+            'trips': _trips(report.get('trips', '[]'))}
+
+
+def _trips(text):
+    """The trips of the plant's final report (JSON), [] when it holds none readable."""
+    try:
+        trips = json.loads(text)
+    except ValueError:
+        return []
+    return [t for t in trips if isinstance(t, dict)] if isinstance(trips, list) else []
 
 
 def main(argv=None):

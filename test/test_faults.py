@@ -428,3 +428,17 @@ def test_sigint_stops_a_parallel_fault_matrix_with_its_bags_closed(tmp_path):
             break
         time.sleep(0.2)
     assert r.stdout.strip() == '', 'processes left in the session: %s' % r.stdout
+
+
+@pytest.mark.parametrize('layout', [[], ['--processes']])
+def test_without_a_bag_a_trip_is_named_and_exits_3(tmp_path, layout):
+    """--no-record: the summary comes from the plant's own report, which keeps every
+    trip of the run: the trip is named and amb-run exits 3, as with a bag."""
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config',
+                        os.path.join(FAULTS, 'probe_open.yaml'), '--no-record', '--quiet',
+                        '--out', str(tmp_path)] + layout, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 3, r.stdout + r.stderr
+    assert 'protection                TRIPPED: trip at t = 0.1500 s: sensor range on ya' \
+        in r.stdout, r.stdout
+    assert 'result                    TRIPPED (exit 3)' in r.stdout

@@ -13,6 +13,7 @@ invalid commands arrived on that topic, the topic and the reason (log,
 non-finite is a fault too. Real time: a wall timer of period dt / realtime_factor
 advances with the latest valid commands.
 """
+import json
 import math
 import time
 
@@ -26,13 +27,14 @@ from amb_ros.control.protection import OverCurrent
 from amb_ros.model.faults import PlantFaults
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
-                                  live_parameters, node_main, set_stamp, trip_message,
-                                  wall_timer)
+                                  live_parameters, node_main, read_trip, set_stamp,
+                                  trip_message, wall_timer)
 from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import build_plant
 
 REPUBLISH_S = 0.25
+MAX_TRIPS = 8                      # trips kept for the final report
 TWO_PI = 2.0 * math.pi
 
 
@@ -72,6 +74,10 @@ class Plant(Node):
         self.pub_cur = self.create_publisher(JointState, TOPICS['coil_current'], QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
         self.pub_trip = self.create_publisher(DiagnosticArray, TOPICS['trip'], QOS)
+        # every trip of the run (its own included) for the final report: the summary
+        # names the trip without a bag (a trip is rare: no cost per step)
+        self.trips = []
+        self.create_subscription(DiagnosticArray, TOPICS['trip'], self.on_trip, QOS, raw=True)
         self.sub_axial = self.create_subscription(JointState, TOPICS['axial_voltage'],
                                                   self.on_axial, QOS, raw=True)
         self.sub_radial = self.create_subscription(JointState, TOPICS['radial_voltage'],
@@ -201,6 +207,11 @@ class Plant(Node):
             self.finish()
 
     # ---------------------------------------------------------------- commands
+    def on_trip(self, raw):
+        trip = read_trip(raw)
+        if trip is not None and len(self.trips) < MAX_TRIPS and trip not in self.trips:
+            self.trips.append(trip)
+
     def on_axial(self, raw):
         self._command(self.in_axial, raw, 0, 2)
 
@@ -363,7 +374,8 @@ class Plant(Node):
         out = {'step': self.k, 'positions': self.model.positions(self.s),
                'contact_steps': self.contacts, 'last_contact_step': self.last_contact,
                'invalid_commands': self.health.invalid, 'repeated_commands': self.repeats,
-               'fault': self.fault, 'faults_injected': [list(e) for e in self.events]}
+               'fault': self.fault, 'faults_injected': [list(e) for e in self.events],
+               'trips': list(self.trips)}
         contact = getattr(self.model, 'contact', None)
         if contact is not None:
             out['backup_bearing'] = dict(contact.summary(), hard_stops=self.model.hard_stops)
@@ -381,7 +393,8 @@ class Plant(Node):
                      KeyValue(key='last_contact_step', value=str(self.last_contact)),
                      KeyValue(key='invalid_commands', value=str(self.health.invalid)),
                      KeyValue(key='positions', value=' '.join('%.9e' % x
-                                                              for x in fin['positions']))]
+                                                              for x in fin['positions'])),
+                     KeyValue(key='trips', value=json.dumps(fin['trips']))]
         if 'backup_bearing' in fin:
             for k, v in fin['backup_bearing'].items():
                 st.values.append(KeyValue(key='backup_bearing.' + k, value=' '.join(

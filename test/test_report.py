@@ -1,0 +1,39 @@
+"""amb_ros.report without ROS: the summary of a run from the nodes' own reports (no
+bag), its verdict and exit-code fields."""
+import os
+
+from amb_ros.report import summarize
+from amb_ros.stack import load_stack
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
+
+
+def _final(positions, trips=(), last_contact=0):
+    return {'step': 3000, 'positions': list(positions), 'contact_steps': 0,
+            'last_contact_step': last_contact, 'invalid_commands': 0, 'trips': list(trips),
+            'faults_injected': [[0.15, 'position probe ya open']]}
+
+
+def test_without_a_bag_a_trip_is_named_and_the_run_is_tripped():
+    cfg = load_stack(DEFAULT)
+    trip = {'rule': 'sensor range', 'channel': 'ya', 'value': 1e-3, 'limit': 3.75e-4,
+            't': 0.15, 'by': 'radial_controller'}
+    later = dict(trip, t=0.16, by='axial_controller')
+    out = summarize(cfg, None, None, 900.0, 3.3, final=_final([0, 0, -2.5e-4, 0, -2.5e-4],
+                                                             [later, trip], 2000))
+    assert out['tripped'] and not out['ok'] and not out['levitated']
+    assert out['trip']['by'] == 'radial_controller' and out['trip']['t'] == 0.15
+    assert 'result                    TRIPPED (exit 3): trip at t = 0.1500 s: sensor range ' \
+        'on ya' in out['text']
+    assert 'fault                     position probe ya open' in out['text']
+
+
+def test_without_a_bag_a_levitating_run_without_trip_is_ok():
+    out = summarize(load_stack(DEFAULT), None, None, 900.0, 3.3, final=_final([0.0] * 5))
+    assert out['ok'] and out['levitated'] and not out['tripped']
+    assert 'protection                no trip' in out['text']
+    assert out['text'].rstrip().endswith('result                    OK')
+    out = summarize(load_stack(DEFAULT), None, None, 900.0, 3.3, final=_final([0.0] * 5),
+                    fault='lockstep fault: no valid amb/radial/voltage')
+    assert not out['ok'] and 'FAILED: lockstep fault' in out['text']
