@@ -710,11 +710,7 @@ def controller_figures(cfg):
     noise = float(np.sqrt(np.mean(np.var(I, axis=0))))
     sp = stack.radial_setpoints(cfg['radial_controller'])
     targets = [y + 5e-6 for y in sp]
-    if hasattr(rl, 'set_targets'):
-        rl.set_targets(targets)
-    else:
-        for a, t in zip(rl.axes, targets):
-            a.target = t
+    rl.set_targets(targets)
     n2 = int(round(0.1 / dt))
     o2 = run_loop(pl, sens, ax, rl, o1['state'], dt, n2, cfg['plant']['substeps'],
                   t0=n1 * dt)

@@ -181,13 +181,14 @@ def test_bad_lti_in_a_config_is_one_line_naming_the_key(tmp_path):
 def _linear_axial_prediction(cfg, num, den, target, steps):
     """The axial loop as python-control sees it: the plant's step map at the centre
     (analysis.sensitivity) with c2d(C, tustin) in negative feedback, a setpoint step."""
-    from amb_ros.analysis.sensitivity import AXIAL_STATES, operating_point, plant_map
+    from amb_ros.analysis.sensitivity import plant_map
+    from amb_ros.model.plant import AXIAL_STATES
     from amb_ros.model.plant import NonlinearPlant
     p = cfg['plant']
     pl = NonlinearPlant(stack.plant_params(p))
     bias = [stack.axis_pair(p, True).bias_voltage] + [stack.axis_pair(p, False).bias_voltage] * 4
     sp = stack.setpoints_of(cfg['axial_controller'], cfg['radial_controller'])
-    s0, v0 = operating_point(pl, [0.0] + sp[1:], bias)
+    s0, v0 = pl.operating_point([0.0] + sp[1:], bias)
     Phi, Gam, _ = plant_map(pl, s0, v0, p['dt'], p['substeps'])
     ix = list(AXIAL_STATES)
     A, B = Phi[np.ix_(ix, ix)], Gam[ix, 0] - Gam[ix, 1]          # dV: v+ = U0 + dV

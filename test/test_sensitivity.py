@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from amb_ros import stack
-from amb_ros.analysis.sensitivity import margins, operating_point, zone
+from amb_ros.analysis.sensitivity import margins, zone
 from amb_ros.model.plant import NonlinearPlant
 from amb_ros.stack import load_stack
 
@@ -31,7 +31,7 @@ def lock_in_S(cfg, axis, f, amp=2e-7, settle=0.3, periods=20):
     plant = NonlinearPlant(pp)
     sp = stack.setpoints_of(cfg['axial_controller'], cfg['radial_controller'])
     bias = [stack.axis_pair(p, True).bias_voltage] + [stack.axis_pair(p, False).bias_voltage] * 4
-    s, _ = operating_point(plant, sp, bias)
+    s, _ = plant.operating_point(sp, bias)
     # the probes' linear effects (bandwidth, delay) as configured; no noise, no counts
     quiet = dict(cfg['sensors'], **{'position.noise': 0.0, 'current.noise': 0.0,
                                     'position.counts_per_metre': 0.0,

@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from amb_ros.analysis.sensitivity import (AXIAL_COILS, AXIAL_STATES, RADIAL_COILS,
-                                          RADIAL_STATES, operating_point, plant_map)
+from amb_ros.analysis.sensitivity import AXIAL_COILS, RADIAL_COILS, plant_map
+from amb_ros.model.plant import AXIAL_STATES, RADIAL_STATES
 
 
 def coordinate_models(plant_params, setpoints, bias, dt, substeps=1, s_a=None, s_b=None):
@@ -43,7 +43,7 @@ def coordinate_models(plant_params, setpoints, bias, dt, substeps=1, s_a=None, s
     pp = replace(plant_params, rotor=plant_params.rotor.with_(unbalance=0.0),
                  spin=SpinProfile())
     plant = NonlinearPlant(pp)
-    s0, v0 = operating_point(plant, list(setpoints), list(bias))
+    s0, v0 = plant.operating_point(setpoints, list(bias))
     Phi, Gam, _ = plant_map(plant, s0, v0, dt, substeps)
     out = {}
     ix = list(AXIAL_STATES)

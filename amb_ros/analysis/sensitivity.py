@@ -32,8 +32,6 @@ import numpy as np
 from scipy.optimize import root
 
 ZONE_LIMITS = (3.0, 4.0, 5.0)      # ISO 14839-3 peak |S| at the A/B, B/C, C/D boundaries
-AXIAL_STATES = (0, 5, 10, 11)
-RADIAL_STATES = (1, 2, 3, 4, 6, 7, 8, 9, 12, 13, 14, 15, 16, 17, 18, 19)
 AXIAL_COILS, RADIAL_COILS = (0, 1), tuple(range(2, 10))
 
 
@@ -107,33 +105,6 @@ def _constant_spin(plant_params, speed):
     from amb_ros.model.rotor import SpinProfile
     return replace(plant_params, rotor=plant_params.rotor.with_(unbalance=0.0),
                    spin=SpinProfile(speed, 1e12, 0.0) if speed > 0 else SpinProfile())
-
-
-def operating_point(plant, positions, bias_voltages):
-    """(state, voltages): levitated at ``positions`` (bearing axes), each pair at its
-    bias voltage +/- the difference that carries the load (steady currents v/R)."""
-    R = [plant.ax.R] * 2 + [plant.rad.R] * 8
-
-    def state(dv):
-        v = []
-        for j in range(5):
-            v += [bias_voltages[j] + dv[j], bias_voltages[j] - dv[j]]
-        cur = [max(x / r, 0.0) for x, r in zip(v, R)]
-        return plant.state(positions, (0.0,) * 5, cur), v
-
-    def acc(dv):
-        s, v = state(dv)
-        return plant.derivative(s, v, 0.0, 0.0)[5:10]
-    scale = np.array([abs(plant.mg[2]) + 1.0] + [abs(plant.m * 9.81) + 1.0] * 4)
-    sol = root(lambda x: np.asarray(acc(x)) / scale, np.zeros(5), method='hybr',
-               options={'xtol': 1e-12})
-    s, v = state(sol.x)
-    res = np.max(np.abs(np.asarray(acc(sol.x))))
-    if not res < 1e-6:
-        raise ValueError('no levitated equilibrium at the setpoints %s: acceleration residual '
-                         '%.3g m/s^2 (can the bias currents carry the load?)' % (
-                             [float('%.4g' % x) for x in positions], res))
-    return s, v
 
 
 def plant_map(plant, s0, v0, dt, substeps):
@@ -264,8 +235,8 @@ def law_form(law, pos0, vel0, cur0, n_axes, n_coils):
     """The law's Discrete: inputs (positions, velocities, currents), outputs voltages.
     ``law.linear_form()`` where it has one, else central differences of a stateless
     step at the operating point."""
-    if hasattr(law, 'linear_form'):
-        lf = law.linear_form()                  # inputs: positions only
+    lf = law.linear_form()                      # inputs: positions only
+    if lf is not None:
         D = np.zeros((lf.D.shape[0], n_axes * 2 + n_coils))
         D[:, :n_axes] = lf.D
         B = np.zeros((lf.n, n_axes * 2 + n_coils))
@@ -299,39 +270,25 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
     from amb_ros.model.flexible import make_plant
     from amb_ros.model.sensors import ProbeEffects
     plant = make_plant(_constant_spin(plant_params, speed))
-    flexible = hasattr(plant, 'probe_rows')
-    P = np.eye(5)
-    if sensor_interp is not None and not flexible:
-        fa, fb = sensor_interp
-        for row, f in ((1, fa), (3, fb)):
-            P[row, 1], P[row, 3] = 1 - f, f
-            P[row + 1, 2], P[row + 1, 4] = 1 - f, f
-    setpoints = np.asarray(setpoints, dtype=float)
-    positions = setpoints if flexible else np.linalg.solve(P, setpoints)
+    positions = plant.probe_setpoints(setpoints, sensor_interp)
     key = (repr(plant_params), tuple(positions), tuple(bias), dt, substeps, speed)
     if key not in _PLANT_CACHE:
-        s0, v0 = plant.operating_point(positions, bias) if flexible else \
-            operating_point(plant, list(positions), bias)
+        s0, v0 = plant.operating_point(positions, bias)
         if len(_PLANT_CACHE) >= 16:
             _PLANT_CACHE.pop(next(iter(_PLANT_CACHE)))
         _PLANT_CACHE[key] = (s0, v0) + plant_map(plant, s0, v0, dt, substeps)
     s0, v0, Phi, Gam, Ci = _PLANT_CACHE[key]
-    if flexible:                       # the probes' rows of the modal state
-        Cp_all, Cv_all = plant.probe_rows()
-    else:
-        Cp_all, Cv_all = P @ np.eye(20)[:5], P @ np.eye(20)[5:10]
+    Cp_all, Cv_all = plant.probe_rows(sensor_interp)
     pos_fx, cur_fx = ((sensors.pos.fx, sensors.cur.fx) if sensors is not None else
                       (ProbeEffects(), ProbeEffects()))
     vel_fx = ProbeEffects(delay=pos_fx.delay, bandwidth=pos_fx.bandwidth)
     out = {}
-    for name, law, sx, coils, ax in (('axial', axial_law, AXIAL_STATES, AXIAL_COILS, (0,)),
-                                     ('radial', radial_law, RADIAL_STATES, RADIAL_COILS,
-                                      (1, 2, 3, 4))):
+    for name, law, coils, ax in (('axial', axial_law, AXIAL_COILS, (0,)),
+                                 ('radial', radial_law, RADIAL_COILS, (1, 2, 3, 4))):
         if law is None:
             continue
-        if flexible:
-            sx = plant.loop_states(name == 'axial')
-        sx, coils, ax = list(sx), list(coils), list(ax)
+        sx = plant.loop_states(name == 'axial')
+        coils, ax = list(coils), list(ax)
         ph, gm = Phi[np.ix_(sx, sx)], Gam[np.ix_(sx, coils)]
         Cpos = Cp_all[np.ix_(ax, sx)]
         Cvel = Cv_all[np.ix_(ax, sx)]

@@ -23,8 +23,8 @@ def run_loop(plant, sensors, axial_law, radial_law, s0, dt, steps, substeps=1, t
     U, C = np.empty((n, 10)), np.zeros((n, 3), dtype=bool)
     TH = np.zeros(n + 1)
     # a flexible rotor is read at its probe nodes, a rigid one at its bearing planes
-    probe = getattr(plant, 'probe_positions', None)
-    probe_v = getattr(plant, 'probe_velocities', None)
+    probe = plant.probe_positions if plant.probe_planes else None
+    probe_v = plant.probe_velocities if plant.probe_planes else None
     for k in range(n + 1):
         t = T[k]
         pos, vel, cur = plant.positions(s), plant.velocities(s), plant.currents(s)
@@ -37,8 +37,7 @@ def run_loop(plant, sensors, axial_law, radial_law, s0, dt, steps, substeps=1, t
             mp, mv, mc = sensors.measure(pos, vel, cur, th)
         if keyphasor is not None:
             kp = keyphasor.measure(t, th % (2.0 * np.pi))
-            if hasattr(radial_law, 'sync'):
-                radial_law.sync(*kp)
+            radial_law.sync(*kp)
         M[k] = mp
         if k == n:
             break

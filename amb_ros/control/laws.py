@@ -10,12 +10,44 @@ import numpy as np
 from amb_ros.control.cascade import CascadeAxis, three_loop_gains
 
 
-class PerAxisCascade:
+class Law:
+    """What every law offers the controller nodes, the core loop and the loop analysis.
+
+    ``step(t, positions, velocities, currents) -> voltages``; ``saturated``;
+    ``reset()`` after a restarted plant; ``set_targets(targets)``, the setpoints the
+    axes move to (ramped where the law ramps); ``linear_form()``, the law as an
+    ``analysis.sensitivity.Discrete`` from its axes' positions, or None where it has
+    none (then its stateless step is linearised); ``sync(phase, speed)``, the
+    keyphasor of the step before ``step`` (only unbalance compensation reads it).
+    """
+    saturated = False
+
+    def step(self, t, pos, vel, cur):
+        raise NotImplementedError
+
+    def reset(self):
+        """Start again (a restarted plant); a stateless law has nothing to reset."""
+
+    def set_targets(self, targets):
+        raise NotImplementedError('%s holds no setpoint of its own' % type(self).__name__)
+
+    def linear_form(self):
+        return None
+
+    def sync(self, phase, speed):
+        """The keyphasor: unused by a law without synchronous compensation."""
+
+
+class PerAxisCascade(Law):
     """One ``CascadeAxis`` per axis (the three-loop controller or the PID baseline)."""
 
     def __init__(self, axes):
         self.axes = list(axes)
         self.saturated = False
+
+    def set_targets(self, targets):
+        for a, t in zip(self.axes, targets):
+            a.target = t
 
     def set_gains(self, gains):
         for a in self.axes:
@@ -72,4 +104,4 @@ def three_loop_law(n_axes, dt, k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i, setpoi
                        pwm_step=k_pwm * U, ramp_time=ramp_time)
 
 
-__all__ = ['PerAxisCascade', 'cascade_law', 'three_loop_law', 'CascadeAxis']
+__all__ = ['Law', 'PerAxisCascade', 'cascade_law', 'three_loop_law', 'CascadeAxis']

@@ -43,6 +43,7 @@ import numpy as np
 from scipy import signal
 
 from amb_ros.control.cascade import SetpointRamp
+from amb_ros.control.laws import Law
 from amb_ros.errors import ParameterError
 
 FORMS = ('tf', 'zpk', 'ss', 'z_tf', 'z_zpk')
@@ -381,7 +382,7 @@ def modal_transform(s_a, s_b):
     return np.array([[s_b / span, -s_a / span], [-1.0 / span, 1.0 / span]])
 
 
-class LtiLaw:
+class LtiLaw(Law):
     """``lti`` on n_axes axes (axial: z; radial: xa, ya, xb, yb) with one SosFilter
     per coordinate; ``step(t, pos, vel, cur) -> voltages`` (+, - per axis)."""
 

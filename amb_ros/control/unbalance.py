@@ -34,6 +34,8 @@ import math
 
 import numpy as np
 
+from amb_ros.control.laws import Law
+
 from amb_ros.errors import ParameterError
 
 MODES = ('off', 'force_free', 'displacement_free')
@@ -123,7 +125,7 @@ class SynchronousCompensator:
         return (r if self.mode == 'force_free' else e), ff
 
 
-class CompensatedLaw:
+class CompensatedLaw(Law):
     """A radial law with a SynchronousCompensator in front (force-free: the 1x
     estimate taken out of its input) or behind it (displacement-free: the
     feed-forward added to its differential voltages, clipped to the amplifier).
@@ -138,6 +140,12 @@ class CompensatedLaw:
 
     def __getattr__(self, name):
         return getattr(self.__dict__['law'], name)
+
+    def set_targets(self, targets):
+        self.law.set_targets(targets)
+
+    def linear_form(self):
+        return self.law.linear_form()
 
     def sync(self, phase, speed):
         self.phase, self.speed = phase, speed

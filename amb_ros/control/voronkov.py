@@ -12,6 +12,7 @@ import numpy as np
 
 from amb_ros.analysis.voronkov import (axial_law_gain, c_star_closed_form, check_beta0,
                                        radial_eigenvalues)
+from amb_ros.control.laws import Law
 from amb_ros.errors import positive
 
 
@@ -27,7 +28,7 @@ def _sat(x, lim):
     return lim if x > lim else -lim if x < -lim else x
 
 
-class VoronkovRadialLaw:
+class VoronkovRadialLaw(Law):
     """Both radial planes: ``step(t, pos, vel, cur) -> 8 voltages`` (xa+, xa-, ..., yb-)."""
 
     def __init__(self, kappa, h, T, beta0, u_max=1.0, bias_voltage=0.0, scales=None):
@@ -64,7 +65,7 @@ class VoronkovRadialLaw:
         return out
 
 
-class VoronkovAxialLaw:
+class VoronkovAxialLaw(Law):
     """The axial analogue: ``step(t, [z], [z'], [i+, i-]) -> (v+, v-)``."""
 
     def __init__(self, h, T, beta0, u_max=1.0, bias_voltage=0.0, scales=None):

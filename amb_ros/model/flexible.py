@@ -44,6 +44,7 @@ class FlexibleRotor:
 
 class FlexiblePlant(NonlinearPlant):
     """``NonlinearPlant`` on the reduced flexible rotor (module docstring)."""
+    probe_planes = True                # the probes read their own nodes of the shaft
 
     def __init__(self, p, fe):
         super().__init__(p)
@@ -299,9 +300,15 @@ class FlexiblePlant(NonlinearPlant):
         return (list(range(1, 1 + 2 * n)) + list(range(self.ivz + 1, self.ivz + 1 + 2 * n))
                 + list(range(self.ipsi.start + 2, self.ipsi.stop)))
 
-    def probe_rows(self):
+    @staticmethod
+    def probe_setpoints(setpoints, sensor_interp=None):
+        """The setpoints as they are: this plant's own probe planes read them (the
+        rigid plant's ``sensor_interp`` does not apply)."""
+        return np.asarray(setpoints, dtype=float)
+
+    def probe_rows(self, sensor_interp=None):
         """(Cp, Cv): the probe positions and velocities (z, xa, ya, xb, yb) as linear maps
-        of the state without theta."""
+        of the state without theta (at this plant's own probe planes)."""
         N = self.n_states - 1
         Cp, Cv = np.zeros((5, N)), np.zeros((5, N))
         Cp[0, 0] = Cv[0, self.ivz] = 1.0

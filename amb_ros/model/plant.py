@@ -73,11 +73,17 @@ class PlantParams:
                                  L=L, R=R, u_m=self.radial.max_voltage_difference)
 
 
+# the rigid plant's states of each loop (z, vz, psi_z+, psi_z-; the radial rest)
+AXIAL_STATES = (0, 5, 10, 11)
+RADIAL_STATES = (1, 2, 3, 4, 6, 7, 8, 9, 12, 13, 14, 15, 16, 17, 18, 19)
+
+
 class NonlinearPlant:
     """The 5-DOF rotor with the 1/gap^2 magnets (Starikov & Kostyukov (1)) and backup bearing."""
 
     n_states = N_STATES
     theta_index = 20
+    probe_planes = False               # capability: probes apart from the bearings' planes
 
     def __init__(self, p: PlantParams):
         self.p = p
@@ -152,6 +158,63 @@ class NonlinearPlant:
 
     def velocities(self, s):
         return list(s[VEL])
+
+    # ---------------------------------------------------------- the loop's view
+    # (the same four methods as model.flexible.FlexiblePlant: analysis.sensitivity.loops)
+    def probe_map(self, sensor_interp=None):
+        """P (5 x 5): the probes' readings (z, xa, ya, xb, yb) from the bearing
+        coordinates, the radial probes at fractions ``sensor_interp`` = (fa, fb) of the
+        way from bearing A to B (model.sensors); the identity without."""
+        P = np.eye(5)
+        if sensor_interp is not None:
+            fa, fb = sensor_interp
+            for row, f in ((1, fa), (3, fb)):
+                P[row, 1], P[row, 3] = 1 - f, f
+                P[row + 1, 2], P[row + 1, 4] = 1 - f, f
+        return P
+
+    def probe_setpoints(self, setpoints, sensor_interp=None):
+        """The bearing positions at which the probes read ``setpoints``."""
+        return np.linalg.solve(self.probe_map(sensor_interp), np.asarray(setpoints, float))
+
+    def probe_rows(self, sensor_interp=None):
+        """(Cp, Cv): the probe positions and velocities as linear maps of the state
+        without theta."""
+        P, eye = self.probe_map(sensor_interp), np.eye(self.n_states - 1)
+        return P @ eye[:5], P @ eye[5:10]
+
+    @staticmethod
+    def loop_states(axial):
+        """The states of the axial or the radial loop (the rest do not couple)."""
+        return list(AXIAL_STATES if axial else RADIAL_STATES)
+
+    def operating_point(self, positions, bias_voltages):
+        """(state, voltages): levitated at ``positions`` (bearing axes), each pair at its
+        bias voltage +/- the difference that carries the load (steady currents v/R)."""
+        from scipy.optimize import root
+        R = [self.ax.R] * 2 + [self.rad.R] * 8
+        positions = [float(x) for x in positions]
+
+        def state(dv):
+            v = []
+            for j in range(5):
+                v += [bias_voltages[j] + dv[j], bias_voltages[j] - dv[j]]
+            cur = [max(x / r, 0.0) for x, r in zip(v, R)]
+            return self.state(positions, (0.0,) * 5, cur), v
+
+        def acc(dv):
+            s, v = state(dv)
+            return self.derivative(s, v, 0.0, 0.0)[5:10]
+        scale = np.array([abs(self.mg[2]) + 1.0] + [abs(self.m * 9.81) + 1.0] * 4)
+        sol = root(lambda x: np.asarray(acc(x)) / scale, np.zeros(5), method='hybr',
+                   options={'xtol': 1e-12})
+        s, v = state(sol.x)
+        res = np.max(np.abs(np.asarray(acc(sol.x))))
+        if not res < 1e-6:
+            raise ValueError('no levitated equilibrium at the setpoints %s: acceleration '
+                             'residual %.3g m/s^2 (can the bias currents carry the load?)' % (
+                                 [float('%.4g' % x) for x in positions], res))
+        return s, v
 
     def fd_scale(self, s0):
         """Finite-difference steps per state (without theta) for the step map
@@ -338,6 +401,9 @@ class LinearVoronkovPlant:
     voltage difference of a pair, both in Voronkov's units. Coil currents are
     reported as i+/- = bias -/+ I. Exact zero-order-hold discretisation.
     """
+    theta_index = None                 # no shaft angle, no probe planes, no backup bearing
+    probe_planes = False
+    contact = None
 
     n_states = 15
 

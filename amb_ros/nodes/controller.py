@@ -264,13 +264,10 @@ class Controller(Node):
         self.margin_sent = False
         if new['law'] == 'lti':
             self.law.set_specs(lti_specs(new, self.axial))
-            if self.axial:
-                self.law.set_targets([new['setpoint']])
         else:
             self.law.set_gains(law_gains(new))
-            for a in self.law.axes:
-                if self.axial:
-                    a.target = new['setpoint']
+        if self.axial:
+            self.law.set_targets([new['setpoint']])
 
     def on_current(self, raw):
         kind, cm = self.in_cur.admit(raw)

@@ -52,8 +52,8 @@ class Plant(Node):
         self.events = []                   # (t, text) of the faults that fired
         self._faults_and_trips(p)
         self.dead = set()                  # controllers declared silent (their coils off)
-        self.theta_index = getattr(self.model, 'theta_index', None)
-        self.probes = getattr(self.model, 'probe_positions', None)
+        self.theta_index = self.model.theta_index
+        self.probes = self.model.probe_positions if self.model.probe_planes else None
         self.dt = p['dt']
         self.dt_ns = int(round(self.dt * 1e9))
         self.substeps = p['substeps']
@@ -114,7 +114,7 @@ class Plant(Node):
     def _faults_and_trips(self, new):
         """The faults and the over-current trip of the (new) parameters; the faults that
         fired stay fired."""
-        if getattr(self.model, 'theta_index', None) is None:
+        if self.model.theta_index is None:         # the dimensionless 1991 model
             return
         self.overcurrent = OverCurrent(new['amplifier.max_current'],
                                        new['amplifier.current_time'], new['dt']) \
@@ -376,7 +376,7 @@ class Plant(Node):
                'invalid_commands': self.health.invalid, 'repeated_commands': self.repeats,
                'fault': self.fault, 'faults_injected': [list(e) for e in self.events],
                'trips': list(self.trips)}
-        contact = getattr(self.model, 'contact', None)
+        contact = self.model.contact
         if contact is not None:
             out['backup_bearing'] = dict(contact.summary(), hard_stops=self.model.hard_stops)
         return out
