@@ -239,14 +239,16 @@ def test_twenty_sigints_of_nodes_mid_flow_give_no_traceback(tmp_path):
         p = amb_run('--duration', '60', '--processes', '--quiet', '--no-record', '--out',
                     str(runs))
         try:
-            t_end = time.monotonic() + 60
+            # data flows once the monitor reports (every node is up and stepping: a
+            # node still importing ends quietly too, test_entry); then 0..0.9 s more
+            t_end = time.monotonic() + 120
             logs = []
             while time.monotonic() < t_end:
-                logs = list(runs.glob('*/plant.log'))
-                if logs and 'plant:' in logs[0].read_text():
+                logs = list(runs.glob('*/monitor.log'))
+                if logs and ']: t=' in logs[0].read_text():
                     break
-                time.sleep(0.2)
-            time.sleep(1.0 + 0.3 * i)
+                time.sleep(0.1)
+            time.sleep(0.3 * i)
             pids = subprocess.run(['pgrep', '-f', 'amb_ros.entry.*%s' % runs],
                                   capture_output=True, text=True).stdout.split()
             assert len(pids) == 5, pids

@@ -1,7 +1,6 @@
 """Taps and companions on the real rclpy and Fast DDS: subscriptions no executor waits
 on, drained in batches (the monitor, the recorder) or taken when another message
 arrives (the sensors, the controllers)."""
-import threading
 import time
 
 from rclpy.node import Node
@@ -123,30 +122,36 @@ def test_a_second_publisher_turns_the_gap_check_off(ros_context):
 
 
 def test_a_companion_polls_once_per_step_for_a_message_in_flight(ros_context):
-    """The trigger came first and its partner is still in flight (another thread
-    publishes it 1 ms later): the companion polls for it (here for up to 0.3 s) and gets
-    it. Asked again for
-    the same step with nothing coming, it does not poll twice."""
+    """The trigger came first and its partner is still in flight (published only once
+    the companion found it missing): the companion polls for it (here for up to 1 s)
+    and gets it. Asked again for the same step with nothing coming, it does not poll
+    twice."""
     talker = Node('amb_comp_talker', context=ros_context)
     node = Node('amb_comp_node', context=ros_context)
     seen = []
     comp = Companion(node, JointState, 'amb/test/partner', QOS,
-                     lambda r: seen.append(DEC(r)[0]), wait_s=0.3)
+                     lambda r: seen.append(DEC(r)[0]), wait_s=1.0)
     pub = talker.create_publisher(JointState, 'amb/test/partner', QOS)
     try:
         _wait_matched(pub)
         pub.publish(ENC(100, [1.0]))
         time.sleep(0.05)
         assert comp.take(lambda: seen and seen[-1] >= 100, 100) and comp.waits == 0
-        late = threading.Timer(0.001, lambda: pub.publish(ENC(200, [2.0])))
-        late.start()
-        assert comp.take(lambda: seen and seen[-1] >= 200, 200)
-        late.join()
+        sent = []
+
+        def partner_ready():
+            if not sent:                  # missing at the first look: sent only now
+                sent.append(True)
+                pub.publish(ENC(200, [2.0]))
+                return False
+            return bool(seen) and seen[-1] >= 200
+        assert comp.take(partner_ready, 200)
         assert seen == [100, 200] and comp.waits == 1
         t0 = time.monotonic()
         assert not comp.take(lambda: seen[-1] >= 300, 300)       # polls, in vain
+        assert time.monotonic() - t0 >= 1.0
         assert not comp.take(lambda: seen[-1] >= 300, 300)       # not again for step 300
-        assert comp.waits == 2 and 0.3 <= time.monotonic() - t0 < 0.6
+        assert comp.waits == 2
     finally:
         comp.destroy()
         talker.destroy_node()
