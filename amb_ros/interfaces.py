@@ -66,7 +66,8 @@ TOPICS = (
           '14839-3 zone per axis), `amb_ros/protection` (trips and injected faults); each '
           'node\'s `amb_ros/<node>/fault` (a fault injected) and `amb_ros/<node>/inputs` '
           '(refused messages); the plant\'s `amb_ros/plant` (finished / fault, final '
-          'state); each controller\'s `amb_ros/<controller>/margin`', many=True,
+          'state, the run\'s trips as JSON); each controller\'s '
+          '`amb_ros/<controller>/margin`', many=True,
           who='every node'),
     Topic('injection', 'amb/injection', JOINT_STATE, '',
           'position: injected d [m], velocity: its frequency [Hz], effort: e = measured + d '
