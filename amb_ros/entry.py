@@ -71,7 +71,18 @@ def start(name, argv=None):
     return code
 
 
-def _program(name, root):
+# a child that must not outlive its parent (amb-run's --processes nodes): Linux sends
+# it SIGTERM when the parent dies, even by SIGKILL, and it stops as on any SIGTERM
+_WITH_PARENT = ['try:',
+                '    import ctypes',
+                '    ctypes.CDLL(None).prctl(1, _signal.SIGTERM)      # PR_SET_PDEATHSIG',
+                'except (OSError, AttributeError):',
+                '    pass',
+                'if posix.getppid() != %d:                         # it died already',
+                '    posix._exit(%d)']
+
+
+def _program(name, root, with_parent=False):
     """The launcher's Python: its first statements make a signal quiet, before even this
     module is imported (``_signal`` and ``posix`` are built in: nothing to load)."""
     lines = ['import _signal, posix',
@@ -83,8 +94,11 @@ def _program(name, root):
              '_signal.signal(_signal.SIGTERM, _stop)',
              # a parent that started us with both blocked (signals_blocked) kept a signal
              # of Python's own start-up pending: it lands here, on _stop
-             '_signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_signal.SIGINT, _signal.SIGTERM))',
-             'import sys']
+             '_signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_signal.SIGINT, _signal.SIGTERM))']
+    if with_parent:
+        lines += _WITH_PARENT[:-2] + [_WITH_PARENT[-2] % os.getpid(),
+                                      _WITH_PARENT[-1] % EXIT_SIGNAL]
+    lines.append('import sys')
     if root:
         lines.append('sys.path.append(%r)' % root)
     lines += ['from amb_ros.entry import start', "if __name__ == '__main__':",
@@ -121,10 +135,12 @@ def launcher(name, python, root=None):
     return '#!%s -S\n' % python + _program(name, root)
 
 
-def command(name, python=None, root=None):
+def command(name, python=None, root=None, with_parent=False):
     """The argv that runs executable ``name`` the same way (amb-run's --processes
-    children, ./amb run): ``python -S -c <launcher>``; append the arguments."""
-    return [python or sys.executable, '-S', '-c', _program(name, root or package_root())]
+    children, ./amb run): ``python -S -c <launcher>``; append the arguments.
+    ``with_parent``: it ends (SIGTERM, quietly) when the process that started it dies."""
+    return [python or sys.executable, '-S', '-c', _program(name, root or package_root(),
+                                                          with_parent)]
 
 
 def _entry_function(name):

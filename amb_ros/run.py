@@ -514,7 +514,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
                            cli_args=node_args(namespace))
             ex.add_node(rec)
         def start(n):
-            cmd = command(n) + node_args(namespace) + [
+            cmd = command(n, with_parent=True) + node_args(namespace) + [
                 '--params-file', str(path)]
             log = open(Path(run_dir) / ('%s.log' % n), 'w')
             with signals_blocked():     # quiet even in the child's interpreter start-up

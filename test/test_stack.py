@@ -256,6 +256,28 @@ def test_killed_node_is_named_and_the_bag_closed(tmp_path):
     assert left == []                                  # every child stopped
 
 
+def test_the_nodes_of_a_killed_amb_run_end_with_it(tmp_path):
+    """amb-run --processes killed by SIGKILL (no chance to stop its children): each node
+    gets SIGTERM from the kernel (PR_SET_PDEATHSIG) and ends; none is left running."""
+    runs = tmp_path / 'runs'
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '60',
+                          '--processes', '--no-record', '--out', str(runs)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pattern = 'amb_ros.entry.*%s' % runs
+
+    def children():
+        return subprocess.run(['pgrep', '-f', pattern], capture_output=True,
+                              text=True).stdout.split()
+    try:
+        assert _wait_for(lambda: len(children()) == 5, 120), children()
+        p.kill()
+        p.communicate(timeout=60)
+        assert _wait_for(lambda: not children(), 60), children()
+    finally:
+        for pid in children():
+            os.kill(int(pid), signal.SIGKILL)
+
+
 def test_realtime_mode_runs_on_the_wall_clock_with_the_latest_commands(tmp_path):
     cfg = config(duration=0.1, mode='realtime', realtime_factor=0.1)
     t0 = time.monotonic()
