@@ -2,8 +2,8 @@
 
 Lift-off time: the step after the last contact with the backup bearing. At the
 setpoint: from then on every axis stays within 5 % of its clearance of its
-setpoint. Steady error: mean and RMS of (position - setpoint) over the last 10 %
-of the run. Peak orbit: the largest distance from the setpoint from 0.1 s after
+setpoint. Steady error and mean coil currents: over the last 10 % of the run, at
+speed its last whole revolutions (``whole_turns``). Peak orbit: the largest distance from the setpoint from 0.1 s after
 reaching it, per bearing, as a fraction of the clearance, with its ISO 14839-2 zone.
 """
 import math
@@ -42,6 +42,22 @@ def _protection(out, data, final):
     _trips(out, trips)
     out['faults_injected'] = faults
     out['backup_bearing'] = (final or {}).get('backup_bearing')
+
+
+def whole_turns(theta, n):
+    """How many of the last ``n`` steps to average over: all of them, or, when the shaft
+    turned at least once in them, the last ones that span a whole number of revolutions
+    (the shaft angle ``theta`` per step, wrapped), so that no part of the 1x is left in
+    a mean."""
+    if theta is None or n < 3:
+        return n
+    th = np.unwrap(np.asarray(theta[-n:], dtype=float))
+    ahead = np.abs(th[-1] - th[:-1])           # the advance from each step to the last
+    turns = math.floor(ahead[0] / (2.0 * math.pi) + 1e-9)
+    if turns < 1:
+        return n
+    j = int(np.argmin(np.abs(ahead - turns * 2.0 * math.pi)))
+    return n - 1 - j
 
 
 def _trips(out, trips):
@@ -188,7 +204,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         far = np.nonzero(np.any(np.abs(X - sp) > 0.05 * np.array([c_a] + [c_r] * 4), axis=1))[0]
         settled = float(t[0 if len(far) == 0 else min(far[-1] + 1, len(t) - 1)])
     n_tail = max(1, len(t) // 10)
-    err = X[-n_tail:] - sp
+    n_mean = whole_turns(theta, n_tail)         # means over whole revolutions at speed
+    err = X[-n_mean:] - sp
     # the orbit is judged once the rotor is at its setpoint; touching is judged from lift-off
     k_after = np.searchsorted(t, settled + SETTLE_S) if settled is not None else len(t)
     k_lift = np.searchsorted(t, lift) if lift is not None else len(t)
@@ -221,7 +238,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         'steady_error_rms_m': dict(zip(names[:5], np.sqrt((err ** 2).mean(axis=0)).tolist())),
         'peak_orbit_m': {'A': peakA, 'B': peakB, 'z': peakZ},
         'peak_over_clearance': worst, 'iso_zone': zone,
-        'coil_current_mean_A': dict(zip(cnames, I[-n_tail:].mean(axis=0).tolist())) if len(I) else {},
+        'coil_current_mean_A': dict(zip(cnames, I[-n_mean:].mean(axis=0).tolist())) if len(I) else {},
         'coil_current_max_A': dict(zip(cnames, I.max(axis=0).tolist())) if len(I) else {},
         'saturated_fraction': sat_frac, 'sim_time_s': float(t[-1]),
     })
@@ -267,7 +284,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         lines += ['backup bearing            %s' % ('clear after lift-off' if not contact_after
                                                    else 'TOUCHED after lift-off'),
                   'coil currents (mean, end) ' + '  '.join(
-                      '%s %.3f' % (c, v) for c, v in zip(cnames, I[-n_tail:].mean(axis=0))) + ' A']
+                      '%s %.3f' % (c, v) for c, v in zip(cnames, I[-n_mean:].mean(axis=0))) + ' A']
         if sync is not None:
             e = cfg['plant']['rotor.unbalance']
             lines.append('1x (last 10 %%, %.1f Hz)   orbit A %.3f um, B %.3f um%s; coil current '

@@ -37,3 +37,21 @@ def test_without_a_bag_a_levitating_run_without_trip_is_ok():
     out = summarize(load_stack(DEFAULT), None, None, 900.0, 3.3, final=_final([0.0] * 5),
                     fault='lockstep fault: no valid amb/radial/voltage')
     assert not out['ok'] and 'FAILED: lockstep fault' in out['text']
+
+
+def test_means_at_speed_are_over_whole_revolutions():
+    """At 250 Hz and 10 kHz, a tail of 1,603 steps holds 40.075 revolutions: the mean of
+    a 1x current over it is off by the leftover part of a turn; over the whole turns the
+    window keeps (1,600 steps) it is the offset itself."""
+    import numpy as np
+    from amb_ros.report import whole_turns
+    dt, f = 1e-4, 250.0
+    t = dt * np.arange(16030)
+    theta = (2 * np.pi * f * t) % (2 * np.pi)
+    current = 2.0 + 0.5 * np.cos(2 * np.pi * f * t + 0.3)
+    n = len(t) // 10
+    m = whole_turns(theta, n)
+    assert m == 1600
+    assert abs(current[-m:].mean() - 2.0) < 1e-12
+    assert abs(current[-n:].mean() - 2.0) > 1e-6          # 1.3e-5 A left of the 1x
+    assert whole_turns(None, n) == n and whole_turns(np.zeros(n), n) == n  # at rest
