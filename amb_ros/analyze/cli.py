@@ -1,0 +1,110 @@
+"""amb-analyze's command line: the parser and main (the commands: one module each)."""
+import argparse
+import json
+import sys
+
+from amb_ros.analyze import __doc__ as USAGE
+from amb_ros.analyze.common import default_config, to_jsonable
+from amb_ros.analyze.design import cmd_design
+from amb_ros.analyze.loop import cmd_loop
+from amb_ros.analyze.modes import cmd_modes
+from amb_ros.analyze.papers import cmd_offset, cmd_roa, cmd_roots, cmd_transient
+from amb_ros.analyze.sensitivity import cmd_sensitivity
+from amb_ros.config import ConfigError, config_error_from
+from amb_ros.errors import ParameterError
+
+COMMANDS = {'roa': cmd_roa, 'transient': cmd_transient, 'offset': cmd_offset,
+            'roots': cmd_roots, 'loop': cmd_loop, 'sensitivity': cmd_sensitivity,
+            'design': cmd_design, 'modes': cmd_modes}
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog='amb-analyze', description=USAGE.split('\n')[0],
+                                 epilog=USAGE.split('\n', 1)[1],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest='command', required=True)
+    for name, helptext, default in (
+            ('roa', 'region of attraction of the Voronkov law (Fig. 3)', 'voronkov_1991.yaml'),
+            ('transient', 'the section-5 transients (Fig. 4)', 'voronkov_1991.yaml'),
+            ('offset', 'rational magnetic-centre offset (Starikov 2023)', 'starikov_2023.yaml'),
+            ('roots', 'characteristic polynomial (17) and its roots', 'starikov_2023.yaml'),
+            ('loop', "the stack's controllers: roots, sampled stability, pole placement",
+             'default.yaml'),
+            ('sensitivity', 'ISO 14839-3 sensitivity of the implemented sampled loop per '
+             'axis: peak |S|, margins, zone', 'default.yaml'),
+            ('design', 'design lti controllers from the model (python-control LQG or pole '
+             'placement), write a runnable stack YAML, compare with the config', 'default.yaml'),
+            ('modes', 'the finite-element rotor (shaft.*, disks.*): natural frequencies, mode '
+             'shapes, Campbell diagram and critical speeds', 'default.yaml')):
+        sp = sub.add_parser(name, help=helptext, description=helptext)
+        sp.add_argument('--config', action='append', metavar='FILE',
+                        help='ROS params-file YAML (default: %s); repeated, later files '
+                        'override earlier ones' % default_config(default))
+        sp.set_defaults(default_config=default_config(default))
+        sp.add_argument('--json', action='store_true', help='print one JSON object')
+        if name in ('roa', 'transient'):
+            sp.add_argument('--png', help='write the figure to this PNG file')
+        if name == 'roa':
+            sp.add_argument('--optimize', action='store_true',
+                            help='search the admissible gains (3.2) for the largest region')
+        if name == 'sensitivity':
+            sp.add_argument('--speed', type=float, metavar='RAD_S',
+                            help='spin speed of the linearisation [rad/s] (default: spin.speed '
+                            'of the config)')
+            sp.add_argument('--axis', help='only these axes, e.g. xa,yb (default: all)')
+            sp.add_argument('--png', metavar='DIR', help='write Bode and Nyquist plots here')
+            sp.add_argument('--measure', metavar='RUN', help='estimate S from a recorded run '
+                            'folder (amb-run with injection.axis set) and compare')
+            sp.add_argument('--bag', help='the bag of --measure (default: RUN/bag)')
+        if name == 'design':
+            sp.add_argument('--method', choices=('lqg', 'place'), default='lqg',
+                            help='discrete LQG with integral action, or pole placement '
+                            '(default: %(default)s)')
+            sp.add_argument('--out', metavar='YAML', help='write the designed stack here')
+            sp.add_argument('--force', action='store_true', help='overwrite --out')
+            for k, d, h in (('pos_scale', 1e-6, 'LQG: position error weighed as 1 at this [m]'),
+                            ('volt_scale', 0.3, 'LQG: voltage weighed as 1 at this [V]'),
+                            ('int_time', 0.01, 'LQG: integral weight time [s]'),
+                            ('sensor_noise', 1e-9, 'LQG: Kalman filter position noise [m]'),
+                            ('process_noise', 1.0, 'LQG: Kalman filter voltage noise [V]')):
+                sp.add_argument('--' + k.replace('_', '-'), dest=k, type=float, default=d,
+                                help=h + ' (default: %(default)g)')
+            sp.add_argument('--poles', help='place: state-feedback poles [1/s], the integral '
+                            'included (n + 1 for an n-state model), with =: '
+                            '--poles=-300+300j,-300-300j,-600,-80')
+            sp.add_argument('--observer', help='place: observer poles [1/s] (n)')
+        if name == 'modes':
+            sp.add_argument('--speeds', metavar='LO:HI:N', help='spin speeds of the Campbell '
+                            'diagram [rad/s] (default: 0 to 2 spin.speed, 81)')
+            sp.add_argument('--bearing-stiffness', dest='bearing_stiffness', type=float,
+                            metavar='N_M', help='isotropic bearing springs [N/m] (default: '
+                            '|k_s| of the radial bearing, the negative stiffness a controller '
+                            'typically turns into a positive one of the same size)')
+            sp.add_argument('--png', metavar='DIR', help='write campbell.png and '
+                            'mode_shapes.png here')
+        if name == 'loop':
+            sp.add_argument('--place', metavar='POLES',
+                            help='four closed-loop poles [1/s], e.g. --place=-350+606j,-350-606j,'
+                            '-700,-87.5 (with =): print the cascade gains that place them')
+    return ap
+
+
+def main(argv=None):
+    a = build_parser().parse_args(argv)
+    paths = a.config or [a.default_config]
+    if len(paths) > 1 and a.command in ('roa', 'transient', 'offset', 'roots'):
+        print('amb-analyze: %s reads one --config (the paper\'s section of it)' % a.command,
+              file=sys.stderr)
+        return 2
+    a.config = paths[0] if len(paths) == 1 else paths
+    try:
+        out, text = COMMANDS[a.command](a)
+    except (ConfigError, ParameterError) as e:
+        where = a.config if isinstance(a.config, str) else ' + '.join(a.config)
+        print('amb-analyze: %s' % config_error_from(e, where), file=sys.stderr)
+        return 2
+    if a.json:
+        print(json.dumps(to_jsonable(out)))
+    else:
+        print(text(to_jsonable(out)))
+    return 0

@@ -1,0 +1,256 @@
+"""amb-analyze sensitivity: ISO 14839-3 sensitivity of the implemented sampled loop,
+computed and measured from a run's sweep."""
+
+import numpy as np
+
+from amb_ros.analyze.common import starikov_stack, _is_starikov
+from amb_ros.config import ConfigError
+from amb_ros.errors import ParameterError
+
+
+def cmd_sensitivity(a):
+    """ISO 14839-3 sensitivity of the stack's implemented sampled loop, per axis."""
+    import math
+
+    from amb_ros import stack
+    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    if a.speed is not None and not (math.isfinite(a.speed) and 0 <= a.speed <= 1e5):
+        raise ParameterError('--speed', a.speed, '[0, 1e5] rad/s')
+    if a.measure:
+        return measure_sensitivity(a)
+    starikov = isinstance(a.config, str) and _is_starikov(a.config)
+    cfg = starikov_stack(a.config) if starikov else stack.load_stack(a.config,
+                                                                      check_gains=False)
+    p = cfg['plant']
+    speed = p['spin.speed'] if a.speed is None else a.speed
+    limits = cfg['monitor']['sensitivity_zone_limits']
+    axes = ['xa', 'ya', 'xb', 'yb'] if starikov else None   # the paper's bearing is radial
+    if a.axis:
+        axes = [x.strip() for x in a.axis.split(',')]
+        bad = [x for x in axes if x not in ('z', 'xa', 'ya', 'xb', 'yb')]
+        if bad:
+            raise ParameterError('--axis', a.axis, 'a comma list of z, xa, ya, xb, yb')
+    lps = stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], speed,
+                             cfg['sensors'], substeps=p['substeps'])
+    rows, curves = [], {}
+    f = frequency_grid(p['dt'])
+    for key in ('axial', 'radial'):
+        lp = lps[key]
+        for m in margins(lp, limits, f):
+            if axes and m['axis'] not in axes:
+                continue
+            rows.append(m)
+            if m['stable']:
+                i = [n for n in ('z', 'xa', 'ya', 'xb', 'yb')].index(m['axis'])
+                curves[m['axis']] = lp.S(f)[:, lp.axes.index(i), lp.axes.index(i)]
+    out = {'config': a.config, 'bearing': 'Starikov & Kostyukov BTK-E, three-loop law'
+           if starikov else 'the stack of the config', 'speed_rad_s': speed,
+           'injection': 'added to the measured position at the controller input (ISO 14839-3)',
+           'zone_limits': limits, 'axes': rows,
+           'unbalance_control': cfg['radial_controller']['unbalance.mode']
+           if speed >= cfg['radial_controller']['unbalance.min_speed'] else 'off'}
+    if a.png:
+        out['plots'] = _sensitivity_plots(a.png, f, curves, limits)
+    return out, _text_sensitivity
+
+
+def measured_sensitivity(messages, dt, settle=1.0 / 3.0):
+    """{f: (S, coherence)} from the ``amb/injection`` messages of a stepped-sine run:
+    per frequency window, after ``settle`` of it, a Hann-windowed lock-in over whole
+    periods of e - mean(e) against d; the coherence is the share of e's power at f."""
+    from amb_ros.bag import step_series
+    t, _, E, _ = step_series(messages, 'effort', dt, 1)
+    _, _, F, _ = step_series(messages, 'velocity', dt, 1)
+    _, _, Dd, _ = step_series(messages, 'position', dt, 1)
+    out = {}
+    if not len(t):
+        return out
+    f_all, e_all, d_all = F[:, 0], E[:, 0], Dd[:, 0]
+    edges = np.nonzero(np.diff(f_all))[0] + 1
+    for seg in np.split(np.arange(len(t)), edges):
+        f = float(f_all[seg[0]])
+        seg = seg[int(len(seg) * settle):]
+        n = int(np.floor(len(seg) * f * dt) / (f * dt))
+        if n < 8:
+            continue
+        seg = seg[-n:]
+        # a Hann window keeps other lines (the unbalance response at speed, noise) out
+        w = np.hanning(len(seg))
+        ph = w * np.exp(-2j * np.pi * f * t[seg])
+        e = e_all[seg] - np.mean(e_all[seg])
+        Ef, Df = np.sum(e * ph), np.sum(d_all[seg] * ph)
+        # the line's power (amplitude^2 / 2, from the Hann-weighted sum) over e's variance
+        coh = float(min(1.0, 2 * abs(Ef) ** 2 / np.sum(w) ** 2 /
+                        max(np.sum(e * e) / len(seg), 1e-300)))
+        out[f] = (complex(Ef / Df), coh)
+    return out
+
+
+def measure_sensitivity(a):
+    """The sensitivity measured in a recorded run (``amb-run`` with ``injection.axis``
+    set), next to the one computed for the same stack and spin speed."""
+    import os
+
+    from amb_ros import stack
+    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    from amb_ros.bag import read_bag
+    run = a.measure
+    params = os.path.join(run, 'params.yaml')
+    bag = a.bag or os.path.join(run, 'bag')
+    if not os.path.isfile(params):
+        raise ConfigError('%s: no params.yaml: give the folder of an amb-run run' % run)
+    cfg = stack.load_stack(params, check_gains=False)
+    which = [(k, cfg[k]['injection.axis']) for k in ('axial_controller', 'radial_controller')
+             if cfg[k]['injection.axis']]
+    if not which:
+        raise ConfigError('%s: no injection in this run (set injection.axis of a controller)'
+                          % params)
+    try:
+        from amb_ros.interfaces import NAMES
+        msgs = read_bag(bag, [NAMES['injection']]).get(NAMES['injection'], [])
+    except Exception as e:  # noqa: BLE001 - a missing or damaged bag is one line
+        raise ConfigError('%s: cannot read the bag: %s' % (bag, e))
+    p = cfg['plant']
+    meas = measured_sensitivity(msgs, p['dt'])
+    if not meas:
+        raise ConfigError('%s: no complete injection window recorded' % bag)
+    key, axis = which[0]
+    speed = p['spin.speed'] if a.speed is None else a.speed
+    lps = stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], speed,
+                             cfg['sensors'], substeps=p['substeps'])
+    loop = lps['axial' if key == 'axial_controller' else 'radial']
+    i = loop.axes.index(('z', 'xa', 'ya', 'xb', 'yb').index(axis))
+    # a line at the running speed is the unbalance response, not the injection's
+    f_run = speed / (2 * np.pi)
+    # (within five lock-in resolutions of the analysed two thirds of a window)
+    res = 5.0 / (cfg[key]['injection.dwell'] * (2.0 / 3.0))
+    synchronous = sorted(f for f in meas if f_run > 0 and p['rotor.unbalance'] > 0
+                         and abs(f - f_run) < res)
+    fs = sorted(f for f in meas if f not in synchronous)
+    if not fs:
+        raise ConfigError('%s: every injected frequency is at the running speed %.1f Hz'
+                          % (bag, f_run))
+    comp = loop.S(fs)[:, i, i]
+    m = [x for x in margins(loop, cfg['monitor']['sensitivity_zone_limits'],
+                            frequency_grid(p['dt'])) if x['axis'] == axis][0]
+    mags = np.array([abs(meas[f][0]) for f in fs])
+    k = int(np.argmax(mags))
+    f_peak, peak = fs[k], mags[k]
+    if 0 < k < len(fs) - 1:
+        # a parabola in log f through the top three points: on a flat top the stepped
+        # maximum alone says little about where the peak is
+        x = np.log(fs[k - 1:k + 2])
+        c = np.polyfit(x, mags[k - 1:k + 2], 2)
+        if c[0] < 0:
+            xv = -c[1] / (2 * c[0])
+            top = float(np.polyval(c, xv))
+            if x[0] <= xv <= x[2] and top <= 1.02 * mags[k]:
+                f_peak, peak = float(np.exp(xv)), top
+    out = {'run': run, 'axis': axis, 'speed_rad_s': speed,
+           'points': [{'f_hz': f, 'measured': abs(meas[f][0]), 'computed': abs(c),
+                       'coherence': meas[f][1],
+                       'phase_measured_deg': float(np.degrees(np.angle(meas[f][0]))),
+                       'phase_computed_deg': float(np.degrees(np.angle(c)))}
+                      for f, c in zip(fs, comp)],
+           'measured_peak': peak, 'measured_peak_hz': f_peak,
+           'excluded_synchronous_hz': synchronous,
+           'computed_peak': m['peak'], 'computed_peak_hz': m['f_peak_hz']}
+    out['peak_difference_db'] = 20 * np.log10(out['measured_peak'] / out['computed_peak'])
+    if a.png:
+        import matplotlib
+        matplotlib.use('Agg')
+        import matplotlib.pyplot as plt
+        os.makedirs(a.png, exist_ok=True)
+        f = frequency_grid(p['dt'])
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        ax.semilogx(f, 20 * np.log10(np.abs(loop.S(f)[:, i, i])), label='computed')
+        ax.semilogx(fs, [20 * np.log10(abs(meas[x][0])) for x in fs], 'o', label='measured')
+        ax.set_xlabel('f [Hz]')
+        ax.set_ylabel('|S| %s [dB]' % axis)
+        ax.grid(alpha=0.3, which='both')
+        ax.legend()
+        fig.tight_layout()
+        out['plots'] = [os.path.join(a.png, 'sensitivity_measured.png')]
+        fig.savefig(out['plots'][0], dpi=110)
+        plt.close(fig)
+    return out, _text_measured
+
+
+def _text_measured(o):
+    lines = ['measured sensitivity of axis %s in %s at %.1f rad/s' % (o['axis'], o['run'],
+                                                                     o['speed_rad_s']),
+             '      f [Hz]  measured |S|  computed |S|  coherence']
+    for q in o['points']:
+        lines.append('  %10.1f  %12.3f  %12.3f  %9.3f' % (q['f_hz'], q['measured'],
+                                                          q['computed'], q['coherence']))
+    lines.append('peak: measured %.3f at %.1f Hz, computed %.3f at %.1f Hz (%+.2f dB)' % (
+        o['measured_peak'], o['measured_peak_hz'], o['computed_peak'], o['computed_peak_hz'],
+        o['peak_difference_db']))
+    return '\n'.join(lines)
+
+
+def _sensitivity_plots(d, f, curves, limits):
+    import os
+
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from amb_ros.analysis.sensitivity import draw_zone_limits
+    os.makedirs(d, exist_ok=True)
+    files = []
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for ax, S in curves.items():
+        L = 1 / S - 1
+        a1.semilogx(f, 20 * np.log10(np.abs(S)), label='|S| ' + ax)
+        a2.semilogx(f, 20 * np.log10(np.abs(L)), label='|L| ' + ax)
+    draw_zone_limits(a1, f[0], limits)
+    a1.set_ylabel('sensitivity [dB]')
+    a2.set_ylabel('open loop L [dB]')
+    a2.set_xlabel('f [Hz]')
+    for a in (a1, a2):
+        a.grid(alpha=0.3, which='both')
+        a.legend(fontsize=8, ncol=3)
+    fig.tight_layout()
+    files.append(os.path.join(d, 'sensitivity_bode.png'))
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    th = np.linspace(0, 2 * np.pi, 361)
+    for name, S in curves.items():
+        L = 1 / S - 1
+        ax.plot(L.real, L.imag, lw=0.8, label=name)
+    r = 1 / limits[1]
+    ax.plot(-1 + r * np.cos(th), r * np.sin(th), 'k--', lw=0.8,
+            label='|S| = %g circle (zone B/C)' % limits[1])
+    ax.plot([-1], [0], 'r+', ms=12)
+    ax.set_xlim(-3, 1)
+    ax.set_ylim(-2, 2)
+    ax.set_aspect('equal')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title('Nyquist of L at the injection point')
+    files.append(os.path.join(d, 'sensitivity_nyquist.png'))
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    return files
+
+
+def _text_sensitivity(o):
+    lines = ['%s at %.1f rad/s%s; injection %s' % (
+        o['bearing'], o['speed_rad_s'], '' if o.get('unbalance_control', 'off') == 'off' else
+        ' with %s unbalance control in the loop' % o['unbalance_control'], o['injection']),
+             'axis  peak |S|        at        gain margin  gain-reduction  phase margin  zone']
+    for m in o['axes']:
+        if not m['stable']:
+            lines.append('%-4s  UNSTABLE (spectral radius %.4f)' % (m['axis'],
+                                                                    m['spectral_radius']))
+            continue
+        fmt = lambda v, u: ('%.1f %s' % (v, u)) if v is not None else '-'
+        lines.append('%-4s  %.2f (%.1f dB)  %7.1f Hz  %11s  %14s  %12s  %s' % (
+            m['axis'], m['peak'], m['peak_db'], m['f_peak_hz'],
+            fmt(m['gain_margin_db'], 'dB'), fmt(m['gain_reduction_margin_db'], 'dB'),
+            fmt(m['phase_margin_deg'], 'deg'), m['zone']))
+    lines.append('ISO 14839-3 zones by peak |S|: A < %g <= B < %g <= C < %g <= D' % tuple(
+        o['zone_limits']))
+    return '\n'.join(lines)
