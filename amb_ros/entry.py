@@ -73,13 +73,13 @@ def start(name, argv=None):
 
 # a child that must not outlive its parent (amb-run's --processes nodes): Linux sends
 # it SIGTERM when the parent dies, even by SIGKILL, and it stops as on any SIGTERM
-_WITH_PARENT = ['try:',
-                '    import ctypes',
-                '    ctypes.CDLL(None).prctl(1, _signal.SIGTERM)      # PR_SET_PDEATHSIG',
-                'except (OSError, AttributeError):',
-                '    pass',
-                'if posix.getppid() != %d:                         # it died already',
-                '    posix._exit(%d)']
+_WITH_PARENT = '''try:
+    import ctypes
+    ctypes.CDLL(None).prctl(1, _signal.SIGTERM)      # PR_SET_PDEATHSIG
+except (OSError, AttributeError):
+    pass
+if posix.getppid() != {parent}:                      # it died already
+    posix._exit({code})'''
 
 
 def _program(name, root, with_parent=False):
@@ -96,8 +96,7 @@ def _program(name, root, with_parent=False):
              # of Python's own start-up pending: it lands here, on _stop
              '_signal.pthread_sigmask(_signal.SIG_UNBLOCK, (_signal.SIGINT, _signal.SIGTERM))']
     if with_parent:
-        lines += _WITH_PARENT[:-2] + [_WITH_PARENT[-2] % os.getpid(),
-                                      _WITH_PARENT[-1] % EXIT_SIGNAL]
+        lines.append(_WITH_PARENT.format(parent=os.getpid(), code=EXIT_SIGNAL))
     lines.append('import sys')
     if root:
         lines.append('sys.path.append(%r)' % root)
@@ -155,9 +154,3 @@ def _entry_function(name):
 for _name in list(TARGETS) + list(ALIASES):
     globals()[_name.replace('-', '_')] = _entry_function(_name)
 del _name
-
-if __name__ == '__main__':
-    # python -S -m amb_ros.entry NAME ARGS...: amb-run's children (--processes)
-    _n = sys.argv[1]
-    del sys.argv[1]
-    sys.exit(start(_n))

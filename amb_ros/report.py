@@ -3,8 +3,9 @@
 Lift-off time: the step after the last contact with the backup bearing. At the
 setpoint: from then on every axis stays within 5 % of its clearance of its
 setpoint. Steady error and mean coil currents: over the last 10 % of the run, at
-speed its last whole revolutions (``whole_turns``). Peak orbit: the largest distance from the setpoint from 0.1 s after
-reaching it, per bearing, as a fraction of the clearance, with its ISO 14839-2 zone.
+speed its last whole revolutions (``whole_turns``). Peak orbit: the largest distance
+from the setpoint from 0.1 s after reaching it, per bearing, as a fraction of the
+clearance, with its ISO 14839-2 zone.
 """
 import math
 

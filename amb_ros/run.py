@@ -41,7 +41,7 @@ from amb_ros.interfaces import BY_NAME, NAMES
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_TRIPPED = 0, 1, 2, 3
 # the nodes of --processes, one child each (amb_ros.entry: quiet on a signal at any time)
-NODE_MODULES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor')
+PROCESS_NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor')
 
 
 def default_config():
@@ -119,7 +119,7 @@ def configure(a):
                           '--faults)' % a.jobs)
     if a.jobs > 1 and not a.faults:
         raise ConfigError('--jobs runs fault-matrix cases at once: give --faults DIR too')
-    stack_nodes = [n for n in NODE_MODULES if not (a.no_monitor and n == 'monitor')] + (
+    stack_nodes = [n for n in PROCESS_NODES if not (a.no_monitor and n == 'monitor')] + (
         [] if a.no_record else ['recorder'])
     if a.nodes is None:
         a.local = list(stack_nodes)
@@ -493,7 +493,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
     cfg['plant']['min_subscribers'] = n_subs
     cfg['plant']['start_settle'] = 0.5
     path = params_file(cfg, run_dir, lockstep)
-    names = [n for n in NODE_MODULES if monitor or n != 'monitor']
+    names = [n for n in PROCESS_NODES if monitor or n != 'monitor']
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     rec = None
@@ -637,12 +637,18 @@ def _final(report):
 
 
 def _trips(text):
-    """The trips of the plant's final report (JSON), [] when it holds none readable."""
+    """The trips of the plant's final report (JSON), each as control.protection.trip_of
+    gives it; [] when it holds none readable (any node may publish on diagnostics)."""
     try:
-        trips = json.loads(text)
+        trips = json.loads(text[:65536])
     except ValueError:
         return []
-    return [t for t in trips if isinstance(t, dict)] if isinstance(trips, list) else []
+    kinds = {'rule': str, 'channel': str, 'value': float, 'limit': float, 't': float,
+             'by': str}
+    return [t for t in trips if isinstance(t, dict) and all(
+        isinstance(t.get(k), (int, float) if typ is float else typ) and not
+        isinstance(t.get(k), bool) for k, typ in kinds.items())][:8] \
+        if isinstance(trips, list) else []
 
 
 def main(argv=None):

@@ -55,3 +55,18 @@ def test_means_at_speed_are_over_whole_revolutions():
     assert abs(current[-m:].mean() - 2.0) < 1e-12
     assert abs(current[-n:].mean() - 2.0) > 1e-6          # 1.3e-5 A left of the 1x
     assert whole_turns(None, n) == n and whole_turns(np.zeros(n), n) == n  # at rest
+
+
+def test_a_forged_final_report_gives_no_trip_it_cannot_describe():
+    """The plant's final report travels on diagnostics, where any node may publish: its
+    trips are kept only when each has the fields of a trip, with numbers for numbers."""
+    import json
+
+    from amb_ros.run import _trips
+    trip = {'rule': 'sensor range', 'channel': 'ya', 'value': 1e-3, 'limit': 3.75e-4,
+            't': 0.15, 'by': 'radial_controller'}
+    assert _trips(json.dumps([trip])) == [trip]
+    for forged in ('not json', '{}', '[1, "x"]', json.dumps([dict(trip, t='soon')]),
+                   json.dumps([dict(trip, value=True)]), json.dumps([{'rule': 'x'}])):
+        assert _trips(forged) == [], forged
+    assert len(_trips(json.dumps([trip] * 100))) == 8

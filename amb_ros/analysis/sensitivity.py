@@ -29,7 +29,6 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import root
 
 ZONE_LIMITS = (3.0, 4.0, 5.0)      # ISO 14839-3 peak |S| at the A/B, B/C, C/D boundaries
 AXIAL_COILS, RADIAL_COILS = (0, 1), tuple(range(2, 10))

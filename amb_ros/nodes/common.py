@@ -10,7 +10,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from amb_ros.config import ROS_OWN, ConfigError, split_ros_own
+from amb_ros.config import ConfigError, split_ros_own
 from amb_ros.errors import ParameterError
 from amb_ros.interfaces import NAMES
 

@@ -157,7 +157,7 @@ class _ServedBy:
     def set_parameters_atomically(self, params):
         unknown = [p.name for p in params if not self._node.has_parameter(p.name)]
         if unknown:
-            return self._live._refuse('%s: %s' % (self._live.where,
+            return self._live.refuse('%s: %s' % (self._live.where,
                                                   self._live.schema.unknown(unknown[0])))
         result = self._node.set_parameters_atomically(params)
         if result.successful and not result.reason:
@@ -228,9 +228,9 @@ class LiveSets:
                 new[p.name] = self.schema.check_one(p.name, raw, where=self.where)
             steps = self.prepare(new, old)
         except ConfigError as e:
-            return self._refuse(str(e))
+            return self.refuse(str(e))
         except ParameterError as e:
-            return self._refuse(str(ConfigError('%s: %s' % (self.where, e))))
+            return self.refuse(str(ConfigError('%s: %s' % (self.where, e))))
         finally:
             self.held.clear()
             _local.off_loop = False
@@ -249,7 +249,7 @@ class LiveSets:
         if threading.get_ident() == self.loop_thread:
             self.apply()
 
-    def _refuse(self, reason):
+    def refuse(self, reason):
         self.node.get_logger().warning('live set refused: %s' % reason)
         return SetParametersResult(successful=False, reason=reason)
 
