@@ -36,7 +36,11 @@ def _early_handler(name):
     return handler
 
 
+_signalled = []                        # signals taken by _raise_interrupt
+
+
 def _raise_interrupt(signum, frame):
+    _signalled.append(signum)
     raise KeyboardInterrupt
 
 
@@ -62,7 +66,14 @@ def start(name, argv=None):
     try:
         code = main() if argv is None else main(argv)
     except KeyboardInterrupt:
-        _say_stopped(name, signal.SIGINT)
+        _say_stopped(name, _signalled[0] if _signalled else signal.SIGINT)
+        code = EXIT_SIGNAL
+    except Exception:
+        # the interrupt surfaced as another error: a lazy import of rclpy turns it into
+        # "The C extension ... isn't present" (ImportError)
+        if not _signalled:
+            raise
+        _say_stopped(name, _signalled[0])
         code = EXIT_SIGNAL
     # the work is done and its exit code stands: a signal while Python shuts down
     # ends the process at once with that code, silently
