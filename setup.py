@@ -1,13 +1,14 @@
 """ament_python package amb_ros (colcon build, or pip install via ./amb)."""
 import os
+import sys
 from glob import glob
 
 from setuptools import find_packages, setup
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-TABLE = {}
-with open(os.path.join(HERE, 'amb_ros', 'executables.py')) as f:
-    exec(f.read(), TABLE)    # plain data: ROS_EXECUTABLES, CONSOLE_SCRIPTS
+sys.path.insert(0, HERE)
+from amb_ros.executables import CONSOLE_SCRIPTS, ROS_EXECUTABLES  # noqa: E402 (stdlib only)
+sys.path.pop(0)
 
 PACKAGE = 'amb_ros'
 
@@ -30,6 +31,6 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': ['%s = %s' % kv for kv in sorted(
-            {**TABLE['ROS_EXECUTABLES'], **TABLE['CONSOLE_SCRIPTS']}.items())],
+            {**ROS_EXECUTABLES, **CONSOLE_SCRIPTS}.items())],
     },
 )

@@ -1,12 +1,22 @@
-"""The topic contract in one table (no rclpy, no physics).
+"""The registry of the stack: its nodes and its topics, in two tables (no rclpy, no
+physics; standard library only, setup.py and the bootstrap read it too).
 
-Every topic of the stack, with its key, its relative name (a namespace moves it),
+``NODES``: every node of the stack, with its name (the default node name, its
+params-file section and its executable), the module and class that implement it,
+the function its executable runs and the schema of its own parameters. Derived
+from it: the params' node sections and their order (``params``), the executables
+of ``setup.py`` and of the bootstrap (``executables``), the in-process and
+per-process stacks and their options (``run``).
+
+``TOPICS``: every topic, with its key, its relative name (a namespace moves it),
 message type, publisher, channel names and what it carries. Everything that names
 a topic reads it here: the nodes (``nodes.common.TOPICS``), the recorder's default
 topics and their types (``params``, ``bag``), the graph's owners
-(``nodes.graph``), the summary's bag check (``report``), and
-docs/interfaces.md (``python -m amb_ros.interfaces``, kept in step by a test).
-One QoS for every topic (``nodes.common.QOS``): RELIABLE, VOLATILE, KEEP_LAST 1000.
+(``nodes.graph``), the summary's bag check (``report``).
+
+docs/interfaces.md is generated from both (``python -m amb_ros.interfaces``) and
+kept in step by a test. One QoS for every topic (``nodes.common.QOS``): RELIABLE,
+VOLATILE, KEEP_LAST 1000.
 """
 from dataclasses import dataclass
 
@@ -16,6 +26,65 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 QOS_TEXT = 'RELIABLE, VOLATILE, KEEP_LAST 1000'
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node of the stack.
+
+    ``name``: default node name, params-file section (``/**/<name>``) and executable
+    (``ros2 run amb_ros <name>``); ``module``/``cls``: the rclpy node class that the
+    stacks build; ``main``: the function of ``module`` the executable runs;
+    ``schema``: the attribute of ``amb_ros.params`` holding its own parameters (the
+    shared ``/**`` ones are added to it); ``rank``: the in-process build order (the
+    plant last, once every listener exists); ``child``: its own process under
+    ``amb-run --processes`` (the recorder stays in amb-run, which closes the bag
+    whatever a child does); ``listens``: subscribes to the plant's state (the
+    plant's start gate waits for it); ``leave_out``: the amb-run option that drops it.
+    """
+    name: str
+    module: str
+    cls: str
+    main: str
+    schema: str
+    does: str
+    rank: int
+    child: bool = True
+    listens: bool = False
+    leave_out: str = ''
+
+    @property
+    def target(self):
+        """What its executable runs: ``module:function``."""
+        return '%s:%s' % (self.module, self.main)
+
+
+NODES = (
+    NodeSpec('plant', 'amb_ros.nodes.plant', 'Plant', 'main', 'PLANT',
+             'integrates the rotor, the magnets, the coils and the backup bearing; owns the '
+             'clock and the step (lockstep)', rank=5),
+    NodeSpec('sensors', 'amb_ros.nodes.sensors', 'Sensors', 'main', 'SENSORS',
+             'position probes and current sensors: noise, quantisation, bandwidth, the '
+             'keyphasor', rank=2, listens=True),
+    NodeSpec('axial_controller', 'amb_ros.nodes.controller', 'AxialController',
+             'main_axial', 'AXIAL', 'the axial law (z): measured position and current in, '
+             'coil voltages out; protection', rank=3),
+    NodeSpec('radial_controller', 'amb_ros.nodes.controller', 'RadialController',
+             'main_radial', 'RADIAL', 'the radial law (xa, ya, xb, yb), unbalance control, '
+             'the ISO 14839-3 injection; protection', rank=4),
+    NodeSpec('monitor', 'amb_ros.nodes.monitor', 'Monitor', 'main', 'MONITOR',
+             'levitation, orbit zone, saturation, lockstep health, 1x, margins, trips on '
+             '/diagnostics', rank=1, listens=True, leave_out='--no-monitor'),
+    NodeSpec('recorder', 'amb_ros.nodes.recorder', 'Recorder', 'main', 'RECORDER',
+             'the rosbag2 MCAP bag of the contract topics', rank=0, child=False,
+             listens=True, leave_out='--no-record'),
+)
+# executables that are not nodes of the stack: name -> module:function
+TOOLS = {'hello': 'amb_ros.nodes.hello:main', 'analyze': 'amb_ros.analyze:main',
+         'run': 'amb_ros.run:main'}
+NODE_NAMES = tuple(n.name for n in NODES)
+NODE = {n.name: n for n in NODES}
+BUILD_ORDER = tuple(sorted(NODE_NAMES, key=lambda n: NODE[n].rank))
 
 
 @dataclass(frozen=True)
@@ -87,13 +156,82 @@ RECORDED = tuple(t.name for t in TOPICS if t.recorded)
 # the stepped topics whose every step the run's bag must hold (report.summarize)
 JUDGED = tuple(BY_KEY[k] for k in ('state', 'coil_current', 'sensor_position',
                                    'axial_voltage', 'radial_voltage'))
+# the clock's owner runs on wall time; every other node of a lockstep stack on sim time
+CLOCK_OWNER = BY_KEY['clock'].owner
+
+
+def _check():
+    """The two tables agree: every owner is a node, names and keys are unique."""
+    for t in TOPICS:
+        if t.owner and t.owner not in NODE:
+            raise ValueError('topic %s: owner %s is not in NODES' % (t.name, t.owner))
+    for what, names in (('node', NODE_NAMES), ('topic key', [t.key for t in TOPICS]),
+                        ('topic', [t.name for t in TOPICS]),
+                        ('executable', list(NODE_NAMES) + list(TOOLS))):
+        if len(set(names)) != len(names):
+            raise ValueError('a %s appears twice in the registry' % what)
+
+
+_check()
+
+
+def graph_mermaid():
+    """The loop of the node graph as a Mermaid flowchart: each node, and each stepped
+    topic from its publisher to the nodes that subscribe to it (``SUBSCRIBERS``; the
+    recorder, which takes every recorded topic, and the clock are left out)."""
+    out = ['```mermaid', 'flowchart LR']
+    for n in NODES:
+        if n.name != 'recorder':
+            out.append('  %s([%s])' % (n.name, n.name))
+    for t in TOPICS:
+        subs = [s for s in SUBSCRIBERS.get(t.key, ()) if s != 'recorder']
+        if t.owner and t.key != 'clock' and subs:
+            out.append('  %s -- %s --> %s' % (t.owner, t.name, ' & '.join(subs)))
+        some = [n for (k, n) in SOMETIMES if k == t.key]
+        if some:                    # dashed: only in some configurations
+            out.append('  %s -. %s .-> %s' % (t.owner, t.name, ' & '.join(some)))
+    out.append('```')
+    return '\n'.join(out)
+
+
+# who subscribes to which topic (the recorder to every recorded one): the graph's edges
+SUBSCRIBERS = {
+    'clock': ('sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder'),
+    'state': ('sensors', 'monitor', 'recorder'),
+    'coil_current': ('sensors', 'monitor', 'recorder'),
+    'sensor_position': ('axial_controller', 'radial_controller', 'recorder'),
+    'sensor_current': ('recorder',),
+    'axial_voltage': ('plant', 'monitor', 'recorder'),
+    'radial_voltage': ('plant', 'monitor', 'recorder'),
+    'keyphasor': ('radial_controller', 'recorder'),
+}
+# subscribers that a node has only in some configurations: (key, node) -> when
+SOMETIMES = {('sensor_current', 'axial_controller'): 'law voronkov or protection.action ramp',
+             ('sensor_current', 'radial_controller'): 'law voronkov or protection.action '
+                                                      'ramp'}
 
 
 def interfaces_markdown():
-    """docs/interfaces.md: the topic table, generated from TOPICS."""
+    """docs/interfaces.md: the node and topic tables and the graph, from NODES and
+    TOPICS."""
     out = ['# amb_ros: interfaces', '',
            'Generated from `amb_ros/interfaces.py` by `python -m amb_ros.interfaces`; a '
            'test keeps it in step.', '',
+           '## Nodes', '',
+           '| node (= executable, params section) | class | own parameters | does |',
+           '|---|---|---|---|']
+    for n in NODES:
+        out.append('| `%s` | `%s.%s` | `params.%s` | %s |' % (
+            n.name, n.module, n.cls, n.schema, n.does))
+    out += ['', 'Other executables: %s.' % ', '.join(
+        '`%s` (`%s`)' % kv for kv in TOOLS.items()), '', '## Graph', '',
+        'The stepped loop (lockstep: the plant publishes one state per step and waits for '
+        'both voltages of that step). Not drawn: the recorder takes every recorded topic, '
+        'every node but the plant runs on `clock`, every node publishes on `diagnostics` '
+        'and every controller and the plant on `amb/protection/trip`. Dashed: only in '
+        'some configurations (%s).' % '; '.join(
+            '%s: %s' % (n, when) for (_, n), when in SOMETIMES.items()), '',
+        graph_mermaid(), '', '## Topics', '',
            'Names are relative: under `--ros-args -r __ns:=/rig2` (or `amb-run --namespace '
            'rig2`) every topic moves to `/rig2/...`. QoS of every topic: %s. Every message '
            'carries `header.stamp` = the step\'s sim time; channel order is given by '

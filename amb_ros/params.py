@@ -7,13 +7,13 @@ them (``python -m amb_ros.params``). Dotted ROS names (``rotor.mass``), SI units
 finite range: NaN and inf are refused everywhere (``config.Schema``).
 """
 from amb_ros.config import Schema
-from amb_ros.interfaces import RECORDED
+from amb_ros.interfaces import NODES as _REGISTRY, RECORDED
 from amb_ros.model.channels import AXES
 from amb_ros.model import faults as _faults
 from amb_ros.model.plant import G_STD
 
 _CONTRACT = RECORDED
-NODES = ('plant', 'sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder')
+NODES = tuple(n.name for n in _REGISTRY)       # the params-file sections, in order
 MODELS = ('nonlinear', 'voronkov_linear')
 LAWS = ('three_loop', 'cascade', 'pid', 'voronkov', 'lti')
 
@@ -442,16 +442,14 @@ RECORDER.add('topics', list(RECORDED),
              typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
              allowed='distinct contract topics: ' + ', '.join(_CONTRACT))
 
-NODE_SCHEMAS = {'plant': SHARED.merged(PLANT), 'sensors': SHARED.merged(SENSORS),
-                'axial_controller': SHARED.merged(AXIAL),
-                'radial_controller': SHARED.merged(RADIAL),
-                'monitor': SHARED.merged(MONITOR), 'recorder': SHARED.merged(RECORDER)}
+# each node's own parameters (the registry names the schema), and with the shared ones
+OWN_SCHEMAS = {n.name: globals()[n.schema] for n in _REGISTRY}
+NODE_SCHEMAS = {name: SHARED.merged(own) for name, own in OWN_SCHEMAS.items()}
 
 
 def node_section(name, values):
     """Only the parameters of ``name``'s own schema (without the shared ones)."""
-    own = {'plant': PLANT, 'sensors': SENSORS, 'axial_controller': AXIAL,
-           'radial_controller': RADIAL, 'monitor': MONITOR, 'recorder': RECORDER}[name]
+    own = OWN_SCHEMAS[name]
     return {k: v for k, v in values.items() if k in own.entries}
 
 
@@ -461,9 +459,7 @@ def markdown_tables():
     """The parameter tables of the README (``python -m amb_ros.params``; a test keeps
     the README in step with the schemas)."""
     out = []
-    for title, sch in (('shared (`/**`)', SHARED), ('plant', PLANT), ('sensors', SENSORS),
-                       ('axial_controller', AXIAL), ('radial_controller', RADIAL),
-                       ('monitor', MONITOR), ('recorder', RECORDER)):
+    for title, sch in [('shared (`/**`)', SHARED)] + list(OWN_SCHEMAS.items()):
         out += ['#### %s' % title, '', '| parameter | default | allowed | live | meaning |',
                 '|---|---|---|---|---|']
         for name, (default, _, _, allowed, desc) in sch.entries.items():

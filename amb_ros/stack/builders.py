@@ -1,119 +1,22 @@
 """The builders that turn the stack's parameters (``amb_ros.params``) into core
-objects, and the validation of a whole stack YAML. No ROS here: tests and
-benchmarks build the same plant, sensors and laws without any node.
+objects: the plant, the sensors, the laws, their setpoints, the unbalance
+compensator, the ISO 14839-3 injection and Voronkov's machine. No ROS here: tests
+and benchmarks build the same objects without any node. The kind strings
+(``law``, ``model``, ``rotor.model``) are read here and nowhere else in the core.
 """
 import math
-import os
 
-import numpy as np
-
-from amb_ros.config import (ConfigError, config_error_from, load_params_file, params_for,
-                            split_ros_own)
 from amb_ros.control.cascade import CascadeGains, three_loop_gains
 from amb_ros.control.laws import cascade_law
 from amb_ros.control.lti import LtiLaw, LtiSpec
 from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
-from amb_ros.errors import ParameterError, clip, short
+from amb_ros.errors import ParameterError
 from amb_ros.model.magnet import MagnetPair
-from amb_ros.model.plant import G_STD, LinearVoronkovPlant, NonlinearPlant, PlantParams
+from amb_ros.model.plant import G_STD, LinearVoronkovPlant, PlantParams
 from amb_ros.model.rotor import RotorParams, SpinProfile
 from amb_ros.model.sensors import ProbeEffects, SensorModel
 from amb_ros.model.touchdown import ContactModel, TouchdownBearing
-from amb_ros.params import NODE_SCHEMAS, NODES, SHARED
 
-def load_stack(path, check_gains=True):
-    """Validate a whole stack YAML: {node: {param: value}} with defaults filled in.
-    ``path``: one file, or a list of files applied in order (a scenario over a base).
-
-    Unknown sections or keys, wrong types, non-finite and out-of-range values raise
-    ConfigError naming the file, the key, the value and the allowed range; so do a
-    shared parameter given two values for two nodes (every node must see one
-    machine) and inconsistent physics (e.g. a clearance larger than the gap), found
-    by building the objects. ROS's own parameters (``use_sim_time``,
-    ``start_type_description_service``) are accepted, as ``ros2 param dump``
-    writes them.
-    """
-    paths = [path] if isinstance(path, (str, os.PathLike)) else list(path)
-    sections = {}
-    for one in paths:                # later files override earlier ones, as ros2's
-        for sec, vals in load_params_file(one).items():   # repeated --params-file does
-            sections.setdefault(sec, {}).update(vals)
-    where = clip(' + '.join(str(x) for x in paths))
-    for sec in sections:
-        if sec not in NODES and sec != '/**':
-            raise ConfigError('%s: unknown node %s: allowed /**, %s' % (
-                where, short(sec, 80), ', '.join(NODES)))
-    for key in sections.get('/**', {}):
-        owners = [n for n in NODES if key in NODE_SCHEMAS[n].entries]
-        if key not in SHARED.entries and owners:
-            raise ConfigError('%s: %s is a parameter of %s, not a shared one: put it under '
-                              '"/**/%s: ros__parameters:" instead of "/**"' % (
-                                  where, short(key, 80), ' and '.join(owners), owners[0]))
-    out = {}
-    seen = {}                       # shared parameter -> (node, value) first given for it
-    for name in NODES:
-        vals, _ = split_ros_own(params_for(sections, name), where)
-        out[name] = NODE_SCHEMAS[name].validate(vals, where=where)
-        for k in SHARED.entries:
-            if k in vals:
-                v = out[name][k]
-                first = seen.setdefault(k, (name, v))
-                if first[1] != v:
-                    raise ConfigError(
-                        '%s: %s = %s for %s but %s for %s: a shared parameter has one value '
-                        'for every node (give it once, under /**)' % (
-                            where, k, short(first[1]), first[0], short(v), name))
-    for name in NODES:              # a shared value given in one node's section holds for all
-        for k, (_, v) in seen.items():
-            out[name][k] = v
-    try:
-        build_plant(out['plant'])
-        build_sensors(out['sensors'])
-        for axial, key in ((True, 'axial_controller'), (False, 'radial_controller')):
-            try:
-                build_law(out[key], axial)
-                if check_gains:
-                    accept(out[key], axial)
-            except ParameterError as e:
-                raise ParameterError('%s.%s' % (key, e.name), e.value, e.allowed)
-    except ParameterError as e:
-        raise config_error_from(e, where)
-    return out
-
-
-def stack_yaml(cfg, header='', sim_time=False):
-    """A validated stack ({node: params}) as the text of a ROS params file: the shared
-    values under ``/**``, each node's own under ``/**/<node>`` (so that it applies in
-    any namespace), every value explicit; ``sim_time``: use_sim_time for all but the
-    plant (which owns the clock)."""
-    import yaml
-
-    from amb_ros.params import SHARED, node_section
-
-    class Plain(yaml.SafeDumper):          # no anchors/aliases: params files have none
-        def ignore_aliases(self, data):
-            return True
-
-    def nest(flat):
-        out = {}
-        for k, v in flat.items():
-            d = out
-            parts = k.split('.')
-            for part in parts[:-1]:
-                d = d.setdefault(part, {})
-            d[parts[-1]] = v
-        return out
-    shared = {k: v for k, v in cfg['plant'].items() if k in SHARED.entries}
-    doc = {'/**': {'ros__parameters': nest(shared)}}
-    for name in NODES:
-        own = node_section(name, cfg[name])
-        if name != 'plant' and sim_time:
-            own['use_sim_time'] = True
-        doc['/**/' + name] = {'ros__parameters': nest(own)}
-    return header + yaml.dump(doc, Dumper=Plain, sort_keys=False)
-
-
-# ------------------------------------------------------------------ builders
 
 def magnet_pair(p, prefix):
     return MagnetPair(k=p[prefix + '.k'], gap=p[prefix + '.gap'], R=p[prefix + '.R'],
@@ -524,8 +427,6 @@ def operating_points(p, axial):
                    for m in modal_masses(p, axial)})
 
 
-# ------------------------------------------------------------------ margins
-
 def setpoints_of(cfg_axial, cfg_radial):
     """The five setpoints (z, xa, ya, xb, yb) the stack's laws hold."""
     return [cfg_axial['setpoint']] + radial_setpoints(cfg_radial)
@@ -564,113 +465,3 @@ def loops_as_run(p_axial, p_radial, speed, sensors=None, substeps=2):
         out['radial'] = compensated_loop(out['radial'], sched['table'](speed), mu,
                                          r['unbalance.mode'], speed)
     return out
-
-
-_LOOP_CACHE = {}
-
-
-def params_key(p, skip=()):
-    """A hashable key of a parameter set, without the keys starting with ``skip``
-    (what a cached analysis of these parameters does not depend on)."""
-    return tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in p.items()
-                        if not k.startswith(tuple(skip))))
-
-
-def _key(p, axial):
-    return (axial,) + params_key(p, ('injection.', 'margin.'))
-
-
-def _loop_and_margins(p, axial):
-    """(Loop, analysis.sensitivity.margins) of this controller's loop as implemented
-    (ideal probes, at rest), remembered per parameter set: a burst of live sets that
-    repeats values costs nothing the second time."""
-    from amb_ros.analysis.sensitivity import margins
-    key = _key(p, axial)
-    if key not in _LOOP_CACHE:
-        which = 'axial' if axial else 'radial'
-        loop = sensitivity_loops(p if axial else None, None if axial else p, only=which)[which]
-        if len(_LOOP_CACHE) >= 64:
-            _LOOP_CACHE.pop(next(iter(_LOOP_CACHE)))
-        _LOOP_CACHE[key] = (loop, margins(loop))
-    loop, ms = _LOOP_CACHE[key]
-    return loop, [dict(m) for m in ms]
-
-
-def _refused(p, changed, allowed):
-    """The refusal of a law: named by the changed parameters, or by the law's gains
-    (or the lti controller's form) when a whole configuration is judged."""
-    if changed:
-        value = p[changed[0]] if len(changed) == 1 else tuple(p[n] for n in changed)
-        return ParameterError(', '.join(changed), value, allowed)
-    if p['law'] == 'lti':
-        return ParameterError('lti controller', p['lti.form'], allowed)
-    return ParameterError(p['law'] + ' gains', law_gains(p), allowed)
-
-
-def check_stability(p, axial, changed=None):
-    """The hard floor, for every law but Voronkov's saturating one (judged by its own
-    rule): the spectral radius of the sampled loop as implemented (the plant's step
-    map at the operating point with the law's ``linear_form``) must be < 1;
-    ParameterError naming the (``changed``) parameters otherwise. Returns it."""
-    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
-        return None
-    loop, _ = _loop_and_margins(p, axial)
-    if not loop.stable:
-        raise _refused(p, changed, 'values that keep the sampled closed loop stable: with '
-                       'these its spectral radius is %.4f >= 1 at the operating point '
-                       '(amb_ros.analysis.sensitivity)' % loop.spectral_radius)
-    return loop.spectral_radius
-
-
-def check_margin(p, axial, changed=None, limit=None, details=None):
-    """The acceptance of a law by its margin (ISO 14839-3), one path for every linear
-    law (cascade, pid, three_loop, lti): the computed peak |S| of every axis of this
-    controller, with ideal probes, must stay below ``limit`` (``margin.peak_limit``);
-    ParameterError naming the (changed) parameters, the axis, the peak and its zone
-    otherwise. Returns the worst peak (None for Voronkov's saturating law); ``details``
-    ([] first) gets the per-axis margins."""
-    from amb_ros.analysis.sensitivity import zone
-    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
-        return None
-    limit = p['margin.peak_limit'] if limit is None else limit
-    _, ms = _loop_and_margins(p, axial)
-    if details is not None:
-        details[:] = ms
-    bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
-    if bad:
-        m = max(bad, key=lambda m: m.get('peak', math.inf))
-        what = ('the sampled loop is unstable' if not m['stable'] else
-                'axis %s has a peak sensitivity |S| = %.2f (%.1f dB at %.0f Hz), ISO 14839-3 '
-                'zone %s' % (m['axis'], m['peak'], m['peak_db'], m['f_peak_hz'],
-                             zone(m['peak'])))
-        raise _refused(p, changed, 'a law with a peak |S| below margin.peak_limit = %g: %s'
-                       % (limit, what))
-    return max(m['peak'] for m in ms)
-
-
-def accept(p, axial, changed=None, details=None, refusals=None):
-    """The one acceptance path of a configured or live law: (spectral radius, worst
-    peak |S|), or ParameterError (floor first, then the margin). With
-    ``margin.enforce`` false (studies: watch an unstable loop fail, the protection
-    trips) the verdict is appended to ``refusals`` instead and the law runs."""
-    try:
-        return check_stability(p, axial, changed), check_margin(p, axial, changed,
-                                                               details=details)
-    except ParameterError as e:
-        if p.get('margin.enforce', True) or p['law'] == 'voronkov':
-            raise
-        if refusals is not None:
-            refusals.append(str(e))
-        loop, ms = _loop_and_margins(p, axial)
-        if details is not None:
-            details[:] = ms
-        return loop.spectral_radius, max((m.get('peak', math.inf) for m in ms),
-                                         default=None)
-
-
-def acceptance(p, axial, changed=None):
-    """``accept`` as one value, (spectral radius, worst peak, per-axis margins, refusals),
-    for a worker process (amb_ros.nodes.live.compute); ParameterError to refuse."""
-    details, refusals = [], []
-    stability, peak = accept(p, axial, changed, details=details, refusals=refusals)
-    return stability, peak, details, refusals

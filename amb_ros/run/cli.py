@@ -1,0 +1,240 @@
+"""amb-run: start, supervise and report the whole amb_ros stack from one YAML.
+
+  amb-run [--config config/default.yaml] [--duration S] [--mode lockstep|realtime]
+          [--processes] [--namespace NS] [--record DIR] [--plots DIR] [--seed N]
+          [--out runs]
+
+Builds plant, sensors, axial and radial controllers, monitor and a bag recorder
+from one ROS params file, runs them in one process on one executor (default) or
+one process per node (--processes), prints progress (sim time, steps/s, real-
+time factor), then a summary, and writes into a run folder: the validated
+params.yaml, the bag (MCAP), PNG plots, summary.txt and summary.json.
+
+Discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless
+the environment says otherwise. The stack refuses to start beside another
+publisher on its topics (another stack in the same namespace: give each its own
+--namespace).
+
+Exit codes: 0 the rotor levitated and stayed clear of the backup bearing (for the
+linear 1991 model: the run completed) and every step was recorded; 1 it did not,
+a node faulted or crashed, or the bag could not be written (a full disk: the bag is
+closed readable up to its last complete message); 2 bad input (one line naming
+the key, value and allowed range, before anything is created); 130/143 stopped
+by SIGINT/SIGTERM (the bag is closed and readable up to the stop; further signals
+are quiet).
+"""
+import argparse
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+from amb_ros.config import ConfigError
+from amb_ros.interfaces import NODES
+from amb_ros.run.common import (EXIT_FAIL, EXIT_OK, EXIT_TRIPPED, EXIT_USAGE, check_outputs,
+                                default_config, jsonable, make_dirs, params_file,
+                                remove_created)
+from amb_ros.run.graph import (check_namespace, discovery_wait, localhost_only,
+                               other_publishers)
+from amb_ros.run.inprocess import Progress, run_in_process
+from amb_ros.run.matrix import run_matrix
+from amb_ros.run.processes import run_processes
+from amb_ros.run.remote import run_remote
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog='amb-run', description=__doc__.split('\n\n')[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog=__doc__.split('\n\n', 1)[1])
+    ap.add_argument('--config', default=None, action='append', metavar='FILE',
+                    help='ROS params file (default: the package\'s config/default.yaml); '
+                    'repeated, later files override earlier ones (a scenario over a base, as '
+                    'repeated --params-file)')
+    ap.add_argument('--faults', metavar='DIR', help='the fault matrix: run every scenario '
+                    'DIR/*.yaml over the config, print a table (fault, detected after, '
+                    'action, outcome, peak orbit, peak contact force), write it as JSON '
+                    'and the plots of each case into the run folder')
+    ap.add_argument('--jobs', type=int, default=1, metavar='N',
+                    help='with --faults: run N cases at once, each in a process and a '
+                    'namespace of its own (default 1; the results do not depend on it)')
+    ap.add_argument('--duration', type=float, help='simulated time [s] (default: plant.duration '
+                    'of the config)')
+    ap.add_argument('--mode', choices=('lockstep', 'realtime'), help='default: plant.mode')
+    ap.add_argument('--processes', action='store_true', help='one process per node')
+    ap.add_argument('--namespace', metavar='NS', default='/', help='ROS namespace of the '
+                    'whole stack: every node and topic under it (default: /)')
+    ap.add_argument('--record', metavar='DIR', help='bag directory (default: RUN/bag)')
+    ap.add_argument('--plots', metavar='DIR', help='plot directory (default: RUN/plots)')
+    ap.add_argument('--seed', type=int, help='sensor noise seed (default: sensors.seed)')
+    ap.add_argument('--out', default='runs', help='parent of the run folder (default: runs)')
+    ap.add_argument('--no-monitor', action='store_true', help='leave the monitor out '
+                    '(benchmarks)')
+    ap.add_argument('--no-record', action='store_true', help='no bag, no plots (benchmarks)')
+    ap.add_argument('--nodes', metavar='LIST', help='run only these nodes here, e.g. '
+                    'plant,sensors,recorder on one host and axial_controller,'
+                    'radial_controller,monitor on another (same config and ROS_DOMAIN_ID; '
+                    'the side with the plant writes the run folder); default: all')
+    ap.add_argument('--quiet', action='store_true', help='no progress lines')
+    ap.add_argument('--json', action='store_true', help='print the summary as one JSON object')
+    return ap.parse_args(argv)
+
+
+def configure(a):
+    """Validated {node: params} with the command-line overrides applied."""
+    from amb_ros.stack import load_stack
+    paths = a.config or [default_config()]
+    cfg = load_stack(paths if len(paths) > 1 else paths[0])
+    path = ' + '.join(paths)
+    if a.duration is not None:
+        if not (a.duration > 0 and a.duration <= 1e6):
+            raise ConfigError('--duration = %r is out of range: allowed (0, 1e6] s'
+                              % a.duration)
+        cfg['plant']['duration'] = a.duration
+    if cfg['plant']['duration'] <= 0:
+        raise ConfigError('%s: plant.duration = 0 runs forever; give --duration SECONDS'
+                          % path)
+    if a.mode:
+        cfg['plant']['mode'] = a.mode
+    if a.seed is not None:
+        if not 0 <= a.seed < 2 ** 31:
+            raise ConfigError('--seed = %d is out of range: allowed 0..2147483647' % a.seed)
+        cfg['sensors']['seed'] = a.seed
+    a.namespace = check_namespace(a.namespace)
+    if not 1 <= a.jobs <= 64:
+        raise ConfigError('--jobs = %d is out of range: allowed 1..64 (cases at once, with '
+                          '--faults)' % a.jobs)
+    if a.jobs > 1 and not a.faults:
+        raise ConfigError('--jobs runs fault-matrix cases at once: give --faults DIR too')
+    left_out = {'--no-monitor': a.no_monitor, '--no-record': a.no_record}
+    stack_nodes = [n.name for n in NODES if not left_out.get(n.leave_out)]
+    if a.nodes is None:
+        a.local = list(stack_nodes)
+    else:
+        names = [x.strip() for x in a.nodes.split(',') if x.strip()]
+        bad = [x for x in names if x not in stack_nodes]
+        if bad or not names or len(set(names)) != len(names):
+            raise ConfigError('--nodes = %r: allowed distinct names of %s' % (
+                a.nodes[:200], ', '.join(stack_nodes)))
+        if a.processes:
+            raise ConfigError('--nodes runs its nodes in one process: leave out --processes')
+        if 'recorder' in names and 'plant' not in names:
+            raise ConfigError('--nodes = %r: the recorder runs beside the plant (that side '
+                              'writes the run folder)' % a.nodes[:200])
+        a.local = names
+    a.stack_nodes = stack_nodes
+    a.split = set(a.local) != set(stack_nodes)
+    return path, cfg
+
+
+def main(argv=None):
+    from amb_ros.nodes.common import Signals
+    a = parse_args(argv)
+    try:
+        path, cfg = configure(a)
+        stamp = time.strftime('%Y%m%d-%H%M%S')
+        run_dir = Path(a.out) / stamp
+        i = 1
+        while os.path.lexists(run_dir):
+            run_dir = Path(a.out) / ('%s-%d' % (stamp, i))
+            i += 1
+        bag_dir = None if a.no_record else Path(a.record) if a.record else run_dir / 'bag'
+        plots_dir = None if a.no_record else Path(a.plots) if a.plots else run_dir / 'plots'
+        check_outputs([('--out', a.out), ('--record', a.record), ('--plots', a.plots)])
+        discovery_wait()
+    except ConfigError as e:
+        print('amb-run: %s' % e, file=sys.stderr)
+        return EXIT_USAGE
+    localhost_only()
+    sig = Signals()
+    sig.late_fault = None
+    try:
+        others = other_publishers(a.namespace, owners=set(a.local) if a.split else None)
+        if others:
+            topics = sorted({t for t, _ in others})
+            who = sorted({w for _, w in others if 'not yet named' not in w})
+            print('amb-run: another publisher is already on this stack\'s topics in namespace '
+                  '%s: %s%s (%s); stop it, or run this stack with its own --namespace' % (
+                      a.namespace, ', '.join(topics[:3]), ' ...' if len(topics) > 3 else '',
+                      'nodes ' + ', '.join(who[:3]) if who else 'from another process'),
+                  file=sys.stderr)
+            return EXIT_USAGE
+        if a.faults:
+            try:
+                run_dir.mkdir(parents=True)
+            except OSError as e:
+                print('amb-run: cannot create the run folder %s: %s' % (
+                    run_dir, e.strerror or e), file=sys.stderr)
+                return EXIT_USAGE
+            return run_matrix(a, a.config or [default_config()], run_dir, sig)
+        if 'plant' not in a.local:
+            return run_remote(a, path, cfg, sig)
+        if 'recorder' not in a.local:
+            bag_dir = plots_dir = None          # recorded on the other host
+        created = []
+        try:
+            make_dirs(created, run_dir, bag_dir.parent if bag_dir else None, plots_dir)
+            params_file(cfg, run_dir, cfg['plant']['mode'] == 'lockstep')
+        except OSError as e:
+            remove_created(created)
+            print('amb-run: cannot create the run folder %s: %s' % (run_dir, e.strerror or e),
+                  file=sys.stderr)
+            return EXIT_USAGE
+        return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig)
+    finally:
+        sig.restore()
+
+
+def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
+    p = cfg['plant']
+    print('amb-run: %s, %s, %g s simulated at dt = %g s, %s%s%s' % (
+        path, p['model'], p['duration'], p['dt'], p['mode'],
+        ', one process per node' if a.processes else ', one process',
+        ', namespace %s' % a.namespace if a.namespace != '/' else ''), flush=True)
+    print('  run folder %s' % run_dir, flush=True)
+    progress = Progress(p['dt'], a.quiet)
+    try:
+        if a.processes:
+            steps, wall, fault, k_end, final = run_processes(
+                cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)
+        else:
+            steps, wall, fault, k_end, final = run_in_process(
+                cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
+                only=a.local if a.split else None,
+                listeners=len(set(a.stack_nodes) & {'sensors', 'monitor', 'recorder'})
+                if a.split else None)
+    except (ConfigError, ValueError) as e:
+        print('amb-run: %s' % e, file=sys.stderr)
+        return EXIT_USAGE
+    fault = fault or stop.late_fault
+    rate = steps / wall if wall > 0 else 0.0
+    from amb_ros.report import summarize
+    summary = summarize(cfg, bag_dir, plots_dir, steps_per_s=rate, wall_s=wall, fault=fault,
+                        stopped=stop.signum, k_end=k_end, final=final)
+    text = summary.pop('text')
+    summary = jsonable(summary)
+    try:
+        (run_dir / 'summary.json').write_text(json.dumps(summary, indent=1, allow_nan=False))
+        (run_dir / 'summary.txt').write_text(text + '\n')
+    except OSError as e:
+        print('amb-run: could not write the summary into %s: %s' % (run_dir, e.strerror or e),
+              file=sys.stderr)
+    if a.json:
+        print(json.dumps(summary, allow_nan=False))
+    else:
+        print(text)
+    if stop.signum is not None:
+        print('amb-run: stopped by %s at t = %.4f s; the bag is closed' % (
+            signal.Signals(stop.signum).name, k_end * p['dt']), file=sys.stderr)
+        return 128 + stop.signum
+    if fault:
+        print('amb-run: %s' % fault, file=sys.stderr)
+        return EXIT_FAIL
+    if summary.get('tripped') and summary.get('bag_complete', True):
+        return EXIT_TRIPPED
+    return EXIT_OK if summary['ok'] else EXIT_FAIL
+
+
+if __name__ == '__main__':
+    sys.exit(main())

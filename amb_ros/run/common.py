@@ -1,0 +1,94 @@
+"""What every part of amb-run shares: its exit codes, the run folder (checked before
+anything is created, removed again on a failure), the validated params file and
+JSON without NaN."""
+import math
+import os
+from pathlib import Path
+
+from amb_ros.config import ConfigError
+
+
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_TRIPPED = 0, 1, 2, 3
+
+
+def default_config():
+    """config/default.yaml of the source tree, else of the installed share directory."""
+    here = Path(__file__).resolve().parents[2] / 'config' / 'default.yaml'
+    if here.is_file():
+        return str(here)
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return os.path.join(get_package_share_directory('amb_ros'), 'config', 'default.yaml')
+    except Exception:   # noqa: BLE001 - no ament index: report the source path
+        return str(here)
+
+
+def params_file(cfg, run_dir, lockstep):
+    """The validated stack as a ROS params file (what --processes children read); keys
+    ``/**/<node>`` so that it applies under any namespace."""
+    from amb_ros.stack import stack_yaml
+    path = Path(run_dir) / 'params.yaml'
+    path.write_text(stack_yaml(cfg, '# validated by amb-run from the config; every value '
+                               'explicit\n', sim_time=lockstep))
+    return path
+
+
+def check_outputs(dirs):
+    """One line (ConfigError) for an output directory that cannot be made: it exists
+    (also as a dangling symlink), a path component is a file, or the place is not
+    writable. Checked before anything is created."""
+    for what, d in dirs:
+        if d is None:
+            continue
+        d = Path(d)
+        if os.path.lexists(d):
+            kind = 'a dangling symlink' if d.is_symlink() and not d.exists() else \
+                'a file' if not d.is_dir() else 'a directory'
+            if what != '--out' or not d.is_dir():
+                raise ConfigError('%s %s already exists (%s)%s' % (
+                    what, d, kind, '; a bag is never overwritten' if what == '--record'
+                    else ''))
+            continue
+        up = d.parent
+        while not os.path.lexists(up) and up != up.parent:
+            up = up.parent
+        if not up.is_dir():
+            raise ConfigError('%s %s: %s is not a directory' % (what, d, up))
+        try:
+            ro = os.statvfs(up).f_flag & os.ST_RDONLY
+        except OSError:
+            ro = False
+        if ro or not os.access(up, os.W_OK | os.X_OK):
+            raise ConfigError('%s %s: %s is not writable' % (what, d, up))
+
+
+def make_dirs(created, *dirs):
+    """mkdir each (parents too), remembering what was new so that a failure removes it."""
+    for d in dirs:
+        if d is None:
+            continue
+        d = Path(d)
+        missing = []
+        up = d
+        while not up.exists():
+            missing.append(up)
+            up = up.parent
+        d.mkdir(parents=True, exist_ok=True)
+        created.extend(reversed(missing))
+
+
+def remove_created(created):
+    import shutil
+    for d in reversed(created):
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def jsonable(o):
+    """NaN/inf -> None (JSON has no NaN), recursively."""
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [jsonable(v) for v in o]
+    return o

@@ -1,0 +1,188 @@
+"""The whole stack (or a part of it) in one process, on one executor of a private
+Context: built from the registry (``interfaces.NODES``), driven in batches of
+callbacks, and ended with the recorder drained and the bag closed."""
+import gc
+import importlib
+import time
+
+from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NODE
+from amb_ros.run.graph import node_args
+
+# whose fault is reported first: the plant's (it ends the run), then the bag's
+FAULT_ORDER = ('plant', 'recorder') + tuple(n for n in BUILD_ORDER
+                                            if n not in ('plant', 'recorder'))
+
+
+class Progress:
+    def __init__(self, dt, quiet):
+        self.dt, self.quiet = dt, quiet
+        self.t0 = time.monotonic()
+        self.next = self.t0 + 1.0
+        self.k0 = 0
+
+    def __call__(self, k, total, force=False):
+        now = time.monotonic()
+        if self.quiet or (now < self.next and not force):
+            return
+        rate = (k - self.k0) / max(now - (self.next - 1.0), 1e-9)
+        self.k0, self.next = k, now + 1.0
+        print('  t = %8.4f / %.4f s   %7.0f steps/s   real-time factor %.3f'
+              % (k * self.dt, total * self.dt, rate, rate * self.dt), flush=True)
+
+
+def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True):
+    """Spin ``ex`` until the recorder ``rec`` got nothing new for ``quiet_s`` (the
+    messages still in flight at the end of a run), at most ``timeout`` s."""
+    t_end = time.monotonic() + timeout
+    last, t_quiet = -1, time.monotonic()
+    while time.monotonic() < t_end and ok():
+        ex.spin_once(timeout_sec=0.02)
+        rec.drain()
+        n = sum(rec.bag.count.values())
+        if n != last:
+            last, t_quiet = n, time.monotonic()
+        elif time.monotonic() - t_quiet > quiet_s:
+            return
+
+
+# callbacks per InProcessStack.spin_once: 16 are about 1 ms of the loop, so a signal or a
+# fault is acted on within about a millisecond
+SPIN_BATCH = 16
+
+
+class InProcessStack:
+    """Every node of the stack in one process, on one executor of a private Context.
+
+    ``nodes`` maps node names to node objects; ``spin_once()`` / ``spin_until(cond,
+    timeout)`` drive them; ``close()`` destroys them (the recorder closes its bag)
+    and shuts the Context down. Used by amb-run and by the integration tests.
+    """
+
+    def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None, namespace='/',
+                 listeners=None):
+        import rclpy
+        from rclpy.parameter import Parameter
+        from rclpy.signals import SignalHandlerOptions
+
+        from amb_ros.nodes.common import overrides
+        from amb_ros.nodes.executor import make_executor
+
+        lockstep = cfg[CLOCK_OWNER]['mode'] == 'lockstep'
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, signal_handler_options=SignalHandlerOptions.NO)
+        self.nodes = {}
+        self.ex = None
+        extra = extra or {}
+        wanted = set(only or BUILD_ORDER)
+        if bag_dir is None:
+            wanted.discard('recorder')
+        if not monitor:
+            wanted.discard('monitor')
+        if listeners is None:
+            listeners = sum(NODE[n].listens for n in wanted)
+        try:
+            for name in BUILD_ORDER:        # the registry's order: the plant last
+                if name not in wanted:
+                    continue
+                spec = NODE[name]
+                cls = getattr(importlib.import_module(spec.module), spec.cls)
+                vals = dict(cfg[name])
+                if name == 'recorder':
+                    vals['path'] = str(bag_dir)
+                if name == 'plant':
+                    vals['min_subscribers'] = listeners
+                    vals['start_settle'] = 0.3 if listeners > 1 else 0.0
+                vals.update(extra.get(name, {}))
+                ov = overrides(vals)
+                if name != CLOCK_OWNER and lockstep:
+                    ov.append(Parameter('use_sim_time', value=True))
+                self.nodes[name] = cls(context=self.ctx, parameter_overrides=ov,
+                                       cli_args=node_args(namespace))
+            self.ex = make_executor(self.ctx)
+            for n in self.nodes.values():
+                self.ex.add_node(n)
+            # everything built so far lives as long as the run: keep it out of the
+            # garbage collector's scans (about +15 % steps/s, bench/stack_bench.py)
+            gc.freeze()
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def plant(self):
+        return self.nodes['plant']
+
+    def fault(self):
+        """The first fault any node reports (the plant's first), else None."""
+        for n in FAULT_ORDER:
+            f = getattr(self.nodes.get(n), 'fault', None)
+            if f:
+                return f
+        return None
+
+    def spin_once(self, timeout=0.1, more=SPIN_BATCH - 1, until=None):
+        """One callback (waiting up to ``timeout``), then up to ``more`` that are ready
+        at once, stopping early when ``until()`` holds: the caller's checks (signals,
+        faults, progress) then run once per batch of callbacks, not per callback."""
+        spin = self.ex.spin_once
+        spin(timeout_sec=timeout)
+        for _ in range(more):
+            if until is not None and until():
+                return
+            spin(timeout_sec=0.0)
+
+    def spin_until(self, cond, timeout):
+        t_end = time.monotonic() + timeout
+        while not cond() and time.monotonic() < t_end and self.ctx.ok():
+            self.spin_once(0.05, until=cond)
+        return cond()
+
+    def drain(self, quiet_s=0.2, timeout=3.0):
+        """Spin until the recorder got nothing new for ``quiet_s`` (messages in flight)."""
+        rec = self.nodes.get('recorder')
+        if rec is not None and self.ex is not None:
+            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok)
+
+    def close(self):
+        import rclpy
+        if getattr(self, 'closed', False):
+            return
+        self.closed = True
+        if self.ex is not None:
+            self.ex.shutdown()
+            self.ex = None
+        for n in self.nodes.values():
+            n.destroy_node()                # the recorder closes its bag here
+        rclpy.try_shutdown(context=self.ctx)
+
+
+def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=None,
+                   listeners=None):
+    """The whole stack (or the nodes ``only``, the plant among them, with ``listeners``
+    state subscribers in the whole stack) on one executor. Returns (steps, wall_s,
+    fault, k_end, final)."""
+    st = InProcessStack(cfg, bag_dir, monitor, only=only, namespace=namespace,
+                        listeners=listeners)
+    try:
+        plant = st.plant
+        total = plant.n_end
+        t0 = None
+        k_start = 0
+        fault = None
+        while st.ctx.ok() and not plant.finished and stop.signum is None:
+            st.spin_once(0.1, until=lambda: plant.finished or t0 is None and plant.started)
+            if t0 is None and plant.started:
+                t0, k_start = time.monotonic(), plant.k
+            progress(plant.k, total)
+            fault = st.fault()
+            if fault:
+                break
+        wall = time.monotonic() - t0 if t0 else 0.0
+        st.drain()
+        fault = st.fault()
+        return plant.k - k_start, wall, fault, plant.k, plant.final()
+    finally:
+        st.close()
+        rec = st.nodes.get('recorder')
+        if rec is not None and rec.fault:
+            stop.late_fault = rec.fault

@@ -1,0 +1,118 @@
+"""The acceptance of a law: the spectral radius of the sampled loop as implemented
+(the floor) and its ISO 14839-3 peak sensitivity (``margin.peak_limit``), one path
+for a configured and a live law, remembered per parameter set."""
+import math
+
+
+from amb_ros.errors import ParameterError
+from amb_ros.stack.builders import law_gains, sensitivity_loops
+
+
+_LOOP_CACHE = {}
+
+
+def params_key(p, skip=()):
+    """A hashable key of a parameter set, without the keys starting with ``skip``
+    (what a cached analysis of these parameters does not depend on)."""
+    return tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in p.items()
+                        if not k.startswith(tuple(skip))))
+
+
+def _key(p, axial):
+    return (axial,) + params_key(p, ('injection.', 'margin.'))
+
+
+def _loop_and_margins(p, axial):
+    """(Loop, analysis.sensitivity.margins) of this controller's loop as implemented
+    (ideal probes, at rest), remembered per parameter set: a burst of live sets that
+    repeats values costs nothing the second time."""
+    from amb_ros.analysis.sensitivity import margins
+    key = _key(p, axial)
+    if key not in _LOOP_CACHE:
+        which = 'axial' if axial else 'radial'
+        loop = sensitivity_loops(p if axial else None, None if axial else p, only=which)[which]
+        if len(_LOOP_CACHE) >= 64:
+            _LOOP_CACHE.pop(next(iter(_LOOP_CACHE)))
+        _LOOP_CACHE[key] = (loop, margins(loop))
+    loop, ms = _LOOP_CACHE[key]
+    return loop, [dict(m) for m in ms]
+
+
+def _refused(p, changed, allowed):
+    """The refusal of a law: named by the changed parameters, or by the law's gains
+    (or the lti controller's form) when a whole configuration is judged."""
+    if changed:
+        value = p[changed[0]] if len(changed) == 1 else tuple(p[n] for n in changed)
+        return ParameterError(', '.join(changed), value, allowed)
+    if p['law'] == 'lti':
+        return ParameterError('lti controller', p['lti.form'], allowed)
+    return ParameterError(p['law'] + ' gains', law_gains(p), allowed)
+
+
+def check_stability(p, axial, changed=None):
+    """The hard floor, for every law but Voronkov's saturating one (judged by its own
+    rule): the spectral radius of the sampled loop as implemented (the plant's step
+    map at the operating point with the law's ``linear_form``) must be < 1;
+    ParameterError naming the (``changed``) parameters otherwise. Returns it."""
+    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
+        return None
+    loop, _ = _loop_and_margins(p, axial)
+    if not loop.stable:
+        raise _refused(p, changed, 'values that keep the sampled closed loop stable: with '
+                       'these its spectral radius is %.4f >= 1 at the operating point '
+                       '(amb_ros.analysis.sensitivity)' % loop.spectral_radius)
+    return loop.spectral_radius
+
+
+def check_margin(p, axial, changed=None, limit=None, details=None):
+    """The acceptance of a law by its margin (ISO 14839-3), one path for every linear
+    law (cascade, pid, three_loop, lti): the computed peak |S| of every axis of this
+    controller, with ideal probes, must stay below ``limit`` (``margin.peak_limit``);
+    ParameterError naming the (changed) parameters, the axis, the peak and its zone
+    otherwise. Returns the worst peak (None for Voronkov's saturating law); ``details``
+    ([] first) gets the per-axis margins."""
+    from amb_ros.analysis.sensitivity import zone
+    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
+        return None
+    limit = p['margin.peak_limit'] if limit is None else limit
+    _, ms = _loop_and_margins(p, axial)
+    if details is not None:
+        details[:] = ms
+    bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
+    if bad:
+        m = max(bad, key=lambda m: m.get('peak', math.inf))
+        what = ('the sampled loop is unstable' if not m['stable'] else
+                'axis %s has a peak sensitivity |S| = %.2f (%.1f dB at %.0f Hz), ISO 14839-3 '
+                'zone %s' % (m['axis'], m['peak'], m['peak_db'], m['f_peak_hz'],
+                             zone(m['peak'])))
+        raise _refused(p, changed, 'a law with a peak |S| below margin.peak_limit = %g: %s'
+                       % (limit, what))
+    return max(m['peak'] for m in ms)
+
+
+def accept(p, axial, changed=None, details=None, refusals=None):
+    """The one acceptance path of a configured or live law: (spectral radius, worst
+    peak |S|), or ParameterError (floor first, then the margin). With
+    ``margin.enforce`` false (studies: watch an unstable loop fail, the protection
+    trips) the verdict is appended to ``refusals`` instead and the law runs."""
+    try:
+        return check_stability(p, axial, changed), check_margin(p, axial, changed,
+                                                               details=details)
+    except ParameterError as e:
+        if p.get('margin.enforce', True) or p['law'] == 'voronkov':
+            raise
+        if refusals is not None:
+            refusals.append(str(e))
+        loop, ms = _loop_and_margins(p, axial)
+        if details is not None:
+            details[:] = ms
+        return loop.spectral_radius, max((m.get('peak', math.inf) for m in ms),
+                                         default=None)
+
+
+def acceptance(p, axial, changed=None):
+    """``accept`` as one value, (spectral radius, worst peak, per-axis margins, refusals),
+    for a worker process (amb_ros.nodes.live.compute); ParameterError to refuse."""
+    details, refusals = [], []
+    stability, peak = accept(p, axial, changed, details=details, refusals=refusals)
+    return stability, peak, details, refusals
