@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 from amb_ros.analysis.iso14839 import iso_zone  # noqa: E402
-from amb_ros.nodes.monitor import Window  # noqa: E402
+from amb_ros.analysis.loopstats import Window  # noqa: E402
 
 
 def test_iso_zone_boundaries():

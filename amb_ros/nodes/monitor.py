@@ -24,7 +24,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.analysis.iso14839 import iso_zone
-from amb_ros.analysis.synchronous import SynchronousFit
+from amb_ros.analysis.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS, state_joints
 from amb_ros.nodes.cdr import JointStateBatch, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
@@ -41,60 +41,11 @@ from amb_ros.params import NODE_SCHEMAS
 STEPPED = ('state', 'coil_current', 'axial_voltage', 'radial_voltage')
 
 
-class Window:
-    """Running statistics of n channels."""
-
-    def __init__(self, n):
-        self.n = n
-        self.reset()
-
-    def reset(self):
-        self.count = 0
-        self.s = [0.0] * self.n
-        self.s2 = [0.0] * self.n
-        self.lo = [math.inf] * self.n
-        self.hi = [-math.inf] * self.n
-
-    def add(self, values):
-        self.count += 1
-        s, s2, lo, hi = self.s, self.s2, self.lo, self.hi
-        for j in range(self.n):
-            v = values[j]
-            s[j] += v
-            s2[j] += v * v
-            if v < lo[j]:
-                lo[j] = v
-            if v > hi[j]:
-                hi[j] = v
-
-    def add_batch(self, values):
-        """``add`` for each row of ``values`` (m, >= n), at once."""
-        if len(values) == 0:
-            return
-        X = values[:, :self.n]
-        self.count += len(X)
-        self.s = [a + b for a, b in zip(self.s, X.sum(axis=0).tolist())]
-        self.s2 = [a + b for a, b in zip(self.s2, np.einsum('ij,ij->j', X, X).tolist())]
-        self.lo = [min(a, b) for a, b in zip(self.lo, X.min(axis=0).tolist())]
-        self.hi = [max(a, b) for a, b in zip(self.hi, X.max(axis=0).tolist())]
-
-    def mean(self, j):
-        return self.s[j] / self.count
-
-    def rms_dev(self, j):
-        m = self.mean(j)
-        return math.sqrt(max(self.s2[j] / self.count - m * m, 0.0))
-
-    def peak_dev(self, j):
-        return 0.5 * (self.hi[j] - self.lo[j])
-
-
 class Monitor(Node):
     def __init__(self, **kw):
         super().__init__('monitor', **kw)
         self.p = p = declare_schema(self, NODE_SCHEMAS['monitor'])
         self.dt_ns = int(round(p['dt'] * 1e9))
-        self.period_ns = int(round(p['status_period'] * 1e9))
         self.c_r, self.c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
         self.linear = p['model'] == 'voronkov_linear'
         self.margin = p['levitation_margin']
@@ -103,22 +54,10 @@ class Monitor(Node):
         for b in ('axial_bearing', 'radial_bearing'):
             lim.append((p[b + '.v_min'], p[b + '.v_max']))
         self.v_lim = lim
-        self.pos = Window(5)
-        self.cur = Window(10)
-        self.sync_pos = SynchronousFit(4)          # xa, ya, xb, yb
-        self.sync_cur = SynchronousFit(8)          # the radial coils
-        self.angle = (None, 0.0)                   # (stamp, shaft angle) of the last state
-        self.early_cur = None                      # a current that came before its state
+        # the loop's statistics (ROS-free): a batch of messages at once, or one at a time
+        self.stats = LoopStatistics(p['dt'], p['status_period'], self.c_a, self.c_r,
+                                    self.margin, self.v_lim, self.linear, self.report)
         self.synchronous = None                    # the last 1x report (dict)
-        self.steps = self.sat_steps = 0
-        self.missing = 0
-        self.k_state = -1
-        self.k_ax = self.k_rad = -1
-        self.sat_now = False
-        self.levitating = False
-        self.lift_off_time = None
-        self.touchdown_steps = 0
-        self.next_ns = self.period_ns
         self.last_line = ''
         self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
         # the four stepped topics through a tap: drained in batches, not a callback each
@@ -238,125 +177,14 @@ class Monitor(Node):
             self.handler[topic](got[topic][0][i])
 
     def _process_fast(self, d):
-        """The handlers' arithmetic over the batch: a message belongs to the status window
-        open when it arrived (ties: state, current, commands), a command's saturation
-        counts at the next state, a state whose previous step's commands had not
-        arrived counts as missing."""
-        dt_ns = self.dt_ns
-        st, cu, ax, rad = (d[t] for t in STEPPED)
-        if st is None:
-            ns = np.zeros(0, dtype=np.int64)
-            X = np.zeros((0, 6))
-            ts = np.zeros(0, dtype=np.int64)
-        else:
-            ns, X, ts = st
-        m = len(ns)
-        # report boundaries (the state that closes each window), as on_state decides them
-        ends = []
-        next_ns = self.next_ns
-        while True:
-            i = int(np.searchsorted(ns, next_ns, 'left'))
-            if ends:
-                i = max(i, ends[-1] + 1)
-            if i >= m:
-                break
-            ends.append(i)
-            next_ns += self.period_ns
-
-        # commands: saturation at the next state, the last stamp before each state
-        sat_state = np.zeros(m + 1, dtype=bool)     # [m]: after the last state
-        sat_state[0] = self.sat_now                 # a command of the previous batch
-        last_cmd = []
-        for cmd, lim, carried in ((ax, self.v_lim[0], self.k_ax), (rad, self.v_lim[1],
-                                                                   self.k_rad)):
-            if cmd is None:
-                last_cmd.append(np.full(m, carried, dtype=np.int64))
-                continue
-            cns, V, ct = cmd
-            if not self.linear:
-                sat = ((V <= lim[0] + 1e-9) | (V >= lim[1] - 1e-9)).any(axis=1)
-                sat_state[np.searchsorted(ts, ct[sat], 'right')] = True
-            idx = np.searchsorted(ct, ts, 'left')
-            k_cmd = cns // dt_ns
-            last_cmd.append(np.where(idx > 0, k_cmd[np.maximum(idx - 1, 0)], carried))
-            if cmd is ax:
-                self.k_ax = int(k_cmd[-1])
-            else:
-                self.k_rad = int(k_cmd[-1])
-        self.sat_now = bool(sat_state[m])
-        k = ns // dt_ns
-        k_prev = np.concatenate(([self.k_state], k[:-1])) if m else k
-        missing = (k_prev >= 0) & ((last_cmd[0] < k_prev) | (last_cmd[1] < k_prev))
-        # currents: the window open at arrival; 1x paired with the state of their stamp
-        cur_win = pair_theta = None
-        if cu is not None:
-            cns, I, ct = cu
-            j = np.searchsorted(ts, ct, 'right')       # the next state after each current
-            cur_win = np.searchsorted(ends, j, 'left')
-            prev_ns = np.where(j > 0, ns[np.maximum(j - 1, 0)] if m else 0, self.angle[0]
-                               if self.angle[0] is not None else -1)
-            prev_th = np.where(j > 0, X[np.maximum(j - 1, 0), 5] if m else 0.0,
-                               self.angle[1])
-            pair = cns == prev_ns
-            pair_theta = np.where(pair, prev_th, np.nan)
-            # an early current (it came before its state): the last unpaired one before a
-            # state is paired with it if their stamps agree
-            u = np.flatnonzero(~pair)
-            ju = j[u]
-            last_u = u[np.append(ju[1:] != ju[:-1], True) & (ju < m)]
-            if len(last_u):
-                jn = j[last_u]
-                hit = last_u[cns[last_u] == ns[jn]]
-                pair_theta[hit] = X[j[hit], 5]
-        early_in = self.early_cur
-        if early_in is not None and m and early_in[0] == ns[0] and not (
-                cu is not None and (j[~pair] == 0).any()):
-            self.sync_cur.add(X[0, 5], early_in[3][2:10])
-        if m:
-            self.early_cur = None
-        if cu is not None:
-            after = (j == m) & ~pair
-            if after.any():
-                i = int(np.flatnonzero(after)[-1])
-                self.early_cur = (int(cns[i]), (), (), tuple(I[i].tolist()))
-        # window by window, in order: add, then report at the state that closes it
-        c_a, c_r, mg = self.c_a, self.c_r, self.margin
-        if not self.linear and m:
-            inside = ((np.abs(X[:, 0]) < mg * c_a) & (np.hypot(X[:, 1], X[:, 2]) < mg * c_r)
-                      & (np.hypot(X[:, 3], X[:, 4]) < mg * c_r))
-        a = 0
-        for w in range(len(ends) + 1):
-            b = ends[w] + 1 if w < len(ends) else m
-            if b > a:
-                seg = slice(a, b)
-                self.pos.add_batch(X[seg])
-                self.sync_pos.add_batch(X[seg, 5], X[seg, 1:5])
-                self.steps += b - a
-                self.sat_steps += int(sat_state[a:b].sum())
-                self.missing += int(missing[seg].sum())
-                if not self.linear:
-                    ins = inside[seg]
-                    if self.lift_off_time is None and ins.any():
-                        self.lift_off_time = float(ns[a + int(np.argmax(ins))]) * 1e-9
-                    self.touchdown_steps += int((~ins).sum())
-                    self.levitating = bool(ins[-1])
-            if cu is not None:
-                sel = cur_win == w
-                if sel.any():
-                    self.cur.add_batch(I[sel])
-                    ok = sel & ~np.isnan(pair_theta)
-                    self.sync_cur.add_batch(pair_theta[ok], I[ok][:, 2:10])
-            if w < len(ends):
-                self.next_ns += self.period_ns
-                self.report(int(ns[ends[w]]))
-            a = b
-        if m:
-            last = int(ns[-1])
+        """The batch through the statistics at once; the gate, the health stamp and the
+        inbox's memory of the last steps as the one-at-a-time path leaves them."""
+        self.stats.add(*(d[t] for t in STEPPED))
+        st = d['state']
+        if st is not None and len(st[0]):
+            last = int(st[0][-1])
             self.gate.last = last
             self.health.stamp_ns = last
-            self.k_state = last // dt_ns
-            self.angle = (last, float(X[-1, 5]))
-            # the inbox remembers the last steps as the one-at-a-time path would
             for raw in self.pending['state'][0][-HISTORY:]:
                 msg = self.in_state.take(raw)
                 if msg is not None:
@@ -391,20 +219,6 @@ class Monitor(Node):
             self.get_logger().warning('foreign publisher on the stack\'s topics: %s' % ', '.join(
                 '%s on %s' % (who, t) for t, who in new))
 
-    def reset(self):
-        self.pos.reset()
-        self.cur.reset()
-        self.sync_pos.reset()
-        self.sync_cur.reset()
-        self.angle = (None, 0.0)
-        self.early_cur = None
-        self.steps = self.sat_steps = self.missing = 0
-        self.k_state = self.k_ax = self.k_rad = -1
-        self.levitating = False
-        self.lift_off_time = None
-        self.touchdown_steps = 0
-        self.next_ns = self.period_ns
-
     def on_state(self, raw):
         kind, msg = self.in_state.admit(raw, self.gate)
         if kind is None:
@@ -418,35 +232,10 @@ class Monitor(Node):
         if kind == RESTART:
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): statistics '
                                    'start again' % (self.gate.last * 1e-9))
-            self.reset()
+            self.stats.reset()
         self.gate.last = ns
         self.health.stamp_ns = ns
-        k = ns // self.dt_ns
-        if self.k_state >= 0 and (self.k_ax < self.k_state or self.k_rad < self.k_state):
-            self.missing += 1               # the last step went on without its commands
-        self.k_state = k
-        self.pos.add(x)
-        self.angle = (ns, x[5])
-        self.sync_pos.add(x[5], x[1:5])
-        if self.early_cur is not None and self.early_cur[0] == ns:
-            self.sync_cur.add(x[5], self.early_cur[3][2:10])
-        self.early_cur = None
-        self.steps += 1
-        if self.sat_now:
-            self.sat_steps += 1
-        self.sat_now = False
-        if not self.linear:
-            m = self.margin
-            inside = (abs(x[0]) < m * self.c_a and math.hypot(x[1], x[2]) < m * self.c_r
-                      and math.hypot(x[3], x[4]) < m * self.c_r)
-            if inside and not self.levitating and self.lift_off_time is None:
-                self.lift_off_time = ns * 1e-9
-            if not inside:
-                self.touchdown_steps += 1
-            self.levitating = inside
-        if ns >= self.next_ns:
-            self.next_ns += self.period_ns
-            self.report(ns)
+        self.stats.add_one('state', ns, x)
 
     def on_diagnostics(self, raw):
         """Keep the latest ``amb_ros/<controller>/margin`` per axis. The message is
@@ -487,56 +276,44 @@ class Monitor(Node):
     def on_current(self, raw):
         msg = self.in_cur.take(raw)
         if msg is not None:
-            self.cur.add(msg[3])
-            if msg[0] == self.angle[0]:
-                self.sync_cur.add(self.angle[1], msg[3][2:10])
-            else:
-                self.early_cur = msg
-
-    def _saturated(self, v, lim):
-        lo, hi = lim
-        return any(x <= lo + 1e-9 or x >= hi - 1e-9 for x in v)
+            self.stats.add_one('current', msg[0], msg[3])
 
     def on_axial(self, raw):
         msg = self.in_ax.take(raw)
-        if msg is None:
-            return
-        self.k_ax = msg[0] // self.dt_ns
-        if not self.linear and self._saturated(msg[3], self.v_lim[0]):
-            self.sat_now = True
+        if msg is not None:
+            self.stats.add_one('axial', msg[0], msg[3])
 
     def on_radial(self, raw):
         msg = self.in_rad.take(raw)
-        if msg is None:
-            return
-        self.k_rad = msg[0] // self.dt_ns
-        if not self.linear and self._saturated(msg[3], self.v_lim[1]):
-            self.sat_now = True
+        if msg is not None:
+            self.stats.add_one('radial', msg[0], msg[3])
 
     def report(self, ns):
-        if self.pos.count == 0:
+        """The statuses of the window that the state at ``ns`` closed."""
+        stats = self.stats
+        if stats.pos.count == 0:
             return
         arr = DiagnosticArray()
         set_stamp(arr.header.stamp, ns)
         lev = DiagnosticStatus(name='amb_ros/levitation', hardware_id='amb_ros')
         if self.linear:
             lev.level, lev.message = DiagnosticStatus.OK, 'linear model (no backup bearing)'
-        elif self.levitating:
+        elif stats.levitating:
             lev.level, lev.message = DiagnosticStatus.OK, 'levitating'
         else:
             lev.level, lev.message = DiagnosticStatus.WARN, 'on the touchdown bearing'
-        lev.values = [KeyValue(key='lift_off_time', value='%.6f' % self.lift_off_time
-                               if self.lift_off_time is not None else 'none'),
-                      KeyValue(key='touchdown_steps', value=str(self.touchdown_steps))]
+        lev.values = [KeyValue(key='lift_off_time', value='%.6f' % stats.lift_off_time
+                               if stats.lift_off_time is not None else 'none'),
+                      KeyValue(key='touchdown_steps', value=str(stats.touchdown_steps))]
         orbit = DiagnosticStatus(name='amb_ros/orbit', hardware_id='amb_ros')
         worst = 0.0
         for j, a in enumerate(AXES):
             c = self.c_a if j == 0 else self.c_r
-            pk = self.pos.peak_dev(j)
+            pk = stats.pos.peak_dev(j)
             worst = max(worst, pk / c)
-            orbit.values += [KeyValue(key=a + '.mean_m', value='%.6e' % self.pos.mean(j)),
+            orbit.values += [KeyValue(key=a + '.mean_m', value='%.6e' % stats.pos.mean(j)),
                              KeyValue(key=a + '.peak_m', value='%.6e' % pk),
-                             KeyValue(key=a + '.rms_m', value='%.6e' % self.pos.rms_dev(j))]
+                             KeyValue(key=a + '.rms_m', value='%.6e' % stats.pos.rms_dev(j))]
         zone = iso_zone(worst, self.limits)
         orbit.level = (DiagnosticStatus.OK if zone in 'AB' else
                        DiagnosticStatus.WARN if zone == 'C' else DiagnosticStatus.ERROR)
@@ -544,23 +321,23 @@ class Monitor(Node):
         orbit.values.append(KeyValue(key='zone', value=zone))
         coils = DiagnosticStatus(name='amb_ros/coils', hardware_id='amb_ros',
                                  level=DiagnosticStatus.OK, message='coil currents')
-        if self.cur.count:
-            coils.values = [KeyValue(key=c + '.mean_A', value='%.4f' % self.cur.mean(j))
+        if stats.cur.count:
+            coils.values = [KeyValue(key=c + '.mean_A', value='%.4f' % stats.cur.mean(j))
                             for j, c in enumerate(COILS)] + [
-                KeyValue(key=c + '.max_A', value='%.4f' % self.cur.hi[j])
+                KeyValue(key=c + '.max_A', value='%.4f' % stats.cur.hi[j])
                 for j, c in enumerate(COILS)]
-        frac = self.sat_steps / self.steps if self.steps else 0.0
+        frac = stats.sat_steps / stats.steps if stats.steps else 0.0
         sat = DiagnosticStatus(name='amb_ros/saturation', hardware_id='amb_ros',
                                level=DiagnosticStatus.OK if frac < 0.5 else DiagnosticStatus.WARN,
                                message='%.1f %% of steps with a voltage at its limit' % (100 * frac))
         sat.values = [KeyValue(key='fraction', value='%.6f' % frac)]
         lock = DiagnosticStatus(name='amb_ros/lockstep', hardware_id='amb_ros',
-                                level=DiagnosticStatus.OK if self.missing == 0 else
+                                level=DiagnosticStatus.OK if stats.missing == 0 else
                                 DiagnosticStatus.WARN,
                                 message='%d steps, %d with missing or late commands' % (
-                                    self.steps, self.missing))
-        lock.values = [KeyValue(key='steps', value=str(self.steps)),
-                       KeyValue(key='missing', value=str(self.missing))]
+                                    stats.steps, stats.missing))
+        lock.values = [KeyValue(key='steps', value=str(stats.steps)),
+                       KeyValue(key='missing', value=str(stats.missing))]
         graph = DiagnosticStatus(name='amb_ros/graph', hardware_id='amb_ros',
                                  level=DiagnosticStatus.WARN if self.foreign else
                                  DiagnosticStatus.OK,
@@ -574,11 +351,6 @@ class Monitor(Node):
         self.last_line = 't=%.3f s %s zone %s peak %.1f um sat %.1f %%' % (
             ns * 1e-9, lev.message, zone, 1e6 * worst * self.c_r, 100 * frac)
         self.get_logger().info(self.last_line, throttle_duration_sec=1.0)
-        self.pos.reset()
-        self.cur.reset()
-        self.sync_pos.reset()
-        self.sync_cur.reset()
-        self.steps = self.sat_steps = 0
 
     def _margin_status(self):
         """``amb_ros/margin``: the ISO 14839-3 zone and peak |S| per axis as the
@@ -608,13 +380,14 @@ class Monitor(Node):
         and the largest of its four coils (analysis.synchronous.SynchronousFit)."""
         st = DiagnosticStatus(name='amb_ros/synchronous', hardware_id='amb_ros',
                               level=DiagnosticStatus.OK)
-        po, cu = self.sync_pos.result(), self.sync_cur.result()
-        turned = self.sync_pos.turned
+        sp = self.stats.sync_pos
+        po, cu = sp.result(), self.stats.sync_cur.result()
+        turned = sp.turned
         if po is None or cu is None:
             st.message = 'no rotation in this period: no 1x'
             self.synchronous = None
             return st
-        f = abs(turned) / (2 * math.pi * self.sync_pos.k * self.p['dt'])
+        f = abs(turned) / (2 * math.pi * sp.k * self.p['dt'])
         rep = {'speed_hz': f}
         for j, a in enumerate(AXES[1:]):
             rep[a + '.orbit_1x_m'], rep[a + '.orbit_1x_phase_rad'] = po[j]
