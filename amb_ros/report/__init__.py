@@ -1,0 +1,162 @@
+"""The run summary: its figures from the recorded bag (read with rosbags) or, without
+one, from the nodes' own reports; its text; its plots.
+
+``summarize`` composes them: the bag's series (``bag.step_series``), the figures
+(``metrics``: pure functions, unit-tested without ROS), the summary value (the dict
+that summary.json holds), its text (``text``, rendered from that value) and the
+plots (``plots``). Lift-off: the step after the last contact with the backup
+bearing. At the setpoint: from then on every axis stays within 5 % of its clearance
+of its setpoint. Steady error and mean coil currents: over the last 10 % of the run,
+at speed its last whole revolutions. Peak orbit: the largest distance from the
+setpoint from 0.1 s after reaching it, per bearing, as a fraction of the clearance,
+with its ISO 14839-2 zone.
+"""
+import numpy as np
+
+from amb_ros.bag import foreign_text, read_bag, step_series
+from amb_ros.interfaces import BY_NAME, JUDGED, NAMES
+from amb_ros.report import metrics as m
+from amb_ros.report.metrics import whole_turns
+from amb_ros.report.plots import plot, plot_whirl
+from amb_ros.report.text import HEAD, no_bag_text, summary_text
+
+__all__ = ['summarize', 'whole_turns', 'plot', 'plot_whirl']
+
+
+def _trips(out, trips):
+    """The run's trips (each as control.protection.trip_of gives it), the first named."""
+    from amb_ros.control.protection import describe
+    trips = sorted(trips, key=lambda tr: tr['t'])
+    out['trips'] = trips
+    out['tripped'] = bool(trips)
+    out['trip'] = dict(trips[0], text=describe(trips[0])) if trips else None
+
+
+def _protection(out, data, final):
+    """The trips (amb/protection/trip) and injected faults (diagnostics ``*/fault``) the
+    bag holds, and the backup bearing's contact figures of the plant's final report."""
+    from amb_ros.control.protection import trip_of
+    faults = []
+    # read as the controllers read them: what they did not obey is not a trip here
+    trips = [tr for tr in (trip_of(msg, stamp) for stamp, msg in
+                           data.get(NAMES['trip'], []) if msg is not None) if tr]
+    for stamp, msg in data.get(NAMES['diagnostics'], []):
+        for st in (msg.status if msg is not None else []):
+            if st.name.endswith('/fault') and st.message not in [f['text'] for f in faults]:
+                faults.append({'t': stamp * 1e-9, 'text': st.message, 'by': st.name})
+    _trips(out, trips)
+    out['faults_injected'] = faults
+    out['backup_bearing'] = (final or {}).get('backup_bearing')
+
+
+def _without_bag(cfg, out, fault, stopped, final):
+    """The summary from the plant's final report (--no-record)."""
+    p = cfg['plant']
+    final = final or {}
+    pos = final.get('positions')
+    levitated = bool(out['model'] == 'voronkov_linear' or (
+        pos is not None and m.inside(pos[:5], p['touchdown.axial_clearance'],
+                                     p['touchdown.radial_clearance'],
+                                     cfg['monitor']['levitation_margin'])[0]
+        and final.get('last_contact_step', 0) < final.get('step', 0)))
+    out['levitated'] = levitated
+    _trips(out, final.get('trips') or [])
+    out['faults_injected'] = [{'t': t, 'text': text, 'by': 'amb_ros/plant/fault'}
+                              for t, text in final.get('faults_injected') or []]
+    out['backup_bearing'] = final.get('backup_bearing')
+    out['ok'] = fault is None and not stopped and levitated and not out['tripped']
+    out['text'] = no_bag_text(out, fault, stopped)
+    return out
+
+
+def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None,
+              k_end=None, final=None):
+    """The run's summary; ``final`` (the plant's end state and contacts) judges
+    levitation when there is no bag, ``k_end`` (its last step) what the bag must hold."""
+    from amb_ros.model.channels import state_joints
+    from amb_ros.stack import setpoints_of
+    p = cfg['plant']
+    linear = p['model'] == 'voronkov_linear'
+    out = {'steps_per_s': steps_per_s, 'wall_s': wall_s, 'fault': fault,
+           'stopped': bool(stopped), 'model': p['model'], 'bag': str(bag_dir) if bag_dir else None}
+    if bag_dir is None:
+        return _without_bag(cfg, out, fault, stopped, final)
+    try:
+        data = read_bag(str(bag_dir), [t.name for t in JUDGED] + [NAMES['trip'],
+                                                                   NAMES['diagnostics']])
+    except Exception as e:  # noqa: BLE001 - a bag that cannot be read is reported, not raised
+        out['ok'] = False
+        out['text'] = '\n'.join(HEAD + ['the bag %s cannot be read: %s' % (bag_dir, e)])
+        return out
+    dt = p['dt']
+    # the run's last step bounds every stamp: beyond it a message is not the stack's
+    end = None if k_end is None else k_end * dt
+    series = {t.key: step_series(data.get(t.name, []), t.field, dt, len(
+        state_joints(p)) if t.key == 'state' else len(t.names), end) for t in JUDGED}
+    t, names, X, _ = series['state']
+    X = X[:, :6] if len(X) else X
+    _, cnames, I, _ = series['coil_current']
+    tv, _, Va, _ = series['axial_voltage']
+    _, _, Vr, _ = series['radial_voltage']
+    integrity = {tp.name: series[tp.key][3] for tp in JUDGED}
+    out['bag_integrity'] = integrity
+    _protection(out, data, final)
+    # a controller the plant declared silent answered up to the step it went silent
+    answers = {tp.owner: tp.name for tp in JUDGED}
+    silent = {answers.get(tr['channel']): int(round(tr['t'] / dt)) for tr in out['trips']
+              if tr['rule'] == 'silent controller'}
+    lost = m.bag_losses(integrity, k_end, bool(stopped or fault),
+                        {tp: BY_NAME[tp].owner for tp in integrity}, silent)
+    out['bag_complete'] = not lost
+    out['steps_recorded'] = int(len(t))
+    if len(t) < 2:
+        out['ok'] = False
+        out['text'] = '\n'.join(HEAD + ['the bag holds %d steps: nothing to summarize' % len(t)])
+        return out
+    theta = X[:, 5] if X.shape[1] > 5 else None
+    X = X[:, :5]
+    c_r, c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
+    sp = np.zeros(5) if linear else np.array(setpoints_of(cfg['axial_controller'],
+                                                          cfg['radial_controller']))
+    if out['faults_injected']:
+        out['peak_orbit_after_fault'] = m.peak_after(t, X, sp, out['faults_injected'][0]['t'],
+                                                     c_a, c_r)
+    levitating = m.inside(X, c_a, c_r, cfg['monitor']['levitation_margin'])
+    contact = m.in_contact(X, c_a, c_r)
+    lift, settled = (None, None) if linear else m.lift_off_and_settled(
+        t, X, sp, c_a, c_r, levitating, contact)
+    n_tail = max(1, len(t) // 10)
+    n_mean = whole_turns(theta, n_tail)         # means over whole revolutions at speed
+    err = X[-n_mean:] - sp
+    peak, worst, zone = m.peak_orbit(t, X, sp, settled, c_a, c_r,
+                                     cfg['monitor']['iso_zone_limits'])
+    # touching is judged from lift-off
+    contact_after = bool(np.any(contact[np.searchsorted(t, lift):])) if lift is not None \
+        else True
+    out.update({
+        'lift_off_time_s': lift, 'settled_time_s': settled,
+        'levitated': lift is not None and bool(levitating[-1]),
+        'clear_of_touchdown_after_lift_off': not contact_after,
+        'steady_error_mean_m': dict(zip(names[:5], err.mean(axis=0).tolist())),
+        'steady_error_rms_m': dict(zip(names[:5], np.sqrt((err ** 2).mean(axis=0)).tolist())),
+        'peak_orbit_m': peak, 'peak_over_clearance': worst, 'iso_zone': zone,
+        'coil_current_mean_A': dict(zip(cnames, I[-n_mean:].mean(axis=0).tolist()))
+        if len(I) else {},
+        'coil_current_max_A': dict(zip(cnames, I.max(axis=0).tolist())) if len(I) else {},
+        'saturated_fraction': m.saturated_fraction(
+            Va, Vr, (p['axial_bearing.v_min'], p['axial_bearing.v_max']),
+            (p['radial_bearing.v_min'], p['radial_bearing.v_max']), linear,
+            p['voronkov.u_max']),
+        'sim_time_s': float(t[-1]),
+    })
+    out['ok'] = bool(fault is None and not stopped and (
+        linear or (lift is not None and not contact_after)) and not lost and not out['tripped'])
+    out['synchronous_last_10pct'] = m.synchronous(theta, X, I, n_tail, dt) if (
+        theta is not None and not linear and len(I) >= len(t)) else None
+    out['foreign'] = foreign_text(integrity)
+    out['text'] = summary_text(out, dt, p['rotor.unbalance'], fault, stopped, lost)
+    if plots_dir is not None:
+        out['plots'] = plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear)
+        if p.get('touchdown.model') == 'contact':
+            out['plots'].append(plot_whirl(plots_dir, t, X, c_r))
+    return out
