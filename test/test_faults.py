@@ -85,9 +85,10 @@ def test_a_race_with_inertia_spins_up_to_rolling_and_no_further():
 
 
 def _prot(**kw):
+    from amb_ros.stack import trip_rules
     p = dict(load_stack(DEFAULT)['radial_controller'])
     p.update(kw)
-    return p
+    return trip_rules(p)
 
 
 def _armed(prot, sp):

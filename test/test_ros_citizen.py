@@ -226,7 +226,7 @@ def test_a_restarted_plant_is_followed(tmp_path):
         assert new.final()['positions'] == first          # the same run again, to the bit
         ctl = st.nodes['radial_controller']
         assert st.spin_until(lambda: ctl.gate.last == new.k * new.dt_ns, 5)
-        assert st.nodes['monitor'].steps > 0
+        assert st.nodes['monitor'].stats.steps > 0
     finally:
         st.close()
 

@@ -24,7 +24,6 @@ The result is written in the law's own terms, as ``form: z_zpk``: the compensato
 zeros, poles and gain in z (exact; a polynomial in z would be ill-conditioned with
 poles this close to 1 at 10 kHz).
 """
-import math
 
 import numpy as np
 

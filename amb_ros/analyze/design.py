@@ -20,7 +20,7 @@ def designed_stack(cfg, method='lqg', pos_scale=1e-6, volt_scale=0.3, int_time=0
     from amb_ros import stack
     from amb_ros.analysis import design
     a, r = cfg['axial_controller'], cfg['radial_controller']
-    if r['model'] != 'nonlinear':
+    if stack.kind_of(r).linear_model:
         raise ParameterError('model', r['model'], 'nonlinear for a model-based design')
     sp = stack.setpoints_of(a, r)
     bias = [stack.axis_pair(r, True).bias_voltage] + [stack.axis_pair(r, False).bias_voltage] * 4

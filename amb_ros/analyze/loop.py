@@ -23,7 +23,7 @@ def cmd_loop(a):
     out = {}
     for name, axial in (('axial_controller', True), ('radial_controller', False)):
         p = cfg[name]
-        if p['law'] == 'voronkov':
+        if stack.kind_of(p).saturating_law:
             out[name] = {'law': 'voronkov', 'note': 'see amb-analyze roa / transient'}
             continue
         pair = stack.axis_pair(p, axial)

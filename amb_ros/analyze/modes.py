@@ -65,7 +65,7 @@ def cmd_modes(a):
     out['closed_loop_poles'] = {}
     for name, axial in (('axial', True), ('radial', False)):
         sec = cfg['axial_controller' if axial else 'radial_controller']
-        if sec['law'] == 'voronkov':
+        if stack.kind_of(sec).saturating_law:
             continue
         loop = stack.sensitivity_loops(sec if axial else None, None if axial else sec,
                                        only=name)[name]

@@ -24,6 +24,7 @@ amplifier's lowest voltage (``coils_off``), or every coil current ramped from it
 value at the trip to zero in ``ramp_time`` by a proportional current loop (``ramp``).
 """
 import math
+from dataclasses import dataclass
 
 from amb_ros.model.channels import AXES, COILS
 
@@ -32,15 +33,34 @@ JUMP_ZONE = 0.8             # the jump rule judges readings within this of the c
 GROUPS = (('z', (0,)), ('A', (1, 2)), ('B', (3, 4)))
 
 
+@dataclass(frozen=True)
+class TripRules:
+    """The limits of the trip rules (the ``protection.*`` parameters; see the module).
+
+    ``orbit_limit``, ``sensor_range``, ``arm_zone``: fractions of the clearance;
+    ``orbit_time`` [s]; ``sensor_jump`` [m]; ``frozen_samples``: samples;
+    ``c_a``, ``c_r``: the backup bearing's axial and radial clearance [m].
+    """
+    orbit_limit: float
+    orbit_time: float
+    sensor_range: float
+    sensor_jump: float
+    frozen_samples: int
+    arm_zone: float
+    c_a: float
+    c_r: float
+
+
 class Protection:
-    def __init__(self, p, setpoints, dt):
-        """``setpoints``: z, xa, ya, xb, yb [m], None for the axes another controller
-        judges (their bearing is left out of the orbit rule and of arming)."""
-        self.p = p
+    def __init__(self, rules, setpoints, dt):
+        """``rules``: TripRules; ``setpoints``: z, xa, ya, xb, yb [m], None for the axes
+        another controller judges (their bearing is left out of the orbit rule and of
+        arming)."""
+        self.rules = rules
         self.dt = dt
         self.sp = list(setpoints)
         self.groups = [(n, ix) for n, ix in GROUPS if all(setpoints[i] is not None for i in ix)]
-        c_r, c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
+        c_r, c_a = rules.c_r, rules.c_a
         self.clear = [c_a, c_r, c_r, c_r, c_r]
         self.armed = False
         self.arm_count = 0
@@ -50,21 +70,21 @@ class Protection:
 
     def check(self, t, pos):
         """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample."""
-        p, c = self.p, self.clear
+        r, c = self.rules, self.clear
         pos = list(pos)
         dev = [math.sqrt(sum((pos[i] - self.sp[i]) ** 2 for i in ix)) / c[ix[0]]
                for _, ix in self.groups]
         if not self.armed:
-            self.arm_count = self.arm_count + 1 if max(dev) < p['protection.arm_zone'] else 0
+            self.arm_count = self.arm_count + 1 if max(dev) < r.arm_zone else 0
             self.armed = self.arm_count * self.dt >= ARM_S
             self.hist = (pos, pos)
             return None
         trip = None
-        rng = p['protection.sensor_range']
+        rng = r.sensor_range
         for j, x in enumerate(pos):
             if abs(x) > rng * c[j]:
                 trip = trip or ('sensor range', AXES[j], abs(x), rng * c[j])
-        jump = p['protection.sensor_jump']
+        jump = r.sensor_jump
         if jump > 0:
             x1, x2 = self.hist
             for j, x in enumerate(pos):
@@ -74,14 +94,14 @@ class Protection:
                 far = JUMP_ZONE * c[j]
                 if e > jump and abs(x) < far and abs(x1[j]) < far and abs(x2[j]) < far:
                     trip = trip or ('sensor jump', AXES[j], e, jump)
-        nf = p['protection.frozen_samples']
+        nf = r.frozen_samples
         if nf > 0:
             for j, x in enumerate(pos):
                 self.frozen[j] = self.frozen[j] + 1 if x == self.hist[0][j] else 0
                 if self.frozen[j] >= nf:
                     trip = trip or ('sensor frozen', AXES[j], self.frozen[j], nf)
         self.hist = (pos, self.hist[0])
-        lim, n_orbit = p['protection.orbit_limit'], p['protection.orbit_time'] / self.dt
+        lim, n_orbit = r.orbit_limit, r.orbit_time / self.dt
         for j, (name, _) in enumerate(self.groups):
             # time beyond the limit, leaking at a quarter of its rate: a whirling orbit
             # out there a fifth of each turn or more trips too

@@ -11,9 +11,5 @@ COILS = tuple(a + s for a in AXES for s in ('+', '-'))
 STATE_JOINTS = AXES + ('spin',)
 PROBE_JOINTS = ('xa_probe', 'ya_probe', 'xb_probe', 'yb_probe')
 
-
-def state_joints(p):
-    """The joint names of /amb/rotor/state for parameters ``p``."""
-    return STATE_JOINTS + (PROBE_JOINTS if p.get('rotor.model') == 'flexible' else ())
 AXIAL_COILS = COILS[:2]
 RADIAL_COILS = COILS[2:]

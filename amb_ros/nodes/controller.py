@@ -29,7 +29,7 @@ from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VE
 from amb_ros.nodes.live import compute
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import (accept, acceptance, axis_pair, build_compensator, build_law, injection_plan,
+from amb_ros.stack import (accept, acceptance, kind_of, trip_rules, axis_pair, build_compensator, build_law, injection_plan,
                            law_gains, lti_specs, params_key, radial_setpoints, voronkov_param)
 
 
@@ -52,7 +52,7 @@ class Controller(Node):
         self.live = live_parameters(self, schema, self.params, self._prepare)
         self.sel = slice(0, 1) if axial else slice(1, 5)
         self.csel = slice(0, 2) if axial else slice(2, 10)
-        self.needs_current = p['law'] == 'voronkov'
+        self.needs_current = kind_of(p).saturating_law
         # the ramp after a trip reads every coil's measured current
         self.use_current = self.needs_current or (self._protected(p) and
                                                   p['protection.action'] == 'ramp')
@@ -190,7 +190,7 @@ class Controller(Node):
         """The trip rules and the de-levitation of ``p`` (control.protection)."""
         sp = [p['setpoint'], None, None, None, None] if self.axial else \
             [None] + radial_setpoints(p)
-        self.protect = Protection(p, sp, p['dt']) if self._protected(p) else None
+        self.protect = Protection(trip_rules(p), sp, p['dt']) if self._protected(p) else None
         mp = axis_pair(p, self.axial)
         n = 2 if self.axial else 8
         L0 = mp.L_leak + 2.0 * mp.k / mp.gap
@@ -201,7 +201,7 @@ class Controller(Node):
     def _protected(p):
         """Trip rules on the physical machine (the 1991 model is dimensionless, without a
         backup bearing)."""
-        return p['protection.enabled'] and p['model'] != 'voronkov_linear'
+        return p['protection.enabled'] and not kind_of(p).linear_model
 
     def on_trip(self, raw):
         """A trip from the other controller, the monitor, the plant or an operator: obeyed
@@ -238,7 +238,7 @@ class Controller(Node):
         steps = []
         if any(k.startswith('protection.') for k in changed):
             steps.append(lambda: self._protection(new))
-        if new['law'] == 'voronkov':
+        if kind_of(new).saturating_law:
             if 'voronkov.beta0' in changed:
                 voronkov_param(copy.copy(self.law).set_beta0, new['voronkov.beta0'])
                 steps.append(lambda: self.law.set_beta0(new['voronkov.beta0']))
@@ -262,7 +262,7 @@ class Controller(Node):
         self._warn_refused(refusals)
         self.stability, self.peak, self.margins = stability, peak, details
         self.margin_sent = False
-        if new['law'] == 'lti':
+        if kind_of(new).lti_law:
             self.law.set_specs(lti_specs(new, self.axial))
         else:
             self.law.set_gains(law_gains(new))

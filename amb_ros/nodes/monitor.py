@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.analysis.loopstats import LoopStatistics
-from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS, state_joints
+from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.nodes.cdr import JointStateBatch, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, node_main, position_bound, set_stamp,
@@ -35,6 +35,7 @@ from amb_ros.nodes.inbox import (CONFLICT, EFFORT, HISTORY, POSITION, REPEAT, RE
                                  StepGate)
 from amb_ros.nodes.tap import Tap
 from amb_ros.params import NODE_SCHEMAS
+from amb_ros.stack import kind_of, state_joints
 
 # the stepped topics the monitor taps, in the order a step publishes them (ties in the
 # arrival time go to the earlier one)
@@ -47,7 +48,7 @@ class Monitor(Node):
         self.p = p = declare_schema(self, NODE_SCHEMAS['monitor'])
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.c_r, self.c_a = p['touchdown.radial_clearance'], p['touchdown.axial_clearance']
-        self.linear = p['model'] == 'voronkov_linear'
+        self.linear = kind_of(p).linear_model
         self.margin = p['levitation_margin']
         self.limits = p['iso_zone_limits']
         lim = []

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS, state_joints
+from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.control.protection import OverCurrent
 from amb_ros.model.faults import PlantFaults
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
@@ -31,7 +31,7 @@ from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, In
                                   trip_message, wall_timer)
 from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import build_plant
+from amb_ros.stack import build_plant, state_joints
 
 REPUBLISH_S = 0.25
 MAX_TRIPS = 8                      # trips kept for the final report

@@ -14,7 +14,7 @@ back to 0 (a restarted plant) resets the probes' state; other stamps are refused
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from amb_ros.model.channels import AXES, COILS, state_joints
+from amb_ros.model.channels import AXES, COILS
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, live_parameters, node_main,
@@ -25,7 +25,7 @@ from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.model.faults import SensorFaults
 from amb_ros.model.sensors import Keyphasor
-from amb_ros.stack import build_sensors
+from amb_ros.stack import build_sensors, kind_of, state_joints
 
 
 class Sensors(Node):
@@ -50,7 +50,7 @@ class Sensors(Node):
                                               self.on_state)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
-        self.flexible = p['rotor.model'] == 'flexible'
+        self.flexible = kind_of(p).flexible
         self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(state_joints(p))),
                               (POSITION, VELOCITY), (position_bound(p, spin=True),
                                                      BOUND_VELOCITY), self.dt_ns)

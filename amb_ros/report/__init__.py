@@ -54,7 +54,7 @@ def _without_bag(cfg, out, fault, stopped, final):
     p = cfg['plant']
     final = final or {}
     pos = final.get('positions')
-    levitated = bool(out['model'] == 'voronkov_linear' or (
+    levitated = bool(out['linear_model'] or (
         pos is not None and m.inside(pos[:5], p['touchdown.axial_clearance'],
                                      p['touchdown.radial_clearance'],
                                      cfg['monitor']['levitation_margin'])[0]
@@ -73,12 +73,11 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
               k_end=None, final=None):
     """The run's summary; ``final`` (the plant's end state and contacts) judges
     levitation when there is no bag, ``k_end`` (its last step) what the bag must hold."""
-    from amb_ros.model.channels import state_joints
-    from amb_ros.stack import setpoints_of
+    from amb_ros.stack import kind_of, setpoints_of, state_joints
     p = cfg['plant']
-    linear = p['model'] == 'voronkov_linear'
+    linear = kind_of(p).linear_model
     out = {'steps_per_s': steps_per_s, 'wall_s': wall_s, 'fault': fault,
-           'stopped': bool(stopped), 'model': p['model'], 'bag': str(bag_dir) if bag_dir else None}
+           'stopped': bool(stopped), 'model': p['model'], 'linear_model': linear, 'bag': str(bag_dir) if bag_dir else None}
     if bag_dir is None:
         return _without_bag(cfg, out, fault, stopped, final)
     try:

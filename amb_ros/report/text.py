@@ -54,7 +54,7 @@ def no_bag_text(out, fault, stopped):
 def summary_text(out, dt, unbalance, fault, stopped, lost):
     """The whole summary of a run with a bag (``dt``: the step [s]; ``unbalance``: the
     rotor's eccentricity [m], to give the 1x orbit in units of it)."""
-    linear = out['model'] == 'voronkov_linear'
+    linear = out['linear_model']
     u, unit = (1.0, '(Voronkov units)') if linear else (1e6, 'um')
     rate, lift, settled = out['steps_per_s'], out['lift_off_time_s'], out['settled_time_s']
     err, rms = out['steady_error_mean_m'], out['steady_error_rms_m']

@@ -5,7 +5,7 @@ import math
 
 
 from amb_ros.errors import ParameterError
-from amb_ros.stack.builders import law_gains, sensitivity_loops
+from amb_ros.stack.builders import kind_of, law_gains, sensitivity_loops
 
 
 _LOOP_CACHE = {}
@@ -44,7 +44,7 @@ def _refused(p, changed, allowed):
     if changed:
         value = p[changed[0]] if len(changed) == 1 else tuple(p[n] for n in changed)
         return ParameterError(', '.join(changed), value, allowed)
-    if p['law'] == 'lti':
+    if kind_of(p).lti_law:
         return ParameterError('lti controller', p['lti.form'], allowed)
     return ParameterError(p['law'] + ' gains', law_gains(p), allowed)
 
@@ -54,7 +54,7 @@ def check_stability(p, axial, changed=None):
     rule): the spectral radius of the sampled loop as implemented (the plant's step
     map at the operating point with the law's ``linear_form``) must be < 1;
     ParameterError naming the (``changed``) parameters otherwise. Returns it."""
-    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
+    if not kind_of(p).linear_loop:
         return None
     loop, _ = _loop_and_margins(p, axial)
     if not loop.stable:
@@ -72,7 +72,7 @@ def check_margin(p, axial, changed=None, limit=None, details=None):
     otherwise. Returns the worst peak (None for Voronkov's saturating law); ``details``
     ([] first) gets the per-axis margins."""
     from amb_ros.analysis.sensitivity import zone
-    if p['law'] == 'voronkov' or p['model'] != 'nonlinear':
+    if not kind_of(p).linear_loop:
         return None
     limit = p['margin.peak_limit'] if limit is None else limit
     _, ms = _loop_and_margins(p, axial)
@@ -99,7 +99,7 @@ def accept(p, axial, changed=None, details=None, refusals=None):
         return check_stability(p, axial, changed), check_margin(p, axial, changed,
                                                                details=details)
     except ParameterError as e:
-        if p.get('margin.enforce', True) or p['law'] == 'voronkov':
+        if p.get('margin.enforce', True) or kind_of(p).saturating_law:
             raise
         if refusals is not None:
             refusals.append(str(e))

@@ -5,17 +5,67 @@ and benchmarks build the same objects without any node. The kind strings
 (``law``, ``model``, ``rotor.model``) are read here and nowhere else in the core.
 """
 import math
+from dataclasses import dataclass
 
 from amb_ros.control.cascade import CascadeGains, three_loop_gains
 from amb_ros.control.laws import cascade_law
 from amb_ros.control.lti import LtiLaw, LtiSpec
 from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
 from amb_ros.errors import ParameterError
+from amb_ros.model.channels import PROBE_JOINTS, STATE_JOINTS
 from amb_ros.model.magnet import MagnetPair
 from amb_ros.model.plant import G_STD, LinearVoronkovPlant, PlantParams
 from amb_ros.model.rotor import RotorParams, SpinProfile
 from amb_ros.model.sensors import ProbeEffects, SensorModel
 from amb_ros.model.touchdown import ContactModel, TouchdownBearing
+
+
+@dataclass(frozen=True)
+class Kind:
+    """What a parameter set's kinds (``model``, ``law``, ``rotor.model``) mean to the code
+    that runs it: the kind strings are read here, and everything else asks these flags.
+
+    ``linear_model``: Voronkov's dimensionless 1991 model (no backup bearing, no
+    amplifier limits, no protection); ``saturating_law``: Voronkov's modal law (judged
+    by its own region of attraction, not by a linear loop; reads the coil currents);
+    ``lti_law``: a general linear law from its transfer functions; ``flexible``: the
+    FE rotor (its probe planes join the state).
+    """
+    linear_model: bool
+    saturating_law: bool
+    lti_law: bool
+    flexible: bool
+
+    @property
+    def linear_loop(self):
+        """A linear law on the nonlinear machine: a sampled loop to analyse and judge."""
+        return not self.linear_model and not self.saturating_law
+
+
+def kind_of(p):
+    """The Kind of a node's (or a stack section's) parameters ``p``."""
+    return Kind(linear_model=p.get('model') == 'voronkov_linear',
+                saturating_law=p.get('law') == 'voronkov', lti_law=p.get('law') == 'lti',
+                flexible=p.get('rotor.model') == 'flexible')
+
+
+def state_joints(p):
+    """The joint names of /amb/rotor/state for parameters ``p``: the bearing planes and
+    the shaft angle, and a flexible rotor's probe planes (its probes do not sit on the
+    rigid line through the bearings)."""
+    return STATE_JOINTS + (PROBE_JOINTS if kind_of(p).flexible else ())
+
+
+def trip_rules(p):
+    """control.protection.TripRules of a controller's ``protection.*`` parameters."""
+    from amb_ros.control.protection import TripRules
+    return TripRules(orbit_limit=p['protection.orbit_limit'],
+                     orbit_time=p['protection.orbit_time'],
+                     sensor_range=p['protection.sensor_range'],
+                     sensor_jump=p['protection.sensor_jump'],
+                     frozen_samples=p['protection.frozen_samples'],
+                     arm_zone=p['protection.arm_zone'], c_a=p['touchdown.axial_clearance'],
+                     c_r=p['touchdown.radial_clearance'])
 
 
 def magnet_pair(p, prefix):
