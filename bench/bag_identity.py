@@ -1,7 +1,7 @@
 """Are two runs' bags the same? Every stepped topic message for message, byte for byte
-(the serialized CDR), and every diagnostics status (name, message, values); the
-receive times and the wall-clock header stamps of the wall-timed reports are not
-compared. A refactoring that keeps every result keeps the default scenario's bag.
+(the serialized CDR), and every diagnostics status (message, values) in order per
+status name; the receive times, the header stamps and the interleaving of the
+wall-timed reports (the controllers' margins) with the rest are not compared. A refactoring that keeps every result keeps the default scenario's bag.
 
   python bench/bag_identity.py RUN_A/bag RUN_B/bag
 
@@ -15,17 +15,18 @@ from pathlib import Path
 
 
 def messages(path):
-    """{topic: [raw CDR bytes]} and the diagnostics as [(name, message, values)]."""
+    """{topic: [raw CDR bytes]} and the diagnostics as {name: [(message, values)]}."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
     store = get_typestore(Stores.ROS2_JAZZY)
-    raw, diag = defaultdict(list), []
+    raw, diag = defaultdict(list), defaultdict(list)
     with Reader(Path(path)) as r:
         for c, _, data in r.messages():
             if c.topic.endswith('diagnostics'):
                 m = store.deserialize_cdr(data, c.msgtype)
-                diag += [(s.name, s.message, tuple((kv.key, kv.value) for kv in s.values))
-                         for s in m.status]
+                for s in m.status:
+                    diag[s.name].append((s.message, tuple((kv.key, kv.value)
+                                                          for kv in s.values)))
             else:
                 raw[c.topic].append(bytes(data))
     return raw, diag
@@ -50,8 +51,10 @@ def main(argv=None):
                                      'DIFFER from message %d' % first))
         same &= ok
     ok = da == db
-    print('%-28s %7d %7d  %s' % ('diagnostics (statuses)', len(da), len(db),
-                                 'identical' if ok else 'DIFFER'))
+    print('%-28s %7d %7d  %s' % ('diagnostics (statuses)', sum(map(len, da.values())),
+                                 sum(map(len, db.values())), 'identical' if ok else
+                                 'DIFFER: ' + ', '.join(sorted(
+                                     k for k in set(da) | set(db) if da.get(k) != db.get(k)))))
     same &= ok
     print('RESULT', 'identical' if same else 'different')
     return 0 if same else 1

@@ -18,10 +18,10 @@ from rclpy.parameter import Parameter
 
 from amb_ros.bag import read_bag, step_series
 from amb_ros.control.protection import Delevitation, OverCurrent, Protection
-from amb_ros.model.faults import PlantFaults, SensorFaults
+from amb_ros.model.faults import Shock
 from amb_ros.model.touchdown import ContactModel, ContactState
 from amb_ros.run import InProcessStack
-from amb_ros.stack import build_plant, load_stack
+from amb_ros.stack import build_plant, load_stack, plant_faults, sensor_faults
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CONFIG = os.path.join(HERE, '..', 'config')
@@ -169,44 +169,64 @@ def test_plant_faults_shock_sag_stuck_open_and_blade_loss():
               'fault.blade_loss.at': 0.4, 'fault.blade_loss.eccentricity': 1e-4,
               'fault.blade_loss.phase': math.pi / 2})
     pl, _ = build_plant(p)
-    fa = PlantFaults(p, pl.p.axes_angle)
+    fa = plant_faults(p, pl.p.axes_angle)
+    assert [type(h).__name__ for h in fa.hooks] == ['Shock', 'BladeLoss', 'SupplySag',
+                                                   'AmplifierFault']
     dt = 1e-5
+    v = [50.0] * 10
     # the half-sine's impulse F T 2/pi, downwards: on the 45-degree bearing axes -x, -y
-    loads = [fa.shock(0.1 + k * dt) or (0.0,) * 5 for k in range(-10, 300)]
+    loads = []
+    for k in range(-10, 300):
+        fa.apply(0.1 + k * dt, pl, v)
+        loads.append(pl.load)
     imp = np.sum(loads, axis=0) * dt
     J = 1000.0 * 0.002 * 2 / math.pi
     np.testing.assert_allclose(imp[1] + imp[3], -J / math.sqrt(2), rtol=2e-3)
     np.testing.assert_allclose(imp[2] + imp[4], -J / math.sqrt(2), rtol=2e-3)
-    v = [50.0] * 10
-    assert fa.voltages(0.205, v, pl.v_lo, pl.v_hi) == [30.0] * 10        # 0.3 x 100 V
-    assert fa.voltages(0.25, v, pl.v_lo, pl.v_hi) == v                   # sag over
-    out = fa.voltages(0.35, v, pl.v_lo, pl.v_hi)
+    assert fa.apply(0.205, pl, v) == [30.0] * 10                      # 0.3 x 100 V
+    assert list(pl.load) == [0.0] * 5                                # the shock is over
+    assert fa.apply(0.25, pl, v) == v                                 # sag over
+    out = fa.apply(0.35, pl, v)
     assert out[6] == 12.0 and out[:6] == v[:6] and out[7:] == v[7:]
     e0, ph0 = pl.me, pl.phase
-    fa.blade_loss(0.45, pl)
+    fa.apply(0.45, pl, v)
+    fa.apply(0.46, pl, v)                                             # added once
     zx = e0 * math.cos(ph0)
     zy = e0 * math.sin(ph0) + pl.m * 1e-4
     assert pl.me == pytest.approx(math.hypot(zx, zy))
     assert [e[1].split()[0] for e in fa.events] == ['shock', 'supply', 'amplifier', 'blade']
     p['fault.amplifier.kind'] = 'open'
-    fa = PlantFaults(p, pl.p.axes_angle)
-    assert fa.open_coils(0.29) == () and fa.open_coils(0.3) == (6,)
+    fa = plant_faults(p, pl.p.axes_angle)
+    fa.apply(0.29, pl, v)
+    assert pl.open_coils == ()
+    assert fa.apply(0.3, pl, v) == v and pl.open_coils == (6,)
+
+
+def test_a_shock_is_a_pulse_on_the_planes_it_names():
+    sh = Shock(at=0.1, duration=0.002, force=1000.0, shape='rectangular', direction_deg=0.0,
+               plane='a', axes_angle=0.0)
+    assert sh.load(0.099) is None and sh.load(0.1025) is None
+    assert sh.load(0.101) == (0.0, 1000.0, 0.0, 0.0, 0.0)        # +X on bearing A only
+    sh = Shock(0.1, 0.002, 1000.0, 'half_sine', 90.0, 'both', 0.0)
+    f = sh.load(0.101)                                           # the half-sine's peak
+    assert f[2] == pytest.approx(500.0) and f[4] == pytest.approx(500.0)
+    assert abs(f[1]) < 1e-9 and abs(f[3]) < 1e-9
 
 
 def test_sensor_faults_stuck_open_intermittent():
     p = dict(load_stack(DEFAULT)['sensors'])
     p.update({'fault.position.at': 0.1, 'fault.position.axis': 'xa',
               'fault.position.kind': 'stuck'})
-    fa = SensorFaults(p)
+    fa = sensor_faults(p)
     assert fa.position(0.05, [0.0, 1e-6, 0, 0, 0])[1] == 1e-6
     assert fa.position(0.1, [0.0, 2e-6, 0, 0, 0])[1] == 2e-6
     assert fa.position(0.2, [0.0, 9e-6, 0, 0, 0])[1] == 2e-6          # held
     p.update({'fault.position.kind': 'intermittent', 'fault.position.period': 0.01})
-    fa = SensorFaults(p)
+    fa = sensor_faults(p)
     got = [fa.position(0.1 + k * 1e-3, [0.0] * 5)[1] for k in range(20)]
     assert got == [0.0] * 5 + [1e-3] * 5 + [0.0] * 5 + [1e-3] * 5    # full scale half the time
     p.update({'fault.current.at': 0.0, 'fault.current.coils': 'z', 'fault.current.kind': 'open'})
-    fa = SensorFaults(p)
+    fa = sensor_faults(p)
     assert fa.current(0.0, [2.0] * 10) == [0.0, 0.0] + [2.0] * 8
 
 
@@ -361,14 +381,14 @@ def test_a_bad_fault_or_protection_value_is_one_line_exit_2(tmp_path):
 def test_a_fault_fired_again_live_with_a_new_onset_is_reported_again():
     p = dict(load_stack(DEFAULT)['plant'], **{'fault.shock.at': 0.1})
     pl, _ = build_plant(p)
-    fa = PlantFaults(p, pl.p.axes_angle)
+    fa = plant_faults(p, pl.p.axes_angle)
     for k in range(30):
-        fa.shock(0.1 + k * 1e-4)
+        fa.apply(0.1 + k * 1e-4, pl, [0.0] * 10)
     assert len(fa.events) == 1                         # once per firing, not per step
-    again = PlantFaults(dict(p, **{'fault.shock.at': 0.3}), pl.p.axes_angle)
+    again = plant_faults(dict(p, **{'fault.shock.at': 0.3}), pl.p.axes_angle)
     again.keep(fa)                                     # as the plant node rebuilds them
-    again.shock(0.3)
-    again.shock(0.3001)
+    again.apply(0.3, pl, [0.0] * 10)
+    again.apply(0.3001, pl, [0.0] * 10)
     assert [round(t, 4) for t, _ in again.events] == [0.1, 0.3]
 
 

@@ -8,6 +8,7 @@ supply, forces); sensor faults on what the probes report. Pure Python: the nodes
 """
 import math
 import random
+from dataclasses import dataclass
 
 from amb_ros.model.channels import AXES, COILS
 
@@ -50,119 +51,219 @@ class _Firings:
             self.events.append((t, text))
 
 
-class PlantFaults(_Firings):
-    """The plant's faults of one parameter set: shock, blade loss, amplifier, supply."""
+# ------------------------------------------------------------------ plant faults
+# Each is a hook: ``apply(t, plant, v, fire) -> v`` before the plant's step at sim
+# time t, acting on the plant (a load, an open coil, an unbalance) or on the coil
+# voltages v the amplifiers deliver; ``fire(key, t, text)`` reports its onset once.
 
-    def __init__(self, p, axes_angle):
-        super().__init__()
-        self.p = p
-        self.shock_at = p['fault.shock.at']
-        self.blade_at = p['fault.blade_loss.at']
-        self.amp_at = p['fault.amplifier.at']
-        self.sag_at = p['fault.supply.at']
-        self.amp_coils = _coils(p['fault.amplifier.coils'])
-        # the shock's direction in the machine frame, on the bearing axes
-        d = math.radians(p['fault.shock.direction_deg']) - axes_angle
-        self.shock_dir = (math.cos(d), math.sin(d))
-        self.blade_done = False
 
-    def shock(self, t):
-        """The shock load on (z, xa, ya, xb, yb) [N] at t, or None."""
-        at, T = self.shock_at, self.p['fault.shock.duration']
-        if at < 0 or not at <= t < at + T:
+@dataclass
+class Shock:
+    """An external force pulse: ``force`` [N] for ``duration`` [s] from ``at``, of
+    ``shape`` half_sine or rectangular, in the machine-frame direction
+    ``direction_deg``, on the bearing planes ``plane`` (both, a, b); ``axes_angle``
+    [rad]: the bearing axes' angle from the machine's X."""
+    at: float
+    duration: float
+    force: float
+    shape: str
+    direction_deg: float
+    plane: str
+    axes_angle: float
+
+    def load(self, t):
+        """The force on (z, xa, ya, xb, yb) [N] at t, or None outside the pulse."""
+        at, T = self.at, self.duration
+        if not at <= t < at + T:
             return None
-        F = self.p['fault.shock.force']
-        if self.p['fault.shock.shape'] == 'half_sine':
+        F = self.force
+        if self.shape == 'half_sine':
             F *= math.sin(math.pi * (t - at) / T)
-        self._fire(('shock', at), t, 'shock %g N %s for %g s at %g deg, plane %s' % (
-            self.p['fault.shock.force'], self.p['fault.shock.shape'], T,
-            self.p['fault.shock.direction_deg'], self.p['fault.shock.plane']))
-        plane = self.p['fault.shock.plane']
-        wa = 0.5 if plane == 'both' else 1.0 if plane == 'a' else 0.0
-        wb = 0.5 if plane == 'both' else 1.0 - wa
-        fx, fy = F * self.shock_dir[0], F * self.shock_dir[1]
+        d = math.radians(self.direction_deg) - self.axes_angle
+        wa = 0.5 if self.plane == 'both' else 1.0 if self.plane == 'a' else 0.0
+        wb = 0.5 if self.plane == 'both' else 1.0 - wa
+        fx, fy = F * math.cos(d), F * math.sin(d)
         return (0.0, wa * fx, wa * fy, wb * fx, wb * fy)
 
-    def blade_loss(self, t, plant):
-        """Adds the sudden unbalance to ``plant`` once, at its onset."""
-        if self.blade_done or self.blade_at < 0 or t < self.blade_at:
-            return
-        self.blade_done = True
-        e, ph = self.p['fault.blade_loss.eccentricity'], self.p['fault.blade_loss.phase']
-        plant.add_unbalance(e, ph)
-        self._fire(('blade', self.blade_at), t, 'blade loss: %g m more eccentricity at %g rad'
-                   % (e, ph))
-
-    def open_coils(self, t):
-        if self.amp_at >= 0 and t >= self.amp_at and self.p['fault.amplifier.kind'] == 'open':
-            return self.amp_coils
-        return ()
-
-    def voltages(self, t, v, v_lo, v_hi):
-        """The coil voltages the amplifiers deliver at t [V] (v already within limits)."""
-        if self.sag_at >= 0 and self.sag_at <= t < self.sag_at + self.p['fault.supply.duration']:
-            f = self.p['fault.supply.fraction']
-            v = [min(max(x, f * lo), f * hi) for x, lo, hi in zip(v, v_lo, v_hi)]
-            self._fire(('supply', self.sag_at), t, 'supply sag to %g of nominal for %g s' % (
-                f, self.p['fault.supply.duration']))
-        if self.amp_at >= 0 and t >= self.amp_at:
-            kind = self.p['fault.amplifier.kind']
-            self._fire(('amplifier', self.amp_at), t, 'amplifier %s on %s' % (
-                kind, self.p['fault.amplifier.coils']))
-            if kind != 'open':
-                u = self.p['fault.amplifier.voltage'] if kind == 'stuck' else 0.0
-                v = list(v)
-                for j in self.amp_coils:
-                    v[j] = u
+    def apply(self, t, plant, v, fire):
+        f = self.load(t)
+        if f is not None:
+            plant.load = f
+            fire(('shock', self.at), t, 'shock %g N %s for %g s at %g deg, plane %s' % (
+                self.force, self.shape, self.duration, self.direction_deg, self.plane))
         return v
+
+    def keep(self, old):
+        pass
+
+
+@dataclass
+class BladeLoss:
+    """A sudden unbalance at ``at``: ``eccentricity`` [m] more of the centre of mass,
+    at ``phase`` [rad] at theta = 0; added once."""
+    at: float
+    eccentricity: float
+    phase: float
+    done: bool = False
+
+    def apply(self, t, plant, v, fire):
+        if not self.done and t >= self.at:
+            self.done = True
+            plant.add_unbalance(self.eccentricity, self.phase)
+            fire(('blade', self.at), t, 'blade loss: %g m more eccentricity at %g rad'
+                 % (self.eccentricity, self.phase))
+        return v
+
+    def keep(self, old):
+        """A rebuilt blade loss of the same onset is not added twice."""
+        self.done = old.done and old.at == self.at
+
+
+@dataclass
+class SupplySag:
+    """The supply at ``fraction`` of nominal for ``duration`` [s] from ``at``: every
+    coil voltage within that fraction of its amplifier's limits."""
+    at: float
+    duration: float
+    fraction: float
+
+    def apply(self, t, plant, v, fire):
+        if self.at <= t < self.at + self.duration:
+            f = self.fraction
+            v = [min(max(x, f * lo), f * hi) for x, lo, hi in zip(v, plant.v_lo, plant.v_hi)]
+            fire(('supply', self.at), t, 'supply sag to %g of nominal for %g s' % (
+                f, self.duration))
+        return v
+
+    def keep(self, old):
+        pass
+
+
+@dataclass
+class AmplifierFault:
+    """Amplifiers failed from ``at``: ``kind`` open (the coil circuit open, no current),
+    stuck (the output at ``voltage`` [V]) or supply_lost (0 V), on ``coils`` (a coil,
+    an axis or all)."""
+    at: float
+    kind: str
+    coils: str
+    voltage: float = 0.0
+
+    def apply(self, t, plant, v, fire):
+        if t < self.at:
+            return v
+        fire(('amplifier', self.at), t, 'amplifier %s on %s' % (self.kind, self.coils))
+        idx = _coils(self.coils)
+        if self.kind == 'open':
+            plant.open_coils = idx
+            return v
+        u = self.voltage if self.kind == 'stuck' else 0.0
+        v = list(v)
+        for j in idx:
+            v[j] = u
+        return v
+
+    def keep(self, old):
+        pass
+
+
+class PlantFaults(_Firings):
+    """The plant's faults of one parameter set, as hooks the plant runs in order before
+    each step (``apply``); the plant names no fault."""
+
+    def __init__(self, hooks):
+        super().__init__()
+        self.hooks = list(hooks)
+
+    def apply(self, t, plant, v):
+        """The coil voltages the amplifiers deliver at t [V] (v within their limits),
+        with the plant's load and open coils set for this step."""
+        plant.load = (0.0,) * 5
+        plant.open_coils = ()
+        for h in self.hooks:
+            v = h.apply(t, plant, v, self._fire)
+        return v
+
+    def keep(self, old):
+        """The firings of ``old`` (the faults before a live change), and the state of
+        each of its hooks of the same kind."""
+        super().keep(old)
+        for h in self.hooks:
+            for o in old.hooks:
+                if type(o) is type(h):
+                    h.keep(o)
+
+
+@dataclass
+class ProbeFault:
+    """A position probe failed from ``at`` for ``duration`` [s] (0: for good) on ``axis``:
+    ``kind`` stuck (holds its last reading), open (reads ``full_scale`` [m]), noisy
+    (``noise`` [m] rms added) or intermittent (open every other half ``period`` [s])."""
+    at: float
+    duration: float
+    axis: str
+    kind: str
+    noise: float
+    period: float
+    full_scale: float
+
+
+@dataclass
+class CurrentSensorFault:
+    """Current sensors failed from ``at`` for ``duration`` [s] (0: for good) on ``coils``
+    (a coil, an axis or all): ``kind`` stuck, open (reads 0) or noisy (``noise`` [A])."""
+    at: float
+    duration: float
+    coils: str
+    kind: str
+    noise: float
 
 
 class SensorFaults(_Firings):
-    """The sensors' faults of one parameter set: a position probe and a current sensor."""
+    """The sensors' faults of one parameter set: what a position probe (``probe``) and a
+    current sensor (``current_sensor``) report, each None when not configured; the
+    noise of a noisy one is seeded by ``seed``."""
 
-    def __init__(self, p):
+    def __init__(self, probe=None, current_sensor=None, seed=0):
         super().__init__()
-        self.p = p
-        self.pos_at, self.cur_at = p['fault.position.at'], p['fault.current.at']
-        self.pos_axis = AXES.index(p['fault.position.axis'])
-        self.cur_coils = _coils(p['fault.current.coils'])
-        self.rng = random.Random(p['seed'] + 7919)
+        self.probe, self.cur_fault = probe, current_sensor
+        self.pos_axis = AXES.index(probe.axis) if probe else None
+        self.cur_coils = _coils(current_sensor.coils) if current_sensor else ()
+        self.rng = random.Random(seed + 7919)
         self.held_pos = self.held_cur = None
 
-    def _active(self, at, duration, t):
-        return at >= 0 and t >= at and (duration <= 0 or t < at + duration)
+    @staticmethod
+    def _active(f, t):
+        return f is not None and t >= f.at and (f.duration <= 0 or t < f.at + f.duration)
 
     def position(self, t, pos):
-        p = self.p
-        if not self._active(self.pos_at, p['fault.position.duration'], t):
+        f = self.probe
+        if not self._active(f, t):
             self.held_pos = None
             return pos
-        kind, j = p['fault.position.kind'], self.pos_axis
-        self._fire(('position', self.pos_at), t, 'position probe %s %s' % (
-            p['fault.position.axis'], kind))
+        kind, j = f.kind, self.pos_axis
+        self._fire(('position', f.at), t, 'position probe %s %s' % (f.axis, kind))
         pos = list(pos)
         if kind == 'stuck':
             if self.held_pos is None:
                 self.held_pos = pos[j]
             pos[j] = self.held_pos
         elif kind == 'open':
-            pos[j] = p['position.full_scale']
+            pos[j] = f.full_scale
         elif kind == 'noisy':
-            pos[j] += self.rng.gauss(0.0, p['fault.position.noise'])
+            pos[j] += self.rng.gauss(0.0, f.noise)
         else:                               # intermittent: open every other half period
-            per = p['fault.position.period']
-            if ((t - self.pos_at) / per + 1e-9) % 1.0 >= 0.5:   # (1e-9: t on the grid)
-                pos[j] = p['position.full_scale']
+            if ((t - f.at) / f.period + 1e-9) % 1.0 >= 0.5:   # (1e-9: t on the grid)
+                pos[j] = f.full_scale
         return pos
 
     def current(self, t, cur):
-        p = self.p
-        if not self._active(self.cur_at, p['fault.current.duration'], t):
+        f = self.cur_fault
+        if not self._active(f, t):
             self.held_cur = None
             return cur
-        kind = p['fault.current.kind']
-        self._fire(('current', self.cur_at), t, 'current sensor %s %s' % (
-            p['fault.current.coils'], kind))
+        kind = f.kind
+        self._fire(('current', f.at), t, 'current sensor %s %s' % (f.coils, kind))
         cur = list(cur)
         if kind == 'stuck' and self.held_cur is None:
             self.held_cur = [cur[j] for j in self.cur_coils]
@@ -172,5 +273,5 @@ class SensorFaults(_Firings):
             elif kind == 'open':
                 cur[j] = 0.0
             else:
-                cur[j] += self.rng.gauss(0.0, p['fault.current.noise'])
+                cur[j] += self.rng.gauss(0.0, f.noise)
         return cur

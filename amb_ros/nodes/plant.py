@@ -24,14 +24,13 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.control.protection import OverCurrent
-from amb_ros.model.faults import PlantFaults
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
                                   live_parameters, node_main, read_trip, set_stamp,
                                   trip_message, wall_timer)
 from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import build_plant, state_joints
+from amb_ros.stack import build_plant, plant_faults, state_joints
 
 REPUBLISH_S = 0.25
 MAX_TRIPS = 8                      # trips kept for the final report
@@ -120,14 +119,12 @@ class Plant(Node):
                                        new['amplifier.current_time'], new['dt']) \
             if new['amplifier.max_current'] > 0 else None
         old = self.faults
-        if old is None and all(new[k] < 0 for k in ('fault.shock.at', 'fault.blade_loss.at',
-                                                     'fault.amplifier.at', 'fault.supply.at')):
+        faults = plant_faults(new, self.model.p.axes_angle)
+        if old is None and not faults.hooks:
             return                         # none configured: nothing to do per step
-        self.faults = PlantFaults(new, self.model.p.axes_angle)
         if old is not None:
-            self.faults.keep(old)
-            self.faults.blade_done = old.blade_done and \
-                new['fault.blade_loss.at'] == old.blade_at
+            faults.keep(old)
+        self.faults = faults
 
     # ---------------------------------------------------------------- publish
     def publish(self):
@@ -155,12 +152,8 @@ class Plant(Node):
         v = self.v
         fa = self.faults
         if fa is not None:
-            t, model = self.k * self.dt, self.model
-            shock = fa.shock(t)
-            model.load = shock or (0.0,) * 5
-            fa.blade_loss(t, model)
-            model.open_coils = fa.open_coils(t)
-            v = fa.voltages(t, model.clip(v), model.v_lo, model.v_hi)
+            model = self.model
+            v = fa.apply(self.k * self.dt, model, model.clip(v))
             if len(fa.events) > len(self.events):
                 for ev in fa.events[len(self.events):]:
                     self.get_logger().warning('fault injected at t = %.4f s: %s' % ev)

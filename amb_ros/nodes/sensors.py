@@ -23,9 +23,8 @@ from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VE
                                  StepGate)
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.model.faults import SensorFaults
 from amb_ros.model.sensors import Keyphasor
-from amb_ros.stack import build_sensors, kind_of, state_joints
+from amb_ros.stack import build_sensors, kind_of, sensor_faults, state_joints
 
 
 class Sensors(Node):
@@ -34,7 +33,7 @@ class Sensors(Node):
         schema = NODE_SCHEMAS['sensors']
         self.params = p = declare_schema(self, schema)
         self.model = build_sensors(p)
-        self.faults = SensorFaults(p)
+        self.faults = sensor_faults(p)
         self.n_events = 0
         self.live = live_parameters(self, schema, self.params, self._prepare)
         self.dt_ns = int(round(p['dt'] * 1e9))
@@ -78,7 +77,7 @@ class Sensors(Node):
         def install():
             if model is not None:
                 self.model = model
-            faults = SensorFaults(new)
+            faults = sensor_faults(new)
             faults.keep(self.faults)
             self.faults = faults
         return [install]

@@ -56,6 +56,42 @@ def state_joints(p):
     return STATE_JOINTS + (PROBE_JOINTS if kind_of(p).flexible else ())
 
 
+def plant_faults(p, axes_angle):
+    """model.faults.PlantFaults of the plant's ``fault.*`` parameters: a hook for each
+    fault with an onset (``at`` >= 0), in the order they act on a step."""
+    from amb_ros.model import faults as f
+    hooks = []
+    if p['fault.shock.at'] >= 0:
+        hooks.append(f.Shock(p['fault.shock.at'], p['fault.shock.duration'],
+                             p['fault.shock.force'], p['fault.shock.shape'],
+                             p['fault.shock.direction_deg'], p['fault.shock.plane'],
+                             axes_angle))
+    if p['fault.blade_loss.at'] >= 0:
+        hooks.append(f.BladeLoss(p['fault.blade_loss.at'], p['fault.blade_loss.eccentricity'],
+                                 p['fault.blade_loss.phase']))
+    if p['fault.supply.at'] >= 0:
+        hooks.append(f.SupplySag(p['fault.supply.at'], p['fault.supply.duration'],
+                                 p['fault.supply.fraction']))
+    if p['fault.amplifier.at'] >= 0:
+        hooks.append(f.AmplifierFault(p['fault.amplifier.at'], p['fault.amplifier.kind'],
+                                      p['fault.amplifier.coils'],
+                                      p['fault.amplifier.voltage']))
+    return f.PlantFaults(hooks)
+
+
+def sensor_faults(p):
+    """model.faults.SensorFaults of the sensors' ``fault.*`` parameters."""
+    from amb_ros.model import faults as f
+    probe = f.ProbeFault(p['fault.position.at'], p['fault.position.duration'],
+                         p['fault.position.axis'], p['fault.position.kind'],
+                         p['fault.position.noise'], p['fault.position.period'],
+                         p['position.full_scale']) if p['fault.position.at'] >= 0 else None
+    cur = f.CurrentSensorFault(p['fault.current.at'], p['fault.current.duration'],
+                               p['fault.current.coils'], p['fault.current.kind'],
+                               p['fault.current.noise']) if p['fault.current.at'] >= 0 else None
+    return f.SensorFaults(probe, cur, p['seed'])
+
+
 def trip_rules(p):
     """control.protection.TripRules of a controller's ``protection.*`` parameters."""
     from amb_ros.control.protection import TripRules
