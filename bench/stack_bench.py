@@ -40,6 +40,10 @@ class NullPlant:
     def __init__(self, real, s):
         self.n_states = real.n_states
         self.p = real.p
+        # the capabilities of model.interface.Plant, as the real one has them
+        self.theta_index, self.probe_planes = real.theta_index, real.probe_planes
+        self.contact, self.hard_stops = None, 0
+        self.v_lo, self.v_hi = real.v_lo, real.v_hi
         self._pos, self._vel = real.positions(s), real.velocities(s)
         self._cur = real.currents(s)
 
@@ -129,6 +133,9 @@ else:
         spin(ex)
     except KeyboardInterrupt:
         pass
+ex.shutdown()
+node.destroy_node()                 # its parameter thread ends with it
+rclpy.try_shutdown()
 '''
 
 

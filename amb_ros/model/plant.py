@@ -404,6 +404,7 @@ class LinearVoronkovPlant:
     theta_index = None                 # no shaft angle, no probe planes, no backup bearing
     probe_planes = False
     contact = None
+    hard_stops = 0
 
     n_states = 15
 
@@ -420,6 +421,8 @@ class LinearVoronkovPlant:
         self.A, self.B = A, B
         self.bias = bias
         self._disc = {}
+        # u = v- - v+ is not limited by the model (Voronkov's law saturates it)
+        self.v_lo, self.v_hi = [-math.inf] * 10, [math.inf] * 10
 
     # index of (position, velocity, I) per axis z, xa, ya, xb, yb
     _IDX = ((12, 13, 14), (0, 1, 2), (6, 7, 8), (3, 4, 5), (9, 10, 11))
