@@ -37,3 +37,27 @@ def test_each_contract_topic_name_is_written_in_one_module():
         for t in TOPICS:
             if '/' in t.name:
                 assert not re.search(r"['\"]%s['\"]" % re.escape(t.name), src), (path, t.name)
+
+
+def test_the_readme_is_a_quick_start_with_the_registry_graph():
+    """The README is a quick start (at most 250 lines) and its picture of the node graph
+    is the registry's."""
+    from amb_ros.interfaces import graph_mermaid
+    path = os.path.join(os.path.dirname(os.path.dirname(DOC)), 'README.md')
+    text = open(path).read()
+    assert len(text.splitlines()) <= 250
+    begin, end = '<!-- graph:begin -->\n', '\n<!-- graph:end -->'
+    assert text.split(begin, 1)[1].split(end, 1)[0] == graph_mermaid(), \
+        'README.md: the graph is stale (python -c "from amb_ros.interfaces import ' \
+        'graph_mermaid; print(graph_mermaid())")'
+
+
+def test_the_docs_name_only_modules_that_exist():
+    """Every `amb_ros/...` path the README and docs/ name exists."""
+    import glob
+    import re
+    root = os.path.dirname(os.path.dirname(DOC))
+    for path in [os.path.join(root, 'README.md')] + glob.glob(os.path.join(root, 'docs',
+                                                                            '*.md')):
+        for ref in set(re.findall(r'`(amb_ros/[\w/]*(?:\.py|/))`', open(path).read())):
+            assert os.path.exists(os.path.join(root, ref.rstrip('/'))), (path, ref)
