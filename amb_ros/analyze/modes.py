@@ -32,10 +32,16 @@ def cmd_modes(a):
                                  'N in 2..2001') from None
     else:
         speeds = np.linspace(0.0, max(2.0 * p['spin.speed'], 1000.0), 81)
-    full = campbell(rotor, bn, k, speeds, 4)
+    # the full model's whirl frequencies, solved once per speed; the first 4 modes are
+    # the diagram's, the first 2 + nb the reduced model's reference
+    n_ref = max(4, 2 + nb)
+    whole = campbell(rotor, bn, k, speeds, n_ref)
+    full = {'speeds': whole['speeds'], 'forward': whole['forward'][:, :4],
+            'backward': whole['backward'][:, :4]}
+    ref = {'speeds': whole['speeds'], 'forward': whole['forward'][:, :2 + nb],
+           'backward': whole['backward'][:, :2 + nb]}
     # the reduced model against the full one on the modes it keeps (2 rigid + nb)
     red = campbell(rotor, bn, k, speeds, 2 + nb, reduced=nb)
-    ref = campbell(rotor, bn, k, speeds, 2 + nb)
     m, zc, Jt, Jp = rotor.rigid_properties()
     z = rotor.nodes_z
     err = float(np.nanmax(np.abs(red['forward'] - ref['forward']) / ref['forward']))
