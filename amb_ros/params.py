@@ -128,6 +128,10 @@ _S('voronkov.dt', 0.001, 'transient integration step (amb-analyze)', lo=0.0, hi=
 
 PLANT = Schema()
 PLANT.add('substeps', 2, 'RK4 sub-steps per control period', lo=1, hi=1000)
+PLANT.add('kernel', 'compiled', 'the RK4 step: compiled (numba, cached; the rigid plant '
+          'bit for bit the Python one, the flexible to rounding; Python where numba is '
+          'missing or with touchdown.model contact) or python (the reference)',
+          choices=('compiled', 'python'))
 PLANT.add('mode', 'lockstep', 'lockstep: advance when both commands arrived; realtime: on a '
           'wall timer with the latest commands', choices=('lockstep', 'realtime'))
 PLANT.add('realtime_factor', 0.1, 'realtime mode: simulated seconds per wall second (the '

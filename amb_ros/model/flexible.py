@@ -67,6 +67,7 @@ class FlexiblePlant(NonlinearPlant):
         self.ivz, self.ivx, self.ivy = o, slice(o + 1, o + 1 + n), slice(o + 1 + n, o + 1 + 2 * n)
         self.ipsi = slice(2 + 4 * n, 12 + 4 * n)
         self.e_uniform = p.rotor.unbalance
+        self._fargs = None
 
     # ------------------------------------------------------------ states
     def _split(self, s):
@@ -167,7 +168,28 @@ class FlexiblePlant(NonlinearPlant):
             rates += [v[2 * j] - RR * a1 * gp, v[2 * j + 1] - RR * a2 * gm]
         return forces, rates
 
+    def _step_compiled(self, s, t, v, dt, substeps):
+        v = np.array(self.clip(v))
+        h = dt / substeps
+        s = np.array(s, dtype=float)
+        c, q, load, loaded = self._kernel_args()
+        if self._fargs is None:             # the modal matrices, as the kernel takes them
+            self._fargs = (np.ascontiguousarray(self.Pb), np.ascontiguousarray(self.gv),
+                           np.ascontiguousarray(self.Gm), np.diag(self.K).copy(),
+                           np.diag(self.C).copy())
+        Pb, gv, G, Kd, Cd = self._fargs
+        rk4 = self.kernels.flexible_rk4
+        ca = cA = cB = False
+        for j in range(substeps):
+            s = rk4(s, v, h, self._spins(t + j * h, h), c, q, load, loaded, Pb, gv, G, Kd,
+                    Cd, self.nm)
+            s, c0, c1, c2 = self._contact_flex(s)
+            ca, cA, cB = ca or c0, cA or c1, cB or c2
+        return [float(x) for x in s], (ca, cA, cB)
+
     def step(self, s, t, v, dt, substeps=1):
+        if self.kernels is not None and self.contact is None:
+            return self._step_compiled(s, t, v, dt, substeps)
         v = self.clip(v)
         h = dt / substeps
         s = np.asarray(s, float)

@@ -114,6 +114,50 @@ class NonlinearPlant:
         self.c_hard = 0.5 * (self.c_r + p.radial.gap)
         self.hard_stops = 0
         self.open_coils = ()               # coils whose circuit is open (a fault): i = 0
+        self.kernels = None                # model.kernels once compiled (use_kernels)
+        self._kargs = None
+
+    # ------------------------------------------------------------ compiled steps
+    def use_kernels(self):
+        """Step with the compiled RK4 (model.kernels) where it applies (no contact
+        model); False when numba is not installed (the plant then steps in Python)."""
+        from amb_ros.model import kernels
+        if not kernels.available():
+            return False
+        self.kernels = kernels
+        return True
+
+    def _kernel_args(self):
+        """The compiled derivative's constants: (magnets, rotor, load, loaded), made
+        again when the load or the unbalance changes."""
+        if self._kargs is None:
+            r = self
+            q = np.array([r.m, r.sa, r.sb, r.inv_span, r.mg[0], r.mg[1], r.mg[2], r.me,
+                          r.phase, r.Jp, r.inv_Jt])
+            self._kargs = (np.array(self._consts, dtype=float), q,
+                           np.array(self._load, dtype=float), self.loaded)
+        return self._kargs
+
+    def _spins(self, t0, h):
+        """(om, dom) at t0, t0 + h/2 and t0 + h, as one array of six."""
+        if self.p.spin.speed > 0.0:
+            spin = self.p.spin.at
+            (o0, d0), (o1, d1), (o2, d2) = spin(t0), spin(t0 + 0.5 * h), spin(t0 + h)
+            return np.array([o0, d0, o1, d1, o2, d2])
+        return np.zeros(6)
+
+    def _step_compiled(self, s, t, v, dt, substeps):
+        v = np.array(self.clip(v))
+        h = dt / substeps
+        c, q, load, loaded = self._kernel_args()
+        rk4 = self.kernels.rigid_rk4
+        ca = cA = cB = False
+        for j in range(substeps):
+            x = rk4(np.array(s, dtype=float), v, h, self._spins(t + j * h, h), c, q, load,
+                    loaded)
+            s, c0, c1, c2 = self._contact(x.tolist())
+            ca, cA, cB = ca or c0, cA or c1, cB or c2
+        return s, (ca, cA, cB)
 
     def add_unbalance(self, eccentricity, phase):
         """A sudden unbalance (blade loss): m e_new e^(i phase_new) = m e e^(i phase) +
@@ -122,6 +166,7 @@ class NonlinearPlant:
         zx = self.me * math.cos(self.phase) + m * eccentricity * math.cos(phase)
         zy = self.me * math.sin(self.phase) + m * eccentricity * math.sin(phase)
         self.me, self.phase = math.hypot(zx, zy), math.atan2(zy, zx)
+        self._kargs = None
 
     @property
     def load(self):
@@ -130,8 +175,11 @@ class NonlinearPlant:
     @load.setter
     def load(self, forces):
         """External forces on (z, xa, ya, xb, yb) [N] from now on (e.g. a weight step)."""
-        self._load = [float(f) for f in forces]
-        self.loaded = any(self._load)
+        new = [float(f) for f in forces]
+        if new != self._load:
+            self._load = new
+            self.loaded = any(new)
+            self._kargs = None
 
     # ------------------------------------------------------------ states
     def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, currents=None, theta=0.0):
@@ -329,6 +377,8 @@ class NonlinearPlant:
         Returns (state, contact) with contact = (axial, bearing A, bearing B) true if
         the rotor touched the backup bearing during the period.
         """
+        if self.kernels is not None and self.contact is None:
+            return self._step_compiled(s, t, v, dt, substeps)
         v = self.clip(v)
         h = dt / substeps
         ca = cA = cB = False

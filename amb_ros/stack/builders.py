@@ -203,6 +203,8 @@ def build_plant(p):
         return pl, pl.state()
     from amb_ros.model.flexible import make_plant
     pl = make_plant(plant_params(p))
+    if p.get('kernel', 'python') == 'compiled':
+        pl.use_kernels()
     if pl.p.flexible is not None and 'substeps' in p:
         # RK4 is stable for w h < 2.8: the stiffest bending mode kept sets the sub-steps
         w, h = max(pl.p.flexible.omega), p['dt'] / p['substeps']

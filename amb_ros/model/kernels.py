@@ -1,0 +1,200 @@
+"""Compiled RK4 sub-steps of the plants (numba, cached to disk: compiled once per
+machine), the hot path of every step. The pure-Python code of ``model.plant`` and
+``model.flexible`` stays the reference: these kernels are the same arithmetic in the
+same order (tests compare them: the rigid plant bit for bit, the flexible one to
+rounding, its matrix products summed in another order than BLAS's).
+
+What they cover is the plants' common path: magnets, coils, gravity, unbalance,
+gyroscopics, an external load. The backup bearing's contact model (forces from a
+stateful ``touchdown.ContactState``) stays in Python: a plant with
+``touchdown.model: contact`` steps in Python.
+
+``available()`` tells whether numba could be imported; without it the plants step in
+their own Python code. Importing this module imports numba (about half a second):
+the plants import it only when they are built with ``kernel: compiled``.
+"""
+import math
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:                     # the plants then step in Python
+    njit = None
+
+
+def available():
+    """True when numba imports (the kernels then compile on first use, or load from
+    the cache)."""
+    return njit is not None
+
+
+def _jit(f):
+    return njit(cache=True, nogil=True, fastmath=False, error_model='python')(f) \
+        if njit is not None else f
+
+
+# ------------------------------------------------------------------ rigid rotor
+# c: the magnets' (k, gap, L_leak, 2k, R) axial then radial (NonlinearPlant._consts);
+# q: (m, s_a, s_b, 1/span, mg_x, mg_y, mg_z, m e, phase, Jp, 1/Jt)
+
+
+@_jit
+def rigid_derivative(s, v, om, dom, c, q, load, loaded):
+    """NonlinearPlant.derivative without the contact model, written out alike."""
+    z, xa, ya, xb, yb = s[0], s[1], s[2], s[3], s[4]
+    vz, vxa, vya, vxb, vyb = s[5], s[6], s[7], s[8], s[9]
+    kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = (c[0], c[1], c[2], c[3], c[4], c[5], c[6],
+                                              c[7], c[8], c[9])
+    gp, gm = gz0 - z, gz0 + z
+    a1, a2 = s[10] / (Lz * gp + k2z), s[11] / (Lz * gm + k2z)
+    fz, iz1, iz2 = kz * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+    gp, gm = g0 - xa, g0 + xa
+    a1, a2 = s[12] / (Ll * gp + k2), s[13] / (Ll * gm + k2)
+    fxa, ixa1, ixa2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+    gp, gm = g0 - ya, g0 + ya
+    a1, a2 = s[14] / (Ll * gp + k2), s[15] / (Ll * gm + k2)
+    fya, iya1, iya2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+    gp, gm = g0 - xb, g0 + xb
+    a1, a2 = s[16] / (Ll * gp + k2), s[17] / (Ll * gm + k2)
+    fxb, ixb1, ixb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+    gp, gm = g0 - yb, g0 + yb
+    a1, a2 = s[18] / (Ll * gp + k2), s[19] / (Ll * gm + k2)
+    fyb, iyb1, iyb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+    if loaded:
+        fz, fxa, fya, fxb, fyb = (fz + load[0], fxa + load[1], fya + load[2],
+                                  fxb + load[3], fyb + load[4])
+    m, sa, sb, iL = q[0], q[1], q[2], q[3]
+    Fx = fxa + fxb + q[4]
+    Fy = fya + fyb + q[5]
+    me = q[7]
+    if me != 0.0:
+        th = s[20] + q[8]
+        cs, sn = math.cos(th), math.sin(th)
+        Fx = Fx + me * (om * om * cs + dom * sn)
+        Fy = Fy + me * (om * om * sn - dom * cs)
+    Jp, iJt = q[9], q[10]
+    if om != 0.0 or dom != 0.0:
+        gyx = Jp * (om * (vyb - vya) + dom * (yb - ya)) * iL
+        gyy = Jp * (om * (vxb - vxa) + dom * (xb - xa)) * iL
+    else:
+        gyx = gyy = 0.0
+    ddbx = (sa * fxa + sb * fxb - gyx) * iJt
+    ddby = (sa * fya + sb * fyb + gyy) * iJt
+    ax_c, ay_c = Fx / m, Fy / m
+    d = np.empty(21)
+    d[0], d[1], d[2], d[3], d[4] = vz, vxa, vya, vxb, vyb
+    d[5] = (fz + q[6]) / m
+    d[6], d[7] = ax_c + sa * ddbx, ay_c + sa * ddby
+    d[8], d[9] = ax_c + sb * ddbx, ay_c + sb * ddby
+    d[10], d[11] = v[0] - Rz * iz1, v[1] - Rz * iz2
+    d[12], d[13], d[14], d[15] = v[2] - R * ixa1, v[3] - R * ixa2, v[4] - R * iya1, \
+        v[5] - R * iya2
+    d[16], d[17], d[18], d[19] = v[6] - R * ixb1, v[7] - R * ixb2, v[8] - R * iyb1, \
+        v[9] - R * iyb2
+    d[20] = om
+    return d
+
+
+@_jit
+def rigid_rk4(s, v, h, w, c, q, load, loaded):
+    """One RK4 sub-step of length h (NonlinearPlant._rk4); w = (om, dom) at t0,
+    t0 + h/2 and t0 + h."""
+    f = rigid_derivative
+    n = s.shape[0]
+    k1 = f(s, v, w[0], w[1], c, q, load, loaded)
+    x = np.empty(n)
+    for i in range(n):
+        x[i] = s[i] + 0.5 * h * k1[i]
+    k2 = f(x, v, w[2], w[3], c, q, load, loaded)
+    for i in range(n):
+        x[i] = s[i] + 0.5 * h * k2[i]
+    k3 = f(x, v, w[2], w[3], c, q, load, loaded)
+    for i in range(n):
+        x[i] = s[i] + h * k3[i]
+    k4 = f(x, v, w[4], w[5], c, q, load, loaded)
+    h6 = h / 6.0
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = s[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    return out
+
+
+# ------------------------------------------------------------------ flexible rotor
+
+
+@_jit
+def magnets(view, v, c):
+    """FlexiblePlant._magnets: (forces (5), flux rates (10)) at the bearing-plane view."""
+    forces = np.empty(5)
+    rates = np.empty(10)
+    for j in range(5):
+        if j == 0:
+            kk, gg, LL, KK, RR = c[0], c[1], c[2], c[3], c[4]
+        else:
+            kk, gg, LL, KK, RR = c[5], c[6], c[7], c[8], c[9]
+        x = view[j]
+        gp, gm = gg - x, gg + x
+        a1, a2 = view[10 + 2 * j] / (LL * gp + KK), view[11 + 2 * j] / (LL * gm + KK)
+        forces[j] = kk * (a1 * a1 - a2 * a2)
+        rates[2 * j] = v[2 * j] - RR * a1 * gp
+        rates[2 * j + 1] = v[2 * j + 1] - RR * a2 * gm
+    return forces, rates
+
+
+@_jit
+def flexible_derivative(s, v, om, dom, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
+    """FlexiblePlant.derivative without the contact model; Kd, Cd: the diagonals of the
+    modal stiffness and damping."""
+    qx, qy = s[1:1 + nm], s[1 + nm:1 + 2 * nm]
+    o = 1 + 2 * nm
+    vx, vy = s[o + 1:o + 1 + nm], s[o + 1 + nm:o + 1 + 2 * nm]
+    ps = 2 + 4 * nm
+    xa_, xb_ = Pb[0] @ qx, Pb[1] @ qx
+    ya_, yb_ = Pb[0] @ qy, Pb[1] @ qy
+    vxa, vxb = Pb[0] @ vx, Pb[1] @ vx
+    vya, vyb = Pb[0] @ vy, Pb[1] @ vy
+    view = np.empty(21)
+    view[0], view[1], view[2], view[3], view[4] = s[0], xa_, ya_, xb_, yb_
+    view[5], view[6], view[7], view[8], view[9] = s[o], vxa, vya, vxb, vyb
+    view[10:20] = s[ps:ps + 10]
+    view[20] = s[-1]
+    F, dpsi = magnets(view, v, c)
+    fz, fxa, fya, fxb, fyb = F[0], F[1], F[2], F[3], F[4]
+    if loaded:
+        fz, fxa, fya, fxb, fyb = (fz + load[0], fxa + load[1], fya + load[2],
+                                  fxb + load[3], fyb + load[4])
+    m = q[0]
+    gx, gy = q[4] / m, q[5] / m
+    fx = Pb[0] * fxa + Pb[1] * fxb + gv * gx
+    fy = Pb[0] * fya + Pb[1] * fyb + gv * gy
+    me = q[7]
+    if me != 0.0:
+        e = me / m
+        th = s[-1] + q[8]
+        cs, sn = math.cos(th), math.sin(th)
+        fx = fx + gv * e * (om * om * cs + dom * sn)
+        fy = fy + gv * e * (om * om * sn - dom * cs)
+    ax = fx - Cd * vx - Kd * qx - G @ (om * vy + dom * qy)
+    ay = fy - Cd * vy - Kd * qy + G @ (om * vx + dom * qx)
+    d = np.empty(s.shape[0])
+    d[0] = s[o]
+    d[1:1 + nm] = vx
+    d[1 + nm:1 + 2 * nm] = vy
+    d[o] = (fz + q[6]) / m
+    d[o + 1:o + 1 + nm] = ax
+    d[o + 1 + nm:o + 1 + 2 * nm] = ay
+    d[ps:ps + 10] = dpsi
+    d[-1] = om
+    return d
+
+
+@_jit
+def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
+    """One RK4 sub-step of the flexible plant (FlexiblePlant.step's)."""
+    f = flexible_derivative
+    k1 = f(s, v, w[0], w[1], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
+    k2 = f(s + 0.5 * h * k1, v, w[2], w[3], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
+    k3 = f(s + 0.5 * h * k2, v, w[2], w[3], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
+    k4 = f(s + h * k3, v, w[4], w[5], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
+    return s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
