@@ -77,15 +77,10 @@ def batched(data, size):
 
 
 def same(a, b):
+    """The same figures, bit for bit: no sum depends on how the batches fell."""
     assert len(a) == len(b)
     for ra, rb in zip(a, b):
-        assert ra.keys() == rb.keys()
-        for key in ra:
-            va, vb = ra[key], rb[key]
-            if isinstance(va, list) and va and isinstance(va[0], tuple):
-                va, vb = np.array(va), np.array(vb)
-            assert np.allclose(va, vb, rtol=1e-12, atol=1e-18) if va is not None and not \
-                isinstance(va, (bool, str)) else va == vb, key
+        assert ra == rb, [k for k in ra if ra[k] != rb[k]]
 
 
 @pytest.mark.parametrize('size', [1, 7, 40, 1000])

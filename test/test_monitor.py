@@ -144,10 +144,8 @@ def _monitor_reports(cfg, bag, slow, monkeypatch):
 
 
 def _same(a, b):
-    try:
-        return float(a) == pytest.approx(float(b), rel=1e-6, abs=1e-12)
-    except ValueError:
-        return a == b
+    """Bit for bit (as printed): the batched sums are the one-at-a-time sums."""
+    return a == b
 
 
 @pytest.mark.parametrize('scenario', ['spinning', 'controller_stops'])

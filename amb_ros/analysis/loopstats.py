@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from amb_ros.analysis.synchronous import SynchronousFit
+from amb_ros.analysis.synchronous import SynchronousFit, sequential_sum
 
 
 class Window:
@@ -42,13 +42,14 @@ class Window:
                 hi[j] = v
 
     def add_batch(self, values):
-        """``add`` for each row of ``values`` (m, >= n), at once."""
+        """``add`` for each row of ``values`` (m, >= n), at once: the same sums, bit for
+        bit, whatever the batches."""
         if len(values) == 0:
             return
-        X = values[:, :self.n]
+        X = np.asarray(values, dtype=float)[:, :self.n]
         self.count += len(X)
-        self.s = [a + b for a, b in zip(self.s, X.sum(axis=0).tolist())]
-        self.s2 = [a + b for a, b in zip(self.s2, np.einsum('ij,ij->j', X, X).tolist())]
+        tot = sequential_sum(self.s + self.s2, np.hstack([X, X * X])).tolist()
+        self.s, self.s2 = tot[:self.n], tot[self.n:]
         self.lo = [min(a, b) for a, b in zip(self.lo, X.min(axis=0).tolist())]
         self.hi = [max(a, b) for a, b in zip(self.hi, X.max(axis=0).tolist())]
 

@@ -69,6 +69,12 @@ def mu_bound(loop, phi, mode, speed, hi=2.0, tol=1e-3):
     return lo
 
 
+def sequential_sum(acc, rows):
+    """``acc`` plus every row of ``rows`` (m, n), added one after the other as a loop of
+    ``acc += row`` would (numpy's ``sum`` adds pairwise: another rounding)."""
+    return np.cumsum(np.vstack([np.asarray(acc, dtype=float)[None, :], rows]), axis=0)[-1]
+
+
 class SynchronousFit:
     """The 1x (once-per-revolution) part of n channels over a window, by least squares
     x = m + p cos(theta) + q sin(theta) on every sample (the mean fitted with it, so a
@@ -108,23 +114,30 @@ class SynchronousFit:
         self.last = theta
 
     def add_batch(self, theta, values):
-        """``add`` for m samples at once: ``theta`` (m,), ``values`` (m, n) arrays."""
+        """``add`` for m samples at once: ``theta`` (m,), ``values`` (m, n) arrays. The
+        same numbers as m calls of ``add``, bit for bit (the angles' cosines by the same
+        libm, every sum in the same order), so that no figure depends on how the samples
+        were grouped into batches."""
         if len(theta) == 0:
             return
-        c, s = np.cos(theta), np.sin(theta)
+        theta = [float(x) for x in theta]
+        c = np.array([math.cos(x) for x in theta])
+        s = np.array([math.sin(x) for x in theta])
         self.k += len(theta)
-        self.sc += float(c.sum())
-        self.ss += float(s.sum())
-        self.scc += float(c @ c)
-        self.sss += float(s @ s)
-        self.scs += float(c @ s)
-        self.sx = [a + b for a, b in zip(self.sx, values.sum(axis=0).tolist())]
-        self.sxc = [a + b for a, b in zip(self.sxc, (c @ values).tolist())]
-        self.sxs = [a + b for a, b in zip(self.sxs, (s @ values).tolist())]
-        d = np.diff(theta) if self.last is None else np.diff(theta, prepend=self.last)
-        two_pi = 2.0 * math.pi
-        self.turned += float((d - two_pi * np.round(d / two_pi)).sum())   # math.remainder
-        self.last = float(theta[-1])
+        X = np.asarray(values, dtype=float)
+        cols = np.column_stack([c, s, c * c, s * s, c * s, X, X * c[:, None], X * s[:, None]])
+        acc = np.concatenate(([self.sc, self.ss, self.scc, self.sss, self.scs], self.sx,
+                              self.sxc, self.sxs))
+        tot = sequential_sum(acc, cols).tolist()
+        n = self.n
+        self.sc, self.ss, self.scc, self.sss, self.scs = tot[:5]
+        self.sx, self.sxc, self.sxs = tot[5:5 + n], tot[5 + n:5 + 2 * n], tot[5 + 2 * n:]
+        last, turned, rem = self.last, self.turned, math.remainder
+        for x in theta:
+            if last is not None:
+                turned += rem(x - last, 2.0 * math.pi)
+            last = x
+        self.turned, self.last = turned, last
 
     def result(self):
         if self.k < 8 or abs(self.turned) < math.pi:
