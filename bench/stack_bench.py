@@ -80,10 +80,10 @@ class NullLaw:
 
 def make_bare(nodes):
     if 'plant' in nodes:
-        pl = nodes['plant']
-        pl.model = NullPlant(pl.model, pl.s)
+        st = nodes['plant'].st              # the station the node wraps
+        st.model = NullPlant(st.model, st.s)
     if 'sensors' in nodes:
-        nodes['sensors'].model = NullSensors()
+        nodes['sensors'].st.model = NullSensors()
     for name, n in (('axial_controller', 2), ('radial_controller', 8)):
         if name in nodes:
             nodes[name].law = NullLaw(n)

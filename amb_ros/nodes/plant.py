@@ -14,7 +14,6 @@ non-finite is a fault too. Real time: a wall timer of period dt / realtime_facto
 advances with the latest valid commands.
 """
 import json
-import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -23,18 +22,17 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.control.protection import OverCurrent
 from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
                                   live_parameters, node_main, read_trip, set_stamp,
                                   trip_message, wall_timer)
 from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.stack import build_plant, plant_faults, state_joints
+from amb_ros.engine.plant import PlantStation
+from amb_ros.stack import state_joints
 
 REPUBLISH_S = 0.25
 MAX_TRIPS = 8                      # trips kept for the final report
-TWO_PI = 2.0 * math.pi
 
 
 class Plant(Node):
@@ -43,29 +41,16 @@ class Plant(Node):
         schema = NODE_SCHEMAS['plant']
         self.params = p = declare_schema(self, schema)
         self.live = live_parameters(self, schema, self.params, self._prepare)
-        self.model, self.s = build_plant(p)
-        self.faults = None
-        self.overcurrent = None
-        self.amps_off = False              # the over-current trip switched them off
-        self._cur, self._cur_k = None, -1  # the coil currents of step _cur_k
-        self.events = []                   # (t, text) of the faults that fired
-        self._faults_and_trips(p)
-        self.dead = set()                  # controllers declared silent (their coils off)
-        self.theta_index = self.model.theta_index
-        self.probes = self.model.probe_positions if self.model.probe_planes else None
+        # the model, its state, faults, over-current trip and contacts (ROS-free)
+        self.st = PlantStation(p, BOUND_VELOCITY)
         self.dt = p['dt']
         self.dt_ns = int(round(self.dt * 1e9))
-        self.substeps = p['substeps']
-        self.k = 0
         self.n_end = int(round(p['duration'] / self.dt)) if p['duration'] > 0 else None
         self.clock_every = p['clock_every']
-        self.v = self.model.clip([0.0] * 10)
         self.got_axial = self.got_radial = -1
         self.finished = False
         self.fault = None
         self.late = 0                      # realtime: steps taken without a fresh command
-        self.contacts = 0
-        self.last_contact = -1             # the last step that touched the backup bearing
         self.repeats = 0                   # answers to a step already taken
         self.overdue = None                # the step found overdue at the last look
         self.pub_clock = self.create_publisher(Clock, TOPICS['clock'], QOS)
@@ -100,7 +85,7 @@ class Plant(Node):
         wall_timer(self, 0.05, self.on_watchdog)
         self.get_logger().info(
             'plant: %s model, dt %g s, %d RK4 sub-steps, %s, %s; waiting for %d listeners and '
-            'both controllers' % (p['model'], self.dt, self.substeps, self.mode,
+            'both controllers' % (p['model'], self.dt, self.st.substeps, self.mode,
                                   'duration %g s' % p['duration'] if self.n_end else
                                   'no end (duration 0)', self.min_subs))
         self.on_watchdog()
@@ -108,93 +93,54 @@ class Plant(Node):
     def _prepare(self, new, old):
         """A live set (on-set): the schema has checked every value, and what it changes
         is cheap to build, so the step that puts it in force builds it, in the loop."""
-        return [lambda: self._faults_and_trips(new)]
+        return [lambda: self.st.rebuild(new)]
 
-    def _faults_and_trips(self, new):
-        """The faults and the over-current trip of the (new) parameters; the faults that
-        fired stay fired."""
-        if self.model.theta_index is None:         # the dimensionless 1991 model
-            return
-        self.overcurrent = OverCurrent(new['amplifier.max_current'],
-                                       new['amplifier.current_time'], new['dt']) \
-            if new['amplifier.max_current'] > 0 else None
-        old = self.faults
-        faults = plant_faults(new, self.model.p.axes_angle)
-        if old is None and not faults.hooks:
-            return                         # none configured: nothing to do per step
-        if old is not None:
-            faults.keep(old)
-        self.faults = faults
+    # the station's step and state, as the stacks, benches and tests read them
+    @property
+    def k(self):
+        return self.st.k
+
+    @property
+    def s(self):
+        return self.st.s
+
+    @property
+    def model(self):
+        return self.st.model
+
+    @property
+    def theta_index(self):
+        return self.st.theta_index
 
     # ---------------------------------------------------------------- publish
     def publish(self):
         ns = self.k * self.dt_ns
-        s, model = self.s, self.model
         if self.k % self.clock_every == 0:
             self.pub_clock.publish(clock_bytes(ns))
-        if self.theta_index is not None:
-            # the shaft angle as a joint angle in [0, 2 pi): a bounded value on the wire
-            th, om = s[self.theta_index] % TWO_PI, model.p.spin.at(self.k * self.dt)[0]
-        else:
-            th = om = 0.0
-        if self.probes is None:
-            self.pub_state.publish(self.enc_state(ns, model.positions(s) + [th],
-                                                  model.velocities(s) + [om]))
-        else:
-            self.pub_state.publish(self.enc_state(
-                ns, model.positions(s) + [th] + model.probe_positions(s)[1:],
-                model.velocities(s) + [om] + model.probe_velocities(s)[1:]))
-        cur = self._cur if self._cur_k == self.k else model.currents(s)
+        pos, vel, cur = self.st.outputs()
+        self.pub_state.publish(self.enc_state(ns, pos, vel))
         self.pub_cur.publish(self.enc_cur(ns, (), (), cur))
         self.t_pub = time.monotonic()
 
+    def _fault_events(self, events):
+        for ev in events:
+            self.get_logger().warning('fault injected at t = %.4f s: %s' % ev)
+            self.report(DiagnosticStatus.WARN, 'fault injected at t = %.4f s: %s' % ev,
+                        name='amb_ros/plant/fault')
+
     def advance(self):
-        v = self.v
-        fa = self.faults
-        if fa is not None:
-            model = self.model
-            v = fa.apply(self.k * self.dt, model, model.clip(v))
-            if len(fa.events) > len(self.events):
-                for ev in fa.events[len(self.events):]:
-                    self.get_logger().warning('fault injected at t = %.4f s: %s' % ev)
-                    self.report(DiagnosticStatus.WARN, 'fault injected at t = %.4f s: %s' % ev,
-                                name='amb_ros/plant/fault')
-                self.events = list(fa.events)
-        if self.amps_off:
-            v = self.model.v_lo
-        self.s, contact = self.model.step(self.s, self.k * self.dt, v, self.dt,
-                                          self.substeps)
-        if contact[0] or contact[1] or contact[2]:
-            self.contacts += 1
-            self.last_contact = self.k + 1
-        self.k += 1
-        x = sum(self.s)
-        if x - x != 0.0:                   # NaN/inf: never published, never integrated on
-            self.fail('plant fault: the rotor state became non-finite at step %d (t = %.6f s)'
-                      ' with the coil voltages %s' % (self.k, self.k * self.dt,
-                                                      ['%.4g' % v for v in self.v]))
-            return
-        vel = self.model.velocities(self.s) if self.theta_index is not None else ()
-        if vel and max(vel) > BOUND_VELOCITY or vel and min(vel) < -BOUND_VELOCITY:
-            # what no receiver would take: the model left its validity (e.g. an unsaturated
-            # magnet at a current far beyond its rating); named, not published
-            self.fail('plant fault: the rotor speed reached %.3g m/s at step %d (t = %.6f s), '
-                      'beyond the %g m/s any node accepts: the magnet model is unsaturated '
-                      '(coil currents %s A)' % (
-                          max(map(abs, vel)), self.k, self.k * self.dt, BOUND_VELOCITY,
-                          ['%.3g' % i for i in self.model.currents(self.s)]))
+        out = self.st.advance(self._fault_events)
+        if out.failure is not None:
+            self.fail(out.failure)
             return
         self.t_progress = time.monotonic()
-        if self.overcurrent is not None and not self.amps_off:
-            self._cur, self._cur_k = self.model.currents(self.s), self.k   # publish reuses it
-            trip = self.overcurrent.check(self.k * self.dt, self._cur)
-            if trip is not None:
-                self.amps_off = True       # every amplifier off from the next step
-                self.get_logger().error('amplifier over-current trip at t = %.4f s: %s %.4g A '
-                                        '> %.4g A for %g s' % (
-                                            trip['t'], trip['channel'], trip['value'],
-                                            trip['limit'], self.params['amplifier.current_time']))
-                self.pub_trip.publish(trip_message(self.k * self.dt_ns, trip, 'plant'))
+        trip = out.trip
+        if trip is not None:
+            self.get_logger().error('amplifier over-current trip at t = %.4f s: %s %.4g A '
+                                    '> %.4g A for %g s' % (
+                                        trip['t'], trip['channel'], trip['value'],
+                                        trip['limit'], self.params['amplifier.current_time']))
+            self.pub_trip.publish(trip_message(self.k * self.dt_ns, trip, 'plant'))
         self.publish()
         if self.n_end is not None and self.k >= self.n_end:
             self.finish()
@@ -234,9 +180,7 @@ class Plant(Node):
         if k <= got or (self.mode != 'realtime' and k < self.k):
             self.repeats += 1              # an answer to a re-published or earlier step
             return
-        e = msg[3]
-        for j in range(n):
-            self.v[offset + j] = e[j]
+        self.st.set_voltages(offset, msg[3][:n])
         if offset == 0:
             self.got_axial = k
         else:
@@ -248,8 +192,8 @@ class Plant(Node):
 
     def _both(self, k):
         """Both commands of step k in (a controller declared silent counts as in)."""
-        return (self.got_axial == k or 0 in self.dead) and (self.got_radial == k or
-                                                            2 in self.dead)
+        dead = self.st.dead
+        return (self.got_axial == k or 0 in dead) and (self.got_radial == k or 2 in dead)
 
     def gate_open(self):
         """Before step 0: enough listeners and both controllers matched, then a settle."""
@@ -331,10 +275,8 @@ class Plant(Node):
         command watchdog), a trip goes out, and lockstep goes on without it."""
         for off, got, who, n in ((0, self.got_axial, 'axial_controller', 2),
                                  (2, self.got_radial, 'radial_controller', 8)):
-            if got != self.k and off not in self.dead:
-                self.dead.add(off)
-                for j in range(off, off + n):
-                    self.v[j] = self.model.v_lo[j]
+            if got != self.k and off not in self.st.dead:
+                self.st.silence(off, n)
                 trip = {'rule': 'silent controller', 'channel': who, 'value': limit,
                         'limit': limit, 't': self.k * self.dt}
                 self.get_logger().error('%s silent for %.3g s at t = %.4f s: its amplifiers '
@@ -364,14 +306,10 @@ class Plant(Node):
 
     def final(self):
         """What the run summary needs without a bag: end state, contacts, inputs."""
-        out = {'step': self.k, 'positions': self.model.positions(self.s),
-               'contact_steps': self.contacts, 'last_contact_step': self.last_contact,
-               'invalid_commands': self.health.invalid, 'repeated_commands': self.repeats,
-               'fault': self.fault, 'faults_injected': [list(e) for e in self.events],
-               'trips': list(self.trips)}
-        contact = self.model.contact
-        if contact is not None:
-            out['backup_bearing'] = dict(contact.summary(), hard_stops=self.model.hard_stops)
+        out = self.st.final()
+        out.update({'invalid_commands': self.health.invalid,
+                    'repeated_commands': self.repeats, 'fault': self.fault,
+                    'trips': list(self.trips)})
         return out
 
     def report(self, level, message, name='amb_ros/plant'):
@@ -382,8 +320,8 @@ class Plant(Node):
         fin = self.final()
         st.values = [KeyValue(key='step', value=str(self.k)),
                      KeyValue(key='late_commands', value=str(self.late)),
-                     KeyValue(key='contact_steps', value=str(self.contacts)),
-                     KeyValue(key='last_contact_step', value=str(self.last_contact)),
+                     KeyValue(key='contact_steps', value=str(self.st.contacts)),
+                     KeyValue(key='last_contact_step', value=str(self.st.last_contact)),
                      KeyValue(key='invalid_commands', value=str(self.health.invalid)),
                      KeyValue(key='positions', value=' '.join('%.9e' % x
                                                               for x in fin['positions'])),

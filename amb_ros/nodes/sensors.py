@@ -23,8 +23,8 @@ from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VE
                                  StepGate)
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.model.sensors import Keyphasor
-from amb_ros.stack import build_sensors, kind_of, sensor_faults, state_joints
+from amb_ros.engine.sensors import SensorStation
+from amb_ros.stack import build_sensors, state_joints
 
 
 class Sensors(Node):
@@ -32,15 +32,13 @@ class Sensors(Node):
         super().__init__('sensors', start_parameter_services=False, **kw)
         schema = NODE_SCHEMAS['sensors']
         self.params = p = declare_schema(self, schema)
-        self.model = build_sensors(p)
-        self.faults = sensor_faults(p)
-        self.n_events = 0
+        # the probes, current sensors, keyphasor and their faults (ROS-free)
+        self.st = SensorStation(p)
         self.live = live_parameters(self, schema, self.params, self._prepare)
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub_pos = self.create_publisher(JointState, TOPICS['sensor_position'], QOS)
         self.pub_cur = self.create_publisher(JointState, TOPICS['sensor_current'], QOS)
         self.pub_key = self.create_publisher(JointState, TOPICS['keyphasor'], QOS)
-        self.keyphasor = Keyphasor()
         self.enc_key = JointStateCodec(['shaft']).encode
         self.out_key = None
         # the plant publishes a step's state, then its currents: the currents trigger the
@@ -49,7 +47,6 @@ class Sensors(Node):
                                               self.on_state)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
-        self.flexible = kind_of(p).flexible
         self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(state_joints(p))),
                               (POSITION, VELOCITY), (position_bound(p, spin=True),
                                                      BOUND_VELOCITY), self.dt_ns)
@@ -74,13 +71,7 @@ class Sensors(Node):
         model = build_sensors(new) if any(new[k] != old[k] for k in new
                                           if not k.startswith('fault.')) else None
 
-        def install():
-            if model is not None:
-                self.model = model
-            faults = sensor_faults(new)
-            faults.keep(self.faults)
-            self.faults = faults
-        return [install]
+        return [lambda: self.st.rebuild(new, model)]
 
     def on_state(self, raw):
         kind, st = self.in_state.admit(raw, self.gate)
@@ -101,8 +92,7 @@ class Sensors(Node):
         if kind == RESTART:
             self.get_logger().info('the plant restarted (t went from %.6f s to 0): the probes '
                                    'start again' % (self.gate.last * 1e-9))
-            self.model = build_sensors(self.params)
-            self.keyphasor.reset()
+            self.st.restart(self.params)
             self.gate.last = None
         self.state = st
         self._try()
@@ -141,17 +131,9 @@ class Sensors(Node):
             return
         self.gate.last = ns
         self.health.stamp_ns = ns
-        p, v = st[1], st[2]
-        if self.flexible:                   # the probe nodes' truth (joints 6..9)
-            pos, vel, cur = self.model.measure([p[0]] + list(p[6:10]), [v[0]] + list(v[6:10]),
-                                               list(cu[3]), p[5])
-        else:
-            pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cu[3]), p[5])
-        fa, t = self.faults, ns * 1e-9
-        pos, cur = fa.position(t, pos), fa.current(t, cur)
-        if len(fa.events) > self.n_events:
-            self._report_faults(ns)
-        phase, speed = self.keyphasor.measure(ns * 1e-9, p[5])
+        pos, vel, cur, (phase, speed), events = self.st.measure(ns, st[1], st[2], cu[3])
+        if events:
+            self._report_faults(ns, events)
         self.out_key = self.enc_key(ns, [phase], [speed])
         self.out_cur = self.enc_cur(ns, (), (), cur)
         self.out_pos = self.enc_pos(ns, pos, vel)
@@ -160,16 +142,15 @@ class Sensors(Node):
         self.pub_pos.publish(self.out_pos)
 
 
-    def _report_faults(self, ns):
+    def _report_faults(self, ns, events):
         from diagnostic_msgs.msg import DiagnosticStatus
 
         from amb_ros.nodes.common import publish_status
-        for ev in self.faults.events[self.n_events:]:
+        for ev in events:
             msg = 'fault injected at t = %.4f s: %s' % ev
             self.get_logger().warning(msg)
             publish_status(self.health.pub, ns, DiagnosticStatus.WARN, 'amb_ros/sensors/fault',
                            msg)
-        self.n_events = len(self.faults.events)
 
 
 def main(args=None):

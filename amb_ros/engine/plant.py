@@ -1,0 +1,154 @@
+"""The plant's step without ROS: what the plant node wraps, and what an engine without
+DDS steps the same way.
+
+``PlantStation`` holds the model, its state and step counter, the faults (hooks the
+model runs before each step), the amplifiers' over-current trip and the contacts
+with the backup bearing. ``advance()`` takes one step with the voltages in ``v`` and
+returns what the step produced (fault onsets, a trip, a failure) for its caller to
+log and publish; ``outputs()`` gives the state and coil currents of the step as the
+topics carry them.
+"""
+import math
+from dataclasses import dataclass, field
+
+from amb_ros.control.protection import OverCurrent
+from amb_ros.stack import build_plant, plant_faults
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class StepResult:
+    """What one step produced: ``events`` the faults that fired [(t, text)], ``trip``
+    the amplifiers' over-current trip (control.protection.trip_of's form) or None,
+    ``failure`` the message of a state no node may receive (the run ends), or None."""
+    events: list = field(default_factory=list)
+    trip: dict = None
+    failure: str = None
+
+
+class PlantStation:
+    """The plant of one parameter set ``p`` (the plant node's), stepping in lockstep.
+
+    ``bound_velocity`` [m/s]: the largest speed a receiver accepts (nodes.common); a
+    state beyond it is a failure, never an output."""
+
+    def __init__(self, p, bound_velocity):
+        self.model, self.s = build_plant(p)
+        self.bound_velocity = bound_velocity
+        self.faults = None
+        self.overcurrent = None
+        self.amps_off = False              # the over-current trip switched them off
+        self._cur, self._cur_k = None, -1  # the coil currents of step _cur_k
+        self.events = []                   # (t, text) of the faults that fired
+        self.dead = set()                  # controllers declared silent (their coils off)
+        self.theta_index = self.model.theta_index
+        self.probes = self.model.probe_planes
+        self.dt = p['dt']
+        self.substeps = p['substeps']
+        self.k = 0
+        self.v = self.model.clip([0.0] * 10)
+        self.contacts = 0
+        self.last_contact = -1             # the last step that touched the backup bearing
+        self.rebuild(p)
+
+    def rebuild(self, p):
+        """The faults and the over-current trip of the (new) parameters ``p``; the faults
+        that fired stay fired."""
+        if self.model.theta_index is None:         # the dimensionless 1991 model
+            return
+        self.overcurrent = OverCurrent(p['amplifier.max_current'], p['amplifier.current_time'],
+                                       p['dt']) if p['amplifier.max_current'] > 0 else None
+        old = self.faults
+        faults = plant_faults(p, self.model.p.axes_angle)
+        if old is None and not faults.hooks:
+            return                         # none configured: nothing to do per step
+        if old is not None:
+            faults.keep(old)
+        self.faults = faults
+
+    def outputs(self):
+        """(positions, velocities, currents) of step k as the topics carry them: the
+        bearing planes, the shaft angle in [0, 2 pi) and speed, a flexible rotor's probe
+        planes; the ten coil currents."""
+        s, model = self.s, self.model
+        if self.theta_index is not None:
+            th, om = s[self.theta_index] % TWO_PI, model.p.spin.at(self.k * self.dt)[0]
+        else:
+            th = om = 0.0
+        if self.probes:
+            pos = model.positions(s) + [th] + model.probe_positions(s)[1:]
+            vel = model.velocities(s) + [om] + model.probe_velocities(s)[1:]
+        else:
+            pos, vel = model.positions(s) + [th], model.velocities(s) + [om]
+        cur = self._cur if self._cur_k == self.k else model.currents(s)
+        return pos, vel, cur
+
+    def set_voltages(self, offset, values):
+        """The commands of coils offset.. for the next step [V]."""
+        for j, x in enumerate(values):
+            self.v[offset + j] = x
+
+    def silence(self, offset, n):
+        """A controller declared silent: the amplifiers of its n coils from ``offset`` off
+        (their lowest voltage) from now on."""
+        self.dead.add(offset)
+        for j in range(offset, offset + n):
+            self.v[j] = self.model.v_lo[j]
+
+    def advance(self, on_events=None):
+        """One step with the voltages ``v`` held: k -> k + 1. Returns a StepResult.
+        ``on_events(events)`` is called with the faults that fired at step k, before the
+        step (their reports carry step k)."""
+        out = StepResult()
+        v = self.v
+        fa = self.faults
+        model = self.model
+        if fa is not None:
+            v = fa.apply(self.k * self.dt, model, model.clip(v))
+            if len(fa.events) > len(self.events):
+                out.events = fa.events[len(self.events):]
+                self.events = list(fa.events)
+                if on_events is not None:
+                    on_events(out.events)
+        if self.amps_off:
+            v = model.v_lo
+        self.s, contact = model.step(self.s, self.k * self.dt, v, self.dt, self.substeps)
+        if contact[0] or contact[1] or contact[2]:
+            self.contacts += 1
+            self.last_contact = self.k + 1
+        self.k += 1
+        x = sum(self.s)
+        if x - x != 0.0:                   # NaN/inf: never published, never integrated on
+            out.failure = ('plant fault: the rotor state became non-finite at step %d (t = '
+                           '%.6f s) with the coil voltages %s' % (
+                               self.k, self.k * self.dt, ['%.4g' % v for v in self.v]))
+            return out
+        vel = model.velocities(self.s) if self.theta_index is not None else ()
+        bound = self.bound_velocity
+        if vel and max(vel) > bound or vel and min(vel) < -bound:
+            # what no receiver would take: the model left its validity (e.g. an unsaturated
+            # magnet at a current far beyond its rating); named, not published
+            out.failure = ('plant fault: the rotor speed reached %.3g m/s at step %d (t = '
+                           '%.6f s), beyond the %g m/s any node accepts: the magnet model '
+                           'is unsaturated (coil currents %s A)' % (
+                               max(map(abs, vel)), self.k, self.k * self.dt, bound,
+                               ['%.3g' % i for i in model.currents(self.s)]))
+            return out
+        if self.overcurrent is not None and not self.amps_off:
+            self._cur, self._cur_k = model.currents(self.s), self.k   # outputs() reuses it
+            trip = self.overcurrent.check(self.k * self.dt, self._cur)
+            if trip is not None:
+                self.amps_off = True       # every amplifier off from the next step
+                out.trip = trip
+        return out
+
+    def final(self):
+        """The end state and the contacts, as the run summary reads them."""
+        out = {'step': self.k, 'positions': self.model.positions(self.s),
+               'contact_steps': self.contacts, 'last_contact_step': self.last_contact,
+               'faults_injected': [list(e) for e in self.events]}
+        contact = self.model.contact
+        if contact is not None:
+            out['backup_bearing'] = dict(contact.summary(), hard_stops=self.model.hard_stops)
+        return out

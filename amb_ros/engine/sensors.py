@@ -1,0 +1,54 @@
+"""The sensors' step without ROS: what the sensors node wraps, and what an engine
+without DDS steps the same way.
+
+``SensorStation.measure`` turns the plant's outputs of one step (the true state and
+coil currents as the topics carry them) into what the probes, the current sensors
+and the keyphasor report, with the injected sensor faults, and says which faults
+fired.
+"""
+from amb_ros.model.sensors import Keyphasor
+from amb_ros.stack import build_sensors, kind_of, sensor_faults
+
+
+class SensorStation:
+    """The sensors of one parameter set ``p`` (the sensors node's)."""
+
+    def __init__(self, p):
+        self.model = build_sensors(p)
+        self.faults = sensor_faults(p)
+        self.n_events = 0
+        self.keyphasor = Keyphasor()
+        self.flexible = kind_of(p).flexible
+
+    def rebuild(self, new, model=None):
+        """The (new) parameters' faults, the fired ones kept; ``model``: new probes and
+        current sensors (build_sensors of ``new``), None to keep them."""
+        if model is not None:
+            self.model = model
+        faults = sensor_faults(new)
+        faults.keep(self.faults)
+        self.faults = faults
+
+    def restart(self, p):
+        """The plant restarted: the probes' and the keyphasor's memory start again."""
+        self.model = build_sensors(p)
+        self.keyphasor.reset()
+
+    def measure(self, ns, p, v, cur):
+        """(position, velocity, current, keyphasor (phase, speed), new fault events) of
+        step ``ns`` [ns] from the state topic's positions ``p`` and velocities ``v`` (the
+        bearing planes, the shaft angle at 5, a flexible rotor's probe planes at 6..9)
+        and the ten coil currents ``cur``."""
+        if self.flexible:                   # the probe nodes' truth (joints 6..9)
+            pos, vel, cur = self.model.measure([p[0]] + list(p[6:10]), [v[0]] + list(v[6:10]),
+                                               list(cur), p[5])
+        else:
+            pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cur), p[5])
+        fa, t = self.faults, ns * 1e-9
+        pos, cur = fa.position(t, pos), fa.current(t, cur)
+        events = []
+        if len(fa.events) > self.n_events:
+            events = fa.events[self.n_events:]
+            self.n_events = len(fa.events)
+        key = self.keyphasor.measure(ns * 1e-9, p[5])
+        return pos, vel, cur, key, events

@@ -1,0 +1,52 @@
+"""The house is layered one way: no module imports a layer above its own, and only the
+nodes and the entry script import rclpy or message types (the core steps without ROS)."""
+import ast
+import glob
+import os
+
+ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'amb_ros')
+# lower number: lower layer; a module may import its own layer and those below
+RANK = {'errors': 0, 'config': 1, 'model': 1, 'interfaces': 2, 'analysis': 2, 'control': 3,
+        'bag': 3, 'executables': 3, 'entry': 4, 'params': 4, 'stack': 5, 'engine': 6,
+        'report': 6, 'nodes': 7, 'analyze': 8, 'run': 8}
+ROS_ALLOWED = {'nodes', 'run'}
+
+
+def imports():
+    """[(unit, imported unit or 'ROS', file)] of every import in amb_ros."""
+    out = []
+    for path in glob.glob(os.path.join(ROOT, '**', '*.py'), recursive=True):
+        rel = os.path.relpath(path, ROOT).split(os.sep)[0]
+        unit = rel[:-3] if rel.endswith('.py') else rel
+        if unit == '__init__':
+            continue
+        for n in ast.walk(ast.parse(open(path).read())):
+            names = []
+            if isinstance(n, ast.Import):
+                names = [a.name for a in n.names]
+            elif isinstance(n, ast.ImportFrom) and n.module:
+                names = [n.module] + (['amb_ros.' + a.name for a in n.names]
+                                      if n.module == 'amb_ros' else [])
+            for m in names:
+                if m.startswith('amb_ros.'):
+                    out.append((unit, m.split('.')[1], path))
+                elif m.split('.')[0] in ('rclpy', 'rosidl_runtime_py') or \
+                        m.split('.')[0].endswith('_msgs'):
+                    out.append((unit, 'ROS', path))
+    return out
+
+
+def test_every_unit_has_a_layer():
+    assert {u for u, _, _ in imports()} <= set(RANK)
+
+
+def test_no_module_imports_a_layer_above_its_own():
+    bad = [(u, v, os.path.relpath(p, ROOT)) for u, v, p in imports()
+           if v != 'ROS' and v != u and RANK[v] > RANK[u]]
+    assert not bad, bad
+
+
+def test_only_the_nodes_and_the_entry_script_import_ros():
+    bad = sorted({(u, os.path.relpath(p, ROOT)) for u, v, p in imports()
+                  if v == 'ROS' and u not in ROS_ALLOWED})
+    assert not bad, bad
