@@ -26,6 +26,12 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 QOS_TEXT = 'RELIABLE, VOLATILE, KEEP_LAST 1000'
+# Magnitudes no real message reaches: a finite but absurd value is refused on receipt,
+# and a plant state beyond them is a fault, never published
+BOUND_VOLTAGE = 1e6          # [V]
+BOUND_CURRENT = 1e4          # [A]
+BOUND_VELOCITY = 1e4         # [m/s]
+BOUND_SPEED = 1e6            # [rad/s]
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ def group(fn):
         return 'recorder: rosbags MCAP writer'
     if 'rclpy' in fn or fn == '~':
         return 'rclpy and DDS (publish, take, executor, C calls)'
-    for key, name in (('cdr.py', 'CDR pack/unpack (nodes/cdr.py)'),
+    for key, name in (('cdr.py', 'CDR pack/unpack (cdr.py)'),
                       ('inbox.py', 'input validation (nodes/inbox.py)'),
                       ('monitor.py', 'monitor statistics'),
                       ('bag.py', 'recorder: amb_ros/bag.py')):

@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip('rosbags')
 from amb_ros.bag import BagWriter, read_bag, step_series  # noqa: E402
-from amb_ros.nodes.cdr import JointStateCodec, clock_bytes  # noqa: E402
+from amb_ros.cdr import JointStateCodec, clock_bytes  # noqa: E402
 
 
 def _messages(n):

@@ -6,7 +6,7 @@ rclpy = pytest.importorskip('rclpy')
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from amb_ros.nodes.cdr import JointStateCodec, decode_joint_state  # noqa: E402
+from amb_ros.cdr import JointStateCodec, decode_joint_state  # noqa: E402
 
 
 @pytest.mark.parametrize('names, frame, pos, vel, eff', [
@@ -34,7 +34,7 @@ def test_codec_matches_rclpy(names, frame, pos, vel, eff):
 
 
 def test_fast_decoder_equals_general_and_falls_back():
-    from amb_ros.nodes.cdr import JointStateDecoder
+    from amb_ros.cdr import JointStateDecoder
     enc = JointStateCodec(['z', 'xa', 'ya', 'xb', 'yb', 'spin']).encode
     dec = JointStateDecoder(['z', 'xa', 'ya', 'xb', 'yb', 'spin']).decode
     raw = enc(123, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [7.0] * 6)
@@ -60,7 +60,7 @@ def test_fast_decoder_equals_general_and_falls_back():
 def test_truncated_or_forged_lengths_are_malformed_never_a_crash_or_an_allocation(cut):
     import struct
 
-    from amb_ros.nodes.cdr import JointStateDecoder
+    from amb_ros.cdr import JointStateDecoder
     names = ['z', 'xa', 'ya', 'xb', 'yb', 'spin']
     raw = JointStateCodec(names).encode(100, [1.0] * 6, [2.0] * 6)
     dec = JointStateDecoder(names).decode
@@ -76,7 +76,7 @@ def test_truncated_or_forged_lengths_are_malformed_never_a_crash_or_an_allocatio
 def test_a_learned_layout_never_misreads_a_message_of_the_same_length():
     """The decoder unpacks a length it has seen in one go, but only when the counts
     agree: a message of the same length with other counts is read field by field."""
-    from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
+    from amb_ros.cdr import JointStateCodec, JointStateDecoder
     names = ['z', 'xa', 'ya', 'xb', 'yb', 'spin']
     enc, dec = JointStateCodec(names).encode, JointStateDecoder(names)
     real = enc(300, [0.5] * 6, [1.5] * 6)

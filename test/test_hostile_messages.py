@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.bag import read_bag, step_series
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.nodes.cdr import JointStateCodec
+from amb_ros.cdr import JointStateCodec
 from amb_ros.nodes.common import QOS
 from amb_ros.run import InProcessStack
 from amb_ros.stack import load_stack
@@ -256,7 +256,7 @@ def test_an_int_for_a_double_is_converted_and_the_type_stays():
 def test_bounds_are_per_field_and_plausible_motion_passes():
     """A transient at 5 cm/s is real motion (it was refused when one bound served
     positions and velocities), 1e5 m/s is not."""
-    from amb_ros.nodes.cdr import JointStateDecoder
+    from amb_ros.cdr import JointStateDecoder
     from amb_ros.nodes.inbox import POSITION, VELOCITY, Inbox
     ib = Inbox('t', JointStateDecoder(AXES), (POSITION, VELOCITY), (0.05, 1e4), 100000)
     enc = JointStateCodec(AXES).encode

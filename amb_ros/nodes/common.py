@@ -26,11 +26,10 @@ QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 # ``amb-run --namespace``) has every topic there, so stacks share one ROS domain.
 # In the root namespace they are /clock, /amb/rotor/state, ..., /diagnostics.
 TOPICS = NAMES                 # key -> relative name (amb_ros.interfaces)
-# Magnitudes no real message reaches: a finite but absurd value is refused on receipt.
-BOUND_VOLTAGE = 1e6          # [V]
-BOUND_CURRENT = 1e4          # [A]
-BOUND_VELOCITY = 1e4         # [m/s]
-BOUND_SPEED = 1e6            # [rad/s]
+# Magnitudes no real message reaches: a finite but absurd value is refused on receipt
+# (the contract's, amb_ros.interfaces)
+from amb_ros.interfaces import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY,  # noqa: E402,F401
+                                BOUND_VOLTAGE)
 
 
 def position_bound(p, spin=False):

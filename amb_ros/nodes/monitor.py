@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.analysis.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.nodes.cdr import JointStateBatch, JointStateDecoder
+from amb_ros.cdr import JointStateBatch, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, node_main, position_bound, set_stamp,
                                   wall_timer)

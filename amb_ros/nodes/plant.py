@@ -22,7 +22,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder, clock_bytes
+from amb_ros.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
                                   live_parameters, node_main, read_trip, set_stamp,
                                   trip_message, wall_timer)

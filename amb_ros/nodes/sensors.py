@@ -15,7 +15,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXES, COILS
-from amb_ros.nodes.cdr import JointStateCodec, JointStateDecoder
+from amb_ros.cdr import JointStateCodec, JointStateDecoder
 from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
                                   declare_schema, fail, live_parameters, node_main,
                                   position_bound)
