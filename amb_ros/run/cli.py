@@ -63,6 +63,10 @@ def parse_args(argv):
                     'of the config)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), help='default: plant.mode')
     ap.add_argument('--processes', action='store_true', help='one process per node')
+    ap.add_argument('--engine', choices=('graph', 'core'), default='graph',
+                    help='graph: the ROS 2 nodes over DDS (default); core: the same stations '
+                    'stepped in one schedule without DDS, the same bag, summary and plots '
+                    '(batch work: studies, fault matrices)')
     ap.add_argument('--namespace', metavar='NS', default='/', help='ROS namespace of the '
                     'whole stack: every node and topic under it (default: /)')
     ap.add_argument('--record', metavar='DIR', help='bag directory (default: RUN/bag)')
@@ -102,6 +106,13 @@ def configure(a):
             raise ConfigError('--seed = %d is out of range: allowed 0..2147483647' % a.seed)
         cfg['sensors']['seed'] = a.seed
     a.namespace = check_namespace(a.namespace)
+    if a.engine == 'core':
+        bad = [o for o, on in (('--processes', a.processes), ('--nodes', a.nodes),
+                               ('--mode realtime', cfg['plant']['mode'] == 'realtime'))
+               if on]
+        if bad:
+            raise ConfigError('--engine core steps the stack in one lockstep schedule '
+                              'without DDS: leave out %s' % ', '.join(bad))
     if not 1 <= a.jobs <= 64:
         raise ConfigError('--jobs = %d is out of range: allowed 1..64 (cases at once, with '
                           '--faults)' % a.jobs)
@@ -142,7 +153,8 @@ def main(argv=None):
         bag_dir = None if a.no_record else Path(a.record) if a.record else run_dir / 'bag'
         plots_dir = None if a.no_record else Path(a.plots) if a.plots else run_dir / 'plots'
         check_outputs([('--out', a.out), ('--record', a.record), ('--plots', a.plots)])
-        discovery_wait()
+        if a.engine == 'graph':
+            discovery_wait()
     except ConfigError as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE
@@ -150,7 +162,8 @@ def main(argv=None):
     sig = Signals()
     sig.late_fault = None
     try:
-        others = other_publishers(a.namespace, owners=set(a.local) if a.split else None)
+        others = other_publishers(a.namespace, owners=set(a.local) if a.split else None) \
+            if a.engine == 'graph' else []
         if others:
             topics = sorted({t for t, _ in others})
             who = sorted({w for _, w in others if 'not yet named' not in w})
@@ -190,12 +203,17 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     p = cfg['plant']
     print('amb-run: %s, %s, %g s simulated at dt = %g s, %s%s%s' % (
         path, p['model'], p['duration'], p['dt'], p['mode'],
-        ', one process per node' if a.processes else ', one process',
+        ', one process per node' if a.processes else ', core engine (no DDS)'
+        if a.engine == 'core' else ', one process',
         ', namespace %s' % a.namespace if a.namespace != '/' else ''), flush=True)
     print('  run folder %s' % run_dir, flush=True)
     progress = Progress(p['dt'], a.quiet)
     try:
-        if a.processes:
+        if a.engine == 'core':
+            from amb_ros.engine.core import run_core
+            steps, wall, fault, k_end, final = run_core(cfg, bag_dir, not a.no_monitor, stop,
+                                                        progress)
+        elif a.processes:
             steps, wall, fault, k_end, final = run_processes(
                 cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)
         else:

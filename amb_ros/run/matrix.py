@@ -24,14 +24,18 @@ def outcome(summary):
     return 'touchdown'
 
 
-def matrix_case(name, cfg, case, namespace, stop):
+def matrix_case(name, cfg, case, namespace, stop, engine='graph'):
     """One case of the fault matrix through the node graph: its bag, plots and summary
     in ``case``; the row of the table (jsonable)."""
     from amb_ros.report import summarize
     case.mkdir(parents=True)
     progress = Progress(cfg['plant']['dt'], True)
-    steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop, progress,
-                                                      namespace)
+    if engine == 'core':
+        from amb_ros.engine.core import run_core
+        steps, wall, fault, k_end, final = run_core(cfg, case / 'bag', True, stop, progress)
+    else:
+        steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
+                                                          progress, namespace)
     sm = summarize(cfg, case / 'bag', case / 'plots', steps_per_s=steps / max(wall, 1e-9),
                    wall_s=wall, fault=fault, stopped=stop.signum, k_end=k_end, final=final)
     (case / 'summary.txt').write_text(sm.pop('text') + '\n')
@@ -87,13 +91,13 @@ class _WorkerStop:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _matrix_worker(name, cfg, case, namespace):
+def _matrix_worker(name, cfg, case, namespace, engine='graph'):
     """A case in a worker process, ended early with its bag closed on a stop."""
     if _STOP_ALL is not None and _STOP_ALL.is_set():
         return None, signal.SIGINT
     stop = _WorkerStop()
     try:
-        return matrix_case(name, cfg, case, namespace, stop), stop.signum
+        return matrix_case(name, cfg, case, namespace, stop, engine), stop.signum
     finally:
         stop.restore()
 
@@ -112,7 +116,7 @@ def _matrix_parallel(cfgs, run_dir, a, stop):
     with cf.ProcessPoolExecutor(max_workers=a.jobs, mp_context=mp, initializer=_matrix_init,
                                 initargs=(event,)) as pool:
         pending = {pool.submit(_matrix_worker, name, cfg, run_dir / name,
-                               '%s/matrix_%d' % (base, i))
+                               '%s/matrix_%d' % (base, i), a.engine)
                    for i, (name, cfg) in enumerate(cfgs)}
         try:
             while pending:
@@ -155,7 +159,7 @@ def run_matrix(a, paths, run_dir, stop):
         for name, cfg in cfgs:
             if stop.signum is not None:
                 break
-            rows[name] = matrix_case(name, cfg, run_dir / name, a.namespace, stop)
+            rows[name] = matrix_case(name, cfg, run_dir / name, a.namespace, stop, a.engine)
             print(matrix_line(rows[name]), flush=True)
     else:
         rows = _matrix_parallel(cfgs, run_dir, a, stop)

@@ -1,0 +1,276 @@
+"""The whole stack stepped in one deterministic schedule, without DDS: the engine of
+``amb-run --engine core`` for batch work (studies, fault matrices, long runs).
+
+It steps the very stations the nodes wrap (``PlantStation``, ``SensorStation``, two
+``ControllerStation``), in the order the lockstep graph runs them: the plant's step k
+(clock, state, coil currents), the sensors' answer (keyphasor, currents, position),
+both controllers' voltages, then the plant integrates to k + 1. A trip is obeyed by
+the other controller from the next step, as in the graph, where the plant waits for
+both answers of a step before it publishes the next. The monitor's statistics are
+``analysis.loopstats.LoopStatistics`` (the same sums, whatever the batches).
+
+The bag holds what the graph's bag holds, encoded the same way (the stepped topics,
+``clock`` and ``amb/protection/trip`` byte for byte: ``test/test_engine.py``), with
+the fault events on ``diagnostics`` (one status each, as the nodes name them). What a
+graph only has on a wall clock is decided here at once: a controller that stops
+answering (``fault.stop_at``) is declared silent at the step it went quiet (the graph
+waits ``lockstep_timeout`` of wall time first).
+"""
+import time
+
+from amb_ros.analysis.loopstats import LoopStatistics
+from amb_ros.cdr import JointStateCodec, clock_bytes
+from amb_ros.control.protection import describe
+from amb_ros.engine.controller import ControllerStation
+from amb_ros.engine.plant import PlantStation
+from amb_ros.engine.sensors import SensorStation
+from amb_ros.interfaces import BOUND_VELOCITY, NAMES
+from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.stack import kind_of, state_joints
+
+STATS_BATCH = 256          # steps of monitor statistics computed at once
+WRITE_BATCH = 256          # steps of messages written to the bag at once
+
+
+def _diag_bytes(stamp_ns, statuses):
+    """A serialized diagnostic_msgs/DiagnosticArray of [(level, name, message, [(key,
+    value)])] (rosbags' CDR: the bytes rclpy sends)."""
+    from amb_ros.bag import typestore
+    ts = typestore()
+    Arr = ts.types['diagnostic_msgs/msg/DiagnosticArray']
+    St = ts.types['diagnostic_msgs/msg/DiagnosticStatus']
+    KV = ts.types['diagnostic_msgs/msg/KeyValue']
+    Header = ts.types['std_msgs/msg/Header']
+    Time = ts.types['builtin_interfaces/msg/Time']
+    sec, nsec = divmod(stamp_ns, 1_000_000_000)
+    msg = Arr(header=Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=''),
+              status=[St(level=level, name=name, message=message, hardware_id='amb_ros',
+                         values=[KV(key=k, value=v) for k, v in values])
+                      for level, name, message, values in statuses])
+    return bytes(ts.serialize_cdr(msg, 'diagnostic_msgs/msg/DiagnosticArray'))
+
+
+ERROR, WARN = 2, 1
+
+
+def trip_bytes(stamp_ns, trip, by):
+    """The ``amb/protection/trip`` message of a trip, as nodes.common.trip_message."""
+    return _diag_bytes(stamp_ns, [(ERROR, 'amb_ros/%s/trip' % by, describe(dict(trip, by=by)),
+                                   [(k, str(trip[k])) for k in ('rule', 'channel', 'value',
+                                                                'limit', 't')])])
+
+
+class CoreStack:
+    """The stack of a validated config ``cfg`` ({node: params}); ``bag_dir``: where to
+    write the bag (None: no bag); ``monitor``: keep the monitor's statistics."""
+
+    def __init__(self, cfg, bag_dir=None, monitor=True):
+        self.cfg = cfg
+        p = cfg['plant']
+        self.plant = PlantStation(p, BOUND_VELOCITY)
+        self.sensors = SensorStation(cfg['sensors'])
+        self.notes = []
+        self.axial = ControllerStation(cfg['axial_controller'], True, 'axial_controller',
+                                       say=self.notes.append)
+        self.radial = ControllerStation(cfg['radial_controller'], False, 'radial_controller',
+                                        say=self.notes.append)
+        self.dt = p['dt']
+        self.dt_ns = int(round(self.dt * 1e9))
+        self.n_end = int(round(p['duration'] / self.dt))
+        self.clock_every = p['clock_every']
+        self.silent_trip = p['silent_controller'] == 'trip'
+        self.lockstep_timeout = p['lockstep_timeout']
+        self.trips = []
+        self._pending = []                 # trips of this step, obeyed from the next
+        self.fault = None
+        self.finished = False
+        self.enc_state = JointStateCodec(list(state_joints(p))).encode
+        self.enc_coils = JointStateCodec(COILS).encode
+        self.enc_pos = JointStateCodec(AXES).encode
+        self.enc_key = JointStateCodec(['shaft']).encode
+        self.enc_ax = JointStateCodec(AXIAL_COILS).encode
+        self.enc_rad = JointStateCodec(RADIAL_COILS).encode
+        inj = [c for c in (self.axial, self.radial) if c.injection is not None]
+        self.enc_inj = JointStateCodec([cfg['radial_controller' if inj[0] is self.radial
+                                           else 'axial_controller']['injection.axis']]
+                                       ).encode if inj else None
+        self.bag = None
+        if bag_dir is not None:
+            from amb_ros.bag import BagWriter
+            from amb_ros.interfaces import BY_NAME
+            topics = cfg['recorder']['topics']
+            self.bag = BagWriter(str(bag_dir), {'/' + t: BY_NAME[t].type for t in topics})
+            self._record = {t: '/' + t for t in topics}
+            # per topic: the messages not yet written and their log times (the wall time
+            # of the run's start plus the sim time, plus the order within a step)
+            self._out = {'/' + t: ([], []) for t in topics}
+            self._t0 = time.time_ns()
+            self._seq = 0
+        self.stats = None
+        if monitor:
+            m = cfg['monitor']
+            self.stats = LoopStatistics(
+                p['dt'], m['status_period'], p['touchdown.axial_clearance'],
+                p['touchdown.radial_clearance'], m['levitation_margin'],
+                ((p['axial_bearing.v_min'], p['axial_bearing.v_max']),
+                 (p['radial_bearing.v_min'], p['radial_bearing.v_max'])),
+                kind_of(p).linear_model, lambda ns: None)
+            self._rows = {'state': [], 'current': [], 'axial': [], 'radial': []}
+
+    # ------------------------------------------------------------------ recording
+    def _write(self, key, raw):
+        topic = self._record.get(NAMES[key]) if self.bag is not None else None
+        if topic is not None:
+            raws, times = self._out[topic]
+            self._seq += 1
+            raws.append(raw)
+            times.append(self._t0 + self.plant.k * self.dt_ns + self._seq)
+            if len(raws) >= WRITE_BATCH:
+                self.bag.write_batch(topic, raws, times)
+                raws.clear()
+                times.clear()
+
+    def _flush(self):
+        if self.bag is not None:
+            for topic, (raws, times) in self._out.items():
+                if raws:
+                    self.bag.write_batch(topic, raws, times)
+                    raws.clear()
+                    times.clear()
+
+    def _fault_status(self, ns, name, events):
+        for ev in events:
+            self._write('diagnostics', _diag_bytes(ns, [(WARN, name, 'fault injected at t = '
+                                                        '%.4f s: %s' % ev, [])]))
+
+    def _trip(self, ns, trip, by):
+        """A trip sent: recorded, and obeyed by the other controllers once this step's
+        answers are in (``_obey``), as in the graph."""
+        trip = dict(trip, by=by)
+        if len(self.trips) < 8 and trip not in self.trips:
+            self.trips.append(trip)
+        self._write('trip', trip_bytes(ns, trip, by))
+        self._pending.append(trip)
+
+    def _obey(self):
+        for trip in self._pending:
+            for c in (self.axial, self.radial):
+                if c.name != trip['by']:
+                    c.obey(trip)
+        self._pending.clear()
+
+    def _stats(self, key, ns, values, flush=False):
+        if self.stats is None:
+            return
+        rows = self._rows
+        if key is not None:
+            rows[key].append((ns, values))
+        if flush or len(rows['state']) >= STATS_BATCH:
+            import numpy as np
+            arrays = {}
+            for k, r in rows.items():
+                if r:
+                    t = np.array([x[0] for x in r], dtype=np.int64)
+                    arrays[k] = (t, np.array([x[1] for x in r], dtype=float),
+                                 np.arange(len(r), dtype=np.int64))
+                else:
+                    arrays[k] = None
+            self.stats.add(arrays['state'], arrays['current'], arrays['axial'],
+                           arrays['radial'])
+            for r in rows.values():
+                r.clear()
+
+    # ------------------------------------------------------------------ the schedule
+    def step(self):
+        """Step k: publish, measure, control, integrate. False once the run ended."""
+        pl = self.plant
+        k = pl.k
+        ns = k * self.dt_ns
+        if k % self.clock_every == 0:
+            self._write('clock', clock_bytes(ns))
+        pos, vel, cur = pl.outputs()
+        self._write('state', self.enc_state(ns, pos, vel))
+        self._write('coil_current', self.enc_coils(ns, (), (), cur))
+        self._stats('state', ns, pos[:6])
+        self._stats('current', ns, cur)
+        mp, mv, mc, key, events = self.sensors.measure(ns, pos, vel, cur)
+        self._fault_status(ns, 'amb_ros/sensors/fault', events)
+        self._write('keyphasor', self.enc_key(ns, [key[0]], [key[1]]))
+        self._write('sensor_current', self.enc_coils(ns, (), (), mc))
+        self._write('sensor_position', self.enc_pos(ns, mp, mv))
+        for c, off, n, enc, topic, sk in ((self.axial, 0, 2, self.enc_ax, 'axial_voltage',
+                                           'axial'),
+                                          (self.radial, 2, 8, self.enc_rad, 'radial_voltage',
+                                           'radial')):
+            if off in pl.dead:
+                continue
+            out = c.step(ns, mp, mv, mc if c.use_current else (), key)
+            if out.halted:
+                self._fault_status(ns, 'amb_ros/%s/fault' % c.name, [(
+                    ns * 1e-9, '%s stops answering (fault.stop_at)' % c.name)])
+            if out.trip is not None:
+                self._trip(ns, out.trip, c.name)
+            if out.injection is not None:
+                self._write('injection', self.enc_inj(ns, [out.injection[0]],
+                                                      [out.injection[1]], [out.injection[2]]))
+            if out.failure is not None:
+                self.fault = out.failure
+                return False
+            if out.voltages is None:       # halted: silent from now on
+                if not self.silent_trip:
+                    self.fault = ('lockstep fault: %s stopped answering at step %d (t = %.6f '
+                                  's)' % (c.name, k, k * self.dt))
+                    return False
+                pl.silence(off, n)
+                self._trip(ns, {'rule': 'silent controller', 'channel': c.name,
+                                'value': self.lockstep_timeout,
+                                'limit': self.lockstep_timeout, 't': k * self.dt}, 'plant')
+                continue
+            pl.set_voltages(off, out.voltages)
+            self._write(topic, enc(ns, (), (), out.voltages))
+            self._stats(sk, ns, out.voltages)
+        self._obey()
+        if k >= self.n_end:                # the last step is answered, not integrated
+            self.finished = True
+            return False
+        res = pl.advance(lambda evs: self._fault_status(ns, 'amb_ros/plant/fault', evs))
+        if res.failure is not None:
+            self.fault = res.failure
+            return False
+        if res.trip is not None:           # it reaches the controllers before step k + 1
+            self._trip(pl.k * self.dt_ns, res.trip, 'plant')
+            self._obey()
+        return True
+
+    def run(self, stop=lambda: False, progress=None):
+        """Step to the end (or until ``stop()``); ``progress(k, n)`` now and then."""
+        while not stop() and self.step():
+            if progress is not None and self.plant.k % 1000 == 0:
+                progress(self.plant.k, self.n_end)
+        self._stats(None, 0, None, flush=True)
+
+    def final(self):
+        """The plant's final report, as the run summary reads it."""
+        out = self.plant.final()
+        out.update({'invalid_commands': 0, 'repeated_commands': 0, 'fault': self.fault,
+                    'trips': list(self.trips)})
+        return out
+
+    def close(self):
+        if self.bag is not None:
+            self._flush()
+            self.bag.close()
+
+
+def run_core(cfg, bag_dir, monitor, stop, progress):
+    """amb-run --engine core: (steps, wall_s, fault, k_end, final), as the graph's runs
+    give them."""
+    st = CoreStack(cfg, bag_dir, monitor)
+    t0 = time.monotonic()
+    try:
+        st.run(lambda: stop.signum is not None, progress)
+    finally:
+        st.close()
+    wall = time.monotonic() - t0
+    fault = st.fault or (st.bag.error if st.bag is not None else None)
+    return st.plant.k, wall, fault, st.plant.k, st.final()

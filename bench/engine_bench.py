@@ -1,0 +1,75 @@
+"""The core engine against the node graph: steps per second of the same scenario, with
+the bag and the monitor, in one process each (the graph: InProcessStack on its own
+Context), for the rigid and the flexible rotor.
+
+  python bench/engine_bench.py [--duration 1.0]      (in ./amb shell, own ROS_DOMAIN_ID)
+
+Prints a table and ``RESULT {...}``: steps/s of each engine and the ratios core/graph
+and flexible/rigid per engine. The first run on a machine compiles the plants'
+kernels (model.kernels: about 5 s, cached on disk); the figures are of later runs.
+"""
+import argparse
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, '..'))
+CONFIG = os.path.join(HERE, '..', 'config')
+
+
+def core(cfg, bag):
+    from amb_ros.engine.core import CoreStack
+    st = CoreStack(cfg, bag, True)
+    t0 = time.perf_counter()
+    try:
+        st.run()
+    finally:
+        st.close()
+    return st.plant.k / (time.perf_counter() - t0)
+
+
+def graph(cfg, bag):
+    from amb_ros.run import InProcessStack
+    st = InProcessStack(cfg, bag, True)
+    try:
+        pl = st.plant
+        st.spin_until(lambda: pl.started, 30)
+        k0, t0 = pl.k, time.perf_counter()
+        st.spin_until(lambda: pl.finished, 600)
+        return (pl.k - k0) / (time.perf_counter() - t0)
+    finally:
+        st.close()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    ap.add_argument('--duration', type=float, default=1.0, help='simulated s per run')
+    a = ap.parse_args()
+    from amb_ros.stack import load_stack
+    out = {}
+    for rotor, path in (('rigid', 'default.yaml'), ('flexible', 'flexible.yaml')):
+        cfg = load_stack(os.path.join(CONFIG, path))
+        cfg['plant']['duration'] = a.duration
+        for name, fn in (('core', core), ('graph', graph)):
+            d = tempfile.mkdtemp()
+            try:
+                out['%s-%s' % (name, rotor)] = fn(cfg, os.path.join(d, 'bag'))
+            finally:
+                shutil.rmtree(d, ignore_errors=True)
+            print('%-16s %8.0f steps/s' % ('%s-%s' % (name, rotor), out['%s-%s' % (name, rotor)]),
+                  flush=True)
+    ratio = {'core/graph rigid': out['core-rigid'] / out['graph-rigid'],
+             'core/graph flexible': out['core-flexible'] / out['graph-flexible'],
+             'flexible/rigid core': out['core-flexible'] / out['core-rigid'],
+             'flexible/rigid graph': out['graph-flexible'] / out['graph-rigid']}
+    for k, v in ratio.items():
+        print('%-22s %6.2f' % (k, v))
+    print('RESULT ' + json.dumps({'steps_s': out, 'ratio': ratio}))
+
+
+if __name__ == '__main__':
+    main()
