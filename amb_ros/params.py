@@ -215,6 +215,8 @@ for _grp, _unit, _counts in (('position', 'm', 'counts_per_metre'),
     SENSORS.add(_grp + '.offset', 0.0, 'constant error [%s]' % _unit,
                 lo=-0.01 if _unit == 'm' else -1e3, hi=0.01 if _unit == 'm' else 1e3,
                 read_only=False)
+    SENSORS.add(_grp + '.gain', 1.0, 'sensitivity: the reading is gain x the truth (a '
+                'calibration error the controller does not know)', lo=0.1, hi=10.0)
     SENSORS.add(_grp + '.delay', 0, 'delay [samples]', lo=0, hi=1000)
     SENSORS.add(_grp + '.bandwidth', 0.0, 'probe -3 dB frequency, 0 = infinite [Hz]', lo=0.0,
                 hi=1e9)

@@ -73,3 +73,28 @@ def test_bad_probe_parameters(kw, name):
     with pytest.raises(ParameterError) as e:
         ProbeEffects(**kw)
     assert e.value.name == name
+
+
+def test_a_probe_gain_scales_position_and_velocity_and_the_loop_sees_it():
+    """A calibration error: the probe reads gain x the truth (velocity too, it is derived
+    from the same probe); the linear loop of the analysis has the same gain, so a probe
+    reading 20 % high raises the loop gain and changes the computed peak |S|."""
+    m = SensorModel(DT, ProbeEffects(gain=1.2), ProbeEffects(gain=0.9))
+    pos, vel, cur = m.measure(*TRUTH)
+    assert pos == [1.2 * x for x in TRUTH[0]] and vel == [1.2 * x for x in TRUTH[1]]
+    assert cur == [0.9 * x for x in TRUTH[2]]
+    with pytest.raises(ParameterError):
+        ProbeEffects(gain=0.0)
+    import os
+
+    from amb_ros import stack
+    cfg = stack.load_stack(os.path.join(os.path.dirname(__file__), '..', 'config',
+                                        'default.yaml'))
+    peaks = []
+    for g in (1.0, 1.2):
+        sens = dict(cfg['sensors'], **{'position.gain': g})
+        loop = stack.sensitivity_loops(None, cfg['radial_controller'], sensors=sens,
+                                       only='radial')['radial']
+        from amb_ros.analysis.sensitivity import margins
+        peaks.append(max(mg['peak'] for mg in margins(loop)))
+    assert peaks[1] != pytest.approx(peaks[0], rel=1e-3)

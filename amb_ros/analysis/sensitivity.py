@@ -71,8 +71,9 @@ def block_diag(*blocks):
 
 
 def probe_chain(effects, dt, n):
-    """The linear part of ``model.sensors.ChannelBank`` on n channels: low-pass
-    y_k = a y_k-1 + (1 - a) x_k (a = exp(-2 pi f_c dt)), then a delay of d samples."""
+    """The linear part of ``model.sensors.ChannelBank`` on n channels: the gain, a
+    low-pass y_k = a y_k-1 + (1 - a) x_k (a = exp(-2 pi f_c dt)), then a delay of d
+    samples."""
     a = math.exp(-2.0 * math.pi * effects.bandwidth * dt) if effects.bandwidth else 0.0
     d = effects.delay
     # one channel, states: (y_k-1 of the low-pass, the last d outputs of it, newest first)
@@ -94,6 +95,8 @@ def probe_chain(effects, dt, n):
         C[0, o + d - 1] = 1.0            # the value of d steps ago
     else:
         C[0], D[0, 0] = lp_x, lp_u
+    if effects.gain != 1.0:
+        C, D = effects.gain * C, effects.gain * D
     one = Discrete(A, B, C, D)
     return block_diag(*[one] * n) if n > 1 else one
 
@@ -280,7 +283,7 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
     Cp_all, Cv_all = plant.probe_rows(sensor_interp)
     pos_fx, cur_fx = ((sensors.pos.fx, sensors.cur.fx) if sensors is not None else
                       (ProbeEffects(), ProbeEffects()))
-    vel_fx = ProbeEffects(delay=pos_fx.delay, bandwidth=pos_fx.bandwidth)
+    vel_fx = ProbeEffects(delay=pos_fx.delay, bandwidth=pos_fx.bandwidth, gain=pos_fx.gain)
     out = {}
     for name, law, coils, ax in (('axial', axial_law, AXIAL_COILS, (0,)),
                                  ('radial', radial_law, RADIAL_COILS, (1, 2, 3, 4))):

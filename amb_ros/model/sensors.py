@@ -28,10 +28,12 @@ class ProbeEffects:
     runout_phase: float = 0.0      # [rad]
     delay: int = 0                 # samples
     bandwidth: float = 0.0         # -3 dB frequency of the probe (0: infinite) [Hz]
+    gain: float = 1.0              # sensitivity: measured = gain x true (+ offset ...)
 
     def __post_init__(self):
         for k in ('noise', 'counts_per_unit', 'runout', 'bandwidth'):
             non_negative(k, getattr(self, k))
+        require('gain', self.gain, 0.1 <= self.gain <= 10.0, '0.1 .. 10')
         require('delay', self.delay, isinstance(self.delay, int) and 0 <= self.delay <= 1000,
                 'an integer 0..1000 samples')
 
@@ -57,6 +59,8 @@ class ChannelBank:
         if self.ideal:
             return list(values)
         fx = self.fx
+        if fx.gain != 1.0:
+            values = [fx.gain * x for x in values]
         v = [x + fx.offset for x in values] if fx.offset else list(values)
         if fx.runout:
             r = fx.runout * math.cos(theta + fx.runout_phase)
@@ -98,7 +102,8 @@ class SensorModel:
         self.pos = ChannelBank(5, position, dt, seed)
         self.cur = ChannelBank(10, current, dt, seed + 1)
         self.vel = ChannelBank(5, ProbeEffects(delay=position.delay,
-                                               bandwidth=position.bandwidth), dt, seed + 2)
+                                               bandwidth=position.bandwidth,
+                                               gain=position.gain), dt, seed + 2)
         sa, sb = bearing_planes
         pa, pb = sensor_planes if sensor_planes is not None else bearing_planes
         require('sensor_planes', sensor_planes, sensor_planes is None or pb != pa,

@@ -235,10 +235,10 @@ def build_sensors(p):
     pos = ProbeEffects(noise=p['position.noise'], counts_per_unit=p['position.counts_per_metre'],
                        offset=p['position.offset'], runout=p['position.runout'],
                        runout_phase=p['position.runout_phase'], delay=p['position.delay'],
-                       bandwidth=p['position.bandwidth'])
+                       bandwidth=p['position.bandwidth'], gain=p['position.gain'])
     cur = ProbeEffects(noise=p['current.noise'], counts_per_unit=p['current.counts_per_ampere'],
                        offset=p['current.offset'], delay=p['current.delay'],
-                       bandwidth=p['current.bandwidth'])
+                       bandwidth=p['current.bandwidth'], gain=p['current.gain'])
     planes = None
     if p['sensor_offset_a'] or p['sensor_offset_b']:
         planes = (p['rotor.s_a'] + p['sensor_offset_a'], p['rotor.s_b'] + p['sensor_offset_b'])
