@@ -21,6 +21,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml') + glob('config/*.xml'))),
         ('share/' + PACKAGE + '/config/faults', sorted(glob('config/faults/*.yaml'))),
+        ('share/' + PACKAGE + '/config/sweeps', sorted(glob('config/sweeps/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

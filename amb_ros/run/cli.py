@@ -56,17 +56,26 @@ def parse_args(argv):
                     'DIR/*.yaml over the config, print a table (fault, detected after, '
                     'action, outcome, peak orbit, peak contact force), write it as JSON '
                     'and the plots of each case into the run folder')
+    ap.add_argument('--sweep', metavar='FILE',
+                    help='a study: a grid and/or Monte Carlo draws over any parameters '
+                    '(config/sweeps/*.yaml), each case a run; writes sweep.csv, sweep.json '
+                    'and sweep.png into the run folder')
     ap.add_argument('--jobs', type=int, default=1, metavar='N',
-                    help='with --faults: run N cases at once, each in a process and a '
-                    'namespace of its own (default 1; the results do not depend on it)')
+                    help='with --faults: run N cases at once on an embedded Dask '
+                    'LocalCluster of N worker processes (default 1: one after the other '
+                    'here; the results do not depend on it)')
+    ap.add_argument('--scheduler', metavar='ADDRESS',
+                    help='with --faults: run the cases on a running Dask cluster, e.g. '
+                    'tcp://127.0.0.1:8786 (`dask scheduler`, `dask worker ADDRESS` with '
+                    'this venv on each machine)')
     ap.add_argument('--duration', type=float, help='simulated time [s] (default: plant.duration '
                     'of the config)')
     ap.add_argument('--mode', choices=('lockstep', 'realtime'), help='default: plant.mode')
     ap.add_argument('--processes', action='store_true', help='one process per node')
-    ap.add_argument('--engine', choices=('graph', 'core'), default='graph',
-                    help='graph: the ROS 2 nodes over DDS (default); core: the same stations '
-                    'stepped in one schedule without DDS, the same bag, summary and plots '
-                    '(batch work: studies, fault matrices)')
+    ap.add_argument('--engine', choices=('graph', 'core'), default=None,
+                    help='graph: the ROS 2 nodes over DDS (the default of a run); core: the '
+                    'same stations stepped in one schedule without DDS, the same bag, '
+                    'summary and plots (the default of --faults)')
     ap.add_argument('--namespace', metavar='NS', default='/', help='ROS namespace of the '
                     'whole stack: every node and topic under it (default: /)')
     ap.add_argument('--record', metavar='DIR', help='bag directory (default: RUN/bag)')
@@ -106,6 +115,10 @@ def configure(a):
             raise ConfigError('--seed = %d is out of range: allowed 0..2147483647' % a.seed)
         cfg['sensors']['seed'] = a.seed
     a.namespace = check_namespace(a.namespace)
+    if a.faults and a.sweep:
+        raise ConfigError('--faults and --sweep are two studies: give one')
+    if a.engine is None:
+        a.engine = 'core' if a.faults or a.sweep else 'graph'
     if a.engine == 'core':
         bad = [o for o, on in (('--processes', a.processes), ('--nodes', a.nodes),
                                ('--mode realtime', cfg['plant']['mode'] == 'realtime'))
@@ -116,8 +129,9 @@ def configure(a):
     if not 1 <= a.jobs <= 64:
         raise ConfigError('--jobs = %d is out of range: allowed 1..64 (cases at once, with '
                           '--faults)' % a.jobs)
-    if a.jobs > 1 and not a.faults:
-        raise ConfigError('--jobs runs fault-matrix cases at once: give --faults DIR too')
+    if (a.jobs > 1 or a.scheduler) and not (a.faults or a.sweep):
+        raise ConfigError('--jobs and --scheduler run the cases of a study: give --faults '
+                          'DIR or --sweep FILE too')
     left_out = {'--no-monitor': a.no_monitor, '--no-record': a.no_record}
     stack_nodes = [n.name for n in NODES if not left_out.get(n.leave_out)]
     if a.nodes is None:
@@ -181,6 +195,15 @@ def main(argv=None):
                     run_dir, e.strerror or e), file=sys.stderr)
                 return EXIT_USAGE
             return run_matrix(a, a.config or [default_config()], run_dir, sig)
+        if a.sweep:
+            try:
+                run_dir.mkdir(parents=True)
+            except OSError as e:
+                print('amb-run: cannot create the run folder %s: %s' % (
+                    run_dir, e.strerror or e), file=sys.stderr)
+                return EXIT_USAGE
+            from amb_ros.run.sweep import run_sweep
+            return run_sweep(a, a.config or [default_config()], run_dir, sig)
         if 'plant' not in a.local:
             return run_remote(a, path, cfg, sig)
         if 'recorder' not in a.local:

@@ -1,7 +1,7 @@
-"""amb-run --faults: the fault matrix, every scenario of a folder over the config,
-case by case or on worker processes, as a table and faults.json."""
+"""amb-run --faults: the fault matrix, every scenario of a folder over the config, as
+a table and faults.json; the cases on the study executor (run.study: Dask)."""
 import json
-import signal
+import shutil
 import sys
 from pathlib import Path
 
@@ -24,9 +24,10 @@ def outcome(summary):
     return 'touchdown'
 
 
-def matrix_case(name, cfg, case, namespace, stop, engine='graph'):
-    """One case of the fault matrix through the node graph: its bag, plots and summary
-    in ``case``; the row of the table (jsonable)."""
+def matrix_case(name, cfg, case, namespace, stop, engine='core'):
+    """One case of the fault matrix in ``engine`` (core, or graph: the node graph in
+    ``namespace``): its bag, plots and summary in ``case``; the row of the table
+    (jsonable)."""
     from amb_ros.report import summarize
     case.mkdir(parents=True)
     progress = Progress(cfg['plant']['dt'], True)
@@ -61,84 +62,6 @@ def matrix_line(row):
         '%.0f N' % bb if bb is not None else '-')
 
 
-_STOP_ALL = None                      # a worker's view of the parent's stop (an Event)
-
-
-def _matrix_init(event):
-    """A fault-matrix worker: SIGINT is the parent's to decide between cases."""
-    global _STOP_ALL
-    _STOP_ALL = event
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-class _WorkerStop:
-    """The stop flags of a case in a worker: its own SIGINT/SIGTERM (a Ctrl-C reaches the
-    whole process group) or the parent's stop, whichever comes first."""
-
-    def __init__(self):
-        from amb_ros.nodes.common import Signals
-        self.sig = Signals()
-        self.late_fault = None
-
-    @property
-    def signum(self):
-        if self.sig.signum is None and _STOP_ALL is not None and _STOP_ALL.is_set():
-            return signal.SIGINT
-        return self.sig.signum
-
-    def restore(self):
-        self.sig.restore()
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _matrix_worker(name, cfg, case, namespace, engine='graph'):
-    """A case in a worker process, ended early with its bag closed on a stop."""
-    if _STOP_ALL is not None and _STOP_ALL.is_set():
-        return None, signal.SIGINT
-    stop = _WorkerStop()
-    try:
-        return matrix_case(name, cfg, case, namespace, stop, engine), stop.signum
-    finally:
-        stop.restore()
-
-
-def _matrix_parallel(cfgs, run_dir, a, stop):
-    """The cases on ``a.jobs`` worker processes (spawned: a fresh rclpy each), case i in
-    the namespace <namespace>/matrix_<i> so that concurrent stacks never meet; lockstep
-    makes each case's result the same as in one process. Rows as they finish; on a
-    signal the running cases end (their bags closed) and no other starts."""
-    import concurrent.futures as cf
-    import multiprocessing
-    mp = multiprocessing.get_context('spawn')
-    event = mp.Event()
-    rows = {}
-    base = a.namespace.rstrip('/')
-    with cf.ProcessPoolExecutor(max_workers=a.jobs, mp_context=mp, initializer=_matrix_init,
-                                initargs=(event,)) as pool:
-        pending = {pool.submit(_matrix_worker, name, cfg, run_dir / name,
-                               '%s/matrix_%d' % (base, i), a.engine)
-                   for i, (name, cfg) in enumerate(cfgs)}
-        try:
-            while pending:
-                done, pending = cf.wait(pending, timeout=0.1, return_when=cf.FIRST_COMPLETED)
-                for f in done:
-                    if f.cancelled():
-                        continue
-                    row, signum = f.result()
-                    if row is not None:
-                        rows[row['case']] = row
-                        print(matrix_line(row), flush=True)
-                    if signum is not None and stop.signum is None:
-                        stop.signum = signum
-                if stop.signum is not None and not event.is_set():
-                    event.set()
-                    for f in pending:
-                        f.cancel()
-        except cf.process.BrokenProcessPool as e:
-            print('amb-run: a fault-matrix worker died: %s' % e, file=sys.stderr)
-    return rows
-
-
 def run_matrix(a, paths, run_dir, stop):
     """Every scenario of ``a.faults`` over ``paths``: a table, faults.json, plots per case."""
     from amb_ros.stack import load_stack
@@ -154,15 +77,19 @@ def run_matrix(a, paths, run_dir, stop):
     head = '%-26s %-44s %9s %-10s %-15s %7s %9s' % (
         'case', 'fault', 'detected', 'action', 'outcome', 'orbit', 'contact')
     print(head + '\n' + '-' * len(head), flush=True)
-    rows = {}
-    if a.jobs == 1:
-        for name, cfg in cfgs:
-            if stop.signum is not None:
-                break
-            rows[name] = matrix_case(name, cfg, run_dir / name, a.namespace, stop, a.engine)
-            print(matrix_line(rows[name]), flush=True)
-    else:
-        rows = _matrix_parallel(cfgs, run_dir, a, stop)
+    from amb_ros.run.study import run_cases
+    base = a.namespace.rstrip('/')
+    # case i in the namespace <namespace>/matrix_<i> (the graph engine: concurrent stacks
+    # never meet); lockstep makes each case's result the same wherever it runs
+    cases = [(name, cfg, run_dir / name, '%s/matrix_%d' % (base, i) if a.jobs > 1 or
+              a.scheduler else a.namespace) for i, (name, cfg) in enumerate(cfgs)]
+    try:
+        rows = run_cases(matrix_case, cases, a, stop,
+                         lambda row: print(matrix_line(row), flush=True))
+    except ConfigError as e:
+        print('amb-run: %s' % e, file=sys.stderr)
+        shutil.rmtree(run_dir, ignore_errors=True)         # nothing was run: no folder
+        return EXIT_USAGE
     rows = [rows[name] for name, _ in cfgs if name in rows]
     (run_dir / 'faults.json').write_text(json.dumps(jsonable(rows), indent=1, allow_nan=False))
     print('amb-run: %d cases; orbit = peak distance from the setpoint after the fault / '

@@ -1,0 +1,99 @@
+"""The executor of every study (the fault matrix, a sweep): Dask distributed.
+
+``--jobs N`` (N > 1) starts an embedded ``LocalCluster`` of N single-threaded worker
+processes; ``--scheduler ADDRESS`` submits to a running cluster (``dask scheduler``
+and ``dask worker ADDRESS`` on any machines with this project's venv); ``--jobs 1``
+without a scheduler runs the cases one after the other in this process.
+
+Each case is one task, keyed by its name: a worker that dies mid-case has its case
+run again elsewhere (the scheduler reschedules the tasks of a lost worker; a case
+writes its folder anew), and the rows come back one per case, whatever happened.
+A SIGINT or SIGTERM cancels what has not finished and keeps the finished rows.
+"""
+import shutil
+import signal
+import sys
+import time
+
+from amb_ros.config import ConfigError
+
+
+class _NoStop:
+    """The stop flags of a case in a worker: a cancelled task is ended by Dask."""
+    signum = None
+    late_fault = None
+
+
+def case_task(fn, name, cfg, case, namespace, engine):
+    """One case in a worker: ``fn(name, cfg, case, namespace, stop, engine)`` in a fresh
+    case folder (a case run again after a lost worker starts over)."""
+    shutil.rmtree(case, ignore_errors=True)
+    return fn(name, cfg, case, namespace, _NoStop(), engine)
+
+
+def client_for(a):
+    """A distributed.Client: of ``a.scheduler``, or of a LocalCluster of ``a.jobs``
+    workers; ConfigError (one line) when the scheduler cannot be reached."""
+    import logging
+
+    from distributed import Client, LocalCluster
+    if a.scheduler:
+        try:
+            return Client(a.scheduler, timeout='10s')
+        except (OSError, TimeoutError, ValueError) as e:
+            raise ConfigError('--scheduler = %r: cannot reach a Dask scheduler there (%s): '
+                              'allowed the address of a running `dask scheduler`, e.g. '
+                              'tcp://127.0.0.1:8786' % (a.scheduler[:100], e)) from None
+    # the workers ignore SIGINT (inherited through exec): a Ctrl-C reaches the whole
+    # process group, and it is this process's to decide (it cancels the cases and
+    # closes the cluster, which ends the workers)
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        cluster = LocalCluster(n_workers=a.jobs, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    finally:
+        signal.signal(signal.SIGINT, old)
+    return Client(cluster)
+
+
+def run_cases(fn, cases, a, stop, on_row):
+    """Run ``cases`` [(name, cfg, case folder, namespace)] with ``fn`` (a module-level
+    function, see case_task) on the study's executor; ``on_row(row)`` as each
+    finishes. Returns {name: row} of the finished ones."""
+    rows = {}
+    if a.jobs == 1 and not a.scheduler:
+        for name, cfg, case, ns in cases:
+            if stop.signum is not None:
+                break
+            rows[name] = fn(name, cfg, case, ns, stop, a.engine)
+            on_row(rows[name])
+        return rows
+    from distributed import wait
+    client = client_for(a)
+    try:
+        futures = {client.submit(case_task, fn, name, cfg, case, ns, a.engine,
+                                 key='case-%s-%d' % (name, i), pure=False, retries=1): name
+                   for i, (name, cfg, case, ns) in enumerate(cases)}
+        pending = set(futures)
+        while pending and stop.signum is None:
+            try:
+                done, pending = wait(pending, timeout=0.2, return_when='FIRST_COMPLETED')
+            except TimeoutError:           # nothing finished yet: look at the flags again
+                continue
+            for f in done:
+                if f.status == 'finished':
+                    row = f.result()
+                    rows[row['case']] = row
+                    on_row(row)
+                else:
+                    print('amb-run: case %s failed: %s' % (futures[f], f.exception()),
+                          file=sys.stderr)
+        if pending:
+            client.cancel(list(pending))
+    finally:
+        cluster = getattr(client, 'cluster', None)
+        client.close(timeout=10)
+        if cluster is not None:
+            cluster.close(timeout=10)
+        time.sleep(0.1)
+    return rows
