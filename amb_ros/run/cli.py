@@ -187,15 +187,7 @@ def main(argv=None):
                       'nodes ' + ', '.join(who[:3]) if who else 'from another process'),
                   file=sys.stderr)
             return EXIT_USAGE
-        if a.faults:
-            try:
-                run_dir.mkdir(parents=True)
-            except OSError as e:
-                print('amb-run: cannot create the run folder %s: %s' % (
-                    run_dir, e.strerror or e), file=sys.stderr)
-                return EXIT_USAGE
-            return run_matrix(a, a.config or [default_config()], run_dir, sig)
-        if a.sweep:
+        if a.faults or a.sweep:
             try:
                 run_dir.mkdir(parents=True)
             except OSError as e:
@@ -203,7 +195,8 @@ def main(argv=None):
                     run_dir, e.strerror or e), file=sys.stderr)
                 return EXIT_USAGE
             from amb_ros.run.sweep import run_sweep
-            return run_sweep(a, a.config or [default_config()], run_dir, sig)
+            study = run_matrix if a.faults else run_sweep
+            return study(a, a.config or [default_config()], run_dir, sig)
         if 'plant' not in a.local:
             return run_remote(a, path, cfg, sig)
         if 'recorder' not in a.local:

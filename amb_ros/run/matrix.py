@@ -7,7 +7,6 @@ from pathlib import Path
 
 from amb_ros.config import ConfigError
 from amb_ros.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
-from amb_ros.run.inprocess import Progress, run_in_process
 
 
 def outcome(summary):
@@ -28,19 +27,8 @@ def matrix_case(name, cfg, case, namespace, stop, engine='core'):
     """One case of the fault matrix in ``engine`` (core, or graph: the node graph in
     ``namespace``): its bag, plots and summary in ``case``; the row of the table
     (jsonable)."""
-    from amb_ros.report import summarize
-    case.mkdir(parents=True)
-    progress = Progress(cfg['plant']['dt'], True)
-    if engine == 'core':
-        from amb_ros.engine.core import run_core
-        steps, wall, fault, k_end, final = run_core(cfg, case / 'bag', True, stop, progress)
-    else:
-        steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
-                                                          progress, namespace)
-    sm = summarize(cfg, case / 'bag', case / 'plots', steps_per_s=steps / max(wall, 1e-9),
-                   wall_s=wall, fault=fault, stopped=stop.signum, k_end=k_end, final=final)
-    (case / 'summary.txt').write_text(sm.pop('text') + '\n')
-    sm = jsonable(sm)
+    from amb_ros.run.study import run_case
+    sm = jsonable(run_case(cfg, case, namespace, stop, engine))
     faults, trip, bb = sm.get('faults_injected') or [], sm.get('trip'), sm.get('backup_bearing')
     return {'case': name, 'fault': faults[0]['text'].split(': ', 1)[-1] if faults else '-',
             'fault_t': faults[0]['t'] if faults else None,

@@ -24,6 +24,27 @@ class _NoStop:
     late_fault = None
 
 
+def run_case(cfg, case, namespace, stop, engine, plots=True):
+    """One case of a study in its folder ``case``: the run in ``engine`` (core, or graph:
+    the node graph in ``namespace``), its bag, its summary (summary.txt) and, with
+    ``plots``, its plots. Returns the summary (without its text)."""
+    from amb_ros.report import summarize
+    from amb_ros.run.inprocess import Progress, run_in_process
+    case.mkdir(parents=True)
+    progress = Progress(cfg['plant']['dt'], True)
+    if engine == 'core':
+        from amb_ros.engine.core import run_core
+        steps, wall, fault, k_end, final = run_core(cfg, case / 'bag', True, stop, progress)
+    else:
+        steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
+                                                          progress, namespace)
+    sm = summarize(cfg, case / 'bag', case / 'plots' if plots else None,
+                   steps_per_s=steps / max(wall, 1e-9), wall_s=wall, fault=fault,
+                   stopped=stop.signum, k_end=k_end, final=final)
+    (case / 'summary.txt').write_text(sm.pop('text') + '\n')
+    return sm
+
+
 def case_task(fn, name, cfg, case, namespace, engine):
     """One case in a worker: ``fn(name, cfg, case, namespace, stop, engine)`` in a fresh
     case folder (a case run again after a lost worker starts over)."""

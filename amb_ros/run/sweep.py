@@ -149,21 +149,10 @@ def truth_margin(cfg):
 def sweep_case(name, cfg, case, namespace, stop, engine='core'):
     """One case: its run, its summary (summary.txt), its row; the bag is removed
     unless the study keeps it."""
-    from amb_ros.report import summarize
-    from amb_ros.run.inprocess import Progress, run_in_process
+    from amb_ros.run.study import run_case
     keep = cfg.pop('_keep_bags', False)
     values = cfg.pop('_values', {})
-    case.mkdir(parents=True)
-    progress = Progress(cfg['plant']['dt'], True)
-    if engine == 'core':
-        from amb_ros.engine.core import run_core
-        steps, wall, fault, k_end, final = run_core(cfg, case / 'bag', True, stop, progress)
-    else:
-        steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
-                                                          progress, namespace)
-    sm = summarize(cfg, case / 'bag', None, steps_per_s=steps / max(wall, 1e-9), wall_s=wall,
-                   fault=fault, stopped=stop.signum, k_end=k_end, final=final)
-    (case / 'summary.txt').write_text(sm.pop('text') + '\n')
+    sm = run_case(cfg, case, namespace, stop, engine, plots=False)
     if not keep:
         shutil.rmtree(case / 'bag', ignore_errors=True)
     peak, zone = truth_margin(cfg)
