@@ -88,3 +88,21 @@ def test_amb_run_with_the_core_engine_writes_the_run_folder_and_refuses_what_nee
         assert r.returncode == 2, (extra, r.stderr)
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and '--engine core' in lines[0], lines
+
+
+def test_a_commissioning_sweep_in_the_core_engine_measures_the_computed_margin(tmp_path):
+    """config/commissioning.yaml (a stepped sine on xa, ISO 14839-3) through the core
+    engine: amb-analyze measures the sensitivity from its bag, as from the graph's,
+    and finds the computed peak |S|."""
+    import json
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config',
+                        os.path.join(CONFIG, 'commissioning.yaml'), '--engine', 'core',
+                        '--quiet', '--no-monitor', '--out', str(tmp_path)], capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    run = next(tmp_path.iterdir())
+    m = subprocess.run([sys.executable, '-m', 'amb_ros.analyze', 'sensitivity', '--measure',
+                        str(run), '--json'], capture_output=True, text=True, timeout=300)
+    assert m.returncode == 0, m.stderr
+    out = json.loads(m.stdout)
+    assert out['axis'] == 'xa' and abs(out['peak_difference_db']) < 0.05, out
