@@ -1,5 +1,5 @@
 """The core engine against the node graph: steps per second of the same scenario, with
-the bag and the monitor, in one process each (the graph: InProcessStack on its own
+the bag (the graph with its monitor too), in one process each (the graph: InProcessStack on its own
 Context), for the rigid and the flexible rotor.
 
   python bench/engine_bench.py [--duration 1.0]      (in ./amb shell, own ROS_DOMAIN_ID)
@@ -23,7 +23,7 @@ CONFIG = os.path.join(HERE, '..', 'config')
 
 def core(cfg, bag):
     from amb_ros.engine.core import CoreStack
-    st = CoreStack(cfg, bag, True)
+    st = CoreStack(cfg, bag)
     t0 = time.perf_counter()
     try:
         st.run()

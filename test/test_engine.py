@@ -31,7 +31,7 @@ def raw_messages(bag):
 
 
 def both(cfg, tmp_path):
-    core = CoreStack(cfg, tmp_path / 'core', True)
+    core = CoreStack(cfg, tmp_path / 'core')
     try:
         core.run()
     finally:

@@ -6,8 +6,8 @@ It steps the very stations the nodes wrap (``PlantStation``, ``SensorStation``, 
 (clock, state, coil currents), the sensors' answer (keyphasor, currents, position),
 both controllers' voltages, then the plant integrates to k + 1. A trip is obeyed by
 the other controller from the next step, as in the graph, where the plant waits for
-both answers of a step before it publishes the next. The monitor's statistics are
-``analysis.loopstats.LoopStatistics`` (the same sums, whatever the batches).
+both answers of a step before it publishes the next. There is no monitor: its
+periodic statuses are the graph's only (the run summary does not read them).
 
 The bag holds what the graph's bag holds, encoded the same way (the stepped topics,
 ``clock`` and ``amb/protection/trip`` byte for byte: ``test/test_engine.py``), with
@@ -18,7 +18,6 @@ waits ``lockstep_timeout`` of wall time first).
 """
 import time
 
-from amb_ros.analysis.loopstats import LoopStatistics
 from amb_ros.cdr import JointStateCodec, clock_bytes
 from amb_ros.control.protection import describe
 from amb_ros.engine.controller import ControllerStation
@@ -26,9 +25,8 @@ from amb_ros.engine.plant import PlantStation
 from amb_ros.engine.sensors import SensorStation
 from amb_ros.interfaces import BOUND_VELOCITY, NAMES
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.stack import kind_of, state_joints
+from amb_ros.stack import state_joints
 
-STATS_BATCH = 256          # steps of monitor statistics computed at once
 WRITE_BATCH = 256          # steps of messages written to the bag at once
 
 
@@ -62,9 +60,9 @@ def trip_bytes(stamp_ns, trip, by):
 
 class CoreStack:
     """The stack of a validated config ``cfg`` ({node: params}); ``bag_dir``: where to
-    write the bag (None: no bag); ``monitor``: keep the monitor's statistics."""
+    write the bag (None: no bag)."""
 
-    def __init__(self, cfg, bag_dir=None, monitor=True):
+    def __init__(self, cfg, bag_dir=None):
         self.cfg = cfg
         p = cfg['plant']
         self.plant = PlantStation(p, BOUND_VELOCITY)
@@ -90,36 +88,26 @@ class CoreStack:
         self.enc_key = JointStateCodec(['shaft']).encode
         self.enc_ax = JointStateCodec(AXIAL_COILS).encode
         self.enc_rad = JointStateCodec(RADIAL_COILS).encode
-        inj = [c for c in (self.axial, self.radial) if c.injection is not None]
-        self.enc_inj = JointStateCodec([cfg['radial_controller' if inj[0] is self.radial
-                                           else 'axial_controller']['injection.axis']]
-                                       ).encode if inj else None
+        axis = next((cfg[c.name]['injection.axis'] for c in (self.axial, self.radial)
+                     if c.injection is not None), None)
+        self.enc_inj = JointStateCodec([axis]).encode if axis is not None else None
         self.bag = None
         if bag_dir is not None:
             from amb_ros.bag import BagWriter
             from amb_ros.interfaces import BY_NAME
             topics = cfg['recorder']['topics']
             self.bag = BagWriter(str(bag_dir), {'/' + t: BY_NAME[t].type for t in topics})
-            self._record = {t: '/' + t for t in topics}
+            # topic key -> the recorded topic it is written to
+            self._record = {k: '/' + n for k, n in NAMES.items() if n in topics}
             # per topic: the messages not yet written and their log times (the wall time
             # of the run's start plus the sim time, plus the order within a step)
             self._out = {'/' + t: ([], []) for t in topics}
             self._t0 = time.time_ns()
             self._seq = 0
-        self.stats = None
-        if monitor:
-            m = cfg['monitor']
-            self.stats = LoopStatistics(
-                p['dt'], m['status_period'], p['touchdown.axial_clearance'],
-                p['touchdown.radial_clearance'], m['levitation_margin'],
-                ((p['axial_bearing.v_min'], p['axial_bearing.v_max']),
-                 (p['radial_bearing.v_min'], p['radial_bearing.v_max'])),
-                kind_of(p).linear_model, lambda ns: None)
-            self._rows = {'state': [], 'current': [], 'axial': [], 'radial': []}
 
     # ------------------------------------------------------------------ recording
     def _write(self, key, raw):
-        topic = self._record.get(NAMES[key]) if self.bag is not None else None
+        topic = self._record.get(key) if self.bag is not None else None
         if topic is not None:
             raws, times = self._out[topic]
             self._seq += 1
@@ -159,27 +147,6 @@ class CoreStack:
                     c.obey(trip)
         self._pending.clear()
 
-    def _stats(self, key, ns, values, flush=False):
-        if self.stats is None:
-            return
-        rows = self._rows
-        if key is not None:
-            rows[key].append((ns, values))
-        if flush or len(rows['state']) >= STATS_BATCH:
-            import numpy as np
-            arrays = {}
-            for k, r in rows.items():
-                if r:
-                    t = np.array([x[0] for x in r], dtype=np.int64)
-                    arrays[k] = (t, np.array([x[1] for x in r], dtype=float),
-                                 np.arange(len(r), dtype=np.int64))
-                else:
-                    arrays[k] = None
-            self.stats.add(arrays['state'], arrays['current'], arrays['axial'],
-                           arrays['radial'])
-            for r in rows.values():
-                r.clear()
-
     # ------------------------------------------------------------------ the schedule
     def step(self):
         """Step k: publish, measure, control, integrate. False once the run ended."""
@@ -191,17 +158,13 @@ class CoreStack:
         pos, vel, cur = pl.outputs()
         self._write('state', self.enc_state(ns, pos, vel))
         self._write('coil_current', self.enc_coils(ns, (), (), cur))
-        self._stats('state', ns, pos[:6])
-        self._stats('current', ns, cur)
         mp, mv, mc, key, events = self.sensors.measure(ns, pos, vel, cur)
         self._fault_status(ns, 'amb_ros/sensors/fault', events)
         self._write('keyphasor', self.enc_key(ns, [key[0]], [key[1]]))
         self._write('sensor_current', self.enc_coils(ns, (), (), mc))
         self._write('sensor_position', self.enc_pos(ns, mp, mv))
-        for c, off, n, enc, topic, sk in ((self.axial, 0, 2, self.enc_ax, 'axial_voltage',
-                                           'axial'),
-                                          (self.radial, 2, 8, self.enc_rad, 'radial_voltage',
-                                           'radial')):
+        for c, off, n, enc, topic in ((self.axial, 0, 2, self.enc_ax, 'axial_voltage'),
+                                      (self.radial, 2, 8, self.enc_rad, 'radial_voltage')):
             if off in pl.dead:
                 continue
             out = c.step(ns, mp, mv, mc if c.use_current else (), key)
@@ -228,7 +191,6 @@ class CoreStack:
                 continue
             pl.set_voltages(off, out.voltages)
             self._write(topic, enc(ns, (), (), out.voltages))
-            self._stats(sk, ns, out.voltages)
         self._obey()
         if k >= self.n_end:                # the last step is answered, not integrated
             self.finished = True
@@ -247,7 +209,6 @@ class CoreStack:
         while not stop() and self.step():
             if progress is not None and self.plant.k % 1000 == 0:
                 progress(self.plant.k, self.n_end)
-        self._stats(None, 0, None, flush=True)
 
     def final(self):
         """The plant's final report, as the run summary reads it."""
@@ -262,10 +223,10 @@ class CoreStack:
             self.bag.close()
 
 
-def run_core(cfg, bag_dir, monitor, stop, progress):
+def run_core(cfg, bag_dir, stop, progress):
     """amb-run --engine core: (steps, wall_s, fault, k_end, final), as the graph's runs
     give them."""
-    st = CoreStack(cfg, bag_dir, monitor)
+    st = CoreStack(cfg, bag_dir)
     t0 = time.monotonic()
     try:
         st.run(lambda: stop.signum is not None, progress)

@@ -227,8 +227,7 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     try:
         if a.engine == 'core':
             from amb_ros.engine.core import run_core
-            steps, wall, fault, k_end, final = run_core(cfg, bag_dir, not a.no_monitor, stop,
-                                                        progress)
+            steps, wall, fault, k_end, final = run_core(cfg, bag_dir, stop, progress)
         elif a.processes:
             steps, wall, fault, k_end, final = run_processes(
                 cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)

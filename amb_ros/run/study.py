@@ -34,7 +34,7 @@ def run_case(cfg, case, namespace, stop, engine, plots=True):
     progress = Progress(cfg['plant']['dt'], True)
     if engine == 'core':
         from amb_ros.engine.core import run_core
-        steps, wall, fault, k_end, final = run_core(cfg, case / 'bag', True, stop, progress)
+        steps, wall, fault, k_end, final = run_core(cfg, case / 'bag', stop, progress)
     else:
         steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
                                                           progress, namespace)
