@@ -266,6 +266,33 @@ def test_bounds_are_per_field_and_plausible_motion_passes():
     assert ib.reasons == {'out of range': 2}
 
 
+@pytest.mark.parametrize('forged_first', [True, False])
+def test_two_messages_for_one_step_conflict_whichever_comes_first(forged_first):
+    """The receiver has moved on to the next step when the second message for a step
+    comes (the network decides the order): a different one is a conflict either way;
+    the same one again is a late copy, counted as stale."""
+    from amb_ros.cdr import JointStateDecoder
+    from amb_ros.nodes.inbox import CONFLICT, NEXT, POSITION, Inbox, StepGate
+    dt = 100000
+    ib = Inbox('t', JointStateDecoder(AXES), (POSITION,), (0.05,), dt)
+    gate = StepGate(dt)
+    enc = JointStateCodec(AXES).encode
+    real = enc(dt, [1e-6] * 5, [0.0] * 5, [0.0] * 5)
+    forged = enc(dt, [1e-4] * 5, [0.0] * 5, [0.0] * 5)
+    first, late = (forged, real) if forged_first else (real, forged)
+    gate.last = 0
+    kind, _ = ib.admit(first, gate)
+    assert kind == NEXT
+    gate.last = dt
+    kind, _ = ib.admit(enc(2 * dt, [1e-6] * 5, [0.0] * 5, [0.0] * 5), gate)
+    assert kind == NEXT
+    gate.last = 2 * dt
+    assert ib.admit(first, gate) == (None, None)           # a late copy: stale, ignored
+    assert ib.reasons == {'stale stamp': 1} and ib.conflict is None
+    kind, _ = ib.admit(late, gate)
+    assert kind == CONFLICT and 'for t = 0.000100 s' in ib.conflict
+
+
 def test_at_speed_the_shaft_angle_stays_a_bounded_joint_angle(tmp_path):
     """The spin angle grows as Omega t inside the plant; on the wire it is in [0, 2 pi),
     so no receiver ever refuses the state of a long run at speed."""

@@ -8,7 +8,8 @@ value, or a stamp off the step grid; it never raises. Each refusal is counted pe
 reason and the last one kept, for ``/diagnostics`` and for the fault that a stream
 of them ends in. ``StepGate`` says what a stamp means in lockstep: the next step,
 a repeat (the plant re-published), a restart (time back to 0), or stale / future
-(counted and ignored).
+(counted and ignored). A message for any of the last ``HISTORY`` steps taken that
+differs from the one taken is a conflict, whichever of the two arrived first.
 """
 import struct
 from collections import deque
@@ -107,6 +108,11 @@ class Inbox:
                 self.forget()               # step 0 again: a restarted plant
             return (NEXT if self.agree(msg) else CONFLICT), msg
         kind = gate.classify(msg[0])
+        if kind == STALE and msg[0] in self.seen and not self.agree(msg):
+            # a late message for a step already taken, unlike what was taken: which of
+            # the two came first depends only on the network, so the order must not
+            # decide whether the forgery is seen (the real one may be the late one)
+            return CONFLICT, msg
         if kind in (STALE, FUTURE):
             self.refuse(StepGate.reason(kind, msg[0], gate.last))
             return None, None
