@@ -205,6 +205,19 @@ PLANT.add('fault.supply.duration', 0.05, _F + 'length of the sag [s]', lo=0.0, h
 PLANT.add('fault.supply.fraction', 0.3, _F + 'supply during the sag, as a fraction of '
           'nominal (all amplifiers)', lo=0.0, hi=1.0, read_only=False)
 
+# The machine's truth where it differs from its model (commissioning): plant-only
+# values of the physical parameters. The controllers and the analyses keep the shared
+# value (the model they were designed on); 0 = the model's value.
+TRUTH_KEYS = ('rotor.mass', 'rotor.Jt', 'rotor.Jp', 'radial_bearing.k', 'radial_bearing.gap',
+              'radial_bearing.R', 'radial_bearing.L_leak', 'axial_bearing.k',
+              'axial_bearing.gap', 'axial_bearing.R', 'axial_bearing.L_leak')
+for _k in TRUTH_KEYS:
+    _d = SHARED.entries[_k][4]
+    PLANT.add('truth.' + _k, 0.0, "the machine's own %s where it is not the model's, 0 = the "
+              "model's (only the plant sees it)" % _d.replace(' [', ', [', 1).split(', [')[0]
+              + ' [' + _d.rsplit('[', 1)[1] if '[' in _d else _d, lo=0.0,
+              hi=SHARED.meta[_k]['hi'])
+
 SENSORS = Schema()
 for _grp, _unit, _counts in (('position', 'm', 'counts_per_metre'),
                              ('current', 'A', 'counts_per_ampere')):
@@ -220,6 +233,10 @@ for _grp, _unit, _counts in (('position', 'm', 'counts_per_metre'),
     SENSORS.add(_grp + '.delay', 0, 'delay [samples]', lo=0, hi=1000)
     SENSORS.add(_grp + '.bandwidth', 0.0, 'probe -3 dB frequency, 0 = infinite [Hz]', lo=0.0,
                 hi=1e9)
+SENSORS.add('truth.position.gain', 0.0, "the probes' own sensitivity where it is not the "
+            "model's position.gain, 0 = the model's (only the sensors see it)", lo=0.0, hi=10.0)
+SENSORS.add('truth.position.delay', -1, "the probes' own delay where it is not the model's "
+            "position.delay, -1 = the model's [samples]", lo=-1, hi=1000)
 SENSORS.add('position.runout', 0.0, 'once-per-revolution error amplitude [m]', lo=0.0,
             hi=0.01)
 SENSORS.add('position.runout_phase', 0.0, 'runout phase [rad]', lo=-100.0, hi=100.0)
@@ -375,8 +392,17 @@ def _controller_schema(axial):
           'stepped sine at the controller input (z for the axial controller; xa, ya, xb, yb '
           'for the radial one; empty = off)', choices=('',) + (('z',) if axial else
                                                                 ('xa', 'ya', 'xb', 'yb')))
-    c.add('injection.amplitude', 1e-6, 'amplitude of the injected sine [m]', lo=0.0, hi=1e-3,
-          open_lo=True)
+    c.add('injection.amplitude', 1e-6, 'amplitude of the injected sine, the largest (with '
+          'injection.safe: per frequency at most this) [m]', lo=0.0, hi=1e-3, open_lo=True)
+    c.add('injection.safe', True, 'per frequency the amplitude the computed loop allows: '
+          'every coil voltage within half its headroom to saturation, the orbit within half '
+          'of injection.max_orbit (ISO 14839-2 zone A)')
+    c.add('injection.max_saturation', 0.01, 'the sweep stops itself (the run is not OK) when '
+          'more than this share of a frequency\'s steps saturate an amplifier ...', lo=0.0,
+          hi=1.0)
+    c.add('injection.max_orbit', 0.3, '... or a bearing moves further than this fraction of '
+          'its clearance from its setpoint (0.3: the ISO 14839-2 zone A/B boundary)', lo=0.0,
+          hi=1.0, open_lo=True)
     c.add('injection.frequencies', [50.0, 100.0, 200.0, 300.0, 350.0, 380.0, 400.0, 410.0,
                                     420.0, 430.0, 450.0, 500.0, 700.0, 1000.0, 2000.0],
           'stepped-sine frequencies, in this order [Hz]', typ=list,

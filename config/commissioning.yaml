@@ -1,9 +1,15 @@
 # ISO 14839-3 commissioning sweep on the default machine (config/default.yaml, at rest:
-# no spin-up, no unbalance): after lift-off, from 0.5 s, a stepped sine of 1 um is added to
-# the measured position of bearing A's x axis at the radial controller's input, 0.1 s per
-# frequency. Then estimate S from the bag and compare it with the computed one:
+# no spin-up, no unbalance): after lift-off, from 0.5 s, a stepped sine of at most 1 um is
+# added to the measured position of bearing A's x axis at the radial controller's input,
+# 0.1 s per frequency, each amplitude lowered to what the computed loop allows
+# (injection.safe: 0.47 um at 1 kHz, 0.24 um at 2 kHz). Then estimate S from the bag,
+# identify the bearing and write the report:
 #   amb-run --config config/commissioning.yaml
 #   amb-analyze sensitivity --measure runs/<stamp> --png runs/<stamp>/plots
+#   amb-analyze identify runs/<stamp>
+#   amb-analyze report runs/<stamp>
+# A machine that is not its model: add to the plant's section, e.g.
+#   truth: {radial_bearing: {k: 8.58e-6}}     # 10 % stronger magnets than the model's
 /**:
   ros__parameters:
     dt: 1.0e-4                 # control period [s]: 10 kHz

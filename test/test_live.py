@@ -155,3 +155,24 @@ def test_an_accepted_set_waits_for_the_loop_and_a_refused_one_changes_nothing():
         assert ctl.law.axes[0].__dict__ != gains
     finally:
         st.close()
+
+
+def test_each_accepted_and_each_refused_set_is_one_line_of_the_node_log(capfd):
+    """What an operator reads in the node's log after `ros2 param set`: one line per
+    set, naming the parameter, the value and (refused) why."""
+    st = InProcessStack(stack.load_stack(DEFAULT), monitor=False, only=['radial_controller'])
+    try:
+        ctl = st.nodes['radial_controller']
+        kp = ctl.params['cascade.Kp']
+        capfd.readouterr()
+        assert not ctl.set_parameters([Parameter('cascade.Kp', value=kp * 1e-3)])[0].successful
+        assert ctl.set_parameters([Parameter('cascade.Kp', value=kp * 1.01)])[0].successful
+        ctl.live.apply()
+    finally:
+        st.close()
+    err = capfd.readouterr().err.splitlines()
+    refused = [ln for ln in err if 'live set refused' in ln]
+    accepted = [ln for ln in err if 'live set in force' in ln]
+    assert len(refused) == 1 and 'cascade.Kp = %r' % (kp * 1e-3) in refused[0], err
+    assert 'allowed' in refused[0] and '[radial_controller]' in refused[0]
+    assert len(accepted) == 1 and 'cascade.Kp = %r' % (kp * 1.01) in accepted[0], err

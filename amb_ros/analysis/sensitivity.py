@@ -155,6 +155,8 @@ class Loop:
     C: np.ndarray
     dt: float
     Bu: np.ndarray = None           # a differential voltage added at the law's output
+    Cv: np.ndarray = None           # the law's coil voltages (outputs) ...
+    Dv: np.ndarray = None           # ... and their feed-through from d
     spectral_radius: float = field(init=False)
 
     def __post_init__(self):
@@ -177,7 +179,12 @@ class Loop:
         the law's output (v+ += u, v- -= u), the other loops closed: (len(f), n, n)."""
         return self._response(f, self.Bu)
 
-    def _response(self, f, B):
+    def KS(self, f):
+        """The coil voltages per metre injected (the change about the operating point,
+        [V/m]): (len(f), coils, n), the other loops closed."""
+        return self._response(f, self.B, self.Cv) + self.Dv[None]
+
+    def _response(self, f, B, C=None):
         """C (zI - A)^-1 B on the unit circle, by the complex Schur form of the balanced
         A (D^-1 A D = U T U^H, computed once per loop; A spans 1e-8 to 4e7 without the
         balancing, and the Schur solution then loses 4 % against a dense solve, 4e-10
@@ -188,8 +195,9 @@ class Loop:
         f = np.atleast_1d(np.asarray(f, dtype=float))
         z = np.exp(2j * np.pi * f * self.dt)
         n = self.A.shape[0]
+        C = self.C if C is None else C
         if n == 0:
-            return np.zeros((len(f), self.C.shape[0], B.shape[1]), dtype=complex)
+            return np.zeros((len(f), C.shape[0], B.shape[1]), dtype=complex)
         if getattr(self, '_schur', None) is None:
             _, (sc, _) = matrix_balance(self.A, permute=False, separate=True)
             Ab = self.A / sc[:, None] * sc[None, :]
@@ -201,7 +209,7 @@ class Loop:
         for i in range(n - 1, -1, -1):
             acc = Bt[i][None, :] + (T[i, i + 1:] @ X[:, i + 1:, :] if i + 1 < n else 0.0)
             X[:, i, :] = acc / d[:, i:i + 1]
-        return np.einsum('ij,fjk->fik', (self.C * sc[None, :]) @ U, X)
+        return np.einsum('ij,fjk->fik', (C * sc[None, :]) @ U, X)
 
 
 def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
@@ -230,7 +238,23 @@ def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
     C[:, nx:nx + ns] = W_s[:n_pos]
     Bu = np.zeros((nx + ns + nk, n_pos))
     Bu[:nx] = Gam @ np.kron(np.eye(n_pos), [[1.0], [-1.0]])
-    return Loop(tuple(axes), A, B, C, dt, Bu)
+    Cv = np.hstack([Dk @ W_x, Dk @ W_s, Ck])          # v = Dk w + Ck x_k
+    return Loop(tuple(axes), A, B, C, dt, Bu, Cv, Dk @ Ed)
+
+
+def safe_amplitudes(loop, axis, freqs, amplitude, headroom, orbit, share=0.5):
+    """The injection amplitude [m] per frequency of a sweep on ``axis`` (its index in
+    ``loop.axes``): at most ``amplitude``, and with the computed loop every coil
+    voltage's swing below ``share`` of ``headroom`` [V] (the distance from the
+    operating voltage to the amplifier's limit) and the motion at the probe,
+    |S - 1| d, below ``share`` of ``orbit`` [m] (the zone the sweep must stay in)."""
+    freqs = np.asarray(freqs, dtype=float)
+    v = np.abs(loop.KS(freqs)[:, :, axis]).max(axis=1)          # [V/m] worst coil
+    x = np.abs(loop.S(freqs)[:, axis, axis] - 1.0)              # [m/m] at the probe
+    with np.errstate(divide='ignore'):
+        out = np.minimum.reduce([np.full(len(freqs), float(amplitude)),
+                                 share * headroom / v, share * orbit / x])
+    return [float(a) for a in out]
 
 
 def law_form(law, pos0, vel0, cur0, n_axes, n_coils):

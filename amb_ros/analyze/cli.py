@@ -56,6 +56,9 @@ def build_parser():
             sp.add_argument('--measure', metavar='RUN', help='estimate S from a recorded run '
                             'folder (amb-run with injection.axis set) and compare')
             sp.add_argument('--bag', help='the bag of --measure (default: RUN/bag)')
+            sp.add_argument('--coherence', type=float, default=0.8, metavar='C',
+                            help='--measure: flag the points below this coherence, in [0, 1] '
+                            '(default: %(default)g)')
         if name == 'design':
             sp.add_argument('--method', choices=('lqg', 'place'), default='lqg',
                             help='discrete LQG with integral action, or pole placement '
@@ -86,11 +89,36 @@ def build_parser():
             sp.add_argument('--place', metavar='POLES',
                             help='four closed-loop poles [1/s], e.g. --place=-350+606j,-350-606j,'
                             '-700,-87.5 (with =): print the cascade gains that place them')
+    sp = sub.add_parser('identify', help='fit the swept bearing\'s ks and ki to the '
+                        'sensitivity measured in a run; write a params overlay of them',
+                        description='fit the swept bearing\'s ks [N/m] and ki [N/A] at the '
+                        'operating point to the sensitivity measured in RUN (amb-run with '
+                        'injection.axis set), with 95 %% intervals; writes RUN/identified.yaml')
+    sp.add_argument('run', metavar='RUN', help='an amb-run run folder (params.yaml, bag/)')
+    sp.add_argument('--bag', help='the bag (default: RUN/bag)')
+    sp.add_argument('--coherence', type=float, default=0.8, metavar='C',
+                    help='use the points of at least this coherence (default: %(default)g)')
+    sp.add_argument('--out', metavar='YAML', help='the overlay (default: RUN/identified.yaml)')
+    sp.add_argument('--json', action='store_true', help='print one JSON object')
+    sp = sub.add_parser('report', help='a commissioning report of a run: one self-contained '
+                        'HTML page', description='a commissioning report of RUN: per axis the '
+                        'measured and computed sensitivity with the ISO 14839-3 zones, the '
+                        'margins, the identified parameters against the model\'s, the ISO '
+                        '14839-2 orbit zone, the unbalance response and the trips, in one '
+                        'HTML page with its figures embedded')
+    sp.add_argument('run', metavar='RUN', help='an amb-run run folder (params.yaml, bag/)')
+    sp.add_argument('--out', metavar='DIR', help='write report.html here (default: RUN)')
+    sp.add_argument('--coherence', type=float, default=0.8, metavar='C',
+                    help='trust the sweep points of at least this coherence (default: '
+                    '%(default)g)')
+    sp.add_argument('--json', action='store_true', help='print one JSON object')
     return ap
 
 
 def main(argv=None):
     a = build_parser().parse_args(argv)
+    if a.command in ('identify', 'report'):
+        return _run_folder(a)
     paths = a.config or [a.default_config]
     if len(paths) > 1 and a.command in ('roa', 'transient', 'offset', 'roots'):
         print('amb-analyze: %s reads one --config (the paper\'s section of it)' % a.command,
@@ -107,4 +135,21 @@ def main(argv=None):
         print(json.dumps(to_jsonable(out)))
     else:
         print(text(to_jsonable(out)))
+    return 0
+
+
+def _run_folder(a):
+    """The commands on a run folder (identify, report)."""
+    from amb_ros.analyze.identify import cmd_identify
+    from amb_ros.analyze.report import cmd_report
+    a.bag = getattr(a, 'bag', None)
+    try:
+        out, text = (cmd_identify if a.command == 'identify' else cmd_report)(a)
+    except (ConfigError, ParameterError) as e:
+        print('amb-analyze: %s' % config_error_from(e, a.run), file=sys.stderr)
+        return 2
+    except OSError as e:
+        print('amb-analyze: %s: %s' % (a.run, e), file=sys.stderr)
+        return 2
+    print(json.dumps(to_jsonable(out)) if a.json else text(to_jsonable(out)))
     return 0

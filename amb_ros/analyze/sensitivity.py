@@ -1,11 +1,15 @@
 """amb-analyze sensitivity: ISO 14839-3 sensitivity of the implemented sampled loop,
 computed and measured from a run's sweep."""
 
+import math
+
 import numpy as np
 
 from amb_ros.analyze.common import starikov_stack, _is_starikov
 from amb_ros.config import ConfigError
 from amb_ros.errors import ParameterError
+
+COHERENCE = 0.8       # below it a measured point is flagged (the line is < 80 % of e's power)
 
 
 def cmd_sensitivity(a):
@@ -94,6 +98,9 @@ def measure_sensitivity(a):
     from amb_ros import stack
     from amb_ros.analysis.sensitivity import frequency_grid, margins
     from amb_ros.bag import read_bag
+    lo = getattr(a, 'coherence', COHERENCE)
+    if not (math.isfinite(lo) and 0.0 <= lo <= 1.0):
+        raise ParameterError('--coherence', lo, '[0, 1]')
     run = a.measure
     params = os.path.join(run, 'params.yaml')
     bag = a.bag or os.path.join(run, 'bag')
@@ -134,7 +141,9 @@ def measure_sensitivity(a):
     m = [x for x in margins(loop, cfg['monitor']['sensitivity_zone_limits'],
                             frequency_grid(p['dt'])) if x['axis'] == axis][0]
     mags = np.array([abs(meas[f][0]) for f in fs])
-    k = int(np.argmax(mags))
+    trusted = np.array([meas[f][1] >= lo for f in fs])
+    k = int(np.argmax(np.where(trusted, mags, -np.inf))) if trusted.any() else \
+        int(np.argmax(mags))
     f_peak, peak = fs[k], mags[k]
     if 0 < k < len(fs) - 1:
         # a parabola in log f through the top three points: on a flat top the stepped
@@ -146,9 +155,23 @@ def measure_sensitivity(a):
             top = float(np.polyval(c, xv))
             if x[0] <= xv <= x[2] and top <= 1.02 * mags[k]:
                 f_peak, peak = float(np.exp(xv)), top
-    out = {'run': run, 'axis': axis, 'speed_rad_s': speed,
+    warnings = []
+    weak = [f for f in fs if meas[f][1] < lo]
+    if weak:
+        warnings.append('%d point(s) below coherence %g, not to be trusted: %s Hz' % (
+            len(weak), lo, ', '.join('%g' % f for f in weak)))
+    bracketed = fs[0] < m['f_peak_hz'] < fs[-1]
+    if not bracketed:
+        # the global computed peak is outside the sweep: compare within the sweep
+        m = dict(m, peak=float(np.max(np.abs(comp))),
+                 f_peak_hz=float(fs[int(np.argmax(np.abs(comp)))]))
+        warnings.append('the sweep (%g to %g Hz) does not bracket the computed peak of |S| '
+                        'at %.1f Hz: the measured peak is compared with the computed one '
+                        'within the sweep' % (fs[0], fs[-1], m['f_peak_hz']))
+    out = {'run': run, 'axis': axis, 'speed_rad_s': speed, 'coherence_threshold': lo,
+           'warnings': warnings, 'brackets_computed_peak': bracketed,
            'points': [{'f_hz': f, 'measured': abs(meas[f][0]), 'computed': abs(c),
-                       'coherence': meas[f][1],
+                       'coherence': meas[f][1], 'trusted': meas[f][1] >= lo,
                        'phase_measured_deg': float(np.degrees(np.angle(meas[f][0]))),
                        'phase_computed_deg': float(np.degrees(np.angle(c)))}
                       for f, c in zip(fs, comp)],
@@ -181,11 +204,13 @@ def _text_measured(o):
                                                                      o['speed_rad_s']),
              '      f [Hz]  measured |S|  computed |S|  coherence']
     for q in o['points']:
-        lines.append('  %10.1f  %12.3f  %12.3f  %9.3f' % (q['f_hz'], q['measured'],
-                                                          q['computed'], q['coherence']))
+        lines.append('  %10.1f  %12.3f  %12.3f  %9.3f%s' % (
+            q['f_hz'], q['measured'], q['computed'], q['coherence'],
+            '' if q['trusted'] else '  LOW COHERENCE'))
     lines.append('peak: measured %.3f at %.1f Hz, computed %.3f at %.1f Hz (%+.2f dB)' % (
         o['measured_peak'], o['measured_peak_hz'], o['computed_peak'], o['computed_peak_hz'],
         o['peak_difference_db']))
+    lines += ['warning: ' + w for w in o['warnings']]
     return '\n'.join(lines)
 
 

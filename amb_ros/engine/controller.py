@@ -15,7 +15,7 @@ from amb_ros.control.unbalance import CompensatedLaw
 from amb_ros.errors import ParameterError
 from amb_ros.stack import (accept, axis_pair, build_compensator, build_law, injection_plan,
                            kind_of, law_gains, lti_specs, params_key, radial_setpoints,
-                           trip_rules)
+                           safe_injection, trip_rules)
 
 
 @dataclass
@@ -24,12 +24,14 @@ class StepOut:
     keyphasor of this step has not come: try again when it does), ``halted`` (the
     controller stopped answering at this step: ``fault.stop_at``), ``trip`` (its own
     trip at this step, to send), ``injection`` ((d [m], f [Hz], e [m]) of the stepped
-    sine), ``failure`` (non-finite voltages: the run ends)."""
+    sine), ``injection_stopped`` (the sweep stopped itself at this step: why),
+    ``failure`` (non-finite voltages: the run ends)."""
     voltages: list = None
     wait: bool = False
     halted: bool = False
     trip: dict = None
     injection: tuple = None
+    injection_stopped: str = None
     failure: str = None
 
 
@@ -56,7 +58,14 @@ class ControllerStation:
         self.comp = None
         self._schedules = {}
         self.needs_key = False
-        self.injection = injection_plan(p, axial)
+        self.injection = safe_injection(p, axial, injection_plan(p, axial))
+        self.injection_stop = None
+        if self.injection is not None:
+            sp = [p['setpoint']] if axial else radial_setpoints(p)
+            c = p['touchdown.axial_clearance' if axial else 'touchdown.radial_clearance']
+            self._guard = (sp, p['injection.max_orbit'] * c, p['injection.max_saturation'],
+                           int(round(p['injection.dwell'] / p['dt'])))
+            self._window, self._window_saturated = None, 0
         self.trip = None
         self.stopped = False
         self.stop_at = p['fault.stop_at']
@@ -176,6 +185,7 @@ class ControllerStation:
             self.law.sync(key[0], key[1])
         pos = positions[self.sel]
         if self.injection is not None:
+            measured = pos
             pos, out.injection = self._inject(t, list(pos))
         cur = currents[self.csel] if self.needs_current else ()
         v = self.law.step(t, pos, velocities[self.sel], cur)
@@ -186,18 +196,46 @@ class ControllerStation:
             return out
         if self.law.saturated:
             self.saturated_steps += 1
+        if out.injection is not None:
+            out.injection_stopped = self._watch(t, measured, out.injection[1])
         out.voltages = v
         return out
+
+    def _watch(self, t, measured, f):
+        """The sweep's own guard: why it stops at this step (the injection is off from
+        the next), or None. Too many saturated steps at one frequency, or a bearing
+        out of the zone the sweep must stay in."""
+        sp, orbit, max_sat, n_window = self._guard
+        if f != self._window:
+            self._window, self._window_saturated = f, 0
+        self._window_saturated += bool(self.law.saturated)
+        why = None
+        if self._window_saturated > max_sat * n_window:
+            why = ('the amplifiers saturated in %d steps at %g Hz (injection.max_saturation '
+                   '= %g of %d)' % (self._window_saturated, f, max_sat, n_window))
+        else:
+            r = [abs(measured[0] - sp[0])] if self.axial else [
+                math.hypot(measured[0] - sp[0], measured[1] - sp[1]),
+                math.hypot(measured[2] - sp[2], measured[3] - sp[3])]
+            if max(r) > orbit:
+                why = ('the orbit grew to %.1f um at %g Hz (injection.max_orbit: %.1f um)' % (
+                    1e6 * max(r), f, 1e6 * orbit))
+        if why is None:
+            return None
+        self.injection = None
+        self.injection_stop = '%s: the sweep stopped itself at t = %.4f s: %s' % (
+            self.name, t, why)
+        return self.injection_stop
 
     def _inject(self, t, pos):
         """The stepped sine added at the controller input (ISO 14839-3): (the law's
         input, (d [m], f [Hz], e = measured + d [m]) or None outside the sweep)."""
-        j, amp, freqs, dwell, start = self.injection
+        j, amps, freqs, dwell, start = self.injection
         t = t - start
         if 0.0 <= t < len(freqs) * dwell:
             i = int(t // dwell)
             f = freqs[i]
-            d = amp * math.sin(2.0 * math.pi * f * (t - i * dwell))
+            d = amps[i] * math.sin(2.0 * math.pi * f * (t - i * dwell))
             pos[j] += d
             return pos, (d, f, pos[j])
         return pos, None

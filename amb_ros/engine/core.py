@@ -176,6 +176,10 @@ class CoreStack:
             if out.injection is not None:
                 self._write('injection', self.enc_inj(ns, [out.injection[0]],
                                                       [out.injection[1]], [out.injection[2]]))
+            if out.injection_stopped is not None:
+                self.notes.append(out.injection_stopped)
+                self._write('diagnostics', _diag_bytes(ns, [(
+                    ERROR, 'amb_ros/%s/injection' % c.name, out.injection_stopped, [])]))
             if out.failure is not None:
                 self.fault = out.failure
                 return False

@@ -34,7 +34,7 @@ class PlantStation:
     state beyond it is a failure, never an output."""
 
     def __init__(self, p, bound_velocity):
-        self.model, self.s = build_plant(p)
+        self.model, self.s = build_plant(p, truth=True)
         self.bound_velocity = bound_velocity
         self.faults = None
         self.overcurrent = None

@@ -14,7 +14,7 @@ class SensorStation:
     """The sensors of one parameter set ``p`` (the sensors node's)."""
 
     def __init__(self, p):
-        self.model = build_sensors(p)
+        self.model = build_sensors(p, truth=True)
         self.faults = sensor_faults(p)
         self.n_events = 0
         self.keyphasor = Keyphasor()
@@ -31,7 +31,7 @@ class SensorStation:
 
     def restart(self, p):
         """The plant restarted: the probes' and the keyphasor's memory start again."""
-        self.model = build_sensors(p)
+        self.model = build_sensors(p, truth=True)
         self.keyphasor.reset()
 
     def measure(self, ns, p, v, cur):

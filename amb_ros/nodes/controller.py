@@ -268,6 +268,11 @@ class Controller(Node):
         if out.injection is not None:
             self.pub_inj.publish(self.enc_inj(ns, [out.injection[0]], [out.injection[1]],
                                               [out.injection[2]]))
+        if out.injection_stopped is not None:
+            from diagnostic_msgs.msg import DiagnosticStatus
+            self.get_logger().error(out.injection_stopped)
+            publish_status(self.health.pub, ns, DiagnosticStatus.ERROR,
+                           'amb_ros/%s/injection' % self.get_name(), out.injection_stopped)
         if out.failure is not None:
             fail(self, out.failure, self.health.pub, ns)
             return

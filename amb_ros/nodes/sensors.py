@@ -68,7 +68,7 @@ class Sensors(Node):
     def _prepare(self, new, old):
         """A live set (on-set): the new probe and current-sensor models are built here
         (build_sensors may refuse), put in force by the loop between two steps."""
-        model = build_sensors(new) if any(new[k] != old[k] for k in new
+        model = build_sensors(new, truth=True) if any(new[k] != old[k] for k in new
                                           if not k.startswith('fault.')) else None
 
         return [lambda: self.st.rebuild(new, model)]

@@ -44,6 +44,8 @@ def _protection(out, data, final):
         for st in (msg.status if msg is not None else []):
             if st.name.endswith('/fault') and st.message not in [f['text'] for f in faults]:
                 faults.append({'t': stamp * 1e-9, 'text': st.message, 'by': st.name})
+            if st.name.endswith('/injection') and 'injection_stopped' not in out:
+                out['injection_stopped'] = {'t': stamp * 1e-9, 'text': st.message}
     _trips(out, trips)
     out['faults_injected'] = faults
     out['backup_bearing'] = (final or {}).get('backup_bearing')
@@ -73,11 +75,14 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
               k_end=None, final=None):
     """The run's summary; ``final`` (the plant's end state and contacts) judges
     levitation when there is no bag, ``k_end`` (its last step) what the bag must hold."""
-    from amb_ros.stack import kind_of, setpoints_of, state_joints
+    from amb_ros.stack import kind_of, machine_differences, setpoints_of, state_joints
     p = cfg['plant']
     linear = kind_of(p).linear_model
     out = {'steps_per_s': steps_per_s, 'wall_s': wall_s, 'fault': fault,
-           'stopped': bool(stopped), 'model': p['model'], 'linear_model': linear, 'bag': str(bag_dir) if bag_dir else None}
+           'stopped': bool(stopped), 'model': p['model'], 'linear_model': linear,
+           'bag': str(bag_dir) if bag_dir else None,
+           'machine_vs_model': [{'node': n, 'parameter': k, 'model': a, 'machine': b}
+                                for n, k, a, b in machine_differences(cfg)]}
     if bag_dir is None:
         return _without_bag(cfg, out, fault, stopped, final)
     try:
@@ -149,7 +154,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         'sim_time_s': float(t[-1]),
     })
     out['ok'] = bool(fault is None and not stopped and (
-        linear or (lift is not None and not contact_after)) and not lost and not out['tripped'])
+        linear or (lift is not None and not contact_after)) and not lost and not out['tripped']
+        and not out.get('injection_stopped'))
     out['synchronous_last_10pct'] = m.synchronous(theta, X, I, n_tail, dt) if (
         theta is not None and not linear and len(I) >= len(t)) else None
     out['foreign'] = foreign_text(integrity)

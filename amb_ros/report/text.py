@@ -11,6 +11,8 @@ def verdict(out, fault, stopped, lost):
     """The result line's verdict: OK, FAILED with why, or TRIPPED (exit 3) naming it."""
     if out['tripped'] and not fault and not lost:
         return 'TRIPPED (exit 3): %s' % out['trip']['text']
+    if out.get('injection_stopped') and not fault and not lost:
+        return 'FAILED: %s' % out['injection_stopped']['text']
     return 'OK' if out['ok'] else 'FAILED' + (
         ': ' + fault if fault else ' (stopped)' if stopped else
         ' (the bag is incomplete)' if lost else '')
@@ -42,12 +44,23 @@ def protection_lines(out):
     return lines
 
 
+def machine_lines(out):
+    """Where the run's machine is not its model (the plant's and sensors' truth.*)."""
+    lines = []
+    for d in out.get('machine_vs_model') or []:
+        a, b = d['model'], d['machine']
+        rel = ' (%+.1f %%)' % (100.0 * (b / a - 1.0)) if a else ''
+        lines.append('machine is not the model  %s %s = %.6g, the model %.6g%s' % (
+            d['node'], d['parameter'], b, a, rel))
+    return lines
+
+
 def no_bag_text(out, fault, stopped):
     """--no-record: the plant's own report."""
     return '\n'.join(HEAD + [
         'no bag recorded (--no-record): %.0f steps/s; %s at the end (the plant\'s own '
         'report)' % (out['steps_per_s'], 'levitating' if out['levitated'] else
-                     'NOT levitating')] + protection_lines(out) + [
+                     'NOT levitating')] + machine_lines(out) + protection_lines(out) + [
         'result                    %s' % verdict(out, fault, stopped, False)])
 
 
@@ -68,6 +81,7 @@ def summary_text(out, dt, unbalance, fault, stopped, lost):
             '%s %+.3f' % (a, u * e) for a, e in err.items()) + ' ' + unit,
         '   rms                    ' + '  '.join(
             '%s %.3f' % (a, u * e) for a, e in rms.items()) + ' ' + unit]
+    lines += machine_lines(out)
     if not linear:
         pk, worst = out['peak_orbit_m'], out['peak_over_clearance']
         if settled is None or math.isnan(worst):
@@ -93,6 +107,8 @@ def summary_text(out, dt, unbalance, fault, stopped, lost):
                              if unbalance > 0 else '',
                              sync['current_1x_A']['A'], sync['current_1x_A']['B']))
     lines.append('saturated voltage         %.2f %% of steps' % (100 * out['saturated_fraction']))
+    if out.get('injection_stopped'):
+        lines.append('ISO 14839-3 sweep         STOPPED: %s' % out['injection_stopped']['text'])
     lines += protection_lines(out)
     integrity = out['bag_integrity']
     repeats = sum(i['duplicates'] - i['conflicting'] for i in integrity.values())

@@ -130,12 +130,12 @@ def truth_margin(cfg):
     plant's and the sensors' parameters) and the controllers' laws as configured; None
     where the law has no linear loop."""
     from amb_ros.analysis.sensitivity import loops, margins, zone
-    from amb_ros.stack import (axis_pair, build_law, build_sensors, kind_of, plant_params,
-                               setpoints_of)
-    a, r, p = cfg['axial_controller'], cfg['radial_controller'], cfg['plant']
+    from amb_ros.stack import (axis_pair, build_law, build_sensors, kind_of, machine,
+                               plant_params, setpoints_of)
+    a, r, p = cfg['axial_controller'], cfg['radial_controller'], machine(cfg['plant'])
     if not (kind_of(a).linear_loop and kind_of(r).linear_loop):
         return None, '-'
-    sm = build_sensors(cfg['sensors'])
+    sm = build_sensors(cfg['sensors'], truth=True)
     bias = [axis_pair(p, True).bias_voltage] + [axis_pair(p, False).bias_voltage] * 4
     L = loops(plant_params(p), sm, build_law(a, True), build_law(r, False),
               setpoints_of(a, r), bias, p['dt'], 2, 0.0, sm.interp)

@@ -5,7 +5,7 @@ import math
 
 
 from amb_ros.errors import ParameterError
-from amb_ros.stack.builders import kind_of, law_gains, sensitivity_loops
+from amb_ros.stack.builders import axis_pair, kind_of, law_gains, sensitivity_loops
 
 
 _LOOP_CACHE = {}
@@ -36,6 +36,11 @@ def _loop_and_margins(p, axial):
         _LOOP_CACHE[key] = (loop, margins(loop))
     loop, ms = _LOOP_CACHE[key]
     return loop, [dict(m) for m in ms]
+
+
+def loop_of(p, axial):
+    """The Loop this controller's acceptance judged (ideal probes, at rest)."""
+    return _loop_and_margins(p, axial)[0]
 
 
 def _refused(p, changed, allowed):
@@ -81,12 +86,19 @@ def check_margin(p, axial, changed=None, limit=None, details=None):
     bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
     if bad:
         m = max(bad, key=lambda m: m.get('peak', math.inf))
-        what = ('the sampled loop is unstable' if not m['stable'] else
-                'axis %s has a peak sensitivity |S| = %.2f (%.1f dB at %.0f Hz), ISO 14839-3 '
-                'zone %s' % (m['axis'], m['peak'], m['peak_db'], m['f_peak_hz'],
-                             zone(m['peak'])))
-        raise _refused(p, changed, 'a law with a peak |S| below margin.peak_limit = %g: %s'
-                       % (limit, what))
+        if not m['stable']:
+            what = 'the sampled loop is unstable'
+        else:
+            # every axis at the worst peak (the four radial axes of a symmetric
+            # machine are one: naming one of them would say less than the truth)
+            same = [x['axis'] for x in bad if x['stable'] and
+                    abs(x['peak'] - m['peak']) <= 0.005 * m['peak']]
+            what = '%s %s a peak sensitivity |S| = %.2f (%.1f dB at %.0f Hz), ISO 14839-3 ' \
+                'zone %s' % ('axis ' + same[0] if len(same) == 1 else 'axes ' + ', '.join(same),
+                             'has' if len(same) == 1 else 'have', m['peak'], m['peak_db'],
+                             m['f_peak_hz'], zone(m['peak']))
+        raise _refused(p, changed, 'values that keep every axis\'s peak |S| below '
+                       'margin.peak_limit = %g: with these, %s' % (limit, what))
     return max(m['peak'] for m in ms)
 
 
@@ -116,3 +128,21 @@ def acceptance(p, axial, changed=None):
     details, refusals = [], []
     stability, peak = accept(p, axial, changed, details=details, refusals=refusals)
     return stability, peak, details, refusals
+
+
+def safe_injection(p, axial, plan):
+    """The sweep ``plan`` (stack.injection_plan) with each frequency's amplitude lowered
+    to what the computed loop allows (``injection.safe``; analysis.sensitivity.
+    safe_amplitudes): every coil's voltage swing within half its headroom from the
+    bias voltage to the amplifier's limit, the motion within half of
+    ``injection.max_orbit`` of the clearance. Unchanged without a linear loop."""
+    from amb_ros.analysis.sensitivity import safe_amplitudes
+    if plan is None or not p['injection.safe'] or not kind_of(p).linear_loop:
+        return plan
+    j, amps, freqs, dwell, start = plan
+    mp = axis_pair(p, axial)
+    headroom = min(mp.v_max - mp.bias_voltage, mp.bias_voltage - mp.v_min)
+    c = p['touchdown.axial_clearance' if axial else 'touchdown.radial_clearance']
+    safe = safe_amplitudes(loop_of(p, axial), j, freqs, max(amps), headroom,
+                           p['injection.max_orbit'] * c)
+    return (j, [min(a, s) for a, s in zip(amps, safe)], freqs, dwell, start)

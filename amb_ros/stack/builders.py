@@ -189,8 +189,33 @@ def contact_model(p):
                         p['touchdown.race_drag'], p['touchdown.slip_velocity'])
 
 
-def build_plant(p):
-    """(plant object, initial state) for the plant's parameters."""
+def machine(p):
+    """The parameters ``p`` of the machine itself: the plant's or the sensors' ``truth.*``
+    values (0, or -1 for a delay: the model's) in place of the model's. What the
+    controllers and the analyses see is ``p`` itself."""
+    set_ = {k[6:]: v for k, v in p.items() if k.startswith('truth.') and
+            (v >= 0 if k.endswith('.delay') else v > 0)}
+    return dict(p, **set_) if set_ else p
+
+
+def machine_differences(cfg):
+    """[(node, parameter, model value, machine value)] where the run's machine is not
+    its model (``truth.*`` of the plant and the sensors)."""
+    out = []
+    for node in ('plant', 'sensors'):
+        p = cfg.get(node, {})
+        m = machine(p)
+        for k in sorted(m):
+            if k in p and not k.startswith('truth.') and m[k] != p[k]:
+                out.append((node, k, p[k], m[k]))
+    return out
+
+
+def build_plant(p, truth=False):
+    """(plant object, initial state) for the plant's parameters (``truth``: of the
+    machine itself, its ``truth.*`` values in force)."""
+    if truth:
+        p = machine(p)
     if p['model'] == 'voronkov_linear':
         from amb_ros.analysis.voronkov import node_starts
         kappa, h, T = p['voronkov.kappa'], p['voronkov.h'], p['voronkov.T']
@@ -225,7 +250,11 @@ def build_plant(p):
     raise ParameterError('initial', init, 'resting | centred | levitated for model nonlinear')
 
 
-def build_sensors(p):
+def build_sensors(p, truth=False):
+    """The sensor model of the sensors' parameters (``truth``: the probes themselves,
+    their ``truth.*`` values in force)."""
+    if truth:
+        p = machine(p)
     dt = p['dt']
     if p.get('rotor.model') == 'flexible':
         for key in ('sensor_offset_a', 'sensor_offset_b'):
@@ -427,8 +456,9 @@ def build_compensator(p):
 
 
 def injection_plan(p, axial):
-    """(channel, amplitude, frequencies, dwell, start) of the controller's ISO 14839-3
-    sweep, or None; frequencies must be below Nyquist."""
+    """(channel, amplitude per frequency, frequencies, dwell, start) of the controller's
+    ISO 14839-3 sweep, or None; frequencies must be below Nyquist. The amplitudes are
+    ``injection.amplitude`` each (``stack.safe_injection`` lowers them)."""
     axis = p['injection.axis']
     if not axis:
         return None
@@ -446,8 +476,8 @@ def injection_plan(p, axial):
         raise ParameterError('injection.amplitude', amp, '< %.3g m: twice the amplitude (the '
                              'response near the peak) would touch the backup bearing, %.3g m '
                              'from the setpoint' % (0.5 * room, room))
-    return (j, amp, list(p['injection.frequencies']),
-            p['injection.dwell'], p['injection.start'])
+    freqs = list(p['injection.frequencies'])
+    return (j, [amp] * len(freqs), freqs, p['injection.dwell'], p['injection.start'])
 
 
 def check_setpoints(p, axial, setpoints):

@@ -58,8 +58,8 @@ def load_stack(path, check_gains=True):
         for k, (_, v) in seen.items():
             out[name][k] = v
     try:
-        build_plant(out['plant'])
-        build_sensors(out['sensors'])
+        build_plant(out['plant'], truth=True)
+        build_sensors(out['sensors'], truth=True)
         for axial, key in ((True, 'axial_controller'), (False, 'radial_controller')):
             try:
                 build_law(out[key], axial)

@@ -1,0 +1,85 @@
+"""A bearing's negative stiffness ks and force-current factor ki identified from a
+measured sensitivity, as commissioning does it: a nonparametric S(jw) from the
+stepped-sine sweep (ISO 14839-3), then a parametric model fitted to it.
+
+The model is the loop the stack runs (``analysis.sensitivity.loops``: the plant's
+step map at its operating point, the probes, the law as implemented) with the
+bearing's magnet constant ``k`` and gap ``g0`` free: at a given bias current the
+pair (k, g0) and the pair (ks, ki) determine each other (centred, ks = 4 k I0^2/g0^3
+and ki = 4 k I0/g0^2; ``magnet``), and k, g0 also set the coils' inductance
+L(g) = L_leak + 2 k/g, so the electrical loop moves with them as on the machine.
+The fit minimises the relative complex error (S_model - S_measured)/|S_measured|
+over the trusted points (scipy.optimize.least_squares on log k, log g0); ks and ki
+follow at the fitted machine's operating point (its setpoint and the currents that
+carry the load there), their 95 % intervals from the fit's covariance
+(s^2 (J^T J)^-1, s^2 the residual variance) through the delta method.
+No ROS here.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+Z95 = 1.959964                     # two-sided 95 % of the normal distribution
+
+
+def stiffness_at(pair, x, i_plus, i_minus, h=1e-7, hi=1e-4):
+    """(ks [N/m], ki [N/A]) of a MagnetPair at position ``x`` [m] with coil currents
+    ``i_plus``, ``i_minus`` [A]: dF/dx at fixed currents and dF/dI for a differential
+    current I (i+ + I, i- - I), by central differences of the pair's own force law.
+    At the centre with both at the bias current they are 4 k I0^2/g0^3, 4 k I0/g0^2."""
+    ks = (pair.force(x + h, i_plus, i_minus) - pair.force(x - h, i_plus, i_minus)) / (2 * h)
+    ki = (pair.force(x, i_plus + hi, i_minus - hi) -
+          pair.force(x, i_plus - hi, i_minus + hi)) / (2 * hi)
+    return float(ks), float(ki)
+
+
+@dataclass
+class Fit:
+    """A least-squares fit: ``values`` of ``names``, ``cov`` their covariance (in the
+    log of each), the relative residual's rms, the points and degrees of freedom."""
+    names: tuple
+    values: np.ndarray
+    cov: np.ndarray
+    residual_rms: float
+    n_points: int
+    dof: int
+    nfev: int
+
+    def derived(self, fn, step=1e-4):
+        """(values, 95 % half-widths) of ``fn(values) -> array``, by the delta method."""
+        th = np.log(self.values)
+        v0 = np.asarray(fn(self.values), dtype=float)
+        J = np.zeros((len(v0), len(th)))
+        for j in range(len(th)):
+            tp, tm = th.copy(), th.copy()
+            tp[j] += step
+            tm[j] -= step
+            J[:, j] = (np.asarray(fn(np.exp(tp))) - np.asarray(fn(np.exp(tm)))) / (2 * step)
+        cov = J @ self.cov @ J.T
+        return v0, Z95 * np.sqrt(np.maximum(np.diag(cov), 0.0))
+
+
+def fit_sensitivity(freqs, measured, model, x0, names, weights=None):
+    """Fit ``model(values, freqs) -> complex S`` (values > 0) to ``measured`` S at
+    ``freqs`` [Hz], starting at ``x0``; ``weights`` per point (default 1). Returns a
+    Fit. The error is relative to |S_measured| and complex (phase counts)."""
+    from scipy.optimize import least_squares
+    freqs = np.asarray(freqs, dtype=float)
+    measured = np.asarray(measured, dtype=complex)
+    w = np.ones(len(freqs)) if weights is None else np.asarray(weights, dtype=float)
+    if len(freqs) * 2 <= len(x0):
+        raise ValueError('%d points cannot fix %d parameters' % (len(freqs), len(x0)))
+    scale = w / np.abs(measured)
+
+    def resid(th):
+        r = (np.asarray(model(np.exp(th), freqs)) - measured) * scale
+        return np.concatenate([r.real, r.imag])
+    sol = least_squares(resid, np.log(np.asarray(x0, dtype=float)), diff_step=1e-4,
+                        xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
+    dof = max(2 * len(freqs) - len(x0), 1)
+    s2 = float(np.sum(sol.fun ** 2)) / dof
+    JtJ = sol.jac.T @ sol.jac
+    cov = s2 * np.linalg.pinv(JtJ)
+    rms = math.sqrt(float(np.mean(sol.fun ** 2)))
+    return Fit(tuple(names), np.exp(sol.x), cov, rms, len(freqs), dof, int(sol.nfev))

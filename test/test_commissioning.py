@@ -1,0 +1,248 @@
+"""Commissioning as the field does it, on the core engine: a machine that is not its
+model (truth.*), the shipped sweep safe (no saturation, zone A, result OK), an unsafe
+sweep that stops itself, ks and ki identified from the sweep, the flags of a
+measurement, and the report rendered in a real headless browser."""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+CONFIG = os.path.join(HERE, '..', 'config')
+COMMISSIONING = os.path.join(CONFIG, 'commissioning.yaml')
+
+
+def amb_run(tmp, *overlays, name='run'):
+    """amb-run on the core engine over the commissioning sweep: (run folder, exit code,
+    stdout)."""
+    args = ['--config', COMMISSIONING]
+    for i, text in enumerate(overlays):
+        f = tmp / ('%s_%d.yaml' % (name, i))
+        f.write_text(text)
+        args += ['--config', str(f)]
+    out = tmp / name
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run'] + args + [
+        '--engine', 'core', '--out', str(out), '--quiet'], capture_output=True, text=True,
+        timeout=600)
+    runs = sorted(p for p in out.glob('*') if p.is_dir())
+    assert runs, r.stdout + r.stderr
+    return runs[-1], r.returncode, r.stdout
+
+
+def analyze(*args):
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.analyze'] + list(args),
+                       capture_output=True, text=True, timeout=600)
+    return r
+
+
+TRUTH = """/**/plant:
+  ros__parameters:
+    truth:
+      radial_bearing: {k: %r}
+"""
+
+
+@pytest.fixture(scope='module')
+def stronger_magnets(tmp_path_factory):
+    """The commissioning sweep on a machine whose radial magnet constant is 10 % above
+    the model's (the controllers' and the analyses' value)."""
+    from amb_ros.stack import load_stack
+    k = load_stack(COMMISSIONING)['plant']['radial_bearing.k'] * 1.10
+    run, rc, out = amb_run(tmp_path_factory.mktemp('truth'), TRUTH % k)
+    return run, rc, out, k
+
+
+def test_the_summary_says_the_machine_is_not_its_model(stronger_magnets):
+    run, rc, out, k = stronger_magnets
+    assert rc == 0, out
+    sm = json.loads((run / 'summary.json').read_text())
+    d = sm['machine_vs_model']
+    assert [(x['node'], x['parameter']) for x in d] == [('plant', 'radial_bearing.k')]
+    assert d[0]['machine'] == k and d[0]['model'] == pytest.approx(k / 1.1)
+    assert re.search(r'machine is not the model +plant radial_bearing\.k = [0-9.e-]+, the '
+                     r'model [0-9.e-]+ \(\+10\.0 %\)', out), out
+    # the controllers were given the model, the plant the machine
+    from amb_ros.stack import load_stack
+    cfg = load_stack(str(run / 'params.yaml'))
+    assert cfg['radial_controller']['radial_bearing.k'] == pytest.approx(k / 1.1)
+    assert cfg['plant']['truth.radial_bearing.k'] == k
+
+
+def test_ks_and_ki_identified_from_the_sweep_within_3_percent_of_the_machine(
+        stronger_magnets, tmp_path):
+    """The fit against what the true machine has at its operating point (computed from
+    its parameters by the magnets' own force law), and away from the model's."""
+    from amb_ros.analyze.identify import BearingModel, sweep_of
+    run, rc, _, k = stronger_magnets
+    overlay = tmp_path / 'identified.yaml'
+    r = analyze('identify', str(run), '--out', str(overlay), '--json')
+    assert r.returncode == 0, r.stderr
+    o = json.loads(r.stdout)
+    cfg, key, axis, good, _ = sweep_of(str(run))
+    model = BearingModel(cfg, key, axis, 0.0)
+    ks_true, ki_true = model.stiffness((k, cfg[key]['radial_bearing.gap']))
+    assert o['ks_N_m'] == pytest.approx(ks_true, rel=0.03)
+    assert o['ki_N_A'] == pytest.approx(ki_true, rel=0.03)
+    # the model's own values are not within 3 %: the fit moved to the machine
+    assert abs(o['model_ks_N_m'] / ks_true - 1) > 0.05
+    assert abs(o['model_ki_N_A'] / ki_true - 1) > 0.05
+    # the intervals are finite and the identified machine explains the sweep better
+    assert 0 < o['ks_ci95_N_m'] < 0.1 * o['ks_N_m'] and 0 < o['ki_ci95_N_A'] < 0.1 * o['ki_N_A']
+    assert o['residual_rms'] < o['model_residual_rms']
+    # the overlay redoes the analyses on the identified machine
+    text = overlay.read_text()
+    assert 'radial_bearing' in text
+    from amb_ros.stack import load_stack
+    again = load_stack([str(run / 'params.yaml'), str(overlay)], check_gains=False)
+    assert again['radial_controller']['radial_bearing.k'] == pytest.approx(o['k'], rel=1e-6)
+    r = analyze('sensitivity', '--config', str(run / 'params.yaml'), '--config', str(overlay),
+                '--axis', 'xa', '--json')
+    assert r.returncode == 0, r.stderr
+
+
+def test_the_shipped_sweep_is_safe_and_an_unsafe_one_stops_itself(tmp_path):
+    """config/commissioning.yaml: no saturated step, ISO 14839-2 zone A, result OK. The
+    same sweep without the computed amplitudes saturates at 1 and 2 kHz: it stops
+    itself, the run is not OK, and the summary says why."""
+    run, rc, out = amb_run(tmp_path, name='safe')
+    sm = json.loads((run / 'summary.json').read_text())
+    assert rc == 0 and sm['ok'], out
+    assert sm['saturated_fraction'] == 0.0 and sm['iso_zone'] == 'A'
+    assert 'injection_stopped' not in sm
+    # the sweep reached its last frequency
+    from amb_ros.bag import read_bag
+    inj = read_bag(str(run / 'bag'), ['amb/injection'])['amb/injection']
+    from amb_ros.stack import load_stack
+    freqs = load_stack(COMMISSIONING)['radial_controller']['injection.frequencies']
+    assert inj[-1][1].velocity[0] == freqs[-1]
+    run, rc, out = amb_run(tmp_path, '/**/radial_controller:\n  ros__parameters:\n'
+                           '    injection: {safe: false}\n', name='unsafe')
+    sm = json.loads((run / 'summary.json').read_text())
+    assert rc != 0 and not sm['ok']
+    why = sm['injection_stopped']['text']
+    assert 'the sweep stopped itself' in why and 'saturated' in why, why
+    assert re.search(r'result +FAILED: radial_controller: the sweep stopped itself', out), out
+    # it stopped before its last frequency: the injection is off from then on
+    inj = read_bag(str(run / 'bag'), ['amb/injection'])['amb/injection']
+    assert inj[-1][1].velocity[0] < freqs[-1] or inj[-1][0] * 1e-9 < sm['sim_time_s'] - 0.1
+
+
+def test_the_safe_amplitudes_keep_the_computed_voltage_and_orbit_within_half(tmp_path):
+    """Per frequency the amplitude is the configured one or less, and with it the
+    computed loop's voltage swing and motion stay within half their limits."""
+    from amb_ros.stack import injection_plan, load_stack, loop_of, safe_injection
+    cfg = load_stack(COMMISSIONING)
+    p = cfg['radial_controller']
+    plan = safe_injection(p, False, injection_plan(p, False))
+    j, amps, freqs = plan[0], np.array(plan[1]), np.array(plan[2])
+    assert np.all(amps <= p['injection.amplitude']) and amps[-1] < amps[0]
+    loop = loop_of(p, False)
+    v = np.abs(loop.KS(freqs)[:, :, j]).max(axis=1) * amps
+    x = np.abs(loop.S(freqs)[:, j, j] - 1.0) * amps
+    head = p['radial_bearing.v_max'] - p['radial_bearing.R'] * p['radial_bearing.bias_current']
+    assert np.all(v <= 0.5 * head * (1 + 1e-9))
+    assert np.all(x <= 0.5 * p['injection.max_orbit'] * p['touchdown.radial_clearance'] *
+                  (1 + 1e-9))
+    # where the amplitude was lowered, one of the two is at its bound
+    low = amps < p['injection.amplitude']
+    assert low.any()
+    assert np.all(np.isclose(v[low], 0.5 * head) |
+                  np.isclose(x[low], 0.5 * p['injection.max_orbit'] *
+                             p['touchdown.radial_clearance']))
+
+
+def test_a_measurement_flags_low_coherence_and_a_sweep_that_misses_the_peak(tmp_path):
+    run, rc, _ = amb_run(tmp_path, '/**/plant:\n  ros__parameters:\n    duration: 0.45\n'
+                         '/**/radial_controller:\n  ros__parameters:\n    injection:\n'
+                         '      frequencies: [50.0, 100.0, 150.0]\n      dwell: 0.05\n'
+                         '      start: 0.3\n', name='short')
+    r = analyze('sensitivity', '--measure', str(run), '--coherence', '0.999', '--json')
+    assert r.returncode == 0, r.stderr
+    o = json.loads(r.stdout)
+    assert not o['brackets_computed_peak']
+    assert any('does not bracket the computed peak' in w for w in o['warnings'])
+    # compared within the sweep: the computed peak is the largest computed point swept
+    assert o['computed_peak'] == pytest.approx(max(q['computed'] for q in o['points']))
+    weak = [q['f_hz'] for q in o['points'] if q['coherence'] < 0.999]
+    assert [q['f_hz'] for q in o['points'] if not q['trusted']] == weak
+    if weak:
+        assert any('below coherence 0.999' in w for w in o['warnings'])
+    r = analyze('sensitivity', '--measure', str(run), '--coherence', '1.5')
+    assert r.returncode == 2 and '--coherence' in r.stderr and '[0, 1]' in r.stderr
+
+
+def test_stiffness_at_the_centre_is_the_closed_form():
+    from amb_ros.analysis.identify import stiffness_at
+    from amb_ros.model.magnet import MagnetPair
+    mp = MagnetPair(k=7.8e-6, gap=5e-4, R=1.0, L_leak=0.005, bias_current=2.0, v_max=100.0)
+    ks, ki = stiffness_at(mp, 0.0, 2.0, 2.0)
+    assert ks == pytest.approx(mp.ks, rel=1e-6) and ki == pytest.approx(mp.ki, rel=1e-6)
+
+
+def test_a_fit_recovers_known_parameters_with_honest_intervals():
+    """A second-order S with known natural frequency and damping, with 0.1 % noise: the
+    fit returns them, and the 95 % interval holds the truth."""
+    from amb_ros.analysis.identify import fit_sensitivity
+    rng = np.random.default_rng(3)
+    f = np.geomspace(20, 2000, 25)
+
+    def S(v, f):
+        wn, zeta = v
+        s = 2j * np.pi * np.asarray(f)
+        return s * (s + 2 * zeta * wn) / (s * s + 2 * zeta * wn * s + wn * wn)
+    truth = (2 * np.pi * 300.0, 0.3)
+    meas = S(truth, f) * (1 + 1e-3 * (rng.standard_normal(len(f)) +
+                                      1j * rng.standard_normal(len(f))))
+    fit = fit_sensitivity(f, meas, S, (2 * np.pi * 200.0, 0.5), ('wn', 'zeta'))
+    v, half = fit.derived(lambda x: x)
+    assert np.all(np.abs(v - truth) < 3 * half) and np.all(half < 0.01 * np.array(truth))
+    assert fit.residual_rms == pytest.approx(1e-3, rel=0.5)      # the noise it was given
+
+
+def _chromium():
+    for name in ('chromium', 'chromium-browser'):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def test_the_report_renders_in_a_headless_browser(stronger_magnets, tmp_path):
+    """amb-analyze report: one page, every figure embedded and decoded by a real
+    browser (Debian's chromium, which ./amb test installs as root), the verdicts and
+    the identified parameters on it."""
+    run, _, _, _ = stronger_magnets
+    out = tmp_path / 'report'
+    r = analyze('report', str(run), '--out', str(out), '--json')
+    assert r.returncode == 0, r.stderr
+    page = (out / 'report.html').read_text()
+    assert 'http://' not in page and 'https://' not in page     # self-contained
+    browser = _chromium()
+    assert browser, ('no chromium on PATH: ./amb test installs Debian\'s as root, or '
+                     'apt-get install chromium')
+    flags = ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+             '--disable-background-networking', '--disable-component-update',
+             '--disable-sync', '--user-data-dir=%s' % (tmp_path / 'profile')]
+    url = (out / 'report.html').as_uri()
+    dom = subprocess.run([browser] + flags + ['--virtual-time-budget=10000', '--dump-dom', url],
+                         capture_output=True, text=True, timeout=180).stdout
+    m = re.search(r'<body[^>]*data-images="(\d+)/(\d+)"', dom)
+    assert m, dom[:500]
+    assert int(m.group(1)) == int(m.group(2)) >= 3             # every image decoded
+    for anchor in ('id="verdict"', 'id="sweep-verdict"', 'id="margins"', 'id="identified"',
+                   'id="orbit"', 'id="unbalance"', 'id="trips"'):
+        assert anchor in dom, anchor
+    assert 'radial_bearing.k' in dom and 'result OK' in dom
+    shot = tmp_path / 'report.png'
+    subprocess.run([browser] + flags + ['--window-size=1100,1600', '--hide-scrollbars',
+                                        '--screenshot=%s' % shot, url],
+                   capture_output=True, timeout=180)
+    import matplotlib.image as mpimg
+    img = mpimg.imread(str(shot))
+    assert img.shape[0] == 1600 and img.shape[1] == 1100
+    assert float(np.std(img[..., :3])) > 0.05                   # not a blank page
