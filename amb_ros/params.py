@@ -82,8 +82,8 @@ _S('touchdown.slip_velocity', 0.1, 'contact: slip speed over which the Coulomb f
 # the default machine: a 0.8 m hollow steel shaft (110/80 mm) with a 3.95 kg disk at
 # each end, 36.0 kg, Jt 2.91, Jp 0.300 about the centre, bearings at +-0.3 m; its first
 # free-free bending mode is at 587 Hz, 2.3 times the 250 Hz running speed.
-def _floats(n_max, ok, allowed):
-    return dict(typ=list, check=lambda v: 1 <= len(v) <= n_max and all(ok(x) for x in v),
+def _floats(n_max, ok, allowed, n_min=1):
+    return dict(typ=list, check=lambda v: n_min <= len(v) <= n_max and all(ok(x) for x in v),
                 allowed=allowed)
 
 
@@ -107,13 +107,36 @@ _S('shaft.bending_modes', 2, 'bending modes kept per plane by the modal reductio
    hi=100)
 _S('shaft.modal_damping', 0.01, 'damping ratio of each bending mode', lo=0.0, hi=1.0)
 _S('disks.nodes', [0.0, 16.0], 'nodes of the rigid disks',
-   **_floats(100, lambda x: x >= 0 and x == int(x), 'up to 100 node numbers'))
+   **_floats(100, lambda x: x >= 0 and x == int(x), 'none ([]) or up to 100 node numbers',
+             n_min=0))
 _S('disks.masses', [3.95, 3.95], 'disk masses [kg]', **_floats(100, lambda x: 0 <= x <= 1e5,
-                                                             'masses in [0, 1e5] kg'))
+                                                             'masses in [0, 1e5] kg', n_min=0))
 _S('disks.Ip', [0.1175, 0.1175], 'disk polar inertias [kg m^2]',
-   **_floats(100, lambda x: 0 <= x <= 1e4, 'inertias in [0, 1e4] kg m^2'))
+   **_floats(100, lambda x: 0 <= x <= 1e4, 'inertias in [0, 1e4] kg m^2', n_min=0))
 _S('disks.It', [0.059, 0.059], 'disk transverse inertias about their centres [kg m^2]',
-   **_floats(100, lambda x: 0 <= x <= 1e4, 'inertias in [0, 1e4] kg m^2'))
+   **_floats(100, lambda x: 0 <= x <= 1e4, 'inertias in [0, 1e4] kg m^2', n_min=0))
+_S('shaft.theory', 'timoshenko', 'finite-element beam theory: timoshenko (shear and rotary '
+   'inertia), rayleigh (rotary inertia, no shear) or euler_bernoulli (neither)',
+   choices=('timoshenko', 'rayleigh', 'euler_bernoulli'))
+for _k, _what, _unit in (('kxx', 'stiffness x-x', 'N/m'), ('kyy', 'stiffness y-y', 'N/m'),
+                         ('kxy', 'cross stiffness x-y', 'N/m'),
+                         ('kyx', 'cross stiffness y-x', 'N/m'),
+                         ('cxx', 'damping x-x', 'N s/m'), ('cyy', 'damping y-y', 'N s/m'),
+                         ('cxy', 'cross damping x-y', 'N s/m'),
+                         ('cyx', 'cross damping y-x', 'N s/m')):
+    _S('bearings.' + _k, [], 'amb-analyze modes: bearing A and B %s [%s]; [] = %s' % (
+        _what, _unit, '|ks| of the radial bearing (the spring a controller typically makes '
+        'of the negative stiffness)' if _k in ('kxx', 'kyy') else '0'),
+       **_floats(2, lambda x, _k=_k: abs(x) <= 1e12 and (_k[1] != _k[2] or x >= 0),
+                 'none ([]) or two numbers (bearing A, B), |value| <= 1e12, the direct '
+                 'terms >= 0', n_min=0))
+_S('shaft.unbalance_nodes', [], 'amb-analyze modes: nodes of point unbalances ([] = a uniform '
+   'eccentricity rotor.unbalance, or 1 um)', **_floats(
+       20, lambda x: x >= 0 and x == int(x), 'none ([]) or up to 20 node numbers', n_min=0))
+_S('shaft.unbalance_amounts', [], 'their m e [kg m]', **_floats(
+    20, lambda x: 0 <= x <= 10.0, 'one per unbalance node, in [0, 10] kg m', n_min=0))
+_S('shaft.unbalance_phases', [], 'their angles from x towards y at t = 0 [deg]', **_floats(
+    20, lambda x: abs(x) <= 360.0, 'one per unbalance node, in [-360, 360] deg', n_min=0))
 _S('voronkov.kappa', 3.0, 'm l^2/(4J) of the dimensionless model (2.2)', lo=0.0, hi=1e3,
    open_lo=True)
 _S('voronkov.h', 0.4, 'back-EMF damping b^2/(a R t_m)', lo=0.0, hi=1e3)

@@ -79,10 +79,27 @@ def build_parser():
         if name == 'modes':
             sp.add_argument('--speeds', metavar='LO:HI:N', help='spin speeds of the Campbell '
                             'diagram [rad/s] (default: 0 to 2 spin.speed, 81)')
+            sp.add_argument('--speeds-rpm', dest='speeds_rpm', metavar='LO:HI:N',
+                            help='the same in rpm')
+            sp.add_argument('--modes', type=int, metavar='N', help='modes to solve and track '
+                            '(default: 8)')
+            sp.add_argument('--theory', choices=('timoshenko', 'rayleigh', 'euler_bernoulli'),
+                            help='beam theory (default: shaft.theory)')
             sp.add_argument('--bearing-stiffness', dest='bearing_stiffness', type=float,
-                            metavar='N_M', help='isotropic bearing springs [N/m] (default: '
-                            '|k_s| of the radial bearing, the negative stiffness a controller '
-                            'typically turns into a positive one of the same size)')
+                            metavar='N_M', help='both bearings kxx = kyy [N/m] (default: '
+                            'bearings.*, else |k_s| of the radial bearing, the negative '
+                            'stiffness a controller typically turns into a positive one of '
+                            'the same size)')
+            sp.add_argument('--bearing-damping', dest='bearing_damping', type=float,
+                            metavar='NS_M', help='both bearings cxx = cyy [N s/m] (default: '
+                            'bearings.*, else 0)')
+            sp.add_argument('--unbalance', action='append', metavar='NODE:AMOUNT[:PHASE]',
+                            help='a point unbalance m e [kg m] at a node, at PHASE deg from x '
+                            '(repeatable; default: shaft.unbalance_*, else a uniform '
+                            'eccentricity rotor.unbalance or 1 um)')
+            sp.add_argument('--unbalance-speeds-rpm', dest='unbalance_speeds_rpm',
+                            metavar='LO:HI:N', help='speeds of the unbalance response [rpm] '
+                            '(default: the Campbell speeds)')
             sp.add_argument('--png', metavar='DIR', help='write campbell.png and '
                             'mode_shapes.png here')
         if name == 'loop':

@@ -74,8 +74,10 @@ class Element:
         a = (1.0 + m * m) ** 2
         return 6.0 * (1.0 + nu) * a / ((7.0 + 6.0 * nu) * a + (20.0 + 12.0 * nu) * m * m)
 
-    def matrices(self, mat, shear=True):
-        """(M, K, Gp) of one plane, 4x4 on (u_i, a_i, u_j, a_j)."""
+    def matrices(self, mat, shear=True, rotary=True):
+        """(M, K, Gp) of one plane, 4x4 on (u_i, a_i, u_j, a_j); ``shear`` False: no
+        shear deformation (Rayleigh); ``rotary`` False too: no rotary inertia and no
+        gyroscopic term of the section either (Euler-Bernoulli)."""
         L, A, I = self.length, self.area, self.inertia
         phi = 12.0 * mat.E * I / (self.shear_factor(mat.nu) * mat.G * A * L * L) if shear \
             else 0.0
@@ -99,6 +101,8 @@ class Element:
         Mr = mat.rho * I / ((1 + p) ** 2 * L) * np.array([
             [r1, r2 * L, -r1, r2 * L], [r2 * L, r3 * L * L, -r2 * L, -r4 * L * L],
             [-r1, -r2 * L, r1, -r2 * L], [r2 * L, -r4 * L * L, -r2 * L, r3 * L * L]])
+        if not rotary:
+            return Mt, K, np.zeros_like(Mt)
         return Mt + Mr, K, 2.0 * Mr
 
 
@@ -122,6 +126,7 @@ class ShaftRotor:
     material: Material = field(default_factory=Material)
     disks: list = field(default_factory=list)
     shear: bool = True
+    rotary: bool = True           # False with shear False: Euler-Bernoulli
 
     def __post_init__(self):
         require('shaft.lengths', len(self.elements), 1 <= len(self.elements) <= 400,
@@ -143,7 +148,7 @@ class ShaftRotor:
         n = 2 * self.n_nodes
         M, K, G = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
         for j, e in enumerate(self.elements):
-            m, k, g = e.matrices(self.material, self.shear)
+            m, k, g = e.matrices(self.material, self.shear, self.rotary)
             s = slice(2 * j, 2 * j + 4)
             M[s, s] += m
             K[s, s] += k

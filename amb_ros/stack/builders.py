@@ -174,7 +174,9 @@ def shaft_rotor(p):
                                      % (n, n))
     els = [Element(a, b, c) for a, b, c in zip(L, od, idd)]
     disks = [Disk(int(j), m, ip, it) for j, m, ip, it in zip(*dk)]
-    rotor = ShaftRotor(els, Material(p['shaft.E'], p['shaft.nu'], p['shaft.density']), disks)
+    theory = p.get('shaft.theory', 'timoshenko')
+    rotor = ShaftRotor(els, Material(p['shaft.E'], p['shaft.nu'], p['shaft.density']), disks,
+                       shear=theory == 'timoshenko', rotary=theory != 'euler_bernoulli')
     return rotor, [int(x) for x in p['shaft.bearing_nodes']], \
         [int(x) for x in p['shaft.sensor_nodes']]
 

@@ -1,0 +1,321 @@
+"""Rotordynamics of the finite-element rotor on its bearings, as a rotordynamics code
+reports it: damped modes (wd, wn, damping ratio, log decrement) tracked across speed
+by their shapes and labelled by whirl and family, forward and backward critical
+speeds as roots of wd(speed) = speed, and the synchronous response to point
+unbalances (amplitude and phase of x and y, the orbit's axes, the bearing forces).
+
+Both planes are kept (q = [x plane, y plane] of model.shaft), so bearings may be
+anisotropic and cross-coupled: per bearing kxx, kyy, kxy, kyx [N/m] and cxx, cyy,
+cxy, cyx [N s/m], a force f = -K q - C q' on (x, y) of its node,
+
+    M q'' + (C + Omega G) q' + K q = F,   G = [[0, Gp], [-Gp, 0]]   (model.shaft)
+
+Modes: the roots lambda = -zeta wn +- i wd of the first-order form (scipy.linalg.eig);
+log decrement delta = -2 pi Re(lambda) / Im(lambda); whirl from the orbit of the
+shape at each node, forward when it turns with the spin (x to y), backward against
+it. At speed 0 an isotropic rotor's two whirls are one double root; the shapes are
+then taken at 1e-3 rad/s, where they are separate. Tracking: each speed's shapes are
+assigned to the previous speed's by the modal assurance criterion MAC = |a^H b|^2 /
+(a^H a b^H b) (an optimal assignment, scipy.optimize.linear_sum_assignment).
+Unbalance: a mass m at radius e and angle phi at a node gives the rotating force
+m e Omega^2 (cos(Omega t + phi), sin(Omega t + phi)), solved as
+(K - Omega^2 M + i Omega (C + Omega G)) Q = F with x = Re(Q_x e^(i Omega t)).
+No ROS here.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+RPM = 60.0 / (2.0 * math.pi)          # rpm per rad/s
+EPS_SPEED = 1e-3                       # [rad/s]: where the whirls of speed 0 are told apart
+
+
+@dataclass(frozen=True)
+class Bearing:
+    """A linear bearing at a node: stiffness [N/m] and damping [N s/m] matrices on
+    (x, y), f = -[[kxx, kxy], [kyx, kyy]] (x, y) - [[cxx, cxy], [cyx, cyy]] (x', y')."""
+    node: int
+    kxx: float
+    kyy: float
+    cxx: float = 0.0
+    cyy: float = 0.0
+    kxy: float = 0.0
+    kyx: float = 0.0
+    cxy: float = 0.0
+    cyx: float = 0.0
+
+    def __post_init__(self):
+        from amb_ros.errors import require
+        for name in ('kxx', 'kyy', 'cxx', 'cyy', 'kxy', 'kyx', 'cxy', 'cyx'):
+            v = getattr(self, name)
+            require('bearing %s' % name, v, isinstance(v, (int, float)) and math.isfinite(v)
+                    and abs(v) <= 1e12, 'a finite number, |value| <= 1e12')
+        require('bearing kxx', self.kxx, self.kxx >= 0, '>= 0')
+        require('bearing kyy', self.kyy, self.kyy >= 0, '>= 0')
+        require('bearing cxx', self.cxx, self.cxx >= 0, '>= 0')
+        require('bearing cyy', self.cyy, self.cyy >= 0, '>= 0')
+
+    @staticmethod
+    def isotropic(node, k, c=0.0):
+        return Bearing(node, k, k, c, c)
+
+
+def assemble(rotor, bearings, shaft_damping=0.0):
+    """(M, K, C, G) of both planes, (4 n_nodes)^2; ``shaft_damping``: a stiffness-
+    proportional damping of the shaft giving this damping ratio at its first free-free
+    bending mode (0: none)."""
+    from amb_ros.model.shaft import free_free_frequencies
+    Mp, Kp, Gp = rotor.plane_matrices()
+    n = Mp.shape[0]
+    Z = np.zeros_like(Mp)
+    M = np.block([[Mp, Z], [Z, Mp]])
+    K = np.block([[Kp, Z], [Z, Kp]])
+    C = np.zeros_like(M)
+    if shaft_damping > 0:
+        w1 = 2 * math.pi * free_free_frequencies(rotor, 1)[0]
+        C += (2 * shaft_damping / w1) * K
+    G = np.block([[Z, Gp], [-Gp, Z]])
+    for b in bearings:
+        x, y = 2 * b.node, n + 2 * b.node
+        for (i, j), kk, cc in (((x, x), b.kxx, b.cxx), ((y, y), b.kyy, b.cyy),
+                               ((x, y), b.kxy, b.cxy), ((y, x), b.kyx, b.cyx)):
+            K[i, j] += kk
+            C[i, j] += cc
+    return M, K, C, G
+
+
+@dataclass
+class Modes:
+    """The damped modes at one speed, lowest wd first: ``wd`` [rad/s], ``wn`` [rad/s],
+    ``zeta``, ``log_dec``, ``whirl`` ('forward' | 'backward' | 'planar'), ``shapes``
+    (complex, (n_modes, 2 n_nodes): x then y translation at the nodes)."""
+    speed: float
+    wd: np.ndarray
+    wn: np.ndarray
+    zeta: np.ndarray
+    log_dec: np.ndarray
+    whirl: list
+    shapes: np.ndarray
+
+
+def _whirl(X, Y):
+    """forward / backward / planar of a complex mode shape (x, y at the nodes): the sign
+    of the area its orbits sweep, summed over the nodes (x = Re(X e^(i w t)))."""
+    s = float(np.sum(np.imag(np.conj(X) * Y)))
+    size = float(np.sum(np.abs(X) ** 2 + np.abs(Y) ** 2))
+    if abs(s) < 1e-6 * size:
+        return 'planar'
+    return 'forward' if s < 0 else 'backward'
+
+
+def modes(M, K, C, G, speed, n_modes):
+    """The ``n_modes`` damped modes of lowest wd > 0 at ``speed`` [rad/s] (Modes)."""
+    from scipy.linalg import eig
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-Minv @ K, -Minv @ (C + speed * G)]])
+    lam, V = eig(A)
+    # oscillating roots only: a stiffness-proportional shaft damping overdamps the
+    # highest element modes, whose real roots spin turns into pairs with wd << wn
+    keep = np.nonzero((lam.imag > 1e-6) & (lam.imag > 1e-2 * np.abs(lam)))[0]
+    keep = keep[np.argsort(lam.imag[keep])][:n_modes]
+    lam, V = lam[keep], V[:n, keep]
+    half = n // 2
+    trans = list(range(0, half, 2)) + list(range(half, n, 2))
+    shapes = V[trans, :].T
+    shapes = shapes / np.linalg.norm(shapes, axis=1)[:, None]
+    nn = half // 2
+    whirl = [_whirl(s[:nn], s[nn:]) for s in shapes]
+    wd, wn = lam.imag, np.abs(lam)
+    return Modes(speed, wd, wn, -lam.real / wn, -2 * math.pi * lam.real / lam.imag, whirl,
+                 shapes)
+
+
+def mac(a, b):
+    """Modal assurance criterion of two sets of complex shapes: (len(a), len(b))."""
+    num = np.abs(np.conj(a) @ b.T) ** 2
+    return num / (np.sum(np.abs(a) ** 2, axis=1)[:, None] * np.sum(np.abs(b) ** 2, axis=1)[None])
+
+
+def family(rotor, shape):
+    """'cylindrical', 'conical' (the rigid-body motions on the bearings) or 'bending' of
+    a complex shape (x, y at the nodes), by its mass-weighted share in the rigid
+    translation and tilt about the centre of mass."""
+    z = rotor.nodes_z
+    m = np.diag(rotor.plane_matrices()[0])[0::2]            # translational masses
+    zc = float(np.sum(m * z) / np.sum(m))
+    nn = len(z)
+    share = []
+    for part in (shape[:nn], shape[nn:]):
+        basis = np.stack([np.ones(nn), z - zc])
+        W = basis * m[None]
+        coef = np.linalg.solve(W @ basis.T, W @ part)
+        rigid = coef @ basis
+        e_all = float(np.sum(m * np.abs(part) ** 2)) or 1e-300
+        share.append((float(np.sum(m * np.abs(rigid) ** 2)) / e_all,
+                      float(np.sum(m * np.abs(coef[0]) ** 2)),
+                      float(np.sum(m * np.abs(coef[1] * (z - zc)) ** 2))))
+    big = max(share, key=lambda s: s[1] + s[2])
+    if big[0] < 0.9:
+        return 'bending'
+    return 'cylindrical' if big[1] >= big[2] else 'conical'
+
+
+def track(rotor, M, K, C, G, speeds, n_modes, spare=4):
+    """The modes at every speed, followed by their shapes: {'speeds', 'wd', 'wn', 'zeta',
+    'log_dec' ((n_speeds, n_modes) arrays), 'whirl', 'family', 'label' (per mode, from
+    the first speed), 'shapes' (the last speed's)}. ``spare`` more roots are solved so
+    that a mode that crosses another is not lost off the top."""
+    from scipy.optimize import linear_sum_assignment
+    speeds = np.asarray(speeds, dtype=float)
+    cols = {k: np.full((len(speeds), n_modes), np.nan) for k in ('wd', 'wn', 'zeta', 'log_dec')}
+    prev = None
+    whirl = fam = None
+    for i, om in enumerate(speeds):
+        md = modes(M, K, C, G, max(om, EPS_SPEED), n_modes + spare)
+        if prev is None:
+            order = list(range(min(n_modes, len(md.wd))))
+            whirl = [md.whirl[j] for j in order]
+            fam = [family(rotor, md.shapes[j]) for j in order]
+        else:
+            cost = 1.0 - mac(prev, md.shapes)
+            r, c = linear_sum_assignment(cost)
+            order = [int(c[list(r).index(j)]) for j in range(len(prev))]
+        for j, k in enumerate(order):
+            for key in cols:
+                cols[key][i, j] = getattr(md, key)[k]
+        prev = md.shapes[order]
+    counts = {}
+    labels = []
+    for w, f in zip(whirl, fam):
+        key = (f, w)
+        counts[key] = counts.get(key, 0) + 1
+        labels.append('%s%s %s' % (f, ' %d' % counts[key] if f == 'bending' else '', w))
+    return dict(cols, speeds=speeds, whirl=whirl, family=fam, label=labels, shapes=prev)
+
+
+def critical_speeds(rotor, M, K, C, G, tracked, tol=1e-6, steps=8):
+    """[{'mode', 'label', 'whirl', 'speed_rad_s', 'speed_rpm'}]: where a tracked mode's
+    wd equals the spin speed. Each crossing of the grid is followed in ``steps`` finer
+    steps (the mode kept by its shape, step to step), then refined by brentq on
+    wd(speed) - speed, the mode picked by its MAC with the shape at the bracket's start."""
+    from scipy.optimize import brentq
+    sp = tracked['speeds']
+    n = tracked['wd'].shape[1] + 4
+    out = []
+
+    def follow(shape, om):
+        md = modes(M, K, C, G, max(om, EPS_SPEED), n)
+        j = int(np.argmax(mac(shape, md.shapes)[0]))
+        return md.wd[j], md.shapes[j:j + 1]
+    for j in range(tracked['wd'].shape[1]):
+        d = tracked['wd'][:, j] - sp
+        for k in range(len(sp) - 1):
+            if not (np.isfinite(d[k]) and np.isfinite(d[k + 1]) and d[k] * d[k + 1] < 0):
+                continue
+            ref = modes(M, K, C, G, max(sp[k], EPS_SPEED), n)
+            jj = int(np.argmin(np.abs(ref.wd - tracked['wd'][k, j])))
+            shape = ref.shapes[jj:jj + 1]
+            grid = np.linspace(max(sp[k], EPS_SPEED), sp[k + 1], steps + 1)
+            w0, shape = follow(shape, grid[0])
+            g0 = w0 - grid[0]
+            root = None
+            for a, b in zip(grid[:-1], grid[1:]):
+                wb, shape_b = follow(shape, b)
+                gb = wb - b
+                if g0 * gb <= 0:
+                    ref_shape = shape
+                    root = brentq(lambda om: follow(ref_shape, om)[0] - om, a, b, xtol=tol,
+                                  rtol=1e-12)
+                    break
+                shape, g0 = shape_b, gb
+            if root is None:                 # the mode left the bracket: interpolate
+                root = float(sp[k] - d[k] * (sp[k + 1] - sp[k]) / (d[k + 1] - d[k]))
+            out.append({'mode': j, 'label': tracked['label'][j], 'whirl': tracked['whirl'][j],
+                        'speed_rad_s': float(root), 'speed_rpm': float(root * RPM)})
+    return sorted(out, key=lambda r: r['speed_rad_s'])
+
+
+@dataclass(frozen=True)
+class Unbalance:
+    """A point unbalance: ``amount`` = m e [kg m] at ``node``, at angle ``phase`` [rad]
+    from x towards y at t = 0."""
+    node: int
+    amount: float
+    phase: float = 0.0
+
+
+def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0,
+                       eccentricity=None):
+    """The synchronous response to point unbalances (and, with ``eccentricity`` [m], a
+    uniform eccentricity of every section, e Omega^2 M along x) at every node and speed:
+    {'speeds', 'x', 'y' (complex amplitudes [m], (n_speeds, n_nodes)), 'major', 'minor'
+    (the orbit's semi-axes [m]), 'bearing_forces' ({node: complex (n_speeds, 2) [N]})}.
+    x(t) = Re(x e^(i Omega t)): |x| is the amplitude, angle(x) the phase lead."""
+    M, K, C, G = assemble(rotor, bearings, shaft_damping)
+    n = M.shape[0]
+    half = n // 2
+    nn = half // 2
+    X = np.zeros((len(speeds), nn), dtype=complex)
+    Y = np.zeros_like(X)
+    uniform = np.zeros(n, dtype=complex)
+    if eccentricity:
+        one = rotor.translation()
+        uniform[:half] = eccentricity * (M[:half, :half] @ one)
+        uniform[half:] = -1j * uniform[:half]
+    for i, om in enumerate(speeds):
+        F = uniform * om * om
+        for u in unbalances:
+            f = u.amount * om * om * np.exp(1j * u.phase)
+            F[2 * u.node] += f
+            F[half + 2 * u.node] += -1j * f
+        A = K - om * om * M + 1j * om * (C + om * G)
+        Q = np.linalg.solve(A, F)
+        X[i], Y[i] = Q[0:half:2], Q[half::2]
+    major, minor = orbit_axes(X, Y)
+    forces = {}
+    for b in bearings:
+        x, y = X[:, b.node], Y[:, b.node]
+        om = np.asarray(speeds, dtype=float)
+        fx = (b.kxx + 1j * om * b.cxx) * x + (b.kxy + 1j * om * b.cxy) * y
+        fy = (b.kyx + 1j * om * b.cyx) * x + (b.kyy + 1j * om * b.cyy) * y
+        forces[b.node] = np.stack([fx, fy], axis=1)
+    return {'speeds': np.asarray(speeds, dtype=float), 'x': X, 'y': Y, 'major': major,
+            'minor': minor, 'bearing_forces': forces}
+
+
+def orbit_axes(X, Y):
+    """The semi-axes (major, minor) [m] of the ellipse x = Re(X e^(it)), y = Re(Y e^(it)):
+    the forward and backward circles' radii r+- = |X -+ iY|/2 give a = r+ + r-,
+    b = |r+ - r-|."""
+    rp = np.abs(X + 1j * Y) / 2.0      # the forward circle (turning with e^(i t))
+    rm = np.abs(X - 1j * Y) / 2.0      # the backward circle
+    return rp + rm, np.abs(rp - rm)
+
+
+def amb_equivalent(law_form, pair, dt, freqs, axis=0):
+    """The AMB as the field quotes it: its equivalent stiffness k_eq [N/m] and damping
+    c_eq [N s/m] at each frequency [Hz], F = -(k_eq + i w c_eq) x for a motion x of
+    one axis, from the law's discrete form (``law_form``: a Discrete from the measured
+    positions to the coil voltages, ``law.linear_form()``), the zero-order hold and
+    the coil pair at the centre (``pair``: magnet.MagnetPair; its differential circuit
+    -ki x' + 2 L0 I' + 2 R I = u, u = v- - v+, and f = ks x - ki I). Returns
+    (k_eq, c_eq) arrays."""
+    f = np.atleast_1d(np.asarray(freqs, dtype=float))
+    w = 2 * math.pi * f
+    z = np.exp(1j * w * dt)
+    A, B, Cm, D = law_form.A, law_form.B, law_form.C, law_form.D
+    n = A.shape[0]
+    H = np.empty((len(f), D.shape[0]), dtype=complex)
+    for i, zi in enumerate(z):
+        H[i] = (Cm @ np.linalg.solve(zi * np.eye(n) - A, B[:, axis]) if n else 0.0) + \
+            D[:, axis]
+    zoh = np.where(w > 0, (1 - np.exp(-1j * w * dt)) / (1j * w * dt + 1e-300), 1.0)
+    # the law's voltages for a measured +x (the error the law sees is that motion)
+    Cu = (H[:, 2 * axis + 1] - H[:, 2 * axis]) * zoh
+    L, R = pair.differential_circuit
+    I = (Cu + pair.ki * 1j * w) / (L * 1j * w + R)
+    G = pair.ks - pair.ki * I                   # force per metre
+    return -G.real, np.where(w > 0, -G.imag / np.where(w > 0, w, 1.0), 0.0)
