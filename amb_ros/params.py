@@ -179,6 +179,9 @@ PLANT.add('start_settle', 0.0, 'then keep re-publishing step 0 this long (wall s
           'every listener matched every publisher', lo=0.0, hi=60.0)
 PLANT.add('clock_every', 10, 'publish /clock every N steps', lo=1, hi=1000000)
 
+PLANT.add('touchdown.drop_log', '', 'a drop log of this machine (JSON lines, one per run with '
+          'touchdowns: each touchdown\'s severity and the running totals, for a condition '
+          'indicator, ISO 14839-5 style); \'\' = none (amb-run appends to it)', max_len=1024)
 PLANT.add('silent_controller', 'fault', 'a controller silent for lockstep_timeout: fault = '
           'end the run with a fault (a crashed node); trip = the amplifiers of its coils '
           'switch off (their watchdog), amb/protection/trip is published and the run goes '

@@ -35,7 +35,7 @@ def _drop(friction, substeps=8, duration=0.3):
     p = dict(load_stack(DEFAULT)['plant'])
     p.update({'touchdown.model': 'contact', 'touchdown.friction': friction,
               'touchdown.stiffness': 1e9, 'initial': 'levitated', 'spin.start': 0.0,
-              'spin.rate': 1e6})
+              'spin.rate': 1e6, 'substeps': substeps})
     pl, s = build_plant(p)
     v = pl.v_lo
     for k in range(int(round(duration / p['dt']))):

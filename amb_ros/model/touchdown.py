@@ -85,10 +85,16 @@ class ContactModel:
         return -N * nx - f * ny, -N * ny + f * nx, N, vs
 
 
+MERGE_S = 0.005           # contacts of one bearing closer than this are one touchdown
+MAX_EVENTS = 200          # touchdowns kept per run (the first ones)
+
+
 class ContactState:
     """What a ``ContactModel`` keeps per radial bearing (A, B) during a run: the race
     speeds, and for the summary the peak normal force, the friction energy, the
-    time in contact and the whirl angle turned while in contact."""
+    time in contact and the whirl angle turned while in contact; and per touchdown
+    (contacts of one bearing less than ``MERGE_S`` apart) its severity: start and end,
+    peak force, impulse, friction energy, time in backward whirl, whirl angle."""
 
     def __init__(self, model):
         self.model = model
@@ -98,6 +104,9 @@ class ContactState:
         self.time = [0.0, 0.0]
         self.whirl = [0.0, 0.0]
         self._last = [None, None]
+        self.t = 0.0
+        self.events = []
+        self._open = [None, None]
 
     def forces(self, xa, ya, vxa, vya, xb, yb, vxb, vyb, om):
         m, r = self.model, self.race
@@ -110,6 +119,7 @@ class ContactState:
         rolling: the sign of the slip is kept, the race sticks at the no-slip speed),
         peak force, friction energy, whirl angle."""
         m = self.model
+        self.t += h
         for j, (ix, iy) in enumerate(((1, 2), (3, 4))):
             x, y, vx, vy = s[ix], s[iy], s[ix + 5], s[iy + 5]
             _, _, N, vs = m.force(x, y, vx, vy, om, self.race[j])
@@ -119,10 +129,12 @@ class ContactState:
                 self.peak_force[j] = max(self.peak_force[j], N)
                 self.time[j] += h
                 last = self._last[j]
+                turn = 0.0
                 if last is not None:
-                    self.whirl[j] += math.atan2(last[0] * y - last[1] * x,
-                                                last[0] * x + last[1] * y)
+                    turn = math.atan2(last[0] * y - last[1] * x, last[0] * x + last[1] * y)
+                    self.whirl[j] += turn
                 self._last[j] = (x, y)
+                self._book(j, N, abs(mu_n * vs) * h, turn, h, om)
             else:
                 self._last[j] = None
             if m.race_inertia > 0.0:
@@ -137,6 +149,40 @@ class ContactState:
                         w_new = w_roll          # it reached rolling: it sticks, no overshoot
                 self.race[j] = w_new
 
+    def _book(self, j, N, energy, turn, h, om):
+        """The touchdown of bearing j this contact sub-step belongs to."""
+        ev = self._open[j]
+        if ev is None or self.t - ev['t_end_s'] > MERGE_S:
+            if len(self.events) >= MAX_EVENTS:
+                self._open[j] = None
+                return
+            ev = {'bearing': 'AB'[j], 't_start_s': self.t - h, 't_end_s': self.t,
+                  'peak_force_N': 0.0, 'impulse_N_s': 0.0, 'friction_energy_J': 0.0,
+                  'contact_s': 0.0, 'backward_whirl_s': 0.0, 'whirl_angle_rad': 0.0,
+                  'spin_rad_s': om}
+            self.events.append(ev)
+            self._open[j] = ev
+        ev['t_end_s'] = self.t
+        ev['peak_force_N'] = max(ev['peak_force_N'], N)
+        ev['impulse_N_s'] += N * h
+        ev['friction_energy_J'] += energy
+        ev['contact_s'] += h
+        ev['whirl_angle_rad'] += turn
+        if turn < 0.0:                  # against the spin (+z): backward
+            ev['backward_whirl_s'] += h
+
+    def touchdowns(self):
+        """The touchdowns in order, each with its whirl frequency [Hz] over its contact
+        time where the centre turned at least once round (None: it bounced or slid)."""
+        out = []
+        for ev in sorted(self.events, key=lambda e: e['t_start_s']):
+            e = dict(ev)
+            a = e['whirl_angle_rad']
+            e['whirl_hz'] = a / (2 * math.pi * e['contact_s']) if abs(a) >= 2 * math.pi \
+                and e['contact_s'] > 0 else None
+            out.append(e)
+        return out
+
     def whirl_hz(self):
         """Mean whirl frequency of each bearing's centre while in contact [Hz]
         (negative: backward, against the spin)."""
@@ -146,7 +192,7 @@ class ContactState:
         return {'peak_contact_force_N': list(self.peak_force),
                 'friction_energy_J': list(self.energy),
                 'contact_time_s': list(self.time), 'whirl_hz': self.whirl_hz(),
-                'race_speed_rad_s': list(self.race)}
+                'race_speed_rad_s': list(self.race), 'touchdowns': self.touchdowns()}
 
 
 def project_radial(x, y, vx, vy, c, e):

@@ -328,8 +328,9 @@ class Plant(Node):
                      KeyValue(key='trips', value=json.dumps(fin['trips']))]
         if 'backup_bearing' in fin:
             for k, v in fin['backup_bearing'].items():
-                st.values.append(KeyValue(key='backup_bearing.' + k, value=' '.join(
-                    '%.6g' % x for x in v) if isinstance(v, list) else str(v)))
+                st.values.append(KeyValue(key='backup_bearing.' + k, value=json.dumps(
+                    v)[:65536] if k == 'touchdowns' else ' '.join('%.6g' % x for x in v)
+                    if isinstance(v, list) else str(v)))
         arr.status = [st]
         self.pub_diag.publish(arr)
 

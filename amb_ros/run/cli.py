@@ -247,6 +247,19 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
                         stopped=stop.signum, k_end=k_end, final=final)
     text = summary.pop('text')
     summary = jsonable(summary)
+    log = p.get('touchdown.drop_log')
+    tds = (summary.get('backup_bearing') or {}).get('touchdowns')
+    if log and tds:
+        from amb_ros.report.droplog import append
+        try:
+            rec = append(log, run_dir, tds, max(e['spin_rad_s'] for e in tds))
+            text += '\ndrop log                  %s: drop %d of this machine, %d touchdowns, ' \
+                '%.3g J of friction in all' % (log, rec['totals']['drops'],
+                                              rec['totals']['touchdowns'],
+                                              rec['totals']['friction_energy_J'])
+        except OSError as e:
+            print('amb-run: could not append to the drop log %s: %s' % (log, e.strerror or e),
+                  file=sys.stderr)
     try:
         (run_dir / 'summary.json').write_text(json.dumps(summary, indent=1, allow_nan=False))
         (run_dir / 'summary.txt').write_text(text + '\n')

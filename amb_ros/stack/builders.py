@@ -240,6 +240,16 @@ def build_plant(p, truth=False):
                                  '(%.0f Hz with dt %g s: RK4 needs w dt / substeps <= 2.5), or '
                                  'fewer shaft.bending_modes' % (
                                      math.ceil(w * p['dt'] / 2.5), w / (2 * math.pi), p['dt']))
+    if pl.p.contact is not None and 'substeps' in p:
+        # the contact's own oscillation, sqrt(k / (m/2)) on one bearing, resolved by RK4
+        # at h w <= 0.3 (the drop's peak force then converges: test_touchdown)
+        w = math.sqrt(p['touchdown.stiffness'] / (0.5 * p['rotor.mass']))
+        need = math.ceil(w * p['dt'] / 0.3)
+        if p['substeps'] < need:
+            raise ParameterError('substeps', p['substeps'], '>= %d with touchdown.model: contact '
+                                 'and touchdown.stiffness %g N/m (its contact oscillation, %.0f '
+                                 'Hz, needs w dt / substeps <= 0.3)' % (
+                                     need, p['touchdown.stiffness'], w / (2 * math.pi)))
     init = p.get('initial', 'resting')
     if init == 'resting':
         return pl, pl.resting_state()
