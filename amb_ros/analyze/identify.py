@@ -14,28 +14,8 @@ AXES = ('z', 'xa', 'ya', 'xb', 'yb')
 def sweep_of(run, bag=None, coherence=0.8):
     """(cfg, controller key, axis, {f: (S, coherence)} trusted, excluded [(f, why)]) of
     a recorded sweep: the run folder's params.yaml and its bag's amb/injection."""
-    from amb_ros import stack
-    from amb_ros.analyze.sensitivity import measured_sensitivity
-    from amb_ros.bag import read_bag
-    from amb_ros.interfaces import NAMES
-    params = os.path.join(run, 'params.yaml')
-    bag = bag or os.path.join(run, 'bag')
-    if not os.path.isfile(params):
-        raise ConfigError('%s: no params.yaml: give the folder of an amb-run run' % run)
-    cfg = stack.load_stack(params, check_gains=False)
-    which = [(k, cfg[k]['injection.axis']) for k in ('axial_controller', 'radial_controller')
-             if cfg[k]['injection.axis']]
-    if not which:
-        raise ConfigError('%s: no injection in this run (set injection.axis of a controller)'
-                          % params)
-    try:
-        msgs = read_bag(bag, [NAMES['injection']]).get(NAMES['injection'], [])
-    except Exception as e:  # noqa: BLE001 - a missing or damaged bag is one line
-        raise ConfigError('%s: cannot read the bag: %s' % (bag, e))
-    meas = measured_sensitivity(msgs, cfg['plant']['dt'])
-    if not meas:
-        raise ConfigError('%s: no complete injection window recorded' % bag)
-    key, axis = which[0]
+    from amb_ros.analyze.sensitivity import recorded_sweep
+    cfg, key, axis, meas = recorded_sweep(run, bag)
     p = cfg['plant']
     f_run = p['spin.speed'] / (2 * np.pi)
     res = 5.0 / (cfg[key]['injection.dwell'] * (2.0 / 3.0))

@@ -90,20 +90,16 @@ def measured_sensitivity(messages, dt, settle=1.0 / 3.0):
     return out
 
 
-def measure_sensitivity(a):
-    """The sensitivity measured in a recorded run (``amb-run`` with ``injection.axis``
-    set), next to the one computed for the same stack and spin speed."""
+def recorded_sweep(run, bag=None):
+    """(cfg, controller key, axis, {f: (S, coherence)}) of a recorded sweep: the run
+    folder's params.yaml and its bag's amb/injection; ConfigError in one line."""
     import os
 
     from amb_ros import stack
-    from amb_ros.analysis.sensitivity import frequency_grid, margins
     from amb_ros.bag import read_bag
-    lo = getattr(a, 'coherence', COHERENCE)
-    if not (math.isfinite(lo) and 0.0 <= lo <= 1.0):
-        raise ParameterError('--coherence', lo, '[0, 1]')
-    run = a.measure
+    from amb_ros.interfaces import NAMES
     params = os.path.join(run, 'params.yaml')
-    bag = a.bag or os.path.join(run, 'bag')
+    bag = bag or os.path.join(run, 'bag')
     if not os.path.isfile(params):
         raise ConfigError('%s: no params.yaml: give the folder of an amb-run run' % run)
     cfg = stack.load_stack(params, check_gains=False)
@@ -113,15 +109,29 @@ def measure_sensitivity(a):
         raise ConfigError('%s: no injection in this run (set injection.axis of a controller)'
                           % params)
     try:
-        from amb_ros.interfaces import NAMES
         msgs = read_bag(bag, [NAMES['injection']]).get(NAMES['injection'], [])
     except Exception as e:  # noqa: BLE001 - a missing or damaged bag is one line
         raise ConfigError('%s: cannot read the bag: %s' % (bag, e))
-    p = cfg['plant']
-    meas = measured_sensitivity(msgs, p['dt'])
+    meas = measured_sensitivity(msgs, cfg['plant']['dt'])
     if not meas:
         raise ConfigError('%s: no complete injection window recorded' % bag)
     key, axis = which[0]
+    return cfg, key, axis, meas
+
+
+def measure_sensitivity(a):
+    """The sensitivity measured in a recorded run (``amb-run`` with ``injection.axis``
+    set), next to the one computed for the same stack and spin speed."""
+    import os
+
+    from amb_ros import stack
+    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    lo = getattr(a, 'coherence', COHERENCE)
+    if not (math.isfinite(lo) and 0.0 <= lo <= 1.0):
+        raise ParameterError('--coherence', lo, '[0, 1]')
+    run = a.measure
+    cfg, key, axis, meas = recorded_sweep(run, a.bag)
+    p = cfg['plant']
     speed = p['spin.speed'] if a.speed is None else a.speed
     lps = stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], speed,
                              cfg['sensors'], substeps=p['substeps'])
@@ -136,7 +146,7 @@ def measure_sensitivity(a):
     fs = sorted(f for f in meas if f not in synchronous)
     if not fs:
         raise ConfigError('%s: every injected frequency is at the running speed %.1f Hz'
-                          % (bag, f_run))
+                          % (run, f_run))
     comp = loop.S(fs)[:, i, i]
     m = [x for x in margins(loop, cfg['monitor']['sensitivity_zone_limits'],
                             frequency_grid(p['dt'])) if x['axis'] == axis][0]
