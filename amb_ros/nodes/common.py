@@ -172,10 +172,15 @@ def declare_schema(node, schema):
         v = values[name]
         if isinstance(v, list) and not v:
             # an empty list has no type of its own in rclpy (it would become a byte
-            # array): declare the static type, then set the value
-            node.declare_parameter(name, param_type(schema, name), _descriptor(name, schema),
-                                   ignore_override=True)
+            # array): declare the static type writable, set the value, then make it
+            # read-only where the schema says so (a read-only parameter declared
+            # without a value would stay uninitialised: get_parameters fails on it)
+            desc = _descriptor(name, schema)
+            final_read_only, desc.read_only = desc.read_only, False
+            node.declare_parameter(name, param_type(schema, name), desc, ignore_override=True)
             node.set_parameters([Parameter(name, param_type(schema, name), [])])
+            if final_read_only:                 # a fresh descriptor: rclpy keeps the first
+                node.set_descriptor(name, _descriptor(name, schema))
         else:
             node.declare_parameter(name, v, _descriptor(name, schema), ignore_override=True)
     return values
