@@ -246,3 +246,19 @@ def test_the_report_renders_in_a_headless_browser(stronger_magnets, tmp_path):
     img = mpimg.imread(str(shot))
     assert img.shape[0] == 1600 and img.shape[1] == 1100
     assert float(np.std(img[..., :3])) > 0.05                   # not a blank page
+
+
+@pytest.mark.parametrize('command', ['identify', 'report'])
+def test_a_folder_that_is_not_a_sweep_is_one_line_exit_2(tmp_path, command):
+    """No params.yaml; a run without injection; a coherence out of [0, 1]."""
+    from amb_ros.stack import load_stack, stack_yaml
+    r = analyze(command, str(tmp_path))
+    assert r.returncode == 2 and 'no params.yaml' in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+    (tmp_path / 'params.yaml').write_text(stack_yaml(load_stack(os.path.join(CONFIG,
+                                                                             'default.yaml'))))
+    r = analyze(command, str(tmp_path))
+    if command == 'identify':
+        assert r.returncode == 2 and 'no injection in this run' in r.stderr, r.stderr
+    r = analyze(command, str(tmp_path), '--coherence', '2')
+    assert r.returncode == 2 and '--coherence = 2.0' in r.stderr and '[0, 1]' in r.stderr
