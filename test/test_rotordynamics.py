@@ -259,3 +259,30 @@ def test_a_shaft_without_disks_is_a_shaft(tmp_path):
     p.update({'disks.nodes': [], 'disks.masses': [], 'disks.Ip': [], 'disks.It': []})
     rotor, _, _ = shaft_rotor(p)
     assert rotor.disks == [] and rotor.rigid_properties()[0] < 36.0
+
+
+def test_the_rotor_on_the_ambs_equivalent_bearings_predicts_the_simulated_1x_orbit(tmp_path):
+    """Two independent models of the same machine at 250 Hz with a 5 um unbalance: the
+    nonlinear plant in closed loop with the cascade (the core engine, the orbit's 1x
+    fit of the last 10 %), and the finite-element rotor in the frequency domain on the
+    AMBs as bearings (the law's equivalent stiffness and damping at 250 Hz,
+    --bearings amb). The orbits agree within 2 % (0.3 % seen)."""
+    over = tmp_path / 'ub.yaml'
+    over.write_text('/**:\n  ros__parameters:\n    rotor: {unbalance: 5.0e-6}\n'
+                    '    spin: {speed: 1570.8, rate: 1.0e+6, start: 0.0}\n'
+                    '/**/plant:\n  ros__parameters:\n    initial: levitated\n'
+                    '    duration: 0.4\n')
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', DEFAULT, '--config',
+                        str(over), '--engine', 'core', '--out', str(tmp_path / 'run'),
+                        '--json'], capture_output=True, text=True, timeout=600)
+    sim = json.loads(r.stdout.strip().splitlines()[-1])
+    assert sim['ok'], r.stderr
+    orbit = sim['synchronous_last_10pct']['orbit_1x_m']
+    m = _modes('--config', DEFAULT, '--config', str(over), '--bearings', 'amb',
+               '--unbalance-speeds-rpm', '14999.9:15000:2', '--speeds', '0:100:2', '--json')
+    assert m.returncode == 0, m.stderr
+    u = json.loads(m.stdout)['unbalance_response']
+    assert 'the AMBs' in u['on']
+    fe = u['probe_orbit_m'][-1]                        # probes A and B at 15,000 rpm
+    assert fe[0] == pytest.approx(orbit['A'], rel=0.02)
+    assert fe[1] == pytest.approx(orbit['B'], rel=0.02)

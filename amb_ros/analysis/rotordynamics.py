@@ -34,7 +34,9 @@ EPS_SPEED = 1e-3                       # [rad/s]: where the whirls of speed 0 ar
 @dataclass(frozen=True)
 class Bearing:
     """A linear bearing at a node: stiffness [N/m] and damping [N s/m] matrices on
-    (x, y), f = -[[kxx, kxy], [kyx, kyy]] (x, y) - [[cxx, cxy], [cyx, cyy]] (x', y')."""
+    (x, y), f = -[[kxx, kxy], [kyx, kyy]] (x, y) - [[cxx, cxy], [cyx, cyy]] (x', y').
+    Any finite values (an AMB's equivalent ones may be negative below its crossover;
+    the YAML's bearings.* keep the direct terms >= 0)."""
     node: int
     kxx: float
     kyy: float
@@ -51,10 +53,6 @@ class Bearing:
             v = getattr(self, name)
             require('bearing %s' % name, v, isinstance(v, (int, float)) and math.isfinite(v)
                     and abs(v) <= 1e12, 'a finite number, |value| <= 1e12')
-        require('bearing kxx', self.kxx, self.kxx >= 0, '>= 0')
-        require('bearing kyy', self.kyy, self.kyy >= 0, '>= 0')
-        require('bearing cxx', self.cxx, self.cxx >= 0, '>= 0')
-        require('bearing cyy', self.cyy, self.cyy >= 0, '>= 0')
 
     @staticmethod
     def isotropic(node, k, c=0.0):
@@ -253,8 +251,13 @@ def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0
     uniform eccentricity of every section, e Omega^2 M along x) at every node and speed:
     {'speeds', 'x', 'y' (complex amplitudes [m], (n_speeds, n_nodes)), 'major', 'minor'
     (the orbit's semi-axes [m]), 'bearing_forces' ({node: complex (n_speeds, 2) [N]})}.
-    x(t) = Re(x e^(i Omega t)): |x| is the amplitude, angle(x) the phase lead."""
-    M, K, C, G = assemble(rotor, bearings, shaft_damping)
+    x(t) = Re(x e^(i Omega t)): |x| is the amplitude, angle(x) the phase lead.
+    ``bearings``: the bearings, or a function of the speed [rad/s] giving them (a
+    bearing whose coefficients depend on frequency, such as an AMB: ``amb_bearings``;
+    in steady state the response at Omega sees them at Omega, exactly)."""
+    at = bearings if callable(bearings) else (lambda om: bearings)
+    speeds = np.asarray(speeds, dtype=float)
+    M, _, _, _ = assemble(rotor, at(speeds[0] if len(speeds) else 0.0), shaft_damping)
     n = M.shape[0]
     half = n // 2
     nn = half // 2
@@ -265,7 +268,10 @@ def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0
         one = rotor.translation()
         uniform[:half] = eccentricity * (M[:half, :half] @ one)
         uniform[half:] = -1j * uniform[:half]
+    forces = {}
     for i, om in enumerate(speeds):
+        bs = at(om)
+        _, K, C, G = assemble(rotor, bs, shaft_damping)
         F = uniform * om * om
         for u in unbalances:
             f = u.amount * om * om * np.exp(1j * u.phase)
@@ -274,16 +280,25 @@ def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0
         A = K - om * om * M + 1j * om * (C + om * G)
         Q = np.linalg.solve(A, F)
         X[i], Y[i] = Q[0:half:2], Q[half::2]
+        for b in bs:
+            x, y = X[i, b.node], Y[i, b.node]
+            fx = (b.kxx + 1j * om * b.cxx) * x + (b.kxy + 1j * om * b.cxy) * y
+            fy = (b.kyx + 1j * om * b.cyx) * x + (b.kyy + 1j * om * b.cyy) * y
+            forces.setdefault(b.node, np.zeros((len(speeds), 2), dtype=complex))[i] = (fx, fy)
     major, minor = orbit_axes(X, Y)
-    forces = {}
-    for b in bearings:
-        x, y = X[:, b.node], Y[:, b.node]
-        om = np.asarray(speeds, dtype=float)
-        fx = (b.kxx + 1j * om * b.cxx) * x + (b.kxy + 1j * om * b.cxy) * y
-        fy = (b.kyx + 1j * om * b.cyx) * x + (b.kyy + 1j * om * b.cyy) * y
-        forces[b.node] = np.stack([fx, fy], axis=1)
-    return {'speeds': np.asarray(speeds, dtype=float), 'x': X, 'y': Y, 'major': major,
-            'minor': minor, 'bearing_forces': forces}
+    return {'speeds': speeds, 'x': X, 'y': Y, 'major': major, 'minor': minor,
+            'bearing_forces': forces}
+
+
+def amb_bearings(law_form, pair, dt, nodes):
+    """The AMBs at ``nodes`` as frequency-dependent bearings for ``unbalance_response``:
+    a function of the speed [rad/s] giving isotropic Bearings of the AMB's equivalent
+    stiffness and damping at that frequency (``amb_equivalent``)."""
+    def at(om):
+        k, c = amb_equivalent(law_form, pair, dt, [max(om, EPS_SPEED) / (2 * math.pi)])
+        # below its crossover an AMB's equivalent stiffness or damping may be negative
+        return [Bearing(n, float(k[0]), float(k[0]), float(c[0]), float(c[0])) for n in nodes]
+    return at
 
 
 def orbit_axes(X, Y):

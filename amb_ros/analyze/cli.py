@@ -97,6 +97,10 @@ def build_parser():
                             help='a point unbalance m e [kg m] at a node, at PHASE deg from x '
                             '(repeatable; default: shaft.unbalance_*, else a uniform '
                             'eccentricity rotor.unbalance or 1 um)')
+            sp.add_argument('--bearings', choices=('config', 'amb'), default='config',
+                            help='the unbalance response on the configured bearings, or on '
+                            'the AMBs: the radial law\'s equivalent stiffness and damping at '
+                            'each speed (default: %(default)s)')
             sp.add_argument('--unbalance-speeds-rpm', dest='unbalance_speeds_rpm',
                             metavar='LO:HI:N', help='speeds of the unbalance response [rpm] '
                             '(default: the Campbell speeds)')

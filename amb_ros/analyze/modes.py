@@ -145,10 +145,19 @@ def cmd_modes(a):
                for j in range(len(md.wd))]},
            'reduced_modes_kept': 2 + nb, 'reduced_max_rel_error': float(err),
            'spin_speed_rad_s': at, 'n_nodes': rotor.n_nodes}
-    # the response to the unbalances (point ones, or a uniform eccentricity)
+    # the response to the unbalances (point ones, or a uniform eccentricity), on the
+    # bearings or (--bearings amb) on the AMBs as the radial law makes them at each speed
     ubs = _unbalances(a, p, rotor.n_nodes)
     e = p['rotor.unbalance'] if p['rotor.unbalance'] > 0 else 1e-6
-    ur = rd.unbalance_response(rotor, bearings, ub_speeds, ubs, damping,
+    r = cfg['radial_controller']
+    on = bearings
+    if getattr(a, 'bearings', 'config') == 'amb':
+        lf = stack.build_law(r, False).linear_form() if stack.kind_of(r).linear_loop else None
+        if lf is None:
+            raise ParameterError('--bearings', 'amb', 'config with a radial law that has a '
+                                 'linear form (not %s)' % r['law'])
+        on = rd.amb_bearings(lf, stack.axis_pair(r, False), r['dt'], bn)
+    ur = rd.unbalance_response(rotor, on, ub_speeds, ubs, damping,
                                eccentricity=None if ubs else e)
     nodes = sorted(set(bn) | {d.node for d in rotor.disks} | set(sn))
     peak = np.max(ur['major'][:, sn], axis=1)
@@ -156,6 +165,8 @@ def cmd_modes(a):
         'unbalances': [{'node': u.node, 'amount_kg_m': u.amount,
                         'phase_deg': math.degrees(u.phase)} for u in ubs],
         'eccentricity_m': None if ubs else e, 'speeds_rad_s': ub_speeds.tolist(),
+        'on': 'the AMBs (the radial law\'s equivalent stiffness and damping at each speed)'
+        if on is not bearings else 'the bearings',
         'speeds_rpm': (ub_speeds * rd.RPM).tolist(),
         'nodes': {str(n): {'x_amplitude_m': np.abs(ur['x'][:, n]).tolist(),
                            'x_phase_deg': np.degrees(np.angle(ur['x'][:, n])).tolist(),
@@ -168,7 +179,6 @@ def cmd_modes(a):
         'probe_orbit_m': ur['major'][:, sn].tolist(),
         'peak_m': float(np.max(peak)), 'at_speed_rad_s': float(ub_speeds[int(np.argmax(peak))])}
     # the AMB's own equivalent stiffness and damping (the radial law, at the centre)
-    r = cfg['radial_controller']
     if stack.kind_of(r).linear_loop and stack.build_law(r, False).linear_form() is not None:
         fq = np.array([10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0])
         ke, ce = rd.amb_equivalent(stack.build_law(r, False).linear_form(),
@@ -232,9 +242,9 @@ def cmd_modes(a):
                                                          q['phase_deg'])
                           for q in u['unbalances']) if u['unbalances'] else
                 'a uniform eccentricity %.3g m' % u['eccentricity_m'])
-        lines.append('  unbalance response to %s: largest probe orbit %.3g um at %.0f rad/s '
-                     '(%.0f rpm); bearing forces up to %s N' % (
-                         what, 1e6 * u['peak_m'], u['at_speed_rad_s'],
+        lines.append('  unbalance response to %s on %s: largest probe orbit %.3g um at %.0f '
+                     'rad/s (%.0f rpm); bearing forces up to %s N' % (
+                         what, u['on'], 1e6 * u['peak_m'], u['at_speed_rad_s'],
                          u['at_speed_rad_s'] * rd.RPM, ', '.join(
                              '%.3g (node %s)' % (max(max(f) for f in v), n)
                              for n, v in u['bearing_forces_N'].items())))
