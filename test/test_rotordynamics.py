@@ -230,6 +230,8 @@ def test_amb_analyze_modes_in_rpm_with_point_unbalances_and_damped_bearings(tmp_
         assert (tmp_path / name).stat().st_size > 10000
     text = _modes('--config', DEFAULT, '--speeds-rpm', '0:30000:11').stdout
     assert 'rpm' in text and 'log dec' in text and 'conical backward' in text
+    r = _modes('--config', DEFAULT, '--speeds', '0:100:2', '--response-nodes', '8,0', '--json')
+    assert set(json.loads(r.stdout)['unbalance_response']['nodes']) == {'0', '8'}
 
 
 @pytest.mark.parametrize('args, key', [
@@ -238,7 +240,8 @@ def test_amb_analyze_modes_in_rpm_with_point_unbalances_and_damped_bearings(tmp_
     (['--speeds-rpm', '0:10'], '--speeds-rpm'),
     (['--speeds', '0:100:5', '--speeds-rpm', '0:100:5'], '--speeds-rpm'),
     (['--modes', '0'], '--modes'),
-    (['--bearing-damping', '-1'], '--bearing-damping')])
+    (['--bearing-damping', '-1'], '--bearing-damping'),
+    (['--response-nodes', '3,99'], '--response-nodes')])
 def test_a_bad_modes_flag_is_one_line_exit_2(args, key):
     r = _modes('--config', DEFAULT, *args)
     assert r.returncode == 2, r.stdout + r.stderr

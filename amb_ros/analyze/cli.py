@@ -101,6 +101,9 @@ def build_parser():
                             help='the unbalance response on the configured bearings, or on '
                             'the AMBs: the radial law\'s equivalent stiffness and damping at '
                             'each speed (default: %(default)s)')
+            sp.add_argument('--response-nodes', dest='response_nodes', metavar='LIST',
+                            help='nodes of the unbalance response and its Bode plot, e.g. '
+                            '0,8,16 (default: the bearings, disks and probes)')
             sp.add_argument('--unbalance-speeds-rpm', dest='unbalance_speeds_rpm',
                             metavar='LO:HI:N', help='speeds of the unbalance response [rpm] '
                             '(default: the Campbell speeds)')

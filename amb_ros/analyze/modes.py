@@ -160,6 +160,14 @@ def cmd_modes(a):
     ur = rd.unbalance_response(rotor, on, ub_speeds, ubs, damping,
                                eccentricity=None if ubs else e)
     nodes = sorted(set(bn) | {d.node for d in rotor.disks} | set(sn))
+    if getattr(a, 'response_nodes', None):
+        try:
+            nodes = sorted({int(x) for x in a.response_nodes.split(',')})
+            if not all(0 <= x < rotor.n_nodes for x in nodes) or len(nodes) > 40:
+                raise ValueError
+        except ValueError:
+            raise ParameterError('--response-nodes', a.response_nodes, 'a comma list of up '
+                                 'to 40 nodes, 0 to %d' % (rotor.n_nodes - 1)) from None
     peak = np.max(ur['major'][:, sn], axis=1)
     out['unbalance_response'] = {
         'unbalances': [{'node': u.node, 'amount_kg_m': u.amount,
