@@ -63,9 +63,15 @@ def assemble(rotor, bearings, shaft_damping=0.0):
     """(M, K, C, G) of both planes, (4 n_nodes)^2; ``shaft_damping``: a stiffness-
     proportional damping of the shaft giving this damping ratio at its first free-free
     bending mode (0: none)."""
+    M, K, C, G = rotor_matrices(rotor, shaft_damping)
+    K, C = with_bearings(K, C, bearings)
+    return M, K, C, G
+
+
+def rotor_matrices(rotor, shaft_damping=0.0):
+    """(M, K, C, G) of both planes of the rotor alone (``assemble`` without bearings)."""
     from amb_ros.model.shaft import free_free_frequencies
     Mp, Kp, Gp = rotor.plane_matrices()
-    n = Mp.shape[0]
     Z = np.zeros_like(Mp)
     M = np.block([[Mp, Z], [Z, Mp]])
     K = np.block([[Kp, Z], [Z, Kp]])
@@ -74,13 +80,20 @@ def assemble(rotor, bearings, shaft_damping=0.0):
         w1 = 2 * math.pi * free_free_frequencies(rotor, 1)[0]
         C += (2 * shaft_damping / w1) * K
     G = np.block([[Z, Gp], [-Gp, Z]])
+    return M, K, C, G
+
+
+def with_bearings(K, C, bearings):
+    """Copies of the rotor's K and C with the bearings' springs and dampers added."""
+    K, C = K.copy(), C.copy()
+    n = K.shape[0] // 2
     for b in bearings:
         x, y = 2 * b.node, n + 2 * b.node
         for (i, j), kk, cc in (((x, x), b.kxx, b.cxx), ((y, y), b.kyy, b.cyy),
                                ((x, y), b.kxy, b.cxy), ((y, x), b.kyx, b.cyx)):
             K[i, j] += kk
             C[i, j] += cc
-    return M, K, C, G
+    return K, C
 
 
 @dataclass
@@ -255,9 +268,10 @@ def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0
     ``bearings``: the bearings, or a function of the speed [rad/s] giving them (a
     bearing whose coefficients depend on frequency, such as an AMB: ``amb_bearings``;
     in steady state the response at Omega sees them at Omega, exactly)."""
-    at = bearings if callable(bearings) else (lambda om: bearings)
     speeds = np.asarray(speeds, dtype=float)
-    M, _, _, _ = assemble(rotor, at(speeds[0] if len(speeds) else 0.0), shaft_damping)
+    # the rotor's matrices once; the bearings' part per speed only where it varies
+    M, K0, C0, G = rotor_matrices(rotor, shaft_damping)
+    fixed = None if callable(bearings) else (bearings,) + with_bearings(K0, C0, bearings)
     n = M.shape[0]
     half = n // 2
     nn = half // 2
@@ -270,8 +284,11 @@ def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0
         uniform[half:] = -1j * uniform[:half]
     forces = {}
     for i, om in enumerate(speeds):
-        bs = at(om)
-        _, K, C, G = assemble(rotor, bs, shaft_damping)
+        if fixed is None:
+            bs = bearings(om)
+            K, C = with_bearings(K0, C0, bs)
+        else:
+            bs, K, C = fixed
         F = uniform * om * om
         for u in unbalances:
             f = u.amount * om * om * np.exp(1j * u.phase)
