@@ -9,7 +9,7 @@ from amb_ros.analyze.design import cmd_design
 from amb_ros.analyze.loop import cmd_loop
 from amb_ros.analyze.modes import cmd_modes
 from amb_ros.analyze.papers import cmd_offset, cmd_roa, cmd_roots, cmd_transient
-from amb_ros.analyze.sensitivity import cmd_sensitivity
+from amb_ros.analyze.sensitivity import COHERENCE, cmd_sensitivity
 from amb_ros.config import ConfigError, config_error_from
 from amb_ros.errors import ParameterError
 
@@ -56,7 +56,7 @@ def build_parser():
             sp.add_argument('--measure', metavar='RUN', help='estimate S from a recorded run '
                             'folder (amb-run with injection.axis set) and compare')
             sp.add_argument('--bag', help='the bag of --measure (default: RUN/bag)')
-            sp.add_argument('--coherence', type=float, default=0.8, metavar='C',
+            sp.add_argument('--coherence', type=float, default=COHERENCE, metavar='C',
                             help='--measure: flag the points below this coherence, in [0, 1] '
                             '(default: %(default)g)')
         if name == 'design':
@@ -120,7 +120,7 @@ def build_parser():
                         'injection.axis set), with 95 %% intervals; writes RUN/identified.yaml')
     sp.add_argument('run', metavar='RUN', help='an amb-run run folder (params.yaml, bag/)')
     sp.add_argument('--bag', help='the bag (default: RUN/bag)')
-    sp.add_argument('--coherence', type=float, default=0.8, metavar='C',
+    sp.add_argument('--coherence', type=float, default=COHERENCE, metavar='C',
                     help='use the points of at least this coherence (default: %(default)g)')
     sp.add_argument('--out', metavar='YAML', help='the overlay (default: RUN/identified.yaml)')
     sp.add_argument('--json', action='store_true', help='print one JSON object')
@@ -132,7 +132,7 @@ def build_parser():
                         'HTML page with its figures embedded')
     sp.add_argument('run', metavar='RUN', help='an amb-run run folder (params.yaml, bag/)')
     sp.add_argument('--out', metavar='DIR', help='write report.html here (default: RUN)')
-    sp.add_argument('--coherence', type=float, default=0.8, metavar='C',
+    sp.add_argument('--coherence', type=float, default=COHERENCE, metavar='C',
                     help='trust the sweep points of at least this coherence (default: '
                     '%(default)g)')
     sp.add_argument('--json', action='store_true', help='print one JSON object')

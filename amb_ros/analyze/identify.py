@@ -5,23 +5,22 @@ import os
 
 import numpy as np
 
+from amb_ros.analyze.sensitivity import COHERENCE, coherence_arg
 from amb_ros.config import ConfigError
-from amb_ros.errors import ParameterError
 
 AXES = ('z', 'xa', 'ya', 'xb', 'yb')
 
 
-def sweep_of(run, bag=None, coherence=0.8):
+def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None):
     """(cfg, controller key, axis, {f: (S, coherence)} trusted, excluded [(f, why)]) of
-    a recorded sweep: the run folder's params.yaml and its bag's amb/injection."""
-    from amb_ros.analyze.sensitivity import recorded_sweep
-    cfg, key, axis, meas = recorded_sweep(run, bag)
-    p = cfg['plant']
-    f_run = p['spin.speed'] / (2 * np.pi)
-    res = 5.0 / (cfg[key]['injection.dwell'] * (2.0 / 3.0))
+    a recorded sweep: the run folder's params.yaml and its bag's amb/injection
+    (``sweep``: what ``recorded_sweep`` read of them already)."""
+    from amb_ros.analyze.sensitivity import recorded_sweep, synchronous_lines
+    cfg, key, axis, meas = sweep or recorded_sweep(run, bag)
+    at_speed = synchronous_lines(cfg, key, meas, cfg['plant']['spin.speed'])
     good, excluded = {}, []
     for f, (S, coh) in sorted(meas.items()):
-        if f_run > 0 and p['rotor.unbalance'] > 0 and abs(f - f_run) < res:
+        if f in at_speed:
             excluded.append((f, 'at the running speed'))
         elif coh < coherence:
             excluded.append((f, 'coherence %.3f' % coh))
@@ -77,10 +76,11 @@ class BearingModel:
         return np.array(stiffness_at(pair, s0[self.j], cur[2 * self.j], cur[2 * self.j + 1]))
 
 
-def identify(run, bag=None, coherence=0.8, speed=None):
-    """The identification of ``run``'s swept bearing as a dict (see ``cmd_identify``)."""
+def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None):
+    """The identification of ``run``'s swept bearing as a dict (see ``cmd_identify``);
+    ``sweep``: what ``recorded_sweep`` read of the run already."""
     from amb_ros.analysis.identify import fit_sensitivity
-    cfg, key, axis, good, excluded = sweep_of(run, bag, coherence)
+    cfg, key, axis, good, excluded = sweep_of(run, bag, coherence, sweep)
     if len(good) < 3:
         raise ConfigError('%s: %d trusted sweep points (coherence >= %g): at least 3 are needed '
                           'to fit two parameters' % (run, len(good), coherence))
@@ -122,11 +122,7 @@ def overlay_yaml(out):
 
 def cmd_identify(a):
     """amb-analyze identify RUN [--out YAML] [--json]."""
-    import math
-    c = a.coherence
-    if not (math.isfinite(c) and 0.0 <= c <= 1.0):
-        raise ParameterError('--coherence', c, '[0, 1]')
-    out = identify(a.run, a.bag, c)
+    out = identify(a.run, a.bag, coherence_arg(a.coherence))
     path = a.out or os.path.join(a.run, 'identified.yaml')
     with open(path + '.tmp', 'w') as f:
         f.write(overlay_yaml(out))

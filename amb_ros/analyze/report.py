@@ -16,20 +16,17 @@ from argparse import Namespace
 
 import numpy as np
 
+from amb_ros.analyze.sensitivity import COHERENCE, coherence_arg
 from amb_ros.config import ConfigError
-from amb_ros.errors import ParameterError
 
 
-def report_data(run, coherence=0.8):
+def report_data(run, coherence=COHERENCE):
     """The report's content of run folder ``run`` as a dict (JSON-able but the curves)."""
     from amb_ros import stack
     from amb_ros.analysis.sensitivity import frequency_grid, margins
     from amb_ros.analyze.identify import identify
-    from amb_ros.analyze.sensitivity import measure_sensitivity
-    params = os.path.join(run, 'params.yaml')
-    if not os.path.isfile(params):
-        raise ConfigError('%s: no params.yaml: give the folder of an amb-run run' % run)
-    cfg = stack.load_stack(params, check_gains=False)
+    from amb_ros.analyze.sensitivity import measure_sensitivity, recorded_sweep, run_config
+    cfg = run_config(run)
     summary = {}
     path = os.path.join(run, 'summary.json')
     if os.path.isfile(path):
@@ -64,13 +61,14 @@ def report_data(run, coherence=0.8):
     out['notes'] = []
     if swept:
         try:
+            rec = recorded_sweep(run, cfg=cfg)        # the bag read once for both
             out['sweep'], _ = measure_sensitivity(Namespace(
-                measure=run, bag=None, speed=None, png=None, coherence=coherence))
+                measure=run, bag=None, speed=None, png=None, coherence=coherence), rec)
         except ConfigError as e:
             out['notes'].append('sweep: %s' % e)
         if out['sweep'] is not None:
             try:
-                ident = identify(run, None, coherence)
+                ident = identify(run, None, coherence, sweep=rec)
                 ident['S_identified'] = _identified_curve(cfg, ident, f)
                 out['identified'] = ident
             except (ConfigError, ValueError) as e:
@@ -288,10 +286,7 @@ def render_html(d, figs):
 
 def cmd_report(a):
     """amb-analyze report RUN [--out DIR]: RUN/report.html (or DIR/report.html)."""
-    import math
-    if not (math.isfinite(a.coherence) and 0.0 <= a.coherence <= 1.0):
-        raise ParameterError('--coherence', a.coherence, '[0, 1]')
-    d = report_data(a.run, a.coherence)
+    d = report_data(a.run, coherence_arg(a.coherence))
     page = render_html(d, figures(d))
     out_dir = a.out or a.run
     os.makedirs(out_dir, exist_ok=True)

@@ -90,19 +90,45 @@ def measured_sensitivity(messages, dt, settle=1.0 / 3.0):
     return out
 
 
-def recorded_sweep(run, bag=None):
-    """(cfg, controller key, axis, {f: (S, coherence)}) of a recorded sweep: the run
-    folder's params.yaml and its bag's amb/injection; ConfigError in one line."""
+def coherence_arg(value, flag='--coherence'):
+    """A coherence threshold: ``value`` if in [0, 1], else ParameterError naming ``flag``."""
+    if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+        raise ParameterError(flag, value, '[0, 1]')
+    return value
+
+
+def run_config(run):
+    """The validated stack of an amb-run run folder (its params.yaml)."""
     import os
 
     from amb_ros import stack
+    params = os.path.join(run, 'params.yaml')
+    if not os.path.isfile(params):
+        raise ConfigError('%s: no params.yaml: give the folder of an amb-run run' % run)
+    return stack.load_stack(params, check_gains=False)
+
+
+def synchronous_lines(cfg, key, freqs, speed):
+    """The injected frequencies [Hz] at the running speed ``speed`` [rad/s] of an
+    unbalanced rotor: there the line is the unbalance response, not the injection's
+    (within five lock-in resolutions of the analysed two thirds of a window)."""
+    f_run = speed / (2 * np.pi)
+    res = 5.0 / (cfg[key]['injection.dwell'] * (2.0 / 3.0))
+    return sorted(f for f in freqs if f_run > 0 and cfg['plant']['rotor.unbalance'] > 0
+                  and abs(f - f_run) < res)
+
+
+def recorded_sweep(run, bag=None, cfg=None):
+    """(cfg, controller key, axis, {f: (S, coherence)}) of a recorded sweep: the run
+    folder's params.yaml (or ``cfg``, already read from it) and its bag's
+    amb/injection; ConfigError in one line."""
+    import os
+
     from amb_ros.bag import read_bag
     from amb_ros.interfaces import NAMES
     params = os.path.join(run, 'params.yaml')
     bag = bag or os.path.join(run, 'bag')
-    if not os.path.isfile(params):
-        raise ConfigError('%s: no params.yaml: give the folder of an amb-run run' % run)
-    cfg = stack.load_stack(params, check_gains=False)
+    cfg = run_config(run) if cfg is None else cfg
     which = [(k, cfg[k]['injection.axis']) for k in ('axial_controller', 'radial_controller')
              if cfg[k]['injection.axis']]
     if not which:
@@ -119,34 +145,28 @@ def recorded_sweep(run, bag=None):
     return cfg, key, axis, meas
 
 
-def measure_sensitivity(a):
+def measure_sensitivity(a, sweep=None):
     """The sensitivity measured in a recorded run (``amb-run`` with ``injection.axis``
-    set), next to the one computed for the same stack and spin speed."""
+    set), next to the one computed for the same stack and spin speed; ``sweep``: what
+    ``recorded_sweep`` read of it, if it was read already."""
     import os
 
     from amb_ros import stack
     from amb_ros.analysis.sensitivity import frequency_grid, margins
-    lo = getattr(a, 'coherence', COHERENCE)
-    if not (math.isfinite(lo) and 0.0 <= lo <= 1.0):
-        raise ParameterError('--coherence', lo, '[0, 1]')
+    lo = coherence_arg(getattr(a, 'coherence', COHERENCE))
     run = a.measure
-    cfg, key, axis, meas = recorded_sweep(run, a.bag)
+    cfg, key, axis, meas = sweep or recorded_sweep(run, a.bag)
     p = cfg['plant']
     speed = p['spin.speed'] if a.speed is None else a.speed
     lps = stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], speed,
                              cfg['sensors'], substeps=p['substeps'])
     loop = lps['axial' if key == 'axial_controller' else 'radial']
     i = loop.axes.index(('z', 'xa', 'ya', 'xb', 'yb').index(axis))
-    # a line at the running speed is the unbalance response, not the injection's
-    f_run = speed / (2 * np.pi)
-    # (within five lock-in resolutions of the analysed two thirds of a window)
-    res = 5.0 / (cfg[key]['injection.dwell'] * (2.0 / 3.0))
-    synchronous = sorted(f for f in meas if f_run > 0 and p['rotor.unbalance'] > 0
-                         and abs(f - f_run) < res)
+    synchronous = synchronous_lines(cfg, key, meas, speed)
     fs = sorted(f for f in meas if f not in synchronous)
     if not fs:
         raise ConfigError('%s: every injected frequency is at the running speed %.1f Hz'
-                          % (run, f_run))
+                          % (run, speed / (2 * np.pi)))
     comp = loop.S(fs)[:, i, i]
     m = [x for x in margins(loop, cfg['monitor']['sensitivity_zone_limits'],
                             frequency_grid(p['dt'])) if x['axis'] == axis][0]
