@@ -238,10 +238,9 @@ TRUTH_KEYS = ('rotor.mass', 'rotor.Jt', 'rotor.Jp', 'radial_bearing.k', 'radial_
               'radial_bearing.R', 'radial_bearing.L_leak', 'axial_bearing.k',
               'axial_bearing.gap', 'axial_bearing.R', 'axial_bearing.L_leak')
 for _k in TRUTH_KEYS:
-    _d = SHARED.entries[_k][4]
+    _what, _unit = SHARED.entries[_k][4].rsplit(' [', 1)     # every one has a unit
     PLANT.add('truth.' + _k, 0.0, "the machine's own %s where it is not the model's, 0 = the "
-              "model's (only the plant sees it)" % _d.replace(' [', ', [', 1).split(', [')[0]
-              + ' [' + _d.rsplit('[', 1)[1] if '[' in _d else _d, lo=0.0,
+              "model's (only the plant sees it) [%s" % (_what, _unit), lo=0.0,
               hi=SHARED.meta[_k]['hi'])
 
 SENSORS = Schema()
