@@ -34,13 +34,10 @@ def core(cfg, bag):
 
 def graph(cfg, bag):
     from amb_ros.run import InProcessStack
+    from stack_bench import graph_steps_per_s       # bench/ is the script's directory
     st = InProcessStack(cfg, bag, True)
     try:
-        pl = st.plant
-        st.spin_until(lambda: pl.started, 30)
-        k0, t0 = pl.k, time.perf_counter()
-        st.spin_until(lambda: pl.finished, 600)
-        return (pl.k - k0) / (time.perf_counter() - t0)
+        return graph_steps_per_s(st)
     finally:
         st.close()
 

@@ -97,13 +97,18 @@ def one_process(cfg, bare, listeners, duration):
         try:
             if bare:
                 make_bare(st.nodes)
-            pl = st.plant
-            st.spin_until(lambda: pl.started, 30)
-            k0, t0 = pl.k, time.perf_counter()
-            st.spin_until(lambda: pl.finished, 600)
-            return (pl.k - k0) / (time.perf_counter() - t0)
+            return graph_steps_per_s(st)
         finally:
             st.close()
+
+
+def graph_steps_per_s(st):
+    """Steps per second of an InProcessStack from its first step to its end."""
+    pl = st.plant
+    st.spin_until(lambda: pl.started, 30)
+    k0, t0 = pl.k, time.perf_counter()
+    st.spin_until(lambda: pl.finished, 600)
+    return (pl.k - k0) / (time.perf_counter() - t0)
 
 
 CHILD = r'''
