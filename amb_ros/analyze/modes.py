@@ -150,15 +150,14 @@ def cmd_modes(a):
     ubs = _unbalances(a, p, rotor.n_nodes)
     e = p['rotor.unbalance'] if p['rotor.unbalance'] > 0 else 1e-6
     r = cfg['radial_controller']
+    # the radial law's discrete form: the AMB as a bearing (below, and --bearings amb)
+    lf = stack.build_law(r, False).linear_form() if stack.kind_of(r).linear_loop else None
     on = bearings
     if getattr(a, 'bearings', 'config') == 'amb':
-        lf = stack.build_law(r, False).linear_form() if stack.kind_of(r).linear_loop else None
         if lf is None:
             raise ParameterError('--bearings', 'amb', 'config with a radial law that has a '
                                  'linear form (not %s)' % r['law'])
         on = rd.amb_bearings(lf, stack.axis_pair(r, False), r['dt'], bn)
-    ur = rd.unbalance_response(rotor, on, ub_speeds, ubs, damping,
-                               eccentricity=None if ubs else e)
     nodes = sorted(set(bn) | {d.node for d in rotor.disks} | set(sn))
     if getattr(a, 'response_nodes', None):
         try:
@@ -168,6 +167,8 @@ def cmd_modes(a):
         except ValueError:
             raise ParameterError('--response-nodes', a.response_nodes, 'a comma list of up '
                                  'to 40 nodes, 0 to %d' % (rotor.n_nodes - 1)) from None
+    ur = rd.unbalance_response(rotor, on, ub_speeds, ubs, damping,
+                               eccentricity=None if ubs else e)
     peak = np.max(ur['major'][:, sn], axis=1)
     out['unbalance_response'] = {
         'unbalances': [{'node': u.node, 'amount_kg_m': u.amount,
@@ -187,10 +188,9 @@ def cmd_modes(a):
         'probe_orbit_m': ur['major'][:, sn].tolist(),
         'peak_m': float(np.max(peak)), 'at_speed_rad_s': float(ub_speeds[int(np.argmax(peak))])}
     # the AMB's own equivalent stiffness and damping (the radial law, at the centre)
-    if stack.kind_of(r).linear_loop and stack.build_law(r, False).linear_form() is not None:
+    if lf is not None:
         fq = np.array([10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0])
-        ke, ce = rd.amb_equivalent(stack.build_law(r, False).linear_form(),
-                                   stack.axis_pair(r, False), r['dt'], fq)
+        ke, ce = rd.amb_equivalent(lf, stack.axis_pair(r, False), r['dt'], fq)
         out['amb_equivalent'] = {'f_hz': fq.tolist(), 'k_N_m': ke.tolist(),
                                  'c_N_s_m': ce.tolist()}
     # the closed loops with the configured controllers (the flexible model when

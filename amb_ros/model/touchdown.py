@@ -125,7 +125,8 @@ class ContactState:
             _, _, N, vs = m.force(x, y, vx, vy, om, self.race[j])
             if N > 0.0:
                 mu_n = m.friction * N * math.tanh(vs / m.slip_velocity)
-                self.energy[j] += abs(mu_n * vs) * h
+                spent = abs(mu_n * vs) * h
+                self.energy[j] += spent
                 self.peak_force[j] = max(self.peak_force[j], N)
                 self.time[j] += h
                 last = self._last[j]
@@ -134,7 +135,7 @@ class ContactState:
                     turn = math.atan2(last[0] * y - last[1] * x, last[0] * x + last[1] * y)
                     self.whirl[j] += turn
                 self._last[j] = (x, y)
-                self._book(j, N, abs(mu_n * vs) * h, turn, h, om)
+                self._book(j, N, spent, turn, h, om)
             else:
                 self._last[j] = None
             if m.race_inertia > 0.0:
