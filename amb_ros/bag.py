@@ -13,6 +13,7 @@ is cut off the file and kept in memory, and ``close()`` writes it, the summary a
 ``metadata.yaml`` into the freed space. The writer then reports the error
 (``BagWriter.error``) and drops, counting, whatever arrives later.
 """
+import functools
 import os
 import struct
 import time
@@ -37,7 +38,9 @@ _CHUNK_BYTES = 1 << 20     # rosbags' McapWriter cuts a chunk beyond this
 RESERVE_BYTES = 4 << 20        # > one MCAP chunk (1 MiB) + the summary + metadata.yaml
 
 
+@functools.lru_cache(maxsize=1)
 def typestore():
+    """The Jazzy message types (built once: 3.5 ms a call; nothing registers into it)."""
     return get_typestore(Stores.ROS2_JAZZY)
 
 
