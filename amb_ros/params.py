@@ -127,9 +127,10 @@ for _k, _what, _unit in (('kxx', 'stiffness x-x', 'N/m'), ('kyy', 'stiffness y-y
     _S('bearings.' + _k, [], 'amb-analyze modes: bearing A and B %s [%s]; [] = %s' % (
         _what, _unit, '|ks| of the radial bearing (the spring a controller typically makes '
         'of the negative stiffness)' if _k in ('kxx', 'kyy') else '0'),
-       **_floats(2, lambda x, _k=_k: abs(x) <= 1e12 and (_k[1] != _k[2] or x >= 0),
-                 'none ([]) or two numbers (bearing A, B), |value| <= 1e12, the direct '
-                 'terms >= 0', n_min=0))
+       typ=list, check=lambda v, _k=_k: len(v) in (0, 2) and all(
+           abs(x) <= 1e12 and (_k[1] != _k[2] or x >= 0) for x in v),
+       allowed='none ([]) or two numbers (bearing A, B), |value| <= 1e12, the direct '
+       'terms >= 0')
 _S('shaft.unbalance_nodes', [], 'amb-analyze modes: nodes of point unbalances ([] = a uniform '
    'eccentricity rotor.unbalance, or 1 um)', **_floats(
        20, lambda x: x >= 0 and x == int(x), 'none ([]) or up to 20 node numbers', n_min=0))

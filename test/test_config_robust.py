@@ -220,3 +220,26 @@ def test_an_unknown_name_says_which_are_allowed():
         NODE_SCHEMAS['radial_controller'].check_one('cascade.kp', 1.0, where='/rc')
     assert str(e.value).startswith("/rc: unknown parameter 'cascade.kp' (did you mean "
                                    "cascade.Kp?): allowed the names in cascade.*: ")
+
+
+@pytest.mark.parametrize('section, body, words', [
+    ('/**/plant', 'truth: {radial_bearing: {k: -1.0e-6}}', ('truth.radial_bearing.k', 'allowed')),
+    ('/**/plant', 'truth: {rotor: {mass: .inf}}', ('truth.rotor.mass', 'not a finite number')),
+    ('/**/plant', 'truth: {rotor: {mass: heavy}}', ('truth.rotor.mass', 'wrong type')),
+    ('/**/sensors', 'truth: {position: {delay: -2}}', ('truth.position.delay', 'allowed')),
+    ('/**/radial_controller', 'injection: {max_orbit: 0.0}', ('injection.max_orbit',
+                                                              'allowed')),
+    ('/**/radial_controller', 'injection: {max_saturation: .nan}',
+     ('injection.max_saturation', 'not a finite number')),
+    ('/**/radial_controller', 'injection: {safe: maybe}', ('injection.safe', 'allowed')),
+    ('/**', 'bearings: {kxx: [1.0e+6]}', ('bearings.kxx', 'allowed')),
+    ('/**', 'bearings: {cxx: [-1.0, 2.0]}', ('bearings.cxx', 'allowed')),
+    ('/**', 'bearings: {kxy: [.nan, 0.0]}', ('bearings.kxy', 'not a finite number')),
+    ('/**', 'shaft: {theory: bernoulli}', ('shaft.theory', 'allowed')),
+    ('/**', 'shaft: {unbalance_nodes: [2.5]}', ('shaft.unbalance_nodes', 'allowed')),
+    ('/**', 'shaft: {unbalance_amounts: [.inf]}', ('shaft.unbalance_amounts',
+                                                   'not a finite number')),
+    ('/**/plant', 'touchdown: {drop_log: 7}', ('touchdown.drop_log', 'wrong type'))])
+def test_the_commissioning_and_rotordynamics_parameters_refuse_bad_values(tmp_path, section,
+                                                                         body, words):
+    refused(tmp_path, '%s:\n  ros__parameters:\n    %s\n' % (section, body), *words)

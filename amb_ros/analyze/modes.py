@@ -59,9 +59,7 @@ def bearings_of(a, p, bn):
     ks = abs(stack.axis_pair(p, False).ks)
     vals = {}
     for key in ('kxx', 'kyy', 'kxy', 'kyx', 'cxx', 'cyy', 'cxy', 'cyx'):
-        v = p['bearings.' + key]
-        if v and len(v) != 2:
-            raise ParameterError('bearings.' + key, v, 'two numbers: bearing A, B')
+        v = p['bearings.' + key]            # none or two: the schema's check
         vals[key] = list(v) if v else [ks if key in ('kxx', 'kyy') else 0.0] * 2
     for flag, keys in (('bearing_stiffness', ('kxx', 'kyy')), ('bearing_damping', ('cxx', 'cyy'))):
         x = getattr(a, flag, None)
