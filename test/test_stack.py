@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from amb_ros.analysis.simulate import run_loop
-from amb_ros.bag import joint_arrays, read_bag
+from amb_ros.bag import joint_arrays, read_bag, step_series
 from amb_ros.run import InProcessStack
 from amb_ros.stack import build_law, build_plant, build_sensors, load_stack
 
@@ -196,9 +196,16 @@ def test_one_process_and_process_per_node_give_the_same_trajectory(tmp_path):
                  '--record', str(tmp_path / 'multi'))
     assert r.returncode == 0, r.stdout + r.stderr
     run_stack(config(duration=0.2), tmp_path / 'single')
-    _, Xm = positions(tmp_path / 'multi')
-    _, Xs = positions(tmp_path / 'single')
-    assert len(Xm) == 2001 and np.array_equal(Xm, Xs)
+    # per step: while it waits for an answer the plant re-publishes its step every
+    # 0.25 s of wall time (a slow start of a child process), and the bag keeps every
+    # message as received; a re-published step is the same step, never other values
+    dt = config()['plant']['dt']
+    (Xm, im), (Xs, is_) = (step_series(read_bag(str(tmp_path / b), ['amb/rotor/state'])[
+        'amb/rotor/state'], 'position', dt)[2:] for b in ('multi', 'single'))
+    for integ in (im, is_):
+        assert integ['steps'] == 2001 and integ['missing_steps'] == 0, integ
+        assert integ['conflicting'] == 0, integ
+    assert np.array_equal(Xm, Xs)
 
 
 def _wait_for(pred, timeout):
