@@ -203,11 +203,14 @@ class FlexiblePlant(NonlinearPlant):
             else:
                 o0 = d0 = o1 = d1 = o2 = d2 = 0.0
             f = self.derivative
-            k1 = f(s, v, o0, d0)
-            k2 = f(s + 0.5 * h * k1, v, o1, d1)
-            k3 = f(s + 0.5 * h * k2, v, o1, d1)
-            k4 = f(s + h * k3, v, o2, d2)
-            s = s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+            if self.contact is not None and self.contact.mounted:
+                s = self.contact.rk4(f, s, h, ((v, o0, d0), (v, o1, d1), (v, o2, d2)))
+            else:
+                k1 = f(s, v, o0, d0)
+                k2 = f(s + 0.5 * h * k1, v, o1, d1)
+                k3 = f(s + 0.5 * h * k2, v, o1, d1)
+                k4 = f(s + h * k3, v, o2, d2)
+                s = s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
             s, c0, c1, c2 = self._contact_flex(s)
             if self.contact is not None:
                 self.contact.after_substep(self._bearing_view(s), o2, h)
@@ -246,10 +249,8 @@ class FlexiblePlant(NonlinearPlant):
                 self.hard_stops += hit[0] + hit[1]
         if self.contact is None:
             return s, c0, hit[0], hit[1]
-        cr2 = self.c_r * self.c_r
-        p2 = self.positions(s)
-        return s, c0, p2[1] ** 2 + p2[2] ** 2 > cr2 or hit[0], p2[3] ** 2 + p2[4] ** 2 > cr2 \
-            or hit[1]
+        p2, touching = self.positions(s), self.contact.touching
+        return s, c0, touching(0, p2[1], p2[2]) or hit[0], touching(1, p2[3], p2[4]) or hit[1]
 
     def step_batch(self, S, t, V, dt, substeps=1):
         S = np.asarray(S, float)

@@ -371,6 +371,17 @@ class NonlinearPlant:
         return [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
                 for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
 
+    def _rk4_mounted(self, s, v, t0, h):
+        """``_rk4`` with the backup bearings' housings on their mounts integrated along
+        (model.touchdown.ContactState.rk4)."""
+        if self.p.spin.speed > 0.0:
+            at = self.p.spin.at
+            spins = (at(t0), at(t0 + 0.5 * h), at(t0 + h))
+        else:
+            spins = ((0.0, 0.0),) * 3
+        stages = [(v, om, dom, math.cos, math.sin) for om, dom in spins]
+        return self.contact.rk4(self.derivative, list(s), h, stages)
+
     def step(self, s, t, v, dt, substeps=1):
         """Advance one control period with voltages v held (ZOH); RK4 sub-steps.
 
@@ -382,8 +393,11 @@ class NonlinearPlant:
         v = self.clip(v)
         h = dt / substeps
         ca = cA = cB = False
+        mounted = self.contact is not None and self.contact.mounted
         for j in range(substeps):
-            s, c0, c1, c2 = self._contact(self._rk4(s, v, t + j * h, h, math.cos, math.sin))
+            x = self._rk4_mounted(s, v, t + j * h, h) if mounted else \
+                self._rk4(s, v, t + j * h, h, math.cos, math.sin)
+            s, c0, c1, c2 = self._contact(x)
             if self.contact is not None:
                 om = self.p.spin.at(t + (j + 1) * h)[0] if self.p.spin.speed > 0 else 0.0
                 self.contact.after_substep(s, om, h)
@@ -407,9 +421,8 @@ class NonlinearPlant:
         s[1], s[2], s[6], s[7], h1 = project_radial(s[1], s[2], s[6], s[7], ch, 0.0)
         s[3], s[4], s[8], s[9], h2 = project_radial(s[3], s[4], s[8], s[9], ch, 0.0)
         self.hard_stops += h1 + h2
-        cr2 = cr * cr
-        return (s, c0, s[1] * s[1] + s[2] * s[2] > cr2 or h1,
-                s[3] * s[3] + s[4] * s[4] > cr2 or h2)
+        touching = self.contact.touching
+        return s, c0, touching(0, s[1], s[2]) or h1, touching(1, s[3], s[4]) or h2
 
     def step_batch(self, S, t, V, dt, substeps=1):
         """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n, 3)).

@@ -18,6 +18,17 @@ Slip v_s = v_t + Omega R_s - omega_race R_race at the contact point; the frictio
 force is -mu N tanh(v_s / slip_velocity) along the tangent (regularised Coulomb).
 The spin stays as prescribed (the drive holds it); the friction energy it spends is
 counted. The axial backup bearing stays a projection.
+
+The backup bearing's mount (``touchdown.mount_*``): the race sits in a housing of
+mass m_h on a stiffness k_m and damping c_m (a tolerance ring, an elastomer or a
+squeeze-film mount) instead of the frame itself. The housing's motion is then part of
+the contact: the penetration and slip are those of the shaft relative to the housing,
+and the housing obeys m_h u'' = -F - k_m u - c_m u' (F the contact force on the
+shaft). On a rigid mount (k_m = 0) a dry-friction whip has no steady state: nothing
+takes the friction's tangential force but the rotor's inertia, so the whirl speeds up
+towards rolling until the hard stop (docs/faults.md). A damped mount takes it: the
+whip settles on the orbit where the friction's power equals c_m's (Black 1968; Bartha
+2000), and its frequency and force converge with the step (test_touchdown).
 """
 import math
 from dataclasses import dataclass
@@ -57,6 +68,14 @@ class ContactModel:
     race_inertia: float = 0.0     # polar inertia of the inner race [kg m^2]; 0 = fixed sleeve
     race_drag: float = 0.0        # viscous drag torque of the race's rolling elements [N m s]
     slip_velocity: float = 0.1    # regularisation of the Coulomb law [m/s]
+    mount_stiffness: float = 0.0  # radial stiffness of the housing's mount k_m [N/m]; 0 = rigid
+    mount_damping: float = 0.0    # damping of the mount c_m [N s/m]
+    mount_mass: float = 0.0       # mass of the housing on the mount m_h [kg]
+
+    @property
+    def mounted(self):
+        """True when the race sits in a housing on a mount of its own (module doc)."""
+        return self.mount_stiffness > 0.0
 
     def __post_init__(self):
         positive('touchdown.radial_clearance', self.clearance)
@@ -67,6 +86,18 @@ class ContactModel:
         require('touchdown.race_inertia', self.race_inertia, self.race_inertia >= 0, '>= 0')
         require('touchdown.race_drag', self.race_drag, self.race_drag >= 0, '>= 0')
         positive('touchdown.slip_velocity', self.slip_velocity)
+        require('touchdown.mount_stiffness', self.mount_stiffness, self.mount_stiffness >= 0,
+                '>= 0 (0: a rigid mount)')
+        require('touchdown.mount_damping', self.mount_damping, self.mount_damping >= 0, '>= 0')
+        require('touchdown.mount_mass', self.mount_mass,
+                self.mount_mass > 0 if self.mounted else self.mount_mass >= 0,
+                '> 0 with touchdown.mount_stiffness > 0' if self.mounted else '>= 0')
+
+    def contact_frequency(self, rotor_mass):
+        """The contact's own oscillation [rad/s]: sqrt(k / (m/2)) of half the rotor on
+        one bearing, or of the rotor half and the housing in series on a mount."""
+        inv = 2.0 / rotor_mass + (1.0 / self.mount_mass if self.mounted else 0.0)
+        return math.sqrt(self.stiffness * inv)
 
     def force(self, x, y, vx, vy, om, race):
         """(fx, fy, N, slip) on the shaft of one bearing plane; race: its speed [rad/s]."""
@@ -107,12 +138,72 @@ class ContactState:
         self.t = 0.0
         self.events = []
         self._open = [None, None]
+        # the housings on their mounts: (uxa, uya, uxb, uyb) and their velocities; zero
+        # and at rest on a rigid mount. ``stage`` is the housing state RK4 evaluates at.
+        self.mounted = model.mounted
+        self.u = [0.0] * 8
+        self.stage = self.u
+        self.peak_mount = [0.0, 0.0]
+        self._f = (0.0, 0.0, 0.0, 0.0)
+
+    def relative(self, j, x, y, vx, vy, u=None):
+        """The shaft's motion at bearing j relative to its race's housing."""
+        if not self.mounted:
+            return x, y, vx, vy
+        u = self.stage if u is None else u
+        return x - u[2 * j], y - u[2 * j + 1], vx - u[4 + 2 * j], vy - u[5 + 2 * j]
 
     def forces(self, xa, ya, vxa, vya, xb, yb, vxb, vyb, om):
         m, r = self.model, self.race
-        fa = m.force(xa, ya, vxa, vya, om, r[0])
-        fb = m.force(xb, yb, vxb, vyb, om, r[1])
-        return fa[0], fa[1], fb[0], fb[1]
+        fa = m.force(*self.relative(0, xa, ya, vxa, vya), om, r[0])
+        fb = m.force(*self.relative(1, xb, yb, vxb, vyb), om, r[1])
+        self._f = (fa[0], fa[1], fb[0], fb[1])
+        return self._f
+
+    def mount_rate(self):
+        """d/dt of the housing state at ``stage``, with the contact forces of the last
+        ``forces`` call: m_h u'' = -F - k_m u - c_m u' (module doc)."""
+        m, u, f = self.model, self.stage, self._f
+        k, c, im = m.mount_stiffness, m.mount_damping, 1.0 / m.mount_mass
+        return [u[4], u[5], u[6], u[7]] + [(-f[j] - k * u[j] - c * u[4 + j]) * im
+                                           for j in range(4)]
+
+    def rk4(self, f, s, h, stages):
+        """One RK4 sub-step of the rotor's state s (a list, or an array; its derivative
+        f(s, *stage)) together with the housings on their mounts; stages: the arguments
+        at t0, t0 + h/2 and t0 + h. Returns the rotor's new state (of s's kind); the
+        housings' is kept here."""
+        def axl(a, b, c):
+            return [x + c * y for x, y in zip(a, b)]
+        if isinstance(s, list):
+            ax = axl
+        else:
+            def ax(a, b, c):
+                return a + c * b
+
+        def g(y, u, a):
+            self.stage = u
+            d = f(y, *a)                      # forces() at this stage
+            return d, self.mount_rate()
+        u0 = self.u
+        d1, m1 = g(s, u0, stages[0])
+        d2, m2 = g(ax(s, d1, 0.5 * h), axl(u0, m1, 0.5 * h), stages[1])
+        d3, m3 = g(ax(s, d2, 0.5 * h), axl(u0, m2, 0.5 * h), stages[1])
+        d4, m4 = g(ax(s, d3, h), axl(u0, m3, h), stages[2])
+        h6 = h / 6.0
+        self.u = self.stage = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                               for a, b1, b2, b3, b4 in zip(u0, m1, m2, m3, m4)]
+        if isinstance(s, list):
+            return [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                    for a, b1, b2, b3, b4 in zip(s, d1, d2, d3, d4)]
+        return s + h6 * (d1 + 2.0 * (d2 + d3) + d4)
+
+    def touching(self, j, x, y):
+        """True if the shaft at bearing j is past the clearance of its race."""
+        if self.mounted:
+            x, y = x - self.u[2 * j], y - self.u[2 * j + 1]
+        c = self.model.clearance
+        return x * x + y * y > c * c
 
     def after_substep(self, s, om, h):
         """Book-keeping at the end of a sub-step of length h: race speeds (never past
@@ -121,7 +212,10 @@ class ContactState:
         m = self.model
         self.t += h
         for j, (ix, iy) in enumerate(((1, 2), (3, 4))):
-            x, y, vx, vy = s[ix], s[iy], s[ix + 5], s[iy + 5]
+            x, y, vx, vy = self.relative(j, s[ix], s[iy], s[ix + 5], s[iy + 5], self.u)
+            if self.mounted:
+                self.peak_mount[j] = max(self.peak_mount[j],
+                                         math.hypot(self.u[2 * j], self.u[2 * j + 1]))
             _, _, N, vs = m.force(x, y, vx, vy, om, self.race[j])
             if N > 0.0:
                 mu_n = m.friction * N * math.tanh(vs / m.slip_velocity)
@@ -193,7 +287,8 @@ class ContactState:
         return {'peak_contact_force_N': list(self.peak_force),
                 'friction_energy_J': list(self.energy),
                 'contact_time_s': list(self.time), 'whirl_hz': self.whirl_hz(),
-                'race_speed_rad_s': list(self.race), 'touchdowns': self.touchdowns()}
+                'race_speed_rad_s': list(self.race), 'mount_deflection_m': list(self.peak_mount),
+                'touchdowns': self.touchdowns()}
 
 
 def project_radial(x, y, vx, vy, c, e):

@@ -188,7 +188,9 @@ def contact_model(p):
     return ContactModel(p['touchdown.radial_clearance'], p['touchdown.stiffness'],
                         p['touchdown.damping'], p['touchdown.friction'],
                         p['touchdown.shaft_radius'], p['touchdown.race_inertia'],
-                        p['touchdown.race_drag'], p['touchdown.slip_velocity'])
+                        p['touchdown.race_drag'], p['touchdown.slip_velocity'],
+                        p['touchdown.mount_stiffness'], p['touchdown.mount_damping'],
+                        p['touchdown.mount_mass'])
 
 
 def machine(p):
@@ -241,9 +243,9 @@ def build_plant(p, truth=False):
                                  'fewer shaft.bending_modes' % (
                                      math.ceil(w * p['dt'] / 2.5), w / (2 * math.pi), p['dt']))
     if pl.p.contact is not None and 'substeps' in p:
-        # the contact's own oscillation, sqrt(k / (m/2)) on one bearing, resolved by RK4
+        # the contact's own oscillation (ContactModel.contact_frequency) resolved by RK4
         # at h w <= 0.3 (the drop's peak force then converges: test_touchdown)
-        w = math.sqrt(p['touchdown.stiffness'] / (0.5 * p['rotor.mass']))
+        w = pl.p.contact.contact_frequency(p['rotor.mass'])
         need = math.ceil(w * p['dt'] / 0.3)
         if p['substeps'] < need:
             raise ParameterError('substeps', p['substeps'], '>= %d with touchdown.model: contact '
