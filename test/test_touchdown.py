@@ -79,13 +79,50 @@ def test_a_contact_too_stiff_for_the_sub_steps_is_refused():
     assert e.value.name == 'substeps' and '>= 25' in e.value.allowed
 
 
-def _drop(tmp_path, substeps):
+def test_a_housing_on_its_mount_settles_where_the_two_springs_balance():
+    """The shaft held 10 um into the clearance of bearing A: the housing on its mount
+    (k_m 1e8, c_m 5e4, 2 kg) settles at u = k_c (r - c) / (k_c + k_m), the two springs
+    in series, and the contact force is k_m u; bearing B, free, does not move."""
+    kc, km, c, r = 1e9, 1e8, 2.5e-4, 2.6e-4
+    m = ContactModel(c, stiffness=kc, damping=0.0, friction=0.0, mount_stiffness=km,
+                     mount_damping=5e4, mount_mass=2.0)
+    st = ContactState(m)
+    s = _state(r, 0.0)
+
+    def rotor(x, *_):                                # the shaft held: only the forces count
+        st.forces(x[1], x[2], x[6], x[7], x[3], x[4], x[8], x[9], 0.0)
+        return [0.0] * len(x)
+    for _ in range(20000):
+        st.rk4(rotor, s, 1e-6, ((),) * 3)
+    u = kc * (r - c) / (kc + km)
+    assert st.u[0] == pytest.approx(u, rel=1e-6) and abs(st.u[1]) < 1e-15
+    assert st.u[2:4] == [0.0, 0.0]
+    st.forces(r, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert -st._f[0] == pytest.approx(km * u, rel=1e-5)
+    assert st.touching(0, r, 0.0) and not st.touching(1, 0.0, 0.0)
+
+
+def test_a_mount_without_a_housing_mass_or_too_light_for_the_sub_steps_is_refused():
+    with pytest.raises(ParameterError) as e:
+        ContactModel(2.5e-4, mount_stiffness=1e8, mount_mass=0.0)
+    assert e.value.name == 'touchdown.mount_mass'
+    p = dict(load_stack(DEFAULT)['plant'], **{'touchdown.model': 'contact',
+                                              'touchdown.stiffness': 1e9, 'substeps': 8,
+                                              'touchdown.mount_stiffness': 1e8,
+                                              'touchdown.mount_mass': 0.01})
+    with pytest.raises(ParameterError) as e:           # sqrt(k (2/m + 1/m_h)): 50 kHz
+        build_plant(p)
+    assert e.value.name == 'substeps'
+
+
+def _drop(tmp_path, substeps, extra='', scenario='drop_at_speed.yaml'):
     over = tmp_path / ('s%d.yaml' % substeps)
     over.write_text('/**/plant:\n  ros__parameters:\n    substeps: %d\n    touchdown: '
-                    '{drop_log: %s}\n' % (substeps, tmp_path / 'drops.jsonl'))
+                    '{drop_log: %s}\n' % (substeps, tmp_path / 'drops.jsonl') +
+                    ('/**:\n  ros__parameters:\n    touchdown: {%s}\n' % extra if extra else ''))
     out = tmp_path / ('run%d' % substeps)
     r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', DEFAULT, '--config',
-                        os.path.join(CONFIG, 'faults', 'drop_at_speed_no_friction.yaml'),
+                        os.path.join(CONFIG, 'faults', scenario),
                         '--config', str(over), '--engine', 'core', '--out', str(out),
                         '--quiet'], capture_output=True, text=True, timeout=600)
     run = sorted(out.glob('*'))[-1]
@@ -93,22 +130,58 @@ def _drop(tmp_path, substeps):
 
 
 def test_a_drop_at_speed_converges_when_the_contact_step_is_halved(tmp_path):
-    """The frictionless drop at 250 Hz of the fault matrix: the landing of each bearing
-    (its first touchdown: when, and its peak force) and the impulse of all its
-    touchdowns change by less than 5 % from 8 to 16 sub-steps (the bounces after the
-    landing are chaotic in detail: their number and split differ); the summary lists
-    every touchdown, and the drop log holds the two runs."""
+    """The drop at 250 Hz of the fault matrix (mu 0.3, the sleeve's housing on a damped
+    mount): from 8 to 16 sub-steps the landing of each bearing (its first touchdown:
+    when, its peak force) and the backward whip it settles into (its last touchdown:
+    the whirl frequency and the peak force) change by less than 5 %, and it never
+    reaches the hard stop (the bounces in between are chaotic in detail: their number
+    and split differ); the summary lists the touchdowns; the drop log holds both runs."""
     a, text = _drop(tmp_path, 8)
     b, _ = _drop(tmp_path, 16)
     ta, tb = a['backup_bearing']['touchdowns'], b['backup_bearing']['touchdowns']
-    assert ta and tb
     for bearing in 'AB':
         ea = [e for e in ta if e['bearing'] == bearing]
         eb = [e for e in tb if e['bearing'] == bearing]
         assert eb[0]['peak_force_N'] == pytest.approx(ea[0]['peak_force_N'], rel=0.05)
         assert eb[0]['t_start_s'] == pytest.approx(ea[0]['t_start_s'], abs=2e-4)
-        assert sum(e['impulse_N_s'] for e in eb) == pytest.approx(
-            sum(e['impulse_N_s'] for e in ea), rel=0.05)
+        wa, wb = ea[-1], eb[-1]
+        assert wa['whirl_hz'] < -100.0 and wa['backward_whirl_s'] > 0.1, wa   # a whip
+        assert wb['whirl_hz'] == pytest.approx(wa['whirl_hz'], rel=0.05)
+        assert wb['peak_force_N'] == pytest.approx(wa['peak_force_N'], rel=0.05)
+    assert a['backup_bearing']['hard_stops'] == b['backup_bearing']['hard_stops'] == 0
     assert 'touchdown 1 (' in text and 'peak' in text and 'impulse' in text
-    assert 'drop log' in text
+    assert 'mount' in text and 'drop log' in text
     assert read_totals(str(tmp_path / 'drops.jsonl'))['drops'] == 2
+
+
+def test_on_a_rigid_mount_the_same_whip_has_no_steady_state_and_reaches_the_hard_stop(
+        tmp_path):
+    """The same drop with the sleeve fixed to the frame (mount_stiffness 0): nothing takes
+    the friction's tangential force, the whip runs away to the hard stop."""
+    a, text = _drop(tmp_path, 8, 'mount_stiffness: 0.0, mount_mass: 0.0')
+    assert a['backup_bearing']['hard_stops'] > 0
+    assert 'stiffness exceeded' in text
+
+
+@pytest.mark.parametrize('config', ['default.yaml', 'flexible.yaml'])
+def test_a_rotor_resting_on_mounted_backup_bearings_deflects_each_mount_by_its_share(config):
+    """Coils off, no spin: the rotor comes to rest on both backup bearings; each housing
+    then sits at N / k_m under its bearing's contact force N, and the two forces carry
+    the weight (the rigid plant's lists and the flexible one's arrays alike)."""
+    p = dict(load_stack(os.path.join(CONFIG, config))['plant'], **{
+        'touchdown.model': 'contact', 'touchdown.stiffness': 1e8, 'touchdown.damping': 2e4,
+        'touchdown.friction': 0.0, 'touchdown.mount_stiffness': 5e7,
+        'touchdown.mount_damping': 5e4, 'touchdown.mount_mass': 2.0, 'substeps': 4,
+        'spin.speed': 0.0})
+    pl, s = build_plant(p)
+    dt = p['dt']
+    for k in range(3000):
+        s, _ = pl.step(s, k * dt, [0.0] * 10, dt, p['substeps'])
+    st = pl.contact
+    view = pl._bearing_view(s) if config == 'flexible.yaml' else s
+    N = [st.model.force(*st.relative(j, view[1 + 2 * j], view[2 + 2 * j], view[6 + 2 * j],
+                                     view[7 + 2 * j], st.u), 0.0, 0.0)[2] for j in (0, 1)]
+    for j in (0, 1):
+        assert math.hypot(st.u[2 * j], st.u[2 * j + 1]) == pytest.approx(N[j] / 5e7, rel=1e-3)
+    assert sum(N) == pytest.approx(pl.m * math.hypot(*p['gravity']), rel=0.02)
+    assert pl.hard_stops == 0

@@ -41,16 +41,23 @@ def protection_lines(out):
                          bb['whirl_hz'][0], bb['whirl_hz'][1],
                          '; %d sub-steps at the hard stop (stiffness exceeded)' % bb['hard_stops']
                          if bb.get('hard_stops') else ''))
+        mount = bb.get('mount_deflection_m') or [0.0, 0.0]
+        if any(mount):
+            lines.append('   mount                 peak deflection of the housing A %.1f um, '
+                         'B %.1f um' % (1e6 * mount[0], 1e6 * mount[1]))
         tds = bb.get('touchdowns') or []
-        for i, e in enumerate(tds[:6]):
+        # the first ones (the landing) and the last ones (where the drop settled)
+        shown = list(enumerate(tds)) if len(tds) <= 6 else \
+            list(enumerate(tds))[:4] + list(enumerate(tds))[-2:]
+        for n, (i, e) in enumerate(shown):
+            if n and i != shown[n - 1][0] + 1:
+                lines.append('   ... %d touchdowns in all (summary.json)' % len(tds))
             lines.append('   touchdown %d (%s)       t %.4f-%.4f s at %.0f rad/s: peak %.3g N, '
                          'impulse %.3g N s, friction %.3g J, backward whirl %.3f s, whirl %s' % (
                              i + 1, e['bearing'], e['t_start_s'], e['t_end_s'], e['spin_rad_s'],
                              e['peak_force_N'], e['impulse_N_s'], e['friction_energy_J'],
                              e['backward_whirl_s'], '%+.1f Hz' % e['whirl_hz']
                              if e['whirl_hz'] is not None else 'none (it bounced or slid)'))
-        if len(tds) > 6:
-            lines.append('   ... %d touchdowns in all (summary.json)' % len(tds))
     return lines
 
 

@@ -1,5 +1,6 @@
 # Fault matrix scenario (amb-run --faults config/faults): over config/default.yaml.
-# Drop at 250 Hz onto a backup bearing without friction (mu 0): the supply is lost, the rotor lands and does not whirl backward.
+# Drop at 250 Hz onto a backup bearing without friction (mu 0): the supply is lost, the rotor lands and does not whirl backward
+# (the same backup bearing on its damped mount as drop_at_speed).
 # The rotor starts levitated at the rational offset (no lift-off), the fault fires at
 # 0.15 s, after the protection armed (0.05 s within zone B).
 /**/plant:
@@ -12,4 +13,5 @@
 /**:
   ros__parameters:
     spin: {speed: 1570.8, rate: 1.0e+6, start: 0.0}
-    touchdown: {model: contact, friction: 0.0, stiffness: 1.0e+9, damping: 2.0e+4}
+    touchdown: {model: contact, friction: 0.0, stiffness: 1.0e+9, damping: 2.0e+4,
+                mount_stiffness: 1.0e+8, mount_damping: 5.0e+4, mount_mass: 2.0}
