@@ -104,23 +104,23 @@ def main():
 
 
 def drop_figure():
-    """whirl_drop_250hz.png: the drop of config/faults/drop_at_speed.yaml in the core (the
-    supply lost at t = 0 from levitation at 250 Hz, every coil freewheeling at 0 V),
-    with friction 0.3 and 0, as report.plot_whirl draws a run's."""
-    from amb_ros.report import plot_whirl
-    base = stack.load_stack([CONFIG, os.path.join(HERE, '..', '..', 'config', 'faults',
-                                                  'drop_at_speed.yaml')])['plant']
-    for mu, name in ((0.3, 'whirl_drop_250hz.png'), (0.0, 'whirl_drop_250hz_no_friction.png')):
-        p = dict(base, **{'touchdown.friction': mu})
-        pl, s = stack.build_plant(p)
-        dt, X, t = p['dt'], [], []
-        for k in range(int(0.25 / dt)):
-            s, _ = pl.step(s, k * dt, [0.0] * 10, dt, p['substeps'])
-            X.append(s[:5])
-            t.append((k + 1) * dt)
-        f = plot_whirl(HERE, np.array(t), np.array(X), p['touchdown.radial_clearance'])
-        os.replace(f, os.path.join(HERE, name))
-        print(name, pl.contact.summary()['whirl_hz'])
+    """whirl_drop_250hz.png (and _no_friction): the whirl.png amb-run draws for the drops
+    of config/faults/drop_at_speed.yaml and drop_at_speed_no_friction.yaml, run in the
+    core engine."""
+    import glob
+    import subprocess
+    import sys
+    import tempfile
+    faults = os.path.join(HERE, '..', '..', 'config', 'faults')
+    for case, name in (('drop_at_speed', 'whirl_drop_250hz.png'),
+                       ('drop_at_speed_no_friction', 'whirl_drop_250hz_no_friction.png')):
+        with tempfile.TemporaryDirectory() as out:
+            subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', CONFIG, '--config',
+                            os.path.join(faults, case + '.yaml'), '--engine', 'core',
+                            '--quiet', '--out', out], check=False)
+            (png,) = glob.glob(os.path.join(out, '*', 'plots', 'whirl.png'))
+            os.replace(png, os.path.join(HERE, name))
+        print(name)
 
 
 def flexible_figures():
