@@ -224,8 +224,10 @@ def test_signal_stops_the_run_and_closes_the_bag(tmp_path, sig):
                           str(tmp_path / 'runs'), '--record', str(bag)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        assert _wait_for(lambda: (bag / 'bag.mcap').exists(), 60)
-        time.sleep(1.5)
+        # the signal once the run is stepping and recording (its first chunk written),
+        # however long a slow machine takes to get there
+        assert _wait_for(lambda: (bag / 'bag.mcap').exists() and
+                         (bag / 'bag.mcap').stat().st_size > 200_000, 120)
         p.send_signal(sig)
         out, err = p.communicate(timeout=60)
     finally:
