@@ -45,11 +45,11 @@ def run_case(cfg, case, namespace, stop, engine, plots=True):
     return sm
 
 
-def case_task(fn, name, cfg, case, namespace, engine):
-    """One case in a worker: ``fn(name, cfg, case, namespace, stop, engine)`` in a fresh
-    case folder (a case run again after a lost worker starts over)."""
+def case_task(fn, name, cfg, case, namespace, engine, extra=None):
+    """One case in a worker: ``fn(name, cfg, case, namespace, stop, engine, **extra)`` in
+    a fresh case folder (a case run again after a lost worker starts over)."""
     shutil.rmtree(case, ignore_errors=True)
-    return fn(name, cfg, case, namespace, _NoStop(), engine)
+    return fn(name, cfg, case, namespace, _NoStop(), engine, **(extra or {}))
 
 
 def client_for(a):
@@ -78,23 +78,25 @@ def client_for(a):
 
 
 def run_cases(fn, cases, a, stop, on_row):
-    """Run ``cases`` [(name, cfg, case folder, namespace)] with ``fn`` (a module-level
-    function, see case_task) on the study's executor; ``on_row(row)`` as each
-    finishes. Returns {name: row} of the finished ones."""
+    """Run ``cases`` [(name, cfg, case folder, namespace[, extra])] with ``fn`` (a
+    module-level function, see case_task; ``extra``: its keyword arguments of that
+    case) on the study's executor; ``on_row(row)`` as each finishes. Returns {name:
+    row} of the finished ones."""
     rows = {}
+    cases = [tuple(c) + ({},) * (5 - len(c)) for c in cases]
     if a.jobs == 1 and not a.scheduler:
-        for name, cfg, case, ns in cases:
+        for name, cfg, case, ns, extra in cases:
             if stop.signum is not None:
                 break
-            rows[name] = fn(name, cfg, case, ns, stop, a.engine)
+            rows[name] = fn(name, cfg, case, ns, stop, a.engine, **extra)
             on_row(rows[name])
         return rows
     from distributed import wait
     client = client_for(a)
     try:
-        futures = {client.submit(case_task, fn, name, cfg, case, ns, a.engine,
+        futures = {client.submit(case_task, fn, name, cfg, case, ns, a.engine, extra,
                                  key='case-%s-%d' % (name, i), pure=False, retries=1): name
-                   for i, (name, cfg, case, ns) in enumerate(cases)}
+                   for i, (name, cfg, case, ns, extra) in enumerate(cases)}
         pending = set(futures)
         while pending and stop.signum is None:
             try:

@@ -146,14 +146,14 @@ def truth_margin(cfg):
     return peak, zone(peak)
 
 
-def sweep_case(name, cfg, case, namespace, stop, engine='core'):
-    """One case: its run, its summary (summary.txt), its row; the bag is removed
-    unless the study keeps it."""
+def sweep_case(name, cfg, case, namespace, stop, engine='core', values=None,
+               keep_bags=False):
+    """One case: its run, its summary (summary.txt), its row with the case's ``values``
+    of the swept parameters; the bag is removed unless ``keep_bags``."""
     from amb_ros.run.study import run_case
-    keep = cfg.pop('_keep_bags', False)
-    values = cfg.pop('_values', {})
+    values = values or {}
     sm = run_case(cfg, case, namespace, stop, engine, plots=False)
-    if not keep:
+    if not keep_bags:
         shutil.rmtree(case / 'bag', ignore_errors=True)
     peak, zone = truth_margin(cfg)
     sync = sm.get('synchronous_last_10pct') or {}
@@ -238,8 +238,8 @@ def run_sweep(a, paths, run_dir, stop):
     base = a.namespace.rstrip('/')
     work = []
     for i, (name, c, values) in enumerate(todo):
-        c['_values'], c['_keep_bags'] = values, study['keep_bags']
-        work.append((name, c, run_dir / name, '%s/sweep_%d' % (base, i)))
+        work.append((name, c, run_dir / name, '%s/sweep_%d' % (base, i),
+                     {'values': values, 'keep_bags': study['keep_bags']}))
     print('amb-run: %d cases of %s on %s' % (len(todo), a.sweep, a.scheduler or
                                             '%d worker(s)' % a.jobs), flush=True)
     done = []
