@@ -7,8 +7,10 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
+from amb_ros.bag import read_bag, step_series
 from amb_ros.errors import ParameterError
 from amb_ros.model.touchdown import MERGE_S, ContactModel, ContactState
 from amb_ros.report.droplog import append, read_totals
@@ -115,18 +117,31 @@ def test_a_mount_without_a_housing_mass_or_too_light_for_the_sub_steps_is_refuse
     assert e.value.name == 'substeps'
 
 
-def _drop(tmp_path, substeps, extra='', scenario='drop_at_speed.yaml'):
-    over = tmp_path / ('s%d.yaml' % substeps)
+def _drop(tmp_path, substeps, shared='', tag=''):
+    """The fault matrix's drop at speed in the core engine at ``substeps``; ``shared``: a
+    YAML line of shared parameters on top (under /**). (summary.json, stdout)"""
+    name = 's%d%s' % (substeps, tag)
+    over = tmp_path / (name + '.yaml')
     over.write_text('/**/plant:\n  ros__parameters:\n    substeps: %d\n    touchdown: '
                     '{drop_log: %s}\n' % (substeps, tmp_path / 'drops.jsonl') +
-                    ('/**:\n  ros__parameters:\n    touchdown: {%s}\n' % extra if extra else ''))
-    out = tmp_path / ('run%d' % substeps)
+                    ('/**:\n  ros__parameters:\n    %s\n' % shared if shared else ''))
+    out = tmp_path / ('run_' + name)
     r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', DEFAULT, '--config',
-                        os.path.join(CONFIG, 'faults', scenario),
+                        os.path.join(CONFIG, 'faults', 'drop_at_speed.yaml'),
                         '--config', str(over), '--engine', 'core', '--out', str(out),
                         '--quiet'], capture_output=True, text=True, timeout=600)
     run = sorted(out.glob('*'))[-1]
-    return json.loads((run / 'summary.json').read_text()), r.stdout
+    return json.loads((run / 'summary.json').read_text()), r.stdout, run
+
+
+def _steady_whirl_hz(run, last=0.1):
+    """The whirl frequency [Hz] of each bearing's centre over the run's last ``last``
+    seconds, from its bag: the slope of the unwrapped angle (negative: backward)."""
+    data = read_bag(str(run / 'bag'), ['amb/rotor/state'])
+    t, _, X, _ = step_series(data['amb/rotor/state'], 'position', 1e-4, 6)
+    tail = t >= t[-1] - last
+    return [np.polyfit(t[tail], np.unwrap(np.arctan2(X[tail, iy], X[tail, ix])), 1)[0] /
+            (2 * math.pi) for ix, iy in ((1, 2), (3, 4))]
 
 
 def test_a_drop_at_speed_converges_when_the_contact_step_is_halved(tmp_path):
@@ -135,9 +150,10 @@ def test_a_drop_at_speed_converges_when_the_contact_step_is_halved(tmp_path):
     when, its peak force) and the backward whip it settles into (its last touchdown:
     the whirl frequency and the peak force) change by less than 5 %, and it never
     reaches the hard stop (the bounces in between are chaotic in detail: their number
-    and split differ); the summary lists the touchdowns; the drop log holds both runs."""
-    a, text = _drop(tmp_path, 8)
-    b, _ = _drop(tmp_path, 16)
+    and split differ); the summary lists the touchdowns; the drop log holds both runs.
+    At a lower spin the whip keeps its frequency (it is the machine's)."""
+    a, text, run_a = _drop(tmp_path, 8)
+    b, _, _ = _drop(tmp_path, 16)
     ta, tb = a['backup_bearing']['touchdowns'], b['backup_bearing']['touchdowns']
     for bearing in 'AB':
         ea = [e for e in ta if e['bearing'] == bearing]
@@ -152,13 +168,20 @@ def test_a_drop_at_speed_converges_when_the_contact_step_is_halved(tmp_path):
     assert 'touchdown 1 (' in text and 'peak' in text and 'impulse' in text
     assert 'mount' in text and 'drop log' in text
     assert read_totals(str(tmp_path / 'drops.jsonl'))['drops'] == 2
+    # dry whip, not a forced 1x whirl: at 1200 rad/s (191 Hz) instead of 1570.8 (250
+    # Hz) the machine whips backward at the same steady frequency (its last 0.1 s)
+    slow, _, run_s = _drop(tmp_path, 8, 'spin: {speed: 1200.0, rate: 1.0e+6, start: 0.0}',
+                           'slow')
+    assert slow['backup_bearing']['touchdowns'][0]['spin_rad_s'] == pytest.approx(1200.0)
+    for fa, fs in zip(_steady_whirl_hz(run_a), _steady_whirl_hz(run_s)):
+        assert fa < -100.0 and fs == pytest.approx(fa, rel=0.05), (fa, fs)
 
 
 def test_on_a_rigid_mount_the_same_whip_has_no_steady_state_and_reaches_the_hard_stop(
         tmp_path):
     """The same drop with the sleeve fixed to the frame (mount_stiffness 0): nothing takes
     the friction's tangential force, the whip runs away to the hard stop."""
-    a, text = _drop(tmp_path, 8, 'mount_stiffness: 0.0, mount_mass: 0.0')
+    a, text, _ = _drop(tmp_path, 8, 'touchdown: {mount_stiffness: 0.0, mount_mass: 0.0}')
     assert a['backup_bearing']['hard_stops'] > 0
     assert 'stiffness exceeded' in text
 
