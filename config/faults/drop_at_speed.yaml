@@ -1,7 +1,7 @@
 # Fault matrix scenario (amb-run --faults config/faults): over config/default.yaml.
 # Drop at 250 Hz onto a backup bearing with friction (mu 0.3, a fixed sleeve in a housing on
 # a damped mount): the supply is lost, the rotor lands, bounces and settles into a steady
-# backward whip (about -230 Hz, 15 kN) that the mount's damping bounds.
+# backward whip (-245 Hz, 15 kN) that the mount's damping bounds.
 # The rotor starts levitated at the rational offset (no lift-off), the fault fires at
 # 0.15 s, after the protection armed (0.05 s within zone B).
 /**/plant:
