@@ -80,9 +80,10 @@ _S('touchdown.slip_velocity', 0.1, 'contact: slip speed over which the Coulomb f
    '(regularisation) [m/s]', lo=0.0, hi=100.0, open_lo=True)
 _S('touchdown.mount_stiffness', 0.0, 'contact: radial stiffness of the mount the backup '
    'bearing\'s housing sits on, 0 = rigid (model.touchdown) [N/m]', lo=0.0, hi=1e11)
-_S('touchdown.mount_damping', 0.0, 'contact: damping of that mount [N s/m]', lo=0.0, hi=1e9)
+_S('touchdown.mount_damping', 0.0, 'contact: damping of that mount, 0 without a '
+   'mount_stiffness [N s/m]', lo=0.0, hi=1e9)
 _S('touchdown.mount_mass', 0.0, 'contact: mass of the housing on the mount, > 0 with a '
-   'mount_stiffness [kg]', lo=0.0, hi=1e4)
+   'mount_stiffness and 0 without [kg]', lo=0.0, hi=1e4)
 # The finite-element rotor (model.shaft) of amb-analyze modes: by default a model of
 # the default machine: a 0.8 m hollow steel shaft (110/80 mm) with a 3.95 kg disk at
 # each end, 36.0 kg, Jt 2.91, Jp 0.300 about the centre, bearings at +-0.3 m; its first

@@ -104,10 +104,13 @@ def test_a_housing_on_its_mount_settles_where_the_two_springs_balance():
     assert st.touching(0, r, 0.0) and not st.touching(1, 0.0, 0.0)
 
 
-def test_a_mount_without_a_housing_mass_or_too_light_for_the_sub_steps_is_refused():
+def test_a_mount_without_a_housing_mass_a_damper_alone_or_a_housing_too_light_is_refused():
     with pytest.raises(ParameterError) as e:
         ContactModel(2.5e-4, mount_stiffness=1e8, mount_mass=0.0)
     assert e.value.name == 'touchdown.mount_mass'
+    with pytest.raises(ParameterError) as e:         # a damper alone would do nothing
+        ContactModel(2.5e-4, mount_damping=5e4)
+    assert e.value.name == 'touchdown.mount_damping' and 'rigid' in e.value.allowed
     p = dict(load_stack(DEFAULT)['plant'], **{'touchdown.model': 'contact',
                                               'touchdown.stiffness': 1e9, 'substeps': 8,
                                               'touchdown.mount_stiffness': 1e8,
@@ -181,7 +184,8 @@ def test_on_a_rigid_mount_the_same_whip_has_no_steady_state_and_reaches_the_hard
         tmp_path):
     """The same drop with the sleeve fixed to the frame (mount_stiffness 0): nothing takes
     the friction's tangential force, the whip runs away to the hard stop."""
-    a, text, _ = _drop(tmp_path, 8, 'touchdown: {mount_stiffness: 0.0, mount_mass: 0.0}')
+    a, text, _ = _drop(tmp_path, 8, 'touchdown: {mount_stiffness: 0.0, mount_damping: 0.0, '
+                             'mount_mass: 0.0}')
     assert a['backup_bearing']['hard_stops'] > 0
     assert 'stiffness exceeded' in text
 

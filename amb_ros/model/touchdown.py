@@ -88,10 +88,14 @@ class ContactModel:
         positive('touchdown.slip_velocity', self.slip_velocity)
         require('touchdown.mount_stiffness', self.mount_stiffness, self.mount_stiffness >= 0,
                 '>= 0 (0: a rigid mount)')
-        require('touchdown.mount_damping', self.mount_damping, self.mount_damping >= 0, '>= 0')
+        # a damper or a mass without the mount's stiffness would be ignored: refused
+        rigid = '0 with touchdown.mount_stiffness 0 (a rigid mount)'
+        require('touchdown.mount_damping', self.mount_damping,
+                self.mount_damping >= 0 if self.mounted else self.mount_damping == 0,
+                '>= 0' if self.mounted else rigid)
         require('touchdown.mount_mass', self.mount_mass,
-                self.mount_mass > 0 if self.mounted else self.mount_mass >= 0,
-                '> 0 with touchdown.mount_stiffness > 0' if self.mounted else '>= 0')
+                self.mount_mass > 0 if self.mounted else self.mount_mass == 0,
+                '> 0 with touchdown.mount_stiffness > 0' if self.mounted else rigid)
 
     def contact_frequency(self, rotor_mass):
         """The contact's own oscillation [rad/s]: sqrt(k / (m/2)) of half the rotor on
