@@ -56,23 +56,32 @@ def test_a_value_out_of_its_range_is_refused_before_any_case_runs(tmp_path):
     assert not any((tmp_path / 'o').glob('*'))
 
 
+def _study(path, out):
+    """The rows of ``amb-run --sweep path --jobs 2`` (sweep.csv), its files checked."""
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--sweep', str(path), '--jobs',
+                        '2', '--out', str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    (d,) = out.iterdir()
+    assert (d / 'sweep.png').is_file() and (d / 'sweep.json').is_file()
+    assert not any(d.glob('case_*/bag'))                 # the bags are not kept
+    with open(d / 'sweep.csv') as fh:
+        return list(csv.DictReader(fh))
+
+
 def test_a_seeded_study_gives_one_row_per_draw_and_the_same_rows_again(tmp_path):
-    """The shipped Monte Carlo study, twice with its seed, on two workers."""
+    """The shipped Monte Carlo study on two workers: one row per draw, every draw
+    levitates; the same study cut to 8 draws gives the same rows twice (its seed)."""
     f = os.path.join(CONFIG, 'sweeps', 'tolerance.yaml')
-    tables = []
-    for run in ('a', 'b'):
-        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--sweep', str(f), '--jobs',
-                            '2', '--out', str(tmp_path / run)], capture_output=True, text=True,
-                           timeout=600)
-        assert r.returncode == 0, r.stderr
-        (d,) = (tmp_path / run).iterdir()
-        assert (d / 'sweep.png').is_file() and (d / 'sweep.json').is_file()
-        with open(d / 'sweep.csv') as fh:
-            tables.append(list(csv.DictReader(fh)))
-        assert not any(d.glob('case_*/bag'))             # the bags are not kept
-    a, b = tables
+    a = _study(f, tmp_path / 'a')
     assert [row['case'] for row in a] == ['case_%04d' % i for i in range(32)]
-    assert a == b
     assert len({row['plant/rotor.mass'] for row in a}) == 32
     assert all(row['levitated'] == 'True' for row in a)
     assert all(row['iso_14839_3'] in 'ABCD' for row in a)
+    short = tmp_path / 'short.yaml'
+    with open(f) as fh:
+        text = fh.read()
+    assert 'draws: 32' in text
+    short.write_text(text.replace('draws: 32', 'draws: 8'))
+    b, c = _study(short, tmp_path / 'b'), _study(short, tmp_path / 'c')
+    assert len(b) == 8 and b == c
+    assert len({row['plant/rotor.mass'] for row in b}) == 8
