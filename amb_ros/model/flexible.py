@@ -193,15 +193,9 @@ class FlexiblePlant(NonlinearPlant):
         v = self.clip(v)
         h = dt / substeps
         s = np.asarray(s, float)
-        spin = self.p.spin
         ca = cA = cB = False
         for j in range(substeps):
-            t0 = t + j * h
-            if spin.speed > 0.0:
-                (o0, d0), (o1, d1), (o2, d2) = spin.at(t0), spin.at(t0 + 0.5 * h), \
-                    spin.at(t0 + h)
-            else:
-                o0 = d0 = o1 = d1 = o2 = d2 = 0.0
+            (o0, d0), (o1, d1), (o2, d2) = self._spin_stages(t + j * h, h)
             f = self.derivative
             if self.contact is not None and self.contact.mounted:
                 s = self.contact.rk4(f, s, h, ((v, o0, d0), (v, o1, d1), (v, o2, d2)))

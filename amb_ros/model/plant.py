@@ -37,6 +37,8 @@ N_STATES = 21
 POS, VEL = slice(0, 5), slice(5, 10)
 
 
+_NO_SPIN = ((0.0, 0.0),) * 3        # (om, dom) at the three RK4 times, at rest
+
 @dataclass(frozen=True)
 class PlantParams:
     rotor: RotorParams
@@ -138,13 +140,17 @@ class NonlinearPlant:
                            np.array(self._load, dtype=float), self.loaded)
         return self._kargs
 
-    def _spins(self, t0, h):
-        """(om, dom) at t0, t0 + h/2 and t0 + h, as one array of six."""
+    def _spin_stages(self, t0, h):
+        """The spin (om, dom) at an RK4 sub-step's three times: t0, t0 + h/2, t0 + h."""
         if self.p.spin.speed > 0.0:
-            spin = self.p.spin.at
-            (o0, d0), (o1, d1), (o2, d2) = spin(t0), spin(t0 + 0.5 * h), spin(t0 + h)
-            return np.array([o0, d0, o1, d1, o2, d2])
-        return np.zeros(6)
+            at = self.p.spin.at
+            return at(t0), at(t0 + 0.5 * h), at(t0 + h)
+        return _NO_SPIN
+
+    def _spins(self, t0, h):
+        """``_spin_stages`` as one array of six (the compiled kernels' argument)."""
+        (o0, d0), (o1, d1), (o2, d2) = self._spin_stages(t0, h)
+        return np.array([o0, d0, o1, d1, o2, d2])
 
     def _step_compiled(self, s, t, v, dt, substeps):
         v = np.array(self.clip(v))
@@ -358,11 +364,7 @@ class NonlinearPlant:
     def _rk4(self, s, v, t0, h, cos, sin):
         """One RK4 sub-step of length h from t0 (lists of floats or of arrays)."""
         f = self.derivative
-        if self.p.spin.speed > 0.0:
-            spin = self.p.spin.at
-            (om0, dom0), (om1, dom1), (om2, dom2) = spin(t0), spin(t0 + 0.5 * h), spin(t0 + h)
-        else:
-            om0 = dom0 = om1 = dom1 = om2 = dom2 = 0.0
+        (om0, dom0), (om1, dom1), (om2, dom2) = self._spin_stages(t0, h)
         k1 = f(s, v, om0, dom0, cos, sin)
         k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1, cos, sin)
         k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1, cos, sin)
@@ -374,12 +376,7 @@ class NonlinearPlant:
     def _rk4_mounted(self, s, v, t0, h):
         """``_rk4`` with the backup bearings' housings on their mounts integrated along
         (model.touchdown.ContactState.rk4)."""
-        if self.p.spin.speed > 0.0:
-            at = self.p.spin.at
-            spins = (at(t0), at(t0 + 0.5 * h), at(t0 + h))
-        else:
-            spins = ((0.0, 0.0),) * 3
-        stages = [(v, om, dom, math.cos, math.sin) for om, dom in spins]
+        stages = [(v, om, dom, math.cos, math.sin) for om, dom in self._spin_stages(t0, h)]
         return self.contact.rk4(self.derivative, list(s), h, stages)
 
     def step(self, s, t, v, dt, substeps=1):

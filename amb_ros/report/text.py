@@ -47,8 +47,9 @@ def protection_lines(out):
                          'B %.1f um' % (1e6 * mount[0], 1e6 * mount[1]))
         tds = bb.get('touchdowns') or []
         # the first ones (the landing) and the last ones (where the drop settled)
-        shown = list(enumerate(tds)) if len(tds) <= 6 else \
-            list(enumerate(tds))[:4] + list(enumerate(tds))[-2:]
+        shown = list(enumerate(tds))
+        if len(shown) > 6:
+            shown = shown[:4] + shown[-2:]
         for n, (i, e) in enumerate(shown):
             if n and i != shown[n - 1][0] + 1:
                 lines.append('   ... %d touchdowns in all (summary.json)' % len(tds))
