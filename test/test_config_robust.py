@@ -239,7 +239,12 @@ def test_an_unknown_name_says_which_are_allowed():
     ('/**', 'shaft: {unbalance_nodes: [2.5]}', ('shaft.unbalance_nodes', 'allowed')),
     ('/**', 'shaft: {unbalance_amounts: [.inf]}', ('shaft.unbalance_amounts',
                                                    'not a finite number')),
-    ('/**/plant', 'touchdown: {drop_log: 7}', ('touchdown.drop_log', 'wrong type'))])
+    ('/**/plant', 'touchdown: {drop_log: 7}', ('touchdown.drop_log', 'wrong type')),
+    ('/**', 'touchdown: {mount_stiffness: -1.0e+8}', ('touchdown.mount_stiffness', 'allowed')),
+    ('/**', 'touchdown: {mount_damping: .inf}', ('touchdown.mount_damping',
+                                                 'not a finite number')),
+    ('/**', 'touchdown: {mount_mass: heavy}', ('touchdown.mount_mass', 'wrong type')),
+    ('/**', 'touchdown: {mount_mass: 2.0e+4}', ('touchdown.mount_mass', 'allowed'))])
 def test_the_commissioning_and_rotordynamics_parameters_refuse_bad_values(tmp_path, section,
                                                                          body, words):
     refused(tmp_path, '%s:\n  ros__parameters:\n    %s\n' % (section, body), *words)

@@ -212,3 +212,17 @@ def test_a_rotor_resting_on_mounted_backup_bearings_deflects_each_mount_by_its_s
         assert math.hypot(st.u[2 * j], st.u[2 * j + 1]) == pytest.approx(N[j] / 5e7, rel=1e-3)
     assert sum(N) == pytest.approx(pl.m * math.hypot(*p['gravity']), rel=0.02)
     assert pl.hard_stops == 0
+
+
+def test_amb_run_names_a_mount_damper_without_its_stiffness_in_one_line(tmp_path):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    touchdown: {model: contact, '
+                   'mount_damping: 5.0e+4}\n')
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--engine', 'core', '--config',
+                        DEFAULT, '--config', str(bad), '--out', str(tmp_path / 'o'),
+                        '--quiet'], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and 'Traceback' not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and 'touchdown.mount_damping' in lines[0]
+    assert 'touchdown.mount_stiffness 0' in lines[0]
+    assert not (tmp_path / 'o').exists()
