@@ -17,6 +17,7 @@ import functools
 import os
 import struct
 import time
+from collections import defaultdict
 from io import BytesIO
 from pathlib import Path
 
@@ -69,6 +70,37 @@ class _At(BytesIO):
         return self.base + super().tell()
 
 
+def _close_chunk(st):
+    """rosbags' ``McapStorageWriter.close_chunk``, byte for byte (test_bag.py), with each
+    channel's message index packed at once instead of two calls per message (those
+    were most of the core engine's recording time)."""
+    from rosbags.rosbag2.storage_mcap import PendingChunk
+    ch = st.chunk
+    size = ch.bio.tell()
+    compressed = st.compressor(ch.bio.getvalue())
+    comp = st.compression.encode()
+    rec = b''.join((struct.pack('<QQQII', ch.message_start_time, ch.message_end_time, size,
+                                0, len(comp)), comp, struct.pack('<Q', len(compressed)),
+                    compressed))
+    chunk_start = st.bio.tell()
+    st.bio.write(b'\x06' + struct.pack('<Q', len(rec)) + rec)
+    chunk_end = st.bio.tell()
+    offsets = []
+    for cid, msgs in ch.msgs.items():
+        offsets.append((cid, st.bio.tell()))
+        body = struct.pack('<HI', cid, len(msgs) * 16) + np.array(msgs, dtype='<u8').tobytes()
+        st.bio.write(b'\x07' + struct.pack('<Q', len(body)) + body)
+    out = BytesIO()
+    out.write(struct.pack('<QQQQI', ch.message_start_time, ch.message_end_time, chunk_start,
+                          chunk_end - chunk_start, len(offsets) * 10))
+    for cid, offset in offsets:
+        out.write(struct.pack('<HQ', cid, offset))
+    out.write(struct.pack('<QI', st.bio.tell() - chunk_end, len(comp)) + comp
+              + struct.pack('<QQ', len(compressed), size))
+    st.chunks.append(out)
+    st.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+
+
 class BagWriter:
     """An MCAP bag of ``topics`` ({resolved name: type}); ``write(topic, raw)``;
     ``close()`` always safe; ``error`` names a write failure (then ``dropped``
@@ -103,7 +135,7 @@ class BagWriter:
         raw.seek(0, 2)
         st.bio.close()
         st.bio = raw
-        orig = st.close_chunk
+        orig = functools.partial(_close_chunk, st)
 
         def close_chunk():
             start = raw.seek(0, 1)
@@ -197,6 +229,58 @@ class BagWriter:
                     self.error = 'writing the bag %s failed after %d messages: %s' % (
                         self.path, sum(self.count.values()), e.strerror or e)
                     self.dropped += n - i
+                    return
+
+    def write_block(self, topic, payloads, times):
+        """``write_batch`` of messages of one length at once: ``payloads`` uint8 (m, size),
+        ``times`` int (m,) the log times [ns]. The same records and chunk cuts as
+        ``write_batch`` of the same messages (test_bag.py), packed with numpy."""
+        if self.closed:
+            return
+        payloads = np.ascontiguousarray(payloads, dtype=np.uint8)
+        times = np.asarray(times, dtype=np.int64)
+        m, size = payloads.shape
+        if self.error is not None:
+            self.dropped += m
+            return
+        w = self.writer
+        st, cid = w.storage, self.conn[topic].id
+        rec = 31 + size
+        block = np.empty((m, rec), dtype=np.uint8)
+        block[:, 0] = 0x05
+        block[:, 1:9] = np.frombuffer(struct.pack('<Q', 22 + size), dtype=np.uint8)
+        block[:, 9:11] = np.frombuffer(struct.pack('<H', cid), dtype=np.uint8)
+        block[:, 11:15] = 0
+        tb = times.astype('<u8').view(np.uint8).reshape(m, 8)
+        block[:, 15:23] = tb
+        block[:, 23:31] = tb
+        block[:, 31:] = payloads
+        i = 0
+        while i < m:
+            chunk = st.chunk
+            pos = chunk.bio.tell()
+            # write_batch's cut: the first record that ends beyond the chunk size closes it
+            j = min(m, i + max(1, (_CHUNK_BYTES - pos) // rec + 1))
+            starts = pos + rec * np.arange(j - i, dtype=np.int64)
+            chunk.msgs[cid].extend(zip(times[i:j].tolist(), starts.tolist()))
+            chunk.bio.write(block[i:j].tobytes())
+            lo, hi = int(times[i:j].min()), int(times[i:j].max())
+            chunk.message_start_time = min(lo, chunk.message_start_time)
+            chunk.message_end_time = max(hi, chunk.message_end_time)
+            st.message_start_time = min(lo, st.message_start_time)
+            st.message_end_time = max(hi, st.message_end_time)
+            st.channel_stats[cid] += j - i
+            w.counts[cid] += j - i
+            w.min_timestamp, w.max_timestamp = min(lo, w.min_timestamp), max(hi, w.max_timestamp)
+            self.count[topic] += j - i
+            i = j
+            if chunk.bio.tell() > _CHUNK_BYTES:
+                try:
+                    st.close_chunk()
+                except OSError as e:       # the chunk stays in memory, written by close()
+                    self.error = 'writing the bag %s failed after %d messages: %s' % (
+                        self.path, sum(self.count.values()), e.strerror or e)
+                    self.dropped += m - i
                     return
 
     def close(self):

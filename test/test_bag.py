@@ -86,3 +86,56 @@ def test_forged_stamps_are_told_from_lost_steps():
     integ = step_series([(k * dt_ns, _Msg(k)) for k in list(range(10)) + list(range(20, 30))],
                         'position', 1e-4, 1)[3]
     assert integ['steps'] == 20 and integ['missing_steps'] == 10
+
+
+def test_chunks_close_as_rosbags_closes_them(tmp_path):
+    """bag._close_chunk (the message index packed at once) writes what rosbags' own
+    McapWriter.close_chunk writes: the same file, byte for byte."""
+    from rosbags.rosbag2.storage_mcap import McapWriter
+    import amb_ros.bag as bag
+    state, clock = _messages(12000)                  # three 1 MiB chunks
+    ours = _write(tmp_path / 'ours' / 'bag', True, state, clock)
+    saved = bag._close_chunk
+    bag._close_chunk = lambda st: McapWriter.close_chunk(st)
+    try:
+        theirs = _write(tmp_path / 'theirs' / 'bag', True, state, clock)
+    finally:
+        bag._close_chunk = saved
+    assert ours.count == theirs.count
+    a = (tmp_path / 'ours' / 'bag' / 'bag.mcap').read_bytes()
+    b = (tmp_path / 'theirs' / 'bag' / 'bag.mcap').read_bytes()
+    assert len(a) > 2 * 2 ** 20 and a == b
+
+
+def test_blocks_write_the_same_bytes_as_batches(tmp_path):
+    """write_block (numpy records, the core engine's compiled path) against write_batch
+    of the same messages in the same calls: one file, chunks cut alike; and
+    encode_block's rows are encode's bytes."""
+    n = 9000
+    enc = JointStateCodec(['z', 'xa', 'ya', 'xb', 'yb', 'spin'])
+    rng = np.random.default_rng(3)
+    pos, vel = rng.normal(size=(n, 6)), rng.normal(size=(n, 6))
+    pos[5, 2] = -0.0
+    stamps = np.arange(n, dtype=np.int64) * 100_000 + 3 * 10 ** 9
+    block = enc.encode_block(stamps, pos, vel)
+    raws = [enc.encode(int(s), p.tolist(), v.tolist()) for s, p, v in zip(stamps, pos, vel)]
+    assert [bytes(r) for r in block] == raws
+    cb = JointStateCodec(['z', 'zz'])
+    eff = rng.normal(size=(4, 2))
+    assert [bytes(r) for r in cb.encode_block(stamps[:4], effort=eff)] == [
+        cb.encode(int(s), (), (), e.tolist()) for s, e in zip(stamps[:4], eff)]
+    from amb_ros.cdr import clock_block
+    assert [bytes(r) for r in clock_block(stamps[:5])] == [clock_bytes(int(s))
+                                                           for s in stamps[:5]]
+    times = 1_700_000_000_000_000_000 + 977 * np.arange(n, dtype=np.int64)
+    out = {}
+    for mode in ('batch', 'block'):
+        w = BagWriter(tmp_path / mode / 'bag', {'/amb/rotor/state': 'sensor_msgs/msg/JointState'})
+        for a in range(0, n, 1234):
+            if mode == 'batch':
+                w.write_batch('/amb/rotor/state', raws[a:a + 1234], times[a:a + 1234].tolist())
+            else:
+                w.write_block('/amb/rotor/state', block[a:a + 1234], times[a:a + 1234])
+        w.close()
+        out[mode] = (tmp_path / mode / 'bag' / 'bag.mcap').read_bytes()
+    assert len(out['block']) > 2 ** 20 and out['block'] == out['batch']
