@@ -18,7 +18,9 @@ waits ``lockstep_timeout`` of wall time first).
 """
 import time
 
-from amb_ros.cdr import JointStateCodec, clock_bytes
+import numpy as np
+
+from amb_ros.cdr import JointStateCodec, clock_block, clock_bytes
 from amb_ros.control.protection import describe
 from amb_ros.engine.controller import ControllerStation
 from amb_ros.engine.plant import PlantStation
@@ -28,6 +30,15 @@ from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.stack import state_joints
 
 WRITE_BATCH = 256          # steps of messages written to the bag at once
+# the messages of a step, in the order step() writes them after the clock
+STEPPED = ('state', 'coil_current', 'keyphasor', 'sensor_current', 'sensor_position',
+           'axial_voltage', 'radial_voltage')
+# their (position, velocity, effort) columns in loop_kernel's OUT rows
+_COLUMNS = {'state': ((0, 6), (6, 12), None), 'coil_current': (None, None, (12, 22)),
+            'keyphasor': ((22, 23), (23, 24), None),
+            'sensor_current': (None, None, (24, 34)),
+            'sensor_position': ((44, 49), (49, 54), None),
+            'axial_voltage': (None, None, (34, 36)), 'radial_voltage': (None, None, (36, 44))}
 
 
 def _diag_bytes(stamp_ns, statuses):
@@ -62,8 +73,10 @@ class CoreStack:
     """The stack of a validated config ``cfg`` ({node: params}); ``bag_dir``: where to
     write the bag (None: no bag)."""
 
-    def __init__(self, cfg, bag_dir=None):
+    def __init__(self, cfg, bag_dir=None, compiled=True):
         self.cfg = cfg
+        self.compiled = compiled           # the compiled step where it covers (fused)
+        self.fused = None                  # its engine.fused.FusedLoop, once run
         p = cfg['plant']
         self.plant = PlantStation(p, BOUND_VELOCITY)
         self.sensors = SensorStation(cfg['sensors'])
@@ -91,6 +104,8 @@ class CoreStack:
         axis = next((cfg[c.name]['injection.axis'] for c in (self.axial, self.radial)
                      if c.injection is not None), None)
         self.enc_inj = JointStateCodec([axis]).encode if axis is not None else None
+        self.enc_clock = None
+        self._order = ()
         self.bag = None
         if bag_dir is not None:
             from amb_ros.bag import BagWriter
@@ -104,6 +119,12 @@ class CoreStack:
             self._out = {'/' + t: ([], []) for t in topics}
             self._t0 = time.time_ns()
             self._seq = 0
+            # a step's messages in the order step() writes them: (topic key, encoder)
+            codecs = {'state': self.enc_state, 'coil_current': self.enc_coils,
+                      'keyphasor': self.enc_key, 'sensor_current': self.enc_coils,
+                      'sensor_position': self.enc_pos, 'axial_voltage': self.enc_ax,
+                      'radial_voltage': self.enc_rad}
+            self._order = [(k, codecs[k].__self__) for k in STEPPED if k in self._record]
 
     # ------------------------------------------------------------------ recording
     def _write(self, key, raw):
@@ -117,6 +138,49 @@ class CoreStack:
                 self.bag.write_batch(topic, raws, times)
                 raws.clear()
                 times.clear()
+
+    def _record_block(self, k0, rows):
+        """The messages of the compiled steps k0, k0 + 1, ... (``rows``: loop_kernel's OUT),
+        written as ``step`` would write them one at a time (the same bytes, log times and
+        order within each topic)."""
+        if self.bag is None:
+            return
+        m = len(rows)
+        ks = k0 + np.arange(m, dtype=np.int64)
+        ns = ks * self.dt_ns
+        clock = (ks % self.clock_every == 0) if 'clock' in self._record else np.zeros(m, bool)
+        per = len(self._order) + clock.astype(np.int64)       # messages per step
+        base = self._seq + np.cumsum(per) - per               # the _seq before each step
+        log0 = self._t0 + ns
+        if clock.any():
+            topic = self._record['clock']
+            self._flush_topic(topic)
+            self.bag.write_block(topic, clock_block(ns[clock]), log0[clock] + base[clock] + 1)
+        for idx, (key, codec) in enumerate(self._order):
+            topic = self._record[key]
+            self._flush_topic(topic)
+            cols = _COLUMNS[key]
+            fields = [None if c is None else rows[:, c[0]:c[1]] for c in cols]
+            self.bag.write_block(topic, codec.encode_block(ns, *fields),
+                                 log0 + base + clock + idx + 1)
+        self._seq += int(per.sum())
+
+    def _flush_topic(self, topic):
+        raws, times = self._out[topic]
+        if raws:
+            self.bag.write_batch(topic, raws, times)
+            raws.clear()
+            times.clear()
+
+    def _limit(self):
+        """The first step the compiled path must leave to the stations because a fault
+        may act at it (None: none configured)."""
+        from amb_ros.engine.fused import _onset
+        ats = [h.at for h in (self.plant.faults.hooks if self.plant.faults else ())]
+        fa = self.sensors.faults
+        ats += [f.at for f in (fa.probe, fa.cur_fault) if f is not None]
+        ks = [_onset(a, self.dt) for a in ats if a >= 0]
+        return min(ks) if ks else None
 
     def _flush(self):
         if self.bag is not None:
@@ -208,9 +272,36 @@ class CoreStack:
             self._obey()
         return True
 
+    def _fused(self):
+        """engine.fused.FusedLoop when the compiled step may cover this stack, else None."""
+        if not self.compiled or self.plant.model.theta_index is None:
+            return None
+        from amb_ros.engine.fused import FusedLoop, covers
+        if covers(self) is not None:
+            return None
+        return FusedLoop(self)
+
     def run(self, stop=lambda: False, progress=None):
-        """Step to the end (or until ``stop()``); ``progress(k, n)`` now and then."""
-        while not stop() and self.step():
+        """Step to the end (or until ``stop()``); ``progress(k, n)`` now and then. Where
+        the compiled step covers the scenario (engine.fused) it takes the steps at
+        which nothing is reported, the stations the others."""
+        from amb_ros.engine.fused import covers
+        fused = self.fused = self._fused()
+        while not stop():
+            if fused is not None and covers(self) is None:
+                lim = self._limit()
+                k_stop = self.n_end if lim is None else min(self.n_end, lim)
+                fused.enter()
+                try:
+                    while not stop() and fused.block(k_stop):
+                        if progress is not None:
+                            progress(int(fused.CI[0]), self.n_end)
+                finally:
+                    fused.leave()
+                if stop():
+                    break
+            if not self.step():
+                break
             if progress is not None and self.plant.k % 1000 == 0:
                 progress(self.plant.k, self.n_end)
 

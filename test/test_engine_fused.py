@@ -1,0 +1,129 @@
+"""The core engine's compiled step (engine.fused, engine.loop_kernel) against the
+stations it stands in for: the same bag, message for message and byte for byte
+(log times included), the same end state, trips and counters, in scenarios that
+hand steps over between them (a trip, a halted controller, a fault's onset)."""
+import os
+
+import pytest
+
+from amb_ros.engine.core import CoreStack
+from amb_ros.model import kernels
+from amb_ros.stack import load_stack
+
+pytestmark = pytest.mark.skipif(not kernels.available(), reason='numba is a requirement')
+HERE = os.path.dirname(os.path.abspath(__file__))
+CONFIG = os.path.join(HERE, '..', 'config')
+
+
+def _messages(bag):
+    from pathlib import Path
+
+    from rosbags.rosbag2 import Reader
+    out = {}
+    with Reader(Path(bag)) as r:
+        for c, t, raw in r.messages():
+            out.setdefault(c.topic, []).append((t, bytes(raw)))
+    return out
+
+
+def _run(cfg, bag, compiled):
+    st = CoreStack(cfg, bag, compiled=compiled)
+    st._t0 = 0                              # log times comparable across the two runs
+    try:
+        st.run()
+    finally:
+        st.close()
+    return st
+
+
+def _both(tmp_path, files, duration, plant=None, sensors=None, **nodes):
+    cfg = load_stack([os.path.join(CONFIG, f) for f in files])
+    cfg['plant']['duration'] = duration
+    cfg['plant'].update(plant or {})
+    cfg['sensors'].update(sensors or {})
+    for node, values in nodes.items():
+        cfg[node].update(values)
+    fast = _run(cfg, tmp_path / 'compiled', True)
+    ref = _run(cfg, tmp_path / 'python', False)
+    a, b = _messages(tmp_path / 'compiled'), _messages(tmp_path / 'python')
+    assert sorted(a) == sorted(b)
+    for topic in b:
+        assert a[topic] == b[topic], (topic, len(a[topic]), len(b[topic]))
+    assert fast.final() == ref.final()
+    assert fast.notes == ref.notes
+    for x, y in ((fast.axial, ref.axial), (fast.radial, ref.radial)):
+        assert x.saturated_steps == y.saturated_steps
+    assert ref.fused is None
+    n = int(round(duration / cfg['plant']['dt']))
+    return fast, ref, n, a
+
+
+def test_the_default_scenario_is_compiled_whole_and_writes_the_stations_bag(tmp_path):
+    """Lift-off, the ramp, the spin-up from 0.6 s (the keyphasor's marks): every step
+    but the last in the kernel."""
+    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.9)
+    assert fast.fused.steps == n             # the last step is the stations'
+    assert len(msgs['/amb/rotor/state']) == n + 1
+    assert fast.sensors.keyphasor.marks == ref.sensors.keyphasor.marks
+    assert len(fast.sensors.keyphasor.marks) == 3
+
+
+def test_probe_errors_and_planes_are_the_stations(tmp_path):
+    """Offset, gain, runout, non-collocated probes, current offsets, another seed."""
+    fast, _, n, _ = _both(tmp_path, ['default.yaml'], 0.7, sensors={
+        'position.offset': 1e-6, 'position.gain': 1.02, 'position.runout': 2e-6,
+        'position.runout_phase': 0.4, 'sensor_offset_a': 0.01, 'current.offset': 0.01,
+        'seed': 5}, plant={'spin.start': 0.3})
+    assert fast.fused.steps == n
+
+
+def test_the_compiled_cascade_is_the_python_one_on_a_pwm():
+    """loop_kernel._cascade against CascadeAxis.step on Starikov & Kostyukov's 12-bit
+    PWM three-loop law: the lift-off ramp, saturation both ways and the conditional
+    integration, value for value; its state back in the axis is the axis's."""
+    import numpy as np
+
+    from amb_ros.analysis.starikov import ThreeLoopParams
+    from amb_ros.control.laws import three_loop_law
+    from amb_ros.engine.fused import axis_arrays, axis_restore
+    from amb_ros.engine.loop_kernel import _cascade
+    P = ThreeLoopParams()
+    make = lambda: three_loop_law(1, 1e-4, P.k_pwm, P.U, P.k_os, P.k_pd, P.T_pd, P.k_p,
+                                  P.k_v, P.T_i, setpoints=[2e-5], ramp_time=0.01).axes[0]
+    ref, ax = make(), make()
+    assert ref.pwm_step > 0
+    A, G = axis_arrays(ax)
+    rng = np.random.default_rng(1)
+    xs = np.concatenate([np.linspace(-2e-4, 0.0, 300), 1e-5 * rng.normal(size=300),
+                         np.full(200, 3e-4), np.full(200, -3e-4)])
+    sat = 0
+    for x in xs:
+        assert _cascade(A, G, x) == ref.step(float(x))
+        assert bool(A[9]) == ref.saturated
+        sat += ref.saturated
+    assert 0 < sat < len(xs)
+    axis_restore(ax, A)
+    assert (ax.ramp.k, ax.ramp.setpoint, ax.e_prev, ax.d1, ax.d2, ax.w) == (
+        ref.ramp.k, ref.ramp.setpoint, ref.e_prev, ref.d1, ref.d2, ref.w)
+
+
+def test_a_trip_hands_the_rest_of_the_run_to_the_stations(tmp_path):
+    """The amplifiers' over-current trip during the lift-off: the kernel leaves the
+    tripping step undone, the stations take it and every step after."""
+    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.3,
+                               plant={'amplifier.max_current': 3.0,
+                                      'amplifier.current_time': 0.001})
+    assert ref.trips and ref.trips[0]['rule'] == 'coil current'
+    k_trip = int(round(ref.trips[0]['t'] / 1e-4))
+    assert 0 < fast.fused.steps < k_trip <= n
+    assert '/amb/protection/trip' in msgs
+
+
+@pytest.mark.parametrize('scenario', ['controller_stops.yaml', 'shock_large.yaml',
+                                      'probe_open.yaml'])
+def test_faults_are_compiled_until_their_onset(tmp_path, scenario):
+    """A controller that halts (fault.stop_at, met inside the kernel), a shock on the
+    plant and an open probe (onsets the kernel stops before)."""
+    fast, ref, n, _ = _both(tmp_path, ['default.yaml', 'faults/' + scenario], 0.25)
+    assert ref.trips or ref.plant.events
+    assert 1400 < fast.fused.steps <= 1500   # every onset is at 0.15 s (step 1500)
