@@ -76,7 +76,10 @@ class FlexiblePlant(NonlinearPlant):
 
     def _at(self, rows, s, velocity):
         """(z, xa, ya, xb, yb) at the planes of ``rows`` (Pb or Ps): displacements or
-        velocities."""
+        velocities (compiled: model.kernels.flexible_at)."""
+        if self.kernels is not None:
+            return self.kernels.flexible_at(np.asarray(s, dtype=float), rows, self.nm,
+                                            velocity).tolist()
         qx, qy, vx, vy = self._split(s)
         a, b = (rows @ vx, rows @ vy) if velocity else (rows @ qx, rows @ qy)
         z = s[self.ivz] if velocity else s[0]
@@ -168,22 +171,30 @@ class FlexiblePlant(NonlinearPlant):
             rates += [v[2 * j] - RR * a1 * gp, v[2 * j + 1] - RR * a2 * gm]
         return forces, rates
 
+    def modal_args(self):
+        """(Pb, gvec, G, diag K, diag C): the modal matrices as the compiled kernels take
+        them (made once)."""
+        if self._fargs is None:
+            self._fargs = (np.ascontiguousarray(self.Pb), np.ascontiguousarray(self.gv),
+                           np.ascontiguousarray(self.Gm), np.diag(self.K).copy(),
+                           np.diag(self.C).copy())
+        return self._fargs
+
     def _step_compiled(self, s, t, v, dt, substeps):
         v = np.array(self.clip(v))
         h = dt / substeps
         s = np.array(s, dtype=float)
         c, q, load, loaded = self._kernel_args()
-        if self._fargs is None:             # the modal matrices, as the kernel takes them
-            self._fargs = (np.ascontiguousarray(self.Pb), np.ascontiguousarray(self.gv),
-                           np.ascontiguousarray(self.Gm), np.diag(self.K).copy(),
-                           np.diag(self.C).copy())
-        Pb, gv, G, Kd, Cd = self._fargs
-        rk4 = self.kernels.flexible_rk4
+        Pb, gv, G, Kd, Cd = self.modal_args()
+        rk4, project = self.kernels.flexible_rk4, self.kernels.flexible_project
         ca = cA = cB = False
         for j in range(substeps):
             s = rk4(s, v, h, self._spins(t + j * h, h), c, q, load, loaded, Pb, gv, G, Kd,
                     Cd, self.nm)
-            s, c0, c1, c2 = self._contact_flex(s)
+            c0, c1, c2 = project(s, self.nm, Pb, self.Pb_rigid_inv, self.c_a, self.c_r,
+                                 self.e, self.clamp)
+            for i in self.open_coils:      # an open circuit carries no current
+                s[self.ipsi.start + i] = 0.0
             ca, cA, cB = ca or c0, cA or c1, cB or c2
         return [float(x) for x in s], (ca, cA, cB)
 

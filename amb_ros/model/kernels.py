@@ -198,3 +198,83 @@ def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
     k3 = f(s + 0.5 * h * k2, v, w[2], w[3], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
     k4 = f(s + h * k3, v, w[4], w[5], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
     return s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
+@_jit
+def flexible_at(s, rows, nm, velocity):
+    """FlexiblePlant._at: (z, xa, ya, xb, yb) at the planes of ``rows`` (Pb or Ps),
+    displacements or velocities, each a sum in index order (the same in the plant's
+    compiled step and in the core engine's)."""
+    o = 1 + 2 * nm if velocity else 0
+    out = np.empty(5)
+    out[0] = s[o]
+    for r in range(2):
+        a = 0.0
+        b = 0.0
+        for j in range(nm):
+            a += rows[r, j] * s[o + 1 + j]
+            b += rows[r, j] * s[o + 1 + nm + j]
+        out[1 + 2 * r] = a
+        out[2 + 2 * r] = b
+    return out
+
+
+@_jit
+def project_axial(z, vz, c, e):
+    """model.touchdown.project_axial, compiled."""
+    if -c <= z <= c:
+        return z, vz, False
+    side = 1.0 if z > 0 else -1.0
+    if vz * side > 0.0:
+        vz = -e * vz
+    return side * c, vz, True
+
+
+@_jit
+def project_radial(x, y, vx, vy, c, e):
+    """model.touchdown.project_radial, compiled."""
+    r2 = x * x + y * y
+    if r2 <= c * c:
+        return x, y, vx, vy, False
+    r = math.sqrt(r2)
+    nx, ny = x / r, y / r
+    vn = vx * nx + vy * ny
+    if vn > 0.0:
+        k = (1.0 + e) * vn
+        vx, vy = vx - k * nx, vy - k * ny
+    return c * nx, c * ny, vx, vy, True
+
+
+@_jit
+def flexible_project(s, nm, Pb, Pinv, c_a, c_r, e, clamp):
+    """FlexiblePlant._contact_flex without the contact model, in place on ``s``: the
+    coil clamps, the axial stop, each bearing plane put back inside the clearance by
+    the rigid-body modal coordinates (Pinv: the rigid columns of Pb inverted). Returns
+    (axial, A, B) contact."""
+    ps = 2 + 4 * nm
+    if clamp:
+        for j in range(ps, ps + 10):
+            if s[j] < 0.0:
+                s[j] = 0.0
+    ivz = 1 + 2 * nm
+    s[0], s[ivz], c0 = project_axial(s[0], s[ivz], c_a, e)
+    pos = flexible_at(s, Pb, nm, False)
+    vel = flexible_at(s, Pb, nm, True)
+    npos, nvel = pos.copy(), vel.copy()
+    hit = np.zeros(2, dtype=np.bool_)
+    for n, (i, k) in enumerate(((1, 2), (3, 4))):
+        x, y, vx, vy, out = project_radial(pos[i], pos[k], vel[i], vel[k], c_r, e)
+        if out:
+            npos[i], npos[k], nvel[i], nvel[k] = x, y, vx, vy
+        hit[n] = out
+    if hit[0] or hit[1]:
+        for plane in range(2):               # x: xa, xb (1, 3); y: ya, yb (2, 4)
+            ia, ib = 1 + plane, 3 + plane
+            da, db = npos[ia] - pos[ia], npos[ib] - pos[ib]
+            wa, wb = nvel[ia] - vel[ia], nvel[ib] - vel[ib]
+            q0 = 1 + plane * nm
+            v0 = ivz + 1 + plane * nm
+            for r in range(2):
+                s[q0 + r] += Pinv[r, 0] * da + Pinv[r, 1] * db
+                s[v0 + r] += Pinv[r, 0] * wa + Pinv[r, 1] * wb
+    return c0, hit[0], hit[1]
