@@ -1,6 +1,7 @@
 """The core engine against the node graph: steps per second of the same scenario, with
 the bag (the graph with its monitor too), in one process each (the graph: InProcessStack on its own
-Context), for the rigid and the flexible rotor.
+Context), for the rigid and the flexible rotor; and the core engine on its stations alone
+(``compiled=False``: the Python reference of its compiled step, engine.fused).
 
   python bench/engine_bench.py [--duration 1.0]      (in ./amb shell, own ROS_DOMAIN_ID)
 
@@ -21,15 +22,25 @@ sys.path.insert(0, os.path.join(HERE, '..'))
 CONFIG = os.path.join(HERE, '..', 'config')
 
 
-def core(cfg, bag):
+def core(cfg, bag, compiled=True):
     from amb_ros.engine.core import CoreStack
-    st = CoreStack(cfg, bag)
+    st = CoreStack(cfg, bag, compiled=compiled)
     t0 = time.perf_counter()
     try:
         st.run()
     finally:
         st.close()
     return st.plant.k / (time.perf_counter() - t0)
+
+
+def warm(cfg):
+    """Seconds of a 10 ms core run: the compiled step's first call in a process, which
+    loads it from numba's cache (or compiles it, once per machine)."""
+    from amb_ros.engine.core import CoreStack
+    short = dict(cfg, plant=dict(cfg['plant'], duration=0.01))
+    t0 = time.perf_counter()
+    CoreStack(short).run()
+    return time.perf_counter() - t0
 
 
 def graph(cfg, bag):
@@ -47,11 +58,14 @@ def main():
     ap.add_argument('--duration', type=float, default=1.0, help='simulated s per run')
     a = ap.parse_args()
     from amb_ros.stack import load_stack
-    out = {}
+    out, first = {}, {}
     for rotor, path in (('rigid', 'default.yaml'), ('flexible', 'flexible.yaml')):
         cfg = load_stack(os.path.join(CONFIG, path))
         cfg['plant']['duration'] = a.duration
-        for name, fn in (('core', core), ('graph', graph)):
+        first[rotor] = warm(cfg)
+        print('%-16s %8.2f s (first call in this process)' % ('load-' + rotor, first[rotor]))
+        for name, fn in (('core', core), ('python', lambda c, b: core(c, b, False)),
+                         ('graph', graph)):
             d = tempfile.mkdtemp()
             try:
                 out['%s-%s' % (name, rotor)] = fn(cfg, os.path.join(d, 'bag'))
@@ -60,12 +74,14 @@ def main():
             print('%-16s %8.0f steps/s' % ('%s-%s' % (name, rotor), out['%s-%s' % (name, rotor)]),
                   flush=True)
     ratio = {'core/graph rigid': out['core-rigid'] / out['graph-rigid'],
+             'core/stations rigid': out['core-rigid'] / out['python-rigid'],
+             'core/stations flexible': out['core-flexible'] / out['python-flexible'],
              'core/graph flexible': out['core-flexible'] / out['graph-flexible'],
              'flexible/rigid core': out['core-flexible'] / out['core-rigid'],
              'flexible/rigid graph': out['graph-flexible'] / out['graph-rigid']}
     for k, v in ratio.items():
         print('%-22s %6.2f' % (k, v))
-    print('RESULT ' + json.dumps({'steps_s': out, 'ratio': ratio}))
+    print('RESULT ' + json.dumps({'steps_s': out, 'ratio': ratio, 'first_call_s': first}))
 
 
 if __name__ == '__main__':

@@ -127,3 +127,21 @@ def test_faults_are_compiled_until_their_onset(tmp_path, scenario):
     fast, ref, n, _ = _both(tmp_path, ['default.yaml', 'faults/' + scenario], 0.25)
     assert ref.trips or ref.plant.events
     assert 1400 < fast.fused.steps <= 1500   # every onset is at 0.15 s (step 1500)
+
+
+@pytest.mark.parametrize('files,coordinates', [
+    (['flexible.yaml'], 'bearings'), (['default.yaml', 'lti_example.yaml'], 'bearings'),
+    (['default.yaml', 'lti_example.yaml'], 'modes')])
+def test_the_flexible_rotor_and_lti_laws_are_the_stations(tmp_path, files, coordinates):
+    """The flexible rotor (its probe planes, the notch of its lti law) lifting off, and
+    an lti law on the rigid rotor, without the ramp (the step saturates the amplifiers:
+    the integrating sections are held), in the bearings' coordinates and in the modal
+    ones: compiled whole, the stations' bag."""
+    fast, ref, n, _ = _both(tmp_path, files, 0.4, axial_controller={'ramp_time': 0.0},
+                            radial_controller={'ramp_time': 0.0,
+                                               'lti.coordinates': coordinates})
+    assert ref.radial.law.identity == (coordinates == 'bearings')
+    assert fast.fused.steps == n
+    assert 'LtiLaw' in (type(ref.axial.law).__name__, type(ref.radial.law).__name__)
+    sat = ref.axial.saturated_steps + ref.radial.saturated_steps
+    assert sat > 0                           # the lift-off saturates: the anti-windup acts

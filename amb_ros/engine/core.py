@@ -34,11 +34,11 @@ WRITE_BATCH = 256          # steps of messages written to the bag at once
 STEPPED = ('state', 'coil_current', 'keyphasor', 'sensor_current', 'sensor_position',
            'axial_voltage', 'radial_voltage')
 # their (position, velocity, effort) columns in loop_kernel's OUT rows
-_COLUMNS = {'state': ((0, 6), (6, 12), None), 'coil_current': (None, None, (12, 22)),
-            'keyphasor': ((22, 23), (23, 24), None),
-            'sensor_current': (None, None, (24, 34)),
-            'sensor_position': ((44, 49), (49, 54), None),
-            'axial_voltage': (None, None, (34, 36)), 'radial_voltage': (None, None, (36, 44))}
+# (the state's: as many as its joints, from 0 and 10)
+_COLUMNS = {'coil_current': (None, None, (20, 30)), 'keyphasor': ((30, 31), (31, 32), None),
+            'sensor_current': (None, None, (32, 42)),
+            'sensor_position': ((52, 57), (57, 62), None),
+            'axial_voltage': (None, None, (42, 44)), 'radial_voltage': (None, None, (44, 52))}
 
 
 def _diag_bytes(stamp_ns, statuses):
@@ -159,7 +159,8 @@ class CoreStack:
         for idx, (key, codec) in enumerate(self._order):
             topic = self._record[key]
             self._flush_topic(topic)
-            cols = _COLUMNS[key]
+            nj = len(self.enc_state.__self__.names)
+            cols = ((0, nj), (10, 10 + nj), None) if key == 'state' else _COLUMNS[key]
             fields = [None if c is None else rows[:, c[0]:c[1]] for c in cols]
             self.bag.write_block(topic, codec.encode_block(ns, *fields),
                                  log0 + base + clock + idx + 1)

@@ -2,8 +2,8 @@
 blocks of steps, and back.
 
 ``CoreStack`` steps its stations one at a time in Python (the reference). Where a
-scenario is one the compiled step covers (``covers``: the rigid nonlinear plant on
-its compiled kernel, cascade or PID laws, probes without filter or delay, no
+scenario is one the compiled step covers (``covers``: the rigid or flexible nonlinear
+plant on its compiled kernel, cascade, PID, three-loop or lti laws, probes without filter or delay, no
 injection or unbalance control), ``FusedLoop`` copies the stations' state into
 arrays (``enter``), runs blocks of steps in ``loop_kernel.loop_block`` and records
 each block's messages in one go (``cdr.JointStateCodec.encode_block``,
@@ -18,7 +18,9 @@ import numpy as np
 
 from amb_ros.control.cascade import CascadeAxis
 from amb_ros.control.laws import PerAxisCascade
+from amb_ros.control.lti import LtiLaw
 from amb_ros.control.protection import ARM_S, JUMP_ZONE
+from amb_ros.model.flexible import FlexiblePlant
 from amb_ros.model.plant import NonlinearPlant
 from amb_ros.model.sensors import NOISE_BLOCK
 
@@ -38,21 +40,21 @@ def covers(st):
     from amb_ros.model import kernels
     pl, se = st.plant, st.sensors
     m = pl.model
-    if not kernels.available() or type(m) is not NonlinearPlant or m.kernels is None:
-        return 'the plant is not the rigid one on its compiled kernel'
+    if not kernels.available() or type(m) not in (NonlinearPlant, FlexiblePlant) or \
+            m.kernels is None:
+        return 'the plant is not the rigid or the flexible rotor on its compiled kernel'
     if m.contact is not None or m.open_coils:
         return 'the backup bearing has a contact model'
     if pl.amps_off or pl.dead or st._pending:
         return 'a trip is in force'
-    if se.flexible:
-        return 'a flexible rotor'
     for b in (se.model.pos, se.model.vel, se.model.cur):
         if not b.ideal and (b.fx.bandwidth or b.fx.delay):
             return 'a probe with bandwidth or delay'
     for c in (st.axial, st.radial):
-        if type(c.law) is not PerAxisCascade or any(type(a) is not CascadeAxis
-                                                     for a in c.law.axes):
-            return 'the %s runs a law other than the cascade' % c.name
+        law = c.law
+        if not (type(law) is LtiLaw and len(law.filters) == law.n or
+                type(law) is PerAxisCascade and all(type(a) is CascadeAxis for a in law.axes)):
+            return 'the %s runs a law other than the cascade or lti' % c.name
         if c.injection is not None or c.needs_key or c.trip is not None or c.stopped:
             return 'the %s injects, compensates, has tripped or halted' % c.name
     if st._limit() is not None and st._limit() <= pl.k:
@@ -60,12 +62,20 @@ def covers(st):
     return None
 
 
+def _ramp_row(r):
+    return [float(r.start is not None), r.start or 0.0, r.k, r.setpoint]
+
+
+def _ramp_restore(r, A):
+    r.start = A[1] if A[0] else None
+    r.k, r.setpoint = int(A[2]), A[3]
+
+
 def axis_arrays(ax):
     """(state, gains) of a CascadeAxis as loop_kernel's AX and GA rows."""
     r = ax.ramp
-    A = [float(r.start is not None), r.start or 0.0, r.k, r.setpoint,
-         float(ax.e_prev is not None), ax.e_prev or 0.0, ax.d1, ax.d2, ax.w,
-         float(ax.saturated), 0.0]
+    A = _ramp_row(r) + [float(ax.e_prev is not None), ax.e_prev or 0.0, ax.d1, ax.d2, ax.w,
+                        float(ax.saturated), 0.0]
     G = list(ax._g) + [ax.tau, ax.dt, ax.U0, ax.v_min, ax.v_max, ax.pwm_step, r.k_ramp,
                        r.target]
     return np.array(A), np.array(G)
@@ -74,11 +84,46 @@ def axis_arrays(ax):
 def axis_restore(ax, A):
     """A loop_kernel AX row back into its CascadeAxis."""
     A = A.tolist()
-    r = ax.ramp
-    r.start = A[1] if A[0] else None
-    r.k, r.setpoint = int(A[2]), A[3]
+    _ramp_restore(ax.ramp, A)
     ax.e_prev = A[5] if A[4] else None
     ax.d1, ax.d2, ax.w, ax.saturated = A[6], A[7], A[8], bool(A[9])
+
+
+def lti_arrays(law, n_sections):
+    """(LG, SOS, FO) of an LtiLaw as loop_kernel._lti takes them, its sections padded
+    to ``n_sections``."""
+    T = np.zeros((4, 4))
+    Ti = np.zeros((4, 4))
+    n = law.n
+    T[:n, :n], Ti[:n, :n] = law._Tl, law._TiL
+    LG = np.concatenate([[float(law.identity), law.U0, law.v_min, law.v_max], T.ravel(),
+                         Ti.ravel()])
+    SOS = np.zeros((n_sections, 6))
+    FO = np.zeros(5, dtype=np.int64)
+    j = 0
+    for i, f in enumerate(law.filters):
+        for m, c in enumerate(f._c):
+            SOS[j] = list(c) + [float(m in f.integrating)]
+            j += 1
+        FO[i + 1] = j
+    return LG, SOS, FO
+
+
+def lti_state(law, n_sections):
+    """The sections' states of an LtiLaw (LS), padded to ``n_sections``."""
+    LS = np.zeros((n_sections, 2))
+    rows = [s for f in law.filters for s in f.s]
+    LS[:len(rows)] = rows
+    return LS
+
+
+def lti_restore(law, LS):
+    """LS back into the LtiLaw's filters."""
+    rows = LS.tolist()
+    j = 0
+    for f in law.filters:
+        f.s = rows[j:j + len(f._c)]
+        j += len(f._c)
 
 
 class FusedLoop:
@@ -121,11 +166,32 @@ class FusedLoop:
                                   + [float(any(n == g for g, _ in pr.groups))
                                      for n in ('z', 'A', 'B')] + [JUMP_ZONE])
         self.banks = [sm.pos, sm.cur]            # the banks that draw noise rows
+        laws = [st.axial.law, st.radial.law]
+        self.n_sec = max([1] + [sum(len(f._c) for f in law.filters) for law in laws
+                                if type(law) is LtiLaw])
+        self.LAW = np.array([int(type(law) is LtiLaw) for law in laws], dtype=np.int64)
+        self.LG = np.zeros((2, 36))
+        self.SOS = np.zeros((2, self.n_sec, 6))
+        self.FO = np.zeros((2, 5), dtype=np.int64)
+        for ci, law in enumerate(laws):
+            if type(law) is LtiLaw:
+                self.LG[ci], self.SOS[ci], self.FO[ci] = lti_arrays(law, self.n_sec)
+        if type(m) is FlexiblePlant:
+            Pb, gv, G, Kd, Cd = m.modal_args()
+            self.modal = (m.nm, Pb, np.ascontiguousarray(m.Ps), m.Pb_rigid_inv, gv, G, Kd, Cd)
+        else:
+            z = np.zeros((2, 1))
+            self.modal = (0, z, z, np.zeros((2, 2)), np.zeros(1), np.zeros((1, 1)),
+                          np.zeros(1), np.zeros(1))
 
     # ------------------------------------------------------------------ state
     def _axes(self):
-        st = self.st
-        return list(st.axial.law.axes) + list(st.radial.law.axes)
+        """(axis row, the CascadeAxis or an LtiLaw's SetpointRamp) of the five axes."""
+        out = []
+        for a0, law in ((0, self.st.axial.law), (1, self.st.radial.law)):
+            items = law.ramps if type(law) is LtiLaw else law.axes
+            out += [(a0 + j, x) for j, x in enumerate(items)]
+        return out
 
     def enter(self):
         """The stations' state into the kernel's arrays."""
@@ -152,8 +218,17 @@ class FusedLoop:
                            + [0.0, 0.0] + list(pr.frozen) + [float(pr.hist is not None)]
                            + list(h[0]) + list(h[1]))
         self.AX = np.zeros((5, 11))
-        for a, ax in enumerate(self._axes()):
-            self.AX[a], self.GA[a] = axis_arrays(ax)
+        for a, ax in self._axes():
+            if type(ax) is CascadeAxis:
+                self.AX[a], self.GA[a] = axis_arrays(ax)
+            else:                                # an lti law's ramp
+                self.AX[a, :4] = _ramp_row(ax)
+                self.GA[a, 10:12] = ax.k_ramp, ax.target
+        self.LS = np.zeros((2, self.n_sec, 2))
+        for ci, c in enumerate((st.axial, st.radial)):
+            if type(c.law) is LtiLaw:
+                self.LS[ci] = lti_state(c.law, self.n_sec)
+                self.AX[0 if ci == 0 else 1, 10] = float(c.law.saturated)
         # noise rows in the order the banks would hand them out
         self.noise = [np.array(b.noise[::-1], dtype=float).reshape(-1, b.n) for b in self.banks]
         self.c, self.q, self.load, self.loaded = pl.model._kernel_args()
@@ -199,10 +274,17 @@ class FusedLoop:
             pr.orbit_count = P[3:6]
             pr.frozen = [int(x) for x in P[8:13]]
             pr.hist = (P[14:19], P[19:24]) if P[13] else None
-        for ax, A in zip(self._axes(), self.AX):
-            axis_restore(ax, A)
-        for c in (st.axial, st.radial):
-            c.law.saturated = any(a.saturated for a in c.law.axes)
+        for a, ax in self._axes():
+            if type(ax) is CascadeAxis:
+                axis_restore(ax, self.AX[a])
+            else:
+                _ramp_restore(ax, self.AX[a].tolist())
+        for ci, c in enumerate((st.axial, st.radial)):
+            if type(c.law) is LtiLaw:
+                lti_restore(c.law, self.LS[ci])
+                c.law.saturated = bool(self.AX[0 if ci == 0 else 1, 10])
+            else:
+                c.law.saturated = any(a.saturated for a in c.law.axes)
         for i, b in enumerate(self.banks):
             if not b.ideal and b.fx.noise:
                 b.noise = self.noise[i][self.CI[3 + i]:][::-1].tolist()
@@ -220,7 +302,8 @@ class FusedLoop:
         done, why = self.kernel(n, self.S, self.V, self.OC, self.CI, self.KP, self.PR,
                                 self.AX, self.out, self.PP, self.c, self.q, self.load,
                                 self.loaded, self.VL, self.BP, NP, NC, self.RULES, self.GA,
-                                self.CTL)
+                                self.CTL, self.LAW, self.LG, self.SOS, self.FO, self.LS,
+                                *self.modal)
         if done:
             self.steps += done
             self.st._record_block(k0, self.out[:done])

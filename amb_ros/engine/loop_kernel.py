@@ -1,16 +1,16 @@
 """The core engine's step compiled whole (numba, cached on disk like ``model.kernels``):
-plant, probes, keyphasor, both cascade laws with their trip rules, the amplifiers'
-over-current watch, for a block of steps at once.
+plant (the rigid rotor or the flexible one), probes, keyphasor, both laws (cascade, PID,
+three-loop or lti) with their trip rules, the amplifiers' over-current watch, for a block of steps at once.
 
 It is the same arithmetic in the same order as the Python stations it stands in for
 (``PlantStation.advance`` and ``outputs``, ``SensorStation.measure``,
-``ControllerStation.step`` with ``PerAxisCascade``, ``Protection.check``,
+``ControllerStation.step`` with ``PerAxisCascade`` or ``LtiLaw``, ``Protection.check``,
 ``OverCurrent.check``, ``Keyphasor.measure``), and those stay the reference: the test
 runs both and compares the bags byte for byte. It covers only the steps where nothing
 happens that a station reports: any step at which a trip rule fires, a law gives a
 non-finite voltage, the state leaves its bounds or a controller halts is left undone
 (every array as it was before the step) for the stations to take. What it does not
-cover at all (faults, the contact model, a flexible rotor, other laws, injections,
+cover at all (faults after their onset, the contact model, other laws, injections,
 filtered or delayed probes) ``engine.fused.covers`` names, and the stations run it.
 
 Array layouts (filled and read by ``engine.fused``):
@@ -21,45 +21,24 @@ Array layouts (filled and read by ``engine.fused``):
 - ``KP`` the keyphasor: has previous, t_prev, a_prev, marks, m0, m1, m2, w, acc;
 - ``PR`` (2, 24) each controller's protection: has rules, armed, arm_count, orbit
   counts (3), unused (2), frozen (5), has history, x1 (5), x2 (5);
-- ``AX`` (5, 11) the cascade axes z, xa, ya, xb, yb: has start, start, k, setpoint,
-  has e_prev, e_prev, d1, d2, w, saturated, pad;
-- ``OUT`` (n, 54) per step: state positions (6), velocities (6), coil currents (10),
-  keyphasor (2), measured currents (10), axial voltages (2), radial voltages (8),
-  measured positions (5), velocities (5).
+- ``AX`` (5, 11) the axes z, xa, ya, xb, yb: has start, start, k, setpoint (the
+  ramp), and for the cascade has e_prev, e_prev, d1, d2, w, saturated; an lti law's
+  saturated is at 10 of its first axis;
+- ``OUT`` (n, 62) per step: state positions (10: the bearing planes, the shaft angle,
+  a flexible rotor's probe planes), velocities (10), coil currents (10), keyphasor
+  (2), measured currents (10), axial voltages (2), radial voltages (8), measured
+  positions (5), velocities (5).
 """
 import math
 
 import numpy as np
 
-from amb_ros.model.kernels import _jit, rigid_rk4
+from amb_ros.model.kernels import (_jit, flexible_at, flexible_project, flexible_rk4,
+                                    project_axial, project_radial, rigid_rk4)
 
 TWO_PI = 2.0 * math.pi
-N_OUT = 54
+N_OUT = 62
 DONE, STOPPED = 0, 1          # the block ran to its end; a step was left to the stations
-
-
-@_jit
-def _project_axial(z, vz, c, e):
-    if -c <= z <= c:
-        return z, vz, False
-    side = 1.0 if z > 0 else -1.0
-    if vz * side > 0.0:
-        vz = -e * vz
-    return side * c, vz, True
-
-
-@_jit
-def _project_radial(x, y, vx, vy, c, e):
-    r2 = x * x + y * y
-    if r2 <= c * c:
-        return x, y, vx, vy, False
-    r = math.sqrt(r2)
-    nx, ny = x / r, y / r
-    vn = vx * nx + vy * ny
-    if vn > 0.0:
-        k = (1.0 + e) * vn
-        vx, vy = vx - k * nx, vy - k * ny
-    return c * nx, c * ny, vx, vy, True
 
 
 @_jit
@@ -73,19 +52,20 @@ def _spin_at(t, speed, rate, start):
 
 
 @_jit
-def _currents(s, c, out, o):
-    """NonlinearPlant.currents into out[o:o + 10]."""
+def _currents(pos, S, po, c, out, o):
+    """NonlinearPlant.currents into out[o:o + 10]: the bearing-plane positions ``pos``
+    (5), the flux linkages S[po:po + 10]."""
     Lz, k2z, gz0 = c[2], c[3], c[1]
     g0, Ll, k2 = c[6], c[7], c[8]
-    z = s[0]
+    z = pos[0]
     gp, gm = gz0 - z, gz0 + z
-    out[o] = s[10] * gp / (Lz * gp + k2z)
-    out[o + 1] = s[11] * gm / (Lz * gm + k2z)
+    out[o] = S[po] * gp / (Lz * gp + k2z)
+    out[o + 1] = S[po + 1] * gm / (Lz * gm + k2z)
     for j in range(1, 5):
-        x = s[j]
+        x = pos[j]
         gp, gm = g0 - x, g0 + x
-        out[o + 2 * j] = s[10 + 2 * j] * gp / (Ll * gp + k2)
-        out[o + 2 * j + 1] = s[11 + 2 * j] * gm / (Ll * gm + k2)
+        out[o + 2 * j] = S[po + 2 * j] * gp / (Ll * gp + k2)
+        out[o + 2 * j + 1] = S[po + 2 * j + 1] * gm / (Ll * gm + k2)
 
 
 @_jit
@@ -208,12 +188,9 @@ def _protect(P, R, pos, t):
 
 
 @_jit
-def _cascade(A, G, x):
-    """CascadeAxis.step: (v+, v-). G = Kp, Ki, Kd, Kdd, tau, dt, U0, v_min, v_max,
-    pwm step, ramp samples, target."""
-    Kp, Ki, Kd, Kdd = G[0], G[1], G[2], G[3]
-    tau, dt = G[4], G[5]
-    # SetpointRamp.next
+def _ramp(A, G, x):
+    """SetpointRamp.next: the setpoint of this step (A: has start, start, k, setpoint;
+    G[10], G[11]: the ramp's samples and target)."""
     if A[0] == 0.0:
         A[0], A[1] = 1.0, x
     k, k_ramp, target = A[2], G[10], G[11]
@@ -222,6 +199,16 @@ def _cascade(A, G, x):
     else:
         A[3] = target
     A[2] = k + 1.0
+    return A[3]
+
+
+@_jit
+def _cascade(A, G, x):
+    """CascadeAxis.step: (v+, v-). G = Kp, Ki, Kd, Kdd, tau, dt, U0, v_min, v_max,
+    pwm step, ramp samples, target."""
+    Kp, Ki, Kd, Kdd = G[0], G[1], G[2], G[3]
+    tau, dt = G[4], G[5]
+    _ramp(A, G, x)
     e = x - A[3]
     if A[4] == 0.0:
         A[4], A[5] = 1.0, e
@@ -244,66 +231,166 @@ def _cascade(A, G, x):
 
 
 @_jit
+def _sos_output(x, SOS, st, a, b):
+    """SosFilter.output of sections a..b-1 with states st."""
+    for j in range(a, b):
+        x = SOS[j, 0] * x + st[j, 0]
+    return x
+
+
+@_jit
+def _lti(AX, GA, a0, n, mp, LG, SOS, FO, LS, row, o):
+    """LtiLaw.step on axes a0..a0+n-1 (their ramps in AX, GA) into row[o:o + 2n];
+    returns whether it saturated. LG: identity, U0, v_min, v_max, T (16), T^-1 (16);
+    SOS (sections, 6): b0, b1, b2, a1, a2, integrating; FO: filter i's sections
+    FO[i]..FO[i+1]-1; LS (sections, 2) their states."""
+    e = np.empty(4)
+    q = np.empty(4)
+    y = np.empty(4)
+    dv = np.empty(4)
+    for j in range(n):
+        x = mp[a0 + j]
+        e[j] = x - _ramp(AX[a0 + j], GA[a0 + j], x)
+    ident = LG[0] != 0.0
+    for r in range(n):
+        if ident:
+            q[r] = e[r]
+        else:
+            acc = 0.0
+            for j in range(n):
+                acc += LG[4 + 4 * r + j] * e[j]
+            q[r] = acc
+    new = LS.copy()
+    for i in range(n):
+        x = q[i]
+        for j in range(FO[i], FO[i + 1]):
+            yy = SOS[j, 0] * x + LS[j, 0]
+            new[j, 0] = SOS[j, 1] * x - SOS[j, 3] * yy + LS[j, 1]
+            new[j, 1] = SOS[j, 2] * x - SOS[j, 4] * yy
+            x = yy
+        y[i] = x
+    for r in range(n):
+        if ident:
+            dv[r] = -y[r]
+        else:
+            acc = 0.0
+            for j in range(n):
+                acc += LG[20 + 4 * r + j] * -y[j]
+            dv[r] = acc
+    U0, lo, hi = LG[1], LG[2], LG[3]
+    sat = np.zeros(4, dtype=np.bool_)
+    any_sat = False
+    for j in range(n):
+        vp, vm = U0 + dv[j], U0 - dv[j]
+        if not (lo <= vp <= hi and lo <= vm <= hi):
+            sat[j] = True
+            any_sat = True
+        row[o + 2 * j] = lo if vp < lo else hi if vp > hi else vp
+        row[o + 2 * j + 1] = lo if vm < lo else hi if vm > hi else vm
+    if any_sat:
+        for i in range(n):
+            a, b = FO[i], FO[i + 1]
+            integ = False
+            for j in range(a, b):
+                integ = integ or SOS[j, 5] != 0.0
+            if integ and (not ident or sat[i]):
+                y_next = _sos_output(q[i], SOS, new, a, b)
+                for j in range(a, b):
+                    if SOS[j, 5] == 0.0:
+                        continue
+                    held = new.copy()
+                    held[j, 0], held[j, 1] = LS[j, 0], LS[j, 1]
+                    if (y_next - _sos_output(q[i], SOS, held, a, b)) * y[i] > 0.0:
+                        new[j, 0], new[j, 1] = LS[j, 0], LS[j, 1]
+    LS[:, :] = new
+    return any_sat
+
+
+@_jit
+def _view(S, nm, rows, velocity):
+    """The bearing (rows = Pb) or probe (Ps) planes of a flexible rotor's state, or the
+    rigid rotor's bearing planes (nm = 0)."""
+    if nm == 0:
+        o = 5 if velocity else 0
+        return S[o:o + 5].copy()
+    return flexible_at(S, rows, nm, velocity)
+
+
+@_jit
 def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
-               PP, c, q, load, loaded, VL, BP, NP, NC, RULES, GA, CTL):
+               PP, c, q, load, loaded, VL, BP, NP, NC, RULES, GA, CTL,
+               LAW, LG, SOS, FO, LS, nm, Pb, Ps, Pinv, gv, G, Kd, Cd):
     """Up to ``n`` steps from step CI[0]; returns (steps done, DONE or STOPPED).
 
     PP: dt, dt_ns, substeps, c_a, c_r, e, clamp, velocity bound, spin speed, rate,
     start, over-current limit (0: none), over-current samples, sensor interp (has, fa,
-    fb); c, q, load, loaded: the rigid kernel's (model.kernels); VL (2, 10) the
-    amplifiers' voltage limits; BP (3, 7) the position, velocity and current banks' effects; NP, NC their
-    noise rows (position, current) from rows CI[3], CI[4]; RULES (2, 22) the two
-    controllers' trip rules; GA (5, 12) the axes' gains; CTL: each controller's
-    stop_at (axial, radial)."""
+    fb); c, q, load, loaded: the plant kernels' (model.kernels); VL (2, 10) the
+    amplifiers' voltage limits; BP (3, 7) the position, velocity and current banks'
+    effects; NP, NC their noise rows (position, current) from rows CI[3], CI[4]; RULES
+    (2, 22) the two controllers' trip rules; GA (5, 12) the axes' gains; CTL: each
+    controller's stop_at (axial, radial). LAW: each controller's law (0 the cascade,
+    1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of ``nm`` modes: Pb, Ps its
+    bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
+    (FlexiblePlant.modal_args); nm = 0: the rigid rotor (those unused)."""
     dt, dt_ns, substeps = PP[0], np.int64(PP[1]), int(PP[2])
     h = dt / substeps
     bound = PP[7]
+    ns_ = S.shape[0]
+    po = 2 + 4 * nm if nm else 10            # the flux linkages
     vals = np.empty(20)
     mp = np.empty(5)
+    vc = np.empty(10)
+    w = np.empty(6)
     for i in range(n):
         k = CI[0]
         S0, V0, OC0, CI0 = S.copy(), V.copy(), OC.copy(), CI.copy()
-        KP0, PR0, AX0 = KP.copy(), PR.copy(), AX.copy()
+        KP0, PR0, AX0, LS0 = KP.copy(), PR.copy(), AX.copy(), LS.copy()
         ns = k * dt_ns
         t = ns * 1e-9
         row = OUT[i]
-        # outputs(): the bearing planes, the shaft angle and speed, the coil currents
+        # outputs(): the bearing planes, the shaft angle and speed, a flexible rotor's
+        # probe planes; the coil currents
         om = _spin_at(k * dt, PP[8], PP[9], PP[10])[0]
+        pos, vel = _view(S, nm, Pb, False), _view(S, nm, Pb, True)
         for j in range(5):
-            row[j] = S[j]
-            row[6 + j] = S[5 + j]
-        row[5] = S[20] % TWO_PI
-        row[11] = om
-        _currents(S, c, row, 12)
-        # the sensors: planes, banks, keyphasor
+            row[j] = pos[j]
+            row[10 + j] = vel[j]
+        row[5] = S[ns_ - 1] % TWO_PI
+        row[15] = om
+        if nm:
+            ppos, pvel = _view(S, nm, Ps, False), _view(S, nm, Ps, True)
+            for j in range(1, 5):
+                row[5 + j] = ppos[j]
+                row[15 + j] = pvel[j]
+        _currents(pos, S, po, c, row, 20)
+        # the sensors: the probes' truth (a flexible rotor's own probe planes), planes,
+        # banks, keyphasor
+        src = 5 if nm else 0                 # joints 6..9, or the bearing planes 1..4
+        vals[0], vals[10] = row[0], row[10]
+        for j in range(1, 5):
+            vals[j], vals[10 + j] = row[src + j], row[10 + src + j]
         if PP[13] != 0.0:
             fa, fb = PP[14], PP[15]
-            for src, dst in ((0, 0), (6, 10)):
-                z, xa, ya, xb, yb = (row[src], row[src + 1], row[src + 2], row[src + 3],
-                                     row[src + 4])
-                vals[dst], vals[dst + 1], vals[dst + 2] = z, xa + fa * (xb - xa), \
-                    ya + fa * (yb - ya)
-                vals[dst + 3], vals[dst + 4] = xa + fb * (xb - xa), ya + fb * (yb - ya)
-        else:
-            for j in range(5):
-                vals[j] = row[j]
-                vals[10 + j] = row[6 + j]
+            for d in (0, 10):
+                xa, ya, xb, yb = vals[d + 1], vals[d + 2], vals[d + 3], vals[d + 4]
+                vals[d + 1], vals[d + 2] = xa + fa * (xb - xa), ya + fa * (yb - ya)
+                vals[d + 3], vals[d + 4] = xa + fb * (xb - xa), ya + fb * (yb - ya)
         theta = row[5]
         noisy_p, noisy_c = BP[0, 4] != 0.0 and BP[0, 6] == 0.0, \
             BP[2, 4] != 0.0 and BP[2, 6] == 0.0
         rp, rc = CI[3], CI[4]
         for j in range(5):
             mp[j] = _bank(vals[j], BP[0], theta, NP[rp, j] if noisy_p else 0.0, noisy_p)
-            row[44 + j] = mp[j]
-            row[49 + j] = _bank(vals[10 + j], BP[1], 0.0, 0.0, False)
+            row[52 + j] = mp[j]
+            row[57 + j] = _bank(vals[10 + j], BP[1], 0.0, 0.0, False)
         for j in range(10):
-            row[24 + j] = _bank(row[12 + j], BP[2], 0.0, NC[rc, j] if noisy_c else 0.0,
+            row[32 + j] = _bank(row[20 + j], BP[2], 0.0, NC[rc, j] if noisy_c else 0.0,
                                 noisy_c)
         if noisy_p:
             CI[3] = rp + 1
         if noisy_c:
             CI[4] = rc + 1
-        _keyphasor(KP, t, theta, row, 22)
+        _keyphasor(KP, t, theta, row, 30)
         # the controllers: halted? trip rules, the law
         undo = False
         for ci in range(2):
@@ -314,20 +401,23 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                 undo = True
                 break
             sat = False
+            a0, na = (0, 1) if ci == 0 else (1, 4)
+            if LAW[ci] == 1:
+                sat = _lti(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LS[ci], row,
+                           42 + 2 * a0)
+                AX[a0, 10] = 1.0 if sat else 0.0
+            else:
+                for a in range(a0, a0 + na):
+                    vp, vm = _cascade(AX[a], GA[a], mp[a])
+                    sat = sat or AX[a, 9] != 0.0
+                    row[42 + 2 * a], row[43 + 2 * a] = vp, vm
             if ci == 0:
-                vp, vm = _cascade(AX[0], GA[0], mp[0])
-                sat = AX[0, 9] != 0.0
-                row[34], row[35] = vp, vm
-                if not (math.isfinite(vp) and math.isfinite(vm)):
+                if not (math.isfinite(row[42]) and math.isfinite(row[43])):
                     undo = True
                     break
             else:
-                for a in range(1, 5):
-                    vp, vm = _cascade(AX[a], GA[a], mp[a])
-                    sat = sat or AX[a, 9] != 0.0
-                    row[34 + 2 * a], row[35 + 2 * a] = vp, vm
                 x = 0.0
-                for j in range(36, 44):
+                for j in range(44, 52):
                     x += row[j]
                 if x - x != 0.0:
                     undo = True
@@ -336,16 +426,14 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                 CI[5 + ci] += 1
         if not undo:
             for j in range(10):
-                V[j] = row[34 + j]
+                V[j] = row[42 + j]
             # advance(): the clipped voltages held over the sub-steps
-            vc = np.empty(10)
             for j in range(10):
                 lo, hi = VL[0, j], VL[1, j]
                 x = V[j]
                 vc[j] = lo if x < lo else hi if x > hi else x
             touched = False
             t0 = k * dt
-            w = np.empty(6)
             for j in range(substeps):
                 tj = t0 + j * h
                 w[0], w[1] = _spin_at(tj, PP[8], PP[9], PP[10])
@@ -353,16 +441,21 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                 w[4], w[5] = _spin_at(tj + h, PP[8], PP[9], PP[10])
                 if PP[8] <= 0.0:
                     w[:] = 0.0
-                x = rigid_rk4(S, vc, h, w, c, q, load, loaded)
-                if PP[6] != 0.0:
-                    for m in range(10, 20):
-                        if x[m] < 0.0:
-                            x[m] = 0.0
-                x[0], x[5], c0 = _project_axial(x[0], x[5], PP[3], PP[5])
-                x[1], x[2], x[6], x[7], c1 = _project_radial(x[1], x[2], x[6], x[7],
-                                                             PP[4], PP[5])
-                x[3], x[4], x[8], x[9], c2 = _project_radial(x[3], x[4], x[8], x[9],
-                                                             PP[4], PP[5])
+                if nm:
+                    x = flexible_rk4(S, vc, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
+                    c0, c1, c2 = flexible_project(x, nm, Pb, Pinv, PP[3], PP[4], PP[5],
+                                                  PP[6] != 0.0)
+                else:
+                    x = rigid_rk4(S, vc, h, w, c, q, load, loaded)
+                    if PP[6] != 0.0:
+                        for m in range(10, 20):
+                            if x[m] < 0.0:
+                                x[m] = 0.0
+                    x[0], x[5], c0 = project_axial(x[0], x[5], PP[3], PP[5])
+                    x[1], x[2], x[6], x[7], c1 = project_radial(x[1], x[2], x[6], x[7],
+                                                                PP[4], PP[5])
+                    x[3], x[4], x[8], x[9], c2 = project_radial(x[3], x[4], x[8], x[9],
+                                                                PP[4], PP[5])
                 S[:] = x
                 touched = touched or c0 or c1 or c2
             if touched:
@@ -370,21 +463,22 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                 CI[2] = k + 1
             CI[0] = k + 1
             tot = 0.0
-            for j in range(21):
+            for j in range(ns_):
                 tot += S[j]
-            vmax, vmin = S[5], S[5]
-            for j in range(6, 10):
-                vmax, vmin = max(vmax, S[j]), min(vmin, S[j])
+            vel = _view(S, nm, Pb, True)
+            vmax, vmin = vel[0], vel[0]
+            for j in range(1, 5):
+                vmax, vmin = max(vmax, vel[j]), min(vmin, vel[j])
             if tot - tot != 0.0 or vmax > bound or vmin < -bound:
                 undo = True
             elif PP[11] > 0.0:
-                _currents(S, c, vals, 0)
+                _currents(_view(S, nm, Pb, False), S, po, c, vals, 0)
                 for j in range(10):
                     OC[j] = OC[j] + 1.0 if abs(vals[j]) > PP[11] else 0.0
                     if OC[j] > PP[12]:
                         undo = True
         if undo:
             S[:], V[:], OC[:], CI[:] = S0, V0, OC0, CI0
-            KP[:], PR[:], AX[:] = KP0, PR0, AX0
+            KP[:], PR[:], AX[:], LS[:] = KP0, PR0, AX0, LS0
             return i, STOPPED
     return n, DONE
