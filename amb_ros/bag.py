@@ -70,6 +70,23 @@ class _At(BytesIO):
         return self.base + super().tell()
 
 
+def _index(msgs):
+    """A channel's message index, (log time, offset) rows as uint64 (n, 2), from what the
+    writers appended: (time, offset) tuples, or write_block's (m, 2) arrays."""
+    parts, run = [], []
+    for x in msgs:
+        if isinstance(x, np.ndarray):
+            if run:
+                parts.append(np.array(run, dtype='<u8'))
+                run = []
+            parts.append(x)
+        else:
+            run.append(x)
+    if run:
+        parts.append(np.array(run, dtype='<u8'))
+    return np.concatenate(parts).astype('<u8') if parts else np.zeros((0, 2), '<u8')
+
+
 def _close_chunk(st):
     """rosbags' ``McapStorageWriter.close_chunk``, byte for byte (test_bag.py), with each
     channel's message index packed at once instead of two calls per message (those
@@ -88,7 +105,8 @@ def _close_chunk(st):
     offsets = []
     for cid, msgs in ch.msgs.items():
         offsets.append((cid, st.bio.tell()))
-        body = struct.pack('<HI', cid, len(msgs) * 16) + np.array(msgs, dtype='<u8').tobytes()
+        index = _index(msgs)
+        body = struct.pack('<HI', cid, len(index) * 16) + index.tobytes()
         st.bio.write(b'\x07' + struct.pack('<Q', len(body)) + body)
     out = BytesIO()
     out.write(struct.pack('<QQQQI', ch.message_start_time, ch.message_end_time, chunk_start,
@@ -262,7 +280,7 @@ class BagWriter:
             # write_batch's cut: the first record that ends beyond the chunk size closes it
             j = min(m, i + max(1, (_CHUNK_BYTES - pos) // rec + 1))
             starts = pos + rec * np.arange(j - i, dtype=np.int64)
-            chunk.msgs[cid].extend(zip(times[i:j].tolist(), starts.tolist()))
+            chunk.msgs[cid].append(np.stack([times[i:j], starts], axis=1).astype('<u8'))
             chunk.bio.write(block[i:j].tobytes())
             lo, hi = int(times[i:j].min()), int(times[i:j].max())
             chunk.message_start_time = min(lo, chunk.message_start_time)

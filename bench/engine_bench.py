@@ -28,9 +28,10 @@ def core(cfg, bag, compiled=True):
     t0 = time.perf_counter()
     try:
         st.run()
+        wall = time.perf_counter() - t0   # its stepping, as graph_steps_per_s times it
     finally:
         st.close()
-    return st.plant.k / (time.perf_counter() - t0)
+    return st.plant.k / wall
 
 
 def warm(cfg):
