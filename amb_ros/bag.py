@@ -199,6 +199,32 @@ class BagWriter:
             return
         self.count[topic] += 1
 
+    def _appended(self, topic, cid, chunk, lo, hi, n):
+        """The counts and time bounds of n messages of ``topic`` appended to ``chunk``
+        with log times in [lo, hi], as rosbags' writer keeps them."""
+        w = self.writer
+        st = w.storage
+        chunk.message_start_time = min(lo, chunk.message_start_time)
+        chunk.message_end_time = max(hi, chunk.message_end_time)
+        st.message_start_time = min(lo, st.message_start_time)
+        st.message_end_time = max(hi, st.message_end_time)
+        st.channel_stats[cid] += n
+        w.counts[cid] += n
+        w.min_timestamp, w.max_timestamp = min(lo, w.min_timestamp), max(hi, w.max_timestamp)
+        self.count[topic] += n
+
+    def _cut(self, left):
+        """Close the full chunk; False (the error named, ``left`` messages dropped) when it
+        cannot reach the disk (it stays in memory, written by close())."""
+        try:
+            self.writer.storage.close_chunk()
+        except OSError as e:
+            self.error = 'writing the bag %s failed after %d messages: %s' % (
+                self.path, sum(self.count.values()), e.strerror or e)
+            self.dropped += left
+            return False
+        return True
+
     def write_batch(self, topic, raws, times):
         """``write`` for many messages of one topic at once (the recorder's tap): the same
         bytes as one ``write`` per message (rosbags' McapWriter record layout, chunk cut
@@ -231,23 +257,10 @@ class BagWriter:
                     break
             chunk.bio.write(b''.join(parts))
             lo, hi = min(times[i:j]), max(times[i:j])
-            chunk.message_start_time = min(lo, chunk.message_start_time)
-            chunk.message_end_time = max(hi, chunk.message_end_time)
-            st.message_start_time = min(lo, st.message_start_time)
-            st.message_end_time = max(hi, st.message_end_time)
-            st.channel_stats[cid] += j - i
-            w.counts[cid] += j - i
-            w.min_timestamp, w.max_timestamp = min(lo, w.min_timestamp), max(hi, w.max_timestamp)
-            self.count[topic] += j - i
+            self._appended(topic, cid, chunk, lo, hi, j - i)
             i = j
-            if pos > _CHUNK_BYTES:
-                try:
-                    st.close_chunk()
-                except OSError as e:       # the chunk stays in memory, written by close()
-                    self.error = 'writing the bag %s failed after %d messages: %s' % (
-                        self.path, sum(self.count.values()), e.strerror or e)
-                    self.dropped += n - i
-                    return
+            if pos > _CHUNK_BYTES and not self._cut(n - i):
+                return
 
     def write_block(self, topic, payloads, times):
         """``write_batch`` of messages of one length at once: ``payloads`` uint8 (m, size),
@@ -283,23 +296,10 @@ class BagWriter:
             chunk.msgs[cid].append(np.stack([times[i:j], starts], axis=1).astype('<u8'))
             chunk.bio.write(block[i:j].tobytes())
             lo, hi = int(times[i:j].min()), int(times[i:j].max())
-            chunk.message_start_time = min(lo, chunk.message_start_time)
-            chunk.message_end_time = max(hi, chunk.message_end_time)
-            st.message_start_time = min(lo, st.message_start_time)
-            st.message_end_time = max(hi, st.message_end_time)
-            st.channel_stats[cid] += j - i
-            w.counts[cid] += j - i
-            w.min_timestamp, w.max_timestamp = min(lo, w.min_timestamp), max(hi, w.max_timestamp)
-            self.count[topic] += j - i
+            self._appended(topic, cid, chunk, lo, hi, j - i)
             i = j
-            if chunk.bio.tell() > _CHUNK_BYTES:
-                try:
-                    st.close_chunk()
-                except OSError as e:       # the chunk stays in memory, written by close()
-                    self.error = 'writing the bag %s failed after %d messages: %s' % (
-                        self.path, sum(self.count.values()), e.strerror or e)
-                    self.dropped += m - i
-                    return
+            if chunk.bio.tell() > _CHUNK_BYTES and not self._cut(m - i):
+                return
 
     def close(self):
         if self.closed:

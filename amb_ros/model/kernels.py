@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from amb_ros.model import touchdown as _touchdown
+
 try:
     from numba import njit
 except ImportError:                     # the plants then step in Python
@@ -219,30 +221,9 @@ def flexible_at(s, rows, nm, velocity):
     return out
 
 
-@_jit
-def project_axial(z, vz, c, e):
-    """model.touchdown.project_axial, compiled."""
-    if -c <= z <= c:
-        return z, vz, False
-    side = 1.0 if z > 0 else -1.0
-    if vz * side > 0.0:
-        vz = -e * vz
-    return side * c, vz, True
-
-
-@_jit
-def project_radial(x, y, vx, vy, c, e):
-    """model.touchdown.project_radial, compiled."""
-    r2 = x * x + y * y
-    if r2 <= c * c:
-        return x, y, vx, vy, False
-    r = math.sqrt(r2)
-    nx, ny = x / r, y / r
-    vn = vx * nx + vy * ny
-    if vn > 0.0:
-        k = (1.0 + e) * vn
-        vx, vy = vx - k * nx, vy - k * ny
-    return c * nx, c * ny, vx, vy, True
+# model.touchdown's projections, compiled as they are
+project_axial = _jit(_touchdown.project_axial)
+project_radial = _jit(_touchdown.project_radial)
 
 
 @_jit
