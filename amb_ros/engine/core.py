@@ -287,6 +287,10 @@ class CoreStack:
         the compiled step covers the scenario (engine.fused) it takes the steps at
         which nothing is reported, the stations the others."""
         from amb_ros.engine.fused import covers
+        user_stop = stop
+
+        def stop():                        # a bag that cannot be written ends the run too
+            return user_stop() or (self.bag is not None and self.bag.error is not None)
         fused = self.fused = self._fused()
         while not stop():
             if fused is not None and covers(self) is None:
