@@ -482,3 +482,14 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
             KP[:], PR[:], AX[:], LS[:] = KP0, PR0, AX0, LS0
             return i, STOPPED
     return n, DONE
+
+
+def cache_ready():
+    """False when ``loop_block`` has no up-to-date entry in numba's disk cache yet (its
+    first call then compiles it: about a minute on a small machine, once)."""
+    import os
+    try:
+        index = loop_block._cache._cache_file._index_path
+        return os.path.getmtime(index) >= os.path.getmtime(__file__)
+    except (AttributeError, OSError):
+        return True
