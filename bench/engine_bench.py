@@ -1,13 +1,16 @@
 """The core engine against the node graph: steps per second of the same scenario, with
 the bag (the graph with its monitor too), in one process each (the graph: InProcessStack on its own
 Context), for the rigid and the flexible rotor; and the core engine on its stations alone
-(``compiled=False``: the Python reference of its compiled step, engine.fused).
+(``compiled=False``: the Python reference of its compiled step, engine.fused) and
+without a bag (the kernel alone: where a step goes).
 
   python bench/engine_bench.py [--duration 1.0]      (in ./amb shell, own ROS_DOMAIN_ID)
 
-Prints a table and ``RESULT {...}``: steps/s of each engine and the ratios core/graph
-and flexible/rigid per engine. The first run on a machine compiles the plants'
-kernels (model.kernels: about 5 s, cached on disk); the figures are of later runs.
+Prints a table and ``RESULT {...}``: steps/s of each engine, the ratios core/graph and
+flexible/rigid per engine, the compiled step's split into kernel and recording, and
+the first call's time in the process (loading the kernels from numba's disk cache;
+on a machine's first run it compiles them: ``amb-run --engine core`` says so). The
+steps/s are of later runs.
 """
 import argparse
 import json
@@ -65,8 +68,8 @@ def main():
         cfg['plant']['duration'] = a.duration
         first[rotor] = warm(cfg)
         print('%-16s %8.2f s (first call in this process)' % ('load-' + rotor, first[rotor]))
-        for name, fn in (('core', core), ('python', lambda c, b: core(c, b, False)),
-                         ('graph', graph)):
+        for name, fn in (('core', core), ('core-nobag', lambda c, b: core(c, None)),
+                         ('python', lambda c, b: core(c, b, False)), ('graph', graph)):
             d = tempfile.mkdtemp()
             try:
                 out['%s-%s' % (name, rotor)] = fn(cfg, os.path.join(d, 'bag'))
@@ -74,6 +77,13 @@ def main():
                 shutil.rmtree(d, ignore_errors=True)
             print('%-16s %8.0f steps/s' % ('%s-%s' % (name, rotor), out['%s-%s' % (name, rotor)]),
                   flush=True)
+    # where a compiled core step goes: the kernel (no bag) and the recording (the rest)
+    split = {r: {'kernel_us': 1e6 / out['core-nobag-%s' % r],
+                 'recording_us': 1e6 / out['core-%s' % r] - 1e6 / out['core-nobag-%s' % r]}
+             for r in ('rigid', 'flexible')}
+    for r, v in split.items():
+        print('core step %-9s kernel %.1f us, recording %.1f us' % (r, v['kernel_us'],
+                                                                  v['recording_us']))
     ratio = {'core/graph rigid': out['core-rigid'] / out['graph-rigid'],
              'core/stations rigid': out['core-rigid'] / out['python-rigid'],
              'core/stations flexible': out['core-flexible'] / out['python-flexible'],
@@ -82,7 +92,8 @@ def main():
              'flexible/rigid graph': out['graph-flexible'] / out['graph-rigid']}
     for k, v in ratio.items():
         print('%-22s %6.2f' % (k, v))
-    print('RESULT ' + json.dumps({'steps_s': out, 'ratio': ratio, 'first_call_s': first}))
+    print('RESULT ' + json.dumps({'steps_s': out, 'ratio': ratio, 'first_call_s': first,
+                                  'core_step': split}))
 
 
 if __name__ == '__main__':
