@@ -4,18 +4,19 @@ Context), for the rigid and the flexible rotor; and the core engine on its stati
 (``compiled=False``: the Python reference of its compiled step, engine.fused) and
 without a bag (the kernel alone: where a step goes).
 
-  python bench/engine_bench.py [--duration 1.0]      (in ./amb shell, own ROS_DOMAIN_ID)
+  python bench/engine_bench.py [--duration 1.0] [--repeat 3]   (./amb shell, own ROS_DOMAIN_ID)
 
-Prints a table and ``RESULT {...}``: steps/s of each engine, the ratios core/graph and
-flexible/rigid per engine, the compiled step's split into kernel and recording, and
-the first call's time in the process (loading the kernels from numba's disk cache;
-on a machine's first run it compiles them: ``amb-run --engine core`` says so). The
-steps/s are of later runs.
+Prints a table and ``RESULT {...}``: steps/s of each engine (medians of ``--repeat``
+runs), the ratios core/graph and flexible/rigid per engine, the compiled step's split
+into kernel and recording, and the first call's time in the process (loading the
+kernels from numba's disk cache; on a machine's first run it compiles them: ``amb-run
+--engine core`` says so). The steps/s are of later runs.
 """
 import argparse
 import json
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -60,6 +61,7 @@ def graph(cfg, bag):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     ap.add_argument('--duration', type=float, default=1.0, help='simulated s per run')
+    ap.add_argument('--repeat', type=int, default=3, help='runs per case (their median)')
     a = ap.parse_args()
     from amb_ros.stack import load_stack
     out, first = {}, {}
@@ -70,11 +72,14 @@ def main():
         print('%-16s %8.2f s (first call in this process)' % ('load-' + rotor, first[rotor]))
         for name, fn in (('core', core), ('core-nobag', lambda c, b: core(c, None)),
                          ('python', lambda c, b: core(c, b, False)), ('graph', graph)):
-            d = tempfile.mkdtemp()
-            try:
-                out['%s-%s' % (name, rotor)] = fn(cfg, os.path.join(d, 'bag'))
-            finally:
-                shutil.rmtree(d, ignore_errors=True)
+            runs = []
+            for _ in range(a.repeat):
+                d = tempfile.mkdtemp()
+                try:
+                    runs.append(fn(cfg, os.path.join(d, 'bag')))
+                finally:
+                    shutil.rmtree(d, ignore_errors=True)
+            out['%s-%s' % (name, rotor)] = statistics.median(runs)
             print('%-16s %8.0f steps/s' % ('%s-%s' % (name, rotor), out['%s-%s' % (name, rotor)]),
                   flush=True)
     # where a compiled core step goes: the kernel (no bag) and the recording (the rest)

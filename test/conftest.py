@@ -13,6 +13,18 @@ if _worker.startswith('gw') and _worker[2:].isdigit():
                                              int(_worker[2:])) % 100)
 
 
+def pytest_sessionstart(session):
+    """The core engine's compiled step compiled once, before xdist starts its workers
+    (they then load it from numba's cache instead of both compiling it, a minute on a
+    small machine, inside whichever tests come first)."""
+    if hasattr(session.config, 'workerinput'):
+        return                                   # a worker: the controller did it
+    from amb_ros.engine.loop_kernel import cache_ready
+    if not cache_ready():
+        from amb_ros.engine.core import warm
+        warm()
+
+
 @pytest.fixture
 def ros_context():
     """One private rclpy Context per test (as rclpy's own test_executor.py does)."""

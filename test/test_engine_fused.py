@@ -145,3 +145,12 @@ def test_the_flexible_rotor_and_lti_laws_are_the_stations(tmp_path, files, coord
     assert 'LtiLaw' in (type(ref.axial.law).__name__, type(ref.radial.law).__name__)
     sat = ref.axial.saturated_steps + ref.radial.saturated_steps
     assert sat > 0                           # the lift-off saturates: the anti-windup acts
+
+
+def test_warm_runs_the_compiled_step_of_the_default_stack():
+    """engine.core.warm (what the test session and a study run first on a new machine)
+    runs the compiled step: the schema's default stack is one it covers."""
+    from amb_ros.engine.core import warm
+    from amb_ros.engine.loop_kernel import cache_ready
+    assert warm()
+    assert cache_ready()

@@ -335,3 +335,16 @@ def run_core(cfg, bag_dir, stop, progress):
     wall = time.monotonic() - t0
     fault = st.fault or (st.bag.error if st.bag is not None else None)
     return st.plant.k, wall, fault, st.plant.k, st.final()
+
+
+def warm():
+    """Compile the core engine's compiled step (numba, once per machine; later calls load
+    it from the disk cache) by a 10 ms run of the default stack without a bag. Returns
+    True when the compiled step ran (False: numba is not installed, or the default
+    stack is not one it covers)."""
+    from amb_ros.stack import load_stack
+    cfg = load_stack([])
+    cfg['plant'] = dict(cfg['plant'], duration=0.01, kernel='compiled')
+    st = CoreStack(cfg)
+    st.run()
+    return st.fused is not None and st.fused.steps > 0
