@@ -22,6 +22,7 @@ m e Omega^2 (cos(Omega t + phi), sin(Omega t + phi)), solved as
 (K - Omega^2 M + i Omega (C + Omega G)) Q = F with x = Re(Q_x e^(i Omega t)).
 No ROS here.
 """
+import functools
 import math
 from dataclasses import dataclass
 
@@ -120,14 +121,26 @@ def _whirl(X, Y):
     return 'forward' if s < 0 else 'backward'
 
 
+@functools.lru_cache(maxsize=8)
+def _first_order(key):
+    """(A without the speed's part, M^-1 G) of the first-order form of M, K, C, G (made
+    once per set of matrices: M^-1 is the same at every speed)."""
+    M, K, C, G = (np.frombuffer(b).reshape(n, n) for b, n in key)
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A0 = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    return A0, Minv @ G
+
+
 def modes(M, K, C, G, speed, n_modes):
     """The ``n_modes`` damped modes of lowest wd > 0 at ``speed`` [rad/s] (Modes)."""
     from scipy.linalg import eig
     n = M.shape[0]
-    Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)],
-                  [-Minv @ K, -Minv @ (C + speed * G)]])
-    lam, V = eig(A)
+    A0, MG = _first_order(tuple((np.ascontiguousarray(X, dtype=float).tobytes(), n)
+                                for X in (M, K, C, G)))
+    A = A0.copy()
+    A[n:, n:] -= speed * MG
+    lam, V = eig(A, overwrite_a=True, check_finite=False)
     # oscillating roots only: a stiffness-proportional shaft damping overdamps the
     # highest element modes, whose real roots spin turns into pairs with wd << wn
     keep = np.nonzero((lam.imag > 1e-6) & (lam.imag > 1e-2 * np.abs(lam)))[0]
