@@ -1,6 +1,7 @@
-"""Cost of the plant model without ROS: one RK4 step of the 21-state nonlinear plant
-on Python floats (the node's path), the whole physics of a loop step (plant,
-currents, probes, both laws), and ``step_batch`` over many trajectories.
+"""Cost of the plant model without ROS: one RK4 step of the rigid (21 states) and the
+flexible plant, in Python (``plant.kernel: python``, the reference) and compiled
+(numba), the whole physics of a loop step in Python (plant, currents, probes, both
+laws), and ``step_batch`` over many trajectories.
 
   python bench/plant_bench.py
 Prints a table and one line ``RESULT {...}``.
@@ -28,13 +29,18 @@ def per_call(f, n):
 
 def main():
     c = load_stack(CFG)
-    pl, _ = build_plant(c['plant'])
+    res = {}
+    for rotor, path in (('rigid', CFG), ('flexible', CFG.replace('default', 'flexible'))):
+        for kernel in ('python', 'compiled'):
+            one, _ = build_plant(dict(load_stack(path)['plant'], kernel=kernel))
+            x0, v = one.state(), [2.0] * 10
+            one.step(x0, 0.0, v, 1e-4, 1)          # a compile or a cache load, not timed
+            n = 20000 if rotor == 'rigid' else 4000
+            res['%s_%s_step_us' % (rotor, kernel)] = 1e6 * per_call(
+                lambda k: one.step(x0, 1.0 + k * 1e-4, v, 1e-4, 1), n)
+    pl, _ = build_plant(dict(c['plant'], kernel='python'))
     sens = build_sensors(c['sensors'])
     ax, rl = build_law(c['axial_controller'], True), build_law(c['radial_controller'], False)
-    s = pl.state()
-    v = [2.0] * 10
-    res = {'plant_rk4_step_us': 1e6 * per_call(lambda k: pl.step(s, 1.0 + k * 1e-4, v, 1e-4, 1),
-                                               20000)}
     st = [pl.state()]
 
     def loop_step(k):

@@ -134,9 +134,10 @@ if name == 'plant':
     spin(ex, until=lambda: node.finished)
     print('RATE %%f' %% ((node.k - k0) / (time.perf_counter() - t0)), flush=True)
 else:
+    from rclpy.executors import ExternalShutdownException
     try:
         spin(ex)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
 ex.shutdown()
 node.destroy_node()                 # its parameter thread ends with it
