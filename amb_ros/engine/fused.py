@@ -3,13 +3,14 @@ blocks of steps, and back.
 
 ``CoreStack`` steps its stations one at a time in Python (the reference). Where a
 scenario is one the compiled step covers (``covers``: the rigid or flexible nonlinear
-plant on its compiled kernel, cascade, PID, three-loop or lti laws, probes without filter or delay, no
-injection or unbalance control), ``FusedLoop`` copies the stations' state into
-arrays (``enter``), runs blocks of steps in ``loop_kernel.loop_block`` and records
-each block's messages in one go (``cdr.JointStateCodec.encode_block``,
-``bag.BagWriter.write_block``), and copies the state back (``leave``) whenever a
-step must be the stations': one at which something is reported (a trip, a
-non-finite value, a halted controller, a fault's onset) and the run's last step.
+plant on its compiled kernel without the contact model, cascade, PID, three-loop or
+lti laws, probes without bandwidth or delay, no injection or unbalance control),
+``FusedLoop`` copies the stations' state into arrays (``enter``), runs blocks of steps
+in ``loop_kernel.loop_block``, records each block's messages in one go
+(``cdr.JointStateCodec.encode_block``, ``bag.BagWriter.write_block``), and copies the
+state back (``leave``) whenever a step must be the stations': one at which something
+is reported (a trip, a non-finite value, a halted controller, a fault's onset) and
+the run's last step.
 Faults are covered until their onset: the stations take over a step before it.
 """
 import math
@@ -25,7 +26,6 @@ from amb_ros.model.plant import NonlinearPlant
 from amb_ros.model.sensors import NOISE_BLOCK
 
 BLOCK = 1024                 # steps per kernel call (and per check of ``stop``)
-_FIELDS = ('start_has', 'start', 'k', 'setpoint', 'e_has', 'e_prev', 'd1', 'd2', 'w', 'sat')
 
 
 def _onset(at, dt):
@@ -44,7 +44,7 @@ def covers(st):
             m.kernels is None:
         return 'the plant is not the rigid or the flexible rotor on its compiled kernel'
     if m.contact is not None or m.open_coils:
-        return 'the backup bearing has a contact model'
+        return 'the backup bearing has a contact model, or a coil is open'
     if pl.amps_off or pl.dead or st._pending:
         return 'a trip is in force'
     for b in (se.model.pos, se.model.vel, se.model.cur):
@@ -230,7 +230,8 @@ class FusedLoop:
                 self.LS[ci] = lti_state(c.law, self.n_sec)
                 self.AX[0 if ci == 0 else 1, 10] = float(c.law.saturated)
         # noise rows in the order the banks would hand them out
-        self.noise = [np.array(b.noise[::-1], dtype=float).reshape(-1, b.n) for b in self.banks]
+        self.noise = [np.array(b.noise[::-1], dtype=float).reshape(-1, b.n)
+                      for b in self.banks]
         self.c, self.q, self.load, self.loaded = pl.model._kernel_args()
         self.active = True
 

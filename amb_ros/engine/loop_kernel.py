@@ -1,6 +1,7 @@
 """The core engine's step compiled whole (numba, cached on disk like ``model.kernels``):
 plant (the rigid rotor or the flexible one), probes, keyphasor, both laws (cascade, PID,
-three-loop or lti) with their trip rules, the amplifiers' over-current watch, for a block of steps at once.
+three-loop or lti) with their trip rules, the amplifiers' over-current watch, for a
+block of steps at once.
 
 It is the same arithmetic in the same order as the Python stations it stands in for
 (``PlantStation.advance`` and ``outputs``, ``SensorStation.measure``,
@@ -329,8 +330,8 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
     effects; NP, NC their noise rows (position, current) from rows CI[3], CI[4]; RULES
     (2, 22) the two controllers' trip rules; GA (5, 12) the axes' gains; CTL: each
     controller's stop_at (axial, radial). LAW: each controller's law (0 the cascade,
-    1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of ``nm`` modes: Pb, Ps its
-    bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
+    1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of
+    ``nm`` modes: Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
     (FlexiblePlant.modal_args); nm = 0: the rigid rotor (those unused)."""
     dt, dt_ns, substeps = PP[0], np.int64(PP[1]), int(PP[2])
     h = dt / substeps
