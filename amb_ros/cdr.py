@@ -67,7 +67,6 @@ class JointStateCodec:
                 + pk.pack(len(position), *position, len(velocity), *velocity,
                           len(effort), *effort))
 
-
     def encode_block(self, stamps_ns, position=None, velocity=None, effort=None):
         """``encode`` of many messages at once: ``stamps_ns`` int (m,), each field a float
         array (m, count) or None for none. Returns uint8 (m, size), row j the bytes
@@ -78,11 +77,7 @@ class JointStateCodec:
         fields = [np.zeros((m, 0)) if a is None else np.asarray(a, dtype=float)
                   for a in (position, velocity, effort)]
         counts = tuple(a.shape[1] for a in fields)
-        template = self.encode(0, *[[0.0] * n for n in counts])
-        out = np.tile(np.frombuffer(template, dtype=np.uint8), (m, 1))
-        sec, nsec = np.divmod(stamps, 1_000_000_000)
-        out[:, 4:8] = sec.astype('<i4').view(np.uint8).reshape(m, 4)
-        out[:, 8:12] = nsec.astype('<u4').view(np.uint8).reshape(m, 4)
+        out = _stamped(self.encode(0, *[[0.0] * n for n in counts]), stamps)
         off = self.off_arrays
         for a in fields:
             n = a.shape[1]
@@ -233,16 +228,22 @@ def clock_bytes(stamp_ns):
     return _ENCAPSULATION + _I32U32.pack(*divmod(stamp_ns, 1_000_000_000))
 
 
-def clock_block(stamps_ns):
-    """``clock_bytes`` of many stamps: uint8 (m, 12)."""
+def _stamped(template, stamps):
+    """uint8 (m, len(template)): the message ``template`` (stamped 0) once per stamp of
+    the int64 array ``stamps`` [ns], each row stamped (sec, nanosec after the header)."""
     import numpy as np
-    stamps = np.asarray(stamps_ns, dtype=np.int64)
     m = len(stamps)
-    out = np.tile(np.frombuffer(clock_bytes(0), dtype=np.uint8), (m, 1))
+    out = np.tile(np.frombuffer(template, dtype=np.uint8), (m, 1))
     sec, nsec = np.divmod(stamps, 1_000_000_000)
     out[:, 4:8] = sec.astype('<i4').view(np.uint8).reshape(m, 4)
     out[:, 8:12] = nsec.astype('<u4').view(np.uint8).reshape(m, 4)
     return out
+
+
+def clock_block(stamps_ns):
+    """``clock_bytes`` of many stamps: uint8 (m, 12)."""
+    import numpy as np
+    return _stamped(clock_bytes(0), np.asarray(stamps_ns, dtype=np.int64))
 
 
 class JointStateBatch:

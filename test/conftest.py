@@ -19,10 +19,8 @@ def pytest_sessionstart(session):
     small machine, inside whichever tests come first)."""
     if hasattr(session.config, 'workerinput'):
         return                                   # a worker: the controller did it
-    from amb_ros.engine.loop_kernel import cache_ready
-    if not cache_ready():
-        from amb_ros.engine.core import warm
-        warm()
+    from amb_ros.engine.core import compile_once
+    compile_once()
 
 
 @pytest.fixture

@@ -33,12 +33,7 @@ WRITE_BATCH = 256          # steps of messages written to the bag at once
 # the messages of a step, in the order step() writes them after the clock
 STEPPED = ('state', 'coil_current', 'keyphasor', 'sensor_current', 'sensor_position',
            'axial_voltage', 'radial_voltage')
-# their (position, velocity, effort) columns in loop_kernel's OUT rows
-# (the state's: as many as its joints, from 0 and 10)
-_COLUMNS = {'coil_current': (None, None, (20, 30)), 'keyphasor': ((30, 31), (31, 32), None),
-            'sensor_current': (None, None, (32, 42)),
-            'sensor_position': ((52, 57), (57, 62), None),
-            'axial_voltage': (None, None, (42, 44)), 'radial_voltage': (None, None, (44, 52))}
+COMPILING = "compiling the core engine's step (numba, once per machine)"
 
 
 def _diag_bytes(stamp_ns, statuses):
@@ -95,17 +90,22 @@ class CoreStack:
         self._pending = []                 # trips of this step, obeyed from the next
         self.fault = None
         self.finished = False
-        self.enc_state = JointStateCodec(list(state_joints(p))).encode
-        self.enc_coils = JointStateCodec(COILS).encode
-        self.enc_pos = JointStateCodec(AXES).encode
-        self.enc_key = JointStateCodec(['shaft']).encode
-        self.enc_ax = JointStateCodec(AXIAL_COILS).encode
-        self.enc_rad = JointStateCodec(RADIAL_COILS).encode
+        coils = JointStateCodec(COILS)
+        # the stepped topics' codecs (one layout each)
+        self.codecs = {'state': JointStateCodec(list(state_joints(p))), 'coil_current': coils,
+                       'keyphasor': JointStateCodec(['shaft']), 'sensor_current': coils,
+                       'sensor_position': JointStateCodec(AXES),
+                       'axial_voltage': JointStateCodec(AXIAL_COILS),
+                       'radial_voltage': JointStateCodec(RADIAL_COILS)}
+        self.enc_state = self.codecs['state'].encode
+        self.enc_coils = coils.encode
+        self.enc_pos = self.codecs['sensor_position'].encode
+        self.enc_key = self.codecs['keyphasor'].encode
+        self.enc_ax = self.codecs['axial_voltage'].encode
+        self.enc_rad = self.codecs['radial_voltage'].encode
         axis = next((cfg[c.name]['injection.axis'] for c in (self.axial, self.radial)
                      if c.injection is not None), None)
         self.enc_inj = JointStateCodec([axis]).encode if axis is not None else None
-        self.enc_clock = None
-        self._order = ()
         self.bag = None
         if bag_dir is not None:
             from amb_ros.bag import BagWriter
@@ -119,12 +119,6 @@ class CoreStack:
             self._out = {'/' + t: ([], []) for t in topics}
             self._t0 = time.time_ns()
             self._seq = 0
-            # a step's messages in the order step() writes them: (topic key, encoder)
-            codecs = {'state': self.enc_state, 'coil_current': self.enc_coils,
-                      'keyphasor': self.enc_key, 'sensor_current': self.enc_coils,
-                      'sensor_position': self.enc_pos, 'axial_voltage': self.enc_ax,
-                      'radial_voltage': self.enc_rad}
-            self._order = [(k, codecs[k].__self__) for k in STEPPED if k in self._record]
 
     # ------------------------------------------------------------------ recording
     def _write(self, key, raw):
@@ -139,30 +133,30 @@ class CoreStack:
                 raws.clear()
                 times.clear()
 
-    def _record_block(self, k0, rows):
-        """The messages of the compiled steps k0, k0 + 1, ... (``rows``: loop_kernel's OUT),
-        written as ``step`` would write them one at a time (the same bytes, log times and
-        order within each topic)."""
+    def _record_block(self, k0, rows, cols):
+        """The messages of the compiled steps k0, k0 + 1, ... (``rows``: loop_kernel's OUT;
+        ``cols``: each topic's (position, velocity, effort) column spans in it), written
+        as ``step`` would write them one at a time (the same bytes, log times and order
+        within each topic)."""
         if self.bag is None:
             return
+        order = [k for k in STEPPED if k in self._record]
         m = len(rows)
         ks = k0 + np.arange(m, dtype=np.int64)
         ns = ks * self.dt_ns
         clock = (ks % self.clock_every == 0) if 'clock' in self._record else np.zeros(m, bool)
-        per = len(self._order) + clock.astype(np.int64)       # messages per step
+        per = len(order) + clock.astype(np.int64)             # messages per step
         base = self._seq + np.cumsum(per) - per               # the _seq before each step
         log0 = self._t0 + ns
         if clock.any():
             topic = self._record['clock']
             self._flush_topic(topic)
             self.bag.write_block(topic, clock_block(ns[clock]), log0[clock] + base[clock] + 1)
-        for idx, (key, codec) in enumerate(self._order):
+        for idx, key in enumerate(order):
             topic = self._record[key]
             self._flush_topic(topic)
-            nj = len(self.enc_state.__self__.names)
-            cols = ((0, nj), (10, 10 + nj), None) if key == 'state' else _COLUMNS[key]
-            fields = [None if c is None else rows[:, c[0]:c[1]] for c in cols]
-            self.bag.write_block(topic, codec.encode_block(ns, *fields),
+            fields = [None if c is None else rows[:, c[0]:c[1]] for c in cols[key]]
+            self.bag.write_block(topic, self.codecs[key].encode_block(ns, *fields),
                                  log0 + base + clock + idx + 1)
         self._seq += int(per.sum())
 
@@ -172,16 +166,6 @@ class CoreStack:
             self.bag.write_batch(topic, raws, times)
             raws.clear()
             times.clear()
-
-    def _limit(self):
-        """The first step the compiled path must leave to the stations because a fault
-        may act at it (None: none configured)."""
-        from amb_ros.engine.fused import _onset
-        ats = [h.at for h in (self.plant.faults.hooks if self.plant.faults else ())]
-        fa = self.sensors.faults
-        ats += [f.at for f in (fa.probe, fa.cur_fault) if f is not None]
-        ks = [_onset(a, self.dt) for a in ats if a >= 0]
-        return min(ks) if ks else None
 
     def _flush(self):
         if self.bag is not None:
@@ -282,19 +266,24 @@ class CoreStack:
             return None
         return FusedLoop(self)
 
-    def run(self, stop=lambda: False, progress=None):
+    def run(self, stop=lambda: False, progress=None, say=None):
         """Step to the end (or until ``stop()``); ``progress(k, n)`` now and then. Where
         the compiled step covers the scenario (engine.fused) it takes the steps at
-        which nothing is reported, the stations the others."""
-        from amb_ros.engine.fused import covers
+        which nothing is reported, the stations the others; ``say(text)`` is told when
+        it must be compiled first (once per machine)."""
         user_stop = stop
 
         def stop():                        # a bag that cannot be written ends the run too
             return user_stop() or (self.bag is not None and self.bag.error is not None)
         fused = self.fused = self._fused()
+        if fused is not None:
+            from amb_ros.engine.fused import covers, fault_limit
+            from amb_ros.engine.loop_kernel import cache_ready
+            if say is not None and not cache_ready():
+                say(COMPILING)
         while not stop():
             if fused is not None and covers(self) is None:
-                lim = self._limit()
+                lim = fault_limit(self)
                 k_stop = self.n_end if lim is None else min(self.n_end, lim)
                 fused.enter()
                 try:
@@ -323,13 +312,13 @@ class CoreStack:
             self.bag.close()
 
 
-def run_core(cfg, bag_dir, stop, progress):
+def run_core(cfg, bag_dir, stop, progress, say=None):
     """amb-run --engine core: (steps, wall_s, fault, k_end, final), as the graph's runs
-    give them."""
+    give them; ``say``: see CoreStack.run."""
     st = CoreStack(cfg, bag_dir)
     t0 = time.monotonic()
     try:
-        st.run(lambda: stop.signum is not None, progress)
+        st.run(lambda: stop.signum is not None, progress, say)
     finally:
         st.close()
     wall = time.monotonic() - t0
@@ -348,3 +337,15 @@ def warm():
     st = CoreStack(cfg)
     st.run()
     return st.fused is not None and st.fused.steps > 0
+
+
+def compile_once(say=None):
+    """``warm()`` when numba's disk cache has no entry for the compiled step yet, after
+    ``say(COMPILING)``: what a study's parent and the test session run before their
+    worker processes start, so that the workers load it instead of each compiling it."""
+    from amb_ros.engine.loop_kernel import cache_ready
+    if cache_ready():
+        return
+    if say is not None:
+        say(COMPILING)
+    warm()

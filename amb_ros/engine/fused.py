@@ -57,9 +57,20 @@ def covers(st):
             return 'the %s runs a law other than the cascade or lti' % c.name
         if c.injection is not None or c.needs_key or c.trip is not None or c.stopped:
             return 'the %s injects, compensates, has tripped or halted' % c.name
-    if st._limit() is not None and st._limit() <= pl.k:
+    lim = fault_limit(st)
+    if lim is not None and lim <= pl.k:
         return 'a fault acts from this step'
     return None
+
+
+def fault_limit(st):
+    """The first step the compiled path must leave to the stations of the CoreStack
+    ``st`` because a configured fault may act at it (None: none configured)."""
+    ats = [h.at for h in (st.plant.faults.hooks if st.plant.faults else ())]
+    fa = st.sensors.faults
+    ats += [f.at for f in (fa.probe, fa.cur_fault) if f is not None]
+    ks = [_onset(a, st.dt) for a in ats if a >= 0]
+    return min(ks) if ks else None
 
 
 def _ramp_row(r):
@@ -134,6 +145,7 @@ class FusedLoop:
         self.st = st
         self.kernel = loop_kernel.loop_block
         self.out = np.zeros((BLOCK, loop_kernel.N_OUT))
+        self.cols = loop_kernel.columns(len(st.codecs['state'].names))
         self.active = False
         self.steps = 0                           # steps the kernel took
         pl = st.plant
@@ -307,5 +319,5 @@ class FusedLoop:
                                 *self.modal)
         if done:
             self.steps += done
-            self.st._record_block(k0, self.out[:done])
+            self.st._record_block(k0, self.out[:done], self.cols)
         return why == 0 and done == n

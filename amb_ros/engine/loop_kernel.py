@@ -38,6 +38,8 @@ from amb_ros.model.kernels import (_jit, flexible_at, flexible_project, flexible
                                     project_axial, project_radial, rigid_rk4)
 
 TWO_PI = 2.0 * math.pi
+# the columns of an OUT row (see the module): where each block of values starts
+O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O_MPOS, O_MVEL = 0, 10, 20, 30, 32, 42, 52, 57
 N_OUT = 62
 DONE, STOPPED = 0, 1          # the block ran to its end; a step was left to the stations
 
@@ -354,44 +356,44 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
         om = _spin_at(k * dt, PP[8], PP[9], PP[10])[0]
         pos, vel = _view(S, nm, Pb, False), _view(S, nm, Pb, True)
         for j in range(5):
-            row[j] = pos[j]
-            row[10 + j] = vel[j]
-        row[5] = S[ns_ - 1] % TWO_PI
-        row[15] = om
+            row[O_POS + j] = pos[j]
+            row[O_VEL + j] = vel[j]
+        row[O_POS + 5] = S[ns_ - 1] % TWO_PI
+        row[O_VEL + 5] = om
         if nm:
             ppos, pvel = _view(S, nm, Ps, False), _view(S, nm, Ps, True)
             for j in range(1, 5):
-                row[5 + j] = ppos[j]
-                row[15 + j] = pvel[j]
-        _currents(pos, S, po, c, row, 20)
+                row[O_POS + 5 + j] = ppos[j]
+                row[O_VEL + 5 + j] = pvel[j]
+        _currents(pos, S, po, c, row, O_CUR)
         # the sensors: the probes' truth (a flexible rotor's own probe planes), planes,
         # banks, keyphasor
         src = 5 if nm else 0                 # joints 6..9, or the bearing planes 1..4
-        vals[0], vals[10] = row[0], row[10]
+        vals[0], vals[10] = row[O_POS], row[O_VEL]
         for j in range(1, 5):
-            vals[j], vals[10 + j] = row[src + j], row[10 + src + j]
+            vals[j], vals[10 + j] = row[O_POS + src + j], row[O_VEL + src + j]
         if PP[13] != 0.0:
             fa, fb = PP[14], PP[15]
             for d in (0, 10):
                 xa, ya, xb, yb = vals[d + 1], vals[d + 2], vals[d + 3], vals[d + 4]
                 vals[d + 1], vals[d + 2] = xa + fa * (xb - xa), ya + fa * (yb - ya)
                 vals[d + 3], vals[d + 4] = xa + fb * (xb - xa), ya + fb * (yb - ya)
-        theta = row[5]
+        theta = row[O_POS + 5]
         noisy_p, noisy_c = BP[0, 4] != 0.0 and BP[0, 6] == 0.0, \
             BP[2, 4] != 0.0 and BP[2, 6] == 0.0
         rp, rc = CI[3], CI[4]
         for j in range(5):
             mp[j] = _bank(vals[j], BP[0], theta, NP[rp, j] if noisy_p else 0.0, noisy_p)
-            row[52 + j] = mp[j]
-            row[57 + j] = _bank(vals[10 + j], BP[1], 0.0, 0.0, False)
+            row[O_MPOS + j] = mp[j]
+            row[O_MVEL + j] = _bank(vals[10 + j], BP[1], 0.0, 0.0, False)
         for j in range(10):
-            row[32 + j] = _bank(row[20 + j], BP[2], 0.0, NC[rc, j] if noisy_c else 0.0,
+            row[O_MCUR + j] = _bank(row[O_CUR + j], BP[2], 0.0, NC[rc, j] if noisy_c else 0.0,
                                 noisy_c)
         if noisy_p:
             CI[3] = rp + 1
         if noisy_c:
             CI[4] = rc + 1
-        _keyphasor(KP, t, theta, row, 30)
+        _keyphasor(KP, t, theta, row, O_KEY)
         # the controllers: halted? trip rules, the law
         undo = False
         for ci in range(2):
@@ -405,20 +407,20 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
             a0, na = (0, 1) if ci == 0 else (1, 4)
             if LAW[ci] == 1:
                 sat = _lti(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LS[ci], row,
-                           42 + 2 * a0)
+                           O_VOLT + 2 * a0)
                 AX[a0, 10] = 1.0 if sat else 0.0
             else:
                 for a in range(a0, a0 + na):
                     vp, vm = _cascade(AX[a], GA[a], mp[a])
                     sat = sat or AX[a, 9] != 0.0
-                    row[42 + 2 * a], row[43 + 2 * a] = vp, vm
+                    row[O_VOLT + 2 * a], row[O_VOLT + 1 + 2 * a] = vp, vm
             if ci == 0:
-                if not (math.isfinite(row[42]) and math.isfinite(row[43])):
+                if not (math.isfinite(row[O_VOLT]) and math.isfinite(row[O_VOLT + 1])):
                     undo = True
                     break
             else:
                 x = 0.0
-                for j in range(44, 52):
+                for j in range(O_VOLT + 2, O_VOLT + 10):
                     x += row[j]
                 if x - x != 0.0:
                     undo = True
@@ -427,7 +429,7 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                 CI[5 + ci] += 1
         if not undo:
             for j in range(10):
-                V[j] = row[42 + j]
+                V[j] = row[O_VOLT + j]
             # advance(): the clipped voltages held over the sub-steps
             for j in range(10):
                 lo, hi = VL[0, j], VL[1, j]
@@ -440,8 +442,6 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                 w[0], w[1] = _spin_at(tj, PP[8], PP[9], PP[10])
                 w[2], w[3] = _spin_at(tj + 0.5 * h, PP[8], PP[9], PP[10])
                 w[4], w[5] = _spin_at(tj + h, PP[8], PP[9], PP[10])
-                if PP[8] <= 0.0:
-                    w[:] = 0.0
                 if nm:
                     x = flexible_rk4(S, vc, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
                     c0, c1, c2 = flexible_project(x, nm, Pb, Pinv, PP[3], PP[4], PP[5],
@@ -494,3 +494,16 @@ def cache_ready():
         return os.path.getmtime(index) >= os.path.getmtime(__file__)
     except (AttributeError, OSError):
         return True
+
+
+def columns(n_joints):
+    """{topic key: (position, velocity, effort)} column spans of an OUT row, each
+    (start, end) or None, as ``engine.core.CoreStack`` records them; ``n_joints``: the
+    state topic's joints."""
+    return {'state': ((O_POS, O_POS + n_joints), (O_VEL, O_VEL + n_joints), None),
+            'coil_current': (None, None, (O_CUR, O_CUR + 10)),
+            'keyphasor': ((O_KEY, O_KEY + 1), (O_KEY + 1, O_KEY + 2), None),
+            'sensor_current': (None, None, (O_MCUR, O_MCUR + 10)),
+            'sensor_position': ((O_MPOS, O_MPOS + 5), (O_MVEL, O_MVEL + 5), None),
+            'axial_voltage': (None, None, (O_VOLT, O_VOLT + 2)),
+            'radial_voltage': (None, None, (O_VOLT + 2, O_VOLT + 10))}

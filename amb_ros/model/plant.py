@@ -39,6 +39,7 @@ POS, VEL = slice(0, 5), slice(5, 10)
 
 _NO_SPIN = ((0.0, 0.0),) * 3        # (om, dom) at the three RK4 times, at rest
 
+
 @dataclass(frozen=True)
 class PlantParams:
     rotor: RotorParams

@@ -227,12 +227,8 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     try:
         if a.engine == 'core':
             from amb_ros.engine.core import run_core
-            if not a.quiet and p['kernel'] == 'compiled':
-                from amb_ros.engine.loop_kernel import cache_ready
-                if not cache_ready():
-                    print('  compiling the core engine\'s step (numba, once per machine)',
-                          flush=True)
-            steps, wall, fault, k_end, final = run_core(cfg, bag_dir, stop, progress)
+            say = None if a.quiet else lambda text: print('  ' + text, flush=True)
+            steps, wall, fault, k_end, final = run_core(cfg, bag_dir, stop, progress, say)
         elif a.processes:
             steps, wall, fault, k_end, final = run_processes(
                 cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)

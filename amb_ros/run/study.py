@@ -77,17 +77,6 @@ def client_for(a):
     return Client(cluster)
 
 
-def _warm():
-    """The core engine's compiled step into numba's cache before the workers start, so
-    that they load it instead of each compiling it at once (a machine's first study)."""
-    from amb_ros.engine.loop_kernel import cache_ready
-    if not cache_ready():
-        print("amb-run: compiling the core engine's step (numba, once per machine)",
-              flush=True)
-        from amb_ros.engine.core import warm
-        warm()
-
-
 def run_cases(fn, cases, a, stop, on_row):
     """Run ``cases`` [(name, cfg, case folder, namespace[, extra])] with ``fn`` (a
     module-level function, see case_task; ``extra``: its keyword arguments of that
@@ -103,8 +92,9 @@ def run_cases(fn, cases, a, stop, on_row):
             on_row(rows[name])
         return rows
     from distributed import wait
-    if a.engine == 'core' and not a.scheduler:
-        _warm()
+    if a.engine == 'core' and not a.scheduler:   # compiled before the workers start
+        from amb_ros.engine.core import compile_once
+        compile_once(lambda text: print('amb-run: ' + text, flush=True))
     client = client_for(a)
     try:
         futures = {client.submit(case_task, fn, name, cfg, case, ns, a.engine, extra,
