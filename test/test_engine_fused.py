@@ -154,3 +154,16 @@ def test_warm_runs_the_compiled_step_of_the_default_stack():
     from amb_ros.engine.loop_kernel import cache_ready
     assert warm()
     assert cache_ready()
+
+
+def test_a_machine_without_the_compiled_step_in_its_cache_is_told_so(tmp_path):
+    """cache_ready() is False where numba's cache has no entry yet (an empty
+    NUMBA_CACHE_DIR: a new machine), so that amb-run announces the compile and a study
+    or the test session compiles before its workers start."""
+    import subprocess
+    import sys
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / 'empty'))
+    r = subprocess.run([sys.executable, '-c', 'from amb_ros.engine.loop_kernel import '
+                        'cache_ready; print(cache_ready())'], capture_output=True, text=True,
+                       env=env, timeout=120)
+    assert r.stdout.strip() == 'False', r.stderr

@@ -491,9 +491,12 @@ def cache_ready():
     import os
     try:
         index = loop_block._cache._cache_file._index_path
-        return os.path.getmtime(index) >= os.path.getmtime(__file__)
-    except (AttributeError, OSError):
+    except AttributeError:                # numba missing, or another numba: not ours to say
         return True
+    try:
+        return os.path.getmtime(index) >= os.path.getmtime(__file__)
+    except OSError:                       # no index yet: never compiled here
+        return False
 
 
 def columns(n_joints):
