@@ -156,3 +156,39 @@ def test_a_companion_polls_once_per_step_for_a_message_in_flight(ros_context):
         comp.destroy()
         talker.destroy_node()
         node.destroy_node()
+
+
+def test_a_holding_tap_hands_on_after_its_hold_a_flush_or_its_close(ros_context):
+    """A tap with a hold (the monitor's and the recorder's) takes every drain but hands
+    on, in one batch per topic and one ``after()``, only once the oldest message taken
+    has waited the hold, or at a flush, or at its close: nothing is lost or repeated."""
+    a = Node('amb_hold_pub', context=ros_context)
+    lone = Node('amb_hold_sub', context=ros_context)
+    batches, afters = [], []
+    tap = Tap(lone, hold=0.3, after=lambda: afters.append(len(batches)))
+    tap.subscribe(JointState, 'amb/test/hold', lambda r, t: batches.append(list(r)))
+    pub = a.create_publisher(JointState, 'amb/test/hold', QOS)
+    try:
+        _wait_matched(pub)
+        for k in range(10):
+            pub.publish(ENC(k * 100, [float(k)]))
+        assert tap.drain() == 10 and batches == [] and afters == []      # held
+        assert tap.drain(flush=True) == 0
+        assert [len(b) for b in batches] == [10] and afters == [1]
+        for k in range(10, 15):
+            pub.publish(ENC(k * 100, [float(k)]))
+        t0 = time.monotonic()
+        assert tap.drain() == 5 and len(batches) == 1
+        while time.monotonic() - t0 < 0.35:
+            time.sleep(0.05)
+        assert tap.drain() == 0                           # nothing new, but held long enough
+        assert [len(b) for b in batches] == [10, 5] and afters == [1, 2]
+        for k in range(15, 18):
+            pub.publish(ENC(k * 100, [float(k)]))
+        assert tap.drain() == 3 and len(batches) == 2
+    finally:
+        tap.close()                                       # hands on what it held
+        a.destroy_node()
+        lone.destroy_node()
+    assert [DEC(r)[0] for b in batches for r in b] == [k * 100 for k in range(18)]
+    assert afters == [1, 2, 3] and tap.taken == 18 and tap.lost == 0

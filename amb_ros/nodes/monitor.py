@@ -11,7 +11,8 @@ axis and bearing, by a least-squares fit on the shaft angle) and margin (the ISO
 14839-3 zone per axis that the controllers computed for the gains in force).
 
 The four stepped topics (state, coil currents, both voltages) come through a tap
-(amb_ros.nodes.tap): drained every 20 ms and computed on a batch at once, not a
+(amb_ros.nodes.tap): drained every 20 ms and computed on a batch at once (held up to
+0.1 s, so that the batches are large enough for numpy to pay), not a
 callback per message. A status window holds what arrived after the state that closed
 the previous one, as it would with callbacks.
 """
@@ -33,7 +34,7 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, Inp
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, HISTORY, POSITION, REPEAT, RESTART, Inbox,
                                  StepGate)
-from amb_ros.nodes.tap import Tap
+from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import kind_of, state_joints
 
@@ -62,7 +63,7 @@ class Monitor(Node):
         self.last_line = ''
         self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
         # the four stepped topics through a tap: drained in batches, not a callback each
-        self.tap = Tap(self, after=self.process)
+        self.tap = Tap(self, after=self.process, hold=HOLD)
         self.pending = {}
         subs = {}
         for topic in STEPPED:
@@ -403,6 +404,11 @@ class Monitor(Node):
             rep['B.current_1x_A'])
         st.values = [KeyValue(key=k, value='%.6g' % v) for k, v in rep.items()]
         return st
+
+    def flush(self):
+        """Process what is queued and held now (the run's end, before the recorder's
+        last drain: the last statuses are published into the bag)."""
+        return self.tap.drain(flush=True)
 
     def destroy_node(self):
         self.tap.close()                    # the last drain, processed

@@ -1,8 +1,8 @@
 """recorder: writes the contract's topics to a rosbag2 MCAP bag with ``rosbags``.
 
 Listens through a tap (amb_ros.nodes.tap: subscriptions drained in batches from a
-20 ms wall timer, with the same reliability as the publishers and a queue of 5,000
-messages) instead of a callback per message, and writes each batch in one go
+20 ms wall timer, held up to 0.1 s, with the same reliability as the publishers and a
+queue of 5,000 messages) instead of a callback per message, and writes each batch in one go
 (``BagWriter.write_batch``): the CDR bytes as DDS delivered them (nothing is
 re-serialized), in arrival order per topic, each with its DDS reception time as the
 log time (as rosbag2 does). Stamps are checked when the bag is read, not here: a
@@ -21,7 +21,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.bag import TYPES, BagWriter
 from amb_ros.interfaces import CLOCK, DIAGNOSTIC_ARRAY, JOINT_STATE, TOPICS
 from amb_ros.nodes.common import declare_schema, node_main
-from amb_ros.nodes.tap import Tap
+from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS
 
 _CLASSES = {CLOCK: Clock, DIAGNOSTIC_ARRAY: DiagnosticArray, JOINT_STATE: JointState}
@@ -35,7 +35,7 @@ class Recorder(Node):
         super().__init__('recorder', **kw)
         p = declare_schema(self, NODE_SCHEMAS['recorder'])
         self.fault = None
-        self.tap = Tap(self)
+        self.tap = Tap(self, hold=HOLD)
         resolved = {}
         self.subs = {}
         for topic in p['topics']:
@@ -60,8 +60,8 @@ class Recorder(Node):
         return on_batch
 
     def drain(self):
-        """Write what is queued now (the run's end waits for the tail with it)."""
-        return self.tap.drain()
+        """Write what is queued and held now (the run's end waits for the tail with it)."""
+        return self.tap.drain(flush=True)
 
     def destroy_node(self):
         self.tap.close()                   # the last drain, into the bag

@@ -8,6 +8,11 @@ graph, ``ros2 node info`` and the plant's start gate see it; DDS delivers into i
 queue) but keeps the subscriptions out of the executor, and drains their queues in
 batches from a wall timer (``period``, 20 ms), handing each batch to the listener at
 once: a take is about 3 us, and the listener's work can be vectorised over the batch.
+The queues are drained often, because a publish costs more the more its reader has
+queued; what is taken may be held (``hold``: ``HOLD`` = 0.1 s for the monitor and the
+recorder) and handed on in one larger batch, because the listener's work has a cost
+per batch (numpy's, about 1.4 ms a batch for the monitor) beside its cost per message.
+A ``drain(flush=True)`` hands on everything held at once (the end of a run, ``close()``).
 
 Nothing is dropped: the queue holds ``DEPTH`` = 5,000 messages (KEEP_LAST, RELIABLE;
 Fast DDS keeps no more per reader by default, test_tap.py), 0.5 s of a 10 kHz loop in
@@ -26,6 +31,7 @@ import weakref
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 DEPTH = 5000                 # Fast DDS holds at most 5,000 samples a reader (its default limit)
+HOLD = 0.1                   # wall s the monitor and the recorder hold what they took
 TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
@@ -60,14 +66,17 @@ class Tap:
     took something (a listener that joins the topics' batches).
     """
 
-    def __init__(self, node, period=0.02, after=None):
+    def __init__(self, node, period=0.02, after=None, hold=0.0):
         from amb_ros.nodes.common import wall_timer
         self.node = node
         self.entries = []                        # [subscription, msg_type, on_batch, stats]
         self.overflows = 0
         self.taken = 0
         self.closed = False
-        self.after = after                       # called after a drain that took something
+        self.after = after                       # called after a hand-over of something
+        self.hold = hold
+        self.held = []                           # per entry: (raws, times) not handed on yet
+        self.held_since = None                   # monotonic time of the oldest held message
         self.timer = wall_timer(node, period, self.drain)
 
     def subscribe(self, msg_type, topic, on_batch, sequenced=True):
@@ -75,18 +84,21 @@ class Tap:
         in the publication sequence numbers is a lost message."""
         sub = hidden_subscription(self.node, msg_type, topic, TAP_QOS)
         self.entries.append([sub, msg_type, on_batch, {'last_seq': None, 'seq': sequenced, 'gaps': 0}])
+        self.held.append(([], []))
         return sub
 
-    def drain(self):
-        """Take everything queued on every subscription; one ``on_batch`` per topic that
-        had messages. Returns the number of messages taken."""
+    def drain(self, flush=False):
+        """Take everything queued on every subscription. Hand it on (one ``on_batch`` per
+        topic that had messages, then ``after()``) at once, or, with ``hold``, once the
+        oldest message taken has waited ``hold`` wall seconds (or ``flush``). Returns the
+        number of messages taken now."""
         if self.closed:
             return 0
         n = 0
-        for sub, msg_type, on_batch, st in self.entries:
+        for (sub, msg_type, _, st), (raws, times) in zip(self.entries, self.held):
             take = sub.handle.take_message
-            raws, times = [], []
             last = st['last_seq']
+            got_here = 0
             while True:
                 got = take(msg_type, True)
                 if got is None:
@@ -102,16 +114,29 @@ class Tap:
                 last = seq
                 raws.append(raw)
                 times.append(info['received_timestamp'])
-            if len(raws) >= DEPTH:
+                got_here += 1
+            if got_here >= DEPTH:
                 self.overflows += 1            # the queue was full: samples may be gone
             st['last_seq'] = last
-            if raws:
-                n += len(raws)
-                on_batch(raws, times)
+            n += got_here
         self.taken += n
-        if n and self.after is not None:
-            self.after()
+        now = time.monotonic()
+        if n and self.held_since is None:
+            self.held_since = now
+        if self.held_since is not None and (flush or now - self.held_since >= self.hold):
+            self._hand_on()
         return n
+
+    def _hand_on(self):
+        self.held_since = None
+        handed = False
+        for j, (raws, times) in enumerate(self.held):
+            if raws:
+                self.held[j] = ([], [])
+                self.entries[j][2](raws, times)
+                handed = True
+        if handed and self.after is not None:
+            self.after()
 
     @property
     def lost(self):
@@ -124,7 +149,9 @@ class Tap:
         if self.closed:
             return
         if self.node.context.ok():
-            self.drain()
+            self.drain(flush=True)
+        else:
+            self._hand_on()                      # what was held is not lost
         self.closed = True
         for sub, *_ in self.entries:
             destroy_hidden(self.node, sub)

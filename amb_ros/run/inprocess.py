@@ -30,13 +30,17 @@ class Progress:
               % (k * self.dt, total * self.dt, rate, rate * self.dt), flush=True)
 
 
-def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True):
+def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, monitor=None):
     """Spin ``ex`` until the recorder ``rec`` got nothing new for ``quiet_s`` (the
-    messages still in flight at the end of a run), at most ``timeout`` s."""
+    messages still in flight at the end of a run), at most ``timeout`` s. A ``monitor``
+    of the same process processes what it holds first, each time, so that its last
+    statuses are in the bag."""
     t_end = time.monotonic() + timeout
     last, t_quiet = -1, time.monotonic()
     while time.monotonic() < t_end and ok():
         ex.spin_once(timeout_sec=0.02)
+        if monitor is not None:
+            monitor.flush()
         rec.drain()
         n = sum(rec.bag.count.values())
         if n != last:
@@ -139,9 +143,13 @@ class InProcessStack:
 
     def drain(self, quiet_s=0.2, timeout=3.0):
         """Spin until the recorder got nothing new for ``quiet_s`` (messages in flight)."""
-        rec = self.nodes.get('recorder')
-        if rec is not None and self.ex is not None:
-            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok)
+        rec, mon = self.nodes.get('recorder'), self.nodes.get('monitor')
+        if self.ex is None:
+            return
+        if rec is not None:
+            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok, mon)
+        elif mon is not None:
+            mon.flush()
 
     def close(self):
         import rclpy
