@@ -150,10 +150,18 @@ def test_the_flexible_rotor_and_lti_laws_are_the_stations(tmp_path, files, coord
 def test_warm_runs_the_compiled_step_of_the_default_stack():
     """engine.core.warm (what the test session and a study run first on a new machine)
     runs the compiled step: the schema's default stack is one it covers."""
+    from amb_ros.engine import loop_kernel
     from amb_ros.engine.core import warm
-    from amb_ros.engine.loop_kernel import cache_ready
     assert warm()
-    assert cache_ready()
+    assert loop_kernel.cache_ready()
+    # numba keys its cache on the source's content: a checkout that only touches the
+    # file (a newer modification time, the same text) leaves the cache in force
+    st = os.stat(loop_kernel.__file__)
+    os.utime(loop_kernel.__file__, (st.st_atime, st.st_mtime + 3600.0))
+    try:
+        assert loop_kernel.cache_ready()
+    finally:
+        os.utime(loop_kernel.__file__, (st.st_atime, st.st_mtime))
 
 
 def test_a_machine_without_the_compiled_step_in_its_cache_is_told_so(tmp_path):

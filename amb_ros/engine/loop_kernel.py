@@ -487,15 +487,16 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
 
 def cache_ready():
     """False when ``loop_block`` has no up-to-date entry in numba's disk cache yet (its
-    first call then compiles it: about a minute on a small machine, once)."""
-    import os
+    first call then compiles it: about a minute on a small machine, once). Asked as numba
+    asks when it loads: the index's source stamp (numba's hash of this file, not its
+    modification time, which a checkout changes alone) against this file's."""
     try:
-        index = loop_block._cache._cache_file._index_path
+        load_index = loop_block._cache._cache_file._load_index
     except AttributeError:                # numba missing, or another numba: not ours to say
         return True
     try:
-        return os.path.getmtime(index) >= os.path.getmtime(__file__)
-    except OSError:                       # no index yet: never compiled here
+        return bool(load_index())
+    except Exception:                     # noqa: BLE001 - an unreadable index: numba compiles
         return False
 
 
