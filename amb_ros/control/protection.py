@@ -69,11 +69,19 @@ class Protection:
         self.hist = None                            # (x[k-1], x[k-2])
 
     def check(self, t, pos):
-        """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample."""
-        r, c = self.rules, self.clear
+        """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample.
+        (Run every step by both controllers: written out per group and per rule, each
+        rule's first axis deciding as before, the rules in the order of the module.)"""
+        r, c, sp = self.rules, self.clear, self.sp
         pos = list(pos)
-        dev = [math.sqrt(sum((pos[i] - self.sp[i]) ** 2 for i in ix)) / c[ix[0]]
-               for _, ix in self.groups]
+        dev = []
+        for _, ix in self.groups:
+            i = ix[0]
+            if len(ix) == 2:
+                k = ix[1]
+                dev.append(math.sqrt((pos[i] - sp[i]) ** 2 + (pos[k] - sp[k]) ** 2) / c[i])
+            else:
+                dev.append(math.sqrt((pos[i] - sp[i]) ** 2) / c[i])
         if not self.armed:
             self.arm_count = self.arm_count + 1 if max(dev) < r.arm_zone else 0
             self.armed = self.arm_count * self.dt >= ARM_S
@@ -81,34 +89,40 @@ class Protection:
             return None
         trip = None
         rng = r.sensor_range
-        for j, x in enumerate(pos):
+        for j in range(5):
+            x = pos[j]
             if abs(x) > rng * c[j]:
-                trip = trip or ('sensor range', AXES[j], abs(x), rng * c[j])
+                trip = ('sensor range', AXES[j], abs(x), rng * c[j])
+                break
         jump = r.sensor_jump
-        if jump > 0:
-            x1, x2 = self.hist
-            for j, x in enumerate(pos):
-                e = abs(x - 2.0 * x1[j] + x2[j])
+        x1, x2 = self.hist
+        if jump > 0 and trip is None:
+            for j in range(5):
+                x, a, b = pos[j], x1[j], x2[j]
+                e = abs(x - 2.0 * a + b)
                 # away from the backup bearing only magnets, gravity and unbalance act (an
                 # impact there is a real jump of the velocity)
-                far = JUMP_ZONE * c[j]
-                if e > jump and abs(x) < far and abs(x1[j]) < far and abs(x2[j]) < far:
-                    trip = trip or ('sensor jump', AXES[j], e, jump)
+                if e > jump:
+                    far = JUMP_ZONE * c[j]
+                    if abs(x) < far and abs(a) < far and abs(b) < far:
+                        trip = ('sensor jump', AXES[j], e, jump)
+                        break
         nf = r.frozen_samples
         if nf > 0:
-            for j, x in enumerate(pos):
-                self.frozen[j] = self.frozen[j] + 1 if x == self.hist[0][j] else 0
-                if self.frozen[j] >= nf:
-                    trip = trip or ('sensor frozen', AXES[j], self.frozen[j], nf)
-        self.hist = (pos, self.hist[0])
+            fr = self.frozen
+            for j in range(5):
+                fr[j] = fr[j] + 1 if pos[j] == x1[j] else 0
+                if fr[j] >= nf and trip is None:
+                    trip = ('sensor frozen', AXES[j], fr[j], nf)
+        self.hist = (pos, x1)
         lim, n_orbit = r.orbit_limit, r.orbit_time / self.dt
+        oc = self.orbit_count
         for j, (name, _) in enumerate(self.groups):
             # time beyond the limit, leaking at a quarter of its rate: a whirling orbit
             # out there a fifth of each turn or more trips too
-            self.orbit_count[j] = self.orbit_count[j] + 1 if dev[j] > lim else \
-                max(0.0, self.orbit_count[j] - 0.25)
-            if self.orbit_count[j] > n_orbit:
-                trip = trip or ('orbit', name, dev[j], lim)
+            oc[j] = oc[j] + 1 if dev[j] > lim else max(0.0, oc[j] - 0.25)
+            if oc[j] > n_orbit and trip is None:
+                trip = ('orbit', name, dev[j], lim)
         if trip is None:
             return None
         return {'rule': trip[0], 'channel': trip[1], 'value': float(trip[2]),
@@ -123,8 +137,11 @@ class OverCurrent:
         self.limit, self.n, self.count = limit, duration / dt, [0] * 10
 
     def check(self, t, cur):
-        if self.limit <= 0:
+        lim = self.limit
+        if lim <= 0:
             return None
+        if max(cur) <= lim and min(cur) >= -lim and not any(self.count):
+            return None                    # every count stays 0: nothing to judge
         trip = None
         for j, i in enumerate(cur):
             self.count[j] = self.count[j] + 1 if abs(i) > self.limit else 0

@@ -128,6 +128,12 @@ class NonlinearPlant:
         if not kernels.available():
             return False
         self.kernels = kernels
+        if self.contact is None:
+            # load them now (from numba's disk cache: about 0.5 s, once per process), not
+            # in the middle of the first steps of a run
+            hard_stops = self.hard_stops
+            self.step(self.state(), 0.0, [0.0] * 10, 1e-4)
+            self.hard_stops = hard_stops
         return True
 
     def _kernel_args(self):
