@@ -11,7 +11,8 @@ Cases (lockstep, 10 kHz, the default config with its plant sub-steps):
   amb-run-default   the default scenario exactly as ./amb run runs it (amb-run as a
                 subprocess: 2.5 s simulated, monitor and recorder on, a bag and plots
                 written): its own steps/s from summary.json
-Prints a table and one line ``RESULT {...}`` (medians of --repeat runs).
+Prints a table and one line ``RESULT {...}`` (medians of --repeat runs, taken round-robin
+over the cases).
 Run it with the project venv: ./amb shell, then python bench/stack_bench.py.
 """
 import argparse
@@ -204,18 +205,27 @@ def main():
     if a.cases != 'all':
         want = a.cases.split(',')
         cases = [c for c in cases if c[0] in want]
+    # the repeats round-robin over the cases: a machine whose speed drifts during the
+    # run (a shared host) then shifts every case alike, and the ratios hold
+    runs = {name: [] for name, _ in cases}
+    for r in range(a.repeat):
+        for name, f in cases:
+            runs[name].append(f())
+            print('  run %d/%d  %-18s %8.0f steps/s' % (r + 1, a.repeat, name, runs[name][-1]),
+                  flush=True)
     res = {}
-    for name, f in cases:
-        runs = [f() for _ in range(a.repeat)]
-        res[name] = statistics.median(runs)
+    for name, _ in cases:
+        res[name] = statistics.median(runs[name])
         print('%-18s %8.0f steps/s  (runs: %s)' % (name, res[name],
-                                                   ', '.join('%.0f' % r for r in runs)),
+                                                   ', '.join('%.0f' % x for x in runs[name])),
               flush=True)
     ratios = {k: res['stack' + s] / res['bare' + s]
               for k, s in (('1p', '-1p'), ('mon+rec-1p', '+mon+rec-1p'), ('np', '-np'))
               if 'stack' + s in res and 'bare' + s in res}
+    if 'amb-run-default' in res and 'bare-1p' in res:
+        ratios['amb-run-default/bare-1p'] = res['amb-run-default'] / res['bare-1p']
     for k, v in ratios.items():
-        print('ratio stack/bare %-12s %.2f' % (k, v))
+        print('ratio %-28s %.2f' % (k if '/' in k else 'stack/bare ' + k, v))
     print('RESULT ' + json.dumps({'steps_s': res, 'ratio': ratios,
                                   'dt': cfg['plant']['dt'],
                                   'substeps': cfg['plant']['substeps']}))
