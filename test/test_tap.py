@@ -177,8 +177,8 @@ def test_a_holding_tap_hands_on_after_its_hold_a_flush_or_its_close(ros_context)
         assert [len(b) for b in batches] == [10] and afters == [1]
         for k in range(10, 15):
             pub.publish(ENC(k * 100, [float(k)]))
-        t0 = time.monotonic()
         assert tap.drain() == 5 and len(batches) == 1
+        t0 = time.monotonic()                             # after the take: the hold runs
         while time.monotonic() - t0 < 0.35:
             time.sleep(0.05)
         assert tap.drain() == 0                           # nothing new, but held long enough
