@@ -70,6 +70,9 @@ class _At(BytesIO):
         return self.base + super().tell()
 
 
+BLOCK_MIN = 16               # write_batch packs this many messages of one length with numpy
+
+
 def _index(msgs):
     """A channel's message index, (log time, offset) rows as uint64 (n, 2), from what the
     writers appended: (time, offset) tuples, or write_block's (m, 2) arrays."""
@@ -236,6 +239,16 @@ class BagWriter:
         if self.error is not None:
             self.dropped += len(raws)
             return
+        n = len(raws)
+        if n >= BLOCK_MIN:
+            size = len(raws[0])
+            if all(len(r) == size for r in raws):     # one layout (a stepped topic): numpy
+                return self.write_block(topic, np.frombuffer(b''.join(raws), np.uint8)
+                                        .reshape(n, size), times)
+        self._write_each(topic, raws, times)
+
+    def _write_each(self, topic, raws, times):
+        """``write_batch``'s records packed one by one (messages of any lengths)."""
         w = self.writer
         st, cid = w.storage, self.conn[topic].id
         i, n = 0, len(raws)

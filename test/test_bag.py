@@ -22,10 +22,12 @@ def _write(path, batched, state, clock):
     ts = [t0 + 1000 * k for k in range(len(state))]
     tc = [t0 + 10_000 * k + 7 for k in range(len(clock))]
     if batched:
+        # write_batch (numpy for messages of one length), or its records one by one
+        write = w._write_each if batched == 'each' else w.write_batch
         for a in range(0, len(state), 997):          # uneven batches across chunk cuts
-            w.write_batch('/amb/rotor/state', state[a:a + 997], ts[a:a + 997])
+            write('/amb/rotor/state', state[a:a + 997], ts[a:a + 997])
             b, e = a // 10, (a + 997) // 10
-            w.write_batch('/clock', clock[b:e], tc[b:e])
+            write('/clock', clock[b:e], tc[b:e])
     else:
         for a in range(0, len(state), 997):
             for raw, t in zip(state[a:a + 997], ts[a:a + 997]):
@@ -94,11 +96,13 @@ def test_chunks_close_as_rosbags_closes_them(tmp_path):
     from rosbags.rosbag2.storage_mcap import McapWriter
     import amb_ros.bag as bag
     state, clock = _messages(12000)                  # three 1 MiB chunks
-    ours = _write(tmp_path / 'ours' / 'bag', True, state, clock)
+    # rosbags' close_chunk takes the (time, offset) pairs that records packed one by one
+    # leave (write_block's arrays meet rosbags' writer in the test above)
+    ours = _write(tmp_path / 'ours' / 'bag', 'each', state, clock)
     saved = bag._close_chunk
     bag._close_chunk = lambda st: McapWriter.close_chunk(st)
     try:
-        theirs = _write(tmp_path / 'theirs' / 'bag', True, state, clock)
+        theirs = _write(tmp_path / 'theirs' / 'bag', 'each', state, clock)
     finally:
         bag._close_chunk = saved
     assert ours.count == theirs.count
@@ -108,9 +112,10 @@ def test_chunks_close_as_rosbags_closes_them(tmp_path):
 
 
 def test_blocks_write_the_same_bytes_as_batches(tmp_path):
-    """write_block (numpy records, the core engine's compiled path) against write_batch
-    of the same messages in the same calls: one file, chunks cut alike; and
-    encode_block's rows are encode's bytes."""
+    """write_block (numpy records: the core engine's compiled path, and write_batch's for
+    messages of one length) against the records packed one by one of the same messages
+    in the same calls: one file, chunks cut alike; and encode_block's rows are encode's
+    bytes."""
     n = 9000
     enc = JointStateCodec(['z', 'xa', 'ya', 'xb', 'yb', 'spin'])
     rng = np.random.default_rng(3)
@@ -133,7 +138,7 @@ def test_blocks_write_the_same_bytes_as_batches(tmp_path):
         w = BagWriter(tmp_path / mode / 'bag', {'/amb/rotor/state': 'sensor_msgs/msg/JointState'})
         for a in range(0, n, 1234):
             if mode == 'batch':
-                w.write_batch('/amb/rotor/state', raws[a:a + 1234], times[a:a + 1234].tolist())
+                w._write_each('/amb/rotor/state', raws[a:a + 1234], times[a:a + 1234].tolist())
             else:
                 w.write_block('/amb/rotor/state', block[a:a + 1234], times[a:a + 1234])
         w.close()
