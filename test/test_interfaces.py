@@ -30,10 +30,12 @@ def test_every_node_and_topic_derives_from_the_registry():
 
 
 def test_the_graph_of_a_stack_is_the_registry(tmp_path):
-    """Built from the registry, the in-process stack has exactly the publishers and the
-    subscribers the registry names on every stepped topic (and the docs' picture)."""
+    """Built from the registry, the in-process stack listening through DDS (as its nodes
+    do under ``ros2 run``) has exactly the publishers and the subscribers the registry
+    names on every stepped topic (and the docs' picture). (With its in-process bus the
+    listeners leave the topics a loop node takes: test_bus.py.)"""
     cfg = load_stack(DEFAULT)
-    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True, bus=False)
     try:
         assert set(st.nodes) == set(NODE)
         node = st.nodes['monitor']

@@ -217,7 +217,9 @@ def test_a_restarted_plant_is_followed(tmp_path):
         old = st.nodes.pop('plant')
         st.ex.remove_node(old)
         old.destroy_node()
-        vals = dict(cfg['plant'], min_subscribers=2, start_settle=0.2)
+        # the listeners the stack's own plant waited for (the sensors; the monitor too
+        # when it listens through DDS and not the in-process bus)
+        vals = dict(cfg['plant'], min_subscribers=old.min_subs, start_settle=0.2)
         new = Plant(context=st.ctx, parameter_overrides=overrides(vals))
         st.nodes['plant'] = new
         st.ex.add_node(new)

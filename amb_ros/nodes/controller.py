@@ -9,6 +9,7 @@ is not stable at the operating point or its peak sensitivity reaches
 leaves Voronkov's stability region (beta0 > 0.5 radial, > 1 axial).
 """
 import copy
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
@@ -23,6 +24,7 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QO
                                   trip_message, wall_timer)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
+from amb_ros.nodes.bus import forwarder, release
 from amb_ros.nodes.live import compute
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.engine.controller import ControllerStation
@@ -50,6 +52,8 @@ class Controller(Node):
                                        QOS, raw=True)
         self.in_pos = Inbox(sub.topic_name, JointStateDecoder(AXES), (POSITION, VELOCITY),
                             (position_bound(p), BOUND_VELOCITY), self.dt_ns)
+        # the in-process listeners' source of the positions (nodes.bus), or None
+        self.fwd_pos = forwarder(self, sub.topic_name)
         inboxes = [self.in_pos]
         # the sensors publish a step's keyphasor and currents, then its position: the
         # position triggers the step, the others are taken from their queues then
@@ -198,6 +202,8 @@ class Controller(Node):
             self._try()
 
     def on_position(self, raw):
+        if self.fwd_pos is not None:
+            self.fwd_pos(raw, time.time_ns(), None)
         if self.live.pending:              # accepted live sets: in force from this step
             self.live.apply(self.gate.last)
         for c in self.companions:          # what the sensors sent before this message
@@ -234,6 +240,7 @@ class Controller(Node):
                                        'position came (polled for)' % (c.waits, c.topic_name))
             c.destroy()
         self.live.destroy()
+        release(self)                      # another node may feed its topics to the listeners
         return super().destroy_node()
 
     def _try(self):

@@ -26,6 +26,7 @@ from amb_ros.cdr import JointStateCodec, JointStateDecoder, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
                                   live_parameters, node_main, read_trip, set_stamp,
                                   trip_message, wall_timer)
+from amb_ros.nodes.bus import forwarder, release
 from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.engine.plant import PlantStation
@@ -66,6 +67,9 @@ class Plant(Node):
                                                   self.on_axial, QOS, raw=True)
         self.sub_radial = self.create_subscription(JointState, TOPICS['radial_voltage'],
                                                    self.on_radial, QOS, raw=True)
+        # the in-process listeners' source of the voltages (nodes.bus), or None
+        self.fwd = {0: forwarder(self, self.sub_axial.topic_name),
+                    2: forwarder(self, self.sub_radial.topic_name)}
         self.in_axial = Inbox(self.sub_axial.topic_name, JointStateDecoder(AXIAL_COILS),
                               (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
         self.in_radial = Inbox(self.sub_radial.topic_name, JointStateDecoder(RADIAL_COILS),
@@ -159,6 +163,9 @@ class Plant(Node):
 
     def _command(self, inbox, raw, offset, n):
         """Valid voltages for coils offset..offset+n of the step they are stamped with."""
+        fwd = self.fwd[offset]
+        if fwd is not None:
+            fwd(raw, time.time_ns(), None)
         if self.finished:
             return
         if self.live.pending:              # accepted live sets: in force from this step
@@ -295,6 +302,7 @@ class Plant(Node):
 
     def destroy_node(self):
         self.live.destroy()
+        release(self)                      # another node may feed its topics to the listeners
         return super().destroy_node()
 
     def finish(self):

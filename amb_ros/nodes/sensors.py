@@ -11,6 +11,8 @@ timing: model.sensors.Keyphasor), ``amb/sensor/current``, then
 the plant re-publishes is answered again with the same measurement; time going
 back to 0 (a restarted plant) resets the probes' state; other stamps are refused.
 """
+import time
+
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -21,6 +23,7 @@ from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, In
                                   position_bound)
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
                                  StepGate)
+from amb_ros.nodes.bus import forwarder, release
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.engine.sensors import SensorStation
@@ -47,6 +50,8 @@ class Sensors(Node):
                                               self.on_state)
         s2 = self.create_subscription(JointState, TOPICS['coil_current'], self.on_current, QOS,
                                       raw=True)
+        # the in-process listeners' source of the coil currents (nodes.bus), or None
+        self.fwd_cur = forwarder(self, s2.topic_name)
         self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(state_joints(p))),
                               (POSITION, VELOCITY), (position_bound(p, spin=True),
                                                      BOUND_VELOCITY), self.dt_ns)
@@ -98,6 +103,8 @@ class Sensors(Node):
         self._try()
 
     def on_current(self, raw):
+        if self.fwd_cur is not None:
+            self.fwd_cur(raw, time.time_ns(), None)
         if self.live.pending:               # accepted live sets: in force from this step
             self.live.apply(self.gate.last)
         self.state_companion.take()         # the states sent before this message
@@ -118,6 +125,7 @@ class Sensors(Node):
                                    'currents came (polled for)' % self.state_companion.waits)
         self.state_companion.destroy()
         self.live.destroy()
+        release(self)                      # another node may feed its topics to the listeners
         return super().destroy_node()
 
     def _try(self):

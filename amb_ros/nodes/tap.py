@@ -13,6 +13,8 @@ queued; what is taken may be held (``hold``: ``HOLD`` = 0.1 s for the monitor an
 recorder) and handed on in one larger batch, because the listener's work has a cost
 per batch (numpy's, about 1.4 ms a batch for the monitor) beside its cost per message.
 A ``drain(flush=True)`` hands on everything held at once (the end of a run, ``close()``).
+In an in-process stack a topic that a node of the loop takes is fed to the tap by that
+node instead of a DDS reader (``amb_ros.nodes.bus``); the rest is the same.
 
 Nothing is dropped: the queue holds ``DEPTH`` = 5,000 messages (KEEP_LAST, RELIABLE;
 Fast DDS keeps no more per reader by default, test_tap.py), 0.5 s of a 10 kHz loop in
@@ -81,24 +83,64 @@ class Tap:
 
     def subscribe(self, msg_type, topic, on_batch, sequenced=True):
         """``sequenced``: the topic has one publisher (the loop's stepped topics), so a gap
-        in the publication sequence numbers is a lost message."""
+        in the publication sequence numbers is a lost message. In an in-process stack
+        the topic is offered to its bus (``nodes.bus``), which may feed it instead."""
+        from amb_ros.nodes import bus
         sub = hidden_subscription(self.node, msg_type, topic, TAP_QOS)
-        self.entries.append([sub, msg_type, on_batch, {'last_seq': None, 'seq': sequenced, 'gaps': 0}])
+        self.entries.append([sub, msg_type, on_batch,
+                             {'last_seq': None, 'seq': sequenced, 'gaps': 0}, None])
         self.held.append(([], []))
+        b = bus.of(self.node)
+        if b is not None:
+            b.offer(sub.topic_name, self, len(self.entries) - 1)
         return sub
 
+    def feed(self, index, queue):
+        """Entry ``index`` is fed by the in-process bus from now on (``queue``: the lists
+        of bytes, reception times and sequence numbers its source appends to); its DDS
+        reader goes. Before the node joins an executor."""
+        e = self.entries[index]
+        destroy_hidden(self.node, e[0])
+        e[0], e[4] = None, queue
+        self.bus = True
+
+    bus = False                                  # some entry is fed by the in-process bus
+
     def drain(self, flush=False):
-        """Take everything queued on every subscription. Hand it on (one ``on_batch`` per
-        topic that had messages, then ``after()``) at once, or, with ``hold``, once the
-        oldest message taken has waited ``hold`` wall seconds (or ``flush``). Returns the
-        number of messages taken now."""
+        """Take everything queued on every subscription (and what the in-process bus
+        handed over). Hand it on (one ``on_batch`` per topic that had messages, then
+        ``after()``) at once, or, with ``hold``, once the oldest message taken has waited
+        ``hold`` wall seconds (or ``flush``). Returns the number of messages taken now."""
         if self.closed:
             return 0
+        if self.bus:
+            from amb_ros.nodes import bus
+            bus.of(self.node).pump()
         n = 0
-        for (sub, msg_type, _, st), (raws, times) in zip(self.entries, self.held):
-            take = sub.handle.take_message
+        for (sub, msg_type, _, st, queue), (raws, times) in zip(self.entries, self.held):
             last = st['last_seq']
             got_here = 0
+            if queue is not None:                # fed in the process: no take
+                qr, qt, qs = queue
+                if qr:
+                    got_here = len(qr)
+                    raws += qr
+                    times += qt
+                    if st['seq']:
+                        for seq in qs:
+                            if seq is None:      # a callback's message: no number
+                                continue
+                            if last is not None:
+                                if seq > last + 1:
+                                    st['gaps'] += seq - last - 1
+                                elif seq <= last:
+                                    st['seq'], st['gaps'], seq = False, 0, None
+                            last = seq
+                    del qr[:], qt[:], qs[:]
+                st['last_seq'] = last
+                n += got_here
+                continue
+            take = sub.handle.take_message
             while True:
                 got = take(msg_type, True)
                 if got is None:
@@ -141,7 +183,7 @@ class Tap:
     @property
     def lost(self):
         """Gaps in the publication sequence numbers of the single-publisher topics."""
-        return sum(st['gaps'] for *_, st in self.entries)
+        return sum(e[3]['gaps'] for e in self.entries)
 
     def close(self):
         """A last drain (while the context is up: after a shutdown nothing can be taken
@@ -154,7 +196,8 @@ class Tap:
             self._hand_on()                      # what was held is not lost
         self.closed = True
         for sub, *_ in self.entries:
-            destroy_hidden(self.node, sub)
+            if sub is not None:
+                destroy_hidden(self.node, sub)
 
 
 class Companion:
@@ -183,17 +226,23 @@ class Companion:
         self.wait_s = wait_s
         self.waits = 0                    # takes that had to poll (a pair in flight)
         self.waited = None                # the step polled for last
+        from amb_ros.nodes.bus import forwarder
+        # the in-process listeners' source of this topic (nodes.bus), or None
+        self.forward = forwarder(node, self.sub.topic_name, pump=self)
 
     @property
     def topic_name(self):
         return self.sub.topic_name
 
     def _drain(self):
-        take, n = self.sub.handle.take_message, 0
+        take, n, fwd = self.sub.handle.take_message, 0, self.forward
         while True:
             got = take(self.msg_type, True)
             if got is None:
                 return n
+            if fwd is not None:
+                info = got[1]
+                fwd(got[0], info['received_timestamp'], info['publication_sequence_number'])
             self.on_raw(got[0])
             n += 1
 
@@ -213,4 +262,9 @@ class Companion:
         return ready()
 
     def destroy(self):
+        from amb_ros.nodes import bus
+        b = bus.of(self.node)
+        if b is not None and self in b.pumps:
+            b.pumps.remove(self)
+        self.forward = None
         destroy_hidden(self.node, self.sub)

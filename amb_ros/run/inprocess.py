@@ -5,8 +5,11 @@ import gc
 import importlib
 import time
 
-from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NODE
+from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE
+from amb_ros.nodes import bus as local_bus
 from amb_ros.run.graph import node_args
+
+STATE_TOPIC = '/' + NAMES['state']           # the end of its resolved name, in any namespace
 
 # whose fault is reported first: the plant's (it ends the run), then the bag's
 FAULT_ORDER = ('plant', 'recorder') + tuple(n for n in BUILD_ORDER
@@ -63,7 +66,7 @@ class InProcessStack:
     """
 
     def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None, namespace='/',
-                 listeners=None):
+                 listeners=None, bus=True):
         import rclpy
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
@@ -74,6 +77,8 @@ class InProcessStack:
         lockstep = cfg[CLOCK_OWNER]['mode'] == 'lockstep'
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, signal_handler_options=SignalHandlerOptions.NO)
+        # the listeners take what the loop's nodes take (nodes.bus), not through DDS
+        self.bus = local_bus.attach(self.ctx) if bus else None
         self.nodes = {}
         self.ex = None
         extra = extra or {}
@@ -94,14 +99,21 @@ class InProcessStack:
                 if name == 'recorder':
                     vals['path'] = str(bag_dir)
                 if name == 'plant':
-                    vals['min_subscribers'] = listeners
-                    vals['start_settle'] = 0.3 if listeners > 1 else 0.0
+                    subs = listeners
+                    if self.bus is not None:
+                        # the state's listeners fed in the process subscribe no more
+                        fed = self.bus.settle()
+                        subs -= sum(n for t, n in fed.items() if t.endswith(STATE_TOPIC))
+                    vals['min_subscribers'] = subs
+                    vals['start_settle'] = 0.3 if subs > 1 else 0.0
                 vals.update(extra.get(name, {}))
                 ov = overrides(vals)
                 if name != CLOCK_OWNER and lockstep:
                     ov.append(Parameter('use_sim_time', value=True))
                 self.nodes[name] = cls(context=self.ctx, parameter_overrides=ov,
                                        cli_args=node_args(namespace))
+            if self.bus is not None:
+                self.bus.settle()           # the plant's voltages
             self.ex = make_executor(self.ctx)
             for n in self.nodes.values():
                 self.ex.add_node(n)
@@ -161,6 +173,7 @@ class InProcessStack:
             self.ex = None
         for n in self.nodes.values():
             n.destroy_node()                # the recorder closes its bag here
+        local_bus.detach(self.ctx)
         rclpy.try_shutdown(context=self.ctx)
 
 
