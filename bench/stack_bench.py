@@ -224,6 +224,9 @@ def main():
               if 'stack' + s in res and 'bare' + s in res}
     if 'amb-run-default' in res and 'bare-1p' in res:
         ratios['amb-run-default/bare-1p'] = res['amb-run-default'] / res['bare-1p']
+        # each round's own ratio (its two runs minutes apart at most), their median
+        ratios['amb-run-default/bare-1p, rounds'] = statistics.median(
+            a / b for a, b in zip(runs['amb-run-default'], runs['bare-1p']))
     for k, v in ratios.items():
         print('ratio %-28s %.2f' % (k if '/' in k else 'stack/bare ' + k, v))
     print('RESULT ' + json.dumps({'steps_s': res, 'ratio': ratios,
