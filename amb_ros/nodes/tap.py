@@ -102,9 +102,9 @@ class Tap:
         e = self.entries[index]
         destroy_hidden(self.node, e[0])
         e[0], e[4] = None, queue
-        self.bus = True
+        self.fed = True
 
-    bus = False                                  # some entry is fed by the in-process bus
+    fed = False                                  # some entry is fed by the in-process bus
 
     def drain(self, flush=False):
         """Take everything queued on every subscription (and what the in-process bus
@@ -113,7 +113,7 @@ class Tap:
         ``hold`` wall seconds (or ``flush``). Returns the number of messages taken now."""
         if self.closed:
             return 0
-        if self.bus:
+        if self.fed:
             from amb_ros.nodes import bus
             bus.of(self.node).pump()
         n = 0
