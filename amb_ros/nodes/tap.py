@@ -32,11 +32,29 @@ import weakref
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from amb_ros.nodes import bus as local_bus
+
 DEPTH = 5000                 # Fast DDS holds at most 5,000 samples a reader (its default limit)
 HOLD = 0.1                   # wall s the monitor and the recorder hold what they took
 TAP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
+
+
+def _next_seq(st, last, seq):
+    """The last publication sequence number of a single-publisher topic after ``seq``
+    (None: no number, ``last`` stays): a jump counts the numbers missed as gaps in
+    ``st``; a number going back shows a second publisher (its own numbering), and the
+    topic is not judged from then on."""
+    if seq is None:
+        return last
+    if last is not None:
+        if seq > last + 1:
+            st['gaps'] += seq - last - 1
+        elif seq <= last:
+            st['seq'], st['gaps'] = False, 0
+            return None
+    return seq
 
 
 def _never(_msg):                                 # pragma: no cover - never dispatched
@@ -85,12 +103,11 @@ class Tap:
         """``sequenced``: the topic has one publisher (the loop's stepped topics), so a gap
         in the publication sequence numbers is a lost message. In an in-process stack
         the topic is offered to its bus (``nodes.bus``), which may feed it instead."""
-        from amb_ros.nodes import bus
         sub = hidden_subscription(self.node, msg_type, topic, TAP_QOS)
         self.entries.append([sub, msg_type, on_batch,
                              {'last_seq': None, 'seq': sequenced, 'gaps': 0}, None])
         self.held.append(([], []))
-        b = bus.of(self.node)
+        b = local_bus.of(self.node)
         if b is not None:
             b.offer(sub.topic_name, self, len(self.entries) - 1)
         return sub
@@ -114,8 +131,7 @@ class Tap:
         if self.closed:
             return 0
         if self.fed:
-            from amb_ros.nodes import bus
-            bus.of(self.node).pump()
+            local_bus.of(self.node).pump()
         n = 0
         for (sub, msg_type, _, st, queue), (raws, times) in zip(self.entries, self.held):
             last = st['last_seq']
@@ -127,15 +143,8 @@ class Tap:
                     raws += qr
                     times += qt
                     if st['seq']:
-                        for seq in qs:
-                            if seq is None:      # a callback's message: no number
-                                continue
-                            if last is not None:
-                                if seq > last + 1:
-                                    st['gaps'] += seq - last - 1
-                                elif seq <= last:
-                                    st['seq'], st['gaps'], seq = False, 0, None
-                            last = seq
+                        for seq in qs:           # None: a callback's message, no number
+                            last = _next_seq(st, last, seq)
                     del qr[:], qt[:], qs[:]
                 st['last_seq'] = last
                 n += got_here
@@ -146,14 +155,8 @@ class Tap:
                 if got is None:
                     break
                 raw, info = got
-                seq = info['publication_sequence_number'] if st['seq'] else None
-                if seq is not None and last is not None:
-                    if seq > last + 1:
-                        st['gaps'] += seq - last - 1
-                    elif seq <= last:
-                        # a second publisher (its own numbering): gaps cannot be told
-                        st['seq'], st['gaps'], seq = False, 0, None
-                last = seq
+                if st['seq']:
+                    last = _next_seq(st, last, info['publication_sequence_number'])
                 raws.append(raw)
                 times.append(info['received_timestamp'])
                 got_here += 1
@@ -226,9 +229,8 @@ class Companion:
         self.wait_s = wait_s
         self.waits = 0                    # takes that had to poll (a pair in flight)
         self.waited = None                # the step polled for last
-        from amb_ros.nodes.bus import forwarder
         # the in-process listeners' source of this topic (nodes.bus), or None
-        self.forward = forwarder(node, self.sub.topic_name, pump=self)
+        self.forward = local_bus.forwarder(node, self.sub.topic_name, pump=self)
 
     @property
     def topic_name(self):
@@ -262,8 +264,7 @@ class Companion:
         return ready()
 
     def destroy(self):
-        from amb_ros.nodes import bus
-        b = bus.of(self.node)
+        b = local_bus.of(self.node)
         if b is not None and self in b.pumps:
             b.pumps.remove(self)
         self.forward = None
