@@ -80,14 +80,19 @@ class NullLaw:
 
 
 def make_bare(nodes):
+    # the stations' Python path without physics (their compiled step switched off: it
+    # would not cover the no-ops, and asking costs a little)
     if 'plant' in nodes:
         st = nodes['plant'].st              # the station the node wraps
         st.model = NullPlant(st.model, st.s)
+        st.compiled = False
     if 'sensors' in nodes:
         nodes['sensors'].st.model = NullSensors()
+        nodes['sensors'].st.compiled = False
     for name, n in (('axial_controller', 2), ('radial_controller', 8)):
         if name in nodes:
             nodes[name].law = NullLaw(n)
+            nodes[name].st.compiled = False
 
 
 def one_process(cfg, bare, listeners, duration):

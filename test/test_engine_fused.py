@@ -85,7 +85,7 @@ def test_the_compiled_cascade_is_the_python_one_on_a_pwm():
 
     from amb_ros.analysis.starikov import ThreeLoopParams
     from amb_ros.control.laws import three_loop_law
-    from amb_ros.engine.fused import axis_arrays, axis_restore
+    from amb_ros.engine.packing import axis_arrays, axis_restore
     from amb_ros.engine.loop_kernel import _cascade
     P = ThreeLoopParams()
     make = lambda: three_loop_law(1, 1e-4, P.k_pwm, P.U, P.k_os, P.k_pd, P.T_pd, P.k_p,

@@ -70,11 +70,53 @@ class ControllerStation:
         self.stopped = False
         self.stop_at = p['fault.stop_at']
         self.saturated_steps = 0
+        self.compiled = False               # use_compiled: steps through station_kernels
+        self.compiled_steps = 0             # steps the compiled kernel took
+        self._kernel = self._uncovered = None
         self.protection(p)
         if not axial:
             self.base_law = self.law
             if p['unbalance.mode'] != 'off':
                 self.unbalance(p)()
+
+    def use_compiled(self):
+        """Take the steps the compiled kernel covers through it (engine.station_kernels:
+        the core engine's arithmetic); the others, and any law it does not cover, stay
+        this station's Python. The kernel is loaded (or compiled, once per machine) now."""
+        self.compiled = True
+        kern = self._compiled()
+        if kern is not None:
+            kern.warm(self)
+
+    def _drop_kernel(self):
+        """The compiled step's state back into the law and the trip rules, before they
+        change."""
+        if self._kernel is not None:
+            self._kernel.leave()
+            self._kernel = None
+
+    def _compiled(self):
+        """The compiled step when it covers this step, else None (its state handed back
+        first when it had it)."""
+        kern = self._kernel
+        if kern is not None and (kern.law is not self.law or kern.protect is not self.protect):
+            self._drop_kernel()
+            kern = None
+        if self.trip is not None or self.stopped or self.injection is not None or \
+                self.needs_key or self.needs_current:
+            if kern is not None:
+                kern.leave()
+            return None
+        if kern is None:
+            if self._uncovered is self.law:
+                return None
+            from amb_ros.engine import packing
+            if not packing.law_covered(self.law):
+                self._uncovered = self.law      # asked once per law
+                return None
+            from amb_ros.engine.station_kernels import ControllerKernel
+            kern = self._kernel = ControllerKernel(self)
+        return kern
 
     @staticmethod
     def protected(p):
@@ -84,6 +126,7 @@ class ControllerStation:
 
     def protection(self, p):
         """The trip rules and the de-levitation of ``p`` (control.protection)."""
+        self._drop_kernel()
         sp = [p['setpoint'], None, None, None, None] if self.axial else \
             [None] + radial_setpoints(p)
         self.protect = Protection(trip_rules(p), sp, p['dt']) if self.protected(p) else None
@@ -135,6 +178,7 @@ class ControllerStation:
     def new_law(self, new, stability, peak, details):
         """The accepted gains or lti coefficients of ``new`` in force."""
         self.stability, self.peak, self.margins = stability, peak, details
+        self._drop_kernel()                 # the gains change: packed again at the next step
         if kind_of(new).lti_law:
             self.law.set_specs(lti_specs(new, self.axial))
         else:
@@ -144,6 +188,7 @@ class ControllerStation:
 
     def restart(self, p):
         """The plant restarted: the law, the trip and the halt start again."""
+        self._drop_kernel()
         self.law.reset()
         self.trip = None                        # a new run: the trip rules arm again
         self.stopped = False
@@ -162,8 +207,15 @@ class ControllerStation:
         ``velocities`` (all five axes) and, where the law or the ramp reads them, the ten
         measured coil ``currents``; ``key``: (phase, speed) of the keyphasor of this step,
         None when it has not come."""
-        out = StepOut()
         t = ns * 1e-9
+        kern = self._compiled() if self.compiled else None
+        if kern is not None:
+            v = kern.step(self, t, positions)
+            if v is not None:
+                self.compiled_steps += 1
+                return StepOut(v)
+            kern.leave()                    # this step is the Python's
+        out = StepOut()
         if 0.0 <= self.stop_at <= t:
             if not self.stopped:                # the processor halted: nothing more is sent
                 self.stopped = True

@@ -33,7 +33,7 @@ WRITE_BATCH = 256          # steps of messages written to the bag at once
 # the messages of a step, in the order step() writes them after the clock
 STEPPED = ('state', 'coil_current', 'keyphasor', 'sensor_current', 'sensor_position',
            'axial_voltage', 'radial_voltage')
-COMPILING = "compiling the core engine's step (numba, once per machine)"
+COMPILING = "compiling the core engine's and the stations' steps (numba, once per machine)"
 
 
 def _diag_bytes(stamp_ns, statuses):
@@ -327,22 +327,26 @@ def run_core(cfg, bag_dir, stop, progress, say=None):
 
 
 def warm():
-    """Compile the core engine's compiled step (numba, once per machine; later calls load
-    it from the disk cache) by a 10 ms run of the default stack without a bag. Returns
-    True when the compiled step ran (False: numba is not installed, or the default
-    stack is not one it covers)."""
+    """Compile the core engine's compiled step and the stations' (what the loop nodes
+    step through; numba, once per machine; later calls load them from the disk cache)
+    by a 10 ms run of the default stack without a bag. Returns True when the compiled
+    step ran (False: numba is not installed, or the default stack is not one it
+    covers)."""
     from amb_ros.stack import load_stack
     cfg = load_stack([])
     cfg['plant'] = dict(cfg['plant'], duration=0.01, kernel='compiled')
     st = CoreStack(cfg)
+    for s in (st.plant, st.sensors, st.axial, st.radial):
+        s.use_compiled()                   # loads (or compiles) the stations' kernels
     st.run()
     return st.fused is not None and st.fused.steps > 0
 
 
 def compile_once(say=None):
     """``warm()`` when numba's disk cache has no entry for the compiled step yet, after
-    ``say(COMPILING)``: what a study's parent and the test session run before their
-    worker processes start, so that the workers load it instead of each compiling it."""
+    ``say(COMPILING)``: what a study's parent, a graph run and the test session run
+    before their worker processes or nodes start, so that they load it instead of each
+    compiling it (a node compiling would stall its first steps)."""
     from amb_ros.engine.loop_kernel import cache_ready
     if cache_ready():
         return

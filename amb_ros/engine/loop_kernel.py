@@ -1,7 +1,10 @@
 """The core engine's step compiled whole (numba, cached on disk like ``model.kernels``):
 plant (the rigid rotor or the flexible one), probes, keyphasor, both laws (cascade, PID,
 three-loop or lti) with their trip rules, the amplifiers' over-current watch, for a
-block of steps at once.
+block of steps at once (``loop_block``), made of one function per station:
+``plant_outputs`` and ``plant_advance`` (``plant_block`` both), ``sense``, ``control``
+(``control_step``). The loop nodes step their stations through those same functions
+(``engine.station_kernels``), one station and one step per call.
 
 It is the same arithmetic in the same order as the Python stations it stands in for
 (``PlantStation.advance`` and ``outputs``, ``SensorStation.measure``,
@@ -320,6 +323,189 @@ def _view(S, nm, rows, velocity):
 
 
 @_jit
+def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
+    """PlantStation.outputs of step k into row[O_POS:O_CUR + 10]: the bearing planes, the
+    shaft angle and speed, a flexible rotor's probe planes; the coil currents."""
+    ns_ = S.shape[0]
+    om = _spin_at(k * PP[0], PP[8], PP[9], PP[10])[0]
+    pos, vel = _view(S, nm, Pb, False), _view(S, nm, Pb, True)
+    for j in range(5):
+        row[O_POS + j] = pos[j]
+        row[O_VEL + j] = vel[j]
+    row[O_POS + 5] = S[ns_ - 1] % TWO_PI
+    row[O_VEL + 5] = om
+    if nm:
+        ppos, pvel = _view(S, nm, Ps, False), _view(S, nm, Ps, True)
+        for j in range(1, 5):
+            row[O_POS + 5 + j] = ppos[j]
+            row[O_VEL + 5 + j] = pvel[j]
+    _currents(pos, S, 2 + 4 * nm if nm else 10, c, row, O_CUR)
+
+
+@_jit
+def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G, Kd, Cd):
+    """PlantStation.advance without faults, the amplifiers on: the voltages V held (clipped)
+    over step k = CI[0] -> k + 1, the contacts counted (CI[1], CI[2]), the over-current
+    counts OC. False when the step is one the station must take (the state non-finite or
+    beyond the velocity bound, an over-current trip): S, OC and CI are then changed, and
+    the caller puts them back."""
+    k = CI[0]
+    dt, substeps = PP[0], int(PP[2])
+    h = dt / substeps
+    bound = PP[7]
+    ns_ = S.shape[0]
+    vc = np.empty(10)
+    w = np.empty(6)
+    for j in range(10):
+        lo, hi = VL[0, j], VL[1, j]
+        x = V[j]
+        vc[j] = lo if x < lo else hi if x > hi else x
+    touched = False
+    t0 = k * dt
+    for j in range(substeps):
+        tj = t0 + j * h
+        w[0], w[1] = _spin_at(tj, PP[8], PP[9], PP[10])
+        w[2], w[3] = _spin_at(tj + 0.5 * h, PP[8], PP[9], PP[10])
+        w[4], w[5] = _spin_at(tj + h, PP[8], PP[9], PP[10])
+        if nm:
+            x = flexible_rk4(S, vc, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
+            c0, c1, c2 = flexible_project(x, nm, Pb, Pinv, PP[3], PP[4], PP[5],
+                                          PP[6] != 0.0)
+        else:
+            x = rigid_rk4(S, vc, h, w, c, q, load, loaded)
+            if PP[6] != 0.0:
+                for m in range(10, 20):
+                    if x[m] < 0.0:
+                        x[m] = 0.0
+            x[0], x[5], c0 = project_axial(x[0], x[5], PP[3], PP[5])
+            x[1], x[2], x[6], x[7], c1 = project_radial(x[1], x[2], x[6], x[7],
+                                                        PP[4], PP[5])
+            x[3], x[4], x[8], x[9], c2 = project_radial(x[3], x[4], x[8], x[9],
+                                                        PP[4], PP[5])
+        S[:] = x
+        touched = touched or c0 or c1 or c2
+    if touched:
+        CI[1] += 1
+        CI[2] = k + 1
+    CI[0] = k + 1
+    tot = 0.0
+    for j in range(ns_):
+        tot += S[j]
+    vel = _view(S, nm, Pb, True)
+    vmax, vmin = vel[0], vel[0]
+    for j in range(1, 5):
+        vmax, vmin = max(vmax, vel[j]), min(vmin, vel[j])
+    if tot - tot != 0.0 or vmax > bound or vmin < -bound:
+        return False
+    ok = True
+    if PP[11] > 0.0:
+        cur = np.empty(10)
+        _currents(_view(S, nm, Pb, False), S, 2 + 4 * nm if nm else 10, c, cur, 0)
+        for j in range(10):
+            OC[j] = OC[j] + 1.0 if abs(cur[j]) > PP[11] else 0.0
+            if OC[j] > PP[12]:
+                ok = False
+    return ok
+
+
+@_jit
+def plant_block(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Ps, Pinv, gv, G, Kd, Cd,
+                row):
+    """``plant_advance`` and, when it went through, ``plant_outputs`` of the new step into
+    ``row``: the plant station's compiled step (engine.station_kernels). False, with S,
+    OC and CI as they were, when the step is the station's."""
+    S0, OC0, CI0 = S.copy(), OC.copy(), CI.copy()
+    if not plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
+                         Kd, Cd):
+        S[:], OC[:], CI[:] = S0, OC0, CI0
+        return False
+    plant_outputs(S, CI[0], PP, c, nm, Pb, Ps, row)
+    return True
+
+
+@_jit
+def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
+    """SensorStation.measure of the state and coil currents in ``row`` (plant_outputs) at
+    time t: the probes' truth (a flexible rotor's own probe planes), the planes, the
+    banks with the noise rows NP[CI[3]], NC[CI[4]] (the counters moved on), the
+    keyphasor (KP), into row's measured blocks and O_KEY."""
+    vals = np.empty(20)
+    src = 5 if nm else 0                 # joints 6..9, or the bearing planes 1..4
+    vals[0], vals[10] = row[O_POS], row[O_VEL]
+    for j in range(1, 5):
+        vals[j], vals[10 + j] = row[O_POS + src + j], row[O_VEL + src + j]
+    if PP[13] != 0.0:
+        fa, fb = PP[14], PP[15]
+        for d in (0, 10):
+            xa, ya, xb, yb = vals[d + 1], vals[d + 2], vals[d + 3], vals[d + 4]
+            vals[d + 1], vals[d + 2] = xa + fa * (xb - xa), ya + fa * (yb - ya)
+            vals[d + 3], vals[d + 4] = xa + fb * (xb - xa), ya + fb * (yb - ya)
+    theta = row[O_POS + 5]
+    noisy_p, noisy_c = BP[0, 4] != 0.0 and BP[0, 6] == 0.0, \
+        BP[2, 4] != 0.0 and BP[2, 6] == 0.0
+    rp, rc = CI[3], CI[4]
+    for j in range(5):
+        row[O_MPOS + j] = _bank(vals[j], BP[0], theta, NP[rp, j] if noisy_p else 0.0, noisy_p)
+        row[O_MVEL + j] = _bank(vals[10 + j], BP[1], 0.0, 0.0, False)
+    for j in range(10):
+        row[O_MCUR + j] = _bank(row[O_CUR + j], BP[2], 0.0, NC[rc, j] if noisy_c else 0.0,
+                                noisy_c)
+    if noisy_p:
+        CI[3] = rp + 1
+    if noisy_c:
+        CI[4] = rc + 1
+    _keyphasor(KP, t, theta, row, O_KEY)
+
+
+@_jit
+def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
+    """ControllerStation.step of controller ci (0 the axial, 1 the radial) at time t from
+    the measured positions in ``row``: the trip rules, the law, the voltages into row's
+    O_VOLT block and the saturated steps (CI[5 + ci]) counted. False when the step is
+    one the station must take (halted, a rule trips, non-finite voltages): the arrays
+    are then changed, and the caller puts them back."""
+    if 0.0 <= CTL[ci] <= t:
+        return False
+    mp = row[O_MPOS:O_MPOS + 5]
+    if PR[ci, 0] != 0.0 and _protect(PR[ci], RULES[ci], mp, t):
+        return False
+    sat = False
+    a0, na = (0, 1) if ci == 0 else (1, 4)
+    if LAW[ci] == 1:
+        sat = _lti(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LS[ci], row,
+                   O_VOLT + 2 * a0)
+        AX[a0, 10] = 1.0 if sat else 0.0
+    else:
+        for a in range(a0, a0 + na):
+            vp, vm = _cascade(AX[a], GA[a], mp[a])
+            sat = sat or AX[a, 9] != 0.0
+            row[O_VOLT + 2 * a], row[O_VOLT + 1 + 2 * a] = vp, vm
+    if ci == 0:
+        if not (math.isfinite(row[O_VOLT]) and math.isfinite(row[O_VOLT + 1])):
+            return False
+    else:
+        x = 0.0
+        for j in range(O_VOLT + 2, O_VOLT + 10):
+            x += row[j]
+        if x - x != 0.0:
+            return False
+    if sat:
+        CI[5 + ci] += 1
+    return True
+
+
+@_jit
+def control_step(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
+    """``control``: a controller station's compiled step (engine.station_kernels). False,
+    with every array as it was, when the step is the station's."""
+    PR0, AX0, LS0, CI0 = PR.copy(), AX.copy(), LS.copy(), CI.copy()
+    if control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
+        return True
+    PR[:], AX[:], LS[:], CI[:] = PR0, AX0, LS0, CI0
+    return False
+
+
+@_jit
 def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                PP, c, q, load, loaded, VL, BP, NP, NC, RULES, GA, CTL,
                LAW, LG, SOS, FO, LS, nm, Pb, Ps, Pinv, gv, G, Kd, Cd):
@@ -335,15 +521,7 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
     1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of
     ``nm`` modes: Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
     (FlexiblePlant.modal_args); nm = 0: the rigid rotor (those unused)."""
-    dt, dt_ns, substeps = PP[0], np.int64(PP[1]), int(PP[2])
-    h = dt / substeps
-    bound = PP[7]
-    ns_ = S.shape[0]
-    po = 2 + 4 * nm if nm else 10            # the flux linkages
-    vals = np.empty(20)
-    mp = np.empty(5)
-    vc = np.empty(10)
-    w = np.empty(6)
+    dt_ns = np.int64(PP[1])
     for i in range(n):
         k = CI[0]
         S0, V0, OC0, CI0 = S.copy(), V.copy(), OC.copy(), CI.copy()
@@ -351,133 +529,18 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
         ns = k * dt_ns
         t = ns * 1e-9
         row = OUT[i]
-        # outputs(): the bearing planes, the shaft angle and speed, a flexible rotor's
-        # probe planes; the coil currents
-        om = _spin_at(k * dt, PP[8], PP[9], PP[10])[0]
-        pos, vel = _view(S, nm, Pb, False), _view(S, nm, Pb, True)
-        for j in range(5):
-            row[O_POS + j] = pos[j]
-            row[O_VEL + j] = vel[j]
-        row[O_POS + 5] = S[ns_ - 1] % TWO_PI
-        row[O_VEL + 5] = om
-        if nm:
-            ppos, pvel = _view(S, nm, Ps, False), _view(S, nm, Ps, True)
-            for j in range(1, 5):
-                row[O_POS + 5 + j] = ppos[j]
-                row[O_VEL + 5 + j] = pvel[j]
-        _currents(pos, S, po, c, row, O_CUR)
-        # the sensors: the probes' truth (a flexible rotor's own probe planes), planes,
-        # banks, keyphasor
-        src = 5 if nm else 0                 # joints 6..9, or the bearing planes 1..4
-        vals[0], vals[10] = row[O_POS], row[O_VEL]
-        for j in range(1, 5):
-            vals[j], vals[10 + j] = row[O_POS + src + j], row[O_VEL + src + j]
-        if PP[13] != 0.0:
-            fa, fb = PP[14], PP[15]
-            for d in (0, 10):
-                xa, ya, xb, yb = vals[d + 1], vals[d + 2], vals[d + 3], vals[d + 4]
-                vals[d + 1], vals[d + 2] = xa + fa * (xb - xa), ya + fa * (yb - ya)
-                vals[d + 3], vals[d + 4] = xa + fb * (xb - xa), ya + fb * (yb - ya)
-        theta = row[O_POS + 5]
-        noisy_p, noisy_c = BP[0, 4] != 0.0 and BP[0, 6] == 0.0, \
-            BP[2, 4] != 0.0 and BP[2, 6] == 0.0
-        rp, rc = CI[3], CI[4]
-        for j in range(5):
-            mp[j] = _bank(vals[j], BP[0], theta, NP[rp, j] if noisy_p else 0.0, noisy_p)
-            row[O_MPOS + j] = mp[j]
-            row[O_MVEL + j] = _bank(vals[10 + j], BP[1], 0.0, 0.0, False)
-        for j in range(10):
-            row[O_MCUR + j] = _bank(row[O_CUR + j], BP[2], 0.0, NC[rc, j] if noisy_c else 0.0,
-                                noisy_c)
-        if noisy_p:
-            CI[3] = rp + 1
-        if noisy_c:
-            CI[4] = rc + 1
-        _keyphasor(KP, t, theta, row, O_KEY)
-        # the controllers: halted? trip rules, the law
+        plant_outputs(S, k, PP, c, nm, Pb, Ps, row)
+        sense(row, t, PP, BP, NP, NC, CI, KP, nm)
         undo = False
         for ci in range(2):
-            if 0.0 <= CTL[ci] <= t:
+            if not control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
                 undo = True
                 break
-            if PR[ci, 0] != 0.0 and _protect(PR[ci], RULES[ci], mp, t):
-                undo = True
-                break
-            sat = False
-            a0, na = (0, 1) if ci == 0 else (1, 4)
-            if LAW[ci] == 1:
-                sat = _lti(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LS[ci], row,
-                           O_VOLT + 2 * a0)
-                AX[a0, 10] = 1.0 if sat else 0.0
-            else:
-                for a in range(a0, a0 + na):
-                    vp, vm = _cascade(AX[a], GA[a], mp[a])
-                    sat = sat or AX[a, 9] != 0.0
-                    row[O_VOLT + 2 * a], row[O_VOLT + 1 + 2 * a] = vp, vm
-            if ci == 0:
-                if not (math.isfinite(row[O_VOLT]) and math.isfinite(row[O_VOLT + 1])):
-                    undo = True
-                    break
-            else:
-                x = 0.0
-                for j in range(O_VOLT + 2, O_VOLT + 10):
-                    x += row[j]
-                if x - x != 0.0:
-                    undo = True
-                    break
-            if sat:
-                CI[5 + ci] += 1
         if not undo:
             for j in range(10):
                 V[j] = row[O_VOLT + j]
-            # advance(): the clipped voltages held over the sub-steps
-            for j in range(10):
-                lo, hi = VL[0, j], VL[1, j]
-                x = V[j]
-                vc[j] = lo if x < lo else hi if x > hi else x
-            touched = False
-            t0 = k * dt
-            for j in range(substeps):
-                tj = t0 + j * h
-                w[0], w[1] = _spin_at(tj, PP[8], PP[9], PP[10])
-                w[2], w[3] = _spin_at(tj + 0.5 * h, PP[8], PP[9], PP[10])
-                w[4], w[5] = _spin_at(tj + h, PP[8], PP[9], PP[10])
-                if nm:
-                    x = flexible_rk4(S, vc, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
-                    c0, c1, c2 = flexible_project(x, nm, Pb, Pinv, PP[3], PP[4], PP[5],
-                                                  PP[6] != 0.0)
-                else:
-                    x = rigid_rk4(S, vc, h, w, c, q, load, loaded)
-                    if PP[6] != 0.0:
-                        for m in range(10, 20):
-                            if x[m] < 0.0:
-                                x[m] = 0.0
-                    x[0], x[5], c0 = project_axial(x[0], x[5], PP[3], PP[5])
-                    x[1], x[2], x[6], x[7], c1 = project_radial(x[1], x[2], x[6], x[7],
-                                                                PP[4], PP[5])
-                    x[3], x[4], x[8], x[9], c2 = project_radial(x[3], x[4], x[8], x[9],
-                                                                PP[4], PP[5])
-                S[:] = x
-                touched = touched or c0 or c1 or c2
-            if touched:
-                CI[1] += 1
-                CI[2] = k + 1
-            CI[0] = k + 1
-            tot = 0.0
-            for j in range(ns_):
-                tot += S[j]
-            vel = _view(S, nm, Pb, True)
-            vmax, vmin = vel[0], vel[0]
-            for j in range(1, 5):
-                vmax, vmin = max(vmax, vel[j]), min(vmin, vel[j])
-            if tot - tot != 0.0 or vmax > bound or vmin < -bound:
-                undo = True
-            elif PP[11] > 0.0:
-                _currents(_view(S, nm, Pb, False), S, po, c, vals, 0)
-                for j in range(10):
-                    OC[j] = OC[j] + 1.0 if abs(vals[j]) > PP[11] else 0.0
-                    if OC[j] > PP[12]:
-                        undo = True
+            undo = not plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv,
+                                     gv, G, Kd, Cd)
         if undo:
             S[:], V[:], OC[:], CI[:] = S0, V0, OC0, CI0
             KP[:], PR[:], AX[:], LS[:] = KP0, PR0, AX0, LS0
@@ -486,18 +549,22 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
 
 
 def cache_ready():
-    """False when ``loop_block`` has no up-to-date entry in numba's disk cache yet (its
-    first call then compiles it: about a minute on a small machine, once). Asked as numba
-    asks when it loads: the index's source stamp (numba's hash of this file, not its
-    modification time, which a checkout changes alone) against this file's."""
-    try:
-        load_index = loop_block._cache._cache_file._load_index
-    except AttributeError:                # numba missing, or another numba: not ours to say
-        return True
-    try:
-        return bool(load_index())
-    except Exception:                     # noqa: BLE001 - an unreadable index: numba compiles
-        return False
+    """False when ``loop_block`` or one of the stations' steps (``plant_block``, ``sense``,
+    ``control_step``) has no up-to-date entry in numba's disk cache yet (its first call
+    then compiles it: about a minute on a small machine, once). Asked as numba asks when
+    it loads: the index's source stamp (numba's hash of this file, not its modification
+    time, which a checkout changes alone) against this file's."""
+    for f in (loop_block, plant_block, sense, control_step):
+        try:
+            load_index = f._cache._cache_file._load_index
+        except AttributeError:            # numba missing, or another numba: not ours to say
+            return True
+        try:
+            if not load_index():
+                return False
+        except Exception:                 # noqa: BLE001 - an unreadable index: numba compiles
+            return False
+    return True
 
 
 def columns(n_joints):

@@ -50,11 +50,50 @@ class PlantStation:
         self.v = self.model.clip([0.0] * 10)
         self.contacts = 0
         self.last_contact = -1             # the last step that touched the backup bearing
+        self.compiled = False              # use_compiled: steps through engine.station_kernels
+        self.compiled_steps = 0            # steps the compiled kernel took
+        self._kernel = self._uncovered = None
+        self._out, self._out_k = None, -1  # the compiled step's outputs, of step _out_k
         self.rebuild(p)
+
+    def use_compiled(self):
+        """Take the steps the compiled kernel covers through it (engine.station_kernels:
+        the core engine's arithmetic); the others, and any model it does not cover, stay
+        this station's Python. The kernel is loaded (or compiled, once per machine) now."""
+        self.compiled = True
+        kern = self._compiled()
+        if kern is not None:
+            kern.warm()
+
+    def _compiled(self):
+        """The compiled step when it covers the next step, else None (its state handed
+        back first when it had it)."""
+        kern = self._kernel
+        if kern is not None and (kern.model is not self.model or
+                                 kern.overcurrent is not self.overcurrent):
+            kern.leave(self)
+            kern = self._kernel = None
+        if not self.compiled or self.faults is not None or self.amps_off:
+            if kern is not None:
+                kern.leave(self)
+            return None
+        if kern is None:
+            if self._uncovered is self.model:
+                return None
+            from amb_ros.engine import packing
+            if not packing.plant_covered(self):
+                self._uncovered = self.model   # asked once per model
+                return None
+            from amb_ros.engine.station_kernels import PlantKernel
+            kern = self._kernel = PlantKernel(self)
+        return kern
 
     def rebuild(self, p):
         """The faults and the over-current trip of the (new) parameters ``p``; the faults
         that fired stay fired."""
+        if self._kernel is not None:       # its counts back into the old over-current trip
+            self._kernel.leave(self)
+            self._kernel = None
         if self.model.theta_index is None:         # the dimensionless 1991 model
             return
         self.overcurrent = OverCurrent(p['amplifier.max_current'], p['amplifier.current_time'],
@@ -71,6 +110,8 @@ class PlantStation:
         """(positions, velocities, currents) of step k as the topics carry them: the
         bearing planes, the shaft angle in [0, 2 pi) and speed, a flexible rotor's probe
         planes; the ten coil currents."""
+        if self._out_k == self.k:
+            return self._out
         s, model = self.s, self.model
         if self.theta_index is not None:
             th, om = s[self.theta_index] % TWO_PI, model.p.spin.at(self.k * self.dt)[0]
@@ -100,6 +141,12 @@ class PlantStation:
         """One step with the voltages ``v`` held: k -> k + 1. Returns a StepResult.
         ``on_events(events)`` is called with the faults that fired at step k, before the
         step (their reports carry step k)."""
+        kern = self._compiled() if self.compiled else None
+        if kern is not None:
+            if kern.step(self):
+                self.compiled_steps += 1
+                return StepResult()
+            kern.leave(self)               # this step is the Python's
         out = StepResult()
         v = self.v
         fa = self.faults

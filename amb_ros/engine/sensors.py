@@ -19,11 +19,46 @@ class SensorStation:
         self.n_events = 0
         self.keyphasor = Keyphasor()
         self.flexible = kind_of(p).flexible
+        self.compiled = False               # use_compiled: measures through station_kernels
+        self.compiled_steps = 0             # measurements the compiled kernel took
+        self._kernel = self._uncovered = None
+
+    def use_compiled(self):
+        """Measure through the compiled kernel while it covers the probes
+        (engine.station_kernels: the core engine's arithmetic); other probes stay this
+        station's Python. The faults are applied after, as always. The kernel is loaded
+        (or compiled, once per machine) now."""
+        self.compiled = True
+        kern = self._compiled()
+        if kern is not None:
+            kern.warm()
+
+    def _drop_kernel(self):
+        if self._kernel is not None:
+            self._kernel.leave()
+            self._kernel = None
+
+    def _compiled(self):
+        kern = self._kernel
+        if kern is not None and kern.model is not self.model:
+            self._drop_kernel()
+            kern = None
+        if kern is None:
+            if self._uncovered is self.model:
+                return None
+            from amb_ros.engine import packing
+            if not packing.banks_covered(self.model):
+                self._uncovered = self.model    # asked once per model
+                return None
+            from amb_ros.engine.station_kernels import SensorKernel
+            kern = self._kernel = SensorKernel(self)
+        return kern
 
     def rebuild(self, new, model=None):
         """The (new) parameters' faults, the fired ones kept; ``model``: new probes and
         current sensors (build_sensors of ``new``), None to keep them."""
         if model is not None:
+            self._drop_kernel()
             self.model = model
         faults = sensor_faults(new)
         faults.keep(self.faults)
@@ -31,6 +66,7 @@ class SensorStation:
 
     def restart(self, p):
         """The plant restarted: the probes' and the keyphasor's memory start again."""
+        self._drop_kernel()
         self.model = build_sensors(p, truth=True)
         self.keyphasor.reset()
 
@@ -39,16 +75,25 @@ class SensorStation:
         step ``ns`` [ns] from the state topic's positions ``p`` and velocities ``v`` (the
         bearing planes, the shaft angle at 5, a flexible rotor's probe planes at 6..9)
         and the ten coil currents ``cur``."""
-        if self.flexible:                   # the probe nodes' truth (joints 6..9)
-            pos, vel, cur = self.model.measure([p[0]] + list(p[6:10]), [v[0]] + list(v[6:10]),
-                                               list(cur), p[5])
+        kern = self._compiled() if self.compiled else None
+        if kern is not None:
+            pos, vel, cur, key = kern.measure(ns * 1e-9, p, v, cur)
+            self.compiled_steps += 1
         else:
-            pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cur), p[5])
+            pos, vel, cur, key = self._measure(ns, p, v, cur)
         fa, t = self.faults, ns * 1e-9
         pos, cur = fa.position(t, pos), fa.current(t, cur)
         events = []
         if len(fa.events) > self.n_events:
             events = fa.events[self.n_events:]
             self.n_events = len(fa.events)
-        key = self.keyphasor.measure(ns * 1e-9, p[5])
         return pos, vel, cur, key, events
+
+    def _measure(self, ns, p, v, cur):
+        """The probes, the current sensors and the keyphasor in Python (the reference)."""
+        if self.flexible:                   # the probe nodes' truth (joints 6..9)
+            pos, vel, cur = self.model.measure([p[0]] + list(p[6:10]), [v[0]] + list(v[6:10]),
+                                               list(cur), p[5])
+        else:
+            pos, vel, cur = self.model.measure(list(p[:5]), list(v[:5]), list(cur), p[5])
+        return pos, vel, cur, self.keyphasor.measure(ns * 1e-9, p[5])

@@ -41,6 +41,8 @@ class Controller(Node):
         self.params = p = declare_schema(self, schema)
         # the law, compensator, trip rules, de-levitation, injection (ROS-free)
         self.st = ControllerStation(p, axial, name, say=self.get_logger().info)
+        if p['kernel'] == 'compiled':
+            self.st.use_compiled()      # engine.station_kernels
         self._warn_refused(self.st.refusals)
         self.live = live_parameters(self, schema, self.params, self._prepare)
         self.use_current = self.st.use_current

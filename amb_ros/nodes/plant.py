@@ -44,6 +44,8 @@ class Plant(Node):
         self.live = live_parameters(self, schema, self.params, self._prepare)
         # the model, its state, faults, over-current trip and contacts (ROS-free)
         self.st = PlantStation(p, BOUND_VELOCITY)
+        if p['kernel'] == 'compiled':
+            self.st.use_compiled()      # engine.station_kernels
         self.dt = p['dt']
         self.dt_ns = int(round(self.dt * 1e9))
         self.n_end = int(round(p['duration'] / self.dt)) if p['duration'] > 0 else None

@@ -37,6 +37,8 @@ class Sensors(Node):
         self.params = p = declare_schema(self, schema)
         # the probes, current sensors, keyphasor and their faults (ROS-free)
         self.st = SensorStation(p)
+        if p['kernel'] == 'compiled':
+            self.st.use_compiled()      # engine.station_kernels
         self.live = live_parameters(self, schema, self.params, self._prepare)
         self.dt_ns = int(round(p['dt'] * 1e9))
         self.pub_pos = self.create_publisher(JointState, TOPICS['sensor_position'], QOS)

@@ -1,0 +1,247 @@
+"""The stations' state and constants as ``loop_kernel``'s arrays, and back: one packing
+for the core engine's compiled step (``engine.fused``) and the loop nodes' compiled
+stations (``engine.station_kernels``). The layouts are ``loop_kernel``'s (its module
+docstring); every ``*_row`` here has its ``*_restore``.
+"""
+import math
+
+import numpy as np
+
+from amb_ros.control.cascade import CascadeAxis
+from amb_ros.control.laws import PerAxisCascade
+from amb_ros.control.lti import LtiLaw
+from amb_ros.control.protection import ARM_S, JUMP_ZONE
+from amb_ros.model.flexible import FlexiblePlant
+from amb_ros.model.plant import NonlinearPlant
+from amb_ros.model.sensors import NOISE_BLOCK, SensorModel
+
+
+# ---------------------------------------------------------------------- what is covered
+def plant_covered(pl):
+    """Whether the compiled step covers the PlantStation ``pl``'s model: the rigid or
+    the flexible rotor on its compiled kernel, without the contact model or an open
+    coil (its faults and trips are the caller's to judge)."""
+    from amb_ros.model import kernels
+    m = pl.model
+    return kernels.available() and type(m) in (NonlinearPlant, FlexiblePlant) and \
+        m.kernels is not None and m.contact is None and not m.open_coils
+
+
+def banks_covered(sm):
+    """Whether the compiled step covers the probes of the SensorModel ``sm``: none with
+    bandwidth or delay."""
+    return type(sm) is SensorModel and all(b.ideal or not (b.fx.bandwidth or b.fx.delay)
+                                           for b in (sm.pos, sm.vel, sm.cur))
+
+
+def law_covered(law):
+    """Whether the compiled step covers the law: the cascade (PID, three-loop) on its own
+    axes, or an lti law with a filter per axis."""
+    return type(law) is LtiLaw and len(law.filters) == law.n or \
+        type(law) is PerAxisCascade and all(type(a) is CascadeAxis for a in law.axes)
+
+
+# ---------------------------------------------------------------------- constants
+def constants(dt, dt_ns, pl=None, sm=None):
+    """PP (loop_block's docstring): the plant's part from the PlantStation ``pl`` and the
+    probes' interpolation from the SensorModel ``sm``, each left 0 when not given."""
+    PP = np.zeros(16)
+    PP[0], PP[1] = dt, dt_ns
+    if pl is not None:
+        m = pl.model
+        sp = m.p.spin
+        oc = pl.overcurrent
+        PP[2:13] = [pl.substeps, m.c_a, m.c_r, m.e, float(m.clamp), pl.bound_velocity,
+                    sp.speed, sp.rate, sp.start, oc.limit if oc is not None else 0.0,
+                    oc.n if oc is not None else 0.0]
+    else:
+        PP[2] = 1.0
+    if sm is not None and sm.interp is not None:
+        PP[13:16] = 1.0, sm.interp[0], sm.interp[1]
+    return PP
+
+
+def voltage_limits(pl):
+    """VL (2, 10): the amplifiers' lowest and highest voltages."""
+    return np.array([pl.model.v_lo, pl.model.v_hi], dtype=float)
+
+
+def modal(pl):
+    """(nm, Pb, Ps, Pinv, gv, G, Kd, Cd) of a flexible rotor (FlexiblePlant.modal_args),
+    or the rigid rotor's placeholders (nm = 0)."""
+    m = pl.model
+    if type(m) is FlexiblePlant:
+        Pb, gv, G, Kd, Cd = m.modal_args()
+        return (m.nm, Pb, np.ascontiguousarray(m.Ps), m.Pb_rigid_inv, gv, G, Kd, Cd)
+    z = np.zeros((2, 1))
+    return (0, z, z, np.zeros((2, 2)), np.zeros(1), np.zeros((1, 1)), np.zeros(1),
+            np.zeros(1))
+
+
+def bank_effects(sm):
+    """BP (3, 7): the position, velocity and current banks' effects."""
+    return np.array([[b.fx.gain, b.fx.offset, b.fx.runout, b.fx.runout_phase, b.fx.noise,
+                      b.q, float(b.ideal)] for b in (sm.pos, sm.vel, sm.cur)])
+
+
+def rules_row(pr):
+    """A RULES row (22) of a Protection."""
+    r = pr.rules
+    return ([r.orbit_limit, r.orbit_time / pr.dt, r.sensor_range, r.sensor_jump,
+             r.frozen_samples, r.arm_zone, ARM_S, pr.dt] + list(pr.clear)
+            + [math.nan if x is None else x for x in pr.sp]
+            + [float(any(n == g for g, _ in pr.groups)) for n in ('z', 'A', 'B')]
+            + [JUMP_ZONE])
+
+
+# ---------------------------------------------------------------------- state
+def protect_row(pr):
+    """A PR row (24) of a Protection's state."""
+    h = pr.hist or ([0.0] * 5, [0.0] * 5)
+    return ([1.0, float(pr.armed), pr.arm_count] + list(pr.orbit_count) + [0.0, 0.0]
+            + list(pr.frozen) + [float(pr.hist is not None)] + list(h[0]) + list(h[1]))
+
+
+def protect_restore(pr, P):
+    P = P.tolist()
+    pr.armed, pr.arm_count = bool(P[1]), int(P[2])
+    pr.orbit_count = P[3:6]
+    pr.frozen = [int(x) for x in P[8:13]]
+    pr.hist = (P[14:19], P[19:24]) if P[13] else None
+
+
+def keyphasor_row(kp):
+    """KP (9) of a Keyphasor."""
+    marks = list(kp.marks) + [0.0] * (3 - len(kp.marks))
+    return np.array([float(kp.a_prev is not None), kp.t_prev or 0.0, kp.a_prev or 0.0,
+                     len(kp.marks)] + marks + [kp.w, kp.acc])
+
+
+def keyphasor_restore(kp, KP):
+    K = KP.tolist()
+    kp.t_prev, kp.a_prev = (K[1], K[2]) if K[0] else (None, None)
+    kp.marks = K[4:4 + int(K[3])]
+    kp.w, kp.acc = K[7], K[8]
+
+
+def noise_rows(b):
+    """A bank's noise rows still to hand out, in the order it hands them out."""
+    return np.array(b.noise[::-1], dtype=float).reshape(-1, b.n)
+
+
+def noise_more(b, rows, n):
+    """``rows`` grown to at least n rows, drawn as the bank draws them (None: a bank
+    without noise, which needs a row of zeros)."""
+    if b.ideal or not b.fx.noise:
+        return np.zeros((1, b.n))
+    while len(rows) < n:
+        rows = np.concatenate([rows, b.rng.normal(0.0, b.fx.noise, (NOISE_BLOCK, b.n))])
+    return rows
+
+
+def noise_restore(b, rows):
+    if not b.ideal and b.fx.noise:
+        b.noise = rows[::-1].tolist()
+
+
+def _ramp_row(r):
+    return [float(r.start is not None), r.start or 0.0, r.k, r.setpoint]
+
+
+def _ramp_restore(r, A):
+    r.start = A[1] if A[0] else None
+    r.k, r.setpoint = int(A[2]), A[3]
+
+
+def axis_arrays(ax):
+    """(state, gains) of a CascadeAxis as loop_kernel's AX and GA rows."""
+    r = ax.ramp
+    A = _ramp_row(r) + [float(ax.e_prev is not None), ax.e_prev or 0.0, ax.d1, ax.d2, ax.w,
+                        float(ax.saturated), 0.0]
+    G = list(ax._g) + [ax.tau, ax.dt, ax.U0, ax.v_min, ax.v_max, ax.pwm_step, r.k_ramp,
+                       r.target]
+    return np.array(A), np.array(G)
+
+
+def axis_restore(ax, A):
+    """A loop_kernel AX row back into its CascadeAxis."""
+    A = A.tolist()
+    _ramp_restore(ax.ramp, A)
+    ax.e_prev = A[5] if A[4] else None
+    ax.d1, ax.d2, ax.w, ax.saturated = A[6], A[7], A[8], bool(A[9])
+
+
+def lti_arrays(law, n_sections):
+    """(LG, SOS, FO) of an LtiLaw as loop_kernel._lti takes them, its sections padded
+    to ``n_sections``."""
+    T = np.zeros((4, 4))
+    Ti = np.zeros((4, 4))
+    n = law.n
+    T[:n, :n], Ti[:n, :n] = law._Tl, law._TiL
+    LG = np.concatenate([[float(law.identity), law.U0, law.v_min, law.v_max], T.ravel(),
+                         Ti.ravel()])
+    SOS = np.zeros((n_sections, 6))
+    FO = np.zeros(5, dtype=np.int64)
+    j = 0
+    for i, f in enumerate(law.filters):
+        for m, c in enumerate(f._c):
+            SOS[j] = list(c) + [float(m in f.integrating)]
+            j += 1
+        FO[i + 1] = j
+    return LG, SOS, FO
+
+
+def lti_sections(law):
+    """The second-order sections of a law (0 for a cascade)."""
+    return sum(len(f._c) for f in law.filters) if type(law) is LtiLaw else 0
+
+
+def lti_state(law, n_sections):
+    """The sections' states of an LtiLaw (LS), padded to ``n_sections``."""
+    LS = np.zeros((n_sections, 2))
+    rows = [s for f in law.filters for s in f.s]
+    LS[:len(rows)] = rows
+    return LS
+
+
+def lti_restore(law, LS):
+    """LS back into the LtiLaw's filters."""
+    rows = LS.tolist()
+    j = 0
+    for f in law.filters:
+        f.s = rows[j:j + len(f._c)]
+        j += len(f._c)
+
+
+def law_axes(law, a0):
+    """(axis row, the CascadeAxis or an LtiLaw's SetpointRamp) of a law whose first axis
+    is row a0."""
+    items = law.ramps if type(law) is LtiLaw else law.axes
+    return [(a0 + j, x) for j, x in enumerate(items)]
+
+
+def law_enter(law, a0, ci, AX, GA, LS, n_sections):
+    """A law's state and gains into AX, GA (its rows from a0) and LS[ci]."""
+    for a, ax in law_axes(law, a0):
+        if type(ax) is CascadeAxis:
+            AX[a], GA[a] = axis_arrays(ax)
+        else:                                # an lti law's ramp
+            AX[a, :4] = _ramp_row(ax)
+            GA[a, 10:12] = ax.k_ramp, ax.target
+    if type(law) is LtiLaw:
+        LS[ci] = lti_state(law, n_sections)
+        AX[a0, 10] = float(law.saturated)
+
+
+def law_restore(law, a0, ci, AX, LS):
+    """AX (its rows from a0) and LS[ci] back into the law."""
+    for a, ax in law_axes(law, a0):
+        if type(ax) is CascadeAxis:
+            axis_restore(ax, AX[a])
+        else:
+            _ramp_restore(ax, AX[a].tolist())
+    if type(law) is LtiLaw:
+        lti_restore(law, LS[ci])
+        law.saturated = bool(AX[a0, 10])
+    else:
+        law.saturated = any(a.saturated for a in law.axes)

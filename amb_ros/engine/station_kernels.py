@@ -1,0 +1,203 @@
+"""The loop nodes' compiled steps: each station's step through the ``loop_kernel``
+functions the core engine's compiled step is made of (``plant_block``, ``sense``,
+``control_step``), on arrays the station keeps beside its Python objects.
+
+A station switched to its compiled step (``use_compiled``) takes each step here while
+the step is one the kernel covers; any other step (a trip, a halt, a non-finite
+value, a fault acting on the plant, a law or probe the kernel has not) is the
+station's own Python, the reference: the kernel first hands its state back
+(``leave``), and takes it again (``enter``) at the next step it covers. What the
+station's callers read (the plant's state and step, the controllers' saturated
+steps) is kept up to date at every step; the rest (the laws' integrators, the trip
+rules' counters, the keyphasor's marks, the noise not yet used) is the kernel's
+while it steps and the objects' again once it has left.
+"""
+import numpy as np
+
+from amb_ros.control.lti import LtiLaw
+from amb_ros.engine import loop_kernel as lk
+from amb_ros.engine import packing as pk
+from amb_ros.model.flexible import FlexiblePlant
+
+
+class PlantKernel:
+    """The compiled step of a PlantStation ``st`` whose model ``plant_covered`` says it
+    covers (no faults, the amplifiers on: the station asks before each step)."""
+
+    def __init__(self, st):
+        self.model = st.model
+        self.overcurrent = st.overcurrent
+        self.PP = pk.constants(st.dt, int(round(st.dt * 1e9)), st)
+        self.VL = pk.voltage_limits(st)
+        self.modal = pk.modal(st)
+        self.flexible = type(st.model) is FlexiblePlant
+        self.S = np.array(st.s, dtype=float)
+        self.V = np.zeros(10)
+        self.OC = np.zeros(10)
+        self.CI = np.zeros(7, dtype=np.int64)
+        self.row = np.zeros(lk.N_OUT)
+        self.n = len(st.outputs()[0])          # joints of the state topic
+        self._s = None                         # the state last handed to the station
+        self.entered = False
+
+    def warm(self):
+        """One throw-away call: the kernel compiled or loaded from numba's cache now, not
+        inside the first steps of a run."""
+        c, q, load, loaded = self.model._kernel_args()
+        lk.plant_block(self.S.copy(), self.V.copy(), self.OC.copy(), self.CI.copy(), self.PP,
+                       c, q, load, loaded, self.VL, *self.modal, self.row.copy())
+
+    def enter(self, st):
+        self.S[:] = st.s
+        oc = self.overcurrent
+        self.OC[:] = oc.count if oc is not None else 0.0
+        self.CI[:3] = st.k, st.contacts, st.last_contact
+        self._s = st.s
+        self.entered = True
+
+    def leave(self, st):
+        """The over-current counts back into the station's OverCurrent."""
+        if self.entered and self.overcurrent is not None:
+            self.overcurrent.count = [int(x) for x in self.OC]
+        self.entered = False
+
+    def step(self, st):
+        """Step k -> k + 1 with the station's voltages; False when it is the station's
+        (nothing changed)."""
+        if not self.entered or st.s is not self._s:
+            self.enter(st)
+        self.V[:] = st.v
+        c, q, load, loaded = st.model._kernel_args()
+        if not lk.plant_block(self.S, self.V, self.OC, self.CI, self.PP, c, q, load, loaded,
+                              self.VL, *self.modal, self.row):
+            return False
+        st.s = self._s = self.S.copy() if self.flexible else self.S.tolist()
+        CI = self.CI.tolist()
+        st.k, st.contacts, st.last_contact = CI[0], CI[1], CI[2]
+        r, n = self.row, self.n
+        st._out = (r[lk.O_POS:lk.O_POS + n].tolist(), r[lk.O_VEL:lk.O_VEL + n].tolist(),
+                   r[lk.O_CUR:lk.O_CUR + 10].tolist())
+        st._out_k = CI[0]
+        return True
+
+
+class SensorKernel:
+    """The compiled measurement of a SensorStation ``st`` whose probes ``banks_covered``
+    says it covers (its faults stay the station's, applied after)."""
+
+    def __init__(self, st):
+        sm = self.model = st.model
+        self.keyphasor = st.keyphasor
+        self.PP = pk.constants(0.0, 0, sm=sm)    # sense reads only the probes' part
+        self.BP = pk.bank_effects(sm)
+        self.nm = 1 if st.flexible else 0
+        self.row = np.zeros(lk.N_OUT)
+        self.CI = np.zeros(7, dtype=np.int64)
+        self.entered = False
+
+    def warm(self):
+        """One throw-away call (see PlantKernel.warm)."""
+        lk.sense(self.row.copy(), 0.0, self.PP, self.BP, np.zeros((1, 5)), np.zeros((1, 10)),
+                 self.CI.copy(), np.zeros(9), self.nm)
+
+    def enter(self):
+        self.KP = pk.keyphasor_row(self.keyphasor)
+        self.NP, self.NC = pk.noise_rows(self.model.pos), pk.noise_rows(self.model.cur)
+        self.CI[3] = self.CI[4] = 0
+        self.entered = True
+
+    def leave(self):
+        """The keyphasor's marks and the unused noise back into their objects."""
+        if self.entered:
+            pk.keyphasor_restore(self.keyphasor, self.KP)
+            pk.noise_restore(self.model.pos, self.NP[self.CI[3]:])
+            pk.noise_restore(self.model.cur, self.NC[self.CI[4]:])
+        self.entered = False
+
+    def measure(self, t, p, v, cur):
+        """(position, velocity, current, keyphasor) at time t [s] from the state topic's
+        ``p``, ``v`` and the coil currents ``cur`` (SensorStation.measure's)."""
+        if not self.entered:
+            self.enter()
+        CI, row = self.CI, self.row
+        if CI[3] >= len(self.NP):
+            self.NP, CI[3] = pk.noise_more(self.model.pos, self.NP[CI[3]:], 1), 0
+        if CI[4] >= len(self.NC):
+            self.NC, CI[4] = pk.noise_more(self.model.cur, self.NC[CI[4]:], 1), 0
+        n = len(p)
+        row[lk.O_POS:lk.O_POS + n] = p
+        row[lk.O_VEL:lk.O_VEL + n] = v
+        row[lk.O_CUR:lk.O_CUR + 10] = cur
+        lk.sense(row, t, self.PP, self.BP, self.NP, self.NC, CI, self.KP, self.nm)
+        key = row[lk.O_KEY:lk.O_KEY + 2].tolist()
+        return (row[lk.O_MPOS:lk.O_MPOS + 5].tolist(), row[lk.O_MVEL:lk.O_MVEL + 5].tolist(),
+                row[lk.O_MCUR:lk.O_MCUR + 10].tolist(), (key[0], key[1]))
+
+
+class ControllerKernel:
+    """The compiled step of a ControllerStation ``st`` whose law ``law_covered`` says it
+    covers (halted, tripped, injecting or keyed steps are the station's: it asks)."""
+
+    def __init__(self, st):
+        self.law, self.protect = st.law, st.protect
+        self.ci, self.a0 = (0, 0) if st.axial else (1, 1)
+        self.n = 2 if st.axial else 8
+        law, ci = st.law, self.ci
+        self.n_sec = max(1, pk.lti_sections(law))
+        self.CTL = np.full(2, -1.0)
+        self.CTL[ci] = st.stop_at
+        self.RULES = np.zeros((2, 22))
+        if st.protect is not None:
+            self.RULES[ci] = pk.rules_row(st.protect)
+        self.LAW = np.zeros(2, dtype=np.int64)
+        self.LG = np.zeros((2, 36))
+        self.SOS = np.zeros((2, self.n_sec, 6))
+        self.FO = np.zeros((2, 5), dtype=np.int64)
+        if type(law) is LtiLaw:
+            self.LAW[ci] = 1
+            self.LG[ci], self.SOS[ci], self.FO[ci] = pk.lti_arrays(law, self.n_sec)
+        self.PR = np.zeros((2, 24))
+        self.AX = np.zeros((5, 11))
+        self.GA = np.zeros((5, 12))
+        self.LS = np.zeros((2, self.n_sec, 2))
+        self.CI = np.zeros(7, dtype=np.int64)
+        self.row = np.zeros(lk.N_OUT)
+        self.entered = False
+
+    def warm(self, st):
+        """One throw-away call (see PlantKernel.warm) on the station's state packed."""
+        self.enter(st)
+        self.entered = False
+        lk.control_step(self.ci, self.row.copy(), -1.0, self.CTL, self.PR.copy(), self.RULES,
+                        self.AX.copy(), self.GA.copy(), self.LAW, self.LG, self.SOS, self.FO,
+                        self.LS.copy(), self.CI.copy())
+
+    def enter(self, st):
+        if self.protect is not None:
+            self.PR[self.ci] = pk.protect_row(self.protect)
+        pk.law_enter(self.law, self.a0, self.ci, self.AX, self.GA, self.LS, self.n_sec)
+        self.CI[5 + self.ci] = st.saturated_steps
+        self.entered = True
+
+    def leave(self):
+        """The law's and the trip rules' state back into their objects."""
+        if self.entered:
+            if self.protect is not None:
+                pk.protect_restore(self.protect, self.PR[self.ci])
+            pk.law_restore(self.law, self.a0, self.ci, self.AX, self.LS)
+        self.entered = False
+
+    def step(self, st, t, positions):
+        """The voltages at time t [s] from the measured ``positions`` (five axes), or None
+        when the step is the station's (nothing changed)."""
+        if not self.entered:
+            self.enter(st)
+        row = self.row
+        row[lk.O_MPOS:lk.O_MPOS + 5] = positions[:5]
+        if not lk.control_step(self.ci, row, t, self.CTL, self.PR, self.RULES, self.AX,
+                               self.GA, self.LAW, self.LG, self.SOS, self.FO, self.LS,
+                               self.CI):
+            return None
+        st.saturated_steps = int(self.CI[5 + self.ci])
+        o = lk.O_VOLT + 2 * self.a0
+        return row[o:o + self.n].tolist()

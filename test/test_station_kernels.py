@@ -1,0 +1,143 @@
+"""The stations' compiled steps (engine.station_kernels, what the plant, sensors and
+controller nodes step through) against the stations' Python: the same bag byte for
+byte, the same end state, trips and counters, through the hand-overs between them (a
+trip, a halt, a fault, live gains, a restart of the law)."""
+import os
+
+import pytest
+
+from amb_ros.engine.core import CoreStack
+from amb_ros.model import kernels
+from amb_ros.stack import load_stack
+
+pytestmark = pytest.mark.skipif(not kernels.available(), reason='numba is a requirement')
+HERE = os.path.dirname(os.path.abspath(__file__))
+CONFIG = os.path.join(HERE, '..', 'config')
+
+
+def _messages(bag):
+    from pathlib import Path
+
+    from rosbags.rosbag2 import Reader
+    out = {}
+    with Reader(Path(bag)) as r:
+        for c, t, raw in r.messages():
+            out.setdefault(c.topic, []).append((t, bytes(raw)))
+    return out
+
+
+def _run(cfg, bag, compiled, at=None, action=None):
+    """The core engine's stations stepped one by one (its compiled whole step off), each
+    through its compiled kernel when ``compiled``; ``action(st)`` before step ``at``."""
+    st = CoreStack(cfg, bag, compiled=False)
+    st._t0 = 0                              # log times comparable across the two runs
+    if compiled:
+        for s in (st.plant, st.sensors, st.axial, st.radial):
+            s.use_compiled()
+    try:
+        while st.step():
+            if at is not None and st.plant.k in at:
+                action(st)
+    finally:
+        st.close()
+    return st
+
+
+def _both(tmp_path, files, duration, at=None, action=None, **nodes):
+    cfg = load_stack([os.path.join(CONFIG, f) for f in files])
+    cfg['plant']['duration'] = duration
+    for node, values in nodes.items():
+        cfg[node].update(values)
+    fast = _run(cfg, tmp_path / 'compiled', True, at, action)
+    ref = _run(cfg, tmp_path / 'python', False, at, action)
+    a, b = _messages(tmp_path / 'compiled'), _messages(tmp_path / 'python')
+    assert sorted(a) == sorted(b)
+    for topic in b:
+        assert a[topic] == b[topic], (topic, len(a[topic]), len(b[topic]))
+    assert fast.final() == ref.final()
+    assert fast.notes == ref.notes
+    for x, y in ((fast.axial, ref.axial), (fast.radial, ref.radial)):
+        assert x.saturated_steps == y.saturated_steps
+    for s in (ref.plant, ref.sensors, ref.axial, ref.radial):
+        assert s.compiled_steps == 0
+    n = int(round(duration / cfg['plant']['dt']))
+    return fast, ref, n, a
+
+
+def test_the_default_run_is_the_stations_step_for_step(tmp_path):
+    """Lift-off, the ramp, the spin-up from 0.6 s (the keyphasor's marks), the noise of
+    the probes: every step in the kernels, the Python's bag."""
+    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.9)
+    assert fast.plant.compiled_steps == n          # the last step is answered, not taken
+    for s in (fast.sensors, fast.axial, fast.radial):
+        assert s.compiled_steps == n + 1
+    assert fast.sensors.keyphasor.marks == []     # the kernel's while it steps...
+    fast.sensors._drop_kernel()                   # ...the keyphasor's once it has left
+    assert fast.sensors.keyphasor.marks == ref.sensors.keyphasor.marks
+    assert len(ref.sensors.keyphasor.marks) == 3
+    assert fast.sensors.model.pos.noise == ref.sensors.model.pos.noise
+
+
+def test_probe_errors_and_planes_are_the_stations(tmp_path):
+    fast, _, n, _ = _both(tmp_path, ['default.yaml'], 0.5, sensors={
+        'position.offset': 1e-6, 'position.gain': 1.02, 'position.runout': 2e-6,
+        'position.runout_phase': 0.4, 'sensor_offset_a': 0.01, 'current.offset': 0.01,
+        'current.noise': 0.002, 'seed': 5}, plant={'spin.start': 0.1})
+    assert fast.sensors.compiled_steps == n + 1
+
+
+def test_a_trip_hands_the_steps_after_it_to_the_python(tmp_path):
+    """The amplifiers' over-current trip during the lift-off: the plant's kernel leaves
+    the tripping step to the Python, the controllers de-levitate in Python."""
+    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.3,
+                               plant={'amplifier.max_current': 3.0,
+                                      'amplifier.current_time': 0.001})
+    assert ref.trips and ref.trips[0]['rule'] == 'coil current'
+    k_trip = int(round(ref.trips[0]['t'] / 1e-4))
+    assert 0 < fast.plant.compiled_steps < k_trip <= n
+    assert 0 < fast.radial.compiled_steps <= k_trip + 1
+    assert '/amb/protection/trip' in msgs
+
+
+@pytest.mark.parametrize('scenario', ['controller_stops.yaml', 'shock_large.yaml',
+                                      'probe_open.yaml'])
+def test_faults_are_the_stations(tmp_path, scenario):
+    """A controller that halts (its kernel meets fault.stop_at and leaves the step), a
+    shock on the plant (a fault on the plant: its Python steps) and an open probe (the
+    sensors' faults applied after the compiled measurement)."""
+    fast, ref, n, _ = _both(tmp_path, ['default.yaml', 'faults/' + scenario], 0.25)
+    assert ref.trips or ref.plant.events
+    assert fast.sensors.compiled_steps == fast.plant.k + 1 or \
+        fast.sensors.compiled_steps > 1400
+
+
+@pytest.mark.parametrize('files,coordinates', [
+    (['flexible.yaml'], 'bearings'), (['default.yaml', 'lti_example.yaml'], 'modes')])
+def test_the_flexible_rotor_and_lti_laws_are_the_stations(tmp_path, files, coordinates):
+    """The flexible rotor (its probe planes, the notch of its lti law) and an lti law in
+    modal coordinates, the lift-off saturating the amplifiers (the anti-windup acts)."""
+    fast, ref, n, _ = _both(tmp_path, files, 0.3, axial_controller={'ramp_time': 0.0},
+                            radial_controller={'ramp_time': 0.0,
+                                               'lti.coordinates': coordinates})
+    assert fast.plant.compiled_steps == n
+    assert fast.radial.compiled_steps == n + 1
+    assert ref.axial.saturated_steps + ref.radial.saturated_steps > 0
+
+
+def test_live_gains_and_a_restarted_law_hand_over_their_state(tmp_path):
+    """New gains in force at step 1500 (the law's state handed back to it before they
+    change) and the sensors' and controllers' restart at step 2500: the Python's bag."""
+    def action(st):
+        if st.plant.k == 1500:
+            for c, node in ((st.axial, 'axial_controller'), (st.radial, 'radial_controller')):
+                new = dict(st.cfg[node])
+                new['cascade.Kp'] *= 1.2
+                c.new_law(new, c.stability, c.peak, c.margins)
+        else:
+            for s, node in ((st.sensors, 'sensors'), (st.axial, 'axial_controller'),
+                            (st.radial, 'radial_controller')):
+                s.restart(st.cfg[node])
+
+    fast, ref, n, _ = _both(tmp_path, ['default.yaml'], 0.3, at=(1500, 2500), action=action)
+    assert fast.radial.compiled_steps == n + 1
+    assert fast.radial.law.axes[0]._g == ref.radial.law.axes[0]._g
