@@ -59,15 +59,45 @@ def relative(topic):
     return topic
 
 
-class _At(BytesIO):
-    """A chunk assembled in memory whose tell() is the file offset it will land at."""
+class _Parts:
+    """A chunk's records kept as a list of byte strings until the chunk closes (one join
+    then), where rosbags keeps a BytesIO: that copies itself whole each time it grows,
+    about 20 times per 1 MiB chunk (most of the recorder's cost per message)."""
 
-    def __init__(self, base):
-        super().__init__()
-        self.base = base
+    def __init__(self):
+        self.parts = []
+        self.n = 0
+
+    def write(self, b):
+        if type(b) is not bytes:            # rosbags hands memoryviews of its records
+            b = bytes(b)
+        self.parts.append(b)
+        self.n += len(b)
+        return len(b)
 
     def tell(self):
-        return self.base + super().tell()
+        return self.n
+
+    def getvalue(self):
+        v = b''.join(self.parts)
+        self.parts = [v]
+        return v
+
+
+class _At:
+    """A chunk's records assembled in memory (a list of byte strings: _Parts), whose
+    tell() is the file offset they will land at."""
+
+    def __init__(self, base):
+        self.base = base
+        self.buf = _Parts()
+        self.write = self.buf.write
+
+    def tell(self):
+        return self.base + self.buf.n
+
+    def getvalue(self):
+        return self.buf.getvalue()
 
 
 BLOCK_MIN = 16               # write_batch packs this many messages of one length with numpy
@@ -99,11 +129,12 @@ def _close_chunk(st):
     size = ch.bio.tell()
     compressed = st.compressor(ch.bio.getvalue())
     comp = st.compression.encode()
-    rec = b''.join((struct.pack('<QQQII', ch.message_start_time, ch.message_end_time, size,
-                                0, len(comp)), comp, struct.pack('<Q', len(compressed)),
-                    compressed))
+    head = struct.pack('<QQQII', ch.message_start_time, ch.message_end_time, size, 0,
+                       len(comp)) + comp + struct.pack('<Q', len(compressed))
     chunk_start = st.bio.tell()
-    st.bio.write(b'\x06' + struct.pack('<Q', len(rec)) + rec)
+    # the record in pieces, not joined (the chunk is 1 MiB: each copy of it counts)
+    st.bio.write(b'\x06' + struct.pack('<Q', len(head) + len(compressed)) + head)
+    st.bio.write(compressed)
     chunk_end = st.bio.tell()
     offsets = []
     for cid, msgs in ch.msgs.items():
@@ -119,7 +150,7 @@ def _close_chunk(st):
     out.write(struct.pack('<QI', st.bio.tell() - chunk_end, len(comp)) + comp
               + struct.pack('<QQ', len(compressed), size))
     st.chunks.append(out)
-    st.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+    st.chunk = PendingChunk(2**63 - 1, 0, _Parts(), defaultdict(list))
 
 
 class BagWriter:
@@ -134,6 +165,7 @@ class BagWriter:
             raise ValueError('topics %s are not in the contract: %s' % (unknown, sorted(TYPES)))
         self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
+        self.writer.storage.chunk.bio = _Parts()     # empty yet: the records come next
         self.reserve = self.path / '.space-reserve'
         with open(self.reserve, 'wb') as f:
             try:
@@ -242,7 +274,7 @@ class BagWriter:
         n = len(raws)
         if n >= BLOCK_MIN:
             size = len(raws[0])
-            if all(len(r) == size for r in raws):     # one layout (a stepped topic): numpy
+            if len(set(map(len, raws))) == 1:         # one layout (a stepped topic): numpy
                 return self.write_block(topic, np.frombuffer(b''.join(raws), np.uint8)
                                         .reshape(n, size), times)
         self._write_each(topic, raws, times)
