@@ -2,8 +2,8 @@
 plant (the rigid rotor or the flexible one), probes, keyphasor, both laws (cascade, PID,
 three-loop or lti) with their trip rules, the amplifiers' over-current watch, for a
 block of steps at once (``loop_block``), made of one function per station:
-``plant_outputs`` and ``plant_advance`` (``plant_block`` both), ``sense``, ``control``
-(``control_step``). The loop nodes step their stations through those same functions
+``plant_outputs`` and ``plant_advance`` (``plant_block`` both), ``sense`` (``sense_in``),
+``control`` (``control_step``). The loop nodes step their stations through those same functions
 (``engine.station_kernels``), one station and one step per call.
 
 It is the same arithmetic in the same order as the Python stations it stands in for
@@ -458,6 +458,18 @@ def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
 
 
 @_jit
+def sense_in(IN, n, row, t, PP, BP, NP, NC, CI, KP, nm):
+    """``sense`` of the state topic's n positions, n velocities and the ten coil currents
+    in ``IN`` (one array: the sensor station's compiled step, engine.station_kernels)."""
+    for j in range(n):
+        row[O_POS + j] = IN[j]
+        row[O_VEL + j] = IN[n + j]
+    for j in range(10):
+        row[O_CUR + j] = IN[2 * n + j]
+    sense(row, t, PP, BP, NP, NC, CI, KP, nm)
+
+
+@_jit
 def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     """ControllerStation.step of controller ci (0 the axial, 1 the radial) at time t from
     the measured positions in ``row``: the trip rules, the law, the voltages into row's
@@ -519,7 +531,8 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
     (2, 22) the two controllers' trip rules; GA (5, 12) the axes' gains; CTL: each
     controller's stop_at (axial, radial). LAW: each controller's law (0 the cascade,
     1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of
-    ``nm`` modes: Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
+    ``nm`` modes: Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb
+    inverted, gv, G, Kd, Cd
     (FlexiblePlant.modal_args); nm = 0: the rigid rotor (those unused)."""
     dt_ns = np.int64(PP[1])
     for i in range(n):
@@ -549,12 +562,12 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
 
 
 def cache_ready():
-    """False when ``loop_block`` or one of the stations' steps (``plant_block``, ``sense``,
-    ``control_step``) has no up-to-date entry in numba's disk cache yet (its first call
-    then compiles it: about a minute on a small machine, once). Asked as numba asks when
-    it loads: the index's source stamp (numba's hash of this file, not its modification
-    time, which a checkout changes alone) against this file's."""
-    for f in (loop_block, plant_block, sense, control_step):
+    """False when ``loop_block`` or one of the stations' steps (``plant_block``,
+    ``sense_in``, ``control_step``) has no up-to-date entry in numba's disk cache yet
+    (its first call then compiles it: about a minute on a small machine, once). Asked as
+    numba asks when it loads: the index's source stamp (numba's hash of this file, not
+    its modification time, which a checkout changes alone) against this file's."""
+    for f in (loop_block, plant_block, sense_in, control_step):
         try:
             load_index = f._cache._cache_file._load_index
         except AttributeError:            # numba missing, or another numba: not ours to say

@@ -1,5 +1,5 @@
 """The loop nodes' compiled steps: each station's step through the ``loop_kernel``
-functions the core engine's compiled step is made of (``plant_block``, ``sense``,
+functions the core engine's compiled step is made of (``plant_block``, ``sense_in``,
 ``control_step``), on arrays the station keeps beside its Python objects.
 
 A station switched to its compiled step (``use_compiled``) takes each step here while
@@ -74,9 +74,9 @@ class PlantKernel:
         st.s = self._s = self.S.copy() if self.flexible else self.S.tolist()
         CI = self.CI.tolist()
         st.k, st.contacts, st.last_contact = CI[0], CI[1], CI[2]
-        r, n = self.row, self.n
-        st._out = (r[lk.O_POS:lk.O_POS + n].tolist(), r[lk.O_VEL:lk.O_VEL + n].tolist(),
-                   r[lk.O_CUR:lk.O_CUR + 10].tolist())
+        r, n = self.row[:lk.O_CUR + 10].tolist(), self.n     # one conversion, then slices
+        st._out = (r[lk.O_POS:lk.O_POS + n], r[lk.O_VEL:lk.O_VEL + n],
+                   r[lk.O_CUR:lk.O_CUR + 10])
         st._out_k = CI[0]
         return True
 
@@ -93,12 +93,13 @@ class SensorKernel:
         self.nm = 1 if st.flexible else 0
         self.row = np.zeros(lk.N_OUT)
         self.CI = np.zeros(7, dtype=np.int64)
+        self.n_in, self.IN = 0, None               # the inputs' length, and their array
         self.entered = False
 
     def warm(self):
         """One throw-away call (see PlantKernel.warm)."""
-        lk.sense(self.row.copy(), 0.0, self.PP, self.BP, np.zeros((1, 5)), np.zeros((1, 10)),
-                 self.CI.copy(), np.zeros(9), self.nm)
+        lk.sense_in(np.zeros(22), 6, self.row.copy(), 0.0, self.PP, self.BP, np.zeros((1, 5)),
+                    np.zeros((1, 10)), self.CI.copy(), np.zeros(9), self.nm)
 
     def enter(self):
         self.KP = pk.keyphasor_row(self.keyphasor)
@@ -125,13 +126,15 @@ class SensorKernel:
         if CI[4] >= len(self.NC):
             self.NC, CI[4] = pk.noise_more(self.model.cur, self.NC[CI[4]:], 1), 0
         n = len(p)
-        row[lk.O_POS:lk.O_POS + n] = p
-        row[lk.O_VEL:lk.O_VEL + n] = v
-        row[lk.O_CUR:lk.O_CUR + 10] = cur
-        lk.sense(row, t, self.PP, self.BP, self.NP, self.NC, CI, self.KP, self.nm)
-        key = row[lk.O_KEY:lk.O_KEY + 2].tolist()
-        return (row[lk.O_MPOS:lk.O_MPOS + 5].tolist(), row[lk.O_MVEL:lk.O_MVEL + 5].tolist(),
-                row[lk.O_MCUR:lk.O_MCUR + 10].tolist(), (key[0], key[1]))
+        if n != self.n_in:
+            self.n_in, self.IN = n, np.zeros(2 * n + 10)
+        self.IN[:] = [*p, *v, *cur]                # one conversion of the three
+        lk.sense_in(self.IN, n, row, t, self.PP, self.BP, self.NP, self.NC, CI, self.KP,
+                    self.nm)
+        r = row[lk.O_KEY:lk.O_MVEL + 5].tolist()   # one conversion, then slices
+        o = lk.O_KEY
+        return (r[lk.O_MPOS - o:lk.O_MPOS - o + 5], r[lk.O_MVEL - o:lk.O_MVEL - o + 5],
+                r[lk.O_MCUR - o:lk.O_MCUR - o + 10], (r[0], r[1]))
 
 
 class ControllerKernel:
