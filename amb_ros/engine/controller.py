@@ -83,6 +83,9 @@ class ControllerStation:
         """Take the steps the compiled kernel covers through it (engine.station_kernels:
         the core engine's arithmetic); the others, and any law it does not cover, stay
         this station's Python. The kernel is loaded (or compiled, once per machine) now."""
+        from amb_ros.model import kernels
+        if not kernels.available():        # without numba the Python steps
+            return
         self.compiled = True
         kern = self._compiled()
         if kern is not None:

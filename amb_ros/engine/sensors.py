@@ -28,6 +28,9 @@ class SensorStation:
         (engine.station_kernels: the core engine's arithmetic); other probes stay this
         station's Python. The faults are applied after, as always. The kernel is loaded
         (or compiled, once per machine) now."""
+        from amb_ros.model import kernels
+        if not kernels.available():        # without numba the Python steps
+            return
         self.compiled = True
         kern = self._compiled()
         if kern is not None:
