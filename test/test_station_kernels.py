@@ -141,3 +141,13 @@ def test_live_gains_and_a_restarted_law_hand_over_their_state(tmp_path):
     fast, ref, n, _ = _both(tmp_path, ['default.yaml'], 0.3, at=(1500, 2500), action=action)
     assert fast.radial.compiled_steps == n + 1
     assert fast.radial.law.axes[0]._g == ref.radial.law.axes[0]._g
+
+
+def test_a_live_halt_is_the_stations(tmp_path):
+    """fault.stop_at set live (the controller node's post-set writes it on the station)
+    at step 500: the compiled radial controller halts at 0.1 s as the Python one does."""
+    def action(st):
+        st.radial.stop_at = 0.1
+    fast, ref, n, _ = _both(tmp_path, ['default.yaml'], 0.2, at=(500,), action=action)
+    assert ref.radial.stopped and fast.radial.stopped
+    assert fast.radial.compiled_steps == 1000      # steps 0..999, then the halt

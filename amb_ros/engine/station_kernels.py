@@ -197,6 +197,7 @@ class ControllerKernel:
             self.enter(st)
         row = self.row
         row[lk.O_MPOS:lk.O_MPOS + 5] = positions[:5]
+        self.CTL[self.ci] = st.stop_at          # a live fault.stop_at sets it on the station
         if not lk.control_step(self.ci, row, t, self.CTL, self.PR, self.RULES, self.AX,
                                self.GA, self.LAW, self.LG, self.SOS, self.FO, self.LS,
                                self.CI):
