@@ -60,6 +60,9 @@ def test_the_flexible_plants_compiled_step_agrees_with_its_python_step():
     for k in range(2000):
         t = 0.55 + k * dt
         v = drive(k)
+        if k == 500:                        # the unbalance's forcing from here on
+            for pl in (c, py):
+                pl.add_unbalance(1e-5, 0.3)
         sc, cc = c.step(sc, t, v, dt, 1)
         sp, cp = py.step(sp, t, v, dt, 1)
         assert cc == cp

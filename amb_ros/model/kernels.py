@@ -126,80 +126,92 @@ def rigid_rk4(s, v, h, w, c, q, load, loaded):
 
 
 @_jit
-def magnets(view, v, c):
-    """FlexiblePlant._magnets: (forces (5), flux rates (10)) at the bearing-plane view."""
-    forces = np.empty(5)
-    rates = np.empty(10)
-    for j in range(5):
-        if j == 0:
+def flexible_derivative(s, v, om, dom, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm, d):
+    """FlexiblePlant.derivative without the contact model, into ``d``; Kd, Cd: the
+    diagonals of the modal stiffness and damping. Written as loops over the modes (no
+    temporary arrays: a third of the time of the array form, the same sums)."""
+    o = 1 + 2 * nm
+    ps = 2 + 4 * nm
+    # the bearing planes' displacements and velocities (FlexiblePlant._at with Pb)
+    xa_ = xb_ = ya_ = yb_ = vxa = vxb = vya = vyb = 0.0
+    for j in range(nm):
+        p0, p1 = Pb[0, j], Pb[1, j]
+        qx, qy, wx, wy = s[1 + j], s[1 + nm + j], s[o + 1 + j], s[o + 1 + nm + j]
+        xa_ += p0 * qx
+        xb_ += p1 * qx
+        ya_ += p0 * qy
+        yb_ += p1 * qy
+        vxa += p0 * wx
+        vxb += p1 * wx
+        vya += p0 * wy
+        vyb += p1 * wy
+    # the magnets (FlexiblePlant._magnets): forces and flux rates
+    F = np.empty(5)
+    pos = (s[0], xa_, ya_, xb_, yb_)
+    for jj in range(5):
+        if jj == 0:
             kk, gg, LL, KK, RR = c[0], c[1], c[2], c[3], c[4]
         else:
             kk, gg, LL, KK, RR = c[5], c[6], c[7], c[8], c[9]
-        x = view[j]
+        x = pos[jj]
         gp, gm = gg - x, gg + x
-        a1, a2 = view[10 + 2 * j] / (LL * gp + KK), view[11 + 2 * j] / (LL * gm + KK)
-        forces[j] = kk * (a1 * a1 - a2 * a2)
-        rates[2 * j] = v[2 * j] - RR * a1 * gp
-        rates[2 * j + 1] = v[2 * j + 1] - RR * a2 * gm
-    return forces, rates
-
-
-@_jit
-def flexible_derivative(s, v, om, dom, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
-    """FlexiblePlant.derivative without the contact model; Kd, Cd: the diagonals of the
-    modal stiffness and damping."""
-    qx, qy = s[1:1 + nm], s[1 + nm:1 + 2 * nm]
-    o = 1 + 2 * nm
-    vx, vy = s[o + 1:o + 1 + nm], s[o + 1 + nm:o + 1 + 2 * nm]
-    ps = 2 + 4 * nm
-    xa_, xb_ = Pb[0] @ qx, Pb[1] @ qx
-    ya_, yb_ = Pb[0] @ qy, Pb[1] @ qy
-    vxa, vxb = Pb[0] @ vx, Pb[1] @ vx
-    vya, vyb = Pb[0] @ vy, Pb[1] @ vy
-    view = np.empty(21)
-    view[0], view[1], view[2], view[3], view[4] = s[0], xa_, ya_, xb_, yb_
-    view[5], view[6], view[7], view[8], view[9] = s[o], vxa, vya, vxb, vyb
-    view[10:20] = s[ps:ps + 10]
-    view[20] = s[-1]
-    F, dpsi = magnets(view, v, c)
+        a1, a2 = s[ps + 2 * jj] / (LL * gp + KK), s[ps + 2 * jj + 1] / (LL * gm + KK)
+        F[jj] = kk * (a1 * a1 - a2 * a2)
+        d[ps + 2 * jj] = v[2 * jj] - RR * a1 * gp
+        d[ps + 2 * jj + 1] = v[2 * jj + 1] - RR * a2 * gm
     fz, fxa, fya, fxb, fyb = F[0], F[1], F[2], F[3], F[4]
     if loaded:
         fz, fxa, fya, fxb, fyb = (fz + load[0], fxa + load[1], fya + load[2],
                                   fxb + load[3], fyb + load[4])
     m = q[0]
     gx, gy = q[4] / m, q[5] / m
-    fx = Pb[0] * fxa + Pb[1] * fxb + gv * gx
-    fy = Pb[0] * fya + Pb[1] * fyb + gv * gy
     me = q[7]
+    e = ux = uy = 0.0
     if me != 0.0:
         e = me / m
         th = s[-1] + q[8]
         cs, sn = math.cos(th), math.sin(th)
-        fx = fx + gv * e * (om * om * cs + dom * sn)
-        fy = fy + gv * e * (om * om * sn - dom * cs)
-    ax = fx - Cd * vx - Kd * qx - G @ (om * vy + dom * qy)
-    ay = fy - Cd * vy - Kd * qy + G @ (om * vx + dom * qx)
-    d = np.empty(s.shape[0])
+        ux, uy = om * om * cs + dom * sn, om * om * sn - dom * cs
+    # the modal accelerations: forces, unbalance, damping, stiffness, gyroscopic coupling
+    for i in range(nm):
+        gxv = gyv = 0.0
+        for j in range(nm):
+            gxv += G[i, j] * (om * s[o + 1 + nm + j] + dom * s[1 + nm + j])
+            gyv += G[i, j] * (om * s[o + 1 + j] + dom * s[1 + j])
+        fx = Pb[0, i] * fxa + Pb[1, i] * fxb + gv[i] * gx
+        fy = Pb[0, i] * fya + Pb[1, i] * fyb + gv[i] * gy
+        if me != 0.0:
+            fx = fx + gv[i] * e * ux
+            fy = fy + gv[i] * e * uy
+        d[o + 1 + i] = fx - Cd[i] * s[o + 1 + i] - Kd[i] * s[1 + i] - gxv
+        d[o + 1 + nm + i] = fy - Cd[i] * s[o + 1 + nm + i] - Kd[i] * s[1 + nm + i] + gyv
+        d[1 + i] = s[o + 1 + i]
+        d[1 + nm + i] = s[o + 1 + nm + i]
     d[0] = s[o]
-    d[1:1 + nm] = vx
-    d[1 + nm:1 + 2 * nm] = vy
     d[o] = (fz + q[6]) / m
-    d[o + 1:o + 1 + nm] = ax
-    d[o + 1 + nm:o + 1 + 2 * nm] = ay
-    d[ps:ps + 10] = dpsi
     d[-1] = om
-    return d
 
 
 @_jit
 def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
     """One RK4 sub-step of the flexible plant (FlexiblePlant.step's)."""
+    n = s.shape[0]
+    k1, k2, k3, k4, x = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     f = flexible_derivative
-    k1 = f(s, v, w[0], w[1], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
-    k2 = f(s + 0.5 * h * k1, v, w[2], w[3], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
-    k3 = f(s + 0.5 * h * k2, v, w[2], w[3], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
-    k4 = f(s + h * k3, v, w[4], w[5], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
-    return s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    f(s, v, w[0], w[1], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm, k1)
+    for i in range(n):
+        x[i] = s[i] + 0.5 * h * k1[i]
+    f(x, v, w[2], w[3], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm, k2)
+    for i in range(n):
+        x[i] = s[i] + 0.5 * h * k2[i]
+    f(x, v, w[2], w[3], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm, k3)
+    for i in range(n):
+        x[i] = s[i] + h * k3[i]
+    f(x, v, w[4], w[5], c, q, load, loaded, Pb, gv, G, Kd, Cd, nm, k4)
+    h6 = h / 6.0
+    for i in range(n):
+        x[i] = s[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+    return x
 
 
 @_jit
