@@ -7,7 +7,7 @@ without a bag (the kernel alone: where a step goes).
   python bench/engine_bench.py [--duration 1.0] [--repeat 3]   (./amb shell, own ROS_DOMAIN_ID)
 
 Prints a table and ``RESULT {...}``: steps/s of each engine (medians of ``--repeat``
-runs), the ratios core/graph and flexible/rigid per engine, the compiled step's split
+runs, taken round-robin over the rotors and engines), the ratios core/graph and flexible/rigid per engine, the compiled step's split
 into kernel and recording, and the first call's time in the process (loading the
 kernels from numba's disk cache; on a machine's first run it compiles them: ``amb-run
 --engine core`` says so). The steps/s are of later runs.
@@ -64,24 +64,32 @@ def main():
     ap.add_argument('--repeat', type=int, default=3, help='runs per case (their median)')
     a = ap.parse_args()
     from amb_ros.stack import load_stack
-    out, first = {}, {}
+    out, first, cfgs = {}, {}, {}
     for rotor, path in (('rigid', 'default.yaml'), ('flexible', 'flexible.yaml')):
-        cfg = load_stack(os.path.join(CONFIG, path))
+        cfg = cfgs[rotor] = load_stack(os.path.join(CONFIG, path))
         cfg['plant']['duration'] = a.duration
         first[rotor] = warm(cfg)
         print('%-16s %8.2f s (first call in this process)' % ('load-' + rotor, first[rotor]))
-        for name, fn in (('core', core), ('core-nobag', lambda c, b: core(c, None)),
-                         ('python', lambda c, b: core(c, b, False)), ('graph', graph)):
-            runs = []
-            for _ in range(a.repeat):
+    cases = (('core', core), ('core-nobag', lambda c, b: core(c, None)),
+             ('python', lambda c, b: core(c, b, False)), ('graph', graph))
+    # the repeats round-robin over the rotors and the engines: a machine whose speed
+    # drifts during the run (a shared host) shifts every case alike, and the ratios hold
+    runs = {}
+    for r in range(a.repeat):
+        for rotor in ('rigid', 'flexible'):
+            for name, fn in cases:
                 d = tempfile.mkdtemp()
                 try:
-                    runs.append(fn(cfg, os.path.join(d, 'bag')))
+                    x = fn(cfgs[rotor], os.path.join(d, 'bag'))
                 finally:
                     shutil.rmtree(d, ignore_errors=True)
-            out['%s-%s' % (name, rotor)] = statistics.median(runs)
-            print('%-16s %8.0f steps/s' % ('%s-%s' % (name, rotor), out['%s-%s' % (name, rotor)]),
-                  flush=True)
+                runs.setdefault('%s-%s' % (name, rotor), []).append(x)
+                print('  run %d/%d  %-20s %8.0f steps/s' % (r + 1, a.repeat,
+                                                          '%s-%s' % (name, rotor), x),
+                      flush=True)
+    for key, xs in runs.items():
+        out[key] = statistics.median(xs)
+        print('%-20s %8.0f steps/s' % (key, out[key]))
     # where a compiled core step goes: the kernel (no bag) and the recording (the rest)
     split = {r: {'kernel_us': 1e6 / out['core-nobag-%s' % r],
                  'recording_us': 1e6 / out['core-%s' % r] - 1e6 / out['core-nobag-%s' % r]}
