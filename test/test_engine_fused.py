@@ -5,27 +5,12 @@ hand steps over between them (a trip, a halted controller, a fault's onset)."""
 import os
 
 import pytest
+from core_runs import OVERCURRENT_TRIP, assert_same_runs, scenario, trip_step
 
 from amb_ros.engine.core import CoreStack
 from amb_ros.model import kernels
-from amb_ros.stack import load_stack
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason='numba is a requirement')
-HERE = os.path.dirname(os.path.abspath(__file__))
-CONFIG = os.path.join(HERE, '..', 'config')
-
-
-def _messages(bag):
-    from pathlib import Path
-
-    from rosbags.rosbag2 import Reader
-    out = {}
-    with Reader(Path(bag)) as r:
-        for c, t, raw in r.messages():
-            out.setdefault(c.topic, []).append((t, bytes(raw)))
-    return out
-
-
 def _run(cfg, bag, compiled):
     st = CoreStack(cfg, bag, compiled=compiled)
     st._t0 = 0                              # log times comparable across the two runs
@@ -36,23 +21,11 @@ def _run(cfg, bag, compiled):
     return st
 
 
-def _both(tmp_path, files, duration, plant=None, sensors=None, **nodes):
-    cfg = load_stack([os.path.join(CONFIG, f) for f in files])
-    cfg['plant']['duration'] = duration
-    cfg['plant'].update(plant or {})
-    cfg['sensors'].update(sensors or {})
-    for node, values in nodes.items():
-        cfg[node].update(values)
+def _both(tmp_path, files, duration, **nodes):
+    cfg = scenario(files, duration, **nodes)
     fast = _run(cfg, tmp_path / 'compiled', True)
     ref = _run(cfg, tmp_path / 'python', False)
-    a, b = _messages(tmp_path / 'compiled'), _messages(tmp_path / 'python')
-    assert sorted(a) == sorted(b)
-    for topic in b:
-        assert a[topic] == b[topic], (topic, len(a[topic]), len(b[topic]))
-    assert fast.final() == ref.final()
-    assert fast.notes == ref.notes
-    for x, y in ((fast.axial, ref.axial), (fast.radial, ref.radial)):
-        assert x.saturated_steps == y.saturated_steps
+    a = assert_same_runs(fast, ref, tmp_path / 'compiled', tmp_path / 'python')
     assert ref.fused is None
     n = int(round(duration / cfg['plant']['dt']))
     return fast, ref, n, a
@@ -110,11 +83,8 @@ def test_the_compiled_cascade_is_the_python_one_on_a_pwm():
 def test_a_trip_hands_the_rest_of_the_run_to_the_stations(tmp_path):
     """The amplifiers' over-current trip during the lift-off: the kernel leaves the
     tripping step undone, the stations take it and every step after."""
-    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.3,
-                               plant={'amplifier.max_current': 3.0,
-                                      'amplifier.current_time': 0.001})
-    assert ref.trips and ref.trips[0]['rule'] == 'coil current'
-    k_trip = int(round(ref.trips[0]['t'] / 1e-4))
+    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.3, plant=OVERCURRENT_TRIP)
+    k_trip = trip_step(ref, 1e-4)
     assert 0 < fast.fused.steps < k_trip <= n
     assert '/amb/protection/trip' in msgs
 

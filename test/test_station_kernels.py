@@ -2,30 +2,13 @@
 controller nodes step through) against the stations' Python: the same bag byte for
 byte, the same end state, trips and counters, through the hand-overs between them (a
 trip, a halt, a fault, live gains, a restart of the law)."""
-import os
-
 import pytest
+from core_runs import OVERCURRENT_TRIP, assert_same_runs, scenario, trip_step
 
 from amb_ros.engine.core import CoreStack
 from amb_ros.model import kernels
-from amb_ros.stack import load_stack
 
 pytestmark = pytest.mark.skipif(not kernels.available(), reason='numba is a requirement')
-HERE = os.path.dirname(os.path.abspath(__file__))
-CONFIG = os.path.join(HERE, '..', 'config')
-
-
-def _messages(bag):
-    from pathlib import Path
-
-    from rosbags.rosbag2 import Reader
-    out = {}
-    with Reader(Path(bag)) as r:
-        for c, t, raw in r.messages():
-            out.setdefault(c.topic, []).append((t, bytes(raw)))
-    return out
-
-
 def _run(cfg, bag, compiled, at=None, action=None):
     """The core engine's stations stepped one by one (its compiled whole step off), each
     through its compiled kernel when ``compiled``; ``action(st)`` before step ``at``."""
@@ -44,20 +27,10 @@ def _run(cfg, bag, compiled, at=None, action=None):
 
 
 def _both(tmp_path, files, duration, at=None, action=None, **nodes):
-    cfg = load_stack([os.path.join(CONFIG, f) for f in files])
-    cfg['plant']['duration'] = duration
-    for node, values in nodes.items():
-        cfg[node].update(values)
+    cfg = scenario(files, duration, **nodes)
     fast = _run(cfg, tmp_path / 'compiled', True, at, action)
     ref = _run(cfg, tmp_path / 'python', False, at, action)
-    a, b = _messages(tmp_path / 'compiled'), _messages(tmp_path / 'python')
-    assert sorted(a) == sorted(b)
-    for topic in b:
-        assert a[topic] == b[topic], (topic, len(a[topic]), len(b[topic]))
-    assert fast.final() == ref.final()
-    assert fast.notes == ref.notes
-    for x, y in ((fast.axial, ref.axial), (fast.radial, ref.radial)):
-        assert x.saturated_steps == y.saturated_steps
+    a = assert_same_runs(fast, ref, tmp_path / 'compiled', tmp_path / 'python')
     for s in (ref.plant, ref.sensors, ref.axial, ref.radial):
         assert s.compiled_steps == 0
     n = int(round(duration / cfg['plant']['dt']))
@@ -89,11 +62,8 @@ def test_probe_errors_and_planes_are_the_stations(tmp_path):
 def test_a_trip_hands_the_steps_after_it_to_the_python(tmp_path):
     """The amplifiers' over-current trip during the lift-off: the plant's kernel leaves
     the tripping step to the Python, the controllers de-levitate in Python."""
-    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.3,
-                               plant={'amplifier.max_current': 3.0,
-                                      'amplifier.current_time': 0.001})
-    assert ref.trips and ref.trips[0]['rule'] == 'coil current'
-    k_trip = int(round(ref.trips[0]['t'] / 1e-4))
+    fast, ref, n, msgs = _both(tmp_path, ['default.yaml'], 0.3, plant=OVERCURRENT_TRIP)
+    k_trip = trip_step(ref, 1e-4)
     assert 0 < fast.plant.compiled_steps < k_trip <= n
     assert 0 < fast.radial.compiled_steps <= k_trip + 1
     assert '/amb/protection/trip' in msgs

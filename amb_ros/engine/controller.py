@@ -111,14 +111,8 @@ class ControllerStation:
                 kern.leave()
             return None
         if kern is None:
-            if self._uncovered is self.law:
-                return None
-            from amb_ros.engine import packing
-            if not packing.law_covered(self.law):
-                self._uncovered = self.law      # asked once per law
-                return None
-            from amb_ros.engine.station_kernels import ControllerKernel
-            kern = self._kernel = ControllerKernel(self)
+            from amb_ros.engine import station_kernels as sk
+            kern = sk.new_kernel(self, self.law, sk.pk.law_covered, sk.ControllerKernel)
         return kern
 
     @staticmethod

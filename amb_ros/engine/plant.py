@@ -78,14 +78,9 @@ class PlantStation:
                 kern.leave(self)
             return None
         if kern is None:
-            if self._uncovered is self.model:
-                return None
-            from amb_ros.engine import packing
-            if not packing.plant_covered(self):
-                self._uncovered = self.model   # asked once per model
-                return None
-            from amb_ros.engine.station_kernels import PlantKernel
-            kern = self._kernel = PlantKernel(self)
+            from amb_ros.engine import station_kernels as sk
+            kern = sk.new_kernel(self, self.model, lambda m: sk.pk.plant_covered(self),
+                                 sk.PlantKernel)
         return kern
 
     def rebuild(self, p):

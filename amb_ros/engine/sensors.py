@@ -47,14 +47,8 @@ class SensorStation:
             self._drop_kernel()
             kern = None
         if kern is None:
-            if self._uncovered is self.model:
-                return None
-            from amb_ros.engine import packing
-            if not packing.banks_covered(self.model):
-                self._uncovered = self.model    # asked once per model
-                return None
-            from amb_ros.engine.station_kernels import SensorKernel
-            kern = self._kernel = SensorKernel(self)
+            from amb_ros.engine import station_kernels as sk
+            kern = sk.new_kernel(self, self.model, sk.pk.banks_covered, sk.SensorKernel)
         return kern
 
     def rebuild(self, new, model=None):

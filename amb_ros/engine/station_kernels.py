@@ -20,6 +20,19 @@ from amb_ros.engine import packing as pk
 from amb_ros.model.flexible import FlexiblePlant
 
 
+def new_kernel(st, key, covered, make):
+    """The station ``st``'s new kernel (``make(st)``) when ``covered(key)`` holds for what
+    it steps (``key``: its model or its law), else None; asked once per key (a key
+    found not covered is kept as ``st._uncovered``)."""
+    if st._uncovered is key:
+        return None
+    if not covered(key):
+        st._uncovered = key
+        return None
+    st._kernel = make(st)
+    return st._kernel
+
+
 class PlantKernel:
     """The compiled step of a PlantStation ``st`` whose model ``plant_covered`` says it
     covers (no faults, the amplifiers on: the station asks before each step)."""
