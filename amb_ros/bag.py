@@ -84,20 +84,16 @@ class _Parts:
         return v
 
 
-class _At:
-    """A chunk's records assembled in memory (a list of byte strings: _Parts), whose
-    tell() is the file offset they will land at."""
+class _At(_Parts):
+    """A chunk's records assembled in memory, whose tell() is the file offset they will
+    land at."""
 
     def __init__(self, base):
+        super().__init__()
         self.base = base
-        self.buf = _Parts()
-        self.write = self.buf.write
 
     def tell(self):
-        return self.base + self.buf.n
-
-    def getvalue(self):
-        return self.buf.getvalue()
+        return self.base + self.n
 
 
 BLOCK_MIN = 16               # write_batch packs this many messages of one length with numpy

@@ -156,13 +156,17 @@ _S('voronkov.grid', 201, 'region-of-attraction grid (amb-analyze)', lo=11, hi=20
 _S('voronkov.dt', 0.001, 'transient integration step (amb-analyze)', lo=0.0, hi=0.05,
    open_lo=True)
 
+
+def _kernel(schema, what, python_for):
+    """The loop nodes' ``kernel``: their station's step compiled or in Python."""
+    schema.add('kernel', 'compiled', "the step: compiled (numba, cached: the core engine's "
+               'compiled %s; Python for %s) or python (the reference)' % (what, python_for),
+               choices=('compiled', 'python'))
+
 PLANT = Schema()
 PLANT.add('substeps', 2, 'RK4 sub-steps per control period', lo=1, hi=1000)
-PLANT.add('kernel', 'compiled', 'the step: compiled (numba, cached: the plant node steps '
-          'through the core engine\'s compiled plant step, the RK4 of the rigid plant bit for '
-          'bit the Python one, the flexible to rounding; Python where numba is missing, with '
-          'touchdown.model contact, faults or a trip) or python (the reference)',
-          choices=('compiled', 'python'))
+_kernel(PLANT, 'plant step, the rigid RK4 bit for bit the Python one, the flexible to '
+        'rounding', 'touchdown.model contact, a fault acting, a trip or without numba')
 PLANT.add('mode', 'lockstep', 'lockstep: advance when both commands arrived; realtime: on a '
           'wall timer with the latest commands', choices=('lockstep', 'realtime'))
 PLANT.add('realtime_factor', 0.1, 'realtime mode: simulated seconds per wall second (the '
@@ -274,9 +278,8 @@ SENSORS.add('position.runout', 0.0, 'once-per-revolution error amplitude [m]', l
             hi=0.01)
 SENSORS.add('position.runout_phase', 0.0, 'runout phase [rad]', lo=-100.0, hi=100.0)
 SENSORS.add('seed', 0, 'seed of the noise', lo=0, hi=2 ** 31 - 1)
-SENSORS.add('kernel', 'compiled', 'the step: compiled (numba, cached: the core engine\'s '
-        'compiled probes and keyphasor, the same arithmetic as the Python; Python for probes with bandwidth or delay) or python (the '
-        'reference)', choices=('compiled', 'python'))
+_kernel(SENSORS, 'probes and keyphasor, the same arithmetic as the Python',
+        'probes with bandwidth or delay')
 SENSORS.add('sensor_offset_a', 0.0, 'axial distance from bearing A to its probe plane '
             '(non-collocation) [m]', lo=-10.0, hi=10.0)
 SENSORS.add('position.full_scale', 1e-3, 'what a probe reads when open (its full scale) [m]',
@@ -366,10 +369,8 @@ def _lti_schema(c, prefix, num, den, what):
 def _controller_schema(axial):
     c = Schema()
     c.add('law', 'cascade', 'control law', choices=LAWS)
-    c.add('kernel', 'compiled', "the step: compiled (numba, cached: the core engine's "
-          'compiled trip rules and law, the same arithmetic as the Python; Python for other '
-          'laws, a trip, an injection or unbalance control) or python (the reference)',
-          choices=('compiled', 'python'))
+    _kernel(c, 'trip rules and law, the same arithmetic as the Python',
+            'other laws, a trip, an injection or unbalance control')
     if axial:
         c.add('setpoint', 0.0, 'axial position to hold, inside the axial clearance [m]',
               lo=-0.1, hi=0.1, read_only=False)

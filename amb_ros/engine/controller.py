@@ -91,6 +91,13 @@ class ControllerStation:
         if kern is not None:
             kern.warm(self)
 
+    @property
+    def python_only(self):
+        """A step only the Python takes (the compiled ones do not cover it, whatever the
+        law): a trip in force, a halt, an injection, unbalance control."""
+        return self.trip is not None or self.stopped or self.injection is not None or \
+            self.needs_key
+
     def _drop_kernel(self):
         """The compiled step's state back into the law and the trip rules, before they
         change."""
@@ -105,8 +112,7 @@ class ControllerStation:
         if kern is not None and (kern.law is not self.law or kern.protect is not self.protect):
             self._drop_kernel()
             kern = None
-        if self.trip is not None or self.stopped or self.injection is not None or \
-                self.needs_key or self.needs_current:
+        if self.python_only:
             if kern is not None:
                 kern.leave()
             return None

@@ -43,7 +43,7 @@ def covers(st):
     for c in (st.axial, st.radial):
         if not pk.law_covered(c.law):
             return 'the %s runs a law other than the cascade or lti' % c.name
-        if c.injection is not None or c.needs_key or c.trip is not None or c.stopped:
+        if c.python_only:
             return 'the %s injects, compensates, has tripped or halted' % c.name
     lim = fault_limit(st)
     if lim is not None and lim <= pl.k:

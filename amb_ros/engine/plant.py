@@ -65,15 +65,22 @@ class PlantStation:
         if kern is not None:
             kern.warm()
 
+    def _drop_kernel(self):
+        """The compiled step's over-current counts back into its OverCurrent, before the
+        model or the trip changes."""
+        if self._kernel is not None:
+            self._kernel.leave(self)
+            self._kernel = None
+
     def _compiled(self):
         """The compiled step when it covers the next step, else None (its state handed
         back first when it had it)."""
         kern = self._kernel
         if kern is not None and (kern.model is not self.model or
                                  kern.overcurrent is not self.overcurrent):
-            kern.leave(self)
-            kern = self._kernel = None
-        if not self.compiled or self.faults is not None or self.amps_off:
+            self._drop_kernel()
+            kern = None
+        if self.faults is not None or self.amps_off:
             if kern is not None:
                 kern.leave(self)
             return None
@@ -86,9 +93,7 @@ class PlantStation:
     def rebuild(self, p):
         """The faults and the over-current trip of the (new) parameters ``p``; the faults
         that fired stay fired."""
-        if self._kernel is not None:       # its counts back into the old over-current trip
-            self._kernel.leave(self)
-            self._kernel = None
+        self._drop_kernel()                # its counts back into the old over-current trip
         if self.model.theta_index is None:         # the dimensionless 1991 model
             return
         self.overcurrent = OverCurrent(p['amplifier.max_current'], p['amplifier.current_time'],

@@ -215,12 +215,12 @@ def main(argv=None):
         sig.restore()
 
 
-def _compile_once(a, cfg):
+def _compile_once(cfg, say):
     """The stations' compiled steps loaded, or compiled first on a new machine (told),
     before the nodes start: none of them then compiles inside its first steps."""
     if any(v.get('kernel') == 'compiled' for v in cfg.values()):     # the loop nodes' own
         from amb_ros.engine.core import compile_once
-        compile_once(None if a.quiet else lambda text: print('  ' + text, flush=True))
+        compile_once(say)
 
 
 def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
@@ -232,17 +232,17 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
         ', namespace %s' % a.namespace if a.namespace != '/' else ''), flush=True)
     print('  run folder %s' % run_dir, flush=True)
     progress = Progress(p['dt'], a.quiet)
+    say = None if a.quiet else lambda text: print('  ' + text, flush=True)
     try:
         if a.engine == 'core':
             from amb_ros.engine.core import run_core
-            say = None if a.quiet else lambda text: print('  ' + text, flush=True)
             steps, wall, fault, k_end, final = run_core(cfg, bag_dir, stop, progress, say)
         elif a.processes:
-            _compile_once(a, cfg)
+            _compile_once(cfg, say)
             steps, wall, fault, k_end, final = run_processes(
                 cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)
         else:
-            _compile_once(a, cfg)
+            _compile_once(cfg, say)
             steps, wall, fault, k_end, final = run_in_process(
                 cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
                 only=a.local if a.split else None,
