@@ -248,3 +248,12 @@ def test_an_unknown_name_says_which_are_allowed():
 def test_the_commissioning_and_rotordynamics_parameters_refuse_bad_values(tmp_path, section,
                                                                          body, words):
     refused(tmp_path, '%s:\n  ros__parameters:\n    %s\n' % (section, body), *words)
+
+
+@pytest.mark.parametrize('node', ['plant', 'sensors', 'axial_controller', 'radial_controller'])
+@pytest.mark.parametrize('value', ['fast', '.nan', '.inf', '3'])
+def test_the_loop_nodes_kernel_takes_only_its_two_choices(tmp_path, node, value):
+    """``kernel`` (compiled | python) of each loop node: another word, NaN, inf or a
+    number is one line naming the key and the allowed choices."""
+    refused(tmp_path, '/**/%s:\n  ros__parameters:\n    kernel: %s\n' % (node, value),
+            'kernel', 'compiled', 'python')

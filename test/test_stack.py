@@ -126,6 +126,9 @@ def test_live_gain_change_takes_effect_and_unstable_one_is_refused():
             '/radial_controller: cascade.Ki = -1.0 is out of range: allowed [0, ')
         ro = ctl.set_parameters([Parameter('law', value='pid')])[0]
         assert not ro.successful                            # read-only
+        ro = ctl.set_parameters([Parameter('kernel', value='python')])[0]
+        assert not ro.successful                            # read-only: the step is fixed
+        assert ctl.st.compiled
         # the plant runs on with the new gain
         st.plant.n_end = 500
         assert st.spin_until(lambda: st.plant.finished, 60)
