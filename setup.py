@@ -22,6 +22,7 @@ setup(
         ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml') + glob('config/*.xml'))),
         ('share/' + PACKAGE + '/config/faults', sorted(glob('config/faults/*.yaml'))),
         ('share/' + PACKAGE + '/config/sweeps', sorted(glob('config/sweeps/*.yaml'))),
+        ('share/' + PACKAGE + '/layouts', sorted(glob('layouts/*.json') + glob('layouts/*.xml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

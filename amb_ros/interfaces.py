@@ -46,7 +46,8 @@ class NodeSpec:
     plant last, once every listener exists); ``child``: its own process under
     ``amb-run --processes`` (the recorder stays in amb-run, which closes the bag
     whatever a child does); ``listens``: subscribes to the plant's state (the
-    plant's start gate waits for it); ``leave_out``: the amb-run option that drops it.
+    plant's start gate waits for it); ``leave_out``: the amb-run option that drops it;
+    ``join``: the amb-run option that adds it (a node the stacks build only when asked).
     """
     name: str
     module: str
@@ -58,6 +59,7 @@ class NodeSpec:
     child: bool = True
     listens: bool = False
     leave_out: str = ''
+    join: str = ''
 
     @property
     def target(self):
@@ -84,6 +86,10 @@ NODES = (
     NodeSpec('recorder', 'amb_ros.nodes.recorder', 'Recorder', 'main', 'RECORDER',
              'the rosbag2 MCAP bag of the contract topics', rank=0, child=False,
              listens=True, leave_out='--no-record'),
+    NodeSpec('foxglove', 'amb_ros.nodes.foxglove', 'FoxgloveServer', 'main', 'FOXGLOVE',
+             'a Foxglove WebSocket server (Foxglove SDK) of the contract topics, the stepped '
+             'ones decimated to `rate` per second of sim time', rank=0, child=False,
+             join='--foxglove'),
 )
 # executables that are not nodes of the stack: name -> module:function
 TOOLS = {'hello': 'amb_ros.nodes.hello:main', 'analyze': 'amb_ros.analyze:main',
@@ -91,6 +97,8 @@ TOOLS = {'hello': 'amb_ros.nodes.hello:main', 'analyze': 'amb_ros.analyze:main',
 NODE_NAMES = tuple(n.name for n in NODES)
 NODE = {n.name: n for n in NODES}
 BUILD_ORDER = tuple(sorted(NODE_NAMES, key=lambda n: NODE[n].rank))
+# the nodes a stack has unless an option leaves them out (not those an option adds)
+STACK = tuple(n for n in BUILD_ORDER if not NODE[n].join)
 
 
 @dataclass(frozen=True)
@@ -187,7 +195,7 @@ def graph_mermaid():
     recorder, which takes every recorded topic, and the clock are left out)."""
     out = ['```mermaid', 'flowchart LR']
     for n in NODES:
-        if n.name != 'recorder':
+        if n.name != 'recorder' and not n.join:      # the loop's nodes and the monitor
             out.append('  %s([%s])' % (n.name, n.name))
     for t in TOPICS:
         subs = [s for s in SUBSCRIBERS.get(t.key, ()) if s != 'recorder']

@@ -7,7 +7,7 @@ them (``python -m amb_ros.params``). Dotted ROS names (``rotor.mass``), SI units
 finite range: NaN and inf are refused everywhere (``config.Schema``).
 """
 from amb_ros.config import Schema
-from amb_ros.interfaces import NODES as _REGISTRY, RECORDED
+from amb_ros.interfaces import NODES as _REGISTRY, RECORDED, TOPICS as _TOPICS
 from amb_ros.model.channels import AXES
 from amb_ros.model import faults as _faults
 from amb_ros.model.plant import G_STD
@@ -514,6 +514,18 @@ RECORDER.add('topics', list(RECORDED),
              'topics to record (relative: in the node namespace)',
              typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
              allowed='distinct contract topics: ' + ', '.join(_CONTRACT))
+
+_VIEWED = tuple(t.name for t in _TOPICS if t.key != 'clock')
+FOXGLOVE = Schema()
+FOXGLOVE.add('host', '127.0.0.1', 'address the Foxglove WebSocket server binds to (loopback '
+             'by default; 0.0.0.0 serves every interface)', max_len=255)
+FOXGLOVE.add('port', 8765, 'its TCP port (0: any free port, logged)', lo=0, hi=65535)
+FOXGLOVE.add('rate', 100.0, 'messages per second of sim time forwarded on each stepped topic '
+             '(one message at each multiple of 1/rate; diagnostics and trips are all '
+             'forwarded) [Hz]', lo=0.0, hi=1e6, open_lo=True)
+FOXGLOVE.add('topics', list(_VIEWED), 'topics served (relative: in the node namespace)',
+             typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _VIEWED for x in v),
+             allowed='distinct contract topics: ' + ', '.join(_VIEWED))
 
 # each node's own parameters (the registry names the schema), and with the shared ones
 OWN_SCHEMAS = {n.name: globals()[n.schema] for n in _REGISTRY}

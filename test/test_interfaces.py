@@ -3,7 +3,7 @@ from it makes, the executables, the params sections."""
 import os
 import time
 
-from amb_ros.interfaces import (BUILD_ORDER, NODE, NODES, SUBSCRIBERS, TOPICS, TOOLS,
+from amb_ros.interfaces import (BUILD_ORDER, NODE, NODES, STACK, SUBSCRIBERS, TOPICS, TOOLS,
                                 graph_mermaid)
 from amb_ros.run import InProcessStack
 from amb_ros.stack import load_stack
@@ -26,7 +26,7 @@ def test_every_node_and_topic_derives_from_the_registry():
         assert set(subs) <= set(NODE), key
     text = graph_mermaid()
     for n in NODES:
-        assert n.name == 'recorder' or '%s([%s])' % (n.name, n.name) in text
+        assert n.name == 'recorder' or n.join or '%s([%s])' % (n.name, n.name) in text
 
 
 def test_the_graph_of_a_stack_is_the_registry(tmp_path):
@@ -37,7 +37,7 @@ def test_the_graph_of_a_stack_is_the_registry(tmp_path):
     cfg = load_stack(DEFAULT)
     st = InProcessStack(cfg, tmp_path / 'bag', monitor=True, bus=False)
     try:
-        assert set(st.nodes) == set(NODE)
+        assert set(st.nodes) == set(STACK)
         node = st.nodes['monitor']
         want = {t.key: set(SUBSCRIBERS[t.key]) for t in TOPICS if t.key in SUBSCRIBERS}
         got = {}

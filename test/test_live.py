@@ -176,3 +176,70 @@ def test_each_accepted_and_each_refused_set_is_one_line_of_the_node_log(capfd):
     assert len(refused) == 1 and 'cascade.Kp = %r' % (kp * 1e-3) in refused[0], err
     assert 'allowed' in refused[0] and '[radial_controller]' in refused[0]
     assert len(accepted) == 1 and 'cascade.Kp = %r' % (kp * 1.01) in accepted[0], err
+
+
+def _describe(st, client, node, names):
+    """The descriptors `ros2 param describe` gets, through the node's describe service."""
+    import time
+
+    from rcl_interfaces.srv import DescribeParameters
+    cli = client.node.create_client(DescribeParameters, node + '/describe_parameters')
+    t_end = time.monotonic() + 60.0
+    while not cli.service_is_ready():
+        assert time.monotonic() < t_end, 'no describe service on %s' % node
+        time.sleep(0.02)
+    fut = cli.call_async(DescribeParameters.Request(names=list(names)))
+    assert st.spin_until(fut.done, 60)
+    return {d.name: d for d in fut.result().descriptors}
+
+
+def test_describe_shows_every_interval_as_the_descriptors_range(radial):
+    """Every parameter of the radial controller whose allowed set is an interval carries it
+    as floating_point_range / integer_range (what rqt_reconfigure draws as a slider); the
+    choices stay in additional_constraints; the bounds are the schema's."""
+    import math
+
+    from amb_ros.params import NODE_SCHEMAS
+    st, ctl, client = radial
+    schema = NODE_SCHEMAS['radial_controller']
+    got = _describe(st, client, RADIAL, list(schema.entries))
+    assert set(got) == set(schema.entries)
+    ranged = 0
+    for name, d in got.items():
+        meta = schema.meta[name]
+        lo, hi = meta['lo'], meta['hi']
+        assert d.additional_constraints.startswith('allowed: '), name
+        if lo is None and hi is None:
+            assert not d.floating_point_range and not d.integer_range, name
+            continue
+        ranged += 1
+        rng = (d.floating_point_range or d.integer_range)
+        assert len(rng) == 1, name
+        r = rng[0]
+        assert r.from_value == (lo if lo is not None else r.from_value), name
+        assert r.to_value == (hi if hi is not None else r.to_value), name
+        if lo is None:
+            assert r.from_value in (-math.inf, -2 ** 63), name
+        if hi is None:
+            assert r.to_value in (math.inf, 2 ** 63 - 1), name
+        assert bool(d.integer_range) == isinstance(schema.entries[name][0], int), name
+    assert ranged > 20, ranged
+    kp = got['cascade.Kp'].floating_point_range[0]
+    assert (kp.from_value, kp.to_value) == (schema.meta['cascade.Kp']['lo'],
+                                            schema.meta['cascade.Kp']['hi'])
+    assert 'off | ' in got['unbalance.mode'].additional_constraints
+    assert not got['unbalance.mode'].floating_point_range
+
+
+def test_a_value_past_the_declared_range_is_refused_in_the_schemas_form(radial):
+    """rclpy would refuse it first with its own "out of range. Min: ..." line; the schema's
+    one-line form is kept, naming the parameter and the allowed interval."""
+    from amb_ros.params import NODE_SCHEMAS
+    st, ctl, client = radial
+    hi = NODE_SCHEMAS['radial_controller'].meta['cascade.Kp']['hi']
+    kp = ctl.params['cascade.Kp']
+    r = _set(st, client, 'cascade.Kp', repr(float(hi) * 2))
+    assert not r.successful
+    assert r.reason.startswith('/radial_controller: cascade.Kp = ') and \
+        'out of range: allowed' in r.reason and 'Min:' not in r.reason, r.reason
+    assert ctl.params['cascade.Kp'] == kp and ctl.get_parameter('cascade.Kp').value == kp

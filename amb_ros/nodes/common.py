@@ -136,14 +136,48 @@ def param_type(schema, name):
     return _PTYPE[typ]
 
 
+INT_MAX = 2 ** 63 - 1                     # an int64 parameter's bounds
+
+
+def ros_range(schema, name):
+    """The schema's interval of a number parameter as the ROS descriptor's range, for the
+    ROS tools (``ros2 param describe``, rqt_reconfigure's sliders): ``('floating_point',
+    FloatingPointRange)``, ``('integer', IntegerRange)`` or None (choices, lists, a
+    check of its own). Both ends inclusive, as ROS defines them (an open lower end is
+    given as its bound: the schema, the one check, refuses the bound itself); a missing
+    end is +-inf (doubles) or the int64 limit. step 0 for doubles (any value), 1 for
+    integers."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange
+    meta = schema.meta.get(name, {})
+    lo, hi = meta.get('lo'), meta.get('hi')
+    if lo is None and hi is None:
+        return None
+    ptype = param_type(schema, name)
+    if ptype == Parameter.Type.DOUBLE:
+        return 'floating_point', FloatingPointRange(
+            from_value=float(lo) if lo is not None else -math.inf,
+            to_value=float(hi) if hi is not None else math.inf, step=0.0)
+    if ptype == Parameter.Type.INTEGER:
+        return 'integer', IntegerRange(
+            from_value=math.ceil(lo) if lo is not None else -INT_MAX - 1,
+            to_value=math.floor(hi) if hi is not None else INT_MAX, step=1)
+    return None
+
+
 def _descriptor(name, schema):
-    """Static type, description, the allowed range as text (the schema checks it, so
-    that every refusal has one form), read-only where a live change makes no sense."""
+    """Static type, description, the allowed range as text and, for an interval, as the
+    descriptor's range (``ros_range``; the schema still checks every value, so that every
+    refusal has one form: ``LiveSets.pre_set`` holds back what it refuses before rclpy's
+    own range check), read-only where a live change makes no sense."""
     _, _, _, allowed, desc = schema.entries[name]
     meta = schema.meta.get(name, {})
-    return ParameterDescriptor(description=desc, additional_constraints='allowed: %s' % allowed,
-                               read_only=meta.get('read_only', True), dynamic_typing=False,
-                               type=param_type(schema, name).value)
+    d = ParameterDescriptor(description=desc, additional_constraints='allowed: %s' % allowed,
+                            read_only=meta.get('read_only', True), dynamic_typing=False,
+                            type=param_type(schema, name).value)
+    rng = ros_range(schema, name)
+    if rng is not None:
+        setattr(d, rng[0] + '_range', [rng[1]])
+    return d
 
 
 def where_of(node):

@@ -193,10 +193,11 @@ class LiveSets:
 
     # ------------------------------------------------------------ rclpy's callbacks
     def pre_set(self, params):
-        """Types before rclpy's static check: a value the schema converts to the declared
-        type (an int for a double, a list of ints for doubles, YAML's false for the
-        choice 'off') is passed on converted; any other mismatch is held back, and
-        on_set refuses it in the schema's form."""
+        """Types and ranges before rclpy's own checks: a value the schema converts to the
+        declared type (an int for a double, a list of ints for doubles, YAML's false for
+        the choice 'off') is passed on converted; a value the schema refuses (any other
+        type, or out of the range the descriptor also declares) is held back, and on_set
+        refuses it in the schema's form (never rclpy's "out of range" line)."""
         from amb_ros.nodes.common import param_type
         out = []
         for p in params:
@@ -205,6 +206,11 @@ class LiveSets:
                 continue
             want = param_type(self.schema, p.name)
             if p.type_ == want:
+                try:
+                    self.schema.check_one(p.name, p.value, where=self.where)
+                except (ConfigError, TypeError, ValueError):
+                    self.held[p.name] = p.value
+                    p = Parameter(p.name, want, self.staged[p.name])
                 out.append(p)
                 continue
             try:

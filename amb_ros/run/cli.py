@@ -85,6 +85,10 @@ def parse_args(argv):
     ap.add_argument('--no-monitor', action='store_true', help='leave the monitor out '
                     '(benchmarks)')
     ap.add_argument('--no-record', action='store_true', help='no bag, no plots (benchmarks)')
+    ap.add_argument('--foxglove', metavar='[HOST:]PORT', help='serve the run live to Foxglove '
+                    'on a WebSocket (the Foxglove SDK): the stepped topics at foxglove.rate '
+                    '(100 Hz of sim time), diagnostics and trips; HOST defaults to 127.0.0.1 '
+                    '(loopback only), 0.0.0.0 serves every interface; PORT 0 takes a free one')
     ap.add_argument('--nodes', metavar='LIST', help='run only these nodes here, e.g. '
                     'plant,sensors,recorder on one host and axial_controller,'
                     'radial_controller,monitor on another (same config and ROS_DOMAIN_ID; '
@@ -133,7 +137,15 @@ def configure(a):
         raise ConfigError('--jobs and --scheduler run the cases of a study: give --faults '
                           'DIR or --sweep FILE too')
     left_out = {'--no-monitor': a.no_monitor, '--no-record': a.no_record}
-    stack_nodes = [n.name for n in NODES if not left_out.get(n.leave_out)]
+    joined = {'--foxglove': a.foxglove is not None}
+    if a.foxglove is not None:
+        if a.engine == 'core' or a.faults or a.sweep:
+            raise ConfigError('--foxglove serves a run of the node graph: leave out %s' % (
+                '--engine core' if a.engine == 'core' else '--faults / --sweep'))
+        cfg['foxglove'].update(foxglove_address(a.foxglove))
+    stack_nodes = [n.name for n in NODES if not left_out.get(n.leave_out) and
+                   joined.get(n.join, True)]
+    a.join = [n.name for n in NODES if n.join and joined.get(n.join)]
     if a.nodes is None:
         a.local = list(stack_nodes)
     else:
@@ -151,6 +163,18 @@ def configure(a):
     a.stack_nodes = stack_nodes
     a.split = set(a.local) != set(stack_nodes)
     return path, cfg
+
+
+def foxglove_address(text):
+    """{'host', 'port'} of ``--foxglove [HOST:]PORT``; ConfigError unless a port in
+    0..65535 and, if given, a host of letters, digits, '.', '-' or ':'."""
+    host, _, port = text.rpartition(':')
+    host = host.strip('[]') or '127.0.0.1'
+    ok_host = len(host) <= 255 and all(c.isalnum() or c in '.-:' for c in host)
+    if not (port.isdigit() and int(port) <= 65535 and ok_host):
+        raise ConfigError('--foxglove = %r: allowed [HOST:]PORT, PORT in 0..65535 (0: any '
+                          'free port), e.g. 8765 or 0.0.0.0:8765' % text[:80])
+    return {'host': host, 'port': int(port)}
 
 
 def main(argv=None):
@@ -240,14 +264,15 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
         elif a.processes:
             _compile_once(cfg, say)
             steps, wall, fault, k_end, final = run_processes(
-                cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace)
+                cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace,
+                join=a.join)
         else:
             _compile_once(cfg, say)
             steps, wall, fault, k_end, final = run_in_process(
                 cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
                 only=a.local if a.split else None,
                 listeners=len(set(a.stack_nodes) & {'sensors', 'monitor', 'recorder'})
-                if a.split else None)
+                if a.split else None, join=a.join)
     except (ConfigError, ValueError) as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE

@@ -5,7 +5,7 @@ import gc
 import importlib
 import time
 
-from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE
+from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE, STACK
 from amb_ros.nodes import bus as local_bus
 from amb_ros.run.graph import node_args
 
@@ -66,7 +66,7 @@ class InProcessStack:
     """
 
     def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None, namespace='/',
-                 listeners=None, bus=True):
+                 listeners=None, bus=True, join=()):
         import rclpy
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
@@ -82,7 +82,7 @@ class InProcessStack:
         self.nodes = {}
         self.ex = None
         extra = extra or {}
-        wanted = set(only or BUILD_ORDER)
+        wanted = set(only or STACK) | set(join)   # join: nodes only built when asked
         if bag_dir is None:
             wanted.discard('recorder')
         if not monitor:
@@ -178,12 +178,12 @@ class InProcessStack:
 
 
 def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=None,
-                   listeners=None):
+                   listeners=None, join=()):
     """The whole stack (or the nodes ``only``, the plant among them, with ``listeners``
     state subscribers in the whole stack) on one executor. Returns (steps, wall_s,
     fault, k_end, final)."""
     st = InProcessStack(cfg, bag_dir, monitor, only=only, namespace=namespace,
-                        listeners=listeners)
+                        listeners=listeners, join=join)
     try:
         plant = st.plant
         total = plant.n_end

@@ -1,6 +1,7 @@
 """amb-run --processes: one process per node (the registry's ``child`` nodes), the
 recorder in amb-run so that the bag is always closed, and the plant's final report
 read from /diagnostics."""
+import importlib
 import json
 import signal
 import subprocess
@@ -8,17 +9,18 @@ import time
 from pathlib import Path
 
 from amb_ros.entry import command, signals_blocked
-from amb_ros.interfaces import BY_NAME, NAMES, NODES
+from amb_ros.interfaces import BY_NAME, NAMES, NODE, NODES
 from amb_ros.run.common import params_file
 from amb_ros.run.graph import node_args
 from amb_ros.run.inprocess import drain_recorder
 
 # the nodes of --processes, one child each (amb_ros.entry: quiet on a signal at any time)
-PROCESS_NODES = tuple(n.name for n in NODES if n.child)
+PROCESS_NODES = tuple(n.name for n in NODES if n.child and not n.join)
 
 
-def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/'):
-    """One process per node; the recorder stays here so that the bag is always closed.
+def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/', join=()):
+    """One process per node; the recorder stays here so that the bag is always closed,
+    and so do the nodes of ``join`` that are no child (the Foxglove server).
 
     A child that exits before the plant finished (crash, kill) stops the run with a
     message naming it. At the end (or on a signal) the plant stops first, the
@@ -43,6 +45,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     rec = None
+    here = []                           # nodes of join kept in this process
     children = {}
     fault = None
     k_end = 0
@@ -59,6 +62,14 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
             rec = Recorder(context=ctx, parameter_overrides=overrides(vals),
                            cli_args=node_args(namespace))
             ex.add_node(rec)
+        for n in join:                  # added nodes that stay here (not a child)
+            spec = NODE[n]
+            if not spec.child:
+                cls = getattr(importlib.import_module(spec.module), spec.cls)
+                here.append(cls(context=ctx, parameter_overrides=overrides(cfg[n]),
+                                cli_args=node_args(namespace)))
+                ex.add_node(here[-1])
+
         def start(n):
             cmd = command(n, with_parent=True) + node_args(namespace) + [
                 '--params-file', str(path)]
@@ -142,6 +153,8 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/')
                 p.kill()
                 p.wait()
             log.close()
+        for n in here:
+            n.destroy_node()
         if rec is not None:
             rec.destroy_node()
             if rec.fault and not fault:
