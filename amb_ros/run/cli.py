@@ -141,7 +141,7 @@ def configure(a):
     if a.foxglove is not None:
         if a.engine == 'core' or a.faults or a.sweep:
             raise ConfigError('--foxglove serves a run of the node graph: leave out %s' % (
-                '--engine core' if a.engine == 'core' else '--faults / --sweep'))
+                '--faults' if a.faults else '--sweep' if a.sweep else '--engine core'))
         cfg['foxglove'].update(foxglove_address(a.foxglove))
     stack_nodes = [n.name for n in NODES if not left_out.get(n.leave_out) and
                    joined.get(n.join, True)]
