@@ -390,7 +390,8 @@ def _controller_schema(axial):
                                                                  2.7663)
     for g, d, desc in zip(('Kp', 'Ki', 'Kd', 'Kdd'), placed,
                           ('V/m', 'V/(m s)', 'V s/m', 'V s^2/m')):
-        c.add('cascade.' + g, d, 'cascade gain [%s]' % desc, lo=0.0, hi=1e15, read_only=False)
+        c.add('cascade.' + g, d, 'cascade gain [%s]' % desc, lo=0.0, hi=1e15, read_only=False,
+              open_lo=g == 'Kp')                  # CascadeGains: Kp > 0, the others >= 0
     for g, d, desc in (('Kp', 6.2e3, 'V/m'), ('Ki', 2.5e5, 'V/(m s)'), ('Kd', 184.0, 'V s/m')):
         c.add('pid.' + g, d, 'PID gain [%s]' % desc, lo=0.0, hi=1e15, read_only=False)
     for g, d, desc in (('k_pwm', 1.221e-4, 'PWM gain, 1/8190 for 12 bits'),

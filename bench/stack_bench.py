@@ -11,6 +11,8 @@ Cases (lockstep, 10 kHz, the default config with its plant sub-steps):
   amb-run-default   the default scenario exactly as ./amb run runs it (amb-run as a
                 subprocess: 2.5 s simulated, monitor and recorder on, a bag and plots
                 written): its own steps/s from summary.json
+  amb-run-foxglove  the same with ``--foxglove 0`` (the live Foxglove server on a free
+                port, no client): its cost to the loop
 Prints a table and one line ``RESULT {...}`` (medians of --repeat runs, taken round-robin
 over the cases).
 Run it with the project venv: ./amb shell, then python bench/stack_bench.py.
@@ -177,12 +179,12 @@ def per_process(cfg, bare, duration):
         return rate[0] if rate else float('nan')
 
 
-def amb_run_default(config):
+def amb_run_default(config, *extra):
     """steps/s of ``amb-run --config CONFIG`` (the whole default run) from its summary."""
     with tempfile.TemporaryDirectory() as d:
         subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', config, '--quiet',
-                        '--out', d, '--json'], capture_output=True, text=True, timeout=900,
-                       cwd=os.path.dirname(HERE))
+                        '--out', d, '--json'] + list(extra), capture_output=True, text=True,
+                       timeout=900, cwd=os.path.dirname(HERE))
         runs = [os.path.join(d, x) for x in os.listdir(d)]
         try:
             with open(os.path.join(runs[0], 'summary.json')) as f:
@@ -206,7 +208,8 @@ def main():
              ('bare+mon+rec-1p', lambda: one_process(cfg, True, True, a.duration)),
              ('stack-np', lambda: per_process(cfg, False, a.mp_duration)),
              ('bare-np', lambda: per_process(cfg, True, a.mp_duration)),
-             ('amb-run-default', lambda: amb_run_default(a.config))]
+             ('amb-run-default', lambda: amb_run_default(a.config)),
+             ('amb-run-foxglove', lambda: amb_run_default(a.config, '--foxglove', '0'))]
     if a.cases != 'all':
         want = a.cases.split(',')
         cases = [c for c in cases if c[0] in want]
@@ -232,6 +235,9 @@ def main():
         # each round's own ratio (its two runs minutes apart at most), their median
         ratios['amb-run-default/bare-1p, rounds'] = statistics.median(
             a / b for a, b in zip(runs['amb-run-default'], runs['bare-1p']))
+    if 'amb-run-default' in res and 'amb-run-foxglove' in res:
+        ratios['amb-run-foxglove/amb-run-default, rounds'] = statistics.median(
+            a / b for a, b in zip(runs['amb-run-foxglove'], runs['amb-run-default']))
     for k, v in ratios.items():
         print('ratio %-28s %.2f' % (k if '/' in k else 'stack/bare ' + k, v))
     print('RESULT ' + json.dumps({'steps_s': res, 'ratio': ratios,

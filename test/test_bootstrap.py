@@ -118,3 +118,56 @@ def test_a_damaged_venv_is_noticed_and_rebuilt(tmp_path):
     amb.build_venv = lambda: rebuilt.append(True)
     amb.ensure_venv()
     assert rebuilt == [True]
+
+
+def test_a_file_missing_or_truncated_against_pips_record_is_noticed(tmp_path):
+    """rclpy/node.py deleted or a .so truncated: the files no longer match the RECORD pip
+    wrote, whether or not the module is imported by the check itself."""
+    proj = copy_project(tmp_path)
+    amb = load_amb(proj)
+    venv = proj / '.venv'
+    (venv / 'bin').mkdir(parents=True)
+    (venv / amb.STAMP_NAME).write_text(amb.wanted_stamp(False) + '\n')
+    site = tmp_path / 'site'
+    pkg, info = site / 'fakepkg', site / 'fakepkg-1.0.dist-info'
+    pkg.mkdir(parents=True)
+    info.mkdir()
+    (pkg / 'node.py').write_text('X = 1\n')
+    (pkg / 'lib.so').write_bytes(b'\0' * 64)
+    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: fakepkg\nVersion: 1.0\n')
+    (info / 'RECORD').write_text('fakepkg/node.py,,6\nfakepkg/lib.so,,64\n'
+                                 'fakepkg-1.0.dist-info/RECORD,,\n')
+    py = venv / 'bin' / 'python'
+    py.write_text('#!/bin/sh\nPYTHONPATH=%s exec %s "$@"\n' % (site, sys.executable))
+    py.chmod(0o755)
+    assert amb.venv_healthy(False)                           # every file as recorded
+    (pkg / 'lib.so').write_bytes(b'\0' * 10)                 # truncated
+    assert not amb.venv_healthy(False)
+    (pkg / 'lib.so').write_bytes(b'\0' * 64)
+    assert amb.venv_healthy(False)
+    (pkg / 'node.py').unlink()                               # deleted
+    assert not amb.venv_healthy(False)
+
+
+def test_the_venvs_own_python_first_on_path_is_never_the_builder(tmp_path, monkeypatch):
+    """After `eval "$(./amb env)"` .venv/bin is first on PATH: the interpreter that builds
+    the new venv is the one its python3.12 links to, outside the venv it deletes."""
+    proj = copy_project(tmp_path)
+    amb = load_amb(proj)
+    real = os.path.realpath(sys.executable)
+    vbin = proj / '.venv' / 'bin'
+    vbin.mkdir(parents=True)
+    os.symlink(real, vbin / 'python3.12')
+    monkeypatch.setenv('PATH', '%s:/usr/bin:/bin' % vbin)
+    monkeypatch.delenv('ROS_DISTRO', raising=False)
+    exe, system_ros = amb.find_python312()
+    assert exe == real and not system_ros
+    assert not exe.startswith(str(proj / '.venv'))
+    # a venv that holds a copy, not a link, is passed over altogether
+    (vbin / 'python3.12').unlink()
+    shutil.copy(real, vbin / 'python3.12')
+    monkeypatch.setenv('PATH', str(vbin))
+    monkeypatch.setattr(amb.shutil, 'which', lambda name: str(vbin / name)
+                        if name == 'python3.12' else None)
+    with pytest.raises(amb.BootstrapError):
+        amb.find_python312()

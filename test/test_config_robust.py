@@ -160,6 +160,12 @@ def test_the_shipped_configs_use_keys_that_apply_under_any_namespace():
         load_params_file(os.path.join(cfgdir, f))
 
 
+def test_a_zero_cascade_kp_is_refused_in_the_one_form(tmp_path):
+    """The law needs Kp > 0: the schema says so itself, naming the full parameter."""
+    refused(tmp_path, '/**/radial_controller:\n  ros__parameters: {cascade: {Kp: 0.0}}\n',
+            'cascade.Kp = 0.0 is out of range: allowed (0, 1e+15]')
+
+
 def test_setpoints_must_be_inside_the_clearance(tmp_path):
     refused(tmp_path, '/**/axial_controller:\n  ros__parameters: {setpoint: 3.0e-4}\n',
             'axial_controller.setpoint = 0.0003', 'inside the axial clearance')

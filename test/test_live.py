@@ -107,7 +107,8 @@ def test_every_refusal_through_the_service_says_what_is_allowed(radial):
             ('unbalance.mode', 'on', ('unbalance.mode', ': allowed')),
             ('cascade.kp', '1.0', ("unknown parameter 'cascade.kp'", 'did you mean cascade.Kp',
                                    ': allowed the names in cascade.*: cascade.Kd')),
-            ('cascade.Kp', '.nan', ('cascade.Kp', 'not a finite number', ': allowed'))):
+            ('cascade.Kp', '.nan', ('cascade.Kp', 'not a finite number', ': allowed')),
+            ('cascade.Kp', '0.0', ('cascade.Kp = 0.0 is out of range: allowed (0, 1e+15]',))):
         r = _set(st, client, name, text)
         assert not r.successful, (name, text)
         assert all(w in r.reason for w in words), (name, text, r.reason)

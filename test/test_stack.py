@@ -187,6 +187,28 @@ def test_bad_config_is_one_line_and_exit_2(tmp_path, yaml_text, words):
     assert not (tmp_path / 'runs').exists()             # nothing half-made
 
 
+@pytest.mark.parametrize('how', ['--duration', 'duration:'])
+def test_a_duration_shorter_than_one_step_is_refused_before_anything_starts(tmp_path, how):
+    """No run of zero steps that ends FAILED: exit 2, one line naming the allowed
+    range, no run folder, with the bag or without."""
+    args = ['--out', str(tmp_path / 'runs')]
+    if how == '--duration':
+        args += ['--duration', '1e-9']
+        word = '--duration = 1e-09 is out of range: allowed [0.0001, 1e6] s'
+    else:
+        cfg = tmp_path / 'short.yaml'
+        cfg.write_text('/**/plant:\n  ros__parameters: {duration: 1.0e-9}\n')
+        args += ['--config', str(cfg)]
+        word = 'plant.duration = 1e-09 is out of range: allowed 0 (no end, with --duration) ' \
+            'or [0.0001, 1e6] s'
+    for extra in ([], ['--no-record']):
+        r = _amb_run(*(args + extra))
+        assert r.returncode == 2, r.stdout + r.stderr
+        err = r.stderr.strip()
+        assert word in err and len(err.splitlines()) == 1 and 'Traceback' not in err, err
+        assert not (tmp_path / 'runs').exists()
+
+
 def test_bad_command_line_values(tmp_path):
     r = _amb_run('--duration', '-1', '--out', str(tmp_path))
     assert r.returncode == 2 and '--duration' in r.stderr and 'Traceback' not in r.stderr
@@ -299,3 +321,11 @@ def test_realtime_mode_runs_on_the_wall_clock_with_the_latest_commands(tmp_path)
     assert wall > 0.9                                 # 0.1 s simulated at 0.1x real time
     t, X = positions(tmp_path / 'bag')
     assert np.hypot(X[-1, 1], X[-1, 2]) < 0.9 * cfg['plant']['touchdown.radial_clearance']
+
+
+def test_every_childs_death_is_said_in_one_wording():
+    """The plant's death reads as any other node's (it read 'exited with code -9')."""
+    from amb_ros.run.processes import death
+    assert death(-9) == 'was killed by signal 9'
+    assert death(-15) == 'was killed by signal 15'
+    assert death(3) == 'exited with code 3'

@@ -104,14 +104,19 @@ def configure(a):
     paths = a.config or [default_config()]
     cfg = load_stack(paths if len(paths) > 1 else paths[0])
     path = ' + '.join(paths)
+    dt = cfg['plant']['dt']
     if a.duration is not None:
-        if not (a.duration > 0 and a.duration <= 1e6):
-            raise ConfigError('--duration = %r is out of range: allowed (0, 1e6] s'
-                              % a.duration)
+        if not (a.duration >= dt and a.duration <= 1e6):
+            raise ConfigError('--duration = %r is out of range: allowed [%g, 1e6] s (at least '
+                              'one step of dt = %g s)' % (a.duration, dt, dt))
         cfg['plant']['duration'] = a.duration
     if cfg['plant']['duration'] <= 0:
         raise ConfigError('%s: plant.duration = 0 runs forever; give --duration SECONDS'
                           % path)
+    if cfg['plant']['duration'] < dt:
+        raise ConfigError('%s: plant.duration = %g is out of range: allowed 0 (no end, with '
+                          '--duration) or [%g, 1e6] s (at least one step of dt = %g s)' % (
+                              path, cfg['plant']['duration'], dt, dt))
     if a.mode:
         cfg['plant']['mode'] = a.mode
     if a.seed is not None:

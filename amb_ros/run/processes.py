@@ -112,15 +112,14 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
             rc = children['plant'][0].poll()
             if rc is not None:
                 if rc != 0:
-                    fault = 'node plant exited with code %d (see %s/plant.log)' % (rc, run_dir)
+                    fault = 'node plant %s (see %s/plant.log)' % (death(rc), run_dir)
                 break
             dead = [(n, p.returncode) for n, (p, _) in children.items()
                     if n != 'plant' and p.poll() is not None]
             if dead:
                 n, rc = dead[0]
                 fault = 'node %s %s; stopping the others (see %s/%s.log)' % (
-                    n, 'was killed by signal %d' % -rc if rc < 0 else 'exited with code %d' % rc,
-                    run_dir, n)
+                    n, death(rc), run_dir, n)
                 break
         plant = children['plant'][0]
         if plant.poll() is None:            # a signal or a fault elsewhere: plant first
@@ -160,6 +159,11 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
             if rec.fault and not fault:
                 stop.late_fault = rec.fault
         rclpy.try_shutdown(context=ctx)
+
+
+def death(rc):
+    """How a child's end is said, in one wording for every node."""
+    return 'was killed by signal %d' % -rc if rc < 0 else 'exited with code %d' % rc
 
 
 def listen_to_plant_report(node, final):
