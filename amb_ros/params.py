@@ -516,7 +516,10 @@ RECORDER.add('topics', list(RECORDED),
              typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _CONTRACT for x in v),
              allowed='distinct contract topics: ' + ', '.join(_CONTRACT))
 
-_VIEWED = tuple(t.name for t in _TOPICS if t.key != 'clock')
+# what a viewer shows: the contract but the clock and the measured currents (the layouts
+# draw the coils' true currents; another DDS reader per step costs the loop)
+_VIEWABLE = tuple(t.name for t in _TOPICS if t.key != 'clock')
+_VIEWED = tuple(t for t in _VIEWABLE if t != 'amb/sensor/current')
 FOXGLOVE = Schema()
 FOXGLOVE.add('host', '127.0.0.1', 'address the Foxglove WebSocket server binds to (loopback '
              'by default; 0.0.0.0 serves every interface)', max_len=255)
@@ -525,8 +528,8 @@ FOXGLOVE.add('rate', 100.0, 'messages per second of sim time forwarded on each s
              '(one message at each multiple of 1/rate; diagnostics and trips are all '
              'forwarded) [Hz]', lo=0.0, hi=1e6, open_lo=True)
 FOXGLOVE.add('topics', list(_VIEWED), 'topics served (relative: in the node namespace)',
-             typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _VIEWED for x in v),
-             allowed='distinct contract topics: ' + ', '.join(_VIEWED))
+             typ=list, check=lambda v: len(set(v)) == len(v) and all(x in _VIEWABLE for x in v),
+             allowed='distinct contract topics: ' + ', '.join(_VIEWABLE))
 
 # each node's own parameters (the registry names the schema), and with the shared ones
 OWN_SCHEMAS = {n.name: globals()[n.schema] for n in _REGISTRY}

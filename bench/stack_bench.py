@@ -13,6 +13,7 @@ Cases (lockstep, 10 kHz, the default config with its plant sub-steps):
                 written): its own steps/s from summary.json
   amb-run-foxglove  the same with ``--foxglove 0`` (the live Foxglove server on a free
                 port, no client): its cost to the loop
+  amb-run-watched   the same with a Foxglove WebSocket client subscribed to every channel
 Prints a table and one line ``RESULT {...}`` (medians of --repeat runs, taken round-robin
 over the cases).
 Run it with the project venv: ./amb shell, then python bench/stack_bench.py.
@@ -193,6 +194,44 @@ def amb_run_default(config, *extra):
             return float('nan')
 
 
+def amb_run_watched(config):
+    """steps/s of ``amb-run --foxglove PORT`` with a Foxglove WebSocket client subscribed to
+    every channel for the whole run."""
+    import socket
+    import threading
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        port = s.getsockname()[1]
+    got = [0]
+
+    def watch():
+        from websockets.sync.client import connect
+        t_end = time.monotonic() + 120
+        while time.monotonic() < t_end:
+            try:
+                with connect('ws://127.0.0.1:%d' % port, subprotocols=['foxglove.sdk.v1'],
+                             open_timeout=5, max_size=None) as ws:
+                    for frame in ws:
+                        if isinstance(frame, str):
+                            op = json.loads(frame)
+                            if op['op'] == 'advertise':
+                                ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                                    {'id': c['id'], 'channelId': c['id']}
+                                    for c in op['channels']]}))
+                        else:
+                            got[0] += 1
+                return
+            except OSError:
+                time.sleep(0.2)
+            except Exception:  # noqa: BLE001 - the server went away: the run ended
+                return
+    th = threading.Thread(target=watch, daemon=True)
+    th.start()
+    rate = amb_run_default(config, '--foxglove', str(port))
+    th.join(timeout=10)
+    return rate if got[0] else float('nan')
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--config', default=DEFAULT)
@@ -209,7 +248,8 @@ def main():
              ('stack-np', lambda: per_process(cfg, False, a.mp_duration)),
              ('bare-np', lambda: per_process(cfg, True, a.mp_duration)),
              ('amb-run-default', lambda: amb_run_default(a.config)),
-             ('amb-run-foxglove', lambda: amb_run_default(a.config, '--foxglove', '0'))]
+             ('amb-run-foxglove', lambda: amb_run_default(a.config, '--foxglove', '0')),
+             ('amb-run-watched', lambda: amb_run_watched(a.config))]
     if a.cases != 'all':
         want = a.cases.split(',')
         cases = [c for c in cases if c[0] in want]
@@ -235,9 +275,10 @@ def main():
         # each round's own ratio (its two runs minutes apart at most), their median
         ratios['amb-run-default/bare-1p, rounds'] = statistics.median(
             a / b for a, b in zip(runs['amb-run-default'], runs['bare-1p']))
-    if 'amb-run-default' in res and 'amb-run-foxglove' in res:
-        ratios['amb-run-foxglove/amb-run-default, rounds'] = statistics.median(
-            a / b for a, b in zip(runs['amb-run-foxglove'], runs['amb-run-default']))
+    for case in ('amb-run-foxglove', 'amb-run-watched'):
+        if 'amb-run-default' in res and case in res:
+            ratios['%s/amb-run-default, rounds' % case] = statistics.median(
+                a / b for a, b in zip(runs[case], runs['amb-run-default']))
     for k, v in ratios.items():
         print('ratio %-28s %.2f' % (k if '/' in k else 'stack/bare ' + k, v))
     print('RESULT ' + json.dumps({'steps_s': res, 'ratio': ratios,

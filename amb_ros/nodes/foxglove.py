@@ -14,7 +14,8 @@ bytes as DDS delivered them, nothing re-serialized: each topic is a channel with
 forwarded at each multiple of ``1/rate`` seconds of sim time (its header stamp; 100 Hz
 by default), the same messages whatever the wall rate; diagnostics and trips are all
 forwarded. Each message goes with its stamp as its log time, so a client sees the run
-on its sim clock. The server binds to loopback unless ``host`` says otherwise; a port
+on its sim clock. What is taken is handed on every 0.1 s (the monitor's and the
+recorder's hold), and nothing is done for a channel no client subscribed to. The server binds to loopback unless ``host`` says otherwise; a port
 in use is a one-line fault of the node.
 """
 import foxglove
@@ -26,7 +27,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.bag import stamp_of, typestore
 from amb_ros.interfaces import BY_NAME, CLOCK, DIAGNOSTIC_ARRAY, JOINT_STATE
 from amb_ros.nodes.common import declare_schema, node_main
-from amb_ros.nodes.tap import Tap
+from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS
 
 _CLASSES = {CLOCK: Clock, DIAGNOSTIC_ARRAY: DiagnosticArray, JOINT_STATE: JointState}
@@ -62,7 +63,7 @@ class FoxgloveServer(Node):
         self.sent = {}                      # topic -> messages forwarded
         self.fctx = foxglove.Context()
         period = max(int(round(1e9 / p['rate'])), 1)
-        self.tap = Tap(self)
+        self.tap = Tap(self, hold=HOLD)     # handed on every 0.1 s: a screen's pace
         self.channels = {}
         for topic in p['topics']:
             t = BY_NAME[topic]
@@ -93,6 +94,8 @@ class FoxgloveServer(Node):
         log = ch.log
 
         def on_batch(raws, _times):
+            if not ch.has_sinks():          # no client subscribed: nothing to do
+                return
             n = 0
             for raw in raws:
                 try:
