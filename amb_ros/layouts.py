@@ -259,19 +259,6 @@ def texts(namespace='/', config=None, injection_axis='xa'):
             PLOTJUGGLER_FILE: plotjuggler_layout(namespace, config, injection_axis)}
 
 
-def installed_dir():
-    """Where the layouts are: the package's share/amb_ros/layouts on an install (colcon,
-    the bootstrap), else the source tree's layouts/."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        d = Path(get_package_share_directory('amb_ros')) / 'layouts'
-        if d.is_dir():
-            return d
-    except Exception:  # noqa: BLE001 - no ament index: the source tree
-        pass
-    return LAYOUT_DIR
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(prog='python -m amb_ros.layouts',
                                  description='Write the Foxglove and PlotJuggler layouts of '
