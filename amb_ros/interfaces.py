@@ -66,6 +66,12 @@ class NodeSpec:
         """What its executable runs: ``module:function``."""
         return '%s:%s' % (self.module, self.main)
 
+    def load(self):
+        """The rclpy node class the stacks build (imported here, not at the registry's
+        import: setup.py and the bootstrap read the registry without ROS)."""
+        import importlib
+        return getattr(importlib.import_module(self.module), self.cls)
+
 
 NODES = (
     NodeSpec('plant', 'amb_ros.nodes.plant', 'Plant', 'main', 'PLANT',

@@ -65,7 +65,7 @@ class Channel:
 
     def __init__(self, key, field, name, namespace):
         t = BY_KEY[key]
-        self.key, self.field, self.name = key, field, name
+        self.field, self.name = field, name
         self.index = t.names.index(name) if t.names else 0
         self.topic = resolve(t.name, namespace)
 
@@ -119,13 +119,11 @@ def panels(namespace='/', config=None, injection_axis='xa'):
     run.append(dict(title='diagnostics: levitation, orbit zone (ISO 14839-2), margin, '
                     'protection', kind='states', statuses=STATUSES,
                     topic=resolve(BY_KEY['diagnostics'].name, namespace)))
-    inj = BY_KEY['injection']
     sweep = [dict(title='injection d [m] and e = measured + d [m]', kind='time', y=None,
                   series=[('d', C('injection', 'position', injection_axis)),
                           ('e', C('injection', 'effort', injection_axis))]),
              dict(title='injection frequency [Hz]', kind='time', y=None,
                   series=[('f', C('injection', 'velocity', injection_axis))])]
-    assert not inj.names                   # one unnamed channel: index 0
     return [('run', run), ('commissioning', sweep)]
 
 
@@ -197,10 +195,10 @@ def foxglove_layout(namespace='/', config=None, injection_axis='xa'):
 
 # ------------------------------------------------------------------ PlotJuggler
 
-def _pj_diag_series(topic, status, key):
-    """PlotJuggler's series of a diagnostic status (its ROS parser: topic/hardware_id/
-    name/level, .../message, .../<key>)."""
-    return '%s/%s/%s/%s' % (topic, HARDWARE_ID, status, key or 'level')
+def _pj_level_series(topic, status):
+    """PlotJuggler's series of a diagnostic status's level (its ROS parser:
+    topic/hardware_id/name/level)."""
+    return '%s/%s/%s/level' % (topic, HARDWARE_ID, status)
 
 
 def _pj_plot(area, p):
@@ -215,8 +213,8 @@ def _pj_plot(area, p):
             ET.SubElement(plot, 'curve', name='%s %s-%s' % (label, x.name, y.name),
                           color=COLORS[i], curve_x=x.plotjuggler, curve_y=y.plotjuggler)
     elif p['kind'] == 'states':
-        for i, (s, _, k) in enumerate(p['statuses']):
-            ET.SubElement(plot, 'curve', name=_pj_diag_series(p['topic'], s, ''),
+        for i, (s, _, _) in enumerate(p['statuses']):
+            ET.SubElement(plot, 'curve', name=_pj_level_series(p['topic'], s),
                           color=COLORS[i])
     else:
         for i, (_, ch) in enumerate(p['series']):

@@ -522,7 +522,9 @@ _VIEWABLE = tuple(t.name for t in _TOPICS if t.key != 'clock')
 _VIEWED = tuple(t.name for t in _TOPICS if t.key not in ('clock', 'sensor_current'))
 FOXGLOVE = Schema()
 FOXGLOVE.add('host', '127.0.0.1', 'address the Foxglove WebSocket server binds to (loopback '
-             'by default; 0.0.0.0 serves every interface)', max_len=255)
+             'by default; 0.0.0.0 serves every interface)', max_len=255,
+             check=lambda v: bool(v) and all(c.isalnum() or c in '.-:' for c in v),
+             allowed='a host name or address: letters, digits, ".", "-" and ":"')
 FOXGLOVE.add('port', 8765, 'its TCP port (0: any free port, logged)', lo=0, hi=65535)
 FOXGLOVE.add('rate', 100.0, 'messages per second of sim time forwarded on each stepped topic '
              '(one message at each multiple of 1/rate; diagnostics and trips are all '

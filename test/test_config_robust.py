@@ -263,3 +263,16 @@ def test_the_loop_nodes_kernel_takes_only_its_two_choices(tmp_path, node, value)
     number is one line naming the key and the allowed choices."""
     refused(tmp_path, '/**/%s:\n  ros__parameters:\n    kernel: %s\n' % (node, value),
             'kernel', 'compiled', 'python')
+
+
+@pytest.mark.parametrize('body, words', [
+    ('{port: 70000}', ('port = 70000 is out of range: allowed [0, 65535]',)),
+    ('{port: 8765.5}', ('port = 8765.5 has the wrong type',)),
+    ('{rate: .nan}', ('rate = nan is not a finite number: allowed (0, 1e+06]',)),
+    ('{rate: .inf}', ('rate = inf is not a finite number',)),
+    ('{rate: 0.0}', ('rate = 0.0 is out of range: allowed (0, 1e+06]',)),
+    ('{host: "a b"}', ('host = ', 'out of range: allowed a host name or address')),
+    ('{topics: [amb/nope]}', ('topics = ', 'allowed distinct contract topics')),
+])
+def test_the_foxglove_parameters_are_refused_in_one_line(tmp_path, body, words):
+    refused(tmp_path, '/**/foxglove:\n  ros__parameters: %s\n' % body, *words)

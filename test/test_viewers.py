@@ -250,3 +250,20 @@ def test_amb_run_with_foxglove_ends_ok_and_the_bag_is_whole(tmp_path):
     assert re.search(r'result\s+OK', r.stdout) and 'none missing' in r.stdout
     assert re.search(r'Foxglove WebSocket server on ws://127\.0\.0\.1:\d+', r.stderr), \
         r.stderr[-2000:]
+
+
+def test_the_foxglove_parameters_are_read_only_live(ros_context):
+    """Every foxglove parameter is read at start (the server is bound then): a live set,
+    NaN or not, is refused in one line and the value stays."""
+    from rclpy.parameter import Parameter
+
+    from amb_ros.nodes.foxglove import FoxgloveServer
+    node = FoxgloveServer(context=ros_context, parameter_overrides=[Parameter('port', value=0)])
+    try:
+        for name, value in (('rate', 50.0), ('rate', float('nan')), ('port', 9000),
+                            ('host', '0.0.0.0')):
+            r = node.set_parameters([Parameter(name, value=value)])[0]
+            assert not r.successful and 'read-only' in r.reason, (name, r.reason)
+        assert node.get_parameter('rate').value == 100.0
+    finally:
+        node.destroy_node()

@@ -15,22 +15,19 @@ forwarded at each multiple of ``1/rate`` seconds of sim time (its header stamp; 
 by default), the same messages whatever the wall rate; diagnostics and trips are all
 forwarded. Each message goes with its stamp as its log time, so a client sees the run
 on its sim clock. What is taken is handed on every 0.1 s (the monitor's and the
-recorder's hold), and nothing is done for a channel no client subscribed to. The server binds to loopback unless ``host`` says otherwise; a port
-in use is a one-line fault of the node.
+recorder's hold), and nothing is done for a channel no client subscribed to. The
+server binds to loopback unless ``host`` says otherwise; a port in use is a one-line
+fault of the node.
 """
 import foxglove
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 
 from amb_ros.bag import stamp_of, typestore
-from amb_ros.interfaces import BY_NAME, CLOCK, DIAGNOSTIC_ARRAY, JOINT_STATE
+from amb_ros.interfaces import BY_NAME, JOINT_STATE
 from amb_ros.nodes.common import declare_schema, node_main
+from amb_ros.nodes.recorder import MSG
 from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS
-
-_CLASSES = {CLOCK: Clock, DIAGNOSTIC_ARRAY: DiagnosticArray, JOINT_STATE: JointState}
 
 
 def schema_of(type_name):
@@ -58,8 +55,6 @@ class FoxgloveServer(Node):
     def __init__(self, **kw):
         super().__init__('foxglove', **kw)
         p = declare_schema(self, NODE_SCHEMAS['foxglove'])
-        self.fault = None
-        self.finished = False
         self.sent = {}                      # topic -> messages forwarded
         self.fctx = foxglove.Context()
         period = max(int(round(1e9 / p['rate'])), 1)
@@ -72,7 +67,7 @@ class FoxgloveServer(Node):
             self.channels[topic] = ch
             self.sent[topic] = 0
             dec = Decimator(period) if t.type == JOINT_STATE else None
-            self.tap.subscribe(_CLASSES[t.type], topic, self._forward(topic, ch, dec),
+            self.tap.subscribe(MSG[topic], topic, self._forward(topic, ch, dec),
                                sequenced=False)
         try:
             self.server = foxglove.start_server(
@@ -108,9 +103,6 @@ class FoxgloveServer(Node):
                 n += 1
             self.sent[topic] += n
         return on_batch
-
-    def drain(self):
-        return self.tap.drain(flush=True)
 
     def destroy_node(self):
         self.tap.close()

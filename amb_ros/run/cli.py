@@ -171,15 +171,23 @@ def configure(a):
 
 
 def foxglove_address(text):
-    """{'host', 'port'} of ``--foxglove [HOST:]PORT``; ConfigError unless a port in
-    0..65535 and, if given, a host of letters, digits, '.', '-' or ':'."""
+    """{'host', 'port'} of ``--foxglove [HOST:]PORT`` (HOST by default the schema's,
+    loopback), each checked by the foxglove node's schema; one ConfigError naming the
+    option otherwise."""
+    from amb_ros.params import NODE_SCHEMAS
+    schema = NODE_SCHEMAS['foxglove']
     host, _, port = text.rpartition(':')
-    host = host.strip('[]') or '127.0.0.1'
-    ok_host = len(host) <= 255 and all(c.isalnum() or c in '.-:' for c in host)
-    if not (port.isdigit() and int(port) <= 65535 and ok_host):
+    out = {'host': host.strip('[]') or schema.entries['host'][0]}
+    try:
+        if not port.isdigit():
+            raise ConfigError(port)
+        out['port'] = int(port)
+        for k, v in out.items():
+            schema.check_one(k, v)
+    except ConfigError:
         raise ConfigError('--foxglove = %r: allowed [HOST:]PORT, PORT in 0..65535 (0: any '
-                          'free port), e.g. 8765 or 0.0.0.0:8765' % text[:80])
-    return {'host': host, 'port': int(port)}
+                          'free port), e.g. 8765 or 0.0.0.0:8765' % text[:80]) from None
+    return out
 
 
 def main(argv=None):

@@ -2,7 +2,6 @@
 Context: built from the registry (``interfaces.NODES``), driven in batches of
 callbacks, and ended with the recorder drained and the bag closed."""
 import gc
-import importlib
 import time
 
 from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE, STACK
@@ -94,7 +93,7 @@ class InProcessStack:
                 if name not in wanted:
                     continue
                 spec = NODE[name]
-                cls = getattr(importlib.import_module(spec.module), spec.cls)
+                cls = spec.load()
                 vals = dict(cfg[name])
                 if name == 'recorder':
                     vals['path'] = str(bag_dir)

@@ -1,7 +1,6 @@
 """amb-run --processes: one process per node (the registry's ``child`` nodes), the
 recorder in amb-run so that the bag is always closed, and the plant's final report
 read from /diagnostics."""
-import importlib
 import json
 import signal
 import subprocess
@@ -63,11 +62,9 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
                            cli_args=node_args(namespace))
             ex.add_node(rec)
         for n in join:                  # added nodes that stay here (not a child)
-            spec = NODE[n]
-            if not spec.child:
-                cls = getattr(importlib.import_module(spec.module), spec.cls)
-                here.append(cls(context=ctx, parameter_overrides=overrides(cfg[n]),
-                                cli_args=node_args(namespace)))
+            if not NODE[n].child:
+                here.append(NODE[n].load()(context=ctx, parameter_overrides=overrides(cfg[n]),
+                                           cli_args=node_args(namespace)))
                 ex.add_node(here[-1])
 
         def start(n):
