@@ -1,6 +1,7 @@
 """ROS conventions: namespaces, params files under a namespace, ros2-param-dump round
 trips, a restarted plant, many SIGINTs mid-flow, a second stack refused, a full disk."""
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -264,6 +265,32 @@ def test_twenty_sigints_of_nodes_mid_flow_give_no_traceback(tmp_path):
             text = log.read_text()
             assert 'Traceback' not in text and 'context is invalid' not in text, (log, text)
             assert 'stopped by signal 2' in text, (log, text[-500:])
+
+
+@pytest.mark.skipif(os.geteuid() != 0 and shutil.which('unshare') is None,
+                    reason='needs root or unshare to mount a small tmpfs')
+@pytest.mark.parametrize('mode', [[], ['--processes'], ['--engine', 'core'],
+                                  ['--no-record']])
+def test_a_disk_too_small_to_start_on_is_one_line_before_anything_starts(tmp_path, mode):
+    """The run folder (and the bag) on a 200 kB tmpfs: refused before anything is created,
+    one line naming the place, the free and the needed bytes, exit 2: in one process,
+    with --processes, with the core engine, and without a bag (the run folder's 256 kB
+    alone do not fit)."""
+    mnt = tmp_path / 'small'
+    mnt.mkdir()
+    script = ('mount -t tmpfs -o size=200k tmpfs %s && %s -m amb_ros.run --duration 0.05 '
+              '--quiet --out %s/runs %s; rc=$?; ls -A %s; exit $rc' % (
+                  mnt, sys.executable, mnt, ' '.join(mode), mnt))
+    cmd = ['unshare', '-m', 'sh', '-c', script] if os.geteuid() == 0 else \
+        ['unshare', '-rm', 'sh', '-c', script]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2, r.stdout + r.stderr
+    err = r.stderr.strip()
+    assert len(err.splitlines()) == 1 and 'Traceback' not in err, err
+    assert err.startswith('amb-run: no room for the run on %s: ' % mnt), err
+    free, need = map(int, re.search(r': (\d+) bytes free, (\d+) needed', err).groups())
+    assert free < need and free <= 200 * 1024
+    assert r.stdout.strip() == ''          # the tmpfs was left empty: nothing created
 
 
 @pytest.mark.skipif(os.geteuid() != 0 and shutil.which('unshare') is None,

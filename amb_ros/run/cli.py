@@ -33,7 +33,8 @@ from pathlib import Path
 
 from amb_ros.config import ConfigError
 from amb_ros.interfaces import NODES
-from amb_ros.run.common import (EXIT_FAIL, EXIT_OK, EXIT_TRIPPED, EXIT_USAGE, check_outputs,
+from amb_ros.run.common import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_TRIPPED,
+                                EXIT_USAGE, RUN_FOLDER_BYTES, check_outputs, check_space,
                                 default_config, jsonable, make_dirs, params_file,
                                 remove_created)
 from amb_ros.run.graph import (check_namespace, discovery_wait, localhost_only,
@@ -204,6 +205,10 @@ def main(argv=None):
         bag_dir = None if a.no_record else Path(a.record) if a.record else run_dir / 'bag'
         plots_dir = None if a.no_record else Path(a.plots) if a.plots else run_dir / 'plots'
         check_outputs([('--out', a.out), ('--record', a.record), ('--plots', a.plots)])
+        if not (a.faults or a.sweep):
+            from amb_ros.bag import RESERVE_BYTES
+            check_space([('--out', run_dir, RUN_FOLDER_BYTES),
+                         ('--record', bag_dir, RESERVE_BYTES + BAG_START_BYTES)])
         if a.engine == 'graph':
             discovery_wait()
     except ConfigError as e:

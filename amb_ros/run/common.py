@@ -9,6 +9,11 @@ from amb_ros.config import ConfigError
 
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_TRIPPED = 0, 1, 2, 3
+# what a run writes before its bag has any message: the run folder's params.yaml, the
+# summaries and the four plots; the bag's first chunk, index and metadata beside its
+# reserve (bag.RESERVE_BYTES)
+RUN_FOLDER_BYTES = 256 << 10
+BAG_START_BYTES = 256 << 10
 
 
 def default_config():
@@ -49,9 +54,7 @@ def check_outputs(dirs):
                     what, d, kind, '; a bag is never overwritten' if what == '--record'
                     else ''))
             continue
-        up = d.parent
-        while not os.path.lexists(up) and up != up.parent:
-            up = up.parent
+        up = existing_ancestor(d)
         if not up.is_dir():
             raise ConfigError('%s %s: %s is not a directory' % (what, d, up))
         try:
@@ -60,6 +63,39 @@ def check_outputs(dirs):
             ro = False
         if ro or not os.access(up, os.W_OK | os.X_OK):
             raise ConfigError('%s %s: %s is not writable' % (what, d, up))
+
+
+def existing_ancestor(d):
+    """The nearest folder above ``d`` that exists (where ``d`` would be made)."""
+    up = Path(d).parent
+    while not os.path.lexists(up) and up != up.parent:
+        up = up.parent
+    return up
+
+
+def check_space(needs):
+    """One line (ConfigError) when a filesystem has less free space than what the run
+    writes on it before its first message: ``needs`` [(what, path, bytes)] summed per
+    filesystem. A disk that fills later is the recorder's named fault."""
+    per_fs = {}
+    for what, d, n in needs:
+        if d is None:
+            continue
+        up = Path(d) if os.path.isdir(d) else existing_ancestor(d)
+        try:
+            st, vfs = os.stat(up), os.statvfs(up)
+        except OSError:
+            continue                     # check_outputs has named what is wrong there
+        fs = per_fs.setdefault(st.st_dev, {'at': up, 'free': vfs.f_bavail * vfs.f_frsize,
+                                           'need': 0, 'what': []})
+        fs['need'] += n
+        fs['what'].append('%s %s' % (what, d))
+    for fs in per_fs.values():
+        if fs['free'] < fs['need']:
+            raise ConfigError('no room for the run on %s: %d bytes free, %d needed before the '
+                              'first step (%s: the bag\'s reserve, the run folder\'s files); '
+                              'free space there or give --out / --record elsewhere' % (
+                                  fs['at'], fs['free'], fs['need'], ', '.join(fs['what'])))
 
 
 def make_dirs(created, *dirs):
