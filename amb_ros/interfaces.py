@@ -168,6 +168,11 @@ TOPICS = (
           'one ERROR status `amb_ros/<who>/trip` with `rule, channel, value, limit, t`; '
           'every controller de-levitates from its next step (docs/faults.md)', many=True,
           who='a controller, the plant (silent controller), an operator'),
+    Topic('claim', 'amb/stack/claim', DIAGNOSTIC_ARRAY, '',
+          'one status `amb_ros/claim` with `t_ns, pid, host, nodes`: an amb-run stack holds '
+          'its namespace from its first second (TRANSIENT_LOCAL, so a stack started later '
+          'reads it); of two claims on the same nodes the earlier one runs', recorded=False,
+          many=True, who='amb-run'),
 )
 BY_KEY = {t.key: t for t in TOPICS}
 BY_NAME = {t.name: t for t in TOPICS}

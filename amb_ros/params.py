@@ -518,8 +518,9 @@ RECORDER.add('topics', list(RECORDED),
 
 # what a viewer shows: the contract but the clock and the measured currents (the layouts
 # draw the coils' true currents; another DDS reader per step costs the loop)
-_VIEWABLE = tuple(t.name for t in _TOPICS if t.key != 'clock')
-_VIEWED = tuple(t.name for t in _TOPICS if t.key not in ('clock', 'sensor_current'))
+_VIEWABLE = tuple(t.name for t in _TOPICS if t.recorded and t.key != 'clock')
+_VIEWED = tuple(t.name for t in _TOPICS if t.recorded and t.key not in ('clock',
+                                                                        'sensor_current'))
 FOXGLOVE = Schema()
 FOXGLOVE.add('host', '127.0.0.1', 'address the Foxglove WebSocket server binds to (loopback '
              'by default; 0.0.0.0 serves every interface)', max_len=255,

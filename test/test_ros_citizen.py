@@ -72,13 +72,96 @@ def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
                            env=dict(os.environ, AMB_DISCOVERY_WAIT='5'))
         assert r.returncode == 2, r.stderr
         lines = r.stderr.strip().splitlines()
-        assert len(lines) == 1 and 'another publisher is already on' in lines[0]
-        assert '/amb/coil/current' in lines[0] and '--namespace' in lines[0]
+        # on one machine the first's lock answers at once (run.graph.lock_namespace)
+        assert len(lines) == 1 and lines[0] == (
+            'amb-run: another amb-run stack (pid %d) runs in namespace / on ROS domain %s on '
+            'this machine; stop it, or run this stack with its own --namespace' % (
+                first.pid, os.environ['ROS_DOMAIN_ID'])), lines
         assert not (tmp_path / 'b').exists()             # nothing created
     finally:
         first.send_signal(signal.SIGINT)
         out, err = first.communicate(timeout=60)
     assert first.returncode == 130 and 'Traceback' not in err
+
+
+@pytest.mark.parametrize('mode, gap', [(['--processes'], None), ([], 0.3)])
+def test_of_two_stacks_started_close_together_the_later_is_refused(tmp_path, mode, gap):
+    """A stack claims its namespace from its first second (run.graph.Claim), before any of
+    its nodes is up (--processes takes seconds to start its children): a second stack
+    started ``gap`` s later (None: as soon as the first is past its checks and starts its
+    children) is refused in one line (exit 2, nothing created), while the first lifts off
+    and steps on untouched (stopped by SIGINT at 0.3 s of sim time: exit 130, no fault,
+    lifted off and clear of the backup bearing). (Both used to end in a lockstep fault.)"""
+    import threading
+    first = amb_run(*mode, '--duration', '30', '--out', str(tmp_path / 'a'))
+    lines_a, err_a = [], []
+    readers = [threading.Thread(target=lambda f=f, into=into: into.extend(iter(f.readline, '')),
+                                daemon=True)
+               for f, into in ((first.stdout, lines_a), (first.stderr, err_a))]
+    for th in readers:
+        th.start()
+
+    def sim_time():                          # the first stack's progress lines
+        ts = [float(m.group(1)) for m in (re.search(r't = +([0-9.]+) /', ln)
+                                          for ln in list(lines_a)) if m]
+        return max(ts, default=0.0)
+    try:
+        t_end = time.monotonic() + 120
+        while gap is None and not (tmp_path / 'a').exists() and first.poll() is None and \
+                time.monotonic() < t_end:
+            time.sleep(0.05)                 # its run folder: past its checks
+        time.sleep(gap or 0.0)
+        # the default discovery wait (1.5 s): the first's children are not up by then
+        env = {k: v for k, v in os.environ.items() if k != 'AMB_DISCOVERY_WAIT'}
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', *mode, '--duration', '0.3',
+                            '--quiet', '--no-record', '--out', str(tmp_path / 'b')],
+                           capture_output=True, text=True, timeout=300, env=env)
+        t_end = time.monotonic() + 300       # the first lifts off and steps on
+        while first.poll() is None and sim_time() < 0.3 and time.monotonic() < t_end:
+            time.sleep(0.1)
+        assert first.poll() is None, 'the first stack ended'
+        first.send_signal(signal.SIGINT)
+        first.wait(timeout=120)
+        for th in readers:
+            th.join(timeout=30)
+    finally:
+        if first.poll() is None:
+            first.kill()
+    out, err = ''.join(lines_a), ''.join(err_a)
+    assert r.returncode == 2, r.stdout + r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('amb-run: another ') and \
+        '--namespace' in lines[0], lines
+    assert not (tmp_path / 'b').exists()
+    assert first.returncode == 130, out[-2000:] + err[-2000:]
+    assert 'Traceback' not in err and 'lockstep fault' not in out + err, err[-2000:]
+    assert re.search(r'lift-off +0\.0', out) and 'clear after lift-off' in out, out[-2000:]
+
+
+def test_a_claim_in_the_domain_names_the_earlier_stack_to_the_later_one():
+    """Across machines no lock is shared: each stack's TRANSIENT_LOCAL claim on
+    amb/stack/claim tells a later one (in the same namespace, on any of the same nodes)
+    that it came first; the earlier one sees no earlier claim; other nodes or another
+    namespace do not conflict."""
+    from amb_ros.run.graph import Claim
+    a = Claim('/', ['plant', 'sensors'])
+    b = c = d = None
+    try:
+        time.sleep(0.01)
+        b = Claim('/', ['sensors', 'monitor'])
+        c = Claim('/', ['axial_controller'])             # no node of a's or b's
+        d = Claim('/rig9', ['plant'])                    # another namespace
+        t_end = time.monotonic() + 60
+        while not b.earlier(0.1) and time.monotonic() < t_end:
+            pass                                         # until discovery delivered it
+        assert b.earlier() == [a.me]
+        assert a.earlier() == []
+        assert c.earlier() == [] and d.earlier() == []
+        assert a.me < b.me
+    finally:
+        for x in (a, b, c, d):
+            if x is not None:
+                x.close()
 
 
 def test_the_start_probe_counts_a_namesake_node_as_another_stack():

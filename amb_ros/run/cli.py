@@ -37,8 +37,8 @@ from amb_ros.run.common import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_TRIPPE
                                 EXIT_USAGE, RUN_FOLDER_BYTES, check_outputs, check_space,
                                 default_config, jsonable, make_dirs, params_file,
                                 remove_created)
-from amb_ros.run.graph import (check_namespace, discovery_wait, localhost_only,
-                               other_publishers)
+from amb_ros.run.graph import (Claim, check_namespace, discovery_wait, localhost_only,
+                               lock_namespace, other_publishers)
 from amb_ros.run.inprocess import Progress, run_in_process
 from amb_ros.run.matrix import run_matrix
 from amb_ros.run.processes import run_processes
@@ -217,6 +217,16 @@ def main(argv=None):
     localhost_only()
     sig = Signals()
     sig.late_fault = None
+    # the stack's claim on its namespace, before anything else of it exists (run.graph):
+    # this machine's lock (a whole stack, not one half of a split one), and in the domain
+    graph_run = a.engine == 'graph' and not (a.faults or a.sweep)
+    try:
+        lock = lock_namespace(a.namespace) if graph_run and not a.split else None
+    except ConfigError as e:
+        sig.restore()
+        print('amb-run: %s' % e, file=sys.stderr)
+        return EXIT_USAGE
+    claim = Claim(a.namespace, a.local) if graph_run else None
     try:
         others = other_publishers(a.namespace, owners=set(a.local) if a.split else None) \
             if a.engine == 'graph' else []
@@ -228,6 +238,13 @@ def main(argv=None):
                       a.namespace, ', '.join(topics[:3]), ' ...' if len(topics) > 3 else '',
                       'nodes ' + ', '.join(who[:3]) if who else 'from another process'),
                   file=sys.stderr)
+            return EXIT_USAGE
+        first = claim.earlier() if claim is not None else []
+        if first:
+            t_ns, pid, host = first[0]
+            print('amb-run: another amb-run stack claimed namespace %s %.1f s before this one '
+                  '(pid %d on %s); stop it, or run this stack with its own --namespace' % (
+                      a.namespace, (claim.me[0] - t_ns) * 1e-9, pid, host), file=sys.stderr)
             return EXIT_USAGE
         if a.faults or a.sweep:
             try:
@@ -254,6 +271,10 @@ def main(argv=None):
             return EXIT_USAGE
         return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig)
     finally:
+        if claim is not None:
+            claim.close()
+        if lock is not None:
+            lock.close()
         sig.restore()
 
 

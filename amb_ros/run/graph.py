@@ -81,3 +81,114 @@ def other_publishers(ns, wait_s=None, owners=None):
         return found
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+CLAIM_STATUS = 'amb_ros/claim'
+
+
+def lock_namespace(ns):
+    """This machine's lock on (ROS domain, namespace) for the whole run: the open file
+    holding it (closing it, or the process's end, even by SIGKILL, releases it). Two
+    amb-run stacks on one machine meet here at once, whatever DDS discovery takes on a
+    loaded machine; ConfigError naming the holder when another has it."""
+    import fcntl
+    import tempfile
+    domain = os.environ.get('ROS_DOMAIN_ID', '0') or '0'
+    d = os.path.join(tempfile.gettempdir(), 'amb_ros-%d' % os.getuid())
+    path = os.path.join(d, 'domain-%s%s.lock' % (domain[:8], ns.replace('/', '~')))
+    try:
+        os.makedirs(d, mode=0o700, exist_ok=True)
+        f = open(path, 'a+')
+    except OSError:
+        return None                     # no lock to be had here: the DDS checks remain
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.seek(0)
+        holder = f.read(32).strip() or '?'
+        f.close()
+        raise ConfigError('another amb-run stack (pid %s) runs in namespace %s on ROS domain '
+                          '%s on this machine; stop it, or run this stack with its own '
+                          '--namespace' % (holder, ns, domain[:8])) from None
+    f.seek(0)
+    f.truncate()
+    f.write('%d\n' % os.getpid())
+    f.flush()
+    return f
+
+
+class Claim:
+    """This amb-run stack's hold on its namespace in the ROS domain, from its first
+    second: one TRANSIENT_LOCAL message on ``amb/stack/claim`` (when it started, its pid
+    and host, the nodes it runs), kept published until the run ends, so that a stack
+    started later reads it even before any node of this one is up (``--processes`` takes
+    seconds to start its children). ``earlier()`` (after a discovery wait) lists the
+    claims on any of the same nodes made before this one: of two stacks started close
+    together the later one then refuses to start. Claims that do not parse (anyone may
+    publish) are ignored."""
+
+    def __init__(self, ns, nodes):
+        import socket
+
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+
+        from amb_ros.interfaces import NAMES
+        self.nodes = set(nodes)
+        self.me = (time.time_ns(), os.getpid(), socket.gethostname())
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node('amb_run_claim', namespace=ns, context=self.ctx,
+                         start_parameter_services=False, enable_rosout=False)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.claims = []
+        self.node.create_subscription(DiagnosticArray, NAMES['claim'], self._on, qos)
+        self.pub = self.node.create_publisher(DiagnosticArray, NAMES['claim'], qos)
+        msg = DiagnosticArray()
+        msg.status = [DiagnosticStatus(name=CLAIM_STATUS, hardware_id='amb_ros',
+                                       message='amb-run stack', values=[
+            KeyValue(key='t_ns', value=str(self.me[0])),
+            KeyValue(key='pid', value=str(self.me[1])),
+            KeyValue(key='host', value=self.me[2]),
+            KeyValue(key='nodes', value=','.join(sorted(self.nodes)))])]
+        self.pub.publish(msg)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+
+    def _on(self, msg):
+        for s in msg.status[:8]:
+            if s.name != CLAIM_STATUS:
+                continue
+            v = {kv.key: kv.value for kv in s.values[:16]}
+            try:
+                who = (int(v['t_ns']), int(v['pid']), v['host'][:255])
+                nodes = set(v['nodes'].split(','))
+            except (KeyError, ValueError):
+                continue
+            if who != self.me:
+                self.claims.append((who, nodes))
+
+    def earlier(self, wait_s=1.0):
+        """[(t_ns, pid, host)] of the claims on any of this stack's nodes made before it:
+        what every claimant discovered so far sent (each one's claim waited for up to
+        ``wait_s`` in all: a publisher that sends none is not waited for longer)."""
+        topic = self.pub.topic_name
+        t_end = time.monotonic() + wait_s
+        while True:
+            self.ex.spin_once(timeout_sec=0.02)
+            others = self.node.count_publishers(topic) - 1
+            if len({w for w, _ in self.claims}) >= others or time.monotonic() > t_end:
+                break
+        return sorted(w for w, nodes in self.claims if w < self.me and nodes & self.nodes)
+
+    def close(self):
+        import rclpy
+        self.ex.shutdown(timeout_sec=0.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
