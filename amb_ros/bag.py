@@ -14,9 +14,11 @@ is cut off the file and kept in memory, and ``close()`` writes it, the summary a
 (``BagWriter.error``) and drops, counting, whatever arrives later.
 """
 import functools
+import math
 import os
 import struct
 import time
+import zlib
 from collections import defaultdict
 from io import BytesIO
 from pathlib import Path
@@ -27,6 +29,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from amb_ros.interfaces import TOPICS
+from amb_ros.validity import FIELDS, refusal
 
 # the contract's topics, relative (amb_ros.interfaces); a bag names them resolved
 TYPES = {t.name: t.type for t in TOPICS}
@@ -364,26 +367,56 @@ class BagWriter:
             pass
 
 
-def read_bag(path, topics=None):
+class Foreign:
+    """What ``read_bag`` put aside: ``messages`` {relative topic: [(stamp [ns], message or
+    None, the stamp of the stack's last message before it or None)]} of the messages the
+    recorder marked as not the stack's own, and ``marked``, the relative topics whose
+    messages it told apart (``provenance``)."""
+
+    def __init__(self):
+        self.messages = {}
+        self.marked = set()
+
+
+def read_bag(path, topics=None, foreign=None, own_only=True):
     """{relative topic: [(stamp_ns, message), ...]} of a rosbag2 bag in the order the
     messages were recorded (their arrival), the stamp being the message's own. A
     message that cannot be deserialized (a forged one was recorded as received) is
-    (-1, None): counted as invalid by ``step_series``, never raised."""
+    (-1, None): counted as invalid by ``step_series``, never raised.
+
+    Where the recorder marked a topic's foreign messages (``provenance``: beside a bag
+    that amb_ros recorded), those are not in the lists: they go to ``foreign`` (a
+    ``Foreign``) if given, so that what is read is the stack's own stream (``own_only``
+    False: every message, as recorded)."""
     from rosbags.serde import SerdeError
+    from amb_ros.provenance import read_sources
     ts = typestore()
-    out = {}
+    marks = read_sources(Path(path)) if own_only else None
+    marks = {} if marks is None else {relative(t): c for t, c in marks.items()}
+    out, aside, last = {}, {}, {}
     with Reader(path) as r:
         conns = [c for c in r.connections if topics is None or relative(c.topic) in topics]
-        for c, _, raw in r.messages(connections=conns):
+        for c, log_ns, raw in r.messages(connections=conns):
+            topic = relative(c.topic)
             try:
                 item = (stamp_of(raw), ts.deserialize_cdr(raw, c.msgtype))
             except (SerdeError, struct.error, ValueError):
                 item = (-1, None)
-            out.setdefault(relative(c.topic), []).append(item)
+            left = marks.get(topic)
+            if left and left[log_ns, zlib.crc32(raw)] > 0:   # marked foreign by the recorder
+                left[log_ns, zlib.crc32(raw)] -= 1
+                aside.setdefault(topic, []).append(item + (last.get(topic),))
+                continue
+            out.setdefault(topic, []).append(item)
+            if item[1] is not None:
+                last[topic] = item[0]
+    if foreign is not None:
+        foreign.marked |= set(marks)
+        foreign.messages.update(aside)
     return out
 
 
-def step_series(messages, field, dt, n=None, horizon=None):
+def step_series(messages, field, dt, n=None, horizon=None, checked=None):
     """(t [s], names, values (steps, channels), integrity) of JointState messages on the
     step grid, from the stream of the stack's own publisher.
 
@@ -392,8 +425,9 @@ def step_series(messages, field, dt, n=None, horizon=None):
     taken as the stack's when it continues that sequence: its stamp is one step after
     the last one taken, or the next valid message on the topic is one step after it
     (a new start, or the stream again after a lost message). Everything else is
-    counted as what it is and not used: ``invalid`` (undecodable, other length,
-    NaN/inf), ``off_grid`` (a negative stamp or one between two steps), ``future``
+    counted as what it is and not used: ``invalid`` (undecodable, or refused as a
+    node refuses it: ``validity.refusal`` with ``checked``, by default ``field``'s
+    length and finite values), ``off_grid`` (a negative stamp or one between two steps), ``future``
     (beyond ``horizon``, the run's last step [s]), ``out_of_sequence`` (a lone stamp
     in the past or ahead: a forgery, a stale publisher) and ``duplicates`` (a step
     taken already; ``conflicting`` of them with other values). ``missing_steps``
@@ -405,6 +439,8 @@ def step_series(messages, field, dt, n=None, horizon=None):
     counts = dict.fromkeys(('invalid', 'off_grid', 'future', 'out_of_sequence',
                             'duplicates', 'conflicting'), 0)
     valid = []                                   # (stamp, values, names), arrival order
+    f = FIELDS.index(field)
+    checked = ((f, math.inf),) if checked is None else checked
     for stamp, m in messages:
         if m is None:
             counts['invalid'] += 1
@@ -412,7 +448,9 @@ def step_series(messages, field, dt, n=None, horizon=None):
         vals = np.asarray(getattr(m, field), dtype=float)
         if n is None:
             n = len(vals)
-        if len(vals) != n or not np.all(np.isfinite(vals)):
+        arrays = [vals if g == f else np.asarray(getattr(m, FIELDS[g]), dtype=float)
+                  if any(g == c for c, _ in checked) else () for g in range(3)]
+        if refusal(max(stamp, 0), arrays, n, checked) is not None:
             counts['invalid'] += 1
         elif stamp < 0 or stamp % dt_ns:
             counts['off_grid'] += 1
@@ -449,12 +487,17 @@ FOREIGN = ('off_grid', 'future', 'out_of_sequence', 'conflicting')
 
 
 def foreign_text(integrity):
-    """One line part per topic naming the messages that were not the stack's stream
-    (``step_series``' counts): '' when there were none."""
+    """One line part per topic naming the messages that were not the stack's stream: ''
+    when there were none. On a topic the recorder marked, the foreign messages by kind
+    (``provenance.foreign_kinds``); on another, what the sequence check set aside
+    (``step_series``' counts)."""
     parts = []
     for topic, i in integrity.items():
-        what = ['%d %s' % (i[k], k.replace('_', ' ')) for k in ('invalid',) + FOREIGN
-                if i.get(k)]
+        if i.get('marked'):
+            what = ['%d %s' % (c, k) for k, c in sorted(i.get('foreign', {}).items()) if c]
+        else:
+            what = ['%d %s' % (i[k], k.replace('_', ' ')) for k in ('invalid',) + FOREIGN
+                    if i.get(k)]
         if what:
             parts.append('%s: %s' % (topic, ', '.join(what)))
     return '; '.join(parts)
@@ -468,3 +511,4 @@ def joint_arrays(messages, field):
     names = list(messages[0][1].name)
     vals = np.array([np.asarray(getattr(m, field), dtype=float) for _, m in messages])
     return t, names, vals
+

@@ -10,11 +10,26 @@ DEFAULT = os.path.join(os.path.dirname(__file__), '..', 'config', 'default.yaml'
 class _Entry:
     """What a listener's tap gives the bus: an entry it may feed."""
 
-    def __init__(self):
+    def __init__(self, marks=False):
         self.queue = None
+        self.marking = marks
 
     def feed(self, index, queue):
         self.queue = (index, queue)
+
+    def marks(self, index):
+        return self.marking
+
+
+class _Pub:
+    """An rclpy publisher as the bus sees it: a topic and ``publish``."""
+
+    def __init__(self, topic):
+        self.topic_name = topic
+        self.sent = []
+
+    def publish(self, raw):
+        self.sent.append(raw)
 
 
 class _Pumped:
@@ -44,7 +59,8 @@ def test_the_first_subscriber_feeds_every_listener_once():
         fwd(b'm%d' % k, 100 + k, k + 1)
     for e, index in ((a, 0), (b, 3)):
         assert e.queue[0] == index
-        assert e.queue[1] == ([b'm0', b'm1', b'm2'], [100, 101, 102], [1, 2, 3])
+        assert e.queue[1] == ([b'm0', b'm1', b'm2'], [100, 101, 102], [1, 2, 3],
+                              [False] * 3)         # no own publisher: nothing is the stack's
     bus.pump()
     assert pump.takes == 1
     # its node destroyed (a plant replaced mid-run), the next subscriber feeds the same
@@ -53,6 +69,30 @@ def test_the_first_subscriber_feeds_every_listener_once():
     again = bus.source('/amb/rotor/state', 'sensors')
     again(b'm3', 103, 1)
     assert a.queue[1][0] == [b'm0', b'm1', b'm2', b'm3'] and b.queue[1][2][-1] == 1
+
+
+def test_the_stack_s_own_messages_are_the_ones_its_publisher_sent():
+    """A message the source takes is the stack's own when its publisher in the process
+    sent those bytes next (or a little ahead: the ones before were not taken); every
+    other message is foreign, a copy of one already taken included. A marking
+    listener of a topic whose publisher is in another process is left to DDS."""
+    bus = LocalBus(nodes=['plant', 'radial_controller', 'recorder'])   # no axial_controller
+    lis, elsewhere = _Entry(marks=True), _Entry(marks=True)
+    bus.offer('/amb/radial/voltage', lis, 0)
+    bus.offer('/amb/axial/voltage', elsewhere, 0)
+    fwd = bus.source('/amb/radial/voltage', 'plant')
+    assert bus.source('/amb/axial/voltage', 'plant') is not None
+    pub = bus.own('/amb/radial/voltage', _Pub('/amb/radial/voltage'))
+    assert bus.settle() == {'/amb/radial/voltage': 1}
+    assert elsewhere.queue is None and '/amb/axial/voltage' in bus.offers
+    for raw in (b'v0', b'v1', b'v2', b'v3'):
+        pub.publish(raw)
+    assert pub.sent == [b'v0', b'v1', b'v2', b'v3']       # published as before
+    for raw in (b'v0', b'forged', b'v0', b'v2', b'v1', b'v3', b'v4'):
+        fwd(raw, 0, None)
+    # v1 was not taken before v2 (dropped), so its later copy is foreign; v4 never sent
+    assert lis.queue[1][0] == [b'v0', b'forged', b'v0', b'v2', b'v1', b'v3', b'v4']
+    assert lis.queue[1][3] == [True, False, False, True, False, True, False]
 
 
 def _raw_bag(path):

@@ -10,7 +10,7 @@ import pytest
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from amb_ros.bag import read_bag, step_series
+from amb_ros.bag import Foreign, read_bag, step_series
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec
 from amb_ros.nodes.common import QOS
@@ -114,15 +114,23 @@ def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_pat
     assert all(math.isfinite(x) for x in final['positions'])
     c = cfg['plant']['touchdown.radial_clearance']
     assert math.hypot(*final['positions'][1:3]) < 0.9 * c
-    # the bag holds every forged message (as received) and every real step, once each
-    data = read_bag(str(tmp_path / 'bag'))
+    # the bag holds every forged message (as received, marked as foreign by the
+    # recorder) and every real step, once each: the stack's stream alone is read
+    foreign = Foreign()
+    data = read_bag(str(tmp_path / 'bag'), foreign=foreign)
+    from rosbags.rosbag2 import Reader
+    with Reader(tmp_path / 'bag') as r:
+        everything = {c.topic.lstrip('/'): c.msgcount for c in r.connections}
+    assert foreign.marked == set(TOPICS)
     for topic, names in TOPICS.items():
         field = 'effort' if 'voltage' in topic or 'current' in topic else 'position'
         t, _, X, integ = step_series(data[topic], field, cfg['plant']['dt'], len(names))
         assert integ['missing_steps'] == 0, (topic, integ)
-        assert integ['steps'] >= 1001, (topic, integ)   # steps 0..1000, forgeries besides
+        assert integ['steps'] >= 1001, (topic, integ)   # steps 0..1000
         assert integ['invalid'] + integ['duplicates'] + sum(
-            integ[k] for k in ('off_grid', 'future', 'out_of_sequence')) > 0, topic
+            integ[k] for k in ('off_grid', 'future', 'out_of_sequence')) == 0, (topic, integ)
+        assert len(foreign.messages[topic]) > 1000, topic
+        assert everything[topic] == len(data[topic]) + len(foreign.messages[topic])
 
 
 # (amb/sensor/current is read by the controllers when their trip action is the ramp)
@@ -258,7 +266,7 @@ def test_bounds_are_per_field_and_plausible_motion_passes():
     positions and velocities), 1e5 m/s is not."""
     from amb_ros.cdr import JointStateDecoder
     from amb_ros.nodes.inbox import POSITION, VELOCITY, Inbox
-    ib = Inbox('t', JointStateDecoder(AXES), (POSITION, VELOCITY), (0.05, 1e4), 100000)
+    ib = Inbox('t', JointStateDecoder(AXES), ((POSITION, 0.05), (VELOCITY, 1e4)), 100000)
     enc = JointStateCodec(AXES).encode
     assert ib.take(enc(100000, [1e-4] * 5, [0.05, -0.3, 2.0, 0.0, 0.0])) is not None
     assert ib.take(enc(100000, [1e-4] * 5, [1e5, 0.0, 0.0, 0.0, 0.0])) is None
@@ -274,7 +282,7 @@ def test_two_messages_for_one_step_conflict_whichever_comes_first(forged_first):
     from amb_ros.cdr import JointStateDecoder
     from amb_ros.nodes.inbox import CONFLICT, NEXT, POSITION, Inbox, StepGate
     dt = 100000
-    ib = Inbox('t', JointStateDecoder(AXES), (POSITION,), (0.05,), dt)
+    ib = Inbox('t', JointStateDecoder(AXES), ((POSITION, 0.05),), dt)
     gate = StepGate(dt)
     enc = JointStateCodec(AXES).encode
     real = enc(dt, [1e-6] * 5, [0.0] * 5, [0.0] * 5)
@@ -348,68 +356,3 @@ def test_forged_margin_reports_on_diagnostics_are_counted_not_used(tmp_path):
         assert mon.margins['xa'][0] == 'A' and 1.4 < mon.margins['xa'][1] < 1.6
     finally:
         st.close()
-
-
-def test_one_forged_stamp_of_each_kind_does_not_flip_the_runs_verdict(tmp_path):
-    """amb-run with a far-future-stamped, a past-stamped and a duplicated (replayed)
-    message sent once on each stepped topic mid-run: it levitates, the summary lists
-    the messages that were not the stack's, result OK, exit 0, and the bag keeps them."""
-    import subprocess
-    import sys
-    import rclpy
-    from amb_ros.nodes.executor import make_executor
-    ns = 'forged'
-    dt_ns = 100_000
-    run = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '1.0',
-                            '--namespace', ns, '--out', str(tmp_path / 'runs'), '--record',
-                            str(tmp_path / 'bag'), '--quiet'],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    stepped = [t for t in TOPICS if t != 'amb/sensor/keyphasor']
-    try:
-        node = Node('forger', namespace=ns, context=ctx)
-        last = {}
-        subs = [node.create_subscription(JointState, t, lambda raw, t=t: last.__setitem__(t, raw),
-                                         QOS, raw=True) for t in stepped]
-        pubs = {}               # made once the run has begun: its start probe would refuse
-        ex = make_executor(ctx)
-        ex.add_node(node)
-        from amb_ros.bag import stamp_of
-        sent = False
-        while run.poll() is None:
-            ex.spin_once(timeout_sec=0.05)
-            if not pubs and last:
-                pubs = {t: node.create_publisher(JointState, t, QOS) for t in stepped}
-            if not sent and len(last) == len(stepped) and \
-                    all(p.get_subscription_count() > 0 for p in pubs.values()) and \
-                    stamp_of(last['amb/rotor/state']) >= 1500 * dt_ns:
-                k = stamp_of(last['amb/rotor/state']) // dt_ns
-                for t in stepped:
-                    n = len(TOPICS[t])
-                    enc = JointStateCodec(TOPICS[t]).encode
-                    pubs[t].publish(enc(10 ** 9 * 10 ** 9, [0.0] * n, [0.0] * n, [0.0] * n))
-                    pubs[t].publish(enc((k - 500) * dt_ns, [1e-5] * n, [0.0] * n, [1.0] * n))
-                    pubs[t].publish(last[t])          # a replay of the real message
-                sent = True
-        out, err = run.communicate(timeout=120)
-        del subs
-    finally:
-        if run.poll() is None:
-            run.kill()
-        rclpy.try_shutdown(context=ctx)
-    assert sent, (sorted(last), out, err)
-    assert run.returncode == 0, out + err
-    assert 'result                    OK' in out and 'INCOMPLETE' not in out, out
-    line = next(ln for ln in out.splitlines() if ln.startswith("not the stack's messages"))
-    for t in ('amb/rotor/state', 'amb/sensor/position', 'amb/axial/voltage',
-              'amb/radial/voltage', 'amb/coil/current'):
-        assert '%s: ' % t in line, line
-    assert 'future' in line and 'out of sequence' in line, line
-    data = read_bag(str(tmp_path / 'bag'))
-    for t in ('amb/rotor/state', 'amb/sensor/position'):
-        stamps = [s for s, _ in data[t]]
-        assert 10 ** 18 in stamps                 # kept as received
-        integ = step_series(data[t], 'position', 1e-4, len(TOPICS[t]), horizon=1.0)[3]
-        assert integ['missing_steps'] == 0 and integ['steps'] == 10001, integ
-        assert integ['future'] == 1 and integ['out_of_sequence'] >= 1, integ

@@ -394,6 +394,9 @@ def test_a_full_disk_gives_a_readable_partial_bag_and_a_named_fault(tmp_path, en
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert r.returncode == 1, r.stdout + r.stderr
     assert 'writing the bag' in r.stderr and 'No space left' in r.stderr
+    # said before the start: the bag expected for 30 s does not fit in 6 MiB
+    assert re.search(r'amb-run: warning: the bag of this run is expected to take [\d.]+ MB, '
+                     r'\S+ has [\d.]+ MB free', r.stderr), r.stderr
     assert 'recorder fault: ' in r.stderr or engine == 'core'
     assert 'Traceback' not in r.stderr
     X = states(out / 'bag')

@@ -1,6 +1,5 @@
 """The node graph on the real rclpy: in-process stacks (private Context, one
 executor), the entry script, bags read back with rosbags."""
-import math
 import os
 import signal
 import subprocess
@@ -214,12 +213,21 @@ def test_bad_command_line_values(tmp_path):
     assert r.returncode == 2 and '--duration' in r.stderr and 'Traceback' not in r.stderr
     r = _amb_run('--mode', 'fast')
     assert r.returncode == 2 and 'invalid choice' in r.stderr
+    r = _amb_run('--no-plots', '--plots', str(tmp_path / 'p'), '--out', str(tmp_path / 'r'))
+    assert r.returncode == 2 and '--plots DIR and --no-plots exclude each other' in r.stderr
+    assert not (tmp_path / 'r').exists() and not (tmp_path / 'p').exists()
 
 
 def test_one_process_and_process_per_node_give_the_same_trajectory(tmp_path):
     r = _amb_run('--duration', '0.2', '--processes', '--quiet', '--out', str(tmp_path / 'runs'),
                  '--record', str(tmp_path / 'multi'))
     assert r.returncode == 0, r.stdout + r.stderr
+    # the summary states the bag's size and the size expected from the messages' sizes
+    import json
+    s = json.loads(next((tmp_path / 'runs').iterdir()).joinpath('summary.json').read_text())
+    assert s['bag_bytes'] == sum(f.stat().st_size for f in (tmp_path / 'multi').iterdir())
+    assert abs(s['bag_expected_bytes'] / s['bag_bytes'] - 1) < 0.05, s
+    assert 'MB (%.1f MB expected)' % (s['bag_expected_bytes'] / 1e6) in r.stdout
     run_stack(config(duration=0.2), tmp_path / 'single')
     # per step: while it waits for an answer the plant re-publishes its step every
     # 0.25 s of wall time (a slow start of a child process), and the bag keeps every
@@ -264,16 +272,23 @@ def test_signal_stops_the_run_and_closes_the_bag(tmp_path, sig):
     assert len(t) > 100 and np.all(np.diff(t) > 0)
 
 
-def test_killed_node_is_named_and_the_bag_closed(tmp_path):
+@pytest.mark.parametrize('node', ['plant', 'sensors', 'axial_controller', 'radial_controller',
+                                  'monitor'])
+def test_killed_node_is_named_and_the_bag_closed(tmp_path, node):
+    """kill -9 of one child mid-run: a named failure in one wording, a contiguous bag,
+    every other child stopped, and the summary counts what the bag holds (it stated
+    fewer steps when the plant's last step was not known)."""
+    import json
     bag = tmp_path / 'bag'
     runs = tmp_path / 'runs'
     p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '60',
-                          '--processes', '--out', str(runs), '--record', str(bag)],
+                          '--processes', '--out', str(runs), '--record', str(bag),
+                          '--no-plots'],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert _wait_for(lambda: (bag / 'bag.mcap').exists() and
                          (bag / 'bag.mcap').stat().st_size > 200_000, 90)
-        pids = subprocess.run(['pgrep', '-f', "start\\('sensors'\\).*%s" % runs],
+        pids = subprocess.run(['pgrep', '-f', "start\\('%s'\\).*%s" % (node, runs)],
                               capture_output=True, text=True).stdout.split()
         assert pids
         os.kill(int(pids[0]), signal.SIGKILL)
@@ -282,9 +297,12 @@ def test_killed_node_is_named_and_the_bag_closed(tmp_path):
         if p.poll() is None:
             p.kill()
     assert p.returncode == 1
-    assert 'node sensors was killed by signal 9' in err
+    assert 'node %s was killed by signal 9' % node in err, err
+    assert 'Traceback' not in err
     t, X = positions(bag)
-    assert len(t) > 10
+    assert len(t) > 10 and np.all(np.diff(t) > 0)
+    summary = json.loads(next(runs.iterdir()).joinpath('summary.json').read_text())
+    assert summary['steps_recorded'] == len(t), (summary['steps_recorded'], len(t))
     left = subprocess.run(['pgrep', '-f', 'amb_ros.entry.*%s' % runs], capture_output=True,
                           text=True).stdout.split()
     assert left == []                                  # every child stopped

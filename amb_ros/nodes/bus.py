@@ -22,22 +22,52 @@ A source that takes its messages only when another one triggers it (a ``Companio
 is also taken from at each of the listeners' drains (``pump()``), as a callback would
 take it: a halted controller's or a forged stream's messages still reach the bag.
 
+Which messages are the stack's own is known here without guessing: each stepped
+publisher of the process is registered (``own_publisher``) and the bytes it publishes
+are queued; a message the source takes is the stack's own when it is the next of them
+(or one of the next ``LOOK``: DDS delivers one publisher's messages in order), and
+foreign otherwise (``fwd`` marks each message True or False). A topic whose publisher
+is not in the process (a stack split over hosts) is not fed: its listener keeps a DDS
+reader, which tells the publisher by its GID (``nodes.tap``).
+
 Out of one process (``ros2 run``, ``amb-run --processes``, hosts) there is no bus and
 the listeners subscribe through DDS as before.
 """
+from collections import deque
 
 _BUSES = {}                      # id(rclpy Context) -> LocalBus
+SENT = 4096                      # messages of an own publisher a source may not have taken yet
+LOOK = 256                       # how far ahead of the next one an own message is looked for
+
+
+def _is_own(sent, raw):
+    """``raw`` is one of the next ``LOOK`` messages the process's own publisher sent (the
+    ones before it were not taken by the source: dropped from the queue)."""
+    if not sent:
+        return False
+    if sent[0] == raw:
+        sent.popleft()
+        return True
+    for j in range(1, min(len(sent), LOOK)):
+        if sent[j] == raw:
+            for _ in range(j + 1):
+                sent.popleft()
+            return True
+    return False
 
 
 class LocalBus:
     """The sources, sinks and offers of one process's stack (one rclpy Context)."""
 
-    def __init__(self):
+    def __init__(self, nodes=None):
+        self.nodes = None if nodes is None else set(nodes)   # built here (None: all)
         self.sources = {}        # resolved topic -> the node name that feeds it
         self.sinks = {}          # resolved topic -> [(raws, times, seqs)] of the listeners
         self.pumps = []          # companions taken from at each drain
         self.offers = {}         # resolved topic -> [(tap, entry index)] not settled yet
         self.fed = {}            # resolved topic -> number of listener entries fed
+        self.sent = {}           # resolved topic -> the bytes its own publisher sent, not taken
+        self.owned = set()       # resolved topics whose own publisher is in the process
 
     def source(self, topic, who, pump=None):
         """The hand-over function ``fwd(raw, recv_ns, seq)`` of the first subscriber of
@@ -48,13 +78,29 @@ class LocalBus:
         if pump is not None:
             self.pumps.append(pump)
         sinks = self.sinks.setdefault(topic, [])
+        sent = self.sent.setdefault(topic, deque(maxlen=SENT))
 
         def fwd(raw, recv_ns, seq):
-            for raws, times, seqs in sinks:
+            own = _is_own(sent, raw)
+            for raws, times, seqs, owns in sinks:
                 raws.append(raw)
                 times.append(recv_ns)
                 seqs.append(seq)
+                owns.append(own)
         return fwd
+
+    def own(self, topic, pub):
+        """Register ``pub`` (rclpy, ``topic`` resolved) as the stack's own publisher of a
+        stepped topic: what it publishes (CDR bytes) is queued for the source to match."""
+        sent = self.sent.setdefault(topic, deque(maxlen=SENT))
+        self.owned.add(topic)
+        publish, append = pub.publish, sent.append
+
+        def own_publish(raw):
+            append(raw)
+            publish(raw)
+        pub.publish = own_publish
+        return pub
 
     def release(self, who):
         """The node ``who`` is gone (a plant replaced in the run): its topics may be
@@ -67,19 +113,35 @@ class LocalBus:
         self.offers.setdefault(topic, []).append((tap, index))
 
     def settle(self):
-        """Feed every offered entry whose topic has a source: its DDS reader goes.
-        Returns {topic: entries fed} of this call (safe to call again)."""
+        """Feed every offered entry whose topic has a source (and, for a listener that
+        tells the stack's own messages, an own publisher in the process): its DDS reader
+        goes. Returns {topic: entries fed} of this call (safe to call again)."""
         done = {}
         for topic in list(self.offers):
             if topic not in self.sources:
                 continue
+            keep = []
             for tap, index in self.offers.pop(topic):
-                queue = ([], [], [])
+                if tap.marks(index) and not self.owned_here(topic):
+                    keep.append((tap, index))      # its publisher is elsewhere: DDS, GIDs
+                    continue
+                queue = ([], [], [], [])
                 self.sinks[topic].append(queue)
                 tap.feed(index, queue)
                 done[topic] = done.get(topic, 0) + 1
                 self.fed[topic] = self.fed.get(topic, 0) + 1
+            if keep:
+                self.offers[topic] = keep
         return done
+
+    def owned_here(self, topic):
+        """The topic's own publisher is, or will be, a node of this process."""
+        if topic in self.owned or self.nodes is None:
+            return True
+        from amb_ros.interfaces import BY_NAME
+        from amb_ros.bag import relative
+        t = BY_NAME.get(relative(topic))
+        return t is not None and t.owner in self.nodes
 
     def pump(self):
         """Take what the companion sources have queued (their nodes handle it, and
@@ -88,10 +150,18 @@ class LocalBus:
             c.take()
 
 
-def attach(context):
-    """A new bus for the nodes of ``context`` (before they are built)."""
-    bus = _BUSES[id(context)] = LocalBus()
+def attach(context, nodes=None):
+    """A new bus for the nodes of ``context`` (before they are built; ``nodes``: the
+    names of those that will be, None for the whole stack)."""
+    bus = _BUSES[id(context)] = LocalBus(nodes)
     return bus
+
+
+def own_publisher(node, pub):
+    """``pub``, registered in an in-process stack as the stack's own publisher of its
+    stepped topic (the listeners tell its messages from foreign ones)."""
+    bus = of(node)
+    return pub if bus is None else bus.own(pub.topic_name, pub)
 
 
 def detach(context):

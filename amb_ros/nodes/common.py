@@ -32,17 +32,6 @@ from amb_ros.interfaces import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY,  # n
                                 BOUND_VOLTAGE)
 
 
-def position_bound(p, spin=False):
-    """The largest plausible |position| on a position topic: 100 air gaps (probe offsets,
-    runout and sensor planes included), the shaft angle's 2 pi on the state (``spin``),
-    any finite value of the dimensionless 1991 model up to 1e6."""
-    from amb_ros.stack import kind_of
-    if kind_of(p).linear_model:
-        return 1e6
-    b = 100.0 * max(p['radial_bearing.gap'], p['axial_bearing.gap'])
-    return max(b, 2.0 * math.pi) if spin else b
-
-
 def wall_timer(node, period, callback):
     """A timer on the steady clock (with use_sim_time a plain timer follows /clock)."""
     from rclpy.clock import Clock, ClockType

@@ -17,14 +17,12 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.control.protection import describe
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, QOS, TOPICS,
-                                  InputHealth, declare_schema, fail, live_parameters, node_main,
-                                  position_bound, publish_status, read_trip, set_stamp,
-                                  trip_message, wall_timer)
-from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
-                                 StepGate)
-from amb_ros.nodes.bus import forwarder, release
+from amb_ros.cdr import JointStateCodec
+from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail,
+                                  live_parameters, node_main, publish_status, read_trip,
+                                  set_stamp, trip_message, wall_timer)
+from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate
+from amb_ros.nodes.bus import forwarder, own_publisher, release
 from amb_ros.nodes.live import compute
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.engine.controller import ControllerStation
@@ -47,13 +45,12 @@ class Controller(Node):
         self.live = live_parameters(self, schema, self.params, self._prepare)
         self.use_current = self.st.use_current
         self.dt_ns = int(round(p['dt'] * 1e9))
-        self.pub = self.create_publisher(
-            JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS)
+        self.pub = own_publisher(self, self.create_publisher(
+            JointState, TOPICS['axial_voltage' if axial else 'radial_voltage'], QOS))
         self.enc = JointStateCodec(AXIAL_COILS if axial else RADIAL_COILS).encode
         sub = self.create_subscription(JointState, TOPICS['sensor_position'], self.on_position,
                                        QOS, raw=True)
-        self.in_pos = Inbox(sub.topic_name, JointStateDecoder(AXES), (POSITION, VELOCITY),
-                            (position_bound(p), BOUND_VELOCITY), self.dt_ns)
+        self.in_pos = Inbox.of('sensor_position', sub.topic_name, AXES, p, self.dt_ns)
         # the in-process listeners' source of the positions (nodes.bus), or None
         self.fwd_pos = forwarder(self, sub.topic_name)
         inboxes = [self.in_pos]
@@ -65,8 +62,7 @@ class Controller(Node):
             sub = self.cur_companion = Companion(self, JointState,
                                                  TOPICS['sensor_current'], TAP_QOS,
                                                  self.on_current)
-            self.in_cur = Inbox(sub.topic_name, JointStateDecoder(COILS), (EFFORT,),
-                                BOUND_CURRENT, self.dt_ns)
+            self.in_cur = Inbox.of('sensor_current', sub.topic_name, COILS, p, self.dt_ns)
             inboxes.append(self.in_cur)
         self.in_key = None
         self.key = None
@@ -76,8 +72,7 @@ class Controller(Node):
             # only while unbalance control is on
             sub = self.key_companion = Companion(self, JointState, TOPICS['keyphasor'],
                                                  TAP_QOS, self.on_keyphasor)
-            self.in_key = Inbox(sub.topic_name, JointStateDecoder(['shaft']),
-                                (POSITION, VELOCITY), (7.0, BOUND_SPEED), self.dt_ns)
+            self.in_key = Inbox.of('keyphasor', sub.topic_name, ['shaft'], p, self.dt_ns)
             inboxes.append(self.in_key)
         self.companions = [c for c in (self.cur_companion, self.key_companion) if c is not None]
         self.health = InputHealth(self, inboxes)

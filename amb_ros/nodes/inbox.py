@@ -14,26 +14,21 @@ differs from the one taken is a conflict, whichever of the two arrived first.
 import struct
 from collections import deque
 
-FIELDS = ('position', 'velocity', 'effort')
-HISTORY = 8                  # steps an inbox remembers to tell a repeat from a conflict
-POSITION, VELOCITY, EFFORT = 0, 1, 2
+from amb_ros.cdr import JointStateDecoder
+from amb_ros.stack.recording import inbox_checks
+from amb_ros.validity import EFFORT, FIELDS, HISTORY, POSITION, VELOCITY, refusal  # noqa: F401
 
 
 class Inbox:
-    """One subscribed contract topic: ``names`` in contract order, the ``fields`` that
-    must hold one finite value per name, each at most its bound in magnitude
-    (``bounds``: one number per field, in the field's unit)."""
+    """One subscribed contract topic: ``names`` in contract order and ``checked``, the
+    (field, bound) pairs that must hold (``amb_ros.validity.checks`` of its topic:
+    one finite value per name, each at most its bound in magnitude)."""
 
-    def __init__(self, topic, decoder, fields, bounds, dt_ns=None):
+    def __init__(self, topic, decoder, checked, dt_ns=None):
         self.topic = topic
         self.decode = decoder.decode
         self.n = len(decoder.names)
-        self.fields = tuple(fields)
-        bounds = tuple(bounds) if isinstance(bounds, (tuple, list)) else (bounds,)
-        if len(bounds) != len(self.fields):
-            raise ValueError('one bound per field: %d fields, %d bounds' % (
-                len(self.fields), len(bounds)))
-        self.checks = tuple(zip(self.fields, bounds))
+        self.checks = tuple(checked)
         self.dt_ns = dt_ns
         self.invalid = 0
         self.reasons = {}
@@ -41,6 +36,12 @@ class Inbox:
         self.seen = {}                    # stamp -> payload of the last HISTORY steps taken
         self.order = deque()
         self.conflict = None
+
+    @classmethod
+    def of(cls, key, topic, names, p, dt_ns):
+        """The inbox of the stepped topic ``key`` (resolved as ``topic``) with its
+        channel ``names``, judged as every reader of it judges (``validity``)."""
+        return cls(topic, JointStateDecoder(names), inbox_checks(key, p), dt_ns)
 
     def refuse(self, reason):
         """Count a refused message (also used by the node for stamp refusals)."""
@@ -55,23 +56,8 @@ class Inbox:
             msg = self.decode(raw)
         except (ValueError, struct.error, UnicodeDecodeError, IndexError, TypeError) as e:
             return self.refuse('malformed: %s' % (str(e)[:80] or type(e).__name__))
-        ns = msg[0]
-        if ns < 0 or (self.dt_ns and ns % self.dt_ns):
-            return self.refuse('stamp off the step grid: %d ns' % ns)
-        for f, bound in self.checks:
-            arr = msg[1 + f]
-            if len(arr) != self.n:
-                return self.refuse('%s length: %d values for %d names' % (
-                    FIELDS[f], len(arr), self.n))
-            s = sum(arr)
-            if s - s != 0.0:                     # NaN, inf, or an overflow to inf
-                j = next((j for j, x in enumerate(arr) if x - x != 0.0), 0)
-                return self.refuse('not finite: %s[%d] = %r' % (FIELDS[f], j, arr[j]))
-            if max(arr) > bound or -min(arr) > bound:
-                j = max(range(len(arr)), key=lambda i: abs(arr[i]))
-                return self.refuse('out of range: |%s[%d]| = %g > %g' % (
-                    FIELDS[f], j, abs(arr[j]), bound))
-        return msg
+        why = refusal(msg[0], msg[1:], self.n, self.checks, self.dt_ns)
+        return msg if why is None else self.refuse(why)
 
     def agree(self, msg):
         """Remember what was taken for this stamp; False (and ``conflict`` set) when a

@@ -27,10 +27,9 @@ from sensor_msgs.msg import JointState
 from amb_ros.analysis.iso14839 import iso_zone
 from amb_ros.analysis.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.cdr import JointStateBatch, JointStateDecoder
-from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VOLTAGE, QOS, TOPICS, InputHealth,
-                                  declare_schema, fail, node_main, position_bound, set_stamp,
-                                  wall_timer)
+from amb_ros.cdr import JointStateBatch
+from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail, node_main,
+                                  set_stamp, wall_timer)
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, HISTORY, POSITION, REPEAT, RESTART, Inbox,
                                  StepGate)
@@ -77,14 +76,12 @@ class Monitor(Node):
                       'radial_voltage': JointStateBatch(RADIAL_COILS,
                                                         (0, 0, len(RADIAL_COILS)))}
         self.fast_batches = self.slow_batches = 0
-        self.in_state = Inbox(subs['state'], JointStateDecoder(list(state_joints(p))),
-                              (POSITION,), position_bound(p, spin=True), self.dt_ns)
-        self.in_cur = Inbox(subs['coil_current'], JointStateDecoder(COILS), (EFFORT,),
-                            BOUND_CURRENT, self.dt_ns)
-        self.in_ax = Inbox(subs['axial_voltage'], JointStateDecoder(AXIAL_COILS), (EFFORT,),
-                           BOUND_VOLTAGE, self.dt_ns)
-        self.in_rad = Inbox(subs['radial_voltage'], JointStateDecoder(RADIAL_COILS),
-                            (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
+        self.in_state = Inbox.of('state', subs['state'], state_joints(p), p, self.dt_ns)
+        self.in_cur = Inbox.of('coil_current', subs['coil_current'], COILS, p, self.dt_ns)
+        self.in_ax = Inbox.of('axial_voltage', subs['axial_voltage'], AXIAL_COILS, p,
+                              self.dt_ns)
+        self.in_rad = Inbox.of('radial_voltage', subs['radial_voltage'], RADIAL_COILS, p,
+                               self.dt_ns)
         self.inbox = {'state': self.in_state, 'coil_current': self.in_cur,
                       'axial_voltage': self.in_ax, 'radial_voltage': self.in_rad}
         self.handler = {'state': self.on_state, 'coil_current': self.on_current,

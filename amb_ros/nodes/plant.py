@@ -22,12 +22,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS
-from amb_ros.cdr import JointStateCodec, JointStateDecoder, clock_bytes
-from amb_ros.nodes.common import (BOUND_VELOCITY, BOUND_VOLTAGE, QOS, TOPICS, InputHealth, declare_schema,
+from amb_ros.cdr import JointStateCodec, clock_bytes
+from amb_ros.nodes.common import (BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
                                   live_parameters, node_main, read_trip, set_stamp,
                                   trip_message, wall_timer)
-from amb_ros.nodes.bus import forwarder, release
-from amb_ros.nodes.inbox import EFFORT, HISTORY, Inbox
+from amb_ros.nodes.bus import forwarder, own_publisher, release
+from amb_ros.nodes.inbox import HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.engine.plant import PlantStation
 from amb_ros.stack import state_joints
@@ -57,8 +57,10 @@ class Plant(Node):
         self.repeats = 0                   # answers to a step already taken
         self.overdue = None                # the step found overdue at the last look
         self.pub_clock = self.create_publisher(Clock, TOPICS['clock'], QOS)
-        self.pub_state = self.create_publisher(JointState, TOPICS['state'], QOS)
-        self.pub_cur = self.create_publisher(JointState, TOPICS['coil_current'], QOS)
+        self.pub_state = own_publisher(self, self.create_publisher(JointState,
+                                                                   TOPICS['state'], QOS))
+        self.pub_cur = own_publisher(self, self.create_publisher(JointState,
+                                                                 TOPICS['coil_current'], QOS))
         self.pub_diag = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
         self.pub_trip = self.create_publisher(DiagnosticArray, TOPICS['trip'], QOS)
         # every trip of the run (its own included) for the final report: the summary
@@ -72,10 +74,10 @@ class Plant(Node):
         # the in-process listeners' source of the voltages (nodes.bus), or None
         self.fwd = {0: forwarder(self, self.sub_axial.topic_name),
                     2: forwarder(self, self.sub_radial.topic_name)}
-        self.in_axial = Inbox(self.sub_axial.topic_name, JointStateDecoder(AXIAL_COILS),
-                              (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
-        self.in_radial = Inbox(self.sub_radial.topic_name, JointStateDecoder(RADIAL_COILS),
-                               (EFFORT,), BOUND_VOLTAGE, self.dt_ns)
+        self.in_axial = Inbox.of('axial_voltage', self.sub_axial.topic_name, AXIAL_COILS, p,
+                                 self.dt_ns)
+        self.in_radial = Inbox.of('radial_voltage', self.sub_radial.topic_name, RADIAL_COILS,
+                                  p, self.dt_ns)
         self.health = InputHealth(self, (self.in_axial, self.in_radial), self.pub_diag)
         self.enc_state = JointStateCodec(list(state_joints(p))).encode
         self.enc_cur = JointStateCodec(COILS).encode

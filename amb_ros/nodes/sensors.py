@@ -17,13 +17,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXES, COILS
-from amb_ros.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import (BOUND_CURRENT, BOUND_VELOCITY, QOS, TOPICS, InputHealth,
-                                  declare_schema, fail, live_parameters, node_main,
-                                  position_bound)
-from amb_ros.nodes.inbox import (CONFLICT, EFFORT, POSITION, REPEAT, RESTART, VELOCITY, Inbox,
-                                 StepGate)
-from amb_ros.nodes.bus import forwarder, release
+from amb_ros.cdr import JointStateCodec
+from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail,
+                                  live_parameters, node_main)
+from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate
+from amb_ros.nodes.bus import forwarder, own_publisher, release
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.engine.sensors import SensorStation
@@ -41,9 +39,9 @@ class Sensors(Node):
             self.st.use_compiled()      # engine.station_kernels
         self.live = live_parameters(self, schema, self.params, self._prepare)
         self.dt_ns = int(round(p['dt'] * 1e9))
-        self.pub_pos = self.create_publisher(JointState, TOPICS['sensor_position'], QOS)
-        self.pub_cur = self.create_publisher(JointState, TOPICS['sensor_current'], QOS)
-        self.pub_key = self.create_publisher(JointState, TOPICS['keyphasor'], QOS)
+        pub = {k: own_publisher(self, self.create_publisher(JointState, TOPICS[k], QOS))
+               for k in ('sensor_position', 'sensor_current', 'keyphasor')}
+        self.pub_pos, self.pub_cur, self.pub_key = pub.values()
         self.enc_key = JointStateCodec(['shaft']).encode
         self.out_key = None
         # the plant publishes a step's state, then its currents: the currents trigger the
@@ -54,11 +52,8 @@ class Sensors(Node):
                                       raw=True)
         # the in-process listeners' source of the coil currents (nodes.bus), or None
         self.fwd_cur = forwarder(self, s2.topic_name)
-        self.in_state = Inbox(s1.topic_name, JointStateDecoder(list(state_joints(p))),
-                              (POSITION, VELOCITY), (position_bound(p, spin=True),
-                                                     BOUND_VELOCITY), self.dt_ns)
-        self.in_cur = Inbox(s2.topic_name, JointStateDecoder(COILS), (EFFORT,), BOUND_CURRENT,
-                            self.dt_ns)
+        self.in_state = Inbox.of('state', s1.topic_name, state_joints(p), p, self.dt_ns)
+        self.in_cur = Inbox.of('coil_current', s2.topic_name, COILS, p, self.dt_ns)
         self.health = InputHealth(self, (self.in_state, self.in_cur))
         self.gate = StepGate(self.dt_ns)
         self.state = self.current = None

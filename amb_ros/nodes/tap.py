@@ -33,6 +33,7 @@ import weakref
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from amb_ros.nodes import bus as local_bus
+from amb_ros.nodes.gid_take import GidTake
 
 DEPTH = 5000                 # Fast DDS holds at most 5,000 samples a reader (its default limit)
 HOLD = 0.1                   # wall s the monitor and the recorder hold what they took
@@ -76,49 +77,105 @@ def destroy_hidden(node, sub):
     node.destroy_subscription(sub)
 
 
+class _Entry:
+    """One subscription of a tap: its reader (None once the bus feeds it), what it hands
+    on to, its sequence statistics and what is held; with an ``owner``, the marks."""
+
+    def __init__(self, sub, msg_type, on_batch, sequenced, owners):
+        self.sub = sub
+        self.take = None if owners is None else GidTake(sub, msg_type)
+        self.msg_type = msg_type
+        self.on_batch = on_batch
+        self.stats = {'last_seq': None, 'seq': sequenced, 'gaps': 0}
+        self.queue = None                 # the bus's (raws, times, seqs, owns) once fed
+        self.owners = owners              # Owners, or None: no marks handed on
+        self.raws, self.times, self.marks = [], [], []
+
+
+class Owners:
+    """Which publishers of ``topic`` are the stack's: those of the node named ``owner``
+    in the tap node's namespace, by their GID in the ROS graph (looked up when a GID is
+    first seen, once per hand-over at most; a GID the graph does not know, a publisher
+    that has left, is foreign)."""
+
+    def __init__(self, node, topic, owner):
+        self.node = node
+        self.topic = topic
+        self.owner = owner
+        self.known = {}                   # gid -> the stack's own
+
+    def refresh(self):
+        """Read the graph; False when it cannot be read (the context is shut down)."""
+        ns = self.node.get_namespace()
+        try:
+            infos = self.node.get_publishers_info_by_topic(self.topic)
+        except Exception:  # noqa: BLE001 - rclpy raises its own errors after a shutdown
+            return False
+        for info in infos:
+            self.known[bytes(info.endpoint_gid)] = (info.node_name == self.owner
+                                                    and info.node_namespace == ns)
+        return True
+
+    def own(self, marks):
+        """True/False per mark: a GID (bytes) judged here, True/False (the bus) kept,
+        None (no GID from the take, or a graph that cannot be read) as unknown."""
+        known = self.known
+        unknown = False if not any(type(m) is bytes and m not in known for m in marks) \
+            or self.refresh() else None
+        return [known.get(m, unknown) if type(m) is bytes else m for m in marks]
+
+
 class Tap:
     """Subscriptions of ``node`` drained every ``period`` wall seconds.
 
     ``subscribe(msg_type, topic, on_batch)`` -> the (rclpy) subscription;
     ``on_batch(raws, recv_ns)`` gets the CDR bytes of the messages taken (in their
-    arrival order) and their DDS reception times [ns, system clock]. Create a tap
-    before the node joins an executor. ``after()``, if given, runs after each drain that
-    took something (a listener that joins the topics' batches).
+    arrival order) and their DDS reception times [ns, system clock]; with ``owner`` (the
+    node that publishes the topic), ``on_batch(raws, recv_ns, own)``, where ``own`` says
+    of each message whether it is the stack's own (True), foreign (False) or cannot be
+    told (None: no GID from the rmw). Create a tap before the node joins an executor.
+    ``after()``, if given, runs after each drain that took something (a listener that
+    joins the topics' batches).
     """
 
     def __init__(self, node, period=0.02, after=None, hold=0.0):
         from amb_ros.nodes.common import wall_timer
         self.node = node
-        self.entries = []                        # [subscription, msg_type, on_batch, stats]
+        self.entries = []                        # _Entry per subscription
         self.overflows = 0
         self.taken = 0
         self.closed = False
         self.after = after                       # called after a hand-over of something
         self.hold = hold
-        self.held = []                           # per entry: (raws, times) not handed on yet
         self.held_since = None                   # monotonic time of the oldest held message
         self.timer = wall_timer(node, period, self.drain)
 
-    def subscribe(self, msg_type, topic, on_batch, sequenced=True):
+    def subscribe(self, msg_type, topic, on_batch, sequenced=True, owner=None):
         """``sequenced``: the topic has one publisher (the loop's stepped topics), so a gap
         in the publication sequence numbers is a lost message. In an in-process stack
         the topic is offered to its bus (``nodes.bus``), which may feed it instead."""
         sub = hidden_subscription(self.node, msg_type, topic, TAP_QOS)
-        self.entries.append([sub, msg_type, on_batch,
-                             {'last_seq': None, 'seq': sequenced, 'gaps': 0}, None])
-        self.held.append(([], []))
+        owners = None if owner is None else Owners(self.node, sub.topic_name, owner)
+        self.entries.append(_Entry(sub, msg_type, on_batch, sequenced, owners))
         b = local_bus.of(self.node)
         if b is not None:
             b.offer(sub.topic_name, self, len(self.entries) - 1)
         return sub
 
+    def marks(self, index):
+        """Entry ``index`` tells the stack's own messages from foreign ones."""
+        return self.entries[index].owners is not None
+
     def feed(self, index, queue):
         """Entry ``index`` is fed by the in-process bus from now on (``queue``: the lists
-        of bytes, reception times and sequence numbers its source appends to); its DDS
-        reader goes. Before the node joins an executor."""
+        of bytes, reception times, sequence numbers and own marks its source appends
+        to); its DDS reader goes. Before the node joins an executor."""
         e = self.entries[index]
-        destroy_hidden(self.node, e[0])
-        e[0], e[4] = None, queue
+        if e.take is not None:
+            e.take.close()
+            e.take = None
+        destroy_hidden(self.node, e.sub)
+        e.sub, e.queue = None, queue
         self.fed = True
 
     fed = False                                  # some entry is fed by the in-process bus
@@ -133,33 +190,47 @@ class Tap:
         if self.fed:
             local_bus.of(self.node).pump()
         n = 0
-        for (sub, msg_type, _, st, queue), (raws, times) in zip(self.entries, self.held):
+        for e in self.entries:
+            st = e.stats
             last = st['last_seq']
             got_here = 0
-            if queue is not None:                # fed in the process: no take
-                qr, qt, qs = queue
+            if e.queue is not None:              # fed in the process: no take
+                qr, qt, qs, qo = e.queue
                 if qr:
                     got_here = len(qr)
-                    raws += qr
-                    times += qt
+                    e.raws += qr
+                    e.times += qt
+                    if e.owners is not None:
+                        e.marks += qo
                     if st['seq']:
                         for seq in qs:           # None: a callback's message, no number
                             last = _next_seq(st, last, seq)
-                    del qr[:], qt[:], qs[:]
-                st['last_seq'] = last
-                n += got_here
-                continue
-            take = sub.handle.take_message
-            while True:
-                got = take(msg_type, True)
-                if got is None:
-                    break
-                raw, info = got
-                if st['seq']:
-                    last = _next_seq(st, last, info['publication_sequence_number'])
-                raws.append(raw)
-                times.append(info['received_timestamp'])
-                got_here += 1
+                    del qr[:], qt[:], qs[:], qo[:]
+            elif e.take is not None:             # DDS, with the publishers' GIDs
+                take, raws, times, marks = e.take.take, e.raws, e.times, e.marks
+                while True:
+                    got = take()
+                    if got is None:
+                        break
+                    if st['seq']:
+                        last = _next_seq(st, last, got[2])
+                    raws.append(got[0])
+                    times.append(got[1])
+                    marks.append(got[3])
+                    got_here += 1
+            else:
+                take, msg_type, raws, times = e.sub.handle.take_message, e.msg_type, e.raws, \
+                    e.times
+                while True:
+                    got = take(msg_type, True)
+                    if got is None:
+                        break
+                    raw, info = got
+                    if st['seq']:
+                        last = _next_seq(st, last, info['publication_sequence_number'])
+                    raws.append(raw)
+                    times.append(info['received_timestamp'])
+                    got_here += 1
             if got_here >= DEPTH:
                 self.overflows += 1            # the queue was full: samples may be gone
             st['last_seq'] = last
@@ -175,10 +246,14 @@ class Tap:
     def _hand_on(self):
         self.held_since = None
         handed = False
-        for j, (raws, times) in enumerate(self.held):
-            if raws:
-                self.held[j] = ([], [])
-                self.entries[j][2](raws, times)
+        for e in self.entries:
+            if e.raws:
+                raws, times, marks = e.raws, e.times, e.marks
+                e.raws, e.times, e.marks = [], [], []
+                if e.owners is None:
+                    e.on_batch(raws, times)
+                else:                            # GIDs judged now: the graph has caught up
+                    e.on_batch(raws, times, e.owners.own(marks))
                 handed = True
         if handed and self.after is not None:
             self.after()
@@ -186,7 +261,7 @@ class Tap:
     @property
     def lost(self):
         """Gaps in the publication sequence numbers of the single-publisher topics."""
-        return sum(e[3]['gaps'] for e in self.entries)
+        return sum(e.stats['gaps'] for e in self.entries)
 
     def close(self):
         """A last drain (while the context is up: after a shutdown nothing can be taken
@@ -198,9 +273,11 @@ class Tap:
         else:
             self._hand_on()                      # what was held is not lost
         self.closed = True
-        for sub, *_ in self.entries:
-            if sub is not None:
-                destroy_hidden(self.node, sub)
+        for e in self.entries:
+            if e.take is not None:
+                e.take.close()
+            if e.sub is not None:
+                destroy_hidden(self.node, e.sub)
 
 
 class Companion:

@@ -11,10 +11,13 @@ at speed its last whole revolutions. Peak orbit: the largest distance from the
 setpoint from 0.1 s after reaching it, per bearing, as a fraction of the clearance,
 with its ISO 14839-2 zone.
 """
+from pathlib import Path
+
 import numpy as np
 
-from amb_ros.bag import foreign_text, read_bag, step_series
+from amb_ros.bag import RESERVE_BYTES, Foreign, foreign_text, read_bag, step_series
 from amb_ros.interfaces import BY_NAME, JUDGED, NAMES
+from amb_ros.provenance import foreign_kinds
 from amb_ros.report import metrics as m
 from amb_ros.report.metrics import whole_turns
 from amb_ros.report.plots import plot, plot_whirl
@@ -76,6 +79,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     """The run's summary; ``final`` (the plant's end state and contacts) judges
     levitation when there is no bag, ``k_end`` (its last step) what the bag must hold."""
     from amb_ros.stack import kind_of, machine_differences, setpoints_of, state_joints
+    from amb_ros.stack.recording import expected_bytes, inbox_checks
     p = cfg['plant']
     linear = kind_of(p).linear_model
     out = {'steps_per_s': steps_per_s, 'wall_s': wall_s, 'fault': fault,
@@ -85,9 +89,11 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                                 for n, k, a, b in machine_differences(cfg)]}
     if bag_dir is None:
         return _without_bag(cfg, out, fault, stopped, final)
+    foreign = Foreign()
     try:
         data = read_bag(str(bag_dir), [t.name for t in JUDGED] + [NAMES['trip'],
-                                                                   NAMES['diagnostics']])
+                                                                   NAMES['diagnostics']],
+                        foreign)
     except Exception as e:  # noqa: BLE001 - a bag that cannot be read is reported, not raised
         out['ok'] = False
         out['text'] = '\n'.join(HEAD + ['the bag %s cannot be read: %s' % (bag_dir, e)])
@@ -95,14 +101,21 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     dt = p['dt']
     # the run's last step bounds every stamp: beyond it a message is not the stack's
     end = None if k_end is None else k_end * dt
-    series = {t.key: step_series(data.get(t.name, []), t.field, dt, len(
-        state_joints(p)) if t.key == 'state' else len(t.names), end) for t in JUDGED}
+    names_of = {t.key: state_joints(p) if t.key == 'state' else t.names for t in JUDGED}
+    series = {t.key: step_series(data.get(t.name, []), t.field, dt, len(names_of[t.key]), end,
+                                 inbox_checks(t.key, p)) for t in JUDGED}
     t, names, X, _ = series['state']
     X = X[:, :6] if len(X) else X
     _, cnames, I, _ = series['coil_current']
     tv, _, Va, _ = series['axial_voltage']
     _, _, Vr, _ = series['radial_voltage']
     integrity = {tp.name: series[tp.key][3] for tp in JUDGED}
+    for tp in JUDGED:              # what the recorder marked as not the stack's, judged
+        ts, _, vals, _ = series[tp.key]
+        integrity[tp.name]['marked'] = tp.name in foreign.marked
+        integrity[tp.name]['foreign'] = dict(foreign_kinds(
+            foreign.messages.get(tp.name, []), tp.field, names_of[tp.key], inbox_checks(tp.key, p),
+            dt, dict(zip(np.round(ts * 1e9).astype(np.int64).tolist(), vals))))
     out['bag_integrity'] = integrity
     _protection(out, data, final)
     # a controller the plant declared silent answered up to the step it went silent
@@ -113,6 +126,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
                         {tp: BY_NAME[tp].owner for tp in integrity}, silent)
     out['bag_complete'] = not lost
     out['steps_recorded'] = int(len(t))
+    out['bag_bytes'] = sum(f.stat().st_size for f in Path(bag_dir).iterdir() if f.is_file())
+    out['bag_expected_bytes'] = expected_bytes(cfg, len(t)) - RESERVE_BYTES
     if len(t) < 2:
         out['ok'] = False
         out['text'] = '\n'.join(HEAD + ['the bag holds %d steps: nothing to summarize' % len(t)])

@@ -1,8 +1,8 @@
 """amb-run: start, supervise and report the whole amb_ros stack from one YAML.
 
   amb-run [--config config/default.yaml] [--duration S] [--mode lockstep|realtime]
-          [--processes] [--namespace NS] [--record DIR] [--plots DIR] [--seed N]
-          [--out runs]
+          [--processes] [--namespace NS] [--record DIR] [--plots DIR | --no-plots]
+          [--seed N] [--out runs]
 
 Builds plant, sensors, axial and radial controllers, monitor and a bag recorder
 from one ROS params file, runs them in one process on one executor (default) or
@@ -35,7 +35,7 @@ from amb_ros.config import ConfigError
 from amb_ros.interfaces import NODES
 from amb_ros.run.common import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_TRIPPED,
                                 EXIT_USAGE, RUN_FOLDER_BYTES, check_outputs, check_space,
-                                default_config, jsonable, make_dirs, params_file,
+                                default_config, free_bytes, jsonable, make_dirs, params_file,
                                 remove_created)
 from amb_ros.run.graph import (Claim, check_namespace, discovery_wait, localhost_only,
                                lock_namespace, other_publishers)
@@ -86,6 +86,7 @@ def parse_args(argv):
     ap.add_argument('--no-monitor', action='store_true', help='leave the monitor out '
                     '(benchmarks)')
     ap.add_argument('--no-record', action='store_true', help='no bag, no plots (benchmarks)')
+    ap.add_argument('--no-plots', action='store_true', help='a bag and a summary, no plots')
     ap.add_argument('--foxglove', metavar='[HOST:]PORT', help='serve the run live to Foxglove '
                     'on a WebSocket (the Foxglove SDK): the stepped topics at foxglove.rate '
                     '(100 Hz of sim time), diagnostics and trips; HOST defaults to 127.0.0.1 '
@@ -191,6 +192,24 @@ def foxglove_address(text):
     return out
 
 
+def bag_room(cfg, bag_dir):
+    """A warning line when the bag this run is expected to write
+    (``bag.expected_bytes``) is larger than the free space where it goes (the run then
+    ends in the recorder's named fault when the disk is full, with a readable bag), or
+    None."""
+    from amb_ros.stack.recording import expected_bytes
+    p = cfg['plant']
+    if bag_dir is None or p['duration'] <= 0:
+        return None
+    need = expected_bytes(cfg, int(round(p['duration'] / p['dt'])))
+    free = free_bytes(bag_dir)
+    if free is None or free >= need:
+        return None
+    return ('amb-run: warning: the bag of this run is expected to take %.1f MB, %s has %.1f MB '
+            'free: the run will end in a recorder fault when the disk is full (give a shorter '
+            '--duration, --record elsewhere or --no-record)' % (need / 1e6, bag_dir, free / 1e6))
+
+
 def main(argv=None):
     from amb_ros.nodes.common import Signals
     a = parse_args(argv)
@@ -203,12 +222,19 @@ def main(argv=None):
             run_dir = Path(a.out) / ('%s-%d' % (stamp, i))
             i += 1
         bag_dir = None if a.no_record else Path(a.record) if a.record else run_dir / 'bag'
-        plots_dir = None if a.no_record else Path(a.plots) if a.plots else run_dir / 'plots'
+        if a.no_plots and a.plots:
+            raise ConfigError('--plots DIR and --no-plots exclude each other: give one')
+        plots_dir = None if a.no_record or a.no_plots else Path(a.plots) if a.plots else \
+            run_dir / 'plots'
         check_outputs([('--out', a.out), ('--record', a.record), ('--plots', a.plots)])
         if not (a.faults or a.sweep):
             from amb_ros.bag import RESERVE_BYTES
-            check_space([('--out', run_dir, RUN_FOLDER_BYTES),
-                         ('--record', bag_dir, RESERVE_BYTES + BAG_START_BYTES)])
+            check_space([('--out', run_dir, RUN_FOLDER_BYTES, 'the run folder\'s files'),
+                         ('--record', bag_dir, RESERVE_BYTES + BAG_START_BYTES,
+                          'the bag\'s reserve and first chunk')])
+            room = bag_room(cfg, bag_dir)
+            if room:
+                print(room, file=sys.stderr, flush=True)
         if a.engine == 'graph':
             discovery_wait()
     except ConfigError as e:
@@ -347,7 +373,8 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
         print(text)
     if stop.signum is not None:
         print('amb-run: stopped by %s at t = %.4f s; the bag is closed' % (
-            signal.Signals(stop.signum).name, k_end * p['dt']), file=sys.stderr)
+            signal.Signals(stop.signum).name, (steps if k_end is None else k_end) * p['dt']),
+            file=sys.stderr)
         return 128 + stop.signum
     if fault:
         print('amb-run: %s' % fault, file=sys.stderr)

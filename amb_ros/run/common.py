@@ -73,12 +73,24 @@ def existing_ancestor(d):
     return up
 
 
+def free_bytes(d):
+    """Free bytes on the filesystem of ``d`` (or of its nearest existing ancestor), None
+    when that cannot be read."""
+    up = Path(d) if os.path.isdir(d) else existing_ancestor(d)
+    try:
+        vfs = os.statvfs(up)
+    except OSError:
+        return None
+    return vfs.f_bavail * vfs.f_frsize
+
+
 def check_space(needs):
     """One line (ConfigError) when a filesystem has less free space than what the run
-    writes on it before its first message: ``needs`` [(what, path, bytes)] summed per
-    filesystem. A disk that fills later is the recorder's named fault."""
+    writes on it before its first step: ``needs`` [(what, path, bytes, why)] summed per
+    filesystem. A disk that fills later is the recorder's named fault (``run.cli``
+    warns before the start when the bag expected will not fit)."""
     per_fs = {}
-    for what, d, n in needs:
+    for what, d, n, why in needs:
         if d is None:
             continue
         up = Path(d) if os.path.isdir(d) else existing_ancestor(d)
@@ -89,13 +101,13 @@ def check_space(needs):
         fs = per_fs.setdefault(st.st_dev, {'at': up, 'free': vfs.f_bavail * vfs.f_frsize,
                                            'need': 0, 'what': []})
         fs['need'] += n
-        fs['what'].append('%s %s' % (what, d))
+        fs['what'].append('%s %s: %s' % (what, d, why))
     for fs in per_fs.values():
         if fs['free'] < fs['need']:
             raise ConfigError('no room for the run on %s: %d bytes free, %d needed before the '
-                              'first step (%s: the bag\'s reserve, the run folder\'s files); '
-                              'free space there or give --out / --record elsewhere' % (
-                                  fs['at'], fs['free'], fs['need'], ', '.join(fs['what'])))
+                              'first step (%s); free space there or give --out / --record '
+                              'elsewhere' % (
+                                  fs['at'], fs['free'], fs['need'], '; '.join(fs['what'])))
 
 
 def make_dirs(created, *dirs):

@@ -88,6 +88,8 @@ class InProcessStack:
             wanted.discard('monitor')
         if listeners is None:
             listeners = sum(NODE[n].listens for n in wanted)
+        if self.bus is not None:
+            self.bus.nodes = set(wanted)    # a topic published elsewhere stays on DDS
         try:
             for name in BUILD_ORDER:        # the registry's order: the plant last
                 if name not in wanted:

@@ -93,13 +93,13 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
         dt = cfg['plant']['dt']
         total = int(round(cfg['plant']['duration'] / dt))
         last_k = 0
+        state = rec.names.get(NAMES['state']) if rec is not None else None
         while stop.signum is None:
             # record for 50 ms between two looks at the children
             t_look = time.monotonic() + 0.05
             while time.monotonic() < t_look:
                 ex.spin_once(timeout_sec=0.01)
             if rec is not None:
-                state = rec.names.get(NAMES['state'])
                 if state in rec.bag.count:
                     last_k = rec.bag.count[state] - 1
                 if rec.fault:
@@ -132,12 +132,18 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
             while time.monotonic() < t_end and 'step' not in final:
                 ex.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - t0
+        if rec is not None and state in rec.bag.count:
+            last_k = rec.bag.count[state] - 1           # after the last drain
         if 'step' in final:
             k_end = int(final['step'])
+        elif fault is None and stop.signum is None:
+            k_end = total
         else:
-            k_end = total if fault is None and stop.signum is None else max(last_k, 0)
+            # no word from the plant (killed, or stopped before its report): its last step
+            # is not known here, so the summary bounds nothing and counts what the bag holds
+            k_end = None
         fault = fault or plant_reported_fault(final)
-        return k_end, wall, fault, k_end, _final(final)
+        return max(last_k, 0) if k_end is None else k_end, wall, fault, k_end, _final(final)
     finally:
         for n, (p, log) in children.items():
             if p.poll() is None:
