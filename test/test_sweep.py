@@ -56,10 +56,11 @@ def test_a_value_out_of_its_range_is_refused_before_any_case_runs(tmp_path):
     assert not any((tmp_path / 'o').glob('*'))
 
 
-def _study(path, out):
+def _study(path, out, *extra):
     """The rows of ``amb-run --sweep path --jobs 2`` (sweep.csv), its files checked."""
     r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--sweep', str(path), '--jobs',
-                        '2', '--out', str(out)], capture_output=True, text=True, timeout=600)
+                        '2', '--out', str(out)] + list(extra), capture_output=True, text=True,
+                       timeout=600)
     assert r.returncode == 0, r.stderr
     (d,) = out.iterdir()
     assert (d / 'sweep.png').is_file() and (d / 'sweep.json').is_file()
@@ -70,7 +71,8 @@ def _study(path, out):
 
 def test_a_seeded_study_gives_one_row_per_draw_and_the_same_rows_again(tmp_path):
     """The shipped Monte Carlo study on two workers: one row per draw, every draw
-    levitates; the same study cut to 8 draws gives the same rows twice (its seed)."""
+    levitates; the same study cut to 8 draws (in the file, or by --draws) gives the same
+    rows twice (its seed), the first 8 draws of the 32."""
     f = os.path.join(CONFIG, 'sweeps', 'tolerance.yaml')
     a = _study(f, tmp_path / 'a')
     assert [row['case'] for row in a] == ['case_%04d' % i for i in range(32)]
@@ -82,6 +84,20 @@ def test_a_seeded_study_gives_one_row_per_draw_and_the_same_rows_again(tmp_path)
         text = fh.read()
     assert 'draws: 32' in text
     short.write_text(text.replace('draws: 32', 'draws: 8'))
-    b, c = _study(short, tmp_path / 'b'), _study(short, tmp_path / 'c')
+    b, c = _study(short, tmp_path / 'b'), _study(f, tmp_path / 'c', '--draws', '8')
     assert len(b) == 8 and b == c
     assert len({row['plant/rotor.mass'] for row in b}) == 8
+    keys = [k for k in a[0] if '/' in k]                # the drawn parameters
+    assert [[r[k] for k in keys] for r in b] == [[r[k] for k in keys] for r in a[:8]]
+
+
+@pytest.mark.parametrize('args, words', [
+    (['--draws', '8'], '--draws sets the draws of a study: give --sweep FILE too'),
+    (['--sweep', 'config/sweeps/tolerance.yaml', '--draws', '0'],
+     '--draws = 0 is out of range: allowed 1..100000')])
+def test_draws_on_the_command_line_are_checked(tmp_path, args, words):
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--out', str(tmp_path / 'o')] +
+                       args, capture_output=True, text=True, timeout=120,
+                       cwd=os.path.dirname(CONFIG))
+    assert r.returncode == 2 and words in r.stderr and 'Traceback' not in r.stderr, r.stderr
+    assert not (tmp_path / 'o').exists()

@@ -26,6 +26,12 @@ drain that found a queue full is counted as ``overflows``. Both stay 0 in every 
 and benchmark; the recorder logs them at its end, and the run summary's bag line
 counts any missing step from the bag itself. ``close()`` drains a last time before
 the subscriptions go.
+
+A listener that must tell the stack's own messages from foreign ones (the recorder,
+on the stepped topics) subscribes with the topic's ``owner``: its DDS reader then takes
+each message with its publisher's GID (``gid_take``), and when the batch is handed on
+each GID is judged against the graph's publishers of the topic (the owner node in the
+tap's namespace: ``Owners``); fed by the in-process bus, the marks are the bus's.
 """
 import time
 import weakref

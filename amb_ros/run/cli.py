@@ -61,6 +61,9 @@ def parse_args(argv):
                     help='a study: a grid and/or Monte Carlo draws over any parameters '
                     '(config/sweeps/*.yaml), each case a run; writes sweep.csv, sweep.json '
                     'and sweep.png into the run folder')
+    ap.add_argument('--draws', type=int, metavar='N',
+                    help='with --sweep: this many Monte Carlo draws instead of the file\'s '
+                    '(1..100000)')
     ap.add_argument('--jobs', type=int, default=1, metavar='N',
                     help='with --faults: run N cases at once on an embedded Dask '
                     'LocalCluster of N worker processes (default 1: one after the other '
@@ -128,6 +131,11 @@ def configure(a):
     a.namespace = check_namespace(a.namespace)
     if a.faults and a.sweep:
         raise ConfigError('--faults and --sweep are two studies: give one')
+    if a.draws is not None:
+        if not a.sweep:
+            raise ConfigError('--draws sets the draws of a study: give --sweep FILE too')
+        if not 1 <= a.draws <= 100000:
+            raise ConfigError('--draws = %d is out of range: allowed 1..100000' % a.draws)
     if a.engine is None:
         a.engine = 'core' if a.faults or a.sweep else 'graph'
     if a.engine == 'core':

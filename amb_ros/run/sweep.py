@@ -228,6 +228,8 @@ def run_sweep(a, paths, run_dir, stop):
     from amb_ros.stack import load_stack
     try:
         study = load_sweep(a.sweep)
+        if getattr(a, 'draws', None) is not None:
+            study['draws'] = a.draws           # the command line's, over the file's
         cfg = load_stack(list(paths) if len(paths) > 1 else paths[0])
         todo = cases(study, cfg, '--sweep %s' % a.sweep)
     except ConfigError as e:
