@@ -37,21 +37,57 @@ def ros_context():
 
 
 # What a test needs: `core` (physics, laws, analyses, config: no DDS, no process) or
-# `graph` (real rclpy and Fast DDS, stacks, amb-run as a subprocess). `./amb test` runs
-# both; `./amb test -m core` only what needs no middleware, in seconds.
-_GRAPH = ('rclpy', 'InProcessStack', 'amb_ros.run', 'subprocess', 'param_client')
-_kind_of_module = {}
+# `graph` (real rclpy and Fast DDS, stacks, amb-run as a subprocess), per test: a test
+# is `graph` when its own source, or that of a function of its module it calls (at any
+# depth), names one of _GRAPH, or it takes the `ros_context` fixture. `./amb test` runs
+# both; `./amb test -m core` only what needs no middleware.
+_GRAPH = ('rclpy', 'InProcessStack', 'amb_ros.run', 'subprocess', 'param_client',
+          'amb_ros.nodes', 'Node(')
+_modules = {}
 
 
-def _kind(module):
-    path = getattr(module, '__file__', None)
-    if path not in _kind_of_module:
+def _functions(path):
+    """{top-level function name: (uses a graph word itself, names it references)}."""
+    if path not in _modules:
+        import ast
         with open(path, encoding='utf-8') as f:
             src = f.read()
-        _kind_of_module[path] = 'graph' if any(w in src for w in _GRAPH) else 'core'
-    return _kind_of_module[path]
+        tree = ast.parse(src)
+        # a graph word imported at the top: a name bound to it is graph too
+        bound = set()
+        for n in tree.body:
+            if isinstance(n, (ast.Import, ast.ImportFrom)) and any(
+                    w in ast.get_source_segment(src, n) for w in _GRAPH):
+                bound |= {(a.asname or a.name).split('.')[0] for a in n.names}
+        out = {}
+        for n in tree.body:
+            if isinstance(n, (ast.FunctionDef, ast.ClassDef)):
+                seg = ast.get_source_segment(src, n)
+                names = {x.id for x in ast.walk(n) if isinstance(x, ast.Name)}
+                out[n.name] = (any(w in seg for w in _GRAPH) or bool(names & bound), names)
+        _modules[path] = out
+    return _modules[path]
+
+
+def _kind(item):
+    if 'ros_context' in getattr(item, 'fixturenames', ()):
+        return 'graph'
+    funcs = _functions(item.module.__file__)
+    todo = [getattr(item, 'originalname', None) or item.name] + list(
+        getattr(item, 'fixturenames', ()))          # a fixture of the module counts too
+    seen = set()
+    while todo:
+        name = todo.pop()
+        if name in seen or name not in funcs:
+            continue
+        seen.add(name)
+        graph, names = funcs[name]
+        if graph:
+            return 'graph'
+        todo.extend(names & set(funcs))
+    return 'core'
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        item.add_marker(getattr(pytest.mark, _kind(item.module)))
+        item.add_marker(getattr(pytest.mark, _kind(item)))
