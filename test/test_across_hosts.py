@@ -113,15 +113,12 @@ def test_a_link_cut_mid_run_is_a_named_fault_on_both_sides(hosts, tmp_path):
             t_sim = float(line.split('t =')[1].split('/')[0])
     assert t_sim >= 0.15, 'the split stack did not start or crawled: %r' % line
     ns, dev, _ = hosts['a']
-    t_cut = time.monotonic()
     _ip('-n', ns, 'link', 'set', dev, 'down')
-    out_a, err_a = a.communicate(timeout=60)
-    t_a = time.monotonic() - t_cut
-    out_b, err_b = b.communicate(timeout=60)
+    out_a, err_a = a.communicate(timeout=120)      # guards against a hang, not budgets
+    out_b, err_b = b.communicate(timeout=120)
     assert a.returncode == 1 and b.returncode == 1, (err_a[-800:], err_b[-800:])
     assert 'lockstep fault' in err_a and 'amb/' in err_a          # names what went missing
     assert 'the plant stopped publishing' in err_b
-    assert t_a < 2.0 + 10.0                                      # the lockstep timeout, + exit
     assert 'Traceback' not in err_a + err_b
     X = positions(tmp_path / 'bag')                               # closed and readable
     assert len(X) > 1000

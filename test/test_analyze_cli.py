@@ -94,3 +94,21 @@ def test_loop_reports_the_stack_controllers_and_places_poles():
     assert g['Kp'] == pytest.approx(rad['gains']['Kp'], rel=0.01)   # the config's own design
     bad = run_cli('loop', '--place=1,2')
     assert bad.returncode == 2 and '--place' in bad.stderr and 'Traceback' not in bad.stderr
+
+
+@pytest.mark.parametrize('name', ['flexible.yaml', 'lti_example.yaml'])
+def test_loop_judges_an_lti_law_as_its_acceptance_does(capsys, name):
+    """An lti law has no gains to root or place: the loop command gives the implemented
+    sampled loop's spectral radius and peak |S| per axis, the numbers the acceptance
+    judged (it exited 2 naming the law as out of range)."""
+    from amb_ros.stack import load_stack
+    from amb_ros.stack.acceptance import loop_and_margins
+    path = os.path.join(CFG, name)
+    assert analyze.main(['loop', '--config', path, '--json']) == 0
+    o = json.loads(capsys.readouterr().out)['radial_controller']
+    loop, ms = loop_and_margins(load_stack(path)['radial_controller'], False)
+    assert o['law'] == 'lti' and o['stable'] and o['spectral_radius'] == loop.spectral_radius
+    assert [m['peak'] for m in o['margins']] == [m['peak'] for m in ms]
+    r = run_cli('loop', '--config', path, '--place=-350+606j,-350-606j,-700,-87.5')
+    assert r.returncode == 2 and 'a cascade, pid or three_loop law to place' in r.stderr
+    assert 'Traceback' not in r.stderr

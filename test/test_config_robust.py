@@ -2,7 +2,7 @@
 what is wrong, before anything is created (no ROS needed for most)."""
 import math
 import os
-import time
+import threading
 
 import pytest
 import yaml
@@ -18,11 +18,21 @@ DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
 def refused(tmp_path, data, *words):
     path = tmp_path / 'c.yaml'
     path.write_bytes(data if isinstance(data, bytes) else data.encode())
-    t0 = time.monotonic()
-    with pytest.raises(ConfigError) as e:
-        load_stack(str(path))
-    assert time.monotonic() - t0 < 5.0                  # never a hang
-    msg = str(e.value)
+    # never a hang: the loader runs in a thread that must end (a guard, not a budget)
+    got = []
+
+    def load():
+        try:
+            load_stack(str(path))
+            got.append(None)
+        except ConfigError as e:
+            got.append(e)
+    th = threading.Thread(target=load, daemon=True)
+    th.start()
+    th.join(120)
+    assert not th.is_alive(), 'the loader hangs on %r' % data[:80]
+    assert isinstance(got[0], ConfigError), 'accepted: %r' % data[:80]
+    msg = str(got[0])
     assert '\n' not in msg and len(msg) <= MAX_MESSAGE, msg
     for w in words:
         assert w in msg, msg

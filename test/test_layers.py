@@ -50,3 +50,44 @@ def test_only_the_nodes_and_the_entry_script_import_ros():
     bad = sorted({(u, os.path.relpath(p, ROOT)) for u, v, p in imports()
                   if v == 'ROS' and u not in ROS_ALLOWED})
     assert not bad, bad
+
+
+def _module_graph():
+    """{module: the amb_ros modules it imports (at the top or inside a function)}."""
+    def name(path):
+        rel = os.path.relpath(path, os.path.dirname(ROOT))[:-3].replace(os.sep, '.')
+        return rel[:-len('.__init__')] if rel.endswith('.__init__') else rel
+    files = {name(p): p for p in glob.glob(os.path.join(ROOT, '**', '*.py'), recursive=True)}
+    graph = {}
+    for m, path in files.items():
+        deps = set()
+        for n in ast.walk(ast.parse(open(path).read())):
+            if isinstance(n, ast.ImportFrom) and n.module and n.module.startswith('amb_ros'):
+                deps |= {n.module + '.' + a.name if n.module + '.' + a.name in files
+                         else n.module for a in n.names}
+            elif isinstance(n, ast.Import):
+                deps |= {a.name for a in n.names if a.name.startswith('amb_ros')}
+        graph[m] = {d for d in deps if d in files and d != m}
+    return graph
+
+
+def test_no_two_modules_import_each_other():
+    """No import circle, direct or through others, lazy imports included: each module
+    can be read (and loaded) after the ones it needs."""
+    graph = _module_graph()
+    done, path, circles = set(), [], []
+
+    def visit(m):
+        if m in path:
+            circles.append(path[path.index(m):] + [m])
+            return
+        if m in done:
+            return
+        path.append(m)
+        for d in sorted(graph[m]):
+            visit(d)
+        path.pop()
+        done.add(m)
+    for m in sorted(graph):
+        visit(m)
+    assert not circles, circles

@@ -1,9 +1,19 @@
-"""amb-analyze's command line: the parser and main (the commands: one module each)."""
+"""amb-analyze: the papers' analyses for any bearing described in YAML.
+
+  amb-analyze roa --config config/voronkov_1991.yaml [--optimize] [--png roa.png]
+  amb-analyze transient --config config/voronkov_1991.yaml [--png fig4.png]
+  amb-analyze offset --config config/starikov_2023.yaml
+  amb-analyze roots --config config/starikov_2023.yaml
+  amb-analyze loop --config config/default.yaml [--place=-350+606j,-350-606j,-700,-87.5]
+  amb-analyze modes --config config/default.yaml [--speeds 0:3200:81] [--png DIR]
+
+Every command takes --json and then prints one JSON object with its numbers.
+Exit codes: 0 done, 2 bad input (one line on stderr naming the key and range).
+"""
 import argparse
 import json
 import sys
 
-from amb_ros.analyze import __doc__ as USAGE
 from amb_ros.analyze.common import default_config, to_jsonable
 from amb_ros.analyze.design import cmd_design
 from amb_ros.analyze.loop import cmd_loop
@@ -16,6 +26,8 @@ from amb_ros.errors import ParameterError
 COMMANDS = {'roa': cmd_roa, 'transient': cmd_transient, 'offset': cmd_offset,
             'roots': cmd_roots, 'loop': cmd_loop, 'sensitivity': cmd_sensitivity,
             'design': cmd_design, 'modes': cmd_modes}
+
+USAGE = __doc__         # the parser's description and epilog (the commands: a module each)
 
 
 def build_parser():

@@ -26,6 +26,18 @@ def cmd_loop(a):
         if stack.kind_of(p).saturating_law:
             out[name] = {'law': 'voronkov', 'note': 'see amb-analyze roa / transient'}
             continue
+        if stack.kind_of(p).lti_law:
+            # no gains to root or place: the sampled loop as implemented, as the
+            # acceptance judges every linear law (stack.acceptance)
+            if poles is not None:
+                raise ParameterError('--place', a.place, 'a cascade, pid or three_loop law '
+                                     'to place (%s runs %s)' % (name, p['law']))
+            from amb_ros.stack.acceptance import loop_and_margins
+            loop, ms = loop_and_margins(p, axial)
+            out[name] = {'law': 'lti', 'form': p['lti.form'],
+                         'spectral_radius': loop.spectral_radius, 'stable': loop.stable,
+                         'margins': ms}
+            continue
         pair = stack.axis_pair(p, axial)
         gains = stack.law_gains(p)
         sps = [p['setpoint']] if axial else stack.radial_setpoints(p)
@@ -65,6 +77,15 @@ def _text_loop(o):
     for name, c in o.items():
         if c.get('law') == 'voronkov':
             lines.append('%s: voronkov law (%s)' % (name, c['note']))
+            continue
+        if c.get('law') == 'lti':
+            lines.append('%s: lti law (%s): the implemented sampled loop\'s spectral radius '
+                         '%.6f -> %s; peak |S| %s' % (
+                             name, c['form'], c['spectral_radius'],
+                             'stable' if c['stable'] else 'UNSTABLE',
+                             ', '.join('%s %.2f at %.0f Hz' % (m['axis'], m['peak'],
+                                                               m['f_peak_hz'])
+                                       for m in c['margins'] if m.get('stable'))))
             continue
         g = c['gains']
         lines.append('%s: %s, Kp %.5g V/m, Ki %.5g V/(m s), Kd %.5g V s/m, Kdd %.5g V s^2/m; '

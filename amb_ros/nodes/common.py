@@ -209,17 +209,6 @@ def declare_schema(node, schema):
     return values
 
 
-def live_parameters(node, schema, values, prepare):
-    """Live ``ros2 param set`` of ``node`` (amb_ros.nodes.live): the schema validates,
-    ``prepare(new, old)`` accepts (returns the steps that put the set in force) or
-    raises ParameterError/ConfigError to refuse, off the loop's executor; the node
-    calls ``.apply()`` of the returned LiveSets at its step boundaries and
-    ``.destroy()`` when it is destroyed. The node is created with
-    ``start_parameter_services=False``: the LiveSets serve them."""
-    from amb_ros.nodes.live import LiveSets
-    return LiveSets(node, schema, values, prepare, where_of(node))
-
-
 def overrides(values):
     """rclpy Parameter overrides from validated values (the entry script's path)."""
     return [Parameter(k, value=v) for k, v in values.items()]

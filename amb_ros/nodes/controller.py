@@ -19,11 +19,11 @@ from amb_ros.control.protection import describe
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec
 from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail,
-                                  live_parameters, node_main, publish_status, read_trip,
+                                  node_main, publish_status, read_trip,
                                   set_stamp, trip_message, wall_timer)
 from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate
 from amb_ros.nodes.bus import forwarder, own_publisher, release
-from amb_ros.nodes.live import compute
+from amb_ros.nodes.live import compute, live_parameters
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.engine.controller import ControllerStation
 from amb_ros.params import NODE_SCHEMAS

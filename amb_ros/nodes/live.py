@@ -30,6 +30,7 @@ from rclpy.parameter_service import ParameterService
 
 from amb_ros.config import ROS_OWN, ConfigError
 from amb_ros.errors import ParameterError
+from amb_ros.nodes.common import param_type, where_of
 
 IN_FORCE = 'in force from the next control step (the old values run until then)'
 
@@ -198,7 +199,6 @@ class LiveSets:
         the choice 'off') is passed on converted; a value the schema refuses (any other
         type, or out of the range the descriptor also declares) is held back, and on_set
         refuses it in the schema's form (never rclpy's "out of range" line)."""
-        from amb_ros.nodes.common import param_type
         out = []
         for p in params:
             if p.name not in self.schema.entries:
@@ -276,3 +276,13 @@ class LiveSets:
         if self.host is not None:
             self._thread.release(self.host)
             self.host = None
+
+
+def live_parameters(node, schema, values, prepare):
+    """Live ``ros2 param set`` of ``node`` (amb_ros.nodes.live): the schema validates,
+    ``prepare(new, old)`` accepts (returns the steps that put the set in force) or
+    raises ParameterError/ConfigError to refuse, off the loop's executor; the node
+    calls ``.apply()`` of the returned LiveSets at its step boundaries and
+    ``.destroy()`` when it is destroyed. The node is created with
+    ``start_parameter_services=False``: the LiveSets serve them."""
+    return LiveSets(node, schema, values, prepare, where_of(node))

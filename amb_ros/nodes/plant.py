@@ -24,9 +24,10 @@ from sensor_msgs.msg import JointState
 from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec, clock_bytes
 from amb_ros.nodes.common import (BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
-                                  live_parameters, node_main, read_trip, set_stamp,
+                                  node_main, read_trip, set_stamp,
                                   trip_message, wall_timer)
 from amb_ros.nodes.bus import forwarder, own_publisher, release
+from amb_ros.nodes.live import live_parameters
 from amb_ros.nodes.inbox import HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.engine.plant import PlantStation

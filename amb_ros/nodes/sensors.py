@@ -19,7 +19,8 @@ from sensor_msgs.msg import JointState
 from amb_ros.model.channels import AXES, COILS
 from amb_ros.cdr import JointStateCodec
 from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail,
-                                  live_parameters, node_main)
+                                  node_main)
+from amb_ros.nodes.live import live_parameters
 from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate
 from amb_ros.nodes.bus import forwarder, own_publisher, release
 from amb_ros.nodes.tap import TAP_QOS, Companion

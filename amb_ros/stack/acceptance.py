@@ -22,7 +22,7 @@ def _key(p, axial):
     return (axial,) + params_key(p, ('injection.', 'margin.'))
 
 
-def _loop_and_margins(p, axial):
+def loop_and_margins(p, axial):
     """(Loop, analysis.sensitivity.margins) of this controller's loop as implemented
     (ideal probes, at rest), remembered per parameter set: a burst of live sets that
     repeats values costs nothing the second time."""
@@ -40,7 +40,7 @@ def _loop_and_margins(p, axial):
 
 def loop_of(p, axial):
     """The Loop this controller's acceptance judged (ideal probes, at rest)."""
-    return _loop_and_margins(p, axial)[0]
+    return loop_and_margins(p, axial)[0]
 
 
 def _refused(p, changed, allowed):
@@ -61,7 +61,7 @@ def check_stability(p, axial, changed=None):
     ParameterError naming the (``changed``) parameters otherwise. Returns it."""
     if not kind_of(p).linear_loop:
         return None
-    loop, _ = _loop_and_margins(p, axial)
+    loop, _ = loop_and_margins(p, axial)
     if not loop.stable:
         raise _refused(p, changed, 'values that keep the sampled closed loop stable: with '
                        'these its spectral radius is %.4f >= 1 at the operating point '
@@ -80,7 +80,7 @@ def check_margin(p, axial, changed=None, limit=None, details=None):
     if not kind_of(p).linear_loop:
         return None
     limit = p['margin.peak_limit'] if limit is None else limit
-    _, ms = _loop_and_margins(p, axial)
+    _, ms = loop_and_margins(p, axial)
     if details is not None:
         details[:] = ms
     bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
@@ -115,7 +115,7 @@ def accept(p, axial, changed=None, details=None, refusals=None):
             raise
         if refusals is not None:
             refusals.append(str(e))
-        loop, ms = _loop_and_margins(p, axial)
+        loop, ms = loop_and_margins(p, axial)
         if details is not None:
             details[:] = ms
         return loop.spectral_radius, max((m.get('peak', math.inf) for m in ms),
