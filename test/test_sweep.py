@@ -62,6 +62,9 @@ def _study(path, out, *extra):
                         '2', '--out', str(out)] + list(extra), capture_output=True, text=True,
                        timeout=600)
     assert r.returncode == 0, r.stderr
+    rows = [ln for ln in r.stdout.splitlines() if ln.startswith('[')]
+    assert rows and all('rows/s, ' in ln for ln in rows), rows[:3]   # progress as rows come
+    assert 'rows/s, done in' in rows[-1]
     (d,) = out.iterdir()
     assert (d / 'sweep.png').is_file() and (d / 'sweep.json').is_file()
     assert not any(d.glob('case_*/bag'))                 # the bags are not kept
@@ -101,3 +104,17 @@ def test_draws_on_the_command_line_are_checked(tmp_path, args, words):
                        cwd=os.path.dirname(CONFIG))
     assert r.returncode == 2 and words in r.stderr and 'Traceback' not in r.stderr, r.stderr
     assert not (tmp_path / 'o').exists()
+
+
+def test_a_study_s_progress_is_its_rate_and_what_is_left(monkeypatch):
+    """RowRate: rows per wall second since the start, the rest at that rate."""
+    from amb_ros.run import study
+    now = [100.0]
+    monkeypatch.setattr(study.time, 'monotonic', lambda: now[0])
+    rate = study.RowRate(10)
+    now[0] = 104.0
+    assert rate.tick() == '0.25 rows/s, ETA 36 s'          # 1 row in 4 s: 9 left
+    now[0] = 108.0
+    for _ in range(9):
+        text = rate.tick()
+    assert text == '1.2 rows/s, done in 8 s'

@@ -65,24 +65,28 @@ def run_matrix(a, paths, run_dir, stop):
     head = '%-26s %-44s %9s %-10s %-15s %7s %9s' % (
         'case', 'fault', 'detected', 'action', 'outcome', 'orbit', 'contact')
     print(head + '\n' + '-' * len(head), flush=True)
-    from amb_ros.run.study import run_cases
+    from amb_ros.run.study import RowRate, run_cases
     base = a.namespace.rstrip('/')
     # case i in the namespace <namespace>/matrix_<i> (the graph engine: concurrent stacks
     # never meet); lockstep makes each case's result the same wherever it runs
     cases = [(name, cfg, run_dir / name, '%s/matrix_%d' % (base, i) if a.jobs > 1 or
               a.scheduler else a.namespace) for i, (name, cfg) in enumerate(cfgs)]
+    rate = RowRate(len(cases))
+
+    def on_row(row):
+        rate.done += 1
+        print(matrix_line(row), flush=True)
     try:
-        rows = run_cases(matrix_case, cases, a, stop,
-                         lambda row: print(matrix_line(row), flush=True))
+        rows = run_cases(matrix_case, cases, a, stop, on_row)
     except ConfigError as e:
         print('amb-run: %s' % e, file=sys.stderr)
         shutil.rmtree(run_dir, ignore_errors=True)         # nothing was run: no folder
         return EXIT_USAGE
     rows = [rows[name] for name, _ in cfgs if name in rows]
     (run_dir / 'faults.json').write_text(json.dumps(jsonable(rows), indent=1, allow_nan=False))
-    print('amb-run: %d cases; orbit = peak distance from the setpoint after the fault / '
+    print('amb-run: %d cases (%s); orbit = peak distance from the setpoint after the fault / '
           'clearance; faults.json and each case\'s bag, plots and summary in %s' % (
-              len(rows), run_dir), flush=True)
+              len(rows), rate.text(), run_dir), flush=True)
     if stop.signum is not None:
         return 128 + stop.signum
     return EXIT_FAIL if any(r['outcome'] == 'FAULT' for r in rows) else EXIT_OK

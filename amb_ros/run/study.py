@@ -77,6 +77,27 @@ def client_for(a):
     return Client(cluster)
 
 
+class RowRate:
+    """Progress of a study as its rows arrive: ``tick()`` -> '2.4 rows/s, ETA 11 s'
+    (rows finished per wall second since the start, the rest at that rate)."""
+
+    def __init__(self, total):
+        self.total = total
+        self.done = 0
+        self.t0 = time.monotonic()
+
+    def tick(self):
+        self.done += 1
+        return self.text()
+
+    def text(self):
+        wall = max(time.monotonic() - self.t0, 1e-9)
+        rate = self.done / wall
+        left = (self.total - self.done) / rate if rate > 0 else float('inf')
+        return '%.2g rows/s, %s' % (rate, 'done in %.0f s' % wall if self.done >= self.total
+                                    else 'ETA %.0f s' % left)
+
+
 def run_cases(fn, cases, a, stop, on_row):
     """Run ``cases`` [(name, cfg, case folder, namespace[, extra])] with ``fn`` (a
     module-level function, see case_task; ``extra``: its keyword arguments of that

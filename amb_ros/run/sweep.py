@@ -224,7 +224,7 @@ def plot(rows, study, path):
 
 def run_sweep(a, paths, run_dir, stop):
     """The study of ``a.sweep`` over ``paths``: sweep.csv, sweep.json, sweep.png."""
-    from amb_ros.run.study import run_cases
+    from amb_ros.run.study import RowRate, run_cases
     from amb_ros.stack import load_stack
     try:
         study = load_sweep(a.sweep)
@@ -246,10 +246,12 @@ def run_sweep(a, paths, run_dir, stop):
                                             '%d worker(s)' % a.jobs), flush=True)
     done = []
 
+    rate = RowRate(len(todo))
+
     def on_row(row):
         done.append(row)
-        print('[%*d/%d] %s' % (len(str(len(todo))), len(done), len(todo),
-                               line(row, keys, len(todo))), flush=True)
+        print('[%*d/%d] %s  (%s)' % (len(str(len(todo))), len(done), len(todo),
+                                     line(row, keys, len(todo)), rate.tick()), flush=True)
     try:
         rows = run_cases(sweep_case, work, a, stop, on_row)
     except ConfigError as e:
