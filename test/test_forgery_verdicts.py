@@ -118,7 +118,10 @@ def _verdict_kept(tmp_path, code, out, err, summary, sent, kinds):
         assert integ['marked'], (t.name, integ)
         # the stack's own stream whole: every step 0..STEPS, nothing set aside from it
         assert integ['steps'] == STEPS + 1 and integ['missing_steps'] == 0, (t.name, integ)
-        assert integ['duplicates'] == integ['invalid'] == integ['out_of_sequence'] == 0
+        assert integ['invalid'] == integ['out_of_sequence'] == integ['conflicting'] == 0
+        # a replay that reaches a node still at its step is a repeat, answered again: the
+        # stack's own message twice, the same values (kept as received, not a loss)
+        assert integ['duplicates'] == 0 or 'copy' in kinds, (t.name, integ)
         # every forgery counted, as what a receiver would call it
         want = {k: 1 for k in kinds}
         want[kinds[0]] += BURST
