@@ -24,6 +24,7 @@ from scipy.optimize import brentq
 
 from amb_ros.analysis.cascade import cascade_state_space, inverse_square_axis, three_loop_gains
 from amb_ros.errors import ParameterError, non_negative, positive, require
+from amb_ros.model.magnet import force_of_currents
 
 G_STD = 9.81   # the paper's g [m/s^2]
 
@@ -82,7 +83,7 @@ def offset_cardano(k_em2, U, R, m, delta, g=G_STD):
 def weight_balance(y, k_em2, U, R, m, delta, g=G_STD):
     """(2): net force at offset y with equal currents U/(2R), minus the weight [N]."""
     i = U / (2 * R)
-    return k_em2 * (i ** 2 / (delta - y) ** 2 - i ** 2 / (delta + y) ** 2) - m * g
+    return force_of_currents(k_em2, delta, y, i, i) - m * g
 
 
 def offset_physical_root(k_em2, U, R, m, delta, g=G_STD, max_offset=None):

@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from amb_ros.model.kernels import (_jit, flexible_at, flexible_project, flexible_rk4,
-                                    project_axial, project_radial, rigid_rk4)
+                                    pair_from_flux, project_axial, project_radial, rigid_rk4)
 
 TWO_PI = 2.0 * math.pi
 # the columns of an OUT row (see the module): where each block of values starts
@@ -61,17 +61,10 @@ def _spin_at(t, speed, rate, start):
 def _currents(pos, S, po, c, out, o):
     """NonlinearPlant.currents into out[o:o + 10]: the bearing-plane positions ``pos``
     (5), the flux linkages S[po:po + 10]."""
-    Lz, k2z, gz0 = c[2], c[3], c[1]
-    g0, Ll, k2 = c[6], c[7], c[8]
-    z = pos[0]
-    gp, gm = gz0 - z, gz0 + z
-    out[o] = S[po] * gp / (Lz * gp + k2z)
-    out[o + 1] = S[po + 1] * gm / (Lz * gm + k2z)
-    for j in range(1, 5):
-        x = pos[j]
-        gp, gm = g0 - x, g0 + x
-        out[o + 2 * j] = S[po + 2 * j] * gp / (Ll * gp + k2)
-        out[o + 2 * j + 1] = S[po + 2 * j + 1] * gm / (Ll * gm + k2)
+    for j in range(5):
+        b = 0 if j == 0 else 5             # c: the axial pair's constants, then the radial
+        _, out[o + 2 * j], out[o + 2 * j + 1] = pair_from_flux(
+            S[po + 2 * j], S[po + 2 * j + 1], pos[j], c[b + 1], c[b + 2], c[b + 3], c[b])
 
 
 @_jit

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from amb_ros.model.magnet import pair_from_flux
 from amb_ros.model.plant import NonlinearPlant
 from amb_ros.model.touchdown import project_axial, project_radial
 
@@ -164,11 +165,10 @@ class FlexiblePlant(NonlinearPlant):
         forces, rates = [], []
         for j in range(5):
             kk, gg, LL, KK, RR = (kz, gz0, Lz, k2z, Rz) if j == 0 else (k, g0, Ll, k2, R)
-            x = view[j]
-            gp, gm = gg - x, gg + x
-            a1, a2 = view[10 + 2 * j] / (LL * gp + KK), view[11 + 2 * j] / (LL * gm + KK)
-            forces.append(kk * (a1 * a1 - a2 * a2))
-            rates += [v[2 * j] - RR * a1 * gp, v[2 * j + 1] - RR * a2 * gm]
+            f, i1, i2 = pair_from_flux(view[10 + 2 * j], view[11 + 2 * j], view[j], gg, LL, KK,
+                                       kk)
+            forces.append(f)
+            rates += [v[2 * j] - RR * i1, v[2 * j + 1] - RR * i2]
         return forces, rates
 
     def modal_args(self):

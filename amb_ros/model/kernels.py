@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from amb_ros.model import magnet as _magnet
 from amb_ros.model import touchdown as _touchdown
 
 try:
@@ -36,6 +37,10 @@ def _jit(f):
         if njit is not None else f
 
 
+# the force law of every pair, the same function the plants' Python steps call
+pair_from_flux = _jit(_magnet.pair_from_flux)
+
+
 # ------------------------------------------------------------------ rigid rotor
 # c: the magnets' (k, gap, L_leak, 2k, R) axial then radial (NonlinearPlant._consts);
 # q: (m, s_a, s_b, 1/span, mg_x, mg_y, mg_z, m e, phase, Jp, 1/Jt)
@@ -48,21 +53,11 @@ def rigid_derivative(s, v, om, dom, c, q, load, loaded):
     vz, vxa, vya, vxb, vyb = s[5], s[6], s[7], s[8], s[9]
     kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = (c[0], c[1], c[2], c[3], c[4], c[5], c[6],
                                               c[7], c[8], c[9])
-    gp, gm = gz0 - z, gz0 + z
-    a1, a2 = s[10] / (Lz * gp + k2z), s[11] / (Lz * gm + k2z)
-    fz, iz1, iz2 = kz * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-    gp, gm = g0 - xa, g0 + xa
-    a1, a2 = s[12] / (Ll * gp + k2), s[13] / (Ll * gm + k2)
-    fxa, ixa1, ixa2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-    gp, gm = g0 - ya, g0 + ya
-    a1, a2 = s[14] / (Ll * gp + k2), s[15] / (Ll * gm + k2)
-    fya, iya1, iya2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-    gp, gm = g0 - xb, g0 + xb
-    a1, a2 = s[16] / (Ll * gp + k2), s[17] / (Ll * gm + k2)
-    fxb, ixb1, ixb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-    gp, gm = g0 - yb, g0 + yb
-    a1, a2 = s[18] / (Ll * gp + k2), s[19] / (Ll * gm + k2)
-    fyb, iyb1, iyb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+    fz, iz1, iz2 = pair_from_flux(s[10], s[11], z, gz0, Lz, k2z, kz)
+    fxa, ixa1, ixa2 = pair_from_flux(s[12], s[13], xa, g0, Ll, k2, k)
+    fya, iya1, iya2 = pair_from_flux(s[14], s[15], ya, g0, Ll, k2, k)
+    fxb, ixb1, ixb2 = pair_from_flux(s[16], s[17], xb, g0, Ll, k2, k)
+    fyb, iyb1, iyb2 = pair_from_flux(s[18], s[19], yb, g0, Ll, k2, k)
     if loaded:
         fz, fxa, fya, fxb, fyb = (fz + load[0], fxa + load[1], fya + load[2],
                                   fxb + load[3], fyb + load[4])
@@ -153,12 +148,10 @@ def flexible_derivative(s, v, om, dom, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm
             kk, gg, LL, KK, RR = c[0], c[1], c[2], c[3], c[4]
         else:
             kk, gg, LL, KK, RR = c[5], c[6], c[7], c[8], c[9]
-        x = pos[jj]
-        gp, gm = gg - x, gg + x
-        a1, a2 = s[ps + 2 * jj] / (LL * gp + KK), s[ps + 2 * jj + 1] / (LL * gm + KK)
-        F[jj] = kk * (a1 * a1 - a2 * a2)
-        d[ps + 2 * jj] = v[2 * jj] - RR * a1 * gp
-        d[ps + 2 * jj + 1] = v[2 * jj + 1] - RR * a2 * gm
+        F[jj], i1, i2 = pair_from_flux(s[ps + 2 * jj], s[ps + 2 * jj + 1], pos[jj], gg, LL,
+                                       KK, kk)
+        d[ps + 2 * jj] = v[2 * jj] - RR * i1
+        d[ps + 2 * jj + 1] = v[2 * jj + 1] - RR * i2
     fz, fxa, fya, fxb, fyb = F[0], F[1], F[2], F[3], F[4]
     if loaded:
         fz, fxa, fya, fxb, fyb = (fz + load[0], fxa + load[1], fya + load[2],

@@ -20,6 +20,25 @@ from dataclasses import dataclass, replace
 from amb_ros.errors import non_negative, positive, require
 
 
+# The force law and the coils' currents, written once: plain arithmetic on floats that
+# the plants' Python steps call and numba compiles into the kernels (model.kernels,
+# engine.loop_kernel call these same functions).
+def force_of_currents(k, gap, x, i_plus, i_minus):
+    """Net force towards +x of a pair at displacement ``x`` with coil currents i+, i-:
+    Starikov & Kostyukov (1), k (i+^2/g+^2 - i-^2/g-^2), g+- = gap -+ x [N]."""
+    gp, gm = gap - x, gap + x
+    return k * (i_plus * i_plus / (gp * gp) - i_minus * i_minus / (gm * gm))
+
+
+def pair_from_flux(psi_plus, psi_minus, x, gap, L_leak, k2, k):
+    """(force [N], i+ [A], i- [A]) of a pair at displacement ``x`` from its coils' flux
+    linkages (k2 = 2 k): with a = psi / (L_leak g + 2 k), i = psi / L(g) = a g and
+    F = k i^2/g^2 = k a^2 per magnet, so F = k (a+^2 - a-^2)."""
+    gp, gm = gap - x, gap + x
+    a1, a2 = psi_plus / (L_leak * gp + k2), psi_minus / (L_leak * gm + k2)
+    return k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+
+
 @dataclass(frozen=True)
 class MagnetPair:
     """Physical parameters of one bearing axis (SI units)."""
@@ -52,16 +71,16 @@ class MagnetPair:
 
     def force(self, x, i_plus, i_minus):
         """Net force towards +x, Starikov & Kostyukov (1): k (i+^2/g+^2 - i-^2/g-^2) [N]."""
-        gp, gm = self.gap - x, self.gap + x
-        return self.k * (i_plus * i_plus / (gp * gp) - i_minus * i_minus / (gm * gm))
+        return force_of_currents(self.k, self.gap, x, i_plus, i_minus)
 
     def flux(self, x, i_plus, i_minus):
         """Flux linkages (psi+, psi-) [Wb] of the two coils at displacement x."""
         return (self.inductance(self.gap - x) * i_plus, self.inductance(self.gap + x) * i_minus)
 
     def currents(self, x, psi_plus, psi_minus):
-        """Coil currents (i+, i-) [A] from the flux linkages."""
-        return (psi_plus / self.inductance(self.gap - x), psi_minus / self.inductance(self.gap + x))
+        """Coil currents (i+, i-) [A] from the flux linkages (``pair_from_flux``)."""
+        return pair_from_flux(psi_plus, psi_minus, x, self.gap, self.L_leak, 2.0 * self.k,
+                              self.k)[1:]
 
     # -- the linearisation (Voronkov's a, b, L, R) -------------------------------
     @property

@@ -27,7 +27,7 @@ from scipy.linalg import expm
 from amb_ros.errors import require
 from amb_ros.model.linear import (RadialPlaneParams, axial_dimensionless,
                                   radial_plane_dimensionless)
-from amb_ros.model.magnet import MagnetPair
+from amb_ros.model.magnet import MagnetPair, pair_from_flux
 from amb_ros.model.rotor import RotorParams, SpinProfile
 from amb_ros.model.touchdown import (ContactModel, ContactState, TouchdownBearing, project_axial,
                                      project_axial_array, project_radial, project_radial_array)
@@ -283,16 +283,13 @@ class NonlinearPlant:
         return np.array([1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
 
     def currents(self, s):
-        """Coil currents (z+, z-, xa+, ..., yb-) [A]: i = psi g/(L_leak g + 2k)."""
+        """Coil currents (z+, z-, xa+, ..., yb-) [A] (``magnet.pair_from_flux``)."""
         kz, gz0, Lz, k2z, _, k, g0, Ll, k2, _ = self._consts
-        z = s[0]
-        gp, gm = gz0 - z, gz0 + z
-        out = [s[10] * gp / (Lz * gp + k2z), s[11] * gm / (Lz * gm + k2z)]
+        _, i1, i2 = pair_from_flux(s[10], s[11], s[0], gz0, Lz, k2z, kz)
+        out = [i1, i2]
         for j in range(1, 5):
-            x = s[j]
-            gp, gm = g0 - x, g0 + x
-            out.append(s[10 + 2 * j] * gp / (Ll * gp + k2))
-            out.append(s[11 + 2 * j] * gm / (Ll * gm + k2))
+            _, i1, i2 = pair_from_flux(s[10 + 2 * j], s[11 + 2 * j], s[j], g0, Ll, k2, k)
+            out += [i1, i2]
         return out
 
     def clip(self, v):
@@ -304,29 +301,16 @@ class NonlinearPlant:
     def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
         """ds/dt for voltages v (10), spin speed om and acceleration dom.
 
-        Per magnet, with a = psi/(L_leak g + 2k): i = a g and F = k i^2/g^2 = k a^2
-        (``MagnetPair.force`` written out for the five pairs: this is the plant node's
-        inner loop, and a call per pair would cost a fifth of it).
+        The five pairs' forces and currents from their flux linkages
+        (``magnet.pair_from_flux``, Starikov & Kostyukov (1)).
         """
         z, xa, ya, xb, yb, vz, vxa, vya, vxb, vyb = s[:10]
         kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = self._consts
-        # axial pair
-        gp, gm = gz0 - z, gz0 + z
-        a1, a2 = s[10] / (Lz * gp + k2z), s[11] / (Lz * gm + k2z)
-        fz, iz1, iz2 = kz * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-        # radial pairs
-        gp, gm = g0 - xa, g0 + xa
-        a1, a2 = s[12] / (Ll * gp + k2), s[13] / (Ll * gm + k2)
-        fxa, ixa1, ixa2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-        gp, gm = g0 - ya, g0 + ya
-        a1, a2 = s[14] / (Ll * gp + k2), s[15] / (Ll * gm + k2)
-        fya, iya1, iya2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-        gp, gm = g0 - xb, g0 + xb
-        a1, a2 = s[16] / (Ll * gp + k2), s[17] / (Ll * gm + k2)
-        fxb, ixb1, ixb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
-        gp, gm = g0 - yb, g0 + yb
-        a1, a2 = s[18] / (Ll * gp + k2), s[19] / (Ll * gm + k2)
-        fyb, iyb1, iyb2 = k * (a1 * a1 - a2 * a2), a1 * gp, a2 * gm
+        fz, iz1, iz2 = pair_from_flux(s[10], s[11], z, gz0, Lz, k2z, kz)
+        fxa, ixa1, ixa2 = pair_from_flux(s[12], s[13], xa, g0, Ll, k2, k)
+        fya, iya1, iya2 = pair_from_flux(s[14], s[15], ya, g0, Ll, k2, k)
+        fxb, ixb1, ixb2 = pair_from_flux(s[16], s[17], xb, g0, Ll, k2, k)
+        fyb, iyb1, iyb2 = pair_from_flux(s[18], s[19], yb, g0, Ll, k2, k)
         if self.loaded or self.contact is not None:
             fz, fxa, fya, fxb, fyb = self.external(fz, fxa, fya, fxb, fyb, xa, ya, vxa, vya,
                                                    xb, yb, vxb, vyb, om)
