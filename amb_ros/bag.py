@@ -396,24 +396,33 @@ def read_bag(path, topics=None, foreign=None, own_only=True):
     out, aside, last = {}, {}, {}
     with Reader(path) as r:
         conns = [c for c in r.connections if topics is None or relative(c.topic) in topics]
+        # per connection: its relative topic, its list, its foreign marks (or None)
+        into = {c.id: (relative(c.topic), out.setdefault(relative(c.topic), []),
+                       marks.get(relative(c.topic)) or None) for c in conns}
         for c, log_ns, raw in r.messages(connections=conns):
-            topic = relative(c.topic)
+            topic, lst, left = into[c.id]
             try:
                 item = (stamp_of(raw), ts.deserialize_cdr(raw, c.msgtype))
             except (SerdeError, struct.error, ValueError):
                 item = (-1, None)
-            left = marks.get(topic)
-            if left and left[log_ns, zlib.crc32(raw)] > 0:   # marked foreign by the recorder
-                left[log_ns, zlib.crc32(raw)] -= 1
-                aside.setdefault(topic, []).append(item + (last.get(topic),))
-                continue
-            out.setdefault(topic, []).append(item)
-            if item[1] is not None:
-                last[topic] = item[0]
+            if left is not None:
+                key = (log_ns, zlib.crc32(raw))
+                if left[key] > 0:                # a message the recorder marked foreign
+                    left[key] -= 1
+                    aside.setdefault(topic, []).append(item + (last.get(topic),))
+                    continue
+                if item[1] is not None:
+                    last[topic] = item[0]
+            lst.append(item)
+    out = {t: v for t, v in out.items() if v}
     if foreign is not None:
         foreign.marked |= set(marks)
         foreign.messages.update(aside)
     return out
+
+
+def _floats(a):
+    return a.tolist() if hasattr(a, 'tolist') else list(a)
 
 
 def step_series(messages, field, dt, n=None, horizon=None, checked=None):
@@ -441,6 +450,7 @@ def step_series(messages, field, dt, n=None, horizon=None, checked=None):
     valid = []                                   # (stamp, values, names), arrival order
     f = FIELDS.index(field)
     checked = ((f, math.inf),) if checked is None else checked
+    used = {c for c, _ in checked}
     for stamp, m in messages:
         if m is None:
             counts['invalid'] += 1
@@ -448,8 +458,8 @@ def step_series(messages, field, dt, n=None, horizon=None, checked=None):
         vals = np.asarray(getattr(m, field), dtype=float)
         if n is None:
             n = len(vals)
-        arrays = [vals if g == f else np.asarray(getattr(m, FIELDS[g]), dtype=float)
-                  if any(g == c for c, _ in checked) else () for g in range(3)]
+        # as lists: the rule's sums and extremes of a few values cost less than numpy's
+        arrays = [_floats(getattr(m, FIELDS[g])) if g in used else () for g in range(3)]
         if refusal(max(stamp, 0), arrays, n, checked) is not None:
             counts['invalid'] += 1
         elif stamp < 0 or stamp % dt_ns:

@@ -57,10 +57,7 @@ def refusal(stamp_ns, arrays, n, checked, dt_ns=None):
             return '%s length: %d values for %d names' % (FIELDS[f], len(arr), n)
         if not n:
             continue
-        if hasattr(arr, 'dtype'):            # a numpy array (a bag's message): its methods
-            s, hi, lo = float(arr.sum()), float(arr.max()), float(arr.min())
-        else:                                # a tuple or list (an inbox's decoded message)
-            s, hi, lo = sum(arr), max(arr), min(arr)
+        s, hi, lo = sum(arr), max(arr), min(arr)     # a few floats: a tuple or a list
         if s - s != 0.0:                     # NaN, inf, or an overflow to inf
             j = next((j for j, x in enumerate(arr) if x - x != 0.0), 0)
             return 'not finite: %s[%d] = %r' % (FIELDS[f], j, float(arr[j]))
