@@ -62,7 +62,7 @@ class LocalBus:
     def __init__(self, nodes=None):
         self.nodes = None if nodes is None else set(nodes)   # built here (None: all)
         self.sources = {}        # resolved topic -> the node name that feeds it
-        self.sinks = {}          # resolved topic -> [(raws, times, seqs)] of the listeners
+        self.sinks = {}          # resolved topic -> [(raws, times, seqs, owns)] of the listeners
         self.pumps = []          # companions taken from at each drain
         self.offers = {}         # resolved topic -> [(tap, entry index)] not settled yet
         self.fed = {}            # resolved topic -> number of listener entries fed

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from amb_ros.bag import RESERVE_BYTES, Foreign, foreign_text, read_bag, step_series
-from amb_ros.interfaces import BY_NAME, JUDGED, NAMES
+from amb_ros.interfaces import JUDGED, NAMES
 from amb_ros.provenance import foreign_kinds
 from amb_ros.report import metrics as m
 from amb_ros.report.metrics import whole_turns
@@ -122,8 +122,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     answers = {tp.owner: tp.name for tp in JUDGED}
     silent = {answers.get(tr['channel']): int(round(tr['t'] / dt)) for tr in out['trips']
               if tr['rule'] == 'silent controller'}
-    lost = m.bag_losses(integrity, k_end, bool(stopped or fault),
-                        {tp: BY_NAME[tp].owner for tp in integrity}, silent)
+    lost = m.bag_losses(integrity, k_end, bool(stopped or fault), silent, NAMES['state'])
     out['bag_complete'] = not lost
     out['steps_recorded'] = int(len(t))
     out['bag_bytes'] = sum(f.stat().st_size for f in Path(bag_dir).iterdir() if f.is_file())

@@ -118,15 +118,17 @@ def synchronous(theta, X, I, n, dt):
             'current_1x_A': {'A': max(x[0] for x in rc[:4]), 'B': max(x[0] for x in rc[4:])}}
 
 
-def bag_losses(integrity, k_end, ended_early, owners, silent):
-    """['<topic>: N steps missing'] of the bag: every step 0..k_end on the plant's
-    topics, and on the answers (one less when the run ``ended_early``); a controller
-    that the plant declared silent answered up to the step it went silent
-    (``silent``: {topic: steps}). ``owners``: {topic: its publisher}."""
+def bag_losses(integrity, k_end, ended_early, silent, first='amb/rotor/state'):
+    """['<topic>: N steps missing'] of the bag: every step 0..k_end on every topic; when
+    the run ``ended_early`` (a fault, a signal), one less on all but the step's
+    ``first`` message (the state: the plant's currents of the last step and the answers
+    to it may still have been on their way when the loop stopped); a controller that
+    the plant declared silent answered up to the step it went silent (``silent``:
+    {topic: steps})."""
     lost = []
     for topic, i in integrity.items():
         want = None if k_end is None else k_end + 1 - (
-            1 if ended_early and owners[topic] != 'plant' else 0)
+            1 if ended_early and topic != first else 0)
         if topic in silent:
             want = silent[topic]
         short = (want - i['steps']) if want is not None and i['steps'] < want else 0
