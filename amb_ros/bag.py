@@ -425,7 +425,7 @@ def _floats(a):
     return a.tolist() if hasattr(a, 'tolist') else list(a)
 
 
-def step_series(messages, field, dt, n=None, horizon=None, checked=None):
+def step_series(messages, field, dt, n=None, horizon=None, checked=None, own=False):
     """(t [s], names, values (steps, channels), integrity) of JointState messages on the
     step grid, from the stream of the stack's own publisher.
 
@@ -442,6 +442,10 @@ def step_series(messages, field, dt, n=None, horizon=None, checked=None):
     taken already; ``conflicting`` of them with other values). ``missing_steps``
     counts the steps between the first and the last taken that no message of the
     stream covers: only those are lost.
+    
+    With ``own`` (the messages are the stack's, as the recorder marked them: ``read_bag``)
+    nothing is guessed from the sequence: a step the stack sent again (an answer to a
+    repeat) is a duplicate wherever it arrived, and ``out_of_sequence`` stays 0.
     """
     dt_ns = int(round(dt * 1e9))
     end_ns = None if horizon is None else int(round(horizon / dt)) * dt_ns
@@ -474,7 +478,7 @@ def step_series(messages, field, dt, n=None, horizon=None, checked=None):
     for j, (stamp, vals, nm) in enumerate(valid):
         follows = last is not None and stamp == last + dt_ns
         followed = j + 1 < len(valid) and valid[j + 1][0] == stamp + dt_ns
-        if not (follows or followed or (last is None and len(valid) == 1)):
+        if not (own or follows or followed or (last is None and len(valid) == 1)):
             counts['out_of_sequence'] += 1
             continue
         last = stamp

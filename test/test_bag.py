@@ -90,6 +90,22 @@ def test_forged_stamps_are_told_from_lost_steps():
     assert integ['steps'] == 20 and integ['missing_steps'] == 10
 
 
+def test_the_stack_s_own_stream_is_not_judged_by_sequence():
+    """A stream the recorder marked as the stack's (``own``): a step it sent again later
+    (its answer to a repeated message) is a duplicate wherever it came, never out of
+    sequence; a step sent again with other values is conflicting."""
+    dt_ns = 100_000
+    stream = [(k * dt_ns, _Msg(k)) for k in range(40)]
+    stream.insert(30, (12 * dt_ns, _Msg(12)))              # step 12 again, late
+    stream.append((20 * dt_ns, _Msg(21)))                  # step 20 again, other values
+    integ = step_series(stream, 'position', 1e-4, 1, own=True)[3]
+    assert integ['steps'] == 40 and integ['missing_steps'] == 0
+    assert integ['out_of_sequence'] == 0
+    assert integ['duplicates'] == 2 and integ['conflicting'] == 1
+    guessed = step_series(stream, 'position', 1e-4, 1)[3]  # the same, by sequence
+    assert guessed['out_of_sequence'] == 2 and guessed['duplicates'] == 0
+
+
 def test_chunks_close_as_rosbags_closes_them(tmp_path):
     """bag._close_chunk (the message index packed at once) writes what rosbags' own
     McapWriter.close_chunk writes: the same file, byte for byte."""

@@ -120,7 +120,7 @@ def _verdict_kept(tmp_path, code, out, err, summary, sent, kinds):
         assert integ['steps'] == STEPS + 1 and integ['missing_steps'] == 0, (t.name, integ)
         assert integ['invalid'] == integ['out_of_sequence'] == integ['conflicting'] == 0
         # a replay that reaches a node still at its step is a repeat, answered again: the
-        # stack's own message twice, the same values (kept as received, not a loss)
+        # stack's own message twice (later, wherever it came), the same values
         assert integ['duplicates'] == 0 or 'copy' in kinds, (t.name, integ)
         # every forgery counted, as what a receiver would call it
         want = {k: 1 for k in kinds}

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from amb_ros.interfaces import NAMES
 from amb_ros.report import metrics as m
 
 C = 250e-6
@@ -103,22 +104,23 @@ def test_the_1x_fit_finds_the_orbit_and_the_current_amplitudes():
 
 
 def test_bag_losses_count_missing_and_short_topics():
+    STATE = NAMES['state']
     full = {'steps': 101, 'missing_steps': 0}
     assert m.bag_losses({'amb/rotor/state': full, 'amb/axial/voltage': full}, 100, False,
-                        {}) == []
+                        {}, STATE) == []
     # stopped early: the answer to the last state may be missing
     short = {'steps': 100, 'missing_steps': 0}
-    assert m.bag_losses({'amb/axial/voltage': short}, 100, True, {}) == []
-    assert m.bag_losses({'amb/axial/voltage': short}, 100, False, {}) == [
+    assert m.bag_losses({'amb/axial/voltage': short}, 100, True, {}, STATE) == []
+    assert m.bag_losses({'amb/axial/voltage': short}, 100, False, {}, STATE) == [
         'amb/axial/voltage: 1 steps missing']
     assert m.bag_losses({'amb/rotor/state': {'steps': 90, 'missing_steps': 3}}, 100, True,
-                        {}) == ['amb/rotor/state: 14 steps missing']
+                        {}, STATE) == ['amb/rotor/state: 14 steps missing']
     # stopped by a signal: the plant's currents of its last step may not have reached
     # the recorder (their reader in the process had not taken them), its state has
     assert m.bag_losses({'amb/coil/current': short, 'amb/rotor/state': full}, 100, True,
-                        {}) == []
-    assert m.bag_losses({'amb/rotor/state': short}, 100, True, {}) == [
+                        {}, STATE) == []
+    assert m.bag_losses({'amb/rotor/state': short}, 100, True, {}, STATE) == [
         'amb/rotor/state: 1 steps missing']
     # a controller declared silent at step 40 answered 40 steps
     assert m.bag_losses({'amb/axial/voltage': {'steps': 40, 'missing_steps': 0}}, 100, False,
-                        {'amb/axial/voltage': 40}) == []
+                        {'amb/axial/voltage': 40}, STATE) == []

@@ -103,7 +103,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     end = None if k_end is None else k_end * dt
     names_of = {t.key: state_joints(p) if t.key == 'state' else t.names for t in JUDGED}
     series = {t.key: step_series(data.get(t.name, []), t.field, dt, len(names_of[t.key]), end,
-                                 inbox_checks(t.key, p)) for t in JUDGED}
+                                 inbox_checks(t.key, p), own=t.name in foreign.marked)
+              for t in JUDGED}
     t, names, X, _ = series['state']
     X = X[:, :6] if len(X) else X
     _, cnames, I, _ = series['coil_current']

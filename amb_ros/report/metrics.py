@@ -118,7 +118,7 @@ def synchronous(theta, X, I, n, dt):
             'current_1x_A': {'A': max(x[0] for x in rc[:4]), 'B': max(x[0] for x in rc[4:])}}
 
 
-def bag_losses(integrity, k_end, ended_early, silent, first='amb/rotor/state'):
+def bag_losses(integrity, k_end, ended_early, silent, first):
     """['<topic>: N steps missing'] of the bag: every step 0..k_end on every topic; when
     the run ``ended_early`` (a fault, a signal), one less on all but the step's
     ``first`` message (the state: the plant's currents of the last step and the answers
