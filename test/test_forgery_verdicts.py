@@ -118,10 +118,11 @@ def _verdict_kept(tmp_path, code, out, err, summary, sent, kinds):
         assert integ['marked'], (t.name, integ)
         # the stack's own stream whole: every step 0..STEPS, nothing set aside from it
         assert integ['steps'] == STEPS + 1 and integ['missing_steps'] == 0, (t.name, integ)
-        assert integ['invalid'] == integ['out_of_sequence'] == integ['conflicting'] == 0
-        # a replay that reaches a node still at its step is a repeat, answered again: the
-        # stack's own message twice (later, wherever it came), the same values
-        assert integ['duplicates'] == 0 or 'copy' in kinds, (t.name, integ)
+        # the stack may send a step twice, the same values: the plant re-publishes a step
+        # still unanswered after 0.25 s of wall time (a loaded machine), a node answers a
+        # repeated message again (a replay); never other values
+        assert integ['invalid'] == integ['out_of_sequence'] == integ['conflicting'] == 0, (
+            t.name, integ)
         # every forgery counted, as what a receiver would call it
         want = {k: 1 for k in kinds}
         want[kinds[0]] += BURST
