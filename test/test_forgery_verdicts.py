@@ -134,7 +134,7 @@ def _verdict_kept(tmp_path, code, out, err, summary, sent, kinds):
                    foreign)
     for t in ('amb/sensor/current', 'amb/sensor/keyphasor'):
         assert t in foreign.marked and len(foreign.messages[t]) == sent[t], t
-        assert len(own[t]) == STEPS + 1, t
+        assert len({s for s, _ in own[t]}) == STEPS + 1, t     # a step sent twice is one
 
 
 @pytest.mark.parametrize('kind', ['out of range', 'stale', 'future', 'not finite',

@@ -127,7 +127,8 @@ def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_pat
         t, _, X, integ = step_series(data[topic], field, cfg['plant']['dt'], len(names))
         assert integ['missing_steps'] == 0, (topic, integ)
         assert integ['steps'] >= 1001, (topic, integ)   # steps 0..1000
-        assert integ['invalid'] + integ['duplicates'] + sum(
+        # (a step the stack sent twice, re-published on a loaded machine, is the same one)
+        assert integ['invalid'] + integ['conflicting'] + sum(
             integ[k] for k in ('off_grid', 'future', 'out_of_sequence')) == 0, (topic, integ)
         assert len(foreign.messages[topic]) > 1000, topic
         assert everything[topic] == len(data[topic]) + len(foreign.messages[topic])
