@@ -14,12 +14,11 @@ is cut off the file and kept in memory, and ``close()`` writes it, the summary a
 (``BagWriter.error``) and drops, counting, whatever arrives later.
 """
 import functools
-import math
 import os
 import struct
 import time
 import zlib
-from collections import defaultdict
+from collections import Counter, defaultdict
 from io import BytesIO
 from pathlib import Path
 
@@ -29,7 +28,7 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from amb_ros.interfaces import TOPICS
-from amb_ros.validity import FIELDS, refusal
+from amb_ros.series import step_series  # noqa: F401 - the judgement of what is read
 
 # the contract's topics, relative (amb_ros.interfaces); a bag names them resolved
 TYPES = {t.name: t.type for t in TOPICS}
@@ -179,6 +178,7 @@ class BagWriter:
         self.closed = False
         self.error = None
         self.dropped = 0
+        self.kept = None                   # a kept.Kept handed every message written
 
     def _guard(self, st):
         """Chunks reach the file whole or not at all (see the module docstring)."""
@@ -220,6 +220,8 @@ class BagWriter:
             return
         raw = bytes(raw)
         t = time.time_ns()
+        if self.kept is not None:
+            self.kept.add(topic, [raw])
         try:
             self.writer.write(self.conn[topic], t, raw)
         except OSError as e:
@@ -259,23 +261,25 @@ class BagWriter:
             return False
         return True
 
-    def write_batch(self, topic, raws, times):
+    def write_batch(self, topic, raws, times, own=None):
         """``write`` for many messages of one topic at once (the recorder's tap): the same
         bytes as one ``write`` per message (rosbags' McapWriter record layout, chunk cut
         after 1 MiB), with ``times`` [ns] the log times (the DDS reception times),
         packed in one join instead of a dozen calls per message (test_bag.py compares
-        the files byte for byte)."""
+        the files byte for byte). ``own``: the recorder's marks, for ``kept``."""
         if self.closed:
             return
         if self.error is not None:
             self.dropped += len(raws)
             return
+        if self.kept is not None:
+            self.kept.add(topic, raws, times, own)
         n = len(raws)
         if n >= BLOCK_MIN:
             size = len(raws[0])
             if len(set(map(len, raws))) == 1:         # one layout (a stepped topic): numpy
-                return self.write_block(topic, np.frombuffer(b''.join(raws), np.uint8)
-                                        .reshape(n, size), times)
+                return self._block(topic, np.frombuffer(b''.join(raws), np.uint8)
+                                   .reshape(n, size), times)
         self._write_each(topic, raws, times)
 
     def _write_each(self, topic, raws, times):
@@ -313,11 +317,16 @@ class BagWriter:
         if self.closed:
             return
         payloads = np.ascontiguousarray(payloads, dtype=np.uint8)
+        if self.error is not None:
+            self.dropped += len(payloads)
+            return
+        if self.kept is not None:
+            self.kept.add_block(topic, payloads, times)
+        self._block(topic, payloads, times)
+
+    def _block(self, topic, payloads, times):
         times = np.asarray(times, dtype=np.int64)
         m, size = payloads.shape
-        if self.error is not None:
-            self.dropped += m
-            return
         w = self.writer
         st, cid = w.storage, self.conn[topic].id
         rec = 31 + size
@@ -367,6 +376,74 @@ class BagWriter:
             pass
 
 
+_MAGIC = b'\x89MCAP0\r\n'
+
+
+def _mcap_counts(f, size):
+    """{topic: messages} of one MCAP file (open binary, ``size`` bytes) from its summary
+    section's channels and chunk indexes and the message index records they point to:
+    what a reader seeks by, read without decoding a message (ValueError when a part is
+    missing or out of place)."""
+    f.seek(size - 37)
+    foot = f.read(37)
+    if len(foot) != 37 or foot[-8:] != _MAGIC or foot[0] != 0x02:
+        raise ValueError('no MCAP footer: the file is cut short')
+    start, = struct.unpack_from('<Q', foot, 9)
+    if not 8 < start < size - 37:
+        raise ValueError('no MCAP summary section')
+    f.seek(start)
+    summary = f.read(size - 37 - start)
+    topics, counts, stats, chunks = {}, Counter(), None, []
+    off = 0
+    while off + 9 <= len(summary):
+        op, n = struct.unpack_from('<BQ', summary, off)
+        body = summary[off + 9:off + 9 + n]
+        off += 9 + n
+        if op == 0x04:                      # Channel: id, schema id, topic
+            cid, _, tlen = struct.unpack_from('<HHI', body)
+            topics[cid] = body[8:8 + tlen].decode()
+        elif op == 0x08:                    # ChunkIndex
+            _, _, c_start, c_len, mlen = struct.unpack_from('<QQQQI', body)
+            idx_len, = struct.unpack_from('<Q', body, 36 + mlen)
+            chunks.append((c_start + c_len, idx_len))
+        elif op == 0x0B:                    # Statistics: the per-channel message counts
+            mlen, = struct.unpack_from('<I', body, 42)
+            stats = dict(struct.iter_unpack('<HQ', body[46:46 + mlen]))
+    for at, length in chunks:               # each chunk's message index records
+        if at + length > start:
+            raise ValueError('a chunk index points beyond the data section')
+        f.seek(at)
+        idx = f.read(length)
+        if len(idx) != length:
+            raise ValueError('a message index is cut short')
+        j = 0
+        while j + 15 <= length:
+            op, n, cid, rlen = struct.unpack_from('<BQHI', idx, j)
+            if op != 0x07 or cid not in topics:
+                raise ValueError('a message index record is not where its chunk index says')
+            counts[cid] += rlen // 16
+            j += 9 + n
+    if stats is not None and {c: k for c, k in stats.items() if k} != dict(counts):
+        raise ValueError('the statistics record and the message indexes disagree')
+    return Counter({topics[c]: k for c, k in counts.items()})
+
+
+def indexed_counts(path):
+    """{relative topic: messages} of a bag's MCAP files as their indexes count them (the
+    summary section's chunk indexes and the message indexes they point to: nothing is
+    decoded); raises (OSError, ValueError) when a file cannot be read or its index is
+    not whole: a bag cut short, or not closed."""
+    files = sorted(Path(path).glob('*.mcap'))
+    if not files:
+        raise ValueError('no MCAP file in %s' % path)
+    counts = Counter()
+    for p in files:
+        with open(p, 'rb') as f:
+            for topic, n in _mcap_counts(f, os.fstat(f.fileno()).st_size).items():
+                counts[relative(topic)] += n
+    return {t: c for t, c in counts.items() if c}
+
+
 class Foreign:
     """What ``read_bag`` put aside: ``messages`` {relative topic: [(stamp [ns], message or
     None, the stamp of the stack's last message before it or None)]} of the messages the
@@ -376,6 +453,16 @@ class Foreign:
     def __init__(self):
         self.messages = {}
         self.marked = set()
+
+
+def decoded(raw, msgtype, ts=None):
+    """(stamp [ns], message) of a recorded message's CDR bytes, or (-1, None) when it
+    cannot be deserialized (a forged one is recorded as received): never raised."""
+    from rosbags.serde import SerdeError
+    try:
+        return stamp_of(raw), (ts or typestore()).deserialize_cdr(raw, msgtype)
+    except (SerdeError, struct.error, ValueError):
+        return -1, None
 
 
 def read_bag(path, topics=None, foreign=None, own_only=True):
@@ -388,7 +475,6 @@ def read_bag(path, topics=None, foreign=None, own_only=True):
     that amb_ros recorded), those are not in the lists: they go to ``foreign`` (a
     ``Foreign``) if given, so that what is read is the stack's own stream (``own_only``
     False: every message, as recorded)."""
-    from rosbags.serde import SerdeError
     from amb_ros.provenance import read_sources
     ts = typestore()
     marks = read_sources(Path(path)) if own_only else None
@@ -401,10 +487,7 @@ def read_bag(path, topics=None, foreign=None, own_only=True):
                        marks.get(relative(c.topic)) or None) for c in conns}
         for c, log_ns, raw in r.messages(connections=conns):
             topic, lst, left = into[c.id]
-            try:
-                item = (stamp_of(raw), ts.deserialize_cdr(raw, c.msgtype))
-            except (SerdeError, struct.error, ValueError):
-                item = (-1, None)
+            item = decoded(raw, c.msgtype, ts)
             if left is not None:
                 key = (log_ns, zlib.crc32(raw))
                 if left[key] > 0:                # a message the recorder marked foreign
@@ -419,82 +502,6 @@ def read_bag(path, topics=None, foreign=None, own_only=True):
         foreign.marked |= set(marks)
         foreign.messages.update(aside)
     return out
-
-
-def _floats(a):
-    return a.tolist() if hasattr(a, 'tolist') else list(a)
-
-
-def step_series(messages, field, dt, n=None, horizon=None, checked=None, own=False):
-    """(t [s], names, values (steps, channels), integrity) of JointState messages on the
-    step grid, from the stream of the stack's own publisher.
-
-    A stack's publisher sends one message per step, in step order, so its messages
-    arrive each one step after the one before (reliable, in-order DDS). A message is
-    taken as the stack's when it continues that sequence: its stamp is one step after
-    the last one taken, or the next valid message on the topic is one step after it
-    (a new start, or the stream again after a lost message). Everything else is
-    counted as what it is and not used: ``invalid`` (undecodable, or refused as a
-    node refuses it: ``validity.refusal`` with ``checked``, by default ``field``'s
-    length and finite values), ``off_grid`` (a negative stamp or one between two steps), ``future``
-    (beyond ``horizon``, the run's last step [s]), ``out_of_sequence`` (a lone stamp
-    in the past or ahead: a forgery, a stale publisher) and ``duplicates`` (a step
-    taken already; ``conflicting`` of them with other values). ``missing_steps``
-    counts the steps between the first and the last taken that no message of the
-    stream covers: only those are lost.
-    
-    With ``own`` (the messages are the stack's, as the recorder marked them: ``read_bag``)
-    nothing is guessed from the sequence: a step the stack sent again (an answer to a
-    repeat) is a duplicate wherever it arrived, and ``out_of_sequence`` stays 0.
-    """
-    dt_ns = int(round(dt * 1e9))
-    end_ns = None if horizon is None else int(round(horizon / dt)) * dt_ns
-    counts = dict.fromkeys(('invalid', 'off_grid', 'future', 'out_of_sequence',
-                            'duplicates', 'conflicting'), 0)
-    valid = []                                   # (stamp, values, names), arrival order
-    f = FIELDS.index(field)
-    checked = ((f, math.inf),) if checked is None else checked
-    used = {c for c, _ in checked}
-    for stamp, m in messages:
-        if m is None:
-            counts['invalid'] += 1
-            continue
-        vals = np.asarray(getattr(m, field), dtype=float)
-        if n is None:
-            n = len(vals)
-        # as lists: the rule's sums and extremes of a few values cost less than numpy's
-        arrays = [_floats(getattr(m, FIELDS[g])) if g in used else () for g in range(3)]
-        if refusal(max(stamp, 0), arrays, n, checked) is not None:
-            counts['invalid'] += 1
-        elif stamp < 0 or stamp % dt_ns:
-            counts['off_grid'] += 1
-        elif end_ns is not None and stamp > end_ns:
-            counts['future'] += 1
-        else:
-            valid.append((stamp, vals, m.name))
-    first = {}
-    names = []
-    last = None
-    for j, (stamp, vals, nm) in enumerate(valid):
-        follows = last is not None and stamp == last + dt_ns
-        followed = j + 1 < len(valid) and valid[j + 1][0] == stamp + dt_ns
-        if not (own or follows or followed or (last is None and len(valid) == 1)):
-            counts['out_of_sequence'] += 1
-            continue
-        last = stamp
-        if stamp in first:
-            counts['duplicates'] += 1
-            if not np.array_equal(first[stamp], vals):
-                counts['conflicting'] += 1
-            continue
-        first[stamp] = vals
-        names = names or list(nm)
-    stamps = sorted(first)
-    gaps = (stamps[-1] - stamps[0]) // dt_ns + 1 - len(stamps) if stamps else 0
-    t = np.array(stamps, dtype=float) * 1e-9
-    vals = np.array([first[s] for s in stamps]) if stamps else np.zeros((0, n or 0))
-    return t, names, vals, dict(counts, messages=len(messages), steps=len(stamps),
-                                missing_steps=int(gaps))
 
 
 FOREIGN = ('off_grid', 'future', 'out_of_sequence', 'conflicting')

@@ -259,6 +259,7 @@ class JointStateBatch:
     def __init__(self, names, counts):
         import numpy as np
         codec = JointStateCodec(names)
+        self.names = list(names)
         zeros = [[0.0] * n for n in counts]
         template = codec.encode(0, *zeros)
         self.size = len(template)
@@ -280,14 +281,25 @@ class JointStateBatch:
         self.fixed = np.flatnonzero(fixed)
         self.expected = np.frombuffer(template, dtype=np.uint8)[self.fixed]
 
+    @classmethod
+    def of(cls, raw):
+        """The layout of the JointState ``raw`` (its names and value counts)."""
+        _, names, p, v, e = parse_joint_state(raw)
+        return cls(names, (len(p), len(v), len(e)))
+
     def decode(self, raws):
         import numpy as np
         size = self.size
         if set(map(len, raws)) != {size}:
             return None
-        m = len(raws)
-        buf = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(m, size)
-        if not (buf[:, self.fixed] == self.expected).all():
+        return self.decode_array(np.frombuffer(b''.join(raws), dtype=np.uint8)
+                                 .reshape(len(raws), size))
+
+    def decode_array(self, buf):
+        """``decode`` of messages already in rows: uint8 (m, size)."""
+        import numpy as np
+        m = len(buf)
+        if buf.shape[1] != self.size or not (buf[:, self.fixed] == self.expected).all():
             return None
         sec = buf[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
         nsec = buf[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)

@@ -1,6 +1,7 @@
 """The one judgement of a stepped message's content, shared by the nodes' inboxes
-(``nodes.inbox.Inbox.take``) and the run summary's reading of a bag (``bag``): no
-rclpy, no numpy needed.
+(``nodes.inbox.Inbox.take``) and the run summary's judgement of a recorded stream
+(``series``): no rclpy; ``refusal`` of one message needs no numpy, ``refused`` of
+many at once uses it.
 
 A message of a stepped topic is refused when its stamp is off the step grid, a field
 it must carry does not hold one value per channel, a value is NaN or inf, or a value
@@ -10,6 +11,8 @@ contract's bounds in ``interfaces``; positions from the machine's air gap,
 the stack's stream in a bag either.
 """
 import math
+
+import numpy as np
 
 from amb_ros.interfaces import BOUND_CURRENT, BOUND_SPEED, BOUND_VELOCITY, BOUND_VOLTAGE
 
@@ -57,14 +60,37 @@ def refusal(stamp_ns, arrays, n, checked, dt_ns=None):
             return '%s length: %d values for %d names' % (FIELDS[f], len(arr), n)
         if not n:
             continue
-        s, hi, lo = sum(arr), max(arr), min(arr)     # a few floats: a tuple or a list
-        if s - s != 0.0:                     # NaN, inf, or an overflow to inf
-            j = next((j for j, x in enumerate(arr) if x - x != 0.0), 0)
-            return 'not finite: %s[%d] = %r' % (FIELDS[f], j, float(arr[j]))
-        if hi > bound or -lo > bound:
+        # a few floats (a tuple or a list): their sum and extremes cost less than numpy's
+        if outside(sum(arr), max(arr), min(arr), bound):
+            j = next((j for j, x in enumerate(arr) if x - x != 0.0), None)
+            if j is not None:
+                return 'not finite: %s[%d] = %r' % (FIELDS[f], j, float(arr[j]))
             j = max(range(len(arr)), key=lambda i: abs(arr[i]))
             return 'out of range: |%s[%d]| = %g > %g' % (FIELDS[f], j, abs(arr[j]), bound)
     return None
+
+
+def outside(s, hi, lo, bound):
+    """The rule on one field's values by their sum ``s``, largest ``hi`` and smallest
+    ``lo``: some value is NaN or inf (or the sum overflows to inf), or beyond ``bound``.
+    Floats or numpy arrays of them alike (``refusal``, ``refused``)."""
+    return (s - s != 0.0) | (hi > bound) | (-lo > bound)
+
+
+def refused(arrays, n, checked):
+    """``refusal``'s judgement of many messages at once, but for the stamp: a bool mask
+    (m,) of those refused. ``arrays``: their (position, velocity, effort) as float
+    arrays (m, count) (one layout: ``cdr.JointStateBatch``)."""
+    m = len(arrays[0])
+    out = np.zeros(m, dtype=bool)
+    for f, bound in checked:
+        arr = arrays[f]
+        if arr.shape[1] != n:
+            return np.ones(m, dtype=bool)
+        if n:
+            with np.errstate(invalid='ignore', over='ignore'):
+                out |= outside(arr.sum(axis=1), arr.max(axis=1), arr.min(axis=1), bound)
+    return out
 
 
 def kind(reason):

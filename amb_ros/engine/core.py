@@ -66,9 +66,10 @@ def trip_bytes(stamp_ns, trip, by):
 
 class CoreStack:
     """The stack of a validated config ``cfg`` ({node: params}); ``bag_dir``: where to
-    write the bag (None: no bag)."""
+    write the bag (None: no bag); ``keep``: without a bag, what it would hold kept in
+    memory all the same (``kept.MemoryBag``: a study's case, summarised as with one)."""
 
-    def __init__(self, cfg, bag_dir=None, compiled=True):
+    def __init__(self, cfg, bag_dir=None, compiled=True, keep=False):
         self.cfg = cfg
         self.compiled = compiled           # the compiled step where it covers (fused)
         self.fused = None                  # its engine.fused.FusedLoop, once run
@@ -107,11 +108,17 @@ class CoreStack:
                      if c.injection is not None), None)
         self.enc_inj = JointStateCodec([axis]).encode if axis is not None else None
         self.bag = None
-        if bag_dir is not None:
+        if bag_dir is not None or keep:
             from amb_ros.bag import BagWriter
             from amb_ros.interfaces import BY_NAME
+            from amb_ros.kept import Kept, MemoryBag
             topics = cfg['recorder']['topics']
-            self.bag = BagWriter(str(bag_dir), {'/' + t: BY_NAME[t].type for t in topics})
+            types = {'/' + t: BY_NAME[t].type for t in topics}
+            if bag_dir is None:
+                self.bag = MemoryBag(types)
+            else:
+                self.bag = BagWriter(str(bag_dir), types)
+                self.bag.kept = Kept(types)    # the summary's, without reading the bag back
             # topic key -> the recorded topic it is written to
             self._record = {k: '/' + n for k, n in NAMES.items() if n in topics}
             # per topic: the messages not yet written and their log times (the wall time
@@ -312,10 +319,11 @@ class CoreStack:
             self.bag.close()
 
 
-def run_core(cfg, bag_dir, stop, progress, say=None):
-    """amb-run --engine core: (steps, wall_s, fault, k_end, final), as the graph's runs
-    give them; ``say``: see CoreStack.run."""
-    st = CoreStack(cfg, bag_dir)
+def run_core(cfg, bag_dir, stop, progress, say=None, keep=False):
+    """amb-run --engine core: (steps, wall_s, fault, k_end, final, kept), as the graph's
+    runs give them (``kept``: what the bag writer was handed, ``kept.Kept``, or None);
+    ``say``: see CoreStack.run; ``keep``: see CoreStack."""
+    st = CoreStack(cfg, bag_dir, keep=keep)
     t0 = time.monotonic()
     try:
         st.run(lambda: stop.signum is not None, progress, say)
@@ -323,7 +331,7 @@ def run_core(cfg, bag_dir, stop, progress, say=None):
         st.close()
     wall = time.monotonic() - t0
     fault = st.fault or (st.bag.error if st.bag is not None else None)
-    return st.plant.k, wall, fault, st.plant.k, st.final()
+    return st.plant.k, wall, fault, st.plant.k, st.final(), st.bag and st.bag.kept
 
 
 def warm():

@@ -36,6 +36,7 @@ from amb_ros.nodes.inbox import (CONFLICT, EFFORT, HISTORY, POSITION, REPEAT, RE
 from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import kind_of, state_joints
+from amb_ros.validity import refused
 
 # the stepped topics the monitor taps, in the order a step publishes them (ties in the
 # arrival time go to the earlier one)
@@ -151,10 +152,8 @@ class Monitor(Node):
             ib = self.inbox[topic]
             if (ns < 0).any() or (ns % self.dt_ns).any():
                 return None
-            for f, bound in ib.checks:
-                a = fields[f]
-                if not np.isfinite(a).all() or (np.abs(a) > bound).any():
-                    return None
+            if refused(fields, len(self.batch[topic].names), ib.checks).any():
+                return None                 # a message a node refuses: one at a time
             t = np.maximum.accumulate(np.asarray(times, dtype=np.int64))
             out[topic] = (ns, fields[EFFORT] if topic != 'state' else fields[POSITION], t)
         st = out['state']

@@ -23,6 +23,7 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.bag import TYPES, BagWriter
 from amb_ros.interfaces import BY_NAME, CLOCK, DIAGNOSTIC_ARRAY, JOINT_STATE, TOPICS
+from amb_ros.kept import Kept
 from amb_ros.nodes.common import declare_schema, node_main
 from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS
@@ -53,8 +54,11 @@ class Recorder(Node):
             if owner:
                 marked.append(sub.topic_name)
         self.names = resolved
-        self.bag = BagWriter(p['path'], {resolved[t]: TYPES[t] for t in p['topics']})
+        types = {resolved[t]: TYPES[t] for t in p['topics']}
+        self.bag = BagWriter(p['path'], types)
         self.sources = SourceLog(self.bag.path, marked)
+        # what the run's summary reads instead of the bag (amb_ros.kept)
+        self.bag.kept = Kept(types, marked)
         self.get_logger().info('recorder: %d topics into %s' % (len(resolved), p['path']))
 
     def _writer(self, topic):
@@ -63,9 +67,11 @@ class Recorder(Node):
             if not all(times):             # an rmw without reception times: now
                 now = time.time_ns()
                 times = [t or now for t in times]
-            bag.write_batch(self.names[topic], raws, times)
+            bag.write_batch(self.names[topic], raws, times, own)
             if own is not None:
                 self.sources.batch(self.names[topic], raws, times, own)
+                if self.sources.error is not None:
+                    bag.kept.error = 'the marks: %s' % self.sources.error
             if bag.error is not None and self.fault is None:
                 self.fault = 'recorder fault: %s' % bag.error
                 self.get_logger().error(self.fault)

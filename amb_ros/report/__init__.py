@@ -1,7 +1,9 @@
-"""The run summary: its figures from the recorded bag (read with rosbags) or, without
-one, from the nodes' own reports; its text; its plots.
+"""The run summary: its figures from what the run recorded (what the bag writer was
+handed, kept in memory, ``kept.Kept``, checked against the bag's index; or the bag
+read back with rosbags) or, without a bag, from the nodes' own reports; its text; its
+plots.
 
-``summarize`` composes them: the bag's series (``bag.step_series``), the figures
+``summarize`` composes them: the recorded series (``series.judge``), the figures
 (``metrics``: pure functions, unit-tested without ROS), the summary value (the dict
 that summary.json holds), its text (``text``, rendered from that value) and the
 plots (``plots``). Lift-off: the step after the last contact with the backup
@@ -11,17 +13,19 @@ at speed its last whole revolutions. Peak orbit: the largest distance from the
 setpoint from 0.1 s after reaching it, per bearing, as a fraction of the clearance,
 with its ISO 14839-2 zone.
 """
+import struct
 from pathlib import Path
 
 import numpy as np
 
-from amb_ros.bag import RESERVE_BYTES, Foreign, foreign_text, read_bag, step_series
+from amb_ros.bag import RESERVE_BYTES, Foreign, foreign_text, indexed_counts, read_bag
 from amb_ros.interfaces import JUDGED, NAMES
 from amb_ros.provenance import foreign_kinds
 from amb_ros.report import metrics as m
 from amb_ros.report.metrics import whole_turns
 from amb_ros.report.plots import plot, plot_whirl
 from amb_ros.report.text import HEAD, no_bag_text, summary_text
+from amb_ros.series import Rows, judge
 
 __all__ = ['summarize', 'whole_turns', 'plot', 'plot_whirl']
 
@@ -74,10 +78,44 @@ def _without_bag(cfg, out, fault, stopped, final):
     return out
 
 
+def _indexed(bag_dir):
+    """The bag's message counts by its index, None when it has no whole index."""
+    try:
+        return indexed_counts(str(bag_dir))
+    except (OSError, ValueError, struct.error):
+        return None
+
+
+def _recorded(bag_dir, kept, p, names_of):
+    """What the bag holds, as the summary judges it: ({topic key: (its stream's
+    ``series.Rows``, marked, its foreign messages)}, {trip and diagnostics topics:
+    [(stamp, message)]}, 'memory' or 'bag'). From ``kept`` (what the writer was handed,
+    ``kept.Kept``) when the bag's index counts the same messages, else read back."""
+    from amb_ros.stack.recording import inbox_checks
+    others = (NAMES['trip'], NAMES['diagnostics'])
+    if kept is not None and kept.error is None and (
+            bag_dir is None or _indexed(bag_dir) == kept.counts()):
+        rows = {}
+        for t in JUDGED:
+            r, aside = kept.rows(t.name, t.field, len(names_of[t.key]), inbox_checks(t.key, p))
+            rows[t.key] = (r, kept.is_marked(t.name), aside)
+        return rows, {n: kept.messages(n) for n in others}, 'memory'
+    foreign = Foreign()
+    data = read_bag(str(bag_dir), [t.name for t in JUDGED] + list(others), foreign)
+    rows = {t.key: (Rows.from_messages(data.get(t.name, []), t.field, len(names_of[t.key]),
+                                       inbox_checks(t.key, p)),
+                    t.name in foreign.marked, foreign.messages.get(t.name, []))
+            for t in JUDGED}
+    return rows, data, 'bag'
+
+
 def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None,
-              k_end=None, final=None):
+              k_end=None, final=None, kept=None):
     """The run's summary; ``final`` (the plant's end state and contacts) judges
-    levitation when there is no bag, ``k_end`` (its last step) what the bag must hold."""
+    levitation when there is no bag, ``k_end`` (its last step) what the bag must hold;
+    ``kept`` (``kept.Kept``: what the bag writer was handed) spares reading the bag
+    back when the bag's index counts the same messages, and stands for the bag when
+    there is none (``bag_dir`` None: a study's case, ``kept.MemoryBag``)."""
     from amb_ros.stack import kind_of, machine_differences, setpoints_of, state_joints
     from amb_ros.stack.recording import expected_bytes, inbox_checks
     p = cfg['plant']
@@ -87,13 +125,11 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
            'bag': str(bag_dir) if bag_dir else None,
            'machine_vs_model': [{'node': n, 'parameter': k, 'model': a, 'machine': b}
                                 for n, k, a, b in machine_differences(cfg)]}
-    if bag_dir is None:
+    if bag_dir is None and kept is None:
         return _without_bag(cfg, out, fault, stopped, final)
-    foreign = Foreign()
+    names_of = {t.key: state_joints(p) if t.key == 'state' else t.names for t in JUDGED}
     try:
-        data = read_bag(str(bag_dir), [t.name for t in JUDGED] + [NAMES['trip'],
-                                                                   NAMES['diagnostics']],
-                        foreign)
+        rows, data, out['summary_from'] = _recorded(bag_dir, kept, p, names_of)
     except Exception as e:  # noqa: BLE001 - a bag that cannot be read is reported, not raised
         out['ok'] = False
         out['text'] = '\n'.join(HEAD + ['the bag %s cannot be read: %s' % (bag_dir, e)])
@@ -101,10 +137,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     dt = p['dt']
     # the run's last step bounds every stamp: beyond it a message is not the stack's
     end = None if k_end is None else k_end * dt
-    names_of = {t.key: state_joints(p) if t.key == 'state' else t.names for t in JUDGED}
-    series = {t.key: step_series(data.get(t.name, []), t.field, dt, len(names_of[t.key]), end,
-                                 inbox_checks(t.key, p), own=t.name in foreign.marked)
-              for t in JUDGED}
+    series = {t.key: judge(rows[t.key][0], dt, end, own=rows[t.key][1]) for t in JUDGED}
     t, names, X, _ = series['state']
     X = X[:, :6] if len(X) else X
     _, cnames, I, _ = series['coil_current']
@@ -113,9 +146,9 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     integrity = {tp.name: series[tp.key][3] for tp in JUDGED}
     for tp in JUDGED:              # what the recorder marked as not the stack's, judged
         ts, _, vals, _ = series[tp.key]
-        integrity[tp.name]['marked'] = tp.name in foreign.marked
+        integrity[tp.name]['marked'] = rows[tp.key][1]
         integrity[tp.name]['foreign'] = dict(foreign_kinds(
-            foreign.messages.get(tp.name, []), tp.field, names_of[tp.key], inbox_checks(tp.key, p),
+            rows[tp.key][2], tp.field, names_of[tp.key], inbox_checks(tp.key, p),
             dt, dict(zip(np.round(ts * 1e9).astype(np.int64).tolist(), vals))))
     out['bag_integrity'] = integrity
     _protection(out, data, final)
@@ -126,7 +159,8 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     lost = m.bag_losses(integrity, k_end, bool(stopped or fault), silent, NAMES['state'])
     out['bag_complete'] = not lost
     out['steps_recorded'] = int(len(t))
-    out['bag_bytes'] = sum(f.stat().st_size for f in Path(bag_dir).iterdir() if f.is_file())
+    out['bag_bytes'] = None if bag_dir is None else sum(
+        f.stat().st_size for f in Path(bag_dir).iterdir() if f.is_file())
     out['bag_expected_bytes'] = expected_bytes(cfg, len(t)) - RESERVE_BYTES
     if len(t) < 2:
         out['ok'] = False

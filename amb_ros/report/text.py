@@ -130,12 +130,14 @@ def summary_text(out, dt, unbalance, fault, stopped, lost):
     lines += protection_lines(out)
     integrity = out['bag_integrity']
     repeats = sum(i['duplicates'] - i['conflicting'] for i in integrity.values())
-    lines.append('bag                       %d steps of each topic%s%s; %.1f MB (%.1f MB '
-                 'expected)' % (
-                     out['steps_recorded'], '; INCOMPLETE: ' + '; '.join(lost) if lost
-                     else ', none missing',
-                     '; %d repeated messages kept as received' % repeats if repeats else '',
-                     out['bag_bytes'] / 1e6, out['bag_expected_bytes'] / 1e6))
+    steps = '%d steps of each topic%s%s' % (
+        out['steps_recorded'], '; INCOMPLETE: ' + '; '.join(lost) if lost else ', none missing',
+        '; %d repeated messages kept as received' % repeats if repeats else '')
+    if out['bag'] is None:                  # a study's case: recorded in memory alone
+        lines.append('recorded (no bag)         %s' % steps)
+    else:
+        lines.append('bag                       %s; %.1f MB (%.1f MB expected)' % (
+            steps, out['bag_bytes'] / 1e6, out['bag_expected_bytes'] / 1e6))
     if out['foreign']:
         lines.append('not the stack\'s messages  %s (kept in the bag as received, not used)'
                      % out['foreign'])

@@ -333,15 +333,15 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     try:
         if a.engine == 'core':
             from amb_ros.engine.core import run_core
-            steps, wall, fault, k_end, final = run_core(cfg, bag_dir, stop, progress, say)
+            steps, wall, fault, k_end, final, kept = run_core(cfg, bag_dir, stop, progress, say)
         elif a.processes:
             _compile_once(cfg, say)
-            steps, wall, fault, k_end, final = run_processes(
+            steps, wall, fault, k_end, final, kept = run_processes(
                 cfg, run_dir, bag_dir, not a.no_monitor, stop, progress, a.namespace,
                 join=a.join)
         else:
             _compile_once(cfg, say)
-            steps, wall, fault, k_end, final = run_in_process(
+            steps, wall, fault, k_end, final, kept = run_in_process(
                 cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
                 only=a.local if a.split else None,
                 listeners=len(set(a.stack_nodes) & {'sensors', 'monitor', 'recorder'})
@@ -353,7 +353,7 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     rate = steps / wall if wall > 0 else 0.0
     from amb_ros.report import summarize
     summary = summarize(cfg, bag_dir, plots_dir, steps_per_s=rate, wall_s=wall, fault=fault,
-                        stopped=stop.signum, k_end=k_end, final=final)
+                        stopped=stop.signum, k_end=k_end, final=final, kept=kept)
     text = summary.pop('text')
     summary = jsonable(summary)
     log = p.get('touchdown.drop_log')

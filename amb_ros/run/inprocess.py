@@ -182,7 +182,8 @@ def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=No
                    listeners=None, join=()):
     """The whole stack (or the nodes ``only``, the plant among them, with ``listeners``
     state subscribers in the whole stack) on one executor. Returns (steps, wall_s,
-    fault, k_end, final)."""
+    fault, k_end, final, kept): ``kept`` what the recorder's bag writer was handed
+    (``kept.Kept``), None without a recorder."""
     st = InProcessStack(cfg, bag_dir, monitor, only=only, namespace=namespace,
                         listeners=listeners, join=join)
     try:
@@ -202,9 +203,11 @@ def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=No
         wall = time.monotonic() - t0 if t0 else 0.0
         st.drain()
         fault = st.fault()
-        return plant.k - k_start, wall, fault, plant.k, plant.final()
+        rec = st.nodes.get('recorder')
+        return (plant.k - k_start, wall, fault, plant.k, plant.final(),
+                rec.bag.kept if rec is not None else None)
     finally:
-        st.close()
+        st.close()                      # the recorder's last drain reaches its kept too
         rec = st.nodes.get('recorder')
         if rec is not None and rec.fault:
             stop.late_fault = rec.fault

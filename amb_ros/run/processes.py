@@ -24,7 +24,8 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
     A child that exits before the plant finished (crash, kill) stops the run with a
     message naming it. At the end (or on a signal) the plant stops first, the
     recorder drains what is in flight, then the others stop: no tail is lost.
-    Returns (steps, wall_s, fault, k_end, final).
+    Returns (steps, wall_s, fault, k_end, final, kept) (``kept``: what the recorder's bag
+    writer was handed, or None).
     """
     import rclpy
     from rclpy.node import Node
@@ -143,7 +144,8 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
             # is not known here, so the summary bounds nothing and counts what the bag holds
             k_end = None
         fault = fault or plant_reported_fault(final)
-        return max(last_k, 0) if k_end is None else k_end, wall, fault, k_end, _final(final)
+        return (max(last_k, 0) if k_end is None else k_end, wall, fault, k_end, _final(final),
+                rec.bag.kept if rec is not None else None)
     finally:
         for n, (p, log) in children.items():
             if p.poll() is None:

@@ -24,9 +24,10 @@ class _NoStop:
     late_fault = None
 
 
-def run_case(cfg, case, namespace, stop, engine, plots=True):
+def run_case(cfg, case, namespace, stop, engine, plots=True, bag=True):
     """One case of a study in its folder ``case``: the run in ``engine`` (core, or graph:
-    the node graph in ``namespace``), its bag, its summary (summary.txt) and, with
+    the node graph in ``namespace``), its bag (without ``bag``, on the core engine:
+    recorded in memory alone, the same summary), its summary (summary.txt) and, with
     ``plots``, its plots. Returns the summary (without its text)."""
     from amb_ros.report import summarize
     from amb_ros.run.inprocess import Progress, run_in_process
@@ -34,13 +35,15 @@ def run_case(cfg, case, namespace, stop, engine, plots=True):
     progress = Progress(cfg['plant']['dt'], True)
     if engine == 'core':
         from amb_ros.engine.core import run_core
-        steps, wall, fault, k_end, final = run_core(cfg, case / 'bag', stop, progress)
+        steps, wall, fault, k_end, final, kept = run_core(
+            cfg, case / 'bag' if bag else None, stop, progress, keep=True)
     else:
-        steps, wall, fault, k_end, final = run_in_process(cfg, case / 'bag', True, stop,
-                                                          progress, namespace)
-    sm = summarize(cfg, case / 'bag', case / 'plots' if plots else None,
+        steps, wall, fault, k_end, final, kept = run_in_process(cfg, case / 'bag', True, stop,
+                                                                progress, namespace)
+    sm = summarize(cfg, case / 'bag' if bag or engine != 'core' else None,
+                   case / 'plots' if plots else None,
                    steps_per_s=steps / max(wall, 1e-9), wall_s=wall, fault=fault,
-                   stopped=stop.signum, k_end=k_end, final=final)
+                   stopped=stop.signum, k_end=k_end, final=final, kept=kept)
     (case / 'summary.txt').write_text(sm.pop('text') + '\n')
     return sm
 

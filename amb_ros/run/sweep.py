@@ -149,10 +149,12 @@ def truth_margin(cfg):
 def sweep_case(name, cfg, case, namespace, stop, engine='core', values=None,
                keep_bags=False):
     """One case: its run, its summary (summary.txt), its row with the case's ``values``
-    of the swept parameters; the bag is removed unless ``keep_bags``."""
+    of the swept parameters; a bag only with ``keep_bags`` (or through the graph, removed
+    after the summary), else recorded in memory alone."""
     from amb_ros.run.study import run_case
     values = values or {}
-    sm = run_case(cfg, case, namespace, stop, engine, plots=False)
+    sm = run_case(cfg, case, namespace, stop, engine, plots=False,
+                  bag=keep_bags or engine != 'core')
     if not keep_bags:
         shutil.rmtree(case / 'bag', ignore_errors=True)
     peak, zone = truth_margin(cfg)
