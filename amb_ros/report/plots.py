@@ -1,13 +1,63 @@
 """The run's plots: positions, coil currents and voltages over time, the orbits of
 both bearings (the whole run, and the last 10 % about the setpoint), and the whirl
-on the backup bearing (matplotlib, Agg)."""
+on the backup bearing (matplotlib, Agg). The time plots draw the band of each pixel
+column's extremes (``envelope``) and the orbits each distinct segment once
+(``trace``): the picture of every sample, at a cost that does not grow with the run."""
 import numpy as np
+
+WIDTH = 1000      # the time plots' columns of pixels (9 in at 110 dpi): points drawn
+
+
+def envelope(t, Y, width=WIDTH):
+    """(t, lo, hi) of (t, Y) decimated to what ``width`` pixel columns show: per column
+    of samples its mean time and each channel's smallest and largest value (None, None
+    for lo, hi: (t, Y) as it is, when it has no more than two samples a column)."""
+    n = len(t)
+    if n <= 2 * width:
+        return t, None, None
+    per = n // width
+    m = per * width
+    cols = Y[:m].reshape(width, per, Y.shape[1])
+    return t[:m].reshape(width, per).mean(axis=1), cols.min(axis=1), cols.max(axis=1)
+
+
+def lines(ax, t, Y, labels, scale=1.0, lw=0.8):
+    """Each channel of Y over t: a line, or, where there are more samples than pixel
+    columns, the band between each column's extremes (the picture every sample would
+    give, drawn as one polygon per channel instead of thousands of strokes)."""
+    te, lo, hi = envelope(t, Y)
+    for j, label in enumerate(labels):
+        if lo is None:
+            ax.plot(t, scale * Y[:, j], lw=lw, label=label)
+        else:
+            ax.fill_between(te, scale * lo[:, j], scale * hi[:, j], lw=lw / 2, label=label,
+                            color='C%d' % j, edgecolor='C%d' % j)
+
+
+def trace(x, y, pixels=500, fine=4):
+    """The segments of the path (x, y) that a ``pixels``-wide panel shows, (k, 2, 2) for a
+    LineCollection: its vertices on a grid ``fine`` times finer than the pixels over the
+    path's extent, each distinct segment once (an orbit that goes round the same
+    circle a thousand times is drawn round once, as it looks)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if len(x) < 2:
+        return np.zeros((0, 2, 2))
+    span = max(np.ptp(x), np.ptp(y)) or 1.0
+    step = span / (pixels * fine)
+    q = np.round(np.stack([x, y], axis=1) / step).astype(np.int64)
+    seg = np.concatenate([q[:-1], q[1:]], axis=1)
+    seg = seg[np.any(seg[:, :2] != seg[:, 2:], axis=1)]
+    if not len(seg):                               # a point: one dot's worth of line
+        seg = np.concatenate([q[:1], q[:1]], axis=1)
+    seg = np.unique(seg, axis=0)
+    return seg.reshape(-1, 2, 2) * step
 
 
 def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
     from pathlib import Path
     d = Path(plots_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -22,20 +72,18 @@ def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
         plt.close(fig)
         files.append(str(f))
     fig, ax = plt.subplots(figsize=(9, 4.5))
-    for j, a in enumerate(names[:5]):
-        ax.plot(t, s * X[:, j], lw=0.8, label=a)
+    lines(ax, t, X[:, :5], names[:5], s)
     ax.set_xlabel('t [s]')
     ax.set_ylabel('position' + unit)
-    ax.legend(ncol=5)
+    ax.legend(ncol=5, loc='upper right')
     ax.grid(alpha=0.3)
     save(fig, 'positions.png')
     def channels(tt, Y, names, ylabel, name):
         fig, ax = plt.subplots(figsize=(9, 4.5))
-        for j, c in enumerate(names[:Y.shape[1]]):
-            ax.plot(tt[:len(Y)], Y[:, j], lw=0.7, label=c)
+        lines(ax, tt[:len(Y)], Y, names[:Y.shape[1]], lw=0.7)
         ax.set_xlabel('t [s]')
         ax.set_ylabel(ylabel)
-        ax.legend(ncol=5, fontsize=8)
+        ax.legend(ncol=5, fontsize=8, loc='upper right')
         ax.grid(alpha=0.3)
         save(fig, name)
     if len(I):
@@ -48,15 +96,18 @@ def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
     tail = slice(max(0, len(t) - max(2, len(t) // 10)), None)     # the last 10 % of the run
     for col, (jx, jy, b) in enumerate(((1, 2, 'A'), (3, 4, 'B'))):
         ax = axs[0, col]
-        ax.plot(s * X[:, jx], s * X[:, jy], lw=0.5)
+        ax.add_collection(LineCollection(trace(s * X[:, jx], s * X[:, jy]), lw=0.5))
+        ax.autoscale()
         if not linear:
             ax.plot(s * c_r * np.cos(th), s * c_r * np.sin(th), 'k--', lw=0.8,
                     label='backup bearing')
             ax.plot(s * sp[jx], s * sp[jy], 'r+', ms=10, label='setpoint')
-            ax.legend(fontsize=8)
+            ax.legend(fontsize=8, loc='upper right')
         ax.set_title('bearing %s: the whole run' % b)
         zoom = axs[1, col]
-        zoom.plot(s * (X[tail, jx] - sp[jx]), s * (X[tail, jy] - sp[jy]), lw=0.5)
+        zoom.add_collection(LineCollection(trace(s * (X[tail, jx] - sp[jx]),
+                                                 s * (X[tail, jy] - sp[jy])), lw=0.5))
+        zoom.autoscale()
         zoom.set_title('bearing %s: last 10 %%, about the setpoint' % b)
         for a in (ax, zoom):
             a.set_aspect('equal')
@@ -97,7 +148,7 @@ def plot_whirl(plots_dir, t, X, c_r):
     orb.set_ylabel('y [um]')
     for a in (ax, orb):
         a.grid(alpha=0.3)
-        a.legend(fontsize=8)
+        a.legend(fontsize=8, loc='upper right')
     f = d / 'whirl.png'
     fig.tight_layout()
     fig.savefig(f, dpi=110)
