@@ -13,7 +13,6 @@ paper's three-loop expansion live here, below the control layer that runs them.
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.linalg import expm
 
 from amb_ros.errors import non_negative, positive
 
@@ -129,6 +128,7 @@ def sampled_loop_matrix(m, axis, gains, dt, tau):
     period), without its saturation and quantisation. z = (plant, e_k-1, d1_k-1,
     d2_k-1, w_k-1). Stable when the spectral radius of M is below 1.
     """
+    from scipy.linalg import expm
     Ap, Bp = axis_plant(m, axis)
     E = expm(np.block([[Ap * dt, Bp[:, None] * dt], [np.zeros((1, 5))]]))
     Phi, Gam = E[:4, :4], E[:4, 4]

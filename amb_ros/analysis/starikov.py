@@ -20,7 +20,6 @@ intermediate value):
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import brentq
 
 from amb_ros.analysis.cascade import cascade_state_space, inverse_square_axis, three_loop_gains
 from amb_ros.errors import ParameterError, non_negative, positive, require
@@ -101,6 +100,7 @@ def offset_physical_root(k_em2, U, R, m, delta, g=G_STD, max_offset=None):
     if weight_balance(hi, k_em2, U, R, m, delta, g) <= 0:
         raise ParameterError('U', U, 'large enough to carry the weight with an offset '
                              'below %.6g m (no root of (2) there)' % lim)
+    from scipy.optimize import brentq
     return brentq(weight_balance, lo, hi, args=(k_em2, U, R, m, delta, g), xtol=1e-15,
                   rtol=1e-14)
 
@@ -301,6 +301,7 @@ def offset_sweep(p, k_em2, delta, fractions, L_leak=0.9, g=G_STD):
         if net(-1.0) * net(1.0) > 0:
             out.append({'fraction': float(fr), 'error': 'the weight cannot be carried'})
             continue
+        from scipy.optimize import brentq
         d = brentq(net, -1.0, 1.0, xtol=1e-14)
         ax = linear_axis_inverse_square(k_em2, delta, y, I0 * (1 + d), I0 * (1 - d), p.R2,
                                         L_leak)

@@ -40,7 +40,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from amb_ros.control.cascade import SetpointRamp
 from amb_ros.control.laws import Law
@@ -146,6 +145,7 @@ def _sections(spec, nyquist):
 
 def _continuous(spec):
     """(zeros, poles, gain) of the given controller in s; non-proper refused."""
+    from scipy import signal
     if spec.form == 'tf':
         num, den = _strip(spec.num), _strip(spec.den)
         if not den:
@@ -187,6 +187,8 @@ def _series_ss(z, p, k):
     """A well-conditioned state space of a continuous zpk: its first- and second-order
     real sections (conjugates paired) in series, each from a low-order polynomial
     (one companion form of the whole product loses digits at high order)."""
+    from scipy import signal
+
     def real_groups(roots):
         roots = sorted(roots, key=lambda r: (abs(r.imag) == 0, r.real, abs(r.imag)))
         out, used = [], [False] * len(roots)
@@ -254,6 +256,7 @@ def discrete_zpk(spec, dt):
     """(zeros, poles, gain) in z of the controller and its sections at dt; refuses a
     non-proper, an unstable (unless ``allow_unstable``) or an ill-posed one with a
     ParameterError naming the key."""
+    from scipy import signal
     nyq = 0.5 / dt
     if spec.form not in FORMS:
         raise _err(spec, 'form', spec.form, ' | '.join(FORMS))
@@ -367,6 +370,7 @@ def sos_of(spec, dt):
     """Second-order sections of the discrete controller. scipy's ``zpk2sos`` pads a
     strictly proper one with zeros at z = 0 (a time advance of H); the padding is
     undone by delay sections z^-1, z^-2, so that H is exactly the zpk."""
+    from scipy import signal
     z, p, k = discrete_zpk(spec, dt)
     m = len(p) - len(z)
     sos = signal.zpk2sos(list(z) + [0.0] * m, list(p), k) if len(p) else np.array(

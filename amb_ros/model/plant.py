@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import expm
 
 from amb_ros.errors import require
 from amb_ros.model.linear import (RadialPlaneParams, axial_dimensionless,
@@ -509,6 +508,7 @@ class LinearVoronkovPlant:
         if dt not in self._disc:
             M = np.zeros((20, 20))
             M[:15, :15], M[:15, 15:] = self.A * dt, self.B * dt
+            from scipy.linalg import expm
             E = expm(M)
             self._disc[dt] = (E[:15, :15], E[:15, 15:])
         return self._disc[dt]

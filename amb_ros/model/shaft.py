@@ -25,7 +25,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import eig, eigh
 
 from amb_ros.errors import ParameterError, positive, require
 
@@ -190,6 +189,7 @@ def whirl_frequencies(M, K, Gp, speed, C=None):
     Cm = (C if C is not None else np.zeros_like(M)) - 1j * speed * Gp
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K),
                                                   -np.linalg.solve(M, Cm)]])
+    from scipy.linalg import eig
     w = eig(A, right=False).imag
     return np.sort(w[w > 1e-9]), np.sort(-w[w < -1e-9])
 
@@ -218,6 +218,7 @@ def modal_reduction(rotor, n_bending, damping=0.01):
         raise ParameterError('bending_modes', n_bending,
                              '0 to %d for this shaft (2 per node less the 2 rigid-body '
                              'modes)' % (n_dof - 2))
+    from scipy.linalg import eigh
     w2, V = eigh(K, M)
     keep = 2 + n_bending
     w2 = np.where(np.abs(w2) < 1e-9 * max(np.max(np.abs(w2)), 1.0), 0.0, w2)
@@ -230,6 +231,7 @@ def modal_reduction(rotor, n_bending, damping=0.01):
 def free_free_frequencies(rotor, n=6):
     """The first n bending natural frequencies of the free rotor [Hz]."""
     M, K, _ = rotor.plane_matrices()
+    from scipy.linalg import eigh
     w2 = eigh(K, M, eigvals_only=True)
     return np.sqrt(np.maximum(w2[2:2 + n], 0.0)) / (2 * math.pi)
 
@@ -238,5 +240,6 @@ def pinned_frequencies(rotor, nodes, n=6):
     """The first n natural frequencies [Hz] with u = 0 at these nodes (one plane)."""
     M, K, _ = rotor.plane_matrices()
     keep = [j for j in range(M.shape[0]) if not (j % 2 == 0 and j // 2 in nodes)]
+    from scipy.linalg import eigh
     w2 = eigh(K[np.ix_(keep, keep)], M[np.ix_(keep, keep)], eigvals_only=True)
     return np.sqrt(np.maximum(w2[:n], 0.0)) / (2 * math.pi)
