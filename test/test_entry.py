@@ -16,6 +16,7 @@ CONFIG = os.path.join(HERE, '..', 'config')
 DELAYS = (0.05, 0.15, 0.2, 0.4, 0.5, 1.0, 3.0)
 # long enough to catch a hang, never a speed budget (a slow machine only takes longer)
 HANG_S = 30.0
+START_GUARD_S = 600.0
 NOISE = ('Traceback', 'Fatal Python error', 'KeyboardInterrupt', 'ImportError',
          'context is invalid')
 
@@ -122,14 +123,16 @@ def test_a_signal_once_started_is_quiet(tmp_path):
         log.close()
     try:
         waiting = dict(procs)
-        t_end = time.monotonic() + 120.0
+        # eight executables start at once on two cores: a guard against a hang, not a
+        # budget (each one's start-up is its imports and its discovery waits)
+        t_end = time.monotonic() + START_GUARD_S
         while waiting and time.monotonic() < t_end:
             for name, (p, log) in list(waiting.items()):
                 if p.poll() is not None or log.stat().st_size > 0:
                     p.send_signal(signal.SIGINT)
                     del waiting[name]
             time.sleep(0.02)
-        assert not waiting, 'no output within 120 s: %s' % sorted(waiting)
+        assert not waiting, 'no output within %g s: %s' % (START_GUARD_S, sorted(waiting))
         for name, (p, log) in procs.items():
             p.wait(timeout=HANG_S)
     finally:

@@ -116,25 +116,55 @@ def test_the_monitor_statistics_equal_those_of_the_bag_at_full_speed(tmp_path):
         prev = k - 1
 
 
-def _monitor_reports(cfg, bag, slow, monkeypatch):
-    """The monitor's statuses of one run ({name: [{key: value}]}, from the bag), and its
-    count of batches taken at once and one at a time."""
-    from amb_ros.bag import read_bag
-    from amb_ros.nodes.monitor import Monitor
-    from amb_ros.run import InProcessStack
-    if slow:
-        monkeypatch.setattr(Monitor, '_decode_fast', lambda self, got: None)
-    st = InProcessStack(cfg, bag, monitor=True)
-    try:
-        assert st.spin_until(lambda: st.plant.finished, 180)
-        st.drain()
-        mon = st.nodes['monitor']
-        batches = (mon.fast_batches, mon.slow_batches)
-    finally:
-        st.close()
-        monkeypatch.undo()
+def _replay_reports(cfg, bag, slow):
+    """The statuses ({name: [{key: value}]}) of a Monitor fed the recorded messages of
+    ``bag`` as its tap and subscriptions hand them over (the stepped topics in batches
+    of 20 ms of reception time, the trips and diagnostics one by one), at once where it
+    can or, with ``slow``, always one message at a time; and its count of batches taken
+    at once and one at a time. Two replays of one bag see the very same messages: a
+    second run of the scenario would not (a silent controller is declared on wall
+    time)."""
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    from amb_ros.interfaces import NAMES
+    from amb_ros.nodes.common import overrides
+    from amb_ros.nodes.monitor import STEPPED, Monitor
+    from core_runs import messages
+    key = {'/' + NAMES[k]: k for k in STEPPED}
+    events = sorted((t, topic, raw) for topic, msgs in messages(bag).items()
+                    for t, raw in msgs)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
     out = {}
-    for _, m in read_bag(str(bag), ['diagnostics'])['diagnostics']:
+    try:
+        mon = Monitor(context=ctx, parameter_overrides=overrides(cfg['monitor']),
+                      cli_args=['--ros-args', '-r', '__ns:=/replay'])
+        published = []
+        mon.pub.publish = published.append
+        if slow:
+            mon._decode_fast = lambda got: None
+        window = None
+        for t, topic, raw in events + [(math.inf, None, None)]:
+            if window is not None and t >= window + 20_000_000:
+                mon.process()
+                window = None
+            if topic in key:
+                raws, times = mon.pending[key[topic]]
+                raws.append(raw)
+                times.append(t)
+                window = t if window is None else window
+            elif topic == '/' + NAMES['trip']:
+                mon.on_trip(raw)
+            elif topic == '/' + NAMES['diagnostics']:
+                mon.on_diagnostics(raw)
+        batches = (mon.fast_batches, mon.slow_batches)
+        mon.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    for m in published:
+        m = deserialize_message(m, DiagnosticArray) if isinstance(m, bytes) else m
         for s in m.status:
             if s.name.startswith('amb_ros/') and s.name.count('/') == 1 and \
                     s.name not in ('amb_ros/plant', 'amb_ros/margin'):
@@ -149,14 +179,14 @@ def _same(a, b):
 
 
 @pytest.mark.parametrize('scenario', ['spinning', 'controller_stops'])
-def test_the_batched_monitor_equals_the_monitor_one_message_at_a_time(tmp_path, monkeypatch,
-                                                                      scenario):
+def test_the_batched_monitor_equals_the_monitor_one_message_at_a_time(tmp_path, scenario):
     """The monitor drains its topics in batches and computes on each batch at once; when
     a batch is not the normal stream it takes the messages one at a time through the
     handlers a callback would run. Both give the same statuses: a run at 150 Hz with
     unbalance (orbit, coils, 1x fit, saturation) and a run whose axial controller
     halts (the plant goes on without it: missing commands, saturated coils, the rotor
-    on the backup bearing) report the same in every status window either way."""
+    on the backup bearing) report the same in every status window either way, fed the
+    messages of one run's bag."""
     import os
     from amb_ros.stack import load_stack
     here = os.path.join(os.path.dirname(__file__), '..', 'config')
@@ -169,8 +199,15 @@ def test_the_batched_monitor_equals_the_monitor_one_message_at_a_time(tmp_path, 
     else:
         cfg = load_stack([os.path.join(here, 'default.yaml'),
                           os.path.join(here, 'faults', 'controller_stops.yaml')])
-    fast, nb_fast = _monitor_reports(cfg, tmp_path / 'fast', False, monkeypatch)
-    slow, nb_slow = _monitor_reports(cfg, tmp_path / 'slow', True, monkeypatch)
+    from amb_ros.run import InProcessStack
+    st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
+    try:
+        assert st.spin_until(lambda: st.plant.finished, 180)
+        st.drain()
+    finally:
+        st.close()
+    fast, nb_fast = _replay_reports(cfg, tmp_path / 'bag', False)
+    slow, nb_slow = _replay_reports(cfg, tmp_path / 'bag', True)
     assert nb_fast[0] > 5 and nb_slow[0] == 0 and nb_slow[1] > 5, (nb_fast, nb_slow)
     assert sorted(fast) == sorted(slow)
     assert len(fast['amb_ros/orbit']) >= 3

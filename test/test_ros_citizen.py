@@ -106,10 +106,22 @@ def test_of_two_stacks_started_close_together_the_later_is_refused(tmp_path, mod
                                           for ln in list(lines_a)) if m]
         return max(ts, default=0.0)
     try:
-        t_end = time.monotonic() + 120
-        while gap is None and not (tmp_path / 'a').exists() and first.poll() is None and \
-                time.monotonic() < t_end:
-            time.sleep(0.05)                 # its run folder: past its checks
+        from amb_ros.run.graph import lock_path
+        lock = lock_path('/')
+
+        def claimed():                       # the first holds the namespace (its lock)
+            try:
+                with open(lock) as f:
+                    return f.read().strip() == str(first.pid)
+            except OSError:
+                return False
+        # later: after the first claimed the namespace (a start 0.3 s after the first's
+        # process alone may overtake its imports on a loaded machine); with gap None
+        # after its checks too (its run folder). A guard against a hang, not a budget.
+        t_end = time.monotonic() + 600
+        while not (claimed() and (gap is not None or (tmp_path / 'a').exists())) and \
+                first.poll() is None and time.monotonic() < t_end:
+            time.sleep(0.02)
         time.sleep(gap or 0.0)
         # the default discovery wait (1.5 s): the first's children are not up by then
         env = {k: v for k, v in os.environ.items() if k != 'AMB_DISCOVERY_WAIT'}

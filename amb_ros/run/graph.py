@@ -86,18 +86,24 @@ def other_publishers(ns, wait_s=None, owners=None):
 CLAIM_STATUS = 'amb_ros/claim'
 
 
+def lock_path(ns):
+    """The file of this machine's lock on (ROS domain, namespace): ``lock_namespace``."""
+    import tempfile
+    domain = os.environ.get('ROS_DOMAIN_ID', '0') or '0'
+    d = os.path.join(tempfile.gettempdir(), 'amb_ros-%d' % os.getuid())
+    return os.path.join(d, 'domain-%s%s.lock' % (domain[:8], ns.replace('/', '~')))
+
+
 def lock_namespace(ns):
     """This machine's lock on (ROS domain, namespace) for the whole run: the open file
     holding it (closing it, or the process's end, even by SIGKILL, releases it). Two
     amb-run stacks on one machine meet here at once, whatever DDS discovery takes on a
     loaded machine; ConfigError naming the holder when another has it."""
     import fcntl
-    import tempfile
     domain = os.environ.get('ROS_DOMAIN_ID', '0') or '0'
-    d = os.path.join(tempfile.gettempdir(), 'amb_ros-%d' % os.getuid())
-    path = os.path.join(d, 'domain-%s%s.lock' % (domain[:8], ns.replace('/', '~')))
+    path = lock_path(ns)
     try:
-        os.makedirs(d, mode=0o700, exist_ok=True)
+        os.makedirs(os.path.dirname(path), mode=0o700, exist_ok=True)
         f = open(path, 'a+')
     except OSError:
         return None                     # no lock to be had here: the DDS checks remain
