@@ -9,6 +9,11 @@ as bytes and decoded when asked. What ``read_bag`` would hand the summary, ``row
 and ``messages`` hand it here: the same messages, so the same series and figures
 (``test/test_kept.py`` compares the two summaries).
 
+What is kept is bounded (``LIMIT_BYTES``: 376 bytes a step of the default run's judged
+topics, about 2 minutes of simulated time at 10 kHz): a longer run drops it and says
+why (``error``), and its summary reads the bag back. Only the topics the summary judges (``interfaces.JUDGED``) are kept
+decoded; every topic is counted.
+
 The recorder's marks (``own``: True, False or None per message, ``nodes.tap``) split
 a marked topic's own stream from its foreign messages as ``read_bag`` splits them by
 the marks beside the bag (``provenance``); a topic with a message that could not be
@@ -18,8 +23,11 @@ from collections import Counter
 
 from amb_ros.bag import decoded, relative, typestore
 from amb_ros.cdr import JointStateBatch
-from amb_ros.interfaces import DIAGNOSTIC_ARRAY, JOINT_STATE
+from amb_ros.interfaces import DIAGNOSTIC_ARRAY, JUDGED, JOINT_STATE
 from amb_ros.series import Rows
+
+LIMIT_BYTES = 512 << 20        # what a Kept holds at most (the judged topics' values)
+KEPT = {t.name for t in JUDGED}
 
 
 class Kept:
@@ -28,7 +36,7 @@ class Kept:
     ``count`` {relative topic: messages}; ``error``: a reason not to trust what is kept
     (then the summary reads the bag)."""
 
-    def __init__(self, topics, marked=()):
+    def __init__(self, topics, marked=(), limit=None):
         self.types = {relative(t): ty for t, ty in topics.items()}
         self.marked = {relative(t) for t in marked}
         self.unmarked = set()
@@ -38,6 +46,8 @@ class Kept:
         self.raws = {}            # DiagnosticArray topics: their bytes
         self.layouts = {}         # JointState topic -> its layout (JointStateBatch)
         self.error = None
+        self.limit = LIMIT_BYTES if limit is None else limit
+        self.bytes = 0
 
     def _layout(self, t, raw):
         lay = self.layouts.get(t)
@@ -57,7 +67,7 @@ class Kept:
         if ty == DIAGNOSTIC_ARRAY:
             self.raws.setdefault(t, []).extend(bytes(r) for r in raws)
             return
-        if ty != JOINT_STATE or not len(raws):
+        if ty != JOINT_STATE or t not in KEPT or not len(raws) or self._full():
             return
         segs = self.segments.setdefault(t, [])
         if own is not None and None in own:
@@ -82,7 +92,7 @@ class Kept:
         t = relative(topic)
         m = len(payloads)
         self.count[t] += m
-        if self.types.get(t) != JOINT_STATE or not m:
+        if self.types.get(t) != JOINT_STATE or t not in KEPT or not m or self._full():
             return
         lay = self._layout(t, payloads[0].tobytes())
         got = lay.decode_array(payloads) if lay is not None else None
@@ -90,7 +100,7 @@ class Kept:
         if got is None:
             self._each(t, segs, [r.tobytes() for r in payloads], None)
         else:
-            segs.append(('b', got[0], got[1], lay.names))
+            self._block(segs, got, lay)
 
     def _own(self, t, segs, raws):
         lay = self._layout(t, raws[0])
@@ -98,12 +108,24 @@ class Kept:
         if got is None:
             self._each(t, segs, raws, None)
         else:
-            segs.append(('b', got[0], got[1], lay.names))
+            self._block(segs, got, lay)
+
+    def _block(self, segs, got, lay):
+        segs.append(('b', got[0], got[1], lay.names))
+        self.bytes += got[0].nbytes + sum(f.nbytes for f in got[1])
 
     def _each(self, t, segs, raws, own):
         ts = typestore()
         items = [decoded(bytes(r), self.types[t], ts) for r in raws]
         segs.append(('m', items, list(own) if own is not None else [None] * len(items)))
+        self.bytes += sum(len(r) for r in raws) * 4       # message objects, roughly
+
+    def _full(self):
+        """Beyond the limit, what is kept is dropped: the summary reads the bag back."""
+        if self.error is None and self.bytes > self.limit:
+            self.error = 'the run\'s messages exceed %d MB in memory' % (self.limit >> 20)
+            self.segments.clear()
+        return self.error is not None and self.bytes > self.limit
 
     def is_marked(self, topic):
         """Whether ``topic``'s own stream is told from foreign messages (``read_bag``'s

@@ -69,8 +69,9 @@ class Rows:
         m = len(stamps)
         ok = ~refused(fields, n, checked) if fields[f].shape[1] == n else np.zeros(m, bool)
         vals = fields[f] if fields[f].shape[1] == n else np.zeros((m, n))
-        return cls(np.asarray(stamps, dtype=np.int64), ok, np.where(ok[:, None], vals, 0.0),
-                   [names] * m)
+        if not ok.all():
+            vals = np.where(ok[:, None], vals, 0.0)
+        return cls(np.asarray(stamps, dtype=np.int64), ok, vals, [names] * m)
 
     @classmethod
     def concat(cls, parts, n):

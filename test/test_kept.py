@@ -203,3 +203,25 @@ def test_a_case_without_a_bag_is_summarised_as_with_one(tmp_path):
             s.pop(k)
     assert json.dumps(with_bag, sort_keys=True, default=str) == json.dumps(
         without, sort_keys=True, default=str)
+
+
+def test_what_is_kept_is_bounded(tmp_path, monkeypatch):
+    """Beyond its limit a Kept drops what it holds and says so: the summary then reads
+    the bag back (the same summary); a case recorded in memory alone says it was not
+    kept instead of summarising a part of it."""
+    import amb_ros.kept as kept_mod
+    from amb_ros.engine.core import run_core
+    from amb_ros.run.inprocess import Progress
+    cfg = scenario(['default.yaml'], 0.1)
+    monkeypatch.setattr(kept_mod, 'LIMIT_BYTES', 100_000)     # about 270 steps
+    _, _, fault, k_end, final, kept = run_core(cfg, tmp_path / 'bag', _NoStop(),
+                                               Progress(1e-4, True))
+    assert 'exceed' in kept.error and not kept.segments
+    assert kept.counts() == indexed_counts(str(tmp_path / 'bag'))     # still counted
+    a, b, came_a, came_b = _both(cfg, tmp_path / 'bag', k_end, final, kept, fault)
+    assert (came_a, came_b) == ('bag', 'bag') and a['ok']
+    _same(a, b)
+    _, _, fault, k_end, final, kept = run_core(cfg, None, _NoStop(), Progress(1e-4, True),
+                                               keep=True)
+    s = summarize(cfg, None, None, 1.0, 1.0, fault, None, k_end, final, kept)
+    assert not s['ok'] and 'recorded in memory alone and not kept' in s['text'], s['text']

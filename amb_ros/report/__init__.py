@@ -132,7 +132,10 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
         rows, data, out['summary_from'] = _recorded(bag_dir, kept, p, names_of)
     except Exception as e:  # noqa: BLE001 - a bag that cannot be read is reported, not raised
         out['ok'] = False
-        out['text'] = '\n'.join(HEAD + ['the bag %s cannot be read: %s' % (bag_dir, e)])
+        out['text'] = '\n'.join(HEAD + [
+            'the bag %s cannot be read: %s' % (bag_dir, e) if bag_dir is not None else
+            'the run was recorded in memory alone and not kept: %s (a study\'s keep_bags: '
+            'true records its cases in bags)' % kept.error])
         return out
     dt = p['dt']
     # the run's last step bounds every stamp: beyond it a message is not the stack's
