@@ -187,6 +187,13 @@ PLANT.add('startup_timeout', 20.0, 'wall time to wait for the first commands [s]
 PLANT.add('min_subscribers', 0, 'before the first step, wait until /amb/rotor/state has this '
           'many subscriptions matched (the entry script: sensors, monitor, recorder)',
           lo=0, hi=100)
+PLANT.add('listener_nodes', [''], 'with names: before the first step, also wait until each '
+          'of these nodes (in this namespace) subscribes to /amb/rotor/state and every '
+          'subscription listed is matched, so that a foreign reader there first never stands '
+          'in for one (amb-run --processes passes its listeners); [\'\'] (none): any '
+          'subscription counts',
+          typ=list, check=lambda v: all(isinstance(x, str) and len(x) <= 255 for x in v),
+          allowed='node names')
 PLANT.add('start_settle', 0.0, 'then keep re-publishing step 0 this long (wall s) so that '
           'every listener matched every publisher', lo=0.0, hi=60.0)
 PLANT.add('clock_every', 10, 'publish /clock every N steps', lo=1, hi=1000000)

@@ -415,3 +415,48 @@ def test_a_full_disk_gives_a_readable_partial_bag_and_a_named_fault(tmp_path, en
     assert len(X) > 1000 and np.all(np.isfinite(X))
     assert (out / 'bag' / 'metadata.yaml').exists()
     assert not (out / 'bag' / '.space-reserve').exists()
+
+
+@pytest.mark.parametrize('names', [['monitor'], ['']])
+def test_a_foreign_reader_there_first_does_not_open_the_plant_s_gate(names):
+    """A reader of the state that is not the stack's (a ``ros2 topic echo``, a forger's)
+    subscribed before the plant starts: with ``listener_nodes`` (what amb-run
+    --processes passes) the plant counts no listener until the named node subscribed
+    too, so the recorder never misses its first steps; without names (a hand-started
+    stack with ``ros2 bag record``) any subscription counts, as documented."""
+    from sensor_msgs.msg import JointState
+
+    from amb_ros.nodes.common import QOS, overrides
+    from amb_ros.nodes.plant import Plant
+    cfg = load_stack(DEFAULT)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        ns = ['--ros-args', '-r', '__ns:=/gate']
+        plant = Plant(context=ctx, parameter_overrides=overrides(
+            dict(cfg['plant'], min_subscribers=1, listener_nodes=names)), cli_args=ns)
+        echo = Node('echo', context=ctx, cli_args=ns)
+        echo.create_subscription(JointState, 'amb/rotor/state', lambda m: None, QOS)
+        ex = make_executor(ctx)
+        for n in (plant, echo):
+            ex.add_node(n)
+
+        def spin_until(cond):
+            t_end = time.monotonic() + 600          # a guard against a hang
+            while not cond() and time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+            return cond()
+        assert spin_until(lambda: plant.pub_state.get_subscription_count() == 1)
+        if names == ['']:
+            assert plant.listeners() == 1
+            return
+        t = time.monotonic() + 1.0
+        while time.monotonic() < t:                  # the foreign reader alone: no
+            ex.spin_once(timeout_sec=0.05)
+            assert plant.listeners() == 0
+        mon = Node('monitor', context=ctx, cli_args=ns)
+        mon.create_subscription(JointState, 'amb/rotor/state', lambda m: None, QOS)
+        ex.add_node(mon)
+        assert spin_until(lambda: plant.listeners() == 2)
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -5,7 +5,8 @@ Lockstep (default): it integrates to k+1 only when ``amb/axial/voltage`` and
 ``amb/radial/voltage`` stamped t_k both arrived valid (amb_ros.nodes.inbox: names,
 lengths, finite values; a command stamped ahead of the plant is refused and
 counted, one stamped behind is a repeat). Before step 0 it waits until its
-listeners and both controllers are matched (``min_subscribers``, ``start_settle``);
+listeners and both controllers are matched (``min_subscribers``, by name with
+``listener_nodes``: a foreign reader does not count, ``start_settle``);
 while waiting for an answer it re-publishes step k every 0.25 s (a late joiner);
 after ``lockstep_timeout`` it reports a fault naming the missing command, and, if
 invalid commands arrived on that topic, the topic and the reason (log,
@@ -87,6 +88,7 @@ class Plant(Node):
         self.t_pub = None                  # nothing published before the start gate opens
         self.started = False
         self.min_subs = p['min_subscribers']
+        self.listener_nodes = {x for x in p['listener_nodes'] if x}
         self.settle = p['start_settle']
         self.gate_since = None
         if self.mode == 'realtime':
@@ -207,9 +209,24 @@ class Plant(Node):
         dead = self.st.dead
         return (self.got_axial == k or 0 in dead) and (self.got_radial == k or 2 in dead)
 
+    def listeners(self):
+        """The state's matched subscriptions that step 0 may go out to. With
+        ``listener_nodes``, none until each of those nodes (in this namespace) has a
+        subscription on the topic and every subscription the graph lists is matched: a
+        foreign reader there first (a ``ros2 topic echo``, a forger's) never stands in
+        for the recorder, whose first steps would then be lost."""
+        n = self.pub_state.get_subscription_count()
+        want = self.listener_nodes
+        if not want:
+            return n
+        infos = self.get_subscriptions_info_by_topic(self.pub_state.topic_name)
+        ns = self.get_namespace()
+        have = {i.node_name for i in infos if i.node_namespace == ns}
+        return n if want <= have and n >= len(infos) else 0
+
     def gate_open(self):
         """Before step 0: enough listeners and both controllers matched, then a settle."""
-        if self.pub_state.get_subscription_count() < self.min_subs or \
+        if self.listeners() < self.min_subs or \
                 self.count_publishers(self.sub_axial.topic_name) < 1 or \
                 self.count_publishers(self.sub_radial.topic_name) < 1:
             self.gate_since = None
@@ -240,7 +257,7 @@ class Plant(Node):
                 self.t_progress = now
                 self.publish()
             elif now - self.t_progress > self.params['startup_timeout']:
-                n = self.pub_state.get_subscription_count()
+                n = self.listeners()
                 missing = ['%d of %d listeners on %s' % (n, self.min_subs,
                                                          self.pub_state.topic_name)
                            ] if n < self.min_subs else []
