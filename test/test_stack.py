@@ -300,9 +300,16 @@ def test_killed_node_is_named_and_the_bag_closed(tmp_path, node):
     assert 'node %s was killed by signal 9' % node in err, err
     assert 'Traceback' not in err
     t, X = positions(bag)
-    assert len(t) > 10 and np.all(np.diff(t) > 0)
+    # in step order, every step from the first to the last; a step the plant sent again
+    # while it waited for the killed node's answer (every 0.25 s of wall time: a loaded
+    # machine takes longer to stop) follows itself with the same values
+    k = np.round(t / 1e-4).astype(np.int64)
+    steps, first = np.unique(k, return_index=True)
+    assert len(steps) > 10 and np.all(np.diff(k) >= 0), k
+    assert np.array_equal(steps, np.arange(steps[0], steps[-1] + 1))
+    assert np.array_equal(X, X[first][np.searchsorted(steps, k)])
     summary = json.loads(next(runs.iterdir()).joinpath('summary.json').read_text())
-    assert summary['steps_recorded'] == len(t), (summary['steps_recorded'], len(t))
+    assert summary['steps_recorded'] == len(steps), (summary['steps_recorded'], len(steps))
     left = subprocess.run(['pgrep', '-f', 'amb_ros.entry.*%s' % runs], capture_output=True,
                           text=True).stdout.split()
     assert left == []                                  # every child stopped
