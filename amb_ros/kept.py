@@ -11,8 +11,8 @@ and ``messages`` hand it here: the same messages, so the same series and figures
 
 What is kept is bounded (``LIMIT_BYTES``: 376 bytes a step of the default run's judged
 topics, about 2 minutes of simulated time at 10 kHz): a longer run drops it and says
-why (``error``), and its summary reads the bag back. Only the topics the summary judges (``interfaces.JUDGED``) are kept
-decoded; every topic is counted.
+why (``error``), and its summary reads the bag back. Only the topics the summary
+judges (``interfaces.JUDGED``) are kept decoded; every topic is counted.
 
 The recorder's marks (``own``: True, False or None per message, ``nodes.tap``) split
 a marked topic's own stream from its foreign messages as ``read_bag`` splits them by
@@ -100,7 +100,23 @@ class Kept:
         if got is None:
             self._each(t, segs, [r.tobytes() for r in payloads], None)
         else:
-            self._block(segs, got, lay)
+            self._block(segs, got, lay.names)
+
+    def add_arrays(self, topic, stamps, fields, names):
+        """``add_block`` of a JointState topic's messages given by their values
+        (``stamps`` int ns (m,), ``fields`` (position, velocity, effort) float (m, count)
+        or None, ``names`` the joints): what encoding them and decoding them again gives
+        (CDR's doubles are the values), without either (``MemoryBag``)."""
+        import numpy as np
+        t = relative(topic)
+        m = len(stamps)
+        self.count[t] += m
+        if self.types.get(t) != JOINT_STATE or t not in KEPT or not m or self._full():
+            return
+        self._block(self.segments.setdefault(t, []), (
+            np.array(stamps, dtype=np.int64), [np.zeros((m, 0)) if f is None else
+                                               np.array(f, dtype=float) for f in fields]),
+            list(names))
 
     def _own(self, t, segs, raws):
         lay = self._layout(t, raws[0])
@@ -108,10 +124,10 @@ class Kept:
         if got is None:
             self._each(t, segs, raws, None)
         else:
-            self._block(segs, got, lay)
+            self._block(segs, got, lay.names)
 
-    def _block(self, segs, got, lay):
-        segs.append(('b', got[0], got[1], lay.names))
+    def _block(self, segs, got, names):
+        segs.append(('b', got[0], got[1], names))
         self.bytes += got[0].nbytes + sum(f.nbytes for f in got[1])
 
     def _each(self, t, segs, raws, own):
@@ -187,6 +203,11 @@ class MemoryBag:
     def write_block(self, topic, payloads, times):
         self.count[topic] += len(payloads)
         self.kept.add_block(topic, payloads, times)
+
+    def write_arrays(self, topic, stamps, fields, names):
+        """``write_block`` of messages given by their values (``Kept.add_arrays``)."""
+        self.count[topic] += len(stamps)
+        self.kept.add_arrays(topic, stamps, fields, names)
 
     def close(self):
         pass

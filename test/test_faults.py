@@ -242,15 +242,15 @@ RULES = {'amplifier_open': 'orbit', 'amplifier_stuck': 'coil current', 'blade_lo
 
 
 def test_the_fault_matrix_rides_through_or_trips_and_lands_and_the_bags_hold_it(tmp_path):
-    """amb-run --faults config/faults: every case runs through the node graph; the small
+    """amb-run --faults config/faults --keep-cases: every case on the core engine; the small
     ones ride through, the others trip by the rule meant for them within a bounded time
     and land the rotor; nothing crashes, nothing non-finite; each bag holds every step
     of the event; the drop at speed whirls backward with friction only."""
     env = dict(os.environ, AMB_DISCOVERY_WAIT='0.5')
     # two cases at once, each in a worker process and a namespace of its own
     r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--faults', FAULTS, '--jobs', '2',
-                        '--out', str(tmp_path)], capture_output=True, text=True, timeout=900,
-                       env=env)
+                        '--keep-cases', '--out', str(tmp_path)], capture_output=True, text=True,
+                       timeout=900, env=env)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert 'Traceback' not in r.stderr
     (run,) = tmp_path.iterdir()
@@ -393,7 +393,8 @@ def test_a_fault_fired_again_live_with_a_new_onset_is_reported_again():
 
 
 @pytest.mark.parametrize('args, key', [(['--jobs', '0'], '--jobs = 0'),
-                                       (['--jobs', '2'], '--faults DIR')])
+                                       (['--jobs', '2'], '--faults DIR'),
+                                       (['--keep-cases'], '--keep-cases')])
 def test_a_bad_jobs_value_is_one_line_exit_2(tmp_path, args, key):
     r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--out', str(tmp_path / 'o')] +
                        args, capture_output=True, text=True, timeout=60)
@@ -415,7 +416,8 @@ def test_sigint_stops_a_parallel_fault_matrix_with_its_bags_closed(tmp_path):
         shutil.copy(os.path.join(FAULTS, name + '.yaml'), cases)
     env = dict(os.environ, AMB_DISCOVERY_WAIT='0.5')
     p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--faults', str(cases),
-                          '--jobs', '2', '--out', str(tmp_path / 'o')], stdout=subprocess.PIPE,
+                          '--jobs', '2', '--keep-cases', '--out', str(tmp_path / 'o')],
+                         stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     try:
         line = ''

@@ -106,6 +106,46 @@ def test_a_worker_lost_mid_run_costs_no_case_and_runs_none_twice(tmp_path, clust
     assert seen
 
 
+def test_a_case_keeps_its_summary_alone_unless_asked_for_its_bag_and_plots(tmp_path):
+    """A study's case is recorded in memory (its summary.txt in its folder); with
+    --keep-cases its bag and plots too, and the same rows either way."""
+    faults = tmp_path / 'two'
+    faults.mkdir()
+    for c in CASES[:2]:
+        shutil.copy(os.path.join(CONFIG, 'faults', c + '.yaml'), faults)
+    lean = matrix(['--faults', str(faults)], tmp_path / 'lean')
+    kept = matrix(['--faults', str(faults), '--keep-cases'], tmp_path / 'kept')
+    assert lean.returncode == kept.returncode == 0, lean.stderr + kept.stderr
+    for out, want in (('lean', {'summary.txt'}), ('kept', {'summary.txt', 'bag', 'plots'})):
+        run = next(p for p in (tmp_path / out).iterdir() if p.is_dir())
+        for c in CASES[:2]:
+            assert {f.name for f in (run / c).iterdir()} == want, (out, c)
+    drop = ('summary', )
+    a = [{k: v for k, v in r.items() if k not in drop} for r in rows(tmp_path / 'lean')]
+    b = [{k: v for k, v in r.items() if k not in drop} for r in rows(tmp_path / 'kept')]
+    assert a == b
+    sa = [r['summary'] for r in rows(tmp_path / 'lean')]
+    sb = [r['summary'] for r in rows(tmp_path / 'kept')]
+    for x, y in zip(sa, sb):
+        assert x['summary_from'] == 'memory' and y['summary_from'] == 'memory'
+        assert x['bag'] is None and y['bag'] and y['plots']
+        for k in ('tripped', 'trip', 'levitated', 'peak_orbit_after_fault', 'bag_complete',
+                  'steps_recorded', 'iso_zone'):
+            assert x[k] == y[k], k
+
+
+def test_batches_keep_every_case_once_in_order_and_the_workers_busy():
+    from amb_ros.run.study import batches
+    cases = list(range(1000))
+    b = batches(cases, 2)
+    assert [c for x in b for c in x] == cases
+    assert max(map(len, b)) == 16 and len(b) >= 16
+    assert batches(list(range(15)), 2) == [[i] for i in range(15)]    # one case a task
+    assert batches([], 2) == []
+    small = batches(list(range(40)), 2)
+    assert len(small) == 20 and all(len(x) == 2 for x in small)
+
+
 def test_a_scheduler_that_is_not_there_is_one_line(tmp_path):
     r = matrix(['--faults', os.path.join(CONFIG, 'faults'), '--scheduler',
                 'tcp://127.0.0.1:%d' % free_port()], tmp_path, timeout=120)

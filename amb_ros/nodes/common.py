@@ -12,6 +12,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from amb_ros.config import ConfigError, split_ros_own
 from amb_ros.errors import ParameterError
+from amb_ros.signals import Signals
 from amb_ros.interfaces import NAMES
 
 # Every topic: RELIABLE, VOLATILE, KEEP_LAST 1000. Reliable so that lockstep never loses
@@ -223,27 +224,6 @@ def flush(node, timeout_s=1.0):
             pub.wait_for_all_acked(Duration(seconds=timeout_s))
         except Exception:   # noqa: BLE001 - a context already shut down has nothing to flush
             return
-
-
-class Signals:
-    """SIGINT/SIGTERM set a flag that the spin loop reads between callbacks: no
-    callback is ever cut short by a shut-down context (the traceback "publisher's
-    context is invalid" on Ctrl-C), and every further signal is quiet."""
-
-    def __init__(self):
-        import signal
-        self.signum = None
-        self.old = {s: signal.signal(s, self._handler) for s in (signal.SIGINT,
-                                                                  signal.SIGTERM)}
-
-    def _handler(self, signum, frame):
-        if self.signum is None:
-            self.signum = signum
-
-    def restore(self):
-        import signal
-        for s, h in self.old.items():
-            signal.signal(s, h)
 
 
 def node_main(make_node, args=None):

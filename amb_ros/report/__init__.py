@@ -23,11 +23,11 @@ from amb_ros.interfaces import JUDGED, NAMES
 from amb_ros.provenance import foreign_kinds
 from amb_ros.report import metrics as m
 from amb_ros.report.metrics import whole_turns
-from amb_ros.report.plots import plot, plot_whirl
+from amb_ros.report import plots
 from amb_ros.report.text import HEAD, no_bag_text, summary_text
 from amb_ros.series import Rows, judge
 
-__all__ = ['summarize', 'whole_turns', 'plot', 'plot_whirl']
+__all__ = ['summarize', 'whole_turns']
 
 
 def _trips(out, trips):
@@ -110,12 +110,14 @@ def _recorded(bag_dir, kept, p, names_of):
 
 
 def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=None,
-              k_end=None, final=None, kept=None):
+              k_end=None, final=None, kept=None, paint=None):
     """The run's summary; ``final`` (the plant's end state and contacts) judges
     levitation when there is no bag, ``k_end`` (its last step) what the bag must hold;
     ``kept`` (``kept.Kept``: what the bag writer was handed) spares reading the bag
     back when the bag's index counts the same messages, and stands for the bag when
-    there is none (``bag_dir`` None: a study's case, ``kept.MemoryBag``)."""
+    there is none (``bag_dir`` None: a study's case, ``kept.MemoryBag``); ``paint``
+    draws the plots' jobs (``report.plots.draw`` here by default,
+    ``report.painter.Painters.paint`` beside this process)."""
     from amb_ros.stack import kind_of, machine_differences, setpoints_of, state_joints
     from amb_ros.stack.recording import expected_bytes, inbox_checks
     p = cfg['plant']
@@ -150,9 +152,10 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     for tp in JUDGED:              # what the recorder marked as not the stack's, judged
         ts, _, vals, _ = series[tp.key]
         integrity[tp.name]['marked'] = rows[tp.key][1]
+        aside = rows[tp.key][2]           # the stack's stream by stamp, where it is needed
         integrity[tp.name]['foreign'] = dict(foreign_kinds(
-            rows[tp.key][2], tp.field, names_of[tp.key], inbox_checks(tp.key, p),
-            dt, dict(zip(np.round(ts * 1e9).astype(np.int64).tolist(), vals))))
+            aside, tp.field, names_of[tp.key], inbox_checks(tp.key, p), dt,
+            dict(zip(np.round(ts * 1e9).astype(np.int64).tolist(), vals)) if aside else {}))
     out['bag_integrity'] = integrity
     _protection(out, data, final)
     # a controller the plant declared silent answered up to the step it went silent
@@ -213,7 +216,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
     out['foreign'] = foreign_text(integrity)
     out['text'] = summary_text(out, dt, p['rotor.unbalance'], fault, stopped, lost)
     if plots_dir is not None:
-        out['plots'] = plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear)
-        if p.get('touchdown.model') == 'contact':
-            out['plots'].append(plot_whirl(plots_dir, t, X, c_r))
+        out['plots'] = (paint or plots.draw)(plots.jobs(
+            plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear,
+            whirl=p.get('touchdown.model') == 'contact'))
     return out

@@ -107,9 +107,8 @@ def synchronous(theta, X, I, n, dt):
     larger axis, the largest radial coil), None when the shaft did not turn."""
     from amb_ros.analysis.synchronous import SynchronousFit
     fo, fc = SynchronousFit(4), SynchronousFit(8)
-    for k in range(len(X) - n, len(X)):
-        fo.add(theta[k], X[k, 1:5])
-        fc.add(theta[k], I[k, 2:10])
+    fo.add_batch(theta[len(X) - n:len(X)], X[len(X) - n:, 1:5])    # add's sums, bit for bit
+    fc.add_batch(theta[len(X) - n:len(X)], I[len(X) - n:len(X), 2:10])
     ro, rc = fo.result(), fc.result()
     if ro is None or rc is None:
         return None

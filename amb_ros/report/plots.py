@@ -2,7 +2,9 @@
 both bearings (the whole run, and the last 10 % about the setpoint), and the whirl
 on the backup bearing (matplotlib, Agg). The time plots draw the band of each pixel
 column's extremes (``envelope``) and the orbits each distinct segment once
-(``trace``): the picture of every sample, at a cost that does not grow with the run."""
+(``trace``, drawn as one path by ``strokes``): the picture of every sample, at a cost
+that does not grow with the run. Each figure is one function of ``jobs``, drawn here
+(``draw``) or in a worker beside the run (``report.painter``)."""
 import numpy as np
 
 WIDTH = 1000      # the time plots' columns of pixels (9 in at 110 dpi): points drawn
@@ -35,10 +37,10 @@ def lines(ax, t, Y, labels, scale=1.0, lw=0.8):
 
 
 def trace(x, y, pixels=500, fine=4):
-    """The segments of the path (x, y) that a ``pixels``-wide panel shows, (k, 2, 2) for a
-    LineCollection: its vertices on a grid ``fine`` times finer than the pixels over the
-    path's extent, each distinct segment once (an orbit that goes round the same
-    circle a thousand times is drawn round once, as it looks)."""
+    """The segments of the path (x, y) that a ``pixels``-wide panel shows, (k, 2, 2):
+    its vertices on a grid ``fine`` times finer than the pixels over the path's extent,
+    each distinct segment once (an orbit that goes round the same circle a thousand
+    times is drawn round once, as it looks)."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     if len(x) < 2:
         return np.zeros((0, 2, 2))
@@ -53,51 +55,96 @@ def trace(x, y, pixels=500, fine=4):
     return seg.reshape(-1, 2, 2) * step
 
 
-def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
+def strokes(seg):
+    """(x, y) of segments (k, 2, 2) as one polyline broken by NaN between them: one
+    path for the renderer (a LineCollection builds a path object per segment)."""
+    k = len(seg)
+    xy = np.full((k, 3, 2), np.nan)
+    xy[:, :2] = seg
+    xy = xy.reshape(-1, 2)
+    return xy[:, 0], xy[:, 1]
+
+
+def jobs(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear, whirl=False):
+    """The run's figures as (function name in this module, arguments) pairs, each one
+    PNG: drawn in this process by ``draw`` or beside it by ``report.painter.Painters``
+    (the same functions either way)."""
+    d = str(plots_dir)
+    s = 1.0 if linear else 1e6
+    out = [('positions', (d, t, names[:5], X[:, :5], s, linear))]
+    if len(I):
+        out.append(('channels', (d, t[:len(I)], I, cnames, 'coil current [A]',
+                                 'currents.png')))
+    if len(Va) and len(Vr):
+        n = min(len(Va), len(Vr))
+        out.append(('channels', (d, tv[:n], np.hstack([Va[:n], Vr[:n]]), cnames,
+                                 'coil voltage [V]', 'voltages.png')))
+    out.append(('orbits', (d, t, names, X, sp, c_r, linear)))
+    if whirl:
+        out.append(('plot_whirl', (d, t, X, c_r)))
+    return out
+
+
+def draw(todo):
+    """Each job of ``jobs`` drawn here, in order: the PNG files written."""
+    import sys
+    here = sys.modules[__name__]
+    return [getattr(here, name)(*args) for name, args in todo]
+
+
+def _pyplot():
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    from matplotlib.collections import LineCollection
+    return plt
+
+
+def _save(fig, plots_dir, name):
     from pathlib import Path
+    plt = _pyplot()
     d = Path(plots_dir)
     d.mkdir(parents=True, exist_ok=True)
-    s = 1.0 if linear else 1e6
-    unit = '' if linear else ' [um]'
-    files = []
+    f = d / name
+    fig.tight_layout()
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    return str(f)
 
-    def save(fig, name):
-        f = d / name
-        fig.tight_layout()
-        fig.savefig(f, dpi=110)
-        plt.close(fig)
-        files.append(str(f))
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    lines(ax, t, X[:, :5], names[:5], s)
+
+def positions(plots_dir, t, names, X, s, linear):
+    """``positions.png``: the five bearing axes over time (um, or as simulated for the
+    linear model)."""
+    fig, ax = _pyplot().subplots(figsize=(9, 4.5))
+    lines(ax, t, X, names, s)
     ax.set_xlabel('t [s]')
-    ax.set_ylabel('position' + unit)
+    ax.set_ylabel('position' + ('' if linear else ' [um]'))
     ax.legend(ncol=5, loc='upper right')
     ax.grid(alpha=0.3)
-    save(fig, 'positions.png')
-    def channels(tt, Y, names, ylabel, name):
-        fig, ax = plt.subplots(figsize=(9, 4.5))
-        lines(ax, tt[:len(Y)], Y, names[:Y.shape[1]], lw=0.7)
-        ax.set_xlabel('t [s]')
-        ax.set_ylabel(ylabel)
-        ax.legend(ncol=5, fontsize=8, loc='upper right')
-        ax.grid(alpha=0.3)
-        save(fig, name)
-    if len(I):
-        channels(t, I, cnames, 'coil current [A]', 'currents.png')
-    if len(Va) and len(Vr):
-        n = min(len(Va), len(Vr))
-        channels(tv, np.hstack([Va[:n], Vr[:n]]), cnames, 'coil voltage [V]', 'voltages.png')
-    fig, axs = plt.subplots(2, 2, figsize=(9, 9))
+    return _save(fig, plots_dir, 'positions.png')
+
+
+def channels(plots_dir, t, Y, names, ylabel, name):
+    """``name``: each coil's current or voltage over time."""
+    fig, ax = _pyplot().subplots(figsize=(9, 4.5))
+    lines(ax, t, Y, names[:Y.shape[1]], lw=0.7)
+    ax.set_xlabel('t [s]')
+    ax.set_ylabel(ylabel)
+    ax.legend(ncol=5, fontsize=8, loc='upper right')
+    ax.grid(alpha=0.3)
+    return _save(fig, plots_dir, name)
+
+
+def orbits(plots_dir, t, names, X, sp, c_r, linear):
+    """``orbit.png``: each radial bearing's orbit over the whole run (with the backup
+    bearing's clearance and the setpoint) and over its last 10 % about the setpoint."""
+    s = 1.0 if linear else 1e6
+    unit = '' if linear else ' [um]'
+    fig, axs = _pyplot().subplots(2, 2, figsize=(9, 9))
     th = np.linspace(0, 2 * np.pi, 361)
     tail = slice(max(0, len(t) - max(2, len(t) // 10)), None)     # the last 10 % of the run
     for col, (jx, jy, b) in enumerate(((1, 2, 'A'), (3, 4, 'B'))):
         ax = axs[0, col]
-        ax.add_collection(LineCollection(trace(s * X[:, jx], s * X[:, jy]), lw=0.5))
-        ax.autoscale()
+        ax.plot(*strokes(trace(s * X[:, jx], s * X[:, jy])), lw=0.5, color='C0')
         if not linear:
             ax.plot(s * c_r * np.cos(th), s * c_r * np.sin(th), 'k--', lw=0.8,
                     label='backup bearing')
@@ -105,30 +152,22 @@ def plot(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear):
             ax.legend(fontsize=8, loc='upper right')
         ax.set_title('bearing %s: the whole run' % b)
         zoom = axs[1, col]
-        zoom.add_collection(LineCollection(trace(s * (X[tail, jx] - sp[jx]),
-                                                 s * (X[tail, jy] - sp[jy])), lw=0.5))
-        zoom.autoscale()
+        zoom.plot(*strokes(trace(s * (X[tail, jx] - sp[jx]), s * (X[tail, jy] - sp[jy]))),
+                  lw=0.5, color='C0')
         zoom.set_title('bearing %s: last 10 %%, about the setpoint' % b)
         for a in (ax, zoom):
             a.set_aspect('equal')
             a.set_xlabel(names[jx] + unit)
             a.set_ylabel(names[jy] + unit)
             a.grid(alpha=0.3)
-    save(fig, 'orbit.png')
-    return files
+    return _save(fig, plots_dir, 'orbit.png')
 
 
 def plot_whirl(plots_dir, t, X, c_r):
     """``whirl.png``: the turns of each bearing's centre about the housing while it is on
     the backup bearing (r > 0.9 c_r): a falling line is backward whirl (against the spin,
     which turns positive), with the orbit of the contact period beside it."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    from pathlib import Path
-    d = Path(plots_dir)
-    d.mkdir(parents=True, exist_ok=True)
-    fig, (ax, orb) = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, (ax, orb) = _pyplot().subplots(1, 2, figsize=(11, 4.5))
     th = np.linspace(0, 2 * np.pi, 361)
     for jx, jy, b in ((1, 2, 'A'), (3, 4, 'B')):
         r = np.hypot(X[:, jx], X[:, jy])
@@ -149,8 +188,4 @@ def plot_whirl(plots_dir, t, X, c_r):
     for a in (ax, orb):
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc='upper right')
-    f = d / 'whirl.png'
-    fig.tight_layout()
-    fig.savefig(f, dpi=110)
-    plt.close(fig)
-    return str(f)
+    return _save(fig, plots_dir, 'whirl.png')

@@ -56,11 +56,14 @@ def parse_args(argv):
     ap.add_argument('--faults', metavar='DIR', help='the fault matrix: run every scenario '
                     'DIR/*.yaml over the config, print a table (fault, detected after, '
                     'action, outcome, peak orbit, peak contact force), write it as JSON '
-                    'and the plots of each case into the run folder')
+                    'and each case\'s summary into the run folder')
     ap.add_argument('--sweep', metavar='FILE',
                     help='a study: a grid and/or Monte Carlo draws over any parameters '
                     '(config/sweeps/*.yaml), each case a run; writes sweep.csv, sweep.json '
                     'and sweep.png into the run folder')
+    ap.add_argument('--keep-cases', action='store_true',
+                    help='with --faults or --sweep: keep each case\'s bag and plots in its '
+                    'folder (default: its summary.txt alone, the case recorded in memory)')
     ap.add_argument('--draws', type=int, metavar='N',
                     help='with --sweep: this many Monte Carlo draws instead of the file\'s '
                     '(1..100000)')
@@ -148,6 +151,9 @@ def configure(a):
     if not 1 <= a.jobs <= 64:
         raise ConfigError('--jobs = %d is out of range: allowed 1..64 (cases at once, with '
                           '--faults)' % a.jobs)
+    if a.keep_cases and not (a.faults or a.sweep):
+        raise ConfigError('--keep-cases keeps the cases of a study: give --faults DIR or '
+                          '--sweep FILE too')
     if (a.jobs > 1 or a.scheduler) and not (a.faults or a.sweep):
         raise ConfigError('--jobs and --scheduler run the cases of a study: give --faults '
                           'DIR or --sweep FILE too')
@@ -219,8 +225,17 @@ def bag_room(cfg, bag_dir):
 
 
 def main(argv=None):
-    from amb_ros.nodes.common import Signals
     a = parse_args(argv)
+    painters = []
+    try:
+        return _main(a, painters)
+    finally:
+        for p in painters:
+            p.close()
+
+
+def _main(a, painters):
+    from amb_ros.signals import Signals
     try:
         path, cfg = configure(a)
         stamp = time.strftime('%Y%m%d-%H%M%S')
@@ -235,6 +250,9 @@ def main(argv=None):
         plots_dir = None if a.no_record or a.no_plots else Path(a.plots) if a.plots else \
             run_dir / 'plots'
         check_outputs([('--out', a.out), ('--record', a.record), ('--plots', a.plots)])
+        if plots_dir is not None and not (a.faults or a.sweep):
+            from amb_ros.report.painter import Painters
+            painters.append(Painters())      # matplotlib loads beside the run (report.painter)
         if not (a.faults or a.sweep):
             from amb_ros.bag import RESERVE_BYTES
             check_space([('--out', run_dir, RUN_FOLDER_BYTES, 'the run folder\'s files'),
@@ -303,7 +321,8 @@ def main(argv=None):
             print('amb-run: cannot create the run folder %s: %s' % (run_dir, e.strerror or e),
                   file=sys.stderr)
             return EXIT_USAGE
-        return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig)
+        return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig,
+                    painters[0].paint if painters else None)
     finally:
         if claim is not None:
             claim.close()
@@ -320,7 +339,7 @@ def _compile_once(cfg, say):
         compile_once(say)
 
 
-def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
+def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
     p = cfg['plant']
     print('amb-run: %s, %s, %g s simulated at dt = %g s, %s%s%s' % (
         path, p['model'], p['duration'], p['dt'], p['mode'],
@@ -353,7 +372,8 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop):
     rate = steps / wall if wall > 0 else 0.0
     from amb_ros.report import summarize
     summary = summarize(cfg, bag_dir, plots_dir, steps_per_s=rate, wall_s=wall, fault=fault,
-                        stopped=stop.signum, k_end=k_end, final=final, kept=kept)
+                        stopped=stop.signum, k_end=k_end, final=final, kept=kept,
+                        paint=paint)
     text = summary.pop('text')
     summary = jsonable(summary)
     log = p.get('touchdown.drop_log')

@@ -23,12 +23,16 @@ def outcome(summary):
     return 'touchdown'
 
 
-def matrix_case(name, cfg, case, namespace, stop, engine='core'):
+def matrix_case(name, cfg, case, namespace, stop, engine='core', keep=False):
     """One case of the fault matrix in ``engine`` (core, or graph: the node graph in
-    ``namespace``): its bag, plots and summary in ``case``; the row of the table
-    (jsonable)."""
+    ``namespace``): its summary in ``case``, with ``keep`` its bag and plots too (else
+    recorded in memory on the core engine, the graph's bag removed after the
+    summary); the row of the table (jsonable)."""
     from amb_ros.run.study import run_case
-    sm = jsonable(run_case(cfg, case, namespace, stop, engine))
+    sm = jsonable(run_case(cfg, case, namespace, stop, engine, plots=keep,
+                           bag=keep or engine != 'core'))
+    if not keep:
+        shutil.rmtree(case / 'bag', ignore_errors=True)
     faults, trip, bb = sm.get('faults_injected') or [], sm.get('trip'), sm.get('backup_bearing')
     return {'case': name, 'fault': faults[0]['text'].split(': ', 1)[-1] if faults else '-',
             'fault_t': faults[0]['t'] if faults else None,
@@ -51,7 +55,8 @@ def matrix_line(row):
 
 
 def run_matrix(a, paths, run_dir, stop):
-    """Every scenario of ``a.faults`` over ``paths``: a table, faults.json, plots per case."""
+    """Every scenario of ``a.faults`` over ``paths``: a table, faults.json, a summary
+    per case (with ``a.keep_cases`` its bag and plots too)."""
     from amb_ros.stack import load_stack
     scen = sorted(Path(a.faults).glob('*.yaml'))
     if not scen:
@@ -70,7 +75,8 @@ def run_matrix(a, paths, run_dir, stop):
     # case i in the namespace <namespace>/matrix_<i> (the graph engine: concurrent stacks
     # never meet); lockstep makes each case's result the same wherever it runs
     cases = [(name, cfg, run_dir / name, '%s/matrix_%d' % (base, i) if a.jobs > 1 or
-              a.scheduler else a.namespace) for i, (name, cfg) in enumerate(cfgs)]
+              a.scheduler else a.namespace, {'keep': a.keep_cases})
+             for i, (name, cfg) in enumerate(cfgs)]
     rate = RowRate(len(cases))
 
     def on_row(row):
@@ -85,8 +91,9 @@ def run_matrix(a, paths, run_dir, stop):
     rows = [rows[name] for name, _ in cfgs if name in rows]
     (run_dir / 'faults.json').write_text(json.dumps(jsonable(rows), indent=1, allow_nan=False))
     print('amb-run: %d cases (%s); orbit = peak distance from the setpoint after the fault / '
-          'clearance; faults.json and each case\'s bag, plots and summary in %s' % (
-              len(rows), rate.text(), run_dir), flush=True)
+          'clearance; faults.json and each case\'s %s in %s' % (
+              len(rows), rate.text(), 'bag, plots and summary' if a.keep_cases else 'summary',
+              run_dir), flush=True)
     if stop.signum is not None:
         return 128 + stop.signum
     return EXIT_FAIL if any(r['outcome'] == 'FAULT' for r in rows) else EXIT_OK

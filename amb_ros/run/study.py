@@ -5,9 +5,11 @@ processes; ``--scheduler ADDRESS`` submits to a running cluster (``dask schedule
 and ``dask worker ADDRESS`` on any machines with this project's venv); ``--jobs 1``
 without a scheduler runs the cases one after the other in this process.
 
-Each case is one task, keyed by its name: a worker that dies mid-case has its case
-run again elsewhere (the scheduler reschedules the tasks of a lost worker; a case
-writes its folder anew), and the rows come back one per case, whatever happened.
+Each task is a batch of cases (``batches``: about eight per worker, one case each
+in a small study), keyed by its first case: a worker that dies mid-batch has the
+batch run again elsewhere (the scheduler reschedules the tasks of a lost worker; a
+case writes its folder anew), and the rows come back one per case, whatever
+happened.
 A SIGINT or SIGTERM cancels what has not finished and keeps the finished rows.
 """
 import shutil
@@ -53,6 +55,22 @@ def case_task(fn, name, cfg, case, namespace, engine, extra=None):
     a fresh case folder (a case run again after a lost worker starts over)."""
     shutil.rmtree(case, ignore_errors=True)
     return fn(name, cfg, case, namespace, _NoStop(), engine, **(extra or {}))
+
+
+def batch_task(fn, batch, engine):
+    """The rows of a batch of cases [(name, cfg, case, namespace, extra)], one after the
+    other in one worker (see ``case_task``): one task, one round trip to the
+    scheduler, for a batch of short cases."""
+    return [case_task(fn, name, cfg, case, ns, engine, extra)
+            for name, cfg, case, ns, extra in batch]
+
+
+def batches(cases, workers, most=16):
+    """``cases`` cut into batches: about eight per worker, so that the workers stay
+    busy to the end and the rows arrive as they go, of at most ``most`` cases (a lost
+    worker costs one batch's rerun), at least one."""
+    size = max(1, min(most, len(cases) // (8 * max(1, workers))))
+    return [cases[i:i + size] for i in range(0, len(cases), size)]
 
 
 def client_for(a):
@@ -121,9 +139,10 @@ def run_cases(fn, cases, a, stop, on_row):
         compile_once(lambda text: print('amb-run: ' + text, flush=True))
     client = client_for(a)
     try:
-        futures = {client.submit(case_task, fn, name, cfg, case, ns, a.engine, extra,
-                                 key='case-%s-%d' % (name, i), pure=False, retries=1): name
-                   for i, (name, cfg, case, ns, extra) in enumerate(cases)}
+        workers = sum(client.nthreads().values()) or a.jobs
+        futures = {client.submit(batch_task, fn, b, a.engine, pure=False, retries=1,
+                                 key='cases-%s-%d' % (b[0][0], i)): [c[0] for c in b]
+                   for i, b in enumerate(batches(cases, workers))}
         pending = set(futures)
         while pending and stop.signum is None:
             try:
@@ -132,12 +151,13 @@ def run_cases(fn, cases, a, stop, on_row):
                 continue
             for f in done:
                 if f.status == 'finished':
-                    row = f.result()
-                    rows[row['case']] = row
-                    on_row(row)
+                    for row in f.result():
+                        rows[row['case']] = row
+                        on_row(row)
                 else:
-                    print('amb-run: case %s failed: %s' % (futures[f], f.exception()),
-                          file=sys.stderr)
+                    print('amb-run: case%s %s failed: %s' % (
+                        's' if len(futures[f]) > 1 else '', ', '.join(futures[f]),
+                        f.exception()), file=sys.stderr)
         if pending:
             client.cancel(list(pending))
     finally:

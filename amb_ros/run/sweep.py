@@ -147,13 +147,13 @@ def truth_margin(cfg):
 
 
 def sweep_case(name, cfg, case, namespace, stop, engine='core', values=None,
-               keep_bags=False):
+               keep_bags=False, plots=False):
     """One case: its run, its summary (summary.txt), its row with the case's ``values``
     of the swept parameters; a bag only with ``keep_bags`` (or through the graph, removed
-    after the summary), else recorded in memory alone."""
+    after the summary), else recorded in memory alone; its plots with ``plots``."""
     from amb_ros.run.study import run_case
     values = values or {}
-    sm = run_case(cfg, case, namespace, stop, engine, plots=False,
+    sm = run_case(cfg, case, namespace, stop, engine, plots=plots,
                   bag=keep_bags or engine != 'core')
     if not keep_bags:
         shutil.rmtree(case / 'bag', ignore_errors=True)
@@ -243,7 +243,8 @@ def run_sweep(a, paths, run_dir, stop):
     work = []
     for i, (name, c, values) in enumerate(todo):
         work.append((name, c, run_dir / name, '%s/sweep_%d' % (base, i),
-                     {'values': values, 'keep_bags': study['keep_bags']}))
+                     {'values': values, 'keep_bags': study['keep_bags'] or a.keep_cases,
+                      'plots': a.keep_cases}))
     print('amb-run: %d cases of %s on %s' % (len(todo), a.sweep, a.scheduler or
                                             '%d worker(s)' % a.jobs), flush=True)
     done = []

@@ -1,0 +1,23 @@
+"""The stop signals of a node or a stack, read between callbacks (no ROS here: the
+core engine's command uses it without importing rclpy)."""
+
+
+class Signals:
+    """SIGINT/SIGTERM set a flag that the spin loop reads between callbacks: no
+    callback is ever cut short by a shut-down context (the traceback "publisher's
+    context is invalid" on Ctrl-C), and every further signal is quiet."""
+
+    def __init__(self):
+        import signal
+        self.signum = None
+        self.old = {s: signal.signal(s, self._handler) for s in (signal.SIGINT,
+                                                                  signal.SIGTERM)}
+
+    def _handler(self, signum, frame):
+        if self.signum is None:
+            self.signum = signum
+
+    def restore(self):
+        import signal
+        for s, h in self.old.items():
+            signal.signal(s, h)

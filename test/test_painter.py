@@ -1,0 +1,73 @@
+"""report.painter: the run's figures drawn by worker processes are the figures this
+process draws (the same bytes), and none is lost when a worker is gone or fails."""
+import os
+
+import numpy as np
+import pytest
+
+from amb_ros.report import plots
+from amb_ros.report.painter import Painters, default_workers
+
+pytestmark = pytest.mark.core
+
+
+def run_jobs(d, contact=False):
+    """The jobs of a short made-up run: a rotor lifting to its setpoint and circling."""
+    n = 3000
+    t = np.arange(n) * 1e-4
+    ramp = np.minimum(t / 0.1, 1.0)[:, None]
+    sp = np.array([0.0, 1e-4, 1e-4, 1e-4, 1e-4])
+    X = -2e-4 * (1 - ramp) + sp * ramp + 5e-6 * np.sin(2 * np.pi * 50 * t)[:, None]
+    names = ['z', 'xa', 'ya', 'xb', 'yb']
+    cnames = ['c%d' % j for j in range(10)]
+    rng = np.random.default_rng(1)
+    I = 1.0 + 0.1 * rng.standard_normal((n, 10))
+    V = rng.standard_normal((n, 10))
+    return plots.jobs(d, t, names, X, sp, cnames, I, t, V[:, :2], V[:, 2:], 2.5e-4, False,
+                      whirl=contact)
+
+
+def test_the_workers_draw_the_same_files_as_this_process(tmp_path):
+    here = plots.draw(run_jobs(tmp_path / 'here', contact=True))
+    with Painters(2) as p:
+        there = p.paint(run_jobs(tmp_path / 'there', contact=True))
+    assert [os.path.basename(f) for f in here] == [os.path.basename(f) for f in there] == [
+        'positions.png', 'currents.png', 'voltages.png', 'orbit.png', 'whirl.png']
+    for a, b in zip(here, there):
+        assert open(a, 'rb').read() == open(b, 'rb').read(), b
+
+
+def test_a_dead_worker_s_figures_are_drawn_here_and_closing_ends_the_rest(tmp_path):
+    p = Painters(2)
+    procs = list(p.procs)
+    try:
+        procs[0].kill()
+        procs[0].wait()
+        files = p.paint(run_jobs(tmp_path))
+    finally:
+        p.close()
+    assert len(files) == 4 and all(os.path.getsize(f) > 1000 for f in files)
+    assert len(procs) == 2 and all(proc.returncode is not None for proc in procs)
+
+
+def test_a_job_that_fails_in_the_worker_fails_here_as_it_would_alone(tmp_path):
+    bad = [('positions', (str(tmp_path), np.arange(3.0), ['z'], np.zeros((4, 1)), 1.0,
+                          False))]            # 3 times, 4 samples: matplotlib refuses
+    with pytest.raises(ValueError):
+        plots.draw(bad)
+    with Painters(1) as p:
+        with pytest.raises(ValueError):
+            p.paint(bad)
+        assert all(proc.poll() is None for proc in p.procs)      # the worker lives on
+        assert len(p.paint(run_jobs(tmp_path))) == 4
+
+
+def test_two_workers_where_two_cores_are_free(monkeypatch):
+    monkeypatch.setattr(os, 'cpu_count', lambda: 2)
+    monkeypatch.setattr(os, 'getloadavg', lambda: (0.2, 0.0, 0.0))
+    assert default_workers() == 2
+    monkeypatch.setattr(os, 'getloadavg', lambda: (3.0, 0.0, 0.0))
+    assert default_workers() == 1
+    monkeypatch.setattr(os, 'cpu_count', lambda: 1)
+    monkeypatch.setattr(os, 'getloadavg', lambda: (0.0, 0.0, 0.0))
+    assert default_workers() == 1
