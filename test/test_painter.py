@@ -1,12 +1,13 @@
-"""report.painter: the run's figures drawn by worker processes are the figures this
-process draws (the same bytes), and none is lost when a worker is gone or fails."""
+"""report.painter: the run's figures drawn by the painter (on two cores, forked after
+its import) are the figures this process draws (the same bytes), and none is lost
+when the painter is gone or a job fails."""
 import os
 
 import numpy as np
 import pytest
 
 from amb_ros.report import plots
-from amb_ros.report.painter import Painters, default_workers
+from amb_ros.report.painter import Painters, default_workers, split
 
 pytestmark = pytest.mark.core
 
@@ -27,7 +28,7 @@ def run_jobs(d, contact=False):
                       whirl=contact)
 
 
-def test_the_workers_draw_the_same_files_as_this_process(tmp_path):
+def test_the_painter_draws_the_same_files_as_this_process(tmp_path):
     here = plots.draw(run_jobs(tmp_path / 'here', contact=True))
     with Painters(2) as p:
         there = p.paint(run_jobs(tmp_path / 'there', contact=True))
@@ -37,20 +38,23 @@ def test_the_workers_draw_the_same_files_as_this_process(tmp_path):
         assert open(a, 'rb').read() == open(b, 'rb').read(), b
 
 
-def test_a_dead_worker_s_figures_are_drawn_here_and_closing_ends_the_rest(tmp_path):
+def test_a_dead_painter_s_figures_are_drawn_here_and_closing_ends_it(tmp_path):
     p = Painters(2)
-    procs = list(p.procs)
+    proc = p.proc
     try:
-        procs[0].kill()
-        procs[0].wait()
+        proc.kill()
+        proc.wait()
         files = p.paint(run_jobs(tmp_path))
     finally:
         p.close()
     assert len(files) == 4 and all(os.path.getsize(f) > 1000 for f in files)
-    assert len(procs) == 2 and all(proc.returncode is not None for proc in procs)
+    with Painters(2) as q:
+        alive = q.proc
+        assert len(q.paint(run_jobs(tmp_path / 'q'))) == 4
+    assert alive.returncode is not None and q.proc is None
 
 
-def test_a_job_that_fails_in_the_worker_fails_here_as_it_would_alone(tmp_path):
+def test_a_job_that_fails_in_the_painter_fails_here_as_it_would_alone(tmp_path):
     bad = [('positions', (str(tmp_path), np.arange(3.0), ['z'], np.zeros((4, 1)), 1.0,
                           False))]            # 3 times, 4 samples: matplotlib refuses
     with pytest.raises(ValueError):
@@ -58,8 +62,15 @@ def test_a_job_that_fails_in_the_worker_fails_here_as_it_would_alone(tmp_path):
     with Painters(1) as p:
         with pytest.raises(ValueError):
             p.paint(bad)
-        assert all(proc.poll() is None for proc in p.procs)      # the worker lives on
+        assert p.proc.poll() is None                       # the painter lives on
         assert len(p.paint(run_jobs(tmp_path))) == 4
+
+
+def test_the_dearest_figures_are_shared_out_first():
+    todo = [(name, ()) for name in ('positions', 'channels', 'channels', 'orbits')]
+    assert split(todo, 2) == [[3], [1, 2, 0]]             # 5 against 2 + 2 + 1
+    assert split(todo, 1) == [[3, 1, 2, 0]]
+    assert split(todo[:1], 2) == [[0]]
 
 
 def test_two_workers_where_two_cores_are_free(monkeypatch):

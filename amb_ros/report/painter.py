@@ -1,29 +1,31 @@
-"""The run's plots drawn beside it: worker processes that import matplotlib while the
-run steps and then draw the figures of ``report.plots.jobs`` at once, one figure per
-free worker, while the command waits for the last (``amb-run`` starts them before
-the run: the import and the drawing leave the run's critical path).
+"""The run's plots drawn beside it: a painter process that imports matplotlib while
+the run steps, then draws the figures of ``report.plots.jobs`` at once on up to two
+cores (it forks after its import: the second core's figures cost no second import),
+while the command waits for the last (``amb-run`` starts it before the run: the
+import and the drawing leave the run's critical path).
 
-A worker is ``python -m amb_ros.report.painter``: jobs arrive pickled on its stdin
-(``report.plots`` function name, arguments), each answered on its stdout by the
-file written or the error. It ignores SIGINT/SIGTERM (the command that started it
-stops it: a signal to the whole process group must not lose the stopped run's plots)
-and ends when its stdin closes, the parent's death included. A job whose worker is
-gone or failed is drawn in this process instead: the plots never depend on the
-workers."""
+The painter is ``python -m amb_ros.report.painter``: a list of jobs arrives pickled
+on its stdin (``report.plots`` function name, arguments) with the cores to use, and
+is answered on its stdout by each job's file or error, in order. It ignores
+SIGINT/SIGTERM (the command that started it stops it: a signal to the whole process
+group must not lose the stopped run's plots) and ends when its stdin closes, the
+parent's death included. A job that failed or whose painter is gone is drawn in this
+process instead: the plots never depend on the painter."""
 import os
 import pickle
-import queue
+import select
 import subprocess
 import sys
-import threading
+import time
 
-WAIT_S = 300.0          # one figure's longest wait on a worker before this process draws it
+WAIT_S = 300.0          # the longest wait for the painter before this process draws
+COST = {'orbits': 5.0, 'plot_whirl': 3.0, 'channels': 2.0, 'positions': 1.0}  # measured
 
 
 def default_workers():
-    """Two painters where two cores are free, else one: the second draws half the
-    figures at once on an idle core, but on a busy machine it only adds its own import
-    of matplotlib to the work (the one-minute load average against the cores)."""
+    """Two cores where two are free, else one: the second draws half the figures at
+    once on an idle core, but on a busy machine it only adds to the work (the
+    one-minute load average against the cores)."""
     cores = os.cpu_count() or 1
     try:
         load = os.getloadavg()[0]
@@ -32,82 +34,73 @@ def default_workers():
     return 2 if cores >= 2 and load < cores - 0.5 else 1
 
 
+def split(todo, n):
+    """The jobs' indices in ``n`` groups of about equal cost (``COST``), the dearest
+    first (the longest-processing-time rule)."""
+    groups = [[] for _ in range(max(1, n))]
+    load = [0.0] * len(groups)
+    for i in sorted(range(len(todo)), key=lambda i: -COST.get(todo[i][0], 1.0)):
+        g = load.index(min(load))
+        groups[g].append(i)
+        load[g] += COST.get(todo[i][0], 1.0)
+    return [g for g in groups if g]
+
+
 class Painters:
-    """``workers`` painter processes started now (default: ``default_workers``)."""
+    """A painter process started now, drawing on ``workers`` cores (default:
+    ``default_workers``)."""
 
     def __init__(self, workers=None):
-        n = workers if workers is not None else default_workers()
-        self.procs = []
-        for _ in range(max(1, n)):
-            try:
-                self.procs.append(subprocess.Popen(
-                    [sys.executable, '-m', 'amb_ros.report.painter'], stdin=subprocess.PIPE,
-                    stdout=subprocess.PIPE, stderr=subprocess.DEVNULL))
-            except OSError:
-                break                                  # then the jobs are drawn here
+        self.workers = workers if workers is not None else default_workers()
+        try:
+            self.proc = subprocess.Popen(
+                [sys.executable, '-m', 'amb_ros.report.painter'], stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        except OSError:
+            self.proc = None                           # then the jobs are drawn here
 
     def paint(self, todo):
-        """Each (name, args) job of ``report.plots.jobs`` drawn by the next free worker,
-        in this process where none is left: the files, in the jobs' order."""
+        """Each (name, args) job of ``report.plots.jobs`` drawn by the painter, here where
+        it failed or the painter is gone: the files, in the jobs' order."""
         from amb_ros.report import plots
-        todo = list(enumerate(todo))
-        jobs = queue.Queue()
-        for item in todo:
-            jobs.put(item)
-        done, left = {}, []
+        todo = list(todo)
+        got = self._ask(todo) if todo else []
+        out = []
+        for job, reply in zip(todo, got + [None] * (len(todo) - len(got))):
+            ok, value = reply if reply is not None else (False, None)
+            out.append(value if ok else plots.draw([job])[0])
+        return out
 
-        def serve(proc):
-            while True:
-                try:
-                    i, job = jobs.get_nowait()
-                except queue.Empty:
-                    return
-                try:
-                    pickle.dump(job, proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-                    proc.stdin.flush()
-                    ok, value = pickle.load(proc.stdout)
-                except (OSError, EOFError, pickle.UnpicklingError, ValueError):
-                    left.append(i)
-                    return                              # this worker is gone
-                if ok:
-                    done[i] = value
-                else:
-                    left.append(i)
-        threads = [threading.Thread(target=serve, args=(p,), daemon=True)
-                   for p in self.procs if p.poll() is None]
-        for th in threads:
-            th.start()
-        for th in threads:
-            th.join(WAIT_S)
-            if th.is_alive():                           # a stuck worker: stopped
-                self.close(kill=True)
-                th.join()
-        while True:                                     # nobody served them
-            try:
-                left.append(jobs.get_nowait()[0])
-            except queue.Empty:
-                break
-        for i in sorted(left):
-            done[i] = plots.draw([todo[i][1]])[0]
-        return [done[i] for i, _ in todo]
+    def _ask(self, todo):
+        p = self.proc
+        if p is None or p.poll() is not None:
+            return []
+        try:
+            pickle.dump((todo, self.workers), p.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            p.stdin.flush()
+            t_end = time.monotonic() + WAIT_S
+            while not select.select([p.stdout], [], [], 1.0)[0]:
+                if p.poll() is not None or time.monotonic() > t_end:
+                    self.close()                       # dead or stuck: drawn here
+                    return []
+            return pickle.load(p.stdout)
+        except (OSError, EOFError, pickle.UnpicklingError, ValueError):
+            self.close()
+            return []
 
-    def close(self, kill=False):
-        """The workers stopped (their stdin closed; killed after 5 s or with ``kill``)."""
-        for p in self.procs:
+    def close(self):
+        """The painter stopped: it has nothing left to draw once ``paint`` returned (its
+        interpreter's own exit would cost a quarter of a second)."""
+        p, self.proc = self.proc, None
+        if p is None:
+            return
+        for f in (p.stdin, p.stdout):
             try:
-                if kill:
-                    p.kill()
-                p.stdin.close()
+                f.close()
             except OSError:
                 pass
-        for p in self.procs:
-            try:
-                p.wait(5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-            p.stdout.close()
-        self.procs = []
+        p.kill()
+        p.wait()
 
     def __enter__(self):
         return self
@@ -116,23 +109,78 @@ class Painters:
         self.close()
 
 
+def _draw(todo, idx):
+    """[(ok, file or error)] of the jobs ``idx`` of ``todo``."""
+    from amb_ros.report import plots
+    out = []
+    for i in idx:
+        try:
+            out.append((True, plots.draw([todo[i]])[0]))
+        except Exception as e:  # noqa: BLE001 - told to the parent, which draws it itself
+            out.append((False, '%s: %s' % (type(e).__name__, e)))
+    return out
+
+
+def draw_on(todo, workers):
+    """[(ok, file or error)] of every job, the groups of ``split`` drawn at once in
+    forked children of this process (matplotlib imported once, before the fork)."""
+    groups = split(todo, workers)
+    kids = []
+    for g in groups[1:]:
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:                                   # the child: its group, then out
+            os.close(r)
+            try:
+                with os.fdopen(w, 'wb') as f:
+                    pickle.dump(_draw(todo, g), f, protocol=pickle.HIGHEST_PROTOCOL)
+            finally:
+                os._exit(0)
+        os.close(w)
+        kids.append((pid, r, g))
+    out = dict(zip(groups[0], _draw(todo, groups[0])))
+    for pid, r, g in kids:
+        try:
+            with os.fdopen(r, 'rb') as f:
+                out.update(zip(g, pickle.load(f)))
+        except (OSError, EOFError, pickle.UnpicklingError):
+            pass                                       # left to the parent to draw
+        os.waitpid(pid, 0)
+    return [out.get(i, (False, 'not drawn')) for i in range(len(todo))]
+
+
+def warm():
+    """matplotlib imported and each kind of figure drawn once on a made-up short run
+    (fonts loaded, the first costs of text, paths and the PNG writer paid) while the
+    run steps: the forked children inherit it all."""
+    import tempfile
+
+    import numpy as np
+
+    from amb_ros.report import plots
+    n = 400
+    t = np.arange(n) * 1e-4
+    X = 1e-5 * np.sin(np.outer(t, [50.0, 60.0, 70.0, 80.0, 90.0]) * 2 * np.pi)
+    I = np.ones((n, 10)) + X[:, :1]
+    with tempfile.TemporaryDirectory() as d:
+        plots.draw(plots.jobs(d, t, ['z', 'xa', 'ya', 'xb', 'yb'], X, np.zeros(5),
+                              ['c%d' % j for j in range(10)], I, t, I[:, :2], I[:, 2:],
+                              2.5e-4, False, whirl=False))
+
+
 def main():
-    """The worker: matplotlib loaded first, then one job after another until EOF."""
+    """The painter: matplotlib loaded first, then one list of jobs after another."""
     import signal
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, signal.SIG_IGN)
-    from amb_ros.report import plots
-    plots._pyplot()
+    warm()
     src, out = sys.stdin.buffer, sys.stdout.buffer
     while True:
         try:
-            job = pickle.load(src)
+            todo, workers = pickle.load(src)
         except (EOFError, OSError):
             return 0
-        try:
-            reply = (True, plots.draw([job])[0])
-        except Exception as e:  # noqa: BLE001 - told to the parent, which draws it itself
-            reply = (False, '%s: %s' % (type(e).__name__, e))
+        reply = draw_on(todo, workers)
         try:
             pickle.dump(reply, out, protocol=pickle.HIGHEST_PROTOCOL)
             out.flush()

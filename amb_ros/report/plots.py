@@ -99,13 +99,19 @@ def _pyplot():
     return plt
 
 
-def _save(fig, plots_dir, name):
+def _save(fig, plots_dir, name, fixed=False):
+    """``name`` written: the margins as tight_layout finds them, or ``fixed`` ones for a
+    time plot of one axes (tight_layout draws the figure once more: a third of its
+    cost)."""
     from pathlib import Path
     plt = _pyplot()
     d = Path(plots_dir)
     d.mkdir(parents=True, exist_ok=True)
     f = d / name
-    fig.tight_layout()
+    if fixed:
+        fig.subplots_adjust(left=0.085, right=0.985, bottom=0.11, top=0.97)
+    else:
+        fig.tight_layout()
     fig.savefig(f, dpi=110)
     plt.close(fig)
     return str(f)
@@ -120,7 +126,7 @@ def positions(plots_dir, t, names, X, s, linear):
     ax.set_ylabel('position' + ('' if linear else ' [um]'))
     ax.legend(ncol=5, loc='upper right')
     ax.grid(alpha=0.3)
-    return _save(fig, plots_dir, 'positions.png')
+    return _save(fig, plots_dir, 'positions.png', fixed=True)
 
 
 def channels(plots_dir, t, Y, names, ylabel, name):
@@ -131,7 +137,7 @@ def channels(plots_dir, t, Y, names, ylabel, name):
     ax.set_ylabel(ylabel)
     ax.legend(ncol=5, fontsize=8, loc='upper right')
     ax.grid(alpha=0.3)
-    return _save(fig, plots_dir, name)
+    return _save(fig, plots_dir, name, fixed=True)
 
 
 def orbits(plots_dir, t, names, X, sp, c_r, linear):
