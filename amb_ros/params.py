@@ -497,6 +497,17 @@ def _controller_schema(axial):
           'computed peak sensitivity |S| of any of its axes reaches this (ISO 14839-3: 3, 4, '
           '5 are the zone A/B, B/C, C/D boundaries)', lo=1.0, hi=100.0, open_lo=True,
           read_only=False)
+    c.add('margin.speed_range', [0.0, -1.0], 'the spin speeds [rad/s] over which a gain set\'s '
+          'margin is judged, [lo, hi]; hi < 0: up to spin.speed (the config\'s top speed). '
+          'Gyroscopics and bending modes move the peak |S| with speed (ISO 14839-3 judges '
+          'the operating range); the axial loop does not depend on it', typ=list,
+          check=lambda v: len(v) == 2 and 0.0 <= v[0] <= 1e5 and (v[1] < 0 or
+                                                                v[0] <= v[1] <= 1e5),
+          allowed='[lo, hi] with 0 <= lo <= hi <= 1e5 rad/s, or hi < 0 for spin.speed',
+          read_only=False)
+    c.add('margin.speed_points', 5, 'speeds at which the margin is judged, evenly over '
+          'margin.speed_range (its ends included; one where the range is a point)',
+          lo=1, hi=101, read_only=False)
     return c
 
 

@@ -202,7 +202,7 @@ def test_amplifier_limits_are_applied():
     (lambda: TouchdownBearing(1e-4, 1e-4, restitution=1.5), 'restitution'),
     (lambda: PlantParams(ROTOR, PAIR, PAIR, TouchdownBearing(6e-4, 1e-4)), 'radial_clearance'),
     (lambda: PlantParams(ROTOR, PAIR, PAIR, TouchdownBearing(1e-4, 5e-4)), 'axial_clearance'),
-    (lambda: SpinProfile(speed=100.0, rate=0.0), 'rate'),
+    (lambda: SpinProfile(speed=100.0, rate=0.0), 'spin.rate'),
 ])
 def test_bad_parameters_name_the_parameter_and_range(make, name):
     with pytest.raises(ParameterError) as e:

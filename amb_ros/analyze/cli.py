@@ -63,6 +63,11 @@ def build_parser():
             sp.add_argument('--speed', type=float, metavar='RAD_S',
                             help='spin speed of the linearisation [rad/s] (default: spin.speed '
                             'of the config)')
+            sp.add_argument('--speeds-rpm', dest='speeds_rpm', metavar='LO:HI:N',
+                            help='the margin over the speed range: peak |S| and its zone per '
+                            'axis at N speeds from LO to HI rpm (a table, JSON, and with --png '
+                            'sensitivity_speeds.png)')
+            sp.add_argument('--speeds', metavar='LO:HI:N', help='the same in rad/s')
             sp.add_argument('--axis', help='only these axes, e.g. xa,yb (default: all)')
             sp.add_argument('--png', metavar='DIR', help='write Bode and Nyquist plots here')
             sp.add_argument('--measure', metavar='RUN', help='estimate S from a recorded run '

@@ -4,6 +4,7 @@ section, JSON of numpy values, the Starikov stack and the default configs."""
 import numpy as np
 
 from amb_ros.config import Schema, load_params_file, params_for
+from amb_ros.errors import ParameterError
 
 _pos = (lambda v: v > 0, '> 0')
 _nonneg = (lambda v: v >= 0, '>= 0')
@@ -116,3 +117,16 @@ def default_config(name):
         if os.path.exists(cand):
             return os.path.normpath(cand)
     return os.path.join('config', name)
+
+
+def speed_grid(text, flag, unit_max, per_rad_s=1.0):
+    """LO:HI:N of ``flag`` as speeds [rad/s] (``per_rad_s``: the flag's unit per rad/s)."""
+    try:
+        lo, hi, n = text.split(':')
+        lo, hi, n = float(lo), float(hi), int(n)
+        if not (0 <= lo < hi <= unit_max and 2 <= n <= 2001):
+            raise ValueError
+    except ValueError:
+        raise ParameterError(flag, text, 'LO:HI:N, 0 <= LO < HI <= %g, N in 2..2001'
+                             % unit_max) from None
+    return np.linspace(lo, hi, n) / per_rad_s

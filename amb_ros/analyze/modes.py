@@ -4,20 +4,8 @@ import math
 
 import numpy as np
 
+from amb_ros.analyze.common import speed_grid
 from amb_ros.errors import ParameterError
-
-
-def _grid(text, flag, unit_max, per_rad_s=1.0):
-    """LO:HI:N of ``flag`` as speeds [rad/s] (``per_rad_s``: the flag's unit per rad/s)."""
-    try:
-        lo, hi, n = text.split(':')
-        lo, hi, n = float(lo), float(hi), int(n)
-        if not (0 <= lo < hi <= unit_max and 2 <= n <= 2001):
-            raise ValueError
-    except ValueError:
-        raise ParameterError(flag, text, 'LO:HI:N, 0 <= LO < HI <= %g, N in 2..2001'
-                             % unit_max) from None
-    return np.linspace(lo, hi, n) / per_rad_s
 
 
 def _unbalances(a, p, n_nodes):
@@ -95,12 +83,12 @@ def cmd_modes(a):
     if a.speeds and getattr(a, 'speeds_rpm', None):
         raise ParameterError('--speeds-rpm', a.speeds_rpm, 'either --speeds or --speeds-rpm')
     if a.speeds:
-        speeds = _grid(a.speeds, '--speeds', 1e5)
+        speeds = speed_grid(a.speeds, '--speeds', 1e5)
     elif getattr(a, 'speeds_rpm', None):
-        speeds = _grid(a.speeds_rpm, '--speeds-rpm', 1e6, rd.RPM)
+        speeds = speed_grid(a.speeds_rpm, '--speeds-rpm', 1e6, rd.RPM)
     else:
         speeds = np.linspace(0.0, max(2.0 * p['spin.speed'], 1000.0), 81)
-    ub_speeds = _grid(a.unbalance_speeds_rpm, '--unbalance-speeds-rpm', 1e6, rd.RPM) \
+    ub_speeds = speed_grid(a.unbalance_speeds_rpm, '--unbalance-speeds-rpm', 1e6, rd.RPM) \
         if getattr(a, 'unbalance_speeds_rpm', None) else speeds
     bearings = bearings_of(a, p, bn)
     damping = p['shaft.modal_damping']

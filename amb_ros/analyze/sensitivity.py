@@ -21,6 +21,9 @@ def cmd_sensitivity(a):
     if a.speed is not None and not (math.isfinite(a.speed) and 0 <= a.speed <= 1e5):
         raise ParameterError('--speed', a.speed, '[0, 1e5] rad/s')
     if a.measure:
+        if getattr(a, 'speeds', None) or getattr(a, 'speeds_rpm', None):
+            raise ParameterError('--speeds-rpm', a.speeds_rpm or a.speeds,
+                                 'no speed range with --measure (one run, one speed)')
         return measure_sensitivity(a)
     starikov = isinstance(a.config, str) and _is_starikov(a.config)
     cfg = starikov_stack(a.config) if starikov else stack.load_stack(a.config,
@@ -34,6 +37,8 @@ def cmd_sensitivity(a):
         bad = [x for x in axes if x not in ('z', 'xa', 'ya', 'xb', 'yb')]
         if bad:
             raise ParameterError('--axis', a.axis, 'a comma list of z, xa, ya, xb, yb')
+    if getattr(a, 'speeds', None) or getattr(a, 'speeds_rpm', None):
+        return speed_margins(a, cfg, axes, limits, starikov)
     lps = stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], speed,
                              cfg['sensors'], substeps=p['substeps'])
     rows, curves = [], {}
@@ -56,6 +61,77 @@ def cmd_sensitivity(a):
     if a.png:
         out['plots'] = _sensitivity_plots(a.png, f, curves, limits)
     return out, _text_sensitivity
+
+
+def speed_margins(a, cfg, axes, limits, starikov):
+    """``--speeds-rpm LO:HI:N`` (or ``--speeds`` in rad/s): peak |S| and its zone per axis
+    at every speed of the range, the loops as run there (``stack.loops_as_run``)."""
+    import os
+
+    from amb_ros import stack
+    from amb_ros.analysis.speedmap import RPM, first_lost, margins_over_speed, speed_map
+    from amb_ros.analysis.speedmap import speed_map_plot
+    from amb_ros.analysis.sensitivity import frequency_grid
+    from amb_ros.analyze.common import speed_grid
+    if a.speeds and a.speeds_rpm:
+        raise ParameterError('--speeds-rpm', a.speeds_rpm, 'either --speeds or --speeds-rpm')
+    if a.speed is not None:
+        raise ParameterError('--speed', a.speed, 'one speed or a range (--speeds-rpm): '
+                             'not both')
+    speeds = speed_grid(a.speeds_rpm, '--speeds-rpm', 1e6, RPM) if a.speeds_rpm else \
+        speed_grid(a.speeds, '--speeds', 1e5)
+    p = cfg['plant']
+
+    def loops_at(w):
+        return stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], w,
+                                  cfg['sensors'], substeps=p['substeps'])
+    rows = margins_over_speed(loops_at, speeds, limits, frequency_grid(p['dt']))
+    for r in rows:
+        r['axes'] = [m for m in r['axes'] if not axes or m['axis'] in axes]
+    lost = first_lost(rows, limits[1])
+    out = {'config': a.config, 'bearing': 'Starikov & Kostyukov BTK-E, three-loop law'
+           if starikov else 'the stack of the config', 'rotor': p['rotor.model'],
+           'speeds_rad_s': [r['speed_rad_s'] for r in rows],
+           'speeds_rpm': [r['speed_rad_s'] * RPM for r in rows], 'zone_limits': limits,
+           'axes': speed_map(rows),
+           'worst': max(({'speed_rad_s': r['speed_rad_s'], **m} for r in rows
+                         for m in r['axes']),
+                        key=lambda m: m['peak'] if m['stable'] else math.inf, default=None),
+           'zone_c_from': None if lost is None else {'speed_rad_s': lost[0], **lost[1]}}
+    if a.png:
+        os.makedirs(a.png, exist_ok=True)
+        out['plots'] = [speed_map_plot(os.path.join(a.png, 'sensitivity_speeds.png'), rows,
+                                       limits, title='peak |S| over speed: %s' % (
+                                           ' + '.join(a.config) if isinstance(a.config, list)
+                                           else a.config))]
+    return out, _text_speeds
+
+
+def _text_speeds(o):
+    axes = list(o['axes'])
+    lines = ['%s (%s rotor): peak |S| (ISO 14839-3 zone) over the speed range' % (
+        o['bearing'], o['rotor']),
+             ('  speed [rpm]  [rad/s]  ' + ''.join('%-14s' % x for x in axes)).rstrip()]
+    for j, (rpm, w) in enumerate(zip(o['speeds_rpm'], o['speeds_rad_s'])):
+        cells = []
+        for x in axes:
+            pk, z = o['axes'][x]['peak'][j], o['axes'][x]['zone'][j]
+            cells.append('%-14s' % ('UNSTABLE' if z == 'unstable' else '%.2f (%s)' % (pk, z)))
+        lines.append(('  %11.0f  %7.1f  %s' % (rpm, w, ''.join(cells))).rstrip())
+    c = o['zone_c_from']
+    w = o['worst']
+    if c is None:
+        lines.append('the margin holds over the range: worst %.2f (zone %s) on %s at %.0f rpm'
+                     % (w['peak'], w['zone'], w['axis'], w['speed_rad_s'] * 60 / (2 * math.pi))
+                     if w is not None else 'no axis')
+    else:
+        lines.append('the margin is lost from %.0f rpm (%.1f rad/s) on: axis %s %s' % (
+            c['speed_rad_s'] * 60 / (2 * math.pi), c['speed_rad_s'], c['axis'],
+            'unstable' if not c['stable'] else 'peak |S| %.2f, zone %s' % (c['peak'],
+                                                                            c['zone'])))
+    lines.append('ISO 14839-3 zones by peak |S|: A < %g <= B < %g <= C < %g <= D' % tuple(
+        o['zone_limits']))
+    return '\n'.join(lines)
 
 
 def measured_sensitivity(messages, dt, settle=1.0 / 3.0):

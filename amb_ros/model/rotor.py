@@ -60,11 +60,11 @@ class SpinProfile:
     start: float = 0.0   # start of the ramp [s]
 
     def __post_init__(self):
-        non_negative('speed', self.speed)
-        non_negative('rate', self.rate)
-        non_negative('start', self.start)
-        require('rate', self.rate, self.speed == 0 or self.rate > 0,
-                '> 0 when speed > 0')
+        non_negative('spin.speed', self.speed)     # named as the parameters are
+        non_negative('spin.rate', self.rate)
+        non_negative('spin.start', self.start)
+        require('spin.rate', self.rate, self.speed == 0 or self.rate > 0,
+                '> 0 when spin.speed > 0')
 
     def at(self, t):
         """(Omega, Omega') at time t."""

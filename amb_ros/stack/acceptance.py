@@ -18,19 +18,34 @@ def params_key(p, skip=()):
                         if not k.startswith(tuple(skip))))
 
 
-def _key(p, axial):
-    return (axial,) + params_key(p, ('injection.', 'margin.'))
+def _key(p, axial, speed=0.0):
+    return (axial, speed) + params_key(p, ('injection.', 'margin.'))
 
 
-def loop_and_margins(p, axial):
+def judged_speeds(p, axial):
+    """The spin speeds [rad/s] at which this controller's margin is judged:
+    ``margin.speed_points`` over ``margin.speed_range`` (hi < 0: up to spin.speed); the
+    axial loop at rest alone (it does not depend on the speed)."""
+    from amb_ros.analysis.speedmap import speed_range
+    if axial:
+        return [0.0]
+    lo, hi = p.get('margin.speed_range', [0.0, 0.0])
+    return [float(w) for w in speed_range(lo, hi, p.get('margin.speed_points', 1),
+                                          p.get('spin.speed', 0.0))]
+
+
+def loop_and_margins(p, axial, speed=0.0):
     """(Loop, analysis.sensitivity.margins) of this controller's loop as implemented
-    (ideal probes, at rest), remembered per parameter set: a burst of live sets that
-    repeats values costs nothing the second time."""
+    (ideal probes, at spin speed ``speed``, at rest by default), remembered per
+    parameter set: a burst of live sets that repeats values costs nothing the second
+    time (and the plant's linearisation at a speed is shared by every set,
+    ``analysis.sensitivity.loops``)."""
     from amb_ros.analysis.sensitivity import margins
-    key = _key(p, axial)
+    key = _key(p, axial, speed)
     if key not in _LOOP_CACHE:
         which = 'axial' if axial else 'radial'
-        loop = sensitivity_loops(p if axial else None, None if axial else p, only=which)[which]
+        loop = sensitivity_loops(p if axial else None, None if axial else p, speed,
+                                 only=which)[which]
         if len(_LOOP_CACHE) >= 64:
             _LOOP_CACHE.pop(next(iter(_LOOP_CACHE)))
         _LOOP_CACHE[key] = (loop, margins(loop))
@@ -72,22 +87,40 @@ def check_stability(p, axial, changed=None):
 def check_margin(p, axial, changed=None, limit=None, details=None):
     """The acceptance of a law by its margin (ISO 14839-3), one path for every linear
     law (cascade, pid, three_loop, lti): the computed peak |S| of every axis of this
-    controller, with ideal probes, must stay below ``limit`` (``margin.peak_limit``);
-    ParameterError naming the (changed) parameters, the axis, the peak and its zone
-    otherwise. Returns the worst peak (None for Voronkov's saturating law); ``details``
-    ([] first) gets the per-axis margins."""
-    from amb_ros.analysis.sensitivity import zone
+    controller, with ideal probes, must stay below ``limit`` (``margin.peak_limit``) at
+    every speed of ``judged_speeds``; ParameterError naming the (changed) parameters,
+    the speed, the axis, the peak and its zone otherwise. Returns the worst peak over
+    the speeds (None for Voronkov's saturating law); ``details`` ([] first) gets the
+    per-axis margins at the range's lowest speed (at rest by default)."""
     if not kind_of(p).linear_loop:
         return None
     limit = p['margin.peak_limit'] if limit is None else limit
-    _, ms = loop_and_margins(p, axial)
-    if details is not None:
-        details[:] = ms
+    worst = None
+    speeds = judged_speeds(p, axial)
+    for speed in speeds:
+        _, ms = loop_and_margins(p, axial, speed)
+        if details is not None and speed == speeds[0]:
+            details[:] = ms
+        _judge(p, changed, limit, ms, speed)
+        peak = max(m['peak'] for m in ms)
+        worst = peak if worst is None else max(worst, peak)
+    return worst
+
+
+def _judge(p, changed, limit, ms, speed):
+    """ParameterError when an axis of ``ms`` (the margins at ``speed``) is unstable or its
+    peak reaches ``limit``."""
+    from amb_ros.analysis.sensitivity import zone
+    from amb_ros.analysis.speedmap import RPM
     bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
+    at = '' if speed == 0.0 else 'at %.0f rpm (%.1f rad/s, margin.speed_range) ' % (
+        speed * RPM, speed)
     if bad:
         m = max(bad, key=lambda m: m.get('peak', math.inf))
         if not m['stable']:
-            what = 'the sampled loop is unstable'
+            lost = [x['axis'] for x in bad if not x['stable']]
+            what = 'the sampled loop is unstable (spectral radius %.4f; %s %s)' % (
+                m['spectral_radius'], 'axis' if len(lost) == 1 else 'axes', ', '.join(lost))
         else:
             # every axis at the worst peak (the four radial axes of a symmetric
             # machine are one: naming one of them would say less than the truth)
@@ -98,8 +131,7 @@ def check_margin(p, axial, changed=None, limit=None, details=None):
                              'has' if len(same) == 1 else 'have', m['peak'], m['peak_db'],
                              m['f_peak_hz'], zone(m['peak']))
         raise _refused(p, changed, 'values that keep every axis\'s peak |S| below '
-                       'margin.peak_limit = %g: with these, %s' % (limit, what))
-    return max(m['peak'] for m in ms)
+                       'margin.peak_limit = %g: with these, %s%s' % (limit, at, what))
 
 
 def accept(p, axial, changed=None, details=None, refusals=None):

@@ -1,0 +1,96 @@
+"""The margin over the speed range: ISO 14839-3 judges the peak sensitivity over the
+machine's operating range, and gyroscopics (and, on a flexible rotor, the backward
+and forward bending modes) move the peak |S| with the spin speed. Per axis, the peak
+|S|, its frequency and its zone at each speed, from the implemented sampled loop at
+that speed (``analysis.sensitivity.loops``); the figure apart (``speed_map_plot``).
+"""
+import math
+
+import numpy as np
+
+from amb_ros.analysis.sensitivity import AXIS_NAMES, ZONE_LIMITS, margins
+
+RPM = 60.0 / (2.0 * math.pi)          # rpm per rad/s
+
+
+def speed_range(lo, hi, n, top):
+    """The ``n`` spin speeds [rad/s] evenly over [lo, hi], ``hi`` < 0 standing for ``top``
+    (the config's spin.speed); one speed where the range is a point."""
+    hi = top if hi < 0 else hi
+    if hi <= lo or n <= 1:
+        return np.array([float(lo)])
+    return np.linspace(lo, hi, int(n))
+
+
+def margins_over_speed(loops_at, speeds, limits=ZONE_LIMITS, f=None):
+    """[{'speed_rad_s', 'axes': [margins per axis]}] at each of ``speeds`` [rad/s]:
+    ``loops_at(speed)`` gives that speed's {'axial'|'radial': Loop} (either may be
+    missing), each judged by ``analysis.sensitivity.margins``."""
+    rows = []
+    for w in speeds:
+        lp = loops_at(float(w))
+        ms = [m for key in ('axial', 'radial') if lp.get(key) is not None
+              for m in margins(lp[key], limits, f)]
+        rows.append({'speed_rad_s': float(w), 'axes': ms})
+    return rows
+
+
+def speed_map(rows):
+    """{axis: {'peak', 'f_peak_hz', 'zone'}: a value per speed} of ``margins_over_speed``
+    (an unstable loop: peak inf, no frequency, zone 'unstable'), the axes in z, xa, ya,
+    xb, yb order."""
+    out = {}
+    for r in rows:
+        for m in r['axes']:
+            a = out.setdefault(m['axis'], {'peak': [], 'f_peak_hz': [], 'zone': []})
+            a['peak'].append(m['peak'] if m['stable'] else math.inf)
+            a['f_peak_hz'].append(m['f_peak_hz'] if m['stable'] else None)
+            a['zone'].append(m['zone'] if m['stable'] else 'unstable')
+    return {k: out[k] for k in AXIS_NAMES if k in out}
+
+
+def first_lost(rows, limit):
+    """(speed [rad/s], the worst axis's margins there) at the lowest speed where an axis
+    is unstable or its peak |S| reaches ``limit``; None where the margin holds at every
+    speed."""
+    for r in rows:
+        bad = [m for m in r['axes'] if not m['stable'] or m['peak'] >= limit]
+        if bad:
+            return r['speed_rad_s'], max(bad, key=lambda m: m['peak'] if m['stable']
+                                         else math.inf)
+    return None
+
+
+def speed_map_plot(path, rows, limits=ZONE_LIMITS, title=None):
+    """``path`` (PNG): each axis's peak |S| over the speed [rpm] on the ISO 14839-3 zone
+    bands (A green, B yellow, C orange, D red); an unstable loop as a cross at the top."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    m = speed_map(rows)
+    rpm = np.array([r['speed_rad_s'] for r in rows]) * RPM
+    finite = [p for a in m.values() for p in a['peak'] if math.isfinite(p)]
+    top = max([limits[2] * 1.2] + [1.1 * p for p in finite])
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    edges = [1.0] + list(limits) + [top]
+    for z, lo, hi, c in zip('ABCD', edges[:-1], edges[1:],
+                            ('#c8e6c9', '#fff9c4', '#ffe0b2', '#ffcdd2')):
+        ax.axhspan(lo, hi, color=c, lw=0)
+        ax.text(rpm[0], math.sqrt(lo * hi) if z != 'D' else lo, ' zone %s' % z, va='center',
+                fontsize=8)
+    for j, (axis, a) in enumerate(m.items()):
+        p = np.array(a['peak'], dtype=float)
+        ok = np.isfinite(p)
+        ax.plot(rpm[ok], p[ok], 'o-', ms=3, lw=1, color='C%d' % j, label=axis)
+        if (~ok).any():
+            ax.plot(rpm[~ok], np.full((~ok).sum(), top * 0.97), 'x', ms=8, color='C%d' % j)
+    ax.set_ylim(1.0, top)
+    ax.set_xlabel('spin speed [rpm]')
+    ax.set_ylabel('peak |S| (x: unstable)')
+    ax.set_title(title or 'peak sensitivity over the speed range (ISO 14839-3)')
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=5, fontsize=8, loc='lower right')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return str(path)
