@@ -73,12 +73,8 @@ def test_the_dearest_figures_are_shared_out_first():
     assert split(todo[:1], 2) == [[0]]
 
 
-def test_two_workers_where_two_cores_are_free(monkeypatch):
-    monkeypatch.setattr(os, 'cpu_count', lambda: 2)
-    monkeypatch.setattr(os, 'getloadavg', lambda: (0.2, 0.0, 0.0))
+def test_two_cores_where_there_are_two(monkeypatch):
+    monkeypatch.setattr(os, 'cpu_count', lambda: 8)
     assert default_workers() == 2
-    monkeypatch.setattr(os, 'getloadavg', lambda: (3.0, 0.0, 0.0))
-    assert default_workers() == 1
     monkeypatch.setattr(os, 'cpu_count', lambda: 1)
-    monkeypatch.setattr(os, 'getloadavg', lambda: (0.0, 0.0, 0.0))
     assert default_workers() == 1

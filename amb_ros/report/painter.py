@@ -23,15 +23,10 @@ COST = {'orbits': 5.0, 'plot_whirl': 3.0, 'channels': 2.0, 'positions': 1.0}  # 
 
 
 def default_workers():
-    """Two cores where two are free, else one: the second draws half the figures at
-    once on an idle core, but on a busy machine it only adds to the work (the
-    one-minute load average against the cores)."""
-    cores = os.cpu_count() or 1
-    try:
-        load = os.getloadavg()[0]
-    except OSError:
-        load = 0.0
-    return 2 if cores >= 2 and load < cores - 0.5 else 1
+    """Two cores where there are two: the second draws half the figures at once, and
+    on a busy machine costs no more than one (it is forked after the import: the same
+    work, shared)."""
+    return min(2, os.cpu_count() or 1)
 
 
 def split(todo, n):
@@ -150,22 +145,24 @@ def draw_on(todo, workers):
 
 
 def warm():
-    """matplotlib imported and each kind of figure drawn once on a made-up short run
-    (fonts loaded, the first costs of text, paths and the PNG writer paid) while the
-    run steps: the forked children inherit it all."""
-    import tempfile
+    """matplotlib imported and a small figure drawn once (fonts loaded, the first costs
+    of text and of the PNG writer paid) while the run steps: the forked children
+    inherit it. No more than that: the painter must be ready when the run ends."""
+    import io
 
     import numpy as np
 
     from amb_ros.report import plots
-    n = 400
-    t = np.arange(n) * 1e-4
-    X = 1e-5 * np.sin(np.outer(t, [50.0, 60.0, 70.0, 80.0, 90.0]) * 2 * np.pi)
-    I = np.ones((n, 10)) + X[:, :1]
-    with tempfile.TemporaryDirectory() as d:
-        plots.draw(plots.jobs(d, t, ['z', 'xa', 'ya', 'xb', 'yb'], X, np.zeros(5),
-                              ['c%d' % j for j in range(10)], I, t, I[:, :2], I[:, 2:],
-                              2.5e-4, False, whirl=False))
+    plt = plots._pyplot()
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot(np.arange(3.0), label='x [um]')
+    ax.fill_between(np.arange(3.0), 0.0, 1.0)
+    ax.set_xlabel('t [s]')
+    ax.set_title('warm')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(io.BytesIO(), format='png', dpi=50)
+    plt.close(fig)
 
 
 def main():
