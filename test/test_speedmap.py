@@ -160,3 +160,24 @@ def test_a_bad_margin_speed_range_names_the_parameter(tmp_path, value):
     with pytest.raises(ConfigError) as e:
         load_stack(overlay(tmp_path, 'bad.yaml', {'margin.speed_range': value}))
     assert 'margin.speed_range' in str(e.value) and 'allowed' in str(e.value)
+
+
+def test_the_report_shows_the_margin_over_the_speed_range(tmp_path):
+    """amb-analyze report of a run that spins: a row per judged speed, its verdict and
+    the figure; of one at rest, a note that the rest is the whole range."""
+    from amb_ros.analyze.report import figures, render_html, report_data
+    from amb_ros.run import params_file
+    for name, cfg, rows in (('spins', load_stack(DEFAULT), 5),
+                            ('rest', load_stack(FLEXIBLE), 0)):
+        run = tmp_path / name
+        run.mkdir()
+        params_file(cfg, run, True)
+        d = report_data(str(run))
+        page = render_html(d, figures(d))
+        if rows:
+            table = page.split('id="speed_margins"', 1)[1].split('</table>', 1)[0]
+            assert table.count('<tr><td>') == rows
+            assert len(d['speeds']) == rows and 'the margin holds over the range' in page
+            assert 'alt="peak sensitivity over the speed range"' in page
+        else:
+            assert d['speeds'] is None and 'the rest alone' in page

@@ -3,7 +3,8 @@ page (figures embedded as PNG data), computed apart from drawn: ``report_data``
 gathers the figures of merit, ``render_html`` lays them out.
 
 Per swept axis the measured and computed |S| with the ISO 14839-3 zone lines and
-verdict; every axis's computed margins; the identified ks and ki against the model's;
+verdict; every axis's computed margins, and over the speed range the acceptance
+judges; the identified ks and ki against the model's;
 the ISO 14839-2 orbit zone; the 1x (unbalance) response; the trips, faults and a
 stopped sweep; where the machine is not its model.
 """
@@ -56,6 +57,7 @@ def report_data(run, coherence=COHERENCE):
             if m['stable']:
                 i = lp.axes.index(('z', 'xa', 'ya', 'xb', 'yb').index(m['axis']))
                 out['curves'][m['axis']] = lp.S(f)[:, i, i]
+    out['speeds'] = _over_speed(cfg, out['zone_limits'], f)
     swept = any(cfg[k]['injection.axis'] for k in ('axial_controller', 'radial_controller'))
     out['sweep'] = out['identified'] = None
     out['notes'] = []
@@ -84,6 +86,21 @@ def _identified_curve(cfg, ident, f):
     key = 'axial_controller' if ident['bearing'] == 'axial_bearing' else 'radial_controller'
     return BearingModel(cfg, key, ident['axis'], ident['speed_rad_s']).S(
         (ident['k'], ident['gap_m']), f)
+
+
+def _over_speed(cfg, limits, f):
+    """The margin over the radial controller's ``margin.speed_range`` (its
+    ``margin.speed_points`` speeds, the loops as run: ``analysis.speedmap``), as the
+    acceptance judges it; None where the range is the rest alone."""
+    from amb_ros import stack
+    from amb_ros.analysis.speedmap import margins_over_speed, speed_range
+    r, p = cfg['radial_controller'], cfg['plant']
+    speeds = speed_range(*r['margin.speed_range'], r['margin.speed_points'], p['spin.speed'])
+    if len(speeds) < 2:
+        return None
+    return margins_over_speed(lambda w: stack.loops_as_run(
+        cfg['axial_controller'], cfg['radial_controller'], w, cfg['sensors'],
+        substeps=p['substeps']), speeds, limits, f)
 
 
 # ------------------------------------------------------------------ figures
@@ -142,6 +159,11 @@ def figures(d):
     ax.legend(fontsize=8, ncol=5)
     fig.tight_layout()
     out['all_axes'] = _png(fig)
+    if d.get('speeds'):
+        from amb_ros.analysis.speedmap import speed_map_plot
+        buf = io.BytesIO()
+        speed_map_plot(buf, d['speeds'], d['zone_limits'])
+        out['speeds'] = base64.b64encode(buf.getvalue()).decode('ascii')
     for name in ('orbit', 'positions', 'voltages'):
         path = os.path.join(d['run'], 'plots', name + '.png')
         if os.path.isfile(path):
@@ -172,6 +194,31 @@ def _zone(z):
 
 def _num(v, fmt='%.3g'):
     return '-' if v is None else fmt % v
+
+
+def _speed_section(add, d, figs):
+    """The margin over the speed range: per speed the worst axis, its peak and zone."""
+    from amb_ros.analysis.speedmap import RPM, first_lost
+    add('<h3 id="speeds">Over the speed range</h3>')
+    rows = d.get('speeds')
+    if not rows:
+        add('<p class="note">the run does not spin (margin.speed_range is the rest '
+            'alone): the margins above are the whole range</p>')
+        return
+    add('<table id="speed_margins"><tr><th>speed [rpm]</th><th>worst axis</th>'
+        '<th>peak |S|</th><th>zone</th></tr>')
+    for r in rows:
+        m = max(r['axes'], key=lambda m: m['peak'] if m['stable'] else float('inf'))
+        add('<tr><td>%.0f</td><td>%s</td><td>%s</td><td>%s</td></tr>' % (
+            r['speed_rad_s'] * RPM, _e(m['axis']), '%.2f' % m['peak'] if m['stable']
+            else 'UNSTABLE', _zone(m['zone']) if m['stable'] else _zone('D')))
+    add('</table>')
+    lost = first_lost(rows, d['zone_limits'][1])
+    add('<p>%s</p>' % ('the margin holds over the range' if lost is None else
+                       'the margin is lost from %.0f rpm on (axis %s)' % (
+                           lost[0] * RPM, _e(lost[1]['axis']))))
+    add('<img alt="peak sensitivity over the speed range" src="data:image/png;base64,%s">'
+        % figs['speeds'])
 
 
 def render_html(d, figs):
@@ -223,6 +270,7 @@ def render_html(d, figs):
                 _zone(m['zone'])))
     add('</table><img alt="computed sensitivity of every axis" '
         'src="data:image/png;base64,%s">' % figs['all_axes'])
+    _speed_section(add, d, figs)
     idf = d['identified']
     add('<h2 id="identification">Identified parameters</h2>')
     if idf is not None:
