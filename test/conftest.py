@@ -42,7 +42,7 @@ def ros_context():
 # depth), names one of _GRAPH, or it takes the `ros_context` fixture. `./amb test` runs
 # both; `./amb test -m core` only what needs no middleware.
 _GRAPH = ('rclpy', 'InProcessStack', 'amb_ros.run', 'subprocess', 'param_client',
-          'amb_ros.nodes', 'Node(')
+          'amb_ros.nodes', 'Node(', 'run_stack')         # test_stack's graph runs
 _modules = {}
 
 
