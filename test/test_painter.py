@@ -55,7 +55,7 @@ def test_a_dead_painter_s_figures_are_drawn_here_and_closing_ends_it(tmp_path):
 
 
 def test_a_job_that_fails_in_the_painter_fails_here_as_it_would_alone(tmp_path):
-    bad = [('positions', (str(tmp_path), np.arange(3.0), ['z'], np.zeros((4, 1)), 1.0,
+    bad = [('positions', (str(tmp_path), (np.arange(3.0), np.zeros((4, 1)), None), ['z'],
                           False))]            # 3 times, 4 samples: matplotlib refuses
     with pytest.raises(ValueError):
         plots.draw(bad)
@@ -78,3 +78,29 @@ def test_two_cores_where_there_are_two(monkeypatch):
     assert default_workers() == 2
     monkeypatch.setattr(os, 'cpu_count', lambda: 1)
     assert default_workers() == 1
+
+
+def test_what_the_painter_is_handed_does_not_grow_with_the_run(tmp_path):
+    """The jobs carry what the figures draw (each pixel column's extremes, each distinct
+    orbit segment), not the run: ten times the samples, about the same bytes."""
+    import pickle
+
+    def size(n):
+        t = np.arange(n) * 1e-4
+        X = 1e-4 + 5e-6 * np.sin(2 * np.pi * 50 * t)[:, None] * np.ones((1, 5))
+        X[:, 2] = 1e-4 + 5e-6 * np.cos(2 * np.pi * 50 * t)
+        X[:, 4] = X[:, 2]
+        I = 1.0 + X * 1e3
+        I = np.hstack([I, I])
+        todo = plots.jobs(tmp_path, t, ['z', 'xa', 'ya', 'xb', 'yb'], X, np.full(5, 1e-4),
+                          ['c%d' % j for j in range(10)], I, t, I[:, :2], I[:, 2:], 2.5e-4,
+                          False)
+        return len(pickle.dumps(todo)), X.nbytes + 2 * I.nbytes
+    small, _ = size(20_000)
+    large, raw = size(200_000)
+    assert large < 1.2 * small and large < 0.05 * raw, (small, large, raw)
+    files = plots.draw(plots.jobs(tmp_path, np.arange(10) * 1e-4, list('zabcd'),
+                                  np.zeros((10, 5)), np.zeros(5), ['c%d' % j for j in range(10)],
+                                  np.ones((10, 10)), np.arange(10) * 1e-4, np.ones((10, 2)),
+                                  np.ones((10, 8)), 2.5e-4, False))
+    assert len(files) == 4                     # a run shorter than the pixels: drawn whole

@@ -23,16 +23,24 @@ def envelope(t, Y, width=WIDTH):
     return t[:m].reshape(width, per).mean(axis=1), cols.min(axis=1), cols.max(axis=1)
 
 
-def lines(ax, t, Y, labels, scale=1.0, lw=0.8):
-    """Each channel of Y over t: a line, or, where there are more samples than pixel
-    columns, the band between each column's extremes (the picture every sample would
-    give, drawn as one polygon per channel instead of thousands of strokes)."""
-    te, lo, hi = envelope(t, Y)
+def decimated(t, Y, width=WIDTH):
+    """What a time plot draws of (t, Y): (t, Y, None) as it is where it has no more than
+    two samples a pixel column, else ``envelope``'s (t, lo, hi): a few thousand numbers
+    a channel however long the run (the painter is handed these, not the run)."""
+    te, lo, hi = envelope(t, Y, width)
+    return (t, Y, None) if lo is None else (te, lo, hi)
+
+
+def lines(ax, series, labels, lw=0.8):
+    """Each channel of ``decimated``'s (t, Y, None): a line; or of its (t, lo, hi): the
+    band between each pixel column's extremes (the picture every sample would give,
+    drawn as one polygon per channel instead of thousands of strokes)."""
+    t, lo, hi = series
     for j, label in enumerate(labels):
-        if lo is None:
-            ax.plot(t, scale * Y[:, j], lw=lw, label=label)
+        if hi is None:
+            ax.plot(t, lo[:, j], lw=lw, label=label)
         else:
-            ax.fill_between(te, scale * lo[:, j], scale * hi[:, j], lw=lw / 2, label=label,
+            ax.fill_between(t, lo[:, j], hi[:, j], lw=lw / 2, label=label,
                             color='C%d' % j, edgecolor='C%d' % j)
 
 
@@ -68,19 +76,25 @@ def strokes(seg):
 def jobs(plots_dir, t, names, X, sp, cnames, I, tv, Va, Vr, c_r, linear, whirl=False):
     """The run's figures as (function name in this module, arguments) pairs, each one
     PNG: drawn in this process by ``draw`` or beside it by ``report.painter.Painters``
-    (the same functions either way)."""
+    (the same functions either way). The arguments are what the figures draw (the time
+    series ``decimated``, the orbits' distinct segments), bounded whatever the run's
+    length, but for the whirl of a run with the contact model."""
     d = str(plots_dir)
     s = 1.0 if linear else 1e6
-    out = [('positions', (d, t, names[:5], X[:, :5], s, linear))]
+    out = [('positions', (d, decimated(t, s * X[:, :5]), names[:5], linear))]
     if len(I):
-        out.append(('channels', (d, t[:len(I)], I, cnames, 'coil current [A]',
+        out.append(('channels', (d, decimated(t[:len(I)], I), cnames, 'coil current [A]',
                                  'currents.png')))
     if len(Va) and len(Vr):
         n = min(len(Va), len(Vr))
-        out.append(('channels', (d, tv[:n], np.hstack([Va[:n], Vr[:n]]), cnames,
+        out.append(('channels', (d, decimated(tv[:n], np.hstack([Va[:n], Vr[:n]])), cnames,
                                  'coil voltage [V]', 'voltages.png')))
-    out.append(('orbits', (d, t, names, X, sp, c_r, linear)))
-    if whirl:
+    tail = slice(max(0, len(t) - max(2, len(t) // 10)), None)     # the last 10 % of the run
+    paths = [(trace(s * X[:, jx], s * X[:, jy]),
+              trace(s * (X[tail, jx] - sp[jx]), s * (X[tail, jy] - sp[jy])))
+             for jx, jy in ((1, 2), (3, 4))]
+    out.append(('orbits', (d, names, paths, sp, c_r, linear)))
+    if whirl:                      # the turns are counted through the whole run
         out.append(('plot_whirl', (d, t, X, c_r)))
     return out
 
@@ -117,11 +131,11 @@ def _save(fig, plots_dir, name, fixed=False):
     return str(f)
 
 
-def positions(plots_dir, t, names, X, s, linear):
+def positions(plots_dir, series, names, linear):
     """``positions.png``: the five bearing axes over time (um, or as simulated for the
-    linear model)."""
+    linear model), ``series`` as ``decimated`` gives them."""
     fig, ax = _pyplot().subplots(figsize=(9, 4.5))
-    lines(ax, t, X, names, s)
+    lines(ax, series, names)
     ax.set_xlabel('t [s]')
     ax.set_ylabel('position' + ('' if linear else ' [um]'))
     ax.legend(ncol=5, loc='upper right')
@@ -129,10 +143,10 @@ def positions(plots_dir, t, names, X, s, linear):
     return _save(fig, plots_dir, 'positions.png', fixed=True)
 
 
-def channels(plots_dir, t, Y, names, ylabel, name):
-    """``name``: each coil's current or voltage over time."""
+def channels(plots_dir, series, names, ylabel, name):
+    """``name``: each coil's current or voltage over time (``decimated``)."""
     fig, ax = _pyplot().subplots(figsize=(9, 4.5))
-    lines(ax, t, Y, names[:Y.shape[1]], lw=0.7)
+    lines(ax, series, names[:series[1].shape[1]], lw=0.7)
     ax.set_xlabel('t [s]')
     ax.set_ylabel(ylabel)
     ax.legend(ncol=5, fontsize=8, loc='upper right')
@@ -140,17 +154,18 @@ def channels(plots_dir, t, Y, names, ylabel, name):
     return _save(fig, plots_dir, name, fixed=True)
 
 
-def orbits(plots_dir, t, names, X, sp, c_r, linear):
+def orbits(plots_dir, names, paths, sp, c_r, linear):
     """``orbit.png``: each radial bearing's orbit over the whole run (with the backup
-    bearing's clearance and the setpoint) and over its last 10 % about the setpoint."""
+    bearing's clearance and the setpoint) and over its last 10 % about the setpoint;
+    ``paths``: per bearing the two ``trace`` segment sets."""
     s = 1.0 if linear else 1e6
     unit = '' if linear else ' [um]'
     fig, axs = _pyplot().subplots(2, 2, figsize=(9, 9))
     th = np.linspace(0, 2 * np.pi, 361)
-    tail = slice(max(0, len(t) - max(2, len(t) // 10)), None)     # the last 10 % of the run
-    for col, (jx, jy, b) in enumerate(((1, 2, 'A'), (3, 4, 'B'))):
+    for col, ((jx, jy, b), (whole, last)) in enumerate(zip(((1, 2, 'A'), (3, 4, 'B')),
+                                                           paths)):
         ax = axs[0, col]
-        ax.plot(*strokes(trace(s * X[:, jx], s * X[:, jy])), lw=0.5, color='C0')
+        ax.plot(*strokes(whole), lw=0.5, color='C0')
         if not linear:
             ax.plot(s * c_r * np.cos(th), s * c_r * np.sin(th), 'k--', lw=0.8,
                     label='backup bearing')
@@ -158,8 +173,7 @@ def orbits(plots_dir, t, names, X, sp, c_r, linear):
             ax.legend(fontsize=8, loc='upper right')
         ax.set_title('bearing %s: the whole run' % b)
         zoom = axs[1, col]
-        zoom.plot(*strokes(trace(s * (X[tail, jx] - sp[jx]), s * (X[tail, jy] - sp[jy]))),
-                  lw=0.5, color='C0')
+        zoom.plot(*strokes(last), lw=0.5, color='C0')
         zoom.set_title('bearing %s: last 10 %%, about the setpoint' % b)
         for a in (ax, zoom):
             a.set_aspect('equal')
