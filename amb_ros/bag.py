@@ -310,6 +310,12 @@ class BagWriter:
             if pos > _CHUNK_BYTES and not self._cut(n - i):
                 return
 
+    def write_values(self, topic, codec, stamps, fields, times):
+        """JointState messages given by their values, ``codec`` (``cdr.JointStateCodec``)
+        encoding them: ``write_block`` of ``codec.encode_block(stamps, *fields)``
+        (``kept.MemoryBag`` keeps the values without the bytes)."""
+        self.write_block(topic, codec.encode_block(stamps, *fields), times)
+
     def write_block(self, topic, payloads, times):
         """``write_batch`` of messages of one length at once: ``payloads`` uint8 (m, size),
         ``times`` int (m,) the log times [ns]. The same records and chunk cuts as

@@ -204,10 +204,11 @@ class MemoryBag:
         self.count[topic] += len(payloads)
         self.kept.add_block(topic, payloads, times)
 
-    def write_arrays(self, topic, stamps, fields, names):
-        """``write_block`` of messages given by their values (``Kept.add_arrays``)."""
+    def write_values(self, topic, codec, stamps, fields, times):
+        """``BagWriter.write_values``: the values kept as they are (``Kept.add_arrays``),
+        never encoded."""
         self.count[topic] += len(stamps)
-        self.kept.add_arrays(topic, stamps, fields, names)
+        self.kept.add_arrays(topic, stamps, fields, codec.names)
 
     def close(self):
         pass

@@ -159,16 +159,13 @@ class CoreStack:
             topic = self._record['clock']
             self._flush_topic(topic)
             self.bag.write_block(topic, clock_block(ns[clock]), log0[clock] + base[clock] + 1)
-        values = getattr(self.bag, 'write_arrays', None)     # in memory: no bytes
         for idx, key in enumerate(order):
             topic = self._record[key]
             self._flush_topic(topic)
             fields = [None if c is None else rows[:, c[0]:c[1]] for c in cols[key]]
-            if values is not None:
-                values(topic, ns, fields, self.codecs[key].names)
-                continue
-            self.bag.write_block(topic, self.codecs[key].encode_block(ns, *fields),
-                                 log0 + base + clock + idx + 1)
+            # encoded into the bag, or kept as values by a MemoryBag (no bytes)
+            self.bag.write_values(topic, self.codecs[key], ns, fields,
+                                  log0 + base + clock + idx + 1)
         self._seq += int(per.sum())
 
     def _flush_topic(self, topic):
