@@ -135,6 +135,13 @@ def test_a_live_set_is_judged_over_the_speed_range_with_the_speed_named(tmp_path
         assert r.reason.startswith('/radial_controller: margin.speed_range = ')
         assert 'rpm' in r.reason and 'rad/s' in r.reason and 'axes xa' in r.reason, r.reason
         assert list(ctl.get_parameter('margin.speed_range').value) == [0.0, 200.0]
+        for bad in ([float('nan'), 100.0], [0.0, float('inf')], [300.0, 100.0]):
+            r = ctl.set_parameters([Parameter('margin.speed_range', value=bad)])[0]
+            assert not r.successful and 'margin.speed_range' in r.reason, r.reason
+            assert 'allowed' in r.reason and '\n' not in r.reason, r.reason
+        r = ctl.set_parameters([Parameter('margin.speed_points', value=0)])[0]
+        assert not r.successful and 'margin.speed_points' in r.reason, r.reason
+        assert list(ctl.get_parameter('margin.speed_range').value) == [0.0, 200.0]
         r = ctl.set_parameters([Parameter('margin.speed_range', value=[0.0, 150.0])])[0]
         assert r.successful, r.reason
     finally:
@@ -155,11 +162,18 @@ def test_a_bad_speed_range_is_one_line_and_exit_2(args, words):
 
 
 @pytest.mark.core
-@pytest.mark.parametrize('value', ['[5.0, 1.0]', '[-1.0, 100.0]', '[0.0]', '[0.0, 2.0e+5]'])
-def test_a_bad_margin_speed_range_names_the_parameter(tmp_path, value):
+@pytest.mark.parametrize('key, value', [
+    ('margin.speed_range', '[5.0, 1.0]'), ('margin.speed_range', '[-1.0, 100.0]'),
+    ('margin.speed_range', '[0.0]'), ('margin.speed_range', '[0.0, 2.0e+5]'),
+    ('margin.speed_range', '[.nan, 100.0]'), ('margin.speed_range', '[0.0, .inf]'),
+    ('margin.speed_range', 'fast'), ('margin.speed_points', '0'),
+    ('margin.speed_points', '102'), ('margin.speed_points', '2.5'),
+    ('margin.speed_points', '.nan')])
+def test_a_bad_margin_speed_parameter_is_one_line_naming_it(tmp_path, key, value):
     with pytest.raises(ConfigError) as e:
-        load_stack(overlay(tmp_path, 'bad.yaml', {'margin.speed_range': value}))
-    assert 'margin.speed_range' in str(e.value) and 'allowed' in str(e.value)
+        load_stack(overlay(tmp_path, 'bad.yaml', {key: value}))
+    msg = str(e.value)
+    assert key in msg and 'allowed' in msg and '\n' not in msg, msg
 
 
 def test_the_report_shows_the_margin_over_the_speed_range(tmp_path):
