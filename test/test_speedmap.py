@@ -49,7 +49,6 @@ def radial_margins(cfg, w, as_run=True):
                                            only='radial')['radial'])
 
 
-@pytest.mark.core
 def test_the_speeds_of_a_range():
     assert speed_range(0.0, -1.0, 5, 1570.8).tolist() == pytest.approx(
         [0.0, 392.7, 785.4, 1178.1, 1570.8])
@@ -58,7 +57,6 @@ def test_the_speeds_of_a_range():
     assert speed_range(100.0, 300.0, 1, 1570.8).tolist() == [100.0]
 
 
-@pytest.mark.core
 def test_the_default_rotor_holds_zone_a_over_its_speed_range(tmp_path):
     """Each speed's row is the loop at that speed (the sensors as configured), rpm and
     rad/s agree, and the rigid default rotor stays in zone A up to its 15,000 rpm."""
@@ -148,7 +146,6 @@ def test_a_live_set_is_judged_over_the_speed_range_with_the_speed_named(tmp_path
         st.close()
 
 
-@pytest.mark.core
 @pytest.mark.parametrize('args, words', [
     (('--speeds-rpm', '5000:1000:3'), '--speeds-rpm'),
     (('--speeds-rpm', '0:1000:1'), '--speeds-rpm'),
@@ -161,7 +158,6 @@ def test_a_bad_speed_range_is_one_line_and_exit_2(args, words):
     assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr
 
 
-@pytest.mark.core
 @pytest.mark.parametrize('key, value', [
     ('margin.speed_range', '[5.0, 1.0]'), ('margin.speed_range', '[-1.0, 100.0]'),
     ('margin.speed_range', '[0.0]'), ('margin.speed_range', '[0.0, 2.0e+5]'),
