@@ -49,6 +49,11 @@ def speed_map(rows):
     return {k: out[k] for k in AXIS_NAMES if k in out}
 
 
+def worst(ms):
+    """The worst axis of margins ``ms``: an unstable one, else the highest peak |S|."""
+    return max(ms, key=lambda m: m['peak'] if m['stable'] else math.inf)
+
+
 def first_lost(rows, limit):
     """(speed [rad/s], the worst axis's margins there) at the lowest speed where an axis
     is unstable or its peak |S| reaches ``limit``; None where the margin holds at every
@@ -56,8 +61,7 @@ def first_lost(rows, limit):
     for r in rows:
         bad = [m for m in r['axes'] if not m['stable'] or m['peak'] >= limit]
         if bad:
-            return r['speed_rad_s'], max(bad, key=lambda m: m['peak'] if m['stable']
-                                         else math.inf)
+            return r['speed_rad_s'], worst(bad)
     return None
 
 

@@ -93,9 +93,10 @@ def _over_speed(cfg, limits, f):
     ``margin.speed_points`` speeds, the loops as run: ``analysis.speedmap``), as the
     acceptance judges it; None where the range is the rest alone."""
     from amb_ros import stack
-    from amb_ros.analysis.speedmap import margins_over_speed, speed_range
-    r, p = cfg['radial_controller'], cfg['plant']
-    speeds = speed_range(*r['margin.speed_range'], r['margin.speed_points'], p['spin.speed'])
+    from amb_ros.analysis.speedmap import margins_over_speed
+    from amb_ros.stack.acceptance import judged_speeds
+    p = cfg['plant']
+    speeds = judged_speeds(cfg['radial_controller'], False)
     if len(speeds) < 2:
         return None
     return margins_over_speed(lambda w: stack.loops_as_run(
@@ -198,7 +199,7 @@ def _num(v, fmt='%.3g'):
 
 def _speed_section(add, d, figs):
     """The margin over the speed range: per speed the worst axis, its peak and zone."""
-    from amb_ros.analysis.speedmap import RPM, first_lost
+    from amb_ros.analysis.speedmap import RPM, first_lost, worst
     add('<h3 id="speeds">Over the speed range</h3>')
     rows = d.get('speeds')
     if not rows:
@@ -208,7 +209,7 @@ def _speed_section(add, d, figs):
     add('<table id="speed_margins"><tr><th>speed [rpm]</th><th>worst axis</th>'
         '<th>peak |S|</th><th>zone</th></tr>')
     for r in rows:
-        m = max(r['axes'], key=lambda m: m['peak'] if m['stable'] else float('inf'))
+        m = worst(r['axes'])
         add('<tr><td>%.0f</td><td>%s</td><td>%s</td><td>%s</td></tr>' % (
             r['speed_rad_s'] * RPM, _e(m['axis']), '%.2f' % m['peak'] if m['stable']
             else 'UNSTABLE', _zone(m['zone']) if m['stable'] else _zone('D')))

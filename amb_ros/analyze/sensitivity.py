@@ -69,8 +69,8 @@ def speed_margins(a, cfg, axes, limits, starikov):
     import os
 
     from amb_ros import stack
-    from amb_ros.analysis.speedmap import RPM, first_lost, margins_over_speed, speed_map
-    from amb_ros.analysis.speedmap import speed_map_plot
+    from amb_ros.analysis.speedmap import (RPM, first_lost, margins_over_speed, speed_map,
+                                           speed_map_plot, worst)
     from amb_ros.analysis.sensitivity import frequency_grid
     from amb_ros.analyze.common import speed_grid
     if a.speeds and a.speeds_rpm:
@@ -94,9 +94,8 @@ def speed_margins(a, cfg, axes, limits, starikov):
            'speeds_rad_s': [r['speed_rad_s'] for r in rows],
            'speeds_rpm': [r['speed_rad_s'] * RPM for r in rows], 'zone_limits': limits,
            'axes': speed_map(rows),
-           'worst': max(({'speed_rad_s': r['speed_rad_s'], **m} for r in rows
-                         for m in r['axes']),
-                        key=lambda m: m['peak'] if m['stable'] else math.inf, default=None),
+           'worst': worst([{'speed_rad_s': r['speed_rad_s'], **m} for r in rows
+                           for m in r['axes']]) if any(r['axes'] for r in rows) else None,
            'zone_c_from': None if lost is None else {'speed_rad_s': lost[0], **lost[1]}}
     if a.png:
         os.makedirs(a.png, exist_ok=True)
@@ -108,6 +107,7 @@ def speed_margins(a, cfg, axes, limits, starikov):
 
 
 def _text_speeds(o):
+    from amb_ros.analysis.speedmap import RPM
     axes = list(o['axes'])
     lines = ['%s (%s rotor): peak |S| (ISO 14839-3 zone) over the speed range' % (
         o['bearing'], o['rotor']),
@@ -122,11 +122,11 @@ def _text_speeds(o):
     w = o['worst']
     if c is None:
         lines.append('the margin holds over the range: worst %.2f (zone %s) on %s at %.0f rpm'
-                     % (w['peak'], w['zone'], w['axis'], w['speed_rad_s'] * 60 / (2 * math.pi))
+                     % (w['peak'], w['zone'], w['axis'], w['speed_rad_s'] * RPM)
                      if w is not None else 'no axis')
     else:
         lines.append('the margin is lost from %.0f rpm (%.1f rad/s) on: axis %s %s' % (
-            c['speed_rad_s'] * 60 / (2 * math.pi), c['speed_rad_s'], c['axis'],
+            c['speed_rad_s'] * RPM, c['speed_rad_s'], c['axis'],
             'unstable' if not c['stable'] else 'peak |S| %.2f, zone %s' % (c['peak'],
                                                                             c['zone'])))
     lines.append('ISO 14839-3 zones by peak |S|: A < %g <= B < %g <= C < %g <= D' % tuple(
