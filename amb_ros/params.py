@@ -190,8 +190,8 @@ PLANT.add('min_subscribers', 0, 'before the first step, wait until /amb/rotor/st
 PLANT.add('listener_nodes', [''], 'with names: before the first step, also wait until each '
           'of these nodes (in this namespace) subscribes to /amb/rotor/state and every '
           'subscription listed is matched, so that a foreign reader there first never stands '
-          'in for one (amb-run --processes passes its listeners); [\'\'] (none): any '
-          'subscription counts',
+          'in for one (amb-run --processes adds its own listeners to these); [\'\'] '
+          '(none): any subscription counts',
           typ=list, check=lambda v: all(isinstance(x, str) and len(x) <= 255 for x in v),
           allowed='node names')
 PLANT.add('start_settle', 0.0, 'then keep re-publishing step 0 this long (wall s) so that '

@@ -23,6 +23,7 @@ from amb_ros.cdr import JointStateCodec
 from amb_ros.interfaces import JUDGED, TOPICS
 from amb_ros.nodes.common import QOS
 from amb_ros.nodes.tap import hidden_subscription
+from amb_ros.run.common import default_config
 
 DT_NS = 100_000                      # the default config's step
 STEPS = 6000                         # --duration 0.6
@@ -59,7 +60,13 @@ def run_forged(tmp_path, ns, kinds, processes=False):
     one forgery of each of ``kinds`` on every stepped topic, past BURST_AT a burst of
     BURST of the first kind. Returns (exit code, stdout, stderr, summary.json, sent per
     topic)."""
+    # the forger is a declared listener: step 0 waits until its reader of the state is
+    # matched, so its process is known to the stack's before the run begins, and its
+    # publishers, made once the start's check is past, match at once
+    extra = tmp_path / 'forger_listens.yaml'
+    extra.write_text('plant:\n  ros__parameters:\n    listener_nodes: [forger]\n')
     cmd = [sys.executable, '-m', 'amb_ros.run', '--duration', str(STEPS * DT_NS * 1e-9),
+           '--config', default_config(), '--config', str(extra),
            '--namespace', ns, '--out', str(tmp_path / 'runs'), '--record',
            str(tmp_path / 'bag'), '--quiet', '--no-plots'] + (['--processes'] if processes
                                                                 else [])
@@ -73,17 +80,17 @@ def run_forged(tmp_path, ns, kinds, processes=False):
         # the latest message of each stepped topic, taken without an executor from a
         # reader of depth 1: the forger keeps up with the loop however slow it is
         subs = {t: hidden_subscription(node, JointState, t, LATEST) for t in STEPPED}
-        pubs = {}            # made once the run has begun: its start would refuse them
+        pubs = {}            # made once the plant is up: the start's check would refuse them
         stage = 0
         while run.poll() is None:
             time.sleep(0.005)
             for t, sub in subs.items():
                 while (got := sub.handle.take_message(JointState, True)) is not None:
                     seen[t] = got[0]
-            if 'amb/rotor/state' not in seen:
-                continue
-            if not pubs:
+            if not pubs and ('plant', '/' + ns) in node.get_node_names_and_namespaces():
                 pubs = {t: node.create_publisher(JointState, t, QOS) for t in STEPPED}
+            if 'amb/rotor/state' not in seen or not pubs:
+                continue
             # every subscriber of the topic (the stack's, this node's) matched
             if len(seen) < len(STEPPED) or any(
                     p.get_subscription_count() < len(node.get_subscriptions_info_by_topic(

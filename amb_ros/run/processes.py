@@ -40,8 +40,11 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
     cfg = {k: dict(v) for k, v in cfg.items()}
     cfg['plant']['min_subscribers'] = n_subs
     # the listeners by name: a foreign reader of the state cannot open the plant's gate
-    cfg['plant']['listener_nodes'] = [n.name for n in NODES if n.listens and (
+    # (and those the config names: a user's own node that must see step 0)
+    own = [n.name for n in NODES if n.listens and (
         n.name != 'monitor' or monitor) and (n.name != 'recorder' or bag_dir is not None)]
+    declared = [x for x in cfg['plant'].get('listener_nodes', ['']) if x and x not in own]
+    cfg['plant']['listener_nodes'] = own + declared
     cfg['plant']['start_settle'] = 0.5
     path = params_file(cfg, run_dir, lockstep)
     names = [n for n in PROCESS_NODES if monitor or n != 'monitor']
