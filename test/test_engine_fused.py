@@ -51,31 +51,37 @@ def test_probe_errors_and_planes_are_the_stations(tmp_path):
 
 
 def test_the_compiled_cascade_is_the_python_one_on_a_pwm():
-    """loop_kernel._cascade against CascadeAxis.step on Starikov & Kostyukov's 12-bit
-    PWM three-loop law: the lift-off ramp, saturation both ways and the conditional
-    integration, value for value; its state back in the axis is the axis's."""
+    """analysis.cascade.cascade_update compiled (as engine.loop_kernel compiles it) on
+    numpy rows against the same function run as Python by CascadeAxis.step on its
+    lists, on Starikov & Kostyukov's 12-bit PWM three-loop law: the lift-off ramp,
+    saturation both ways and the conditional integration, value for value; the rows
+    back in the axis are the axis's."""
     import numpy as np
 
+    from amb_ros.analysis.cascade import A_SATURATED, cascade_update
     from amb_ros.analysis.starikov import ThreeLoopParams
     from amb_ros.control.laws import three_loop_law
-    from amb_ros.engine.packing import axis_arrays, axis_restore
-    from amb_ros.engine.loop_kernel import _cascade
+    from amb_ros.jit import compiled
+
+    @compiled
+    def step(A, G, x):
+        return cascade_update(A, G, x)
     P = ThreeLoopParams()
     make = lambda: three_loop_law(1, 1e-4, P.k_pwm, P.U, P.k_os, P.k_pd, P.T_pd, P.k_p,
                                   P.k_v, P.T_i, setpoints=[2e-5], ramp_time=0.01).axes[0]
     ref, ax = make(), make()
     assert ref.pwm_step > 0
-    A, G = axis_arrays(ax)
+    A, G = np.array(ax.A), np.array(ax.G)
     rng = np.random.default_rng(1)
     xs = np.concatenate([np.linspace(-2e-4, 0.0, 300), 1e-5 * rng.normal(size=300),
                          np.full(200, 3e-4), np.full(200, -3e-4)])
     sat = 0
     for x in xs:
-        assert _cascade(A, G, x) == ref.step(float(x))
-        assert bool(A[9]) == ref.saturated
+        assert step(A, G, x) == ref.step(float(x))
+        assert bool(A[A_SATURATED]) == ref.saturated
         sat += ref.saturated
     assert 0 < sat < len(xs)
-    axis_restore(ax, A)
+    ax.A[:] = A.tolist()
     assert (ax.ramp.k, ax.ramp.setpoint, ax.e_prev, ax.d1, ax.d2, ax.w) == (
         ref.ramp.k, ref.ramp.setpoint, ref.e_prev, ref.d1, ref.d2, ref.w)
 

@@ -110,7 +110,7 @@ def test_live_gains_and_a_restarted_law_hand_over_their_state(tmp_path):
 
     fast, ref, n, _ = _both(tmp_path, ['default.yaml'], 0.3, at=(1500, 2500), action=action)
     assert fast.radial.compiled_steps == n + 1
-    assert fast.radial.law.axes[0]._g == ref.radial.law.axes[0]._g
+    assert fast.radial.law.axes[0].G == ref.radial.law.axes[0].G
 
 
 def test_a_live_halt_is_the_stations(tmp_path):

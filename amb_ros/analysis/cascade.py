@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from amb_ros.errors import non_negative, positive
+from amb_ros.jit import jitable
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,95 @@ class CascadeGains:
 
     def with_(self, **kw):
         return replace(self, **kw)
+
+
+# ------------------------------------------------------------ the law's discrete update
+# One axis of the cascade as two rows of floats, each field named once here (the Python
+# law keeps them, engine.loop_kernel steps them compiled): its state A, the setpoint
+# ramp's fields first (an lti law's ramps have those alone), and its constants G.
+A_RAMP_STARTED, A_RAMP_START, A_RAMP_K, A_SETPOINT = 0, 1, 2, 3
+A_E_STARTED, A_E_PREV, A_D1, A_D2, A_W, A_SATURATED = 4, 5, 6, 7, 8, 9
+A_LAW_SATURATED = 10           # an lti law's own saturated flag, on its first axis
+N_STATE = 11
+G_KP, G_KI, G_KD, G_KDD, G_TAU, G_DT, G_U0, G_V_MIN, G_V_MAX, G_PWM_STEP = range(10)
+G_RAMP_STEPS, G_TARGET = 10, 11
+N_CONST = 12
+
+
+@jitable
+def ramp_next(A, G, x):
+    """The lift-off ramp's setpoint of this step (``control.cascade.SetpointRamp``): from
+    the first measurement ``x`` to G[G_TARGET] in G[G_RAMP_STEPS] steps, then the target."""
+    if A[A_RAMP_STARTED] == 0.0:
+        A[A_RAMP_STARTED], A[A_RAMP_START] = 1.0, x
+    k, n = A[A_RAMP_K], G[G_RAMP_STEPS]
+    if k < n:
+        A[A_SETPOINT] = A[A_RAMP_START] + k / n * (G[G_TARGET] - A[A_RAMP_START])
+    else:
+        A[A_SETPOINT] = G[G_TARGET]
+    A[A_RAMP_K] = k + 1.0
+    return A[A_SETPOINT]
+
+
+@jitable
+def cascade_update(A, G, x):
+    """One control period of one axis (the module's law, discrete as
+    ``control.cascade`` describes it): (v+, v-) from the measurement ``x``, the state
+    ``A`` moved on."""
+    e = x - ramp_next(A, G, x)
+    if A[A_E_STARTED] == 0.0:
+        A[A_E_STARTED], A[A_E_PREV] = 1.0, e
+    tau, dt = G[G_TAU], G[G_DT]
+    a = tau + dt
+    d1 = (tau * A[A_D1] + (e - A[A_E_PREV])) / a
+    d2 = (tau * A[A_D2] + (d1 - A[A_D1])) / a
+    A[A_E_PREV], A[A_D1], A[A_D2] = e, d1, d2
+    w = A[A_W] + e * dt
+    dv = -(G[G_KDD] * d2 + G[G_KD] * d1 + G[G_KP] * e + G[G_KI] * w)
+    step = G[G_PWM_STEP]
+    if step != 0.0:                           # rint(y) + 0.0: round(y), never -0.0
+        dv = step * (np.rint(dv / step) + 0.0)
+    U0, lo, hi = G[G_U0], G[G_V_MIN], G[G_V_MAX]
+    vp, vm = U0 + dv, U0 - dv
+    sat = not (lo <= vp <= hi and lo <= vm <= hi)
+    # conditional integration: hold the integral while it would deepen saturation
+    if not sat or (e > 0) == (dv > 0):
+        A[A_W] = w
+    A[A_SATURATED] = 1.0 if sat else 0.0
+    return (lo if vp < lo else hi if vp > hi else vp,
+            lo if vm < lo else hi if vm > hi else vm)
+
+
+def cascade_constants(gains, tau, dt, bias_voltage=0.0, v_min=-np.inf, v_max=np.inf,
+                      pwm_step=0.0, ramp_steps=0, target=0.0):
+    """G, the constants of one axis of ``cascade_update`` (a list)."""
+    G = [0.0] * N_CONST
+    G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = gains.Kp, gains.Ki, gains.Kd, gains.Kdd
+    G[G_TAU], G[G_DT], G[G_U0], G[G_V_MIN], G[G_V_MAX] = tau, dt, bias_voltage, v_min, v_max
+    G[G_PWM_STEP], G[G_RAMP_STEPS], G[G_TARGET] = pwm_step, float(ramp_steps), target
+    return G
+
+
+LINEAR_STATE = (A_E_PREV, A_D1, A_D2, A_W)     # what the law carries from step to step
+
+
+def cascade_linear(gains, tau, dt):
+    """(A, B, C, D) of ``cascade_update`` without saturation and quantisation, from the
+    error e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): the update itself
+    applied to the unit vectors (the sampled-loop and sensitivity analyses use it)."""
+    G = cascade_constants(gains, tau, dt)
+
+    def update(z, e):
+        A = [0.0] * N_STATE
+        A[A_RAMP_STARTED] = A[A_E_STARTED] = 1.0
+        for j, f in enumerate(LINEAR_STATE):
+            A[f] = z[j]
+        dv = cascade_update(A, G, e)[0]
+        return np.array([A[f] for f in LINEAR_STATE]), dv
+    cols = [update(col, 0.0) for col in np.eye(4)]
+    zB, dD = update(np.zeros(4), 1.0)
+    return (np.column_stack([c[0] for c in cols]), zB[:, None],
+            np.array([[c[1] for c in cols]]), np.array([[dD]]))
 
 
 def three_loop_gains(k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i):
@@ -132,17 +222,12 @@ def sampled_loop_matrix(m, axis, gains, dt, tau):
     Ap, Bp = axis_plant(m, axis)
     E = expm(np.block([[Ap * dt, Bp[:, None] * dt], [np.zeros((1, 5))]]))
     Phi, Gam = E[:4, :4], E[:4, 4]
-    a = tau + dt
-
-    def update(z):
-        x, e_prev, d1p, d2p, wp = z[:4], z[4], z[5], z[6], z[7]
-        e = x[0]
-        d1 = (tau * d1p + e - e_prev) / a
-        d2 = (tau * d2p + d1 - d1p) / a
-        w = wp + e * dt
-        dv = -(gains.Kdd * d2 + gains.Kd * d1 + gains.Kp * e + gains.Ki * w)
-        return np.concatenate([Phi @ x + Gam * dv, [e, d1, d2, w]])
-    return np.column_stack([update(col) for col in np.eye(8)])
+    Ac, Bc, Cc, Dc = cascade_linear(gains, tau, dt)
+    # e_k = y_k (the first plant state); dV_k = Cc z + Dc e, z_k+1 = Ac z + Bc e
+    e0 = np.zeros((1, 4))
+    e0[0, 0] = 1.0
+    return np.block([[Phi + Dc[0, 0] * np.outer(Gam, e0[0]), np.outer(Gam, Cc[0])],
+                     [Bc @ e0, Ac]])
 
 
 def sampled_spectral_radius(m, axis, gains, dt, tau):
@@ -168,8 +253,8 @@ def place_cascade(m, axis, poles, tau=0.0):
     # the uncontrolled (common-mode) pole: the open-loop root no gain moves
     r_open = np.linalg.eigvals(cascade_state_space(m, axis, ZERO))
     moved = [np.linalg.eigvals(cascade_state_space(m, axis, g)) for g in (
-        ZERO.with_(Kp=1e4 * axis['k_F'] / abs(axis['ki2'])), ZERO.with_(Kd=1e2), ZERO.with_(Kdd=1.0),
-        ZERO.with_(Ki=1e5))]
+        ZERO.with_(Kp=1e4 * axis['k_F'] / abs(axis['ki2'])), ZERO.with_(Kd=1e2),
+        ZERO.with_(Kdd=1.0), ZERO.with_(Ki=1e5))]
     fixed = min(r_open, key=lambda r: sum(np.min(np.abs(rm - r)) for rm in moved))
     want = np.real(np.poly(np.append(np.asarray(poles, dtype=complex), fixed)))
     want = want / want[0] * c0[0]

@@ -17,6 +17,7 @@ integral with conditional anti-windup (the integral stops while the output is
 saturated in the direction the error pushes), each coil voltage clipped to the
 amplifier range and, for a PWM, rounded to its step U k_pwm (12 bits).
 """
+from amb_ros.analysis import cascade as _c
 from amb_ros.analysis.cascade import CascadeGains, three_loop_gains  # noqa: F401 (re-export)
 from amb_ros.errors import non_negative, positive, require
 
@@ -24,9 +25,12 @@ from amb_ros.errors import non_negative, positive, require
 class SetpointRamp:
     """Lift-off: the setpoint moves linearly from the first measurement to ``target``
     over ``time`` [s] (whole control periods), then holds the target (which may be
-    changed live)."""
+    changed live). Its state and constants are the ramp's fields of one axis's rows
+    ``A``, ``G`` (``analysis.cascade``: the fields, ``ramp_next``, the update)."""
 
     def __init__(self, target, dt, time=0.0):
+        self.A = [0.0] * _c.N_STATE
+        self.G = [0.0] * _c.N_CONST
         self.dt = dt
         self.target = target
         self.time = time
@@ -40,25 +44,28 @@ class SetpointRamp:
     def time(self, seconds):
         self.k_ramp = int(round(non_negative('ramp_time', seconds) / self.dt))
 
+    k_ramp = property(lambda self: int(self.G[_c.G_RAMP_STEPS]),
+                      lambda self, n: self.G.__setitem__(_c.G_RAMP_STEPS, float(n)))
+    target = property(lambda self: self.G[_c.G_TARGET],
+                      lambda self, x: self.G.__setitem__(_c.G_TARGET, x))
+    setpoint = property(lambda self: self.A[_c.A_SETPOINT])
+    k = property(lambda self: int(self.A[_c.A_RAMP_K]))
+    start = property(lambda self: self.A[_c.A_RAMP_START] if self.A[_c.A_RAMP_STARTED]
+                     else None)
+
     def reset(self):
-        self.start = None
-        self.k = 0
-        self.setpoint = self.target
+        A = self.A
+        A[_c.A_RAMP_STARTED] = A[_c.A_RAMP_START] = A[_c.A_RAMP_K] = 0.0
+        A[_c.A_SETPOINT] = self.target
 
     def next(self, x):
         """The setpoint of this step, ``x`` the measurement."""
-        if self.start is None:
-            self.start = x
-        if self.k < self.k_ramp:
-            self.setpoint = self.start + self.k / self.k_ramp * (self.target - self.start)
-        else:
-            self.setpoint = self.target
-        self.k += 1
-        return self.setpoint
+        return _c.ramp_next(self.A, self.G, x)
 
 
 class CascadeAxis:
-    """One axis of the cascade: ``step(x) -> (v+, v-)`` every control period."""
+    """One axis of the cascade: ``step(x) -> (v+, v-)`` every control period
+    (``analysis.cascade.cascade_update`` on the axis's rows, shared with its ramp)."""
 
     def __init__(self, gains, dt, bias_voltage, v_min, v_max, setpoint=0.0,
                  derivative_filter=None, pwm_step=0.0, ramp_time=0.0):
@@ -67,14 +74,28 @@ class CascadeAxis:
         require('bias_voltage', bias_voltage, v_min <= bias_voltage <= v_max,
                 '[v_min, v_max] = [%g, %g] V' % (v_min, v_max))
         non_negative('pwm_step', pwm_step)
-        self.dt = dt
-        self.tau = 0.5 * dt if derivative_filter is None else non_negative(
-            'derivative_filter', derivative_filter)
-        self.U0, self.v_min, self.v_max = bias_voltage, v_min, v_max
         self.ramp = SetpointRamp(setpoint, dt, ramp_time)
-        self.pwm_step = pwm_step
+        self.A, self.G = self.ramp.A, self.ramp.G
+        G = self.G
+        G[_c.G_DT] = dt
+        G[_c.G_TAU] = 0.5 * dt if derivative_filter is None else non_negative(
+            'derivative_filter', derivative_filter)
+        G[_c.G_U0], G[_c.G_V_MIN], G[_c.G_V_MAX] = bias_voltage, v_min, v_max
+        G[_c.G_PWM_STEP] = pwm_step
         self.set_gains(gains)
         self.reset()
+
+    dt = property(lambda self: self.G[_c.G_DT])
+    tau = property(lambda self: self.G[_c.G_TAU])
+    U0 = property(lambda self: self.G[_c.G_U0])
+    v_min = property(lambda self: self.G[_c.G_V_MIN])
+    v_max = property(lambda self: self.G[_c.G_V_MAX])
+    pwm_step = property(lambda self: self.G[_c.G_PWM_STEP])
+    e_prev = property(lambda self: self.A[_c.A_E_PREV] if self.A[_c.A_E_STARTED] else None)
+    d1 = property(lambda self: self.A[_c.A_D1])
+    d2 = property(lambda self: self.A[_c.A_D2])
+    w = property(lambda self: self.A[_c.A_W])
+    saturated = property(lambda self: self.A[_c.A_SATURATED] != 0.0)
 
     @property
     def ramp_time(self):
@@ -98,55 +119,21 @@ class CascadeAxis:
 
     def set_gains(self, gains):
         self.gains = gains
-        self._g = (gains.Kp, gains.Ki, gains.Kd, gains.Kdd)
+        G = self.G
+        G[_c.G_KP], G[_c.G_KI], G[_c.G_KD], G[_c.G_KDD] = (gains.Kp, gains.Ki, gains.Kd,
+                                                         gains.Kdd)
 
     def linear_form(self):
         """(A, B, C, D) of the law without saturation and quantisation, from the error
-        e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): exactly ``step``'s
-        equations (the sampled-loop and sensitivity analyses use it)."""
-        import numpy as np
-        Kp, Ki, Kd, Kdd = self._g
-        tau, dt = self.tau, self.dt
-        a = tau + dt
-
-        def update(z, e):
-            e_prev, d1p, d2p, wp = z
-            d1 = (tau * d1p + e - e_prev) / a
-            d2 = (tau * d2p + d1 - d1p) / a
-            w = wp + e * dt
-            return np.array([e, d1, d2, w]), -(Kdd * d2 + Kd * d1 + Kp * e + Ki * w)
-        cols = [update(col, 0.0) for col in np.eye(4)]
-        A = np.column_stack([c[0] for c in cols])
-        C = np.array([[c[1] for c in cols]])
-        zB, dD = update(np.zeros(4), 1.0)
-        return A, zB[:, None], C, np.array([[dD]])
+        e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): ``step``'s own update
+        applied to unit vectors (``analysis.cascade.cascade_linear``)."""
+        return _c.cascade_linear(self.gains, self.tau, self.dt)
 
     def reset(self):
         self.ramp.reset()
-        self.e_prev = None
-        self.d1 = self.d2 = 0.0
-        self.w = 0.0
-        self.saturated = False
+        A = self.A
+        for f in (_c.A_E_STARTED, _c.A_E_PREV, _c.A_D1, _c.A_D2, _c.A_W, _c.A_SATURATED):
+            A[f] = 0.0
 
     def step(self, x):
-        Kp, Ki, Kd, Kdd = self._g
-        e = x - self.ramp.next(x)
-        if self.e_prev is None:
-            self.e_prev = e
-        a = self.tau + self.dt
-        d1 = (self.tau * self.d1 + (e - self.e_prev)) / a
-        d2 = (self.tau * self.d2 + (d1 - self.d1)) / a
-        self.e_prev, self.d1, self.d2 = e, d1, d2
-        w = self.w + e * self.dt
-        dv = -(Kdd * d2 + Kd * d1 + Kp * e + Ki * w)
-        if self.pwm_step:
-            dv = self.pwm_step * round(dv / self.pwm_step)
-        vp, vm = self.U0 + dv, self.U0 - dv
-        lo, hi = self.v_min, self.v_max
-        sat = not (lo <= vp <= hi and lo <= vm <= hi)
-        # conditional integration: hold the integral while it would deepen saturation
-        if not sat or (e > 0) == (dv > 0):
-            self.w = w
-        self.saturated = sat
-        return (lo if vp < lo else hi if vp > hi else vp,
-                lo if vm < lo else hi if vm > hi else vm)
+        return _c.cascade_update(self.A, self.G, x)

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from amb_ros.analysis.cascade import N_CONST, N_STATE
 from amb_ros.control.lti import LtiLaw
 from amb_ros.engine import packing as pk
 
@@ -78,7 +79,7 @@ class FusedLoop:
         self.VL = pk.voltage_limits(pl)
         self.BP = pk.bank_effects(sm)
         self.RULES = np.zeros((2, 22))
-        self.GA = np.zeros((5, 12))
+        self.GA = np.zeros((5, N_CONST))
         self.CTL = np.zeros(2)
         for ci, c in enumerate((st.axial, st.radial)):
             self.CTL[ci] = c.stop_at
@@ -110,7 +111,7 @@ class FusedLoop:
                            dtype=np.int64)
         self.KP = pk.keyphasor_row(st.sensors.keyphasor)
         self.PR = np.zeros((2, 24))
-        self.AX = np.zeros((5, 11))
+        self.AX = np.zeros((5, N_STATE))
         self.LS = np.zeros((2, self.n_sec, 2))
         for ci, (a0, c) in enumerate(((0, st.axial), (1, st.radial))):
             if c.protect is not None:

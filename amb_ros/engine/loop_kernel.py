@@ -25,9 +25,10 @@ Array layouts (filled and read by ``engine.fused``):
 - ``KP`` the keyphasor: has previous, t_prev, a_prev, marks, m0, m1, m2, w, acc;
 - ``PR`` (2, 24) each controller's protection: has rules, armed, arm_count, orbit
   counts (3), unused (2), frozen (5), has history, x1 (5), x2 (5);
-- ``AX`` (5, 11) the axes z, xa, ya, xb, yb: has start, start, k, setpoint (the
-  ramp), and for the cascade has e_prev, e_prev, d1, d2, w, saturated; an lti law's
-  saturated is at 10 of its first axis;
+- ``AX`` (5, N_STATE), ``GA`` (5, N_CONST) the axes z, xa, ya, xb, yb: each axis's
+  state and constants, the rows ``A``, ``G`` of ``analysis.cascade`` (fields named
+  there, stepped by its ``ramp_next`` and ``cascade_update``, the very functions the
+  Python law calls);
 - ``OUT`` (n, 62) per step: state positions (10: the bearing planes, the shaft angle,
   a flexible rotor's probe planes), velocities (10), coil currents (10), keyphasor
   (2), measured currents (10), axial voltages (2), radial voltages (8), measured
@@ -37,7 +38,10 @@ import math
 
 import numpy as np
 
-from amb_ros.model.kernels import (_jit, flexible_at, flexible_project, flexible_rk4,
+from amb_ros.analysis.cascade import (A_LAW_SATURATED, A_SATURATED, cascade_update,
+                                     ramp_next)
+from amb_ros.jit import compiled
+from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
                                     pair_from_flux, project_axial, project_radial, rigid_rk4)
 
 TWO_PI = 2.0 * math.pi
@@ -47,7 +51,7 @@ N_OUT = 62
 DONE, STOPPED = 0, 1          # the block ran to its end; a step was left to the stations
 
 
-@_jit
+@compiled
 def _spin_at(t, speed, rate, start):
     if speed == 0.0 or t <= start:
         return 0.0, 0.0
@@ -57,7 +61,7 @@ def _spin_at(t, speed, rate, start):
     return w, rate
 
 
-@_jit
+@compiled
 def _currents(pos, S, po, c, out, o):
     """NonlinearPlant.currents into out[o:o + 10]: the bearing-plane positions ``pos``
     (5), the flux linkages S[po:po + 10]."""
@@ -67,7 +71,7 @@ def _currents(pos, S, po, c, out, o):
             S[po + 2 * j], S[po + 2 * j + 1], pos[j], c[b + 1], c[b + 2], c[b + 3], c[b])
 
 
-@_jit
+@compiled
 def _bank(x, fx, theta, noise, use_noise):
     """ChannelBank.apply of one channel: fx = gain, offset, runout, runout phase, noise,
     counts per unit, ideal. (rint(y) + 0.0 is Python's round(y) as a float: an integer,
@@ -90,7 +94,7 @@ def _bank(x, fx, theta, noise, use_noise):
     return x
 
 
-@_jit
+@compiled
 def _keyphasor(KP, t, angle, out, o):
     """Keyphasor.measure: (phase, speed) into out[o], out[o + 1]."""
     if KP[0] != 0.0 and angle < KP[2]:
@@ -120,7 +124,7 @@ def _keyphasor(KP, t, angle, out, o):
     out[o + 1] = KP[7] + KP[8] * tau
 
 
-@_jit
+@compiled
 def _protect(P, R, pos, t):
     """Protection.check: True when a rule trips at this sample (the caller then undoes
     the step). R = orbit limit, orbit samples, sensor range, sensor jump, frozen
@@ -186,50 +190,7 @@ def _protect(P, R, pos, t):
     return trip
 
 
-@_jit
-def _ramp(A, G, x):
-    """SetpointRamp.next: the setpoint of this step (A: has start, start, k, setpoint;
-    G[10], G[11]: the ramp's samples and target)."""
-    if A[0] == 0.0:
-        A[0], A[1] = 1.0, x
-    k, k_ramp, target = A[2], G[10], G[11]
-    if k < k_ramp:
-        A[3] = A[1] + k / k_ramp * (target - A[1])
-    else:
-        A[3] = target
-    A[2] = k + 1.0
-    return A[3]
-
-
-@_jit
-def _cascade(A, G, x):
-    """CascadeAxis.step: (v+, v-). G = Kp, Ki, Kd, Kdd, tau, dt, U0, v_min, v_max,
-    pwm step, ramp samples, target."""
-    Kp, Ki, Kd, Kdd = G[0], G[1], G[2], G[3]
-    tau, dt = G[4], G[5]
-    _ramp(A, G, x)
-    e = x - A[3]
-    if A[4] == 0.0:
-        A[4], A[5] = 1.0, e
-    a = tau + dt
-    d1 = (tau * A[6] + (e - A[5])) / a
-    d2 = (tau * A[7] + (d1 - A[6])) / a
-    A[5], A[6], A[7] = e, d1, d2
-    w = A[8] + e * dt
-    dv = -(Kdd * d2 + Kd * d1 + Kp * e + Ki * w)
-    if G[9] != 0.0:
-        dv = G[9] * (np.rint(dv / G[9]) + 0.0)
-    U0, lo, hi = G[6], G[7], G[8]
-    vp, vm = U0 + dv, U0 - dv
-    sat = not (lo <= vp <= hi and lo <= vm <= hi)
-    if not sat or (e > 0) == (dv > 0):
-        A[8] = w
-    A[9] = 1.0 if sat else 0.0
-    return (lo if vp < lo else hi if vp > hi else vp,
-            lo if vm < lo else hi if vm > hi else vm)
-
-
-@_jit
+@compiled
 def _sos_output(x, SOS, st, a, b):
     """SosFilter.output of sections a..b-1 with states st."""
     for j in range(a, b):
@@ -237,7 +198,7 @@ def _sos_output(x, SOS, st, a, b):
     return x
 
 
-@_jit
+@compiled
 def _lti(AX, GA, a0, n, mp, LG, SOS, FO, LS, row, o):
     """LtiLaw.step on axes a0..a0+n-1 (their ramps in AX, GA) into row[o:o + 2n];
     returns whether it saturated. LG: identity, U0, v_min, v_max, T (16), T^-1 (16);
@@ -249,7 +210,7 @@ def _lti(AX, GA, a0, n, mp, LG, SOS, FO, LS, row, o):
     dv = np.empty(4)
     for j in range(n):
         x = mp[a0 + j]
-        e[j] = x - _ramp(AX[a0 + j], GA[a0 + j], x)
+        e[j] = x - ramp_next(AX[a0 + j], GA[a0 + j], x)
     ident = LG[0] != 0.0
     for r in range(n):
         if ident:
@@ -305,7 +266,7 @@ def _lti(AX, GA, a0, n, mp, LG, SOS, FO, LS, row, o):
     return any_sat
 
 
-@_jit
+@compiled
 def _view(S, nm, rows, velocity):
     """The bearing (rows = Pb) or probe (Ps) planes of a flexible rotor's state, or the
     rigid rotor's bearing planes (nm = 0)."""
@@ -315,7 +276,7 @@ def _view(S, nm, rows, velocity):
     return flexible_at(S, rows, nm, velocity)
 
 
-@_jit
+@compiled
 def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
     """PlantStation.outputs of step k into row[O_POS:O_CUR + 10]: the bearing planes, the
     shaft angle and speed, a flexible rotor's probe planes; the coil currents."""
@@ -335,7 +296,7 @@ def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
     _currents(pos, S, 2 + 4 * nm if nm else 10, c, row, O_CUR)
 
 
-@_jit
+@compiled
 def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G, Kd, Cd):
     """PlantStation.advance without faults, the amplifiers on: the voltages V held (clipped)
     over step k = CI[0] -> k + 1, the contacts counted (CI[1], CI[2]), the over-current
@@ -401,7 +362,7 @@ def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
     return ok
 
 
-@_jit
+@compiled
 def plant_block(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Ps, Pinv, gv, G, Kd, Cd,
                 row):
     """``plant_advance`` and, when it went through, ``plant_outputs`` of the new step into
@@ -416,7 +377,7 @@ def plant_block(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Ps, Pinv, gv, 
     return True
 
 
-@_jit
+@compiled
 def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
     """SensorStation.measure of the state and coil currents in ``row`` (plant_outputs) at
     time t: the probes' truth (a flexible rotor's own probe planes), the planes, the
@@ -450,7 +411,7 @@ def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
     _keyphasor(KP, t, theta, row, O_KEY)
 
 
-@_jit
+@compiled
 def sense_in(IN, n, row, t, PP, BP, NP, NC, CI, KP, nm):
     """``sense`` of the state topic's n positions, n velocities and the ten coil currents
     in ``IN`` (one array: the sensor station's compiled step, engine.station_kernels)."""
@@ -462,7 +423,7 @@ def sense_in(IN, n, row, t, PP, BP, NP, NC, CI, KP, nm):
     sense(row, t, PP, BP, NP, NC, CI, KP, nm)
 
 
-@_jit
+@compiled
 def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     """ControllerStation.step of controller ci (0 the axial, 1 the radial) at time t from
     the measured positions in ``row``: the trip rules, the law, the voltages into row's
@@ -479,11 +440,11 @@ def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     if LAW[ci] == 1:
         sat = _lti(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LS[ci], row,
                    O_VOLT + 2 * a0)
-        AX[a0, 10] = 1.0 if sat else 0.0
+        AX[a0, A_LAW_SATURATED] = 1.0 if sat else 0.0
     else:
         for a in range(a0, a0 + na):
-            vp, vm = _cascade(AX[a], GA[a], mp[a])
-            sat = sat or AX[a, 9] != 0.0
+            vp, vm = cascade_update(AX[a], GA[a], mp[a])
+            sat = sat or AX[a, A_SATURATED] != 0.0
             row[O_VOLT + 2 * a], row[O_VOLT + 1 + 2 * a] = vp, vm
     if ci == 0:
         if not (math.isfinite(row[O_VOLT]) and math.isfinite(row[O_VOLT + 1])):
@@ -499,7 +460,7 @@ def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     return True
 
 
-@_jit
+@compiled
 def control_step(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     """``control``: a controller station's compiled step (engine.station_kernels). False,
     with every array as it was, when the step is the station's."""
@@ -510,7 +471,7 @@ def control_step(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     return False
 
 
-@_jit
+@compiled
 def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                PP, c, q, load, loaded, VL, BP, NP, NC, RULES, GA, CTL,
                LAW, LG, SOS, FO, LS, nm, Pb, Ps, Pinv, gv, G, Kd, Cd):

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from amb_ros.analysis.cascade import A_LAW_SATURATED
 from amb_ros.control.cascade import CascadeAxis
 from amb_ros.control.laws import PerAxisCascade
 from amb_ros.control.lti import LtiLaw
@@ -144,33 +145,6 @@ def noise_restore(b, rows):
         b.noise = rows[::-1].tolist()
 
 
-def _ramp_row(r):
-    return [float(r.start is not None), r.start or 0.0, r.k, r.setpoint]
-
-
-def _ramp_restore(r, A):
-    r.start = A[1] if A[0] else None
-    r.k, r.setpoint = int(A[2]), A[3]
-
-
-def axis_arrays(ax):
-    """(state, gains) of a CascadeAxis as loop_kernel's AX and GA rows."""
-    r = ax.ramp
-    A = _ramp_row(r) + [float(ax.e_prev is not None), ax.e_prev or 0.0, ax.d1, ax.d2, ax.w,
-                        float(ax.saturated), 0.0]
-    G = list(ax._g) + [ax.tau, ax.dt, ax.U0, ax.v_min, ax.v_max, ax.pwm_step, r.k_ramp,
-                       r.target]
-    return np.array(A), np.array(G)
-
-
-def axis_restore(ax, A):
-    """A loop_kernel AX row back into its CascadeAxis."""
-    A = A.tolist()
-    _ramp_restore(ax.ramp, A)
-    ax.e_prev = A[5] if A[4] else None
-    ax.d1, ax.d2, ax.w, ax.saturated = A[6], A[7], A[8], bool(A[9])
-
-
 def lti_arrays(law, n_sections):
     """(LG, SOS, FO) of an LtiLaw as loop_kernel._lti takes them, its sections padded
     to ``n_sections``."""
@@ -221,27 +195,21 @@ def law_axes(law, a0):
 
 
 def law_enter(law, a0, ci, AX, GA, LS, n_sections):
-    """A law's state and gains into AX, GA (its rows from a0) and LS[ci]."""
+    """A law's state and gains into AX, GA (its rows from a0) and LS[ci]: each axis's
+    (a CascadeAxis's or an lti law's SetpointRamp's) rows ``A``, ``G`` as they are."""
     for a, ax in law_axes(law, a0):
-        if type(ax) is CascadeAxis:
-            AX[a], GA[a] = axis_arrays(ax)
-        else:                                # an lti law's ramp
-            AX[a, :4] = _ramp_row(ax)
-            GA[a, 10:12] = ax.k_ramp, ax.target
+        AX[a], GA[a] = ax.A, ax.G
     if type(law) is LtiLaw:
         LS[ci] = lti_state(law, n_sections)
-        AX[a0, 10] = float(law.saturated)
+        AX[a0, A_LAW_SATURATED] = float(law.saturated)
 
 
 def law_restore(law, a0, ci, AX, LS):
     """AX (its rows from a0) and LS[ci] back into the law."""
     for a, ax in law_axes(law, a0):
-        if type(ax) is CascadeAxis:
-            axis_restore(ax, AX[a])
-        else:
-            _ramp_restore(ax, AX[a].tolist())
+        ax.A[:] = AX[a].tolist()
     if type(law) is LtiLaw:
         lti_restore(law, LS[ci])
-        law.saturated = bool(AX[a0, 10])
+        law.saturated = bool(AX[a0, A_LAW_SATURATED])
     else:
         law.saturated = any(a.saturated for a in law.axes)

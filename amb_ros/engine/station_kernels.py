@@ -14,6 +14,7 @@ while it steps and the objects' again once it has left.
 """
 import numpy as np
 
+from amb_ros.analysis.cascade import N_CONST, N_STATE
 from amb_ros.control.lti import LtiLaw
 from amb_ros.engine import loop_kernel as lk
 from amb_ros.engine import packing as pk
@@ -173,8 +174,8 @@ class ControllerKernel:
             self.LAW[ci] = 1
             self.LG[ci], self.SOS[ci], self.FO[ci] = pk.lti_arrays(law, self.n_sec)
         self.PR = np.zeros((2, 24))
-        self.AX = np.zeros((5, 11))
-        self.GA = np.zeros((5, 12))
+        self.AX = np.zeros((5, N_STATE))
+        self.GA = np.zeros((5, N_CONST))
         self.LS = np.zeros((2, self.n_sec, 2))
         self.CI = np.zeros(7, dtype=np.int64)
         self.row = np.zeros(lk.N_OUT)

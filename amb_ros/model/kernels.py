@@ -17,28 +17,9 @@ import math
 
 import numpy as np
 
-from amb_ros.model import magnet as _magnet
-from amb_ros.model import touchdown as _touchdown
-
-try:
-    from numba import njit
-except ImportError:                     # the plants then step in Python
-    njit = None
-
-
-def available():
-    """True when numba imports (the kernels then compile on first use, or load from
-    the cache)."""
-    return njit is not None
-
-
-def _jit(f):
-    return njit(cache=True, nogil=True, fastmath=False, error_model='python')(f) \
-        if njit is not None else f
-
-
-# the force law of every pair, the same function the plants' Python steps call
-pair_from_flux = _jit(_magnet.pair_from_flux)
+from amb_ros.jit import available, compiled  # noqa: F401 (available: re-export)
+from amb_ros.model.magnet import pair_from_flux
+from amb_ros.model.touchdown import project_axial, project_radial
 
 
 # ------------------------------------------------------------------ rigid rotor
@@ -46,7 +27,7 @@ pair_from_flux = _jit(_magnet.pair_from_flux)
 # q: (m, s_a, s_b, 1/span, mg_x, mg_y, mg_z, m e, phase, Jp, 1/Jt)
 
 
-@_jit
+@compiled
 def rigid_derivative(s, v, om, dom, c, q, load, loaded):
     """NonlinearPlant.derivative without the contact model, written out alike."""
     z, xa, ya, xb, yb = s[0], s[1], s[2], s[3], s[4]
@@ -93,7 +74,7 @@ def rigid_derivative(s, v, om, dom, c, q, load, loaded):
     return d
 
 
-@_jit
+@compiled
 def rigid_rk4(s, v, h, w, c, q, load, loaded):
     """One RK4 sub-step of length h (NonlinearPlant._rk4); w = (om, dom) at t0,
     t0 + h/2 and t0 + h."""
@@ -120,7 +101,7 @@ def rigid_rk4(s, v, h, w, c, q, load, loaded):
 # ------------------------------------------------------------------ flexible rotor
 
 
-@_jit
+@compiled
 def flexible_derivative(s, v, om, dom, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm, d):
     """FlexiblePlant.derivative without the contact model, into ``d``; Kd, Cd: the
     diagonals of the modal stiffness and damping. Written as loops over the modes (no
@@ -185,7 +166,7 @@ def flexible_derivative(s, v, om, dom, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm
     d[-1] = om
 
 
-@_jit
+@compiled
 def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
     """One RK4 sub-step of the flexible plant (FlexiblePlant.step's)."""
     n = s.shape[0]
@@ -207,7 +188,7 @@ def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
     return x
 
 
-@_jit
+@compiled
 def flexible_at(s, rows, nm, velocity):
     """FlexiblePlant._at: (z, xa, ya, xb, yb) at the planes of ``rows`` (Pb or Ps),
     displacements or velocities, each a sum in index order (the same in the plant's
@@ -226,12 +207,7 @@ def flexible_at(s, rows, nm, velocity):
     return out
 
 
-# model.touchdown's projections, compiled as they are
-project_axial = _jit(_touchdown.project_axial)
-project_radial = _jit(_touchdown.project_radial)
-
-
-@_jit
+@compiled
 def flexible_project(s, nm, Pb, Pinv, c_a, c_r, e, clamp):
     """FlexiblePlant._contact_flex without the contact model, in place on ``s``: the
     coil clamps, the axial stop, each bearing plane put back inside the clearance by

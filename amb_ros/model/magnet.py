@@ -18,11 +18,13 @@ u = v- - v+ and L0 = L(g0): Voronkov's (2.1) with L = 2 L0, R = 2 R_coil.
 from dataclasses import dataclass, replace
 
 from amb_ros.errors import non_negative, positive, require
+from amb_ros.jit import jitable
 
 
 # The force law and the coils' currents, written once: plain arithmetic on floats that
 # the plants' Python steps call and numba compiles into the kernels (model.kernels,
 # engine.loop_kernel call these same functions).
+@jitable
 def force_of_currents(k, gap, x, i_plus, i_minus):
     """Net force towards +x of a pair at displacement ``x`` with coil currents i+, i-:
     Starikov & Kostyukov (1), k (i+^2/g+^2 - i-^2/g-^2), g+- = gap -+ x [N]."""
@@ -30,6 +32,7 @@ def force_of_currents(k, gap, x, i_plus, i_minus):
     return k * (i_plus * i_plus / (gp * gp) - i_minus * i_minus / (gm * gm))
 
 
+@jitable
 def pair_from_flux(psi_plus, psi_minus, x, gap, L_leak, k2, k):
     """(force [N], i+ [A], i- [A]) of a pair at displacement ``x`` from its coils' flux
     linkages (k2 = 2 k): with a = psi / (L_leak g + 2 k), i = psi / L(g) = a g and

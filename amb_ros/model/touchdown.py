@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from amb_ros.errors import positive, require
+from amb_ros.jit import jitable
 
 
 @dataclass(frozen=True)
@@ -295,6 +296,7 @@ class ContactState:
                 'touchdowns': self.touchdowns()}
 
 
+@jitable
 def project_radial(x, y, vx, vy, c, e):
     """Scalar contact of one radial bearing: (x, y, vx, vy, in_contact)."""
     r2 = x * x + y * y
@@ -309,6 +311,7 @@ def project_radial(x, y, vx, vy, c, e):
     return c * nx, c * ny, vx, vy, True
 
 
+@jitable
 def project_axial(z, vz, c, e):
     if -c <= z <= c:
         return z, vz, False

@@ -1,0 +1,143 @@
+"""One source for the Python stations and the compiled loop.
+
+A formula of the loop (a magnet pair's force, a law's update, a trip rule) is written
+once, as plain arithmetic on floats and on rows of floats, and marked ``@jitable``:
+the Python stations call it as it is, and numba compiles it into the kernels
+(``model.kernels``, ``engine.loop_kernel``) where compiled code calls it
+(``numba.extending.register_jitable``). ``jitable`` returns the function unchanged and
+does not import numba, so that a Python-only run never loads it; ``compiled`` (used by
+the kernel modules alone) imports numba, registers every function marked so far and
+returns its argument compiled and cached on disk. With ``NUMBA_DISABLE_JIT=1`` the
+kernels are the same source run as Python: the reference of the compiled run.
+
+numba's disk cache judges a compiled function by its own file: an edit of a function it
+calls in another file would leave stale machine code in the cache. ``compiled`` has
+numba stamp each entry with a hash of every file the function reaches through the
+functions it calls (``sources``), so an edit anywhere in that set compiles anew.
+"""
+import hashlib
+import inspect
+import os
+import types
+
+_MARKED = []                  # functions marked before numba was imported
+_NUMBA = None                 # the numba module once ``compiled`` imported it
+
+
+def jitable(f):
+    """Mark ``f`` (arithmetic numba can compile) as callable from compiled code; returns
+    ``f`` itself."""
+    f._amb_jitable = True
+    if _NUMBA is not None:
+        from numba.extending import register_jitable
+        register_jitable(f)
+    else:
+        _MARKED.append(f)
+    return f
+
+
+def available():
+    """True when numba imports (the kernels then compile on first use, or load from the
+    cache)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _numba():
+    global _NUMBA
+    if _NUMBA is None:
+        import numba
+        from numba.extending import register_jitable
+        _NUMBA = numba
+        for f in _MARKED:
+            register_jitable(f)
+        _MARKED.clear()
+    return _NUMBA
+
+
+def _callees(f):
+    """The marked or compiled functions that ``f``'s code names as globals."""
+    out = []
+    codes = [f.__code__]
+    while codes:
+        code = codes.pop()
+        codes.extend(c for c in code.co_consts if isinstance(c, types.CodeType))
+        for name in code.co_names:
+            g = f.__globals__.get(name)
+            g = getattr(g, 'py_func', g)             # a numba dispatcher's Python function
+            if isinstance(g, types.FunctionType) and g is not f and (
+                    getattr(g, '_amb_jitable', False) or getattr(g, '_amb_compiled', False)):
+                out.append(g)
+    return out
+
+
+def sources(f):
+    """The sorted files of ``f`` and of every marked or compiled function it reaches."""
+    seen, todo, files = set(), [f], set()
+    while todo:
+        g = todo.pop()
+        if id(g) in seen:
+            continue
+        seen.add(id(g))
+        files.add(os.path.abspath(inspect.getfile(g)))
+        todo.extend(_callees(g))
+    return sorted(files)
+
+
+def _stamp(files):
+    h = hashlib.sha256()
+    for path in files:
+        h.update(path.encode())
+        with open(path, 'rb') as fh:
+            h.update(hashlib.sha256(fh.read()).digest())
+    return h.hexdigest()
+
+
+def _locators():
+    """numba's cache locators (a user's NUMBA_CACHE_DIR, the package's __pycache__, the
+    user's cache), each stamping its entries with the hash of ``sources``: made once,
+    as attributes of this module, where numba's ``CACHE_LOCATOR_CLASSES`` finds them."""
+    from numba.core import caching
+
+    names = []
+    for base in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+                 caching.UserWideCacheLocator):
+        class Locator(base):
+            @classmethod
+            def from_function(cls, py_func, py_file):
+                self = super().from_function(py_func, py_file)
+                if self is not None:
+                    self._amb_files = sources(py_func)
+                return self
+
+            def get_source_stamp(self):
+                return _stamp(self._amb_files)
+        name = 'OneSource' + base.__name__
+        Locator.__name__ = Locator.__qualname__ = name
+        globals()[name] = Locator
+        names.append(__name__ + '.' + name)
+    return ','.join(names)
+
+
+_LOCATORS = None
+
+
+def compiled(f):
+    """``f`` compiled by numba (nopython, cached on disk, its entries stamped with the
+    hash of ``sources(f)``), or ``f`` itself without numba."""
+    global _LOCATORS
+    if not available():
+        return f
+    numba = _numba()
+    f._amb_compiled = True
+    if _LOCATORS is None:
+        _LOCATORS = _locators()
+    before = numba.config.CACHE_LOCATOR_CLASSES
+    numba.config.CACHE_LOCATOR_CLASSES = _LOCATORS
+    try:
+        return numba.njit(cache=True, nogil=True, fastmath=False, error_model='python')(f)
+    finally:
+        numba.config.CACHE_LOCATOR_CLASSES = before
