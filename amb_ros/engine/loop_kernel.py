@@ -22,7 +22,7 @@ Array layouts (filled and read by ``engine.fused``):
   over-current counts (10);
 - ``CI`` int64: k, contacts, last contact step, noise row of the position probes,
   of the current sensors, saturated steps (axial, radial);
-- ``KP`` the keyphasor: has previous, t_prev, a_prev, marks, m0, m1, m2, w, acc;
+- ``KP`` the keyphasor's state row (``model.sensors.keyphasor_measure``);
 - ``PR`` (2, 24) each controller's protection: has rules, armed, arm_count, orbit
   counts (3), unused (2), frozen (5), has history, x1 (5), x2 (5);
 - ``AX`` (5, N_STATE), ``GA`` (5, N_CONST) the axes z, xa, ya, xb, yb: each axis's
@@ -43,6 +43,7 @@ from amb_ros.analysis.cascade import (A_LAW_SATURATED, A_SATURATED, cascade_upda
 from amb_ros.jit import compiled
 from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
                                     pair_from_flux, project_axial, project_radial, rigid_rk4)
+from amb_ros.model.sensors import keyphasor_measure
 
 TWO_PI = 2.0 * math.pi
 # the columns of an OUT row (see the module): where each block of values starts
@@ -92,36 +93,6 @@ def _bank(x, fx, theta, noise, use_noise):
     elif q != 0.0:
         x = (np.rint(x * q) + 0.0) / q
     return x
-
-
-@compiled
-def _keyphasor(KP, t, angle, out, o):
-    """Keyphasor.measure: (phase, speed) into out[o], out[o + 1]."""
-    if KP[0] != 0.0 and angle < KP[2]:
-        step = angle + 2.0 * math.pi - KP[2]
-        mark = KP[1] + (t - KP[1]) * (2.0 * math.pi - KP[2]) / step
-        n = int(KP[3])
-        if n < 3:
-            KP[4 + n] = mark
-            n += 1
-        else:
-            KP[4], KP[5], KP[6] = KP[5], KP[6], mark
-        KP[3] = n
-        if n == 3:
-            m0, m1, m2 = KP[4], KP[5], KP[6]
-            w1, w2 = 2.0 * math.pi / (m1 - m0), 2.0 * math.pi / (m2 - m1)
-            KP[8] = (w2 - w1) / (0.5 * (m2 - m0))
-            KP[7] = w2 + KP[8] * 0.5 * (m2 - m1)
-        elif n == 2:
-            KP[7], KP[8] = 2.0 * math.pi / (KP[5] - KP[4]), 0.0
-    KP[0], KP[1], KP[2] = 1.0, t, angle
-    n = int(KP[3])
-    if n < 2:
-        out[o], out[o + 1] = 0.0, 0.0
-        return
-    tau = t - KP[4 + n - 1]
-    out[o] = np.fmod(KP[7] * tau + 0.5 * KP[8] * tau * tau, 2.0 * math.pi)
-    out[o + 1] = KP[7] + KP[8] * tau
 
 
 @compiled
@@ -408,7 +379,7 @@ def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
         CI[3] = rp + 1
     if noisy_c:
         CI[4] = rc + 1
-    _keyphasor(KP, t, theta, row, O_KEY)
+    row[O_KEY], row[O_KEY + 1] = keyphasor_measure(KP, t, theta)
 
 
 @compiled

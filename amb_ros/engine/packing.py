@@ -112,17 +112,12 @@ def protect_restore(pr, P):
 
 
 def keyphasor_row(kp):
-    """KP (9) of a Keyphasor."""
-    marks = list(kp.marks) + [0.0] * (3 - len(kp.marks))
-    return np.array([float(kp.a_prev is not None), kp.t_prev or 0.0, kp.a_prev or 0.0,
-                     len(kp.marks)] + marks + [kp.w, kp.acc])
+    """KP: a Keyphasor's state row."""
+    return np.array(kp.K)
 
 
 def keyphasor_restore(kp, KP):
-    K = KP.tolist()
-    kp.t_prev, kp.a_prev = (K[1], K[2]) if K[0] else (None, None)
-    kp.marks = K[4:4 + int(K[3])]
-    kp.w, kp.acc = K[7], K[8]
+    kp.K[:] = KP.tolist()
 
 
 def noise_rows(b):

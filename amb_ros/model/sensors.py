@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from amb_ros.errors import non_negative, require
+from amb_ros.jit import jitable
 
 NOISE_BLOCK = 4096      # samples of noise drawn at once per channel bank
 
@@ -126,6 +127,43 @@ class SensorModel:
                 self.cur.apply(currents))
 
 
+# The keyphasor's state, one row of floats with its fields named once: seen a sample
+# yet, its time and angle, the marks held (0..3), the last three marks, the speed at
+# the last mark and the acceleration.
+K_SEEN, K_T_PREV, K_A_PREV, K_MARKS, K_M0, K_M1, K_M2, K_W, K_ACC = range(9)
+N_KEY = 9
+
+
+@jitable
+def keyphasor_measure(K, t, angle):
+    """One sample of the ``Keyphasor`` with state row ``K``: (phase [rad], speed
+    [rad/s]) at time t, the plant's shaft angle in [0, 2 pi)."""
+    if K[K_SEEN] != 0.0 and angle < K[K_A_PREV]:                # passed the mark
+        step = angle + 2.0 * math.pi - K[K_A_PREV]
+        mark = K[K_T_PREV] + (t - K[K_T_PREV]) * (2.0 * math.pi - K[K_A_PREV]) / step
+        n = int(K[K_MARKS])
+        if n < 3:
+            K[K_M0 + n] = mark
+            n += 1
+        else:
+            K[K_M0], K[K_M1], K[K_M2] = K[K_M1], K[K_M2], mark
+        K[K_MARKS] = n
+        if n == 3:
+            m0, m1, m2 = K[K_M0], K[K_M1], K[K_M2]
+            w1, w2 = 2.0 * math.pi / (m1 - m0), 2.0 * math.pi / (m2 - m1)
+            K[K_ACC] = (w2 - w1) / (0.5 * (m2 - m0))
+            K[K_W] = w2 + K[K_ACC] * 0.5 * (m2 - m1)            # the speed at the mark
+        elif n == 2:
+            K[K_W], K[K_ACC] = 2.0 * math.pi / (K[K_M1] - K[K_M0]), 0.0
+    K[K_SEEN], K[K_T_PREV], K[K_A_PREV] = 1.0, t, angle
+    n = int(K[K_MARKS])
+    if n < 2:
+        return 0.0, 0.0
+    tau = t - K[K_M0 + n - 1]
+    return (float(np.fmod(K[K_W] * tau + 0.5 * K[K_ACC] * tau * tau, 2.0 * math.pi)),
+            K[K_W] + K[K_ACC] * tau)
+
+
 class Keyphasor:
     """A once-per-revolution mark on the shaft and the speed/phase signal derived from
     it, as a commissioning rig's keyphasor gives it: a pulse when the shaft angle
@@ -135,31 +173,21 @@ class Keyphasor:
     extrapolation is 1 rad wrong within a revolution at 37 Hz on a 250 Hz/s ramp).
     Until two pulses have been seen both are 0 (the rotor is not known to turn).
     ``measure(t, angle) -> (phase [rad], speed [rad/s])``, the angle the plant's, in
-    [0, 2 pi)."""
+    [0, 2 pi) (``keyphasor_measure`` on the state row ``K``)."""
 
     def __init__(self):
-        self.reset()
+        self.K = [0.0] * N_KEY
 
     def reset(self):
-        self.t_prev = self.a_prev = None
-        self.marks = []
-        self.w = self.acc = 0.0
+        self.K[:] = [0.0] * N_KEY
+
+    @property
+    def marks(self):
+        """The times of the last (up to three) marks [s]."""
+        return self.K[K_M0:K_M0 + int(self.K[K_MARKS])]
+
+    w = property(lambda self: self.K[K_W], doc='the speed at the last mark [rad/s]')
+    acc = property(lambda self: self.K[K_ACC], doc='the acceleration [rad/s^2]')
 
     def measure(self, t, angle):
-        if self.a_prev is not None and angle < self.a_prev:      # passed the mark
-            step = angle + 2.0 * math.pi - self.a_prev
-            self.marks = (self.marks + [self.t_prev + (t - self.t_prev) *
-                                        (2.0 * math.pi - self.a_prev) / step])[-3:]
-            m = self.marks
-            if len(m) == 3:
-                w1, w2 = 2.0 * math.pi / (m[1] - m[0]), 2.0 * math.pi / (m[2] - m[1])
-                self.acc = (w2 - w1) / (0.5 * (m[2] - m[0]))
-                self.w = w2 + self.acc * 0.5 * (m[2] - m[1])      # the speed at the mark
-            elif len(m) == 2:
-                self.w, self.acc = 2.0 * math.pi / (m[1] - m[0]), 0.0
-        self.t_prev, self.a_prev = t, angle
-        if len(self.marks) < 2:
-            return 0.0, 0.0
-        tau = t - self.marks[-1]
-        return (math.fmod(self.w * tau + 0.5 * self.acc * tau * tau, 2.0 * math.pi),
-                self.w + self.acc * tau)
+        return keyphasor_measure(self.K, t, angle)
