@@ -26,6 +26,7 @@ value at the trip to zero in ``ramp_time`` by a proportional current loop (``ram
 import math
 from dataclasses import dataclass
 
+from amb_ros.jit import jitable
 from amb_ros.model.channels import AXES, COILS
 
 ARM_S = 0.05
@@ -51,82 +52,128 @@ class TripRules:
     c_r: float
 
 
+# A Protection's state row P and its rules' row R, each field named once (the compiled
+# loop, engine.loop_kernel, keeps them as its PR and RULES rows).
+P_ARMED, P_ARM_COUNT = 0, 1
+P_ORBIT = 2              # 3: the time out beyond the orbit limit of the groups z, A, B
+P_FROZEN = 5             # 5: each axis's unchanged samples
+P_X1, P_X2 = 10, 15      # 5 each: the readings of the last sample and of the one before
+N_PROTECT = 20
+(R_ACTIVE, R_ORBIT_LIMIT, R_ORBIT_SAMPLES, R_SENSOR_RANGE, R_SENSOR_JUMP,
+ R_FROZEN_SAMPLES, R_ARM_ZONE, R_ARM_S, R_DT, R_JUMP_ZONE) = range(10)
+R_CLEAR = 10             # 5: each axis's clearance [m]
+R_SETPOINT = 15          # 5: each axis's setpoint [m] (NaN: another controller's)
+R_GROUP = 20             # 3: 1 where this controller judges the group z, A, B
+N_RULES = 23
+# what protect_check returns first: no trip, or the rule that tripped
+TRIP_NONE, TRIP_RANGE, TRIP_JUMP, TRIP_FROZEN, TRIP_ORBIT = range(5)
+RULE_NAMES = ('', 'sensor range', 'sensor jump', 'sensor frozen', 'orbit')
+
+
+@jitable
+def _deviation(R, pos, g):
+    """Group g's distance from its setpoint over its clearance, -1 where not judged."""
+    if R[R_GROUP + g] == 0.0:
+        return -1.0
+    if g == 0:
+        return math.sqrt((pos[0] - R[R_SETPOINT]) ** 2) / R[R_CLEAR]
+    i = 2 * g - 1
+    return math.sqrt((pos[i] - R[R_SETPOINT + i]) ** 2 + (pos[i + 1] - R[R_SETPOINT + i + 1])
+                     ** 2) / R[R_CLEAR + i]
+
+
+@jitable
+def protect_check(P, R, pos):
+    """The trip rules on one sample of the five readings ``pos``, the state row ``P``
+    moved on: (rule, axis or group, value, limit), rule TRIP_NONE or the first rule that
+    tripped, in the order of the module (every rule's counts move on regardless)."""
+    d0, d1, d2 = _deviation(R, pos, 0), _deviation(R, pos, 1), _deviation(R, pos, 2)
+    if P[P_ARMED] == 0.0:
+        dmax = max(d0, max(d1, d2))
+        P[P_ARM_COUNT] = P[P_ARM_COUNT] + 1.0 if dmax < R[R_ARM_ZONE] else 0.0
+        P[P_ARMED] = 1.0 if P[P_ARM_COUNT] * R[R_DT] >= R[R_ARM_S] else 0.0
+        for j in range(5):
+            P[P_X1 + j] = pos[j]
+            P[P_X2 + j] = pos[j]
+        return TRIP_NONE, 0, 0.0, 0.0
+    rule, idx, val, lim = TRIP_NONE, 0, 0.0, 0.0
+    rng = R[R_SENSOR_RANGE]
+    for j in range(5):
+        c = rng * R[R_CLEAR + j]
+        if abs(pos[j]) > c:
+            rule, idx, val, lim = TRIP_RANGE, j, abs(pos[j]), c
+            break
+    jump = R[R_SENSOR_JUMP]
+    if jump > 0 and rule == TRIP_NONE:
+        for j in range(5):
+            x, a, b = pos[j], P[P_X1 + j], P[P_X2 + j]
+            e = abs(x - 2.0 * a + b)
+            # away from the backup bearing only magnets, gravity and unbalance act (an
+            # impact there is a real jump of the velocity)
+            if e > jump:
+                far = R[R_JUMP_ZONE] * R[R_CLEAR + j]
+                if abs(x) < far and abs(a) < far and abs(b) < far:
+                    rule, idx, val, lim = TRIP_JUMP, j, e, jump
+                    break
+    nf = R[R_FROZEN_SAMPLES]
+    if nf > 0:
+        for j in range(5):
+            f = P_FROZEN + j
+            P[f] = P[f] + 1.0 if pos[j] == P[P_X1 + j] else 0.0
+            if P[f] >= nf and rule == TRIP_NONE:
+                rule, idx, val, lim = TRIP_FROZEN, j, P[f], nf
+    for j in range(5):
+        P[P_X2 + j] = P[P_X1 + j]
+        P[P_X1 + j] = pos[j]
+    olim, n_orbit = R[R_ORBIT_LIMIT], R[R_ORBIT_SAMPLES]
+    for g in range(3):
+        if R[R_GROUP + g] == 0.0:
+            continue
+        d = d0 if g == 0 else d1 if g == 1 else d2
+        # time beyond the limit, leaking at a quarter of its rate: a whirling orbit out
+        # there a fifth of each turn or more trips too
+        o = P_ORBIT + g
+        P[o] = P[o] + 1.0 if d > olim else max(0.0, P[o] - 0.25)
+        if P[o] > n_orbit and rule == TRIP_NONE:
+            rule, idx, val, lim = TRIP_ORBIT, g, d, olim
+    return rule, idx, val, lim
+
+
 class Protection:
     def __init__(self, rules, setpoints, dt):
         """``rules``: TripRules; ``setpoints``: z, xa, ya, xb, yb [m], None for the axes
         another controller judges (their bearing is left out of the orbit rule and of
-        arming)."""
+        arming). The state and the rules are the rows ``P`` and ``R`` of
+        ``protect_check``."""
         self.rules = rules
         self.dt = dt
         self.sp = list(setpoints)
         self.groups = [(n, ix) for n, ix in GROUPS if all(setpoints[i] is not None for i in ix)]
         c_r, c_a = rules.c_r, rules.c_a
         self.clear = [c_a, c_r, c_r, c_r, c_r]
-        self.armed = False
-        self.arm_count = 0
-        self.orbit_count = [0, 0, 0]                # z, A, B
-        self.frozen = [0] * 5
-        self.hist = None                            # (x[k-1], x[k-2])
+        R = [0.0] * N_RULES
+        R[R_ACTIVE] = 1.0
+        R[R_ORBIT_LIMIT], R[R_ORBIT_SAMPLES] = rules.orbit_limit, rules.orbit_time / dt
+        R[R_SENSOR_RANGE], R[R_SENSOR_JUMP] = rules.sensor_range, rules.sensor_jump
+        R[R_FROZEN_SAMPLES], R[R_ARM_ZONE] = rules.frozen_samples, rules.arm_zone
+        R[R_ARM_S], R[R_DT], R[R_JUMP_ZONE] = ARM_S, dt, JUMP_ZONE
+        R[R_CLEAR:R_CLEAR + 5] = self.clear
+        R[R_SETPOINT:R_SETPOINT + 5] = [math.nan if x is None else x for x in self.sp]
+        R[R_GROUP:R_GROUP + 3] = [float(any(n == g for g, _ in self.groups))
+                                  for n, _ in GROUPS]
+        self.R = R
+        self.P = [0.0] * N_PROTECT
+
+    armed = property(lambda self: self.P[P_ARMED] != 0.0)
 
     def check(self, t, pos):
-        """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample.
-        (Run every step by both controllers: written out per group and per rule, each
-        rule's first axis deciding as before, the rules in the order of the module.)"""
-        r, c, sp = self.rules, self.clear, self.sp
-        pos = list(pos)
-        dev = []
-        for _, ix in self.groups:
-            i = ix[0]
-            if len(ix) == 2:
-                k = ix[1]
-                dev.append(math.sqrt((pos[i] - sp[i]) ** 2 + (pos[k] - sp[k]) ** 2) / c[i])
-            else:
-                dev.append(math.sqrt((pos[i] - sp[i]) ** 2) / c[i])
-        if not self.armed:
-            self.arm_count = self.arm_count + 1 if max(dev) < r.arm_zone else 0
-            self.armed = self.arm_count * self.dt >= ARM_S
-            self.hist = (pos, pos)
+        """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample
+        (``protect_check``)."""
+        rule, i, value, limit = protect_check(self.P, self.R, list(pos))
+        if rule == TRIP_NONE:
             return None
-        trip = None
-        rng = r.sensor_range
-        for j in range(5):
-            x = pos[j]
-            if abs(x) > rng * c[j]:
-                trip = ('sensor range', AXES[j], abs(x), rng * c[j])
-                break
-        jump = r.sensor_jump
-        x1, x2 = self.hist
-        if jump > 0 and trip is None:
-            for j in range(5):
-                x, a, b = pos[j], x1[j], x2[j]
-                e = abs(x - 2.0 * a + b)
-                # away from the backup bearing only magnets, gravity and unbalance act (an
-                # impact there is a real jump of the velocity)
-                if e > jump:
-                    far = JUMP_ZONE * c[j]
-                    if abs(x) < far and abs(a) < far and abs(b) < far:
-                        trip = ('sensor jump', AXES[j], e, jump)
-                        break
-        nf = r.frozen_samples
-        if nf > 0:
-            fr = self.frozen
-            for j in range(5):
-                fr[j] = fr[j] + 1 if pos[j] == x1[j] else 0
-                if fr[j] >= nf and trip is None:
-                    trip = ('sensor frozen', AXES[j], fr[j], nf)
-        self.hist = (pos, x1)
-        lim, n_orbit = r.orbit_limit, r.orbit_time / self.dt
-        oc = self.orbit_count
-        for j, (name, _) in enumerate(self.groups):
-            # time beyond the limit, leaking at a quarter of its rate: a whirling orbit
-            # out there a fifth of each turn or more trips too
-            oc[j] = oc[j] + 1 if dev[j] > lim else max(0.0, oc[j] - 0.25)
-            if oc[j] > n_orbit and trip is None:
-                trip = ('orbit', name, dev[j], lim)
-        if trip is None:
-            return None
-        return {'rule': trip[0], 'channel': trip[1], 'value': float(trip[2]),
-                'limit': float(trip[3]), 't': t}
+        return {'rule': RULE_NAMES[rule], 'channel': GROUPS[i][0] if rule == TRIP_ORBIT
+                else AXES[i], 'value': float(value), 'limit': float(limit), 't': t}
 
 
 class OverCurrent:

@@ -19,6 +19,7 @@ import numpy as np
 
 from amb_ros.analysis.cascade import N_CONST, N_STATE
 from amb_ros.control.lti import LtiLaw
+from amb_ros.control.protection import N_PROTECT, N_RULES
 from amb_ros.engine import packing as pk
 
 BLOCK = 1024                 # steps per kernel call (and per check of ``stop``)
@@ -78,7 +79,7 @@ class FusedLoop:
         self.PP = pk.constants(st.dt, st.dt_ns, pl, sm)
         self.VL = pk.voltage_limits(pl)
         self.BP = pk.bank_effects(sm)
-        self.RULES = np.zeros((2, 22))
+        self.RULES = np.zeros((2, N_RULES))
         self.GA = np.zeros((5, N_CONST))
         self.CTL = np.zeros(2)
         for ci, c in enumerate((st.axial, st.radial)):
@@ -110,7 +111,7 @@ class FusedLoop:
                             st.axial.saturated_steps, st.radial.saturated_steps],
                            dtype=np.int64)
         self.KP = pk.keyphasor_row(st.sensors.keyphasor)
-        self.PR = np.zeros((2, 24))
+        self.PR = np.zeros((2, N_PROTECT))
         self.AX = np.zeros((5, N_STATE))
         self.LS = np.zeros((2, self.n_sec, 2))
         for ci, (a0, c) in enumerate(((0, st.axial), (1, st.radial))):

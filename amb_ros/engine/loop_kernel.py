@@ -23,8 +23,8 @@ Array layouts (filled and read by ``engine.fused``):
 - ``CI`` int64: k, contacts, last contact step, noise row of the position probes,
   of the current sensors, saturated steps (axial, radial);
 - ``KP`` the keyphasor's state row (``model.sensors.keyphasor_measure``);
-- ``PR`` (2, 24) each controller's protection: has rules, armed, arm_count, orbit
-  counts (3), unused (2), frozen (5), has history, x1 (5), x2 (5);
+- ``PR`` (2, N_PROTECT), ``RULES`` (2, N_RULES) each controller's trip rules: the
+  rows ``P`` and ``R`` of ``control.protection.protect_check`` (R_ACTIVE 0: none);
 - ``AX`` (5, N_STATE), ``GA`` (5, N_CONST) the axes z, xa, ya, xb, yb: each axis's
   state and constants, the rows ``A``, ``G`` of ``analysis.cascade`` (fields named
   there, stepped by its ``ramp_next`` and ``cascade_update``, the very functions the
@@ -40,6 +40,7 @@ import numpy as np
 
 from amb_ros.analysis.cascade import (A_LAW_SATURATED, A_SATURATED, cascade_update,
                                      ramp_next)
+from amb_ros.control.protection import R_ACTIVE, TRIP_NONE, protect_check
 from amb_ros.jit import compiled
 from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
                                     pair_from_flux, project_axial, project_radial, rigid_rk4)
@@ -93,72 +94,6 @@ def _bank(x, fx, theta, noise, use_noise):
     elif q != 0.0:
         x = (np.rint(x * q) + 0.0) / q
     return x
-
-
-@compiled
-def _protect(P, R, pos, t):
-    """Protection.check: True when a rule trips at this sample (the caller then undoes
-    the step). R = orbit limit, orbit samples, sensor range, sensor jump, frozen
-    samples, arm zone, arm samples (ARM_S/dt as a product test), dt, clear (5),
-    setpoints (5, NaN: judged elsewhere), groups (3: 1 where judged), jump zone."""
-    clear = R[8:13]
-    sp = R[13:18]
-    dev = np.zeros(3)
-    dmax = -1.0
-    for g in range(3):
-        if R[18 + g] == 0.0:
-            continue
-        if g == 0:
-            d = math.sqrt((pos[0] - sp[0]) ** 2) / clear[0]
-        else:
-            i = 2 * g - 1
-            d = math.sqrt((pos[i] - sp[i]) ** 2 + (pos[i + 1] - sp[i + 1]) ** 2) / clear[i]
-        dev[g] = d
-        if d > dmax:
-            dmax = d
-    if P[1] == 0.0:                          # not armed
-        P[2] = P[2] + 1.0 if dmax < R[5] else 0.0
-        P[1] = 1.0 if P[2] * R[7] >= R[6] else 0.0
-        P[13] = 1.0
-        for j in range(5):
-            P[14 + j] = pos[j]
-            P[19 + j] = pos[j]
-        return False
-    trip = False
-    rng = R[2]
-    for j in range(5):
-        if abs(pos[j]) > rng * clear[j]:
-            trip = True
-    jump = R[3]
-    if jump > 0:
-        for j in range(5):
-            x, x1, x2 = pos[j], P[14 + j], P[19 + j]
-            e = abs(x - 2.0 * x1 + x2)
-            far = R[21] * clear[j]
-            if e > jump and abs(x) < far and abs(x1) < far and abs(x2) < far:
-                trip = True
-    nf = R[4]
-    if nf > 0:
-        for j in range(5):
-            P[8 + j] = P[8 + j] + 1.0 if pos[j] == P[14 + j] else 0.0
-            if P[8 + j] >= nf:
-                trip = True
-    for j in range(5):
-        P[19 + j] = P[14 + j]
-        P[14 + j] = pos[j]
-    lim, n_orbit = R[0], R[1]
-    jj = 0
-    for g in range(3):
-        if R[18 + g] == 0.0:
-            continue
-        if dev[g] > lim:
-            P[3 + jj] = P[3 + jj] + 1.0
-        else:
-            P[3 + jj] = max(0.0, P[3 + jj] - 0.25)
-        if P[3 + jj] > n_orbit:
-            trip = True
-        jj += 1
-    return trip
 
 
 @compiled
@@ -404,7 +339,7 @@ def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     if 0.0 <= CTL[ci] <= t:
         return False
     mp = row[O_MPOS:O_MPOS + 5]
-    if PR[ci, 0] != 0.0 and _protect(PR[ci], RULES[ci], mp, t):
+    if RULES[ci, R_ACTIVE] != 0.0 and protect_check(PR[ci], RULES[ci], mp)[0] != TRIP_NONE:
         return False
     sat = False
     a0, na = (0, 1) if ci == 0 else (1, 4)
@@ -453,7 +388,7 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
     fb); c, q, load, loaded: the plant kernels' (model.kernels); VL (2, 10) the
     amplifiers' voltage limits; BP (3, 7) the position, velocity and current banks'
     effects; NP, NC their noise rows (position, current) from rows CI[3], CI[4]; RULES
-    (2, 22) the two controllers' trip rules; GA (5, 12) the axes' gains; CTL: each
+    the two controllers' trip rules; GA the axes' constants; CTL: each
     controller's stop_at (axial, radial). LAW: each controller's law (0 the cascade,
     1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of
     ``nm`` modes: Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb

@@ -3,15 +3,12 @@ for the core engine's compiled step (``engine.fused``) and the loop nodes' compi
 stations (``engine.station_kernels``). The layouts are ``loop_kernel``'s (its module
 docstring); every ``*_row`` here has its ``*_restore``.
 """
-import math
-
 import numpy as np
 
 from amb_ros.analysis.cascade import A_LAW_SATURATED
 from amb_ros.control.cascade import CascadeAxis
 from amb_ros.control.laws import PerAxisCascade
 from amb_ros.control.lti import LtiLaw
-from amb_ros.control.protection import ARM_S, JUMP_ZONE
 from amb_ros.model.flexible import FlexiblePlant
 from amb_ros.model.plant import NonlinearPlant
 from amb_ros.model.sensors import NOISE_BLOCK, SensorModel
@@ -86,29 +83,18 @@ def bank_effects(sm):
 
 
 def rules_row(pr):
-    """A RULES row (22) of a Protection."""
-    r = pr.rules
-    return ([r.orbit_limit, r.orbit_time / pr.dt, r.sensor_range, r.sensor_jump,
-             r.frozen_samples, r.arm_zone, ARM_S, pr.dt] + list(pr.clear)
-            + [math.nan if x is None else x for x in pr.sp]
-            + [float(any(n == g for g, _ in pr.groups)) for n in ('z', 'A', 'B')]
-            + [JUMP_ZONE])
+    """A RULES row of a Protection (its ``R``)."""
+    return np.array(pr.R)
 
 
 # ---------------------------------------------------------------------- state
 def protect_row(pr):
-    """A PR row (24) of a Protection's state."""
-    h = pr.hist or ([0.0] * 5, [0.0] * 5)
-    return ([1.0, float(pr.armed), pr.arm_count] + list(pr.orbit_count) + [0.0, 0.0]
-            + list(pr.frozen) + [float(pr.hist is not None)] + list(h[0]) + list(h[1]))
+    """A PR row of a Protection's state (its ``P``)."""
+    return np.array(pr.P)
 
 
 def protect_restore(pr, P):
-    P = P.tolist()
-    pr.armed, pr.arm_count = bool(P[1]), int(P[2])
-    pr.orbit_count = P[3:6]
-    pr.frozen = [int(x) for x in P[8:13]]
-    pr.hist = (P[14:19], P[19:24]) if P[13] else None
+    pr.P[:] = P.tolist()
 
 
 def keyphasor_row(kp):

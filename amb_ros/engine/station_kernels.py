@@ -16,6 +16,7 @@ import numpy as np
 
 from amb_ros.analysis.cascade import N_CONST, N_STATE
 from amb_ros.control.lti import LtiLaw
+from amb_ros.control.protection import N_PROTECT, N_RULES
 from amb_ros.engine import loop_kernel as lk
 from amb_ros.engine import packing as pk
 from amb_ros.model.flexible import FlexiblePlant
@@ -163,7 +164,7 @@ class ControllerKernel:
         self.n_sec = max(1, pk.lti_sections(law))
         self.CTL = np.full(2, -1.0)
         self.CTL[ci] = st.stop_at
-        self.RULES = np.zeros((2, 22))
+        self.RULES = np.zeros((2, N_RULES))
         if st.protect is not None:
             self.RULES[ci] = pk.rules_row(st.protect)
         self.LAW = np.zeros(2, dtype=np.int64)
@@ -173,7 +174,7 @@ class ControllerKernel:
         if type(law) is LtiLaw:
             self.LAW[ci] = 1
             self.LG[ci], self.SOS[ci], self.FO[ci] = pk.lti_arrays(law, self.n_sec)
-        self.PR = np.zeros((2, 24))
+        self.PR = np.zeros((2, N_PROTECT))
         self.AX = np.zeros((5, N_STATE))
         self.GA = np.zeros((5, N_CONST))
         self.LS = np.zeros((2, self.n_sec, 2))
