@@ -78,8 +78,8 @@ def cascade_update(A, G, x):
     w = A[A_W] + e * dt
     dv = -(G[G_KDD] * d2 + G[G_KD] * d1 + G[G_KP] * e + G[G_KI] * w)
     step = G[G_PWM_STEP]
-    if step != 0.0:                           # rint(y) + 0.0: round(y), never -0.0
-        dv = step * (np.rint(dv / step) + 0.0)
+    if step != 0.0:
+        dv = step * round(dv / step)
     U0, lo, hi = G[G_U0], G[G_V_MIN], G[G_V_MAX]
     vp, vm = U0 + dv, U0 - dv
     sat = not (lo <= vp <= hi and lo <= vm <= hi)

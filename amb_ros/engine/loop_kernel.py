@@ -44,7 +44,8 @@ from amb_ros.control.protection import R_ACTIVE, TRIP_NONE, protect_check
 from amb_ros.jit import compiled
 from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
                                     pair_from_flux, project_axial, project_radial, rigid_rk4)
-from amb_ros.model.sensors import keyphasor_measure
+from amb_ros.model.sensors import (F_IDEAL, F_NOISE, channel_back, channel_front,
+                                    keyphasor_measure, runout_at)
 
 TWO_PI = 2.0 * math.pi
 # the columns of an OUT row (see the module): where each block of values starts
@@ -74,26 +75,11 @@ def _currents(pos, S, po, c, out, o):
 
 
 @compiled
-def _bank(x, fx, theta, noise, use_noise):
-    """ChannelBank.apply of one channel: fx = gain, offset, runout, runout phase, noise,
-    counts per unit, ideal. (rint(y) + 0.0 is Python's round(y) as a float: an integer,
-    and never -0.0.)"""
-    if fx[6] != 0.0:
+def _bank(x, F, theta, noise, use_noise):
+    """ChannelBank.apply of one channel without the probe's dynamics (F its effects)."""
+    if F[F_IDEAL] != 0.0:
         return x
-    if fx[0] != 1.0:
-        x = fx[0] * x
-    if fx[1] != 0.0:
-        x = x + fx[1]
-    if fx[2] != 0.0:
-        x = x + fx[2] * math.cos(theta + fx[3])
-    q = fx[5]
-    if use_noise:
-        if q != 0.0:
-            return (np.rint((x + noise) * q) + 0.0) / q
-        x = x + noise
-    elif q != 0.0:
-        x = (np.rint(x * q) + 0.0) / q
-    return x
+    return channel_back(channel_front(x, F, runout_at(F, theta)), F, noise, use_noise)
 
 
 @compiled
@@ -301,8 +287,8 @@ def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
             vals[d + 1], vals[d + 2] = xa + fa * (xb - xa), ya + fa * (yb - ya)
             vals[d + 3], vals[d + 4] = xa + fb * (xb - xa), ya + fb * (yb - ya)
     theta = row[O_POS + 5]
-    noisy_p, noisy_c = BP[0, 4] != 0.0 and BP[0, 6] == 0.0, \
-        BP[2, 4] != 0.0 and BP[2, 6] == 0.0
+    noisy_p = BP[0, F_NOISE] != 0.0 and BP[0, F_IDEAL] == 0.0
+    noisy_c = BP[2, F_NOISE] != 0.0 and BP[2, F_IDEAL] == 0.0
     rp, rc = CI[3], CI[4]
     for j in range(5):
         row[O_MPOS + j] = _bank(vals[j], BP[0], theta, NP[rp, j] if noisy_p else 0.0, noisy_p)

@@ -77,9 +77,8 @@ def modal(pl):
 
 
 def bank_effects(sm):
-    """BP (3, 7): the position, velocity and current banks' effects."""
-    return np.array([[b.fx.gain, b.fx.offset, b.fx.runout, b.fx.runout_phase, b.fx.noise,
-                      b.q, float(b.ideal)] for b in (sm.pos, sm.vel, sm.cur)])
+    """BP (3, N_EFFECTS): the position, velocity and current banks' effects (``F``)."""
+    return np.array([b.F for b in (sm.pos, sm.vel, sm.cur)])
 
 
 def rules_row(pr):

@@ -43,8 +43,47 @@ class ProbeEffects:
         return self == ProbeEffects()
 
 
+# A bank's effects as one row of floats, each field named once (the compiled loop's
+# BP rows): gain, offset, runout and its phase, noise, counts per unit, ideal (1: none).
+F_GAIN, F_OFFSET, F_RUNOUT, F_RUNOUT_PHASE, F_NOISE, F_COUNTS, F_IDEAL = range(7)
+N_EFFECTS = 7
+
+
+@jitable
+def runout_at(F, theta):
+    """The runout of this sample at shaft angle theta [unit]."""
+    return F[F_RUNOUT] * math.cos(theta + F[F_RUNOUT_PHASE]) if F[F_RUNOUT] != 0.0 else 0.0
+
+
+@jitable
+def channel_front(x, F, r):
+    """A channel's reading before the probe's own dynamics: gain, offset, runout ``r``."""
+    if F[F_GAIN] != 1.0:
+        x = F[F_GAIN] * x
+    if F[F_OFFSET] != 0.0:
+        x = x + F[F_OFFSET]
+    if F[F_RUNOUT] != 0.0:
+        x = x + r
+    return x
+
+
+@jitable
+def channel_back(x, F, noise, use_noise):
+    """After them: the noise sample (``use_noise``) and the converter's counts."""
+    q = F[F_COUNTS]
+    if use_noise:
+        if q != 0.0:
+            return round((x + noise) * q) / q
+        x = x + noise
+    elif q != 0.0:
+        x = round(x * q) / q
+    return x
+
+
 class ChannelBank:
-    """The same effects on n channels; ``apply(values, theta) -> measured``."""
+    """The same effects on n channels; ``apply(values, theta) -> measured``
+    (``channel_front``, the low-pass and the delay, ``channel_back`` per channel, on the
+    effects' row ``F``)."""
 
     def __init__(self, n, effects, dt, seed=0):
         self.n, self.fx = n, effects
@@ -55,39 +94,34 @@ class ChannelBank:
         self.rng = np.random.default_rng(seed)
         self.noise = []
         self.q = effects.counts_per_unit
+        F = [0.0] * N_EFFECTS
+        F[F_GAIN], F[F_OFFSET], F[F_NOISE] = effects.gain, effects.offset, effects.noise
+        F[F_RUNOUT], F[F_RUNOUT_PHASE] = effects.runout, effects.runout_phase
+        F[F_COUNTS], F[F_IDEAL] = self.q, float(self.ideal)
+        self.F = F
 
     def apply(self, values, theta=0.0):
         if self.ideal:
             return list(values)
-        fx = self.fx
-        if fx.gain != 1.0:
-            values = [fx.gain * x for x in values]
-        v = [x + fx.offset for x in values] if fx.offset else list(values)
-        if fx.runout:
-            r = fx.runout * math.cos(theta + fx.runout_phase)
-            v = [x + r for x in v]
+        F = self.F
+        r = runout_at(F, theta)
+        v = [channel_front(x, F, r) for x in values]
         if self.a:
             if self.lp is None:
                 self.lp = list(v)
             a = self.a
             self.lp = v = [a * y + (1.0 - a) * x for y, x in zip(self.lp, v)]
-        if fx.delay:
+        if self.fx.delay:
             self.buf.append(v)
             v = self.buf[0]               # the oldest of delay + 1 samples
-        if fx.noise:
+        if F[F_NOISE]:
             if not self.noise:
                 # one numpy draw per NOISE_BLOCK steps, handed out as Python floats
-                blk = self.rng.normal(0.0, fx.noise, (NOISE_BLOCK, self.n)).tolist()
+                blk = self.rng.normal(0.0, F[F_NOISE], (NOISE_BLOCK, self.n)).tolist()
                 blk.reverse()
                 self.noise = blk
-            if self.q:
-                q = self.q
-                return [round((x + e) * q) / q for x, e in zip(v, self.noise.pop())]
-            v = [x + e for x, e in zip(v, self.noise.pop())]
-        if self.q:
-            q = self.q
-            v = [round(x * q) / q for x in v]
-        return v
+            return [channel_back(x, F, e, True) for x, e in zip(v, self.noise.pop())]
+        return [channel_back(x, F, 0.0, False) for x in v] if self.q else v
 
 
 class SensorModel:
