@@ -22,6 +22,7 @@ import numpy as np
 
 from amb_ros.cdr import JointStateCodec, clock_block, clock_bytes
 from amb_ros.control.protection import describe
+from amb_ros.engine import layout as ly
 from amb_ros.engine.controller import ControllerStation
 from amb_ros.engine.plant import PlantStation
 from amb_ros.engine.sensors import SensorStation
@@ -297,7 +298,7 @@ class CoreStack:
                 try:
                     while not stop() and fused.block(k_stop):
                         if progress is not None:
-                            progress(int(fused.CI[0]), self.n_end)
+                            progress(int(fused.CI[ly.CI_K]), self.n_end)
                 finally:
                     fused.leave()
                 if stop():

@@ -20,6 +20,7 @@ import numpy as np
 from amb_ros.analysis.cascade import N_CONST, N_STATE
 from amb_ros.control.lti import LtiLaw
 from amb_ros.control.protection import N_PROTECT, N_RULES
+from amb_ros.engine import layout as ly
 from amb_ros.engine import packing as pk
 
 BLOCK = 1024                 # steps per kernel call (and per check of ``stop``)
@@ -90,7 +91,7 @@ class FusedLoop:
         laws = [st.axial.law, st.radial.law]
         self.n_sec = max([1] + [pk.lti_sections(law) for law in laws])
         self.LAW = np.array([int(type(law) is LtiLaw) for law in laws], dtype=np.int64)
-        self.LG = np.zeros((2, 36))
+        self.LG = np.zeros((2, ly.N_LG))
         self.SOS = np.zeros((2, self.n_sec, 6))
         self.FO = np.zeros((2, 5), dtype=np.int64)
         for ci, law in enumerate(laws):
@@ -125,9 +126,9 @@ class FusedLoop:
 
     def _rows(self, i, n):
         """Noise rows of bank i for n more steps (drawn as the bank draws them)."""
-        rows = pk.noise_more(self.banks[i], self.noise[i][self.CI[3 + i]:], n)
+        rows = pk.noise_more(self.banks[i], self.noise[i][self.CI[ly.CI_NOISE_POS + i]:], n)
         self.noise[i] = rows
-        self.CI[3 + i] = 0
+        self.CI[ly.CI_NOISE_POS + i] = 0
         return rows
 
     def leave(self):
@@ -139,28 +140,29 @@ class FusedLoop:
         pl = st.plant
         pl.s = self.S.tolist()
         pl.v[:] = self.V.tolist()
-        pl.k, pl.contacts, pl.last_contact = (int(x) for x in self.CI[:3])
+        pl.k, pl.contacts, pl.last_contact = (int(x) for x in self.CI[:ly.CI_NOISE_POS])
         pl._cur_k = pl._out_k = -1
         if pl.overcurrent is not None:
             pl.overcurrent.count = [int(x) for x in self.OC]
-        st.axial.saturated_steps, st.radial.saturated_steps = (int(x) for x in self.CI[5:7])
+        sat = self.CI[ly.CI_SATURATED:].tolist()
+        st.axial.saturated_steps, st.radial.saturated_steps = sat
         pk.keyphasor_restore(st.sensors.keyphasor, self.KP)
         for ci, (a0, c) in enumerate(((0, st.axial), (1, st.radial))):
             if c.protect is not None:
                 pk.protect_restore(c.protect, self.PR[ci])
             pk.law_restore(c.law, a0, ci, self.AX, self.LS)
         for i, b in enumerate(self.banks):
-            pk.noise_restore(b, self.noise[i][self.CI[3 + i]:])
+            pk.noise_restore(b, self.noise[i][self.CI[ly.CI_NOISE_POS + i]:])
 
     # ------------------------------------------------------------------ stepping
     def block(self, k_stop):
         """Steps from the current one up to (not including) ``k_stop``, at most BLOCK,
         recorded. Returns True when it ran them all, False when the next step is the
         stations' (the caller leaves, steps it and may enter again)."""
-        n = min(BLOCK, k_stop - int(self.CI[0]))
+        n = min(BLOCK, k_stop - int(self.CI[ly.CI_K]))
         if n <= 0:
             return False
-        k0 = int(self.CI[0])
+        k0 = int(self.CI[ly.CI_K])
         NP, NC = self._rows(0, n), self._rows(1, n)
         done, why = self.kernel(n, self.S, self.V, self.OC, self.CI, self.KP, self.PR,
                                 self.AX, self.out, self.PP, self.c, self.q, self.load,

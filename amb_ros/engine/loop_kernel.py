@@ -17,22 +17,14 @@ non-finite voltage, the state leaves its bounds or a controller halts is left un
 cover at all (faults after their onset, the contact model, other laws, injections,
 filtered or delayed probes) ``engine.fused.covers`` names, and the stations run it.
 
-Array layouts (filled and read by ``engine.fused``):
-- ``S`` the plant state (21), ``V`` the coil voltages held (10), ``OC`` the
-  over-current counts (10);
-- ``CI`` int64: k, contacts, last contact step, noise row of the position probes,
-  of the current sensors, saturated steps (axial, radial);
-- ``KP`` the keyphasor's state row (``model.sensors.keyphasor_measure``);
-- ``PR`` (2, N_PROTECT), ``RULES`` (2, N_RULES) each controller's trip rules: the
-  rows ``P`` and ``R`` of ``control.protection.protect_check`` (R_ACTIVE 0: none);
-- ``AX`` (5, N_STATE), ``GA`` (5, N_CONST) the axes z, xa, ya, xb, yb: each axis's
-  state and constants, the rows ``A``, ``G`` of ``analysis.cascade`` (fields named
-  there, stepped by its ``ramp_next`` and ``cascade_update``, the very functions the
-  Python law calls);
-- ``OUT`` (n, 62) per step: state positions (10: the bearing planes, the shaft angle,
-  a flexible rotor's probe planes), velocities (10), coil currents (10), keyphasor
-  (2), measured currents (10), axial voltages (2), radial voltages (8), measured
-  positions (5), velocities (5).
+Arrays (filled and read by ``engine.packing``): ``S`` the plant state (21), ``V`` the
+coil voltages held (10), ``OC`` the over-current counts (10); the step's OUT row, the
+constants PP, VL, BP, LG and the counters CI laid out in ``engine.layout``; the rows of
+the stations' own objects, each the very row the Python station keeps and named where
+it lives: KP the keyphasor's (``model.sensors.keyphasor_measure``), PR and RULES each
+controller's trip rules (``control.protection.protect_check``; R_ACTIVE 0: none), AX and
+GA each axis's state and constants (``analysis.cascade.ramp_next``,
+``cascade_update``).
 """
 import math
 
@@ -41,6 +33,7 @@ import numpy as np
 from amb_ros.analysis.cascade import (A_LAW_SATURATED, A_SATURATED, cascade_update,
                                      ramp_next)
 from amb_ros.control.protection import R_ACTIVE, TRIP_NONE, protect_check
+from amb_ros.engine.layout import *  # noqa: F401,F403 (the arrays' fields)
 from amb_ros.jit import compiled
 from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
                                     pair_from_flux, project_axial, project_radial, rigid_rk4)
@@ -48,9 +41,6 @@ from amb_ros.model.sensors import (F_IDEAL, F_NOISE, channel_back, channel_front
                                     keyphasor_measure, runout_at)
 
 TWO_PI = 2.0 * math.pi
-# the columns of an OUT row (see the module): where each block of values starts
-O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O_MPOS, O_MVEL = 0, 10, 20, 30, 32, 42, 52, 57
-N_OUT = 62
 DONE, STOPPED = 0, 1          # the block ran to its end; a step was left to the stations
 
 
@@ -103,14 +93,14 @@ def _lti(AX, GA, a0, n, mp, LG, SOS, FO, LS, row, o):
     for j in range(n):
         x = mp[a0 + j]
         e[j] = x - ramp_next(AX[a0 + j], GA[a0 + j], x)
-    ident = LG[0] != 0.0
+    ident = LG[LG_IDENTITY] != 0.0
     for r in range(n):
         if ident:
             q[r] = e[r]
         else:
             acc = 0.0
             for j in range(n):
-                acc += LG[4 + 4 * r + j] * e[j]
+                acc += LG[LG_T + 4 * r + j] * e[j]
             q[r] = acc
     new = LS.copy()
     for i in range(n):
@@ -127,9 +117,9 @@ def _lti(AX, GA, a0, n, mp, LG, SOS, FO, LS, row, o):
         else:
             acc = 0.0
             for j in range(n):
-                acc += LG[20 + 4 * r + j] * -y[j]
+                acc += LG[LG_TINV + 4 * r + j] * -y[j]
             dv[r] = acc
-    U0, lo, hi = LG[1], LG[2], LG[3]
+    U0, lo, hi = LG[LG_U0], LG[LG_V_MIN], LG[LG_V_MAX]
     sat = np.zeros(4, dtype=np.bool_)
     any_sat = False
     for j in range(n):
@@ -173,7 +163,7 @@ def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
     """PlantStation.outputs of step k into row[O_POS:O_CUR + 10]: the bearing planes, the
     shaft angle and speed, a flexible rotor's probe planes; the coil currents."""
     ns_ = S.shape[0]
-    om = _spin_at(k * PP[0], PP[8], PP[9], PP[10])[0]
+    om = _spin_at(k * PP[PP_DT], PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])[0]
     pos, vel = _view(S, nm, Pb, False), _view(S, nm, Pb, True)
     for j in range(5):
         row[O_POS + j] = pos[j]
@@ -191,49 +181,49 @@ def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
 @compiled
 def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G, Kd, Cd):
     """PlantStation.advance without faults, the amplifiers on: the voltages V held (clipped)
-    over step k = CI[0] -> k + 1, the contacts counted (CI[1], CI[2]), the over-current
-    counts OC. False when the step is one the station must take (the state non-finite or
-    beyond the velocity bound, an over-current trip): S, OC and CI are then changed, and
-    the caller puts them back."""
-    k = CI[0]
-    dt, substeps = PP[0], int(PP[2])
+    over step k = CI[CI_K] -> k + 1, the contacts counted (CI_CONTACTS, CI_LAST_CONTACT),
+    the over-current counts OC. False when the step is one the station must take (the
+    state non-finite or beyond the velocity bound, an over-current trip): S, OC and CI are
+    then changed, and the caller puts them back."""
+    k = CI[CI_K]
+    dt, substeps = PP[PP_DT], int(PP[PP_SUBSTEPS])
     h = dt / substeps
-    bound = PP[7]
+    bound = PP[PP_BOUND]
     ns_ = S.shape[0]
     vc = np.empty(10)
     w = np.empty(6)
     for j in range(10):
-        lo, hi = VL[0, j], VL[1, j]
+        lo, hi = VL[VL_LO, j], VL[VL_HI, j]
         x = V[j]
         vc[j] = lo if x < lo else hi if x > hi else x
     touched = False
     t0 = k * dt
     for j in range(substeps):
         tj = t0 + j * h
-        w[0], w[1] = _spin_at(tj, PP[8], PP[9], PP[10])
-        w[2], w[3] = _spin_at(tj + 0.5 * h, PP[8], PP[9], PP[10])
-        w[4], w[5] = _spin_at(tj + h, PP[8], PP[9], PP[10])
+        w[0], w[1] = _spin_at(tj, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
+        w[2], w[3] = _spin_at(tj + 0.5 * h, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
+        w[4], w[5] = _spin_at(tj + h, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
         if nm:
             x = flexible_rk4(S, vc, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
-            c0, c1, c2 = flexible_project(x, nm, Pb, Pinv, PP[3], PP[4], PP[5],
-                                          PP[6] != 0.0)
+            c0, c1, c2 = flexible_project(x, nm, Pb, Pinv, PP[PP_C_A], PP[PP_C_R], PP[PP_E],
+                                          PP[PP_CLAMP] != 0.0)
         else:
             x = rigid_rk4(S, vc, h, w, c, q, load, loaded)
-            if PP[6] != 0.0:
+            if PP[PP_CLAMP] != 0.0:
                 for m in range(10, 20):
                     if x[m] < 0.0:
                         x[m] = 0.0
-            x[0], x[5], c0 = project_axial(x[0], x[5], PP[3], PP[5])
+            x[0], x[5], c0 = project_axial(x[0], x[5], PP[PP_C_A], PP[PP_E])
             x[1], x[2], x[6], x[7], c1 = project_radial(x[1], x[2], x[6], x[7],
-                                                        PP[4], PP[5])
+                                                        PP[PP_C_R], PP[PP_E])
             x[3], x[4], x[8], x[9], c2 = project_radial(x[3], x[4], x[8], x[9],
-                                                        PP[4], PP[5])
+                                                        PP[PP_C_R], PP[PP_E])
         S[:] = x
         touched = touched or c0 or c1 or c2
     if touched:
-        CI[1] += 1
-        CI[2] = k + 1
-    CI[0] = k + 1
+        CI[CI_CONTACTS] += 1
+        CI[CI_LAST_CONTACT] = k + 1
+    CI[CI_K] = k + 1
     tot = 0.0
     for j in range(ns_):
         tot += S[j]
@@ -244,12 +234,12 @@ def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
     if tot - tot != 0.0 or vmax > bound or vmin < -bound:
         return False
     ok = True
-    if PP[11] > 0.0:
+    if PP[PP_OC_LIMIT] > 0.0:
         cur = np.empty(10)
         _currents(_view(S, nm, Pb, False), S, 2 + 4 * nm if nm else 10, c, cur, 0)
         for j in range(10):
-            OC[j] = OC[j] + 1.0 if abs(cur[j]) > PP[11] else 0.0
-            if OC[j] > PP[12]:
+            OC[j] = OC[j] + 1.0 if abs(cur[j]) > PP[PP_OC_LIMIT] else 0.0
+            if OC[j] > PP[PP_OC_SAMPLES]:
                 ok = False
     return ok
 
@@ -265,7 +255,7 @@ def plant_block(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Ps, Pinv, gv, 
                          Kd, Cd):
         S[:], OC[:], CI[:] = S0, OC0, CI0
         return False
-    plant_outputs(S, CI[0], PP, c, nm, Pb, Ps, row)
+    plant_outputs(S, CI[CI_K], PP, c, nm, Pb, Ps, row)
     return True
 
 
@@ -273,33 +263,34 @@ def plant_block(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Ps, Pinv, gv, 
 def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
     """SensorStation.measure of the state and coil currents in ``row`` (plant_outputs) at
     time t: the probes' truth (a flexible rotor's own probe planes), the planes, the
-    banks with the noise rows NP[CI[3]], NC[CI[4]] (the counters moved on), the
-    keyphasor (KP), into row's measured blocks and O_KEY."""
+    banks with the noise rows NP[CI[CI_NOISE_POS]], NC[CI[CI_NOISE_CUR]] (the counters
+    moved on), the keyphasor (KP), into row's measured blocks and O_KEY."""
     vals = np.empty(20)
     src = 5 if nm else 0                 # joints 6..9, or the bearing planes 1..4
     vals[0], vals[10] = row[O_POS], row[O_VEL]
     for j in range(1, 5):
         vals[j], vals[10 + j] = row[O_POS + src + j], row[O_VEL + src + j]
-    if PP[13] != 0.0:
-        fa, fb = PP[14], PP[15]
+    if PP[PP_INTERP] != 0.0:
+        fa, fb = PP[PP_FA], PP[PP_FB]
         for d in (0, 10):
             xa, ya, xb, yb = vals[d + 1], vals[d + 2], vals[d + 3], vals[d + 4]
             vals[d + 1], vals[d + 2] = xa + fa * (xb - xa), ya + fa * (yb - ya)
             vals[d + 3], vals[d + 4] = xa + fb * (xb - xa), ya + fb * (yb - ya)
     theta = row[O_POS + 5]
-    noisy_p = BP[0, F_NOISE] != 0.0 and BP[0, F_IDEAL] == 0.0
-    noisy_c = BP[2, F_NOISE] != 0.0 and BP[2, F_IDEAL] == 0.0
-    rp, rc = CI[3], CI[4]
+    noisy_p = BP[B_POS, F_NOISE] != 0.0 and BP[B_POS, F_IDEAL] == 0.0
+    noisy_c = BP[B_CUR, F_NOISE] != 0.0 and BP[B_CUR, F_IDEAL] == 0.0
+    rp, rc = CI[CI_NOISE_POS], CI[CI_NOISE_CUR]
     for j in range(5):
-        row[O_MPOS + j] = _bank(vals[j], BP[0], theta, NP[rp, j] if noisy_p else 0.0, noisy_p)
-        row[O_MVEL + j] = _bank(vals[10 + j], BP[1], 0.0, 0.0, False)
+        row[O_MPOS + j] = _bank(vals[j], BP[B_POS], theta, NP[rp, j] if noisy_p else 0.0,
+                                noisy_p)
+        row[O_MVEL + j] = _bank(vals[10 + j], BP[B_VEL], 0.0, 0.0, False)
     for j in range(10):
-        row[O_MCUR + j] = _bank(row[O_CUR + j], BP[2], 0.0, NC[rc, j] if noisy_c else 0.0,
+        row[O_MCUR + j] = _bank(row[O_CUR + j], BP[B_CUR], 0.0, NC[rc, j] if noisy_c else 0.0,
                                 noisy_c)
     if noisy_p:
-        CI[3] = rp + 1
+        CI[CI_NOISE_POS] = rp + 1
     if noisy_c:
-        CI[4] = rc + 1
+        CI[CI_NOISE_CUR] = rc + 1
     row[O_KEY], row[O_KEY + 1] = keyphasor_measure(KP, t, theta)
 
 
@@ -319,7 +310,7 @@ def sense_in(IN, n, row, t, PP, BP, NP, NC, CI, KP, nm):
 def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     """ControllerStation.step of controller ci (0 the axial, 1 the radial) at time t from
     the measured positions in ``row``: the trip rules, the law, the voltages into row's
-    O_VOLT block and the saturated steps (CI[5 + ci]) counted. False when the step is
+    O_VOLT block and the saturated steps (CI[CI_SATURATED + ci]) counted. False when the step is
     one the station must take (halted, a rule trips, non-finite voltages): the arrays
     are then changed, and the caller puts them back."""
     if 0.0 <= CTL[ci] <= t:
@@ -348,7 +339,7 @@ def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
         if x - x != 0.0:
             return False
     if sat:
-        CI[5 + ci] += 1
+        CI[CI_SATURATED + ci] += 1
     return True
 
 
@@ -367,22 +358,21 @@ def control_step(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
 def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
                PP, c, q, load, loaded, VL, BP, NP, NC, RULES, GA, CTL,
                LAW, LG, SOS, FO, LS, nm, Pb, Ps, Pinv, gv, G, Kd, Cd):
-    """Up to ``n`` steps from step CI[0]; returns (steps done, DONE or STOPPED).
+    """Up to ``n`` steps from step CI[CI_K]; returns (steps done, DONE or STOPPED).
 
-    PP: dt, dt_ns, substeps, c_a, c_r, e, clamp, velocity bound, spin speed, rate,
-    start, over-current limit (0: none), over-current samples, sensor interp (has, fa,
-    fb); c, q, load, loaded: the plant kernels' (model.kernels); VL (2, 10) the
-    amplifiers' voltage limits; BP (3, 7) the position, velocity and current banks'
-    effects; NP, NC their noise rows (position, current) from rows CI[3], CI[4]; RULES
-    the two controllers' trip rules; GA the axes' constants; CTL: each
+    PP, VL, BP: the plant's and probes' constants, the amplifiers' limits and the banks'
+    effects (``engine.layout``); c, q, load, loaded: the plant kernels'
+    (model.kernels); NP, NC the banks' noise rows (position, current) from rows
+    CI[CI_NOISE_POS], CI[CI_NOISE_CUR]; RULES the two controllers' trip rules; GA the
+    axes' constants; CTL: each
     controller's stop_at (axial, radial). LAW: each controller's law (0 the cascade,
     1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of
     ``nm`` modes: Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb
     inverted, gv, G, Kd, Cd
     (FlexiblePlant.modal_args); nm = 0: the rigid rotor (those unused)."""
-    dt_ns = np.int64(PP[1])
+    dt_ns = np.int64(PP[PP_DT_NS])
     for i in range(n):
-        k = CI[0]
+        k = CI[CI_K]
         S0, V0, OC0, CI0 = S.copy(), V.copy(), OC.copy(), CI.copy()
         KP0, PR0, AX0, LS0 = KP.copy(), PR.copy(), AX.copy(), LS.copy()
         ns = k * dt_ns

@@ -9,9 +9,10 @@ from amb_ros.analysis.cascade import A_LAW_SATURATED
 from amb_ros.control.cascade import CascadeAxis
 from amb_ros.control.laws import PerAxisCascade
 from amb_ros.control.lti import LtiLaw
+from amb_ros.engine import layout as ly
 from amb_ros.model.flexible import FlexiblePlant
 from amb_ros.model.plant import NonlinearPlant
-from amb_ros.model.sensors import NOISE_BLOCK, SensorModel
+from amb_ros.model.sensors import N_EFFECTS, NOISE_BLOCK, SensorModel
 
 
 # ---------------------------------------------------------------------- what is covered
@@ -43,25 +44,28 @@ def law_covered(law):
 def constants(dt, dt_ns, pl=None, sm=None):
     """PP (loop_block's docstring): the plant's part from the PlantStation ``pl`` and the
     probes' interpolation from the SensorModel ``sm``, each left 0 when not given."""
-    PP = np.zeros(16)
-    PP[0], PP[1] = dt, dt_ns
+    PP = np.zeros(ly.N_PP)
+    PP[ly.PP_DT], PP[ly.PP_DT_NS], PP[ly.PP_SUBSTEPS] = dt, dt_ns, 1.0
     if pl is not None:
         m = pl.model
         sp = m.p.spin
         oc = pl.overcurrent
-        PP[2:13] = [pl.substeps, m.c_a, m.c_r, m.e, float(m.clamp), pl.bound_velocity,
-                    sp.speed, sp.rate, sp.start, oc.limit if oc is not None else 0.0,
-                    oc.n if oc is not None else 0.0]
-    else:
-        PP[2] = 1.0
+        PP[ly.PP_SUBSTEPS] = pl.substeps
+        PP[ly.PP_C_A], PP[ly.PP_C_R], PP[ly.PP_E] = m.c_a, m.c_r, m.e
+        PP[ly.PP_CLAMP], PP[ly.PP_BOUND] = float(m.clamp), pl.bound_velocity
+        PP[ly.PP_SPEED], PP[ly.PP_RATE], PP[ly.PP_SPIN_START] = sp.speed, sp.rate, sp.start
+        if oc is not None:
+            PP[ly.PP_OC_LIMIT], PP[ly.PP_OC_SAMPLES] = oc.limit, oc.n
     if sm is not None and sm.interp is not None:
-        PP[13:16] = 1.0, sm.interp[0], sm.interp[1]
+        PP[ly.PP_INTERP], PP[ly.PP_FA], PP[ly.PP_FB] = 1.0, sm.interp[0], sm.interp[1]
     return PP
 
 
 def voltage_limits(pl):
     """VL (2, 10): the amplifiers' lowest and highest voltages."""
-    return np.array([pl.model.v_lo, pl.model.v_hi], dtype=float)
+    VL = np.zeros((2, 10))
+    VL[ly.VL_LO], VL[ly.VL_HI] = pl.model.v_lo, pl.model.v_hi
+    return VL
 
 
 def modal(pl):
@@ -78,7 +82,9 @@ def modal(pl):
 
 def bank_effects(sm):
     """BP (3, N_EFFECTS): the position, velocity and current banks' effects (``F``)."""
-    return np.array([b.F for b in (sm.pos, sm.vel, sm.cur)])
+    BP = np.zeros((3, N_EFFECTS))
+    BP[ly.B_POS], BP[ly.B_VEL], BP[ly.B_CUR] = sm.pos.F, sm.vel.F, sm.cur.F
+    return BP
 
 
 def rules_row(pr):
@@ -132,8 +138,10 @@ def lti_arrays(law, n_sections):
     Ti = np.zeros((4, 4))
     n = law.n
     T[:n, :n], Ti[:n, :n] = law._Tl, law._TiL
-    LG = np.concatenate([[float(law.identity), law.U0, law.v_min, law.v_max], T.ravel(),
-                         Ti.ravel()])
+    LG = np.zeros(ly.N_LG)
+    LG[ly.LG_IDENTITY], LG[ly.LG_U0] = float(law.identity), law.U0
+    LG[ly.LG_V_MIN], LG[ly.LG_V_MAX] = law.v_min, law.v_max
+    LG[ly.LG_T:ly.LG_T + 16], LG[ly.LG_TINV:ly.LG_TINV + 16] = T.ravel(), Ti.ravel()
     SOS = np.zeros((n_sections, 6))
     FO = np.zeros(5, dtype=np.int64)
     j = 0

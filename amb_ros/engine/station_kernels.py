@@ -17,6 +17,7 @@ import numpy as np
 from amb_ros.analysis.cascade import N_CONST, N_STATE
 from amb_ros.control.lti import LtiLaw
 from amb_ros.control.protection import N_PROTECT, N_RULES
+from amb_ros.engine import layout as ly
 from amb_ros.engine import loop_kernel as lk
 from amb_ros.engine import packing as pk
 from amb_ros.model.flexible import FlexiblePlant
@@ -49,7 +50,7 @@ class PlantKernel:
         self.S = np.array(st.s, dtype=float)
         self.V = np.zeros(10)
         self.OC = np.zeros(10)
-        self.CI = np.zeros(7, dtype=np.int64)
+        self.CI = np.zeros(ly.N_CI, dtype=np.int64)
         self.row = np.zeros(lk.N_OUT)
         self.n = len(st.outputs()[0])          # joints of the state topic
         self._s = None                         # the state last handed to the station
@@ -66,7 +67,7 @@ class PlantKernel:
         self.S[:] = st.s
         oc = self.overcurrent
         self.OC[:] = oc.count if oc is not None else 0.0
-        self.CI[:3] = st.k, st.contacts, st.last_contact
+        self.CI[:ly.CI_NOISE_POS] = st.k, st.contacts, st.last_contact
         self._s = st.s
         self.entered = True
 
@@ -88,11 +89,12 @@ class PlantKernel:
             return False
         st.s = self._s = self.S.copy() if self.flexible else self.S.tolist()
         CI = self.CI.tolist()
-        st.k, st.contacts, st.last_contact = CI[0], CI[1], CI[2]
+        st.k, st.contacts = CI[ly.CI_K], CI[ly.CI_CONTACTS]
+        st.last_contact = CI[ly.CI_LAST_CONTACT]
         r, n = self.row[:lk.O_CUR + 10].tolist(), self.n     # one conversion, then slices
         st._out = (r[lk.O_POS:lk.O_POS + n], r[lk.O_VEL:lk.O_VEL + n],
                    r[lk.O_CUR:lk.O_CUR + 10])
-        st._out_k = CI[0]
+        st._out_k = CI[ly.CI_K]
         return True
 
 
@@ -107,7 +109,7 @@ class SensorKernel:
         self.BP = pk.bank_effects(sm)
         self.nm = 1 if st.flexible else 0
         self.row = np.zeros(lk.N_OUT)
-        self.CI = np.zeros(7, dtype=np.int64)
+        self.CI = np.zeros(ly.N_CI, dtype=np.int64)
         self.n_in, self.IN = 0, None               # the inputs' length, and their array
         self.entered = False
 
@@ -119,15 +121,15 @@ class SensorKernel:
     def enter(self):
         self.KP = pk.keyphasor_row(self.keyphasor)
         self.NP, self.NC = pk.noise_rows(self.model.pos), pk.noise_rows(self.model.cur)
-        self.CI[3] = self.CI[4] = 0
+        self.CI[ly.CI_NOISE_POS] = self.CI[ly.CI_NOISE_CUR] = 0
         self.entered = True
 
     def leave(self):
         """The keyphasor's marks and the unused noise back into their objects."""
         if self.entered:
             pk.keyphasor_restore(self.keyphasor, self.KP)
-            pk.noise_restore(self.model.pos, self.NP[self.CI[3]:])
-            pk.noise_restore(self.model.cur, self.NC[self.CI[4]:])
+            pk.noise_restore(self.model.pos, self.NP[self.CI[ly.CI_NOISE_POS]:])
+            pk.noise_restore(self.model.cur, self.NC[self.CI[ly.CI_NOISE_CUR]:])
         self.entered = False
 
     def measure(self, t, p, v, cur):
@@ -136,10 +138,11 @@ class SensorKernel:
         if not self.entered:
             self.enter()
         CI, row = self.CI, self.row
-        if CI[3] >= len(self.NP):
-            self.NP, CI[3] = pk.noise_more(self.model.pos, self.NP[CI[3]:], 1), 0
-        if CI[4] >= len(self.NC):
-            self.NC, CI[4] = pk.noise_more(self.model.cur, self.NC[CI[4]:], 1), 0
+        ip, ic = ly.CI_NOISE_POS, ly.CI_NOISE_CUR
+        if CI[ip] >= len(self.NP):
+            self.NP, CI[ip] = pk.noise_more(self.model.pos, self.NP[CI[ip]:], 1), 0
+        if CI[ic] >= len(self.NC):
+            self.NC, CI[ic] = pk.noise_more(self.model.cur, self.NC[CI[ic]:], 1), 0
         n = len(p)
         if n != self.n_in:
             self.n_in, self.IN = n, np.zeros(2 * n + 10)
@@ -168,7 +171,7 @@ class ControllerKernel:
         if st.protect is not None:
             self.RULES[ci] = pk.rules_row(st.protect)
         self.LAW = np.zeros(2, dtype=np.int64)
-        self.LG = np.zeros((2, 36))
+        self.LG = np.zeros((2, ly.N_LG))
         self.SOS = np.zeros((2, self.n_sec, 6))
         self.FO = np.zeros((2, 5), dtype=np.int64)
         if type(law) is LtiLaw:
@@ -178,7 +181,7 @@ class ControllerKernel:
         self.AX = np.zeros((5, N_STATE))
         self.GA = np.zeros((5, N_CONST))
         self.LS = np.zeros((2, self.n_sec, 2))
-        self.CI = np.zeros(7, dtype=np.int64)
+        self.CI = np.zeros(ly.N_CI, dtype=np.int64)
         self.row = np.zeros(lk.N_OUT)
         self.entered = False
 
@@ -194,7 +197,7 @@ class ControllerKernel:
         if self.protect is not None:
             self.PR[self.ci] = pk.protect_row(self.protect)
         pk.law_enter(self.law, self.a0, self.ci, self.AX, self.GA, self.LS, self.n_sec)
-        self.CI[5 + self.ci] = st.saturated_steps
+        self.CI[ly.CI_SATURATED + self.ci] = st.saturated_steps
         self.entered = True
 
     def leave(self):
@@ -217,6 +220,6 @@ class ControllerKernel:
                                self.GA, self.LAW, self.LG, self.SOS, self.FO, self.LS,
                                self.CI):
             return None
-        st.saturated_steps = int(self.CI[5 + self.ci])
+        st.saturated_steps = int(self.CI[ly.CI_SATURATED + self.ci])
         o = lk.O_VOLT + 2 * self.a0
         return row[o:o + self.n].tolist()
