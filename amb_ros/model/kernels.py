@@ -19,78 +19,41 @@ import numpy as np
 
 from amb_ros.jit import available, compiled  # noqa: F401 (available: re-export)
 from amb_ros.model.magnet import pair_from_flux
+from amb_ros.model.plant import Q_ME, Q_PHASE, rigid_derivative
 from amb_ros.model.touchdown import project_axial, project_radial
 
 
 # ------------------------------------------------------------------ rigid rotor
-# c: the magnets' (k, gap, L_leak, 2k, R) axial then radial (NonlinearPlant._consts);
-# q: (m, s_a, s_b, 1/span, mg_x, mg_y, mg_z, m e, phase, Jp, 1/Jt)
+# c, q: the rigid rotor's constant rows (model.plant: C_*, Q_*)
 
 
 @compiled
-def rigid_derivative(s, v, om, dom, c, q, load, loaded):
-    """NonlinearPlant.derivative without the contact model, written out alike."""
-    z, xa, ya, xb, yb = s[0], s[1], s[2], s[3], s[4]
-    vz, vxa, vya, vxb, vyb = s[5], s[6], s[7], s[8], s[9]
-    kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = (c[0], c[1], c[2], c[3], c[4], c[5], c[6],
-                                              c[7], c[8], c[9])
-    fz, iz1, iz2 = pair_from_flux(s[10], s[11], z, gz0, Lz, k2z, kz)
-    fxa, ixa1, ixa2 = pair_from_flux(s[12], s[13], xa, g0, Ll, k2, k)
-    fya, iya1, iya2 = pair_from_flux(s[14], s[15], ya, g0, Ll, k2, k)
-    fxb, ixb1, ixb2 = pair_from_flux(s[16], s[17], xb, g0, Ll, k2, k)
-    fyb, iyb1, iyb2 = pair_from_flux(s[18], s[19], yb, g0, Ll, k2, k)
-    if loaded:
-        fz, fxa, fya, fxb, fyb = (fz + load[0], fxa + load[1], fya + load[2],
-                                  fxb + load[3], fyb + load[4])
-    m, sa, sb, iL = q[0], q[1], q[2], q[3]
-    Fx = fxa + fxb + q[4]
-    Fy = fya + fyb + q[5]
-    me = q[7]
-    if me != 0.0:
-        th = s[20] + q[8]
+def _rigid_stage(x, v, om, dom, c, q, load, loaded, con, d):
+    """model.plant.rigid_derivative at the state x, the unbalance's angle taken there."""
+    cs = sn = 0.0
+    if q[Q_ME] != 0.0:
+        th = x[20] + q[Q_PHASE]
         cs, sn = math.cos(th), math.sin(th)
-        Fx = Fx + me * (om * om * cs + dom * sn)
-        Fy = Fy + me * (om * om * sn - dom * cs)
-    Jp, iJt = q[9], q[10]
-    if om != 0.0 or dom != 0.0:
-        gyx = Jp * (om * (vyb - vya) + dom * (yb - ya)) * iL
-        gyy = Jp * (om * (vxb - vxa) + dom * (xb - xa)) * iL
-    else:
-        gyx = gyy = 0.0
-    ddbx = (sa * fxa + sb * fxb - gyx) * iJt
-    ddby = (sa * fya + sb * fyb + gyy) * iJt
-    ax_c, ay_c = Fx / m, Fy / m
-    d = np.empty(21)
-    d[0], d[1], d[2], d[3], d[4] = vz, vxa, vya, vxb, vyb
-    d[5] = (fz + q[6]) / m
-    d[6], d[7] = ax_c + sa * ddbx, ay_c + sa * ddby
-    d[8], d[9] = ax_c + sb * ddbx, ay_c + sb * ddby
-    d[10], d[11] = v[0] - Rz * iz1, v[1] - Rz * iz2
-    d[12], d[13], d[14], d[15] = v[2] - R * ixa1, v[3] - R * ixa2, v[4] - R * iya1, \
-        v[5] - R * iya2
-    d[16], d[17], d[18], d[19] = v[6] - R * ixb1, v[7] - R * ixb2, v[8] - R * iyb1, \
-        v[9] - R * iyb2
-    d[20] = om
-    return d
+    rigid_derivative(x, v, om, dom, cs, sn, c, q, load, loaded, con, False, d)
 
 
 @compiled
 def rigid_rk4(s, v, h, w, c, q, load, loaded):
-    """One RK4 sub-step of length h (NonlinearPlant._rk4); w = (om, dom) at t0,
-    t0 + h/2 and t0 + h."""
-    f = rigid_derivative
+    """One RK4 sub-step of length h (NonlinearPlant._rk4) without the contact model;
+    w = (om, dom) at t0, t0 + h/2 and t0 + h."""
     n = s.shape[0]
-    k1 = f(s, v, w[0], w[1], c, q, load, loaded)
-    x = np.empty(n)
+    con = np.zeros(4)
+    k1, k2, k3, k4, x = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    _rigid_stage(s, v, w[0], w[1], c, q, load, loaded, con, k1)
     for i in range(n):
         x[i] = s[i] + 0.5 * h * k1[i]
-    k2 = f(x, v, w[2], w[3], c, q, load, loaded)
+    _rigid_stage(x, v, w[2], w[3], c, q, load, loaded, con, k2)
     for i in range(n):
         x[i] = s[i] + 0.5 * h * k2[i]
-    k3 = f(x, v, w[2], w[3], c, q, load, loaded)
+    _rigid_stage(x, v, w[2], w[3], c, q, load, loaded, con, k3)
     for i in range(n):
         x[i] = s[i] + h * k3[i]
-    k4 = f(x, v, w[4], w[5], c, q, load, loaded)
+    _rigid_stage(x, v, w[4], w[5], c, q, load, loaded, con, k4)
     h6 = h / 6.0
     out = np.empty(n)
     for i in range(n):
