@@ -7,7 +7,7 @@ import sys
 from amb_ros import jit
 from amb_ros.analysis import cascade
 from amb_ros.engine import loop_kernel
-from amb_ros.model import kernels, magnet, plant, touchdown
+from amb_ros.model import kernels, magnet, rigid, touchdown
 
 
 def _files(*mods):
@@ -15,11 +15,11 @@ def _files(*mods):
 
 
 def test_a_compiled_function_reaches_the_files_of_the_functions_it_calls():
-    """rigid_rk4 -> plant.rigid_derivative -> magnet.pair_from_flux; loop_block reaches the
+    """rigid_rk4 -> rigid.rigid_derivative -> magnet.pair_from_flux; loop_block reaches the
     cascade's update, the projections and the force law through the stations' steps."""
-    assert set(jit.sources(kernels.rigid_rk4.py_func)) == _files(kernels, plant, magnet)
+    assert set(jit.sources(kernels.rigid_rk4.py_func)) == _files(kernels, rigid, magnet)
     got = set(jit.sources(loop_kernel.loop_block.py_func))
-    assert _files(loop_kernel, kernels, plant, magnet, touchdown, cascade) <= got, got
+    assert _files(loop_kernel, kernels, rigid, magnet, touchdown, cascade) <= got, got
 
 
 def test_the_cache_stamps_an_entry_with_the_hash_of_all_those_files(tmp_path):

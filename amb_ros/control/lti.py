@@ -41,9 +41,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from amb_ros.analysis.cascade import ramp_next
 from amb_ros.control.cascade import SetpointRamp
 from amb_ros.control.laws import Law
 from amb_ros.errors import ParameterError
+from amb_ros.jit import jitable
 
 FORMS = ('tf', 'zpk', 'ss', 'z_tf', 'z_zpk')
 METHODS = ('tustin', 'zoh')
@@ -308,8 +310,104 @@ def discrete_zpk(spec, dt):
     return z, p, float(k)
 
 
+# An lti law's rows, each field named once (the compiled loop takes them as they are):
+# its constants LG (identity: 1 without a coordinate change; U0, v_min, v_max; the change
+# T and its inverse, 4 x 4 row-major), its sections SOS (b0, b1, b2, a1, a2, integrating)
+# with filter i's sections FO[i]..FO[i+1]-1, and their states LS (s1, s2).
+LG_IDENTITY, LG_U0, LG_V_MIN, LG_V_MAX, LG_T, LG_TINV = 0, 1, 2, 3, 4, 20
+N_LG = 36
+S_B0, S_B1, S_B2, S_A1, S_A2, S_INTEGRATING = range(6)
+N_SOS = 6
+W_E, W_Q, W_Y, W_DV, W_SAT = range(5)         # the scratch rows of lti_update (5 x 4)
+
+
+@jitable
+def _sos_output(x, SOS, st, a, b):
+    """The output of sections a..b-1 for input x with states st, without advancing."""
+    for j in range(a, b):
+        x = SOS[j][S_B0] * x + st[j][0]
+    return x
+
+
+@jitable
+def sos_step(x, SOS, st, new, a, b):
+    """Sections a..b-1 (transposed direct form II) for input x with states st: the
+    output; the states after this step into ``new`` (st unchanged)."""
+    for j in range(a, b):
+        y = SOS[j][S_B0] * x + st[j][0]
+        new[j][0] = SOS[j][S_B1] * x - SOS[j][S_A1] * y + st[j][1]
+        new[j][1] = SOS[j][S_B2] * x - SOS[j][S_A2] * y
+        x = y
+    return x
+
+
+@jitable
+def lti_update(AX, GA, a0, n, mp, LG, SOS, FO, LS, W, NEW, HELD, out, o):
+    """One control period of an lti law on the axes a0..a0+n-1 (their ramps' rows AX,
+    GA, ``analysis.cascade``) from the measurements ``mp``: the coil voltages (+, - per
+    axis) into out[o:o + 2n], the states LS moved on; returns whether a pair was
+    clipped. W (5 x 4), NEW and HELD (like LS) are scratch."""
+    E, Q, Y, DV, SAT = W[W_E], W[W_Q], W[W_Y], W[W_DV], W[W_SAT]
+    for j in range(n):
+        x = mp[a0 + j]
+        E[j] = x - ramp_next(AX[a0 + j], GA[a0 + j], x)
+    ident = LG[LG_IDENTITY] != 0.0
+    for r in range(n):
+        if ident:
+            Q[r] = E[r]
+        else:
+            acc = 0.0
+            for j in range(n):
+                acc += LG[LG_T + 4 * r + j] * E[j]
+            Q[r] = acc
+    m = FO[n]
+    for j in range(m):
+        NEW[j][0], NEW[j][1] = LS[j][0], LS[j][1]
+    for i in range(n):
+        Y[i] = sos_step(Q[i], SOS, LS, NEW, FO[i], FO[i + 1])
+    for r in range(n):
+        if ident:
+            DV[r] = -Y[r]
+        else:
+            acc = 0.0
+            for j in range(n):
+                acc += LG[LG_TINV + 4 * r + j] * -Y[j]
+            DV[r] = acc
+    U0, lo, hi = LG[LG_U0], LG[LG_V_MIN], LG[LG_V_MAX]
+    any_sat = False
+    for j in range(n):
+        vp, vm = U0 + DV[j], U0 - DV[j]
+        sat = not (lo <= vp <= hi and lo <= vm <= hi)
+        SAT[j] = 1.0 if sat else 0.0
+        any_sat = any_sat or sat
+        out[o + 2 * j] = lo if vp < lo else hi if vp > hi else vp
+        out[o + 2 * j + 1] = lo if vm < lo else hi if vm > hi else vm
+    if any_sat:
+        # an integrating section is held where its update would deepen the limit
+        for i in range(n):
+            a, b = FO[i], FO[i + 1]
+            integ = False
+            for j in range(a, b):
+                integ = integ or SOS[j][S_INTEGRATING] != 0.0
+            if not integ or (ident and SAT[i] == 0.0):
+                continue
+            y_next = _sos_output(Q[i], SOS, NEW, a, b)
+            for j in range(a, b):
+                if SOS[j][S_INTEGRATING] == 0.0:
+                    continue
+                for k in range(a, b):
+                    HELD[k][0], HELD[k][1] = NEW[k][0], NEW[k][1]
+                HELD[j][0], HELD[j][1] = LS[j][0], LS[j][1]
+                if (y_next - _sos_output(Q[i], SOS, HELD, a, b)) * Y[i] > 0.0:
+                    NEW[j][0], NEW[j][1] = LS[j][0], LS[j][1]
+    for j in range(m):
+        LS[j][0], LS[j][1] = NEW[j][0], NEW[j][1]
+    return any_sat
+
+
 class SosFilter:
-    """A discrete SISO filter as second-order sections, transposed direct form II."""
+    """A discrete SISO filter as second-order sections, transposed direct form II: its
+    rows SOS and states ``s`` (``sos_step``)."""
 
     def __init__(self, sos):
         self.set_sos(sos)
@@ -318,52 +416,49 @@ class SosFilter:
         sos = np.atleast_2d(np.asarray(sos, dtype=float))
         sos = sos / sos[:, 3:4]                      # a0 = 1
         self.sos = sos
-        self._c = [tuple(map(float, (r[0], r[1], r[2], r[4], r[5]))) for r in sos]
         # the sections that integrate (a pole at z = 1): the ones that can wind up
         self.integrating = [i for i, r in enumerate(sos)
                             if np.min(np.abs(np.roots([1.0, r[4], r[5]]) - 1.0)) < 1e-6]
+        rows = []
+        for i, r in enumerate(sos):
+            row = [0.0] * N_SOS
+            row[S_B0], row[S_B1], row[S_B2] = float(r[0]), float(r[1]), float(r[2])
+            row[S_A1], row[S_A2] = float(r[4]), float(r[5])
+            row[S_INTEGRATING] = float(i in self.integrating)
+            rows.append(row)
+        self.SOS = rows
         if not keep_state or len(getattr(self, 's', ())) != len(sos):
             self.reset()
 
+    def __len__(self):
+        return len(self.SOS)
+
     def reset(self):
-        self.s = [[0.0, 0.0] for _ in self._c]
+        self.s = [[0.0, 0.0] for _ in self.SOS]
 
     def output(self, x, state=None):
         """y for input x with the given (or the current) state, without advancing."""
-        st = self.s if state is None else state
-        for (b0, _, _, _, _), s in zip(self._c, st):
-            x = b0 * x + s[0]
-        return x
+        return _sos_output(x, self.SOS, self.s if state is None else state, 0, len(self))
 
     def step(self, x):
         """(y, the state after this step) without committing it."""
-        new = []
-        for (b0, b1, b2, a1, a2), s in zip(self._c, self.s):
-            y = b0 * x + s[0]
-            new.append([b1 * x - a1 * y + s[1], b2 * x - a2 * y])
-            x = y
-        return x, new
+        new = [[0.0, 0.0] for _ in self.SOS]
+        return sos_step(x, self.SOS, self.s, new, 0, len(self)), new
 
     def linear_form(self):
-        """(A, B, C, D) of exactly ``step``: state (s1, s2) per section, in order."""
-        n = 2 * len(self._c)
-        A, B = np.zeros((n, n)), np.zeros((n, 1))
-        Crow, D = np.zeros((1, n)), 1.0
-        # the input to section i as a row over (state, input): (cx, du)
-        cx, du = np.zeros(n), 1.0
-        for i, (b0, b1, b2, a1, a2) in enumerate(self._c):
-            j = 2 * i
-            yx = b0 * cx
-            yx[j] += 1.0                       # y = b0 x_in + s1
-            yu = b0 * du
-            A[j] = b1 * cx - a1 * yx
-            A[j, j + 1] += 1.0
-            B[j, 0] = b1 * du - a1 * yu
-            A[j + 1] = b2 * cx - a2 * yx
-            B[j + 1, 0] = b2 * du - a2 * yu
-            cx, du = yx, yu
-        Crow[0], D = cx, du
-        return A, B, Crow, np.array([[D]])
+        """(A, B, C, D) of ``step``, state (s1, s2) per section in order: ``sos_step``
+        applied to the unit vectors."""
+        n = 2 * len(self)
+
+        def update(z, x):
+            st = [[z[2 * j], z[2 * j + 1]] for j in range(len(self))]
+            new = [[0.0, 0.0] for _ in self.SOS]
+            y = sos_step(x, self.SOS, st, new, 0, len(self))
+            return [v for row in new for v in row], y
+        cols = [update(col, 0.0) for col in np.eye(n)]
+        zB, dD = update(np.zeros(n), 1.0)
+        return (np.array([c[0] for c in cols]).T, np.array(zB)[:, None],
+                np.array([[c[1] for c in cols]]), np.array([[dD]]))
 
 
 def sos_of(spec, dt):
@@ -410,6 +505,30 @@ class LtiLaw(Law):
         self.identity = modes is None
         self.filters = [SosFilter(sos_of(s, dt)) for s in specs]
         self.saturated = False
+        LG = [0.0] * N_LG
+        LG[LG_IDENTITY], LG[LG_U0] = float(self.identity), bias_voltage
+        LG[LG_V_MIN], LG[LG_V_MAX] = v_min, v_max
+        for r in range(self.n):
+            for j in range(self.n):
+                LG[LG_T + 4 * r + j] = self._Tl[r][j]
+                LG[LG_TINV + 4 * r + j] = self._TiL[r][j]
+        self.LG = LG
+        self._AX = [r.A for r in self.ramps]
+        self._GA = [r.G for r in self.ramps]
+        self._W = [[0.0] * 4 for _ in range(5)]
+        self._out = [0.0] * (2 * self.n)
+        self._rows()
+
+    def _rows(self):
+        """SOS, FO and LS from the filters (LS shares each section's state list with its
+        filter, so both see every step)."""
+        self.SOS = [row for f in self.filters for row in f.SOS]
+        self.FO = [0]
+        for f in self.filters:
+            self.FO.append(self.FO[-1] + len(f))
+        self.LS = [st for f in self.filters for st in f.s]
+        self._NEW = [[0.0, 0.0] for _ in self.LS]
+        self._HELD = [[0.0, 0.0] for _ in self.LS]
 
     def set_specs(self, specs):
         """A live change: new sections for every coordinate (validated first, all or
@@ -417,6 +536,7 @@ class LtiLaw(Law):
         sos = [sos_of(s, self.dt) for s in specs]
         for f, s in zip(self.filters, sos):
             f.set_sos(s, keep_state=True)
+        self._rows()
 
     @property
     def setpoints(self):
@@ -436,46 +556,37 @@ class LtiLaw(Law):
         for f in self.filters:
             f.reset()
         self.saturated = False
+        self._rows()
 
     def linear_form(self):
         """Discrete form from the axes' positions to the coil voltages (+, - per
-        axis), without limits: the sections as run, in the coordinates as run."""
-        from scipy.linalg import block_diag
-
+        axis), without limits, state (s1, s2) per section in order: ``step``'s own update
+        (``lti_update``) applied to the unit vectors, the setpoints at 0."""
+        from amb_ros.analysis.cascade import N_CONST, N_STATE
         from amb_ros.analysis.sensitivity import Discrete
-        forms = [f.linear_form() for f in self.filters]
-        A = block_diag(*[f[0] for f in forms])
-        B = block_diag(*[f[1] for f in forms]) @ self.T
-        C = self.Tinv @ block_diag(*[-f[2] for f in forms])
-        D = self.Tinv @ block_diag(*[-f[3] for f in forms]) @ self.T
-        pm = np.zeros((2 * self.n, self.n))
-        for j in range(self.n):
-            pm[2 * j, j], pm[2 * j + 1, j] = 1.0, -1.0
-        return Discrete(A, B, pm @ C, pm @ D)
+        n, m = self.n, len(self.LS)
+        LG = list(self.LG)
+        LG[LG_U0], LG[LG_V_MIN], LG[LG_V_MAX] = 0.0, -math.inf, math.inf
+        W = [[0.0] * 4 for _ in range(5)]
+        scratch = [[0.0, 0.0] for _ in range(m)], [[0.0, 0.0] for _ in range(m)]
+
+        def update(z, x):
+            LS = [[z[2 * j], z[2 * j + 1]] for j in range(m)]
+            out = [0.0] * (2 * n)
+            lti_update([[0.0] * N_STATE for _ in range(n)], [[0.0] * N_CONST
+                                                              for _ in range(n)],
+                       0, n, list(x), LG, self.SOS, self.FO, LS, W, *scratch, out, 0)
+            return [v for row in LS for v in row], out
+        cols = [update(col, np.zeros(n)) for col in np.eye(2 * m)]
+        ins = [update(np.zeros(2 * m), col) for col in np.eye(n)]
+        return Discrete(np.array([c[0] for c in cols]).T.reshape(2 * m, 2 * m),
+                        np.array([c[0] for c in ins]).T.reshape(2 * m, n),
+                        np.array([c[1] for c in cols]).T.reshape(2 * n, 2 * m),
+                        np.array([c[1] for c in ins]).T.reshape(2 * n, n))
 
     def step(self, t, pos, vel, cur):
-        e = [x - r.next(x) for x, r in zip(pos, self.ramps)]
-        q = e if self.identity else [sum(a * b for a, b in zip(row, e)) for row in self._Tl]
-        outs = [f.step(x) for f, x in zip(self.filters, q)]
-        u = [-y for y, _ in outs]
-        dv = u if self.identity else [sum(a * b for a, b in zip(row, u)) for row in self._TiL]
-        lo, hi, U0 = self.v_min, self.v_max, self.U0
-        volts, sat_axes = [], []
-        for j, d in enumerate(dv):
-            vp, vm = U0 + d, U0 - d
-            if not (lo <= vp <= hi and lo <= vm <= hi):
-                sat_axes.append(j)
-            volts += [lo if vp < lo else hi if vp > hi else vp,
-                      lo if vm < lo else hi if vm > hi else vm]
-        self.saturated = bool(sat_axes)
-        for i, (f, (y, new)) in enumerate(zip(self.filters, outs)):
-            if sat_axes and f.integrating and (not self.identity or i in sat_axes):
-                # an integrating section is held where its update would deepen the limit
-                y_next = f.output(q[i], new)
-                for j in f.integrating:
-                    held = list(new)
-                    held[j] = f.s[j]
-                    if (y_next - f.output(q[i], held)) * y > 0.0:
-                        new[j] = f.s[j]
-            f.s = new
-        return volts
+        """The coil voltages (+, - per axis) of this period (``lti_update``)."""
+        out = self._out
+        self.saturated = lti_update(self._AX, self._GA, 0, self.n, pos, self.LG, self.SOS,
+                                    self.FO, self.LS, self._W, self._NEW, self._HELD, out, 0)
+        return list(out)

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from amb_ros.analysis.cascade import N_CONST, N_STATE
-from amb_ros.control.lti import LtiLaw
+from amb_ros.control.lti import N_LG, LtiLaw
 from amb_ros.control.protection import N_PROTECT, N_RULES
 from amb_ros.engine import layout as ly
 from amb_ros.engine import packing as pk
@@ -91,7 +91,7 @@ class FusedLoop:
         laws = [st.axial.law, st.radial.law]
         self.n_sec = max([1] + [pk.lti_sections(law) for law in laws])
         self.LAW = np.array([int(type(law) is LtiLaw) for law in laws], dtype=np.int64)
-        self.LG = np.zeros((2, ly.N_LG))
+        self.LG = np.zeros((2, N_LG))
         self.SOS = np.zeros((2, self.n_sec, 6))
         self.FO = np.zeros((2, 5), dtype=np.int64)
         for ci, law in enumerate(laws):

@@ -2,15 +2,14 @@
 named once: the packing (``engine.packing``), the core engine and the stations' compiled
 steps index them by these names. The rows that belong to the stations' objects are
 named where those live: an axis's state and constants (``analysis.cascade``), the trip
-rules (``control.protection``), the probes' effects and the keyphasor
-(``model.sensors``). Importing this module does not import numba.
+rules (``control.protection``), an lti law's (``control.lti``), the probes'
+effects and the keyphasor (``model.sensors``), the rigid rotor's (``model.rigid``). Importing this module does not import numba.
 """
 __all__ = ['O_POS', 'O_VEL', 'O_CUR', 'O_KEY', 'O_MCUR', 'O_VOLT', 'O_MPOS', 'O_MVEL',
            'N_OUT', 'PP_DT', 'PP_DT_NS', 'PP_SUBSTEPS', 'PP_C_A', 'PP_C_R', 'PP_E',
            'PP_CLAMP', 'PP_BOUND', 'PP_SPEED', 'PP_RATE', 'PP_SPIN_START', 'PP_OC_LIMIT',
            'PP_OC_SAMPLES', 'PP_INTERP', 'PP_FA', 'PP_FB', 'N_PP', 'CI_K', 'CI_CONTACTS',
            'CI_LAST_CONTACT', 'CI_NOISE_POS', 'CI_NOISE_CUR', 'CI_SATURATED', 'N_CI',
-           'LG_IDENTITY', 'LG_U0', 'LG_V_MIN', 'LG_V_MAX', 'LG_T', 'LG_TINV', 'N_LG',
            'B_POS', 'B_VEL', 'B_CUR', 'VL_LO', 'VL_HI']
 
 # The columns of an OUT row: where each block of values starts.
@@ -27,10 +26,6 @@ N_PP = 16
 # row of the position probes and of the current sensors, saturated steps (axial, radial)
 CI_K, CI_CONTACTS, CI_LAST_CONTACT, CI_NOISE_POS, CI_NOISE_CUR, CI_SATURATED = range(6)
 N_CI = 7
-# LG, an lti law's constants: identity (1: no coordinate change), U0, v_min, v_max, the
-# coordinate change T (4 x 4, row-major) and its inverse
-LG_IDENTITY, LG_U0, LG_V_MIN, LG_V_MAX, LG_T, LG_TINV = 0, 1, 2, 3, 4, 20
-N_LG = 36
 # BP, the banks' effects: the rows of the position probes, the velocities, the current
 # sensors; VL, the amplifiers' limits: the rows of the lowest and highest voltages
 B_POS, B_VEL, B_CUR = 0, 1, 2

@@ -30,8 +30,8 @@ import math
 
 import numpy as np
 
-from amb_ros.analysis.cascade import (A_LAW_SATURATED, A_SATURATED, cascade_update,
-                                     ramp_next)
+from amb_ros.analysis.cascade import A_LAW_SATURATED, A_SATURATED, cascade_update
+from amb_ros.control.lti import lti_update
 from amb_ros.control.protection import R_ACTIVE, TRIP_NONE, protect_check
 from amb_ros.engine.layout import *  # noqa: F401,F403 (the arrays' fields)
 from amb_ros.jit import compiled
@@ -70,82 +70,6 @@ def _bank(x, F, theta, noise, use_noise):
     if F[F_IDEAL] != 0.0:
         return x
     return channel_back(channel_front(x, F, runout_at(F, theta)), F, noise, use_noise)
-
-
-@compiled
-def _sos_output(x, SOS, st, a, b):
-    """SosFilter.output of sections a..b-1 with states st."""
-    for j in range(a, b):
-        x = SOS[j, 0] * x + st[j, 0]
-    return x
-
-
-@compiled
-def _lti(AX, GA, a0, n, mp, LG, SOS, FO, LS, row, o):
-    """LtiLaw.step on axes a0..a0+n-1 (their ramps in AX, GA) into row[o:o + 2n];
-    returns whether it saturated. LG: identity, U0, v_min, v_max, T (16), T^-1 (16);
-    SOS (sections, 6): b0, b1, b2, a1, a2, integrating; FO: filter i's sections
-    FO[i]..FO[i+1]-1; LS (sections, 2) their states."""
-    e = np.empty(4)
-    q = np.empty(4)
-    y = np.empty(4)
-    dv = np.empty(4)
-    for j in range(n):
-        x = mp[a0 + j]
-        e[j] = x - ramp_next(AX[a0 + j], GA[a0 + j], x)
-    ident = LG[LG_IDENTITY] != 0.0
-    for r in range(n):
-        if ident:
-            q[r] = e[r]
-        else:
-            acc = 0.0
-            for j in range(n):
-                acc += LG[LG_T + 4 * r + j] * e[j]
-            q[r] = acc
-    new = LS.copy()
-    for i in range(n):
-        x = q[i]
-        for j in range(FO[i], FO[i + 1]):
-            yy = SOS[j, 0] * x + LS[j, 0]
-            new[j, 0] = SOS[j, 1] * x - SOS[j, 3] * yy + LS[j, 1]
-            new[j, 1] = SOS[j, 2] * x - SOS[j, 4] * yy
-            x = yy
-        y[i] = x
-    for r in range(n):
-        if ident:
-            dv[r] = -y[r]
-        else:
-            acc = 0.0
-            for j in range(n):
-                acc += LG[LG_TINV + 4 * r + j] * -y[j]
-            dv[r] = acc
-    U0, lo, hi = LG[LG_U0], LG[LG_V_MIN], LG[LG_V_MAX]
-    sat = np.zeros(4, dtype=np.bool_)
-    any_sat = False
-    for j in range(n):
-        vp, vm = U0 + dv[j], U0 - dv[j]
-        if not (lo <= vp <= hi and lo <= vm <= hi):
-            sat[j] = True
-            any_sat = True
-        row[o + 2 * j] = lo if vp < lo else hi if vp > hi else vp
-        row[o + 2 * j + 1] = lo if vm < lo else hi if vm > hi else vm
-    if any_sat:
-        for i in range(n):
-            a, b = FO[i], FO[i + 1]
-            integ = False
-            for j in range(a, b):
-                integ = integ or SOS[j, 5] != 0.0
-            if integ and (not ident or sat[i]):
-                y_next = _sos_output(q[i], SOS, new, a, b)
-                for j in range(a, b):
-                    if SOS[j, 5] == 0.0:
-                        continue
-                    held = new.copy()
-                    held[j, 0], held[j, 1] = LS[j, 0], LS[j, 1]
-                    if (y_next - _sos_output(q[i], SOS, held, a, b)) * y[i] > 0.0:
-                        new[j, 0], new[j, 1] = LS[j, 0], LS[j, 1]
-    LS[:, :] = new
-    return any_sat
 
 
 @compiled
@@ -321,8 +245,9 @@ def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
     sat = False
     a0, na = (0, 1) if ci == 0 else (1, 4)
     if LAW[ci] == 1:
-        sat = _lti(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LS[ci], row,
-                   O_VOLT + 2 * a0)
+        LSc = LS[ci]
+        sat = lti_update(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LSc, np.empty((5, 4)),
+                         np.empty_like(LSc), np.empty_like(LSc), row, O_VOLT + 2 * a0)
         AX[a0, A_LAW_SATURATED] = 1.0 if sat else 0.0
     else:
         for a in range(a0, a0 + na):
@@ -364,11 +289,10 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
     effects (``engine.layout``); c, q, load, loaded: the plant kernels'
     (model.kernels); NP, NC the banks' noise rows (position, current) from rows
     CI[CI_NOISE_POS], CI[CI_NOISE_CUR]; RULES the two controllers' trip rules; GA the
-    axes' constants; CTL: each
-    controller's stop_at (axial, radial). LAW: each controller's law (0 the cascade,
-    1 lti: LG, SOS, FO, LS its arrays, see ``_lti``; LS is state). A flexible rotor of
-    ``nm`` modes: Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb
-    inverted, gv, G, Kd, Cd
+    axes' constants; CTL: each controller's stop_at (axial, radial). LAW: each
+    controller's law (0 the cascade, 1 lti: LG, SOS, FO, LS its rows, see
+    ``control.lti.lti_update``; LS is state). A flexible rotor of ``nm`` modes: Pb, Ps its
+    bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
     (FlexiblePlant.modal_args); nm = 0: the rigid rotor (those unused)."""
     dt_ns = np.int64(PP[PP_DT_NS])
     for i in range(n):

@@ -8,7 +8,7 @@ import numpy as np
 from amb_ros.analysis.cascade import A_LAW_SATURATED
 from amb_ros.control.cascade import CascadeAxis
 from amb_ros.control.laws import PerAxisCascade
-from amb_ros.control.lti import LtiLaw
+from amb_ros.control.lti import N_SOS, LtiLaw
 from amb_ros.engine import layout as ly
 from amb_ros.model.flexible import FlexiblePlant
 from amb_ros.model.plant import NonlinearPlant
@@ -132,47 +132,30 @@ def noise_restore(b, rows):
 
 
 def lti_arrays(law, n_sections):
-    """(LG, SOS, FO) of an LtiLaw as loop_kernel._lti takes them, its sections padded
-    to ``n_sections``."""
-    T = np.zeros((4, 4))
-    Ti = np.zeros((4, 4))
-    n = law.n
-    T[:n, :n], Ti[:n, :n] = law._Tl, law._TiL
-    LG = np.zeros(ly.N_LG)
-    LG[ly.LG_IDENTITY], LG[ly.LG_U0] = float(law.identity), law.U0
-    LG[ly.LG_V_MIN], LG[ly.LG_V_MAX] = law.v_min, law.v_max
-    LG[ly.LG_T:ly.LG_T + 16], LG[ly.LG_TINV:ly.LG_TINV + 16] = T.ravel(), Ti.ravel()
-    SOS = np.zeros((n_sections, 6))
+    """(LG, SOS, FO) of an LtiLaw (its rows), its sections padded to ``n_sections``."""
+    SOS = np.zeros((n_sections, N_SOS))
+    SOS[:len(law.SOS)] = law.SOS
     FO = np.zeros(5, dtype=np.int64)
-    j = 0
-    for i, f in enumerate(law.filters):
-        for m, c in enumerate(f._c):
-            SOS[j] = list(c) + [float(m in f.integrating)]
-            j += 1
-        FO[i + 1] = j
-    return LG, SOS, FO
+    FO[:len(law.FO)] = law.FO
+    return np.array(law.LG), SOS, FO
 
 
 def lti_sections(law):
     """The second-order sections of a law (0 for a cascade)."""
-    return sum(len(f._c) for f in law.filters) if type(law) is LtiLaw else 0
+    return len(law.SOS) if type(law) is LtiLaw else 0
 
 
 def lti_state(law, n_sections):
     """The sections' states of an LtiLaw (LS), padded to ``n_sections``."""
     LS = np.zeros((n_sections, 2))
-    rows = [s for f in law.filters for s in f.s]
-    LS[:len(rows)] = rows
+    LS[:len(law.LS)] = law.LS
     return LS
 
 
 def lti_restore(law, LS):
-    """LS back into the LtiLaw's filters."""
-    rows = LS.tolist()
-    j = 0
-    for f in law.filters:
-        f.s = rows[j:j + len(f._c)]
-        j += len(f._c)
+    """LS back into the LtiLaw's states (the lists its filters share)."""
+    for row, new in zip(law.LS, LS.tolist()):
+        row[0], row[1] = new
 
 
 def law_axes(law, a0):

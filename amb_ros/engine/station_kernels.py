@@ -15,7 +15,7 @@ while it steps and the objects' again once it has left.
 import numpy as np
 
 from amb_ros.analysis.cascade import N_CONST, N_STATE
-from amb_ros.control.lti import LtiLaw
+from amb_ros.control.lti import N_LG, LtiLaw
 from amb_ros.control.protection import N_PROTECT, N_RULES
 from amb_ros.engine import layout as ly
 from amb_ros.engine import loop_kernel as lk
@@ -171,7 +171,7 @@ class ControllerKernel:
         if st.protect is not None:
             self.RULES[ci] = pk.rules_row(st.protect)
         self.LAW = np.zeros(2, dtype=np.int64)
-        self.LG = np.zeros((2, ly.N_LG))
+        self.LG = np.zeros((2, N_LG))
         self.SOS = np.zeros((2, self.n_sec, 6))
         self.FO = np.zeros((2, 5), dtype=np.int64)
         if type(law) is LtiLaw:

@@ -19,17 +19,17 @@ import numpy as np
 
 from amb_ros.jit import available, compiled  # noqa: F401 (available: re-export)
 from amb_ros.model.magnet import pair_from_flux
-from amb_ros.model.plant import Q_ME, Q_PHASE, rigid_derivative
+from amb_ros.model.rigid import Q_ME, Q_PHASE, rigid_derivative
 from amb_ros.model.touchdown import project_axial, project_radial
 
 
 # ------------------------------------------------------------------ rigid rotor
-# c, q: the rigid rotor's constant rows (model.plant: C_*, Q_*)
+# c, q: the rigid rotor's constant rows (model.rigid: C_*, Q_*)
 
 
 @compiled
 def _rigid_stage(x, v, om, dom, c, q, load, loaded, con, d):
-    """model.plant.rigid_derivative at the state x, the unbalance's angle taken there."""
+    """model.rigid.rigid_derivative at the state x, the unbalance's angle taken there."""
     cs = sn = 0.0
     if q[Q_ME] != 0.0:
         th = x[20] + q[Q_PHASE]
