@@ -3,7 +3,8 @@ named once: the packing (``engine.packing``), the core engine and the stations' 
 steps index them by these names. The rows that belong to the stations' objects are
 named where those live: an axis's state and constants (``analysis.cascade``), the trip
 rules (``control.protection``), an lti law's (``control.lti``), the probes'
-effects and the keyphasor (``model.sensors``), the rigid rotor's (``model.rigid``). Importing this module does not import numba.
+effects and the keyphasor (``model.sensors``), the rigid rotor's (``model.rigid``).
+Importing this module does not import numba.
 """
 __all__ = ['O_POS', 'O_VEL', 'O_CUR', 'O_KEY', 'O_MCUR', 'O_VOLT', 'O_MPOS', 'O_MVEL',
            'N_OUT', 'PP_DT', 'PP_DT_NS', 'PP_SUBSTEPS', 'PP_C_A', 'PP_C_R', 'PP_E',
