@@ -37,6 +37,8 @@ from amb_ros.engine.layout import *  # noqa: F401,F403 (the arrays' fields)
 from amb_ros.jit import compiled
 from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
                                     pair_from_flux, project_axial, project_radial, rigid_rk4)
+from amb_ros.model.rigid import C_AXIAL, C_GAP, C_K, C_K2, C_L_LEAK, C_RADIAL
+from amb_ros.model.rotor import spin_at
 from amb_ros.model.sensors import (F_IDEAL, F_NOISE, channel_back, channel_front,
                                     keyphasor_measure, runout_at)
 
@@ -45,23 +47,14 @@ DONE, STOPPED = 0, 1          # the block ran to its end; a step was left to the
 
 
 @compiled
-def _spin_at(t, speed, rate, start):
-    if speed == 0.0 or t <= start:
-        return 0.0, 0.0
-    w = (t - start) * rate
-    if w >= speed:
-        return speed, 0.0
-    return w, rate
-
-
-@compiled
 def _currents(pos, S, po, c, out, o):
     """NonlinearPlant.currents into out[o:o + 10]: the bearing-plane positions ``pos``
     (5), the flux linkages S[po:po + 10]."""
     for j in range(5):
-        b = 0 if j == 0 else 5             # c: the axial pair's constants, then the radial
+        b = C_AXIAL if j == 0 else C_RADIAL  # c: the rigid rotor's constant row
         _, out[o + 2 * j], out[o + 2 * j + 1] = pair_from_flux(
-            S[po + 2 * j], S[po + 2 * j + 1], pos[j], c[b + 1], c[b + 2], c[b + 3], c[b])
+            S[po + 2 * j], S[po + 2 * j + 1], pos[j], c[b + C_GAP], c[b + C_L_LEAK],
+            c[b + C_K2], c[b + C_K])
 
 
 @compiled
@@ -87,7 +80,7 @@ def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
     """PlantStation.outputs of step k into row[O_POS:O_CUR + 10]: the bearing planes, the
     shaft angle and speed, a flexible rotor's probe planes; the coil currents."""
     ns_ = S.shape[0]
-    om = _spin_at(k * PP[PP_DT], PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])[0]
+    om = spin_at(k * PP[PP_DT], PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])[0]
     pos, vel = _view(S, nm, Pb, False), _view(S, nm, Pb, True)
     for j in range(5):
         row[O_POS + j] = pos[j]
@@ -124,9 +117,9 @@ def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
     t0 = k * dt
     for j in range(substeps):
         tj = t0 + j * h
-        w[0], w[1] = _spin_at(tj, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
-        w[2], w[3] = _spin_at(tj + 0.5 * h, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
-        w[4], w[5] = _spin_at(tj + h, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
+        w[0], w[1] = spin_at(tj, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
+        w[2], w[3] = spin_at(tj + 0.5 * h, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
+        w[4], w[5] = spin_at(tj + h, PP[PP_SPEED], PP[PP_RATE], PP[PP_SPIN_START])
         if nm:
             x = flexible_rk4(S, vc, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm)
             c0, c1, c2 = flexible_project(x, nm, Pb, Pinv, PP[PP_C_A], PP[PP_C_R], PP[PP_E],

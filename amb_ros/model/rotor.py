@@ -14,6 +14,7 @@ Omega^2 sin(theta) - Omega' cos(theta)) to the force on the centre.
 from dataclasses import dataclass, replace
 
 from amb_ros.errors import non_negative, positive, require
+from amb_ros.jit import jitable
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,17 @@ class RotorParams:
         return self.m * self.span ** 2 / (4.0 * self.Jt)
 
 
+@jitable
+def spin_at(t, speed, rate, start):
+    """(Omega, Omega') at time t of a run-up from ``start`` at ``rate`` to ``speed``."""
+    if speed == 0.0 or t <= start:
+        return 0.0, 0.0
+    w = (t - start) * rate
+    if w >= speed:
+        return speed, 0.0
+    return w, rate
+
+
 @dataclass(frozen=True)
 class SpinProfile:
     """Omega(t): zero until ``start``, then a ramp of ``rate`` up to ``speed``."""
@@ -67,10 +79,5 @@ class SpinProfile:
                 '> 0 when spin.speed > 0')
 
     def at(self, t):
-        """(Omega, Omega') at time t."""
-        if self.speed == 0.0 or t <= self.start:
-            return 0.0, 0.0
-        w = (t - self.start) * self.rate
-        if w >= self.speed:
-            return self.speed, 0.0
-        return w, self.rate
+        """(Omega, Omega') at time t (``spin_at``)."""
+        return spin_at(t, self.speed, self.rate, self.start)
