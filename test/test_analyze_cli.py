@@ -112,3 +112,44 @@ def test_loop_judges_an_lti_law_as_its_acceptance_does(capsys, name):
     r = run_cli('loop', '--config', path, '--place=-350+606j,-350-606j,-700,-87.5')
     assert r.returncode == 2 and 'a cascade, pid or three_loop law to place' in r.stderr
     assert 'Traceback' not in r.stderr
+
+
+def _stack_configs():
+    """The shipped params files of the stack (not the files of other tools: the bag's
+    QoS overrides, the diagnostic aggregator's analyzers)."""
+    import glob
+
+    from amb_ros.config import ConfigError, load_params_file
+    from amb_ros.interfaces import NODE_NAMES
+    out = []
+    for path in sorted(glob.glob(os.path.join(CFG, '*.yaml'))):
+        try:
+            sections = load_params_file(path)
+        except ConfigError:
+            continue
+        if '/**' in sections or set(sections) & set(NODE_NAMES):
+            out.append(os.path.basename(path))
+    return out
+
+
+@pytest.mark.parametrize('name', _stack_configs())
+def test_loop_and_sensitivity_answer_on_every_shipped_config(capsys, name):
+    """Every law answers the analyses through the one Law interface: amb-analyze loop
+    and sensitivity exit 0 on every shipped stack config (Starikov's bearing included),
+    with a verdict per controller; only the 1991 model, dimensionless and under a
+    saturating state-feedback law, has no sensitivity, and says so naming the
+    parameter."""
+    path = os.path.join(CFG, name)
+    assert analyze.main(['loop', '--config', path, '--json']) == 0
+    loop = json.loads(capsys.readouterr().out)
+    assert {'axial_controller', 'radial_controller'} <= set(loop), loop
+    from amb_ros.analyze.common import analysed_stack
+    if analysed_stack(path)['plant']['model'] == 'voronkov_linear':
+        assert analyze.main(['sensitivity', '--config', path]) == 2
+        assert "model = 'voronkov_linear' is out of range" in capsys.readouterr().err
+        return
+    assert analyze.main(['sensitivity', '--config', path, '--json']) == 0
+    sens = json.loads(capsys.readouterr().out)
+    assert sens['axes'], name
+    for ax in sens['axes']:      # a verdict per axis: its zone, from a finite peak |S|
+        assert ax['peak'] >= 1.0 and ax['zone'] in 'ABCD', (name, ax)

@@ -108,6 +108,16 @@ def _is_starikov(path):
     return any(k.startswith('starikov.') for v in sections.values() for k in v)
 
 
+def analysed_stack(config):
+    """The stack an analysis reads from ``--config``: Starikov & Kostyukov's bearing
+    for a starikov_2023.yaml (``starikov_stack``), else the stack's own params (the
+    gains not judged: judging them is the analysis's job)."""
+    from amb_ros import stack
+    if isinstance(config, str) and _is_starikov(config):
+        return starikov_stack(config)
+    return stack.load_stack(config, check_gains=False)
+
+
 def default_config(name):
     import os
     here = os.path.dirname(os.path.abspath(__file__))

@@ -10,7 +10,8 @@ def cmd_loop(a):
                                           sampled_poles, sampled_spectral_radius)
     from amb_ros import stack
     from amb_ros.analysis.starikov import sort_roots
-    cfg = stack.load_stack(a.config, check_gains=False)
+    from amb_ros.analyze.common import analysed_stack
+    cfg = analysed_stack(a.config)
     poles = None
     if a.place:
         try:

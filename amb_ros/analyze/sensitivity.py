@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from amb_ros.analyze.common import starikov_stack, _is_starikov
+from amb_ros.analyze.common import _is_starikov, analysed_stack
 from amb_ros.config import ConfigError
 from amb_ros.errors import ParameterError
 
@@ -26,8 +26,7 @@ def cmd_sensitivity(a):
                                  'no speed range with --measure (one run, one speed)')
         return measure_sensitivity(a)
     starikov = isinstance(a.config, str) and _is_starikov(a.config)
-    cfg = starikov_stack(a.config) if starikov else stack.load_stack(a.config,
-                                                                      check_gains=False)
+    cfg = analysed_stack(a.config)
     p = cfg['plant']
     speed = p['spin.speed'] if a.speed is None else a.speed
     limits = cfg['monitor']['sensitivity_zone_limits']
