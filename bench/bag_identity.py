@@ -1,7 +1,8 @@
 """Are two runs' bags the same? Every stepped topic message for message, byte for byte
 (the serialized CDR), and every diagnostics status (message, values) in order per
 status name; the receive times, the header stamps and the interleaving of the
-wall-timed reports (the controllers' margins) with the rest are not compared. A refactoring that keeps every result keeps the default scenario's bag.
+wall-timed reports (the controllers' margins) with the rest are not compared. A refactoring that
+keeps every result keeps the default scenario's bag.
 
   python bench/bag_identity.py RUN_A/bag RUN_B/bag
 

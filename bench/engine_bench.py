@@ -7,7 +7,8 @@ without a bag (the kernel alone: where a step goes).
   python bench/engine_bench.py [--duration 1.0] [--repeat 3]   (./amb shell, own ROS_DOMAIN_ID)
 
 Prints a table and ``RESULT {...}``: steps/s of each engine (medians of ``--repeat``
-runs, taken round-robin over the rotors and engines), the ratios core/graph and flexible/rigid per engine, the compiled step's split
+runs, taken round-robin over the rotors and engines), the ratios core/graph and flexible/rigid per
+engine, the compiled step's split
 into kernel and recording, and the first call's time in the process (loading the
 kernels from numba's disk cache; on a machine's first run it compiles them: ``amb-run
 --engine core`` says so). The steps/s are of later runs.

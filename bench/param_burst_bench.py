@@ -5,7 +5,8 @@ does each take, and what does it do to the loop's rate?
 
 Starts `amb-run` (one process, 30 s simulated), then from its own node sends
 ``--sets`` SetParameters requests to /radial_controller as fast as they are answered
-(one in flight; ``--rate``: at most that many a second), each a new accepted value (``--repeat``: two alternating), and reads the plant's sim time
+(one in flight; ``--rate``: at most that many a second), each a new accepted value (``--repeat``:
+two alternating), and reads the plant's sim time
 from /clock before, during and after. Prints answers, latencies and steps/s.
 """
 import argparse

@@ -49,9 +49,11 @@ def test_roa_and_transient_json_and_png(tmp_path, capsys):
 
 
 @pytest.mark.parametrize('body,needle', [
-    ('/**:\n  ros__parameters:\n    voronkov:\n      kapa: 3.0\n', "unknown parameter 'voronkov.kapa'"),
+    ('/**:\n  ros__parameters:\n    voronkov:\n      kapa: 3.0\n',
+     "unknown parameter 'voronkov.kapa'"),
     ('/**:\n  ros__parameters:\n    voronkov:\n      kappa: three\n', 'wrong type: expected float'),
-    ('/**:\n  ros__parameters:\n    voronkov:\n      beta0: 0.5\n', 'voronkov.beta0 = 0.5 is out of range: allowed > 0.5'),
+    ('/**:\n  ros__parameters:\n    voronkov:\n      beta0: 0.5\n',
+     'voronkov.beta0 = 0.5 is out of range: allowed > 0.5'),
     ('/**:\n  ros__parameters:\n    voronkov: [1, 2\n', 'malformed YAML (line'),
     ('voronkov:\n  kappa: 3.0\n', 'ros__parameters'),
 ])

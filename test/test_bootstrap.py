@@ -15,7 +15,8 @@ def copy_project(tmp_path):
     (dst / 'amb_ros').mkdir(parents=True)
     (dst / 'resource').mkdir()
     for rel in ('amb', 'requirements.txt', 'setup.py', 'setup.cfg', 'package.xml',
-                'amb_ros/executables.py', 'amb_ros/entry.py', 'amb_ros/__init__.py', 'resource/amb_ros'):
+                'amb_ros/executables.py', 'amb_ros/entry.py', 'amb_ros/__init__.py',
+                'resource/amb_ros'):
         shutil.copy(os.path.join(ROOT, rel), dst / rel)
     (dst / 'config').mkdir()
     return dst

@@ -12,12 +12,12 @@ from amb_ros.analysis.cascade import (cascade_roots, magnet_axis, place_cascade,
 from amb_ros.analysis.simulate import run_loop
 from amb_ros.analysis.voronkov import simulate_full
 from amb_ros.control.cascade import CascadeAxis, CascadeGains
-from amb_ros.control.laws import cascade_law, three_loop_law
+from amb_ros.control.laws import three_loop_law
 from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
 from amb_ros.model.magnet import MagnetPair
 from amb_ros.model.plant import G_STD, LinearVoronkovPlant, NonlinearPlant, PlantParams
 from amb_ros.model.rotor import RotorParams
-from amb_ros.model.sensors import ProbeEffects, SensorModel
+from amb_ros.model.sensors import SensorModel
 from amb_ros.model.touchdown import TouchdownBearing
 
 DT = 1e-4

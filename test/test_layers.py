@@ -7,8 +7,8 @@ import os
 ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'amb_ros')
 # lower number: lower layer; a module may import its own layer and those below
 RANK = {'errors': 0, 'signals': 0, 'jit': 0, 'config': 1, 'model': 1, 'interfaces': 2,
-        'analysis': 2, 'validity': 2, 'control': 3, 'bag': 3, 'cdr': 3, 'provenance': 3, 'series': 3,
-        'kept': 3, 'executables': 3, 'entry': 4, 'params': 4, 'stack': 5, 'engine': 6,
+        'analysis': 2, 'validity': 2, 'control': 3, 'bag': 3, 'cdr': 3, 'provenance': 3,
+        'series': 3, 'kept': 3, 'executables': 3, 'entry': 4, 'params': 4, 'stack': 5, 'engine': 6,
         'report': 6, 'nodes': 7, 'analyze': 8, 'run': 8, 'layouts': 8}
 ROS_ALLOWED = {'nodes', 'run'}
 

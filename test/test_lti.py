@@ -1,7 +1,6 @@
 """Law ``lti``: a controller given in YAML as engineers design it elsewhere, realised
 as second-order sections; checked against python-control (an independent
 discretisation), through the node graph, and by the one acceptance path."""
-import copy
 from dataclasses import replace as dataclass_replace
 import math
 import os

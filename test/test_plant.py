@@ -7,7 +7,8 @@ import pytest
 from scipy.linalg import expm
 
 from amb_ros.errors import ParameterError
-from amb_ros.model.linear import nondimensionalize, radial_plane_dimensionless, radial_plane_physical
+from amb_ros.model.linear import (nondimensionalize, radial_plane_dimensionless,
+                                  radial_plane_physical)
 from amb_ros.model.magnet import MagnetPair
 from amb_ros.model.plant import LinearVoronkovPlant, NonlinearPlant, PlantParams
 from amb_ros.model.rotor import RotorParams, SpinProfile

@@ -63,7 +63,8 @@ def test_probes_away_from_the_bearings_see_the_rigid_shaft_line():
     m = SensorModel(DT, bearing_planes=(-0.3, 0.3), sensor_planes=(-0.35, 0.35))
     pos, _, _ = m.measure([0.0, -1e-5, 0.0, 1e-5, 0.0], [0.0] * 5, [0.0] * 10)
     # tilt 1e-5/0.3 rad: the probes 0.35 m out read 1.1667e-5
-    assert pos[1] == pytest.approx(-1e-5 * 0.35 / 0.3) and pos[3] == pytest.approx(1e-5 * 0.35 / 0.3)
+    assert pos[1] == pytest.approx(-1e-5 * 0.35 / 0.3)
+    assert pos[3] == pytest.approx(1e-5 * 0.35 / 0.3)
 
 
 @pytest.mark.parametrize('kw, name', [({'noise': -1.0}, 'noise'), ({'delay': -1}, 'delay'),

@@ -2,7 +2,6 @@
 keyphasor from the sensors node, the synchronous compensator in the radial
 controller, the monitor's 1x report; the exact stability analysis behind the gain
 schedule; bad input."""
-import copy
 import math
 import os
 

@@ -212,13 +212,14 @@ def plant_coefficients(p):
 
 
 def characteristic_coefficients(p, printed_a21_reading=False):
-    """a01..a41 of (17) from the paper's formulas; k1 = k_pd k_oy k_v k_os, k2 = k_p k_pd k_oy k_os.
+    """a01..a41 of (17) from the paper's formulas; k1 = k_pd k_oy k_v k_os,
+    k2 = k_p k_pd k_oy k_os.
 
     ``printed_a21_reading=True`` drops the -T2*T4 term of a2 in a21 only: the reading
     that reproduces the printed a21 = 1.841e-5.
     """
     c = plant_coefficients(p)
-    b0, a0, a1, a2, a3 = c['b0'], c['a0'], c['a1'], c['a2'], c['a3']
+    b0, a0, a1, a2 = c['b0'], c['a0'], c['a1'], c['a2']
     if printed_a21_reading:
         a2 = a2 + c['T2'] * c['T4']
     k1 = p.k_pd * c['k_oy'] * p.k_v * p.k_os

@@ -202,7 +202,8 @@ def equilibria(lam1, lam2, beta, u_plus=1.0, u_minus=1.0):
             continue
         uu = tuple(float(u[i]) if md == 'lin' else (u_plus if md == '+' else -u_minus)
                    for i, md in enumerate(mode))
-        out.append(Equilibrium(_paper_number(mode), y, uu, classify(Mat)))   # Mat is the Jacobian there
+        # Mat is the Jacobian there
+        out.append(Equilibrium(_paper_number(mode), y, uu, classify(Mat)))
     return sorted(out, key=lambda e: e.number)
 
 
@@ -224,7 +225,8 @@ def decided(lam1, lam2, G, u_plus=1.0, u_minus=1.0):
     Attracted: in a set the linear zone's closed loop (A = Lam - V G) never leaves
     and that lies where neither control saturates: for real eigenvalues the box of
     the modal coordinates |z_i| <= |z_i(t)|, else the largest Lyapunov ellipsoid
-    (A^T P + P A = -I) there; the loop is linear inside, so the state converges. Diverged: |y_i| > 2 max(u+, u-)/lam_i: no admissible control can turn
+    (A^T P + P A = -I) there; the loop is linear inside, so the state converges. Diverged: |y_i| >
+    2 max(u+, u-)/lam_i: no admissible control can turn
     that mode back (y_i' = lam_i y_i -+ u1 -+ u2 keeps its sign). Both never change
     a classification the full horizon would give; they end the simulation early."""
     from scipy.linalg import solve_continuous_lyapunov

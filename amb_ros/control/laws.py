@@ -89,7 +89,8 @@ def cascade_law(n_axes, gains, dt, bias_voltage, v_min, v_max, setpoints=None,
                 derivative_filter=None, pwm_step=0.0, ramp_time=0.0):
     sp = setpoints or [0.0] * n_axes
     return PerAxisCascade(CascadeAxis(gains, dt, bias_voltage, v_min, v_max, sp[j],
-                                      derivative_filter, pwm_step, ramp_time) for j in range(n_axes))
+                                      derivative_filter, pwm_step, ramp_time)
+                          for j in range(n_axes))
 
 
 def three_loop_law(n_axes, dt, k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i, setpoints=None,

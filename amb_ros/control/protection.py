@@ -1,7 +1,8 @@
 """Protection: the trip rules of an AMB controller and the de-levitation after a trip.
 
 Both controllers run the sensor rules on the same measurements (every axis's
-position), so both trip on the same step without waiting for each other: the rules run in the control cycle, as they do in a
+position), so both trip on the same step without waiting for each other: the rules run in the
+control cycle, as they do in a
 commercial AMB controller's processor. The orbit rule needs the setpoints: each
 controller judges its own bearings and the other obeys its trip on
 ``amb/protection/trip``. The rules arm once the rotor levitates (every axis within

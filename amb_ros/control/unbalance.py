@@ -24,7 +24,8 @@ constant speed is the spectral radius of the loop with the compensator
 (analysis.synchronous), and its largest stable gain mu_max(W) falls steeply at low
 speed for force-free (where the loop's stiffness is needed against the magnets'
 negative stiffness). So the gain is scheduled: mu(W) = min(dt / time_constant,
-mu_limit(W)), mu_limit = half the exact bound (``stack.unbalance_schedule``). Below ``min_speed`` the coefficients are held (``freeze``) or the
+mu_limit(W)), mu_limit = half the exact bound (``stack.unbalance_schedule``). Below ``min_speed``
+the coefficients are held (``freeze``) or the
 compensation is switched off and forgotten (``off``). The largest feed-forward is
 bounded by ``max_voltage`` (displacement-free: where the amplifier allows it).
 No rclpy here.

@@ -71,7 +71,7 @@ class FusedLoop:
         from amb_ros.engine import loop_kernel
         self.st = st
         self.kernel = loop_kernel.loop_block
-        self.out = np.zeros((BLOCK, loop_kernel.N_OUT))
+        self.out = np.zeros((BLOCK, ly.N_OUT))
         self.cols = loop_kernel.columns(len(st.codecs['state'].names))
         self.active = False
         self.steps = 0                           # steps the kernel took

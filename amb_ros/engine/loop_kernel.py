@@ -33,7 +33,12 @@ import numpy as np
 from amb_ros.analysis.cascade import A_LAW_SATURATED, A_SATURATED, cascade_update
 from amb_ros.control.lti import lti_update
 from amb_ros.control.protection import R_ACTIVE, TRIP_NONE, protect_check
-from amb_ros.engine.layout import *  # noqa: F401,F403 (the arrays' fields)
+from amb_ros.engine.layout import (O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O_MPOS, O_MVEL,
+                                   PP_DT, PP_DT_NS, PP_SUBSTEPS, PP_C_A, PP_C_R, PP_E, PP_CLAMP,
+                                   PP_BOUND, PP_SPEED, PP_RATE, PP_SPIN_START, PP_OC_LIMIT,
+                                   PP_OC_SAMPLES, PP_INTERP, PP_FA, PP_FB, CI_K, CI_CONTACTS,
+                                   CI_LAST_CONTACT, CI_NOISE_POS, CI_NOISE_CUR, CI_SATURATED,
+                                   B_POS, B_VEL, B_CUR, VL_LO, VL_HI)
 from amb_ros.jit import compiled
 from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
                                     pair_from_flux, project_axial, project_radial, rigid_rk4)

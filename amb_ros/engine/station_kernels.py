@@ -51,7 +51,7 @@ class PlantKernel:
         self.V = np.zeros(10)
         self.OC = np.zeros(10)
         self.CI = np.zeros(ly.N_CI, dtype=np.int64)
-        self.row = np.zeros(lk.N_OUT)
+        self.row = np.zeros(ly.N_OUT)
         self.n = len(st.outputs()[0])          # joints of the state topic
         self._s = None                         # the state last handed to the station
         self.entered = False
@@ -91,9 +91,9 @@ class PlantKernel:
         CI = self.CI.tolist()
         st.k, st.contacts = CI[ly.CI_K], CI[ly.CI_CONTACTS]
         st.last_contact = CI[ly.CI_LAST_CONTACT]
-        r, n = self.row[:lk.O_CUR + 10].tolist(), self.n     # one conversion, then slices
-        st._out = (r[lk.O_POS:lk.O_POS + n], r[lk.O_VEL:lk.O_VEL + n],
-                   r[lk.O_CUR:lk.O_CUR + 10])
+        r, n = self.row[:ly.O_CUR + 10].tolist(), self.n     # one conversion, then slices
+        st._out = (r[ly.O_POS:ly.O_POS + n], r[ly.O_VEL:ly.O_VEL + n],
+                   r[ly.O_CUR:ly.O_CUR + 10])
         st._out_k = CI[ly.CI_K]
         return True
 
@@ -108,7 +108,7 @@ class SensorKernel:
         self.PP = pk.constants(0.0, 0, sm=sm)    # sense reads only the probes' part
         self.BP = pk.bank_effects(sm)
         self.nm = 1 if st.flexible else 0
-        self.row = np.zeros(lk.N_OUT)
+        self.row = np.zeros(ly.N_OUT)
         self.CI = np.zeros(ly.N_CI, dtype=np.int64)
         self.n_in, self.IN = 0, None               # the inputs' length, and their array
         self.entered = False
@@ -149,10 +149,10 @@ class SensorKernel:
         self.IN[:] = [*p, *v, *cur]                # one conversion of the three
         lk.sense_in(self.IN, n, row, t, self.PP, self.BP, self.NP, self.NC, CI, self.KP,
                     self.nm)
-        r = row[lk.O_KEY:lk.O_MVEL + 5].tolist()   # one conversion, then slices
-        o = lk.O_KEY
-        return (r[lk.O_MPOS - o:lk.O_MPOS - o + 5], r[lk.O_MVEL - o:lk.O_MVEL - o + 5],
-                r[lk.O_MCUR - o:lk.O_MCUR - o + 10], (r[0], r[1]))
+        r = row[ly.O_KEY:ly.O_MVEL + 5].tolist()   # one conversion, then slices
+        o = ly.O_KEY
+        return (r[ly.O_MPOS - o:ly.O_MPOS - o + 5], r[ly.O_MVEL - o:ly.O_MVEL - o + 5],
+                r[ly.O_MCUR - o:ly.O_MCUR - o + 10], (r[0], r[1]))
 
 
 class ControllerKernel:
@@ -182,7 +182,7 @@ class ControllerKernel:
         self.GA = np.zeros((5, N_CONST))
         self.LS = np.zeros((2, self.n_sec, 2))
         self.CI = np.zeros(ly.N_CI, dtype=np.int64)
-        self.row = np.zeros(lk.N_OUT)
+        self.row = np.zeros(ly.N_OUT)
         self.entered = False
 
     def warm(self, st):
@@ -214,12 +214,12 @@ class ControllerKernel:
         if not self.entered:
             self.enter(st)
         row = self.row
-        row[lk.O_MPOS:lk.O_MPOS + 5] = positions[:5]
+        row[ly.O_MPOS:ly.O_MPOS + 5] = positions[:5]
         self.CTL[self.ci] = st.stop_at          # a live fault.stop_at sets it on the station
         if not lk.control_step(self.ci, row, t, self.CTL, self.PR, self.RULES, self.AX,
                                self.GA, self.LAW, self.LG, self.SOS, self.FO, self.LS,
                                self.CI):
             return None
         st.saturated_steps = int(self.CI[ly.CI_SATURATED + self.ci])
-        o = lk.O_VOLT + 2 * self.a0
+        o = ly.O_VOLT + 2 * self.a0
         return row[o:o + self.n].tolist()

@@ -398,7 +398,8 @@ class NonlinearPlant:
         return s, c0, touching(0, s[1], s[2]) or h1, touching(1, s[3], s[4]) or h2
 
     def step_batch(self, S, t, V, dt, substeps=1):
-        """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n, 3)).
+        """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n,
+        3)).
         The backup bearing is the projection here (maps and sweeps), whatever the
         contact model of the plant node."""
         if self.contact is not None:

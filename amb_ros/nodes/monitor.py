@@ -327,7 +327,8 @@ class Monitor(Node):
         frac = stats.sat_steps / stats.steps if stats.steps else 0.0
         sat = DiagnosticStatus(name='amb_ros/saturation', hardware_id='amb_ros',
                                level=DiagnosticStatus.OK if frac < 0.5 else DiagnosticStatus.WARN,
-                               message='%.1f %% of steps with a voltage at its limit' % (100 * frac))
+                               message='%.1f %% of steps with a voltage at its limit' % (
+                                   100 * frac))
         sat.values = [KeyValue(key='fraction', value='%.6f' % frac)]
         lock = DiagnosticStatus(name='amb_ros/lockstep', hardware_id='amb_ros',
                                 level=DiagnosticStatus.OK if stats.missing == 0 else
@@ -395,7 +396,8 @@ class Monitor(Node):
             rep[b + '.orbit_1x_m'] = max(po[j][0] for j in axes)
             rep[b + '.current_1x_A'] = max(cu[j][0] for j in coils)
         self.synchronous = rep
-        st.message = '1x at %.1f Hz: orbit A %.3g um, B %.3g um; coil current A %.3g A, B %.3g A' % (
+        st.message = ('1x at %.1f Hz: orbit A %.3g um, B %.3g um; coil current A %.3g A, '
+                      'B %.3g A') % (
             f, 1e6 * rep['A.orbit_1x_m'], 1e6 * rep['B.orbit_1x_m'], rep['A.current_1x_A'],
             rep['B.current_1x_A'])
         st.values = [KeyValue(key=k, value='%.6g' % v) for k, v in rep.items()]

@@ -11,5 +11,5 @@ from amb_ros.run.common import default_config, params_file
 from amb_ros.run.graph import localhost_only, other_publishers
 from amb_ros.run.inprocess import InProcessStack, run_in_process
 
-__all__ = ['main', 'default_config', 'InProcessStack', 'run_in_process', 'params_file', 'localhost_only',
-           'other_publishers']
+__all__ = ['main', 'default_config', 'InProcessStack', 'run_in_process', 'params_file',
+           'localhost_only', 'other_publishers']

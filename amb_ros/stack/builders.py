@@ -285,8 +285,8 @@ def build_sensors(p, truth=False):
     planes = None
     if p['sensor_offset_a'] or p['sensor_offset_b']:
         planes = (p['rotor.s_a'] + p['sensor_offset_a'], p['rotor.s_b'] + p['sensor_offset_b'])
-    return SensorModel(dt, pos, cur, seed=p['seed'], bearing_planes=(p['rotor.s_a'], p['rotor.s_b']),
-                       sensor_planes=planes)
+    return SensorModel(dt, pos, cur, seed=p['seed'],
+                       bearing_planes=(p['rotor.s_a'], p['rotor.s_b']), sensor_planes=planes)
 
 
 def rational_setpoints(p):
