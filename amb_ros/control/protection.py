@@ -177,12 +177,25 @@ class Protection:
                 else AXES[i], 'value': float(value), 'limit': float(limit), 't': t}
 
 
+@jitable
+def overcurrent_check(count, cur, limit, n):
+    """The amplifiers' watch of the ten coil currents ``cur``: each coil's count of
+    samples above ``limit`` [A] moved on; -1, or the first coil whose count passed n."""
+    trip = -1
+    for j in range(10):
+        count[j] = count[j] + 1.0 if abs(cur[j]) > limit else 0.0
+        if count[j] > n and trip < 0:
+            trip = j
+    return trip
+
+
 class OverCurrent:
     """The amplifiers' own over-current trip (the plant's ``amplifier.max_current``):
-    a coil current above ``limit`` [A] for ``duration`` [s] (0 = never)."""
+    a coil current above ``limit`` [A] for ``duration`` [s] (0 = never)
+    (``overcurrent_check`` on the counts)."""
 
     def __init__(self, limit, duration, dt):
-        self.limit, self.n, self.count = limit, duration / dt, [0] * 10
+        self.limit, self.n, self.count = limit, duration / dt, [0.0] * 10
 
     def check(self, t, cur):
         lim = self.limit
@@ -190,13 +203,11 @@ class OverCurrent:
             return None
         if max(cur) <= lim and min(cur) >= -lim and not any(self.count):
             return None                    # every count stays 0: nothing to judge
-        trip = None
-        for j, i in enumerate(cur):
-            self.count[j] = self.count[j] + 1 if abs(i) > self.limit else 0
-            if self.count[j] > self.n and trip is None:
-                trip = {'rule': 'coil current', 'channel': COILS[j], 'value': float(abs(i)),
-                        'limit': float(self.limit), 't': t}
-        return trip
+        j = overcurrent_check(self.count, cur, lim, self.n)
+        if j < 0:
+            return None
+        return {'rule': 'coil current', 'channel': COILS[j], 'value': float(abs(cur[j])),
+                'limit': float(lim), 't': t}
 
 
 def trip_of(msg, stamp_ns):

@@ -143,7 +143,7 @@ class FusedLoop:
         pl.k, pl.contacts, pl.last_contact = (int(x) for x in self.CI[:ly.CI_NOISE_POS])
         pl._cur_k = pl._out_k = -1
         if pl.overcurrent is not None:
-            pl.overcurrent.count = [int(x) for x in self.OC]
+            pl.overcurrent.count = self.OC.tolist()
         sat = self.CI[ly.CI_SATURATED:].tolist()
         st.axial.saturated_steps, st.radial.saturated_steps = sat
         pk.keyphasor_restore(st.sensors.keyphasor, self.KP)

@@ -32,7 +32,8 @@ import numpy as np
 
 from amb_ros.analysis.cascade import A_LAW_SATURATED, A_SATURATED, cascade_update
 from amb_ros.control.lti import lti_update
-from amb_ros.control.protection import R_ACTIVE, TRIP_NONE, protect_check
+from amb_ros.control.protection import (R_ACTIVE, TRIP_NONE, overcurrent_check,
+                                        protect_check)
 from amb_ros.engine.layout import (O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O_MPOS, O_MVEL,
                                    PP_DT, PP_DT_NS, PP_SUBSTEPS, PP_C_A, PP_C_R, PP_E, PP_CLAMP,
                                    PP_BOUND, PP_SPEED, PP_RATE, PP_SPIN_START, PP_OC_LIMIT,
@@ -159,10 +160,7 @@ def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
     if PP[PP_OC_LIMIT] > 0.0:
         cur = np.empty(10)
         _currents(_view(S, nm, Pb, False), S, 2 + 4 * nm if nm else 10, c, cur, 0)
-        for j in range(10):
-            OC[j] = OC[j] + 1.0 if abs(cur[j]) > PP[PP_OC_LIMIT] else 0.0
-            if OC[j] > PP[PP_OC_SAMPLES]:
-                ok = False
+        ok = overcurrent_check(OC, cur, PP[PP_OC_LIMIT], PP[PP_OC_SAMPLES]) < 0
     return ok
 
 

@@ -74,7 +74,7 @@ class PlantKernel:
     def leave(self, st):
         """The over-current counts back into the station's OverCurrent."""
         if self.entered and self.overcurrent is not None:
-            self.overcurrent.count = [int(x) for x in self.OC]
+            self.overcurrent.count = self.OC.tolist()
         self.entered = False
 
     def step(self, st):
