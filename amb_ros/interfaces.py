@@ -98,8 +98,8 @@ NODES = (
              join='--foxglove'),
 )
 # executables that are not nodes of the stack: name -> module:function
-TOOLS = {'hello': 'amb_ros.nodes.hello:main', 'analyze': 'amb_ros.analyze:main',
-         'run': 'amb_ros.run:main'}
+TOOLS = {'hello': 'amb_ros.nodes.hello:main', 'analyze': 'amb_ros.cli.analyze:main',
+         'run': 'amb_ros.cli.run:main'}
 NODE_NAMES = tuple(n.name for n in NODES)
 NODE = {n.name: n for n in NODES}
 BUILD_ORDER = tuple(sorted(NODE_NAMES, key=lambda n: NODE[n].rank))

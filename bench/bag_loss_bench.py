@@ -46,7 +46,7 @@ def main():
             for i in range(a.runs):
                 bag = Path(tmp) / ('%s%d' % (mode, i))
                 dur = a.duration if mode == 'complete' else 60.0
-                p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--processes',
+                p = subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', '--processes',
                                       '--quiet', '--duration', str(dur), '--out',
                                       str(Path(tmp) / 'runs'), '--record', str(bag)],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,

@@ -50,7 +50,7 @@ def warm(cfg):
 
 
 def graph(cfg, bag):
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     from stack_bench import graph_steps_per_s       # bench/ is the script's directory
     st = InProcessStack(cfg, bag, True)
     try:

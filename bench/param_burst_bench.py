@@ -36,7 +36,7 @@ def main():
 
     from amb_ros.nodes.executor import make_executor
     tmp = tempfile.mkdtemp()
-    run = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '30', '--quiet',
+    run = subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', '--duration', '30', '--quiet',
                             '--no-record', '--out', tmp], stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
     rclpy.init()

@@ -20,7 +20,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
 
-from amb_ros.run import InProcessStack  # noqa: E402
+from amb_ros.cli.run import InProcessStack  # noqa: E402
 from amb_ros.stack import load_stack  # noqa: E402
 
 

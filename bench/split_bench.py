@@ -27,7 +27,7 @@ def rate(out):
 
 
 def run(prefix_a, prefix_b, args, env_a, env_b, out_dir):
-    cmd = [sys.executable, '-m', 'amb_ros.run', '--config', CONFIG, '--quiet'] + args
+    cmd = [sys.executable, '-m', 'amb_ros.cli.run', '--config', CONFIG, '--quiet'] + args
     if prefix_b is None:
         r = subprocess.run(prefix_a + cmd + ['--out', out_dir], capture_output=True, text=True,
                            env=env_a, timeout=600)

@@ -32,7 +32,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
 
-from amb_ros.run import InProcessStack, params_file  # noqa: E402
+from amb_ros.cli.run import InProcessStack, params_file  # noqa: E402
 from amb_ros.stack import load_stack  # noqa: E402
 
 DEFAULT = os.path.join(os.path.dirname(HERE), 'config', 'default.yaml')
@@ -183,7 +183,7 @@ def per_process(cfg, bare, duration):
 def amb_run_default(config, *extra):
     """steps/s of ``amb-run --config CONFIG`` (the whole default run) from its summary."""
     with tempfile.TemporaryDirectory() as d:
-        subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', config, '--quiet',
+        subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', config, '--quiet',
                         '--out', d, '--json'] + list(extra), capture_output=True, text=True,
                        timeout=900, cwd=os.path.dirname(HERE))
         runs = [os.path.join(d, x) for x in os.listdir(d)]

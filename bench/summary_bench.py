@@ -25,7 +25,7 @@ CONFIG = os.path.join(HERE, '..', 'config')
 
 def command(engine, duration, out):
     """(the command's wall [s], the loop's wall [s]) of one ``amb-run``."""
-    cmd = [sys.executable, '-m', 'amb_ros.run', '--duration', str(duration), '--quiet',
+    cmd = [sys.executable, '-m', 'amb_ros.cli.run', '--duration', str(duration), '--quiet',
            '--out', out, '--engine', engine]
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True)
@@ -41,7 +41,7 @@ def summary_both_ways(duration):
     """(from memory [s], from the bag [s]) of a core run's summary, without plots."""
     from amb_ros.engine.core import run_core
     from amb_ros.report import summarize
-    from amb_ros.run.inprocess import Progress
+    from amb_ros.cli.run.inprocess import Progress
     from amb_ros.stack import load_stack
 
     class NoStop:

@@ -41,7 +41,7 @@ def ros_context():
 # is `graph` when its own source, or that of a function of its module it calls (at any
 # depth), names one of _GRAPH, or it takes the `ros_context` fixture. `./amb test` runs
 # both; `./amb test -m core` only what needs no middleware.
-_GRAPH = ('rclpy', 'InProcessStack', 'amb_ros.run', 'subprocess', 'param_client',
+_GRAPH = ('rclpy', 'InProcessStack', 'amb_ros.cli.run', 'subprocess', 'param_client',
           'amb_ros.nodes', 'Node(', 'run_stack')         # test_stack's graph runs
 _modules = {}
 

@@ -71,7 +71,7 @@ def side(hosts, which, args, env_extra=None):
     env.update({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': other,
                 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4', 'AMB_DISCOVERY_WAIT': '1.0'})
     env.update(env_extra or {})
-    return subprocess.Popen(['ip', 'netns', 'exec', ns, sys.executable, '-m', 'amb_ros.run',
+    return subprocess.Popen(['ip', 'netns', 'exec', ns, sys.executable, '-m', 'amb_ros.cli.run',
                              '--config', DEFAULT] + args, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
 

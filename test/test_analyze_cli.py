@@ -6,14 +6,14 @@ import sys
 
 import pytest
 
-from amb_ros import analyze
+from amb_ros.cli import analyze
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CFG = os.path.join(ROOT, 'config')
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze'] + list(args),
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze'] + list(args),
                           capture_output=True, text=True, timeout=300)
 
 
@@ -145,7 +145,7 @@ def test_loop_and_sensitivity_answer_on_every_shipped_config(capsys, name):
     assert analyze.main(['loop', '--config', path, '--json']) == 0
     loop = json.loads(capsys.readouterr().out)
     assert {'axial_controller', 'radial_controller'} <= set(loop), loop
-    from amb_ros.analyze.common import analysed_stack
+    from amb_ros.cli.analyze.common import analysed_stack
     if analysed_stack(path)['plant']['model'] == 'voronkov_linear':
         assert analyze.main(['sensitivity', '--config', path]) == 2
         assert "model = 'voronkov_linear' is out of range" in capsys.readouterr().err

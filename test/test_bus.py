@@ -107,7 +107,7 @@ def _raw_bag(path):
 
 
 def _run(tmp_path, name, bus, duration=0.05):
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     from amb_ros.stack import load_stack
     cfg = load_stack(DEFAULT)
     cfg['plant']['duration'] = duration

@@ -26,7 +26,7 @@ def amb_run(tmp, *overlays, name='run'):
         f.write_text(text)
         args += ['--config', str(f)]
     out = tmp / name
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run'] + args + [
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run'] + args + [
         '--engine', 'core', '--out', str(out), '--quiet'], capture_output=True, text=True,
         timeout=600)
     runs = sorted(p for p in out.glob('*') if p.is_dir())
@@ -35,7 +35,7 @@ def amb_run(tmp, *overlays, name='run'):
 
 
 def analyze(*args):
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.analyze'] + list(args),
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze'] + list(args),
                        capture_output=True, text=True, timeout=600)
     return r
 
@@ -77,7 +77,7 @@ def test_ks_and_ki_identified_from_the_sweep_within_3_percent_of_the_machine(
         stronger_magnets, tmp_path):
     """The fit against what the true machine has at its operating point (computed from
     its parameters by the magnets' own force law), and away from the model's."""
-    from amb_ros.analyze.identify import BearingModel, sweep_of
+    from amb_ros.cli.analyze.identify import BearingModel, sweep_of
     run, rc, _, k = stronger_magnets
     overlay = tmp_path / 'identified.yaml'
     r = analyze('identify', str(run), '--out', str(overlay), '--json')

@@ -191,7 +191,7 @@ def test_the_default_config_still_loads():
 def test_amb_run_keeps_dds_on_this_machine_unless_told_otherwise():
     from pathlib import Path
 
-    from amb_ros.run import localhost_only
+    from amb_ros.cli.run import localhost_only
     env = {}
     localhost_only(env)
     assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'

@@ -9,7 +9,7 @@ import pytest
 import amb_ros.analysis.starikov as st
 from amb_ros.analysis.cascade import (cascade_roots, magnet_axis, place_cascade,
                                       sampled_spectral_radius)
-from amb_ros.analysis.simulate import run_loop
+from amb_ros.engine.simulate import run_loop
 from amb_ros.analysis.voronkov import simulate_full
 from amb_ros.control.cascade import CascadeAxis, CascadeGains
 from amb_ros.control.laws import three_loop_law

@@ -9,7 +9,7 @@ import pytest
 from amb_ros.bag import read_bag
 from amb_ros.engine.core import CoreStack
 from amb_ros.interfaces import BY_KEY
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 from amb_ros.stack import load_stack
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -74,7 +74,7 @@ def test_the_core_engines_bag_is_the_graphs(tmp_path, files):
 
 def test_amb_run_with_the_core_engine_writes_the_run_folder_and_refuses_what_needs_dds(
         tmp_path):
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--engine', 'core', '--duration',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--engine', 'core', '--duration',
                         '0.3', '--out', str(tmp_path), '--quiet'], capture_output=True,
                        text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -82,7 +82,7 @@ def test_amb_run_with_the_core_engine_writes_the_run_folder_and_refuses_what_nee
     run = next(tmp_path.iterdir())
     assert (run / 'bag').is_dir() and (run / 'plots' / 'orbit.png').is_file()
     for extra in (['--processes'], ['--mode', 'realtime'], ['--nodes', 'plant']):
-        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--engine', 'core',
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--engine', 'core',
                             '--out', str(tmp_path / 'x')] + extra, capture_output=True,
                            text=True, timeout=120)
         assert r.returncode == 2, (extra, r.stderr)
@@ -95,13 +95,13 @@ def test_a_commissioning_sweep_in_the_core_engine_measures_the_computed_margin(t
     engine: amb-analyze measures the sensitivity from its bag, as from the graph's,
     and finds the computed peak |S|."""
     import json
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config',
                         os.path.join(CONFIG, 'commissioning.yaml'), '--engine', 'core',
                         '--quiet', '--no-monitor', '--out', str(tmp_path)], capture_output=True,
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     run = next(tmp_path.iterdir())
-    m = subprocess.run([sys.executable, '-m', 'amb_ros.analyze', 'sensitivity', '--measure',
+    m = subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze', 'sensitivity', '--measure',
                         str(run), '--json'], capture_output=True, text=True, timeout=300)
     assert m.returncode == 0, m.stderr
     out = json.loads(m.stdout)

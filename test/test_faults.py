@@ -19,7 +19,7 @@ from amb_ros.bag import read_bag, step_series
 from amb_ros.control.protection import Delevitation, OverCurrent, Protection
 from amb_ros.model.faults import Shock
 from amb_ros.model.touchdown import ContactModel, ContactState
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 from amb_ros.stack import build_plant, load_stack, plant_faults, sensor_faults
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -247,7 +247,7 @@ def test_the_fault_matrix_rides_through_or_trips_and_lands_and_the_bags_hold_it(
     of the event; the drop at speed whirls backward with friction only."""
     env = dict(os.environ, AMB_DISCOVERY_WAIT='0.5')
     # two cases at once, each in a worker process and a namespace of its own
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--faults', FAULTS, '--jobs', '2',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--faults', FAULTS, '--jobs', '2',
                         '--keep-cases', '--out', str(tmp_path)], capture_output=True, text=True,
                        timeout=900, env=env)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -368,7 +368,7 @@ def test_a_bad_fault_or_protection_value_is_one_line_exit_2(tmp_path):
                        'touchdown.friction')):
         f = tmp_path / 'bad.yaml'
         f.write_text(text)
-        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', DEFAULT,
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', DEFAULT,
                             '--config', str(f), '--out', str(tmp_path / 'o')],
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 2, r.stderr
@@ -395,7 +395,7 @@ def test_a_fault_fired_again_live_with_a_new_onset_is_reported_again():
                                        (['--jobs', '2'], '--faults DIR'),
                                        (['--keep-cases'], '--keep-cases')])
 def test_a_bad_jobs_value_is_one_line_exit_2(tmp_path, args, key):
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--out', str(tmp_path / 'o')] +
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--out', str(tmp_path / 'o')] +
                        args, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
@@ -414,7 +414,7 @@ def test_sigint_stops_a_parallel_fault_matrix_with_its_bags_closed(tmp_path):
     for name in ('probe_open', 'probe_stuck', 'shock_small', 'supply_lost', 'supply_sag'):
         shutil.copy(os.path.join(FAULTS, name + '.yaml'), cases)
     env = dict(os.environ, AMB_DISCOVERY_WAIT='0.5')
-    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--faults', str(cases),
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', '--faults', str(cases),
                           '--jobs', '2', '--keep-cases', '--out', str(tmp_path / 'o')],
                          stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
@@ -456,7 +456,7 @@ def test_sigint_stops_a_parallel_fault_matrix_with_its_bags_closed(tmp_path):
 def test_without_a_bag_a_trip_is_named_and_exits_3(tmp_path, layout):
     """--no-record: the summary comes from the plant's own report, which keeps every
     trip of the run: the trip is named and amb-run exits 3, as with a bag."""
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config',
                         os.path.join(FAULTS, 'probe_open.yaml'), '--no-record', '--quiet',
                         '--out', str(tmp_path)] + layout, capture_output=True, text=True,
                        timeout=300)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from amb_ros import stack
-from amb_ros.analysis.simulate import run_loop
+from amb_ros.engine.simulate import run_loop
 from amb_ros.bag import read_bag, step_series
 from amb_ros.errors import ParameterError
 
@@ -99,7 +99,7 @@ def test_bad_flexible_input_is_one_line_exit_2(tmp_path):
                         'sensor_offset_a')):
         f = tmp_path / 'bad.yaml'
         f.write_text(extra)
-        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', FLEX, '--config',
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', FLEX, '--config',
                             str(f), '--out', str(tmp_path / 'o')], capture_output=True,
                            text=True, timeout=120)
         assert r.returncode == 2, (key, r.stderr)
@@ -112,7 +112,7 @@ def _run(tmp_path, *configs):
     args = []
     for c in configs:
         args += ['--config', c]
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run'] + args + [
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run'] + args + [
         '--duration', '0.5', '--out', str(tmp_path), '--quiet'], capture_output=True,
         text=True, timeout=600, env=env)
     (run,) = [d for d in tmp_path.iterdir() if d.is_dir()]

@@ -23,7 +23,7 @@ from amb_ros.cdr import JointStateCodec
 from amb_ros.interfaces import JUDGED, TOPICS
 from amb_ros.nodes.common import QOS
 from amb_ros.nodes.tap import hidden_subscription
-from amb_ros.run.common import default_config
+from amb_ros.cli.run.common import default_config
 
 DT_NS = 100_000                      # the default config's step
 STEPS = 6000                         # --duration 0.6
@@ -65,7 +65,7 @@ def run_forged(tmp_path, ns, kinds, processes=False):
     # publishers, made once the start's check is past, match at once
     extra = tmp_path / 'forger_listens.yaml'
     extra.write_text('plant:\n  ros__parameters:\n    listener_nodes: [forger]\n')
-    cmd = [sys.executable, '-m', 'amb_ros.run', '--duration', str(STEPS * DT_NS * 1e-9),
+    cmd = [sys.executable, '-m', 'amb_ros.cli.run', '--duration', str(STEPS * DT_NS * 1e-9),
            '--config', default_config(), '--config', str(extra),
            '--namespace', ns, '--out', str(tmp_path / 'runs'), '--record',
            str(tmp_path / 'bag'), '--quiet', '--no-plots'] + (['--processes'] if processes

@@ -14,7 +14,7 @@ from amb_ros.bag import Foreign, read_bag, step_series
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec
 from amb_ros.nodes.common import QOS
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 from amb_ros.stack import load_stack
 
 HERE = os.path.dirname(os.path.abspath(__file__))

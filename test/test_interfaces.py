@@ -5,7 +5,7 @@ import time
 
 from amb_ros.interfaces import (BUILD_ORDER, NODE, NODES, STACK, SUBSCRIBERS, TOPICS, TOOLS,
                                 graph_mermaid)
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 from amb_ros.stack import load_stack
 
 HERE = os.path.dirname(os.path.abspath(__file__))

@@ -44,7 +44,7 @@ def _same(a, b):
 
 def _core(tmp_path, cfg):
     from amb_ros.engine.core import run_core
-    from amb_ros.run.inprocess import Progress
+    from amb_ros.cli.run.inprocess import Progress
     steps, wall, fault, k_end, final, kept = run_core(cfg, tmp_path / 'bag', _NoStop(),
                                                       Progress(cfg['plant']['dt'], True))
     return k_end, final, kept, fault
@@ -74,7 +74,7 @@ def test_a_fault_s_summary_from_memory_is_the_bag_s(tmp_path):
 
 def test_a_graph_run_s_summary_from_memory_is_the_bag_s(tmp_path):
     """The node graph: the recorder's kept messages, marked as the stack's by the bus."""
-    from amb_ros.run.inprocess import Progress, run_in_process
+    from amb_ros.cli.run.inprocess import Progress, run_in_process
     cfg = scenario(['default.yaml'], 0.3)
     steps, wall, fault, k_end, final, kept = run_in_process(
         cfg, tmp_path / 'bag', True, _NoStop(), Progress(1e-4, True), namespace='/kept')
@@ -186,7 +186,7 @@ def test_a_case_without_a_bag_is_summarised_as_with_one(tmp_path):
     """A study's case on the core engine records in memory alone (``kept.MemoryBag``):
     its summary is the one of the same run with a bag, but for the bag's own lines."""
     from amb_ros.engine.core import run_core
-    from amb_ros.run.inprocess import Progress
+    from amb_ros.cli.run.inprocess import Progress
     cfg = scenario(['default.yaml'], 0.4)
     got = []
     for bag in (tmp_path / 'bag', None):
@@ -211,7 +211,7 @@ def test_what_is_kept_is_bounded(tmp_path, monkeypatch):
     kept instead of summarising a part of it."""
     import amb_ros.kept as kept_mod
     from amb_ros.engine.core import run_core
-    from amb_ros.run.inprocess import Progress
+    from amb_ros.cli.run.inprocess import Progress
     cfg = scenario(['default.yaml'], 0.1)
     monkeypatch.setattr(kept_mod, 'LIMIT_BYTES', 100_000)     # about 270 steps
     _, _, fault, k_end, final, kept = run_core(cfg, tmp_path / 'bag', _NoStop(),

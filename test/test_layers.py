@@ -9,15 +9,16 @@ ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
 RANK = {'errors': 0, 'signals': 0, 'jit': 0, 'config': 1, 'model': 1, 'interfaces': 2,
         'analysis': 2, 'validity': 2, 'control': 3, 'bag': 3, 'cdr': 3, 'provenance': 3,
         'series': 3, 'kept': 3, 'executables': 3, 'entry': 4, 'params': 4, 'stack': 5, 'engine': 6,
-        'report': 6, 'nodes': 7, 'analyze': 8, 'run': 8, 'layouts': 8}
-ROS_ALLOWED = {'nodes', 'run'}
+        'report': 6, 'nodes': 7, 'cli.analyze': 8, 'cli.run': 8, 'cli': 8, 'layouts': 8}
+ROS_ALLOWED = {'nodes', 'cli.run'}
 
 
 def imports():
     """[(unit, imported unit or 'ROS', file)] of every import in amb_ros."""
     out = []
     for path in glob.glob(os.path.join(ROOT, '**', '*.py'), recursive=True):
-        rel = os.path.relpath(path, ROOT).split(os.sep)[0]
+        parts = os.path.relpath(path, ROOT).split(os.sep)
+        rel = parts[0] if parts[0] != 'cli' or len(parts) < 3 else 'cli.' + parts[1]
         unit = rel[:-3] if rel.endswith('.py') else rel
         if unit == '__init__':
             continue
@@ -30,7 +31,9 @@ def imports():
                                       if n.module == 'amb_ros' else [])
             for m in names:
                 if m.startswith('amb_ros.'):
-                    out.append((unit, m.split('.')[1], path))
+                    seg = m.split('.')
+                    out.append((unit, '.'.join(seg[1:3]) if seg[1] == 'cli' and len(seg) > 2
+                                else seg[1], path))
                 elif m.split('.')[0] in ('rclpy', 'rosidl_runtime_py') or \
                         m.split('.')[0].endswith('_msgs'):
                     out.append((unit, 'ROS', path))

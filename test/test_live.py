@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 
 from amb_ros import stack
 from amb_ros.nodes.live import IN_FORCE
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 
 from param_client import ParamClient
 

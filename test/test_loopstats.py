@@ -1,11 +1,11 @@
-"""The loop's statistics without ROS (amb_ros.analysis.loopstats): a batch at once is a
+"""The loop's statistics without ROS (amb_ros.report.loopstats): a batch at once is a
 sequence of messages one at a time, and each window's figures are those of its steps."""
 import math
 
 import numpy as np
 import pytest
 
-from amb_ros.analysis.loopstats import LoopStatistics
+from amb_ros.report.loopstats import LoopStatistics
 
 DT, PERIOD = 1e-3, 0.01
 C_A, C_R = 250e-6, 250e-6

@@ -169,7 +169,7 @@ def test_bad_lti_in_a_config_is_one_line_naming_the_key(tmp_path):
     path.write_text(text.replace(old, '    law: lti\n    lti:\n      notch: {frequencies: '
                                       '[7000.0], depths: [20.0], widths: [100.0]}\n'
                                       '    centre_offset: rational'))
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', str(path),
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', str(path),
                         '--duration', '0.1', '--out', str(tmp_path / 'runs')],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
@@ -278,7 +278,7 @@ def test_the_shipped_controller_configs_are_the_default_machine_with_their_law(n
 def _analyze(*args):
     import subprocess
     import sys
-    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze'] + list(args),
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze'] + list(args),
                           capture_output=True, text=True, timeout=300)
 
 
@@ -372,7 +372,7 @@ def test_a_live_lti_change_goes_through_the_one_acceptance_path():
     refused with the key named, the old controller in force."""
     from rclpy.parameter import Parameter
 
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     from test_stack import config
     cfg = config(duration=0.0)
     cfg['radial_controller']['law'] = 'lti'
@@ -415,7 +415,7 @@ def test_nan_or_a_list_too_long_in_an_lti_config_is_one_line(tmp_path):
         path = tmp_path / 'c.yaml'
         path.write_text(text.replace(old, '    law: lti\n    lti: {%s}\n    centre_offset: '
                                           'rational' % lti))
-        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', str(path),
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', str(path),
                             '--duration', '0.1', '--out', str(tmp_path / 'runs')],
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr

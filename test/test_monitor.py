@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip('rclpy')
 from amb_ros.analysis.iso14839 import iso_zone  # noqa: E402
-from amb_ros.analysis.loopstats import Window  # noqa: E402
+from amb_ros.report.loopstats import Window  # noqa: E402
 
 
 def test_iso_zone_boundaries():
@@ -27,7 +27,7 @@ def test_window_mean_rms_and_peak_deviation():
 def test_monitor_reports_levitation_zone_and_healthy_lockstep(tmp_path):
     import os
     from amb_ros.bag import read_bag
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     from amb_ros.stack import load_stack
     cfg = load_stack(os.path.join(os.path.dirname(__file__), '..', 'config', 'default.yaml'))
     cfg['plant']['duration'] = 0.4
@@ -199,7 +199,7 @@ def test_the_batched_monitor_equals_the_monitor_one_message_at_a_time(tmp_path, 
     else:
         cfg = load_stack([os.path.join(here, 'default.yaml'),
                           os.path.join(here, 'faults', 'controller_stops.yaml')])
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     st = InProcessStack(cfg, tmp_path / 'bag', monitor=True)
     try:
         assert st.spin_until(lambda: st.plant.finished, 180)

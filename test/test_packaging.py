@@ -28,7 +28,7 @@ def test_colcon_style_install_layout(tmp_path):
         assert (share / 'amb_ros' / 'config' / cfg).is_file()
     site = next((prefix / 'lib').glob('python3*/site-packages'))
     env = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(prefix))
-    out = subprocess.run([sys.executable, '-c', 'import amb_ros.run as r; print(r.__file__); '
+    out = subprocess.run([sys.executable, '-c', 'import amb_ros.cli.run as r; print(r.__file__); '
                           'print(r.default_config())'], cwd=str(tmp_path), env=env,
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr

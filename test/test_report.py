@@ -62,7 +62,7 @@ def test_a_forged_final_report_gives_no_trip_it_cannot_describe():
     trips are kept only when each has the fields of a trip, with numbers for numbers."""
     import json
 
-    from amb_ros.run.processes import _trips
+    from amb_ros.cli.run.processes import _trips
     trip = {'rule': 'sensor range', 'channel': 'ya', 'value': 1e-3, 'limit': 3.75e-4,
             't': 0.15, 'by': 'radial_controller'}
     assert _trips(json.dumps([trip])) == [trip]

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from amb_ros.bag import read_bag, step_series
 from amb_ros.nodes.executor import make_executor
 from rclpy.parameter import parameter_value_to_python as value_of
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 from amb_ros.stack import load_stack
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -26,7 +26,7 @@ DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
 
 
 def amb_run(*args, timeout=300, **kw):
-    return subprocess.Popen([sys.executable, '-m', 'amb_ros.run', *args],
+    return subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
@@ -59,7 +59,7 @@ def test_two_namespaced_stacks_on_one_domain_equal_two_lone_runs(tmp_path):
 
 
 def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
-    from amb_ros.run import other_publishers
+    from amb_ros.cli.run import other_publishers
     first = amb_run('--duration', '30', '--quiet', '--no-record', '--out', str(tmp_path / 'a'))
     try:
         t_end = time.monotonic() + 60              # until the first stack is on the graph
@@ -67,7 +67,7 @@ def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
             time.sleep(0.2)
         time.sleep(1.0)
         # a generous discovery wait: CI runs this on a loaded 2-core machine
-        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--duration', '0.1', '--out',
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--duration', '0.1', '--out',
                             str(tmp_path / 'b')], capture_output=True, text=True, timeout=60,
                            env=dict(os.environ, AMB_DISCOVERY_WAIT='5'))
         assert r.returncode == 2, r.stderr
@@ -106,7 +106,7 @@ def test_of_two_stacks_started_close_together_the_later_is_refused(tmp_path, mod
                                           for ln in list(lines_a)) if m]
         return max(ts, default=0.0)
     try:
-        from amb_ros.run.graph import lock_path
+        from amb_ros.cli.run.graph import lock_path
         lock = lock_path('/')
 
         def claimed():                       # the first holds the namespace (its lock)
@@ -125,7 +125,7 @@ def test_of_two_stacks_started_close_together_the_later_is_refused(tmp_path, mod
         time.sleep(gap or 0.0)
         # the default discovery wait (1.5 s): the first's children are not up by then
         env = {k: v for k, v in os.environ.items() if k != 'AMB_DISCOVERY_WAIT'}
-        r = subprocess.run([sys.executable, '-m', 'amb_ros.run', *mode, '--duration', '0.3',
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', *mode, '--duration', '0.3',
                             '--quiet', '--no-record', '--out', str(tmp_path / 'b')],
                            capture_output=True, text=True, timeout=300, env=env)
         t_end = time.monotonic() + 300       # the first lifts off and steps on
@@ -155,7 +155,7 @@ def test_a_claim_in_the_domain_names_the_earlier_stack_to_the_later_one():
     amb/stack/claim tells a later one (in the same namespace, on any of the same nodes)
     that it came first; the earlier one sees no earlier claim; other nodes or another
     namespace do not conflict."""
-    from amb_ros.run.graph import Claim
+    from amb_ros.cli.run.graph import Claim
     a = Claim('/', ['plant', 'sensors'])
     b = c = d = None
     try:
@@ -373,7 +373,7 @@ def test_a_disk_too_small_to_start_on_is_one_line_before_anything_starts(tmp_pat
     alone do not fit)."""
     mnt = tmp_path / 'small'
     mnt.mkdir()
-    script = ('mount -t tmpfs -o size=200k tmpfs %s && %s -m amb_ros.run --duration 0.05 '
+    script = ('mount -t tmpfs -o size=200k tmpfs %s && %s -m amb_ros.cli.run --duration 0.05 '
               '--quiet --out %s/runs %s; rc=$?; ls -A %s; exit $rc' % (
                   mnt, sys.executable, mnt, ' '.join(mode), mnt))
     cmd = ['unshare', '-m', 'sh', '-c', script] if os.geteuid() == 0 else \
@@ -398,8 +398,9 @@ def test_a_full_disk_gives_a_readable_partial_bag_and_a_named_fault(tmp_path, en
     mnt = tmp_path / 'small'
     mnt.mkdir()
     out = tmp_path / 'copy'
-    script = ('mount -t tmpfs -o size=6m tmpfs %s && %s -m amb_ros.run --engine %s --duration 30 '
-              '--quiet --out %s/runs --record %s/bag; rc=$?; cp -r %s %s; exit $rc' % (
+    script = ('mount -t tmpfs -o size=6m tmpfs %s && %s -m amb_ros.cli.run --engine %s '
+              '--duration 30 --quiet --out %s/runs --record %s/bag; rc=$?; cp -r %s %s; '
+              'exit $rc' % (
                   mnt, sys.executable, engine, mnt, mnt, mnt, out))
     cmd = ['unshare', '-m', 'sh', '-c', script] if os.geteuid() == 0 else \
         ['unshare', '-rm', 'sh', '-c', script]

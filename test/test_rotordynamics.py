@@ -207,7 +207,7 @@ def test_the_amb_as_a_bearing_is_ks_and_the_law_through_the_coils():
 
 
 def _modes(*args):
-    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze', 'modes'] + list(args),
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze', 'modes'] + list(args),
                           capture_output=True, text=True, timeout=600)
 
 
@@ -275,7 +275,7 @@ def test_the_rotor_on_the_ambs_equivalent_bearings_predicts_the_simulated_1x_orb
                     '    spin: {speed: 1570.8, rate: 1.0e+6, start: 0.0}\n'
                     '/**/plant:\n  ros__parameters:\n    initial: levitated\n'
                     '    duration: 0.4\n')
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', DEFAULT, '--config',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', DEFAULT, '--config',
                         str(over), '--engine', 'core', '--out', str(tmp_path / 'run'),
                         '--json'], capture_output=True, text=True, timeout=600)
     sim = json.loads(r.stdout.strip().splitlines()[-1])

@@ -97,7 +97,7 @@ def test_the_default_bearing_is_zone_a_and_a_raised_kdd_is_zone_d_at_the_same_ra
 def test_a_live_change_that_keeps_the_radius_below_one_but_not_the_margin_is_refused():
     from rclpy.parameter import Parameter
 
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     cfg = load_stack(DEFAULT)
     cfg['plant']['duration'] = 0.0
     st = InProcessStack(cfg, None, monitor=False)
@@ -118,7 +118,7 @@ def test_a_live_change_that_keeps_the_radius_below_one_but_not_the_margin_is_ref
 
 
 def _analyze(*args):
-    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze', 'sensitivity', *args],
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze', 'sensitivity', *args],
                           capture_output=True, text=True, timeout=120)
 
 
@@ -160,8 +160,8 @@ def sweep_and_measure(cfg, run_dir):
     in run_dir/bag) and estimate S from the bag as ``amb-analyze sensitivity --measure``."""
     import argparse
 
-    from amb_ros.analyze import sensitivity as analyze
-    from amb_ros.run import params_file
+    from amb_ros.cli.analyze import sensitivity as analyze
+    from amb_ros.cli.run import params_file
     from test_stack import run_stack
     params_file(cfg, run_dir, True)
     _, fault = run_stack(cfg, run_dir / 'bag', monitor=False, timeout=240)
@@ -223,7 +223,7 @@ def test_the_starikov_bearing_measured_through_the_graph_matches_the_computed(tm
     cycle documented in the README), a 50 nm stepped sine on xa through the 12-bit PWM:
     the peak within 0.5 dB and 5 % of the computed one, every point within 2 %, at rest
     and at 250 Hz. The margin limit is raised for the run: the bearing is known bad."""
-    from amb_ros.analyze.common import starikov_stack
+    from amb_ros.cli.analyze.common import starikov_stack
     cfg = starikov_stack(STARIKOV)
     freqs = [120.0, 150.0, 165.0, 172.0, 178.0, 185.0, 200.0, 250.0]
     for p in cfg.values():

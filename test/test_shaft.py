@@ -141,7 +141,7 @@ def test_the_critical_speed_is_where_forward_whirl_meets_1x():
 
 
 def _analyze(*args):
-    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze'] + list(args),
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze'] + list(args),
                           capture_output=True, text=True, timeout=300)
 
 

@@ -21,7 +21,7 @@ FLEXIBLE = os.path.join(HERE, '..', 'config', 'flexible.yaml')
 
 
 def analyze(*args):
-    return subprocess.run([sys.executable, '-m', 'amb_ros.analyze', 'sensitivity', *args],
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.analyze', 'sensitivity', *args],
                           capture_output=True, text=True, timeout=600)
 
 
@@ -122,7 +122,7 @@ def test_a_live_set_is_judged_over_the_speed_range_with_the_speed_named(tmp_path
     nothing changes; the range it was accepted on stays in force."""
     from rclpy.parameter import Parameter
 
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     cfg = load_stack(overlay(tmp_path, 'low.yaml', {'margin.speed_range': '[0.0, 200.0]'}))
     cfg['plant']['duration'] = 0.0
     st = InProcessStack(cfg, None, monitor=False)
@@ -175,8 +175,8 @@ def test_a_bad_margin_speed_parameter_is_one_line_naming_it(tmp_path, key, value
 def test_the_report_shows_the_margin_over_the_speed_range(tmp_path):
     """amb-analyze report of a run that spins: a row per judged speed, its verdict and
     the figure; of one at rest, a note that the rest is the whole range."""
-    from amb_ros.analyze.report import figures, render_html, report_data
-    from amb_ros.run import params_file
+    from amb_ros.cli.analyze.report import figures, render_html, report_data
+    from amb_ros.cli.run import params_file
     for name, cfg, rows in (('spins', load_stack(DEFAULT), 5),
                             ('rest', load_stack(FLEXIBLE), 0)):
         run = tmp_path / name

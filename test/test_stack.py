@@ -9,9 +9,9 @@ import time
 import numpy as np
 import pytest
 
-from amb_ros.analysis.simulate import run_loop
+from amb_ros.engine.simulate import run_loop
 from amb_ros.bag import joint_arrays, read_bag, step_series
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 from amb_ros.stack import build_law, build_plant, build_sensors, load_stack
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -150,7 +150,7 @@ def test_missing_controller_is_a_fault_within_the_timeout():
 
 
 def _amb_run(*args, timeout=300):
-    return subprocess.run([sys.executable, '-m', 'amb_ros.run', *args], capture_output=True,
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', *args], capture_output=True,
                           text=True, timeout=timeout)
 
 
@@ -253,7 +253,7 @@ def _wait_for(pred, timeout):
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_signal_stops_the_run_and_closes_the_bag(tmp_path, sig):
     bag = tmp_path / 'bag'
-    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '60', '--out',
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', '--duration', '60', '--out',
                           str(tmp_path / 'runs'), '--record', str(bag)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -281,7 +281,7 @@ def test_killed_node_is_named_and_the_bag_closed(tmp_path, node):
     import json
     bag = tmp_path / 'bag'
     runs = tmp_path / 'runs'
-    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '60',
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', '--duration', '60',
                           '--processes', '--out', str(runs), '--record', str(bag),
                           '--no-plots'],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -319,7 +319,7 @@ def test_the_nodes_of_a_killed_amb_run_end_with_it(tmp_path):
     """amb-run --processes killed by SIGKILL (no chance to stop its children): each node
     gets SIGTERM from the kernel (PR_SET_PDEATHSIG) and ends; none is left running."""
     runs = tmp_path / 'runs'
-    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--duration', '60',
+    p = subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', '--duration', '60',
                           '--processes', '--no-record', '--out', str(runs)],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     pattern = 'amb_ros.entry.*%s' % runs
@@ -350,7 +350,7 @@ def test_realtime_mode_runs_on_the_wall_clock_with_the_latest_commands(tmp_path)
 
 def test_every_childs_death_is_said_in_one_wording():
     """The plant's death reads as any other node's (it read 'exited with code -9')."""
-    from amb_ros.run.processes import death
+    from amb_ros.cli.run.processes import death
     assert death(-9) == 'was killed by signal 9'
     assert death(-15) == 'was killed by signal 15'
     assert death(3) == 'exited with code 3'

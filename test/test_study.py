@@ -1,4 +1,4 @@
-"""Studies on Dask (amb_ros.run.study): a real scheduler and two workers as separate
+"""Studies on Dask (amb_ros.cli.run.study): a real scheduler and two workers as separate
 processes on localhost; a worker lost mid-run costs no case and runs none twice."""
 import json
 import os
@@ -33,7 +33,7 @@ def faults_dir(tmp_path):
 
 
 def matrix(args, out, timeout=600):
-    return subprocess.run([sys.executable, '-m', 'amb_ros.run', '--quiet', '--out',
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--quiet', '--out',
                            str(out)] + args, capture_output=True, text=True, timeout=timeout)
 
 
@@ -84,7 +84,7 @@ def test_a_worker_lost_mid_run_costs_no_case_and_runs_none_twice(tmp_path, clust
     assert ref.returncode == 0, ref.stderr
     want = {r['case']: r['outcome'] for r in rows(tmp_path / 'one')}
     assert sorted(want) == sorted(CASES)
-    run = subprocess.Popen([sys.executable, '-m', 'amb_ros.run', '--faults', str(faults),
+    run = subprocess.Popen([sys.executable, '-m', 'amb_ros.cli.run', '--faults', str(faults),
                             '--scheduler', addr, '--out', str(tmp_path / 'dask')],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -135,7 +135,7 @@ def test_a_case_keeps_its_summary_alone_unless_asked_for_its_bag_and_plots(tmp_p
 
 
 def test_batches_keep_every_case_once_in_order_and_the_workers_busy():
-    from amb_ros.run.study import batches
+    from amb_ros.cli.run.study import batches
     cases = list(range(1000))
     b = batches(cases, 2)
     assert [c for x in b for c in x] == cases

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from amb_ros.config import ConfigError
-from amb_ros.run.sweep import cases, load_sweep
+from amb_ros.cli.run.sweep import cases, load_sweep
 from amb_ros.stack import load_stack
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -48,7 +48,7 @@ def test_a_bad_study_is_one_line_naming_the_key(tmp_path, text, key):
 def test_a_value_out_of_its_range_is_refused_before_any_case_runs(tmp_path):
     f = tmp_path / 's.yaml'
     f.write_text('grid:\n  plant/rotor.mass: [36.0, -1.0]\n')
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--sweep', str(f), '--out',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--sweep', str(f), '--out',
                         str(tmp_path / 'o')], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
@@ -58,7 +58,7 @@ def test_a_value_out_of_its_range_is_refused_before_any_case_runs(tmp_path):
 
 def _study(path, out, *extra):
     """The rows of ``amb-run --sweep path --jobs 2`` (sweep.csv), its files checked."""
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--sweep', str(path), '--jobs',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--sweep', str(path), '--jobs',
                         '2', '--out', str(out)] + list(extra), capture_output=True, text=True,
                        timeout=600)
     assert r.returncode == 0, r.stderr
@@ -99,7 +99,7 @@ def test_a_seeded_study_gives_one_row_per_draw_and_the_same_rows_again(tmp_path)
     (['--sweep', 'config/sweeps/tolerance.yaml', '--draws', '0'],
      '--draws = 0 is out of range: allowed 1..100000')])
 def test_draws_on_the_command_line_are_checked(tmp_path, args, words):
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--out', str(tmp_path / 'o')] +
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--out', str(tmp_path / 'o')] +
                        args, capture_output=True, text=True, timeout=120,
                        cwd=os.path.dirname(CONFIG))
     assert r.returncode == 2 and words in r.stderr and 'Traceback' not in r.stderr, r.stderr
@@ -108,7 +108,7 @@ def test_draws_on_the_command_line_are_checked(tmp_path, args, words):
 
 def test_a_study_s_progress_is_its_rate_and_what_is_left(monkeypatch):
     """RowRate: rows per wall second since the start, the rest at that rate."""
-    from amb_ros.run import study
+    from amb_ros.cli.run import study
     now = [100.0]
     monkeypatch.setattr(study.time, 'monotonic', lambda: now[0])
     rate = study.RowRate(10)

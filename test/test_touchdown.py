@@ -129,7 +129,7 @@ def _drop(tmp_path, substeps, shared='', tag=''):
                     '{drop_log: %s}\n' % (substeps, tmp_path / 'drops.jsonl') +
                     ('/**:\n  ros__parameters:\n    %s\n' % shared if shared else ''))
     out = tmp_path / ('run_' + name)
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', DEFAULT, '--config',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', DEFAULT, '--config',
                         os.path.join(CONFIG, 'faults', 'drop_at_speed.yaml'),
                         '--config', str(over), '--engine', 'core', '--out', str(out),
                         '--quiet'], capture_output=True, text=True, timeout=600)
@@ -218,7 +218,7 @@ def test_amb_run_names_a_mount_damper_without_its_stiffness_in_one_line(tmp_path
     bad = tmp_path / 'bad.yaml'
     bad.write_text('/**:\n  ros__parameters:\n    touchdown: {model: contact, '
                    'mount_damping: 5.0e+4}\n')
-    r = subprocess.run([sys.executable, '-m', 'amb_ros.run', '--engine', 'core', '--config',
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--engine', 'core', '--config',
                         DEFAULT, '--config', str(bad), '--out', str(tmp_path / 'o'),
                         '--quiet'], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and 'Traceback' not in r.stderr

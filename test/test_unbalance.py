@@ -129,7 +129,7 @@ def test_the_compensator_switches_live_and_follows_the_graph(tmp_path):
     controller as it was."""
     from rclpy.parameter import Parameter
 
-    from amb_ros.run import InProcessStack
+    from amb_ros.cli.run import InProcessStack
     cfg = scenario('off')
     for sec in cfg.values():
         sec['spin.start'] = 0.2

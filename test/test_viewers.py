@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from amb_ros.interfaces import BY_KEY, NODES
-from amb_ros.run import InProcessStack
+from amb_ros.cli.run import InProcessStack
 
 from core_runs import CONFIG, messages, scenario
 from test_layouts import _plotjuggler_series
@@ -210,7 +210,7 @@ def test_the_layouts_diagnostics_series_are_the_runs(run, tmp_path):
 def _amb_run(tmp_path, *args):
     import subprocess
     import sys
-    return subprocess.run([sys.executable, '-m', 'amb_ros.run', '--out', str(tmp_path / 'o'),
+    return subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--out', str(tmp_path / 'o'),
                            '--quiet'] + list(args), capture_output=True, text=True,
                           timeout=600, stdin=subprocess.DEVNULL)
 

@@ -23,9 +23,9 @@ import numpy as np
 from amb_ros.cdr import JointStateCodec, clock_block, clock_bytes
 from amb_ros.control.protection import describe
 from amb_ros.engine import layout as ly
-from amb_ros.engine.controller import ControllerStation
-from amb_ros.engine.plant import PlantStation
-from amb_ros.engine.sensors import SensorStation
+from amb_ros.engine.controller_station import ControllerStation
+from amb_ros.engine.plant_station import PlantStation
+from amb_ros.engine.sensor_station import SensorStation
 from amb_ros.interfaces import BOUND_VELOCITY, NAMES
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.stack import state_joints

@@ -25,7 +25,7 @@ from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate
 from amb_ros.nodes.bus import forwarder, own_publisher, release
 from amb_ros.nodes.live import compute, live_parameters
 from amb_ros.nodes.tap import TAP_QOS, Companion
-from amb_ros.engine.controller import ControllerStation
+from amb_ros.engine.controller_station import ControllerStation
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.stack import acceptance, kind_of, voronkov_param
 

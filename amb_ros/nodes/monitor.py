@@ -25,7 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.analysis.iso14839 import iso_zone
-from amb_ros.analysis.loopstats import LoopStatistics
+from amb_ros.report.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateBatch
 from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail, node_main,

@@ -31,7 +31,7 @@ from amb_ros.nodes.bus import forwarder, own_publisher, release
 from amb_ros.nodes.live import live_parameters
 from amb_ros.nodes.inbox import HISTORY, Inbox
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.engine.plant import PlantStation
+from amb_ros.engine.plant_station import PlantStation
 from amb_ros.stack import state_joints
 
 REPUBLISH_S = 0.25

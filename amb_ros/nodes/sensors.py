@@ -25,7 +25,7 @@ from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate
 from amb_ros.nodes.bus import forwarder, own_publisher, release
 from amb_ros.nodes.tap import TAP_QOS, Companion
 from amb_ros.params import NODE_SCHEMAS
-from amb_ros.engine.sensors import SensorStation
+from amb_ros.engine.sensor_station import SensorStation
 from amb_ros.stack import build_sensors, state_joints
 
 

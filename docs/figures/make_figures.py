@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from amb_ros import stack  # noqa: E402
 from amb_ros.analysis.sensitivity import draw_zone_limits  # noqa: E402
-from amb_ros.analysis.simulate import run_loop  # noqa: E402
+from amb_ros.engine.simulate import run_loop  # noqa: E402
 from amb_ros.analysis.synchronous import compensated_loop  # noqa: E402
 from amb_ros.control.unbalance import CompensatedLaw  # noqa: E402
 from amb_ros.model.sensors import Keyphasor  # noqa: E402
@@ -115,7 +115,7 @@ def drop_figure():
     for case, name in (('drop_at_speed', 'whirl_drop_250hz.png'),
                        ('drop_at_speed_no_friction', 'whirl_drop_250hz_no_friction.png')):
         with tempfile.TemporaryDirectory() as out:
-            subprocess.run([sys.executable, '-m', 'amb_ros.run', '--config', CONFIG, '--config',
+            subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', CONFIG, '--config',
                             os.path.join(faults, case + '.yaml'), '--engine', 'core',
                             '--quiet', '--out', out], check=False)
             (png,) = glob.glob(os.path.join(out, '*', 'plots', 'whirl.png'))

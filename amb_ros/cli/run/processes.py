@@ -9,9 +9,9 @@ from pathlib import Path
 
 from amb_ros.entry import command, signals_blocked
 from amb_ros.interfaces import BY_NAME, NAMES, NODE, NODES
-from amb_ros.run.common import params_file
-from amb_ros.run.graph import node_args
-from amb_ros.run.inprocess import drain_recorder
+from amb_ros.cli.run.common import params_file
+from amb_ros.cli.run.graph import node_args
+from amb_ros.cli.run.inprocess import drain_recorder
 
 # the nodes of --processes, one child each (amb_ros.entry: quiet on a signal at any time)
 PROCESS_NODES = tuple(n.name for n in NODES if n.child and not n.join)

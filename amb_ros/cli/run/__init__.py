@@ -6,10 +6,10 @@ node), ``remote`` (a part of a stack split over hosts), ``matrix`` (the fault
 matrix), ``graph`` (discovery, namespace, another stack), ``common`` (exit codes,
 the run folder).
 """
-from amb_ros.run.cli import main
-from amb_ros.run.common import default_config, params_file
-from amb_ros.run.graph import localhost_only, other_publishers
-from amb_ros.run.inprocess import InProcessStack, run_in_process
+from amb_ros.cli.run.cli import main
+from amb_ros.cli.run.common import default_config, params_file
+from amb_ros.cli.run.graph import localhost_only, other_publishers
+from amb_ros.cli.run.inprocess import InProcessStack, run_in_process
 
 __all__ = ['main', 'default_config', 'InProcessStack', 'run_in_process', 'params_file',
            'localhost_only', 'other_publishers']

@@ -32,7 +32,7 @@ def run_case(cfg, case, namespace, stop, engine, plots=True, bag=True):
     recorded in memory alone, the same summary), its summary (summary.txt) and, with
     ``plots``, its plots. Returns the summary (without its text)."""
     from amb_ros.report import summarize
-    from amb_ros.run.inprocess import Progress, run_in_process
+    from amb_ros.cli.run.inprocess import Progress, run_in_process
     case.mkdir(parents=True)
     progress = Progress(cfg['plant']['dt'], True)
     if engine == 'core':

@@ -62,7 +62,7 @@ def controller_figures(cfg):
     of a 5 um step of every radial setpoint (to 2 %), its overshoot, and the coil
     current noise (rms) with the sensors' noise on, levitated (core loop, no ROS)."""
     from amb_ros import stack
-    from amb_ros.analysis.simulate import run_loop
+    from amb_ros.engine.simulate import run_loop
     res = {}
     for name, axial in (('axial_controller', True), ('radial_controller', False)):
         d = []

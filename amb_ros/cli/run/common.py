@@ -18,7 +18,7 @@ BAG_START_BYTES = 256 << 10
 
 def default_config():
     """config/default.yaml of the source tree, else of the installed share directory."""
-    here = Path(__file__).resolve().parents[2] / 'config' / 'default.yaml'
+    here = Path(__file__).resolve().parents[3] / 'config' / 'default.yaml'
     if here.is_file():
         return str(here)
     try:

@@ -121,8 +121,8 @@ def analysed_stack(config):
 def default_config(name):
     import os
     here = os.path.dirname(os.path.abspath(__file__))
-    for cand in (os.path.join(here, '..', '..', 'config', name),
-                 os.path.join(here, '..', '..', '..', '..', '..', 'share', 'amb_ros',
+    for cand in (os.path.join(here, '..', '..', '..', 'config', name),
+                 os.path.join(here, '..', '..', '..', '..', '..', '..', 'share', 'amb_ros',
                               'config', name)):
         if os.path.exists(cand):
             return os.path.normpath(cand)

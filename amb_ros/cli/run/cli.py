@@ -32,17 +32,17 @@ import time
 from pathlib import Path
 
 from amb_ros.config import ConfigError
-from amb_ros.interfaces import NODES
-from amb_ros.run.common import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_TRIPPED,
+from amb_ros.interfaces import NODE, NODES
+from amb_ros.cli.run.common import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_TRIPPED,
                                 EXIT_USAGE, RUN_FOLDER_BYTES, check_outputs, check_space,
                                 default_config, free_bytes, jsonable, make_dirs, params_file,
                                 remove_created)
-from amb_ros.run.graph import (Claim, check_namespace, discovery_wait, localhost_only,
+from amb_ros.cli.run.graph import (Claim, check_namespace, discovery_wait, localhost_only,
                                lock_namespace, other_publishers)
-from amb_ros.run.inprocess import Progress, run_in_process
-from amb_ros.run.matrix import run_matrix
-from amb_ros.run.processes import run_processes
-from amb_ros.run.remote import run_remote
+from amb_ros.cli.run.inprocess import Progress, run_in_process
+from amb_ros.cli.run.matrix import run_matrix
+from amb_ros.cli.run.processes import run_processes
+from amb_ros.cli.run.remote import run_remote
 
 
 def parse_args(argv):
@@ -305,7 +305,7 @@ def _main(a, painters):
                 print('amb-run: cannot create the run folder %s: %s' % (
                     run_dir, e.strerror or e), file=sys.stderr)
                 return EXIT_USAGE
-            from amb_ros.run.sweep import run_sweep
+            from amb_ros.cli.run.sweep import run_sweep
             study = run_matrix if a.faults else run_sweep
             return study(a, a.config or [default_config()], run_dir, sig)
         if 'plant' not in a.local:
@@ -363,8 +363,8 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
             steps, wall, fault, k_end, final, kept = run_in_process(
                 cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
                 only=a.local if a.split else None,
-                listeners=len(set(a.stack_nodes) & {'sensors', 'monitor', 'recorder'})
-                if a.split else None, join=a.join)
+                listeners=sum(NODE[n].listens for n in a.stack_nodes) if a.split else None,
+                join=a.join)
     except (ConfigError, ValueError) as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE

@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from amb_ros.config import ConfigError
-from amb_ros.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
+from amb_ros.cli.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
 
 KEYS = ('seed', 'draws', 'duration', 'random', 'grid', 'keep_bags')
 COLUMNS = ('levitated', 'tripped', 'trip_rule', 'peak_orbit_over_clearance', 'iso_14839_2',
@@ -151,7 +151,7 @@ def sweep_case(name, cfg, case, namespace, stop, engine='core', values=None,
     """One case: its run, its summary (summary.txt), its row with the case's ``values``
     of the swept parameters; a bag only with ``keep_bags`` (or through the graph, removed
     after the summary), else recorded in memory alone; its plots with ``plots``."""
-    from amb_ros.run.study import run_case
+    from amb_ros.cli.run.study import run_case
     values = values or {}
     sm = run_case(cfg, case, namespace, stop, engine, plots=plots,
                   bag=keep_bags or engine != 'core')
@@ -226,7 +226,7 @@ def plot(rows, study, path):
 
 def run_sweep(a, paths, run_dir, stop):
     """The study of ``a.sweep`` over ``paths``: sweep.csv, sweep.json, sweep.png."""
-    from amb_ros.run.study import RowRate, run_cases
+    from amb_ros.cli.run.study import RowRate, run_cases
     from amb_ros.stack import load_stack
     try:
         study = load_sweep(a.sweep)

@@ -4,10 +4,10 @@ import sys
 import time
 
 from amb_ros.config import ConfigError
-from amb_ros.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE
-from amb_ros.run.graph import discovery_wait
-from amb_ros.run.inprocess import InProcessStack
-from amb_ros.run.processes import listen_to_plant_report, plant_reported_fault
+from amb_ros.cli.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE
+from amb_ros.cli.run.graph import discovery_wait
+from amb_ros.cli.run.inprocess import InProcessStack
+from amb_ros.cli.run.processes import listen_to_plant_report, plant_reported_fault
 
 
 def run_remote(a, path, cfg, stop):

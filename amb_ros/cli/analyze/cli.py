@@ -14,12 +14,12 @@ import argparse
 import json
 import sys
 
-from amb_ros.analyze.common import default_config, to_jsonable
-from amb_ros.analyze.design import cmd_design
-from amb_ros.analyze.loop import cmd_loop
-from amb_ros.analyze.modes import cmd_modes
-from amb_ros.analyze.papers import cmd_offset, cmd_roa, cmd_roots, cmd_transient
-from amb_ros.analyze.sensitivity import COHERENCE, cmd_sensitivity
+from amb_ros.cli.analyze.common import default_config, to_jsonable
+from amb_ros.cli.analyze.design import cmd_design
+from amb_ros.cli.analyze.loop import cmd_loop
+from amb_ros.cli.analyze.modes import cmd_modes
+from amb_ros.cli.analyze.papers import cmd_offset, cmd_roa, cmd_roots, cmd_transient
+from amb_ros.cli.analyze.sensitivity import COHERENCE, cmd_sensitivity
 from amb_ros.config import ConfigError, config_error_from
 from amb_ros.errors import ParameterError
 
@@ -181,8 +181,8 @@ def main(argv=None):
 
 def _run_folder(a):
     """The commands on a run folder (identify, report)."""
-    from amb_ros.analyze.identify import cmd_identify
-    from amb_ros.analyze.report import cmd_report
+    from amb_ros.cli.analyze.identify import cmd_identify
+    from amb_ros.cli.analyze.report import cmd_report
     a.bag = getattr(a, 'bag', None)
     try:
         out, text = (cmd_identify if a.command == 'identify' else cmd_report)(a)

@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 
-from amb_ros.analyze.sensitivity import COHERENCE, coherence_arg
+from amb_ros.cli.analyze.sensitivity import COHERENCE, coherence_arg
 from amb_ros.config import ConfigError
 
 AXES = ('z', 'xa', 'ya', 'xb', 'yb')
@@ -15,7 +15,7 @@ def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None):
     """(cfg, controller key, axis, {f: (S, coherence)} trusted, excluded [(f, why)]) of
     a recorded sweep: the run folder's params.yaml and its bag's amb/injection
     (``sweep``: what ``recorded_sweep`` read of them already)."""
-    from amb_ros.analyze.sensitivity import recorded_sweep, synchronous_lines
+    from amb_ros.cli.analyze.sensitivity import recorded_sweep, synchronous_lines
     cfg, key, axis, meas = sweep or recorded_sweep(run, bag)
     at_speed = synchronous_lines(cfg, key, meas, cfg['plant']['spin.speed'])
     good, excluded = {}, []

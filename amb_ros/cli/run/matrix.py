@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from amb_ros.config import ConfigError
-from amb_ros.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
+from amb_ros.cli.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
 
 
 def outcome(summary):
@@ -28,7 +28,7 @@ def matrix_case(name, cfg, case, namespace, stop, engine='core', keep=False):
     ``namespace``): its summary in ``case``, with ``keep`` its bag and plots too (else
     recorded in memory on the core engine, the graph's bag removed after the
     summary); the row of the table (jsonable)."""
-    from amb_ros.run.study import run_case
+    from amb_ros.cli.run.study import run_case
     sm = jsonable(run_case(cfg, case, namespace, stop, engine, plots=keep,
                            bag=keep or engine != 'core'))
     if not keep:
@@ -70,7 +70,7 @@ def run_matrix(a, paths, run_dir, stop):
     head = '%-26s %-44s %9s %-10s %-15s %7s %9s' % (
         'case', 'fault', 'detected', 'action', 'outcome', 'orbit', 'contact')
     print(head + '\n' + '-' * len(head), flush=True)
-    from amb_ros.run.study import RowRate, run_cases
+    from amb_ros.cli.run.study import RowRate, run_cases
     base = a.namespace.rstrip('/')
     # case i in the namespace <namespace>/matrix_<i> (the graph engine: concurrent stacks
     # never meet); lockstep makes each case's result the same wherever it runs

@@ -17,7 +17,7 @@ from argparse import Namespace
 
 import numpy as np
 
-from amb_ros.analyze.sensitivity import COHERENCE, coherence_arg
+from amb_ros.cli.analyze.sensitivity import COHERENCE, coherence_arg
 from amb_ros.config import ConfigError
 
 
@@ -25,8 +25,8 @@ def report_data(run, coherence=COHERENCE):
     """The report's content of run folder ``run`` as a dict (JSON-able but the curves)."""
     from amb_ros import stack
     from amb_ros.analysis.sensitivity import frequency_grid, margins
-    from amb_ros.analyze.identify import identify
-    from amb_ros.analyze.sensitivity import measure_sensitivity, recorded_sweep, run_config
+    from amb_ros.cli.analyze.identify import identify
+    from amb_ros.cli.analyze.sensitivity import measure_sensitivity, recorded_sweep, run_config
     cfg = run_config(run)
     summary = {}
     path = os.path.join(run, 'summary.json')
@@ -82,7 +82,7 @@ def report_data(run, coherence=COHERENCE):
 
 
 def _identified_curve(cfg, ident, f):
-    from amb_ros.analyze.identify import BearingModel
+    from amb_ros.cli.analyze.identify import BearingModel
     key = 'axial_controller' if ident['bearing'] == 'axial_bearing' else 'radial_controller'
     return BearingModel(cfg, key, ident['axis'], ident['speed_rad_s']).S(
         (ident['k'], ident['gap_m']), f)

@@ -6,7 +6,7 @@ import time
 
 from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE, STACK
 from amb_ros.nodes import bus as local_bus
-from amb_ros.run.graph import node_args
+from amb_ros.cli.run.graph import node_args
 
 STATE_TOPIC = '/' + NAMES['state']           # the end of its resolved name, in any namespace
 
