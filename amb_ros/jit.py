@@ -15,16 +15,24 @@ calls in another file would leave stale machine code in the cache. ``compiled`` 
 numba stamp each entry with a hash of every file the function reaches through the
 functions it calls (``sources``), so an edit anywhere in that set compiles anew.
 """
+from __future__ import annotations
+
 import hashlib
 import inspect
 import os
 import types
+from typing import Callable, Union
+
+import numpy as np
+
+# a row of floats: a Python list in the stations, a numpy array in the compiled loop
+Row = Union[list, np.ndarray]
 
 _MARKED = []                  # functions marked before numba was imported
 _NUMBA = None                 # the numba module once ``compiled`` imported it
 
 
-def jitable(f):
+def jitable(f: Callable) -> Callable:
     """Mark ``f`` (arithmetic numba can compile) as callable from compiled code; returns
     ``f`` itself."""
     f._amb_jitable = True
@@ -36,7 +44,7 @@ def jitable(f):
     return f
 
 
-def available():
+def available() -> bool:
     """True when numba imports (the kernels then compile on first use, or load from the
     cache)."""
     try:
@@ -74,7 +82,7 @@ def _callees(f):
     return out
 
 
-def sources(f):
+def sources(f: Callable) -> list[str]:
     """The sorted files of ``f`` and of every marked or compiled function it reaches."""
     seen, todo, files = set(), [f], set()
     while todo:
@@ -125,7 +133,7 @@ def _locators():
 _LOCATORS = None
 
 
-def compiled(f):
+def compiled(f: Callable) -> Callable:
     """``f`` compiled by numba (nopython, cached on disk, its entries stamped with the
     hash of ``sources(f)``), or ``f`` itself without numba."""
     global _LOCATORS

@@ -10,12 +10,14 @@ optionally with the law's derivative filters; and the sampled loop exactly as th
 law runs it (``sampled_loop_matrix``). The gains (``CascadeGains``) and the
 paper's three-loop expansion live here, below the control layer that runs them.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from amb_ros.errors import non_negative, positive
-from amb_ros.jit import jitable
+from amb_ros.jit import Row, jitable
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,7 @@ N_CONST = 12
 
 
 @jitable
-def ramp_next(A, G, x):
+def ramp_next(A: Row, G: Row, x: float) -> float:
     """The lift-off ramp's setpoint of this step (``control.cascade.SetpointRamp``): from
     the first measurement ``x`` to G[G_TARGET] in G[G_RAMP_STEPS] steps, then the target."""
     if A[A_RAMP_STARTED] == 0.0:
@@ -63,7 +65,7 @@ def ramp_next(A, G, x):
 
 
 @jitable
-def cascade_update(A, G, x):
+def cascade_update(A: Row, G: Row, x: float) -> tuple[float, float]:
     """One control period of one axis (the module's law, discrete as
     ``control.cascade`` describes it): (v+, v-) from the measurement ``x``, the state
     ``A`` moved on."""
@@ -91,8 +93,10 @@ def cascade_update(A, G, x):
             lo if vm < lo else hi if vm > hi else vm)
 
 
-def cascade_constants(gains, tau, dt, bias_voltage=0.0, v_min=-np.inf, v_max=np.inf,
-                      pwm_step=0.0, ramp_steps=0, target=0.0):
+def cascade_constants(gains: CascadeGains, tau: float, dt: float, bias_voltage: float = 0.0,
+                      v_min: float = -np.inf, v_max: float = np.inf,
+                      pwm_step: float = 0.0, ramp_steps: int = 0,
+                      target: float = 0.0) -> list[float]:
     """G, the constants of one axis of ``cascade_update`` (a list)."""
     G = [0.0] * N_CONST
     G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = gains.Kp, gains.Ki, gains.Kd, gains.Kdd
@@ -104,7 +108,8 @@ def cascade_constants(gains, tau, dt, bias_voltage=0.0, v_min=-np.inf, v_max=np.
 LINEAR_STATE = (A_E_PREV, A_D1, A_D2, A_W)     # what the law carries from step to step
 
 
-def cascade_linear(gains, tau, dt):
+def cascade_linear(gains: CascadeGains, tau: float,
+                   dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, C, D) of ``cascade_update`` without saturation and quantisation, from the
     error e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): the update itself
     applied to the unit vectors (the sampled-loop and sensitivity analyses use it)."""
@@ -123,7 +128,8 @@ def cascade_linear(gains, tau, dt):
             np.array([[c[1] for c in cols]]), np.array([[dD]]))
 
 
-def three_loop_gains(k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i):
+def three_loop_gains(k_pwm: float, U: float, k_os: float, k_pd: float, T_pd: float, k_p: float,
+                     k_v: float, T_i: float) -> CascadeGains:
     """SI cascade gains of the paper's three loops (expansion in the module docstring)."""
     for name, v in (('k_pwm', k_pwm), ('U', U), ('k_os', k_os), ('k_pd', k_pd),
                     ('k_p', k_p), ('T_i', T_i)):
@@ -209,7 +215,8 @@ def magnet_axis(pair, offset=0.0, i_plus=None, i_minus=None):
     return inverse_square_axis(pair.k, pair.gap, offset, ip, im, pair.R, pair.L_leak)
 
 
-def sampled_loop_matrix(m, axis, gains, dt, tau):
+def sampled_loop_matrix(m: float, axis: dict, gains: CascadeGains, dt: float,
+                        tau: float) -> np.ndarray:
     """The implemented sampled-data loop as one linear map z_k+1 = M z_k.
 
     Plant (y, y', i2, i4) discretised exactly with the voltage held over dt (ZOH);
@@ -230,7 +237,8 @@ def sampled_loop_matrix(m, axis, gains, dt, tau):
                      [Bc @ e0, Ac]])
 
 
-def sampled_spectral_radius(m, axis, gains, dt, tau):
+def sampled_spectral_radius(m: float, axis: dict, gains: CascadeGains, dt: float,
+                            tau: float) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(sampled_loop_matrix(m, axis, gains, dt, tau)))))
 
 

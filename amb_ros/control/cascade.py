@@ -17,6 +17,10 @@ integral with conditional anti-windup (the integral stops while the output is
 saturated in the direction the error pushes), each coil voltage clipped to the
 amplifier range and, for a PWM, rounded to its step U k_pwm (12 bits).
 """
+from __future__ import annotations
+
+import numpy as np
+
 from amb_ros.analysis import cascade as _c
 from amb_ros.analysis.cascade import CascadeGains, three_loop_gains  # noqa: F401 (re-export)
 from amb_ros.errors import non_negative, positive, require
@@ -28,7 +32,7 @@ class SetpointRamp:
     changed live). Its state and constants are the ramp's fields of one axis's rows
     ``A``, ``G`` (``analysis.cascade``: the fields, ``ramp_next``, the update)."""
 
-    def __init__(self, target, dt, time=0.0):
+    def __init__(self, target: float, dt: float, time: float = 0.0):
         self.A = [0.0] * _c.N_STATE
         self.G = [0.0] * _c.N_CONST
         self.dt = dt
@@ -58,7 +62,7 @@ class SetpointRamp:
         A[_c.A_RAMP_STARTED] = A[_c.A_RAMP_START] = A[_c.A_RAMP_K] = 0.0
         A[_c.A_SETPOINT] = self.target
 
-    def next(self, x):
+    def next(self, x: float) -> float:
         """The setpoint of this step, ``x`` the measurement."""
         return _c.ramp_next(self.A, self.G, x)
 
@@ -67,8 +71,9 @@ class CascadeAxis:
     """One axis of the cascade: ``step(x) -> (v+, v-)`` every control period
     (``analysis.cascade.cascade_update`` on the axis's rows, shared with its ramp)."""
 
-    def __init__(self, gains, dt, bias_voltage, v_min, v_max, setpoint=0.0,
-                 derivative_filter=None, pwm_step=0.0, ramp_time=0.0):
+    def __init__(self, gains: CascadeGains, dt: float, bias_voltage: float, v_min: float,
+                 v_max: float, setpoint: float = 0.0, derivative_filter: float | None = None,
+                 pwm_step: float = 0.0, ramp_time: float = 0.0):
         positive('dt', dt)
         require('v_max', v_max, v_max > v_min, '> v_min = %g V' % v_min)
         require('bias_voltage', bias_voltage, v_min <= bias_voltage <= v_max,
@@ -117,13 +122,13 @@ class CascadeAxis:
     def setpoint(self):
         return self.ramp.setpoint
 
-    def set_gains(self, gains):
+    def set_gains(self, gains: CascadeGains) -> None:
         self.gains = gains
         G = self.G
         G[_c.G_KP], G[_c.G_KI], G[_c.G_KD], G[_c.G_KDD] = (gains.Kp, gains.Ki, gains.Kd,
                                                          gains.Kdd)
 
-    def linear_form(self):
+    def linear_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law without saturation and quantisation, from the error
         e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): ``step``'s own update
         applied to unit vectors (``analysis.cascade.cascade_linear``)."""
@@ -135,5 +140,5 @@ class CascadeAxis:
         for f in (_c.A_E_STARTED, _c.A_E_PREV, _c.A_D1, _c.A_D2, _c.A_W, _c.A_SATURATED):
             A[f] = 0.0
 
-    def step(self, x):
+    def step(self, x: float) -> tuple[float, float]:
         return _c.cascade_update(self.A, self.G, x)

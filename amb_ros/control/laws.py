@@ -5,9 +5,16 @@ axes (axial: z; radial: xa, ya, xb, yb) and coils (2 per axis, + then -), in SI
 units (Voronkov's units for his dimensionless experiment); ``law.saturated`` tells
 whether the last output hit a limit.
 """
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Sequence
+
 import numpy as np
 
 from amb_ros.control.cascade import CascadeAxis, three_loop_gains
+
+if TYPE_CHECKING:
+    from amb_ros.analysis.sensitivity import Discrete
 
 
 class Law:
@@ -22,19 +29,20 @@ class Law:
     """
     saturated = False
 
-    def step(self, t, pos, vel, cur):
+    def step(self, t: float, pos: Sequence[float], vel: Sequence[float],
+             cur: Sequence[float]) -> list[float]:
         raise NotImplementedError
 
-    def reset(self):
+    def reset(self) -> None:
         """Start again (a restarted plant); a stateless law has nothing to reset."""
 
-    def set_targets(self, targets):
+    def set_targets(self, targets: Sequence[float]) -> None:
         raise NotImplementedError('%s holds no setpoint of its own' % type(self).__name__)
 
-    def linear_form(self):
+    def linear_form(self) -> Discrete | None:
         return None
 
-    def sync(self, phase, speed):
+    def sync(self, phase: float, speed: float) -> None:
         """The keyphasor: unused by a law without synchronous compensation."""
 
 

@@ -35,6 +35,8 @@ translation of the centre of mass and tilt: q = T x, T = [[s_b, -s_a], [-1, 1]]/
 (dV_a = u_t + s_a u_r, dV_b = u_t + s_b u_r): the same controller on both modes is
 the per-bearing law, and each mode can then be shaped on its own.
 """
+from __future__ import annotations
+
 import math
 import warnings
 from dataclasses import dataclass
@@ -45,7 +47,7 @@ from amb_ros.analysis.cascade import ramp_next
 from amb_ros.control.cascade import SetpointRamp
 from amb_ros.control.laws import Law
 from amb_ros.errors import ParameterError
-from amb_ros.jit import jitable
+from amb_ros.jit import Row, jitable
 
 FORMS = ('tf', 'zpk', 'ss', 'z_tf', 'z_zpk')
 METHODS = ('tustin', 'zoh')
@@ -322,7 +324,7 @@ W_E, W_Q, W_Y, W_DV, W_SAT = range(5)         # the scratch rows of lti_update (
 
 
 @jitable
-def _sos_output(x, SOS, st, a, b):
+def _sos_output(x: float, SOS: Row, st: Row, a: int, b: int) -> float:
     """The output of sections a..b-1 for input x with states st, without advancing."""
     for j in range(a, b):
         x = SOS[j][S_B0] * x + st[j][0]
@@ -330,7 +332,7 @@ def _sos_output(x, SOS, st, a, b):
 
 
 @jitable
-def sos_step(x, SOS, st, new, a, b):
+def sos_step(x: float, SOS: Row, st: Row, new: Row, a: int, b: int) -> float:
     """Sections a..b-1 (transposed direct form II) for input x with states st: the
     output; the states after this step into ``new`` (st unchanged)."""
     for j in range(a, b):
@@ -342,7 +344,8 @@ def sos_step(x, SOS, st, new, a, b):
 
 
 @jitable
-def lti_update(AX, GA, a0, n, mp, LG, SOS, FO, LS, W, NEW, HELD, out, o):
+def lti_update(AX: Row, GA: Row, a0: int, n: int, mp: Row, LG: Row, SOS: Row, FO: Row, LS: Row,
+               W: Row, NEW: Row, HELD: Row, out: Row, o: int) -> bool:
     """One control period of an lti law on the axes a0..a0+n-1 (their ramps' rows AX,
     GA, ``analysis.cascade``) from the measurements ``mp``: the coil voltages (+, - per
     axis) into out[o:o + 2n], the states LS moved on; returns whether a pair was

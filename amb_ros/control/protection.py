@@ -24,10 +24,13 @@ Rules (each names the axis or coil, the value and the limit):
 amplifier's lowest voltage (``coils_off``), or every coil current ramped from its
 value at the trip to zero in ``ramp_time`` by a proportional current loop (``ramp``).
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
-from amb_ros.jit import jitable
+from amb_ros.jit import Row, jitable
 from amb_ros.model.channels import AXES, COILS
 
 ARM_S = 0.05
@@ -72,7 +75,7 @@ RULE_NAMES = ('', 'sensor range', 'sensor jump', 'sensor frozen', 'orbit')
 
 
 @jitable
-def _deviation(R, pos, g):
+def _deviation(R: Row, pos: Row, g: int) -> float:
     """Group g's distance from its setpoint over its clearance, -1 where not judged."""
     if R[R_GROUP + g] == 0.0:
         return -1.0
@@ -84,7 +87,7 @@ def _deviation(R, pos, g):
 
 
 @jitable
-def protect_check(P, R, pos):
+def protect_check(P: Row, R: Row, pos: Row) -> tuple[int, int, float, float]:
     """The trip rules on one sample of the five readings ``pos``, the state row ``P``
     moved on: (rule, axis or group, value, limit), rule TRIP_NONE or the first rule that
     tripped, in the order of the module (every rule's counts move on regardless)."""
@@ -141,7 +144,7 @@ def protect_check(P, R, pos):
 
 
 class Protection:
-    def __init__(self, rules, setpoints, dt):
+    def __init__(self, rules: TripRules, setpoints: Sequence[float | None], dt: float):
         """``rules``: TripRules; ``setpoints``: z, xa, ya, xb, yb [m], None for the axes
         another controller judges (their bearing is left out of the orbit rule and of
         arming). The state and the rules are the rows ``P`` and ``R`` of
@@ -167,7 +170,7 @@ class Protection:
 
     armed = property(lambda self: self.P[P_ARMED] != 0.0)
 
-    def check(self, t, pos):
+    def check(self, t: float, pos: Sequence[float]) -> dict | None:
         """None, or the trip {'rule', 'channel', 'value', 'limit', 't'} of this sample
         (``protect_check``)."""
         rule, i, value, limit = protect_check(self.P, self.R, list(pos))
@@ -178,7 +181,7 @@ class Protection:
 
 
 @jitable
-def overcurrent_check(count, cur, limit, n):
+def overcurrent_check(count: Row, cur: Row, limit: float, n: float) -> int:
     """The amplifiers' watch of the ten coil currents ``cur``: each coil's count of
     samples above ``limit`` [A] moved on; -1, or the first coil whose count passed n."""
     trip = -1
@@ -194,10 +197,10 @@ class OverCurrent:
     a coil current above ``limit`` [A] for ``duration`` [s] (0 = never)
     (``overcurrent_check`` on the counts)."""
 
-    def __init__(self, limit, duration, dt):
+    def __init__(self, limit: float, duration: float, dt: float):
         self.limit, self.n, self.count = limit, duration / dt, [0.0] * 10
 
-    def check(self, t, cur):
+    def check(self, t: float, cur: Sequence[float]) -> dict | None:
         lim = self.limit
         if lim <= 0:
             return None
@@ -210,7 +213,7 @@ class OverCurrent:
                 'limit': float(lim), 't': t}
 
 
-def trip_of(msg, stamp_ns):
+def trip_of(msg, stamp_ns: int) -> dict | None:
     """The trip of an ``amb/protection/trip`` DiagnosticArray (rclpy's or a bag's: any
     object with its fields) stamped ``stamp_ns``, or None when it is not one. Bounded:
     any peer may publish there, and a trip from anyone is obeyed, like an emergency
@@ -233,7 +236,7 @@ def trip_of(msg, stamp_ns):
             't': t if math.isfinite(t) and abs(t) < 1e9 else stamp_ns * 1e-9, 'by': by}
 
 
-def describe(trip):
+def describe(trip: dict) -> str:
     """One line of a trip: the rule, its channel, the value and the limit."""
     unit = {'orbit': 'of the clearance', 'coil current': 'A', 'sensor frozen': 'samples',
             'silent controller': 's of wall time'}.get(trip['rule'], 'm')

@@ -15,6 +15,8 @@ difference I = (i- - i+)/2 (Voronkov's convention, f = a x - b I):
 and the pair's differential circuit ``-ki x' + 2 L0 I' + 2 R I = u`` with
 u = v- - v+ and L0 = L(g0): Voronkov's (2.1) with L = 2 L0, R = 2 R_coil.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, replace
 
 from amb_ros.errors import non_negative, positive, require
@@ -25,7 +27,8 @@ from amb_ros.jit import jitable
 # the plants' Python steps call and numba compiles into the kernels (model.kernels,
 # engine.loop_kernel call these same functions).
 @jitable
-def force_of_currents(k, gap, x, i_plus, i_minus):
+def force_of_currents(k: float, gap: float, x: float, i_plus: float,
+                      i_minus: float) -> float:
     """Net force towards +x of a pair at displacement ``x`` with coil currents i+, i-:
     Starikov & Kostyukov (1), k (i+^2/g+^2 - i-^2/g-^2), g+- = gap -+ x [N]."""
     gp, gm = gap - x, gap + x
@@ -33,7 +36,8 @@ def force_of_currents(k, gap, x, i_plus, i_minus):
 
 
 @jitable
-def pair_from_flux(psi_plus, psi_minus, x, gap, L_leak, k2, k):
+def pair_from_flux(psi_plus: float, psi_minus: float, x: float, gap: float, L_leak: float,
+                   k2: float, k: float) -> tuple[float, float, float]:
     """(force [N], i+ [A], i- [A]) of a pair at displacement ``x`` from its coils' flux
     linkages (k2 = 2 k): with a = psi / (L_leak g + 2 k), i = psi / L(g) = a g and
     F = k i^2/g^2 = k a^2 per magnet, so F = k (a+^2 - a-^2)."""
@@ -68,51 +72,51 @@ class MagnetPair:
         return replace(self, **kw)
 
     # -- the magnetic circuit -------------------------------------------------
-    def inductance(self, g):
+    def inductance(self, g: float) -> float:
         """L(g) = L_leak + 2 k / g of one coil at gap g [H]."""
         return self.L_leak + 2.0 * self.k / g
 
-    def force(self, x, i_plus, i_minus):
+    def force(self, x: float, i_plus: float, i_minus: float) -> float:
         """Net force towards +x, Starikov & Kostyukov (1): k (i+^2/g+^2 - i-^2/g-^2) [N]."""
         return force_of_currents(self.k, self.gap, x, i_plus, i_minus)
 
-    def flux(self, x, i_plus, i_minus):
+    def flux(self, x: float, i_plus: float, i_minus: float) -> tuple[float, float]:
         """Flux linkages (psi+, psi-) [Wb] of the two coils at displacement x."""
         return (self.inductance(self.gap - x) * i_plus, self.inductance(self.gap + x) * i_minus)
 
-    def currents(self, x, psi_plus, psi_minus):
+    def currents(self, x: float, psi_plus: float, psi_minus: float) -> tuple[float, float]:
         """Coil currents (i+, i-) [A] from the flux linkages (``pair_from_flux``)."""
         return pair_from_flux(psi_plus, psi_minus, x, self.gap, self.L_leak, 2.0 * self.k,
                               self.k)[1:]
 
     # -- the linearisation (Voronkov's a, b, L, R) -------------------------------
     @property
-    def bias_voltage(self):
+    def bias_voltage(self) -> float:
         """Coil voltage that holds the bias current, R I0 [V]."""
         return self.R * self.bias_current
 
     @property
-    def ks(self):
+    def ks(self) -> float:
         """Negative stiffness at the centre, 4 k I0^2/g0^3 [N/m] (Voronkov's a)."""
         return 4.0 * self.k * self.bias_current ** 2 / self.gap ** 3
 
     @property
-    def ki(self):
+    def ki(self) -> float:
         """Force/current gain at the centre, 4 k I0/g0^2 [N/A] (Voronkov's b)."""
         return 4.0 * self.k * self.bias_current / self.gap ** 2
 
     @property
-    def L0(self):
+    def L0(self) -> float:
         """Inductance of one coil at the centre [H]."""
         return self.inductance(self.gap)
 
     @property
-    def differential_circuit(self):
+    def differential_circuit(self) -> tuple[float, float]:
         """(L, R) of Voronkov's circuit -b x' + L I' + R I = u for u = v- - v+."""
         return 2.0 * self.L0, 2.0 * self.R
 
     @property
-    def max_voltage_difference(self):
+    def max_voltage_difference(self) -> float:
         """Largest u = v- - v+ the amplifier gives symmetrically around the bias (Voronkov's
         saturation level u_m): 2 min(v_max - R I0, R I0 - v_min) [V]."""
         U0 = self.bias_voltage

@@ -6,7 +6,9 @@ Five degrees of freedom (z and the two bearing planes' x, y) under the five magn
 forces (``magnet.pair_from_flux``), the weight, the unbalance and the gyroscopic moments
 of the spin; the coils' flux linkages psi' = v - R i.
 """
-from amb_ros.jit import jitable
+from __future__ import annotations
+
+from amb_ros.jit import Row, jitable
 from amb_ros.model.magnet import pair_from_flux
 
 # The rigid rotor's constants as two rows, fields named once (the compiled kernels take
@@ -20,7 +22,9 @@ C_K, C_GAP, C_L_LEAK, C_K2, C_R = range(5)
 
 
 @jitable
-def rigid_derivative(s, v, om, dom, cs, sn, c, q, load, loaded, con, contacted, d):
+def rigid_derivative(s: Row, v: Row, om: float, dom: float, cs: float, sn: float, c: Row,
+                     q: Row, load: Row, loaded: bool, con: Row, contacted: bool,
+                     d: Row) -> None:
     """ds/dt of the rigid rotor into ``d`` (21): voltages v (10), spin speed om and
     acceleration dom, (cs, sn) the cosine and sine of the unbalance's angle
     s[20] + q[Q_PHASE]; the bearing forces plus the external ``load`` (when ``loaded``)

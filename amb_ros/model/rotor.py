@@ -11,6 +11,8 @@ and the Euler equations of a spinning symmetric rotor (small tilts) read
 unbalance e at phase theta adds m e (Omega^2 cos(theta) + Omega' sin(theta),
 Omega^2 sin(theta) - Omega' cos(theta)) to the force on the centre.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, replace
 
 from amb_ros.errors import non_negative, positive, require
@@ -54,7 +56,7 @@ class RotorParams:
 
 
 @jitable
-def spin_at(t, speed, rate, start):
+def spin_at(t: float, speed: float, rate: float, start: float) -> tuple[float, float]:
     """(Omega, Omega') at time t of a run-up from ``start`` at ``rate`` to ``speed``."""
     if speed == 0.0 or t <= start:
         return 0.0, 0.0
@@ -78,6 +80,6 @@ class SpinProfile:
         require('spin.rate', self.rate, self.speed == 0 or self.rate > 0,
                 '> 0 when spin.speed > 0')
 
-    def at(self, t):
+    def at(self, t: float) -> tuple[float, float]:
         """(Omega, Omega') at time t (``spin_at``)."""
         return spin_at(t, self.speed, self.rate, self.start)

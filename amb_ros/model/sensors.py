@@ -8,14 +8,17 @@ a = exp(-2 pi f_c dt)), then a delay of whole samples, then seeded Gaussian nois
 then quantisation to the converter's counts. With every effect zero the truth
 comes back unchanged (bit for bit).
 """
+from __future__ import annotations
+
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
 from amb_ros.errors import non_negative, require
-from amb_ros.jit import jitable
+from amb_ros.jit import Row, jitable
 
 NOISE_BLOCK = 4096      # samples of noise drawn at once per channel bank
 
@@ -50,13 +53,13 @@ N_EFFECTS = 7
 
 
 @jitable
-def runout_at(F, theta):
+def runout_at(F: Row, theta: float) -> float:
     """The runout of this sample at shaft angle theta [unit]."""
     return F[F_RUNOUT] * math.cos(theta + F[F_RUNOUT_PHASE]) if F[F_RUNOUT] != 0.0 else 0.0
 
 
 @jitable
-def channel_front(x, F, r):
+def channel_front(x: float, F: Row, r: float) -> float:
     """A channel's reading before the probe's own dynamics: gain, offset, runout ``r``."""
     if F[F_GAIN] != 1.0:
         x = F[F_GAIN] * x
@@ -68,7 +71,7 @@ def channel_front(x, F, r):
 
 
 @jitable
-def channel_back(x, F, noise, use_noise):
+def channel_back(x: float, F: Row, noise: float, use_noise: bool) -> float:
     """After them: the noise sample (``use_noise``) and the converter's counts."""
     q = F[F_COUNTS]
     if use_noise:
@@ -100,7 +103,7 @@ class ChannelBank:
         F[F_COUNTS], F[F_IDEAL] = self.q, float(self.ideal)
         self.F = F
 
-    def apply(self, values, theta=0.0):
+    def apply(self, values: Sequence[float], theta: float = 0.0) -> list[float]:
         if self.ideal:
             return list(values)
         F = self.F
@@ -169,7 +172,7 @@ N_KEY = 9
 
 
 @jitable
-def keyphasor_measure(K, t, angle):
+def keyphasor_measure(K: Row, t: float, angle: float) -> tuple[float, float]:
     """One sample of the ``Keyphasor`` with state row ``K``: (phase [rad], speed
     [rad/s]) at time t, the plant's shaft angle in [0, 2 pi)."""
     if K[K_SEEN] != 0.0 and angle < K[K_A_PREV]:                # passed the mark
@@ -223,5 +226,5 @@ class Keyphasor:
     w = property(lambda self: self.K[K_W], doc='the speed at the last mark [rad/s]')
     acc = property(lambda self: self.K[K_ACC], doc='the acceleration [rad/s^2]')
 
-    def measure(self, t, angle):
+    def measure(self, t: float, angle: float) -> tuple[float, float]:
         return keyphasor_measure(self.K, t, angle)
