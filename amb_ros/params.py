@@ -527,6 +527,15 @@ MONITOR.add('sensitivity_zone_limits', [3.0, 4.0, 5.0], 'ISO 14839-3 zone bounda
             allowed='three increasing ratios in (1, 100]')
 MONITOR.add('levitation_margin', 0.9, 'levitating while every bearing stays within this '
             'fraction of its clearance', lo=0.0, hi=1.0, open_lo=True)
+MONITOR.add('flight.window', 0.5, 'flight recorder: the sim time kept before a trip or an '
+            'injected fault [s]', lo=0.0, hi=10.0, open_lo=True)
+MONITOR.add('flight.post', 0.1, 'flight recorder: the sim time captured after it [s]',
+            lo=0.0, hi=10.0)
+MONITOR.add('flight.max_captures', 4, 'flight recorder: events captured in a run at most (the '
+            'first ones; 0: off)', lo=0, hi=64)
+MONITOR.add('flight.path', '', 'flight recorder: the folder its captures (.npz and .png) are '
+            'written into when the monitor ends (amb-run: the run folder\'s flight/); empty: '
+            'kept in memory only', max_len=1024)
 RECORDER = Schema()
 RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
 RECORDER.add('topics', list(RECORDED),

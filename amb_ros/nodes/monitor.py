@@ -25,6 +25,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.analysis.iso14839 import iso_zone
+from amb_ros.report.flight import FlightRecorder
 from amb_ros.report.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateBatch
@@ -59,6 +60,12 @@ class Monitor(Node):
         # the loop's statistics (ROS-free): a batch of messages at once, or one at a time
         self.stats = LoopStatistics(p['dt'], p['status_period'], self.c_a, self.c_r,
                                     self.margin, self.v_lim, self.linear, self.report)
+        # the flight recorder: the last flight.window s of the same batches, captured
+        # around a trip or an injected fault (amb_ros.report.flight)
+        self.flight = FlightRecorder(p['dt'], p['flight.window'], p['flight.post'],
+                                     p['flight.max_captures'])
+        if p['flight.max_captures'] > 0:
+            self.stats.also = self.flight.add
         self.synchronous = None                    # the last 1x report (dict)
         self.last_line = ''
         self.pub = self.create_publisher(DiagnosticArray, TOPICS['diagnostics'], QOS)
@@ -193,6 +200,8 @@ class Monitor(Node):
         trip = read_trip(raw)
         if trip is not None and len(self.trips) < 64:
             self.trips.append(trip)
+            from amb_ros.control.protection import describe
+            self.flight.trigger(int(round(trip['t'] * 1e9)), describe(trip))
 
     def _protection_status(self):
         """``amb_ros/protection``: the trips so far (the first one decides) and the faults
@@ -251,6 +260,8 @@ class Monitor(Node):
             name = st.name
             if name.endswith('/fault') and len(self.fault_events) < 64:
                 self.fault_events.append(st.message[:200])
+                t_ns = arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec
+                self.flight.trigger(t_ns, 'fault: ' + st.message[:200])
                 continue
             if not (name.startswith('amb_ros/') and name.endswith('_controller/margin')):
                 continue
@@ -410,7 +421,38 @@ class Monitor(Node):
 
     def destroy_node(self):
         self.tap.close()                    # the last drain, processed
+        self.write_flight()
         return super().destroy_node()
+
+    def write_flight(self):
+        """The flight recorder's captures into ``flight.path`` (one .npz and one .png
+        each, numbered in order); a folder that cannot be written is logged, never
+        fatal (the run's verdict does not depend on it)."""
+        caps = self.flight.finish()
+        path = self.p['flight.path']
+        if not caps or not path or getattr(self, '_flight_written', False):
+            return
+        self._flight_written = True
+        import json
+        import os
+
+        from amb_ros.report.flight import plot_capture, write_capture
+        names = {'state': state_joints(self.p), 'current': COILS, 'axial': AXIAL_COILS,
+                 'radial': RADIAL_COILS}
+        try:
+            os.makedirs(path, exist_ok=True)
+            index = []
+            for j, cap in enumerate(caps, 1):
+                base = os.path.join(path, 'capture_%d' % j)
+                write_capture(cap, base + '.npz', names)
+                plot_capture(cap, base + '.png', names)
+                index.append(dict(cap.to_dict(), npz=base + '.npz', png=base + '.png'))
+            with open(os.path.join(path, 'captures.json'), 'w') as f:
+                json.dump(index, f, indent=1)
+        except OSError as e:
+            self.get_logger().error('flight recorder: cannot write %s: %s' % (path, e))
+            return
+        self.get_logger().info('flight recorder: %d capture(s) in %s' % (len(caps), path))
 
 
 def main(args=None):

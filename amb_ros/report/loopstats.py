@@ -94,6 +94,7 @@ class LoopStatistics:
         self.cur = Window(10)
         self.sync_pos = SynchronousFit(4)          # xa, ya, xb, yb
         self.sync_cur = SynchronousFit(8)          # the radial coils
+        self.also = None                           # called with every batch (the flight recorder)
         self.reset()
 
     def reset(self):
@@ -126,6 +127,8 @@ class LoopStatistics:
         counts at the next state, a state whose previous step's commands had not
         arrived counts as missing; ``on_report(stamp)`` is called at the state that
         closes each window, before the window's statistics start again."""
+        if self.also is not None:
+            self.also(state, current, axial, radial)
         dt_ns = self.dt_ns
         st, cu, ax, rad = (b if b is not None and len(b[0]) else None
                            for b in (state, current, axial, radial))

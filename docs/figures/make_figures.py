@@ -115,9 +115,9 @@ def drop_figure():
     for case, name in (('drop_at_speed', 'whirl_drop_250hz.png'),
                        ('drop_at_speed_no_friction', 'whirl_drop_250hz_no_friction.png')):
         with tempfile.TemporaryDirectory() as out:
-            subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', CONFIG, '--config',
-                            os.path.join(faults, case + '.yaml'), '--engine', 'core',
-                            '--quiet', '--out', out], check=False)
+            subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', CONFIG,
+                            '--config', os.path.join(faults, case + '.yaml'), '--engine',
+                            'core', '--quiet', '--out', out], check=False)
             (png,) = glob.glob(os.path.join(out, '*', 'plots', 'whirl.png'))
             os.replace(png, os.path.join(HERE, name))
         print(name)
@@ -165,7 +165,24 @@ def flexible_figures():
     plt.close(fig)
 
 
+def flight_figure():
+    """flight_capture.png: the flight recorder's capture of the orbit trip that
+    config/faults/amplifier_open.yaml sets off, on the node graph."""
+    import glob
+    import subprocess
+    import sys
+    import tempfile
+    case = os.path.join(HERE, '..', '..', 'config', 'faults', 'amplifier_open.yaml')
+    with tempfile.TemporaryDirectory() as out:
+        subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', CONFIG,
+                        '--config', case, '--no-plots', '--quiet', '--out', out], check=False)
+        (png,) = glob.glob(os.path.join(out, '*', 'flight', 'capture_2.png'))
+        os.replace(png, os.path.join(HERE, 'flight_capture.png'))
+    print('flight_capture.png')
+
+
 if __name__ == '__main__':
     main()
     drop_figure()
     flexible_figures()
+    flight_figure()

@@ -313,6 +313,8 @@ def _main(a, painters):
         if 'recorder' not in a.local:
             bag_dir = plots_dir = None          # recorded on the other host
         created = []
+        if 'monitor' in cfg and not cfg['monitor']['flight.path']:
+            cfg['monitor']['flight.path'] = str(run_dir / 'flight')
         try:
             make_dirs(created, run_dir, bag_dir.parent if bag_dir else None, plots_dir)
             params_file(cfg, run_dir, cfg['plant']['mode'] == 'lockstep')
@@ -389,6 +391,12 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
         except OSError as e:
             print('amb-run: could not append to the drop log %s: %s' % (log, e.strerror or e),
                   file=sys.stderr)
+    flight = flight_captures(cfg)
+    if flight:
+        summary['flight_recorder'] = flight
+        for j, c in enumerate(flight, 1):
+            text += '\nflight recorder           capture %d at t = %.4f s (%s): %s' % (
+                j, c['t_s'], c['reason'][:80], c['png'])
     try:
         (run_dir / 'summary.json').write_text(json.dumps(summary, indent=1, allow_nan=False))
         (run_dir / 'summary.txt').write_text(text + '\n')
@@ -410,6 +418,19 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
     if summary.get('tripped') and summary.get('bag_complete', True):
         return EXIT_TRIPPED
     return EXIT_OK if summary['ok'] else EXIT_FAIL
+
+
+def flight_captures(cfg):
+    """The flight recorder's captures of this run (its monitor's ``captures.json``)."""
+    path = (cfg.get('monitor') or {}).get('flight.path')
+    if not path:
+        return []
+    try:
+        with open(os.path.join(path, 'captures.json')) as f:
+            caps = json.load(f)
+    except (OSError, ValueError):
+        return []
+    return [c for c in caps if isinstance(c, dict) and {'t_s', 'reason', 'png'} <= set(c)]
 
 
 if __name__ == '__main__':
