@@ -533,9 +533,9 @@ MONITOR.add('flight.post', 0.1, 'flight recorder: the sim time captured after it
             lo=0.0, hi=10.0)
 MONITOR.add('flight.max_captures', 4, 'flight recorder: events captured in a run at most (the '
             'first ones; 0: off)', lo=0, hi=64)
-MONITOR.add('flight.path', '', 'flight recorder: the folder its captures (.npz and .png) are '
-            'written into when the monitor ends (amb-run: the run folder\'s flight/); empty: '
-            'kept in memory only', max_len=1024)
+MONITOR.add('flight.path', '', 'flight recorder: the folder its captures (an MCAP bag and a '
+            'PNG each) are written into when the monitor ends (amb-run: the run folder\'s '
+            'trips/); empty: kept in memory only', max_len=1024)
 RECORDER = Schema()
 RECORDER.add('path', 'amb_bag', 'bag directory to create (must not exist)')
 RECORDER.add('topics', list(RECORDED),

@@ -25,7 +25,7 @@ def _feed(fr, k0, k1, block=250):
 def test_a_capture_holds_the_window_before_the_event_and_the_post_after():
     fr = FlightRecorder(DT, window=0.05, post=0.01, max_captures=2)
     _feed(fr, 0, 3000)
-    assert fr.trigger(3000 * DT_NS, 'orbit trip')
+    assert fr.trigger(3000 * DT_NS, 'orbit trip', 'orbit')
     _feed(fr, 3000, 3050)
     assert not fr.captures                  # its post (100 steps) has not passed yet
     _feed(fr, 3050, 5000)
@@ -36,7 +36,7 @@ def test_a_capture_holds_the_window_before_the_event_and_the_post_after():
     assert (np.diff(s) == DT_NS).all() and (v[:, 0] == s / DT_NS).all()
     sc, vc = cap.series['current']
     assert (sc == s).all() and (vc[:, 3] == 2 * vc[:, 0] / 2).all()
-    assert cap.to_dict() == {'reason': 'orbit trip', 't_s': pytest.approx(0.3),
+    assert cap.to_dict() == {'reason': 'orbit trip', 'rule': 'orbit', 't_s': pytest.approx(0.3),
                              'steps': {'state': 601, 'current': 601, 'axial': 0,
                                        'radial': 0}}
 
@@ -69,51 +69,66 @@ def test_a_bad_window_names_the_parameter(kw, name):
         FlightRecorder(DT, **kw)
 
 
-def test_a_capture_is_written_and_drawn(tmp_path):
+def test_a_capture_is_written_as_a_bag_and_drawn(tmp_path):
+    """The capture's bag holds one JointState per step and topic, stamped as captured,
+    and rosbags reads it as any bag of the stack."""
+    from amb_ros.bag import read_bag
     fr = FlightRecorder(DT, window=0.02, post=0.01)
     _feed(fr, 0, 1000)
-    fr.trigger(500 * DT_NS, 'sensor jump on xa')
+    fr.trigger(500 * DT_NS, 'sensor jump on xa', 'sensor jump')
     (cap,) = fr.finish()
-    names = {'state': ['z', 'xa', 'ya', 'xb', 'yb', 'spin'], 'current': [str(j) for j in
-                                                                        range(10)]}
-    write_capture(cap, str(tmp_path / 'c.npz'), names)
-    plot_capture(cap, str(tmp_path / 'c.png'), names)
-    z = np.load(tmp_path / 'c.npz')
-    assert str(z['reason']) == 'sensor jump on xa' and int(z['t_ns']) == 500 * DT_NS
-    assert (z['state_stamp_ns'] == cap.series['state'][0]).all()
-    assert json.loads(str(z['names']))['state'][1] == 'xa'
+    joints = ['z', 'xa', 'ya', 'xb', 'yb', 'spin']
+    coils = [str(j) for j in range(10)]
+    topics = {'state': ('/amb/rotor/state', joints, 'position'),
+              'current': ('/amb/coil/current', coils, 'effort')}
+    write_capture(cap, str(tmp_path / 'c'), topics)
+    plot_capture(cap, str(tmp_path / 'c.png'), {'state': joints, 'current': coils})
+    got = read_bag(str(tmp_path / 'c'))
+    st = got['amb/rotor/state']
+    assert [ns for ns, _ in st] == list(cap.series['state'][0])
+    assert list(st[10][1].name) == joints and st[10][1].position[1] == cap.series['state'][1][
+        10, 1]
+    cu = got['amb/coil/current']
+    assert len(cu) == len(st) and cu[-1][1].effort[9] == cap.series['current'][1][-1, 9]
     assert (tmp_path / 'c.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
-def test_amb_run_keeps_the_capture_of_a_trip_in_its_run_folder(tmp_path):
-    """The graph: both amplifiers of ya open at 0.15 s and the orbit rule trips; the
-    monitor's flight recorder leaves the capture in the run folder's flight/, the
-    summary names it, and the capture shows the orbit leaving before the trip."""
+@pytest.mark.parametrize('record', [True, False])
+def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
+    """The graph, config/faults/probe_open.yaml: the ya probe opens at 0.15 s and the
+    sensor range rule trips; with the whole bag or without it (--no-record), the run
+    folder's trips/ holds a bag of the fault's window and one of each trip's, every
+    step of the window in it, and the summary names them."""
     import subprocess
     import sys
 
-    from amb_ros.cli.run.common import default_config
+    from amb_ros.bag import read_bag
     from amb_ros.cli.analyze.common import default_config as shipped
+    from amb_ros.cli.run.common import default_config
     r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', default_config(),
-                        '--config', shipped('faults/amplifier_open.yaml'), '--out',
-                        str(tmp_path), '--no-plots', '--quiet', '--json'],
+                        '--config', shipped('faults/probe_open.yaml'), '--out',
+                        str(tmp_path), '--no-plots', '--quiet', '--json'] +
+                       ([] if record else ['--no-record']),
                        capture_output=True, text=True, timeout=600)
     summary = json.loads(r.stdout.splitlines()[-1])
     assert summary['tripped'], r.stdout[-2000:] + r.stderr[-2000:]
-    fault, cap = summary['flight_recorder']        # the fault, then the trip it led to
-    assert fault['reason'].startswith('fault: ') and 'amplifier open on ya' in fault['reason']
-    assert cap['reason'].startswith('trip at t = ') and 'orbit' in cap['reason']
-    assert fault['t_s'] == pytest.approx(0.15) and cap['t_s'] > fault['t_s']
+    # the fault, then the trip it set off (each controller judges every probe: both trip)
+    fault, trip, *more = summary['flight_recorder']
+    assert all(c['rule'] == 'sensor range' and c['t_s'] == trip['t_s'] for c in more), more
+    assert fault['rule'] == 'fault' and 'position probe ya open' in fault['reason'], fault
+    assert trip['rule'] == 'sensor range' and trip['reason'].startswith('trip at t = ')
+    assert fault['t_s'] == pytest.approx(0.15) and trip['t_s'] >= fault['t_s']
     (folder,) = [d for d in tmp_path.iterdir() if d.is_dir()]
+    assert (folder / 'bag').exists() == record
+    assert trip['bag'].startswith(str(folder / 'trips'))
     text = (folder / 'summary.txt').read_text()
-    assert 'flight recorder           capture 2 at t = %.4f s' % cap['t_s'] in text, text
-    z = np.load(cap['npz'])
-    s, x = z['state_stamp_ns'], z['state']
-    t_trip = int(z['t_ns'])
-    before = s < t_trip
-    assert before.sum() > 1000 and (s > t_trip).any()
-    # the ya orbit (joint 2) grows towards the trip: its last 10 ms before it out-swing
-    # the first 10 ms of the window
-    ya = x[:, 2]
-    assert np.ptp(ya[before][-100:]) > 3 * np.ptp(ya[before][:100])
-    assert open(cap['png'], 'rb').read(4) == b'\x89PNG'
+    assert 'flight recorder           capture 2 at t = %.4f s' % trip['t_s'] in text, text
+    got = read_bag(trip['bag'])
+    k = [ns // DT_NS for ns, _ in got['amb/rotor/state']]
+    t_trip = round(trip['t_s'] / DT)
+    # the window's every step: 0.5 s before (the run's start, here) to 0.1 s after
+    assert k == list(range(k[0], k[-1] + 1)) and k[0] == 0 and k[-1] == t_trip + 1000
+    assert trip['steps']['state'] == len(k)
+    for key in ('amb/coil/current', 'amb/axial/voltage', 'amb/radial/voltage'):
+        assert len(got[key]) == len(k), key
+    assert open(trip['png'], 'rb').read(4) == b'\x89PNG'

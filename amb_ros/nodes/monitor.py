@@ -201,7 +201,7 @@ class Monitor(Node):
         if trip is not None and len(self.trips) < 64:
             self.trips.append(trip)
             from amb_ros.control.protection import describe
-            self.flight.trigger(int(round(trip['t'] * 1e9)), describe(trip))
+            self.flight.trigger(int(round(trip['t'] * 1e9)), describe(trip), trip['rule'])
 
     def _protection_status(self):
         """``amb_ros/protection``: the trips so far (the first one decides) and the faults
@@ -261,7 +261,7 @@ class Monitor(Node):
             if name.endswith('/fault') and len(self.fault_events) < 64:
                 self.fault_events.append(st.message[:200])
                 t_ns = arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec
-                self.flight.trigger(t_ns, 'fault: ' + st.message[:200])
+                self.flight.trigger(t_ns, 'fault: ' + st.message[:200], 'fault')
                 continue
             if not (name.startswith('amb_ros/') and name.endswith('_controller/margin')):
                 continue
@@ -425,9 +425,10 @@ class Monitor(Node):
         return super().destroy_node()
 
     def write_flight(self):
-        """The flight recorder's captures into ``flight.path`` (one .npz and one .png
-        each, numbered in order); a folder that cannot be written is logged, never
-        fatal (the run's verdict does not depend on it)."""
+        """The flight recorder's captures into ``flight.path``: each a small MCAP bag
+        ``<t>_<rule>`` of the monitor's stepped topics and its figure, listed in
+        ``captures.json``; a folder that cannot be written is logged, never fatal (the
+        run's verdict does not depend on it)."""
         caps = self.flight.finish()
         path = self.p['flight.path']
         if not caps or not path or getattr(self, '_flight_written', False):
@@ -435,18 +436,27 @@ class Monitor(Node):
         self._flight_written = True
         import json
         import os
+        import re
 
         from amb_ros.report.flight import plot_capture, write_capture
         names = {'state': state_joints(self.p), 'current': COILS, 'axial': AXIAL_COILS,
                  'radial': RADIAL_COILS}
+        topics = {'state': (self.resolve_topic_name(TOPICS['state']), names['state'],
+                            'position')}
+        for key, topic in (('current', 'coil_current'), ('axial', 'axial_voltage'),
+                           ('radial', 'radial_voltage')):
+            topics[key] = (self.resolve_topic_name(TOPICS[topic]), names[key], 'effort')
         try:
             os.makedirs(path, exist_ok=True)
             index = []
             for j, cap in enumerate(caps, 1):
-                base = os.path.join(path, 'capture_%d' % j)
-                write_capture(cap, base + '.npz', names)
+                what = re.sub(r'[^a-z0-9]+', '_', cap.rule.lower()).strip('_')[:40]
+                base = os.path.join(path, '%.4f_%s' % (cap.t_ns * 1e-9, what or 'event'))
+                if os.path.exists(base):        # two events of one kind at one step
+                    base += '_%d' % j
+                write_capture(cap, base, topics)
                 plot_capture(cap, base + '.png', names)
-                index.append(dict(cap.to_dict(), npz=base + '.npz', png=base + '.png'))
+                index.append(dict(cap.to_dict(), bag=base, png=base + '.png'))
             with open(os.path.join(path, 'captures.json'), 'w') as f:
                 json.dump(index, f, indent=1)
         except OSError as e:

@@ -9,13 +9,13 @@ and on ``trigger`` (a trip, an injected fault) it captures the ``window`` before
 event and ``post`` after it. Memory is bounded whatever the run's length:
 (window + post) / dt steps of 30 values, about 1.4 MB at 10 kHz for 0.5 s + 0.1 s.
 
-``write_capture`` saves a capture as ``.npz`` (the series and what triggered it) and
+``write_capture`` saves a capture as a small rosbag2 bag (MCAP) of those topics and
 ``plot_capture`` draws it (compute apart from plot); ``amb-run`` keeps them in the run
-folder's ``flight/``. ROS-free: the monitor feeds it the batches its statistics take.
+folder's ``trips/``, also with ``--no-record``. ROS-free: the monitor feeds it the
+batches its statistics take.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,10 +32,11 @@ class Capture:
     reason: str                   # what triggered it: a trip's or a fault's one line
     t_ns: int                     # the event's sim time [ns]
     series: dict = field(default_factory=dict)
+    rule: str = 'event'           # its kind in a word: the trip rule, 'fault'
 
     def to_dict(self) -> dict:
         """The capture's summary (JSON-able): what, when, how many steps of each."""
-        return {'reason': self.reason, 't_s': self.t_ns * 1e-9,
+        return {'reason': self.reason, 'rule': self.rule, 't_s': self.t_ns * 1e-9,
                 'steps': {k: int(len(s[0])) for k, s in self.series.items()}}
 
 
@@ -114,7 +115,7 @@ class FlightRecorder:
         while batches:
             # a capture is cut when its post has passed, before newer rows overwrite its
             # window: the batch goes in up to the next event's end first
-            end = min((t + self.post_ns for t, _ in self.pending), default=None)
+            end = min((t + self.post_ns for t, _, _ in self.pending), default=None)
             first, rest = batches, {}
             if end is not None:
                 first = {}
@@ -131,12 +132,12 @@ class FlightRecorder:
             self._cut(final=False)
             batches = rest
 
-    def trigger(self, t_ns: int, reason: str) -> bool:
+    def trigger(self, t_ns: int, reason: str, rule: str = 'event') -> bool:
         """An event at sim time ``t_ns``: captured once ``post`` has passed (False when
         the run already has ``max_captures``)."""
         if len(self.captures) + len(self.pending) >= self.max_captures:
             return False
-        self.pending.append((int(t_ns), str(reason)))
+        self.pending.append((int(t_ns), str(reason), str(rule)))
         self._cut(final=False)              # heard after its post had passed already
         return True
 
@@ -151,26 +152,36 @@ class FlightRecorder:
             return
         now = self.rings['state'].newest()
         left = []
-        for t_ns, reason in self.pending:
+        for t_ns, reason, rule in self.pending:
             if final or (now is not None and now >= t_ns + self.post_ns):
                 lo, hi = t_ns - self.window_ns, t_ns + self.post_ns
                 self.captures.append(Capture(reason, t_ns, {
-                    k: r.between(lo, hi) for k, r in self.rings.items()}))
+                    k: r.between(lo, hi) for k, r in self.rings.items()}, rule))
             else:
-                left.append((t_ns, reason))
+                left.append((t_ns, reason, rule))
         self.pending = left
 
 
-def write_capture(cap: Capture, path: str, names: dict) -> None:
-    """``cap`` as one ``.npz`` at ``path``: per topic its stamps [ns], values and channel
-    names (``names[key]``), and the event (``reason``, ``t_ns``)."""
-    arrays = {'reason': np.array(cap.reason), 't_ns': np.array(cap.t_ns, dtype=np.int64),
-              'names': np.array(json.dumps({k: list(v) for k, v in names.items()}))}
-    for k, (s, v) in cap.series.items():
-        arrays[k + '_stamp_ns'] = s
-        arrays[k] = v
-    with open(path, 'wb') as f:
-        np.savez_compressed(f, **arrays)
+def write_capture(cap: Capture, path: str, topics: dict) -> None:
+    """``cap`` as a small rosbag2 bag (MCAP) at ``path``: one JointState per step and
+    topic (``topics[key] = (resolved name, channel names, field)``, field 'position' or
+    'effort'), stamped and logged at its sim time, readable by ``rosbags`` and the ROS
+    tools as any bag of the stack."""
+    from amb_ros.bag import TYPES, BagWriter, relative
+    from amb_ros.cdr import JointStateCodec
+    used = {k: v for k, v in topics.items() if len(cap.series.get(k, ((),))[0])}
+    bag = BagWriter(path, {name: TYPES[relative(name)] for name, _, _ in used.values()})
+    try:
+        for k, (name, names, fld) in used.items():
+            s, v = cap.series[k]
+            x = v[:, :len(names)]
+            bag.write_values(name, JointStateCodec(list(names)), s,
+                             (x if fld == 'position' else None, None,
+                              x if fld == 'effort' else None), s)
+    finally:
+        bag.close()
+    if bag.error is not None:
+        raise OSError(bag.error)
 
 
 def plot_capture(cap: Capture, path: str, names: dict) -> None:

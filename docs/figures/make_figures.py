@@ -176,7 +176,7 @@ def flight_figure():
     with tempfile.TemporaryDirectory() as out:
         subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', CONFIG,
                         '--config', case, '--no-plots', '--quiet', '--out', out], check=False)
-        (png,) = glob.glob(os.path.join(out, '*', 'flight', 'capture_2.png'))
+        (png,) = glob.glob(os.path.join(out, '*', 'trips', '*_orbit.png'))
         os.replace(png, os.path.join(HERE, 'flight_capture.png'))
     print('flight_capture.png')
 

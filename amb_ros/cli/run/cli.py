@@ -314,7 +314,7 @@ def _main(a, painters):
             bag_dir = plots_dir = None          # recorded on the other host
         created = []
         if 'monitor' in cfg and not cfg['monitor']['flight.path']:
-            cfg['monitor']['flight.path'] = str(run_dir / 'flight')
+            cfg['monitor']['flight.path'] = str(run_dir / 'trips')
         try:
             make_dirs(created, run_dir, bag_dir.parent if bag_dir else None, plots_dir)
             params_file(cfg, run_dir, cfg['plant']['mode'] == 'lockstep')
