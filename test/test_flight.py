@@ -2,6 +2,7 @@
 bounded ring buffers and captured around it, written and drawn; and amb-run's run
 folder holding the capture of a trip."""
 import json
+import os
 
 import numpy as np
 import pytest
@@ -132,3 +133,9 @@ def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
     for key in ('amb/coil/current', 'amb/axial/voltage', 'amb/radial/voltage'):
         assert len(got[key]) == len(k), key
     assert open(trip['png'], 'rb').read(4) == b'\x89PNG'
+    if record:                 # the commissioning report shows every capture
+        from amb_ros.cli import analyze
+        assert analyze.main(['report', str(folder)]) == 0
+        page = (folder / 'report.html').read_text()
+        assert page.count('<img alt="flight recorder: ') == len(summary['flight_recorder'])
+        assert 'the bag <code>trips/%s</code>' % os.path.basename(trip['bag']) in page

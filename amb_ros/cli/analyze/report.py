@@ -78,6 +78,7 @@ def report_data(run, coherence=COHERENCE):
     else:
         out['notes'].append('no sweep in this run (injection.axis unset): the sensitivity '
                             'shown is the computed one only')
+    out['flight'] = summary.get('flight_recorder') or []
     return out
 
 
@@ -170,6 +171,12 @@ def figures(d):
         if os.path.isfile(path):
             with open(path, 'rb') as fh:
                 out['run_' + name] = base64.b64encode(fh.read()).decode('ascii')
+    out['flight'] = []
+    for c in d.get('flight') or []:
+        path = os.path.join(d['run'], 'trips', os.path.basename(str(c.get('png', ''))))
+        if os.path.isfile(path):
+            with open(path, 'rb') as fh:
+                out['flight'].append((c, base64.b64encode(fh.read()).decode('ascii')))
     return out
 
 
@@ -292,10 +299,13 @@ def render_html(d, figs):
     add('<h2 id="orbit">Orbit (ISO 14839-2)</h2>')
     if sm.get('iso_zone'):
         pk = sm.get('peak_orbit_m') or {}
+
+        def num(x):                       # a summary's null (not computed) is NaN here
+            return np.nan if x is None else x
         add('<p>peak orbit at the setpoint: A %.2f um, B %.2f um, z %.2f um: %.1f %% of the '
-            'clearance, zone %s</p>' % (1e6 * pk.get('A', np.nan), 1e6 * pk.get('B', np.nan),
-                                        1e6 * pk.get('z', np.nan),
-                                        100 * sm.get('peak_over_clearance', np.nan),
+            'clearance, zone %s</p>' % (1e6 * num(pk.get('A')), 1e6 * num(pk.get('B')),
+                                        1e6 * num(pk.get('z')),
+                                        100 * num(sm.get('peak_over_clearance')),
                                         _zone(sm['iso_zone'])))
     else:
         add('<p class="note">no orbit zone in the summary</p>')
@@ -320,6 +330,11 @@ def render_html(d, figs):
     if not events:
         add('<li>none: no trip, no fault, the sweep ran to its end</li>')
     add('</ul>')
+    for c, png in figs.get('flight', ()):
+        add('<p>flight recorder, %s at t = %.4f s: the bag <code>trips/%s</code></p>'
+            '<img alt="flight recorder: %s" src="data:image/png;base64,%s">' % (
+                _e(c.get('rule')), c.get('t_s', np.nan), _e(os.path.basename(str(
+                    c.get('bag', '')))), _e(c.get('reason')), png))
     for n in d['notes']:
         add('<p class="note">%s</p>' % _e(n))
     if 'run_positions' in figs:
