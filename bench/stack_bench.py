@@ -14,6 +14,8 @@ Cases (lockstep, 10 kHz, the default config with its plant sub-steps):
   amb-run-foxglove  the same with ``--foxglove 0`` (the live Foxglove server on a free
                 port, no client): its cost to the loop
   amb-run-watched   the same with a Foxglove WebSocket client subscribed to every channel
+  amb-run-no-flight the default run with the monitor's flight recorder off
+                (flight.max_captures 0): what its ring buffers cost the loop
 Prints a table and one line ``RESULT {...}`` (medians of --repeat runs, taken round-robin
 over the cases).
 Run it with the project venv: ./amb shell, then python bench/stack_bench.py.
@@ -241,6 +243,10 @@ def main():
     ap.add_argument('--cases', default='all', help='comma-separated case names (default all)')
     a = ap.parse_args()
     cfg = load_stack(a.config)
+    # the default run without the monitor's flight recorder (what its ring buffers cost)
+    no_flight = os.path.join(tempfile.mkdtemp(), 'no_flight.yaml')
+    with open(no_flight, 'w') as f:
+        f.write('monitor:\n  ros__parameters:\n    flight.max_captures: 0\n')
     cases = [('stack-1p', lambda: one_process(cfg, False, False, a.duration)),
              ('bare-1p', lambda: one_process(cfg, True, False, a.duration)),
              ('stack+mon+rec-1p', lambda: one_process(cfg, False, True, a.duration)),
@@ -249,6 +255,7 @@ def main():
              ('bare-np', lambda: per_process(cfg, True, a.mp_duration)),
              ('amb-run-default', lambda: amb_run_default(a.config)),
              ('amb-run-foxglove', lambda: amb_run_default(a.config, '--foxglove', '0')),
+             ('amb-run-no-flight', lambda: amb_run_default(a.config, '--config', no_flight)),
              ('amb-run-watched', lambda: amb_run_watched(a.config))]
     if a.cases != 'all':
         want = a.cases.split(',')
