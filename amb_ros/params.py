@@ -200,7 +200,8 @@ PLANT.add('clock_every', 10, 'publish /clock every N steps', lo=1, hi=1000000)
 
 PLANT.add('touchdown.drop_log', '', 'a drop log of this machine (JSON lines, one per run with '
           'touchdowns: each touchdown\'s severity and the running totals, for a condition '
-          'indicator, ISO 14839-5 style); \'\' = none (amb-run appends to it)', max_len=1024)
+          'indicator, ISO 14839-5 style; and one per flight-recorder event: cause, time, speed, '
+          'bag); \'\' = none (amb-run appends to it)', max_len=1024)
 PLANT.add('silent_controller', 'fault', 'a controller silent for lockstep_timeout: fault = '
           'end the run with a fault (a crashed node); trip = the amplifiers of its coils '
           'switch off (their watchdog), amb/protection/trip is published and the run goes '

@@ -106,9 +106,13 @@ def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
     from amb_ros.bag import read_bag
     from amb_ros.cli.analyze.common import default_config as shipped
     from amb_ros.cli.run.common import default_config
+    drops = tmp_path / 'machine' / 'drops.jsonl'
+    (tmp_path / 'log.yaml').write_text('plant:\n  ros__parameters:\n    touchdown:\n'
+                                       '      drop_log: %s\n' % drops)
     r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', default_config(),
-                        '--config', shipped('faults/probe_open.yaml'), '--out',
-                        str(tmp_path), '--no-plots', '--quiet', '--json'] +
+                        '--config', shipped('faults/probe_open.yaml'), '--config',
+                        str(tmp_path / 'log.yaml'), '--out', str(tmp_path / 'runs'),
+                        '--no-plots', '--quiet', '--json'] +
                        ([] if record else ['--no-record']),
                        capture_output=True, text=True, timeout=600)
     summary = json.loads(r.stdout.splitlines()[-1])
@@ -119,8 +123,18 @@ def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
     assert fault['rule'] == 'fault' and 'position probe ya open' in fault['reason'], fault
     assert trip['rule'] == 'sensor range' and trip['reason'].startswith('trip at t = ')
     assert fault['t_s'] == pytest.approx(0.15) and trip['t_s'] >= fault['t_s']
-    (folder,) = [d for d in tmp_path.iterdir() if d.is_dir()]
+    (folder,) = [d for d in (tmp_path / 'runs').iterdir() if d.is_dir()]
     assert (folder / 'bag').exists() == record
+    # the machine's drop log: one line per captured event (cause, time, speed, bag)
+    from amb_ros.model.rotor import spin_at
+    from amb_ros.stack import load_stack
+    p = load_stack([default_config(), shipped('faults/probe_open.yaml')])['plant']
+    events = [json.loads(ln) for ln in drops.read_text().splitlines()
+              if 'event' in json.loads(ln)]
+    assert [e['event'] for e in events] == [c['rule'] for c in summary['flight_recorder']]
+    assert events[1]['cause'] == trip['reason'] and events[1]['bag'] == trip['bag']
+    assert events[1]['spin_rad_s'] == spin_at(trip['t_s'], p['spin.speed'], p['spin.rate'],
+                                              p['spin.start'])[0]
     assert trip['bag'].startswith(str(folder / 'trips'))
     text = (folder / 'summary.txt').read_text()
     assert 'flight recorder           capture 2 at t = %.4f s' % trip['t_s'] in text, text

@@ -2,8 +2,10 @@
 touchdown's severity (model.touchdown.ContactState) and the running totals over the
 machine's life (drops, touchdowns, impulse, friction energy, time in backward whirl),
 what a condition indicator of the backup bearings reads (ISO 14839-5 counts and
-weighs drops). Appending never rewrites the earlier lines; an unreadable line is
-skipped when the totals are summed."""
+weighs drops); and one line per event the flight recorder captured (a trip, a fault:
+its cause, time, speed and bag), as a controller's shutdown history lists them.
+Appending never rewrites the earlier lines; an unreadable line is skipped when the
+totals are summed."""
 import json
 import os
 import time
@@ -51,3 +53,21 @@ def append(path, run, touchdowns, peak_speed=None):
     with open(path, 'a') as f:
         f.write(line + '\n')
     return rec
+
+
+def append_events(path, run, events, spin=None):
+    """One line per flight-recorder capture of run ``run`` (``events``: the summary's
+    ``flight_recorder`` entries): its rule, cause, sim time, the spin speed then
+    (``spin(t) -> rad/s``) and its bag. Returns the lines written."""
+    out = []
+    for e in events:
+        t = float(e['t_s'])
+        out.append({'utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()), 'run': str(run),
+                    'event': str(e.get('rule', 'event')), 'cause': str(e.get('reason', '')),
+                    't_s': t, 'spin_rad_s': None if spin is None else float(spin(t)),
+                    'bag': str(e.get('bag', ''))})
+    if out:
+        os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+        with open(path, 'a') as f:
+            f.write(''.join(json.dumps(r, allow_nan=False) + '\n' for r in out))
+    return out

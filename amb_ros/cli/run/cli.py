@@ -397,6 +397,17 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
         for j, c in enumerate(flight, 1):
             text += '\nflight recorder           capture %d at t = %.4f s (%s): %s' % (
                 j, c['t_s'], c['reason'][:80], c['png'])
+        if log:
+            from amb_ros.model.rotor import spin_at
+            from amb_ros.report.droplog import append_events
+            try:
+                append_events(log, run_dir, flight, lambda t: spin_at(
+                    t, p['spin.speed'], p['spin.rate'], p['spin.start'])[0])
+                text += '\ndrop log                  %s: %d event(s) of the flight recorder' % (
+                    log, len(flight))
+            except OSError as e:
+                print('amb-run: could not append to the drop log %s: %s' % (
+                    log, e.strerror or e), file=sys.stderr)
     try:
         (run_dir / 'summary.json').write_text(json.dumps(summary, indent=1, allow_nan=False))
         (run_dir / 'summary.txt').write_text(text + '\n')
