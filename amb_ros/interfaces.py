@@ -107,6 +107,13 @@ BUILD_ORDER = tuple(sorted(NODE_NAMES, key=lambda n: NODE[n].rank))
 STACK = tuple(n for n in BUILD_ORDER if not NODE[n].join)
 
 
+def left_out(no_monitor=False, no_record=False):
+    """The nodes that ``--no-monitor`` / ``--no-record`` leave out of a stack (the
+    registry's ``leave_out``)."""
+    on = {'--no-monitor': no_monitor, '--no-record': no_record}
+    return {n.name for n in NODES if n.leave_out and on.get(n.leave_out)}
+
+
 @dataclass(frozen=True)
 class Topic:
     """One topic of the contract.

@@ -49,3 +49,14 @@ def test_the_plant_protocol_names_only_what_every_plant_has():
                                                if b.__module__.startswith('amb_ros'))
         for m in set(members):
             assert m in src, (cls.__name__, m)
+
+
+def test_the_options_leave_out_the_nodes_the_registry_names():
+    """--no-monitor and --no-record leave out what the registry's ``leave_out`` says, and
+    nothing else: the stacks (in one process, one per node) ask ``left_out``."""
+    from amb_ros.interfaces import NODES, left_out
+    assert left_out() == set()
+    both = left_out(no_monitor=True, no_record=True)
+    assert both == {n.name for n in NODES if n.leave_out}
+    assert left_out(no_monitor=True) | left_out(no_record=True) == both
+    assert not left_out(no_monitor=True) & left_out(no_record=True)

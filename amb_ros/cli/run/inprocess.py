@@ -4,7 +4,7 @@ callbacks, and ended with the recorder drained and the bag closed."""
 import gc
 import time
 
-from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE, STACK
+from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE, STACK, left_out
 from amb_ros.nodes import bus as local_bus
 from amb_ros.cli.run.graph import node_args
 
@@ -82,10 +82,7 @@ class InProcessStack:
         self.ex = None
         extra = extra or {}
         wanted = set(only or STACK) | set(join)   # join: nodes only built when asked
-        if bag_dir is None:
-            wanted.discard('recorder')
-        if not monitor:
-            wanted.discard('monitor')
+        wanted -= left_out(no_monitor=not monitor, no_record=bag_dir is None)
         if listeners is None:
             listeners = sum(NODE[n].listens for n in wanted)
         if self.bus is not None:

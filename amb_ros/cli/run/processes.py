@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from amb_ros.entry import command, signals_blocked
-from amb_ros.interfaces import BY_NAME, NAMES, NODE, NODES
+from amb_ros.interfaces import BY_NAME, NAMES, NODE, NODES, left_out
 from amb_ros.cli.run.common import params_file
 from amb_ros.cli.run.graph import node_args
 from amb_ros.cli.run.inprocess import drain_recorder
@@ -36,18 +36,17 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
     from amb_ros.nodes.recorder import Recorder
 
     lockstep = cfg['plant']['mode'] == 'lockstep'
-    n_subs = 1 + (bag_dir is not None) + monitor
+    # the listeners by name (the registry's): a foreign reader of the state cannot open
+    # the plant's gate (and those the config names: a user's own node that must see step 0)
+    out = left_out(no_monitor=not monitor, no_record=bag_dir is None)
+    own = [n.name for n in NODES if n.listens and n.name not in out]
     cfg = {k: dict(v) for k, v in cfg.items()}
-    cfg['plant']['min_subscribers'] = n_subs
-    # the listeners by name: a foreign reader of the state cannot open the plant's gate
-    # (and those the config names: a user's own node that must see step 0)
-    own = [n.name for n in NODES if n.listens and (
-        n.name != 'monitor' or monitor) and (n.name != 'recorder' or bag_dir is not None)]
+    cfg['plant']['min_subscribers'] = len(own)
     declared = [x for x in cfg['plant'].get('listener_nodes', ['']) if x and x not in own]
     cfg['plant']['listener_nodes'] = own + declared
     cfg['plant']['start_settle'] = 0.5
     path = params_file(cfg, run_dir, lockstep)
-    names = [n for n in PROCESS_NODES if monitor or n != 'monitor']
+    names = [n for n in PROCESS_NODES if n not in out]
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     rec = None
