@@ -58,7 +58,8 @@ def load_stack(path, check_gains=True):
         for k, (_, v) in seen.items():
             out[name][k] = v
     try:
-        build_plant(out['plant'], truth=True)
+        # validated, not run: its Python step (the compiled kernels load when a run steps)
+        build_plant(dict(out['plant'], kernel='python'), truth=True)
         build_sensors(out['sensors'], truth=True)
         for axial, key in ((True, 'axial_controller'), (False, 'radial_controller')):
             try:
