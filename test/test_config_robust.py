@@ -260,7 +260,13 @@ def test_an_unknown_name_says_which_are_allowed():
     ('/**', 'touchdown: {mount_damping: .inf}', ('touchdown.mount_damping',
                                                  'not a finite number')),
     ('/**', 'touchdown: {mount_mass: heavy}', ('touchdown.mount_mass', 'wrong type')),
-    ('/**', 'touchdown: {mount_mass: 2.0e+4}', ('touchdown.mount_mass', 'allowed'))])
+    ('/**', 'touchdown: {mount_mass: 2.0e+4}', ('touchdown.mount_mass', 'allowed')),
+    ('/**/monitor', 'flight: {window: 0.0}', ('flight.window', 'allowed')),
+    ('/**/monitor', 'flight: {window: 60.0}', ('flight.window', 'allowed')),
+    ('/**/monitor', 'flight: {post: -0.1}', ('flight.post', 'allowed')),
+    ('/**/monitor', 'flight: {max_captures: 65}', ('flight.max_captures', 'allowed')),
+    ('/**/monitor', 'flight: {max_captures: 2.5}', ('flight.max_captures', 'wrong type')),
+    ('/**/monitor', 'flight: {path: 7}', ('flight.path', 'wrong type'))])
 def test_the_commissioning_and_rotordynamics_parameters_refuse_bad_values(tmp_path, section,
                                                                          body, words):
     refused(tmp_path, '%s:\n  ros__parameters:\n    %s\n' % (section, body), *words)

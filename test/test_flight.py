@@ -153,3 +153,26 @@ def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
         page = (folder / 'report.html').read_text()
         assert page.count('<img alt="flight recorder: ') == len(summary['flight_recorder'])
         assert 'the bag <code>trips/%s</code>' % os.path.basename(trip['bag']) in page
+
+
+def test_a_flight_folder_that_cannot_be_written_is_named_and_the_verdict_stands(tmp_path):
+    """flight.path on a file: the monitor says it cannot write there, the run's verdict
+    and exit code are the trip's as without the recorder."""
+    import subprocess
+    import sys
+
+    from amb_ros.cli.analyze.common import default_config as shipped
+    from amb_ros.cli.run.common import default_config
+    blocker = tmp_path / 'not_a_folder'
+    blocker.write_text('x')
+    (tmp_path / 'flight.yaml').write_text('monitor:\n  ros__parameters:\n    flight:\n'
+                                          '      path: %s\n' % (blocker / 'trips'))
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config', default_config(),
+                        '--config', shipped('faults/probe_open.yaml'), '--config',
+                        str(tmp_path / 'flight.yaml'), '--out', str(tmp_path / 'runs'),
+                        '--no-plots', '--no-record', '--json'],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 3, r.stdout[-2000:] + r.stderr[-2000:]
+    summary = json.loads(r.stdout.splitlines()[-1])
+    assert summary['tripped'] and 'flight_recorder' not in summary
+    assert 'flight recorder: cannot write %s' % (blocker / 'trips') in r.stdout + r.stderr
