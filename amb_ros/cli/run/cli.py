@@ -8,7 +8,8 @@ Builds plant, sensors, axial and radial controllers, monitor and a bag recorder
 from one ROS params file, runs them in one process on one executor (default) or
 one process per node (--processes), prints progress (sim time, steps/s, real-
 time factor), then a summary, and writes into a run folder: the validated
-params.yaml, the bag (MCAP), PNG plots, summary.txt and summary.json.
+params.yaml, the bag (MCAP), PNG plots, summary.txt and summary.json, and trips/ (the
+flight recorder's window around each trip and fault: an MCAP bag and a PNG each).
 
 Discovery stays on this machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST) unless
 the environment says otherwise. The stack refuses to start beside another
