@@ -99,10 +99,15 @@ def cascade_constants(gains: CascadeGains, tau: float, dt: float, bias_voltage: 
                       target: float = 0.0) -> list[float]:
     """G, the constants of one axis of ``cascade_update`` (a list)."""
     G = [0.0] * N_CONST
-    G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = gains.Kp, gains.Ki, gains.Kd, gains.Kdd
+    put_gains(G, gains)
     G[G_TAU], G[G_DT], G[G_U0], G[G_V_MIN], G[G_V_MAX] = tau, dt, bias_voltage, v_min, v_max
     G[G_PWM_STEP], G[G_RAMP_STEPS], G[G_TARGET] = pwm_step, float(ramp_steps), target
     return G
+
+
+def put_gains(G: Row, gains: CascadeGains) -> None:
+    """The gains' fields of the constants ``G`` (a live change writes only these)."""
+    G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = gains.Kp, gains.Ki, gains.Kd, gains.Kdd
 
 
 LINEAR_STATE = (A_E_PREV, A_D1, A_D2, A_W)     # what the law carries from step to step

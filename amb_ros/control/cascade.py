@@ -79,15 +79,13 @@ class CascadeAxis:
         require('bias_voltage', bias_voltage, v_min <= bias_voltage <= v_max,
                 '[v_min, v_max] = [%g, %g] V' % (v_min, v_max))
         non_negative('pwm_step', pwm_step)
-        self.ramp = SetpointRamp(setpoint, dt, ramp_time)
-        self.A, self.G = self.ramp.A, self.ramp.G
-        G = self.G
-        G[_c.G_DT] = dt
-        G[_c.G_TAU] = 0.5 * dt if derivative_filter is None else non_negative(
+        tau = 0.5 * dt if derivative_filter is None else non_negative(
             'derivative_filter', derivative_filter)
-        G[_c.G_U0], G[_c.G_V_MIN], G[_c.G_V_MAX] = bias_voltage, v_min, v_max
-        G[_c.G_PWM_STEP] = pwm_step
-        self.set_gains(gains)
+        self.ramp = SetpointRamp(setpoint, dt, ramp_time)
+        self.A, self.G = self.ramp.A, self.ramp.G     # one axis's rows, shared with its ramp
+        self.G[:] = _c.cascade_constants(gains, tau, dt, bias_voltage, v_min, v_max, pwm_step,
+                                         self.ramp.k_ramp, self.ramp.target)
+        self.gains = gains
         self.reset()
 
     dt = property(lambda self: self.G[_c.G_DT])
@@ -124,9 +122,7 @@ class CascadeAxis:
 
     def set_gains(self, gains: CascadeGains) -> None:
         self.gains = gains
-        G = self.G
-        G[_c.G_KP], G[_c.G_KI], G[_c.G_KD], G[_c.G_KDD] = (gains.Kp, gains.Ki, gains.Kd,
-                                                         gains.Kdd)
+        _c.put_gains(self.G, gains)
 
     def linear_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law without saturation and quantisation, from the error
