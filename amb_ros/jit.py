@@ -17,6 +17,7 @@ functions it calls (``sources``), so an edit anywhere in that set compiles anew.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import os
@@ -98,10 +99,18 @@ def sources(f: Callable) -> list[str]:
 def _stamp(files):
     h = hashlib.sha256()
     for path in files:
+        st = os.stat(path)
         h.update(path.encode())
-        with open(path, 'rb') as fh:
-            h.update(hashlib.sha256(fh.read()).digest())
+        h.update(_file_hash(path, st.st_mtime_ns, st.st_size))
     return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
+def _file_hash(path, mtime_ns, size):
+    """A file's sha256, read once per version of it (numba asks for every kernel's stamp
+    as it loads, and the kernels share most of their files)."""
+    with open(path, 'rb') as fh:
+        return hashlib.sha256(fh.read()).digest()
 
 
 def _locators():
