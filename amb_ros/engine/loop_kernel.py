@@ -6,16 +6,17 @@ block of steps at once (``loop_block``), made of one function per station:
 ``control`` (``control_step``). The loop nodes step their stations through those same functions
 (``engine.station_kernels``), one station and one step per call.
 
-It is the same arithmetic in the same order as the Python stations it stands in for
+It calls the very functions the Python stations it stands in for call
 (``PlantStation.advance`` and ``outputs``, ``SensorStation.measure``,
 ``ControllerStation.step`` with ``PerAxisCascade`` or ``LtiLaw``, ``Protection.check``,
-``OverCurrent.check``, ``Keyphasor.measure``), and those stay the reference: the test
-runs both and compares the bags byte for byte. It covers only the steps where nothing
-happens that a station reports: any step at which a trip rule fires, a law gives a
-non-finite voltage, the state leaves its bounds or a controller halts is left undone
-(every array as it was before the step) for the stations to take. What it does not
-cover at all (faults after their onset, the contact model, other laws, injections,
-filtered or delayed probes) ``engine.fused.covers`` names, and the stations run it.
+``OverCurrent.check``, ``Keyphasor.measure``: docs/architecture.md lists them), so the
+Python run is the same source: the test runs both and compares the bags byte for byte.
+It covers only the steps where nothing happens that a station reports: any step at which
+a trip rule fires, a law gives a non-finite voltage, the state leaves its bounds or a
+controller halts is left undone (every array as it was before the step) for the stations
+to take. What it does not cover at all (faults after their onset, the contact model,
+other laws, injections, filtered or delayed probes) ``engine.fused.covers`` names, and
+the stations run it.
 
 Arrays (filled and read by ``engine.packing``): ``S`` the plant state (21), ``V`` the
 coil voltages held (10), ``OC`` the over-current counts (10); the step's OUT row, the

@@ -1,8 +1,9 @@
 """Compiled RK4 sub-steps of the plants (numba, cached to disk: compiled once per
-machine), the hot path of every step. The pure-Python code of ``model.plant`` and
-``model.flexible`` stays the reference: these kernels are the same arithmetic in the
-same order (tests compare them: the rigid plant bit for bit, the flexible one to
-rounding, its matrix products summed in another order than BLAS's).
+machine), the hot path of every step. The rigid rotor's kernel compiles the very
+derivative its Python step calls (``model.rigid.rigid_derivative``: the same state bit
+for bit); the flexible one's derivative is written here as loops over the modes, beside
+``model.flexible``'s matrix form (tests hold them equal to rounding, the products
+summed in another order than BLAS's).
 
 What they cover is the plants' common path: magnets, coils, gravity, unbalance,
 gyroscopics, an external load. The backup bearing's contact model (forces from a
