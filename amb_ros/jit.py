@@ -83,15 +83,50 @@ def _callees(f):
     return out
 
 
+def _names(f):
+    """Every global name ``f``'s code (and its nested code) reads."""
+    out, codes = set(), [f.__code__]
+    while codes:
+        code = codes.pop()
+        codes.extend(c for c in code.co_consts if isinstance(c, types.CodeType))
+        out.update(code.co_names)
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def _imports(path):
+    """{name: file} of the names a module file imports with ``from amb_ros.X import``
+    (numba freezes such constants into the machine code: their file is a source too)."""
+    import ast
+    import importlib.util
+    with open(path) as fh:
+        tree = ast.parse(fh.read())
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.module or '').startswith('amb_ros'):
+            spec = importlib.util.find_spec(node.module)
+            if spec is not None and spec.origin:
+                for a in node.names:
+                    out[a.asname or a.name] = os.path.abspath(spec.origin)
+    return out
+
+
 def sources(f: Callable) -> list[str]:
-    """The sorted files of ``f`` and of every marked or compiled function it reaches."""
+    """The sorted files of ``f``, of every marked or compiled function it reaches, and of
+    the modules the constants they read come from."""
     seen, todo, files = set(), [f], set()
     while todo:
         g = todo.pop()
         if id(g) in seen:
             continue
         seen.add(id(g))
-        files.add(os.path.abspath(inspect.getfile(g)))
+        path = os.path.abspath(inspect.getfile(g))
+        files.add(path)
+        imported = _imports(path)
+        for name in _names(g):
+            value = g.__globals__.get(name)
+            if name in imported and isinstance(value, (bool, int, float, tuple)):
+                files.add(imported[name])
         todo.extend(_callees(g))
     return sorted(files)
 

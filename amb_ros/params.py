@@ -165,8 +165,8 @@ def _kernel(schema, what, python_for):
 
 PLANT = Schema()
 PLANT.add('substeps', 2, 'RK4 sub-steps per control period', lo=1, hi=1000)
-_kernel(PLANT, 'plant step, the rigid RK4 bit for bit the Python one, the flexible to '
-        'rounding', 'touchdown.model contact, a fault acting, a trip or without numba')
+_kernel(PLANT, 'plant step, the RK4 of either rotor bit for bit the Python one',
+        'touchdown.model contact, a fault acting, a trip or without numba')
 PLANT.add('mode', 'lockstep', 'lockstep: advance when both commands arrived; realtime: on a '
           'wall timer with the latest commands', choices=('lockstep', 'realtime'))
 PLANT.add('realtime_factor', 0.1, 'realtime mode: simulated seconds per wall second (the '

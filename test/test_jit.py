@@ -6,8 +6,8 @@ import sys
 
 from amb_ros import jit
 from amb_ros.analysis import cascade
-from amb_ros.engine import loop_kernel
-from amb_ros.model import kernels, magnet, rigid, touchdown
+from amb_ros.engine import layout, loop_kernel
+from amb_ros.model import integrate, kernels, magnet, modal, rigid, touchdown
 
 
 def _files(*mods):
@@ -15,10 +15,16 @@ def _files(*mods):
 
 
 def test_a_compiled_function_reaches_the_files_of_the_functions_it_calls():
-    """rigid_rk4 -> rigid.rigid_derivative -> magnet.pair_from_flux; loop_block reaches the
-    cascade's update, the projections and the force law through the stations' steps."""
-    assert set(jit.sources(kernels.rigid_rk4.py_func)) == _files(kernels, rigid, magnet)
+    """rigid_rk4 -> rigid.rigid_derivative -> magnet.pair_from_flux, and the RK4 of
+    integrate; flexible_rk4 -> modal.modal_derivative; loop_block reaches the cascade's
+    update, the projections and the force law through the stations' steps."""
+    assert set(jit.sources(kernels.rigid_rk4.py_func)) == _files(kernels, rigid, magnet,
+                                                                 integrate)
+    assert set(jit.sources(kernels.flexible_rk4.py_func)) == _files(kernels, modal, rigid,
+                                                                    magnet, integrate)
     got = set(jit.sources(loop_kernel.loop_block.py_func))
+    # numba freezes imported constants into the machine code: their files count too
+    assert _files(layout) <= got, got
     assert _files(loop_kernel, kernels, rigid, magnet, touchdown, cascade) <= got, got
 
 

@@ -1,5 +1,5 @@
 """The plants' compiled RK4 step (model.kernels, numba) against their Python step, the
-reference: the rigid plant bit for bit, the flexible one to rounding."""
+reference: both bit for bit (one source: model.rigid, model.modal, model.integrate)."""
 import math
 import os
 
@@ -52,24 +52,27 @@ def test_the_rigid_plants_compiled_step_is_its_python_step_bit_for_bit():
     assert max(abs(x) for x in sc[1:5]) > 1e-6          # it moved
 
 
-def test_the_flexible_plants_compiled_step_agrees_with_its_python_step():
+def test_the_flexible_plants_compiled_step_is_its_python_step_bit_for_bit():
+    """model.modal's derivative and projection, compiled and in Python: a spin-up, an
+    unbalance from step 500, voltages that clamp coil currents, the backup bearing hit."""
     c, py, s0, p = pair('flexible.yaml')
     sc, sp = list(s0), list(s0)
     dt = p['dt']
-    worst = 0.0
+    hits = 0
     for k in range(2000):
         t = 0.55 + k * dt
         v = drive(k)
         if k == 500:                        # the unbalance's forcing from here on
             for pl in (c, py):
                 pl.add_unbalance(1e-5, 0.3)
+        if k == 1500:                       # push the shaft onto the backup bearing
+            v = [0.0, 0.0, 300.0, 0.0, 0.0, 0.0, 300.0, 0.0, 0.0, 0.0]
         sc, cc = c.step(sc, t, v, dt, 1)
         sp, cp = py.step(sp, t, v, dt, 1)
-        assert cc == cp
-        scale = np.maximum(np.abs(sp), 1e-9)
-        worst = max(worst, float(np.max(np.abs(np.subtract(sc, sp)) / scale)))
-    assert worst < 1e-9, worst
-    assert c.positions(sc) == pytest.approx(py.positions(sp), rel=1e-9, abs=1e-15)
+        assert sc == sp and cc == cp, k
+        hits += any(cc)
+    assert c.positions(sc) == py.positions(sp)
+    assert hits > 0                         # the projection ran
 
 
 def test_a_plant_with_the_contact_model_steps_in_python():

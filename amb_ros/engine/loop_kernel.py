@@ -42,26 +42,14 @@ from amb_ros.engine.layout import (O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O
                                    CI_LAST_CONTACT, CI_NOISE_POS, CI_NOISE_CUR, CI_SATURATED,
                                    B_POS, B_VEL, B_CUR, VL_LO, VL_HI)
 from amb_ros.jit import compiled
-from amb_ros.model.kernels import (flexible_at, flexible_project, flexible_rk4,
-                                    pair_from_flux, project_axial, project_radial, rigid_rk4)
-from amb_ros.model.rigid import C_AXIAL, C_GAP, C_K, C_K2, C_L_LEAK, C_RADIAL
+from amb_ros.model.kernels import flexible_at, flexible_project, flexible_rk4, rigid_rk4
+from amb_ros.model.rigid import coil_currents, rigid_project
 from amb_ros.model.rotor import spin_at
 from amb_ros.model.sensors import (F_IDEAL, F_NOISE, channel_back, channel_front,
                                     keyphasor_measure, runout_at)
 
 TWO_PI = 2.0 * math.pi
 DONE, STOPPED = 0, 1          # the block ran to its end; a step was left to the stations
-
-
-@compiled
-def _currents(pos, S, po, c, out, o):
-    """NonlinearPlant.currents into out[o:o + 10]: the bearing-plane positions ``pos``
-    (5), the flux linkages S[po:po + 10]."""
-    for j in range(5):
-        b = C_AXIAL if j == 0 else C_RADIAL  # c: the rigid rotor's constant row
-        _, out[o + 2 * j], out[o + 2 * j + 1] = pair_from_flux(
-            S[po + 2 * j], S[po + 2 * j + 1], pos[j], c[b + C_GAP], c[b + C_L_LEAK],
-            c[b + C_K2], c[b + C_K])
 
 
 @compiled
@@ -99,7 +87,7 @@ def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
         for j in range(1, 5):
             row[O_POS + 5 + j] = ppos[j]
             row[O_VEL + 5 + j] = pvel[j]
-    _currents(pos, S, 2 + 4 * nm if nm else 10, c, row, O_CUR)
+    coil_currents(S, pos, 2 + 4 * nm if nm else 10, c, row, O_CUR)
 
 
 @compiled
@@ -133,15 +121,8 @@ def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
                                           PP[PP_CLAMP] != 0.0)
         else:
             x = rigid_rk4(S, vc, h, w, c, q, load, loaded)
-            if PP[PP_CLAMP] != 0.0:
-                for m in range(10, 20):
-                    if x[m] < 0.0:
-                        x[m] = 0.0
-            x[0], x[5], c0 = project_axial(x[0], x[5], PP[PP_C_A], PP[PP_E])
-            x[1], x[2], x[6], x[7], c1 = project_radial(x[1], x[2], x[6], x[7],
-                                                        PP[PP_C_R], PP[PP_E])
-            x[3], x[4], x[8], x[9], c2 = project_radial(x[3], x[4], x[8], x[9],
-                                                        PP[PP_C_R], PP[PP_E])
+            c0, c1, c2 = rigid_project(x, PP[PP_C_A], PP[PP_E], PP[PP_C_R], PP[PP_E],
+                                       PP[PP_CLAMP] != 0.0)
         S[:] = x
         touched = touched or c0 or c1 or c2
     if touched:
@@ -160,7 +141,7 @@ def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
     ok = True
     if PP[PP_OC_LIMIT] > 0.0:
         cur = np.empty(10)
-        _currents(_view(S, nm, Pb, False), S, 2 + 4 * nm if nm else 10, c, cur, 0)
+        coil_currents(S, _view(S, nm, Pb, False), 2 + 4 * nm if nm else 10, c, cur, 0)
         ok = overcurrent_check(OC, cur, PP[PP_OC_LIMIT], PP[PP_OC_SAMPLES]) < 0
     return ok
 
@@ -290,7 +271,7 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
     controller's law (0 the cascade, 1 lti: LG, SOS, FO, LS its rows, see
     ``control.lti.lti_update``; LS is state). A flexible rotor of ``nm`` modes: Pb, Ps its
     bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
-    (FlexiblePlant.modal_args); nm = 0: the rigid rotor (those unused)."""
+    (FlexiblePlant.modal_args; flat rows, model.modal); nm = 0: the rigid rotor (those unused)."""
     dt_ns = np.int64(PP[PP_DT_NS])
     for i in range(n):
         k = CI[CI_K]

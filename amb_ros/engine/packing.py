@@ -69,15 +69,15 @@ def voltage_limits(pl):
 
 
 def modal(pl):
-    """(nm, Pb, Ps, Pinv, gv, G, Kd, Cd) of a flexible rotor (FlexiblePlant.modal_args),
+    """(nm, Pb, Ps, Pinv, gv, G, Kd, Cd) of a flexible rotor (FlexiblePlant.modal_args and
+    .flat: model.modal's flat rows),
     or the rigid rotor's placeholders (nm = 0)."""
     m = pl.model
     if type(m) is FlexiblePlant:
         Pb, gv, G, Kd, Cd = m.modal_args()
-        return (m.nm, Pb, np.ascontiguousarray(m.Ps), m.Pb_rigid_inv, gv, G, Kd, Cd)
-    z = np.zeros((2, 1))
-    return (0, z, z, np.zeros((2, 2)), np.zeros(1), np.zeros((1, 1)), np.zeros(1),
-            np.zeros(1))
+        return (m.nm, Pb, m.flat['Ps'], m.flat['Pinv'], gv, G, Kd, Cd)
+    z = np.zeros(2)
+    return (0, z, z, np.zeros(4), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
 
 
 def bank_effects(sm):

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from amb_ros.model.magnet import pair_from_flux
-from amb_ros.model.plant import NonlinearPlant
-from amb_ros.model.touchdown import project_axial, project_radial
+from amb_ros.model.modal import modal_at, modal_derivative, modal_planes, modal_project
+from amb_ros.model.plant import _NO_CONTACT, NonlinearPlant
+from amb_ros.model.rigid import coil_currents
 
 
 @dataclass(frozen=True)
@@ -68,35 +68,34 @@ class FlexiblePlant(NonlinearPlant):
         self.ivz, self.ivx, self.ivy = o, slice(o + 1, o + 1 + n), slice(o + 1 + n, o + 1 + 2 * n)
         self.ipsi = slice(2 + 4 * n, 12 + 4 * n)
         self.e_uniform = p.rotor.unbalance
-        self._fargs = None
+        self._fargs = self._rows_py = None
+        # the matrices as model.modal takes them: flat rows (arrays compiled, lists in Python)
+        self.flat = {k: np.ascontiguousarray(a).ravel() for k, a in (
+            ('Pb', self.Pb), ('Ps', self.Ps), ('Pinv', self.Pb_rigid_inv))}
+        self._lists = {k: a.tolist() for k, a in self.flat.items()}
 
     # ------------------------------------------------------------ states
-    def _split(self, s):
-        s = np.asarray(s, float)
-        return s[self.ix], s[self.iy], s[self.ivx], s[self.ivy]
-
     def _at(self, rows, s, velocity):
-        """(z, xa, ya, xb, yb) at the planes of ``rows`` (Pb or Ps): displacements or
-        velocities (compiled: model.kernels.flexible_at)."""
+        """(z, xa, ya, xb, yb) at the planes of ``rows`` ('Pb' or 'Ps'): displacements or
+        velocities (``modal.modal_at``; compiled: model.kernels.flexible_at)."""
         if self.kernels is not None:
-            return self.kernels.flexible_at(np.asarray(s, dtype=float), rows, self.nm,
-                                            velocity).tolist()
-        qx, qy, vx, vy = self._split(s)
-        a, b = (rows @ vx, rows @ vy) if velocity else (rows @ qx, rows @ qy)
-        z = s[self.ivz] if velocity else s[0]
-        return [float(z), float(a[0]), float(b[0]), float(a[1]), float(b[1])]
+            return self.kernels.flexible_at(np.asarray(s, dtype=float), self.flat[rows],
+                                            self.nm, velocity).tolist()
+        out = [0.0] * 5
+        modal_at(s, self._lists[rows], self.nm, velocity, out, 0)
+        return out
 
     def positions(self, s):
-        return self._at(self.Pb, s, False)
+        return self._at('Pb', s, False)
 
     def velocities(self, s):
-        return self._at(self.Pb, s, True)
+        return self._at('Pb', s, True)
 
     def probe_positions(self, s):
-        return self._at(self.Ps, s, False)
+        return self._at('Ps', s, False)
 
     def probe_velocities(self, s):
-        return self._at(self.Ps, s, True)
+        return self._at('Ps', s, True)
 
     def _rigid(self, xa, xb):
         """Rigid modal coordinates with these bearing displacements (elastic ones 0)."""
@@ -120,63 +119,49 @@ class FlexiblePlant(NonlinearPlant):
         return [float(v) for v in out]
 
     def currents(self, s):
-        return super().currents(self._bearing_view(s))
+        out = [0.0] * 10
+        coil_currents(s, self.positions(s), self.ipsi.start, self._rows()[0], out, 0)
+        return out
 
     def _bearing_view(self, s):
         """The 21-entry rigid-plant view (bearing positions, velocities, fluxes, theta)."""
         return self.positions(s) + self.velocities(s) + [float(x) for x in
-                                                         np.asarray(s)[self.ipsi]] + \
-            [float(s[-1])]
+                                                         s[self.ipsi]] + [float(s[-1])]
 
     # ------------------------------------------------------------ dynamics
     def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
-        s = np.asarray(s, float)
-        qx, qy, vx, vy = self._split(s)
-        xa_, xb_ = self.Pb @ qx
-        ya_, yb_ = self.Pb @ qy
-        vxa, vxb = self.Pb @ vx
-        vya, vyb = self.Pb @ vy
-        # the magnet forces and flux derivatives of the rigid plant at these bearing-plane
-        # motions (its derivative on a 21-entry view; the rigid accelerations are unused)
-        view = [s[0], xa_, ya_, xb_, yb_, s[self.ivz], vxa, vya, vxb, vyb] + \
-            list(s[self.ipsi]) + [s[-1]]
-        F, dpsi = self._magnets(view, v)
-        fz, fxa, fya, fxb, fyb = self.external(*F, xa_, ya_, vxa, vya, xb_, yb_, vxb, vyb, om)
-        m = self.m
-        gx, gy = self.mg[0] / m, self.mg[1] / m
-        fx = self.Pb.T @ np.array([fxa, fxb]) + self.gv * gx
-        fy = self.Pb.T @ np.array([fya, fyb]) + self.gv * gy
+        """ds/dt (``modal.modal_derivative``, with the backup bearing's contact forces of
+        the contact model at the magnet planes' motion)."""
+        c, q, load, loaded = self._rows()
+        Pb, gv, G, Kd, Cd = self._modal_rows()
+        pv = [0.0] * 10
+        modal_planes(s, Pb, self.nm, pv)
+        cs = sn = 0.0
         if self.me:
-            e = self.me / m
             th = s[-1] + self.phase
-            c, sn = cos(th), sin(th)
-            fx = fx + self.gv * e * (om * om * c + dom * sn)
-            fy = fy + self.gv * e * (om * om * sn - dom * c)
-        G, K, C = self.Gm, self.K, self.C
-        ax = fx - C @ vx - K @ qx - G @ (om * vy + dom * qy)
-        ay = fy - C @ vy - K @ qy + G @ (om * vx + dom * qx)
-        return np.concatenate([[s[self.ivz]], vx, vy, [(fz + self.mg[2]) / m], ax, ay, dpsi,
-                               [om]])
+            cs, sn = cos(th), sin(th)
+        con, contacted = _NO_CONTACT, False
+        if self.contact is not None:
+            con = self.contact.forces(pv[1], pv[2], pv[6], pv[7], pv[3], pv[4], pv[8], pv[9],
+                                      om)
+            contacted = True
+        d = [0.0] * self.n_states
+        modal_derivative(s, v, om, dom, cs, sn, c, q, load, loaded, con, contacted, Pb, gv, G,
+                         Kd, Cd, self.nm, pv, d)
+        return d
 
-    def _magnets(self, view, v):
-        """((fz, fxa, fya, fxb, fyb) [N], the ten flux rates [V]) of the five magnet pairs
-        at the bearing-plane view (model.plant, eq. (1) and psi' = v - R i)."""
-        kz, gz0, Lz, k2z, Rz, k, g0, Ll, k2, R = self._consts
-        forces, rates = [], []
-        for j in range(5):
-            kk, gg, LL, KK, RR = (kz, gz0, Lz, k2z, Rz) if j == 0 else (k, g0, Ll, k2, R)
-            f, i1, i2 = pair_from_flux(view[10 + 2 * j], view[11 + 2 * j], view[j], gg, LL, KK,
-                                       kk)
-            forces.append(f)
-            rates += [v[2 * j] - RR * i1, v[2 * j + 1] - RR * i2]
-        return forces, rates
+    def _modal_rows(self):
+        """``modal_args`` as lists (the Python steps')."""
+        if self._rows_py is None:
+            self._rows_py = tuple(a.tolist() for a in self.modal_args())
+        return self._rows_py
 
     def modal_args(self):
-        """(Pb, gvec, G, diag K, diag C): the modal matrices as the compiled kernels take
-        them (made once)."""
+        """(Pb, gvec, G, diag K, diag C): the modal matrices as model.modal takes them
+        (Pb and G flat, row by row; made once)."""
         if self._fargs is None:
-            self._fargs = (np.ascontiguousarray(self.Pb), np.ascontiguousarray(self.gv),
-                           np.ascontiguousarray(self.Gm), np.diag(self.K).copy(),
+            self._fargs = (self.flat['Pb'], np.ascontiguousarray(self.gv),
+                           np.ascontiguousarray(self.Gm).ravel(), np.diag(self.K).copy(),
                            np.diag(self.C).copy())
         return self._fargs
 
@@ -191,71 +176,27 @@ class FlexiblePlant(NonlinearPlant):
         for j in range(substeps):
             s = rk4(s, v, h, self._spins(t + j * h, h), c, q, load, loaded, Pb, gv, G, Kd,
                     Cd, self.nm)
-            c0, c1, c2 = project(s, self.nm, Pb, self.Pb_rigid_inv, self.c_a, self.c_r,
+            c0, c1, c2 = project(s, self.nm, Pb, self.flat['Pinv'], self.c_a, self.c_r,
                                  self.e, self.clamp)
             for i in self.open_coils:      # an open circuit carries no current
                 s[self.ipsi.start + i] = 0.0
             ca, cA, cB = ca or c0, cA or c1, cB or c2
         return [float(x) for x in s], (ca, cA, cB)
 
-    def step(self, s, t, v, dt, substeps=1):
-        if self.kernels is not None and self.contact is None:
-            return self._step_compiled(s, t, v, dt, substeps)
-        v = self.clip(v)
-        h = dt / substeps
-        s = np.asarray(s, float)
-        ca = cA = cB = False
-        for j in range(substeps):
-            (o0, d0), (o1, d1), (o2, d2) = self._spin_stages(t + j * h, h)
-            f = self.derivative
-            if self.contact is not None and self.contact.mounted:
-                s = self.contact.rk4(f, s, h, ((v, o0, d0), (v, o1, d1), (v, o2, d2)))
-            else:
-                k1 = f(s, v, o0, d0)
-                k2 = f(s + 0.5 * h * k1, v, o1, d1)
-                k3 = f(s + 0.5 * h * k2, v, o1, d1)
-                k4 = f(s + h * k3, v, o2, d2)
-                s = s + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-            s, c0, c1, c2 = self._contact_flex(s)
-            if self.contact is not None:
-                self.contact.after_substep(self._bearing_view(s), o2, h)
-            ca, cA, cB = ca or c0, cA or c1, cB or c2
-        return [float(x) for x in s], (ca, cA, cB)
-
-    def _contact_flex(self, s):
-        """Coil clamps and open coils as the rigid plant; the backup bearing at the
-        magnet planes: a bearing plane outside is put back by moving the rigid-body
-        modal coordinates (the bending shape kept)."""
-        ps = self.ipsi
-        if self.clamp:
-            s[ps] = np.maximum(s[ps], 0.0)
-        for j in self.open_coils:
-            s[ps.start + j] = 0.0
-        s[0], s[self.ivz], c0 = project_axial(s[0], s[self.ivz], self.c_a, self.e)
-        c = self.c_r if self.contact is None else self.c_hard
-        e = self.e if self.contact is None else 0.0
-        pos, vel = self.positions(s), self.velocities(s)
-        hit = []
-        new = list(pos), list(vel)
-        for i, k in ((1, 2), (3, 4)):
-            x, y, vx_, vy_, out = project_radial(pos[i], pos[k], vel[i], vel[k], c, e)
-            if out:
-                new[0][i], new[0][k], new[1][i], new[1][k] = x, y, vx_, vy_
-            hit.append(out)
-        if hit[0] or hit[1]:
-            nr = self.fe.n_rigid
-            for (ia, ib), (sl, vsl) in (((1, 3), (self.ix, self.ivx)),
-                                        ((2, 4), (self.iy, self.ivy))):
-                dq = self.Pb_rigid_inv @ np.array([new[0][ia] - pos[ia], new[0][ib] - pos[ib]])
-                dv = self.Pb_rigid_inv @ np.array([new[1][ia] - vel[ia], new[1][ib] - vel[ib]])
-                s[sl.start:sl.start + nr] += dq
-                s[vsl.start:vsl.start + nr] += dv
-            if self.contact is not None:
-                self.hard_stops += hit[0] + hit[1]
+    def _project(self, s):
+        """``NonlinearPlant._project`` at the magnet planes (``modal.modal_project``): a
+        bearing plane outside is put back by moving the rigid-body modal coordinates."""
+        Pb = self._modal_rows()[0]
+        pinv = self._lists['Pinv']
         if self.contact is None:
-            return s, c0, hit[0], hit[1]
-        p2, touching = self.positions(s), self.contact.touching
-        return s, c0, touching(0, p2[1], p2[2]) or hit[0], touching(1, p2[3], p2[4]) or hit[1]
+            c, e = self.c_r, self.e
+        else:
+            c, e = self.c_hard, 0.0
+        c0, c1, c2 = modal_project(s, self.nm, Pb, pinv, self.c_a, self.e, c, e, self.clamp,
+                                   [0.0] * 10)
+        for j in self.open_coils:          # an open circuit carries no current
+            s[self.ipsi.start + j] = 0.0
+        return self._touching(s, c0, c1, c2)
 
     def step_batch(self, S, t, V, dt, substeps=1):
         S = np.asarray(S, float)

@@ -26,12 +26,14 @@ import numpy as np
 from amb_ros.errors import require
 from amb_ros.model.linear import (RadialPlaneParams, axial_dimensionless,
                                   radial_plane_dimensionless)
-from amb_ros.model.magnet import MagnetPair, pair_from_flux
+from amb_ros.model.magnet import MagnetPair
+from amb_ros.model.integrate import rk4_combine, rk4_point
 from amb_ros.model.rigid import (Q_INV_JT, Q_INV_SPAN, Q_JP, Q_M, Q_ME, Q_MG_X, Q_MG_Y,
-                                 Q_MG_Z, Q_PHASE, Q_SA, Q_SB, rigid_derivative)
+                                 Q_MG_Z, Q_PHASE, Q_SA, Q_SB, coil_currents, rigid_derivative,
+                                 rigid_project)
 from amb_ros.model.rotor import RotorParams, SpinProfile
-from amb_ros.model.touchdown import (ContactModel, ContactState, TouchdownBearing, project_axial,
-                                     project_axial_array, project_radial, project_radial_array)
+from amb_ros.model.touchdown import (ContactModel, ContactState, TouchdownBearing,
+                                     project_axial_array, project_radial_array)
 
 G_STD = 9.80665
 N_STATES = 21
@@ -178,7 +180,7 @@ class NonlinearPlant:
         for j in range(substeps):
             x = rk4(np.array(s, dtype=float), v, h, self._spins(t + j * h, h), c, q, load,
                     loaded)
-            s, c0, c1, c2 = self._contact(x.tolist())
+            s, c0, c1, c2 = self._project(x.tolist())
             ca, cA, cB = ca or c0, cA or c1, cB or c2
         return s, (ca, cA, cB)
 
@@ -293,13 +295,9 @@ class NonlinearPlant:
         return np.array([1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
 
     def currents(self, s):
-        """Coil currents (z+, z-, xa+, ..., yb-) [A] (``magnet.pair_from_flux``)."""
-        kz, gz0, Lz, k2z, _, k, g0, Ll, k2, _ = self._consts
-        _, i1, i2 = pair_from_flux(s[10], s[11], s[0], gz0, Lz, k2z, kz)
-        out = [i1, i2]
-        for j in range(1, 5):
-            _, i1, i2 = pair_from_flux(s[10 + 2 * j], s[11 + 2 * j], s[j], g0, Ll, k2, k)
-            out += [i1, i2]
+        """Coil currents (z+, z-, xa+, ..., yb-) [A] (``rigid.coil_currents``)."""
+        out = [0.0] * 10
+        coil_currents(s, s, 10, self._rows()[0], out, 0)
         return out
 
     def clip(self, v):
@@ -338,16 +336,20 @@ class NonlinearPlant:
         return fz, fxa, fya, fxb, fyb
 
     def _rk4(self, s, v, t0, h, cos, sin):
-        """One RK4 sub-step of length h from t0 (lists of floats or of arrays)."""
+        """One RK4 sub-step of length h from t0 (``model.integrate``; lists of floats or
+        of arrays)."""
         f = self.derivative
         (om0, dom0), (om1, dom1), (om2, dom2) = self._spin_stages(t0, h)
+        x = list(s)
         k1 = f(s, v, om0, dom0, cos, sin)
-        k2 = f([a + 0.5 * h * b for a, b in zip(s, k1)], v, om1, dom1, cos, sin)
-        k3 = f([a + 0.5 * h * b for a, b in zip(s, k2)], v, om1, dom1, cos, sin)
-        k4 = f([a + h * b for a, b in zip(s, k3)], v, om2, dom2, cos, sin)
-        h6 = h / 6.0
-        return [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                for a, b1, b2, b3, b4 in zip(s, k1, k2, k3, k4)]
+        rk4_point(s, k1, 0.5 * h, x)
+        k2 = f(x, v, om1, dom1, cos, sin)
+        rk4_point(s, k2, 0.5 * h, x)
+        k3 = f(x, v, om1, dom1, cos, sin)
+        rk4_point(s, k3, h, x)
+        k4 = f(x, v, om2, dom2, cos, sin)
+        rk4_combine(s, k1, k2, k3, k4, h, x)
+        return x
 
     def _rk4_mounted(self, s, v, t0, h):
         """``_rk4`` with the backup bearings' housings on their mounts integrated along
@@ -365,37 +367,44 @@ class NonlinearPlant:
             return self._step_compiled(s, t, v, dt, substeps)
         v = self.clip(v)
         h = dt / substeps
+        s = [float(x) for x in s]
         ca = cA = cB = False
         mounted = self.contact is not None and self.contact.mounted
         for j in range(substeps):
             x = self._rk4_mounted(s, v, t + j * h, h) if mounted else \
                 self._rk4(s, v, t + j * h, h, math.cos, math.sin)
-            s, c0, c1, c2 = self._contact(x)
+            s, c0, c1, c2 = self._project(x)
             if self.contact is not None:
                 om = self.p.spin.at(t + (j + 1) * h)[0] if self.p.spin.speed > 0 else 0.0
-                self.contact.after_substep(s, om, h)
+                self.contact.after_substep(self._bearing_view(s), om, h)
             ca, cA, cB = ca or c0, cA or c1, cB or c2
         return s, (ca, cA, cB)
 
-    def _contact(self, s):
-        cr, e = self.c_r, self.e
-        if self.clamp:
-            for j in range(10, 20):
-                if s[j] < 0.0:
-                    s[j] = 0.0
+    def _bearing_view(self, s):
+        """The 21-entry rigid-rotor view of a state (what the contact model reads)."""
+        return s
+
+    def _project(self, s):
+        """The backup bearing on the state after a sub-step, the open coils' fluxes
+        zeroed: (s, axial, A, B contact). Without the contact model the projection
+        with the configured restitution; with it, the hard stops (restitution 0) and
+        the contact model's own touching."""
+        if self.contact is None:
+            c0, c1, c2 = rigid_project(s, self.c_a, self.e, self.c_r, self.e, self.clamp)
+        else:
+            c0, c1, c2 = rigid_project(s, self.c_a, self.e, self.c_hard, 0.0, self.clamp)
         for j in self.open_coils:
             s[10 + j] = 0.0                # an open circuit carries no current
-        s[0], s[5], c0 = project_axial(s[0], s[5], self.c_a, e)
+        return self._touching(s, c0, c1, c2)
+
+    def _touching(self, s, c0, c1, c2):
+        """(s, axial, A, B contact): the hard stops counted and the contact model's own
+        touching at the bearing planes (as they are without the contact model)."""
         if self.contact is None:
-            s[1], s[2], s[6], s[7], c1 = project_radial(s[1], s[2], s[6], s[7], cr, e)
-            s[3], s[4], s[8], s[9], c2 = project_radial(s[3], s[4], s[8], s[9], cr, e)
             return s, c0, c1, c2
-        ch = self.c_hard
-        s[1], s[2], s[6], s[7], h1 = project_radial(s[1], s[2], s[6], s[7], ch, 0.0)
-        s[3], s[4], s[8], s[9], h2 = project_radial(s[3], s[4], s[8], s[9], ch, 0.0)
-        self.hard_stops += h1 + h2
-        touching = self.contact.touching
-        return s, c0, touching(0, s[1], s[2]) or h1, touching(1, s[3], s[4]) or h2
+        self.hard_stops += c1 + c2
+        p, touching = self.positions(s), self.contact.touching
+        return s, c0, touching(0, p[1], p[2]) or c1, touching(1, p[3], p[4]) or c2
 
     def step_batch(self, S, t, V, dt, substeps=1):
         """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n,

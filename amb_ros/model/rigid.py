@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from amb_ros.jit import Row, jitable
 from amb_ros.model.magnet import pair_from_flux
+from amb_ros.model.touchdown import project_axial, project_radial
 
 # The rigid rotor's constants as two rows, fields named once (the compiled kernels take
 # them as they are): each magnet pair's (k, gap, L_leak, 2k, R), the axial pair's first
@@ -74,3 +75,33 @@ def rigid_derivative(s: Row, v: Row, om: float, dom: float, cs: float, sn: float
     d[16], d[17] = v[6] - R * ixb1, v[7] - R * ixb2
     d[18], d[19] = v[8] - R * iyb1, v[9] - R * iyb2
     d[20] = om
+
+
+@jitable
+def coil_currents(s: Row, pos: Row, po: int, c: Row, out: Row, o: int) -> None:
+    """The ten coil currents (z+, z-, xa+, ..., yb-) [A] into out[o:o + 10], from the
+    flux linkages s[po:po + 10] at the bearing planes' positions ``pos`` (z, xa, ya, xb,
+    yb) (``magnet.pair_from_flux``; either rotor: c its constant row)."""
+    for j in range(5):
+        b = C_AXIAL if j == 0 else C_RADIAL
+        _, out[o + 2 * j], out[o + 2 * j + 1] = pair_from_flux(
+            s[po + 2 * j], s[po + 2 * j + 1], pos[j], c[b + C_GAP], c[b + C_L_LEAK],
+            c[b + C_K2], c[b + C_K])
+
+
+@jitable
+def rigid_project(s: Row, c_a: float, e_a: float, c_r: float, e_r: float,
+                  clamp: bool) -> tuple:
+    """The backup bearing as a projection, in place on the rigid rotor's state: the coil
+    clamps (flux linkages >= 0, when ``clamp``: a two-quadrant amplifier), the axial
+    stop (``touchdown.project_axial``, clearance c_a, restitution e_a) and each bearing
+    plane inside the radial clearance c_r (``touchdown.project_radial``). Returns
+    (axial, A, B) contact."""
+    if clamp:
+        for j in range(10, 20):
+            if s[j] < 0.0:
+                s[j] = 0.0
+    s[0], s[5], c0 = project_axial(s[0], s[5], c_a, e_a)
+    s[1], s[2], s[6], s[7], c1 = project_radial(s[1], s[2], s[6], s[7], c_r, e_r)
+    s[3], s[4], s[8], s[9], c2 = project_radial(s[3], s[4], s[8], s[9], c_r, e_r)
+    return c0, c1, c2

@@ -174,34 +174,35 @@ class ContactState:
                                            for j in range(4)]
 
     def rk4(self, f, s, h, stages):
-        """One RK4 sub-step of the rotor's state s (a list, or an array; its derivative
-        f(s, *stage)) together with the housings on their mounts; stages: the arguments
-        at t0, t0 + h/2 and t0 + h. Returns the rotor's new state (of s's kind); the
+        """One RK4 sub-step (``model.integrate``) of the rotor's state s (a list; its
+        derivative f(s, *stage)) together with the housings on their mounts; stages: the
+        arguments at t0, t0 + h/2 and t0 + h. Returns the rotor's new state; the
         housings' is kept here."""
-        def axl(a, b, c):
-            return [x + c * y for x, y in zip(a, b)]
-        if isinstance(s, list):
-            ax = axl
-        else:
-            def ax(a, b, c):
-                return a + c * b
+        from amb_ros.model.integrate import rk4_combine, rk4_point
 
         def g(y, u, a):
             self.stage = u
             d = f(y, *a)                      # forces() at this stage
             return d, self.mount_rate()
         u0 = self.u
+        x, w = list(s), list(u0)
         d1, m1 = g(s, u0, stages[0])
-        d2, m2 = g(ax(s, d1, 0.5 * h), axl(u0, m1, 0.5 * h), stages[1])
-        d3, m3 = g(ax(s, d2, 0.5 * h), axl(u0, m2, 0.5 * h), stages[1])
-        d4, m4 = g(ax(s, d3, h), axl(u0, m3, h), stages[2])
-        h6 = h / 6.0
-        self.u = self.stage = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                               for a, b1, b2, b3, b4 in zip(u0, m1, m2, m3, m4)]
-        if isinstance(s, list):
-            return [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-                    for a, b1, b2, b3, b4 in zip(s, d1, d2, d3, d4)]
-        return s + h6 * (d1 + 2.0 * (d2 + d3) + d4)
+        rk4_point(s, d1, 0.5 * h, x)
+        rk4_point(u0, m1, 0.5 * h, w)
+        d2, m2 = g(x, w, stages[1])
+        x, w = list(s), list(u0)
+        rk4_point(s, d2, 0.5 * h, x)
+        rk4_point(u0, m2, 0.5 * h, w)
+        d3, m3 = g(x, w, stages[1])
+        x, w = list(s), list(u0)
+        rk4_point(s, d3, h, x)
+        rk4_point(u0, m3, h, w)
+        d4, m4 = g(x, w, stages[2])
+        u = list(u0)
+        rk4_combine(u0, m1, m2, m3, m4, h, u)
+        self.u = self.stage = u
+        rk4_combine(s, d1, d2, d3, d4, h, x)
+        return x
 
     def touching(self, j, x, y):
         """True if the shaft at bearing j is past the clearance of its race."""
