@@ -52,12 +52,13 @@ def quiet_start(name):
 
 
 def start(name, argv=None):
-    """Run executable ``name`` of executables.TARGETS; its exit code."""
+    """Run executable ``name`` of executables.TARGETS (or a ``module:function`` target:
+    a node registered from elsewhere); its exit code."""
     quiet_start(name)
     if sys.flags.no_site:               # the bootstrap's launchers: python -S
         import site
         site.main()
-    target = TARGETS[ALIASES.get(name, name)]
+    target = name if ':' in name else TARGETS[ALIASES.get(name, name)]
     mod, func = target.split(':')
     import importlib
     main = getattr(importlib.import_module(mod), func)

@@ -73,7 +73,7 @@ class NodeSpec:
         return getattr(importlib.import_module(self.module), self.cls)
 
 
-NODES = (
+NODES = [
     NodeSpec('plant', 'amb_ros.nodes.plant', 'Plant', 'main', 'PLANT',
              'integrates the rotor, the magnets, the coils and the backup bearing; owns the '
              'clock and the step (lockstep)', rank=5),
@@ -96,15 +96,58 @@ NODES = (
              'a Foxglove WebSocket server (Foxglove SDK) of the contract topics, the stepped '
              'ones decimated to `rate` per second of sim time', rank=0, child=False,
              join='--foxglove'),
-)
+]
 # executables that are not nodes of the stack: name -> module:function
 TOOLS = {'hello': 'amb_ros.nodes.hello:main', 'analyze': 'amb_ros.cli.analyze:main',
          'run': 'amb_ros.cli.run:main'}
-NODE_NAMES = tuple(n.name for n in NODES)
-NODE = {n.name: n for n in NODES}
-BUILD_ORDER = tuple(sorted(NODE_NAMES, key=lambda n: NODE[n].rank))
-# the nodes a stack has unless an option leaves them out (not those an option adds)
-STACK = tuple(n for n in BUILD_ORDER if not NODE[n].join)
+# Derived from NODES, kept in step in place by ``register`` (a module that imported
+# them sees a registered node too): names, by name, the in-process build order (the
+# plant last), the nodes a stack has unless an option leaves them out (not those an
+# option adds), and the nodes of --processes (one child each)
+NODE_NAMES, NODE, BUILD_ORDER, STACK, PROCESS_NODES = [], {}, [], [], []
+_FOLLOWERS = []              # functions of other tables to call after a change (params)
+
+
+def _derive():
+    NODE_NAMES[:] = [n.name for n in NODES]
+    NODE.clear()
+    NODE.update((n.name, n) for n in NODES)
+    BUILD_ORDER[:] = sorted(NODE_NAMES, key=lambda n: NODE[n].rank)
+    STACK[:] = [n for n in BUILD_ORDER if not NODE[n].join]
+    PROCESS_NODES[:] = [n.name for n in NODES if n.child and not n.join]
+    for f in _FOLLOWERS:
+        f()
+
+
+def follow(f):
+    """Call ``f()`` now and after every change of the registry (a table derived from
+    NODES elsewhere: ``params``' sections and schemas)."""
+    _FOLLOWERS.append(f)
+    f()
+
+
+class register:
+    """Add ``spec`` to the stack's registry: every table derived from it (the stacks
+    and their options, --processes, the listener count, the params-file sections)
+    follows. ``spec.schema`` names its own parameters: an attribute of
+    ``amb_ros.params`` or ``module:ATTR``. Used as a context manager (a test's
+    throwaway node), it is taken out again on leaving."""
+
+    def __init__(self, spec):
+        if spec.name in NODE or spec.name in TOOLS:
+            raise ValueError('node %s: the name is taken (%s)' % (
+                spec.name, ', '.join(list(NODE) + list(TOOLS))))
+        self.spec = spec
+        NODES.append(spec)
+        _derive()
+
+    def __enter__(self):
+        return self.spec
+
+    def __exit__(self, *exc):
+        NODES.remove(self.spec)
+        _derive()
+        return False
 
 
 def left_out(no_monitor=False, no_record=False):
@@ -204,6 +247,7 @@ def _check():
             raise ValueError('a %s appears twice in the registry' % what)
 
 
+_derive()
 _check()
 
 

@@ -8,12 +8,13 @@ finite range: NaN and inf are refused everywhere (``config.Schema``).
 """
 from amb_ros.config import Schema
 from amb_ros.interfaces import NODES as _REGISTRY, RECORDED, TOPICS as _TOPICS
+from amb_ros.interfaces import follow as _follow_registry
 from amb_ros.model.channels import AXES
 from amb_ros.model import faults as _faults
 from amb_ros.model.plant import G_STD
 
 _CONTRACT = RECORDED
-NODES = tuple(n.name for n in _REGISTRY)       # the params-file sections, in order
+NODES = []                  # the params-file sections, in order (the registry's, _follow)
 MODELS = ('nonlinear', 'voronkov_linear')
 LAWS = ('three_loop', 'cascade', 'pid', 'voronkov', 'lti')
 
@@ -563,8 +564,32 @@ FOXGLOVE.add('topics', list(_VIEWED), 'topics served (relative: in the node name
              allowed='distinct contract topics: ' + ', '.join(_VIEWABLE))
 
 # each node's own parameters (the registry names the schema), and with the shared ones
-OWN_SCHEMAS = {n.name: globals()[n.schema] for n in _REGISTRY}
-NODE_SCHEMAS = {name: SHARED.merged(own) for name, own in OWN_SCHEMAS.items()}
+OWN_SCHEMAS, NODE_SCHEMAS = {}, {}
+
+
+def own_schema(spec):
+    """The Schema a registry entry names: an attribute of this module, or
+    ``module:ATTR`` (a node registered from elsewhere)."""
+    if ':' in spec.schema:
+        import importlib
+        mod, attr = spec.schema.split(':')
+        return getattr(importlib.import_module(mod), attr)
+    return globals()[spec.schema]
+
+
+def _follow():
+    """The sections and schemas of the registry's nodes (interfaces.follow: again after
+    interfaces.register)."""
+    NODES[:] = [n.name for n in _REGISTRY]
+    for n in _REGISTRY:
+        if n.name not in OWN_SCHEMAS:
+            OWN_SCHEMAS[n.name] = own_schema(n)
+            NODE_SCHEMAS[n.name] = SHARED.merged(OWN_SCHEMAS[n.name])
+    for name in set(OWN_SCHEMAS) - set(NODES):
+        del OWN_SCHEMAS[name], NODE_SCHEMAS[name]
+
+
+_follow_registry(_follow)
 
 
 def node_section(name, values):

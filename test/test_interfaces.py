@@ -14,7 +14,7 @@ DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
 
 def test_every_node_and_topic_derives_from_the_registry():
     from amb_ros import executables, params
-    assert params.NODES == tuple(n.name for n in NODES)
+    assert params.NODES == [n.name for n in NODES]
     assert set(params.NODE_SCHEMAS) == set(NODE)
     assert {k: v for k, v in executables.TARGETS.items() if k in NODE} == {
         n.name: n.target for n in NODES}

@@ -3,8 +3,6 @@ reference: both bit for bit (one source: model.rigid, model.modal, model.integra
 import math
 import os
 
-import numpy as np
-import pytest
 
 from amb_ros.model import kernels
 from amb_ros.stack import build_plant, load_stack

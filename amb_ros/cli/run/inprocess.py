@@ -10,9 +10,13 @@ from amb_ros.cli.run.graph import node_args
 
 STATE_TOPIC = '/' + NAMES['state']           # the end of its resolved name, in any namespace
 
-# whose fault is reported first: the plant's (it ends the run), then the bag's
-FAULT_ORDER = ('plant', 'recorder') + tuple(n for n in BUILD_ORDER
-                                            if n not in ('plant', 'recorder'))
+
+
+def fault_order():
+    """Whose fault is reported first: the plant's (it ends the run), then the bag's, then
+    the others' in the registry's order."""
+    return ('plant', 'recorder') + tuple(n for n in BUILD_ORDER
+                                         if n not in ('plant', 'recorder'))
 
 
 class Progress:
@@ -128,7 +132,7 @@ class InProcessStack:
 
     def fault(self):
         """The first fault any node reports (the plant's first), else None."""
-        for n in FAULT_ORDER:
+        for n in fault_order():
             f = getattr(self.nodes.get(n), 'fault', None)
             if f:
                 return f

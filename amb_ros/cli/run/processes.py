@@ -8,13 +8,12 @@ import time
 from pathlib import Path
 
 from amb_ros.entry import command, signals_blocked
-from amb_ros.interfaces import BY_NAME, NAMES, NODE, NODES, left_out
+from amb_ros.executables import TARGETS
+from amb_ros.interfaces import BY_NAME, NAMES, NODE, NODES, PROCESS_NODES, left_out
 from amb_ros.cli.run.common import params_file
 from amb_ros.cli.run.graph import node_args
 from amb_ros.cli.run.inprocess import drain_recorder
 
-# the nodes of --processes, one child each (amb_ros.entry: quiet on a signal at any time)
-PROCESS_NODES = tuple(n.name for n in NODES if n.child and not n.join)
 
 
 def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/', join=()):
@@ -74,7 +73,9 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
                 ex.add_node(here[-1])
 
         def start(n):
-            cmd = command(n, with_parent=True) + node_args(namespace) + [
+            # a node registered from elsewhere runs its target (module:function)
+            cmd = command(n if n in TARGETS else NODE[n].target,
+                          with_parent=True) + node_args(namespace) + [
                 '--params-file', str(path)]
             log = open(Path(run_dir) / ('%s.log' % n), 'w')
             with signals_blocked():     # quiet even in the child's interpreter start-up

@@ -1,0 +1,43 @@
+"""A throwaway node for test_interfaces_register: counts the plant's state messages and
+writes the count to ``marker`` when it is destroyed (no amb_ros base class: what a
+user's own node added to the stack would be)."""
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from amb_ros.config import Schema
+from amb_ros.interfaces import NAMES
+from amb_ros.nodes.common import QOS
+
+SCHEMA = Schema()
+SCHEMA.add('marker', '', 'file the count of state messages is written to')
+
+
+class Counter(Node):
+    def __init__(self, **kw):
+        super().__init__('counter', **kw)
+        self.marker = self.declare_parameter('marker', '').value
+        self.count = 0
+        self.create_subscription(JointState, NAMES['state'], self._take, QOS)
+
+    def _take(self, msg):
+        self.count += 1
+
+    def destroy_node(self):
+        if self.marker:
+            with open(self.marker, 'w') as f:
+                f.write(str(self.count))
+        return super().destroy_node()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = Counter()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
