@@ -227,3 +227,34 @@ def test_the_papers_loop_does_not_survive_a_lift_off_on_its_own_coils():
     assert first_free > 0                               # it did leave the bearing ...
     assert c[first_free:].any()                         # ... and came back to it
     assert np.mean(np.abs(out['voltages'][-2000:, 2] - 30.0) > 29.9) > 0.3   # bang-bang
+
+
+@pytest.mark.parametrize('law, key', [('cascade', 'cascade.Ki'), ('pid', 'pid.Ki')])
+def test_a_law_without_integral_is_judged_by_what_reaches_the_rotor(law, key):
+    """Ki = 0 (a PD): the integrator nothing reads leaves the linear form, so its pole at
+    1 does not make the acceptance call a stable loop marginal; the form still gives
+    the law's own output for any error history (checked against its step)."""
+    import os
+
+    from amb_ros.stack import build_law, load_stack
+    from amb_ros.stack.acceptance import check_stability
+    cfg = load_stack(os.path.join(os.path.dirname(__file__), '..', 'config', 'default.yaml'),
+                     check_gains=False)
+    p = dict(cfg['axial_controller'], law=law)
+    p[key] = 0.0
+    full = build_law(dict(p, **{key: 1.0}), True).linear_form()
+    lf = build_law(p, True).linear_form()
+    assert lf.n == full.n - 1 and np.max(np.abs(np.linalg.eigvals(lf.A))) < 1.0
+    assert check_stability(p, True) < 1.0     # the floor: the loop is stable (its
+    # margin is judged apart: the default's pid gains without Ki are in zone D)
+    # the reduced form against the law's own step (no saturation: tiny errors)
+    ax = build_law(p, True).axes[0]
+    ax.ramp.reset()
+    z = np.zeros(lf.n)
+    rng = np.random.default_rng(1)
+    dv0 = ax.step(ax.setpoint)[0]               # the first step: no derivative kick
+    for e in rng.normal(0.0, 1e-10, 30):
+        got = ax.step(ax.setpoint + e)[0] - dv0
+        y = float(lf.C[0] @ z + lf.D[0, 0] * e)
+        z = lf.A @ z + lf.B[:, 0] * e
+        assert got == pytest.approx(y, abs=1e-9)

@@ -117,7 +117,9 @@ def cascade_linear(gains: CascadeGains, tau: float,
                    dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A, B, C, D) of ``cascade_update`` without saturation and quantisation, from the
     error e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): the update itself
-    applied to the unit vectors (the sampled-loop and sensitivity analyses use it)."""
+    applied to the unit vectors (the sampled-loop analyses use it as it is, four states
+    whatever the gains; the law's ``linear_form`` drops the unread ones,
+    ``drop_unread_states``)."""
     G = cascade_constants(gains, tau, dt)
 
     def update(z, e):
@@ -131,6 +133,24 @@ def cascade_linear(gains: CascadeGains, tau: float,
     zB, dD = update(np.zeros(4), 1.0)
     return (np.column_stack([c[0] for c in cols]), zB[:, None],
             np.array([[c[1] for c in cols]]), np.array([[dD]]))
+
+
+def drop_unread_states(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C, D) without the states that no output and no other state reads (removed
+    one at a time: one left out may have been the only reader of another). The
+    integrator of a law with Ki = 0, a PD: kept, its pole at 1 would make the
+    acceptance judge a stable loop marginal although nothing it does reaches the
+    rotor."""
+    keep = list(range(A.shape[0]))
+    while True:
+        unread = [j for j in keep if C[0, j] == 0.0 and
+                  all(A[i, j] == 0.0 for i in keep if i != j)]
+        if not unread:
+            break
+        keep.remove(unread[0])
+    ix = np.array(keep, dtype=int)
+    return A[np.ix_(ix, ix)], B[ix], C[:, ix], D
 
 
 def three_loop_gains(k_pwm: float, U: float, k_os: float, k_pd: float, T_pd: float, k_p: float,

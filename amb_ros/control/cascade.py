@@ -127,8 +127,9 @@ class CascadeAxis:
     def linear_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law without saturation and quantisation, from the error
         e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): ``step``'s own update
-        applied to unit vectors (``analysis.cascade.cascade_linear``)."""
-        return _c.cascade_linear(self.gains, self.tau, self.dt)
+        applied to unit vectors (``analysis.cascade.cascade_linear``), less the states
+        nothing reads (the integrator when Ki = 0: ``drop_unread_states``)."""
+        return _c.drop_unread_states(*_c.cascade_linear(self.gains, self.tau, self.dt))
 
     def reset(self):
         self.ramp.reset()
