@@ -76,7 +76,7 @@ class Controller(Node):
             inboxes.append(self.in_key)
         self.companions = [c for c in (self.cur_companion, self.key_companion) if c is not None]
         self.health = InputHealth(self, inboxes)
-        self.margin_sent = False
+        self.margin_reports = 0
         wall_timer(self, 1.0, self.report_margin)
         if self.st.injection is not None:
             self.pub_inj = self.create_publisher(JointState, TOPICS['injection'], QOS)
@@ -105,12 +105,14 @@ class Controller(Node):
     saturated_steps = property(lambda self: self.st.saturated_steps)
 
     def report_margin(self):
-        """The computed ISO 14839-3 margin per axis on diagnostics (``amb_ros/<node>/margin``),
-        once after start and after every accepted gain change."""
-        if self.margin_sent or not self.margins:
+        """The computed ISO 14839-3 margin per axis on diagnostics (``amb_ros/<node>/margin``)
+        after start and after every accepted gain change: at the first step it answers and
+        once more at the wall timer (a reader in another process may have matched only
+        since)."""
+        if self.margin_reports >= 2 or not self.margins:
             return
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        self.margin_sent = True
+        self.margin_reports += 1
         worst = max(self.margins, key=lambda m: m.get('peak', 0.0))
         lvl = {'A': DiagnosticStatus.OK, 'B': DiagnosticStatus.OK, 'C': DiagnosticStatus.WARN}
         st = DiagnosticStatus(level=lvl.get(worst.get('zone'), DiagnosticStatus.ERROR),
@@ -188,7 +190,7 @@ class Controller(Node):
         """The accepted gains or lti coefficients of ``new`` in force (loop thread)."""
         self._warn_refused(refusals)
         self.st.new_law(new, stability, peak, details)
-        self.margin_sent = False
+        self.margin_reports = 0
 
     def on_current(self, raw):
         kind, cm = self.in_cur.admit(raw)
@@ -282,6 +284,8 @@ class Controller(Node):
             return
         if out.voltages is not None:
             self._send(ns, out.voltages)
+        if not self.margin_reports:         # at once: a short run on a fast machine ends
+            self.report_margin()            # before the wall timer fires
 
     def _send(self, ns, v):
         self.gate.last = ns
