@@ -1,7 +1,8 @@
 """amb-run under forged messages from a foreign publisher that joins after the run has
 begun (real rclpy, real DDS, a separate process as an attacker's would be): each class
 that every node refuses (out of range, stale, future, not finite, wrong shape, a replay
-of the stack's own message), once and as a burst of 300 on every stepped topic, leaves
+of the stack's own message), once and as a burst of 300 on every stepped topic (30 per
+tick of the stack's clock: what DDS delivers between two processes in a run), leaves
 the verdict alone: result OK, exit 0, every step of the stack's own stream in the bag,
 the foreign messages counted by kind on their own line. The recorder tells them apart
 by what the stack published (one process) or by the publisher's GID (``--processes``).
@@ -16,11 +17,12 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from amb_ros.bag import Foreign, read_bag, stamp_of
 from amb_ros.cdr import JointStateCodec
-from amb_ros.interfaces import JUDGED, TOPICS
+from amb_ros.interfaces import JUDGED, NAMES, TOPICS
 from amb_ros.nodes.common import QOS
 from amb_ros.nodes.tap import hidden_subscription
 from amb_ros.cli.run.common import default_config
@@ -28,6 +30,7 @@ from amb_ros.cli.run.common import default_config
 DT_NS = 100_000                      # the default config's step
 STEPS = 6000                         # --duration 0.6
 SINGLE_AT, BURST_AT, BURST = 1500, 3000, 300
+CHUNK = 30                           # forgeries of a burst per tick of the stack's clock
 STEPPED = {t.name: t.names for t in TOPICS if t.stepped}
 LATEST = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                     reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -55,6 +58,20 @@ def _forge(kind, names, k, real):
     raise ValueError(kind)
 
 
+def _stack_moved_on(run, clock):
+    """Wait until the stack's sim clock (which the forger does not forge) ticks again, or
+    the run ends. The burst goes out CHUNK messages per tick (every clock_every steps):
+    all 2,100 at once arrive faster than the stack's process takes messages from other
+    processes, and DDS repairs what it lost only at the writer's next heartbeat, after a
+    run on a fast machine has ended (seen: 1 of 301 copies recorded)."""
+    while run.poll() is None:
+        if clock.handle.take_message(Clock, True) is not None:
+            while clock.handle.take_message(Clock, True) is not None:
+                pass
+            return
+        time.sleep(0.0005)
+
+
 def run_forged(tmp_path, ns, kinds, processes=False):
     """amb-run for 0.6 s under namespace ``ns``; once its state passes step SINGLE_AT,
     one forgery of each of ``kinds`` on every stepped topic, past BURST_AT a burst of
@@ -80,6 +97,7 @@ def run_forged(tmp_path, ns, kinds, processes=False):
         # the latest message of each stepped topic, taken without an executor from a
         # reader of depth 1: the forger keeps up with the loop however slow it is
         subs = {t: hidden_subscription(node, JointState, t, LATEST) for t in STEPPED}
+        clock = hidden_subscription(node, Clock, NAMES['clock'], LATEST)
         pubs = {}            # made once the plant is up: the start's check would refuse them
         stage = 0
         while run.poll() is None:
@@ -99,9 +117,11 @@ def run_forged(tmp_path, ns, kinds, processes=False):
             k = stamp_of(seen['amb/rotor/state']) // DT_NS
             if stage < 2 and k >= (SINGLE_AT, BURST_AT)[stage]:
                 for t, names in STEPPED.items():
-                    for kind in (kinds if stage == 0 else [kinds[0]] * BURST):
+                    for j, kind in enumerate(kinds if stage == 0 else [kinds[0]] * BURST):
                         pubs[t].publish(_forge(kind, names, k, seen[t]))
                         sent[t] += 1
+                        if j % CHUNK == CHUNK - 1:
+                            _stack_moved_on(run, clock)
                 stage += 1
         out, err = run.communicate(timeout=300)
     finally:
