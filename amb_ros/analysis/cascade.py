@@ -110,6 +110,16 @@ def put_gains(G: Row, gains: CascadeGains) -> None:
     G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = gains.Kp, gains.Ki, gains.Kd, gains.Kdd
 
 
+@jitable
+def retune(A: Row, G: Row, Kp: float, Ki: float, Kd: float, Kdd: float) -> None:
+    """New gains in the loop without a bump in the integral term: the integral ``w`` is
+    rescaled so that Ki w is unchanged where both the old and the new Ki are > 0 (a
+    scheduled law, ``control.schedule``; a live set writes ``put_gains`` alone)."""
+    if G[G_KI] > 0.0 and Ki > 0.0:
+        A[A_W] = A[A_W] * (G[G_KI] / Ki)
+    G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = Kp, Ki, Kd, Kdd
+
+
 LINEAR_STATE = (A_E_PREV, A_D1, A_D2, A_W)     # what the law carries from step to step
 
 

@@ -65,16 +65,23 @@ def first_lost(rows, limit):
     return None
 
 
-def speed_map_plot(path, rows, limits=ZONE_LIMITS, title=None):
+def speed_map_plot(path, rows, limits=ZONE_LIMITS, title=None, others=None):
     """``path`` (PNG): each axis's peak |S| over the speed [rpm] on the ISO 14839-3 zone
-    bands (A green, B yellow, C orange, D red); an unstable loop as a cross at the top."""
+    bands (A green, B yellow, C orange, D red); an unstable loop as a cross at the top.
+    ``others`` ({label: rows} at the same speeds): each one's worst axis, dashed (a
+    scheduled law's own gains at every speed)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     m = speed_map(rows)
     rpm = np.array([r['speed_rad_s'] for r in rows]) * RPM
+    extra = {label: np.array([worst(r['axes'])['peak'] if worst(r['axes'])['stable']
+                              else math.inf for r in rs], dtype=float)
+             for label, rs in (others or {}).items()}
     finite = [p for a in m.values() for p in a['peak'] if math.isfinite(p)]
-    top = max([limits[2] * 1.2] + [1.1 * p for p in finite])
+    finite += [p for e in extra.values() for p in e if math.isfinite(p)]
+    # up to twice the zone D boundary: a peak beyond runs off the top, as it leaves zone D
+    top = min(max([limits[2] * 1.2] + [1.1 * p for p in finite]), 2.0 * limits[2])
     fig, ax = plt.subplots(figsize=(9, 4.5))
     edges = [1.0] + list(limits) + [top]
     for z, lo, hi, c in zip('ABCD', edges[:-1], edges[1:],
@@ -88,12 +95,18 @@ def speed_map_plot(path, rows, limits=ZONE_LIMITS, title=None):
         ax.plot(rpm[ok], p[ok], 'o-', ms=3, lw=1, color='C%d' % j, label=axis)
         if (~ok).any():
             ax.plot(rpm[~ok], np.full((~ok).sum(), top * 0.97), 'x', ms=8, color='C%d' % j)
+    for j, (label, p) in enumerate(extra.items()):
+        ok = np.isfinite(p)
+        ax.plot(rpm[ok], p[ok], '--', lw=1.5, color='k', alpha=0.7 - 0.2 * j,
+                label=label + ' (worst axis)')
+        if (~ok).any():
+            ax.plot(rpm[~ok], np.full((~ok).sum(), top * 0.97), 'x', ms=8, color='k')
     ax.set_ylim(1.0, top)
     ax.set_xlabel('spin speed [rpm]')
     ax.set_ylabel('peak |S| (x: unstable)')
     ax.set_title(title or 'peak sensitivity over the speed range (ISO 14839-3)')
     ax.grid(alpha=0.3)
-    ax.legend(ncol=5, fontsize=8, loc='lower right')
+    ax.legend(ncol=3, fontsize=8, loc='upper left')
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -124,6 +124,12 @@ class CascadeAxis:
         self.gains = gains
         _c.put_gains(self.G, gains)
 
+    def retune(self, gains: CascadeGains) -> None:
+        """``set_gains`` in the running loop, the integral term carried across
+        (``analysis.cascade.retune``: a scheduled law)."""
+        self.gains = gains
+        _c.retune(self.A, self.G, gains.Kp, gains.Ki, gains.Kd, gains.Kdd)
+
     def linear_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of the law without saturation and quantisation, from the error
         e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): ``step``'s own update

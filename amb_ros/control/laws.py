@@ -25,7 +25,8 @@ class Law:
     axes move to (ramped where the law ramps); ``linear_form()``, the law as an
     ``analysis.sensitivity.Discrete`` from its axes' positions, or None where it has
     none (then its stateless step is linearised); ``sync(phase, speed)``, the
-    keyphasor of the step before ``step`` (only unbalance compensation reads it).
+    keyphasor of the step before ``step`` (only unbalance compensation reads it);
+    ``schedule_to(speed)``, the gains of a spin speed (only a scheduled law has any).
     """
     saturated = False
 
@@ -44,6 +45,11 @@ class Law:
 
     def sync(self, phase: float, speed: float) -> None:
         """The keyphasor: unused by a law without synchronous compensation."""
+
+    def schedule_to(self, speed: float) -> None:
+        """Put in force the gains of spin speed ``speed`` [rad/s]: a law scheduled over
+        speed (``control.schedule``) before its ``linear_form`` is judged at that speed;
+        one set of gains for every speed has nothing to do."""
 
 
 class PerAxisCascade(Law):

@@ -151,6 +151,9 @@ class CompensatedLaw(Law):
     def sync(self, phase, speed):
         self.phase, self.speed = phase, speed
 
+    def schedule_to(self, speed):
+        self.law.schedule_to(speed)
+
     def reset(self):
         self.law.reset()
         self.comp.reset()

@@ -24,14 +24,18 @@ def _key(p, axial, speed=0.0):
 
 def judged_speeds(p, axial):
     """The spin speeds [rad/s] at which this controller's margin is judged:
-    ``margin.speed_points`` over ``margin.speed_range`` (hi < 0: up to spin.speed); the
-    axial loop at rest alone (it does not depend on the speed)."""
+    ``margin.speed_points`` over ``margin.speed_range`` (hi < 0: up to spin.speed), and
+    with a gain schedule its points and the midpoints between them inside that range;
+    the axial loop at rest alone (it does not depend on the speed)."""
     from amb_ros.analysis.speedmap import speed_range
     if axial:
         return [0.0]
     lo, hi = p.get('margin.speed_range', [0.0, 0.0])
-    return [float(w) for w in speed_range(lo, hi, p.get('margin.speed_points', 1),
+    even = [float(w) for w in speed_range(lo, hi, p.get('margin.speed_points', 1),
                                           p.get('spin.speed', 0.0))]
+    sched = [float(w) for w in p.get('schedule.speeds', [])]
+    points = sched + [0.5 * (a + b) for a, b in zip(sched, sched[1:])]
+    return sorted(set(even) | {w for w in points if even[0] <= w <= even[-1]})
 
 
 def loop_and_margins(p, axial, speed=0.0):
@@ -134,11 +138,22 @@ def _judge(p, changed, limit, ms, speed):
                        'margin.peak_limit = %g: with these, %s%s' % (limit, at, what))
 
 
+def _not_scheduled(p, changed):
+    """A live set of a gain that the schedule gives at every speed would not act:
+    ParameterError naming it and its schedule."""
+    for k in changed or ():
+        law, _, gain = k.partition('.')
+        if law == p['law'] and p.get('schedule.' + gain):
+            raise ParameterError(k, p[k], 'no live change while schedule.%s gives it at '
+                                 'every speed (schedule.* are read at start)' % gain)
+
+
 def accept(p, axial, changed=None, details=None, refusals=None):
     """The one acceptance path of a configured or live law: (spectral radius, worst
     peak |S|), or ParameterError (floor first, then the margin). With
     ``margin.enforce`` false (studies: watch an unstable loop fail, the protection
     trips) the verdict is appended to ``refusals`` instead and the law runs."""
+    _not_scheduled(p, changed)
     try:
         return check_stability(p, axial, changed), check_margin(p, axial, changed,
                                                                details=details)

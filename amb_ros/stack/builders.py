@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from amb_ros.control.cascade import CascadeGains, three_loop_gains
 from amb_ros.control.laws import cascade_law
 from amb_ros.control.lti import LtiLaw, LtiSpec
+from amb_ros.control.schedule import ScheduledCascade, gain_schedule
 from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import PROBE_JOINTS, STATE_JOINTS
@@ -339,6 +340,7 @@ def build_law(p, axial):
     """The control-law object of the axial (``axial=True``) or radial controller."""
     law = p['law']
     dt = p['dt']
+    sched = gain_schedule(p)            # refused for a law whose gains are not scheduled
     if law == 'voronkov':
         if p['model'] == 'voronkov_linear':
             kappa, h, T = p['voronkov.kappa'], p['voronkov.h'], p['voronkov.T']
@@ -375,8 +377,10 @@ def build_law(p, axial):
                                  % mp.v_max)
         return cascade_law(1 if axial else 4, gains, dt, 0.5 * U, 0.0, U, setpoints,
                            p['derivative_filter'], pwm_step=k_pwm * U, ramp_time=p['ramp_time'])
-    return cascade_law(1 if axial else 4, gains, dt, mp.bias_voltage, mp.v_min, mp.v_max,
-                       setpoints, p['derivative_filter'], ramp_time=p['ramp_time'])
+    law = cascade_law(1 if axial else 4, gains, dt, mp.bias_voltage, mp.v_min, mp.v_max,
+                      setpoints, p['derivative_filter'], ramp_time=p['ramp_time'])
+    return law if sched is None else ScheduledCascade(law.axes, sched, SpinProfile(
+        p['spin.speed'], p['spin.rate'], p['spin.start']))
 
 
 def lti_spec(p, prefix):
@@ -576,6 +580,9 @@ def sensitivity_loops(p_axial, p_radial, speed=0.0, sensors=None, only=None, sub
                              '(the 1991 model is dimensionless)')
     ax = build_law(p_axial, True) if only in (None, 'axial') else None
     rd = build_law(p_radial, False) if only in (None, 'radial') else None
+    for law in (ax, rd):
+        if law is not None:
+            law.schedule_to(speed)
     sp = [p_axial['setpoint'] if p_axial is not None else 0.0] + (
         radial_setpoints(p_radial) if p_radial is not None else [0.0] * 4)
     bias = [axis_pair(p, True).bias_voltage] + [axis_pair(p, False).bias_voltage] * 4

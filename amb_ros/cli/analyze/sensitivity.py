@@ -81,13 +81,21 @@ def speed_margins(a, cfg, axes, limits, starikov):
         speed_grid(a.speeds, '--speeds', 1e5)
     p = cfg['plant']
 
-    def loops_at(w):
-        return stack.loops_as_run(cfg['axial_controller'], cfg['radial_controller'], w,
-                                  cfg['sensors'], substeps=p['substeps'])
-    rows = margins_over_speed(loops_at, speeds, limits, frequency_grid(p['dt']))
-    for r in rows:
-        r['axes'] = [m for m in r['axes'] if not axes or m['axis'] in axes]
+    def mapped(radial):
+        def loops_at(w):
+            return stack.loops_as_run(cfg['axial_controller'], radial, w, cfg['sensors'],
+                                      substeps=p['substeps'])
+        rows = margins_over_speed(loops_at, speeds, limits, frequency_grid(p['dt']))
+        for r in rows:
+            r['axes'] = [m for m in r['axes'] if not axes or m['axis'] in axes]
+        return rows
+    rows = mapped(cfg['radial_controller'])
     lost = first_lost(rows, limits[1])
+    # a scheduled law beside its own gains at every speed: what the schedule buys
+    rc = cfg['radial_controller']
+    plain = None
+    if rc.get('schedule.speeds'):
+        plain = mapped(dict(rc, **{k: [] for k in rc if k.startswith('schedule.')}))
     out = {'config': a.config, 'bearing': 'Starikov & Kostyukov BTK-E, three-loop law'
            if starikov else 'the stack of the config', 'rotor': p['rotor.model'],
            'speeds_rad_s': [r['speed_rad_s'] for r in rows],
@@ -96,12 +104,17 @@ def speed_margins(a, cfg, axes, limits, starikov):
            'worst': worst([{'speed_rad_s': r['speed_rad_s'], **m} for r in rows
                            for m in r['axes']]) if any(r['axes'] for r in rows) else None,
            'zone_c_from': None if lost is None else {'speed_rad_s': lost[0], **lost[1]}}
+    if plain is not None:
+        lost_plain = first_lost(plain, limits[1])
+        out['unscheduled'] = {'axes': speed_map(plain), 'zone_c_from': None if lost_plain is
+                              None else {'speed_rad_s': lost_plain[0], **lost_plain[1]}}
     if a.png:
         os.makedirs(a.png, exist_ok=True)
         out['plots'] = [speed_map_plot(os.path.join(a.png, 'sensitivity_speeds.png'), rows,
                                        limits, title='peak |S| over speed: %s' % (
                                            ' + '.join(a.config) if isinstance(a.config, list)
-                                           else a.config))]
+                                           else a.config), others=None if plain is None
+                                       else {'without the schedule': plain})]
     return out, _text_speeds
 
 
@@ -128,6 +141,14 @@ def _text_speeds(o):
             c['speed_rad_s'] * RPM, c['speed_rad_s'], c['axis'],
             'unstable' if not c['stable'] else 'peak |S| %.2f, zone %s' % (c['peak'],
                                                                             c['zone'])))
+    u = o.get('unscheduled')
+    if u is not None:
+        c = u['zone_c_from']
+        lines.append('without its schedule (the law\'s own gains at every speed): %s' % (
+            'the margin holds over the range' if c is None else
+            'the margin is lost from %.0f rpm (%.1f rad/s) on: axis %s %s' % (
+                c['speed_rad_s'] * RPM, c['speed_rad_s'], c['axis'], 'unstable' if not
+                c['stable'] else 'peak |S| %.2f, zone %s' % (c['peak'], c['zone']))))
     lines.append('ISO 14839-3 zones by peak |S|: A < %g <= B < %g <= C < %g <= D' % tuple(
         o['zone_limits']))
     return '\n'.join(lines)
