@@ -176,6 +176,109 @@ def test_a_measurement_flags_low_coherence_and_a_sweep_that_misses_the_peak(tmp_
     assert r.returncode == 2 and '--coherence' in r.stderr and '[0, 1]' in r.stderr
 
 
+PROBES = """/**/sensors:
+  ros__parameters:
+    truth:
+      position: {%s: %s}
+"""
+
+
+@pytest.fixture(scope='module')
+def weaker_probes(tmp_path_factory):
+    """The sweep on a machine whose position probes read 0.95 of the truth."""
+    run, rc, out = amb_run(tmp_path_factory.mktemp('gain'), PROBES % ('gain', 0.95))
+    assert rc == 0, out
+    return run
+
+
+@pytest.fixture(scope='module')
+def later_probes(tmp_path_factory):
+    """The sweep on a machine whose position probes are one sample later than the
+    model's (0)."""
+    run, rc, out = amb_run(tmp_path_factory.mktemp('delay'), PROBES % ('delay', 1))
+    assert rc == 0, out
+    return run
+
+
+def _identified(run, tmp_path):
+    r = analyze('identify', str(run), '--out', str(tmp_path / 'identified.yaml'), '--json')
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)
+
+
+def _machine_stiffness(run):
+    """(ks, ki) of the true machine at its operating point (the probes' truth in force)."""
+    from amb_ros.cli.analyze.identify import BearingModel, sweep_of
+    from amb_ros.stack import load_stack
+    cfg, key, axis, _, _ = sweep_of(str(run))
+    truth = load_stack(str(run / 'params.yaml'))['sensors']
+    model = BearingModel(cfg, key, axis, 0.0)
+    p = cfg[key]
+    return model.stiffness((p['radial_bearing.k'], p['radial_bearing.gap'])), truth
+
+
+def test_the_probe_gain_is_calibrated_at_rest_and_the_magnets_fitted_with_it(
+        weaker_probes, tmp_path):
+    """Probes reading 0.95 of the truth: their gain from the readings at rest on the
+    backup bearing (a known position) within 3 % (here 1e-4), and with it ks and ki
+    within 3 % of the machine's; the overlay carries the gain. Without the rest (a run
+    that started levitated) the sweep alone cannot tell the gain from the magnets:
+    reported as not identifiable, not guessed."""
+    o = _identified(weaker_probes, tmp_path)
+    assert o['probe_gain_from'] == 'rest' and set(o['probe_gain_axes']) == {'xa', 'ya', 'xb',
+                                                                            'yb'}
+    assert o['probe_gain'] == pytest.approx(0.95, rel=0.03)
+    assert abs(o['probe_gain'] - 0.95) < 3 * o['probe_gain_ci95'] + 1e-4
+    (ks, ki), _ = _machine_stiffness(weaker_probes)
+    assert o['ks_N_m'] == pytest.approx(ks, rel=0.03) and o['ki_N_A'] == pytest.approx(ki,
+                                                                                      rel=0.03)
+    assert 'gain: 0.95' in (tmp_path / 'identified.yaml').read_text()
+    from amb_ros.cli.analyze.identify import identify
+    from amb_ros.cli.analyze.sensitivity import recorded_sweep
+    cfg, key, axis, meas = recorded_sweep(str(weaker_probes))
+    cfg['plant']['initial'] = 'levitated'
+    o = identify(str(weaker_probes), sweep=(cfg, key, axis, meas))
+    assert o['probe_gain'] is None
+    (u,) = [x for x in o['not_identifiable'] if x['parameter'] == 'probe gain']
+    assert 'correlation' in u['why'] or 'leaves the machine' in u['why'], u
+
+
+def test_the_probe_delay_is_found_to_the_sample(later_probes, stronger_magnets, tmp_path):
+    """One sample of probe delay that the model lacks is found exactly; the machine with
+    stronger magnets and the model's probes gets the model's 0. The identified loop
+    explains at least 98 % of each measured sensitivity, more than the model does."""
+    o = _identified(later_probes, tmp_path)
+    assert o['delay_samples'] == 1 and o['model_delay_samples'] == 0
+    r = o['delay_residuals']
+    assert r['1'] < 0.5 * min(v for d, v in r.items() if d != '1' and v is not None)
+    (ks, ki), _ = _machine_stiffness(later_probes)
+    assert o['ks_N_m'] == pytest.approx(ks, rel=0.03) and o['ki_N_A'] == pytest.approx(ki,
+                                                                                      rel=0.03)
+    assert 'delay: 1' in (tmp_path / 'identified.yaml').read_text()
+    m = _identified(stronger_magnets[0], tmp_path)
+    assert m['delay_samples'] == 0
+    for x in (o, m):
+        assert x['fit_percent'] >= 98.0 and x['fit_percent'] > x['model_fit_percent'], x
+    assert o['model_fit_percent'] < 90.0                  # a delay the model lacks shows
+
+
+def test_the_fit_quality_is_the_share_of_the_frf_a_model_explains():
+    from amb_ros.analysis.identify import fit_percent
+    m = np.array([1.0 + 1.0j, 2.0, 3.0 - 1.0j, 2.5j])
+    assert fit_percent(m, m) == 100.0
+    assert fit_percent(m, np.full(4, m.mean())) == pytest.approx(0.0, abs=1e-12)
+    err = m + 0.1 * np.array([1, -1j, 1j, -1])
+    want = 100 * (1 - np.linalg.norm(err - m) / np.linalg.norm(m - m.mean()))
+    assert fit_percent(m, err) == pytest.approx(want, rel=1e-12) and want < 100
+
+
+def test_a_bad_max_delay_is_one_line_exit_2(stronger_magnets):
+    for bad in ('-1', '51'):
+        r = analyze('identify', str(stronger_magnets[0]), '--max-delay', bad)
+        assert r.returncode == 2 and '--max-delay' in r.stderr, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr
+
+
 def test_stiffness_at_the_centre_is_the_closed_form():
     from amb_ros.analysis.identify import stiffness_at
     from amb_ros.model.magnet import MagnetPair
@@ -238,6 +341,11 @@ def test_the_report_renders_in_a_headless_browser(stronger_magnets, tmp_path):
                    'id="orbit"', 'id="unbalance"', 'id="trips"'):
         assert anchor in dom, anchor
     assert 'radial_bearing.k' in dom and 'result OK' in dom
+    # the fit quality as the identification computed it, and the probes' calibration
+    idf = json.loads(r.stdout)['identified']
+    q = re.search(r'id="fit-quality">([0-9.]+) %', dom)
+    assert q and float(q.group(1)) == pytest.approx(idf['fit_percent'], abs=0.05), dom[-800:]
+    assert 'probe gain (at rest)' in dom and 'probe delay [samples]' in dom
     shot = tmp_path / 'report.png'
     subprocess.run([browser] + flags + ['--window-size=1100,1600', '--hide-scrollbars',
                                         '--screenshot=%s' % shot, url],

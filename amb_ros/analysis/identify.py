@@ -13,7 +13,11 @@ over the trusted points (scipy.optimize.least_squares on log k, log g0); ks and 
 follow at the fitted machine's operating point (its setpoint and the currents that
 carry the load there), their 95 % intervals from the fit's covariance
 (s^2 (J^T J)^-1, s^2 the residual variance) through the delta method.
-No ROS here.
+The probes' delay (whole samples) is found by fitting at each candidate delay and
+keeping the one of least residual; their gain is fitted with k and g0 where the sweep
+can tell it from them. A parameter the sweep cannot see is reported as not
+identifiable (``identifiable``), not guessed. The fit quality is the share of the
+measured FRF the model explains (``fit_percent``). No ROS here.
 """
 import math
 from dataclasses import dataclass
@@ -21,6 +25,34 @@ from dataclasses import dataclass
 import numpy as np
 
 Z95 = 1.959964                     # two-sided 95 % of the normal distribution
+IDENTIFIABLE = 0.10                # a 95 % half-width above this share of the value: not seen
+DISTINCT = 0.5                     # a discrete choice stands when its residual is below this
+                                   # share of the next best one's
+
+
+def fit_percent(measured, model):
+    """The share of the measured FRF that ``model`` explains [%]: 100 (1 - ||S_m - S|| /
+    ||S_m - mean(S_m)||), the 2-norms over the points of the complex responses (the
+    normalised-RMSE fit of system identification; 100 is a perfect model, 0 no better
+    than the measurement's mean)."""
+    m = np.asarray(measured, dtype=complex)
+    return float(100.0 * (1.0 - np.linalg.norm(m - np.asarray(model, dtype=complex)) /
+                          np.linalg.norm(m - m.mean())))
+
+
+def identifiable(value, half_width, limit=IDENTIFIABLE):
+    """Whether a fitted ``value`` with a 95 % ``half_width`` is seen by the data: its
+    interval within ``limit`` of it."""
+    return bool(np.isfinite(half_width) and half_width <= limit * abs(value))
+
+
+def best_choice(residuals, distinct=DISTINCT):
+    """(the candidate of least residual, whether it stands: below ``distinct`` of the
+    next best one's residual) of {candidate: residual}."""
+    order = sorted(residuals, key=residuals.get)
+    best = order[0]
+    stands = len(order) == 1 or residuals[best] < distinct * residuals[order[1]]
+    return best, bool(stands)
 
 
 def stiffness_at(pair, x, i_plus, i_minus, h=1e-7, hi=1e-4):
@@ -45,6 +77,11 @@ class Fit:
     n_points: int
     dof: int
     nfev: int
+
+    def correlation(self):
+        """The correlation matrix of the fitted (log) parameters."""
+        d = np.sqrt(np.maximum(np.diag(self.cov), 1e-300))
+        return self.cov / np.outer(d, d)
 
     def derived(self, fn, step=1e-4):
         """(values, 95 % half-widths) of ``fn(values) -> array``, by the delta method."""

@@ -16,6 +16,7 @@ import sys
 
 from amb_ros.cli.analyze.common import default_config, to_jsonable
 from amb_ros.cli.analyze.design import cmd_design
+from amb_ros.cli.analyze.identify import MAX_DELAY
 from amb_ros.cli.analyze.loop import cmd_loop
 from amb_ros.cli.analyze.modes import cmd_modes
 from amb_ros.cli.analyze.papers import cmd_offset, cmd_roa, cmd_roots, cmd_transient
@@ -130,16 +131,21 @@ def build_parser():
             sp.add_argument('--place', metavar='POLES',
                             help='four closed-loop poles [1/s], e.g. --place=-350+606j,-350-606j,'
                             '-700,-87.5 (with =): print the cascade gains that place them')
-    sp = sub.add_parser('identify', help='fit the swept bearing\'s ks and ki to the '
-                        'sensitivity measured in a run; write a params overlay of them',
+    sp = sub.add_parser('identify', help='fit the swept bearing\'s ks and ki and the '
+                        'probes\' gain and delay to the sensitivity measured in a run; write '
+                        'a params overlay of them',
                         description='fit the swept bearing\'s ks [N/m] and ki [N/A] at the '
-                        'operating point to the sensitivity measured in RUN (amb-run with '
-                        'injection.axis set), with 95 %% intervals; writes RUN/identified.yaml')
+                        'operating point, the probes\' gain and delay to the sensitivity '
+                        'measured in RUN (amb-run with injection.axis set), with 95 %% '
+                        'intervals and the fit quality; a parameter the sweep cannot see is '
+                        'reported as not identifiable; writes RUN/identified.yaml')
     sp.add_argument('run', metavar='RUN', help='an amb-run run folder (params.yaml, bag/)')
     sp.add_argument('--bag', help='the bag (default: RUN/bag)')
     sp.add_argument('--coherence', type=float, default=COHERENCE, metavar='C',
                     help='use the points of at least this coherence (default: %(default)g)')
     sp.add_argument('--out', metavar='YAML', help='the overlay (default: RUN/identified.yaml)')
+    sp.add_argument('--max-delay', type=int, default=MAX_DELAY, metavar='N',
+                    help='probe delays tried, 0..N samples (default: %(default)s)')
     sp.add_argument('--json', action='store_true', help='print one JSON object')
     sp = sub.add_parser('report', help='a commissioning report of a run: one self-contained '
                         'HTML page', description='a commissioning report of RUN: per axis the '

@@ -1,14 +1,20 @@
-"""amb-analyze identify RUN: the swept bearing's ks and ki fitted to the sensitivity
-measured in a run (analysis.identify), against the model's, with a params overlay
-of the identified machine for redoing the analyses on it."""
+"""amb-analyze identify RUN: the swept bearing's ks and ki, the probes' gain and delay
+fitted to the sensitivity measured in a run (analysis.identify), against the model's,
+with the fit quality and a params overlay of the identified machine for redoing the
+analyses on it."""
+import math
 import os
 
 import numpy as np
 
 from amb_ros.cli.analyze.sensitivity import COHERENCE, coherence_arg
 from amb_ros.config import ConfigError
+from amb_ros.analysis.identify import Z95
+from amb_ros.errors import ParameterError
 
 AXES = ('z', 'xa', 'ya', 'xb', 'yb')
+MAX_DELAY = 3                       # probe delays tried [samples]
+CORRELATED = 0.95                   # a probe gain this correlated with k or g0 is not seen
 
 
 def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None):
@@ -31,20 +37,37 @@ def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None):
 
 class BearingModel:
     """S of the swept axis for a candidate magnet constant and gap of the swept bearing
-    pair, everything else the model's (the controllers' parameters: what the run's laws
-    were designed on), the laws as run."""
+    pair (and probe gain, ``values[2]``, else the model's), with the probes' ``delay``
+    [samples], everything else the model's (the controllers' parameters: what the run's
+    laws were designed on), the laws as run."""
 
     def __init__(self, cfg, key, axis, speed):
-        from amb_ros.stack import build_law, build_sensors, setpoints_of
+        from amb_ros.stack import build_law, setpoints_of
         self.axial = key == 'axial_controller'
         self.pair = 'axial_bearing' if self.axial else 'radial_bearing'
         self.p = dict(cfg[key])                       # the model's shared values
-        self.sm = build_sensors(cfg['sensors'])       # the model's probes, not the truth
+        self.sensor_p = cfg['sensors']                # the model's probes, not the truth
+        self.gain0, self.delay0 = (self.sensor_p['position.gain'],
+                                   self.sensor_p['position.delay'])
+        self.delay = self.delay0
+        self._sensors = {}
+        self.sm = self.sensors(self.gain0)
         self.law = build_law(cfg[key], self.axial)
         self.sp = setpoints_of(cfg['axial_controller'], cfg['radial_controller'])
         self.j = AXES.index(axis)
         self.speed = speed
         self.substeps = cfg['plant']['substeps']
+
+    def sensors(self, gain):
+        """The model's SensorModel with this probe gain and the current ``delay``."""
+        from amb_ros.stack import build_sensors
+        key = (float(gain), self.delay)
+        if key not in self._sensors:
+            if len(self._sensors) > 64:
+                self._sensors.clear()
+            self._sensors[key] = build_sensors(dict(self.sensor_p, **{
+                'position.gain': float(gain), 'position.delay': self.delay}))
+        return self._sensors[key]
 
     def params(self, k, gap):
         from amb_ros.stack import plant_params
@@ -55,10 +78,11 @@ class BearingModel:
 
     def S(self, values, freqs):
         from amb_ros.analysis.sensitivity import loops
-        pp = self.params(*values)
-        L = loops(pp, self.sm, self.law if self.axial else None,
+        pp = self.params(*values[:2])
+        sm = self.sensors(values[2] if len(values) > 2 else self.gain0)
+        L = loops(pp, sm, self.law if self.axial else None,
                   None if self.axial else self.law, self.sp, self._bias(pp), self.p['dt'],
-                  self.substeps, self.speed, self.sm.interp)['axial' if self.axial else 'radial']
+                  self.substeps, self.speed, sm.interp)['axial' if self.axial else 'radial']
         i = L.axes.index(self.j)
         return L.S(freqs)[:, i, i]
 
@@ -67,7 +91,7 @@ class BearingModel:
         from amb_ros.analysis.identify import stiffness_at
         from amb_ros.analysis.sensitivity import _constant_spin
         from amb_ros.model.flexible import make_plant
-        pp = self.params(*values)
+        pp = self.params(*values[:2])
         plant = make_plant(_constant_spin(pp, self.speed))
         s0, _ = plant.operating_point(plant.probe_setpoints(self.sp, self.sm.interp),
                                       self._bias(pp))
@@ -76,25 +100,146 @@ class BearingModel:
         return np.array(stiffness_at(pair, s0[self.j], cur[2 * self.j], cur[2 * self.j + 1]))
 
 
-def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None):
-    """The identification of ``run``'s swept bearing as a dict (see ``cmd_identify``);
-    ``sweep``: what ``recorded_sweep`` read of the run already."""
-    from amb_ros.analysis.identify import fit_sensitivity
+REST_STEPS = 10                     # readings at rest on the backup bearing used
+REST_SHARE = 0.25                   # axes displaced by at least this share of the clearance
+
+
+def rest_readings(bag, dt, steps=REST_STEPS):
+    """{step: the probe readings (z, xa, ya, xb, yb)} of the run's first ``steps`` steps
+    of ``dt`` [s] (the first message of each), read from the start of the bag only."""
+    from pathlib import Path
+
+    from rosbags.rosbag2 import Reader
+
+    from amb_ros.bag import decoded, relative, typestore
+    from amb_ros.interfaces import NAMES
+    ts, out = typestore(), {}
+    with Reader(Path(bag)) as r:
+        conns = [c for c in r.connections if relative(c.topic) == NAMES['sensor_position']]
+        for c, _, raw in r.messages(connections=conns):
+            stamp, m = decoded(raw, c.msgtype, ts)[:2]
+            if m is None or len(m.position) != 5:
+                continue
+            k = int(round(stamp * 1e-9 / dt)) if stamp >= 0 else -1
+            if 0 <= k < steps:
+                out.setdefault(k, list(m.position))
+            if len(out) >= steps or k >= 10 * steps:
+                break
+    return out
+
+
+def probe_gain_at_rest(cfg, bag):
+    """(gain, 95 % half-width, axes used) of the position probes from their readings
+    while the rotor rests on the backup bearing at the run's start (``initial:
+    resting``), against where the model's geometry puts it there (the clearance along
+    gravity): gain = sum r t / sum t^2 over the axes displaced by a quarter of the
+    clearance or more (the probes' offsets as modelled); None where the run did not start
+    at rest."""
+    from amb_ros.stack import build_plant, build_sensors
+    if cfg['plant']['initial'] != 'resting':
+        return None
+    got = rest_readings(bag, cfg['plant']['dt'])
+    if len(got) < 3:
+        return None
+    plant, s0 = build_plant(dict(cfg['plant'], kernel='python'))
+    ideal = build_sensors(dict(cfg['sensors'], **{
+        'position.noise': 0.0, 'position.counts_per_metre': 0.0, 'position.gain': 1.0,
+        'position.delay': 0, 'position.offset': 0.0, 'position.bandwidth': 0.0}))
+    pos = plant.positions(s0)
+    t = np.asarray(ideal.measure(pos, [0.0] * 5, [0.0] * 10)[0], dtype=float)
+    c = np.array([plant.c_a] + [plant.c_r] * 4)
+    use = [j for j in range(5) if abs(t[j]) >= REST_SHARE * c[j]]
+    if not use:
+        return None
+    r = np.array([got[k] for k in sorted(got)], dtype=float)[:, use] - cfg['sensors'][
+        'position.offset']
+    tt = np.tile(t[use], (len(r), 1))
+    g = float(np.sum(r * tt) / np.sum(tt * tt))
+    resid = r - g * tt
+    dof = max(resid.size - 1, 1)
+    half = Z95 * math.sqrt(float(np.sum(resid ** 2)) / dof / float(np.sum(tt * tt)))
+    return g, half, [AXES[j] for j in use]
+
+
+def _fit_loop(model, fs, meas, x0, max_delay, fit_gain):
+    """(fit, the probe delay, whether it stands, {delay: residual}, why the probe gain
+    was not seen or None): the delay of least residual over 0..max_delay (k and g0
+    fitted at each), then (``fit_gain``) k, g0 and the probe gain fitted at it; the gain
+    left at the model's where its interval or its correlation says the sweep cannot tell
+    it from the magnets."""
+    from amb_ros.analysis.identify import best_choice, fit_sensitivity, identifiable
+    fits, residuals = {}, {}
+    for d in range(max_delay + 1):
+        model.delay = d
+        try:
+            fits[d] = fit_sensitivity(fs, meas, model.S, x0, ('k', 'gap'))
+            residuals[d] = fits[d].residual_rms
+        except ParameterError:             # no machine near the model explains it
+            residuals[d] = math.inf
+    if not fits:
+        raise ConfigError('no magnet constant and gap near the model\'s explain the sweep '
+                          'with a probe delay of 0..%d samples' % max_delay)
+    delay, stands = best_choice(residuals)
+    if model.delay0 not in fits and not stands:
+        stands = True                      # the model's delay fits nothing: the best does
+    model.delay = delay if stands else model.delay0
+    two = fits[model.delay]
+    if not fit_gain:
+        return two, delay, stands, residuals, None
+    try:
+        three = fit_sensitivity(fs, meas, model.S, tuple(two.values) + (model.gain0,),
+                                ('k', 'gap', 'probe_gain'))
+    except ParameterError as e:          # it wandered off the machine trading gain for gap
+        return two, delay, stands, residuals, 'the fit with it leaves the machine (%s)' % (
+            e.name,)
+    (_, _, g), (_, _, dg) = three.derived(lambda v: v)
+    rho = three.correlation()
+    worst = float(np.max(np.abs(rho[2, :2])))
+    if not identifiable(g, dg) or worst > CORRELATED:
+        return two, delay, stands, residuals, (
+            'it trades with the magnets (correlation %.3f with %s, 95 %% interval +-%.1f %%): '
+            'a sweep of S sees their product with ki' % (
+                worst, 'the gap' if abs(rho[2, 1]) >= abs(rho[2, 0]) else 'k',
+                100 * dg / g))
+    return three, delay, stands, residuals, None
+
+
+def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None, max_delay=MAX_DELAY):
+    """The identification of ``run``'s swept bearing and probes as a dict (see
+    ``cmd_identify``); ``sweep``: what ``recorded_sweep`` read of the run already."""
+    from amb_ros.analysis.identify import fit_percent
     cfg, key, axis, good, excluded = sweep_of(run, bag, coherence, sweep)
     if len(good) < 3:
         raise ConfigError('%s: %d trusted sweep points (coherence >= %g): at least 3 are needed '
-                          'to fit two parameters' % (run, len(good), coherence))
+                          'to fit the loop' % (run, len(good), coherence))
     speed = cfg['plant']['spin.speed'] if speed is None else speed
     model = BearingModel(cfg, key, axis, speed)
+    rest = probe_gain_at_rest(cfg, bag or os.path.join(run, 'bag'))
+    if rest is not None:                   # calibrated at rest: the sweep fits the magnets
+        model.gain0 = rest[0]
     fs = sorted(good)
     meas = np.array([good[f][0] for f in fs])
     mp = cfg[key]
     x0 = (mp[model.pair + '.k'], mp[model.pair + '.gap'])
-    fit = fit_sensitivity(fs, meas, model.S, x0, ('k', 'gap'))
+    fit, delay, delay_stands, residuals, gain_unseen = _fit_loop(model, fs, meas, x0,
+                                                                 max_delay, rest is None)
+    gain_seen = gain_unseen is None
     (ks, ki), (dks, dki) = fit.derived(model.stiffness)
     ks0, ki0 = model.stiffness(x0)
-    (k, g), (dk, dg) = fit.derived(lambda v: v)
-    S_fit, S_model = model.S(fit.values, fs), model.S(x0, fs)
+    vals, half = fit.derived(lambda v: v)
+    (k, g), (dk, dg) = vals[:2], half[:2]
+    S_fit = model.S(fit.values, fs)
+    model.delay = model.delay0
+    S_model = model.S(x0 + (cfg['sensors']['position.gain'],), fs)
+    unseen = []
+    if not gain_seen:
+        unseen.append({'parameter': 'probe gain', 'why': gain_unseen + ', and the run did '
+                       'not start at rest on the backup bearing; ks and ki are those of the '
+                       'probes as modelled'})
+    if not delay_stands:
+        unseen.append({'parameter': 'probe delay', 'why': 'no delay of 0..%d samples fits '
+                       'clearly better than the next (residuals %s)' % (max_delay, ', '.join(
+                           '%d: %.2g' % kv for kv in sorted(residuals.items())))})
     return {
         'run': run, 'axis': axis, 'bearing': model.pair, 'speed_rad_s': speed,
         'coherence_threshold': coherence, 'points': len(fs),
@@ -103,6 +248,18 @@ def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None):
         'model_ks_N_m': ks0, 'model_ki_N_A': ki0,
         'k': k, 'k_ci95': dk, 'gap_m': g, 'gap_ci95_m': dg,
         'model_k': x0[0], 'model_gap_m': x0[1],
+        'probe_gain': (rest[0] if rest is not None else float(vals[2])) if gain_seen
+        else None,
+        'probe_gain_ci95': (rest[1] if rest is not None else float(half[2])) if gain_seen
+        else None,
+        'probe_gain_from': None if not gain_seen else 'rest' if rest is not None else 'sweep',
+        'probe_gain_axes': rest[2] if rest is not None else None,
+        'model_probe_gain': cfg['sensors']['position.gain'],
+        'delay_samples': delay if delay_stands else None, 'model_delay_samples': model.delay0,
+        'delay_residuals': {str(d): r if math.isfinite(r) else None
+                            for d, r in sorted(residuals.items())},
+        'not_identifiable': unseen,
+        'fit_percent': fit_percent(meas, S_fit), 'model_fit_percent': fit_percent(meas, S_model),
         'residual_rms': fit.residual_rms,
         'model_residual_rms': float(np.sqrt(np.mean(np.abs((S_model - meas) / meas) ** 2))),
         'evaluations': fit.nfev,
@@ -111,18 +268,31 @@ def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None):
 
 
 def overlay_yaml(out):
-    """The identified machine as a params overlay (for --config after the run's own)."""
-    return ('# amb-analyze identify %s: the %s identified from the sweep of %s\n'
-            '# (ks %.6g N/m, ki %.6g N/A at the operating point); use it after the run\'s\n'
-            '# params: amb-analyze sensitivity --config %s/params.yaml --config THIS\n'
+    """The identified machine as a params overlay (for --config after the run's own): the
+    bearing's magnet constant and gap, and the probes' gain and delay where the sweep saw
+    them."""
+    text = ('# amb-analyze identify %s: the %s identified from the sweep of %s\n'
+            '# (ks %.6g N/m, ki %.6g N/A at the operating point; it explains %.1f %% of the\n'
+            '# measured sensitivity); use it after the run\'s params:\n'
+            '#   amb-analyze sensitivity --config %s/params.yaml --config THIS\n'
             '/**:\n  ros__parameters:\n    %s:\n      k: %.8g\n      gap: %.8g\n' % (
                 out['run'], out['bearing'], out['axis'], out['ks_N_m'], out['ki_N_A'],
-                out['run'], out['bearing'], out['k'], out['gap_m']))
+                out['fit_percent'], out['run'], out['bearing'], out['k'], out['gap_m']))
+    probes = []
+    if out['probe_gain'] is not None:
+        probes.append('      gain: %.8g\n' % out['probe_gain'])
+    if out['delay_samples'] is not None:
+        probes.append('      delay: %d\n' % out['delay_samples'])
+    if probes:
+        text += '/**/sensors:\n  ros__parameters:\n    position:\n' + ''.join(probes)
+    return text
 
 
 def cmd_identify(a):
     """amb-analyze identify RUN [--out YAML] [--json]."""
-    out = identify(a.run, a.bag, coherence_arg(a.coherence))
+    if not 0 <= a.max_delay <= 50:
+        raise ParameterError('--max-delay', a.max_delay, '0 to 50 samples')
+    out = identify(a.run, a.bag, coherence_arg(a.coherence), max_delay=a.max_delay)
     path = a.out or os.path.join(a.run, 'identified.yaml')
     with open(path + '.tmp', 'w') as f:
         f.write(overlay_yaml(out))
@@ -146,6 +316,20 @@ def text(o):
                  pct(o['ki_N_A'], o['model_ki_N_A'])),
              '%s: k %.5g (model %.5g), gap %.5g m (model %.5g m)' % (
                  o['bearing'], o['k'], o['model_k'], o['gap_m'], o['model_gap_m'])]
+    if o['probe_gain'] is not None:
+        lines.append('probe gain %12.5g +- %-10.3g  %12.5g    %+6.2f %%  (%s)' % (
+            o['probe_gain'], o['probe_gain_ci95'], o['model_probe_gain'],
+            pct(o['probe_gain'], o['model_probe_gain']),
+            'at rest on the backup bearing, axes %s' % ', '.join(o['probe_gain_axes'])
+            if o['probe_gain_from'] == 'rest' else 'from the sweep'))
+    if o['delay_samples'] is not None:
+        lines.append('probe delay %d samples (the model: %d)' % (o['delay_samples'],
+                                                               o['model_delay_samples']))
+    for u in o['not_identifiable']:
+        lines.append('not identifiable from this sweep: %s (%s)' % (u['parameter'], u['why']))
+    lines.append('fit quality: the identified loop explains %.1f %% of the measured '
+                 'sensitivity of %s, the model %.1f %% (100 (1 - |S_m - S| / |S_m - mean|))' % (
+                     o['fit_percent'], o['axis'], o['model_fit_percent']))
     for e in o['excluded']:
         lines.append('excluded %g Hz: %s' % (e['f_hz'], e['why']))
     lines.append('overlay: %s' % o['overlay'])

@@ -290,10 +290,25 @@ def render_html(d, figs):
             add('<tr><td class="l">%s [%s]</td><td>%.5g</td><td>&plusmn; %.3g</td><td>%.5g'
                 '</td><td>%+.2f %%</td></tr>' % (name, unit, v, idf[key.replace(
                     '_N', '_ci95_N')], m, 100 * (v / m - 1)))
-        add('</table><p class="note">fitted to %d points of coherence &ge; %g; relative '
-            'residual %.2g (the model: %.2g); overlay %s</p>' % (
-                idf['points'], idf['coherence_threshold'], idf['residual_rms'],
-                idf['model_residual_rms'], _e(idf.get('overlay', '-'))))
+        if idf.get('probe_gain') is not None:
+            g, g0 = idf['probe_gain'], idf['model_probe_gain']
+            add('<tr><td class="l">probe gain (%s)</td><td>%.5g</td><td>&plusmn; %.3g</td>'
+                '<td>%.5g</td><td>%+.2f %%</td></tr>' % (
+                    'at rest' if idf['probe_gain_from'] == 'rest' else 'sweep', g,
+                    idf['probe_gain_ci95'], g0, 100 * (g / g0 - 1)))
+        if idf.get('delay_samples') is not None:
+            add('<tr><td class="l">probe delay [samples]</td><td>%d</td><td>exact</td>'
+                '<td>%d</td><td></td></tr>' % (idf['delay_samples'],
+                                               idf['model_delay_samples']))
+        add('</table><p class="note">fitted to %d points of coherence &ge; %g; the '
+            'identified loop explains <b id="fit-quality">%.1f %%</b> of the measured '
+            'sensitivity (the model: %.1f %%; 100 (1 - |S<sub>m</sub> - S| / '
+            '|S<sub>m</sub> - mean|)); overlay %s</p>' % (
+                idf['points'], idf['coherence_threshold'], idf['fit_percent'],
+                idf['model_fit_percent'], _e(idf.get('overlay', '-'))))
+        for u in idf.get('not_identifiable', ()):
+            add('<p class="note">not identifiable from this run: %s (%s)</p>' % (
+                _e(u['parameter']), _e(u['why'])))
     else:
         add('<p class="note">no identification (no sweep with enough trusted points)</p>')
     add('<h2 id="orbit">Orbit (ISO 14839-2)</h2>')
@@ -362,5 +377,6 @@ def cmd_report(a):
            'sweep_axis': (d['sweep'] or {}).get('axis'),
            'identified': None if d['identified'] is None else {
                k: d['identified'][k] for k in ('ks_N_m', 'ki_N_A', 'model_ks_N_m',
-                                               'model_ki_N_A')}}
+                                               'model_ki_N_A', 'probe_gain', 'delay_samples',
+                                               'fit_percent', 'model_fit_percent')}}
     return res, lambda o: 'report: %s (%d kB)' % (o['report'], o['bytes'] // 1024)
