@@ -176,3 +176,37 @@ def test_a_flight_folder_that_cannot_be_written_is_named_and_the_verdict_stands(
     summary = json.loads(r.stdout.splitlines()[-1])
     assert summary['tripped'] and 'flight_recorder' not in summary
     assert 'flight recorder: cannot write %s' % (blocker / 'trips') in r.stdout + r.stderr
+
+
+def test_a_sweep_that_stops_itself_leaves_its_window_without_a_bag(tmp_path):
+    """The graph, the commissioning sweep without its computed amplitudes: it saturates
+    at 1 kHz and stops itself; with --no-record the run is FAILED as with a bag, and the
+    run folder's trips/ holds the window around the stop, as a bag rosbags reads, every
+    step of it, and the summary names it."""
+    import subprocess
+    import sys
+
+    from amb_ros.bag import read_bag
+    from amb_ros.cli.analyze.common import default_config as shipped
+    (tmp_path / 'unsafe.yaml').write_text('/**/radial_controller:\n  ros__parameters:\n'
+                                          '    injection: {safe: false}\n')
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config',
+                        shipped('commissioning.yaml'), '--config', str(tmp_path / 'unsafe.yaml'),
+                        '--out', str(tmp_path / 'runs'), '--no-plots', '--quiet', '--json',
+                        '--no-record'], capture_output=True, text=True, timeout=600)
+    summary = json.loads(r.stdout.splitlines()[-1])
+    # the verdict without a bag is the one with it (test_commissioning: FAILED, the stop)
+    assert summary.get('injection_stopped'), r.stdout[-2000:] + r.stderr[-2000:]
+    (folder,) = [d for d in (tmp_path / 'runs').iterdir() if d.is_dir()]
+    text = (folder / 'summary.txt').read_text()
+    assert not summary['ok'] and r.returncode != 0, r.returncode
+    assert 'result                    FAILED: radial_controller: the sweep stopped' in text, text
+    (cap,) = [c for c in summary['flight_recorder'] if c['rule'] == 'sweep']
+    assert cap['reason'].startswith('sweep stopped: ') and 'saturated' in cap['reason'], cap
+    got = read_bag(cap['bag'])
+    k = [ns // DT_NS for ns, _ in got['amb/rotor/state']]
+    t = round(cap['t_s'] / DT)
+    assert k == list(range(k[0], k[-1] + 1)) and k[0] == t - 5000 and k[-1] >= t
+    assert not (folder / 'bag').exists()
+    assert 'flight recorder           capture 1 at t = %.4f s (sweep stopped: ' % cap['t_s'] \
+        in text, text

@@ -60,6 +60,7 @@ class ControllerStation:
         self.needs_key = False
         self.injection = safe_injection(p, axial, injection_plan(p, axial))
         self.injection_stop = None
+        self.injection_stop_t = None
         if self.injection is not None:
             sp = [p['setpoint']] if axial else radial_setpoints(p)
             c = p['touchdown.axial_clearance' if axial else 'touchdown.radial_clearance']
@@ -280,6 +281,7 @@ class ControllerStation:
         self.injection = None
         self.injection_stop = '%s: the sweep stopped itself at t = %.4f s: %s' % (
             self.name, t, why)
+        self.injection_stop_t = t
         return self.injection_stop
 
     def _inject(self, t, pos):

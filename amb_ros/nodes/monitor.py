@@ -29,6 +29,7 @@ from amb_ros.report.flight import FlightRecorder
 from amb_ros.report.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateBatch
+from amb_ros.interfaces import BY_KEY
 from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail, node_main,
                                   set_stamp, wall_timer)
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
@@ -64,6 +65,8 @@ class Monitor(Node):
         # around a trip or an injected fault (amb_ros.report.flight)
         self.flight = FlightRecorder(p['dt'], p['flight.window'], p['flight.post'],
                                      p['flight.max_captures'])
+        self.sweep_statuses = {'amb_ros/%s/injection' % BY_KEY[k].owner
+                               for k in ('axial_voltage', 'radial_voltage')}
         if p['flight.max_captures'] > 0:
             self.stats.also = self.flight.add
         self.synchronous = None                    # the last 1x report (dict)
@@ -262,6 +265,11 @@ class Monitor(Node):
                 self.fault_events.append(st.message[:200])
                 t_ns = arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec
                 self.flight.trigger(t_ns, 'fault: ' + st.message[:200], 'fault')
+                continue
+            if name in self.sweep_statuses and st.level == DiagnosticStatus.ERROR:
+                # a sweep that stopped itself: its window too (the controller's status)
+                t_ns = arr.header.stamp.sec * 1_000_000_000 + arr.header.stamp.nanosec
+                self.flight.trigger(t_ns, 'sweep stopped: ' + st.message[:200], 'sweep')
                 continue
             if not (name.startswith('amb_ros/') and name.endswith('_controller/margin')):
                 continue

@@ -58,8 +58,17 @@ def _protection(out, data, final):
     out['backup_bearing'] = (final or {}).get('backup_bearing')
 
 
+def _only_a_configured_sweep(cfg, out):
+    """A sweep's stop counts only where a controller was given one (injection.axis): a
+    status of that name from anyone else (diagnostics is everyone's) flips no verdict."""
+    if out.get('injection_stopped') and not any(
+            cfg[t.owner].get('injection.axis') for t in JUDGED if t.key.endswith('voltage')):
+        del out['injection_stopped']
+
+
 def _without_bag(cfg, out, fault, stopped, final):
-    """The summary from the plant's final report (--no-record)."""
+    """The summary from the plant's final report (--no-record), and a sweep that a
+    controller stopped (``final['injection_stopped']``)."""
     p = cfg['plant']
     final = final or {}
     pos = final.get('positions')
@@ -73,7 +82,11 @@ def _without_bag(cfg, out, fault, stopped, final):
     out['faults_injected'] = [{'t': t, 'text': text, 'by': 'amb_ros/plant/fault'}
                               for t, text in final.get('faults_injected') or []]
     out['backup_bearing'] = final.get('backup_bearing')
-    out['ok'] = fault is None and not stopped and levitated and not out['tripped']
+    if final.get('injection_stopped'):     # a controller's, gathered beside the plant's
+        out['injection_stopped'] = final['injection_stopped']
+    _only_a_configured_sweep(cfg, out)
+    out['ok'] = fault is None and not stopped and levitated and not out['tripped'] and \
+        not out.get('injection_stopped')
     out['text'] = no_bag_text(out, fault, stopped)
     return out
 
@@ -158,6 +171,7 @@ def summarize(cfg, bag_dir, plots_dir, steps_per_s, wall_s, fault=None, stopped=
             dict(zip(np.round(ts * 1e9).astype(np.int64).tolist(), vals)) if aside else {}))
     out['bag_integrity'] = integrity
     _protection(out, data, final)
+    _only_a_configured_sweep(cfg, out)
     # a controller the plant declared silent answered up to the step it went silent
     answers = {tp.owner: tp.name for tp in JUDGED}
     silent = {answers.get(tr['channel']): int(round(tr['t'] / dt)) for tr in out['trips']

@@ -78,7 +78,9 @@ def no_bag_text(out, fault, stopped):
     return '\n'.join(HEAD + [
         'no bag recorded (--no-record): %.0f steps/s; %s at the end (the plant\'s own '
         'report)' % (out['steps_per_s'], 'levitating' if out['levitated'] else
-                     'NOT levitating')] + machine_lines(out) + protection_lines(out) + [
+                     'NOT levitating')] + machine_lines(out) + ([
+        'ISO 14839-3 sweep         STOPPED: %s' % out['injection_stopped']['text']]
+        if out.get('injection_stopped') else []) + protection_lines(out) + [
         'result                    %s' % verdict(out, fault, stopped, False)])
 
 

@@ -205,7 +205,13 @@ def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=No
         st.drain()
         fault = st.fault()
         rec = st.nodes.get('recorder')
-        return (plant.k - k_start, wall, fault, plant.k, plant.final(),
+        final = plant.final()
+        for node in st.nodes.values():     # a sweep a controller stopped: its verdict too
+            station = getattr(node, 'st', None)
+            if getattr(station, 'injection_stop', None) and 'injection_stopped' not in final:
+                final['injection_stopped'] = {'t': station.injection_stop_t,
+                                              'text': station.injection_stop}
+        return (plant.k - k_start, wall, fault, plant.k, final,
                 rec.bag.kept if rec is not None else None)
     finally:
         st.close()                      # the recorder's last drain reaches its kept too

@@ -179,16 +179,24 @@ def death(rc):
 
 def listen_to_plant_report(node, final):
     """Subscribe ``node`` to diagnostics and keep the plant's final report
-    (``amb_ros/plant``: its values and message) in the dict ``final``."""
-    from diagnostic_msgs.msg import DiagnosticArray
+    (``amb_ros/plant``: its values and message) in the dict ``final``, and the first
+    sweep a controller stopped (``injection_stopped``)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+    from amb_ros.interfaces import BY_KEY
     from amb_ros.nodes.common import QOS, TOPICS
+    sweeps = {'amb_ros/%s/injection' % BY_KEY[k].owner for k in ('axial_voltage',
+                                                                  'radial_voltage')}
+    ERROR = DiagnosticStatus.ERROR
 
     def on_diag(msg):
         for s in msg.status:
             if s.name == 'amb_ros/plant':
                 final.update({kv.key: kv.value for kv in s.values})
                 final['message'] = s.message
+            elif s.name in sweeps and s.level == ERROR and 'injection_stopped' not in final:
+                final['injection_stopped'] = {'t': msg.header.stamp.sec + 1e-9 *
+                                              msg.header.stamp.nanosec, 'text': s.message}
     node.create_subscription(DiagnosticArray, TOPICS['diagnostics'], on_diag, QOS)
 
 
@@ -200,14 +208,16 @@ def plant_reported_fault(final):
 
 def _final(report):
     """The plant's final diagnostics values as plant.final() gives them."""
-    if 'positions' not in report:
-        return {}
-    return {'step': int(report['step']), 'positions': [float(x) for x in
-                                                        report['positions'].split()],
-            'contact_steps': int(report['contact_steps']),
-            'last_contact_step': int(report['last_contact_step']),
-            'invalid_commands': int(report.get('invalid_commands', 0)),
-            'trips': _trips(report.get('trips', '[]'))}
+    out = {} if 'positions' not in report else {
+        'step': int(report['step']), 'positions': [float(x) for x in
+                                                   report['positions'].split()],
+        'contact_steps': int(report['contact_steps']),
+        'last_contact_step': int(report['last_contact_step']),
+        'invalid_commands': int(report.get('invalid_commands', 0)),
+        'trips': _trips(report.get('trips', '[]'))}
+    if 'injection_stopped' in report:     # a controller's, beside the plant's report
+        out['injection_stopped'] = report['injection_stopped']
+    return out
 
 
 def _trips(text):
