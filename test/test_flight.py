@@ -210,3 +210,19 @@ def test_a_sweep_that_stops_itself_leaves_its_window_without_a_bag(tmp_path):
     assert not (folder / 'bag').exists()
     assert 'flight recorder           capture 1 at t = %.4f s (sweep stopped: ' % cap['t_s'] \
         in text, text
+
+
+def test_a_sweep_stop_counts_only_where_a_controller_was_given_a_sweep():
+    """Without a bag the summary takes a stopped sweep from the controllers; a status of
+    that name in a run without a sweep (diagnostics is everyone's topic) flips nothing."""
+    from amb_ros.cli.analyze.common import default_config as shipped
+    from amb_ros.report import summarize
+    from amb_ros.stack import load_stack
+    stop = {'t': 1.8, 'text': 'radial_controller: the sweep stopped itself at t = 1.8 s'}
+    final = {'step': 100, 'positions': [0.0] * 5, 'contact_steps': 0,
+             'last_contact_step': 0, 'trips': [], 'injection_stopped': stop}
+    for files, stopped in (([shipped('default.yaml')], False),
+                           ([shipped('commissioning.yaml')], True)):
+        out = summarize(load_stack(files), None, None, 1.0, 1.0, None, None, 100, dict(final))
+        assert bool(out.get('injection_stopped')) == stopped and out['ok'] != stopped, files
+        assert ('sweep stopped itself' in out['text']) == stopped, out['text']
