@@ -112,7 +112,7 @@ _S('shaft.sensor_nodes', [2.0, 14.0], 'nodes of the probe planes A and B',
    **_floats(2, lambda x: x >= 0 and x == int(x), 'two node numbers'))
 _S('shaft.bending_modes', 2, 'bending modes kept per plane by the modal reduction', lo=0,
    hi=100)
-_S('shaft.modal_damping', 0.01, 'damping ratio of each bending mode', lo=0.0, hi=1.0)
+_S('shaft.modal_damping', 0.01, 'damping ratio of each bending mode [-]', lo=0.0, hi=1.0)
 _S('disks.nodes', [0.0, 16.0], 'nodes of the rigid disks',
    **_floats(100, lambda x: x >= 0 and x == int(x), 'none ([]) or up to 100 node numbers',
              n_min=0))
@@ -257,7 +257,8 @@ PLANT.add('fault.supply.fraction', 0.3, _F + 'supply during the sag, as a fracti
 # value (the model they were designed on); 0 = the model's value.
 TRUTH_KEYS = ('rotor.mass', 'rotor.Jt', 'rotor.Jp', 'radial_bearing.k', 'radial_bearing.gap',
               'radial_bearing.R', 'radial_bearing.L_leak', 'axial_bearing.k',
-              'axial_bearing.gap', 'axial_bearing.R', 'axial_bearing.L_leak')
+              'axial_bearing.gap', 'axial_bearing.R', 'axial_bearing.L_leak', 'shaft.E',
+              'shaft.modal_damping')
 for _k in TRUTH_KEYS:
     _what, _unit = SHARED.entries[_k][4].rsplit(' [', 1)     # every one has a unit
     PLANT.add('truth.' + _k, 0.0, "the machine's own %s where it is not the model's, 0 = the "

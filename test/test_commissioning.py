@@ -370,3 +370,36 @@ def test_a_folder_that_is_not_a_sweep_is_one_line_exit_2(tmp_path, command):
         assert r.returncode == 2 and 'no injection in this run' in r.stderr, r.stderr
     r = analyze(command, str(tmp_path), '--coherence', '2')
     assert r.returncode == 2 and '--coherence = 2.0' in r.stderr and '[0, 1]' in r.stderr
+
+
+def test_the_flexible_rotor_s_first_bending_mode_is_identified(tmp_path):
+    """config/commissioning_flexible.yaml on a flexible machine whose shaft is 9.75 %
+    softer (its first bending mode 5 % lower, the modes scale with the square root of
+    the modulus) and more damped (0.008 against the model's 0.005): the identified loop
+    finds the mode's frequency and damping within 3 %, the magnets as they are, and
+    explains the sweep that the model does not."""
+    args = ['--config', os.path.join(CONFIG, 'flexible.yaml'), '--config',
+            os.path.join(CONFIG, 'commissioning_flexible.yaml')]
+    (tmp_path / 'truth.yaml').write_text('/**/plant:\n  ros__parameters:\n    truth:\n'
+                                         '      shaft: {E: 1.89525e+11, modal_damping: 0.008}\n')
+    r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run'] + args + [
+        '--config', str(tmp_path / 'truth.yaml'), '--engine', 'core', '--out',
+        str(tmp_path / 'runs'), '--quiet', '--no-plots'], capture_output=True, text=True,
+        timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    (run,) = [d for d in (tmp_path / 'runs').iterdir() if d.is_dir()]
+    o = _identified(run, tmp_path)
+    b = o['bending_mode']
+    assert b['frequency_hz'] == pytest.approx(0.95 * b['model_frequency_hz'], rel=0.03)
+    assert b['modal_damping'] == pytest.approx(0.008, rel=0.03)
+    assert b['model_modal_damping'] == 0.005
+    (ks, ki), _ = _machine_stiffness(run)
+    assert o['ks_N_m'] == pytest.approx(ks, rel=0.03) and o['ki_N_A'] == pytest.approx(ki,
+                                                                                      rel=0.03)
+    assert o['fit_percent'] >= 98.0 and o['model_fit_percent'] < 80.0, o
+    text = (tmp_path / 'identified.yaml').read_text()
+    assert 'shaft:' in text and 'modal_damping: 0.008' in text
+    r = analyze('report', str(run), '--out', str(tmp_path / 'report'))
+    assert r.returncode == 0, r.stderr
+    page = (tmp_path / 'report' / 'report.html').read_text()
+    assert 'first bending mode [Hz]</td><td>%.5g' % b['frequency_hz'] in page

@@ -7,14 +7,16 @@ import os
 
 import numpy as np
 
+from amb_ros.analysis.identify import Z95
 from amb_ros.cli.analyze.sensitivity import COHERENCE, coherence_arg
 from amb_ros.config import ConfigError
-from amb_ros.analysis.identify import Z95
 from amb_ros.errors import ParameterError
 
 AXES = ('z', 'xa', 'ya', 'xb', 'yb')
 MAX_DELAY = 3                       # probe delays tried [samples]
 CORRELATED = 0.95                   # a probe gain this correlated with k or g0 is not seen
+BENDING = ('shaft.E', 'shaft.modal_damping')
+BEND_GRID = np.linspace(0.8, 1.2, 41)   # the first bending mode tried at these shares
 
 
 def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None):
@@ -36,16 +38,19 @@ def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None):
 
 
 class BearingModel:
-    """S of the swept axis for a candidate magnet constant and gap of the swept bearing
-    pair (and probe gain, ``values[2]``, else the model's), with the probes' ``delay``
-    [samples], everything else the model's (the controllers' parameters: what the run's
-    laws were designed on), the laws as run."""
+    """S of the swept axis for candidate ``values`` of the plant's free parameters
+    ``names`` (the swept bearing pair's magnet constant and gap; with ``with_bending``
+    the shaft's modulus and modal damping too), then optionally the probe gain (else
+    ``gain0``), with the probes' ``delay`` [samples]; everything else the model's (the
+    controllers' parameters: what the run's laws were designed on), the laws as run."""
 
     def __init__(self, cfg, key, axis, speed):
         from amb_ros.stack import build_law, setpoints_of
         self.axial = key == 'axial_controller'
         self.pair = 'axial_bearing' if self.axial else 'radial_bearing'
         self.p = dict(cfg[key])                       # the model's shared values
+        self.flexible = self.p.get('rotor.model') == 'flexible'
+        self.names = (self.pair + '.k', self.pair + '.gap')
         self.sensor_p = cfg['sensors']                # the model's probes, not the truth
         self.gain0, self.delay0 = (self.sensor_p['position.gain'],
                                    self.sensor_p['position.delay'])
@@ -58,6 +63,15 @@ class BearingModel:
         self.speed = speed
         self.substeps = cfg['plant']['substeps']
 
+    def with_bending(self):
+        """The shaft's Young's modulus and modal damping free too (a flexible rotor)."""
+        self.names = self.names[:2] + BENDING
+        return self
+
+    def x0(self):
+        """The model's values of ``names``."""
+        return tuple(float(self.p[n]) for n in self.names)
+
     def sensors(self, gain):
         """The model's SensorModel with this probe gain and the current ``delay``."""
         from amb_ros.stack import build_sensors
@@ -69,17 +83,21 @@ class BearingModel:
                 'position.gain': float(gain), 'position.delay': self.delay}))
         return self._sensors[key]
 
-    def params(self, k, gap):
+    def params(self, values):
+        """PlantParams with ``values`` of ``names`` (any further value is the gain's)."""
         from amb_ros.stack import plant_params
-        return plant_params(dict(self.p, **{self.pair + '.k': k, self.pair + '.gap': gap}))
+        return plant_params(dict(self.p, **dict(zip(self.names, values))))
+
+    def _gain(self, values):
+        return values[len(self.names)] if len(values) > len(self.names) else self.gain0
 
     def _bias(self, pp):
         return [pp.axial.bias_voltage] + [pp.radial.bias_voltage] * 4
 
     def S(self, values, freqs):
         from amb_ros.analysis.sensitivity import loops
-        pp = self.params(*values[:2])
-        sm = self.sensors(values[2] if len(values) > 2 else self.gain0)
+        pp = self.params(values)
+        sm = self.sensors(self._gain(values))
         L = loops(pp, sm, self.law if self.axial else None,
                   None if self.axial else self.law, self.sp, self._bias(pp), self.p['dt'],
                   self.substeps, self.speed, sm.interp)['axial' if self.axial else 'radial']
@@ -91,13 +109,30 @@ class BearingModel:
         from amb_ros.analysis.identify import stiffness_at
         from amb_ros.analysis.sensitivity import _constant_spin
         from amb_ros.model.flexible import make_plant
-        pp = self.params(*values[:2])
+        pp = self.params(values)
         plant = make_plant(_constant_spin(pp, self.speed))
         s0, _ = plant.operating_point(plant.probe_setpoints(self.sp, self.sm.interp),
                                       self._bias(pp))
         cur = plant.currents(s0)
+        x = plant.positions(s0)[self.j]
         pair = pp.axial if self.axial else pp.radial
-        return np.array(stiffness_at(pair, s0[self.j], cur[2 * self.j], cur[2 * self.j + 1]))
+        return np.array(stiffness_at(pair, x, cur[2 * self.j], cur[2 * self.j + 1]))
+
+    def bending(self, values):
+        """(frequency [Hz], modal damping) of the free rotor's first bending mode."""
+        fe = self.params(values).flexible
+        w = [x for x in fe.omega if x > 1e-6]
+        return np.array([w[0] / (2 * math.pi), fe.damping[list(fe.omega).index(w[0])]])
+
+    def set_identified(self, o):
+        """This model as ``identify`` left it: its values (``o['values']``), the probes'
+        gain and delay where they were identified."""
+        self.names = tuple(o['values'])
+        if o['probe_gain'] is not None:
+            self.gain0 = o['probe_gain']
+        if o['delay_samples'] is not None:
+            self.delay = o['delay_samples']
+        return tuple(o['values'].values())
 
 
 REST_STEPS = 10                     # readings at rest on the backup bearing used
@@ -172,7 +207,7 @@ def _fit_loop(model, fs, meas, x0, max_delay, fit_gain):
     for d in range(max_delay + 1):
         model.delay = d
         try:
-            fits[d] = fit_sensitivity(fs, meas, model.S, x0, ('k', 'gap'))
+            fits[d] = fit_sensitivity(fs, meas, model.S, x0, model.names)
             residuals[d] = fits[d].residual_rms
         except ParameterError:             # no machine near the model explains it
             residuals[d] = math.inf
@@ -180,34 +215,53 @@ def _fit_loop(model, fs, meas, x0, max_delay, fit_gain):
         raise ConfigError('no magnet constant and gap near the model\'s explain the sweep '
                           'with a probe delay of 0..%d samples' % max_delay)
     delay, stands = best_choice(residuals)
-    if model.delay0 not in fits and not stands:
-        stands = True                      # the model's delay fits nothing: the best does
+    if model.delay0 not in fits:
+        stands = True                      # no machine fits the model's delay: the best
     model.delay = delay if stands else model.delay0
     two = fits[model.delay]
     if not fit_gain:
         return two, delay, stands, residuals, None
+    n = len(model.names)
     try:
         three = fit_sensitivity(fs, meas, model.S, tuple(two.values) + (model.gain0,),
-                                ('k', 'gap', 'probe_gain'))
+                                model.names + ('position.gain',))
     except ParameterError as e:          # it wandered off the machine trading gain for gap
         return two, delay, stands, residuals, 'the fit with it leaves the machine (%s)' % (
             e.name,)
-    (_, _, g), (_, _, dg) = three.derived(lambda v: v)
+    vals, half = three.derived(lambda v: v)
+    g, dg = vals[n], half[n]
     rho = three.correlation()
-    worst = float(np.max(np.abs(rho[2, :2])))
+    worst = float(np.max(np.abs(rho[n, :2])))
     if not identifiable(g, dg) or worst > CORRELATED:
         return two, delay, stands, residuals, (
             'it trades with the magnets (correlation %.3f with %s, 95 %% interval +-%.1f %%): '
             'a sweep of S sees their product with ki' % (
-                worst, 'the gap' if abs(rho[2, 1]) >= abs(rho[2, 0]) else 'k',
+                worst, 'the gap' if abs(rho[n, 1]) >= abs(rho[n, 0]) else 'k',
                 100 * dg / g))
     return three, delay, stands, residuals, None
+
+
+def _bending_start(model, fs, meas):
+    """The model's values with the shaft's modulus set where the first bending mode
+    explains the sweep best over BEND_GRID of the model's frequency (the modes scale
+    with the square root of the modulus): a start the local fit cannot miss."""
+    x0 = list(model.x0())
+    E0, best = x0[2], None
+    for share in BEND_GRID:
+        x = x0[:2] + [E0 * share ** 2, x0[3]]
+        try:
+            r = float(np.linalg.norm((model.S(x, fs) - meas) / np.abs(meas)))
+        except ParameterError:
+            continue
+        if best is None or r < best[0]:
+            best = (r, x)
+    return tuple(best[1]) if best is not None else tuple(x0)
 
 
 def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None, max_delay=MAX_DELAY):
     """The identification of ``run``'s swept bearing and probes as a dict (see
     ``cmd_identify``); ``sweep``: what ``recorded_sweep`` read of the run already."""
-    from amb_ros.analysis.identify import fit_percent
+    from amb_ros.analysis.identify import IDENTIFIABLE, fit_percent, identifiable
     cfg, key, axis, good, excluded = sweep_of(run, bag, coherence, sweep)
     if len(good) < 3:
         raise ConfigError('%s: %d trusted sweep points (coherence >= %g): at least 3 are needed '
@@ -219,19 +273,32 @@ def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None, max_del
         model.gain0 = rest[0]
     fs = sorted(good)
     meas = np.array([good[f][0] for f in fs])
-    mp = cfg[key]
-    x0 = (mp[model.pair + '.k'], mp[model.pair + '.gap'])
+    if model.flexible:
+        model.with_bending()
+    x_model = model.x0()
+    x0 = _bending_start(model, fs, meas) if model.flexible else x_model
     fit, delay, delay_stands, residuals, gain_unseen = _fit_loop(model, fs, meas, x0,
                                                                  max_delay, rest is None)
     gain_seen = gain_unseen is None
+    n = len(model.names)
     (ks, ki), (dks, dki) = fit.derived(model.stiffness)
-    ks0, ki0 = model.stiffness(x0)
+    ks0, ki0 = model.stiffness(x_model)
     vals, half = fit.derived(lambda v: v)
     (k, g), (dk, dg) = vals[:2], half[:2]
     S_fit = model.S(fit.values, fs)
     model.delay = model.delay0
-    S_model = model.S(x0 + (cfg['sensors']['position.gain'],), fs)
-    unseen = []
+    S_model = model.S(x_model + (cfg['sensors']['position.gain'],), fs)
+    unseen, bending = [], None
+    if model.flexible:
+        (f1, z1), (df1, dz1) = fit.derived(lambda v: model.bending(v[:n]))
+        f0, z0 = model.bending(x_model)
+        bending = {'frequency_hz': float(f1), 'frequency_ci95_hz': float(df1),
+                   'modal_damping': float(z1), 'modal_damping_ci95': float(dz1),
+                   'model_frequency_hz': float(f0), 'model_modal_damping': float(z0)}
+        for what, v, d in (('bending frequency', f1, df1), ('bending damping', z1, dz1)):
+            if not identifiable(v, d, IDENTIFIABLE):
+                unseen.append({'parameter': what, 'why': 'its 95 %% interval is +-%.0f %% of '
+                               'it: sweep closer to the mode' % (100 * d / v)})
     if not gain_seen:
         unseen.append({'parameter': 'probe gain', 'why': gain_unseen + ', and the run did '
                        'not start at rest on the backup bearing; ks and ki are those of the '
@@ -247,10 +314,12 @@ def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None, max_del
         'ks_N_m': ks, 'ks_ci95_N_m': dks, 'ki_N_A': ki, 'ki_ci95_N_A': dki,
         'model_ks_N_m': ks0, 'model_ki_N_A': ki0,
         'k': k, 'k_ci95': dk, 'gap_m': g, 'gap_ci95_m': dg,
-        'model_k': x0[0], 'model_gap_m': x0[1],
-        'probe_gain': (rest[0] if rest is not None else float(vals[2])) if gain_seen
+        'model_k': x_model[0], 'model_gap_m': x_model[1],
+        'values': {name: float(v) for name, v in zip(model.names, vals[:n])},
+        'bending_mode': bending,
+        'probe_gain': (rest[0] if rest is not None else float(vals[n])) if gain_seen
         else None,
-        'probe_gain_ci95': (rest[1] if rest is not None else float(half[2])) if gain_seen
+        'probe_gain_ci95': (rest[1] if rest is not None else float(half[n])) if gain_seen
         else None,
         'probe_gain_from': None if not gain_seen else 'rest' if rest is not None else 'sweep',
         'probe_gain_axes': rest[2] if rest is not None else None,
@@ -278,6 +347,9 @@ def overlay_yaml(out):
             '/**:\n  ros__parameters:\n    %s:\n      k: %.8g\n      gap: %.8g\n' % (
                 out['run'], out['bearing'], out['axis'], out['ks_N_m'], out['ki_N_A'],
                 out['fit_percent'], out['run'], out['bearing'], out['k'], out['gap_m']))
+    if out.get('bending_mode'):
+        text += '    shaft:\n      E: %.8g\n      modal_damping: %.8g\n' % (
+            out['values']['shaft.E'], out['values']['shaft.modal_damping'])
     probes = []
     if out['probe_gain'] is not None:
         probes.append('      gain: %.8g\n' % out['probe_gain'])
@@ -325,6 +397,13 @@ def text(o):
     if o['delay_samples'] is not None:
         lines.append('probe delay %d samples (the model: %d)' % (o['delay_samples'],
                                                                o['model_delay_samples']))
+    b = o.get('bending_mode')
+    if b:
+        lines.append('first bending mode (free rotor): %.2f +- %.2f Hz (model %.2f, %+.2f %%), '
+                     'modal damping %.4f +- %.4f (model %.4f)' % (
+                         b['frequency_hz'], b['frequency_ci95_hz'], b['model_frequency_hz'],
+                         pct(b['frequency_hz'], b['model_frequency_hz']), b['modal_damping'],
+                         b['modal_damping_ci95'], b['model_modal_damping']))
     for u in o['not_identifiable']:
         lines.append('not identifiable from this sweep: %s (%s)' % (u['parameter'], u['why']))
     lines.append('fit quality: the identified loop explains %.1f %% of the measured '

@@ -85,8 +85,8 @@ def report_data(run, coherence=COHERENCE):
 def _identified_curve(cfg, ident, f):
     from amb_ros.cli.analyze.identify import BearingModel
     key = 'axial_controller' if ident['bearing'] == 'axial_bearing' else 'radial_controller'
-    return BearingModel(cfg, key, ident['axis'], ident['speed_rad_s']).S(
-        (ident['k'], ident['gap_m']), f)
+    model = BearingModel(cfg, key, ident['axis'], ident['speed_rad_s'])
+    return model.S(model.set_identified(ident), f)
 
 
 def _over_speed(cfg, limits, f):
@@ -296,6 +296,14 @@ def render_html(d, figs):
                 '<td>%.5g</td><td>%+.2f %%</td></tr>' % (
                     'at rest' if idf['probe_gain_from'] == 'rest' else 'sweep', g,
                     idf['probe_gain_ci95'], g0, 100 * (g / g0 - 1)))
+        b = idf.get('bending_mode')
+        if b:
+            for label, v, half, m in (('first bending mode [Hz]', b['frequency_hz'],
+                                       b['frequency_ci95_hz'], b['model_frequency_hz']),
+                                      ('its modal damping', b['modal_damping'],
+                                       b['modal_damping_ci95'], b['model_modal_damping'])):
+                add('<tr><td class="l">%s</td><td>%.5g</td><td>&plusmn; %.3g</td><td>%.5g'
+                    '</td><td>%+.2f %%</td></tr>' % (label, v, half, m, 100 * (v / m - 1)))
         if idf.get('delay_samples') is not None:
             add('<tr><td class="l">probe delay [samples]</td><td>%d</td><td>exact</td>'
                 '<td>%d</td><td></td></tr>' % (idf['delay_samples'],
