@@ -403,3 +403,30 @@ def test_the_flexible_rotor_s_first_bending_mode_is_identified(tmp_path):
     assert r.returncode == 0, r.stderr
     page = (tmp_path / 'report' / 'report.html').read_text()
     assert 'first bending mode [Hz]</td><td>%.5g' % b['frequency_hz'] in page
+
+
+def test_the_axial_bearing_is_identified_from_its_own_sweep(tmp_path):
+    """The same commissioning on the axial axis (injection.axis: z) of a machine whose
+    axial magnets are 10 % stronger: the axial ks and ki within 3 % of the machine's.
+    The probes' one gain (position.gain) is calibrated at rest on the radial axes: a
+    horizontal shaft rests at the axial centre."""
+    from amb_ros.cli.analyze.identify import BearingModel, sweep_of
+    from amb_ros.stack import load_stack
+    k = load_stack(COMMISSIONING)['plant']['axial_bearing.k'] * 1.10
+    run, rc, out = amb_run(tmp_path, '/**/plant:\n  ros__parameters:\n    truth:\n'
+                           '      axial_bearing: {k: %r}\n' % k,
+                           '/**/radial_controller:\n  ros__parameters:\n    injection: '
+                           '{axis: ""}\n/**/axial_controller:\n  ros__parameters:\n'
+                           '    injection: {axis: z, amplitude: 1.0e-6, frequencies: [50.0, '
+                           '100.0, 200.0, 280.0, 300.0, 320.0, 360.0, 500.0, 1000.0], '
+                           'dwell: 0.1, start: 0.5}\n', name='axial')
+    assert rc == 0, out
+    o = _identified(run, tmp_path)
+    assert o['axis'] == 'z' and o['bearing'] == 'axial_bearing'
+    cfg, key, axis, _, _ = sweep_of(str(run))
+    ks, ki = BearingModel(cfg, key, axis, 0.0).stiffness((k, cfg[key]['axial_bearing.gap']))
+    assert o['ks_N_m'] == pytest.approx(ks, rel=0.03) and o['ki_N_A'] == pytest.approx(ki,
+                                                                                      rel=0.03)
+    assert abs(o['model_ks_N_m'] / ks - 1) > 0.05
+    assert o['probe_gain_from'] == 'rest' and 'z' not in o['probe_gain_axes']
+    assert o['fit_percent'] >= 98.0
