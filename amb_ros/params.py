@@ -423,13 +423,17 @@ def _controller_schema(axial):
               'xa, ya, xb, yb; modes = translation of the centre of mass (lti) and tilt '
               '(lti_tilt) per plane', choices=('bearings', 'modes'))
         _lti_schema(c, 'lti_tilt', num, den, 'the tilt mode [V/rad per m of lever]')
-        c.add('schedule.speeds', [], 'gains scheduled over the spin speed (cascade, pid; '
-              'control.schedule): the speeds [rad/s] at which schedule.* give them, strictly '
+        c.add('schedule.speeds', [], 'gains scheduled over the spin speed (cascade, pid; an '
+              'lti law\'s notches; control.schedule): the speeds [rad/s] at which schedule.* '
+              'give them, strictly '
               'increasing; each gain linear in the speed between two points, the end value '
               'beyond them; empty = one set of gains at every speed', **_array(16))
         for g, desc in zip(('Kp', 'Ki', 'Kd', 'Kdd'), ('V/m', 'V/(m s)', 'V s/m', 'V s^2/m')):
             c.add('schedule.' + g, [], 'the law\'s %s at each of schedule.speeds [%s]; empty '
                   '= its own value at every speed' % (g, desc), **_array(16))
+        c.add('schedule.notch_frequencies', [], 'lti law: the centres of lti.notch.* at each '
+              'of schedule.speeds, a row per speed [Hz]; its sections are designed at each '
+              'speed and their coefficients interpolated linearly between', **_array(64))
         c.add('unbalance.mode', 'off', 'unbalance control at speed (control.unbalance): '
               'force_free = no synchronous bearing force (the rotor turns about its axis of '
               'inertia), displacement_free = no synchronous orbit (about its geometric '

@@ -158,7 +158,7 @@ def test_the_scheduled_spin_up_runs_in_zone_a_and_the_unscheduled_one_does_not(t
     ({'schedule.Kd': '[]'}, 'schedule.speeds'),
     ({'schedule.speeds': '[]'}, 'schedule.Kd'),
     ({'schedule.Kd': 'fast'}, 'schedule.Kd'),
-    ({'law': 'lti'}, 'schedule.speeds'),
+    ({'law': 'lti'}, 'schedule.Kd'),             # an lti law schedules its notches only
     ({'law': 'three_loop'}, 'schedule.speeds'),
     ({'law': 'pid', 'schedule.Kdd': '[1.0, 1.0, 1.0]'}, 'schedule.Kdd')])
 def test_a_bad_schedule_is_one_line_naming_the_key(tmp_path, radial, key):
@@ -213,3 +213,80 @@ def test_live_sets_on_a_scheduled_controller_as_ros2_param_set_sends_them():
         assert law.base.Kp == 7.2e5 and law.axes[0].gains.Kd == 1898.6   # at rest
     finally:
         st.close()
+
+
+FLEXIBLE = os.path.join(CFG, 'flexible.yaml')
+NOTCHES = {'schedule.speeds': [0.0, 314.16], 'schedule.notch_frequencies': [365.0, 380.0]}
+
+
+def _flexible_radial(**over):
+    return dict(load_stack(FLEXIBLE, check_gains=False)['radial_controller'], **over)
+
+
+def test_a_scheduled_notch_is_at_each_point_the_law_designed_there():
+    """At each scheduled speed the loop is exactly that of the lti law whose notch sits
+    where the schedule puts it there."""
+    p = _flexible_radial(**NOTCHES)
+    for w, f in zip(NOTCHES['schedule.speeds'], NOTCHES['schedule.notch_frequencies']):
+        a = stack.sensitivity_loops(None, p, w, only='radial')['radial']
+        b = stack.sensitivity_loops(None, _flexible_radial(**{'lti.notch.frequencies': [f]}),
+                                    w, only='radial')['radial']
+        assert a.spectral_radius == pytest.approx(b.spectral_radius, rel=1e-12)
+        assert [m['peak'] for m in margins(a)] == pytest.approx(
+            [m['peak'] for m in margins(b)], rel=1e-9)
+
+
+def test_between_points_the_sections_are_interpolated_and_the_states_kept():
+    from amb_ros.control.lti import S_A1, S_A2, S_B0, S_B1, S_B2, sos_of
+    from amb_ros.stack import build_law, lti_specs
+    p = _flexible_radial(**NOTCHES)
+    law = build_law(p, False)
+    rows = []
+    for f in NOTCHES['schedule.notch_frequencies']:
+        s = lti_specs(_flexible_radial(**{'lti.notch.frequencies': [f]}), False)[0]
+        r = np.atleast_2d(sos_of(s, p['dt']))
+        rows.append(r / r[:, 3:4])
+    for k in range(50):                               # some state in the filters
+        law.step(0.0, [1e-6 * math.sin(0.3 * k)] * 4, [0.0] * 4, [])
+    states = [list(map(list, f.s)) for f in law.filters]
+    law.schedule_to(0.25 * 314.16)
+    want = rows[0] + 0.25 * (rows[1] - rows[0])
+    got = np.array([[r[S_B0], r[S_B1], r[S_B2], 1.0, r[S_A1], r[S_A2]]
+                    for r in law.filters[0].SOS])
+    assert got == pytest.approx(want, rel=1e-12, abs=1e-15)
+    assert [list(map(list, f.s)) for f in law.filters] == states      # no bump, no reset
+    assert all(a is b for a, b in zip(law.filters[0].SOS, law.SOS))   # the loop's rows
+
+
+def test_the_notch_schedule_is_judged_at_its_points_and_refused_live_on_its_notches():
+    p = _flexible_radial(**NOTCHES)
+    p['margin.speed_range'] = [0.0, 400.0]
+    speeds = judged_speeds(p, False)
+    assert 314.16 in speeds and 157.08 in speeds
+    with pytest.raises(ParameterError) as e:
+        accept(dict(p, **{'lti.notch.frequencies': [370.0]}), False, ['lti.notch.frequencies'])
+    assert 'schedule.notch_frequencies' in e.value.allowed
+
+
+@pytest.mark.parametrize('over, key', [
+    ({'schedule.notch_frequencies': [365.0]}, 'schedule.notch_frequencies'),
+    ({'schedule.notch_frequencies': [365.0, 6000.0]}, 'schedule.notch_frequencies'),
+    ({'schedule.notch_frequencies': [365.0, -1.0]}, 'schedule.notch_frequencies'),
+    ({'schedule.speeds': [314.16, 0.0]}, 'schedule.speeds'),
+    ({'schedule.Kd': [1.0, 2.0]}, 'schedule.Kd'),
+    ({'schedule.speeds': []}, 'schedule.notch_frequencies'),
+    ({'lti.notch.frequencies': [], 'lti.notch.depths': [], 'lti.notch.widths': []},
+     'schedule.notch_frequencies')])
+def test_a_bad_notch_schedule_names_the_key(over, key):
+    from amb_ros.stack import build_law
+    p = _flexible_radial(**dict(NOTCHES, **over))
+    with pytest.raises(ParameterError) as e:
+        build_law(p, False)
+    assert e.value.name == key, e.value
+
+
+def test_a_notch_schedule_on_a_law_without_notches_is_refused(tmp_path):
+    with pytest.raises(ConfigError) as e:
+        load_stack(overlay(tmp_path, {'schedule.notch_frequencies': '[365.0, 380.0, 400.0]'}))
+    msg = str(e.value)
+    assert 'schedule.notch_frequencies' in msg and 'only an lti law' in msg, msg

@@ -143,9 +143,10 @@ def _not_scheduled(p, changed):
     ParameterError naming it and its schedule."""
     for k in changed or ():
         law, _, gain = k.partition('.')
-        if law == p['law'] and p.get('schedule.' + gain):
+        given = 'notch_frequencies' if k == 'lti.notch.frequencies' else gain
+        if law == p['law'] and p.get('schedule.' + given):
             raise ParameterError(k, p[k], 'no live change while schedule.%s gives it at '
-                                 'every speed (schedule.* are read at start)' % gain)
+                                 'every speed (schedule.* are read at start)' % given)
 
 
 def accept(p, axial, changed=None, details=None, refusals=None):

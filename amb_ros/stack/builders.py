@@ -10,7 +10,8 @@ from dataclasses import dataclass
 from amb_ros.control.cascade import CascadeGains, three_loop_gains
 from amb_ros.control.laws import cascade_law
 from amb_ros.control.lti import LtiLaw, LtiSpec
-from amb_ros.control.schedule import ScheduledCascade, gain_schedule
+from amb_ros.control.schedule import (ScheduledCascade, ScheduledLti, gain_schedule,
+                                     lti_schedule_specs)
 from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import PROBE_JOINTS, STATE_JOINTS
@@ -126,7 +127,7 @@ def plant_params(p):
                                                   p['touchdown.axial_clearance'],
                                                   p['touchdown.restitution']),
                        gravity=tuple(p['gravity']), axes_angle=math.radians(p['axes_angle_deg']),
-                       spin=SpinProfile(p['spin.speed'], p['spin.rate'], p['spin.start']),
+                       spin=spin_of(p),
                        axial_force=p['axial_force'], contact=contact_model(p),
                        flexible=flexible_rotor(p) if p.get('rotor.model') == 'flexible'
                        else None)
@@ -362,8 +363,11 @@ def build_law(p, axial):
         modes = None
         if not axial and p['lti.coordinates'] == 'modes':
             modes = (p['rotor.s_a'], p['rotor.s_b'])
-        return LtiLaw(lti_specs(p, axial), dt, mp.bias_voltage, mp.v_min, mp.v_max,
-                      setpoints, p['ramp_time'], modes)
+        args = (dt, mp.bias_voltage, mp.v_min, mp.v_max, setpoints, p['ramp_time'], modes)
+        if p.get('schedule.speeds'):
+            return ScheduledLti(lti_schedule_specs(p, lti_specs(p, axial)),
+                                p['schedule.speeds'], spin_of(p), *args)
+        return LtiLaw(lti_specs(p, axial), *args)
     gains = law_gains(p)
     if law == 'three_loop':
         U, k_pwm = p['three_loop.U'], p['three_loop.k_pwm']
@@ -379,8 +383,12 @@ def build_law(p, axial):
                            p['derivative_filter'], pwm_step=k_pwm * U, ramp_time=p['ramp_time'])
     law = cascade_law(1 if axial else 4, gains, dt, mp.bias_voltage, mp.v_min, mp.v_max,
                       setpoints, p['derivative_filter'], ramp_time=p['ramp_time'])
-    return law if sched is None else ScheduledCascade(law.axes, sched, SpinProfile(
-        p['spin.speed'], p['spin.rate'], p['spin.start']))
+    return law if sched is None else ScheduledCascade(law.axes, sched, spin_of(p))
+
+
+def spin_of(p):
+    """The spin profile of the shared ``spin.*`` parameters."""
+    return SpinProfile(p['spin.speed'], p['spin.rate'], p['spin.start'])
 
 
 def lti_spec(p, prefix):
