@@ -275,7 +275,7 @@ SUBSCRIBERS = {
     'clock': ('sensors', 'axial_controller', 'radial_controller', 'monitor', 'recorder'),
     'state': ('sensors', 'monitor', 'recorder'),
     'coil_current': ('sensors', 'monitor', 'recorder'),
-    'sensor_position': ('axial_controller', 'radial_controller', 'recorder'),
+    'sensor_position': ('axial_controller', 'radial_controller', 'monitor', 'recorder'),
     'sensor_current': ('recorder',),
     'axial_voltage': ('plant', 'monitor', 'recorder'),
     'radial_voltage': ('plant', 'monitor', 'recorder'),

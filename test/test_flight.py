@@ -39,7 +39,7 @@ def test_a_capture_holds_the_window_before_the_event_and_the_post_after():
     assert (sc == s).all() and (vc[:, 3] == 2 * vc[:, 0] / 2).all()
     assert cap.to_dict() == {'reason': 'orbit trip', 'rule': 'orbit', 't_s': pytest.approx(0.3),
                              'steps': {'state': 601, 'current': 601, 'axial': 0,
-                                       'radial': 0}}
+                                       'radial': 0, 'measured': 0}}
 
 
 def test_memory_is_bounded_and_the_first_events_are_kept():
@@ -144,8 +144,15 @@ def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
     # the window's every step: 0.5 s before (the run's start, here) to 0.1 s after
     assert k == list(range(k[0], k[-1] + 1)) and k[0] == 0 and k[-1] == t_trip + 1000
     assert trip['steps']['state'] == len(k)
-    for key in ('amb/coil/current', 'amb/axial/voltage', 'amb/radial/voltage'):
+    for key in ('amb/coil/current', 'amb/axial/voltage', 'amb/radial/voltage',
+                'amb/sensor/position'):
         assert len(got[key]) == len(k), key
+    # what the controllers read: the open ya probe at its full scale from the fault on
+    fs = load_stack([default_config(), shipped('faults/probe_open.yaml')])['sensors'][
+        'position.full_scale']
+    ya = {ns // DT_NS: m.position[2] for ns, m in got['amb/sensor/position']}
+    k_fault = round(fault['t_s'] / DT)
+    assert abs(ya[k_fault + 1]) == pytest.approx(fs) and abs(ya[k_fault - 10]) < 0.5 * fs
     assert open(trip['png'], 'rb').read(4) == b'\x89PNG'
     if record:                 # the commissioning report shows every capture
         from amb_ros.cli import analyze

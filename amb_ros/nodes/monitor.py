@@ -87,6 +87,14 @@ class Monitor(Node):
                       'radial_voltage': JointStateBatch(RADIAL_COILS,
                                                         (0, 0, len(RADIAL_COILS)))}
         self.fast_batches = self.slow_batches = 0
+        # the probes' readings, for the flight recorder alone (what the controllers saw)
+        self.measured = ([], [])
+        self.in_meas = None
+        if p['flight.max_captures'] > 0:
+            name = self.tap.subscribe(JointState, TOPICS['sensor_position'],
+                                      self._pend(self.measured)).topic_name
+            self.in_meas = Inbox.of('sensor_position', name, AXES, p, self.dt_ns)
+            self.batch['sensor_position'] = JointStateBatch(AXES, (len(AXES), 0, 0))
         self.in_state = Inbox.of('state', subs['state'], state_joints(p), p, self.dt_ns)
         self.in_cur = Inbox.of('coil_current', subs['coil_current'], COILS, p, self.dt_ns)
         self.in_ax = Inbox.of('axial_voltage', subs['axial_voltage'], AXIAL_COILS, p,
@@ -135,6 +143,7 @@ class Monitor(Node):
         conflicts judged). Both give the same statistics (test_monitor.py)."""
         got = {t: self.pending[t] for t in STEPPED}
         try:
+            self._record_measured()         # first: the states' batch may cut a capture
             fast = self._decode_fast(got)
             if fast is not None:
                 self.fast_batches += 1
@@ -143,9 +152,30 @@ class Monitor(Node):
                 self.slow_batches += 1
                 self._process_slow(got)
         finally:
-            for raws, times in got.values():
+            for raws, times in list(got.values()) + [self.measured]:
                 raws.clear()
                 times.clear()
+
+    def _record_measured(self):
+        """The probes' readings into the flight recorder: the batch at once when every
+        one is valid, else each message the inbox admits (a foreign or refused one is
+        not the loop's)."""
+        raws, times = self.measured
+        if not raws or self.in_meas is None:
+            return
+        d = self.batch['sensor_position'].decode(raws)
+        if d is not None:
+            ns, fields = d
+            ok = (ns >= 0) & (ns % self.dt_ns == 0) & ~refused(fields, len(AXES),
+                                                              self.in_meas.checks)
+            ns, vals = ns[ok], fields[POSITION][ok]
+        else:
+            rows = [(m[0], m[1]) for m in map(self.in_meas.take, raws) if m is not None]
+            ns = np.array([r[0] for r in rows], dtype=np.int64)
+            vals = np.array([r[1] for r in rows], dtype=float).reshape(len(rows), len(AXES))
+        if len(ns):
+            order = np.argsort(ns, kind='stable')
+            self.flight.add(measured=(ns[order], vals[order], None))
 
     def _decode_fast(self, got):
         """{topic: (stamps_ns, values, recv_ns)} or None (then one at a time)."""
@@ -450,7 +480,9 @@ class Monitor(Node):
         names = {'state': state_joints(self.p), 'current': COILS, 'axial': AXIAL_COILS,
                  'radial': RADIAL_COILS}
         topics = {'state': (self.resolve_topic_name(TOPICS['state']), names['state'],
-                            'position')}
+                            'position'),
+                  'measured': (self.resolve_topic_name(TOPICS['sensor_position']),
+                               list(AXES), 'position')}
         for key, topic in (('current', 'coil_current'), ('axial', 'axial_voltage'),
                            ('radial', 'radial_voltage')):
             topics[key] = (self.resolve_topic_name(TOPICS[topic]), names[key], 'effort')

@@ -3,11 +3,12 @@
 A commissioning engineer's AMB controller keeps a ring buffer of its signals and
 freezes it when it trips, so that what led up to the trip can be read afterwards even
 when nothing was being recorded. ``FlightRecorder`` does that for a run: it holds the
-last ``window`` seconds of the monitor's four stepped topics (the rotor's positions and
-shaft angle, the coil currents, the axial and radial voltages) in fixed ring buffers,
+last ``window`` seconds of the monitor's five stepped topics (the rotor's positions and
+shaft angle, the coil currents, the axial and radial voltages, the probes' readings) in
+fixed ring buffers,
 and on ``trigger`` (a trip, an injected fault) it captures the ``window`` before the
 event and ``post`` after it. Memory is bounded whatever the run's length:
-(window + post) / dt steps of 30 values, about 1.4 MB at 10 kHz for 0.5 s + 0.1 s.
+(window + post) / dt steps of 35 values, about 1.7 MB at 10 kHz for 0.5 s + 0.1 s.
 
 ``write_capture`` saves a capture as a small rosbag2 bag (MCAP) of those topics and
 ``plot_capture`` draws it (compute apart from plot); ``amb-run`` keeps them in the run
@@ -22,7 +23,8 @@ import numpy as np
 
 from amb_ros.errors import require
 
-KEYS = ('state', 'current', 'axial', 'radial')      # LoopStatistics.add's batches
+KEYS = ('state', 'current', 'axial', 'radial',     # LoopStatistics.add's batches
+        'measured')                                 # and the probes' readings
 SLACK_S = 0.2                                       # sim time an event may be heard late
 
 
@@ -106,11 +108,13 @@ class FlightRecorder:
         self.pending = []                       # [(t_ns, reason)] waiting for their post
         self.captures = []
 
-    def add(self, state=None, current=None, axial=None, radial=None) -> None:
-        """A batch as ``LoopStatistics.add`` takes it: each None or (stamps [ns],
-        values (m, n), arrival); captures whose ``post`` has passed are cut."""
+    def add(self, state=None, current=None, axial=None, radial=None,
+            measured=None) -> None:
+        """A batch as ``LoopStatistics.add`` takes it (and ``measured``, the probes'
+        readings the controllers took): each None or (stamps [ns], values (m, n),
+        arrival); captures whose ``post`` has passed are cut."""
         batches = {k: (np.asarray(b[0], dtype=np.int64), np.asarray(b[1], dtype=float))
-                   for k, b in zip(KEYS, (state, current, axial, radial))
+                   for k, b in zip(KEYS, (state, current, axial, radial, measured))
                    if b is not None and len(b[0])}
         while batches:
             # a capture is cut when its post has passed, before newer rows overwrite its
@@ -185,8 +189,8 @@ def write_capture(cap: Capture, path: str, topics: dict) -> None:
 
 
 def plot_capture(cap: Capture, path: str, names: dict) -> None:
-    """The capture drawn to ``path`` (PNG): positions, coil currents and voltages against
-    the time from the event, the event marked."""
+    """The capture drawn to ``path`` (PNG): positions (and, dotted, what the probes read),
+    coil currents and voltages against the time from the event, the event marked."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -206,6 +210,12 @@ def plot_capture(cap: Capture, path: str, names: dict) -> None:
                 ax.plot((s - cap.t_ns) * 1e-6, v[:, j] * scale, lw=0.8,
                         label=list(names.get(key, ()))[j] if j < len(names.get(key, ()))
                         else str(j))
+        sm, vm = cap.series.get('measured', (np.zeros(0), None))
+        if key == 'state' and len(sm):            # what the controllers read, dashed
+            for j in range(min(5, vm.shape[1])):
+                ax.plot((sm - cap.t_ns) * 1e-6, vm[:, j] * scale, lw=0.7, ls=':',
+                        color='C%d' % j, label='%s read' % list(names.get(key, ()))[j]
+                        if j < len(names.get(key, ())) else None)
         ax.axvline(0.0, color='k', lw=1.0, ls='--')
         ax.set_ylabel(label)
         if ax.get_legend_handles_labels()[0]:
