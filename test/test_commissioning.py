@@ -430,3 +430,38 @@ def test_the_axial_bearing_is_identified_from_its_own_sweep(tmp_path):
     assert abs(o['model_ks_N_m'] / ks - 1) > 0.05
     assert o['probe_gain_from'] == 'rest' and 'z' not in o['probe_gain_axes']
     assert o['fit_percent'] >= 98.0
+
+
+def test_two_sweeps_of_one_machine_give_one_overlay_of_both_bearings(tmp_path):
+    """A machine whose radial and axial magnets are both 10 % stronger, swept twice (xa,
+    then z): `identify RUN RUN` fits each bearing from its own sweep and writes one
+    overlay of both, each within 3 % of the machine; the same bearing twice is one line,
+    exit 2."""
+    import yaml
+
+    from amb_ros.stack import load_stack
+    base = load_stack(COMMISSIONING)['plant']
+    kr, ka = base['radial_bearing.k'] * 1.10, base['axial_bearing.k'] * 1.10
+    truth = ('/**/plant:\n  ros__parameters:\n    truth:\n      radial_bearing: {k: %r}\n'
+             '      axial_bearing: {k: %r}\n' % (kr, ka))
+    radial, rc, out = amb_run(tmp_path, truth, name='xa')
+    assert rc == 0, out
+    axial, rc, out = amb_run(tmp_path, truth, '/**/radial_controller:\n  ros__parameters:\n'
+                             '    injection: {axis: ""}\n/**/axial_controller:\n'
+                             '  ros__parameters:\n    injection: {axis: z, amplitude: 1.0e-6, '
+                             'frequencies: [50.0, 100.0, 200.0, 300.0, 500.0, 1000.0], '
+                             'dwell: 0.1, start: 0.5}\n', name='z')
+    assert rc == 0, out
+    overlay = tmp_path / 'both.yaml'
+    r = analyze('identify', str(radial), str(axial), '--out', str(overlay), '--json')
+    assert r.returncode == 0, r.stderr
+    o = json.loads(r.stdout)
+    assert [x['bearing'] for x in o['runs']] == ['radial_bearing', 'axial_bearing']
+    doc = yaml.safe_load(overlay.read_text())['/**']['ros__parameters']
+    assert doc['radial_bearing']['k'] == pytest.approx(kr, rel=0.03)
+    assert doc['axial_bearing']['k'] == pytest.approx(ka, rel=0.03)
+    again = load_stack([str(radial / 'params.yaml'), str(overlay)], check_gains=False)
+    assert again['radial_controller']['axial_bearing.k'] == pytest.approx(ka, rel=0.03)
+    r = analyze('identify', str(radial), str(radial))
+    assert r.returncode == 2 and 'one run per bearing' in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and 'Traceback' not in r.stderr

@@ -138,8 +138,10 @@ def build_parser():
                         'operating point, the probes\' gain and delay to the sensitivity '
                         'measured in RUN (amb-run with injection.axis set), with 95 %% '
                         'intervals and the fit quality; a parameter the sweep cannot see is '
-                        'reported as not identifiable; writes RUN/identified.yaml')
-    sp.add_argument('run', metavar='RUN', help='an amb-run run folder (params.yaml, bag/)')
+                        'reported as not identifiable; writes RUN/identified.yaml (several '
+                        'RUNs, a bearing each: one overlay of them all, in the first)')
+    sp.add_argument('run', metavar='RUN', nargs='+',
+                    help='an amb-run run folder (params.yaml, bag/); one per swept bearing')
     sp.add_argument('--bag', help='the bag (default: RUN/bag)')
     sp.add_argument('--coherence', type=float, default=COHERENCE, metavar='C',
                     help='use the points of at least this coherence (default: %(default)g)')
@@ -190,13 +192,14 @@ def _run_folder(a):
     from amb_ros.cli.analyze.identify import cmd_identify
     from amb_ros.cli.analyze.report import cmd_report
     a.bag = getattr(a, 'bag', None)
+    where = a.run if isinstance(a.run, str) else ' + '.join(a.run)
     try:
         out, text = (cmd_identify if a.command == 'identify' else cmd_report)(a)
     except (ConfigError, ParameterError) as e:
-        print('amb-analyze: %s' % config_error_from(e, a.run), file=sys.stderr)
+        print('amb-analyze: %s' % config_error_from(e, where), file=sys.stderr)
         return 2
     except OSError as e:
-        print('amb-analyze: %s: %s' % (a.run, e), file=sys.stderr)
+        print('amb-analyze: %s: %s' % (where, e), file=sys.stderr)
         return 2
     print(json.dumps(to_jsonable(out)) if a.json else text(to_jsonable(out)))
     return 0

@@ -360,17 +360,53 @@ def overlay_yaml(out):
     return text
 
 
+def merged_overlay(outs):
+    """One overlay of several runs' identifications, a bearing each: every bearing's k
+    and gap, the shaft and the probes from the first run that saw them."""
+    bearings = ''.join('    %s:\n      k: %.8g\n      gap: %.8g\n' % (
+        o['bearing'], o['k'], o['gap_m']) for o in outs)
+    head = ''.join('# amb-analyze identify: the %s from the sweep of %s in %s (%.1f %% '
+                   'explained)\n' % (o['bearing'], o['axis'], o['run'], o['fit_percent'])
+                   for o in outs)
+    text = head + '/**:\n  ros__parameters:\n' + bearings
+    bend = next((o for o in outs if o.get('bending_mode')), None)
+    if bend is not None:
+        text += '    shaft:\n      E: %.8g\n      modal_damping: %.8g\n' % (
+            bend['values']['shaft.E'], bend['values']['shaft.modal_damping'])
+    gain = next((o['probe_gain'] for o in outs if o['probe_gain'] is not None), None)
+    delay = next((o['delay_samples'] for o in outs if o['delay_samples'] is not None), None)
+    probes = ([] if gain is None else ['      gain: %.8g\n' % gain]) + (
+        [] if delay is None else ['      delay: %d\n' % delay])
+    if probes:
+        text += '/**/sensors:\n  ros__parameters:\n    position:\n' + ''.join(probes)
+    return text
+
+
 def cmd_identify(a):
-    """amb-analyze identify RUN [--out YAML] [--json]."""
+    """amb-analyze identify RUN [RUN ...] [--out YAML] [--json]: each run's swept bearing
+    (one run per bearing), in one overlay."""
     if not 0 <= a.max_delay <= 50:
         raise ParameterError('--max-delay', a.max_delay, '0 to 50 samples')
-    out = identify(a.run, a.bag, coherence_arg(a.coherence), max_delay=a.max_delay)
-    path = a.out or os.path.join(a.run, 'identified.yaml')
+    runs = [a.run] if isinstance(a.run, str) else list(a.run)
+    if len(runs) > 1 and a.bag:
+        raise ParameterError('--bag', a.bag, 'only with one RUN (each run\'s own bag/ is read)')
+    outs = [identify(r, a.bag, coherence_arg(a.coherence), max_delay=a.max_delay)
+            for r in runs]
+    seen = {}
+    for o in outs:
+        if o['bearing'] in seen:
+            raise ParameterError('RUN', o['run'], 'one run per bearing: %s and %s both swept '
+                                 'the %s' % (seen[o['bearing']], o['run'], o['bearing']))
+        seen[o['bearing']] = o['run']
+    path = a.out or os.path.join(runs[0], 'identified.yaml')
     with open(path + '.tmp', 'w') as f:
-        f.write(overlay_yaml(out))
+        f.write(overlay_yaml(outs[0]) if len(outs) == 1 else merged_overlay(outs))
     os.replace(path + '.tmp', path)
-    out['overlay'] = path
-    return out, text
+    if len(outs) == 1:
+        outs[0]['overlay'] = path
+        return outs[0], text
+    return {'runs': outs, 'overlay': path}, lambda o: '\n\n'.join(
+        [text(dict(x, overlay=o['overlay'])) for x in o['runs']])
 
 
 def text(o):
