@@ -276,7 +276,7 @@ SUBSCRIBERS = {
     'state': ('sensors', 'monitor', 'recorder'),
     'coil_current': ('sensors', 'monitor', 'recorder'),
     'sensor_position': ('axial_controller', 'radial_controller', 'monitor', 'recorder'),
-    'sensor_current': ('recorder',),
+    'sensor_current': ('monitor', 'recorder'),
     'axial_voltage': ('plant', 'monitor', 'recorder'),
     'radial_voltage': ('plant', 'monitor', 'recorder'),
     'keyphasor': ('radial_controller', 'recorder'),

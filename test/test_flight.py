@@ -39,7 +39,7 @@ def test_a_capture_holds_the_window_before_the_event_and_the_post_after():
     assert (sc == s).all() and (vc[:, 3] == 2 * vc[:, 0] / 2).all()
     assert cap.to_dict() == {'reason': 'orbit trip', 'rule': 'orbit', 't_s': pytest.approx(0.3),
                              'steps': {'state': 601, 'current': 601, 'axial': 0,
-                                       'radial': 0, 'measured': 0}}
+                                       'radial': 0, 'measured': 0, 'measured_current': 0}}
 
 
 def test_memory_is_bounded_and_the_first_events_are_kept():
@@ -145,7 +145,7 @@ def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
     assert k == list(range(k[0], k[-1] + 1)) and k[0] == 0 and k[-1] == t_trip + 1000
     assert trip['steps']['state'] == len(k)
     for key in ('amb/coil/current', 'amb/axial/voltage', 'amb/radial/voltage',
-                'amb/sensor/position'):
+                'amb/sensor/position', 'amb/sensor/current'):
         assert len(got[key]) == len(k), key
     # what the controllers read: the open ya probe at its full scale from the fault on
     fs = load_stack([default_config(), shipped('faults/probe_open.yaml')])['sensors'][

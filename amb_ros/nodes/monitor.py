@@ -87,14 +87,21 @@ class Monitor(Node):
                       'radial_voltage': JointStateBatch(RADIAL_COILS,
                                                         (0, 0, len(RADIAL_COILS)))}
         self.fast_batches = self.slow_batches = 0
-        # the probes' readings, for the flight recorder alone (what the controllers saw)
-        self.measured = ([], [])
-        self.in_meas = None
+        # what the sensors measured, for the flight recorder alone (what the controllers
+        # saw): {flight key: (topic, channels, field, pending, inbox)}
+        self.measured = {}
         if p['flight.max_captures'] > 0:
-            name = self.tap.subscribe(JointState, TOPICS['sensor_position'],
-                                      self._pend(self.measured)).topic_name
-            self.in_meas = Inbox.of('sensor_position', name, AXES, p, self.dt_ns)
-            self.batch['sensor_position'] = JointStateBatch(AXES, (len(AXES), 0, 0))
+            for key, topic, names, fld in (('measured', 'sensor_position', AXES, POSITION),
+                                           ('measured_current', 'sensor_current', COILS,
+                                            EFFORT)):
+                pend = ([], [])
+                name = self.tap.subscribe(JointState, TOPICS[topic],
+                                          self._pend(pend)).topic_name
+                self.measured[key] = (topic, names, fld, pend,
+                                      Inbox.of(topic, name, names, p, self.dt_ns))
+                n = len(names)
+                self.batch[topic] = JointStateBatch(names, (n, 0, 0) if fld == POSITION
+                                                    else (0, 0, n))
         self.in_state = Inbox.of('state', subs['state'], state_joints(p), p, self.dt_ns)
         self.in_cur = Inbox.of('coil_current', subs['coil_current'], COILS, p, self.dt_ns)
         self.in_ax = Inbox.of('axial_voltage', subs['axial_voltage'], AXIAL_COILS, p,
@@ -152,30 +159,30 @@ class Monitor(Node):
                 self.slow_batches += 1
                 self._process_slow(got)
         finally:
-            for raws, times in list(got.values()) + [self.measured]:
+            for raws, times in list(got.values()) + [m[3] for m in self.measured.values()]:
                 raws.clear()
                 times.clear()
 
     def _record_measured(self):
-        """The probes' readings into the flight recorder: the batch at once when every
-        one is valid, else each message the inbox admits (a foreign or refused one is
-        not the loop's)."""
-        raws, times = self.measured
-        if not raws or self.in_meas is None:
-            return
-        d = self.batch['sensor_position'].decode(raws)
-        if d is not None:
-            ns, fields = d
-            ok = (ns >= 0) & (ns % self.dt_ns == 0) & ~refused(fields, len(AXES),
-                                                              self.in_meas.checks)
-            ns, vals = ns[ok], fields[POSITION][ok]
-        else:
-            rows = [(m[0], m[1]) for m in map(self.in_meas.take, raws) if m is not None]
-            ns = np.array([r[0] for r in rows], dtype=np.int64)
-            vals = np.array([r[1] for r in rows], dtype=float).reshape(len(rows), len(AXES))
-        if len(ns):
-            order = np.argsort(ns, kind='stable')
-            self.flight.add(measured=(ns[order], vals[order], None))
+        """What the sensors measured into the flight recorder: a batch at once when every
+        message is valid, else each message the inbox admits (a foreign or refused one
+        is not the loop's)."""
+        for key, (topic, names, fld, (raws, _), inbox) in self.measured.items():
+            if not raws:
+                continue
+            n = len(names)
+            d = self.batch[topic].decode(raws)
+            if d is not None:
+                ns, fields = d
+                ok = (ns >= 0) & (ns % self.dt_ns == 0) & ~refused(fields, n, inbox.checks)
+                ns, vals = ns[ok], fields[fld][ok]
+            else:
+                rows = [(m[0], m[1 + fld]) for m in map(inbox.take, raws) if m is not None]
+                ns = np.array([r[0] for r in rows], dtype=np.int64)
+                vals = np.array([r[1] for r in rows], dtype=float).reshape(len(rows), n)
+            if len(ns):
+                order = np.argsort(ns, kind='stable')
+                self.flight.add(**{key: (ns[order], vals[order], None)})
 
     def _decode_fast(self, got):
         """{topic: (stamps_ns, values, recv_ns)} or None (then one at a time)."""
@@ -482,7 +489,9 @@ class Monitor(Node):
         topics = {'state': (self.resolve_topic_name(TOPICS['state']), names['state'],
                             'position'),
                   'measured': (self.resolve_topic_name(TOPICS['sensor_position']),
-                               list(AXES), 'position')}
+                               list(AXES), 'position'),
+                  'measured_current': (self.resolve_topic_name(TOPICS['sensor_current']),
+                                       list(COILS), 'effort')}
         for key, topic in (('current', 'coil_current'), ('axial', 'axial_voltage'),
                            ('radial', 'radial_voltage')):
             topics[key] = (self.resolve_topic_name(TOPICS[topic]), names[key], 'effort')

@@ -3,12 +3,12 @@
 A commissioning engineer's AMB controller keeps a ring buffer of its signals and
 freezes it when it trips, so that what led up to the trip can be read afterwards even
 when nothing was being recorded. ``FlightRecorder`` does that for a run: it holds the
-last ``window`` seconds of the monitor's five stepped topics (the rotor's positions and
-shaft angle, the coil currents, the axial and radial voltages, the probes' readings) in
-fixed ring buffers,
+last ``window`` seconds of the monitor's six stepped topics (the rotor's positions and
+shaft angle, the coil currents, the axial and radial voltages, what the probes and the
+current sensors read) in fixed ring buffers,
 and on ``trigger`` (a trip, an injected fault) it captures the ``window`` before the
 event and ``post`` after it. Memory is bounded whatever the run's length:
-(window + post) / dt steps of 35 values, about 1.7 MB at 10 kHz for 0.5 s + 0.1 s.
+(window + post) / dt steps of 45 values, about 2.2 MB at 10 kHz for 0.5 s + 0.1 s.
 
 ``write_capture`` saves a capture as a small rosbag2 bag (MCAP) of those topics and
 ``plot_capture`` draws it (compute apart from plot); ``amb-run`` keeps them in the run
@@ -24,7 +24,7 @@ import numpy as np
 from amb_ros.errors import require
 
 KEYS = ('state', 'current', 'axial', 'radial',     # LoopStatistics.add's batches
-        'measured')                                 # and the probes' readings
+        'measured', 'measured_current')             # and what the sensors measured
 SLACK_S = 0.2                                       # sim time an event may be heard late
 
 
@@ -109,12 +109,14 @@ class FlightRecorder:
         self.captures = []
 
     def add(self, state=None, current=None, axial=None, radial=None,
-            measured=None) -> None:
-        """A batch as ``LoopStatistics.add`` takes it (and ``measured``, the probes'
-        readings the controllers took): each None or (stamps [ns], values (m, n),
-        arrival); captures whose ``post`` has passed are cut."""
+            measured=None, measured_current=None) -> None:
+        """A batch as ``LoopStatistics.add`` takes it (and ``measured``,
+        ``measured_current``: the probes' and current sensors' readings the controllers
+        took): each None or (stamps [ns], values (m, n), arrival); captures whose
+        ``post`` has passed are cut."""
         batches = {k: (np.asarray(b[0], dtype=np.int64), np.asarray(b[1], dtype=float))
-                   for k, b in zip(KEYS, (state, current, axial, radial, measured))
+                   for k, b in zip(KEYS, (state, current, axial, radial, measured,
+                                          measured_current))
                    if b is not None and len(b[0])}
         while batches:
             # a capture is cut when its post has passed, before newer rows overwrite its
