@@ -190,13 +190,37 @@ def write_capture(cap: Capture, path: str, topics: dict) -> None:
         raise OSError(bag.error)
 
 
+def _orbit(ax, cap):
+    """The rotor's orbit at both bearings over the capture (x against y, um), where it
+    was at the event marked."""
+    s, v = cap.series.get('state', (np.zeros(0), np.zeros((0, 0))))
+    if len(s) and v.shape[1] >= 5:
+        at = int(np.searchsorted(s, cap.t_ns))
+        for j, (name, c) in enumerate((('A', 'C0'), ('B', 'C1'))):
+            x, y = 1e6 * v[:, 1 + 2 * j], 1e6 * v[:, 2 + 2 * j]
+            ax.plot(x, y, lw=0.6, color=c, label='bearing %s' % name)
+            if at < len(s):
+                ax.plot(x[at], y[at], 'o', ms=5, color=c)
+        ax.legend(fontsize=7, loc='upper right')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.set_xlabel('x, along the magnets\' x axis [um]')
+    ax.set_ylabel('y [um]')
+    ax.set_title('orbit (o: at the event)', fontsize=9)
+    ax.grid(alpha=0.3)
+
+
 def plot_capture(cap: Capture, path: str, names: dict) -> None:
     """The capture drawn to ``path`` (PNG): positions (and, dotted, what the probes read),
-    coil currents and voltages against the time from the event, the event marked."""
+    coil currents and voltages against the time from the event, the event marked, and
+    the orbit at both bearings."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axs = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
+    fig = plt.figure(figsize=(12, 7.5))
+    gs = fig.add_gridspec(3, 2, width_ratios=(3.0, 1.4))
+    axs = [fig.add_subplot(gs[0, 0])]
+    axs += [fig.add_subplot(gs[i, 0], sharex=axs[0]) for i in (1, 2)]
+    _orbit(fig.add_subplot(gs[:, 1]), cap)
     panels = (('state', 1e6, 'position [um]', 5), ('current', 1.0, 'coil current [A]', None),
               ('radial', 1.0, 'voltage [V]', None))
     for ax, (key, scale, label, ncol) in zip(axs, panels):
