@@ -87,7 +87,18 @@ class GainSchedule:
         return base.with_(**kw)
 
 
-class ScheduledCascade(PerAxisCascade):
+class _FollowsSpeed:
+    """A scheduled law's step: re-tuned to the drive's speed reference first
+    (``schedule_to``), then the law's own."""
+
+    def step(self, t, pos, vel, cur):
+        w = self.spin.at(t)[0]
+        if w != self.speed:
+            self.schedule_to(w)
+        return super().step(t, pos, vel, cur)
+
+
+class ScheduledCascade(_FollowsSpeed, PerAxisCascade):
     """A cascade (or PID) law on its axes with its gains following ``schedule`` over the
     speed of the spin profile ``spin``. ``set_gains`` (a live set) replaces the gains
     that are not scheduled; the compiled loop leaves its steps to this Python one."""
@@ -110,14 +121,9 @@ class ScheduledCascade(PerAxisCascade):
         self.base = gains
         self.schedule_to(self.speed)
 
-    def step(self, t, pos, vel, cur):
-        w = self.spin.at(t)[0]
-        if w != self.speed:
-            self.schedule_to(w)
-        return super().step(t, pos, vel, cur)
 
 
-class ScheduledLti(LtiLaw):
+class ScheduledLti(_FollowsSpeed, LtiLaw):
     """An lti law whose notches follow the spin speed: ``specs_at`` (one list of
     LtiSpec per coordinate at each of ``speeds``, alike but for their notch
     frequencies) are discretised at each point and their sections' coefficients
@@ -166,11 +172,6 @@ class ScheduledLti(LtiLaw):
         self._design(specs_at)
         self.schedule_to(self.speed)
 
-    def step(self, t, pos, vel, cur):
-        w = self.spin.at(t)[0]
-        if w != self.speed:
-            self.schedule_to(w)
-        return super().step(t, pos, vel, cur)
 
 
 def lti_schedule_specs(p, specs):
