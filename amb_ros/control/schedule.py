@@ -122,7 +122,6 @@ class ScheduledCascade(_FollowsSpeed, PerAxisCascade):
         self.schedule_to(self.speed)
 
 
-
 class ScheduledLti(_FollowsSpeed, LtiLaw):
     """An lti law whose notches follow the spin speed: ``specs_at`` (one list of
     LtiSpec per coordinate at each of ``speeds``, alike but for their notch
@@ -171,7 +170,6 @@ class ScheduledLti(_FollowsSpeed, LtiLaw):
         super().set_specs(specs_at[0])
         self._design(specs_at)
         self.schedule_to(self.speed)
-
 
 
 def lti_schedule_specs(p, specs):
