@@ -127,11 +127,12 @@ def test_a_stack_in_one_process_records_the_same_bag_through_its_bus(tmp_path):
     """The same run with the bus and through DDS readers: the monitor and the recorder
     read no stepped topic that a loop node takes (the state has the sensors alone as
     subscriber; the probes' currents, which no controller reads here, keep the
-    recorder's reader), and the bags hold the same messages on every topic."""
+    recorder's and the monitor's flight recorder's readers), and the bags hold the same
+    messages on every topic."""
     via_bus, bag_bus = _run(tmp_path, 'bus', True)
     via_dds, bag_dds = _run(tmp_path, 'dds', False)
-    assert via_bus == {'amb/rotor/state': 1, 'amb/coil/current': 1, 'amb/sensor/current': 1}
-    assert via_dds == {'amb/rotor/state': 3, 'amb/coil/current': 3, 'amb/sensor/current': 1}
+    assert via_bus == {'amb/rotor/state': 1, 'amb/coil/current': 1, 'amb/sensor/current': 2}
+    assert via_dds == {'amb/rotor/state': 3, 'amb/coil/current': 3, 'amb/sensor/current': 2}
     stepped = ('amb/rotor/state', 'amb/coil/current', 'amb/sensor/position',
                'amb/sensor/current', 'amb/sensor/keyphasor', 'amb/axial/voltage',
                'amb/radial/voltage')
