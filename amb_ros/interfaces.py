@@ -233,6 +233,13 @@ JUDGED = tuple(BY_KEY[k] for k in ('state', 'coil_current', 'sensor_position',
                                    'axial_voltage', 'radial_voltage'))
 # the clock's owner runs on wall time; every other node of a lockstep stack on sim time
 CLOCK_OWNER = BY_KEY['clock'].owner
+# the nodes that answer each step with coil voltages: the controllers
+CONTROLLERS = tuple(BY_KEY[k].owner for k in ('axial_voltage', 'radial_voltage'))
+
+
+def sweep_status(controller):
+    """The diagnostics status name of a controller's sweep that stopped itself."""
+    return 'amb_ros/%s/injection' % controller
 
 
 def _check():

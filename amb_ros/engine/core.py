@@ -26,7 +26,7 @@ from amb_ros.engine import layout as ly
 from amb_ros.engine.controller_station import ControllerStation
 from amb_ros.engine.plant_station import PlantStation
 from amb_ros.engine.sensor_station import SensorStation
-from amb_ros.interfaces import BOUND_VELOCITY, NAMES
+from amb_ros.interfaces import BOUND_VELOCITY, NAMES, sweep_status
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.stack import state_joints
 
@@ -237,7 +237,7 @@ class CoreStack:
             if out.injection_stopped is not None:
                 self.notes.append(out.injection_stopped)
                 self._write('diagnostics', _diag_bytes(ns, [(
-                    ERROR, 'amb_ros/%s/injection' % c.name, out.injection_stopped, [])]))
+                    ERROR, sweep_status(c.name), out.injection_stopped, [])]))
             if out.failure is not None:
                 self.fault = out.failure
                 return False

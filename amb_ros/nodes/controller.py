@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.control.protection import describe
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec
+from amb_ros.interfaces import sweep_status
 from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail,
                                   node_main, publish_status, read_trip,
                                   set_stamp, trip_message, wall_timer)
@@ -278,7 +279,7 @@ class Controller(Node):
             from diagnostic_msgs.msg import DiagnosticStatus
             self.get_logger().error(out.injection_stopped)
             publish_status(self.health.pub, ns, DiagnosticStatus.ERROR,
-                           'amb_ros/%s/injection' % self.get_name(), out.injection_stopped)
+                           sweep_status(self.get_name()), out.injection_stopped)
         if out.failure is not None:
             fail(self, out.failure, self.health.pub, ns)
             return

@@ -29,7 +29,7 @@ from amb_ros.report.flight import FlightRecorder
 from amb_ros.report.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateBatch
-from amb_ros.interfaces import BY_KEY
+from amb_ros.interfaces import CONTROLLERS, sweep_status
 from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail, node_main,
                                   set_stamp, wall_timer)
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
@@ -65,8 +65,7 @@ class Monitor(Node):
         # around a trip or an injected fault (amb_ros.report.flight)
         self.flight = FlightRecorder(p['dt'], p['flight.window'], p['flight.post'],
                                      p['flight.max_captures'])
-        self.sweep_statuses = {'amb_ros/%s/injection' % BY_KEY[k].owner
-                               for k in ('axial_voltage', 'radial_voltage')}
+        self.sweep_statuses = {sweep_status(n) for n in CONTROLLERS}
         if p['flight.max_captures'] > 0:
             self.stats.also = self.flight.add
         self.synchronous = None                    # the last 1x report (dict)
@@ -174,7 +173,7 @@ class Monitor(Node):
             d = self.batch[topic].decode(raws)
             if d is not None:
                 ns, fields = d
-                ok = (ns >= 0) & (ns % self.dt_ns == 0) & ~refused(fields, n, inbox.checks)
+                ok = self._valid(ns, fields, n, inbox.checks)
                 ns, vals = ns[ok], fields[fld][ok]
             else:
                 rows = [(m[0], m[1 + fld]) for m in map(inbox.take, raws) if m is not None]
@@ -183,6 +182,10 @@ class Monitor(Node):
             if len(ns):
                 order = np.argsort(ns, kind='stable')
                 self.flight.add(**{key: (ns[order], vals[order], None)})
+
+    def _valid(self, ns, fields, n, checks):
+        """Per message of a decoded batch: stamped on the step grid and not refused."""
+        return (ns >= 0) & (ns % self.dt_ns == 0) & ~refused(fields, n, checks)
 
     def _decode_fast(self, got):
         """{topic: (stamps_ns, values, recv_ns)} or None (then one at a time)."""
@@ -197,9 +200,7 @@ class Monitor(Node):
                 return None
             ns, fields = d
             ib = self.inbox[topic]
-            if (ns < 0).any() or (ns % self.dt_ns).any():
-                return None
-            if refused(fields, len(self.batch[topic].names), ib.checks).any():
+            if not self._valid(ns, fields, len(self.batch[topic].names), ib.checks).all():
                 return None                 # a message a node refuses: one at a time
             t = np.maximum.accumulate(np.asarray(times, dtype=np.int64))
             out[topic] = (ns, fields[EFFORT] if topic != 'state' else fields[POSITION], t)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from amb_ros.bag import RESERVE_BYTES, Foreign, foreign_text, indexed_counts, read_bag
-from amb_ros.interfaces import JUDGED, NAMES
+from amb_ros.interfaces import CONTROLLERS, JUDGED, NAMES
 from amb_ros.provenance import foreign_kinds
 from amb_ros.report import metrics as m
 from amb_ros.report.metrics import whole_turns
@@ -62,7 +62,7 @@ def _only_a_configured_sweep(cfg, out):
     """A sweep's stop counts only where a controller was given one (injection.axis): a
     status of that name from anyone else (diagnostics is everyone's) flips no verdict."""
     if out.get('injection_stopped') and not any(
-            cfg[t.owner].get('injection.axis') for t in JUDGED if t.key.endswith('voltage')):
+            cfg[n].get('injection.axis') for n in CONTROLLERS):
         del out['injection_stopped']
 
 

@@ -399,11 +399,10 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
             text += '\nflight recorder           capture %d at t = %.4f s (%s): %s' % (
                 j, c['t_s'], c['reason'][:80], c['png'])
         if log:
-            from amb_ros.model.rotor import spin_at
             from amb_ros.report.droplog import append_events
+            from amb_ros.stack.builders import spin_of
             try:
-                append_events(log, run_dir, flight, lambda t: spin_at(
-                    t, p['spin.speed'], p['spin.rate'], p['spin.start'])[0])
+                append_events(log, run_dir, flight, lambda t: spin_of(p).at(t)[0])
                 text += '\ndrop log                  %s: %d event(s) of the flight recorder' % (
                     log, len(flight))
             except OSError as e:

@@ -4,12 +4,12 @@ callbacks, and ended with the recorder drained and the bag closed."""
 import gc
 import time
 
-from amb_ros.interfaces import BUILD_ORDER, CLOCK_OWNER, NAMES, NODE, STACK, left_out
+from amb_ros.interfaces import (BUILD_ORDER, CLOCK_OWNER, CONTROLLERS, NAMES, NODE, STACK,
+                                left_out)
 from amb_ros.nodes import bus as local_bus
 from amb_ros.cli.run.graph import node_args
 
 STATE_TOPIC = '/' + NAMES['state']           # the end of its resolved name, in any namespace
-
 
 
 def fault_order():
@@ -206,9 +206,10 @@ def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=No
         fault = st.fault()
         rec = st.nodes.get('recorder')
         final = plant.final()
-        for node in st.nodes.values():     # a sweep a controller stopped: its verdict too
-            station = getattr(node, 'st', None)
-            if getattr(station, 'injection_stop', None) and 'injection_stopped' not in final:
+        for n in CONTROLLERS:              # a sweep a controller stopped: its verdict too
+            station = st.nodes[n].st if n in st.nodes else None
+            if station is not None and station.injection_stop and \
+                    'injection_stopped' not in final:
                 final['injection_stopped'] = {'t': station.injection_stop_t,
                                               'text': station.injection_stop}
         return (plant.k - k_start, wall, fault, plant.k, final,

@@ -15,7 +15,6 @@ from amb_ros.cli.run.graph import node_args
 from amb_ros.cli.run.inprocess import drain_recorder
 
 
-
 def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/', join=()):
     """One process per node; the recorder stays here so that the bag is always closed,
     and so do the nodes of ``join`` that are no child (the Foxglove server).
@@ -183,10 +182,9 @@ def listen_to_plant_report(node, final):
     sweep a controller stopped (``injection_stopped``)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
-    from amb_ros.interfaces import BY_KEY
+    from amb_ros.interfaces import CONTROLLERS, sweep_status
     from amb_ros.nodes.common import QOS, TOPICS
-    sweeps = {'amb_ros/%s/injection' % BY_KEY[k].owner for k in ('axial_voltage',
-                                                                  'radial_voltage')}
+    sweeps = {sweep_status(n) for n in CONTROLLERS}
     ERROR = DiagnosticStatus.ERROR
 
     def on_diag(msg):
