@@ -47,7 +47,14 @@ class NodeSpec:
     ``amb-run --processes`` (the recorder stays in amb-run, which closes the bag
     whatever a child does); ``listens``: subscribes to the plant's state (the
     plant's start gate waits for it); ``leave_out``: the amb-run option that drops it;
-    ``join``: the amb-run option that adds it (a node the stacks build only when asked).
+    ``join``: the amb-run option that adds it (a node the stacks build only when asked);
+    ``station``: ``module:callable`` of what the core engine (``engine.core``, no DDS)
+    steps in the node's place, called as ``callable(params, name, say)`` (''': the core
+    engine runs without the node, as it runs without the monitor and records itself).
+    A station of a node that is not one of the loop's (plant, sensors, controllers) is a
+    listener: the core engine hands it every message of the topics it names in its
+    ``topics`` (keys of ``TOPICS``), as ``take(key, stamp_ns, raw)`` with the bytes a
+    node would receive, and calls its ``close()`` (if it has one) at the end.
     """
     name: str
     module: str
@@ -60,6 +67,7 @@ class NodeSpec:
     listens: bool = False
     leave_out: str = ''
     join: str = ''
+    station: str = ''
 
     @property
     def target(self):
@@ -72,20 +80,33 @@ class NodeSpec:
         import importlib
         return getattr(importlib.import_module(self.module), self.cls)
 
+    def build_station(self, params, say=print):
+        """The core engine's station of this node (``station``) for its ``params``."""
+        import importlib
+        module, _, attr = self.station.partition(':')
+        f = importlib.import_module(module)
+        for part in attr.split('.'):
+            f = getattr(f, part)
+        return f(params, self.name, say)
+
 
 NODES = [
     NodeSpec('plant', 'amb_ros.nodes.plant', 'Plant', 'main', 'PLANT',
              'integrates the rotor, the magnets, the coils and the backup bearing; owns the '
-             'clock and the step (lockstep)', rank=5),
+             'clock and the step (lockstep)', rank=5,
+             station='amb_ros.engine.plant_station:PlantStation.for_node'),
     NodeSpec('sensors', 'amb_ros.nodes.sensors', 'Sensors', 'main', 'SENSORS',
              'position probes and current sensors: noise, quantisation, bandwidth, the '
-             'keyphasor', rank=2, listens=True),
+             'keyphasor', rank=2, listens=True,
+             station='amb_ros.engine.sensor_station:SensorStation.for_node'),
     NodeSpec('axial_controller', 'amb_ros.nodes.controller', 'AxialController',
              'main_axial', 'AXIAL', 'the axial law (z): measured position and current in, '
-             'coil voltages out; protection', rank=3),
+             'coil voltages out; protection', rank=3,
+             station='amb_ros.engine.controller_station:ControllerStation.for_node'),
     NodeSpec('radial_controller', 'amb_ros.nodes.controller', 'RadialController',
              'main_radial', 'RADIAL', 'the radial law (xa, ya, xb, yb), unbalance control, '
-             'the ISO 14839-3 injection; protection', rank=4),
+             'the ISO 14839-3 injection; protection', rank=4,
+             station='amb_ros.engine.controller_station:ControllerStation.for_node'),
     NodeSpec('monitor', 'amb_ros.nodes.monitor', 'Monitor', 'main', 'MONITOR',
              'levitation, orbit zone, saturation, lockstep health, 1x, margins, trips on '
              '/diagnostics', rank=1, listens=True, leave_out='--no-monitor'),
@@ -235,6 +256,9 @@ JUDGED = tuple(BY_KEY[k] for k in ('state', 'coil_current', 'sensor_position',
 CLOCK_OWNER = BY_KEY['clock'].owner
 # the nodes that answer each step with coil voltages: the controllers
 CONTROLLERS = tuple(BY_KEY[k].owner for k in ('axial_voltage', 'radial_voltage'))
+# the nodes of the stepped loop, in the order the lockstep graph runs them: the plant
+# (the clock's owner), the sensors (the probes' owner), the controllers
+LOOP = (CLOCK_OWNER, BY_KEY['sensor_position'].owner) + CONTROLLERS
 
 
 def sweep_status(controller):

@@ -1,6 +1,7 @@
 """A node added to the registry (``interfaces.register``) is part of every table derived
-from it, and both graph stacks start it: the in-process stack and ``--processes``
-(``test/throwaway_node.py``: a listener of the state, so the plant waits for it)."""
+from it, both graph stacks start it (the in-process stack and ``--processes``) and the
+core engine steps its station (``test/throwaway_node.py``: a listener of the state, so
+the plant waits for it)."""
 import os
 
 import pytest
@@ -12,7 +13,8 @@ from amb_ros.stack import load_stack
 HERE = os.path.dirname(os.path.abspath(__file__))
 DEFAULT = os.path.join(HERE, '..', 'config', 'default.yaml')
 SPEC = NodeSpec('counter', 'throwaway_node', 'Counter', 'main', 'throwaway_node:SCHEMA',
-                'counts the state messages (a test)', rank=1, listens=True)
+                'counts the state messages (a test)', rank=1, listens=True,
+                station='throwaway_node:CounterStation')
 
 
 def _config(marker, duration=0.05):
@@ -71,3 +73,57 @@ def test_processes_start_a_registered_node_as_a_child(tmp_path, monkeypatch):
     assert fault is None, fault
     assert (tmp_path / 'counter.log').exists()
     assert k_end <= int(marker.read_text()) <= k_end + 1
+
+
+@pytest.mark.parametrize('compiled', [True, False])
+def test_the_core_engine_steps_a_registered_node_s_station(tmp_path, compiled):
+    """The station of the registered node is handed every state message, the compiled
+    step then leaves the steps to the stations (it does not hand messages out), and the
+    run is the one without the node: the same final state."""
+    import sys
+    from amb_ros.engine.core import CoreStack
+    from amb_ros.engine.fused import covers
+    sys.path.insert(0, HERE)
+    marker = tmp_path / 'count'
+    try:
+        with interfaces.register(SPEC):
+            cfg = _config(marker, duration=0.02)
+            st = CoreStack(cfg, compiled=compiled)
+            assert [n for n, _ in st.listeners] == ['counter']
+            assert 'counter' in covers(st)
+            try:
+                st.run()
+            finally:
+                st.close()
+        alone = CoreStack({k: v for k, v in cfg.items() if k != 'counter'})
+        alone.run()
+        alone.close()
+    finally:
+        sys.path.remove(HERE)
+    assert st.fault is None and st.plant.k == round(0.02 / cfg['plant']['dt'])
+    assert int(marker.read_text()) == st.plant.k + 1          # steps 0 .. k_end
+    assert st.final()['positions'] == alone.final()['positions']
+
+
+def test_a_station_that_takes_no_topic_is_named():
+    """A registered station naming a topic key that does not exist: one line naming the
+    node, the key and the allowed keys."""
+    from amb_ros.engine.core import CoreStack
+    bad = NodeSpec('counter', 'throwaway_node', 'Counter', 'main', 'throwaway_node:SCHEMA',
+                   'a test', rank=1, station='test_interfaces_register:_Bad')
+    import sys
+    sys.path.insert(0, HERE)
+    try:
+        with interfaces.register(bad):
+            with pytest.raises(ValueError, match=r"node counter takes topic 'rotor': not a "
+                                                 r"topic key \(clock, state,"):
+                CoreStack(_config('', duration=0.01))
+    finally:
+        sys.path.remove(HERE)
+
+
+class _Bad:
+    topics = ('rotor',)
+
+    def __init__(self, params, name, say):
+        pass

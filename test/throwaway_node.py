@@ -1,6 +1,7 @@
 """A throwaway node for test_interfaces_register: counts the plant's state messages and
 writes the count to ``marker`` when it is destroyed (no amb_ros base class: what a
-user's own node added to the stack would be)."""
+user's own node added to the stack would be), and its station, what the core engine
+steps in its place: the same count from the bytes it is handed."""
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -29,6 +30,24 @@ class Counter(Node):
             with open(self.marker, 'w') as f:
                 f.write(str(self.count))
         return super().destroy_node()
+
+
+class CounterStation:
+    """The counter without ROS: the core engine hands it every state message."""
+    topics = ('state',)
+
+    def __init__(self, params, name, say):
+        self.marker = params['marker']
+        self.count = 0
+
+    def take(self, key, stamp_ns, raw):
+        assert key == 'state' and isinstance(raw, bytes) and stamp_ns >= 0
+        self.count += 1
+
+    def close(self):
+        if self.marker:
+            with open(self.marker, 'w') as f:
+                f.write(str(self.count))
 
 
 def main(args=None):

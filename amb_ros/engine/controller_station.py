@@ -80,6 +80,13 @@ class ControllerStation:
             if p['unbalance.mode'] != 'off':
                 self.unbalance(p)()
 
+    @classmethod
+    def for_node(cls, p, name, say=print):
+        """The station of the controller node ``name`` (``interfaces.NodeSpec.station``):
+        axial when it owns the axial voltages."""
+        from amb_ros.interfaces import BY_KEY
+        return cls(p, name == BY_KEY['axial_voltage'].owner, name, say=say)
+
     def use_compiled(self):
         """Take the steps the compiled kernel covers through it (engine.station_kernels:
         the core engine's arithmetic); the others, and any law it does not cover, stay

@@ -1,8 +1,10 @@
 """The whole stack stepped in one deterministic schedule, without DDS: the engine of
 ``amb-run --engine core`` for batch work (studies, fault matrices, long runs).
 
-It steps the very stations the nodes wrap (``PlantStation``, ``SensorStation``, two
-``ControllerStation``), in the order the lockstep graph runs them: the plant's step k
+It steps the very stations the nodes wrap (the registry's ``NodeSpec.station``:
+``PlantStation``, ``SensorStation``, two ``ControllerStation``; a registered node's
+station that listens is handed the messages of the topics it takes), in the order the
+lockstep graph runs them: the plant's step k
 (clock, state, coil currents), the sensors' answer (keyphasor, currents, position),
 both controllers' voltages, then the plant integrates to k + 1. A trip is obeyed by
 the other controller from the next step, as in the graph, where the plant waits for
@@ -23,11 +25,9 @@ import numpy as np
 from amb_ros.cdr import JointStateCodec, clock_block, clock_bytes
 from amb_ros.control.protection import describe
 from amb_ros.engine import layout as ly
-from amb_ros.engine.controller_station import ControllerStation
-from amb_ros.engine.plant_station import PlantStation
-from amb_ros.engine.sensor_station import SensorStation
-from amb_ros.interfaces import BOUND_VELOCITY, NAMES, sweep_status
-from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
+from amb_ros.interfaces import (BY_KEY, CONTROLLERS, LOOP, NAMES, NODE, STACK, TOPICS,
+                                sweep_status)
+from amb_ros.model.channels import COILS
 from amb_ros.stack import state_joints
 
 WRITE_BATCH = 256          # steps of messages written to the bag at once
@@ -75,13 +75,31 @@ class CoreStack:
         self.compiled = compiled           # the compiled step where it covers (fused)
         self.fused = None                  # its engine.fused.FusedLoop, once run
         p = cfg['plant']
-        self.plant = PlantStation(p, BOUND_VELOCITY)
-        self.sensors = SensorStation(cfg['sensors'])
         self.notes = []
-        self.axial = ControllerStation(cfg['axial_controller'], True, 'axial_controller',
-                                       say=self.notes.append)
-        self.radial = ControllerStation(cfg['radial_controller'], False, 'radial_controller',
-                                        say=self.notes.append)
+        # the registry's stations (interfaces.NodeSpec.station) of the config's nodes: the
+        # loop's, stepped in its schedule, and listeners, handed the messages they take
+        self.stations = {n: NODE[n].build_station(cfg[n], self.notes.append)
+                         for n in STACK if NODE[n].station and n in cfg}
+        missing = [n for n in LOOP if n not in self.stations]
+        if missing:
+            raise ValueError('the core engine needs a station for %s (interfaces.NODES)'
+                             % ', '.join(missing))
+        self.plant, self.sensors = self.stations[LOOP[0]], self.stations[LOOP[1]]
+        self.controllers = [self.stations[n] for n in CONTROLLERS]
+        self.axial, self.radial = self.controllers       # the compiled step's two (fused)
+        # per controller: its coils' offset and count in the plant's ten, its topic key
+        self._answers = []
+        for c in self.controllers:
+            t = next(t for t in TOPICS if t.stepped and t.owner == c.name)
+            self._answers.append((c, COILS.index(t.names[0]), len(t.names), t.key))
+        self.listeners = [(n, st) for n, st in self.stations.items() if n not in LOOP]
+        self._takers = {}                  # topic key -> the listeners' take functions
+        for n, st in self.listeners:
+            for key in getattr(st, 'topics', ()):
+                if key not in BY_KEY:
+                    raise ValueError('the station of node %s takes topic %r: not a topic '
+                                     'key (%s)' % (n, key, ', '.join(BY_KEY)))
+                self._takers.setdefault(key, []).append(st.take)
         self.dt = p['dt']
         self.dt_ns = int(round(self.dt * 1e9))
         self.n_end = int(round(p['duration'] / self.dt))
@@ -92,20 +110,16 @@ class CoreStack:
         self._pending = []                 # trips of this step, obeyed from the next
         self.fault = None
         self.finished = False
-        coils = JointStateCodec(COILS)
-        # the stepped topics' codecs (one layout each)
-        self.codecs = {'state': JointStateCodec(list(state_joints(p))), 'coil_current': coils,
-                       'keyphasor': JointStateCodec(['shaft']), 'sensor_current': coils,
-                       'sensor_position': JointStateCodec(AXES),
-                       'axial_voltage': JointStateCodec(AXIAL_COILS),
-                       'radial_voltage': JointStateCodec(RADIAL_COILS)}
+        # the stepped topics' codecs (one layout each: the state's has the flexible
+        # rotor's probe planes too)
+        self.codecs = {t.key: JointStateCodec(list(state_joints(p) if t.key == 'state'
+                                                   else t.names))
+                       for t in TOPICS if t.stepped}
         self.enc_state = self.codecs['state'].encode
-        self.enc_coils = coils.encode
+        self.enc_coils = self.codecs['coil_current'].encode
         self.enc_pos = self.codecs['sensor_position'].encode
         self.enc_key = self.codecs['keyphasor'].encode
-        self.enc_ax = self.codecs['axial_voltage'].encode
-        self.enc_rad = self.codecs['radial_voltage'].encode
-        axis = next((cfg[c.name]['injection.axis'] for c in (self.axial, self.radial)
+        axis = next((cfg[c.name]['injection.axis'] for c in self.controllers
                      if c.injection is not None), None)
         self.enc_inj = JointStateCodec([axis]).encode if axis is not None else None
         self.bag = None
@@ -130,6 +144,8 @@ class CoreStack:
 
     # ------------------------------------------------------------------ recording
     def _write(self, key, raw):
+        for take in self._takers.get(key, ()):
+            take(key, self.plant.k * self.dt_ns, raw)
         topic = self._record.get(key) if self.bag is not None else None
         if topic is not None:
             raws, times = self._out[topic]
@@ -200,7 +216,7 @@ class CoreStack:
 
     def _obey(self):
         for trip in self._pending:
-            for c in (self.axial, self.radial):
+            for c in self.controllers:
                 if c.name != trip['by']:
                     c.obey(trip)
         self._pending.clear()
@@ -221,8 +237,7 @@ class CoreStack:
         self._write('keyphasor', self.enc_key(ns, [key[0]], [key[1]]))
         self._write('sensor_current', self.enc_coils(ns, (), (), mc))
         self._write('sensor_position', self.enc_pos(ns, mp, mv))
-        for c, off, n, enc, topic in ((self.axial, 0, 2, self.enc_ax, 'axial_voltage'),
-                                      (self.radial, 2, 8, self.enc_rad, 'radial_voltage')):
+        for c, off, n, topic in self._answers:
             if off in pl.dead:
                 continue
             out = c.step(ns, mp, mv, mc if c.use_current else (), key)
@@ -252,7 +267,7 @@ class CoreStack:
                                 'limit': self.lockstep_timeout, 't': k * self.dt}, 'plant')
                 continue
             pl.set_voltages(off, out.voltages)
-            self._write(topic, enc(ns, (), (), out.voltages))
+            self._write(topic, self.codecs[topic].encode(ns, (), (), out.voltages))
         self._obey()
         if k >= self.n_end:                # the last step is answered, not integrated
             self.finished = True
@@ -316,9 +331,14 @@ class CoreStack:
         return out
 
     def close(self):
-        if self.bag is not None:
-            self._flush()
-            self.bag.close()
+        try:
+            if self.bag is not None:
+                self._flush()
+                self.bag.close()
+        finally:
+            for _, st in self.listeners:
+                if hasattr(st, 'close'):
+                    st.close()
 
 
 def run_core(cfg, bag_dir, stop, progress, say=None, keep=False):
@@ -346,7 +366,7 @@ def warm():
     cfg = load_stack([])
     cfg['plant'] = dict(cfg['plant'], duration=0.01, kernel='compiled')
     st = CoreStack(cfg)
-    for s in (st.plant, st.sensors, st.axial, st.radial):
+    for s in [st.plant, st.sensors] + st.controllers:
         s.use_compiled()                   # loads (or compiles) the stations' kernels
     st.run()
     return st.fused is not None and st.fused.steps > 0

@@ -36,6 +36,9 @@ def covers(st):
     """None when the compiled step covers the stack ``st`` (a CoreStack) from its
     current step, else why not (the stations then step it)."""
     pl, se = st.plant, st.sensors
+    if st.listeners:
+        return 'the station of node %s takes the messages one step at a time' % (
+            st.listeners[0][0])
     if not pk.plant_covered(pl):
         return ('the plant is not the rigid or the flexible rotor on its compiled kernel, '
                 'or it has a contact model or an open coil')

@@ -56,6 +56,12 @@ class PlantStation:
         self._out, self._out_k = None, -1  # the compiled step's outputs, of step _out_k
         self.rebuild(p)
 
+    @classmethod
+    def for_node(cls, p, name, say=print):
+        """The station of the plant node ``name`` (``interfaces.NodeSpec.station``)."""
+        from amb_ros.interfaces import BOUND_VELOCITY
+        return cls(p, BOUND_VELOCITY)
+
     def use_compiled(self):
         """Take the steps the compiled kernel covers through it (engine.station_kernels:
         the core engine's arithmetic); the others, and any model it does not cover, stay

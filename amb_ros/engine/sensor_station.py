@@ -23,6 +23,11 @@ class SensorStation:
         self.compiled_steps = 0             # measurements the compiled kernel took
         self._kernel = self._uncovered = None
 
+    @classmethod
+    def for_node(cls, p, name, say=print):
+        """The station of the sensors node ``name`` (``interfaces.NodeSpec.station``)."""
+        return cls(p)
+
     def use_compiled(self):
         """Measure through the compiled kernel while it covers the probes
         (engine.station_kernels: the core engine's arithmetic); other probes stay this
