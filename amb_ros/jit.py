@@ -33,16 +33,28 @@ _MARKED = []                  # functions marked before numba was imported
 _NUMBA = None                 # the numba module once ``compiled`` imported it
 
 
-def jitable(f: Callable) -> Callable:
+def jitable(f: Callable = None, *, inline: bool = False) -> Callable:
     """Mark ``f`` (arithmetic numba can compile) as callable from compiled code; returns
-    ``f`` itself."""
+    ``f`` itself. ``@jitable(inline=True)``: numba inlines it where it is called
+    (``register_jitable(inline='always')``), for a small loop the hot path calls with
+    arrays, whose call costs more than its arithmetic."""
+    if f is None:
+        return lambda g: jitable(g, inline=inline)
     f._amb_jitable = True
+    f._amb_inline = inline
     if _NUMBA is not None:
-        from numba.extending import register_jitable
-        register_jitable(f)
+        _register(f)
     else:
         _MARKED.append(f)
     return f
+
+
+def _register(f):
+    from numba.extending import register_jitable
+    if f._amb_inline:
+        register_jitable(inline='always')(f)
+    else:
+        register_jitable(f)
 
 
 def available() -> bool:
@@ -59,10 +71,9 @@ def _numba():
     global _NUMBA
     if _NUMBA is None:
         import numba
-        from numba.extending import register_jitable
         _NUMBA = numba
         for f in _MARKED:
-            register_jitable(f)
+            _register(f)
         _MARKED.clear()
     return _NUMBA
 

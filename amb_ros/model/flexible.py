@@ -131,23 +131,21 @@ class FlexiblePlant(NonlinearPlant):
     # ------------------------------------------------------------ dynamics
     def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
         """ds/dt (``modal.modal_derivative``, with the backup bearing's contact forces of
-        the contact model at the magnet planes' motion)."""
+        the contact model at the magnet planes' motion). ``cos``, ``sin``: the plants'
+        common RK4 passes them (the rigid rotor's batch takes numpy's); one trajectory
+        here, whose unbalance angle modal_derivative takes with math's."""
         c, q, load, loaded = self._rows()
         Pb, gv, G, Kd, Cd = self._modal_rows()
         pv = [0.0] * 10
-        modal_planes(s, Pb, self.nm, pv)
-        cs = sn = 0.0
-        if self.me:
-            th = s[-1] + self.phase
-            cs, sn = cos(th), sin(th)
         con, contacted = _NO_CONTACT, False
         if self.contact is not None:
+            modal_planes(s, Pb, self.nm, pv)
             con = self.contact.forces(pv[1], pv[2], pv[6], pv[7], pv[3], pv[4], pv[8], pv[9],
                                       om)
             contacted = True
         d = [0.0] * self.n_states
-        modal_derivative(s, v, om, dom, cs, sn, c, q, load, loaded, con, contacted, Pb, gv, G,
-                         Kd, Cd, self.nm, pv, d)
+        modal_derivative(s, v, om, dom, c, q, load, loaded, con, contacted, Pb, gv, G, Kd, Cd,
+                         self.nm, pv, d)
         return d
 
     def _modal_rows(self):

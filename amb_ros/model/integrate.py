@@ -11,14 +11,14 @@ from __future__ import annotations
 from amb_ros.jit import Row, jitable
 
 
-@jitable
+@jitable(inline=True)
 def rk4_point(s: Row, k: Row, a: float, x: Row) -> None:
     """An RK4 stage's argument into ``x``: x = s + a k, entry by entry (a = h/2 or h)."""
     for i in range(len(s)):
         x[i] = s[i] + a * k[i]
 
 
-@jitable
+@jitable(inline=True)
 def rk4_combine(s: Row, k1: Row, k2: Row, k3: Row, k4: Row, h: float, x: Row) -> None:
     """The RK4 step's end into ``x``: x = s + h/6 (k1 + 2 (k2 + k3) + k4)."""
     h6 = h / 6.0

@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 
-from amb_ros.jit import available, compiled  # noqa: F401 (available: re-export)
+from amb_ros.jit import available, compiled, jitable  # noqa: F401 (available: re-export)
 from amb_ros.model.integrate import rk4_combine, rk4_point
-from amb_ros.model.modal import modal_at, modal_derivative, modal_planes, modal_project
+from amb_ros.model.modal import modal_at, modal_derivative, modal_project
 from amb_ros.model.rigid import Q_ME, Q_PHASE, rigid_derivative
 
 
@@ -27,7 +27,7 @@ from amb_ros.model.rigid import Q_ME, Q_PHASE, rigid_derivative
 # c, q: the rigid rotor's constant rows (model.rigid: C_*, Q_*)
 
 
-@compiled
+@jitable
 def _rigid_stage(x, v, om, dom, c, q, load, loaded, con, d):
     """model.rigid.rigid_derivative at the state x, the unbalance's angle taken there."""
     cs = sn = 0.0
@@ -60,32 +60,19 @@ def rigid_rk4(s, v, h, w, c, q, load, loaded):
 
 
 @compiled
-def _modal_stage(x, v, om, dom, c, q, load, loaded, con, Pb, gv, G, Kd, Cd, nm, pv, d):
-    """model.modal.modal_derivative at the state x (its planes' motion and the
-    unbalance's angle taken there), without the contact model."""
-    modal_planes(x, Pb, nm, pv)
-    cs = sn = 0.0
-    if q[Q_ME] != 0.0:
-        th = x[x.shape[0] - 1] + q[Q_PHASE]
-        cs, sn = math.cos(th), math.sin(th)
-    modal_derivative(x, v, om, dom, cs, sn, c, q, load, loaded, con, False, Pb, gv, G, Kd,
-                     Cd, nm, pv, d)
-
-
-@compiled
 def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
     """One RK4 sub-step of the flexible plant (FlexiblePlant.step's)."""
     n = s.shape[0]
     pv, con = np.empty(10), np.zeros(4)
     k1, k2, k3, k4, x = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    f = _modal_stage
-    f(s, v, w[0], w[1], c, q, load, loaded, con, Pb, gv, G, Kd, Cd, nm, pv, k1)
+    f = modal_derivative
+    f(s, v, w[0], w[1], c, q, load, loaded, con, False, Pb, gv, G, Kd, Cd, nm, pv, k1)
     rk4_point(s, k1, 0.5 * h, x)
-    f(x, v, w[2], w[3], c, q, load, loaded, con, Pb, gv, G, Kd, Cd, nm, pv, k2)
+    f(x, v, w[2], w[3], c, q, load, loaded, con, False, Pb, gv, G, Kd, Cd, nm, pv, k2)
     rk4_point(s, k2, 0.5 * h, x)
-    f(x, v, w[2], w[3], c, q, load, loaded, con, Pb, gv, G, Kd, Cd, nm, pv, k3)
+    f(x, v, w[2], w[3], c, q, load, loaded, con, False, Pb, gv, G, Kd, Cd, nm, pv, k3)
     rk4_point(s, k3, h, x)
-    f(x, v, w[4], w[5], c, q, load, loaded, con, Pb, gv, G, Kd, Cd, nm, pv, k4)
+    f(x, v, w[4], w[5], c, q, load, loaded, con, False, Pb, gv, G, Kd, Cd, nm, pv, k4)
     rk4_combine(s, k1, k2, k3, k4, h, x)
     return x
 

@@ -12,10 +12,12 @@ an array when compiled, indexed alike). Sums run in index order.
 """
 from __future__ import annotations
 
+import math
+
 from amb_ros.jit import Row, jitable
 from amb_ros.model.magnet import pair_from_flux
 from amb_ros.model.rigid import (C_AXIAL, C_GAP, C_K, C_K2, C_L_LEAK, C_R, C_RADIAL, Q_M,
-                                 Q_ME, Q_MG_X, Q_MG_Y, Q_MG_Z)
+                                 Q_ME, Q_MG_X, Q_MG_Y, Q_MG_Z, Q_PHASE)
 from amb_ros.model.touchdown import project_axial, project_radial
 
 # the plane motions (``modal_planes``): positions then velocities of (z, xa, ya, xb, yb)
@@ -48,16 +50,22 @@ def modal_planes(s: Row, Pb: Row, nm: int, pv: Row) -> None:
 
 
 @jitable
-def modal_derivative(s: Row, v: Row, om: float, dom: float, cs: float, sn: float, c: Row,
-                     q: Row, load: Row, loaded: bool, con: Row, contacted: bool, Pb: Row,
-                     gv: Row, G: Row, Kd: Row, Cd: Row, nm: int, pv: Row, d: Row) -> None:
-    """ds/dt of the flexible rotor into ``d``, with ``pv`` the magnet planes' motion at
-    ``s`` (``modal_planes``); the other arguments as ``rigid.rigid_derivative``'s. Per
-    plane (model.flexible's docstring):
+def modal_derivative(s: Row, v: Row, om: float, dom: float, c: Row, q: Row, load: Row,
+                     loaded: bool, con: Row, contacted: bool, Pb: Row, gv: Row, G: Row,
+                     Kd: Row, Cd: Row, nm: int, pv: Row, d: Row) -> None:
+    """ds/dt of the flexible rotor into ``d``; the magnet planes' positions at ``s`` go
+    into pv[:5] (``modal_at``); the other arguments as ``rigid.rigid_derivative``'s, the
+    unbalance's angle taken at ``s``. Per plane (model.flexible's docstring):
     eta_x'' = Pb^T F_x + gv (g_x + e u_x) - C eta_x' - K eta_x - G (Omega eta_y' + Omega' eta_y)
-    and the y plane with the gyroscopic term's sign changed."""
+    and the y plane with the gyroscopic term's sign changed. One function for a whole
+    stage of the RK4, so that the compiled step makes one call of it per stage."""
     ivz = 1 + 2 * nm
     ips = 2 + 4 * nm
+    modal_at(s, Pb, nm, False, pv, 0)
+    cs = sn = 0.0
+    if q[Q_ME] != 0.0:
+        th = s[ips + 10] + q[Q_PHASE]
+        cs, sn = math.cos(th), math.sin(th)
     a, r = C_AXIAL, C_RADIAL
     kz, gz0, Lz, k2z, Rz = c[a + C_K], c[a + C_GAP], c[a + C_L_LEAK], c[a + C_K2], c[a + C_R]
     k, g0, Ll, k2, R = c[r + C_K], c[r + C_GAP], c[r + C_L_LEAK], c[r + C_K2], c[r + C_R]
