@@ -4,7 +4,7 @@
   python bench/roa_bench.py [--grid 400] [--sample 300]
 
 The vectorised map integrates all grid**2 initial conditions of (2.8) at once
-(amb_ros.analysis.voronkov.region_of_attraction). The reference integrates a
+(amb_ros.analysis.voronkov_nonlinear.region_of_attraction). The reference integrates a
 random sample of the same initial conditions one by one with
 scipy.integrate.solve_ivp (RK45, rtol 1e-8) over the same horizon and
 classifies them the same way; its time per trajectory is extrapolated to the
@@ -19,6 +19,8 @@ from scipy.integrate import solve_ivp
 
 from amb_ros.analysis import voronkov as v
 
+from amb_ros.analysis import voronkov_nonlinear as vn
+
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
@@ -30,7 +32,7 @@ def main():
     l1, l2 = lam[0].real, lam[1].real
     beta = v.proportional_beta(a.beta0, a.beta0, l1, l2)
     t0 = time.perf_counter()
-    r = v.region_of_attraction(l1, l2, beta, n=a.grid)
+    r = vn.region_of_attraction(l1, l2, beta, n=a.grid)
     t_vec = time.perf_counter() - t0
 
     G = v.gain_matrix(beta)

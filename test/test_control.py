@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 import amb_ros.analysis.starikov as st
-from amb_ros.analysis.cascade import (cascade_roots, magnet_axis, place_cascade,
-                                      sampled_spectral_radius)
+import amb_ros.analysis.starikov_loop as sl
+from amb_ros.analysis.cascade_loop import (cascade_roots, magnet_axis, place_cascade,
+                                           sampled_spectral_radius)
 from amb_ros.engine.simulate import run_loop
-from amb_ros.analysis.voronkov import simulate_full
+from amb_ros.analysis.voronkov_nonlinear import simulate_full
 from amb_ros.control.cascade import CascadeAxis, CascadeGains
 from amb_ros.control.laws import three_loop_law
 from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
@@ -21,7 +22,7 @@ from amb_ros.model.sensors import SensorModel
 from amb_ros.model.touchdown import TouchdownBearing
 
 DT = 1e-4
-P = st.ThreeLoopParams()
+P = sl.ThreeLoopParams()
 # the paper's bearing: k_em2 (15), 0.5 mm gap, 96.6 Ohm, PWM of 60 V (bias U/2R)
 BTK = MagnetPair(k=4.121e-4, gap=0.5e-3, R=96.6, L_leak=0.9, bias_current=30.0 / 96.6,
                  v_max=60.0, v_min=0.0)
@@ -64,8 +65,8 @@ def levitate(setpoint, steps, load_at=None, load=0.0, tau=None, start=None, ramp
 
 def test_three_loop_gains_are_the_papers_loop():
     """The SI cascade of the three loops has the roots of (17) (consistent reading)."""
-    r_formula = st.characteristic_roots(P)
-    r_cascade = st.sort_roots(cascade_roots(P.m, st.linear_axis_from_formulas(P), st.loop_gains(P)))
+    r_formula = sl.characteristic_roots(P)
+    r_cascade = sl.sort_roots(cascade_roots(P.m, sl.linear_axis_from_formulas(P), sl.loop_gains(P)))
     np.testing.assert_allclose(r_cascade[np.abs(r_cascade) > 1e-6][:4],
                                r_formula[:4], rtol=1e-6)
 
@@ -121,7 +122,7 @@ def test_sampled_stability_check_predicts_the_nonlinear_simulation():
     tau = dt/2 does not; the sampled-data analysis says so before the run."""
     y = rational_offset()
     ax_lin = magnet_axis(BTK, y)
-    rho = {tau: sampled_spectral_radius(18.0, ax_lin, st.loop_gains(P), DT, tau)
+    rho = {tau: sampled_spectral_radius(18.0, ax_lin, sl.loop_gains(P), DT, tau)
            for tau in (0.5 * DT, 2 * DT)}
     assert rho[0.5 * DT] < 1 < rho[2 * DT]
     for tau in (0.5 * DT, 2 * DT):
@@ -135,7 +136,7 @@ def test_sampled_stability_check_predicts_the_nonlinear_simulation():
 
 def test_sampled_radius_tends_to_the_continuous_roots():
     ax_lin = magnet_axis(BTK)
-    g = st.loop_gains(P)
+    g = sl.loop_gains(P)
     cont = np.max(cascade_roots(18.0, ax_lin, g).real)
     rho = sampled_spectral_radius(18.0, ax_lin, g, 1e-6, 0.0)
     assert math.log(rho) / 1e-6 == pytest.approx(cont, rel=1e-3)
@@ -174,7 +175,7 @@ def test_pwm_quantisation_and_limits():
 def test_voronkov_laws_on_the_linear_plant_match_the_continuous_experiment():
     """Voronkov's law objects on the exactly discretised (2.2) at a small period
     track the continuous-time closed loop of the analysis code (section 5 start)."""
-    from amb_ros.analysis.voronkov import node_starts
+    from amb_ros.analysis.voronkov_nonlinear import node_starts
     _, _, starts = node_starts(3.0, 0.4, 2.0, 1.0, 0.9)
     x0 = starts[0][1]
     lp = LinearVoronkovPlant(3.0, 0.4, 2.0)

@@ -59,7 +59,7 @@ def test_the_compiled_cascade_is_the_python_one_on_a_pwm():
     import numpy as np
 
     from amb_ros.analysis.cascade import A_SATURATED, cascade_update
-    from amb_ros.analysis.starikov import ThreeLoopParams
+    from amb_ros.analysis.starikov_loop import ThreeLoopParams
     from amb_ros.control.laws import three_loop_law
     from amb_ros.jit import compiled
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from amb_ros.analysis import rotordynamics as rd
+from amb_ros.analysis import forced_response as fr
 from amb_ros.model.shaft import Disk, Element, Material, ShaftRotor, whirl_frequencies
 from amb_ros.stack import load_stack, shaft_rotor
 
@@ -70,18 +71,18 @@ def test_unbalance_response_at_bearings_and_disks_is_rosss(two_disk):
     """Amplitude and phase of x and y at the bearings (0, 6) and disks (2, 4)."""
     d, rotor, bearings, _ = two_disk
     u = d['unbalance']
-    r = rd.unbalance_response(rotor, bearings, u['speeds_rad_s'],
-                              [rd.Unbalance(u['node'], u['magnitude'], u['phase'])])
+    r = fr.unbalance_response(rotor, bearings, u['speeds_rad_s'],
+                              [fr.Unbalance(u['node'], u['magnitude'], u['phase'])])
     for key, v in u['response'].items():
         node, axis = int(key[:-1]), key[-1]
         ref = np.array(v['re']) + 1j * np.array(v['im'])
-        got = r[axis][:, node]
+        got = getattr(r, axis)[:, node]
         np.testing.assert_allclose(np.abs(got), np.abs(ref), rtol=1e-2, err_msg=key)
         np.testing.assert_allclose(np.angle(got / ref), 0.0, atol=1e-2, err_msg=key)
     # the bearing forces are the bearings' springs and dampers on that motion
     W = np.array(u['speeds_rad_s'])
-    f = r['bearing_forces'][0]
-    np.testing.assert_allclose(f[:, 0], (d['k'] + 1j * W * d['c']) * r['x'][:, 0], rtol=1e-12)
+    f = r.bearing_forces[0]
+    np.testing.assert_allclose(f[:, 0], (d['k'] + 1j * W * d['c']) * r.x[:, 0], rtol=1e-12)
 
 
 @pytest.mark.parametrize('end, beta_l', [
@@ -116,17 +117,17 @@ def test_modes_are_tracked_by_shape_where_their_frequencies_cross():
     M, K, C, G = rd.assemble(rotor, [rd.Bearing.isotropic(n, 1e6) for n in bn])
     speeds = np.linspace(0.0, 30000 / rd.RPM, 61)
     tr = rd.track(rotor, M, K, C, G, speeds, 6)
-    assert tr['label'][:4] == ['cylindrical backward', 'cylindrical forward',
+    assert tr.label[:4] == ['cylindrical backward', 'cylindrical forward',
                                'conical backward', 'conical forward']
-    cyl, con = tr['wd'][:, 0], tr['wd'][:, 2]
+    cyl, con = tr.wd[:, 0], tr.wd[:, 2]
     assert con[0] > cyl[0] and con[-1] < cyl[-1]          # they cross
     assert np.all(np.diff(con) < 0)                        # backward conical only falls
     assert np.ptp(cyl) < 1e-3 * cyl[0]                     # the cylindrical stays
     md = rd.modes(M, K, C, G, speeds[-1], 8)
     for j in range(4):
-        k = int(np.argmin(np.abs(md.wd - tr['wd'][-1, j])))
-        assert rd.family(rotor, md.shapes[k]) == tr['family'][j]
-        assert md.whirl[k] == tr['whirl'][j]
+        k = int(np.argmin(np.abs(md.wd - tr.wd[-1, j])))
+        assert rd.family(rotor, md.shapes[k]) == tr.family[j]
+        assert md.whirl[k] == tr.whirl[j]
     # undamped and isotropic, the whirls are the complex formulation's to rounding
     from amb_ros.analysis.modes import on_bearings
     M1, K1, _, Gp = on_bearings(rotor, bn, 1e6)
@@ -170,20 +171,20 @@ def test_a_point_unbalance_at_the_centre_of_a_stiff_rotor_is_jeffcotts():
     W = np.linspace(50.0, 1000.0, 20)
     bs = [rd.Bearing.isotropic(n, k, c) for n in bn]
     centre = rotor.n_nodes // 2
-    r = rd.unbalance_response(rotor, bs, W, [rd.Unbalance(centre, me, 0.3)])
+    r = fr.unbalance_response(rotor, bs, W, [fr.Unbalance(centre, me, 0.3)])
     want = me * W ** 2 * np.exp(0.3j) / (2 * k - Mr * W ** 2 + 2j * c * W)
-    np.testing.assert_allclose(r['x'][:, centre], want, rtol=5e-3)
-    np.testing.assert_allclose(r['y'][:, centre], -1j * r['x'][:, centre], rtol=1e-6)
-    np.testing.assert_allclose(r['major'][:, centre], np.abs(want), rtol=5e-3)
-    np.testing.assert_allclose(r['minor'][:, centre], r['major'][:, centre], rtol=1e-6)
-    np.testing.assert_allclose(np.abs(r['bearing_forces'][bn[0]][:, 0]),
-                               np.abs((k + 1j * W * c) * r['x'][:, bn[0]]), rtol=1e-12)
+    np.testing.assert_allclose(r.x[:, centre], want, rtol=5e-3)
+    np.testing.assert_allclose(r.y[:, centre], -1j * r.x[:, centre], rtol=1e-6)
+    np.testing.assert_allclose(r.major[:, centre], np.abs(want), rtol=5e-3)
+    np.testing.assert_allclose(r.minor[:, centre], r.major[:, centre], rtol=1e-6)
+    np.testing.assert_allclose(np.abs(r.bearing_forces[bn[0]][:, 0]),
+                               np.abs((k + 1j * W * c) * r.x[:, bn[0]]), rtol=1e-12)
 
 
 def test_orbit_axes_of_circles_and_lines():
     X = np.array([1.0, 1.0, 2.0])
     Y = np.array([-1j, 1j, 0.0])          # forward circle, backward circle, a line
-    a, b = rd.orbit_axes(X, Y)
+    a, b = fr.orbit_axes(X, Y)
     np.testing.assert_allclose(a, [1.0, 1.0, 2.0])
     np.testing.assert_allclose(b, [1.0, 1.0, 0.0], atol=1e-15)
 
@@ -198,7 +199,7 @@ def test_the_amb_as_a_bearing_is_ks_and_the_law_through_the_coils():
     law = Discrete.gain(np.array([[-Kp / 2], [Kp / 2]]))   # v+ down, v- up for +x
     f = np.array([0.01])
     L, R = pair.differential_circuit
-    k, c = rd.amb_equivalent(law, pair, 1e-6, f)
+    k, c = fr.amb_equivalent(law, pair, 1e-6, f)
     assert L > 0          # the coils' own inductance at the gap stays (2 k / g)
     w = 2 * math.pi * f[0]
     want = (pair.ki * (Kp + pair.ki * 1j * w) / (L * 1j * w + R)) - pair.ks

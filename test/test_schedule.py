@@ -13,7 +13,7 @@ import pytest
 
 from amb_ros import stack
 from amb_ros.analysis.cascade import A_W, G_KI, CascadeGains
-from amb_ros.analysis.sensitivity import margins
+from amb_ros.analysis.margins import margins
 from amb_ros.config import ConfigError
 from amb_ros.control.cascade import CascadeAxis
 from amb_ros.control.schedule import GainSchedule, ScheduledCascade, schedule_point

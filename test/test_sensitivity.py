@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from amb_ros import stack
-from amb_ros.analysis.sensitivity import margins, zone
+from amb_ros.analysis.margins import margins, zone
 from amb_ros.model.plant import NonlinearPlant
 from amb_ros.stack import load_stack
 
@@ -285,7 +285,7 @@ def test_the_default_gains_put_the_implemented_loop_at_the_configured_poles():
     """The comment of config/default.yaml: the poles of the 10 kHz sampled loop as the
     law runs it (ZOH, derivative filters, the unequal coils at the offset) are
     -350 +- 606j, -700, -87.5 1/s; and place_sampled puts any reachable set exactly."""
-    from amb_ros.analysis.cascade import magnet_axis, place_sampled, sampled_poles
+    from amb_ros.analysis.cascade_loop import magnet_axis, place_sampled, sampled_poles
     cfg = load_stack(DEFAULT)
     want = np.array([-350 + 606j, -350 - 606j, -700, -87.5])
     for key, axial, m in (('radial_controller', False, 18.0), ('axial_controller', True, 36.0)):

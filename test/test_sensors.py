@@ -96,6 +96,6 @@ def test_a_probe_gain_scales_position_and_velocity_and_the_loop_sees_it():
         sens = dict(cfg['sensors'], **{'position.gain': g})
         loop = stack.sensitivity_loops(None, cfg['radial_controller'], sensors=sens,
                                        only='radial')['radial']
-        from amb_ros.analysis.sensitivity import margins
+        from amb_ros.analysis.margins import margins
         peaks.append(max(mg['peak'] for mg in margins(loop)))
     assert peaks[1] != pytest.approx(peaks[0], rel=1e-3)

@@ -137,7 +137,7 @@ def test_the_critical_speed_is_where_forward_whirl_meets_1x():
     assert crit
     for w in crit:
         c2 = campbell(rotor, bn, 1e6, [w], 2)
-        assert np.min(np.abs(c2['forward'][0] * 2 * math.pi - w)) < 1e-2 * w
+        assert np.min(np.abs(c2.forward[0] * 2 * math.pi - w)) < 1e-2 * w
 
 
 def _analyze(*args):

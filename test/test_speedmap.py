@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from amb_ros import stack
-from amb_ros.analysis.sensitivity import margins
+from amb_ros.analysis.margins import margins
 from amb_ros.analysis.speedmap import RPM, first_lost, speed_range
 from amb_ros.config import ConfigError
 from amb_ros.errors import ParameterError

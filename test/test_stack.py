@@ -86,7 +86,7 @@ def test_voronkov_1991_through_the_graph_equals_the_core_simulation(tmp_path):
     assert len(X) == 4001
     assert np.max(np.abs(X[:, :5] - ref)) <= 1e-9 * np.max(np.abs(ref))
     # and it is the paper's experiment: the saturated translation transient from node 1
-    from amb_ros.analysis.voronkov import simulate_full
+    from amb_ros.analysis.voronkov_nonlinear import simulate_full
     x0 = build_plant(cfg['plant'])[1][:6]            # plane x of the start near node 1
     _, Xc, _ = simulate_full(x0, 3.0, 0.4, 2.0, 10.0, 4.0, 1e-3)
     assert np.max(np.abs(X[:, 1] - Xc[:, 0, 0])) < 0.02 * np.max(np.abs(Xc[:, 0, 0]))

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from amb_ros.analysis import starikov as s
+from amb_ros.analysis import starikov_loop as sl
 from amb_ros.errors import ParameterError
 
 # the worked example (BTK-E turbocharger bearing)
@@ -56,15 +57,15 @@ def test_45_degree_axes():
     m45 = s.per_axis_mass(M, 45.0)
     assert m45 == pytest.approx(12.728, abs=0.0005)
     rep = s.offset_report(M, U, R, DELTA, KF, k_em2=KEM2, angle_deg=45.0)
-    assert rep['y_cardano'] == pytest.approx(92e-6, abs=0.5e-6)
-    assert rep['y_simple'] == pytest.approx(88e-6, abs=0.5e-6)
+    assert rep.y_cardano == pytest.approx(92e-6, abs=0.5e-6)
+    assert rep.y_simple == pytest.approx(88e-6, abs=0.5e-6)
     # printed 4.3 %: (92 - 88)/92 from the rounded values; unrounded 4.36 %
-    assert rep['difference_percent'] == pytest.approx(4.3, abs=0.1)
+    assert rep.difference_percent == pytest.approx(4.3, abs=0.1)
 
 
 def test_characteristic_coefficients_17():
-    p = s.ThreeLoopParams()
-    c, parts = s.characteristic_coefficients(p)
+    p = sl.ThreeLoopParams()
+    c, parts = sl.characteristic_coefficients(p)
     printed = [1.2849e-11, 7.7495e-9, 1.841e-5, 2.9002e-3, 0.1118]
     assert c[0] == pytest.approx(printed[0], abs=0.00005e-11)
     assert c[1] == pytest.approx(printed[1], abs=0.00005e-9)
@@ -74,22 +75,22 @@ def test_characteristic_coefficients_17():
     assert rel(c[2], printed[2]) > 0.07
     assert c[2] == pytest.approx(1.699e-5, abs=0.0005e-5)
     # ...which the reading without the -T2*T4 term of a2 reproduces
-    cp, _ = s.characteristic_coefficients(p, printed_a21_reading=True)
+    cp, _ = sl.characteristic_coefficients(p, printed_a21_reading=True)
     assert cp[2] == pytest.approx(printed[2], abs=0.0005e-5)
     # the per-axis mass of the 45-degree case is the one the example uses
-    c18, _ = s.characteristic_coefficients(p.with_(m=18.0))
+    c18, _ = sl.characteristic_coefficients(p.with_(m=18.0))
     assert rel(c18[0], printed[0]) > 0.3
 
 
 def test_printed_roots_follow_from_printed_reading():
-    r = s.characteristic_roots(s.ThreeLoopParams(), printed_a21_reading=True)
+    r = sl.characteristic_roots(sl.ThreeLoopParams(), printed_a21_reading=True)
     printed = [-219.279 - 1142.872j, -219.279 + 1142.872j, -111.908, -39.713, -12.931]
     np.testing.assert_allclose(np.sort_complex(r), np.sort_complex(printed), atol=0.0015)
 
 
 def test_consistent_model_roots_and_stability_conclusion():
-    p = s.ThreeLoopParams()
-    r = s.characteristic_roots(p)
+    p = sl.ThreeLoopParams()
+    r = sl.characteristic_roots(p)
     assert np.all(r.real < 0)                 # stable, as the paper concludes
     # the consistent roots differ from the printed ones by more than rounding
     osc = r[np.argmax(np.abs(r.imag))]
@@ -98,25 +99,25 @@ def test_consistent_model_roots_and_stability_conclusion():
 
 
 def test_state_space_model_reproduces_the_formulas():
-    p = s.ThreeLoopParams()
-    A, poly = s.closed_loop_state_space(p)
-    c, _ = s.characteristic_coefficients(p)
+    p = sl.ThreeLoopParams()
+    A, poly = sl.closed_loop_state_space(p)
+    c, _ = sl.characteristic_coefficients(p)
     np.testing.assert_allclose(poly[:-1], c, rtol=1e-9)
     # and for an asymmetric bias (I20 != I40) and no mutual inductance
     q = p.with_(I20=0.37, I40=0.25, L24=0.0, L42=0.0)
-    np.testing.assert_allclose(s.closed_loop_state_space(q)[1][:-1],
-                               s.characteristic_coefficients(q)[0], rtol=1e-9)
+    np.testing.assert_allclose(sl.closed_loop_state_space(q)[1][:-1],
+                               sl.characteristic_coefficients(q)[0], rtol=1e-9)
 
 
 def test_offset_does_not_destabilise_the_loop_tuned_for_the_centre():
-    p = s.ThreeLoopParams()
-    sweep = s.offset_sweep(p, KEM2, DELTA, np.linspace(0.0, 0.8, 9))
+    p = sl.ThreeLoopParams()
+    sweep = sl.offset_sweep(p, KEM2, DELTA, np.linspace(0.0, 0.8, 9))
     assert all(e['stable'] for e in sweep)
     # at the centre the currents must differ to carry the weight; near the
     # rational offset (92 um = 0.18 delta) they are equal
     assert sweep[0]['I2'] - sweep[0]['I4'] > 0.1
     y_rat = s.offset_cardano(KEM2, U, R, p.m, DELTA).y
-    near = s.offset_sweep(p, KEM2, DELTA, [y_rat / DELTA])[0]
+    near = sl.offset_sweep(p, KEM2, DELTA, [y_rat / DELTA])[0]
     assert abs(near['I2'] - near['I4']) < 1e-9
 
 
@@ -124,7 +125,7 @@ def test_offset_does_not_destabilise_the_loop_tuned_for_the_centre():
                                      (dict(L2=0.0), 'L2'), (dict(I20=0.0), 'I20')])
 def test_bad_three_loop_parameters(kw, name):
     with pytest.raises(ParameterError) as e:
-        s.ThreeLoopParams(**kw)
+        sl.ThreeLoopParams(**kw)
     assert e.value.name == name
 
 

@@ -3,6 +3,8 @@ import numpy as np
 import pytest
 
 from amb_ros.analysis import voronkov as v
+
+from amb_ros.analysis import voronkov_nonlinear as vn
 from amb_ros.errors import ParameterError
 from amb_ros.model.linear import (RadialPlaneParams, axial_dimensionless,
                                   char_poly_tilt, char_poly_translation, nondimensionalize,
@@ -129,27 +131,27 @@ def test_non_proportional_gains_move_the_saddles_off_centre():
 def test_region_of_attraction_spans_the_nodes_with_the_rhombus_area():
     l1, l2 = lam12()
     for b0 in (0.6, 10.0):
-        r = v.region_of_attraction(l1, l2, v.proportional_beta(b0, b0, l1, l2), n=121)
+        r = vn.region_of_attraction(l1, l2, v.proportional_beta(b0, b0, l1, l2), n=121)
         cell = (r.y1[1] - r.y1[0]) * (r.y2[1] - r.y2[0])
         perim_cells = 4 * np.hypot(2 / l1, 2 / l2) / np.sqrt(cell)
         assert abs(r.area - r.rhombus_area) < perim_cells * cell      # within a grid cell
         assert r.extent_y1 == pytest.approx(2 / l1, abs=2 * (r.y1[1] - r.y1[0]))
         assert r.extent_y2 == pytest.approx(2 / l2, abs=2 * (r.y2[1] - r.y2[0]))
     # the null-controllable region bounds every admissible law from above
-    assert v.unstable_region_bound(l1, l2) > r.rhombus_area
+    assert vn.unstable_region_bound(l1, l2) > r.rhombus_area
 
 
 def test_gain_search_beats_the_proportional_choice_but_not_the_bound():
     l1, l2 = lam12()
-    best, area = v.optimize_gains(l1, l2, n=41, iters=40)
-    prop = v.region_of_attraction(l1, l2, v.proportional_beta(1, 1, l1, l2), n=41).area
+    best, area = vn.optimize_gains(l1, l2, n=41, iters=40)
+    prop = vn.region_of_attraction(l1, l2, v.proportional_beta(1, 1, l1, l2), n=41).area
     assert v.is_stable_gain(best, l1, l2)
     assert area > 1.05 * prop              # the paper's (3.3) is not the largest region
-    assert area < v.unstable_region_bound(l1, l2) * 1.02
+    assert area < vn.unstable_region_bound(l1, l2) * 1.02
 
 
 def test_section5_transients():
-    s = v.section5_transients()
+    s = vn.section5_transients()
     l1, l2 = s['lambda1'], s['lambda2']
     for case in ('translation', 'tilt'):
         c = s[case]
@@ -159,7 +161,7 @@ def test_section5_transients():
     # durations (time on the limits) in the ratio of the roots: l2/l1, not sqrt(kappa) at h=0.4
     assert s['duration_ratio'] == pytest.approx(l2 / l1, rel=0.01)
     assert abs(s['duration_ratio'] - np.sqrt(KAPPA)) > 0.015
-    out = v.diverging_outside()
+    out = vn.diverging_outside()
     assert out['translation'] > 100 and out['tilt'] > 100
 
 
@@ -193,7 +195,7 @@ def test_bad_parameters_name_the_parameter(kw, name):
 
 def test_beta0_at_or_below_half_is_refused():
     with pytest.raises(ParameterError, match=r'beta0 = 0.5 .*> 0.5'):
-        v.section5_transients(beta0=0.5)
+        vn.section5_transients(beta0=0.5)
 
 
 def test_the_exact_early_exits_leave_the_region_of_attraction_unchanged():
@@ -206,7 +208,7 @@ def test_the_exact_early_exits_leave_the_region_of_attraction_unchanged():
     for beta in (v.proportional_beta(10, 10, l1, l2), v.proportional_beta(1, 1, l1, l2),
                  (1.2, 0.3, 0.4, 2.0), (0.4731, 3.553, 0.4787, 3.239),
                  (2.12, 0.52, 0.96, 4.23)):              # a focus: the ellipsoid test
-        fast = v.region_of_attraction(l1, l2, beta, n=41, exact=True)
-        full = v.region_of_attraction(l1, l2, beta, n=41, exact=False)
+        fast = vn.region_of_attraction(l1, l2, beta, n=41, exact=True)
+        full = vn.region_of_attraction(l1, l2, beta, n=41, exact=False)
         assert np.array_equal(fast.attracted, full.attracted), beta
         assert 0 < fast.attracted.sum() < 41 * 41

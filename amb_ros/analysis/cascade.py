@@ -1,14 +1,10 @@
-"""Linear closed loop of one bearing axis under the cascade law (control.cascade).
-
-Plant (the linearised axis: force gains ki2, ki4 of the + and - coils, stiffness
-k_F, coils R, L, mutual L24 = L42, back-EMF k_E, as ``starikov.linear_axis_*``):
-    m y'' = ki2 i2 + ki4 i4 + k_F y
-    +dV = R2 i2 + L2 i2' + L24 i4' + k_E2 y'
-    -dV = R4 i4 + L4 i4' + L42 i2' - k_E4 y'
-regulator dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y; states (y, y', i2, i4, w),
-optionally with the law's derivative filters; and the sampled loop exactly as the
-law runs it (``sampled_loop_matrix``). The gains (``CascadeGains``) and the
-paper's three-loop expansion live here, below the control layer that runs them.
+"""The cascade law of one bearing axis, dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y:
+its gains (``CascadeGains``, and the paper's three loops expanded into them,
+``three_loop_gains``) and its discrete update written once over two rows of named
+fields (``ramp_next``, ``cascade_update``: what ``control.cascade`` runs and the
+compiled loop compiles), with the linear form derived from that update
+(``cascade_linear``). Below the control layer that runs it; the linear loop it
+closes with the plant is ``analysis.cascade_loop``.
 """
 from __future__ import annotations
 
@@ -22,6 +18,19 @@ from amb_ros.jit import Row, jitable
 
 @dataclass(frozen=True)
 class CascadeGains:
+    """The four gains of the cascade law dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y.
+
+    Parameters
+    ----------
+    Kp : float
+        Proportional gain [V/m], > 0.
+    Ki : float
+        Integral gain [V/(m s)], >= 0.
+    Kd : float
+        Derivative gain [V s/m], >= 0.
+    Kdd : float
+        Second-derivative gain [V s^2/m], >= 0.
+    """
     Kp: float          # [V/m]
     Ki: float = 0.0    # [V/(m s)]
     Kd: float = 0.0    # [V s/m]
@@ -33,6 +42,17 @@ class CascadeGains:
             non_negative(k, getattr(self, k))
 
     def with_(self, **kw):
+        """A copy with some gains changed.
+
+        Parameters
+        ----------
+        **kw : float
+            The gains to change, by name (Kp, Ki, Kd, Kdd).
+
+        Returns
+        -------
+        CascadeGains
+        """
         return replace(self, **kw)
 
 
@@ -51,8 +71,25 @@ N_CONST = 12
 
 @jitable
 def ramp_next(A: Row, G: Row, x: float) -> float:
-    """The lift-off ramp's setpoint of this step (``control.cascade.SetpointRamp``): from
-    the first measurement ``x`` to G[G_TARGET] in G[G_RAMP_STEPS] steps, then the target."""
+    """The lift-off ramp's setpoint of this step (``control.cascade.SetpointRamp``).
+
+    From the first measurement ``x`` to G[G_TARGET] in G[G_RAMP_STEPS] steps, then the
+    target.
+
+    Parameters
+    ----------
+    A : Row
+        The axis's state (its ramp fields ``A_RAMP_*``, ``A_SETPOINT`` move on).
+    G : Row
+        The axis's constants.
+    x : float
+        This step's measurement [m].
+
+    Returns
+    -------
+    float
+        The setpoint of this step [m].
+    """
     if A[A_RAMP_STARTED] == 0.0:
         A[A_RAMP_STARTED], A[A_RAMP_START] = 1.0, x
     k, n = A[A_RAMP_K], G[G_RAMP_STEPS]
@@ -66,9 +103,22 @@ def ramp_next(A: Row, G: Row, x: float) -> float:
 
 @jitable
 def cascade_update(A: Row, G: Row, x: float) -> tuple[float, float]:
-    """One control period of one axis (the module's law, discrete as
-    ``control.cascade`` describes it): (v+, v-) from the measurement ``x``, the state
-    ``A`` moved on."""
+    """One control period of one axis, discrete as ``control.cascade`` describes it.
+
+    Parameters
+    ----------
+    A : Row
+        The axis's state (``A_*``), moved on in place.
+    G : Row
+        The axis's constants (``G_*``: ``cascade_constants``).
+    x : float
+        This step's measurement [m].
+
+    Returns
+    -------
+    tuple of float
+        (v+, v-): the coil voltages [V], clamped to [G_V_MIN, G_V_MAX].
+    """
     e = x - ramp_next(A, G, x)
     if A[A_E_STARTED] == 0.0:
         A[A_E_STARTED], A[A_E_PREV] = 1.0, e
@@ -97,7 +147,32 @@ def cascade_constants(gains: CascadeGains, tau: float, dt: float, bias_voltage: 
                       v_min: float = -np.inf, v_max: float = np.inf,
                       pwm_step: float = 0.0, ramp_steps: int = 0,
                       target: float = 0.0) -> list[float]:
-    """G, the constants of one axis of ``cascade_update`` (a list)."""
+    """G, the constants of one axis of ``cascade_update``.
+
+    Parameters
+    ----------
+    gains : CascadeGains
+        The law's gains.
+    tau : float
+        Time constant of the derivative filters [s].
+    dt : float
+        Control period [s].
+    bias_voltage : float, optional
+        U0, the voltage of both coils at dV = 0 [V].
+    v_min, v_max : float, optional
+        The amplifier's voltage range [V].
+    pwm_step : float, optional
+        Quantisation step of dV [V] (0: none).
+    ramp_steps : int, optional
+        Steps of the lift-off ramp (0: none).
+    target : float, optional
+        The setpoint the ramp ends at [m].
+
+    Returns
+    -------
+    list of float
+        G (``N_CONST`` fields ``G_*``).
+    """
     G = [0.0] * N_CONST
     put_gains(G, gains)
     G[G_TAU], G[G_DT], G[G_U0], G[G_V_MIN], G[G_V_MAX] = tau, dt, bias_voltage, v_min, v_max
@@ -106,15 +181,35 @@ def cascade_constants(gains: CascadeGains, tau: float, dt: float, bias_voltage: 
 
 
 def put_gains(G: Row, gains: CascadeGains) -> None:
-    """The gains' fields of the constants ``G`` (a live change writes only these)."""
+    """Write the gains' fields of the constants ``G`` (a live change writes only these).
+
+    Parameters
+    ----------
+    G : Row
+        The axis's constants, changed in place.
+    gains : CascadeGains
+        The new gains.
+    """
     G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = gains.Kp, gains.Ki, gains.Kd, gains.Kdd
 
 
 @jitable
 def retune(A: Row, G: Row, Kp: float, Ki: float, Kd: float, Kdd: float) -> None:
-    """New gains in the loop without a bump in the integral term: the integral ``w`` is
-    rescaled so that Ki w is unchanged where both the old and the new Ki are > 0 (a
-    scheduled law, ``control.schedule``; a live set writes ``put_gains`` alone)."""
+    """New gains in the loop without a bump in the integral term.
+
+    The integral ``w`` is rescaled so that Ki w is unchanged where both the old and the
+    new Ki are > 0 (a scheduled law, ``control.schedule``; a live set writes
+    ``put_gains`` alone).
+
+    Parameters
+    ----------
+    A : Row
+        The axis's state (its integral is rescaled).
+    G : Row
+        The axis's constants (the gains are replaced).
+    Kp, Ki, Kd, Kdd : float
+        The new gains (``CascadeGains``' units).
+    """
     if G[G_KI] > 0.0 and Ki > 0.0:
         A[A_W] = A[A_W] * (G[G_KI] / Ki)
     G[G_KP], G[G_KI], G[G_KD], G[G_KDD] = Kp, Ki, Kd, Kdd
@@ -125,11 +220,27 @@ LINEAR_STATE = (A_E_PREV, A_D1, A_D2, A_W)     # what the law carries from step 
 
 def cascade_linear(gains: CascadeGains, tau: float,
                    dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C, D) of ``cascade_update`` without saturation and quantisation, from the
-    error e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): the update itself
-    applied to the unit vectors (the sampled-loop analyses use it as it is, four states
-    whatever the gains; the law's ``linear_form`` drops the unread ones,
-    ``drop_unread_states``)."""
+    """(A, B, C, D) of ``cascade_update`` without saturation and quantisation.
+
+    From the error e_k to dV_k, state z = (e_k-1, d1_k-1, d2_k-1, w_k-1): the update
+    itself applied to the unit vectors (the sampled-loop analyses use it as it is, four
+    states whatever the gains; the law's ``linear_form`` drops the unread ones,
+    ``drop_unread_states``).
+
+    Parameters
+    ----------
+    gains : CascadeGains
+        The law's gains.
+    tau : float
+        Time constant of the derivative filters [s].
+    dt : float
+        Control period [s].
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        The discrete state space, shapes (4, 4), (4, 1), (1, 4), (1, 1).
+    """
     G = cascade_constants(gains, tau, dt)
 
     def update(z, e):
@@ -147,11 +258,23 @@ def cascade_linear(gains: CascadeGains, tau: float,
 
 def drop_unread_states(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C, D) without the states that no output and no other state reads (removed
-    one at a time: one left out may have been the only reader of another). The
-    integrator of a law with Ki = 0, a PD: kept, its pole at 1 would make the
-    acceptance judge a stable loop marginal although nothing it does reaches the
-    rotor."""
+    """(A, B, C, D) without the states that no output and no other state reads.
+
+    They are removed one at a time: one left out may have been the only reader of
+    another. The integrator of a law with Ki = 0, a PD: kept, its pole at 1 would make
+    the acceptance judge a stable loop marginal although nothing it does reaches the
+    rotor.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        A single-output state space.
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        The same system on the states that are read.
+    """
     keep = list(range(A.shape[0]))
     while True:
         unread = [j for j in keep if C[0, j] == 0.0 and
@@ -165,7 +288,32 @@ def drop_unread_states(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarra
 
 def three_loop_gains(k_pwm: float, U: float, k_os: float, k_pd: float, T_pd: float, k_p: float,
                      k_v: float, T_i: float) -> CascadeGains:
-    """SI cascade gains of the paper's three loops (expansion in the module docstring)."""
+    """SI cascade gains of Starikov & Kostyukov's three loops: with g = k_pwm U k_os k_pd,
+    Kp = g k_p (1 + T_pd/T_i), Ki = g k_p/T_i, Kd = g (T_pd k_p + k_v), Kdd = g T_pd k_v.
+
+    Parameters
+    ----------
+    k_pwm : float
+        PWM gain (per unit), > 0.
+    U : float
+        Supply voltage [V], > 0.
+    k_os : float
+        Position sensor gain [V/m], > 0.
+    k_pd : float
+        Position loop's PD gain, > 0.
+    T_pd : float
+        Position loop's derivative time [s], >= 0.
+    k_p : float
+        Current-error gain, > 0.
+    k_v : float
+        Velocity gain [s], >= 0.
+    T_i : float
+        Integral time [s], > 0.
+
+    Returns
+    -------
+    CascadeGains
+    """
     for name, v in (('k_pwm', k_pwm), ('U', U), ('k_os', k_os), ('k_pd', k_pd),
                     ('k_p', k_p), ('T_i', T_i)):
         positive(name, v)
@@ -174,175 +322,3 @@ def three_loop_gains(k_pwm: float, U: float, k_os: float, k_pd: float, T_pd: flo
     g = k_pwm * U * k_os * k_pd
     return CascadeGains(Kp=g * k_p * (1.0 + T_pd / T_i), Ki=g * k_p / T_i,
                         Kd=g * (T_pd * k_p + k_v), Kdd=g * T_pd * k_v)
-
-
-def axis_plant(m, axis):
-    """Open-loop (Ap, Bp) of one axis: states (y, y', i2, i4), input dV (+dV on coil 2,
-    -dV on coil 4), from the module docstring's equations."""
-    ax = axis
-    Li = np.linalg.inv(np.array([[ax['L2'], ax['L24']], [ax['L42'], ax['L4']]]))
-    Ap = np.zeros((4, 4))
-    Ap[0, 1] = 1.0
-    Ap[1, 0], Ap[1, 2], Ap[1, 3] = ax['k_F'] / m, ax['ki2'] / m, ax['ki4'] / m
-    coils = np.zeros((2, 4))
-    coils[0, 1], coils[0, 2] = -ax['k_E2'], -ax['R2']
-    coils[1, 1], coils[1, 3] = ax['k_E4'], -ax['R4']
-    Ap[2:4] = Li @ coils
-    Bp = np.zeros(4)
-    Bp[2:4] = Li @ np.array([1.0, -1.0])
-    return Ap, Bp
-
-
-def cascade_state_space(m, axis, gains, tau=0.0):
-    """Closed-loop A of one axis; ``gains`` a CascadeGains, ``tau`` the derivative filter.
-
-    tau = 0: ideal derivatives, states (y, y', i2, i4, w). tau > 0: the law's
-    derivatives s/(tau s + 1) applied twice, with the filter states f1 = y/(tau s + 1)
-    and f2 = d1/(tau s + 1) (d1 = (y - f1)/tau, d2 = (d1 - f2)/tau) appended.
-    """
-    Ap, Bp = axis_plant(m, axis)
-    n = 5 if tau <= 0 else 7
-    A = np.zeros((n, n))
-    A[:4, :4] = Ap
-    A[4, 0] = 1.0
-    dV = np.zeros(n)                       # dV as a row over the closed-loop state
-    dV[0], dV[4] = -gains.Kp, -gains.Ki
-    if tau <= 0:
-        # y'' = Ap[1] x does not depend on dV, so the y'' term is a row over the state
-        dV[1] -= gains.Kd
-        dV[:4] -= gains.Kdd * Ap[1]
-    else:
-        d1 = np.zeros(n)
-        d1[0], d1[5] = 1.0 / tau, -1.0 / tau
-        d2 = d1.copy()
-        d2[6] -= 1.0
-        d2 /= tau
-        A[5, 0], A[5, 5] = 1.0 / tau, -1.0 / tau
-        A[6] = d1 / tau
-        A[6, 6] -= 1.0 / tau
-        dV -= gains.Kd * d1 + gains.Kdd * d2
-    A[:4] += np.outer(Bp, dV)
-    return A
-
-
-def cascade_roots(m, axis, gains, tau=0.0):
-    return np.linalg.eigvals(cascade_state_space(m, axis, gains, tau))
-
-
-def inverse_square_axis(k, gap, y, i_plus, i_minus, R, L_leak):
-    """Linearisation of the force law k i^2/g^2 and its coils at offset y, currents i+/-.
-
-    L_j = L_leak + 2 k/g_j, so dL/dy gives the force (Starikov & Kostyukov (1)) and
-    the back-EMF k_E = i dL/dy; the + coil has the gap gap - y.
-    """
-    gp, gm = gap - y, gap + y
-    return {'ki2': 2 * k * i_plus / gp ** 2, 'ki4': -2 * k * i_minus / gm ** 2,
-            'k_F': 2 * k * (i_plus ** 2 / gp ** 3 + i_minus ** 2 / gm ** 3),
-            'L2': L_leak + 2 * k / gp, 'L4': L_leak + 2 * k / gm, 'L24': 0.0, 'L42': 0.0,
-            'k_E2': 2 * k * i_plus / gp ** 2, 'k_E4': 2 * k * i_minus / gm ** 2,
-            'R2': R, 'R4': R}
-
-
-def magnet_axis(pair, offset=0.0, i_plus=None, i_minus=None):
-    """The linearised axis of a ``MagnetPair`` at an offset and currents (default bias)."""
-    ip = pair.bias_current if i_plus is None else i_plus
-    im = pair.bias_current if i_minus is None else i_minus
-    return inverse_square_axis(pair.k, pair.gap, offset, ip, im, pair.R, pair.L_leak)
-
-
-def sampled_loop_matrix(m: float, axis: dict, gains: CascadeGains, dt: float,
-                        tau: float) -> np.ndarray:
-    """The implemented sampled-data loop as one linear map z_k+1 = M z_k.
-
-    Plant (y, y', i2, i4) discretised exactly with the voltage held over dt (ZOH);
-    the law as ``control.cascade.CascadeAxis`` computes it (backward-Euler
-    filtered derivatives, rectangular integral, output applied for the next
-    period), without its saturation and quantisation. z = (plant, e_k-1, d1_k-1,
-    d2_k-1, w_k-1). Stable when the spectral radius of M is below 1.
-    """
-    from scipy.linalg import expm
-    Ap, Bp = axis_plant(m, axis)
-    E = expm(np.block([[Ap * dt, Bp[:, None] * dt], [np.zeros((1, 5))]]))
-    Phi, Gam = E[:4, :4], E[:4, 4]
-    Ac, Bc, Cc, Dc = cascade_linear(gains, tau, dt)
-    # e_k = y_k (the first plant state); dV_k = Cc z + Dc e, z_k+1 = Ac z + Bc e
-    e0 = np.zeros((1, 4))
-    e0[0, 0] = 1.0
-    return np.block([[Phi + Dc[0, 0] * np.outer(Gam, e0[0]), np.outer(Gam, Cc[0])],
-                     [Bc @ e0, Ac]])
-
-
-def sampled_spectral_radius(m: float, axis: dict, gains: CascadeGains, dt: float,
-                            tau: float) -> float:
-    return float(np.max(np.abs(np.linalg.eigvals(sampled_loop_matrix(m, axis, gains, dt, tau)))))
-
-
-def place_cascade(m, axis, poles, tau=0.0):
-    """Cascade gains (Kp, Ki, Kd, Kdd) that put four closed-loop poles at ``poles``.
-
-    The characteristic polynomial of ``cascade_state_space`` is affine in the four
-    gains (single input), so the gains solve a linear system in its coefficients;
-    the fifth pole (the common-mode coil current, -R/L at the centre) is not moved
-    by the law and is kept. With tau > 0 the two filter poles are kept as well
-    (approximately: they are taken from the tau = 0 design). Returns CascadeGains.
-    """
-    ZERO = CascadeGains(Kp=1e-300)
-
-    def coeffs(g):
-        return np.real(np.poly(cascade_state_space(m, axis, g)))
-    c0 = coeffs(ZERO)
-    basis = [ZERO.with_(Kp=1.0), ZERO.with_(Ki=1.0), ZERO.with_(Kd=1.0), ZERO.with_(Kdd=1.0)]
-    M = np.column_stack([coeffs(b) - c0 for b in basis])
-    # the uncontrolled (common-mode) pole: the open-loop root no gain moves
-    r_open = np.linalg.eigvals(cascade_state_space(m, axis, ZERO))
-    moved = [np.linalg.eigvals(cascade_state_space(m, axis, g)) for g in (
-        ZERO.with_(Kp=1e4 * axis['k_F'] / abs(axis['ki2'])), ZERO.with_(Kd=1e2),
-        ZERO.with_(Kdd=1.0), ZERO.with_(Ki=1e5))]
-    fixed = min(r_open, key=lambda r: sum(np.min(np.abs(rm - r)) for rm in moved))
-    want = np.real(np.poly(np.append(np.asarray(poles, dtype=complex), fixed)))
-    want = want / want[0] * c0[0]
-    # rows span many decades (s^5 ... s^0): scale each equation, then the columns
-    w = 1.0 / (np.abs(want) + np.abs(c0) + 1e-300)
-    Ms = M * w[:, None]
-    cs = np.linalg.norm(Ms, axis=0)
-    sol, *_ = np.linalg.lstsq(Ms / cs, (want - c0) * w, rcond=None)
-    sol = sol / cs
-    Kp, Ki, Kd, Kdd = (float(v) for v in sol)
-    return CascadeGains(Kp=Kp, Ki=max(Ki, 0.0), Kd=max(Kd, 0.0), Kdd=max(Kdd, 0.0))
-
-
-def sampled_poles(m, axis, gains, dt, tau):
-    """Equivalent continuous poles log(z)/dt [1/s] of the implemented sampled loop
-    (``sampled_loop_matrix``: ZOH, filtered derivatives, rectangular integral)."""
-    z = np.linalg.eigvals(sampled_loop_matrix(m, axis, gains, dt, tau))
-    z = z[np.abs(z) > 1e-12]                # the law's pure delays (z = 0) have none
-    return np.log(z.astype(complex)) / dt
-
-
-def place_sampled(m, axis, poles, dt, tau):
-    """Cascade gains (Kp, Ki, Kd, Kdd) that put four poles of the implemented sampled loop
-    at ``poles`` (continuous [1/s], placed as z = exp(p dt)).
-
-    The gains enter the loop as one row of ``sampled_loop_matrix`` (single input), so
-    its characteristic polynomial is affine in them, and so is the remainder of its
-    division by the wanted quartic: four linear equations in four gains. The other
-    roots (the common-mode coil current, the derivative filters, the law's delay) are
-    where the law puts them; ``sampled_poles`` lists all. ValueError if a gain comes
-    out negative (the poles are not reachable with this law)."""
-    want = np.real(np.poly(np.exp(np.asarray(poles, dtype=complex) * dt)))
-
-    def rem(Kp, Ki, Kd, Kdd):
-        g = CascadeGains(Kp=max(Kp, 1e-300), Ki=Ki, Kd=Kd, Kdd=Kdd)   # Kp > 0, as ZERO above
-        c = np.real(np.poly(sampled_loop_matrix(m, axis, g, dt, tau)))
-        _, r = np.polydiv(c, want)
-        return np.concatenate([np.zeros(len(want) - 1 - len(r)), r])
-    r0 = rem(0.0, 0.0, 0.0, 0.0)
-    scale = (1e6, 1e8, 1e3, 1.0)           # typical magnitudes: a well-conditioned system
-    M = np.column_stack([(rem(*[scale[i] if i == j else 0.0 for i in range(4)]) - r0)
-                         for j in range(4)])
-    x = np.linalg.solve(M, -r0) * np.array(scale)
-    if np.any(x < 0):
-        raise ValueError('the poles %s need a negative gain on the sampled loop (Kp, Ki, Kd, '
-                         'Kdd = %s): not reachable with the cascade law' % (
-                             list(poles), ', '.join('%.4g' % v for v in x)))
-    return CascadeGains(Kp=float(x[0]), Ki=float(x[1]), Kd=float(x[2]), Kdd=float(x[3]))

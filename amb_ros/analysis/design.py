@@ -32,8 +32,30 @@ from amb_ros.model.plant import AXIAL_STATES, RADIAL_STATES
 
 
 def coordinate_models(plant_params, setpoints, bias, dt, substeps=1, s_a=None, s_b=None):
-    """{'axial'|'translation'|'tilt': python-control StateSpace (discrete, dt)} from the
-    coordinate's action [V] (tilt: [V/m of lever]) to its position [m] (tilt: [rad])."""
+    """The plant of each coordinate the law runs, as python-control systems.
+
+    Parameters
+    ----------
+    plant_params : model.plant.PlantParams
+        The plant's parameters.
+    setpoints : sequence of float
+        The five bearing-axis setpoints (z, xa, ya, xb, yb) [m].
+    bias : sequence of float
+        The ten coil voltages at the operating point [V].
+    dt : float
+        Control period [s].
+    substeps : int, optional
+        RK4 sub-steps per period.
+    s_a, s_b : float, optional
+        The bearings' positions from the centre of mass [m] (default: the plant's).
+
+    Returns
+    -------
+    dict
+        {'axial' | 'translation' | 'tilt': control.StateSpace (discrete, dt)}, from the
+        coordinate's action [V] (tilt: [V/m of lever]) to its position [m] (tilt: [rad]),
+        each minimal (``minimal``).
+    """
     import control
 
     from amb_ros.model.plant import NonlinearPlant
@@ -88,9 +110,22 @@ def _krylov_basis(A, b, tol):
 
 
 def minimal(sys, tol=1e-9):
-    """The controllable and observable part of a SISO StateSpace (orthogonal
-    projections on the Krylov subspaces, after scipy's balancing of A): what
-    python-control's ``minreal`` does with slycot, which has no wheel here."""
+    """The controllable and observable part of a SISO StateSpace.
+
+    Orthogonal projections on the Krylov subspaces, after scipy's balancing of A: what
+    python-control's ``minreal`` does with slycot, which has no wheel here.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A single-input single-output system.
+    tol : float, optional
+        Relative tolerance of the Krylov bases' rank.
+
+    Returns
+    -------
+    control.StateSpace
+    """
     import control
     from scipy.linalg import matrix_balance
     A, B, C = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C))
@@ -116,8 +151,30 @@ def _augmented(sys):
 
 def lqg(sys, pos_scale=1e-6, volt_scale=1.0, int_time=0.01, q_int=1.0, noise_volt=1.0,
         noise_pos=1e-8):
-    """The compensator (A, B, C, D in z) from e = y - r to u (u = -C(z) e... returned
-    as the map e -> -u, the law's C) of the module docstring."""
+    """A discrete LQG compensator with integral action (the module docstring).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A coordinate's discrete plant (``coordinate_models``).
+    pos_scale : float, optional
+        Position scale of the state weight [m].
+    volt_scale : float, optional
+        Voltage scale of the input weight [V].
+    int_time : float, optional
+        Time scale of the integral's weight [s].
+    q_int : float, optional
+        Weight of the integral.
+    noise_volt : float, optional
+        Process noise on the coil voltage [V].
+    noise_pos : float, optional
+        Sensor noise on the position [m].
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        The compensator in z, the map e -> -u from e = y - r (the law's C: u = -C(z) e).
+    """
     import control
     Aa, Ba, C = _augmented(sys)
     n = Aa.shape[0] - 1
@@ -132,8 +189,22 @@ def lqg(sys, pos_scale=1e-6, volt_scale=1.0, int_time=0.01, q_int=1.0, noise_vol
 
 
 def place(sys, poles, observer_poles):
-    """The same compensator with state-feedback poles ``poles`` (n + 1, continuous
-    [1/s], the integral's included) and observer poles ``observer_poles`` (n)."""
+    """The same compensator as ``lqg`` with its poles placed.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A coordinate's discrete plant (``coordinate_models``).
+    poles : sequence of complex
+        State-feedback poles (n + 1, continuous [1/s], the integral's included).
+    observer_poles : sequence of complex
+        Observer poles (n, continuous [1/s]).
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        As ``lqg``.
+    """
     import control
     Aa, Ba, C = _augmented(sys)
     dt = sys.dt
@@ -159,7 +230,18 @@ def _compensator(A, B, C, K, L, dt):
 
 
 def as_zpk(Ac, Bc, Cc, Dc):
-    """(zeros, poles, gain) in z of a discrete controller (the law's ``z_zpk``)."""
+    """(zeros, poles, gain) in z of a discrete controller (the law's ``z_zpk``).
+
+    Parameters
+    ----------
+    Ac, Bc, Cc, Dc : ndarray
+        The controller's state space.
+
+    Returns
+    -------
+    zeros, poles : ndarray of complex
+    gain : float
+    """
     import warnings
 
     from scipy import signal
@@ -171,7 +253,18 @@ def as_zpk(Ac, Bc, Cc, Dc):
 
 
 def pairs(roots):
-    """(re, im) pairs of the law's zpk form: one of each conjugate pair (im > 0), reals."""
+    """The law's zpk form of roots: one of each conjugate pair (im > 0), and the reals.
+
+    Parameters
+    ----------
+    roots : sequence of complex
+        Roots closed under conjugation.
+
+    Returns
+    -------
+    list of [float, float]
+        (re, im) pairs.
+    """
     out = []
     for r in roots:
         r = complex(r)

@@ -31,24 +31,63 @@ DISTINCT = 0.5                     # a discrete choice stands when its residual 
 
 
 def fit_percent(measured, model):
-    """The share of the measured FRF that ``model`` explains [%]: 100 (1 - ||S_m - S|| /
-    ||S_m - mean(S_m)||), the 2-norms over the points of the complex responses (the
-    normalised-RMSE fit of system identification; 100 is a perfect model, 0 no better
-    than the measurement's mean)."""
+    """The share of the measured FRF that ``model`` explains.
+
+    100 (1 - ||S_m - S|| / ||S_m - mean(S_m)||), the 2-norms over the points of the
+    complex responses (the normalised-RMSE fit of system identification; 100 is a perfect
+    model, 0 no better than the measurement's mean).
+
+    Parameters
+    ----------
+    measured : array_like of complex
+        The measured S_m.
+    model : array_like of complex
+        The model's S at the same points.
+
+    Returns
+    -------
+    float
+        The fit [%].
+    """
     m = np.asarray(measured, dtype=complex)
     return float(100.0 * (1.0 - np.linalg.norm(m - np.asarray(model, dtype=complex)) /
                           np.linalg.norm(m - m.mean())))
 
 
 def identifiable(value, half_width, limit=IDENTIFIABLE):
-    """Whether a fitted ``value`` with a 95 % ``half_width`` is seen by the data: its
-    interval within ``limit`` of it."""
+    """Whether a fitted value is seen by the data: its 95 % interval within ``limit`` of it.
+
+    Parameters
+    ----------
+    value : float
+        The fitted value.
+    half_width : float
+        Its 95 % half-width.
+    limit : float, optional
+        The largest half-width as a share of the value.
+
+    Returns
+    -------
+    bool
+    """
     return bool(np.isfinite(half_width) and half_width <= limit * abs(value))
 
 
 def best_choice(residuals, distinct=DISTINCT):
-    """(the candidate of least residual, whether it stands: below ``distinct`` of the
-    next best one's residual) of {candidate: residual}."""
+    """The candidate of least residual, and whether it stands.
+
+    Parameters
+    ----------
+    residuals : dict
+        {candidate: residual}.
+    distinct : float, optional
+        It stands when its residual is below this share of the next best one's.
+
+    Returns
+    -------
+    candidate : object
+    stands : bool
+    """
     order = sorted(residuals, key=residuals.get)
     best = order[0]
     stands = len(order) == 1 or residuals[best] < distinct * residuals[order[1]]
@@ -56,10 +95,32 @@ def best_choice(residuals, distinct=DISTINCT):
 
 
 def stiffness_at(pair, x, i_plus, i_minus, h=1e-7, hi=1e-4):
-    """(ks [N/m], ki [N/A]) of a MagnetPair at position ``x`` [m] with coil currents
-    ``i_plus``, ``i_minus`` [A]: dF/dx at fixed currents and dF/dI for a differential
-    current I (i+ + I, i- - I), by central differences of the pair's own force law.
-    At the centre with both at the bias current they are 4 k I0^2/g0^3, 4 k I0/g0^2."""
+    """ks and ki of a magnet pair at a position and currents.
+
+    dF/dx at fixed currents and dF/dI for a differential current I (i+ + I, i- - I), by
+    central differences of the pair's own force law. At the centre with both at the bias
+    current they are 4 k I0^2/g0^3 and 4 k I0/g0^2.
+
+    Parameters
+    ----------
+    pair : model.magnet.MagnetPair
+        The magnet pair.
+    x : float
+        Position [m].
+    i_plus, i_minus : float
+        Coil currents [A].
+    h : float, optional
+        Position step [m].
+    hi : float, optional
+        Current step [A].
+
+    Returns
+    -------
+    ks : float
+        [N/m].
+    ki : float
+        [N/A].
+    """
     ks = (pair.force(x + h, i_plus, i_minus) - pair.force(x - h, i_plus, i_minus)) / (2 * h)
     ki = (pair.force(x, i_plus + hi, i_minus - hi) -
           pair.force(x, i_plus - hi, i_minus + hi)) / (2 * hi)
@@ -68,8 +129,25 @@ def stiffness_at(pair, x, i_plus, i_minus, h=1e-7, hi=1e-4):
 
 @dataclass
 class Fit:
-    """A least-squares fit: ``values`` of ``names``, ``cov`` their covariance (in the
-    log of each), the relative residual's rms, the points and degrees of freedom."""
+    """A least-squares fit (``fit_sensitivity``).
+
+    Attributes
+    ----------
+    names : tuple of str
+        The parameters' names.
+    values : ndarray
+        Their fitted values.
+    cov : ndarray
+        Their covariance, in the log of each.
+    residual_rms : float
+        The relative residual's rms.
+    n_points : int
+        Points fitted (real and imaginary parts count apart).
+    dof : int
+        Degrees of freedom.
+    nfev : int
+        Model evaluations.
+    """
     names: tuple
     values: np.ndarray
     cov: np.ndarray
@@ -79,12 +157,29 @@ class Fit:
     nfev: int
 
     def correlation(self):
-        """The correlation matrix of the fitted (log) parameters."""
+        """The correlation matrix of the fitted (log) parameters.
+
+        Returns
+        -------
+        ndarray
+        """
         d = np.sqrt(np.maximum(np.diag(self.cov), 1e-300))
         return self.cov / np.outer(d, d)
 
     def derived(self, fn, step=1e-4):
-        """(values, 95 % half-widths) of ``fn(values) -> array``, by the delta method."""
+        """Values derived from the fitted ones, with their 95 % half-widths (delta method).
+
+        Parameters
+        ----------
+        fn : callable
+            values -> array of the derived quantities.
+        step : float, optional
+            Step in the log of each value.
+
+        Returns
+        -------
+        values, half_widths : ndarray
+        """
         th = np.log(self.values)
         v0 = np.asarray(fn(self.values), dtype=float)
         J = np.zeros((len(v0), len(th)))
@@ -98,9 +193,29 @@ class Fit:
 
 
 def fit_sensitivity(freqs, measured, model, x0, names, weights=None):
-    """Fit ``model(values, freqs) -> complex S`` (values > 0) to ``measured`` S at
-    ``freqs`` [Hz], starting at ``x0``; ``weights`` per point (default 1). Returns a
-    Fit. The error is relative to |S_measured| and complex (phase counts)."""
+    """Fit a model of S to a measured S.
+
+    The error is relative to |S_measured| and complex (the phase counts).
+
+    Parameters
+    ----------
+    freqs : array_like
+        Frequencies [Hz].
+    measured : array_like of complex
+        The measured S at ``freqs``.
+    model : callable
+        (values, freqs) -> complex S; every value > 0.
+    x0 : sequence of float
+        The start.
+    names : sequence of str
+        The parameters' names.
+    weights : array_like, optional
+        Per point (default 1).
+
+    Returns
+    -------
+    Fit
+    """
     from scipy.optimize import least_squares
     freqs = np.asarray(freqs, dtype=float)
     measured = np.asarray(measured, dtype=complex)

@@ -8,7 +8,20 @@ ZONES = 'ABCD'
 
 
 def iso_zone(peak_over_clearance, limits):
-    """The zone of a displacement given as a fraction of the clearance."""
+    """The ISO 14839-2 zone of a displacement given as a fraction of the clearance.
+
+    Parameters
+    ----------
+    peak_over_clearance : float
+        The displacement over the clearance.
+    limits : sequence of float
+        The A/B, B/C and C/D limits (fractions of the clearance).
+
+    Returns
+    -------
+    str
+        'A', 'B', 'C' or 'D'.
+    """
     for z, lim in zip(ZONES, limits):
         if peak_over_clearance <= lim:
             return z

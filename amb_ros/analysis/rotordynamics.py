@@ -1,8 +1,8 @@
 """Rotordynamics of the finite-element rotor on its bearings, as a rotordynamics code
 reports it: damped modes (wd, wn, damping ratio, log decrement) tracked across speed
 by their shapes and labelled by whirl and family, forward and backward critical
-speeds as roots of wd(speed) = speed, and the synchronous response to point
-unbalances (amplitude and phase of x and y, the orbit's axes, the bearing forces).
+speeds as roots of wd(speed) = speed (the synchronous response to unbalance:
+``analysis.forced_response``).
 
 Both planes are kept (q = [x plane, y plane] of model.shaft), so bearings may be
 anisotropic and cross-coupled: per bearing kxx, kyy, kxy, kyx [N/m] and cxx, cyy,
@@ -17,9 +17,6 @@ it. At speed 0 an isotropic rotor's two whirls are one double root; the shapes a
 then taken at 1e-3 rad/s, where they are separate. Tracking: each speed's shapes are
 assigned to the previous speed's by the modal assurance criterion MAC = |a^H b|^2 /
 (a^H a b^H b) (an optimal assignment, scipy.optimize.linear_sum_assignment).
-Unbalance: a mass m at radius e and angle phi at a node gives the rotating force
-m e Omega^2 (cos(Omega t + phi), sin(Omega t + phi)), solved as
-(K - Omega^2 M + i Omega (C + Omega G)) Q = F with x = Re(Q_x e^(i Omega t)).
 No ROS here.
 """
 import functools
@@ -28,16 +25,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from amb_ros.analysis.results import Result
+
 RPM = 60.0 / (2.0 * math.pi)          # rpm per rad/s
 EPS_SPEED = 1e-3                       # [rad/s]: where the whirls of speed 0 are told apart
 
 
 @dataclass(frozen=True)
 class Bearing:
-    """A linear bearing at a node: stiffness [N/m] and damping [N s/m] matrices on
-    (x, y), f = -[[kxx, kxy], [kyx, kyy]] (x, y) - [[cxx, cxy], [cyx, cyy]] (x', y').
-    Any finite values (an AMB's equivalent ones may be negative below its crossover;
-    the YAML's bearings.* keep the direct terms >= 0)."""
+    """A linear bearing at a node.
+
+    Stiffness [N/m] and damping [N s/m] matrices on (x, y):
+    f = -[[kxx, kxy], [kyx, kyy]] (x, y) - [[cxx, cxy], [cyx, cyy]] (x', y'). Any finite
+    values (an AMB's equivalent ones may be negative below its crossover; the YAML's
+    bearings.* keep the direct terms >= 0).
+
+    Attributes
+    ----------
+    node : int
+        The rotor's node it acts at.
+    kxx, kyy, kxy, kyx : float
+        Direct and cross-coupled stiffness [N/m].
+    cxx, cyy, cxy, cyx : float
+        Direct and cross-coupled damping [N s/m].
+    """
     node: int
     kxx: float
     kyy: float
@@ -57,20 +68,60 @@ class Bearing:
 
     @staticmethod
     def isotropic(node, k, c=0.0):
+        """An isotropic bearing without cross-coupling.
+
+        Parameters
+        ----------
+        node : int
+            The rotor's node it acts at.
+        k : float
+            Stiffness [N/m] in x and y.
+        c : float, optional
+            Damping [N s/m] in x and y.
+
+        Returns
+        -------
+        Bearing
+        """
         return Bearing(node, k, k, c, c)
 
 
 def assemble(rotor, bearings, shaft_damping=0.0):
-    """(M, K, C, G) of both planes, (4 n_nodes)^2; ``shaft_damping``: a stiffness-
-    proportional damping of the shaft giving this damping ratio at its first free-free
-    bending mode (0: none)."""
+    """(M, K, C, G) of both planes of the rotor on its bearings, (4 n_nodes)^2.
+
+    Parameters
+    ----------
+    rotor : model.shaft.Rotor
+        The finite-element rotor.
+    bearings : sequence of Bearing
+        The bearings.
+    shaft_damping : float, optional
+        A stiffness-proportional damping of the shaft giving this damping ratio at its
+        first free-free bending mode (0: none).
+
+    Returns
+    -------
+    M, K, C, G : ndarray
+    """
     M, K, C, G = rotor_matrices(rotor, shaft_damping)
     K, C = with_bearings(K, C, bearings)
     return M, K, C, G
 
 
 def rotor_matrices(rotor, shaft_damping=0.0):
-    """(M, K, C, G) of both planes of the rotor alone (``assemble`` without bearings)."""
+    """(M, K, C, G) of both planes of the rotor alone (``assemble`` without bearings).
+
+    Parameters
+    ----------
+    rotor : model.shaft.Rotor
+        The finite-element rotor.
+    shaft_damping : float, optional
+        As ``assemble``.
+
+    Returns
+    -------
+    M, K, C, G : ndarray
+    """
     from amb_ros.model.shaft import free_free_frequencies
     Mp, Kp, Gp = rotor.plane_matrices()
     Z = np.zeros_like(Mp)
@@ -85,7 +136,19 @@ def rotor_matrices(rotor, shaft_damping=0.0):
 
 
 def with_bearings(K, C, bearings):
-    """Copies of the rotor's K and C with the bearings' springs and dampers added."""
+    """Copies of the rotor's K and C with the bearings' springs and dampers added.
+
+    Parameters
+    ----------
+    K, C : ndarray
+        The rotor's stiffness and damping (``rotor_matrices``).
+    bearings : sequence of Bearing
+        The bearings.
+
+    Returns
+    -------
+    K, C : ndarray
+    """
     K, C = K.copy(), C.copy()
     n = K.shape[0] // 2
     for b in bearings:
@@ -99,9 +162,21 @@ def with_bearings(K, C, bearings):
 
 @dataclass
 class Modes:
-    """The damped modes at one speed, lowest wd first: ``wd`` [rad/s], ``wn`` [rad/s],
-    ``zeta``, ``log_dec``, ``whirl`` ('forward' | 'backward' | 'planar'), ``shapes``
-    (complex, (n_modes, 2 n_nodes): x then y translation at the nodes)."""
+    """The damped modes at one speed, lowest wd first (``modes``).
+
+    Attributes
+    ----------
+    speed : float
+        Spin speed [rad/s].
+    wd, wn : ndarray
+        Damped and undamped natural frequencies [rad/s].
+    zeta, log_dec : ndarray
+        Damping ratio and logarithmic decrement.
+    whirl : list of str
+        'forward' | 'backward' | 'planar' per mode.
+    shapes : ndarray
+        Complex shapes, (n_modes, 2 n_nodes): x then y translation at the nodes.
+    """
     speed: float
     wd: np.ndarray
     wn: np.ndarray
@@ -133,7 +208,21 @@ def _first_order(key):
 
 
 def modes(M, K, C, G, speed, n_modes):
-    """The ``n_modes`` damped modes of lowest wd > 0 at ``speed`` [rad/s] (Modes)."""
+    """The damped modes of lowest wd > 0 at one speed.
+
+    Parameters
+    ----------
+    M, K, C, G : ndarray
+        The matrices of both planes (``assemble``).
+    speed : float
+        Spin speed [rad/s].
+    n_modes : int
+        Modes to keep.
+
+    Returns
+    -------
+    Modes
+    """
     from scipy.linalg import eig
     n = M.shape[0]
     A0, MG = _first_order(tuple((np.ascontiguousarray(X, dtype=float).tobytes(), n)
@@ -158,15 +247,38 @@ def modes(M, K, C, G, speed, n_modes):
 
 
 def mac(a, b):
-    """Modal assurance criterion of two sets of complex shapes: (len(a), len(b))."""
+    """Modal assurance criterion of two sets of complex shapes.
+
+    Parameters
+    ----------
+    a, b : ndarray
+        Shapes, one per row.
+
+    Returns
+    -------
+    ndarray
+        |a_i^H b_j|^2 / (a_i^H a_i b_j^H b_j), (len(a), len(b)).
+    """
     num = np.abs(np.conj(a) @ b.T) ** 2
     return num / (np.sum(np.abs(a) ** 2, axis=1)[:, None] * np.sum(np.abs(b) ** 2, axis=1)[None])
 
 
 def family(rotor, shape):
-    """'cylindrical', 'conical' (the rigid-body motions on the bearings) or 'bending' of
-    a complex shape (x, y at the nodes), by its mass-weighted share in the rigid
-    translation and tilt about the centre of mass."""
+    """The family of a complex shape: its mass-weighted share in the rigid translation and
+    tilt about the centre of mass.
+
+    Parameters
+    ----------
+    rotor : model.shaft.Rotor
+        The finite-element rotor.
+    shape : ndarray
+        Complex shape (x, y at the nodes).
+
+    Returns
+    -------
+    str
+        'cylindrical', 'conical' (the rigid-body motions on the bearings) or 'bending'.
+    """
     z = rotor.nodes_z
     m = np.diag(rotor.plane_matrices()[0])[0::2]            # translational masses
     zc = float(np.sum(m * z) / np.sum(m))
@@ -187,11 +299,55 @@ def family(rotor, shape):
     return 'cylindrical' if big[1] >= big[2] else 'conical'
 
 
+@dataclass
+class Tracked(Result):
+    """The modes followed across speed by their shapes (``track``).
+
+    Attributes
+    ----------
+    speeds : ndarray
+        Spin speeds [rad/s], (n_speeds,).
+    wd, wn : ndarray
+        Damped and undamped natural frequencies [rad/s], (n_speeds, n_modes).
+    zeta, log_dec : ndarray
+        Damping ratio and logarithmic decrement, (n_speeds, n_modes).
+    whirl, family, label : list of str
+        Per mode, from the first speed: 'forward' | 'backward' | 'planar';
+        'cylindrical' | 'conical' | 'bending'; both with the bending mode's number.
+    shapes : ndarray
+        The last speed's complex shapes, (n_modes, 2 n_nodes).
+    """
+    speeds: np.ndarray
+    wd: np.ndarray
+    wn: np.ndarray
+    zeta: np.ndarray
+    log_dec: np.ndarray
+    whirl: list
+    family: list
+    label: list
+    shapes: np.ndarray
+
+
 def track(rotor, M, K, C, G, speeds, n_modes, spare=4):
-    """The modes at every speed, followed by their shapes: {'speeds', 'wd', 'wn', 'zeta',
-    'log_dec' ((n_speeds, n_modes) arrays), 'whirl', 'family', 'label' (per mode, from
-    the first speed), 'shapes' (the last speed's)}. ``spare`` more roots are solved so
-    that a mode that crosses another is not lost off the top."""
+    """The modes at every speed, followed by their shapes.
+
+    Parameters
+    ----------
+    rotor : model.shaft.Rotor
+        The finite-element rotor.
+    M, K, C, G : ndarray
+        The matrices of both planes (``assemble``).
+    speeds : array_like
+        Spin speeds [rad/s], ascending.
+    n_modes : int
+        Modes to follow.
+    spare : int, optional
+        More roots solved, so that a mode that crosses another is not lost off the top.
+
+    Returns
+    -------
+    Tracked
+    """
     from scipy.optimize import linear_sum_assignment
     speeds = np.asarray(speeds, dtype=float)
     cols = {k: np.full((len(speeds), n_modes), np.nan) for k in ('wd', 'wn', 'zeta', 'log_dec')}
@@ -217,30 +373,50 @@ def track(rotor, M, K, C, G, speeds, n_modes, spare=4):
         key = (f, w)
         counts[key] = counts.get(key, 0) + 1
         labels.append('%s%s %s' % (f, ' %d' % counts[key] if f == 'bending' else '', w))
-    return dict(cols, speeds=speeds, whirl=whirl, family=fam, label=labels, shapes=prev)
+    return Tracked(speeds=speeds, whirl=whirl, family=fam, label=labels, shapes=prev, **cols)
 
 
 def critical_speeds(rotor, M, K, C, G, tracked, tol=1e-6, steps=8):
-    """[{'mode', 'label', 'whirl', 'speed_rad_s', 'speed_rpm'}]: where a tracked mode's
-    wd equals the spin speed. Each crossing of the grid is followed in ``steps`` finer
-    steps (the mode kept by its shape, step to step), then refined by brentq on
-    wd(speed) - speed, the mode picked by its MAC with the shape at the bracket's start."""
+    """Where a tracked mode's wd equals the spin speed.
+
+    Each crossing of the grid is followed in ``steps`` finer steps (the mode kept by its
+    shape, step to step), then refined by brentq on wd(speed) - speed, the mode picked by
+    its MAC with the shape at the bracket's start.
+
+    Parameters
+    ----------
+    rotor : model.shaft.Rotor
+        The finite-element rotor.
+    M, K, C, G : ndarray
+        The matrices of both planes (``assemble``).
+    tracked : Tracked
+        The modes across speed (``track``).
+    tol : float, optional
+        brentq's tolerance [rad/s].
+    steps : int, optional
+        Finer steps per grid interval.
+
+    Returns
+    -------
+    list of dict
+        {'mode', 'label', 'whirl', 'speed_rad_s', 'speed_rpm'} per crossing.
+    """
     from scipy.optimize import brentq
-    sp = tracked['speeds']
-    n = tracked['wd'].shape[1] + 4
+    sp = tracked.speeds
+    n = tracked.wd.shape[1] + 4
     out = []
 
     def follow(shape, om):
         md = modes(M, K, C, G, max(om, EPS_SPEED), n)
         j = int(np.argmax(mac(shape, md.shapes)[0]))
         return md.wd[j], md.shapes[j:j + 1]
-    for j in range(tracked['wd'].shape[1]):
-        d = tracked['wd'][:, j] - sp
+    for j in range(tracked.wd.shape[1]):
+        d = tracked.wd[:, j] - sp
         for k in range(len(sp) - 1):
             if not (np.isfinite(d[k]) and np.isfinite(d[k + 1]) and d[k] * d[k + 1] < 0):
                 continue
             ref = modes(M, K, C, G, max(sp[k], EPS_SPEED), n)
-            jj = int(np.argmin(np.abs(ref.wd - tracked['wd'][k, j])))
+            jj = int(np.argmin(np.abs(ref.wd - tracked.wd[k, j])))
             shape = ref.shapes[jj:jj + 1]
             grid = np.linspace(max(sp[k], EPS_SPEED), sp[k + 1], steps + 1)
             w0, shape = follow(shape, grid[0])
@@ -257,110 +433,6 @@ def critical_speeds(rotor, M, K, C, G, tracked, tol=1e-6, steps=8):
                 shape, g0 = shape_b, gb
             if root is None:                 # the mode left the bracket: interpolate
                 root = float(sp[k] - d[k] * (sp[k + 1] - sp[k]) / (d[k + 1] - d[k]))
-            out.append({'mode': j, 'label': tracked['label'][j], 'whirl': tracked['whirl'][j],
+            out.append({'mode': j, 'label': tracked.label[j], 'whirl': tracked.whirl[j],
                         'speed_rad_s': float(root), 'speed_rpm': float(root * RPM)})
     return sorted(out, key=lambda r: r['speed_rad_s'])
-
-
-@dataclass(frozen=True)
-class Unbalance:
-    """A point unbalance: ``amount`` = m e [kg m] at ``node``, at angle ``phase`` [rad]
-    from x towards y at t = 0."""
-    node: int
-    amount: float
-    phase: float = 0.0
-
-
-def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0,
-                       eccentricity=None):
-    """The synchronous response to point unbalances (and, with ``eccentricity`` [m], a
-    uniform eccentricity of every section, e Omega^2 M along x) at every node and speed:
-    {'speeds', 'x', 'y' (complex amplitudes [m], (n_speeds, n_nodes)), 'major', 'minor'
-    (the orbit's semi-axes [m]), 'bearing_forces' ({node: complex (n_speeds, 2) [N]})}.
-    x(t) = Re(x e^(i Omega t)): |x| is the amplitude, angle(x) the phase lead.
-    ``bearings``: the bearings, or a function of the speed [rad/s] giving them (a
-    bearing whose coefficients depend on frequency, such as an AMB: ``amb_bearings``;
-    in steady state the response at Omega sees them at Omega, exactly)."""
-    speeds = np.asarray(speeds, dtype=float)
-    # the rotor's matrices once; the bearings' part per speed only where it varies
-    M, K0, C0, G = rotor_matrices(rotor, shaft_damping)
-    fixed = None if callable(bearings) else (bearings,) + with_bearings(K0, C0, bearings)
-    n = M.shape[0]
-    half = n // 2
-    nn = half // 2
-    X = np.zeros((len(speeds), nn), dtype=complex)
-    Y = np.zeros_like(X)
-    uniform = np.zeros(n, dtype=complex)
-    if eccentricity:
-        one = rotor.translation()
-        uniform[:half] = eccentricity * (M[:half, :half] @ one)
-        uniform[half:] = -1j * uniform[:half]
-    forces = {}
-    for i, om in enumerate(speeds):
-        if fixed is None:
-            bs = bearings(om)
-            K, C = with_bearings(K0, C0, bs)
-        else:
-            bs, K, C = fixed
-        F = uniform * om * om
-        for u in unbalances:
-            f = u.amount * om * om * np.exp(1j * u.phase)
-            F[2 * u.node] += f
-            F[half + 2 * u.node] += -1j * f
-        A = K - om * om * M + 1j * om * (C + om * G)
-        Q = np.linalg.solve(A, F)
-        X[i], Y[i] = Q[0:half:2], Q[half::2]
-        for b in bs:
-            x, y = X[i, b.node], Y[i, b.node]
-            fx = (b.kxx + 1j * om * b.cxx) * x + (b.kxy + 1j * om * b.cxy) * y
-            fy = (b.kyx + 1j * om * b.cyx) * x + (b.kyy + 1j * om * b.cyy) * y
-            forces.setdefault(b.node, np.zeros((len(speeds), 2), dtype=complex))[i] = (fx, fy)
-    major, minor = orbit_axes(X, Y)
-    return {'speeds': speeds, 'x': X, 'y': Y, 'major': major, 'minor': minor,
-            'bearing_forces': forces}
-
-
-def amb_bearings(law_form, pair, dt, nodes):
-    """The AMBs at ``nodes`` as frequency-dependent bearings for ``unbalance_response``:
-    a function of the speed [rad/s] giving isotropic Bearings of the AMB's equivalent
-    stiffness and damping at that frequency (``amb_equivalent``)."""
-    def at(om):
-        k, c = amb_equivalent(law_form, pair, dt, [max(om, EPS_SPEED) / (2 * math.pi)])
-        # below its crossover an AMB's equivalent stiffness or damping may be negative
-        return [Bearing(n, float(k[0]), float(k[0]), float(c[0]), float(c[0])) for n in nodes]
-    return at
-
-
-def orbit_axes(X, Y):
-    """The semi-axes (major, minor) [m] of the ellipse x = Re(X e^(it)), y = Re(Y e^(it)):
-    the forward and backward circles' radii r+- = |X -+ iY|/2 give a = r+ + r-,
-    b = |r+ - r-|."""
-    rp = np.abs(X + 1j * Y) / 2.0      # the forward circle (turning with e^(i t))
-    rm = np.abs(X - 1j * Y) / 2.0      # the backward circle
-    return rp + rm, np.abs(rp - rm)
-
-
-def amb_equivalent(law_form, pair, dt, freqs, axis=0):
-    """The AMB as the field quotes it: its equivalent stiffness k_eq [N/m] and damping
-    c_eq [N s/m] at each frequency [Hz], F = -(k_eq + i w c_eq) x for a motion x of
-    one axis, from the law's discrete form (``law_form``: a Discrete from the measured
-    positions to the coil voltages, ``law.linear_form()``), the zero-order hold and
-    the coil pair at the centre (``pair``: magnet.MagnetPair; its differential circuit
-    -ki x' + 2 L0 I' + 2 R I = u, u = v- - v+, and f = ks x - ki I). Returns
-    (k_eq, c_eq) arrays."""
-    f = np.atleast_1d(np.asarray(freqs, dtype=float))
-    w = 2 * math.pi * f
-    z = np.exp(1j * w * dt)
-    A, B, Cm, D = law_form.A, law_form.B, law_form.C, law_form.D
-    n = A.shape[0]
-    H = np.empty((len(f), D.shape[0]), dtype=complex)
-    for i, zi in enumerate(z):
-        H[i] = (Cm @ np.linalg.solve(zi * np.eye(n) - A, B[:, axis]) if n else 0.0) + \
-            D[:, axis]
-    zoh = np.where(w > 0, (1 - np.exp(-1j * w * dt)) / (1j * w * dt + 1e-300), 1.0)
-    # the law's voltages for a measured +x (the error the law sees is that motion)
-    Cu = (H[:, 2 * axis + 1] - H[:, 2 * axis]) * zoh
-    L, R = pair.differential_circuit
-    I = (Cu + pair.ki * 1j * w) / (L * 1j * w + R)
-    G = pair.ks - pair.ki * I                   # force per metre
-    return -G.real, np.where(w > 0, -G.imag / np.where(w > 0, w, 1.0), 0.0)

@@ -30,23 +30,20 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-ZONE_LIMITS = (3.0, 4.0, 5.0)      # ISO 14839-3 peak |S| at the A/B, B/C, C/D boundaries
 AXIAL_COILS, RADIAL_COILS = (0, 1), tuple(range(2, 10))
-
-
-def zone(peak, limits=ZONE_LIMITS):
-    """ISO 14839-3 zone of a peak sensitivity (|S| as a ratio)."""
-    for z, lim in zip('ABC', limits):
-        if peak < lim:
-            return z
-    return 'D'
 
 
 # ------------------------------------------------------------------ blocks
 
 @dataclass
 class Discrete:
-    """x+ = A x + B u, y = C x + D u (sampled at dt)."""
+    """A discrete state space x+ = A x + B u, y = C x + D u (sampled at dt).
+
+    Attributes
+    ----------
+    A, B, C, D : ndarray
+        Its matrices.
+    """
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
@@ -54,16 +51,43 @@ class Discrete:
 
     @staticmethod
     def gain(D):
+        """A static gain as a Discrete without states.
+
+        Parameters
+        ----------
+        D : array_like
+            The gain matrix (outputs, inputs).
+
+        Returns
+        -------
+        Discrete
+        """
         D = np.atleast_2d(np.asarray(D, dtype=float))
         return Discrete(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D)
 
     @property
     def n(self):
+        """The number of states.
+
+        Returns
+        -------
+        int
+        """
         return self.A.shape[0]
 
 
 def block_diag(*blocks):
-    """One Discrete of independent blocks (inputs and outputs stacked)."""
+    """One Discrete of independent blocks (inputs and outputs stacked).
+
+    Parameters
+    ----------
+    *blocks : Discrete
+        The blocks.
+
+    Returns
+    -------
+    Discrete
+    """
     from scipy.linalg import block_diag as bd
     return Discrete(bd(*[b.A for b in blocks]) if any(b.n for b in blocks) else np.zeros((0, 0)),
                     bd(*[b.B for b in blocks]), bd(*[b.C for b in blocks]),
@@ -71,9 +95,24 @@ def block_diag(*blocks):
 
 
 def probe_chain(effects, dt, n):
-    """The linear part of ``model.sensors.ChannelBank`` on n channels: the gain, a
-    low-pass y_k = a y_k-1 + (1 - a) x_k (a = exp(-2 pi f_c dt)), then a delay of d
-    samples."""
+    """The linear part of ``model.sensors.ChannelBank`` on n channels.
+
+    The gain, a low-pass y_k = a y_k-1 + (1 - a) x_k (a = exp(-2 pi f_c dt)), then a
+    delay of d samples.
+
+    Parameters
+    ----------
+    effects : model.sensors.Effects
+        The channels' effects (gain, bandwidth, delay).
+    dt : float
+        Sample period [s].
+    n : int
+        Channels.
+
+    Returns
+    -------
+    Discrete
+    """
     a = math.exp(-2.0 * math.pi * effects.bandwidth * dt) if effects.bandwidth else 0.0
     d = effects.delay
     # one channel, states: (y_k-1 of the low-pass, the last d outputs of it, newest first)
@@ -110,8 +149,29 @@ def _constant_spin(plant_params, speed):
 
 
 def plant_map(plant, s0, v0, dt, substeps):
-    """(Phi, Gamma, C_currents) of the step map at (s0, v0): every state but the angle
-    (it drops out without unbalance), inputs the 10 coil voltages."""
+    """The plant's sampled step map linearised at an operating point.
+
+    Every state but the angle (it drops out without unbalance); the inputs are the ten
+    coil voltages, held over the step (central differences of the plant's own step).
+
+    Parameters
+    ----------
+    plant : model.interface.Plant
+        The plant (rigid or flexible).
+    s0 : sequence of float
+        The operating state (without the angle).
+    v0 : sequence of float
+        The operating coil voltages [V].
+    dt : float
+        Sample period [s].
+    substeps : int
+        RK4 sub-steps per period.
+
+    Returns
+    -------
+    Phi, Gamma, C_currents : ndarray
+        x+ = Phi x + Gamma v, and the coil currents as C_currents x.
+    """
     s0 = list(s0)
     n, m = plant.n_states - 1, 10
     scale = plant.fd_scale(s0)
@@ -147,8 +207,24 @@ def plant_map(plant, s0, v0, dt, substeps):
 
 @dataclass
 class Loop:
-    """The closed sampled loop of one bearing type with the injection d (inputs) at the
-    controller input and e (outputs) there: S(z) = C (zI - A)^-1 B + I."""
+    """The closed sampled loop of one bearing type, S(z) = C (zI - A)^-1 B + I, with the
+    injection d (inputs) at the controller input and e (outputs) there.
+
+    Attributes
+    ----------
+    axes : tuple of int
+        The bearing axes of the loop (0 z, 1 xa, 2 ya, 3 xb, 4 yb).
+    A, B, C : ndarray
+        The closed loop's matrices.
+    dt : float
+        Sample period [s].
+    Bu : ndarray, optional
+        Input of a differential voltage added at the law's output.
+    Cv, Dv : ndarray, optional
+        The law's coil voltages as outputs, and their feed-through from d.
+    spectral_radius : float
+        max |eig A| (< 1: stable).
+    """
     axes: tuple
     A: np.ndarray
     B: np.ndarray
@@ -166,22 +242,62 @@ class Loop:
 
     @property
     def stable(self):
+        """Whether the loop is asymptotically stable (its spectral radius below 1).
+
+        Returns
+        -------
+        bool
+        """
         return self.spectral_radius < 1.0
 
     def S(self, f):
-        """S(e^{j 2 pi f dt}) for frequencies f [Hz]: array (len(f), n, n), one batched
-        solve (the law's delay states make the loop defective at z = 0: no eigenvector
-        shortcut)."""
+        """The sensitivity S(e^{j 2 pi f dt}) at frequencies ``f``.
+
+        One batched solve (the law's delay states make the loop defective at z = 0: no
+        eigenvector shortcut).
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies [Hz].
+
+        Returns
+        -------
+        ndarray of complex
+            (len(f), n, n).
+        """
         return self._response(f, self.B) + np.eye(self.B.shape[1])[None]
 
     def G(self, f):
-        """G(e^{j 2 pi f dt}): the controller input per differential voltage added at
-        the law's output (v+ += u, v- -= u), the other loops closed: (len(f), n, n)."""
+        """The controller input per differential voltage added at the law's output.
+
+        v+ += u, v- -= u, the other loops closed.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies [Hz].
+
+        Returns
+        -------
+        ndarray of complex
+            (len(f), n, n) [m/V].
+        """
         return self._response(f, self.Bu)
 
     def KS(self, f):
-        """The coil voltages per metre injected (the change about the operating point,
-        [V/m]): (len(f), coils, n), the other loops closed."""
+        """The coil voltages per metre injected, the other loops closed.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies [Hz].
+
+        Returns
+        -------
+        ndarray of complex
+            (len(f), coils, n): the change about the operating point [V/m].
+        """
         return self._response(f, self.B, self.Cv) + self.Dv[None]
 
     def _response(self, f, B, C=None):
@@ -213,9 +329,30 @@ class Loop:
 
 
 def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
-    """The loop of the module docstring: plant (Phi, Gam), sensor inputs Hs x (positions
-    first), sensor block, law block (inputs: measured positions + d, then the other
-    measured channels; outputs: the coil voltages)."""
+    """The closed loop of the module docstring.
+
+    Parameters
+    ----------
+    Phi, Gam : ndarray
+        The plant's step map (``plant_map``).
+    Hs : ndarray
+        The sensor inputs as Hs x (positions first).
+    sensor : Discrete
+        The sensor block.
+    law : Discrete
+        The law block (inputs: the measured positions + d, then the other measured
+        channels; outputs: the coil voltages).
+    n_pos : int
+        Measured positions among the sensor's outputs.
+    axes : tuple of int
+        The bearing axes of the loop.
+    dt : float
+        Sample period [s].
+
+    Returns
+    -------
+    Loop
+    """
     ns, nk, nx = sensor.n, law.n, Phi.shape[0]
     Ed = np.zeros((law.D.shape[1], n_pos))
     Ed[:n_pos] = np.eye(n_pos)
@@ -243,11 +380,34 @@ def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
 
 
 def safe_amplitudes(loop, axis, freqs, amplitude, headroom, orbit, share=0.5):
-    """The injection amplitude [m] per frequency of a sweep on ``axis`` (its index in
-    ``loop.axes``): at most ``amplitude``, and with the computed loop every coil
-    voltage's swing below ``share`` of ``headroom`` [V] (the distance from the
-    operating voltage to the amplifier's limit) and the motion at the probe,
-    |S - 1| d, below ``share`` of ``orbit`` [m] (the zone the sweep must stay in)."""
+    """The injection amplitude per frequency of a sweep that the computed loop keeps safe.
+
+    At most ``amplitude``, and with the computed loop every coil voltage's swing below
+    ``share`` of ``headroom`` and the motion at the probe, |S - 1| d, below ``share`` of
+    ``orbit``.
+
+    Parameters
+    ----------
+    loop : Loop
+        The loop the sweep runs on.
+    axis : int
+        The swept axis's index in ``loop.axes``.
+    freqs : array_like
+        The sweep's frequencies [Hz].
+    amplitude : float
+        The largest amplitude [m].
+    headroom : float
+        The distance from the operating voltage to the amplifier's limit [V].
+    orbit : float
+        The zone the sweep must stay in [m].
+    share : float, optional
+        The share of ``headroom`` and ``orbit`` allowed.
+
+    Returns
+    -------
+    ndarray
+        Amplitudes [m], one per frequency.
+    """
     freqs = np.asarray(freqs, dtype=float)
     v = np.abs(loop.KS(freqs)[:, :, axis]).max(axis=1)          # [V/m] worst coil
     x = np.abs(loop.S(freqs)[:, axis, axis] - 1.0)              # [m/m] at the probe
@@ -258,9 +418,26 @@ def safe_amplitudes(loop, axis, freqs, amplitude, headroom, orbit, share=0.5):
 
 
 def law_form(law, pos0, vel0, cur0, n_axes, n_coils):
-    """The law's Discrete: inputs (positions, velocities, currents), outputs voltages.
-    ``law.linear_form()`` where it has one, else central differences of a stateless
-    step at the operating point."""
+    """The law's Discrete: inputs (positions, velocities, currents), outputs the voltages.
+
+    ``law.linear_form()`` where it has one, else central differences of a stateless step
+    at the operating point.
+
+    Parameters
+    ----------
+    law : control.laws.Law
+        The law.
+    pos0, vel0, cur0 : sequence of float
+        The operating point's measured positions [m], velocities [m/s], currents [A].
+    n_axes : int
+        Axes of the law.
+    n_coils : int
+        Coils of the law.
+
+    Returns
+    -------
+    Discrete
+    """
     lf = law.linear_form()                      # inputs: positions only
     if lf is not None:
         D = np.zeros((lf.D.shape[0], n_axes * 2 + n_coils))
@@ -288,11 +465,34 @@ _SENSOR_CACHE = {}     # nor the probes' chain (a few kinds of probes per proces
 
 def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, substeps,
           speed=0.0, sensor_interp=None):
-    """{'axial': Loop, 'radial': Loop} of the stack at spin speed ``speed`` [rad/s].
+    """The closed loops of the stack at a spin speed.
 
-    ``setpoints`` (5, in the sensor planes), ``bias`` the 5 pairs' bias voltages,
-    ``sensors`` a ``SensorModel``-like object with ``pos``/``vel``/``cur`` effects
-    (or None: ideal), ``sensor_interp`` the probe planes' (fa, fb) of SensorModel."""
+    Parameters
+    ----------
+    plant_params : model.plant.PlantParams
+        The plant's parameters.
+    sensors : model.sensors.SensorModel or None
+        An object with ``pos``/``vel``/``cur`` effects (None: ideal sensors).
+    axial_law, radial_law : control.laws.Law or None
+        The laws (None: that loop is not built).
+    setpoints : sequence of float
+        The five setpoints, in the sensor planes [m].
+    bias : sequence of float
+        The five pairs' bias voltages [V].
+    dt : float
+        Sample period [s].
+    substeps : int
+        RK4 sub-steps per period.
+    speed : float, optional
+        Spin speed [rad/s].
+    sensor_interp : tuple of float, optional
+        The probe planes' (fa, fb) of SensorModel.
+
+    Returns
+    -------
+    dict
+        {'axial': Loop, 'radial': Loop} (the ones built).
+    """
     from amb_ros.model.flexible import make_plant
     from amb_ros.model.sensors import ProbeEffects
     plant = make_plant(_constant_spin(plant_params, speed))
@@ -329,82 +529,4 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
         lf = law_form(law, Cpos @ np.array(s0)[sx], np.zeros(len(ax)),
                       [plant.currents(s0)[c] for c in coils], len(ax), len(coils))
         out[name] = closed_loop(ph, gm, Hs, sensor, lf, len(ax), ax, dt)
-    return out
-
-
-# ------------------------------------------------------------------ margins
-
-AXIS_NAMES = ('z', 'xa', 'ya', 'xb', 'yb')
-
-
-def draw_zone_limits(ax, x, limits=ZONE_LIMITS):
-    """The ISO 14839-3 zone boundaries of |S| [dB] on a matplotlib axes, labelled at
-    abscissa ``x`` (A/B, B/C, C/D)."""
-    for z, lim in zip('ABC', limits):
-        ax.axhline(20 * math.log10(lim), ls='--', lw=0.8, color='k')
-        ax.text(x, 20 * math.log10(lim), ' zone %s/%s' % (z, chr(ord(z) + 1)), va='bottom',
-                fontsize=8)
-
-
-def frequency_grid(dt, f_min=1.0, n=160):
-    return np.geomspace(f_min, 0.5 / dt * 0.999, n)
-
-
-def resonances(loop, radius=0.98):
-    """Frequencies [Hz] at and around the loop's lightly damped poles (|z| > radius):
-    a bending mode's peak of |S| is narrower than the log grid's 5 % spacing, so the
-    grid gets these points (each pole's frequency and +-0.05 .. 1 % of it)."""
-    p = getattr(loop, 'poles', np.zeros(0))
-    ang = np.angle(p[(np.abs(p) > radius) & (p.imag > 0)])
-    f0 = ang / (2 * math.pi * loop.dt)
-    f0 = f0[(f0 > 0.5) & (f0 < 0.4995 / loop.dt)]
-    rel = np.array([-0.01, -0.003, -0.001, -0.0005, 0.0, 0.0005, 0.001, 0.003, 0.01])
-    return (f0[:, None] * (1.0 + rel[None, :])).ravel() if len(f0) else np.zeros(0)
-
-
-def margins(loop, limits=ZONE_LIMITS, f=None):
-    """Per axis: peak |S| and its frequency, gain margins (up and down) and phase margin
-    of L = 1/S - 1, and the zone; {'stable': False, ...} when the loop is not."""
-    f = frequency_grid(loop.dt) if f is None else f
-    f = np.union1d(f, resonances(loop))
-    out = []
-    if not loop.stable:
-        return [{'axis': AXIS_NAMES[a], 'stable': False,
-                 'spectral_radius': loop.spectral_radius} for a in loop.axes]
-    S = loop.S(f)
-    # each axis's peak refined between the grid's neighbours, all axes in one sweep
-    fine = []
-    for i in range(len(loop.axes)):
-        k = int(np.argmax(np.abs(S[:, i, i])))
-        fine.append(np.linspace(f[max(k - 1, 0)], f[min(k + 1, len(f) - 1)], 61))
-    Sf = loop.S(np.concatenate(fine))
-    for i, a in enumerate(loop.axes):
-        s = S[:, i, i]
-        sf = Sf[61 * i:61 * (i + 1), i, i]
-        kk = int(np.argmax(np.abs(sf)))
-        peak, f_peak = float(np.abs(sf[kk])), float(fine[i][kk])
-        L = 1.0 / s - 1.0
-        gm_up = gm_down = pm = None
-        ph = np.angle(L)
-        for j in range(len(f) - 1):
-            # phase crossing of -180 deg (the sign of Im L changes with Re L < 0)
-            if L[j].imag * L[j + 1].imag < 0 and (L[j].real + L[j + 1].real) < 0:
-                t = L[j].imag / (L[j].imag - L[j + 1].imag)
-                mag = abs(L[j] + t * (L[j + 1] - L[j]))
-                gm = 1.0 / mag
-                if gm > 1 and (gm_up is None or gm < gm_up):
-                    gm_up = gm
-                if gm < 1 and (gm_down is None or gm > gm_down):
-                    gm_down = gm
-            if (abs(L[j]) - 1.0) * (abs(L[j + 1]) - 1.0) < 0:
-                t = (abs(L[j]) - 1.0) / (abs(L[j]) - abs(L[j + 1]))
-                p = math.degrees(abs(math.remainder(ph[j] + t * (ph[j + 1] - ph[j]) - math.pi,
-                                                    2 * math.pi)))
-                pm = p if pm is None else min(pm, p)
-        out.append({'axis': AXIS_NAMES[a], 'stable': True, 'peak': peak,
-                    'peak_db': 20 * math.log10(peak), 'f_peak_hz': f_peak,
-                    'gain_margin_db': 20 * math.log10(gm_up) if gm_up else None,
-                    'gain_reduction_margin_db': -20 * math.log10(gm_down) if gm_down else None,
-                    'phase_margin_deg': pm, 'zone': zone(peak, limits),
-                    'spectral_radius': loop.spectral_radius})
     return out

@@ -8,14 +8,28 @@ import math
 
 import numpy as np
 
-from amb_ros.analysis.sensitivity import AXIS_NAMES, ZONE_LIMITS, margins
+from amb_ros.analysis.margins import AXIS_NAMES, ZONE_LIMITS, margins
 
 RPM = 60.0 / (2.0 * math.pi)          # rpm per rad/s
 
 
 def speed_range(lo, hi, n, top):
-    """The ``n`` spin speeds [rad/s] evenly over [lo, hi], ``hi`` < 0 standing for ``top``
-    (the config's spin.speed); one speed where the range is a point."""
+    """Spin speeds evenly over a range.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The range [rad/s]; ``hi`` < 0 stands for ``top``.
+    n : int
+        Speeds.
+    top : float
+        The config's spin.speed [rad/s].
+
+    Returns
+    -------
+    ndarray
+        The speeds [rad/s]; one where the range is a point.
+    """
     hi = top if hi < 0 else hi
     if hi <= lo or n <= 1:
         return np.array([float(lo)])
@@ -23,9 +37,25 @@ def speed_range(lo, hi, n, top):
 
 
 def margins_over_speed(loops_at, speeds, limits=ZONE_LIMITS, f=None):
-    """[{'speed_rad_s', 'axes': [margins per axis]}] at each of ``speeds`` [rad/s]:
-    ``loops_at(speed)`` gives that speed's {'axial'|'radial': Loop} (either may be
-    missing), each judged by ``analysis.sensitivity.margins``."""
+    """The margins of the loops at each speed.
+
+    Parameters
+    ----------
+    loops_at : callable
+        speed [rad/s] -> {'axial' | 'radial': analysis.sensitivity.Loop} at that speed
+        (either may be missing).
+    speeds : array_like
+        Spin speeds [rad/s].
+    limits : sequence of float, optional
+        The zone limits of |S| (ratios).
+    f : array_like, optional
+        Frequencies [Hz] (``analysis.margins.margins``).
+
+    Returns
+    -------
+    list of dict
+        {'speed_rad_s', 'axes': [margins per axis]} per speed.
+    """
     rows = []
     for w in speeds:
         lp = loops_at(float(w))
@@ -36,9 +66,19 @@ def margins_over_speed(loops_at, speeds, limits=ZONE_LIMITS, f=None):
 
 
 def speed_map(rows):
-    """{axis: {'peak', 'f_peak_hz', 'zone'}: a value per speed} of ``margins_over_speed``
-    (an unstable loop: peak inf, no frequency, zone 'unstable'), the axes in z, xa, ya,
-    xb, yb order."""
+    """Per axis, the peak |S|, its frequency and zone at each speed.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``margins_over_speed``'s rows.
+
+    Returns
+    -------
+    dict
+        {axis: {'peak', 'f_peak_hz', 'zone'}: a list over the speeds}, the axes in z, xa,
+        ya, xb, yb order; an unstable loop: peak inf, no frequency, zone 'unstable'.
+    """
     out = {}
     for r in rows:
         for m in r['axes']:
@@ -50,14 +90,36 @@ def speed_map(rows):
 
 
 def worst(ms):
-    """The worst axis of margins ``ms``: an unstable one, else the highest peak |S|."""
+    """The worst axis of margins: an unstable one, else the highest peak |S|.
+
+    Parameters
+    ----------
+    ms : list of dict
+        Margins per axis (``analysis.margins.margins``).
+
+    Returns
+    -------
+    dict
+    """
     return max(ms, key=lambda m: m['peak'] if m['stable'] else math.inf)
 
 
 def first_lost(rows, limit):
-    """(speed [rad/s], the worst axis's margins there) at the lowest speed where an axis
-    is unstable or its peak |S| reaches ``limit``; None where the margin holds at every
-    speed."""
+    """The lowest speed where an axis is unstable or its peak |S| reaches ``limit``.
+
+    Parameters
+    ----------
+    rows : list of dict
+        ``margins_over_speed``'s rows.
+    limit : float
+        The peak |S| (ratio) that counts as lost.
+
+    Returns
+    -------
+    tuple or None
+        (speed [rad/s], the worst axis's margins there); None where the margin holds at
+        every speed.
+    """
     for r in rows:
         bad = [m for m in r['axes'] if not m['stable'] or m['peak'] >= limit]
         if bad:
@@ -66,10 +128,28 @@ def first_lost(rows, limit):
 
 
 def speed_map_plot(path, rows, limits=ZONE_LIMITS, title=None, others=None):
-    """``path`` (PNG): each axis's peak |S| over the speed [rpm] on the ISO 14839-3 zone
-    bands (A green, B yellow, C orange, D red); an unstable loop as a cross at the top.
-    ``others`` ({label: rows} at the same speeds): each one's worst axis, dashed (a
-    scheduled law's own gains at every speed)."""
+    """The speed map as a PNG: each axis's peak |S| over the speed [rpm] on the ISO 14839-3
+    zone bands (A green, B yellow, C orange, D red); an unstable loop as a cross at the top.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The PNG to write.
+    rows : list of dict
+        ``margins_over_speed``'s rows.
+    limits : sequence of float, optional
+        The zone limits of |S| (ratios).
+    title : str, optional
+        The figure's title.
+    others : dict, optional
+        {label: rows} at the same speeds: each one's worst axis, dashed (a scheduled law's
+        own gains at every speed).
+
+    Returns
+    -------
+    str
+        ``path``.
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

@@ -20,7 +20,25 @@ import numpy as np
 
 
 def compensated_matrix(loop, phi, mu, mode, speed):
-    """The closed-loop matrix of (loop state, a, b) at spin speed ``speed`` [rad/s]."""
+    """The closed-loop matrix of (loop state, a, b) at a constant spin speed.
+
+    Parameters
+    ----------
+    loop : analysis.sensitivity.Loop
+        The loop without the compensator.
+    phi : complex
+        The compensator's phase correction (its learning direction).
+    mu : float
+        The adaptation gain, dt / time constant.
+    mode : str
+        'force_free' or 'displacement_free'.
+    speed : float
+        Spin speed [rad/s].
+
+    Returns
+    -------
+    ndarray
+    """
     A, B, C, Bu = loop.A, loop.B, loop.C, loop.Bu
     nx, n = A.shape[0], C.shape[0]
     c, s = math.cos(speed * loop.dt), math.sin(speed * loop.dt)
@@ -46,13 +64,54 @@ def compensated_matrix(loop, phi, mu, mode, speed):
 
 
 def compensated_radius(loop, phi, mu, mode, speed):
+    """The spectral radius of ``compensated_matrix`` (< 1: stable).
+
+    Parameters
+    ----------
+    loop : analysis.sensitivity.Loop
+        The loop without the compensator.
+    phi : complex
+        The compensator's phase correction (its learning direction).
+    mu : float
+        The adaptation gain, dt / time constant.
+    mode : str
+        'force_free' or 'displacement_free'.
+    speed : float
+        Spin speed [rad/s].
+
+    Returns
+    -------
+    float
+    """
     return float(np.max(np.abs(np.linalg.eigvals(compensated_matrix(loop, phi, mu, mode,
                                                                      speed)))))
 
 
 def mu_bound(loop, phi, mode, speed, hi=2.0, tol=1e-3):
-    """The largest mu in (0, hi] for which the compensated loop is stable (bisection on
-    a log scale to ``tol`` relative; 0 if even 1e-7 is unstable)."""
+    """The largest mu in (0, hi] for which the compensated loop is stable.
+
+    Bisection on a log scale to ``tol`` relative.
+
+    Parameters
+    ----------
+    loop : analysis.sensitivity.Loop
+        The loop without the compensator.
+    phi : complex
+        The compensator's phase correction.
+    mode : str
+        'force_free' or 'displacement_free'.
+    speed : float
+        Spin speed [rad/s].
+    hi : float, optional
+        The largest mu tried.
+    tol : float, optional
+        Relative tolerance.
+
+    Returns
+    -------
+    float
+        The bound; 0 if even 1e-7 is unstable.
+    """
     def ok(mu):
         return compensated_radius(loop, phi, mu, mode, speed) < 1.0
     lo = 1e-7
@@ -70,23 +129,43 @@ def mu_bound(loop, phi, mode, speed, hi=2.0, tol=1e-3):
 
 
 def sequential_sum(acc, rows):
-    """``acc`` plus every row of ``rows`` (m, n), added one after the other as a loop of
-    ``acc += row`` would (numpy's ``sum`` adds pairwise: another rounding)."""
+    """``acc`` plus every row of ``rows``, added one after the other as a loop of
+    ``acc += row`` would (numpy's ``sum`` adds pairwise: another rounding).
+
+    Parameters
+    ----------
+    acc : array_like
+        The running sums, (n,).
+    rows : ndarray
+        The rows to add, (m, n).
+
+    Returns
+    -------
+    ndarray
+        (n,).
+    """
     return np.cumsum(np.vstack([np.asarray(acc, dtype=float)[None, :], rows]), axis=0)[-1]
 
 
 class SynchronousFit:
-    """The 1x (once-per-revolution) part of n channels over a window, by least squares
-    x = m + p cos(theta) + q sin(theta) on every sample (the mean fitted with it, so a
-    window of any length does not leak the offset into 1x). The complex amplitude is
-    X = p - j q (x = m + Re(X e^{j theta})): ``result() -> [(|X|, arg X)]`` or None
-    when the window did not turn the shaft (its normal equations are singular)."""
+    """The 1x (once-per-revolution) part of n channels over a window.
+
+    By least squares x = m + p cos(theta) + q sin(theta) on every sample (the mean fitted
+    with it, so a window of any length does not leak the offset into 1x). The complex
+    amplitude is X = p - j q (x = m + Re(X e^{j theta})).
+
+    Parameters
+    ----------
+    n : int
+        Channels.
+    """
 
     def __init__(self, n):
         self.n = n
         self.reset()
 
     def reset(self):
+        """Start a new window."""
         self.k = 0
         self.sc = self.ss = self.scc = self.sss = self.scs = 0.0
         self.sx = [0.0] * self.n
@@ -96,6 +175,15 @@ class SynchronousFit:
         self.last = None
 
     def add(self, theta, values):
+        """Add one sample.
+
+        Parameters
+        ----------
+        theta : float
+            The shaft's angle [rad].
+        values : sequence of float
+            The n channels' values.
+        """
         c, s = math.cos(theta), math.sin(theta)
         self.k += 1
         self.sc += c
@@ -114,10 +202,19 @@ class SynchronousFit:
         self.last = theta
 
     def add_batch(self, theta, values):
-        """``add`` for m samples at once: ``theta`` (m,), ``values`` (m, n) arrays. The
-        same numbers as m calls of ``add``, bit for bit (the angles' cosines by the same
-        libm, every sum in the same order), so that no figure depends on how the samples
-        were grouped into batches."""
+        """``add`` for m samples at once.
+
+        The same numbers as m calls of ``add``, bit for bit (the angles' cosines by the same
+        libm, every sum in the same order), so that no figure depends on how the samples were
+        grouped into batches.
+
+        Parameters
+        ----------
+        theta : ndarray
+            The shaft's angles [rad], (m,).
+        values : ndarray
+            The channels' values, (m, n).
+        """
         if len(theta) == 0:
             return
         theta = [float(x) for x in theta]
@@ -140,6 +237,14 @@ class SynchronousFit:
         self.turned, self.last = turned, last
 
     def result(self):
+        """The window's 1x amplitude and phase per channel.
+
+        Returns
+        -------
+        list of (float, float) or None
+            (|X|, arg X [rad]) per channel; None when the window did not turn the shaft by
+            half a revolution or has fewer than 8 samples (its normal equations singular).
+        """
         if self.k < 8 or abs(self.turned) < math.pi:
             return None
         N = np.array([[self.k, self.sc, self.ss], [self.sc, self.scc, self.scs],
@@ -153,12 +258,30 @@ class SynchronousFit:
 
 
 def compensated_loop(loop, phi, mu, mode, speed):
-    """analysis.sensitivity.Loop of the loop with its compensator at a constant spin
-    speed: the injection d added to the measured position before the compensator (as
-    ISO 14839-3 adds it to the sensor signal), the output that sum w = y + d (the
-    compensator is part of the controller: S = 1/(1 + P K) with K the law and its
-    compensator). Its S shows the compensator at 1x; margins() judge it like any
-    loop."""
+    """The loop with its compensator at a constant spin speed, as a Loop.
+
+    The injection d added to the measured position before the compensator (as ISO 14839-3
+    adds it to the sensor signal), the output that sum w = y + d (the compensator is part
+    of the controller: S = 1/(1 + P K) with K the law and its compensator). Its S shows
+    the compensator at 1x; ``analysis.margins.margins`` judges it like any loop.
+
+    Parameters
+    ----------
+    loop : analysis.sensitivity.Loop
+        The loop without the compensator.
+    phi : complex
+        The compensator's phase correction (its learning direction).
+    mu : float
+        The adaptation gain, dt / time constant.
+    mode : str
+        'force_free' or 'displacement_free'.
+    speed : float
+        Spin speed [rad/s].
+
+    Returns
+    -------
+    analysis.sensitivity.Loop
+    """
     from amb_ros.analysis.sensitivity import Loop
     M = compensated_matrix(loop, phi, mu, mode, speed)
     nx, n = loop.A.shape[0], loop.C.shape[0]

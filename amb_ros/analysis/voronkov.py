@@ -1,8 +1,9 @@
 """Voronkov (1991), "Stabilization of a shaft in active magnetic bearings".
 
 Modal analysis of the dimensionless radial model (2.2) and of its axial analogue,
-the saturated-linear law on the unstable modal coordinates, its stability region,
-the equilibria of the unstable subsystem and its region of attraction.
+the saturated-linear law on the unstable modal coordinates, its stability region and
+the equilibria of the unstable subsystem (its region of attraction and the full
+closed loop's transients: ``analysis.voronkov_nonlinear``).
 Equation numbers are the paper's.
 """
 import itertools
@@ -10,10 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from amb_ros.errors import ParameterError, positive, require
+from amb_ros.errors import ParameterError, require
 from amb_ros.model.linear import (axial_dimensionless, char_poly_tilt,
-                                  char_poly_translation, check_dimensionless,
-                                  radial_plane_dimensionless)
+                                  char_poly_translation, check_dimensionless)
 
 
 def _sorted_roots(poly):
@@ -25,14 +25,34 @@ def _sorted_roots(poly):
 
 @dataclass(frozen=True)
 class Modal:
-    """Eigenvalues lam (lam[0] = lambda1, lam[1] = lambda2 for the radial plane)."""
+    """The modal transform of a dimensionless model.
+
+    Attributes
+    ----------
+    lam : ndarray
+        Eigenvalues (lam[0] = lambda1, lam[1] = lambda2 for the radial plane).
+    D : ndarray
+        The transform of (2.4): the modal coordinates y = D x.
+    v : ndarray
+        The input's modal coefficients of (2.6).
+    """
     lam: np.ndarray     # ordered as the paper: odd j translation, even j tilt
     D: np.ndarray       # y = D x (2.4)
     v: np.ndarray       # -v = D B (2.6)
 
 
 def radial_eigenvalues(kappa, h, T):
-    """lambda_1..6 of (2.3) in the paper's order: 1,3,5 translation; 2,4,6 tilt."""
+    """lambda_1..6 of (2.3) in the paper's order: 1, 3, 5 translation; 2, 4, 6 tilt.
+
+    Parameters
+    ----------
+    kappa, h, T : float
+        The dimensionless parameters of (2.2).
+
+    Returns
+    -------
+    ndarray of complex
+    """
     tr = _sorted_roots(char_poly_translation(h, T))
     ti = _sorted_roots(char_poly_tilt(kappa, h, T))
     return np.array([tr[0], ti[0], tr[1], ti[1], tr[2], ti[2]])
@@ -44,7 +64,17 @@ def _row(lam, h, T):
 
 
 def radial_modal(kappa, h, T):
-    """The transform D of (2.4) and v of (2.6) for the radial model (2.2)."""
+    """The transform D of (2.4) and v of (2.6) for the radial model (2.2).
+
+    Parameters
+    ----------
+    kappa, h, T : float
+        The dimensionless parameters of (2.2).
+
+    Returns
+    -------
+    Modal
+    """
     lam = radial_eigenvalues(kappa, h, T)
     v = np.array([[1.0, 1.0 if j % 2 == 0 else -1.0] for j in range(6)])
     D = np.zeros((6, 6), dtype=complex)
@@ -56,13 +86,35 @@ def radial_modal(kappa, h, T):
 
 
 def axial_modal(h, T):
-    """The axial analogue: one unstable mode y1' = lambda1 y1 - u."""
+    """The axial analogue: one unstable mode y1' = lambda1 y1 - u.
+
+    Parameters
+    ----------
+    h, T : float
+        The dimensionless parameters.
+
+    Returns
+    -------
+    Modal
+    """
     lam = _sorted_roots(char_poly_translation(h, T))
     D = np.array([_row(l_, h, T) for l_ in lam], dtype=complex)
     return Modal(lam=lam, D=D, v=np.ones((3, 1)))
 
 
 def real_if_close(a, tol=1e-9):
+    """``a`` as real when its imaginary parts are negligible.
+
+    Parameters
+    ----------
+    a : array_like
+    tol : float, optional
+        Relative tolerance.
+
+    Returns
+    -------
+    ndarray
+    """
     a = np.asarray(a)
     if np.iscomplexobj(a) and np.all(np.abs(a.imag) <= tol * (1 + np.abs(a.real))):
         return a.real.copy()
@@ -72,13 +124,47 @@ def real_if_close(a, tol=1e-9):
 # ----------------------------------------------------------------- the law (2.7)-(3.6)
 
 def check_beta0(beta0, minimum=0.5, name='beta0', why='stability region (3.5)'):
+    """beta0 checked against the stability region.
+
+    Parameters
+    ----------
+    beta0 : float
+        The law's gain.
+    minimum : float, optional
+        The gain must exceed it.
+    name : str, optional
+        The parameter's name in the error.
+    why : str, optional
+        The reason in the error.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ParameterError
+        Naming ``name`` and the allowed range.
+    """
     require(name, beta0, isinstance(beta0, (int, float)) and beta0 > minimum,
             '> %g (%s)' % (minimum, why))
     return float(beta0)
 
 
 def stability_margins(beta, lam1, lam2):
-    """alpha_1 and a_0 of (3.2) for beta = (b11, b12, b21, b22) of (2.9); both > 0 = stable."""
+    """alpha_1 and a_0 of (3.2) for beta = (b11, b12, b21, b22) of (2.9); both > 0: stable.
+
+    Parameters
+    ----------
+    beta : sequence of float
+        (b11, b12, b21, b22).
+    lam1, lam2 : float
+        The unstable eigenvalues lambda1 (translation) and lambda2 (tilt).
+
+    Returns
+    -------
+    ndarray
+    """
     b11, b12, b21, b22 = beta
     a1 = b11 + b12 + b21 + b22 - lam1 - lam2
     a0 = (lam1 * lam2 + 2 * (b11 * b22 + b12 * b21) - lam1 * (b12 + b22)
@@ -87,12 +173,37 @@ def stability_margins(beta, lam1, lam2):
 
 
 def is_stable_gain(beta, lam1, lam2):
+    """Whether the gains satisfy (3.2).
+
+    Parameters
+    ----------
+    beta : sequence of float
+        (b11, b12, b21, b22).
+    lam1, lam2 : float
+        The unstable eigenvalues lambda1 (translation) and lambda2 (tilt).
+
+    Returns
+    -------
+    bool
+    """
     a1, a0 = stability_margins(beta, lam1, lam2)
     return a1 > 0 and a0 > 0
 
 
 def proportional_beta(beta1, beta2, lam1, lam2):
-    """(3.3): b11 = beta1 l1, b12 = beta1 l2, b21 = beta2 l1, b22 = beta2 l2."""
+    """(3.3): b11 = beta1 l1, b12 = beta1 l2, b21 = beta2 l1, b22 = beta2 l2.
+
+    Parameters
+    ----------
+    beta1, beta2 : float
+        The proportional gains.
+    lam1, lam2 : float
+        The unstable eigenvalues lambda1 (translation) and lambda2 (tilt).
+
+    Returns
+    -------
+    tuple of float
+    """
     return (beta1 * lam1, beta1 * lam2, beta2 * lam1, beta2 * lam2)
 
 
@@ -101,24 +212,72 @@ V_MODAL = np.array([[1.0, 1.0], [1.0, -1.0]])
 
 
 def closed_loop_matrix(lam1, lam2, G):
-    """Jacobian of (2.8) in the linear zone of u = G y: Lam - V G."""
+    """The Jacobian of (2.8) in the linear zone of u = G y: Lam - V G.
+
+    Parameters
+    ----------
+    lam1, lam2 : float
+        The unstable eigenvalues lambda1 (translation) and lambda2 (tilt).
+    G : ndarray
+        The gain matrix (``gain_matrix``).
+
+    Returns
+    -------
+    ndarray
+    """
     return np.diag([lam1, lam2]) - V_MODAL @ G
 
 
 def roa_horizon(lam1, lam2, G, rates=30.0):
-    """Simulated time long enough to settle: ``rates`` over the slowest open/closed rate."""
+    """A simulated time long enough to settle: ``rates`` over the slowest open or closed rate.
+
+    Parameters
+    ----------
+    lam1, lam2 : float
+        The unstable eigenvalues lambda1 (translation) and lambda2 (tilt).
+    G : ndarray
+        The gain matrix.
+    rates : float, optional
+        Time constants to simulate.
+
+    Returns
+    -------
+    float
+    """
     closed = np.linalg.eigvals(closed_loop_matrix(lam1, lam2, G))
     return rates / min(lam1, lam2, np.min(np.abs(closed.real)))
 
 
 def gain_matrix(beta):
-    """beta of (2.9) restricted to (y1, y2): u = sat(G @ (y1, y2))."""
+    """beta of (2.9) restricted to (y1, y2): u = sat(G (y1, y2)).
+
+    Parameters
+    ----------
+    beta : sequence of float
+        (b11, b12, b21, b22).
+
+    Returns
+    -------
+    ndarray
+        (2, 2).
+    """
     b11, b12, b21, b22 = beta
     return np.array([[b11, b12], [b21, -b22]])
 
 
 def c_star_closed_form(kappa, h, T):
-    """C* of (3.6), as printed (rows for u1, u2; columns x1..x6)."""
+    """C* of (3.6), as printed (rows for u1, u2; columns x1 .. x6).
+
+    Parameters
+    ----------
+    kappa, h, T : float
+        The dimensionless parameters of (2.2).
+
+    Returns
+    -------
+    ndarray
+        (2, 6).
+    """
     lam = radial_eigenvalues(kappa, h, T)
     l1, l2 = lam[0].real, lam[1].real
     s, d, p = l1 + l2, l1 - l2, l1 * l2
@@ -133,7 +292,18 @@ def c_star_closed_form(kappa, h, T):
 
 
 def c_star_modal(kappa, h, T):
-    """C* from the modal construction: rows l1 D_1 + l2 D_2 and l1 D_1 - l2 D_2."""
+    """C* from the modal construction: rows l1 D_1 + l2 D_2 and l1 D_1 - l2 D_2.
+
+    Parameters
+    ----------
+    kappa, h, T : float
+        The dimensionless parameters of (2.2).
+
+    Returns
+    -------
+    ndarray
+        (2, 6).
+    """
     md = radial_modal(kappa, h, T)
     l1, l2 = md.lam[0].real, md.lam[1].real
     D1, D2 = md.D[0].real, md.D[1].real
@@ -141,13 +311,42 @@ def c_star_modal(kappa, h, T):
 
 
 def sat(x, u_plus=1.0, u_minus=1.0):
+    """The saturation of (2.7).
+
+    Parameters
+    ----------
+    x : array_like
+    u_plus, u_minus : float, optional
+        The saturation's limits, u in [-u_minus, u_plus].
+
+    Returns
+    -------
+    ndarray
+    """
     return np.clip(x, -u_minus, u_plus)
 
 
 # ------------------------------------------------------- unstable subsystem (2.8)
 
 def unstable_rhs(Y, lam1, lam2, G, u_plus=1.0, u_minus=1.0):
-    """(2.8) with u = sat(G y): Y has shape (..., 2)."""
+    """(2.8) with u = sat(G y).
+
+    Parameters
+    ----------
+    Y : ndarray
+        States, shape (..., 2).
+    lam1, lam2 : float
+        The unstable eigenvalues lambda1 (translation) and lambda2 (tilt).
+    G : ndarray
+        The gain matrix.
+    u_plus, u_minus : float, optional
+        The saturation's limits, u in [-u_minus, u_plus].
+
+    Returns
+    -------
+    ndarray
+        dY/dt, the shape of Y.
+    """
     u = sat(Y @ G.T, u_plus, u_minus)
     return np.stack([lam1 * Y[..., 0] - u[..., 0] - u[..., 1],
                      lam2 * Y[..., 1] - u[..., 0] + u[..., 1]], axis=-1)
@@ -155,6 +354,19 @@ def unstable_rhs(Y, lam1, lam2, G, u_plus=1.0, u_minus=1.0):
 
 @dataclass(frozen=True)
 class Equilibrium:
+    """An equilibrium of (2.8).
+
+    Attributes
+    ----------
+    number : int
+        The paper's numbering 0 .. 8 (0: the origin), or -1 if not listed.
+    y : ndarray
+        Where it is.
+    u : tuple
+        The controls there.
+    kind : str
+        'stable node', 'unstable node', 'saddle', ...
+    """
     number: int          # the paper's numbering 0..8 (0 = origin), or -1 if not listed
     y: np.ndarray
     u: tuple
@@ -162,6 +374,18 @@ class Equilibrium:
 
 
 def classify(J):
+    """The type of an equilibrium from its Jacobian.
+
+    Parameters
+    ----------
+    J : ndarray
+        The Jacobian there.
+
+    Returns
+    -------
+    str
+        'stable node' | 'stable focus' | 'unstable node' | 'unstable focus' | 'saddle'.
+    """
     ev = np.linalg.eigvals(J)
     re = ev.real
     if np.all(re < 0):
@@ -174,8 +398,21 @@ def classify(J):
 def equilibria(lam1, lam2, beta, u_plus=1.0, u_minus=1.0):
     """All equilibria of (2.8) under (2.7), (2.9), with their type from the Jacobian.
 
-    Each control is either saturated (+u_plus or -u_minus) or linear; every
-    combination is solved and kept if consistent. Numbered as the paper (u+ = u-).
+    Each control is either saturated (+u_plus or -u_minus) or linear; every combination is
+    solved and kept if consistent. Numbered as the paper (u+ = u-).
+
+    Parameters
+    ----------
+    lam1, lam2 : float
+        The unstable eigenvalues lambda1 (translation) and lambda2 (tilt).
+    beta : sequence of float
+        (b11, b12, b21, b22).
+    u_plus, u_minus : float, optional
+        The saturation's limits, u in [-u_minus, u_plus].
+
+    Returns
+    -------
+    list of Equilibrium
     """
     G = gain_matrix(beta)
     Lam = np.diag([lam1, lam2])
@@ -217,277 +454,25 @@ def _paper_number(mode):
     return m.get(tuple(mode), -1)
 
 
-# ------------------------------------------------------------ region of attraction
-
-def decided(lam1, lam2, G, u_plus=1.0, u_minus=1.0):
-    """(attracted(Y), diverged(Y)): two exact tests of (2.8) for early exits.
-
-    Attracted: in a set the linear zone's closed loop (A = Lam - V G) never leaves
-    and that lies where neither control saturates: for real eigenvalues the box of
-    the modal coordinates |z_i| <= |z_i(t)|, else the largest Lyapunov ellipsoid
-    (A^T P + P A = -I) there; the loop is linear inside, so the state converges. Diverged: |y_i| >
-    2 max(u+, u-)/lam_i: no admissible control can turn
-    that mode back (y_i' = lam_i y_i -+ u1 -+ u2 keeps its sign). Both never change
-    a classification the full horizon would give; they end the simulation early."""
-    from scipy.linalg import solve_continuous_lyapunov
-    A = closed_loop_matrix(lam1, lam2, G)
-    um = min(u_plus, u_minus)
-    big = 2.0 * max(u_plus, u_minus) * 1.0001
-    lim = np.array([big / lam1, big / lam2])
-    ev, W = np.linalg.eig(A)
-    if np.all(np.abs(ev.imag) < 1e-12):
-        # a node: each modal coordinate z = W^-1 y decays on its own, so the box
-        # |z_i| <= |z_i(t)| holds the future; inside the linear zone if for both rows
-        # sum_i |(g^T W)_i| |z_i| <= u
-        Wi, GW = np.linalg.inv(W.real), np.abs(G @ W.real)
-
-        def attracted(Y):
-            return np.all(np.abs(Y @ Wi.T) @ GW.T < 0.999 * um, axis=-1)
-    else:
-        P = solve_continuous_lyapunov(A.T, -np.eye(2))
-        Pi = np.linalg.inv(P)
-        c = 0.99 * min(um * um / float(g @ Pi @ g) for g in G)
-
-        def attracted(Y):
-            return np.einsum('ij,jk,ik->i', Y, P, Y) < c
-
-    def diverged(Y):
-        return np.any(np.abs(Y) > lim, axis=-1)
-    return attracted, diverged
-
-
-def simulate_unstable(Y0, lam1, lam2, G, t_end, dt, u_plus=1.0, u_minus=1.0,
-                      settle=None, check_every=25, exact=None):
-    """Vectorised RK4 of (2.8) from Y0 (n, 2); returns Y(t_end).
-
-    With ``settle=(scale, tol, escape)`` a trajectory leaves the batch once it is
-    within tol*scale of the origin (kept as converged) or beyond escape*scale
-    (diverged), so the cost follows the slow trajectories only. With ``exact``
-    (``decided``'s pair of tests) a trajectory leaves as soon as its fate is certain:
-    an attracted one is returned as 0, a diverged one as it was.
-    """
-    Y = np.array(Y0, dtype=float)
-    out = Y.copy()
-    active = np.arange(len(Y))
-    n = int(np.ceil(t_end / dt))
-    f = unstable_rhs
-    for k in range(n):
-        k1 = f(Y, lam1, lam2, G, u_plus, u_minus)
-        k2 = f(Y + 0.5 * dt * k1, lam1, lam2, G, u_plus, u_minus)
-        k3 = f(Y + 0.5 * dt * k2, lam1, lam2, G, u_plus, u_minus)
-        k4 = f(Y + dt * k3, lam1, lam2, G, u_plus, u_minus)
-        Y = Y + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        np.clip(Y, -1e6, 1e6, out=Y)     # diverged ones stay finite
-        if settle is not None and k % check_every == check_every - 1:
-            scale, tol, escape = settle
-            r = np.max(np.abs(Y) / scale, axis=-1)
-            done = (r < 0.1 * tol) | (r > escape)
-            if exact is not None:
-                inn, out_ = exact[0](Y), exact[1](Y)
-                Y[inn] = 0.0
-                done |= inn | out_
-                Y[out_] = np.sign(Y[out_]) * escape * 2 * scale
-            if done.any():
-                out[active[done]] = Y[done]
-                keep = ~done
-                Y, active = Y[keep], active[keep]
-                if not len(active):
-                    break
-    out[active] = Y
-    return out
-
-
-@dataclass
-class RegionOfAttraction:
-    y1: np.ndarray          # grid axes
-    y2: np.ndarray
-    attracted: np.ndarray   # bool (len(y2), len(y1))
-    area: float
-    extent_y1: float        # largest |y1| attracted on the y1 axis
-    extent_y2: float
-    rhombus_area: float     # 8 u^2/(l1 l2): the region bounded by nodes 1-4 (3.3)-(3.5)
-
-
-def region_of_attraction(lam1, lam2, beta, u_plus=1.0, u_minus=1.0, n=201, span=1.3,
-                         t_end=None, dt=0.01, tol=1e-3, exact=True):
-    """Region of attraction of the origin of (2.8) on an n x n grid.
-
-    The grid covers +-span times the node coordinates (2u/l1, 2u/l2). A point is
-    attracted when |y| < tol (relative to the node scale) after t_end; ``exact``
-    ends each trajectory as soon as ``decided`` knows its fate (the same map, faster).
-    """
-    positive('n', n)
-    G = gain_matrix(beta)
-    e1, e2 = 2 * u_plus / lam1, 2 * u_plus / lam2
-    y1 = np.linspace(-span * e1, span * e1, n)
-    y2 = np.linspace(-span * e2, span * e2, n)
-    Y1, Y2 = np.meshgrid(y1, y2)
-    Y0 = np.stack([Y1.ravel(), Y2.ravel()], axis=-1)
-    if t_end is None:
-        t_end = roa_horizon(lam1, lam2, G)
-    scale = np.array([e1, e2])
-    Yf = simulate_unstable(Y0, lam1, lam2, G, t_end, dt, u_plus, u_minus,
-                           settle=(scale, tol, 1e3),
-                           exact=decided(lam1, lam2, G, u_plus, u_minus) if exact else None)
-    att = (np.max(np.abs(Yf) / scale, axis=-1) < tol).reshape(Y1.shape)
-    cell = (y1[1] - y1[0]) * (y2[1] - y2[0])
-    mid1, mid2 = n // 2, n // 2
-    ext1 = np.max(np.abs(y1[att[mid2, :]])) if att[mid2, :].any() else 0.0
-    ext2 = np.max(np.abs(y2[att[:, mid1]])) if att[:, mid1].any() else 0.0
-    return RegionOfAttraction(y1, y2, att, float(att.sum() * cell), float(ext1),
-                              float(ext2), 8 * u_plus * u_plus / (lam1 * lam2))
-
-
-def optimize_gains(lam1, lam2, u_plus=1.0, n=81, iters=60, seed=0):
-    """Search the admissible gains (3.2) for the largest region of attraction.
-
-    Nelder-Mead over log-gains from the proportional choice beta1 = beta2 = 1,
-    area by ``region_of_attraction`` on an n x n grid; unstable gains score 0.
-    """
-    from scipy.optimize import minimize
-
-    def area(logb):
-        beta = tuple(np.exp(logb))
-        if not is_stable_gain(beta, lam1, lam2):
-            return 0.0
-        return -region_of_attraction(lam1, lam2, beta, u_plus, u_plus, n=n).area
-
-    x0 = np.log(proportional_beta(1.0, 1.0, lam1, lam2))
-    res = minimize(area, x0, method='Nelder-Mead',
-                   options={'maxfev': iters, 'xatol': 1e-3, 'fatol': 1e-6,
-                            'initial_simplex': x0 + np.vstack([np.zeros(4), 0.4 * np.eye(4)])})
-    best = tuple(np.exp(res.x))
-    return best, -res.fun
-
-
-def unstable_region_bound(lam1, lam2, u_plus=1.0, n=2000):
-    """Area of the null-controllable region of (2.8) with |u_i| <= u_plus.
-
-    Any admissible control, linear or not, has its region of attraction inside
-    this set: the convex set with support function
-    h(c) = integral_0^inf max_{|u|<=1} c . e^{-Lam t} V u dt. Computed from h
-    sampled on n directions (area = 1/2 * integral (h^2 - h'^2) dtheta).
-    """
-    th = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
-    c = np.stack([np.cos(th), np.sin(th)], axis=-1)
-    t = np.linspace(0.0, 40.0 / min(lam1, lam2), 20001)
-    e1, e2 = np.exp(-lam1 * t), np.exp(-lam2 * t)
-    # max over the square |u_i| <= u of c . e^{-Lam t} V u = u (|a+b| + |a-b|), a, b below
-    a = np.outer(c[:, 0], e1)
-    b = np.outer(c[:, 1], e2)
-    integrand = u_plus * (np.abs(a + b) + np.abs(a - b))
-    h = np.trapezoid(integrand, t, axis=1)
-    # the boundary point in direction theta: x = h c + h' c_perp
-    dh = (np.roll(h, -1) - np.roll(h, 1)) / (2 * (th[1] - th[0]))
-    x = h * c[:, 0] - dh * c[:, 1]
-    y = h * c[:, 1] + dh * c[:, 0]
-    return float(0.5 * np.abs(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
-
-
-# ----------------------------------------------------- full-state simulation (2.2)
-
-def closed_loop_rhs(kappa, h, T, beta0, u_plus=1.0, u_minus=1.0):
-    """x' = A x + B sat(beta0 C* x) of (2.2), (3.6), vectorised over rows of X."""
-    A, B = radial_plane_dimensionless(kappa, h, T)
-    C = c_star_closed_form(kappa, h, T)
-
-    def rhs(X):
-        U = sat(beta0 * (X @ C.T), u_plus, u_minus)
-        return X @ A.T + U @ B.T
-    return rhs
-
-
-def simulate_full(X0, kappa, h, T, beta0, t_end, dt=1e-3, u_plus=1.0, u_minus=1.0):
-    """RK4 of the closed loop (2.2)+(3.6); returns t, X (steps, n, 6), U (steps, n, 2)."""
-    rhs = closed_loop_rhs(kappa, h, T, beta0, u_plus, u_minus)
-    C = c_star_closed_form(kappa, h, T)
-    X = np.atleast_2d(np.array(X0, dtype=float))
-    n = int(round(t_end / dt))
-    Xs = np.empty((n + 1,) + X.shape)
-    Xs[0] = X
-    for k in range(n):
-        k1 = rhs(X)
-        k2 = rhs(X + 0.5 * dt * k1)
-        k3 = rhs(X + 0.5 * dt * k2)
-        k4 = rhs(X + dt * k3)
-        X = X + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        Xs[k + 1] = X
-    U = sat(beta0 * (Xs @ C.T), u_plus, u_minus)
-    return np.arange(n + 1) * dt, Xs, U
-
-
-def state_from_modal(y_unstable, kappa, h, T):
-    """x with unstable modal coordinates (y1, y2) and all stable ones zero."""
-    md = radial_modal(kappa, h, T)
-    y = np.zeros(6, dtype=complex)
-    y[:2] = y_unstable
-    return real_if_close(np.linalg.solve(md.D, y))
-
-
-def node_starts(kappa, h, T, u, factor):
-    """Initial states at ``factor`` times nodes 1 (translation) and 2 (tilt), stable part 0."""
-    lam = radial_eigenvalues(kappa, h, T)
-    l1, l2 = lam[0].real, lam[1].real
-    starts = [(name, state_from_modal(y0, kappa, h, T))
-              for name, y0 in (('translation', (factor * 2 * u / l1, 0.0)),
-                               ('tilt', (0.0, factor * 2 * u / l2)))]
-    return l1, l2, starts
-
-
-def section5_transients(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, inside=0.95,
-                        t_end=None, dt=1e-3):
-    """The experiment of section 5: transients from near nodes 1 and 2.
-
-    Returns a dict per case ('translation' from near node 1, 'tilt' from near node 2)
-    with t, x, u and the measured properties the paper states.
-    """
-    check_beta0(beta0)
-    l1, l2, starts = node_starts(kappa, h, T, u, inside)
-    if t_end is None:
-        t_end = 20.0 / l1
-    out = {}
-    for name, x0 in starts:
-        t, X, U = simulate_full(x0, kappa, h, T, beta0, t_end, dt, u, u)
-        x, uu = X[:, 0, :], U[:, 0, :]
-        sat_time = dt * np.count_nonzero(np.abs(uu[:, 0]) >= u * (1 - 1e-9))
-        eta1, eta2 = x[:, 0], x[:, 3]
-        peak = np.max(np.abs(eta1))
-        # aperiodic: after the peak the displacement never crosses zero by more than 1 %
-        k_pk = int(np.argmax(np.abs(eta1)))
-        tail = eta1[k_pk:] * np.sign(eta1[k_pk])
-        overshoot = float(max(0.0, -tail.min()) / peak)
-        out[name] = {'t': t, 'x': x, 'u': uu, 'x0': x0, 'saturated_time': sat_time,
-                     'overshoot': overshoot,
-                     'phase_error': float(np.max(np.abs(eta1 - (eta2 if name == 'translation'
-                                                                 else -eta2))) / peak),
-                     'final_norm': float(np.max(np.abs(x[-1])))}
-    out['duration_ratio'] = out['translation']['saturated_time'] / out['tilt']['saturated_time']
-    out['lambda1'], out['lambda2'] = l1, l2
-    return out
-
-
-def diverging_outside(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, outside=1.05,
-                      t_end=None, dt=1e-3):
-    """Final max |x| from just outside nodes 1 and 2 (the paper: these diverge)."""
-    check_beta0(beta0)
-    l1, _, starts = node_starts(kappa, h, T, u, outside)
-    if t_end is None:
-        t_end = 12.0 / l1
-    res = {}
-    for name, x0 in starts:
-        _, X, _ = simulate_full(x0, kappa, h, T, beta0, t_end, dt, u, u)
-        res[name] = float(np.max(np.abs(X[-1, 0])) / np.max(np.abs(x0)))
-    return res
-
-
 # ------------------------------------------------------------------- axial analogue
 
 def axial_law_gain(h, T, beta0):
-    """Axial analogue of (3.6): u = sat(beta0 * lambda1 * y1), stable for beta0 > 1.
+    """The axial analogue of (3.6): u = sat(beta0 lambda1 y1), stable for beta0 > 1.
 
-    With one input, y1' = l1 y1 - u and u = beta0 l1 y1 give y1' = (1 - beta0) l1 y1:
-    the stability condition is beta0 > 1 (the radial pair shares the work: 0.5).
-    Returns the row c with sigma = c x, u = sat(beta0 * sigma).
+    With one input, y1' = l1 y1 - u and u = beta0 l1 y1 give y1' = (1 - beta0) l1 y1: the
+    stability condition is beta0 > 1 (the radial pair shares the work: 0.5).
+
+    Parameters
+    ----------
+    h, T : float
+        The dimensionless parameters.
+    beta0 : float
+        The law's gain.
+
+    Returns
+    -------
+    ndarray
+        The row c with sigma = c x, u = sat(beta0 sigma).
     """
     check_beta0(beta0, 1.0, why='the axial law: one input')
     md = axial_modal(h, T)
@@ -495,14 +480,25 @@ def axial_law_gain(h, T, beta0):
 
 
 def axial_region_extent(h, T, u=1.0):
-    """The axial region of attraction in y1: |y1| < u/lambda1 (the saturated equilibrium)."""
+    """The axial region of attraction in y1: |y1| < u/lambda1 (the saturated equilibrium).
+
+    Parameters
+    ----------
+    h, T : float
+        The dimensionless parameters.
+    u : float, optional
+        The saturation's limit.
+
+    Returns
+    -------
+    float
+    """
     lam1 = axial_modal(h, T).lam[0].real
     return u / lam1
 
 
 __all__ = ['radial_eigenvalues', 'radial_modal', 'axial_modal', 'c_star_closed_form',
            'c_star_modal', 'stability_margins', 'is_stable_gain', 'proportional_beta',
-           'equilibria', 'region_of_attraction', 'optimize_gains', 'unstable_region_bound',
-           'section5_transients', 'diverging_outside', 'axial_law_gain',
+           'equilibria', 'axial_law_gain',
            'axial_region_extent', 'ParameterError', 'check_dimensionless',
            'axial_dimensionless']

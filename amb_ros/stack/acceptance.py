@@ -39,12 +39,12 @@ def judged_speeds(p, axial):
 
 
 def loop_and_margins(p, axial, speed=0.0):
-    """(Loop, analysis.sensitivity.margins) of this controller's loop as implemented
+    """(Loop, analysis.margins.margins) of this controller's loop as implemented
     (ideal probes, at spin speed ``speed``, at rest by default), remembered per
     parameter set: a burst of live sets that repeats values costs nothing the second
     time (and the plant's linearisation at a speed is shared by every set,
     ``analysis.sensitivity.loops``)."""
-    from amb_ros.analysis.sensitivity import margins
+    from amb_ros.analysis.margins import margins
     key = _key(p, axial, speed)
     if key not in _LOOP_CACHE:
         which = 'axial' if axial else 'radial'
@@ -114,7 +114,7 @@ def check_margin(p, axial, changed=None, limit=None, details=None):
 def _judge(p, changed, limit, ms, speed):
     """ParameterError when an axis of ``ms`` (the margins at ``speed``) is unstable or its
     peak reaches ``limit``."""
-    from amb_ros.analysis.sensitivity import zone
+    from amb_ros.analysis.margins import zone
     from amb_ros.analysis.speedmap import RPM
     bad = [m for m in ms if not m['stable'] or m['peak'] >= limit]
     at = '' if speed == 0.0 else 'at %.0f rpm (%.1f rad/s, margin.speed_range) ' % (

@@ -223,7 +223,7 @@ def build_plant(p, truth=False):
     if truth:
         p = machine(p)
     if p['model'] == 'voronkov_linear':
-        from amb_ros.analysis.voronkov import node_starts
+        from amb_ros.analysis.voronkov_nonlinear import node_starts
         kappa, h, T = p['voronkov.kappa'], p['voronkov.h'], p['voronkov.T']
         pl = LinearVoronkovPlant(kappa, h, T)
         init = p.get('initial', 'centred')

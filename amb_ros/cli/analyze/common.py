@@ -34,7 +34,7 @@ for _k, _d, _c in (('m', 18.0, _pos), ('U', 60.0, _pos), ('R', 96.6, _pos),
 def _loop_schema():
     from dataclasses import fields
 
-    from amb_ros.analysis.starikov import ThreeLoopParams
+    from amb_ros.analysis.starikov_loop import ThreeLoopParams
     for f in fields(ThreeLoopParams):
         STARIKOV.add('starikov.loop.' + f.name, float(f.default),
                      'three-loop system input [SI]', None, 'see ThreeLoopParams')
@@ -60,17 +60,9 @@ def section(path, schema, prefix):
 
 
 def to_jsonable(o):
-    if isinstance(o, dict):
-        return {k: to_jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [to_jsonable(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return to_jsonable(o.tolist())
-    if isinstance(o, (np.floating, np.integer, np.bool_)):
-        return o.item()
-    if isinstance(o, complex):
-        return [o.real, o.imag]
-    return o
+    """``o`` as ``json.dumps`` takes it (``analysis.results.plain``)."""
+    from amb_ros.analysis.results import plain
+    return plain(o)
 
 
 # -------------------------------------------------------------------- commands

@@ -6,10 +6,10 @@ from amb_ros.errors import ParameterError
 def cmd_loop(a):
     """The stack's controllers on their linearised axes: roots, sampled stability, and
     (``--place``) the cascade gains for chosen poles."""
-    from amb_ros.analysis.cascade import (cascade_roots, magnet_axis, place_sampled,
-                                          sampled_poles, sampled_spectral_radius)
+    from amb_ros.analysis.cascade_loop import (cascade_roots, magnet_axis, place_sampled,
+                                               sampled_poles, sampled_spectral_radius)
     from amb_ros import stack
-    from amb_ros.analysis.starikov import sort_roots
+    from amb_ros.analysis.starikov_loop import sort_roots
     from amb_ros.cli.analyze.common import analysed_stack
     cfg = analysed_stack(a.config)
     poles = None

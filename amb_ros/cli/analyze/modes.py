@@ -11,7 +11,7 @@ from amb_ros.errors import ParameterError
 def _unbalances(a, p, n_nodes):
     """The point unbalances of --unbalance (NODE:AMOUNT[:PHASE_DEG], repeatable) or of
     shaft.unbalance_*; [] for the uniform eccentricity."""
-    from amb_ros.analysis.rotordynamics import Unbalance
+    from amb_ros.analysis.forced_response import Unbalance
     out = []
     if a.unbalance:
         for text in a.unbalance:
@@ -68,6 +68,7 @@ def cmd_modes(a):
     reduction's accuracy."""
     from amb_ros import stack
     from amb_ros.analysis import rotordynamics as rd
+    from amb_ros.analysis import forced_response as fr
     from amb_ros.analysis.modes import campbell, mode_table
     from amb_ros.model.shaft import modal_reduction
     cfg = stack.load_stack(a.config, check_gains=False)
@@ -103,9 +104,9 @@ def cmd_modes(a):
     # the reduced model against the full one on the modes it keeps (undamped, isotropic)
     whole = campbell(rotor, bn, kb, speeds, 2 + nb)
     red = campbell(rotor, bn, kb, speeds, 2 + nb, reduced=nb)
-    err = float(np.nanmax(np.abs(red['forward'] - whole['forward']) / whole['forward']))
-    fw = [j for j, w in enumerate(tr['whirl']) if w == 'forward']
-    bw = [j for j, w in enumerate(tr['whirl']) if w != 'forward']
+    err = float(np.nanmax(np.abs(red.forward - whole.forward) / whole.forward))
+    fw = [j for j, w in enumerate(tr.whirl) if w == 'forward']
+    bw = [j for j, w in enumerate(tr.whirl) if w != 'forward']
     out = {'rigid': {'fe': {'mass': m, 'Jt': Jt, 'Jp': Jp, 's_a': z[bn[0]] - zc,
                             's_b': z[bn[1]] - zc},
                      'config': {'mass': p['rotor.mass'], 'Jt': p['rotor.Jt'],
@@ -115,13 +116,13 @@ def cmd_modes(a):
            'bending': mode_table(rotor, bn),
            'bearings': [vars(b) for b in bearings], 'bearing_stiffness_N_m': kb,
            'speeds_rad_s': speeds.tolist(), 'speeds_rpm': (speeds * rd.RPM).tolist(),
-           'modes': [{'label': tr['label'][j], 'whirl': tr['whirl'][j],
-                      'family': tr['family'][j],
-                      'wd_hz': (tr['wd'][:, j] / (2 * math.pi)).tolist(),
-                      'zeta': tr['zeta'][:, j].tolist(), 'log_dec': tr['log_dec'][:, j].tolist()}
-                     for j in range(len(tr['label']))],
-           'forward_hz': (tr['wd'][:, fw] / (2 * math.pi)).tolist(),
-           'backward_hz': (tr['wd'][:, bw] / (2 * math.pi)).tolist(),
+           'modes': [{'label': tr.label[j], 'whirl': tr.whirl[j],
+                      'family': tr.family[j],
+                      'wd_hz': (tr.wd[:, j] / (2 * math.pi)).tolist(),
+                      'zeta': tr.zeta[:, j].tolist(), 'log_dec': tr.log_dec[:, j].tolist()}
+                     for j in range(len(tr.label))],
+           'forward_hz': (tr.wd[:, fw] / (2 * math.pi)).tolist(),
+           'backward_hz': (tr.wd[:, bw] / (2 * math.pi)).tolist(),
            'critical_speeds': crit,
            'critical_speeds_rad_s': [c['speed_rad_s'] for c in crit if c['whirl'] == 'forward'],
            'at_spin_speed': {'speed_rad_s': at, 'speed_rpm': at * rd.RPM, 'modes': [
@@ -143,7 +144,7 @@ def cmd_modes(a):
         if lf is None:
             raise ParameterError('--bearings', 'amb', 'config with a radial law that has a '
                                  'linear form (not %s)' % r['law'])
-        on = rd.amb_bearings(lf, stack.axis_pair(r, False), r['dt'], bn)
+        on = fr.amb_bearings(lf, stack.axis_pair(r, False), r['dt'], bn)
     nodes = sorted(set(bn) | {d.node for d in rotor.disks} | set(sn))
     if getattr(a, 'response_nodes', None):
         try:
@@ -153,9 +154,9 @@ def cmd_modes(a):
         except ValueError:
             raise ParameterError('--response-nodes', a.response_nodes, 'a comma list of up '
                                  'to 40 nodes, 0 to %d' % (rotor.n_nodes - 1)) from None
-    ur = rd.unbalance_response(rotor, on, ub_speeds, ubs, damping,
+    ur = fr.unbalance_response(rotor, on, ub_speeds, ubs, damping,
                                eccentricity=None if ubs else e)
-    peak = np.max(ur['major'][:, sn], axis=1)
+    peak = np.max(ur.major[:, sn], axis=1)
     out['unbalance_response'] = {
         'unbalances': [{'node': u.node, 'amount_kg_m': u.amount,
                         'phase_deg': math.degrees(u.phase)} for u in ubs],
@@ -163,20 +164,20 @@ def cmd_modes(a):
         'on': 'the AMBs (the radial law\'s equivalent stiffness and damping at each speed)'
         if on is not bearings else 'the bearings',
         'speeds_rpm': (ub_speeds * rd.RPM).tolist(),
-        'nodes': {str(n): {'x_amplitude_m': np.abs(ur['x'][:, n]).tolist(),
-                           'x_phase_deg': np.degrees(np.angle(ur['x'][:, n])).tolist(),
-                           'y_amplitude_m': np.abs(ur['y'][:, n]).tolist(),
-                           'y_phase_deg': np.degrees(np.angle(ur['y'][:, n])).tolist(),
-                           'major_m': ur['major'][:, n].tolist(),
-                           'minor_m': ur['minor'][:, n].tolist()} for n in nodes},
+        'nodes': {str(n): {'x_amplitude_m': np.abs(ur.x[:, n]).tolist(),
+                           'x_phase_deg': np.degrees(np.angle(ur.x[:, n])).tolist(),
+                           'y_amplitude_m': np.abs(ur.y[:, n]).tolist(),
+                           'y_phase_deg': np.degrees(np.angle(ur.y[:, n])).tolist(),
+                           'major_m': ur.major[:, n].tolist(),
+                           'minor_m': ur.minor[:, n].tolist()} for n in nodes},
         'bearing_forces_N': {str(n): np.abs(f).tolist() for n, f in
-                             ur['bearing_forces'].items()},
-        'probe_orbit_m': ur['major'][:, sn].tolist(),
+                             ur.bearing_forces.items()},
+        'probe_orbit_m': ur.major[:, sn].tolist(),
         'peak_m': float(np.max(peak)), 'at_speed_rad_s': float(ub_speeds[int(np.argmax(peak))])}
     # the AMB's own equivalent stiffness and damping (the radial law, at the centre)
     if lf is not None:
         fq = np.array([10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0])
-        ke, ce = rd.amb_equivalent(lf, stack.axis_pair(r, False), r['dt'], fq)
+        ke, ce = fr.amb_equivalent(lf, stack.axis_pair(r, False), r['dt'], fq)
         out['amb_equivalent'] = {'f_hz': fq.tolist(), 'k_N_m': ke.tolist(),
                                  'c_N_s_m': ce.tolist()}
     # the closed loops with the configured controllers (the flexible model when
@@ -275,12 +276,12 @@ def _modes_png(d, rotor, bn, sn, tr, crit, out, M, K, C, G, ur, nodes):
         fig.savefig(f, dpi=100)
         plt.close(fig)
         files.append(f)
-    rpm = tr['speeds'] * rd.RPM
+    rpm = tr.speeds * rd.RPM
     fig, ax = plt.subplots(figsize=(8.5, 5.5))
-    for j, lab in enumerate(tr['label']):
-        ax.plot(rpm, tr['wd'][:, j] / (2 * math.pi), '-' if tr['whirl'][j] == 'forward'
+    for j, lab in enumerate(tr.label):
+        ax.plot(rpm, tr.wd[:, j] / (2 * math.pi), '-' if tr.whirl[j] == 'forward'
                 else '--', lw=1.2, label=lab)
-    ax.plot(rpm, tr['speeds'] / (2 * math.pi), 'k:', label='1x')
+    ax.plot(rpm, tr.speeds / (2 * math.pi), 'k:', label='1x')
     for c in crit:
         ax.plot([c['speed_rpm']], [c['speed_rad_s'] / (2 * math.pi)], 'ko', ms=4)
     if out['spin_speed_rad_s'] > 0:
@@ -293,7 +294,7 @@ def _modes_png(d, rotor, bn, sn, tr, crit, out, M, K, C, G, ur, nodes):
     save(fig, 'campbell.png')
     # the mode shapes at the spin speed on the bearings
     sp = max(out['spin_speed_rad_s'], rd.EPS_SPEED)
-    md = rd.modes(M, K, C, G, sp, min(6, len(tr['label'])))
+    md = rd.modes(M, K, C, G, sp, min(6, len(tr.label)))
     z = rotor.nodes_z
     fig, ax = plt.subplots(figsize=(8.5, 4))
     nn = len(z)
@@ -317,10 +318,10 @@ def _modes_png(d, rotor, bn, sn, tr, crit, out, M, K, C, G, ur, nodes):
     save(fig, 'mode_shapes.png')
     # the unbalance response: a Bode plot per node (bearings, disks, probes)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8.5, 6), sharex=True)
-    urpm = ur['speeds'] * rd.RPM
+    urpm = ur.speeds * rd.RPM
     for n in nodes:
-        a1.semilogy(urpm, 1e6 * np.abs(ur['x'][:, n]), label='node %d' % n)
-        a2.plot(urpm, np.degrees(np.angle(ur['x'][:, n])), label='node %d' % n)
+        a1.semilogy(urpm, 1e6 * np.abs(ur.x[:, n]), label='node %d' % n)
+        a2.plot(urpm, np.degrees(np.angle(ur.x[:, n])), label='node %d' % n)
     a1.set_ylabel('|x| [um]')
     a2.set_ylabel('phase of x [deg]')
     a2.set_xlabel('spin speed [rpm]')

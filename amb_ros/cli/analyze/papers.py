@@ -8,23 +8,24 @@ from amb_ros.cli.analyze.common import VORONKOV, STARIKOV, section
 
 def cmd_roa(a):
     from amb_ros.analysis import voronkov as v
+    from amb_ros.analysis import voronkov_nonlinear as vn
     p = section(a.config, VORONKOV, 'voronkov.')
     lam = v.radial_eigenvalues(p['kappa'], p['h'], p['T'])
     l1, l2 = lam[0].real, lam[1].real
     u = p['u_max']
     beta = v.proportional_beta(p['beta0'], p['beta0'], l1, l2)
-    r = v.region_of_attraction(l1, l2, beta, u, u, n=p['grid'])
+    r = vn.region_of_attraction(l1, l2, beta, u, u, n=p['grid'])
     eq = v.equilibria(l1, l2, beta, u, u)
     out = {'lambda1': l1, 'lambda2': l2, 'beta': beta, 'area': r.area,
            'rhombus_area': r.rhombus_area, 'extent_y1': r.extent_y1,
            'extent_y2': r.extent_y2, 'node_y1': 2 * u / l1, 'node_y2': 2 * u / l2,
-           'bound_area': v.unstable_region_bound(l1, l2, u),
+           'bound_area': vn.unstable_region_bound(l1, l2, u),
            'equilibria': [{'number': e.number, 'y': e.y, 'u': e.u, 'kind': e.kind}
                           for e in eq]}
     rb = None
     if a.optimize:
-        best, area = v.optimize_gains(l1, l2, u, n=min(p['grid'], 81))
-        rb = v.region_of_attraction(l1, l2, best, u, u, n=p['grid'])
+        best, area = vn.optimize_gains(l1, l2, u, n=min(p['grid'], 81))
+        rb = vn.region_of_attraction(l1, l2, best, u, u, n=p['grid'])
         out['optimized'] = {'beta': best, 'area': rb.area,
                             'gain_over_proportional': rb.area / r.area,
                             'fraction_of_bound': rb.area / out['bound_area']}
@@ -73,9 +74,9 @@ def _plot_roa(path, r, eq, best=None):
 
 
 def cmd_transient(a):
-    from amb_ros.analysis import voronkov as v
+    from amb_ros.analysis import voronkov_nonlinear as vn
     p = section(a.config, VORONKOV, 'voronkov.')
-    s = v.section5_transients(p['kappa'], p['h'], p['T'], p['beta0'], p['u_max'],
+    s = vn.section5_transients(p['kappa'], p['h'], p['T'], p['beta0'], p['u_max'],
                               dt=p['dt'])
     out = {'lambda1': s['lambda1'], 'lambda2': s['lambda2'],
            'duration_ratio': s['duration_ratio'], 'sqrt_kappa': float(np.sqrt(p['kappa']))}
@@ -83,7 +84,7 @@ def cmd_transient(a):
         out[c] = {k: s[c][k] for k in ('saturated_time', 'overshoot', 'phase_error',
                                        'final_norm')}
         out[c]['x0'] = s[c]['x0']
-    out['diverging_outside'] = v.diverging_outside(p['kappa'], p['h'], p['T'], p['beta0'],
+    out['diverging_outside'] = vn.diverging_outside(p['kappa'], p['h'], p['T'], p['beta0'],
                                                    p['u_max'], dt=p['dt'])
     if a.png:
         _plot_transient(a.png, s)
@@ -130,7 +131,7 @@ def cmd_offset(a):
     p = section(a.config, STARIKOV, 'starikov.')
     o = {k[len('offset.'):]: v for k, v in p.items() if k.startswith('offset.')}
     rep = s.offset_report(o['m'], o['U'], o['R'], o['delta'], o['k_F'], k_em2=o['k_em2'],
-                          angle_deg=o['angle_deg'])
+                          angle_deg=o['angle_deg']).to_dict()
     if o['F'] > 0:
         rep['k_em2_from_force'] = s.k_em2_from_force(o['F'], o['delta'], o['I20'], o['I40'])
     return rep, _text_offset
@@ -152,12 +153,12 @@ def _text_offset(r):
 
 
 def cmd_roots(a):
-    from amb_ros.analysis import starikov as s
+    from amb_ros.analysis import starikov_loop as sl
     p = section(a.config, STARIKOV, 'starikov.')
-    loop = s.ThreeLoopParams(**{k[len('loop.'):]: v for k, v in p.items()
+    loop = sl.ThreeLoopParams(**{k[len('loop.'):]: v for k, v in p.items()
                                 if k.startswith('loop.')})
     o = {k[len('offset.'):]: v for k, v in p.items() if k.startswith('offset.')}
-    rep = s.roots_report(loop, sweep={'k_em2': o['k_em2'], 'delta': o['delta'],
+    rep = sl.roots_report(loop, sweep={'k_em2': o['k_em2'], 'delta': o['delta'],
                                       'fractions': p['sweep_fractions'],
                                       'L_leak': p['leakage_inductance']})
     return rep, _text_roots

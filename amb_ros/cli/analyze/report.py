@@ -24,7 +24,7 @@ from amb_ros.config import ConfigError
 def report_data(run, coherence=COHERENCE):
     """The report's content of run folder ``run`` as a dict (JSON-able but the curves)."""
     from amb_ros import stack
-    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    from amb_ros.analysis.margins import frequency_grid, margins
     from amb_ros.cli.analyze.identify import identify
     from amb_ros.cli.analyze.sensitivity import measure_sensitivity, recorded_sweep, run_config
     cfg = run_config(run)
@@ -121,7 +121,7 @@ def figures(d):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from amb_ros.analysis.sensitivity import draw_zone_limits
+    from amb_ros.analysis.margins import draw_zone_limits
     f = d['curves']['f']
     out = {}
     sw = d['sweep']
@@ -250,7 +250,7 @@ def render_html(d, figs):
     add('<h2 id="sensitivity">Sensitivity (ISO 14839-3)</h2>')
     sw = d['sweep']
     if sw is not None:
-        from amb_ros.analysis.sensitivity import zone
+        from amb_ros.analysis.margins import zone
         lim = d['zone_limits']
         add('<table id="sweep-verdict"><tr><th class="l">axis %s</th><th>peak |S|</th>'
             '<th>at [Hz]</th><th>zone</th></tr>' % _e(sw['axis']))

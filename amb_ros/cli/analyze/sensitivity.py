@@ -17,7 +17,7 @@ def cmd_sensitivity(a):
     import math
 
     from amb_ros import stack
-    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    from amb_ros.analysis.margins import frequency_grid, margins
     if a.speed is not None and not (math.isfinite(a.speed) and 0 <= a.speed <= 1e5):
         raise ParameterError('--speed', a.speed, '[0, 1e5] rad/s')
     if a.measure:
@@ -70,7 +70,7 @@ def speed_margins(a, cfg, axes, limits, starikov):
     from amb_ros import stack
     from amb_ros.analysis.speedmap import (RPM, first_lost, margins_over_speed, speed_map,
                                            speed_map_plot, worst)
-    from amb_ros.analysis.sensitivity import frequency_grid
+    from amb_ros.analysis.margins import frequency_grid
     from amb_ros.cli.analyze.common import speed_grid
     if a.speeds and a.speeds_rpm:
         raise ParameterError('--speeds-rpm', a.speeds_rpm, 'either --speeds or --speeds-rpm')
@@ -248,7 +248,7 @@ def measure_sensitivity(a, sweep=None):
     import os
 
     from amb_ros import stack
-    from amb_ros.analysis.sensitivity import frequency_grid, margins
+    from amb_ros.analysis.margins import frequency_grid, margins
     lo = coherence_arg(getattr(a, 'coherence', COHERENCE))
     run = a.measure
     cfg, key, axis, meas = sweep or recorded_sweep(run, a.bag)
@@ -347,7 +347,7 @@ def _sensitivity_plots(d, f, curves, limits):
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from amb_ros.analysis.sensitivity import draw_zone_limits
+    from amb_ros.analysis.margins import draw_zone_limits
     os.makedirs(d, exist_ok=True)
     files = []
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)

@@ -129,7 +129,8 @@ def truth_margin(cfg):
     """(peak |S|, ISO 14839-3 zone) of the loops with the true plant and sensors (the
     plant's and the sensors' parameters) and the controllers' laws as configured; None
     where the law has no linear loop."""
-    from amb_ros.analysis.sensitivity import loops, margins, zone
+    from amb_ros.analysis.sensitivity import loops
+    from amb_ros.analysis.margins import margins, zone
     from amb_ros.stack import (axis_pair, build_law, build_sensors, kind_of, machine,
                                plant_params, setpoints_of)
     a, r, p = cfg['axial_controller'], cfg['radial_controller'], machine(cfg['plant'])
