@@ -3,8 +3,15 @@ import os
 
 import pytest
 
-os.environ.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+if not os.environ.get('ROS_DOMAIN_ID', '').strip():          # unset or empty: our own
+    os.environ['ROS_DOMAIN_ID'] = str(100 + os.getpid() % 100)
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+# amb-run's look for another stack before it starts (AMB_DISCOVERY_WAIT, 1.5 s by
+# default: discovery across hosts) is idle time in every graph run a test starts; on a
+# test's own domain, localhost only, nothing foreign is there to find unless the test
+# puts it there, and the tests that do (test_ros_citizen, test_across_hosts) set the
+# wait they need (or the default) themselves
+os.environ.setdefault('AMB_DISCOVERY_WAIT', '0.3')
 # pytest-xdist workers (gw0, gw1, ...) each get a domain of their own next to the run's,
 # so that two workers' stacks (same namespace, same topics) never meet
 _worker = os.environ.get('PYTEST_XDIST_WORKER', '')

@@ -330,36 +330,45 @@ def test_a_restarted_plant_is_followed(tmp_path):
 
 
 def test_twenty_sigints_of_nodes_mid_flow_give_no_traceback(tmp_path):
-    """Four --processes runs; in each, SIGINT reaches all five nodes at once while data
-    flows (20 SIGINTs): every node stops quietly, rc 0."""
-    for i in range(4):
-        runs = tmp_path / ('runs%d' % i)
-        p = amb_run('--duration', '60', '--processes', '--quiet', '--no-record', '--out',
-                    str(runs))
+    """Four --processes runs, two at a time in namespaces of their own; in each, SIGINT
+    reaches all five nodes at once while data flows (20 SIGINTs), 0 to 0.9 s after the
+    monitor's first report: every node stops quietly, rc 0."""
+    def interrupt(runs, p, after):
+        # data flows once the monitor reports (every node is up and stepping: a node
+        # still importing ends quietly too, test_entry); then ``after`` s more
+        t_end = time.monotonic() + 120
+        while time.monotonic() < t_end:
+            logs = list(runs.glob('*/monitor.log'))
+            if logs and ']: t=' in logs[0].read_text():
+                break
+            time.sleep(0.1)
+        time.sleep(after)
+        pids = subprocess.run(['pgrep', '-f', 'amb_ros.entry.*%s' % runs],
+                              capture_output=True, text=True).stdout.split()
+        assert len(pids) == 5, pids
+        for pid in pids:
+            os.kill(int(pid), signal.SIGINT)
+        p.communicate(timeout=60)
+
+    for pair in ((0, 1), (2, 3)):
+        started = []
         try:
-            # data flows once the monitor reports (every node is up and stepping: a
-            # node still importing ends quietly too, test_entry); then 0..0.9 s more
-            t_end = time.monotonic() + 120
-            logs = []
-            while time.monotonic() < t_end:
-                logs = list(runs.glob('*/monitor.log'))
-                if logs and ']: t=' in logs[0].read_text():
-                    break
-                time.sleep(0.1)
-            time.sleep(0.3 * i)
-            pids = subprocess.run(['pgrep', '-f', 'amb_ros.entry.*%s' % runs],
-                                  capture_output=True, text=True).stdout.split()
-            assert len(pids) == 5, pids
-            for pid in pids:
-                os.kill(int(pid), signal.SIGINT)
-            p.communicate(timeout=60)
+            for i in pair:
+                runs = tmp_path / ('runs%d' % i)
+                started.append((i, runs, amb_run(
+                    '--duration', '60', '--processes', '--quiet', '--no-record', '--namespace',
+                    'sig%d' % i, '--out', str(runs))))
+            for i, runs, p in started:
+                interrupt(runs, p, 0.3 * i)
         finally:
-            if p.poll() is None:
-                p.kill()
-        for log in runs.glob('*/*.log'):
-            text = log.read_text()
-            assert 'Traceback' not in text and 'context is invalid' not in text, (log, text)
-            assert 'stopped by signal 2' in text, (log, text[-500:])
+            for _, _, p in started:
+                if p.poll() is None:
+                    p.kill()
+        for _, runs, _ in started:
+            for log in runs.glob('*/*.log'):
+                text = log.read_text()
+                assert 'Traceback' not in text and 'context is invalid' not in text, (log, text)
+                assert 'stopped by signal 2' in text, (log, text[-500:])
 
 
 @pytest.mark.skipif(os.geteuid() != 0 and shutil.which('unshare') is None,

@@ -73,6 +73,24 @@ def batches(cases, workers, most=16):
     return [cases[i:i + size] for i in range(0, len(cases), size)]
 
 
+def _listening(address):
+    """OSError at once when nothing listens at a tcp:// scheduler address (a refused
+    connection; Dask's own connect retries it until its timeout); other addresses and
+    an unresolved host are left to Dask."""
+    import socket
+    from urllib.parse import urlsplit
+    u = urlsplit(address)
+    if u.scheme != 'tcp' or not u.hostname or u.port is None:
+        return
+    try:
+        with socket.create_connection((u.hostname, u.port), timeout=5.0):
+            pass
+    except ConnectionRefusedError:
+        raise OSError('nothing listens on %s:%d' % (u.hostname, u.port)) from None
+    except OSError:
+        return                          # unresolved, unreachable, slow: Dask says so
+
+
 def client_for(a):
     """A distributed.Client: of ``a.scheduler``, or of a LocalCluster of ``a.jobs``
     workers; ConfigError (one line) when the scheduler cannot be reached."""
@@ -81,6 +99,7 @@ def client_for(a):
     from distributed import Client, LocalCluster
     if a.scheduler:
         try:
+            _listening(a.scheduler)
             return Client(a.scheduler, timeout='10s')
         except (OSError, TimeoutError, ValueError) as e:
             raise ConfigError('--scheduler = %r: cannot reach a Dask scheduler there (%s): '
