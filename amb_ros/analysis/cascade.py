@@ -41,7 +41,7 @@ class CascadeGains:
         for k in ('Ki', 'Kd', 'Kdd'):
             non_negative(k, getattr(self, k))
 
-    def with_(self, **kw):
+    def with_(self, **kw: float) -> CascadeGains:
         """A copy with some gains changed.
 
         Parameters

@@ -12,14 +12,23 @@ regulator dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y; states (y, y', i2, i4, 
 optionally with the law's derivative filters; and the sampled loop exactly as the
 law runs it (``sampled_loop_matrix``); pole placement for both.
 """
+from __future__ import annotations
+
+
+from collections.abc import Sequence
+
+from typing import TYPE_CHECKING
 import numpy as np
 
 from amb_ros.analysis.cascade import CascadeGains, cascade_linear
 
+if TYPE_CHECKING:
+    from amb_ros.model.magnet import MagnetPair
+
 
 # ------------------------------------------------------------ the linearised axis's loop
 
-def axis_plant(m, axis):
+def axis_plant(m: float, axis: dict) -> tuple[np.ndarray, np.ndarray]:
     """Open-loop (Ap, Bp) of one axis, from the module docstring's equations.
 
     Parameters
@@ -50,7 +59,7 @@ def axis_plant(m, axis):
     return Ap, Bp
 
 
-def cascade_state_space(m, axis, gains, tau=0.0):
+def cascade_state_space(m: float, axis: dict, gains: CascadeGains, tau: float = 0.0) -> np.ndarray:
     """Closed-loop A of one axis under the continuous cascade law.
 
     tau = 0: ideal derivatives, states (y, y', i2, i4, w). tau > 0: the law's
@@ -98,13 +107,19 @@ def cascade_state_space(m, axis, gains, tau=0.0):
     return A
 
 
-def cascade_roots(m, axis, gains, tau=0.0):
+def cascade_roots(m: float, axis: dict, gains: CascadeGains, tau: float = 0.0) -> np.ndarray:
     """The closed-loop poles of ``cascade_state_space``.
 
     Parameters
     ----------
-    m, axis, gains, tau
-        As ``cascade_state_space``.
+    m : float
+        Mass on the axis [kg].
+    axis : dict
+        The linearised axis (``inverse_square_axis``).
+    gains : CascadeGains
+        The law's gains.
+    tau : float, optional
+        Time constant of the derivative filters [s].
 
     Returns
     -------
@@ -114,7 +129,8 @@ def cascade_roots(m, axis, gains, tau=0.0):
     return np.linalg.eigvals(cascade_state_space(m, axis, gains, tau))
 
 
-def inverse_square_axis(k, gap, y, i_plus, i_minus, R, L_leak):
+def inverse_square_axis(k: float, gap: float, y: float, i_plus: float, i_minus: float, R: float,
+                        L_leak: float) -> dict:
     """Linearisation of the force law k i^2/g^2 and its coils at offset y, currents i+/-.
 
     L_j = L_leak + 2 k/g_j, so dL/dy gives the force (Starikov & Kostyukov (1)) and the
@@ -148,7 +164,8 @@ def inverse_square_axis(k, gap, y, i_plus, i_minus, R, L_leak):
             'R2': R, 'R4': R}
 
 
-def magnet_axis(pair, offset=0.0, i_plus=None, i_minus=None):
+def magnet_axis(pair: MagnetPair, offset: float = 0.0, i_plus: float | None = None,
+                i_minus: float | None = None) -> dict:
     """The linearised axis of a ``MagnetPair`` at an offset and currents.
 
     Parameters
@@ -216,8 +233,16 @@ def sampled_spectral_radius(m: float, axis: dict, gains: CascadeGains, dt: float
 
     Parameters
     ----------
-    m, axis, gains, dt, tau
-        As ``sampled_loop_matrix``.
+    m : float
+        Mass on the axis [kg].
+    axis : dict
+        The linearised axis (``inverse_square_axis``).
+    gains : CascadeGains
+        The law's gains.
+    dt : float
+        Control period [s].
+    tau : float
+        Time constant of the derivative filters [s].
 
     Returns
     -------
@@ -226,7 +251,8 @@ def sampled_spectral_radius(m: float, axis: dict, gains: CascadeGains, dt: float
     return float(np.max(np.abs(np.linalg.eigvals(sampled_loop_matrix(m, axis, gains, dt, tau)))))
 
 
-def place_cascade(m, axis, poles, tau=0.0):
+def place_cascade(m: float, axis: dict, poles: Sequence[complex],
+                  tau: float = 0.0) -> CascadeGains:
     """Cascade gains that put four closed-loop poles at ``poles``.
 
     The characteristic polynomial of ``cascade_state_space`` is affine in the four gains
@@ -275,13 +301,21 @@ def place_cascade(m, axis, poles, tau=0.0):
     return CascadeGains(Kp=Kp, Ki=max(Ki, 0.0), Kd=max(Kd, 0.0), Kdd=max(Kdd, 0.0))
 
 
-def sampled_poles(m, axis, gains, dt, tau):
+def sampled_poles(m: float, axis: dict, gains: CascadeGains, dt: float, tau: float) -> np.ndarray:
     """Equivalent continuous poles log(z)/dt of the implemented sampled loop.
 
     Parameters
     ----------
-    m, axis, gains, dt, tau
-        As ``sampled_loop_matrix`` (ZOH, filtered derivatives, rectangular integral).
+    m : float
+        Mass on the axis [kg].
+    axis : dict
+        The linearised axis (``inverse_square_axis``).
+    gains : CascadeGains
+        The law's gains.
+    dt : float
+        Control period [s].
+    tau : float
+        Time constant of the derivative filters [s].
 
     Returns
     -------
@@ -293,7 +327,8 @@ def sampled_poles(m, axis, gains, dt, tau):
     return np.log(z.astype(complex)) / dt
 
 
-def place_sampled(m, axis, poles, dt, tau):
+def place_sampled(m: float, axis: dict, poles: Sequence[complex], dt: float,
+                  tau: float) -> CascadeGains:
     """Cascade gains that put four poles of the implemented sampled loop at ``poles``.
 
     The gains enter the loop as one row of ``sampled_loop_matrix`` (single input), so its

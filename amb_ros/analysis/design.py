@@ -24,14 +24,26 @@ The result is written in the law's own terms, as ``form: z_zpk``: the compensato
 zeros, poles and gain in z (exact; a polynomial in z would be ill-conditioned with
 poles this close to 1 at 10 kHz).
 """
+from __future__ import annotations
 
+
+
+from collections.abc import Sequence
+
+from typing import TYPE_CHECKING
 import numpy as np
 
 from amb_ros.analysis.sensitivity import AXIAL_COILS, RADIAL_COILS, plant_map
 from amb_ros.model.plant import AXIAL_STATES, RADIAL_STATES
 
+if TYPE_CHECKING:
+    from amb_ros.model.plant import PlantParams
+    import control
 
-def coordinate_models(plant_params, setpoints, bias, dt, substeps=1, s_a=None, s_b=None):
+
+def coordinate_models(plant_params: PlantParams, setpoints: Sequence[float], bias: Sequence[float],
+                      dt: float, substeps: int = 1, s_a: float | None = None,
+                      s_b: float | None = None) -> dict:
     """The plant of each coordinate the law runs, as python-control systems.
 
     Parameters
@@ -109,7 +121,7 @@ def _krylov_basis(A, b, tol):
     return np.column_stack(V)
 
 
-def minimal(sys, tol=1e-9):
+def minimal(sys: control.StateSpace, tol: float = 1e-09) -> control.StateSpace:
     """The controllable and observable part of a SISO StateSpace.
 
     Orthogonal projections on the Krylov subspaces, after scipy's balancing of A: what
@@ -149,8 +161,9 @@ def _augmented(sys):
     return Aa, Ba, C
 
 
-def lqg(sys, pos_scale=1e-6, volt_scale=1.0, int_time=0.01, q_int=1.0, noise_volt=1.0,
-        noise_pos=1e-8):
+def lqg(sys: control.StateSpace, pos_scale: float = 1e-06, volt_scale: float = 1.0,
+        int_time: float = 0.01, q_int: float = 1.0, noise_volt: float = 1.0,
+        noise_pos: float = 1e-08) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A discrete LQG compensator with integral action (the module docstring).
 
     Parameters
@@ -188,7 +201,9 @@ def lqg(sys, pos_scale=1e-6, volt_scale=1.0, int_time=0.01, q_int=1.0, noise_vol
     return _compensator(A, B, C, np.asarray(K, float), np.asarray(L, float), sys.dt)
 
 
-def place(sys, poles, observer_poles):
+def place(sys: control.StateSpace, poles: Sequence[complex],
+          observer_poles: Sequence[complex]
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The same compensator as ``lqg`` with its poles placed.
 
     Parameters
@@ -229,7 +244,8 @@ def _compensator(A, B, C, K, L, dt):
     return Ac, Bc, Cc, Dc
 
 
-def as_zpk(Ac, Bc, Cc, Dc):
+def as_zpk(Ac: np.ndarray, Bc: np.ndarray, Cc: np.ndarray,
+           Dc: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """(zeros, poles, gain) in z of a discrete controller (the law's ``z_zpk``).
 
     Parameters
@@ -252,7 +268,7 @@ def as_zpk(Ac, Bc, Cc, Dc):
     return z, list(np.atleast_1d(p)), float(k)
 
 
-def pairs(roots):
+def pairs(roots: Sequence[complex]) -> list:
     """The law's zpk form of roots: one of each conjugate pair (im > 0), and the reals.
 
     Parameters

@@ -9,13 +9,23 @@ m e Omega^2 (cos(Omega t + phi), sin(Omega t + phi)), solved as
 (K - Omega^2 M + i Omega (C + Omega G)) Q = F with x = Re(Q_x e^(i Omega t)).
 No ROS here.
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from amb_ros.analysis.results import Result
 from amb_ros.analysis.rotordynamics import Bearing, EPS_SPEED, rotor_matrices, with_bearings
+
+if TYPE_CHECKING:
+    from amb_ros.analysis.sensitivity import Discrete
+    from amb_ros.model.magnet import MagnetPair
+    from amb_ros.model.shaft import ShaftRotor
 
 
 @dataclass(frozen=True)
@@ -61,8 +71,9 @@ class UnbalanceResponse(Result):
     bearing_forces: dict
 
 
-def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0,
-                       eccentricity=None):
+def unbalance_response(rotor: ShaftRotor, bearings: Sequence, speeds: ArrayLike,
+                       unbalances: Sequence[Unbalance] = (), shaft_damping: float = 0.0,
+                       eccentricity: float | None = None) -> UnbalanceResponse:
     """The synchronous response to unbalance at every node and speed.
 
     Point unbalances and, with ``eccentricity``, a uniform eccentricity of every section
@@ -70,7 +81,7 @@ def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     bearings : sequence of Bearing or callable
         The bearings, or a function of the speed [rad/s] giving them (a bearing whose
@@ -127,7 +138,8 @@ def unbalance_response(rotor, bearings, speeds, unbalances=(), shaft_damping=0.0
     return UnbalanceResponse(speeds, X, Y, major, minor, forces)
 
 
-def amb_bearings(law_form, pair, dt, nodes):
+def amb_bearings(law_form: Discrete, pair: MagnetPair, dt: float,
+                 nodes: Sequence[int]) -> Callable:
     """The AMBs at ``nodes`` as frequency-dependent bearings for ``unbalance_response``.
 
     Parameters
@@ -155,7 +167,7 @@ def amb_bearings(law_form, pair, dt, nodes):
     return at
 
 
-def orbit_axes(X, Y):
+def orbit_axes(X: np.ndarray, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The semi-axes of the ellipse x = Re(X e^(it)), y = Re(Y e^(it)).
 
     The forward and backward circles' radii r+- = |X -+ iY|/2 give a = r+ + r-,
@@ -176,7 +188,8 @@ def orbit_axes(X, Y):
     return rp + rm, np.abs(rp - rm)
 
 
-def amb_equivalent(law_form, pair, dt, freqs, axis=0):
+def amb_equivalent(law_form: Discrete, pair: MagnetPair, dt: float, freqs: ArrayLike,
+                   axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The AMB as the field quotes it: its equivalent stiffness and damping per frequency.
 
     F = -(k_eq + i w c_eq) x for a motion x of one axis, from the law's discrete form, the

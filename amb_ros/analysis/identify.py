@@ -19,10 +19,18 @@ can tell it from them. A parameter the sweep cannot see is reported as not
 identifiable (``identifiable``), not guessed. The fit quality is the share of the
 measured FRF the model explains (``fit_percent``). No ROS here.
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from amb_ros.model.magnet import MagnetPair
 
 Z95 = 1.959964                     # two-sided 95 % of the normal distribution
 IDENTIFIABLE = 0.10                # a 95 % half-width above this share of the value: not seen
@@ -30,7 +38,7 @@ DISTINCT = 0.5                     # a discrete choice stands when its residual 
                                    # share of the next best one's
 
 
-def fit_percent(measured, model):
+def fit_percent(measured: ArrayLike, model: ArrayLike) -> float:
     """The share of the measured FRF that ``model`` explains.
 
     100 (1 - ||S_m - S|| / ||S_m - mean(S_m)||), the 2-norms over the points of the
@@ -54,7 +62,7 @@ def fit_percent(measured, model):
                           np.linalg.norm(m - m.mean())))
 
 
-def identifiable(value, half_width, limit=IDENTIFIABLE):
+def identifiable(value: float, half_width: float, limit: float = IDENTIFIABLE) -> bool:
     """Whether a fitted value is seen by the data: its 95 % interval within ``limit`` of it.
 
     Parameters
@@ -73,7 +81,7 @@ def identifiable(value, half_width, limit=IDENTIFIABLE):
     return bool(np.isfinite(half_width) and half_width <= limit * abs(value))
 
 
-def best_choice(residuals, distinct=DISTINCT):
+def best_choice(residuals: dict, distinct: float = DISTINCT) -> tuple[object, bool]:
     """The candidate of least residual, and whether it stands.
 
     Parameters
@@ -94,7 +102,8 @@ def best_choice(residuals, distinct=DISTINCT):
     return best, bool(stands)
 
 
-def stiffness_at(pair, x, i_plus, i_minus, h=1e-7, hi=1e-4):
+def stiffness_at(pair: MagnetPair, x: float, i_plus: float, i_minus: float, h: float = 1e-07,
+                 hi: float = 0.0001) -> tuple[float, float]:
     """ks and ki of a magnet pair at a position and currents.
 
     dF/dx at fixed currents and dF/dI for a differential current I (i+ + I, i- - I), by
@@ -156,7 +165,7 @@ class Fit:
     dof: int
     nfev: int
 
-    def correlation(self):
+    def correlation(self) -> np.ndarray:
         """The correlation matrix of the fitted (log) parameters.
 
         Returns
@@ -166,7 +175,7 @@ class Fit:
         d = np.sqrt(np.maximum(np.diag(self.cov), 1e-300))
         return self.cov / np.outer(d, d)
 
-    def derived(self, fn, step=1e-4):
+    def derived(self, fn: Callable, step: float = 0.0001) -> tuple[np.ndarray, np.ndarray]:
         """Values derived from the fitted ones, with their 95 % half-widths (delta method).
 
         Parameters
@@ -192,7 +201,8 @@ class Fit:
         return v0, Z95 * np.sqrt(np.maximum(np.diag(cov), 0.0))
 
 
-def fit_sensitivity(freqs, measured, model, x0, names, weights=None):
+def fit_sensitivity(freqs: ArrayLike, measured: ArrayLike, model: Callable, x0: Sequence[float],
+                    names: Sequence[str], weights: ArrayLike | None = None) -> Fit:
     """Fit a model of S to a measured S.
 
     The error is relative to |S_measured| and complex (the phase counts).

@@ -4,10 +4,14 @@ Zones A-D by the peak displacement as a fraction of the minimum (backup-bearing)
 clearance; the boundaries A/B, B/C, C/D are parameters (``monitor.iso_zone_limits``,
 0.3/0.4/0.5 by default, as the standard is commonly quoted).
 """
+from __future__ import annotations
+
+
+from collections.abc import Sequence
 ZONES = 'ABCD'
 
 
-def iso_zone(peak_over_clearance, limits):
+def iso_zone(peak_over_clearance: float, limits: Sequence[float]) -> str:
     """The ISO 14839-2 zone of a displacement given as a fraction of the clearance.
 
     Parameters

@@ -3,9 +3,18 @@ per axis, the peak of |S| on a log frequency grid refined at the loop's lightly
 damped poles, its zone (A/B 3 = 9.5 dB, B/C 4 = 12 dB, C/D 5 = 14 dB by default;
 parameters), and the gain margins (up and down) and phase margin of L = 1/S - 1.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from amb_ros.analysis.sensitivity import Loop
+    from matplotlib.axes import Axes
 
 
 # ------------------------------------------------------------------ margins
@@ -14,7 +23,7 @@ ZONE_LIMITS = (3.0, 4.0, 5.0)      # ISO 14839-3 peak |S| at the A/B, B/C, C/D b
 AXIS_NAMES = ('z', 'xa', 'ya', 'xb', 'yb')
 
 
-def zone(peak, limits=ZONE_LIMITS):
+def zone(peak: float, limits: Sequence[float] = ZONE_LIMITS) -> str:
     """ISO 14839-3 zone of a peak sensitivity.
 
     Parameters
@@ -35,7 +44,7 @@ def zone(peak, limits=ZONE_LIMITS):
     return 'D'
 
 
-def draw_zone_limits(ax, x, limits=ZONE_LIMITS):
+def draw_zone_limits(ax: Axes, x: float, limits: Sequence[float] = ZONE_LIMITS) -> None:
     """The ISO 14839-3 zone boundaries of |S| [dB] on a matplotlib axes.
 
     Parameters
@@ -53,7 +62,7 @@ def draw_zone_limits(ax, x, limits=ZONE_LIMITS):
                 fontsize=8)
 
 
-def frequency_grid(dt, f_min=1.0, n=160):
+def frequency_grid(dt: float, f_min: float = 1.0, n: int = 160) -> np.ndarray:
     """The log frequency grid the margins are judged on.
 
     Parameters
@@ -73,7 +82,7 @@ def frequency_grid(dt, f_min=1.0, n=160):
     return np.geomspace(f_min, 0.5 / dt * 0.999, n)
 
 
-def resonances(loop, radius=0.98):
+def resonances(loop: Loop, radius: float = 0.98) -> np.ndarray:
     """Frequencies at and around the loop's lightly damped poles.
 
     A bending mode's peak of |S| is narrower than the log grid's 5 % spacing, so the grid
@@ -99,7 +108,8 @@ def resonances(loop, radius=0.98):
     return (f0[:, None] * (1.0 + rel[None, :])).ravel() if len(f0) else np.zeros(0)
 
 
-def margins(loop, limits=ZONE_LIMITS, f=None):
+def margins(loop: Loop, limits: Sequence[float] = ZONE_LIMITS,
+            f: ArrayLike | None = None) -> list[dict]:
     """Per axis: peak |S|, its frequency, the gain and phase margins of L = 1/S - 1, the zone.
 
     Parameters

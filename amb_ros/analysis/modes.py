@@ -6,21 +6,29 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from amb_ros.analysis.results import Result
 
 from amb_ros.model.shaft import (free_free_frequencies, modal_reduction, pinned_frequencies,
                                  whirl_frequencies)
 
+if TYPE_CHECKING:
+    from amb_ros.model.shaft import ShaftRotor
+    from matplotlib.axes import Axes
 
-def on_bearings(rotor, bearing_nodes, k_bearing: float, c_bearing: float = 0.0):
+
+def on_bearings(rotor: ShaftRotor, bearing_nodes: Sequence[int], k_bearing: float,
+                c_bearing: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The matrices of one plane of the rotor on isotropic bearings.
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     bearing_nodes : sequence of int
         The nodes the bearings act at.
@@ -60,13 +68,13 @@ class Campbell(Result):
     backward: np.ndarray
 
 
-def campbell(rotor, bearing_nodes, k_bearing: float, speeds, n_modes: int = 6,
-             reduced: int | None = None) -> Campbell:
+def campbell(rotor: ShaftRotor, bearing_nodes: Sequence[int], k_bearing: float, speeds: ArrayLike,
+             n_modes: int = 6, reduced: int | None = None) -> Campbell:
     """The whirl frequencies of the rotor on isotropic bearing springs against speed.
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     bearing_nodes : sequence of int
         The nodes the bearings act at.
@@ -134,12 +142,12 @@ class ModeTable(Result):
     pinned_at_bearings_hz: list
 
 
-def mode_table(rotor, bearing_nodes, n: int = 4) -> ModeTable:
+def mode_table(rotor: ShaftRotor, bearing_nodes: Sequence[int], n: int = 4) -> ModeTable:
     """The free-free and pinned-at-the-bearings bending frequencies.
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     bearing_nodes : sequence of int
         The nodes the bearings act at.
@@ -154,8 +162,9 @@ def mode_table(rotor, bearing_nodes, n: int = 4) -> ModeTable:
                      pinned_frequencies(rotor, bearing_nodes, n).tolist())
 
 
-def unbalance_response(rotor, bearing_nodes, k_bearing: float, speeds, eccentricity: float,
-                       nodes, damping: float = 0.01, c_bearing: float = 0.0) -> np.ndarray:
+def unbalance_response(rotor: ShaftRotor, bearing_nodes: Sequence[int], k_bearing: float,
+                       speeds: ArrayLike, eccentricity: float, nodes: Sequence[int],
+                       damping: float = 0.01, c_bearing: float = 0.0) -> np.ndarray:
     """Synchronous orbit radius at ``nodes`` against speed, a uniform eccentricity.
 
     The rotor on isotropic bearing springs and dampers with a uniform eccentricity of
@@ -165,7 +174,7 @@ def unbalance_response(rotor, bearing_nodes, k_bearing: float, speeds, eccentric
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     bearing_nodes : sequence of int
         The nodes the bearings act at.
@@ -201,7 +210,8 @@ def unbalance_response(rotor, bearing_nodes, k_bearing: float, speeds, eccentric
     return np.array(out)
 
 
-def draw_campbell(ax, camp: Campbell, critical=(), spin_speed: float = 0.0) -> None:
+def draw_campbell(ax: Axes, camp: Campbell, critical: Sequence[float] = (),
+                  spin_speed: float = 0.0) -> None:
     """The Campbell diagram on a matplotlib axes.
 
     Forward (solid) and backward (dashed) whirl, the 1x line, the critical speeds and

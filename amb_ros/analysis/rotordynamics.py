@@ -19,13 +19,21 @@ assigned to the previous speed's by the modal assurance criterion MAC = |a^H b|^
 (a^H a b^H b) (an optimal assignment, scipy.optimize.linear_sum_assignment).
 No ROS here.
 """
+from __future__ import annotations
+
 import functools
 import math
 from dataclasses import dataclass
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from amb_ros.analysis.results import Result
+
+if TYPE_CHECKING:
+    from amb_ros.model.shaft import ShaftRotor
 
 RPM = 60.0 / (2.0 * math.pi)          # rpm per rad/s
 EPS_SPEED = 1e-3                       # [rad/s]: where the whirls of speed 0 are told apart
@@ -67,7 +75,7 @@ class Bearing:
                     and abs(v) <= 1e12, 'a finite number, |value| <= 1e12')
 
     @staticmethod
-    def isotropic(node, k, c=0.0):
+    def isotropic(node: int, k: float, c: float = 0.0) -> Bearing:
         """An isotropic bearing without cross-coupling.
 
         Parameters
@@ -86,12 +94,13 @@ class Bearing:
         return Bearing(node, k, k, c, c)
 
 
-def assemble(rotor, bearings, shaft_damping=0.0):
+def assemble(rotor: ShaftRotor, bearings: Sequence[Bearing],
+             shaft_damping: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(M, K, C, G) of both planes of the rotor on its bearings, (4 n_nodes)^2.
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     bearings : sequence of Bearing
         The bearings.
@@ -108,12 +117,14 @@ def assemble(rotor, bearings, shaft_damping=0.0):
     return M, K, C, G
 
 
-def rotor_matrices(rotor, shaft_damping=0.0):
+def rotor_matrices(rotor: ShaftRotor,
+                   shaft_damping: float = 0.0
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(M, K, C, G) of both planes of the rotor alone (``assemble`` without bearings).
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     shaft_damping : float, optional
         As ``assemble``.
@@ -135,7 +146,8 @@ def rotor_matrices(rotor, shaft_damping=0.0):
     return M, K, C, G
 
 
-def with_bearings(K, C, bearings):
+def with_bearings(K: np.ndarray, C: np.ndarray,
+                  bearings: Sequence[Bearing]) -> tuple[np.ndarray, np.ndarray]:
     """Copies of the rotor's K and C with the bearings' springs and dampers added.
 
     Parameters
@@ -207,7 +219,8 @@ def _first_order(key):
     return A0, Minv @ G
 
 
-def modes(M, K, C, G, speed, n_modes):
+def modes(M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray, speed: float,
+          n_modes: int) -> Modes:
     """The damped modes of lowest wd > 0 at one speed.
 
     Parameters
@@ -246,7 +259,7 @@ def modes(M, K, C, G, speed, n_modes):
                  shapes)
 
 
-def mac(a, b):
+def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Modal assurance criterion of two sets of complex shapes.
 
     Parameters
@@ -263,13 +276,13 @@ def mac(a, b):
     return num / (np.sum(np.abs(a) ** 2, axis=1)[:, None] * np.sum(np.abs(b) ** 2, axis=1)[None])
 
 
-def family(rotor, shape):
+def family(rotor: ShaftRotor, shape: np.ndarray) -> str:
     """The family of a complex shape: its mass-weighted share in the rigid translation and
     tilt about the centre of mass.
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     shape : ndarray
         Complex shape (x, y at the nodes).
@@ -328,12 +341,13 @@ class Tracked(Result):
     shapes: np.ndarray
 
 
-def track(rotor, M, K, C, G, speeds, n_modes, spare=4):
+def track(rotor: ShaftRotor, M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
+          speeds: ArrayLike, n_modes: int, spare: int = 4) -> Tracked:
     """The modes at every speed, followed by their shapes.
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     M, K, C, G : ndarray
         The matrices of both planes (``assemble``).
@@ -376,7 +390,8 @@ def track(rotor, M, K, C, G, speeds, n_modes, spare=4):
     return Tracked(speeds=speeds, whirl=whirl, family=fam, label=labels, shapes=prev, **cols)
 
 
-def critical_speeds(rotor, M, K, C, G, tracked, tol=1e-6, steps=8):
+def critical_speeds(rotor: ShaftRotor, M: np.ndarray, K: np.ndarray, C: np.ndarray, G: np.ndarray,
+                    tracked: Tracked, tol: float = 1e-06, steps: int = 8) -> list[dict]:
     """Where a tracked mode's wd equals the spin speed.
 
     Each crossing of the grid is followed in ``steps`` finer steps (the mode kept by its
@@ -385,7 +400,7 @@ def critical_speeds(rotor, M, K, C, G, tracked, tol=1e-6, steps=8):
 
     Parameters
     ----------
-    rotor : model.shaft.Rotor
+    rotor : model.shaft.ShaftRotor
         The finite-element rotor.
     M, K, C, G : ndarray
         The matrices of both planes (``assemble``).

@@ -25,15 +25,55 @@ the loop seen at that point. Everything is the discrete loop the stack runs at d
 Zones: ISO 14839-3 judges the peak of |S| (A/B 3 = 9.5 dB, B/C 4 = 12 dB, C/D 5 =
 14 dB by default; parameters). No rclpy here.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import Protocol, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from amb_ros.model.interface import Plant
+    from amb_ros.model.plant import PlantParams
+    from amb_ros.model.sensors import ProbeEffects, SensorModel
 
 AXIAL_COILS, RADIAL_COILS = (0, 1), tuple(range(2, 10))
 
 
 # ------------------------------------------------------------------ blocks
+
+class LinearisableLaw(Protocol):
+    """What the loop analysis needs of a law (``control.laws.Law`` offers it): its
+    discrete form from the axes' positions, or None (then its stateless step is
+    linearised)."""
+
+    def step(self, t: float, pos: Sequence[float], vel: Sequence[float],
+             cur: Sequence[float]) -> Sequence[float]:
+        """The coil voltages [V] of one period.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        pos, vel, cur : sequence of float
+            The measured positions [m], velocities [m/s] and currents [A].
+
+        Returns
+        -------
+        sequence of float
+        """
+
+    def linear_form(self) -> Discrete | None:
+        """The law as a Discrete from its axes' positions, or None.
+
+        Returns
+        -------
+        Discrete or None
+        """
+
 
 @dataclass
 class Discrete:
@@ -50,7 +90,7 @@ class Discrete:
     D: np.ndarray
 
     @staticmethod
-    def gain(D):
+    def gain(D: ArrayLike) -> Discrete:
         """A static gain as a Discrete without states.
 
         Parameters
@@ -66,7 +106,7 @@ class Discrete:
         return Discrete(np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D)
 
     @property
-    def n(self):
+    def n(self) -> int:
         """The number of states.
 
         Returns
@@ -76,7 +116,7 @@ class Discrete:
         return self.A.shape[0]
 
 
-def block_diag(*blocks):
+def block_diag(*blocks: Discrete) -> Discrete:
     """One Discrete of independent blocks (inputs and outputs stacked).
 
     Parameters
@@ -94,7 +134,7 @@ def block_diag(*blocks):
                     bd(*[b.D for b in blocks]))
 
 
-def probe_chain(effects, dt, n):
+def probe_chain(effects: ProbeEffects, dt: float, n: int) -> Discrete:
     """The linear part of ``model.sensors.ChannelBank`` on n channels.
 
     The gain, a low-pass y_k = a y_k-1 + (1 - a) x_k (a = exp(-2 pi f_c dt)), then a
@@ -102,7 +142,7 @@ def probe_chain(effects, dt, n):
 
     Parameters
     ----------
-    effects : model.sensors.Effects
+    effects : model.sensors.ProbeEffects
         The channels' effects (gain, bandwidth, delay).
     dt : float
         Sample period [s].
@@ -148,7 +188,8 @@ def _constant_spin(plant_params, speed):
                    spin=SpinProfile(speed, 1e12, 0.0) if speed > 0 else SpinProfile())
 
 
-def plant_map(plant, s0, v0, dt, substeps):
+def plant_map(plant: Plant, s0: Sequence[float], v0: Sequence[float], dt: float,
+              substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The plant's sampled step map linearised at an operating point.
 
     Every state but the angle (it drops out without unbalance); the inputs are the ten
@@ -230,9 +271,9 @@ class Loop:
     B: np.ndarray
     C: np.ndarray
     dt: float
-    Bu: np.ndarray = None           # a differential voltage added at the law's output
-    Cv: np.ndarray = None           # the law's coil voltages (outputs) ...
-    Dv: np.ndarray = None           # ... and their feed-through from d
+    Bu: np.ndarray | None = None    # a differential voltage added at the law's output
+    Cv: np.ndarray | None = None    # the law's coil voltages (outputs) ...
+    Dv: np.ndarray | None = None    # ... and their feed-through from d
     spectral_radius: float = field(init=False)
 
     def __post_init__(self):
@@ -241,7 +282,7 @@ class Loop:
             self.A) else 0.0
 
     @property
-    def stable(self):
+    def stable(self) -> bool:
         """Whether the loop is asymptotically stable (its spectral radius below 1).
 
         Returns
@@ -250,7 +291,7 @@ class Loop:
         """
         return self.spectral_radius < 1.0
 
-    def S(self, f):
+    def S(self, f: ArrayLike) -> np.ndarray:
         """The sensitivity S(e^{j 2 pi f dt}) at frequencies ``f``.
 
         One batched solve (the law's delay states make the loop defective at z = 0: no
@@ -268,7 +309,7 @@ class Loop:
         """
         return self._response(f, self.B) + np.eye(self.B.shape[1])[None]
 
-    def G(self, f):
+    def G(self, f: ArrayLike) -> np.ndarray:
         """The controller input per differential voltage added at the law's output.
 
         v+ += u, v- -= u, the other loops closed.
@@ -285,7 +326,7 @@ class Loop:
         """
         return self._response(f, self.Bu)
 
-    def KS(self, f):
+    def KS(self, f: ArrayLike) -> np.ndarray:
         """The coil voltages per metre injected, the other loops closed.
 
         Parameters
@@ -328,7 +369,8 @@ class Loop:
         return np.einsum('ij,fjk->fik', (C * sc[None, :]) @ U, X)
 
 
-def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
+def closed_loop(Phi: np.ndarray, Gam: np.ndarray, Hs: np.ndarray, sensor: Discrete, law: Discrete,
+                n_pos: int, axes: tuple[int, ...], dt: float) -> Loop:
     """The closed loop of the module docstring.
 
     Parameters
@@ -379,7 +421,8 @@ def closed_loop(Phi, Gam, Hs, sensor, law, n_pos, axes, dt):
     return Loop(tuple(axes), A, B, C, dt, Bu, Cv, Dk @ Ed)
 
 
-def safe_amplitudes(loop, axis, freqs, amplitude, headroom, orbit, share=0.5):
+def safe_amplitudes(loop: Loop, axis: int, freqs: ArrayLike, amplitude: float, headroom: float,
+                    orbit: float, share: float = 0.5) -> np.ndarray:
     """The injection amplitude per frequency of a sweep that the computed loop keeps safe.
 
     At most ``amplitude``, and with the computed loop every coil voltage's swing below
@@ -417,7 +460,8 @@ def safe_amplitudes(loop, axis, freqs, amplitude, headroom, orbit, share=0.5):
     return [float(a) for a in out]
 
 
-def law_form(law, pos0, vel0, cur0, n_axes, n_coils):
+def law_form(law: LinearisableLaw, pos0: Sequence[float], vel0: Sequence[float],
+             cur0: Sequence[float], n_axes: int, n_coils: int) -> Discrete:
     """The law's Discrete: inputs (positions, velocities, currents), outputs the voltages.
 
     ``law.linear_form()`` where it has one, else central differences of a stateless step
@@ -425,8 +469,8 @@ def law_form(law, pos0, vel0, cur0, n_axes, n_coils):
 
     Parameters
     ----------
-    law : control.laws.Law
-        The law.
+    law : LinearisableLaw
+        The law (``control.laws.Law``).
     pos0, vel0, cur0 : sequence of float
         The operating point's measured positions [m], velocities [m/s], currents [A].
     n_axes : int
@@ -463,8 +507,10 @@ _PLANT_CACHE = {}      # the plant's linearisation does not depend on the gains
 _SENSOR_CACHE = {}     # nor the probes' chain (a few kinds of probes per process)
 
 
-def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, substeps,
-          speed=0.0, sensor_interp=None):
+def loops(plant_params: PlantParams, sensors: SensorModel | None,
+          axial_law: LinearisableLaw | None, radial_law: LinearisableLaw | None,
+          setpoints: Sequence[float], bias: Sequence[float], dt: float, substeps: int,
+          speed: float = 0.0, sensor_interp: tuple[float, ...] | None = None) -> dict:
     """The closed loops of the stack at a spin speed.
 
     Parameters
@@ -473,7 +519,7 @@ def loops(plant_params, sensors, axial_law, radial_law, setpoints, bias, dt, sub
         The plant's parameters.
     sensors : model.sensors.SensorModel or None
         An object with ``pos``/``vel``/``cur`` effects (None: ideal sensors).
-    axial_law, radial_law : control.laws.Law or None
+    axial_law, radial_law : LinearisableLaw or None
         The laws (None: that loop is not built).
     setpoints : sequence of float
         The five setpoints, in the sensor planes [m].

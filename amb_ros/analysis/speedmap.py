@@ -4,16 +4,21 @@ and forward bending modes) move the peak |S| with the spin speed. Per axis, the 
 |S|, its frequency and its zone at each speed, from the implemented sampled loop at
 that speed (``analysis.sensitivity.loops``); the figure apart (``speed_map_plot``).
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Callable, Sequence
+import os
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from amb_ros.analysis.margins import AXIS_NAMES, ZONE_LIMITS, margins
 
 RPM = 60.0 / (2.0 * math.pi)          # rpm per rad/s
 
 
-def speed_range(lo, hi, n, top):
+def speed_range(lo: float, hi: float, n: int, top: float) -> np.ndarray:
     """Spin speeds evenly over a range.
 
     Parameters
@@ -36,7 +41,9 @@ def speed_range(lo, hi, n, top):
     return np.linspace(lo, hi, int(n))
 
 
-def margins_over_speed(loops_at, speeds, limits=ZONE_LIMITS, f=None):
+def margins_over_speed(loops_at: Callable, speeds: ArrayLike,
+                       limits: Sequence[float] = ZONE_LIMITS,
+                       f: ArrayLike | None = None) -> list[dict]:
     """The margins of the loops at each speed.
 
     Parameters
@@ -65,7 +72,7 @@ def margins_over_speed(loops_at, speeds, limits=ZONE_LIMITS, f=None):
     return rows
 
 
-def speed_map(rows):
+def speed_map(rows: list[dict]) -> dict:
     """Per axis, the peak |S|, its frequency and zone at each speed.
 
     Parameters
@@ -89,7 +96,7 @@ def speed_map(rows):
     return {k: out[k] for k in AXIS_NAMES if k in out}
 
 
-def worst(ms):
+def worst(ms: list[dict]) -> dict:
     """The worst axis of margins: an unstable one, else the highest peak |S|.
 
     Parameters
@@ -104,7 +111,7 @@ def worst(ms):
     return max(ms, key=lambda m: m['peak'] if m['stable'] else math.inf)
 
 
-def first_lost(rows, limit):
+def first_lost(rows: list[dict], limit: float) -> tuple | None:
     """The lowest speed where an axis is unstable or its peak |S| reaches ``limit``.
 
     Parameters
@@ -127,7 +134,9 @@ def first_lost(rows, limit):
     return None
 
 
-def speed_map_plot(path, rows, limits=ZONE_LIMITS, title=None, others=None):
+def speed_map_plot(path: str | os.PathLike, rows: list[dict],
+                   limits: Sequence[float] = ZONE_LIMITS, title: str | None = None,
+                   others: dict | None = None) -> str:
     """The speed map as a PNG: each axis's peak |S| over the speed [rpm] on the ISO 14839-3
     zone bands (A green, B yellow, C orange, D red); an unstable loop as a cross at the top.
 

@@ -17,6 +17,8 @@ intermediate value):
 * The example's mass is the per-axis mass of the 45-degree case, m = 12.728 kg,
   with every other value as printed: this reproduces a01, a11, a31 and a41.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +32,7 @@ G_STD = 9.81   # the paper's g [m/s^2]
 
 # ------------------------------------------------------------------ offset (2)-(16)
 
-def k_em2_from_force(F, delta, I20, I40):
+def k_em2_from_force(F: float, delta: float, I20: float, I40: float) -> float:
     """(14): k_em2 = F delta^2 / (I20^2 - I40^2), the rotor at the centre.
 
     Parameters
@@ -53,7 +55,8 @@ def k_em2_from_force(F, delta, I20, I40):
     return F * delta ** 2 / (I20 ** 2 - I40 ** 2)
 
 
-def quartic_coefficients(k_em2, U, R, m, delta, g=G_STD):
+def quartic_coefficients(k_em2: float, U: float, R: float, m: float, delta: float,
+                         g: float = G_STD) -> tuple[float, float, float]:
     """(4): y^4 + d1 y^2 + d2 y + d3 = 0 with d1 = -2 delta^2, d2 = -k U^2 delta/(R^2 m g).
 
     Parameters
@@ -109,7 +112,8 @@ class CardanoSolution(Result):
     y: float
 
 
-def offset_cardano(k_em2, U, R, m, delta, g=G_STD):
+def offset_cardano(k_em2: float, U: float, R: float, m: float, delta: float,
+                   g: float = G_STD) -> CardanoSolution:
     """(5)-(10): the resolvent cubic (6), Cardano (7) with the corrected terms, y of (10).
 
     Parameters
@@ -148,7 +152,8 @@ def offset_cardano(k_em2, U, R, m, delta, g=G_STD):
     return CardanoSolution(a, b, c, Q, float(A), float(B), float(v1), v2, v3, float(y))
 
 
-def weight_balance(y, k_em2, U, R, m, delta, g=G_STD):
+def weight_balance(y: float, k_em2: float, U: float, R: float, m: float, delta: float,
+                   g: float = G_STD) -> float:
     """(2): the net force at offset y with equal currents U/(2R), minus the weight.
 
     Parameters
@@ -177,7 +182,8 @@ def weight_balance(y, k_em2, U, R, m, delta, g=G_STD):
     return force_of_currents(k_em2, delta, y, i, i) - m * g
 
 
-def offset_physical_root(k_em2, U, R, m, delta, g=G_STD, max_offset=None):
+def offset_physical_root(k_em2: float, U: float, R: float, m: float, delta: float,
+                         g: float = G_STD, max_offset: float | None = None) -> float:
     """The offset by the physics: the root of (2) inside the gap, force upwards.
 
     The net magnet force of (2) grows monotonically from 0 at y = 0 to infinity at
@@ -218,7 +224,8 @@ def offset_physical_root(k_em2, U, R, m, delta, g=G_STD, max_offset=None):
                   rtol=1e-14)
 
 
-def offset_polynomial_roots(k_em2, U, R, m, delta, g=G_STD):
+def offset_polynomial_roots(k_em2: float, U: float, R: float, m: float, delta: float,
+                            g: float = G_STD) -> tuple[np.ndarray, float]:
     """All roots of (4) and the one chosen by the physics (real, 0 < y < delta).
 
     Parameters
@@ -250,7 +257,7 @@ def offset_polynomial_roots(k_em2, U, R, m, delta, g=G_STD):
     return roots, inside[0]
 
 
-def offset_simple(m, k_F, g=G_STD):
+def offset_simple(m: float, k_F: float, g: float = G_STD) -> float:
     """(12): y = m g / k_F, from the differential-law model (11).
 
     Parameters
@@ -272,7 +279,7 @@ def offset_simple(m, k_F, g=G_STD):
     return m * g / k_F
 
 
-def per_axis_mass(m_bearing, angle_deg):
+def per_axis_mass(m_bearing: float, angle_deg: float) -> float:
     """The weight share of one axis when the axes are rotated by angle_deg from vertical.
 
     The paper's 45-degree case: m / sqrt(2) = 12.728 kg for 18 kg per bearing.
@@ -331,8 +338,10 @@ class OffsetReport(Result):
     bias_current: float
 
 
-def offset_report(m, U, R, delta, k_F, k_em2=None, F=None, I20=None, I40=None,
-                  angle_deg=0.0, g=G_STD):
+def offset_report(m: float, U: float, R: float, delta: float, k_F: float,
+                  k_em2: float | None = None, F: float | None = None, I20: float | None = None,
+                  I40: float | None = None, angle_deg: float = 0.0,
+                  g: float = G_STD) -> OffsetReport:
     """Everything of the paper's offset section for one bearing.
 
     Parameters

@@ -6,15 +6,23 @@ The plant W_o(p) and the characteristic equation (17) by the paper's formulas
 the physics as a state space (``analysis.cascade``), its roots, and the roots of the
 loop tuned for the centre against the magnetic-centre offset.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from amb_ros.analysis.cascade import three_loop_gains
 from amb_ros.analysis.cascade_loop import cascade_state_space, inverse_square_axis
 from amb_ros.analysis.results import Result
 from amb_ros.analysis.starikov import G_STD
 from amb_ros.errors import non_negative, positive, require
+
+if TYPE_CHECKING:
+    from amb_ros.analysis.cascade import CascadeGains
 
 
 # ------------------------------------------------------- three-loop system (17)
@@ -89,7 +97,7 @@ class ThreeLoopParams:
         require('L24', self.L24, self.L24 * self.L42 < self.L2 * self.L4,
                 'L24*L42 < L2*L4 (a passive coupled pair)')
 
-    def with_(self, **kw):
+    def with_(self, **kw: float) -> ThreeLoopParams:
         """A copy with some fields changed.
 
         Parameters
@@ -104,7 +112,7 @@ class ThreeLoopParams:
         return replace(self, **kw)
 
 
-def plant_coefficients(p):
+def plant_coefficients(p: ThreeLoopParams) -> dict:
     """The paper's plant W_o(p) = k_oy (b0 p + 1)/(a0 p^4 + a1 p^3 + a2 p^2 + a3 p - 1).
 
     Parameters
@@ -131,7 +139,8 @@ def plant_coefficients(p):
     return {'k_oy': k_oy, 'b0': b0, 'a0': a0, 'a1': a1, 'a2': a2, 'a3': a3, 'T2': T2, 'T4': T4}
 
 
-def characteristic_coefficients(p, printed_a21_reading=False):
+def characteristic_coefficients(p: ThreeLoopParams,
+                                printed_a21_reading: bool = False) -> tuple[np.ndarray, dict]:
     """a01 .. a41 of (17) from the paper's formulas; k1 = k_pd k_oy k_v k_os,
     k2 = k_p k_pd k_oy k_os.
 
@@ -165,7 +174,7 @@ def characteristic_coefficients(p, printed_a21_reading=False):
     return np.array([a01, a11, a21, a31, a41]), {**c, 'k1': k1, 'k2': k2}
 
 
-def characteristic_roots(p, printed_a21_reading=False):
+def characteristic_roots(p: ThreeLoopParams, printed_a21_reading: bool = False) -> np.ndarray:
     """The roots of (17) by the formulas, sorted (``sort_roots``).
 
     Parameters
@@ -184,7 +193,7 @@ def characteristic_roots(p, printed_a21_reading=False):
     return sort_roots(np.roots(np.append(coeffs, 1.0)))
 
 
-def sort_roots(r):
+def sort_roots(r: ArrayLike) -> np.ndarray:
     """Roots sorted by real part, then imaginary part.
 
     Parameters
@@ -199,7 +208,7 @@ def sort_roots(r):
     return np.array(sorted(r, key=lambda z: (z.real, -z.imag)))
 
 
-def linear_axis_from_formulas(p):
+def linear_axis_from_formulas(p: ThreeLoopParams) -> dict:
     """The linearised axis of the paper's model (11): force gains, stiffness, coils.
 
     Parameters
@@ -218,7 +227,8 @@ def linear_axis_from_formulas(p):
             'k_E4': p.k_E4, 'R2': p.R2, 'R4': p.R4}
 
 
-def closed_loop_state_space(p, axis=None):
+def closed_loop_state_space(p: ThreeLoopParams,
+                            axis: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The same closed loop built from the physics, independently of the paper's formulas.
 
     Coil circuits with mutual inductance and back-EMF,
@@ -252,7 +262,7 @@ def closed_loop_state_space(p, axis=None):
     return A, poly / poly[-1]
 
 
-def loop_gains(p):
+def loop_gains(p: ThreeLoopParams) -> CascadeGains:
     """The SI cascade gains of the paper's three loops.
 
     Parameters
@@ -267,7 +277,8 @@ def loop_gains(p):
     return three_loop_gains(p.k_pwm, p.U, p.k_os, p.k_pd, p.T_pd, p.k_p, p.k_v, p.T_i)
 
 
-def linear_axis_inverse_square(k_em2, delta, y, I2, I4, R, L_leak):
+def linear_axis_inverse_square(k_em2: float, delta: float, y: float, I2: float, I4: float,
+                               R: float, L_leak: float) -> dict:
     """The linearisation of the force law (1) and its coils at offset y, currents I2, I4.
 
     Parameters
@@ -293,7 +304,8 @@ def linear_axis_inverse_square(k_em2, delta, y, I2, I4, R, L_leak):
     return inverse_square_axis(k_em2, delta, y, I2, I4, R, L_leak)
 
 
-def offset_sweep(p, k_em2, delta, fractions, L_leak=0.9, g=G_STD):
+def offset_sweep(p: ThreeLoopParams, k_em2: float, delta: float, fractions: Sequence[float],
+                 L_leak: float = 0.9, g: float = G_STD) -> list[dict]:
     """The roots of the loop tuned for the centre, against the magnetic-centre offset.
 
     For each offset y = fraction * delta the bearing (force law (1), coil inductance
@@ -381,7 +393,7 @@ class RootsReport(Result):
     offset_sweep: list
 
 
-def roots_report(p, sweep=None):
+def roots_report(p: ThreeLoopParams, sweep: dict | None = None) -> RootsReport:
     """The coefficients and roots of (17) by the formulas and by the state-space model.
 
     Parameters

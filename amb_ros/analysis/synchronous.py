@@ -14,12 +14,20 @@ the speed where the magnets' negative stiffness needs the loop's own stiffness
 adaptation is slow, which the averaged rule Re(eig(Phi S)) > 0 does not see.
 ``mu_bound`` is the largest stable gain mu = dt / time_constant at one speed.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from amb_ros.analysis.sensitivity import Loop
 
 
-def compensated_matrix(loop, phi, mu, mode, speed):
+def compensated_matrix(loop: Loop, phi: complex, mu: float, mode: str, speed: float) -> np.ndarray:
     """The closed-loop matrix of (loop state, a, b) at a constant spin speed.
 
     Parameters
@@ -63,7 +71,7 @@ def compensated_matrix(loop, phi, mu, mode, speed):
     return M
 
 
-def compensated_radius(loop, phi, mu, mode, speed):
+def compensated_radius(loop: Loop, phi: complex, mu: float, mode: str, speed: float) -> float:
     """The spectral radius of ``compensated_matrix`` (< 1: stable).
 
     Parameters
@@ -87,7 +95,8 @@ def compensated_radius(loop, phi, mu, mode, speed):
                                                                      speed)))))
 
 
-def mu_bound(loop, phi, mode, speed, hi=2.0, tol=1e-3):
+def mu_bound(loop: Loop, phi: complex, mode: str, speed: float, hi: float = 2.0,
+             tol: float = 0.001) -> float:
     """The largest mu in (0, hi] for which the compensated loop is stable.
 
     Bisection on a log scale to ``tol`` relative.
@@ -128,7 +137,7 @@ def mu_bound(loop, phi, mode, speed, hi=2.0, tol=1e-3):
     return lo
 
 
-def sequential_sum(acc, rows):
+def sequential_sum(acc: ArrayLike, rows: np.ndarray) -> np.ndarray:
     """``acc`` plus every row of ``rows``, added one after the other as a loop of
     ``acc += row`` would (numpy's ``sum`` adds pairwise: another rounding).
 
@@ -164,7 +173,7 @@ class SynchronousFit:
         self.n = n
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Start a new window."""
         self.k = 0
         self.sc = self.ss = self.scc = self.sss = self.scs = 0.0
@@ -174,7 +183,7 @@ class SynchronousFit:
         self.turned = 0.0
         self.last = None
 
-    def add(self, theta, values):
+    def add(self, theta: float, values: Sequence[float]) -> None:
         """Add one sample.
 
         Parameters
@@ -201,7 +210,7 @@ class SynchronousFit:
             self.turned += math.remainder(theta - self.last, 2.0 * math.pi)
         self.last = theta
 
-    def add_batch(self, theta, values):
+    def add_batch(self, theta: np.ndarray, values: np.ndarray) -> None:
         """``add`` for m samples at once.
 
         The same numbers as m calls of ``add``, bit for bit (the angles' cosines by the same
@@ -236,7 +245,7 @@ class SynchronousFit:
             last = x
         self.turned, self.last = turned, last
 
-    def result(self):
+    def result(self) -> list | None:
         """The window's 1x amplitude and phase per channel.
 
         Returns
@@ -257,7 +266,7 @@ class SynchronousFit:
         return [(float(abs(x)), float(np.angle(x))) for x in X]
 
 
-def compensated_loop(loop, phi, mu, mode, speed):
+def compensated_loop(loop: Loop, phi: complex, mu: float, mode: str, speed: float) -> Loop:
     """The loop with its compensator at a constant spin speed, as a Loop.
 
     The injection d added to the measured position before the compensator (as ISO 14839-3

@@ -6,10 +6,14 @@ the equilibria of the unstable subsystem (its region of attraction and the full
 closed loop's transients: ``analysis.voronkov_nonlinear``).
 Equation numbers are the paper's.
 """
+from __future__ import annotations
+
 import itertools
 from dataclasses import dataclass
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from amb_ros.errors import ParameterError, require
 from amb_ros.model.linear import (axial_dimensionless, char_poly_tilt,
@@ -41,7 +45,7 @@ class Modal:
     v: np.ndarray       # -v = D B (2.6)
 
 
-def radial_eigenvalues(kappa, h, T):
+def radial_eigenvalues(kappa: float, h: float, T: float) -> np.ndarray:
     """lambda_1..6 of (2.3) in the paper's order: 1, 3, 5 translation; 2, 4, 6 tilt.
 
     Parameters
@@ -63,7 +67,7 @@ def _row(lam, h, T):
     return np.array([(T * lam + 1) / lam, ((T * lam + 1) / lam - h) / lam, -T])
 
 
-def radial_modal(kappa, h, T):
+def radial_modal(kappa: float, h: float, T: float) -> Modal:
     """The transform D of (2.4) and v of (2.6) for the radial model (2.2).
 
     Parameters
@@ -85,7 +89,7 @@ def radial_modal(kappa, h, T):
     return Modal(lam=lam, D=D, v=v)
 
 
-def axial_modal(h, T):
+def axial_modal(h: float, T: float) -> Modal:
     """The axial analogue: one unstable mode y1' = lambda1 y1 - u.
 
     Parameters
@@ -102,7 +106,7 @@ def axial_modal(h, T):
     return Modal(lam=lam, D=D, v=np.ones((3, 1)))
 
 
-def real_if_close(a, tol=1e-9):
+def real_if_close(a: ArrayLike, tol: float = 1e-09) -> np.ndarray:
     """``a`` as real when its imaginary parts are negligible.
 
     Parameters
@@ -123,7 +127,8 @@ def real_if_close(a, tol=1e-9):
 
 # ----------------------------------------------------------------- the law (2.7)-(3.6)
 
-def check_beta0(beta0, minimum=0.5, name='beta0', why='stability region (3.5)'):
+def check_beta0(beta0: float, minimum: float = 0.5, name: str = 'beta0',
+                why: str = 'stability region (3.5)') -> float:
     """beta0 checked against the stability region.
 
     Parameters
@@ -151,7 +156,7 @@ def check_beta0(beta0, minimum=0.5, name='beta0', why='stability region (3.5)'):
     return float(beta0)
 
 
-def stability_margins(beta, lam1, lam2):
+def stability_margins(beta: Sequence[float], lam1: float, lam2: float) -> np.ndarray:
     """alpha_1 and a_0 of (3.2) for beta = (b11, b12, b21, b22) of (2.9); both > 0: stable.
 
     Parameters
@@ -172,7 +177,7 @@ def stability_margins(beta, lam1, lam2):
     return a1, a0
 
 
-def is_stable_gain(beta, lam1, lam2):
+def is_stable_gain(beta: Sequence[float], lam1: float, lam2: float) -> bool:
     """Whether the gains satisfy (3.2).
 
     Parameters
@@ -190,7 +195,7 @@ def is_stable_gain(beta, lam1, lam2):
     return a1 > 0 and a0 > 0
 
 
-def proportional_beta(beta1, beta2, lam1, lam2):
+def proportional_beta(beta1: float, beta2: float, lam1: float, lam2: float) -> tuple[float, ...]:
     """(3.3): b11 = beta1 l1, b12 = beta1 l2, b21 = beta2 l1, b22 = beta2 l2.
 
     Parameters
@@ -211,7 +216,7 @@ def proportional_beta(beta1, beta2, lam1, lam2):
 V_MODAL = np.array([[1.0, 1.0], [1.0, -1.0]])
 
 
-def closed_loop_matrix(lam1, lam2, G):
+def closed_loop_matrix(lam1: float, lam2: float, G: np.ndarray) -> np.ndarray:
     """The Jacobian of (2.8) in the linear zone of u = G y: Lam - V G.
 
     Parameters
@@ -228,7 +233,7 @@ def closed_loop_matrix(lam1, lam2, G):
     return np.diag([lam1, lam2]) - V_MODAL @ G
 
 
-def roa_horizon(lam1, lam2, G, rates=30.0):
+def roa_horizon(lam1: float, lam2: float, G: np.ndarray, rates: float = 30.0) -> float:
     """A simulated time long enough to settle: ``rates`` over the slowest open or closed rate.
 
     Parameters
@@ -248,7 +253,7 @@ def roa_horizon(lam1, lam2, G, rates=30.0):
     return rates / min(lam1, lam2, np.min(np.abs(closed.real)))
 
 
-def gain_matrix(beta):
+def gain_matrix(beta: Sequence[float]) -> np.ndarray:
     """beta of (2.9) restricted to (y1, y2): u = sat(G (y1, y2)).
 
     Parameters
@@ -265,7 +270,7 @@ def gain_matrix(beta):
     return np.array([[b11, b12], [b21, -b22]])
 
 
-def c_star_closed_form(kappa, h, T):
+def c_star_closed_form(kappa: float, h: float, T: float) -> np.ndarray:
     """C* of (3.6), as printed (rows for u1, u2; columns x1 .. x6).
 
     Parameters
@@ -291,7 +296,7 @@ def c_star_closed_form(kappa, h, T):
                      [c14, c15, c16, c11, c12, c13]])
 
 
-def c_star_modal(kappa, h, T):
+def c_star_modal(kappa: float, h: float, T: float) -> np.ndarray:
     """C* from the modal construction: rows l1 D_1 + l2 D_2 and l1 D_1 - l2 D_2.
 
     Parameters
@@ -310,7 +315,7 @@ def c_star_modal(kappa, h, T):
     return np.array([l1 * D1 + l2 * D2, l1 * D1 - l2 * D2])
 
 
-def sat(x, u_plus=1.0, u_minus=1.0):
+def sat(x: ArrayLike, u_plus: float = 1.0, u_minus: float = 1.0) -> np.ndarray:
     """The saturation of (2.7).
 
     Parameters
@@ -328,7 +333,8 @@ def sat(x, u_plus=1.0, u_minus=1.0):
 
 # ------------------------------------------------------- unstable subsystem (2.8)
 
-def unstable_rhs(Y, lam1, lam2, G, u_plus=1.0, u_minus=1.0):
+def unstable_rhs(Y: np.ndarray, lam1: float, lam2: float, G: np.ndarray, u_plus: float = 1.0,
+                 u_minus: float = 1.0) -> np.ndarray:
     """(2.8) with u = sat(G y).
 
     Parameters
@@ -373,7 +379,7 @@ class Equilibrium:
     kind: str            # 'stable node', 'unstable node', 'saddle', ...
 
 
-def classify(J):
+def classify(J: np.ndarray) -> str:
     """The type of an equilibrium from its Jacobian.
 
     Parameters
@@ -395,7 +401,8 @@ def classify(J):
     return 'saddle'
 
 
-def equilibria(lam1, lam2, beta, u_plus=1.0, u_minus=1.0):
+def equilibria(lam1: float, lam2: float, beta: Sequence[float], u_plus: float = 1.0,
+               u_minus: float = 1.0) -> list[Equilibrium]:
     """All equilibria of (2.8) under (2.7), (2.9), with their type from the Jacobian.
 
     Each control is either saturated (+u_plus or -u_minus) or linear; every combination is
@@ -456,7 +463,7 @@ def _paper_number(mode):
 
 # ------------------------------------------------------------------- axial analogue
 
-def axial_law_gain(h, T, beta0):
+def axial_law_gain(h: float, T: float, beta0: float) -> np.ndarray:
     """The axial analogue of (3.6): u = sat(beta0 lambda1 y1), stable for beta0 > 1.
 
     With one input, y1' = l1 y1 - u and u = beta0 l1 y1 give y1' = (1 - beta0) l1 y1: the
@@ -479,7 +486,7 @@ def axial_law_gain(h, T, beta0):
     return md.lam[0].real * md.D[0].real
 
 
-def axial_region_extent(h, T, u=1.0):
+def axial_region_extent(h: float, T: float, u: float = 1.0) -> float:
     """The axial region of attraction in y1: |y1| < u/lambda1 (the saturated equilibrium).
 
     Parameters

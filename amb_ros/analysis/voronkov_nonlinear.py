@@ -6,7 +6,10 @@ the gains that maximise it and the bound no admissible control exceeds; the full
 closed loop (2.2) + (3.6) simulated from near the nodes, the experiment of section 5.
 Equation numbers are the paper's.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -20,7 +23,8 @@ from amb_ros.model.linear import radial_plane_dimensionless
 
 # ------------------------------------------------------------ region of attraction
 
-def decided(lam1, lam2, G, u_plus=1.0, u_minus=1.0):
+def decided(lam1: float, lam2: float, G: np.ndarray, u_plus: float = 1.0,
+            u_minus: float = 1.0) -> tuple[Callable, Callable]:
     """Two exact tests of (2.8) for early exits: attracted and diverged.
 
     Attracted: in a set the linear zone's closed loop (A = Lam - V G) never leaves and that
@@ -72,8 +76,10 @@ def decided(lam1, lam2, G, u_plus=1.0, u_minus=1.0):
     return attracted, diverged
 
 
-def simulate_unstable(Y0, lam1, lam2, G, t_end, dt, u_plus=1.0, u_minus=1.0,
-                      settle=None, check_every=25, exact=None):
+def simulate_unstable(Y0: np.ndarray, lam1: float, lam2: float, G: np.ndarray, t_end: float,
+                      dt: float, u_plus: float = 1.0, u_minus: float = 1.0,
+                      settle: tuple | None = None, check_every: int = 25,
+                      exact: tuple | None = None) -> np.ndarray:
     """Vectorised RK4 of (2.8) from many starts.
 
     Parameters
@@ -162,8 +168,10 @@ class RegionOfAttraction:
     rhombus_area: float     # 8 u^2/(l1 l2): the region bounded by nodes 1-4 (3.3)-(3.5)
 
 
-def region_of_attraction(lam1, lam2, beta, u_plus=1.0, u_minus=1.0, n=201, span=1.3,
-                         t_end=None, dt=0.01, tol=1e-3, exact=True):
+def region_of_attraction(lam1: float, lam2: float, beta: Sequence[float], u_plus: float = 1.0,
+                         u_minus: float = 1.0, n: int = 201, span: float = 1.3,
+                         t_end: float | None = None, dt: float = 0.01, tol: float = 0.001,
+                         exact: bool = True) -> RegionOfAttraction:
     """The region of attraction of the origin of (2.8) on an n x n grid.
 
     The grid covers +-span times the node coordinates (2u/l1, 2u/l2). A point is attracted
@@ -216,7 +224,8 @@ def region_of_attraction(lam1, lam2, beta, u_plus=1.0, u_minus=1.0, n=201, span=
                               float(ext2), 8 * u_plus * u_plus / (lam1 * lam2))
 
 
-def optimize_gains(lam1, lam2, u_plus=1.0, n=81, iters=60, seed=0):
+def optimize_gains(lam1: float, lam2: float, u_plus: float = 1.0, n: int = 81, iters: int = 60,
+                   seed: int = 0) -> tuple[tuple[float, ...], float]:
     """Search the admissible gains (3.2) for the largest region of attraction.
 
     Nelder-Mead over log-gains from the proportional choice beta1 = beta2 = 1, the area by
@@ -256,7 +265,7 @@ def optimize_gains(lam1, lam2, u_plus=1.0, n=81, iters=60, seed=0):
     return best, -res.fun
 
 
-def unstable_region_bound(lam1, lam2, u_plus=1.0, n=2000):
+def unstable_region_bound(lam1: float, lam2: float, u_plus: float = 1.0, n: int = 2000) -> float:
     """The area of the null-controllable region of (2.8) with |u_i| <= u_plus.
 
     Any admissible control, linear or not, has its region of attraction inside this set:
@@ -295,7 +304,8 @@ def unstable_region_bound(lam1, lam2, u_plus=1.0, n=2000):
 
 # ----------------------------------------------------- full-state simulation (2.2)
 
-def closed_loop_rhs(kappa, h, T, beta0, u_plus=1.0, u_minus=1.0):
+def closed_loop_rhs(kappa: float, h: float, T: float, beta0: float, u_plus: float = 1.0,
+                    u_minus: float = 1.0) -> Callable:
     """x' = A x + B sat(beta0 C* x) of (2.2), (3.6), vectorised over rows of X.
 
     Parameters
@@ -321,7 +331,9 @@ def closed_loop_rhs(kappa, h, T, beta0, u_plus=1.0, u_minus=1.0):
     return rhs
 
 
-def simulate_full(X0, kappa, h, T, beta0, t_end, dt=1e-3, u_plus=1.0, u_minus=1.0):
+def simulate_full(X0: np.ndarray, kappa: float, h: float, T: float, beta0: float, t_end: float,
+                  dt: float = 0.001, u_plus: float = 1.0,
+                  u_minus: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """RK4 of the closed loop (2.2) + (3.6).
 
     Parameters
@@ -365,7 +377,7 @@ def simulate_full(X0, kappa, h, T, beta0, t_end, dt=1e-3, u_plus=1.0, u_minus=1.
     return np.arange(n + 1) * dt, Xs, U
 
 
-def state_from_modal(y_unstable, kappa, h, T):
+def state_from_modal(y_unstable: Sequence[float], kappa: float, h: float, T: float) -> np.ndarray:
     """The state x with unstable modal coordinates (y1, y2) and all stable ones zero.
 
     Parameters
@@ -386,7 +398,8 @@ def state_from_modal(y_unstable, kappa, h, T):
     return real_if_close(np.linalg.solve(md.D, y))
 
 
-def node_starts(kappa, h, T, u, factor):
+def node_starts(kappa: float, h: float, T: float, u: float,
+                factor: float) -> tuple[float, float, list]:
     """Initial states at ``factor`` times nodes 1 (translation) and 2 (tilt), the stable part 0.
 
     Parameters
@@ -413,8 +426,9 @@ def node_starts(kappa, h, T, u, factor):
     return l1, l2, starts
 
 
-def section5_transients(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, inside=0.95,
-                        t_end=None, dt=1e-3):
+def section5_transients(kappa: float = 3.0, h: float = 0.4, T: float = 2.0, beta0: float = 10.0,
+                        u: float = 1.0, inside: float = 0.95, t_end: float | None = None,
+                        dt: float = 0.001) -> dict:
     """The experiment of section 5: transients from near nodes 1 and 2.
 
     Parameters
@@ -463,8 +477,9 @@ def section5_transients(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, inside=0.95,
     return out
 
 
-def diverging_outside(kappa=3.0, h=0.4, T=2.0, beta0=10.0, u=1.0, outside=1.05,
-                      t_end=None, dt=1e-3):
+def diverging_outside(kappa: float = 3.0, h: float = 0.4, T: float = 2.0, beta0: float = 10.0,
+                      u: float = 1.0, outside: float = 1.05, t_end: float | None = None,
+                      dt: float = 0.001) -> dict:
     """The final max |x| from just outside nodes 1 and 2 (the paper: these diverge).
 
     Parameters
