@@ -7,13 +7,15 @@ whether the last output hit a limit.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Sequence
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from amb_ros.control.cascade import CascadeAxis, three_loop_gains
 
 if TYPE_CHECKING:
+    from amb_ros.analysis.cascade import CascadeGains
     from amb_ros.analysis.sensitivity import Discrete
 
 
@@ -55,29 +57,29 @@ class Law:
 class PerAxisCascade(Law):
     """One ``CascadeAxis`` per axis (the three-loop controller or the PID baseline)."""
 
-    def __init__(self, axes):
+    def __init__(self, axes: Iterable[CascadeAxis]) -> None:
         self.axes = list(axes)
         self.saturated = False
 
-    def set_targets(self, targets):
+    def set_targets(self, targets: Sequence[float]) -> None:
         for a, t in zip(self.axes, targets):
             a.target = t
 
-    def set_gains(self, gains):
+    def set_gains(self, gains: CascadeGains) -> None:
         for a in self.axes:
             a.set_gains(gains)
 
-    def reset(self):
+    def reset(self) -> None:
         """Start again (a restarted plant): integrators, filters and the ramp."""
         for a in self.axes:
             a.reset()
 
     @property
-    def setpoints(self):
+    def setpoints(self) -> list[float]:
         """The setpoint each axis holds now (the lift-off ramp's)."""
         return [a.setpoint for a in self.axes]
 
-    def linear_form(self):
+    def linear_form(self) -> Discrete:
         """Discrete form from the axes' positions to the coil voltages (+, - per axis;
         v+ = U0 + dV, v- = U0 - dV), one ``CascadeAxis.linear_form`` per axis."""
         from scipy.linalg import block_diag
@@ -89,7 +91,8 @@ class PerAxisCascade(Law):
                         block_diag(*[pm @ f[2] for f in forms]),
                         block_diag(*[pm @ f[3] for f in forms]))
 
-    def step(self, t, pos, vel, cur):
+    def step(self, t: float, pos: Sequence[float], vel: Sequence[float],
+             cur: Sequence[float]) -> list[float]:
         out = []
         sat = False
         for a, x in zip(self.axes, pos):
@@ -99,16 +102,21 @@ class PerAxisCascade(Law):
         return out
 
 
-def cascade_law(n_axes, gains, dt, bias_voltage, v_min, v_max, setpoints=None,
-                derivative_filter=None, pwm_step=0.0, ramp_time=0.0):
+def cascade_law(n_axes: int, gains: CascadeGains, dt: float, bias_voltage: float, v_min: float,
+                v_max: float, setpoints: Sequence[float] | None = None,
+                derivative_filter: float | None = None, pwm_step: float = 0.0,
+                ramp_time: float = 0.0) -> PerAxisCascade:
     sp = setpoints or [0.0] * n_axes
     return PerAxisCascade(CascadeAxis(gains, dt, bias_voltage, v_min, v_max, sp[j],
                                       derivative_filter, pwm_step, ramp_time)
                           for j in range(n_axes))
 
 
-def three_loop_law(n_axes, dt, k_pwm, U, k_os, k_pd, T_pd, k_p, k_v, T_i, setpoints=None,
-                   derivative_filter=None, ramp_time=0.0):
+def three_loop_law(n_axes: int, dt: float, k_pwm: float, U: float, k_os: float, k_pd: float,
+                   T_pd: float, k_p: float, k_v: float, T_i: float,
+                   setpoints: Sequence[float] | None = None,
+                   derivative_filter: float | None = None,
+                   ramp_time: float = 0.0) -> PerAxisCascade:
     """Starikov & Kostyukov's three-loop controller on a 12-bit PWM of supply U.
 
     Coil voltages in [0, U] around U/2, in steps of U k_pwm (k_pwm = 1/8190 for 12

@@ -7,7 +7,10 @@ it), the trip rules and the de-levitation, the ISO 14839-3 injection and the
 voltages, in the order a controller's processor runs them: halted? trip rules, a
 trip obeyed (de-levitation), the keyphasor, the injection, the law.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from amb_ros.control.protection import Delevitation, Protection
@@ -39,7 +42,8 @@ class ControllerStation:
     """The axial (``axial``) or radial controller of parameters ``p``; ``name`` its node
     name (it signs its trips). ``say(text)``: where the station's notes go (a log)."""
 
-    def __init__(self, p, axial, name, say=print):
+    def __init__(self, p: dict, axial: bool, name: str,
+                 say: Callable[[str], object] = print) -> None:
         self.axial, self.name, self.say = axial, name, say
         self.law = build_law(p, axial)
         self.margins = []
@@ -81,13 +85,14 @@ class ControllerStation:
                 self.unbalance(p)()
 
     @classmethod
-    def for_node(cls, p, name, say=print):
+    def for_node(cls, p: dict, name: str,
+                 say: Callable[[str], object] = print) -> ControllerStation:
         """The station of the controller node ``name`` (``interfaces.NodeSpec.station``):
         axial when it owns the axial voltages."""
         from amb_ros.interfaces import BY_KEY
         return cls(p, name == BY_KEY['axial_voltage'].owner, name, say=say)
 
-    def use_compiled(self):
+    def use_compiled(self) -> None:
         """Take the steps the compiled kernel covers through it (engine.station_kernels:
         the core engine's arithmetic); the others, and any law it does not cover, stay
         this station's Python. The kernel is loaded (or compiled, once per machine) now."""
@@ -100,7 +105,7 @@ class ControllerStation:
             kern.warm(self)
 
     @property
-    def python_only(self):
+    def python_only(self) -> bool:
         """A step only the Python takes (the compiled ones do not cover it, whatever the
         law): a trip in force, a halt, an injection, unbalance control."""
         return self.trip is not None or self.stopped or self.injection is not None or \
@@ -130,12 +135,12 @@ class ControllerStation:
         return kern
 
     @staticmethod
-    def protected(p):
+    def protected(p: dict) -> bool:
         """Trip rules on the physical machine (the 1991 model is dimensionless, without a
         backup bearing)."""
         return p['protection.enabled'] and not kind_of(p).linear_model
 
-    def protection(self, p):
+    def protection(self, p: dict) -> None:
         """The trip rules and the de-levitation of ``p`` (control.protection)."""
         self._drop_kernel()
         sp = [p['setpoint'], None, None, None, None] if self.axial else \
@@ -148,7 +153,7 @@ class ControllerStation:
                                   [mp.v_min] * n, [mp.v_max] * n, [mp.R] * n, [L0] * n, p['dt'])
         self.stop_at = p['fault.stop_at']
 
-    def unbalance(self, p):
+    def unbalance(self, p: dict) -> Callable[[], None]:
         """Unbalance control as ``unbalance.*`` says (radial controller): the
         compensator in front of or behind the law, its gain schedule from the loop at
         each speed (stack.build_compensator; built once per mode and gain set, and it
@@ -186,7 +191,7 @@ class ControllerStation:
             self.needs_key = True               # only once the compensator is in place
         return switch
 
-    def new_law(self, new, stability, peak, details):
+    def new_law(self, new: dict, stability: float, peak: float, details: list) -> None:
         """The accepted gains or lti coefficients of ``new`` in force."""
         self.stability, self.peak, self.margins = stability, peak, details
         self._drop_kernel()                 # the gains change: packed again at the next step
@@ -197,7 +202,7 @@ class ControllerStation:
         if self.axial:
             self.law.set_targets([new['setpoint']])
 
-    def restart(self, p):
+    def restart(self, p: dict) -> None:
         """The plant restarted: the law, the trip and the halt start again."""
         self._drop_kernel()
         self.law.reset()
@@ -205,7 +210,7 @@ class ControllerStation:
         self.stopped = False
         self.protection(p)
 
-    def obey(self, trip):
+    def obey(self, trip: dict) -> bool:
         """A trip from elsewhere (the other controller, the plant, an operator): obeyed
         from the next step. False when one is already in force."""
         if self.trip is not None:
@@ -213,7 +218,8 @@ class ControllerStation:
         self.trip = trip
         return True
 
-    def step(self, ns, positions, velocities, currents=(), key=None):
+    def step(self, ns: int, positions: Sequence[float], velocities: Sequence[float],
+             currents: Sequence[float] = (), key: tuple[float, float] | None = None) -> StepOut:
         """The voltages of step ``ns`` [ns] from the measured ``positions`` and
         ``velocities`` (all five axes) and, where the law or the ramp reads them, the ten
         measured coil ``currents``; ``key``: (phase, speed) of the keyphasor of this step,

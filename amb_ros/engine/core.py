@@ -18,7 +18,11 @@ graph only has on a wall clock is decided here at once: a controller that stops
 answering (``fault.stop_at``) is declared silent at the step it went quiet (the graph
 waits ``lockstep_timeout`` of wall time first).
 """
+from __future__ import annotations
+
+import os
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -37,7 +41,7 @@ STEPPED = ('state', 'coil_current', 'keyphasor', 'sensor_current', 'sensor_posit
 COMPILING = "compiling the core engine's and the stations' steps (numba, once per machine)"
 
 
-def _diag_bytes(stamp_ns, statuses):
+def _diag_bytes(stamp_ns: int, statuses: list) -> bytes:
     """A serialized diagnostic_msgs/DiagnosticArray of [(level, name, message, [(key,
     value)])] (rosbags' CDR: the bytes rclpy sends)."""
     from amb_ros.bag import typestore
@@ -58,7 +62,7 @@ def _diag_bytes(stamp_ns, statuses):
 ERROR, WARN = 2, 1
 
 
-def trip_bytes(stamp_ns, trip, by):
+def trip_bytes(stamp_ns: int, trip: dict, by: str) -> bytes:
     """The ``amb/protection/trip`` message of a trip, as nodes.common.trip_message."""
     return _diag_bytes(stamp_ns, [(ERROR, 'amb_ros/%s/trip' % by, describe(dict(trip, by=by)),
                                    [(k, str(trip[k])) for k in ('rule', 'channel', 'value',
@@ -70,7 +74,8 @@ class CoreStack:
     write the bag (None: no bag); ``keep``: without a bag, what it would hold kept in
     memory all the same (``kept.MemoryBag``: a study's case, summarised as with one)."""
 
-    def __init__(self, cfg, bag_dir=None, compiled=True, keep=False):
+    def __init__(self, cfg: dict, bag_dir: str | os.PathLike | None = None, compiled: bool = True,
+                 keep: bool = False) -> None:
         self.cfg = cfg
         self.compiled = compiled           # the compiled step where it covers (fused)
         self.fused = None                  # its engine.fused.FusedLoop, once run
@@ -222,7 +227,7 @@ class CoreStack:
         self._pending.clear()
 
     # ------------------------------------------------------------------ the schedule
-    def step(self):
+    def step(self) -> bool:
         """Step k: publish, measure, control, integrate. False once the run ended."""
         pl = self.plant
         k = pl.k
@@ -290,7 +295,9 @@ class CoreStack:
             return None
         return FusedLoop(self)
 
-    def run(self, stop=lambda: False, progress=None, say=None):
+    def run(self, stop: Callable[[], bool] = lambda: False,
+            progress: Callable[[int, int], object] | None = None,
+            say: Callable[[str], object] | None = None) -> None:
         """Step to the end (or until ``stop()``); ``progress(k, n)`` now and then. Where
         the compiled step covers the scenario (engine.fused) it takes the steps at
         which nothing is reported, the stations the others; ``say(text)`` is told when
@@ -323,14 +330,14 @@ class CoreStack:
             if progress is not None and self.plant.k % 1000 == 0:
                 progress(self.plant.k, self.n_end)
 
-    def final(self):
+    def final(self) -> dict:
         """The plant's final report, as the run summary reads it."""
         out = self.plant.final()
         out.update({'invalid_commands': 0, 'repeated_commands': 0, 'fault': self.fault,
                     'trips': list(self.trips)})
         return out
 
-    def close(self):
+    def close(self) -> None:
         try:
             if self.bag is not None:
                 self._flush()
@@ -341,7 +348,9 @@ class CoreStack:
                     st.close()
 
 
-def run_core(cfg, bag_dir, stop, progress, say=None, keep=False):
+def run_core(cfg: dict, bag_dir: str | os.PathLike | None, stop: object,
+             progress: Callable[[int, int], object] | None,
+             say: Callable[[str], object] | None = None, keep: bool = False) -> tuple:
     """amb-run --engine core: (steps, wall_s, fault, k_end, final, kept), as the graph's
     runs give them (``kept``: what the bag writer was handed, ``kept.Kept``, or None);
     ``say``: see CoreStack.run; ``keep``: see CoreStack."""
@@ -356,7 +365,7 @@ def run_core(cfg, bag_dir, stop, progress, say=None, keep=False):
     return st.plant.k, wall, fault, st.plant.k, st.final(), st.bag and st.bag.kept
 
 
-def warm():
+def warm() -> bool:
     """Compile the core engine's compiled step and the stations' (what the loop nodes
     step through; numba, once per machine; later calls load them from the disk cache)
     by a 10 ms run of the default stack without a bag. Returns True when the compiled
@@ -372,7 +381,7 @@ def warm():
     return st.fused is not None and st.fused.steps > 0
 
 
-def compile_once(say=None):
+def compile_once(say: Callable[[str], object] | None = None) -> None:
     """``warm()`` when numba's disk cache has no entry for the compiled step yet, after
     ``say(COMPILING)``: what a study's parent, a graph run and the test session run
     before their worker processes or nodes start, so that they load it instead of each

@@ -8,7 +8,10 @@ returns what the step produced (fault onsets, a trip, a failure) for its caller 
 log and publish; ``outputs()`` gives the state and coil currents of the step as the
 topics carry them.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from amb_ros.control.protection import OverCurrent
@@ -33,7 +36,7 @@ class PlantStation:
     ``bound_velocity`` [m/s]: the largest speed a receiver accepts (nodes.common); a
     state beyond it is a failure, never an output."""
 
-    def __init__(self, p, bound_velocity):
+    def __init__(self, p: dict, bound_velocity: float) -> None:
         self.model, self.s = build_plant(p, truth=True)
         self.bound_velocity = bound_velocity
         self.faults = None
@@ -57,12 +60,12 @@ class PlantStation:
         self.rebuild(p)
 
     @classmethod
-    def for_node(cls, p, name, say=print):
+    def for_node(cls, p: dict, name: str, say: Callable[[str], object] = print) -> PlantStation:
         """The station of the plant node ``name`` (``interfaces.NodeSpec.station``)."""
         from amb_ros.interfaces import BOUND_VELOCITY
         return cls(p, BOUND_VELOCITY)
 
-    def use_compiled(self):
+    def use_compiled(self) -> None:
         """Take the steps the compiled kernel covers through it (engine.station_kernels:
         the core engine's arithmetic); the others, and any model it does not cover, stay
         this station's Python. The kernel is loaded (or compiled, once per machine) now."""
@@ -96,7 +99,7 @@ class PlantStation:
                                  sk.PlantKernel)
         return kern
 
-    def rebuild(self, p):
+    def rebuild(self, p: dict) -> None:
         """The faults and the over-current trip of the (new) parameters ``p``; the faults
         that fired stay fired."""
         self._drop_kernel()                # its counts back into the old over-current trip
@@ -112,7 +115,7 @@ class PlantStation:
             faults.keep(old)
         self.faults = faults
 
-    def outputs(self):
+    def outputs(self) -> tuple[list[float], list[float], list[float]]:
         """(positions, velocities, currents) of step k as the topics carry them: the
         bearing planes, the shaft angle in [0, 2 pi) and speed, a flexible rotor's probe
         planes; the ten coil currents."""
@@ -131,19 +134,19 @@ class PlantStation:
         cur = self._cur if self._cur_k == self.k else model.currents(s)
         return pos, vel, cur
 
-    def set_voltages(self, offset, values):
+    def set_voltages(self, offset: int, values: Sequence[float]) -> None:
         """The commands of coils offset.. for the next step [V]."""
         for j, x in enumerate(values):
             self.v[offset + j] = x
 
-    def silence(self, offset, n):
+    def silence(self, offset: int, n: int) -> None:
         """A controller declared silent: the amplifiers of its n coils from ``offset`` off
         (their lowest voltage) from now on."""
         self.dead.add(offset)
         for j in range(offset, offset + n):
             self.v[j] = self.model.v_lo[j]
 
-    def advance(self, on_events=None):
+    def advance(self, on_events: Callable[[list], object] | None = None) -> StepResult:
         """One step with the voltages ``v`` held: k -> k + 1. Returns a StepResult.
         ``on_events(events)`` is called with the faults that fired at step k, before the
         step (their reports carry step k)."""
@@ -196,7 +199,7 @@ class PlantStation:
                 out.trip = trip
         return out
 
-    def final(self):
+    def final(self) -> dict:
         """The end state and the contacts, as the run summary reads them."""
         out = {'step': self.k, 'positions': self.model.positions(self.s),
                'contact_steps': self.contacts, 'last_contact_step': self.last_contact,

@@ -6,14 +6,18 @@ coil currents as the topics carry them) into what the probes, the current sensor
 and the keyphasor report, with the injected sensor faults, and says which faults
 fired.
 """
-from amb_ros.model.sensors import Keyphasor
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+from amb_ros.model.sensors import Keyphasor, SensorModel
 from amb_ros.stack import build_sensors, kind_of, sensor_faults
 
 
 class SensorStation:
     """The sensors of one parameter set ``p`` (the sensors node's)."""
 
-    def __init__(self, p):
+    def __init__(self, p: dict) -> None:
         self.model = build_sensors(p, truth=True)
         self.faults = sensor_faults(p)
         self.n_events = 0
@@ -24,11 +28,11 @@ class SensorStation:
         self._kernel = self._uncovered = None
 
     @classmethod
-    def for_node(cls, p, name, say=print):
+    def for_node(cls, p: dict, name: str, say: Callable[[str], object] = print) -> SensorStation:
         """The station of the sensors node ``name`` (``interfaces.NodeSpec.station``)."""
         return cls(p)
 
-    def use_compiled(self):
+    def use_compiled(self) -> None:
         """Measure through the compiled kernel while it covers the probes
         (engine.station_kernels: the core engine's arithmetic); other probes stay this
         station's Python. The faults are applied after, as always. The kernel is loaded
@@ -56,7 +60,7 @@ class SensorStation:
             kern = sk.new_kernel(self, self.model, sk.pk.banks_covered, sk.SensorKernel)
         return kern
 
-    def rebuild(self, new, model=None):
+    def rebuild(self, new: dict, model: SensorModel | None = None) -> None:
         """The (new) parameters' faults, the fired ones kept; ``model``: new probes and
         current sensors (build_sensors of ``new``), None to keep them."""
         if model is not None:
@@ -66,13 +70,14 @@ class SensorStation:
         faults.keep(self.faults)
         self.faults = faults
 
-    def restart(self, p):
+    def restart(self, p: dict) -> None:
         """The plant restarted: the probes' and the keyphasor's memory start again."""
         self._drop_kernel()
         self.model = build_sensors(p, truth=True)
         self.keyphasor.reset()
 
-    def measure(self, ns, p, v, cur):
+    def measure(self, ns: int, p: Sequence[float], v: Sequence[float], cur: Sequence[float]
+                ) -> tuple[list[float], list[float], list[float], tuple[float, float], list]:
         """(position, velocity, current, keyphasor (phase, speed), new fault events) of
         step ``ns`` [ns] from the state topic's positions ``p`` and velocities ``v`` (the
         bearing planes, the shaft angle at 5, a flexible rotor's probe planes at 6..9)
