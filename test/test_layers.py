@@ -56,8 +56,23 @@ def test_only_the_nodes_and_the_entry_script_import_ros():
     assert not bad, bad
 
 
+def _executed(tree):
+    """The nodes of ``tree`` that run: all but the bodies of ``if TYPE_CHECKING:`` (the
+    type-only imports, which a type checker reads and the interpreter never runs)."""
+    todo = [tree]
+    while todo:
+        n = todo.pop()
+        yield n
+        if isinstance(n, ast.If) and ast.unparse(n.test) == 'TYPE_CHECKING':
+            todo.extend(n.orelse)
+            continue
+        todo.extend(ast.iter_child_nodes(n))
+
+
 def _module_graph():
-    """{module: the amb_ros modules it imports (at the top or inside a function)}."""
+    """{module: the amb_ros modules it imports when it runs (at the top or inside a
+    function; a type-only import under TYPE_CHECKING is no edge: a cycle through one
+    is how a type checker sees both, never an import order)}."""
     def name(path):
         rel = os.path.relpath(path, os.path.dirname(ROOT))[:-3].replace(os.sep, '.')
         return rel[:-len('.__init__')] if rel.endswith('.__init__') else rel
@@ -65,7 +80,7 @@ def _module_graph():
     graph = {}
     for m, path in files.items():
         deps = set()
-        for n in ast.walk(ast.parse(open(path).read())):
+        for n in _executed(ast.parse(open(path).read())):
             if isinstance(n, ast.ImportFrom) and n.module and n.module.startswith('amb_ros'):
                 deps |= {n.module + '.' + a.name if n.module + '.' + a.name in files
                          else n.module for a in n.names}
@@ -95,3 +110,10 @@ def test_no_two_modules_import_each_other():
     for m in sorted(graph):
         visit(m)
     assert not circles, circles
+
+
+def test_a_type_only_import_is_not_executed():
+    tree = ast.parse('from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import a\n'
+                     'else:\n    import b\nimport c\n')
+    names = {x.names[0].name for x in _executed(tree) if isinstance(x, ast.Import)}
+    assert names == {'b', 'c'}

@@ -114,35 +114,3 @@ def test_the_checker_sees_a_missing_section():
     assert re.match(r'g: no summary', _problems('g', ast.parse('def g():\n    pass').body[0],
                                                 None)[0])
 
-
-@pytest.mark.parametrize('module', MODULES)
-def test_the_public_analysis_api_is_typed_with_names_that_resolve(module):
-    """Every parameter and return of the public functions is annotated, and each
-    annotation evaluates in the module (its ``TYPE_CHECKING`` imports made): no hint
-    names a type that does not exist."""
-    import importlib
-    mod = importlib.import_module('amb_ros.analysis.' + module[:-3])
-    ns = dict(vars(mod))
-    tree = ast.parse(open(os.path.join(ANALYSIS, module)).read())
-    for node in tree.body:
-        if isinstance(node, ast.If) and ast.unparse(node.test) == 'TYPE_CHECKING':
-            exec(compile(ast.Module(node.body, []), module, 'exec'), ns)
-    problems = []
-    for name, node, owner in _public(module):
-        if not isinstance(node, ast.FunctionDef):
-            continue
-        a = node.args
-        args = [x for x in a.posonlyargs + a.args + a.kwonlyargs +
-                [x for x in (a.vararg, a.kwarg) if x is not None]
-                if x.arg not in ('self', 'cls')]
-        problems += ['%s: %s has no type hint' % (name, x.arg) for x in args
-                     if x.annotation is None]
-        if node.returns is None:
-            problems.append('%s: no return type' % name)
-        for ann in [x.annotation for x in args] + [node.returns]:
-            if ann is not None:
-                try:
-                    eval(ast.unparse(ann), ns)
-                except Exception as e:      # noqa: BLE001 - the test reports what fails
-                    problems.append('%s: %s does not resolve (%s)' % (name, ast.unparse(ann), e))
-    assert not problems, '\n'.join(problems)

@@ -32,7 +32,7 @@ class SetpointRamp:
     changed live). Its state and constants are the ramp's fields of one axis's rows
     ``A``, ``G`` (``analysis.cascade``: the fields, ``ramp_next``, the update)."""
 
-    def __init__(self, target: float, dt: float, time: float = 0.0):
+    def __init__(self, target: float, dt: float, time: float = 0.0) -> None:
         self.A = [0.0] * _c.N_STATE
         self.G = [0.0] * _c.N_CONST
         self.dt = dt
@@ -41,11 +41,11 @@ class SetpointRamp:
         self.reset()
 
     @property
-    def time(self):
+    def time(self) -> float:
         return self.k_ramp * self.dt
 
     @time.setter
-    def time(self, seconds):
+    def time(self, seconds: float) -> None:
         self.k_ramp = int(round(non_negative('ramp_time', seconds) / self.dt))
 
     k_ramp = property(lambda self: int(self.G[_c.G_RAMP_STEPS]),
@@ -57,7 +57,7 @@ class SetpointRamp:
     start = property(lambda self: self.A[_c.A_RAMP_START] if self.A[_c.A_RAMP_STARTED]
                      else None)
 
-    def reset(self):
+    def reset(self) -> None:
         A = self.A
         A[_c.A_RAMP_STARTED] = A[_c.A_RAMP_START] = A[_c.A_RAMP_K] = 0.0
         A[_c.A_SETPOINT] = self.target
@@ -73,7 +73,7 @@ class CascadeAxis:
 
     def __init__(self, gains: CascadeGains, dt: float, bias_voltage: float, v_min: float,
                  v_max: float, setpoint: float = 0.0, derivative_filter: float | None = None,
-                 pwm_step: float = 0.0, ramp_time: float = 0.0):
+                 pwm_step: float = 0.0, ramp_time: float = 0.0) -> None:
         positive('dt', dt)
         require('v_max', v_max, v_max > v_min, '> v_min = %g V' % v_min)
         require('bias_voltage', bias_voltage, v_min <= bias_voltage <= v_max,
@@ -101,23 +101,23 @@ class CascadeAxis:
     saturated = property(lambda self: self.A[_c.A_SATURATED] != 0.0)
 
     @property
-    def ramp_time(self):
+    def ramp_time(self) -> float:
         return self.ramp.time
 
     @ramp_time.setter
-    def ramp_time(self, seconds):
+    def ramp_time(self, seconds: float) -> None:
         self.ramp.time = seconds
 
     @property
-    def target(self):
+    def target(self) -> float:
         return self.ramp.target
 
     @target.setter
-    def target(self, value):
+    def target(self, value: float) -> None:
         self.ramp.target = value
 
     @property
-    def setpoint(self):
+    def setpoint(self) -> float:
         return self.ramp.setpoint
 
     def set_gains(self, gains: CascadeGains) -> None:
@@ -137,7 +137,7 @@ class CascadeAxis:
         nothing reads (the integrator when Ki = 0: ``drop_unread_states``)."""
         return _c.drop_unread_states(*_c.cascade_linear(self.gains, self.tau, self.dt))
 
-    def reset(self):
+    def reset(self) -> None:
         self.ramp.reset()
         A = self.A
         for f in (_c.A_E_STARTED, _c.A_E_PREV, _c.A_D1, _c.A_D2, _c.A_W, _c.A_SATURATED):

@@ -40,6 +40,8 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -48,6 +50,9 @@ from amb_ros.control.cascade import SetpointRamp
 from amb_ros.control.laws import Law
 from amb_ros.errors import ParameterError
 from amb_ros.jit import Row, jitable
+
+if TYPE_CHECKING:
+    from amb_ros.analysis.sensitivity import Discrete
 
 FORMS = ('tf', 'zpk', 'ss', 'z_tf', 'z_zpk')
 METHODS = ('tustin', 'zoh')
@@ -256,7 +261,7 @@ def _tustin_fs(spec, dt):
     return w / (2.0 * math.tan(w * dt / 2.0))
 
 
-def discrete_zpk(spec, dt):
+def discrete_zpk(spec: LtiSpec, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
     """(zeros, poles, gain) in z of the controller and its sections at dt; refuses a
     non-proper, an unstable (unless ``allow_unstable``) or an ill-posed one with a
     ParameterError naming the key."""
@@ -412,10 +417,10 @@ class SosFilter:
     """A discrete SISO filter as second-order sections, transposed direct form II: its
     rows SOS and states ``s`` (``sos_step``)."""
 
-    def __init__(self, sos):
+    def __init__(self, sos: np.ndarray) -> None:
         self.set_sos(sos)
 
-    def set_sos(self, sos, keep_state=False):
+    def set_sos(self, sos: np.ndarray, keep_state: bool = False) -> None:
         sos = np.atleast_2d(np.asarray(sos, dtype=float))
         sos = sos / sos[:, 3:4]                      # a0 = 1
         self.sos = sos
@@ -436,19 +441,19 @@ class SosFilter:
     def __len__(self):
         return len(self.SOS)
 
-    def reset(self):
+    def reset(self) -> None:
         self.s = [[0.0, 0.0] for _ in self.SOS]
 
-    def output(self, x, state=None):
+    def output(self, x: float, state: Sequence[float] | None = None) -> float:
         """y for input x with the given (or the current) state, without advancing."""
         return _sos_output(x, self.SOS, self.s if state is None else state, 0, len(self))
 
-    def step(self, x):
+    def step(self, x: float) -> tuple[float, list]:
         """(y, the state after this step) without committing it."""
         new = [[0.0, 0.0] for _ in self.SOS]
         return sos_step(x, self.SOS, self.s, new, 0, len(self)), new
 
-    def linear_form(self):
+    def linear_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(A, B, C, D) of ``step``, state (s1, s2) per section in order: ``sos_step``
         applied to the unit vectors."""
         n = 2 * len(self)
@@ -464,7 +469,7 @@ class SosFilter:
                 np.array([[c[1] for c in cols]]), np.array([[dD]]))
 
 
-def sos_of(spec, dt):
+def sos_of(spec: LtiSpec, dt: float) -> np.ndarray:
     """Second-order sections of the discrete controller. scipy's ``zpk2sos`` pads a
     strictly proper one with zeros at z = 0 (a time advance of H); the padding is
     undone by delay sections z^-1, z^-2, so that H is exactly the zpk."""
@@ -478,7 +483,7 @@ def sos_of(spec, dt):
     return np.vstack([sos] + ([np.array(delays)] if delays else []))
 
 
-def modal_transform(s_a, s_b):
+def modal_transform(s_a: float, s_b: float) -> np.ndarray:
     """T of the module docstring: (translation, tilt) of a pair from (bearing A, B)."""
     span = s_b - s_a
     return np.array([[s_b / span, -s_a / span], [-1.0 / span, 1.0 / span]])
@@ -488,8 +493,9 @@ class LtiLaw(Law):
     """``lti`` on n_axes axes (axial: z; radial: xa, ya, xb, yb) with one SosFilter
     per coordinate; ``step(t, pos, vel, cur) -> voltages`` (+, - per axis)."""
 
-    def __init__(self, specs, dt, bias_voltage, v_min, v_max, setpoints, ramp_time=0.0,
-                 modes=None):
+    def __init__(self, specs: Sequence[LtiSpec], dt: float, bias_voltage: float, v_min: float,
+                 v_max: float, setpoints: Sequence[float], ramp_time: float = 0.0,
+                 modes: tuple[float, float] | None = None) -> None:
         self.dt = dt
         self.U0, self.v_min, self.v_max = bias_voltage, v_min, v_max
         self.n = len(setpoints)
@@ -533,7 +539,7 @@ class LtiLaw(Law):
         self._NEW = [[0.0, 0.0] for _ in self.LS]
         self._HELD = [[0.0, 0.0] for _ in self.LS]
 
-    def set_specs(self, specs):
+    def set_specs(self, specs: Sequence[LtiSpec]) -> None:
         """A live change: new sections for every coordinate (validated first, all or
         none); a filter keeps its state where its number of sections is unchanged."""
         sos = [sos_of(s, self.dt) for s in specs]
@@ -542,18 +548,18 @@ class LtiLaw(Law):
         self._rows()
 
     @property
-    def setpoints(self):
+    def setpoints(self) -> list[float]:
         return [r.setpoint for r in self.ramps]
 
     @property
-    def targets(self):
+    def targets(self) -> list[float]:
         return [r.target for r in self.ramps]
 
-    def set_targets(self, targets):
+    def set_targets(self, targets: Sequence[float]) -> None:
         for r, t in zip(self.ramps, targets):
             r.target = t
 
-    def reset(self):
+    def reset(self) -> None:
         for r in self.ramps:
             r.reset()
         for f in self.filters:
@@ -561,7 +567,7 @@ class LtiLaw(Law):
         self.saturated = False
         self._rows()
 
-    def linear_form(self):
+    def linear_form(self) -> Discrete:
         """Discrete form from the axes' positions to the coil voltages (+, - per
         axis), without limits, state (s1, s2) per section in order: ``step``'s own update
         (``lti_update``) applied to the unit vectors, the setpoints at 0."""
@@ -587,7 +593,8 @@ class LtiLaw(Law):
                         np.array([c[1] for c in cols]).T.reshape(2 * n, 2 * m),
                         np.array([c[1] for c in ins]).T.reshape(2 * n, n))
 
-    def step(self, t, pos, vel, cur):
+    def step(self, t: float, pos: Sequence[float], vel: Sequence[float],
+             cur: Sequence[float]) -> list[float]:
         """The coil voltages (+, - per axis) of this period (``lti_update``)."""
         out = self._out
         self.saturated = lti_update(self._AX, self._GA, 0, self.n, pos, self.LG, self.SOS,

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from collections.abc import Sequence
 
 from amb_ros.jit import Row, jitable
 from amb_ros.model.channels import AXES, COILS
@@ -144,7 +144,7 @@ def protect_check(P: Row, R: Row, pos: Row) -> tuple[int, int, float, float]:
 
 
 class Protection:
-    def __init__(self, rules: TripRules, setpoints: Sequence[float | None], dt: float):
+    def __init__(self, rules: TripRules, setpoints: Sequence[float | None], dt: float) -> None:
         """``rules``: TripRules; ``setpoints``: z, xa, ya, xb, yb [m], None for the axes
         another controller judges (their bearing is left out of the orbit rule and of
         arming). The state and the rules are the rows ``P`` and ``R`` of
@@ -197,7 +197,7 @@ class OverCurrent:
     a coil current above ``limit`` [A] for ``duration`` [s] (0 = never)
     (``overcurrent_check`` on the counts)."""
 
-    def __init__(self, limit: float, duration: float, dt: float):
+    def __init__(self, limit: float, duration: float, dt: float) -> None:
         self.limit, self.n, self.count = limit, duration / dt, [0.0] * 10
 
     def check(self, t: float, cur: Sequence[float]) -> dict | None:
@@ -213,7 +213,7 @@ class OverCurrent:
                 'limit': float(lim), 't': t}
 
 
-def trip_of(msg, stamp_ns: int) -> dict | None:
+def trip_of(msg: object, stamp_ns: int) -> dict | None:
     """The trip of an ``amb/protection/trip`` DiagnosticArray (rclpy's or a bag's: any
     object with its fields) stamped ``stamp_ns``, or None when it is not one. Bounded:
     any peer may publish there, and a trip from anyone is obeyed, like an emergency
@@ -248,12 +248,13 @@ def describe(trip: dict) -> str:
 class Delevitation:
     """The voltages after a trip for the coils ``coils`` (indices into the ten)."""
 
-    def __init__(self, action, ramp_time, v_lo, v_hi, R, L0, dt):
+    def __init__(self, action: str, ramp_time: float, v_lo: Sequence[float], v_hi: Sequence[float],
+                 R: Sequence[float], L0: Sequence[float], dt: float) -> None:
         self.action, self.T = action, ramp_time
         self.v_lo, self.v_hi, self.R, self.L0, self.dt = v_lo, v_hi, R, L0, dt
         self.t0 = self.i0 = None
 
-    def step(self, t, cur):
+    def step(self, t: float, cur: Sequence[float] | None) -> list[float]:
         """Coil voltages at t; ``cur``: the measured currents of these coils (ramp)."""
         if self.action == 'coils_off' or cur is None:
             return list(self.v_lo)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from typing import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from amb_ros.control.lti import S_A1, S_A2, S_B0, S_B1, S_B2, LtiLaw, sos_of
 from amb_ros.errors import ParameterError
 from amb_ros.jit import Row, jitable
 from amb_ros.model.rotor import SpinProfile
+
+if TYPE_CHECKING:
+    from amb_ros.control.lti import LtiSpec
 
 GAINS = ('Kp', 'Ki', 'Kd', 'Kdd')
 MAX_POINTS = 16
@@ -47,7 +51,7 @@ def schedule_point(speeds: Row, w: float) -> tuple[int, float]:
     return i, (w - speeds[i]) / (speeds[i + 1] - speeds[i])
 
 
-def check_speeds(sp):
+def check_speeds(sp: Sequence[float]) -> tuple[float, ...]:
     """``sp`` when it is 2 to MAX_POINTS strictly increasing speeds in [0, 1e5] rad/s,
     else ParameterError naming schedule.speeds."""
     ok = 2 <= len(sp) <= MAX_POINTS and all(
@@ -103,7 +107,7 @@ class ScheduledCascade(_FollowsSpeed, PerAxisCascade):
     speed of the spin profile ``spin``. ``set_gains`` (a live set) replaces the gains
     that are not scheduled; the compiled loop leaves its steps to this Python one."""
 
-    def __init__(self, axes: Sequence, schedule: GainSchedule, spin: SpinProfile):
+    def __init__(self, axes: Sequence, schedule: GainSchedule, spin: SpinProfile) -> None:
         super().__init__(axes)
         self.schedule, self.spin = schedule, spin
         self.base = self.axes[0].gains
@@ -130,7 +134,8 @@ class ScheduledLti(_FollowsSpeed, LtiLaw):
     states kept (transposed direct form II: the output moves only as the coefficients
     do). The compiled loop leaves its steps to this Python one."""
 
-    def __init__(self, specs_at, speeds, spin, *args, **kw):
+    def __init__(self, specs_at: Sequence[Sequence[LtiSpec]], speeds: Sequence[float],
+                 spin: SpinProfile, *args: object, **kw: object) -> None:
         self.speeds, self.spin = tuple(speeds), spin
         super().__init__(specs_at[0], *args, **kw)
         self._design(specs_at)
@@ -162,7 +167,7 @@ class ScheduledLti(_FollowsSpeed, LtiLaw):
                 row[S_A1], row[S_A2] = float(r[4]), float(r[5])
         self.speed = speed
 
-    def set_specs(self, specs):
+    def set_specs(self, specs: Sequence[LtiSpec]) -> None:
         """A live change of the law's own coefficients: redesigned at every point with
         the schedule's notches."""
         specs_at = [[replace(s, notch_frequencies=a.notch_frequencies) for s, a in
@@ -172,7 +177,7 @@ class ScheduledLti(_FollowsSpeed, LtiLaw):
         self.schedule_to(self.speed)
 
 
-def lti_schedule_specs(p, specs):
+def lti_schedule_specs(p: dict, specs: Sequence[LtiSpec]) -> list[list[LtiSpec]]:
     """One list of LtiSpec per scheduled speed: ``specs`` (the lti law's, per coordinate)
     with the ``lti`` notches at ``schedule.notch_frequencies`` (a row per speed of
     ``schedule.speeds``); ParameterError naming the key otherwise."""
@@ -195,7 +200,7 @@ def lti_schedule_specs(p, specs):
              for s in specs] for row in rows]
 
 
-def gain_schedule(p) -> GainSchedule | None:
+def gain_schedule(p: dict) -> GainSchedule | None:
     """The GainSchedule of a controller's ``schedule.*`` parameters, None without one;
     ParameterError naming the key for a law whose gains cannot be scheduled."""
     speeds = tuple(p.get('schedule.speeds', ()))

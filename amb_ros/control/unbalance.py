@@ -30,14 +30,21 @@ compensation is switched off and forgotten (``off``). The largest feed-forward i
 bounded by ``max_voltage`` (displacement-free: where the amplifier allows it).
 No rclpy here.
 """
+from __future__ import annotations
+
 import cmath
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from amb_ros.control.laws import Law
 
 from amb_ros.errors import ParameterError
+
+if TYPE_CHECKING:
+    from amb_ros.analysis.sensitivity import Discrete
 
 MODES = ('off', 'force_free', 'displacement_free')
 BELOW = ('freeze', 'off')
@@ -46,7 +53,7 @@ BELOW = ('freeze', 'off')
 class SpeedTable:
     """Phi(W): complex n x n matrices at increasing speeds, interpolated linearly."""
 
-    def __init__(self, speeds, matrices):
+    def __init__(self, speeds: Sequence[float], matrices: Sequence[np.ndarray]) -> None:
         self.speeds = np.asarray(speeds, dtype=float)
         self.mats = np.asarray(matrices, dtype=complex)
 
@@ -65,8 +72,9 @@ class SynchronousCompensator:
     """``step(e, phase, speed) -> (controller input, feed-forward voltages)`` for the
     radial axes (lists of 4), per the module docstring."""
 
-    def __init__(self, mode, dt, time_constant, min_speed, table, below='freeze',
-                 max_voltage=math.inf, mu_limit=None):
+    def __init__(self, mode: str, dt: float, time_constant: float, min_speed: float,
+                 table: SpeedTable, below: str = 'freeze', max_voltage: float = math.inf,
+                 mu_limit: float | None = None) -> None:
         if mode not in MODES:
             raise ParameterError('unbalance.mode', mode, ' | '.join(MODES))
         if below not in BELOW:
@@ -80,18 +88,18 @@ class SynchronousCompensator:
         self.n = table.mats.shape[1] if table is not None else 4
         self.reset()
 
-    def set_time_constant(self, tau):
+    def set_time_constant(self, tau: float) -> None:
         if not tau > 0:
             raise ParameterError('unbalance.time_constant', tau, '> 0 s')
         self.mu = self.dt / tau
         self._phi_speed = None              # the gain is in the cached Phi: recompute it
 
-    def reset(self):
+    def reset(self) -> None:
         self.C = np.zeros(self.n, dtype=complex)
         self.active = False
         self._phi_speed = None
 
-    def set_mode(self, mode):
+    def set_mode(self, mode: str) -> None:
         """Live switch: a new mode starts from zero coefficients."""
         if mode not in MODES:
             raise ParameterError('unbalance.mode', mode, ' | '.join(MODES))
@@ -99,7 +107,8 @@ class SynchronousCompensator:
             self.mode = mode
             self.reset()
 
-    def step(self, e, phase, speed):
+    def step(self, e: Sequence[float], phase: float,
+             speed: float) -> tuple[list[float], list[float]]:
         n = self.n
         if self.mode == 'off':
             return e, [0.0] * n
@@ -133,7 +142,8 @@ class CompensatedLaw(Law):
     ``sync(phase, speed)`` gives it the keyphasor of the step before ``step``;
     everything else (linear_form, set_gains, reset, ...) is the law's."""
 
-    def __init__(self, law, compensator, v_min, v_max):
+    def __init__(self, law: Law, compensator: SynchronousCompensator, v_min: float,
+                 v_max: float) -> None:
         self.law, self.comp = law, compensator
         self.v_min, self.v_max = v_min, v_max
         self.phase = self.speed = 0.0
@@ -142,23 +152,24 @@ class CompensatedLaw(Law):
     def __getattr__(self, name):
         return getattr(self.__dict__['law'], name)
 
-    def set_targets(self, targets):
+    def set_targets(self, targets: Sequence[float]) -> None:
         self.law.set_targets(targets)
 
-    def linear_form(self):
+    def linear_form(self) -> Discrete | None:
         return self.law.linear_form()
 
-    def sync(self, phase, speed):
+    def sync(self, phase: float, speed: float) -> None:
         self.phase, self.speed = phase, speed
 
-    def schedule_to(self, speed):
+    def schedule_to(self, speed: float) -> None:
         self.law.schedule_to(speed)
 
-    def reset(self):
+    def reset(self) -> None:
         self.law.reset()
         self.comp.reset()
 
-    def step(self, t, pos, vel, cur):
+    def step(self, t: float, pos: Sequence[float], vel: Sequence[float],
+             cur: Sequence[float]) -> list[float]:
         sp = self.law.setpoints
         e = [x - s for x, s in zip(pos, sp)]
         e_in, ff = self.comp.step(e, self.phase, self.speed)

@@ -8,6 +8,10 @@ needs the full state: positions and velocities from the sensors, I = (i- - i+)/2
 from the measured coil currents. u is the voltage difference of a pair, applied
 as v+ = U0 - u/2, v- = U0 + u/2 (Voronkov's circuit with u = v- - v+).
 """
+from __future__ import annotations
+
+
+from collections.abc import Sequence
 import numpy as np
 
 from amb_ros.analysis.voronkov import (axial_law_gain, c_star_closed_form, check_beta0,
@@ -31,7 +35,8 @@ def _sat(x, lim):
 class VoronkovRadialLaw(Law):
     """Both radial planes: ``step(t, pos, vel, cur) -> 8 voltages`` (xa+, xa-, ..., yb-)."""
 
-    def __init__(self, kappa, h, T, beta0, u_max=1.0, bias_voltage=0.0, scales=None):
+    def __init__(self, kappa: float, h: float, T: float, beta0: float, u_max: float = 1.0,
+                 bias_voltage: float = 0.0, scales: _Scales | None = None) -> None:
         self.beta0 = check_beta0(beta0)
         positive('u_max', u_max)
         self.params = (kappa, h, T)
@@ -41,13 +46,14 @@ class VoronkovRadialLaw(Law):
         self.sc = _Scales(**(scales or {}))
         self.saturated = False
 
-    def reset(self):
+    def reset(self) -> None:
         """Stateless: the modal law needs no reset after a restart."""
 
-    def set_beta0(self, beta0):
+    def set_beta0(self, beta0: float) -> None:
         self.beta0 = check_beta0(beta0)
 
-    def step(self, t, pos, vel, cur):
+    def step(self, t: float, pos: Sequence[float], vel: Sequence[float],
+             cur: Sequence[float]) -> list[float]:
         px, pv, pi = self.sc.per
         out = [0.0] * 8
         sat = False
@@ -68,7 +74,8 @@ class VoronkovRadialLaw(Law):
 class VoronkovAxialLaw(Law):
     """The axial analogue: ``step(t, [z], [z'], [i+, i-]) -> (v+, v-)``."""
 
-    def __init__(self, h, T, beta0, u_max=1.0, bias_voltage=0.0, scales=None):
+    def __init__(self, h: float, T: float, beta0: float, u_max: float = 1.0,
+                 bias_voltage: float = 0.0, scales: _Scales | None = None) -> None:
         self.params = (h, T)
         self.c = axial_law_gain(h, T, beta0)
         self.beta0 = float(beta0)
@@ -77,14 +84,15 @@ class VoronkovAxialLaw(Law):
         self.sc = _Scales(**(scales or {}))
         self.saturated = False
 
-    def reset(self):
+    def reset(self) -> None:
         """Stateless: the modal law needs no reset after a restart."""
 
-    def set_beta0(self, beta0):
+    def set_beta0(self, beta0: float) -> None:
         self.c = axial_law_gain(*self.params, beta0)
         self.beta0 = float(beta0)
 
-    def step(self, t, pos, vel, cur):
+    def step(self, t: float, pos: Sequence[float], vel: Sequence[float],
+             cur: Sequence[float]) -> list[float]:
         px, pv, pi = self.sc.per
         x = (pos[0] * px, vel[0] * pv, 0.5 * (cur[1] - cur[0]) * pi)
         s = self.beta0 * float(np.dot(self.c, x))

@@ -13,7 +13,10 @@ is reported (a trip, a non-finite value, a halted controller, a fault's onset) a
 the run's last step.
 Faults are covered until their onset: the stations take over a step before it.
 """
+from __future__ import annotations
+
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +25,9 @@ from amb_ros.control.lti import N_LG, LtiLaw
 from amb_ros.control.protection import N_PROTECT, N_RULES
 from amb_ros.engine import layout as ly
 from amb_ros.engine import packing as pk
+
+if TYPE_CHECKING:
+    from amb_ros.engine.core import CoreStack
 
 BLOCK = 1024                 # steps per kernel call (and per check of ``stop``)
 
@@ -32,7 +38,7 @@ def _onset(at, dt):
     return int(math.floor(at / dt)) - 1 if at >= 0 else None
 
 
-def covers(st):
+def covers(st: CoreStack) -> str | None:
     """None when the compiled step covers the stack ``st`` (a CoreStack) from its
     current step, else why not (the stations then step it)."""
     pl, se = st.plant, st.sensors
@@ -57,7 +63,7 @@ def covers(st):
     return None
 
 
-def fault_limit(st):
+def fault_limit(st: CoreStack) -> int | None:
     """The first step the compiled path must leave to the stations of the CoreStack
     ``st`` because a configured fault may act at it (None: none configured)."""
     ats = [h.at for h in (st.plant.faults.hooks if st.plant.faults else ())]
@@ -70,7 +76,7 @@ def fault_limit(st):
 class FusedLoop:
     """The compiled path of a CoreStack ``st`` (see the module)."""
 
-    def __init__(self, st):
+    def __init__(self, st: CoreStack) -> None:
         from amb_ros.engine import loop_kernel
         self.st = st
         self.kernel = loop_kernel.loop_block
@@ -103,7 +109,7 @@ class FusedLoop:
         self.modal = pk.modal(pl)
 
     # ------------------------------------------------------------------ state
-    def enter(self):
+    def enter(self) -> None:
         """The stations' state into the kernel's arrays."""
         st = self.st
         pl = st.plant
@@ -134,7 +140,7 @@ class FusedLoop:
         self.CI[ly.CI_NOISE_POS + i] = 0
         return rows
 
-    def leave(self):
+    def leave(self) -> None:
         """The kernel's arrays back into the stations."""
         if not self.active:
             return
@@ -158,7 +164,7 @@ class FusedLoop:
             pk.noise_restore(b, self.noise[i][self.CI[ly.CI_NOISE_POS + i]:])
 
     # ------------------------------------------------------------------ stepping
-    def block(self, k_stop):
+    def block(self, k_stop: int) -> bool:
         """Steps from the current one up to (not including) ``k_stop``, at most BLOCK,
         recorded. Returns True when it ran them all, False when the next step is the
         stations' (the caller leaves, steps it and may enter again)."""

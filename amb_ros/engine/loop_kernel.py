@@ -27,6 +27,8 @@ controller's trip rules (``control.protection.protect_check``; R_ACTIVE 0: none)
 GA each axis's state and constants (``analysis.cascade.ramp_next``,
 ``cascade_update``).
 """
+from __future__ import annotations
+
 import math
 
 import numpy as np
@@ -71,7 +73,8 @@ def _view(S, nm, rows, velocity):
 
 
 @compiled
-def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
+def plant_outputs(S: np.ndarray, k: int, PP: np.ndarray, c: np.ndarray, nm: int, Pb: np.ndarray,
+                  Ps: np.ndarray, row: np.ndarray) -> None:
     """PlantStation.outputs of step k into row[O_POS:O_CUR + 10]: the bearing planes, the
     shaft angle and speed, a flexible rotor's probe planes; the coil currents."""
     ns_ = S.shape[0]
@@ -91,7 +94,10 @@ def plant_outputs(S, k, PP, c, nm, Pb, Ps, row):
 
 
 @compiled
-def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G, Kd, Cd):
+def plant_advance(S: np.ndarray, V: np.ndarray, OC: np.ndarray, CI: np.ndarray, PP: np.ndarray,
+                  c: np.ndarray, q: np.ndarray, load: np.ndarray, loaded: bool, VL: np.ndarray,
+                  nm: int, Pb: np.ndarray, Pinv: np.ndarray, gv: np.ndarray, G: np.ndarray,
+                  Kd: np.ndarray, Cd: np.ndarray) -> bool:
     """PlantStation.advance without faults, the amplifiers on: the voltages V held (clipped)
     over step k = CI[CI_K] -> k + 1, the contacts counted (CI_CONTACTS, CI_LAST_CONTACT),
     the over-current counts OC. False when the step is one the station must take (the
@@ -147,8 +153,10 @@ def plant_advance(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Pinv, gv, G,
 
 
 @compiled
-def plant_block(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Ps, Pinv, gv, G, Kd, Cd,
-                row):
+def plant_block(S: np.ndarray, V: np.ndarray, OC: np.ndarray, CI: np.ndarray, PP: np.ndarray,
+                c: np.ndarray, q: np.ndarray, load: np.ndarray, loaded: bool, VL: np.ndarray,
+                nm: int, Pb: np.ndarray, Ps: np.ndarray, Pinv: np.ndarray, gv: np.ndarray,
+                G: np.ndarray, Kd: np.ndarray, Cd: np.ndarray, row: np.ndarray) -> bool:
     """``plant_advance`` and, when it went through, ``plant_outputs`` of the new step into
     ``row``: the plant station's compiled step (engine.station_kernels). False, with S,
     OC and CI as they were, when the step is the station's."""
@@ -162,7 +170,8 @@ def plant_block(S, V, OC, CI, PP, c, q, load, loaded, VL, nm, Pb, Ps, Pinv, gv, 
 
 
 @compiled
-def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
+def sense(row: np.ndarray, t: float, PP: np.ndarray, BP: np.ndarray, NP: np.ndarray,
+          NC: np.ndarray, CI: np.ndarray, KP: np.ndarray, nm: int) -> None:
     """SensorStation.measure of the state and coil currents in ``row`` (plant_outputs) at
     time t: the probes' truth (a flexible rotor's own probe planes), the planes, the
     banks with the noise rows NP[CI[CI_NOISE_POS]], NC[CI[CI_NOISE_CUR]] (the counters
@@ -197,7 +206,8 @@ def sense(row, t, PP, BP, NP, NC, CI, KP, nm):
 
 
 @compiled
-def sense_in(IN, n, row, t, PP, BP, NP, NC, CI, KP, nm):
+def sense_in(IN: np.ndarray, n: int, row: np.ndarray, t: float, PP: np.ndarray, BP: np.ndarray,
+             NP: np.ndarray, NC: np.ndarray, CI: np.ndarray, KP: np.ndarray, nm: int) -> None:
     """``sense`` of the state topic's n positions, n velocities and the ten coil currents
     in ``IN`` (one array: the sensor station's compiled step, engine.station_kernels)."""
     for j in range(n):
@@ -209,7 +219,9 @@ def sense_in(IN, n, row, t, PP, BP, NP, NC, CI, KP, nm):
 
 
 @compiled
-def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
+def control(ci: int, row: np.ndarray, t: float, CTL: np.ndarray, PR: np.ndarray, RULES: np.ndarray,
+            AX: np.ndarray, GA: np.ndarray, LAW: np.ndarray, LG: np.ndarray, SOS: np.ndarray,
+            FO: np.ndarray, LS: np.ndarray, CI: np.ndarray) -> bool:
     """ControllerStation.step of controller ci (0 the axial, 1 the radial) at time t from
     the measured positions in ``row``: the trip rules, the law, the voltages into row's
     O_VOLT block and the saturated steps (CI[CI_SATURATED + ci]) counted. False when the step is
@@ -247,7 +259,10 @@ def control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
 
 
 @compiled
-def control_step(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
+def control_step(ci: int, row: np.ndarray, t: float, CTL: np.ndarray, PR: np.ndarray,
+                 RULES: np.ndarray, AX: np.ndarray, GA: np.ndarray, LAW: np.ndarray,
+                 LG: np.ndarray, SOS: np.ndarray, FO: np.ndarray, LS: np.ndarray,
+                 CI: np.ndarray) -> bool:
     """``control``: a controller station's compiled step (engine.station_kernels). False,
     with every array as it was, when the step is the station's."""
     PR0, AX0, LS0, CI0 = PR.copy(), AX.copy(), LS.copy(), CI.copy()
@@ -258,9 +273,13 @@ def control_step(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
 
 
 @compiled
-def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
-               PP, c, q, load, loaded, VL, BP, NP, NC, RULES, GA, CTL,
-               LAW, LG, SOS, FO, LS, nm, Pb, Ps, Pinv, gv, G, Kd, Cd):
+def loop_block(n: int, S: np.ndarray, V: np.ndarray, OC: np.ndarray, CI: np.ndarray,
+               KP: np.ndarray, PR: np.ndarray, AX: np.ndarray, OUT: np.ndarray, PP: np.ndarray,
+               c: np.ndarray, q: np.ndarray, load: np.ndarray, loaded: bool, VL: np.ndarray,
+               BP: np.ndarray, NP: np.ndarray, NC: np.ndarray, RULES: np.ndarray, GA: np.ndarray,
+               CTL: np.ndarray, LAW: np.ndarray, LG: np.ndarray, SOS: np.ndarray, FO: np.ndarray,
+               LS: np.ndarray, nm: int, Pb: np.ndarray, Ps: np.ndarray, Pinv: np.ndarray,
+               gv: np.ndarray, G: np.ndarray, Kd: np.ndarray, Cd: np.ndarray) -> tuple[int, int]:
     """Up to ``n`` steps from step CI[CI_K]; returns (steps done, DONE or STOPPED).
 
     PP, VL, BP: the plant's and probes' constants, the amplifiers' limits and the banks'
@@ -299,7 +318,7 @@ def loop_block(n, S, V, OC, CI, KP, PR, AX, OUT,
     return n, DONE
 
 
-def cache_ready():
+def cache_ready() -> bool:
     """False when ``loop_block`` or one of the stations' steps (``plant_block``,
     ``sense_in``, ``control_step``) has no up-to-date entry in numba's disk cache yet
     (its first call then compiles it: about a minute on a small machine, once). Asked as
@@ -318,7 +337,7 @@ def cache_ready():
     return True
 
 
-def columns(n_joints):
+def columns(n_joints: int) -> dict:
     """{topic key: (position, velocity, effort)} column spans of an OUT row, each
     (start, end) or None, as ``engine.core.CoreStack`` records them; ``n_joints``: the
     state topic's joints."""

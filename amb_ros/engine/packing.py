@@ -3,6 +3,10 @@ for the core engine's compiled step (``engine.fused``) and the loop nodes' compi
 stations (``engine.station_kernels``). The layouts are ``loop_kernel``'s (its module
 docstring); every ``*_row`` here has its ``*_restore``.
 """
+from __future__ import annotations
+
+
+from typing import TYPE_CHECKING
 import numpy as np
 
 from amb_ros.analysis.cascade import A_LAW_SATURATED
@@ -14,9 +18,15 @@ from amb_ros.model.flexible import FlexiblePlant
 from amb_ros.model.plant import NonlinearPlant
 from amb_ros.model.sensors import N_EFFECTS, NOISE_BLOCK, SensorModel
 
+if TYPE_CHECKING:
+    from amb_ros.control.laws import Law
+    from amb_ros.control.protection import Protection
+    from amb_ros.engine.plant_station import PlantStation
+    from amb_ros.model.sensors import ChannelBank, Keyphasor
+
 
 # ---------------------------------------------------------------------- what is covered
-def plant_covered(pl):
+def plant_covered(pl: PlantStation) -> bool:
     """Whether the compiled step covers the PlantStation ``pl``'s model: the rigid or
     the flexible rotor on its compiled kernel, without the contact model or an open
     coil (its faults and trips are the caller's to judge)."""
@@ -26,14 +36,14 @@ def plant_covered(pl):
         m.kernels is not None and m.contact is None and not m.open_coils
 
 
-def banks_covered(sm):
+def banks_covered(sm: object) -> bool:
     """Whether the compiled step covers the probes of the SensorModel ``sm``: none with
     bandwidth or delay."""
     return type(sm) is SensorModel and all(b.ideal or not (b.fx.bandwidth or b.fx.delay)
                                            for b in (sm.pos, sm.vel, sm.cur))
 
 
-def law_covered(law):
+def law_covered(law: Law) -> bool:
     """Whether the compiled step covers the law: the cascade (PID, three-loop) on its own
     axes, or an lti law with a filter per axis."""
     return type(law) is LtiLaw and len(law.filters) == law.n or \
@@ -41,7 +51,8 @@ def law_covered(law):
 
 
 # ---------------------------------------------------------------------- constants
-def constants(dt, dt_ns, pl=None, sm=None):
+def constants(dt: float, dt_ns: int, pl: PlantStation | None = None,
+              sm: SensorModel | None = None) -> np.ndarray:
     """PP (loop_block's docstring): the plant's part from the PlantStation ``pl`` and the
     probes' interpolation from the SensorModel ``sm``, each left 0 when not given."""
     PP = np.zeros(ly.N_PP)
@@ -61,14 +72,14 @@ def constants(dt, dt_ns, pl=None, sm=None):
     return PP
 
 
-def voltage_limits(pl):
+def voltage_limits(pl: PlantStation) -> np.ndarray:
     """VL (2, 10): the amplifiers' lowest and highest voltages."""
     VL = np.zeros((2, 10))
     VL[ly.VL_LO], VL[ly.VL_HI] = pl.model.v_lo, pl.model.v_hi
     return VL
 
 
-def modal(pl):
+def modal(pl: PlantStation) -> tuple:
     """(nm, Pb, Ps, Pinv, gv, G, Kd, Cd) of a flexible rotor (FlexiblePlant.modal_args and
     .flat: model.modal's flat rows),
     or the rigid rotor's placeholders (nm = 0)."""
@@ -80,43 +91,43 @@ def modal(pl):
     return (0, z, z, np.zeros(4), np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1))
 
 
-def bank_effects(sm):
+def bank_effects(sm: SensorModel) -> np.ndarray:
     """BP (3, N_EFFECTS): the position, velocity and current banks' effects (``F``)."""
     BP = np.zeros((3, N_EFFECTS))
     BP[ly.B_POS], BP[ly.B_VEL], BP[ly.B_CUR] = sm.pos.F, sm.vel.F, sm.cur.F
     return BP
 
 
-def rules_row(pr):
+def rules_row(pr: Protection) -> np.ndarray:
     """A RULES row of a Protection (its ``R``)."""
     return np.array(pr.R)
 
 
 # ---------------------------------------------------------------------- state
-def protect_row(pr):
+def protect_row(pr: Protection) -> np.ndarray:
     """A PR row of a Protection's state (its ``P``)."""
     return np.array(pr.P)
 
 
-def protect_restore(pr, P):
+def protect_restore(pr: Protection, P: np.ndarray) -> None:
     pr.P[:] = P.tolist()
 
 
-def keyphasor_row(kp):
+def keyphasor_row(kp: Keyphasor) -> np.ndarray:
     """KP: a Keyphasor's state row."""
     return np.array(kp.K)
 
 
-def keyphasor_restore(kp, KP):
+def keyphasor_restore(kp: Keyphasor, KP: np.ndarray) -> None:
     kp.K[:] = KP.tolist()
 
 
-def noise_rows(b):
+def noise_rows(b: ChannelBank) -> np.ndarray:
     """A bank's noise rows still to hand out, in the order it hands them out."""
     return np.array(b.noise[::-1], dtype=float).reshape(-1, b.n)
 
 
-def noise_more(b, rows, n):
+def noise_more(b: ChannelBank, rows: np.ndarray, n: int) -> np.ndarray:
     """``rows`` grown to at least n rows, drawn as the bank draws them (None: a bank
     without noise, which needs a row of zeros)."""
     if b.ideal or not b.fx.noise:
@@ -126,12 +137,12 @@ def noise_more(b, rows, n):
     return rows
 
 
-def noise_restore(b, rows):
+def noise_restore(b: ChannelBank, rows: np.ndarray) -> None:
     if not b.ideal and b.fx.noise:
         b.noise = rows[::-1].tolist()
 
 
-def lti_arrays(law, n_sections):
+def lti_arrays(law: LtiLaw, n_sections: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(LG, SOS, FO) of an LtiLaw (its rows), its sections padded to ``n_sections``."""
     SOS = np.zeros((n_sections, N_SOS))
     SOS[:len(law.SOS)] = law.SOS
@@ -140,32 +151,33 @@ def lti_arrays(law, n_sections):
     return np.array(law.LG), SOS, FO
 
 
-def lti_sections(law):
+def lti_sections(law: Law) -> int:
     """The second-order sections of a law (0 for a cascade)."""
     return len(law.SOS) if type(law) is LtiLaw else 0
 
 
-def lti_state(law, n_sections):
+def lti_state(law: LtiLaw, n_sections: int) -> np.ndarray:
     """The sections' states of an LtiLaw (LS), padded to ``n_sections``."""
     LS = np.zeros((n_sections, 2))
     LS[:len(law.LS)] = law.LS
     return LS
 
 
-def lti_restore(law, LS):
+def lti_restore(law: LtiLaw, LS: np.ndarray) -> None:
     """LS back into the LtiLaw's states (the lists its filters share)."""
     for row, new in zip(law.LS, LS.tolist()):
         row[0], row[1] = new
 
 
-def law_axes(law, a0):
+def law_axes(law: Law, a0: int) -> list[tuple[int, object]]:
     """(axis row, the CascadeAxis or an LtiLaw's SetpointRamp) of a law whose first axis
     is row a0."""
     items = law.ramps if type(law) is LtiLaw else law.axes
     return [(a0 + j, x) for j, x in enumerate(items)]
 
 
-def law_enter(law, a0, ci, AX, GA, LS, n_sections):
+def law_enter(law: Law, a0: int, ci: int, AX: np.ndarray, GA: np.ndarray, LS: np.ndarray,
+              n_sections: int) -> None:
     """A law's state and gains into AX, GA (its rows from a0) and LS[ci]: each axis's
     (a CascadeAxis's or an lti law's SetpointRamp's) rows ``A``, ``G`` as they are."""
     for a, ax in law_axes(law, a0):
@@ -175,7 +187,7 @@ def law_enter(law, a0, ci, AX, GA, LS, n_sections):
         AX[a0, A_LAW_SATURATED] = float(law.saturated)
 
 
-def law_restore(law, a0, ci, AX, LS):
+def law_restore(law: Law, a0: int, ci: int, AX: np.ndarray, LS: np.ndarray) -> None:
     """AX (its rows from a0) and LS[ci] back into the law."""
     for a, ax in law_axes(law, a0):
         ax.A[:] = AX[a].tolist()

@@ -5,11 +5,22 @@ At step k (time t_k = t0 + k dt) the plant's state s_k is measured by the sensor
 each law turns the measurements into coil voltages v_k, and the plant integrates
 to s_k+1 with v_k held. The node graph runs exactly this order in lockstep.
 """
+from __future__ import annotations
+
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 import numpy as np
 
+if TYPE_CHECKING:
+    from amb_ros.control.laws import Law
+    from amb_ros.model.interface import Plant
+    from amb_ros.model.sensors import Keyphasor, SensorModel
 
-def run_loop(plant, sensors, axial_law, radial_law, s0, dt, steps, substeps=1, t0=0.0,
-             theta_index=None, keyphasor=None):
+
+def run_loop(plant: Plant, sensors: SensorModel, axial_law: Law, radial_law: Law,
+             s0: Sequence[float], dt: float, steps: int, substeps: int = 1, t0: float = 0.0,
+             theta_index: int | None = None, keyphasor: Keyphasor | None = None) -> dict:
     """Returns a dict of arrays: t (steps+1), positions/velocities (steps+1, 5),
     currents (steps+1, 10), measured (steps+1, 5), voltages (steps, 10) as applied
     by the amplifier, contact (steps, 3), theta (steps+1). ``keyphasor``

@@ -12,6 +12,11 @@ steps) is kept up to date at every step; the rest (the laws' integrators, the tr
 rules' counters, the keyphasor's marks, the noise not yet used) is the kernel's
 while it steps and the objects' again once it has left.
 """
+from __future__ import annotations
+
+
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 import numpy as np
 
 from amb_ros.analysis.cascade import N_CONST, N_STATE
@@ -22,8 +27,14 @@ from amb_ros.engine import loop_kernel as lk
 from amb_ros.engine import packing as pk
 from amb_ros.model.flexible import FlexiblePlant
 
+if TYPE_CHECKING:
+    from amb_ros.engine.controller_station import ControllerStation
+    from amb_ros.engine.plant_station import PlantStation
+    from amb_ros.engine.sensor_station import SensorStation
 
-def new_kernel(st, key, covered, make):
+
+def new_kernel(st: object, key: object, covered: Callable[[object], bool],
+               make: Callable[[object], object]) -> object | None:
     """The station ``st``'s new kernel (``make(st)``) when ``covered(key)`` holds for what
     it steps (``key``: its model or its law), else None; asked once per key (a key
     found not covered is kept as ``st._uncovered``)."""
@@ -40,7 +51,7 @@ class PlantKernel:
     """The compiled step of a PlantStation ``st`` whose model ``plant_covered`` says it
     covers (no faults, the amplifiers on: the station asks before each step)."""
 
-    def __init__(self, st):
+    def __init__(self, st: PlantStation) -> None:
         self.model = st.model
         self.overcurrent = st.overcurrent
         self.PP = pk.constants(st.dt, int(round(st.dt * 1e9)), st)
@@ -56,14 +67,14 @@ class PlantKernel:
         self._s = None                         # the state last handed to the station
         self.entered = False
 
-    def warm(self):
+    def warm(self) -> None:
         """One throw-away call: the kernel compiled or loaded from numba's cache now, not
         inside the first steps of a run."""
         c, q, load, loaded = self.model._kernel_args()
         lk.plant_block(self.S.copy(), self.V.copy(), self.OC.copy(), self.CI.copy(), self.PP,
                        c, q, load, loaded, self.VL, *self.modal, self.row.copy())
 
-    def enter(self, st):
+    def enter(self, st: PlantStation) -> None:
         self.S[:] = st.s
         oc = self.overcurrent
         self.OC[:] = oc.count if oc is not None else 0.0
@@ -71,13 +82,13 @@ class PlantKernel:
         self._s = st.s
         self.entered = True
 
-    def leave(self, st):
+    def leave(self, st: PlantStation) -> None:
         """The over-current counts back into the station's OverCurrent."""
         if self.entered and self.overcurrent is not None:
             self.overcurrent.count = self.OC.tolist()
         self.entered = False
 
-    def step(self, st):
+    def step(self, st: PlantStation) -> bool:
         """Step k -> k + 1 with the station's voltages; False when it is the station's
         (nothing changed)."""
         if not self.entered or st.s is not self._s:
@@ -102,7 +113,7 @@ class SensorKernel:
     """The compiled measurement of a SensorStation ``st`` whose probes ``banks_covered``
     says it covers (its faults stay the station's, applied after)."""
 
-    def __init__(self, st):
+    def __init__(self, st: SensorStation) -> None:
         sm = self.model = st.model
         self.keyphasor = st.keyphasor
         self.PP = pk.constants(0.0, 0, sm=sm)    # sense reads only the probes' part
@@ -113,18 +124,18 @@ class SensorKernel:
         self.n_in, self.IN = 0, None               # the inputs' length, and their array
         self.entered = False
 
-    def warm(self):
+    def warm(self) -> None:
         """One throw-away call (see PlantKernel.warm)."""
         lk.sense_in(np.zeros(22), 6, self.row.copy(), 0.0, self.PP, self.BP, np.zeros((1, 5)),
                     np.zeros((1, 10)), self.CI.copy(), np.zeros(9), self.nm)
 
-    def enter(self):
+    def enter(self) -> None:
         self.KP = pk.keyphasor_row(self.keyphasor)
         self.NP, self.NC = pk.noise_rows(self.model.pos), pk.noise_rows(self.model.cur)
         self.CI[ly.CI_NOISE_POS] = self.CI[ly.CI_NOISE_CUR] = 0
         self.entered = True
 
-    def leave(self):
+    def leave(self) -> None:
         """The keyphasor's marks and the unused noise back into their objects."""
         if self.entered:
             pk.keyphasor_restore(self.keyphasor, self.KP)
@@ -132,7 +143,9 @@ class SensorKernel:
             pk.noise_restore(self.model.cur, self.NC[self.CI[ly.CI_NOISE_CUR]:])
         self.entered = False
 
-    def measure(self, t, p, v, cur):
+    def measure(self, t: float, p: Sequence[float], v: Sequence[float],
+                cur: Sequence[float]
+               ) -> tuple[list[float], list[float], list[float], tuple[float, float]]:
         """(position, velocity, current, keyphasor) at time t [s] from the state topic's
         ``p``, ``v`` and the coil currents ``cur`` (SensorStation.measure's)."""
         if not self.entered:
@@ -159,7 +172,7 @@ class ControllerKernel:
     """The compiled step of a ControllerStation ``st`` whose law ``law_covered`` says it
     covers (halted, tripped, injecting or keyed steps are the station's: it asks)."""
 
-    def __init__(self, st):
+    def __init__(self, st: ControllerStation) -> None:
         self.law, self.protect = st.law, st.protect
         self.ci, self.a0 = (0, 0) if st.axial else (1, 1)
         self.n = 2 if st.axial else 8
@@ -185,7 +198,7 @@ class ControllerKernel:
         self.row = np.zeros(ly.N_OUT)
         self.entered = False
 
-    def warm(self, st):
+    def warm(self, st: ControllerStation) -> None:
         """One throw-away call (see PlantKernel.warm) on the station's state packed."""
         self.enter(st)
         self.entered = False
@@ -193,14 +206,14 @@ class ControllerKernel:
                         self.AX.copy(), self.GA.copy(), self.LAW, self.LG, self.SOS, self.FO,
                         self.LS.copy(), self.CI.copy())
 
-    def enter(self, st):
+    def enter(self, st: ControllerStation) -> None:
         if self.protect is not None:
             self.PR[self.ci] = pk.protect_row(self.protect)
         pk.law_enter(self.law, self.a0, self.ci, self.AX, self.GA, self.LS, self.n_sec)
         self.CI[ly.CI_SATURATED + self.ci] = st.saturated_steps
         self.entered = True
 
-    def leave(self):
+    def leave(self) -> None:
         """The law's and the trip rules' state back into their objects."""
         if self.entered:
             if self.protect is not None:
@@ -208,7 +221,8 @@ class ControllerKernel:
             pk.law_restore(self.law, self.a0, self.ci, self.AX, self.LS)
         self.entered = False
 
-    def step(self, st, t, positions):
+    def step(self, st: ControllerStation, t: float,
+             positions: Sequence[float]) -> list[float] | None:
         """The voltages at time t [s] from the measured ``positions`` (five axes), or None
         when the step is the station's (nothing changed)."""
         if not self.entered:

@@ -6,11 +6,18 @@ past fires it at the next step. Plant faults act on the machine (amplifiers,
 supply, forces); sensor faults on what the probes report. Pure Python: the nodes
 (plant, sensors) call these once per step.
 """
+from __future__ import annotations
+
 import math
 import random
 from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from amb_ros.model.channels import AXES, COILS
+
+if TYPE_CHECKING:
+    from amb_ros.model.interface import Plant
 
 SHOCK_SHAPES = ('half_sine', 'rectangular')
 SHOCK_PLANES = ('both', 'a', 'b')
@@ -29,7 +36,7 @@ def _coils(name):
     return (2 * j, 2 * j + 1)
 
 
-def coil_choices():
+def coil_choices() -> tuple[str, ...]:
     return ('all',) + tuple(AXES) + tuple(COILS)
 
 
@@ -71,7 +78,7 @@ class Shock:
     plane: str
     axes_angle: float
 
-    def load(self, t):
+    def load(self, t: float) -> tuple[float, float, float, float, float] | None:
         """The force on (z, xa, ya, xb, yb) [N] at t, or None outside the pulse."""
         at, T = self.at, self.duration
         if not at <= t < at + T:
@@ -85,7 +92,8 @@ class Shock:
         fx, fy = F * math.cos(d), F * math.sin(d)
         return (0.0, wa * fx, wa * fy, wb * fx, wb * fy)
 
-    def apply(self, t, plant, v, fire):
+    def apply(self, t: float, plant: Plant, v: list[float],
+              fire: Callable[[tuple, float, str], None]) -> list[float]:
         f = self.load(t)
         if f is not None:
             plant.load = f
@@ -93,7 +101,7 @@ class Shock:
                 self.force, self.shape, self.duration, self.direction_deg, self.plane))
         return v
 
-    def keep(self, old):
+    def keep(self, old: Shock) -> None:
         pass
 
 
@@ -106,7 +114,8 @@ class BladeLoss:
     phase: float
     done: bool = False
 
-    def apply(self, t, plant, v, fire):
+    def apply(self, t: float, plant: Plant, v: list[float],
+              fire: Callable[[tuple, float, str], None]) -> list[float]:
         if not self.done and t >= self.at:
             self.done = True
             plant.add_unbalance(self.eccentricity, self.phase)
@@ -114,7 +123,7 @@ class BladeLoss:
                  % (self.eccentricity, self.phase))
         return v
 
-    def keep(self, old):
+    def keep(self, old: BladeLoss) -> None:
         """A rebuilt blade loss of the same onset is not added twice."""
         self.done = old.done and old.at == self.at
 
@@ -127,7 +136,8 @@ class SupplySag:
     duration: float
     fraction: float
 
-    def apply(self, t, plant, v, fire):
+    def apply(self, t: float, plant: Plant, v: list[float],
+              fire: Callable[[tuple, float, str], None]) -> list[float]:
         if self.at <= t < self.at + self.duration:
             f = self.fraction
             v = [min(max(x, f * lo), f * hi) for x, lo, hi in zip(v, plant.v_lo, plant.v_hi)]
@@ -135,7 +145,7 @@ class SupplySag:
                 f, self.duration))
         return v
 
-    def keep(self, old):
+    def keep(self, old: SupplySag) -> None:
         pass
 
 
@@ -149,7 +159,8 @@ class AmplifierFault:
     coils: str
     voltage: float = 0.0
 
-    def apply(self, t, plant, v, fire):
+    def apply(self, t: float, plant: Plant, v: list[float],
+              fire: Callable[[tuple, float, str], None]) -> list[float]:
         if t < self.at:
             return v
         fire(('amplifier', self.at), t, 'amplifier %s on %s' % (self.kind, self.coils))
@@ -163,7 +174,7 @@ class AmplifierFault:
             v[j] = u
         return v
 
-    def keep(self, old):
+    def keep(self, old: AmplifierFault) -> None:
         pass
 
 
@@ -171,11 +182,11 @@ class PlantFaults(_Firings):
     """The plant's faults of one parameter set, as hooks the plant runs in order before
     each step (``apply``); the plant names no fault."""
 
-    def __init__(self, hooks):
+    def __init__(self, hooks: Sequence) -> None:
         super().__init__()
         self.hooks = list(hooks)
 
-    def apply(self, t, plant, v):
+    def apply(self, t: float, plant: Plant, v: Sequence[float]) -> list[float]:
         """The coil voltages the amplifiers deliver at t [V] (v within their limits),
         with the plant's load and open coils set for this step."""
         plant.load = (0.0,) * 5
@@ -184,7 +195,7 @@ class PlantFaults(_Firings):
             v = h.apply(t, plant, v, self._fire)
         return v
 
-    def keep(self, old):
+    def keep(self, old: PlantFaults | None) -> None:
         """The firings of ``old`` (the faults before a live change), and the state of
         each of its hooks of the same kind."""
         super().keep(old)
@@ -224,7 +235,8 @@ class SensorFaults(_Firings):
     current sensor (``current_sensor``) report, each None when not configured; the
     noise of a noisy one is seeded by ``seed``."""
 
-    def __init__(self, probe=None, current_sensor=None, seed=0):
+    def __init__(self, probe: ProbeFault | None = None,
+                 current_sensor: CurrentSensorFault | None = None, seed: int = 0) -> None:
         super().__init__()
         self.probe, self.cur_fault = probe, current_sensor
         self.pos_axis = AXES.index(probe.axis) if probe else None
@@ -236,7 +248,7 @@ class SensorFaults(_Firings):
     def _active(f, t):
         return f is not None and t >= f.at and (f.duration <= 0 or t < f.at + f.duration)
 
-    def position(self, t, pos):
+    def position(self, t: float, pos: Sequence[float]) -> Sequence[float]:
         f = self.probe
         if not self._active(f, t):
             self.held_pos = None
@@ -257,7 +269,7 @@ class SensorFaults(_Firings):
                 pos[j] = f.full_scale
         return pos
 
-    def current(self, t, cur):
+    def current(self, t: float, cur: Sequence[float]) -> Sequence[float]:
         f = self.cur_fault
         if not self._active(f, t):
             self.held_cur = None

@@ -17,13 +17,16 @@ motion is the rigid one. ``FlexiblePlant`` has the interface of ``NonlinearPlant
 positions and velocities at the bearing planes, and ``probe_positions`` at the probe
 nodes (the sensors read those: non-collocation comes from the model).
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from amb_ros.model.modal import modal_at, modal_derivative, modal_planes, modal_project
-from amb_ros.model.plant import _NO_CONTACT, NonlinearPlant
+from amb_ros.model.plant import _NO_CONTACT, NonlinearPlant, PlantParams
 from amb_ros.model.rigid import coil_currents
 
 
@@ -39,7 +42,7 @@ class FlexibleRotor:
     n_rigid: int = 2
 
     @property
-    def n(self):
+    def n(self) -> int:
         return len(self.omega)
 
 
@@ -47,7 +50,7 @@ class FlexiblePlant(NonlinearPlant):
     """``NonlinearPlant`` on the reduced flexible rotor (module docstring)."""
     probe_planes = True                # the probes read their own nodes of the shaft
 
-    def __init__(self, p, fe):
+    def __init__(self, p: PlantParams, fe: FlexibleRotor) -> None:
         super().__init__(p)
         self.fe = fe
         n = fe.n
@@ -85,16 +88,16 @@ class FlexiblePlant(NonlinearPlant):
         modal_at(s, self._lists[rows], self.nm, velocity, out, 0)
         return out
 
-    def positions(self, s):
+    def positions(self, s: Sequence[float]) -> list[float]:
         return self._at('Pb', s, False)
 
-    def velocities(self, s):
+    def velocities(self, s: Sequence[float]) -> list[float]:
         return self._at('Pb', s, True)
 
-    def probe_positions(self, s):
+    def probe_positions(self, s: Sequence[float]) -> list[float]:
         return self._at('Ps', s, False)
 
-    def probe_velocities(self, s):
+    def probe_velocities(self, s: Sequence[float]) -> list[float]:
         return self._at('Ps', s, True)
 
     def _rigid(self, xa, xb):
@@ -103,7 +106,9 @@ class FlexiblePlant(NonlinearPlant):
         q[:self.fe.n_rigid] = self.Pb_rigid_inv @ np.array([xa, xb])
         return q
 
-    def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, currents=None, theta=0.0):
+    def state(self, positions: Sequence[float] = (0.0,) * 5,
+              velocities: Sequence[float] = (0.0,) * 5, currents: Sequence[float] | None = None,
+              theta: float = 0.0) -> list[float]:
         """A state from bearing-plane positions, velocities (the shaft straight) and
         coil currents (default: bias currents)."""
         if currents is None:
@@ -118,7 +123,7 @@ class FlexiblePlant(NonlinearPlant):
                               self._rigid(vxa, vxb), self._rigid(vya, vyb), psi, [theta]])
         return [float(v) for v in out]
 
-    def currents(self, s):
+    def currents(self, s: Sequence[float]) -> list[float]:
         out = [0.0] * 10
         coil_currents(s, self.positions(s), self.ipsi.start, self._rows()[0], out, 0)
         return out
@@ -129,7 +134,8 @@ class FlexiblePlant(NonlinearPlant):
                                                          s[self.ipsi]] + [float(s[-1])]
 
     # ------------------------------------------------------------ dynamics
-    def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
+    def derivative(self, s: Sequence[float], v: Sequence[float], om: float, dom: float,
+                   cos: Callable = math.cos, sin: Callable = math.sin) -> list[float]:
         """ds/dt (``modal.modal_derivative``, with the backup bearing's contact forces of
         the contact model at the magnet planes' motion). ``cos``, ``sin``: the plants'
         common RK4 passes them (the rigid rotor's batch takes numpy's); one trajectory
@@ -154,7 +160,7 @@ class FlexiblePlant(NonlinearPlant):
             self._rows_py = tuple(a.tolist() for a in self.modal_args())
         return self._rows_py
 
-    def modal_args(self):
+    def modal_args(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(Pb, gvec, G, diag K, diag C): the modal matrices as model.modal takes them
         (Pb and G flat, row by row; made once)."""
         if self._fargs is None:
@@ -196,7 +202,8 @@ class FlexiblePlant(NonlinearPlant):
             s[self.ipsi.start + j] = 0.0
         return self._touching(s, c0, c1, c2)
 
-    def step_batch(self, S, t, V, dt, substeps=1):
+    def step_batch(self, S: np.ndarray, t: float, V: np.ndarray, dt: float,
+                   substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
         S = np.asarray(S, float)
         V = np.broadcast_to(np.asarray(V, float), (S.shape[0], 10))
         out, contact = [], []
@@ -207,12 +214,13 @@ class FlexiblePlant(NonlinearPlant):
         return np.array(out), np.array(contact, dtype=bool)
 
     # ------------------------------------------------------------ linear analysis
-    def accelerations(self, s, v):
+    def accelerations(self, s: Sequence[float], v: Sequence[float]) -> np.ndarray:
         """Every second derivative of the positions (axial and modal) at rest, spin 0."""
         d = self.derivative(s, v, 0.0, 0.0)
         return np.concatenate([[d[self.ivz]], d[self.ivx], d[self.ivy]])
 
-    def operating_point(self, setpoints, bias_voltages):
+    def operating_point(self, setpoints: Sequence[float],
+                        bias_voltages: Sequence[float]) -> tuple[list[float], list[float]]:
         """(state, voltages): levitated with the probes at ``setpoints`` (z, xa, ya, xb,
         yb), the shaft bent by its weight as it is, each pair at its bias voltage +/- the
         difference that carries the load (steady currents v/R)."""
@@ -254,13 +262,13 @@ class FlexiblePlant(NonlinearPlant):
                              'load?)' % ([float('%.4g' % x) for x in setpoints], acc))
         return [float(x) for x in s], v
 
-    def fd_scale(self, s0):
+    def fd_scale(self, s0: Sequence[float]) -> np.ndarray:
         """Finite-difference steps per state (without theta) for the step map."""
         n = self.nm
         return np.array([1e-9] * (1 + 2 * n) + [1e-7] * (1 + 2 * n) +
                         [max(abs(x), 1e-6) * 1e-6 for x in s0[self.ipsi]])
 
-    def loop_states(self, axial):
+    def loop_states(self, axial: bool) -> list[int]:
         n = self.nm
         if axial:
             return [0, self.ivz, self.ipsi.start, self.ipsi.start + 1]
@@ -268,12 +276,15 @@ class FlexiblePlant(NonlinearPlant):
                 + list(range(self.ipsi.start + 2, self.ipsi.stop)))
 
     @staticmethod
-    def probe_setpoints(setpoints, sensor_interp=None):
+    def probe_setpoints(setpoints: Sequence[float],
+                        sensor_interp: tuple[float, float] | None = None) -> np.ndarray:
         """The setpoints as they are: this plant's own probe planes read them (the
         rigid plant's ``sensor_interp`` does not apply)."""
         return np.asarray(setpoints, dtype=float)
 
-    def probe_rows(self, sensor_interp=None):
+    def probe_rows(self,
+                   sensor_interp: tuple[float, float] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
         """(Cp, Cv): the probe positions and velocities (z, xa, ya, xb, yb) as linear maps
         of the state without theta (at this plant's own probe planes)."""
         N = self.n_states - 1
@@ -287,6 +298,6 @@ class FlexiblePlant(NonlinearPlant):
         return Cp, Cv
 
 
-def make_plant(p):
+def make_plant(p: PlantParams) -> NonlinearPlant:
     """The plant of PlantParams ``p``: flexible when ``p.flexible`` is given."""
     return FlexiblePlant(p, p.flexible) if p.flexible is not None else NonlinearPlant(p)

@@ -13,6 +13,8 @@ stateful ``touchdown.ContactState``) stays in Python: a plant with
 their own Python code. Importing this module imports numba (about half a second):
 the plants import it only when they are built with ``kernel: compiled``.
 """
+from __future__ import annotations
+
 import math
 
 import numpy as np
@@ -38,7 +40,8 @@ def _rigid_stage(x, v, om, dom, c, q, load, loaded, con, d):
 
 
 @compiled
-def rigid_rk4(s, v, h, w, c, q, load, loaded):
+def rigid_rk4(s: np.ndarray, v: np.ndarray, h: float, w: np.ndarray, c: np.ndarray, q: np.ndarray,
+              load: np.ndarray, loaded: bool) -> np.ndarray:
     """One RK4 sub-step of length h (NonlinearPlant._rk4) without the contact model;
     w = (om, dom) at t0, t0 + h/2 and t0 + h."""
     n = s.shape[0]
@@ -60,7 +63,9 @@ def rigid_rk4(s, v, h, w, c, q, load, loaded):
 
 
 @compiled
-def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
+def flexible_rk4(s: np.ndarray, v: np.ndarray, h: float, w: np.ndarray, c: np.ndarray,
+                 q: np.ndarray, load: np.ndarray, loaded: bool, Pb: np.ndarray, gv: np.ndarray,
+                 G: np.ndarray, Kd: np.ndarray, Cd: np.ndarray, nm: int) -> np.ndarray:
     """One RK4 sub-step of the flexible plant (FlexiblePlant.step's)."""
     n = s.shape[0]
     pv, con = np.empty(10), np.zeros(4)
@@ -78,7 +83,7 @@ def flexible_rk4(s, v, h, w, c, q, load, loaded, Pb, gv, G, Kd, Cd, nm):
 
 
 @compiled
-def flexible_at(s, rows, nm, velocity):
+def flexible_at(s: np.ndarray, rows: np.ndarray, nm: int, velocity: bool) -> np.ndarray:
     """model.modal.modal_at as a new array: (z, xa, ya, xb, yb) at the planes of ``rows``
     (Pb or Ps), displacements or velocities."""
     out = np.empty(5)
@@ -87,7 +92,8 @@ def flexible_at(s, rows, nm, velocity):
 
 
 @compiled
-def flexible_project(s, nm, Pb, Pinv, c_a, c_r, e, clamp):
+def flexible_project(s: np.ndarray, nm: int, Pb: np.ndarray, Pinv: np.ndarray, c_a: float,
+                     c_r: float, e: float, clamp: bool) -> tuple[bool, bool, bool]:
     """model.modal.modal_project in place on ``s`` without the contact model (one
     restitution e); returns (axial, A, B) contact."""
     return modal_project(s, nm, Pb, Pinv, c_a, e, c_r, e, clamp, np.empty(10))

@@ -13,6 +13,8 @@ listed as zero, b_44/b_64 for a 6x2 B); A and B are therefore built here from th
 equations of motion (2.1) and checked against the characteristic polynomial (2.3)
 in the tests.
 """
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,21 +39,21 @@ class RadialPlaneParams:
             positive(k, getattr(self, k))
 
     @property
-    def scales(self):
+    def scales(self) -> dict:
         """Voronkov's scales (2.2): I_m = u_m/R, eta_m = b*I_m/a, t_m^2 = m/(2a)."""
         I_m = self.u_m / self.R
         return {'I_m': I_m, 'eta_m': self.b * I_m / self.a,
                 't_m': np.sqrt(self.m / (2.0 * self.a)), 'u_m': self.u_m}
 
     @property
-    def dimensionless(self):
+    def dimensionless(self) -> tuple[float, float, float]:
         """(kappa, h, T) of (2.2): kappa = m l^2/(4J), h = b^2/(a R t_m), T = L/(R t_m)."""
         t_m = self.scales['t_m']
         return (self.m * self.l ** 2 / (4.0 * self.J),
                 self.b ** 2 / (self.a * self.R * t_m), self.L / (self.R * t_m))
 
 
-def radial_plane_physical(p):
+def radial_plane_physical(p: RadialPlaneParams) -> tuple[np.ndarray, np.ndarray]:
     """A [6x6], B [6x2] of (2.1) in SI units, state (eta1, eta1', I1, eta2, eta2', I2)."""
     m, J, l, a, b, L, R = p.m, p.J, p.l, p.a, p.b, p.L, p.R
     # eta1'' = (1/m)(f1+f2) + (l^2/4J)(f1-f2): translation plus tilt seen at bearing 1
@@ -67,7 +69,7 @@ def radial_plane_physical(p):
     return A, B
 
 
-def radial_plane_dimensionless(kappa, h, T):
+def radial_plane_dimensionless(kappa: float, h: float, T: float) -> tuple[np.ndarray, np.ndarray]:
     """A, B of (2.2) built from (2.1) with Voronkov's scales, as functions of kappa, h, T."""
     check_dimensionless(kappa, h, T)
     sp, sm = (1.0 + kappa) / 2.0, (1.0 - kappa) / 2.0
@@ -82,7 +84,7 @@ def radial_plane_dimensionless(kappa, h, T):
     return A, B
 
 
-def axial_dimensionless(h, T):
+def axial_dimensionless(h: float, T: float) -> tuple[np.ndarray, np.ndarray]:
     """The one-bearing analogue: x = (z, z', I), z'' = z - I, T I' = -I + h z' + u.
 
     Scales as for (2.2) with t_m^2 = m/a (the whole mass on one bearing).
@@ -93,7 +95,8 @@ def axial_dimensionless(h, T):
     return A, B
 
 
-def nondimensionalize(A, B, p):
+def nondimensionalize(A: np.ndarray, B: np.ndarray,
+                      p: RadialPlaneParams) -> tuple[np.ndarray, np.ndarray]:
     """Scale the physical model of ``radial_plane_physical(p)`` to Voronkov's variables.
 
     x_phys = S x, t = t_m t', u_phys = u_m u  ->  A' = t_m S^-1 A S, B' = t_m u_m S^-1 B.
@@ -105,18 +108,18 @@ def nondimensionalize(A, B, p):
     return s['t_m'] * Si @ A @ S, s['t_m'] * s['u_m'] * Si @ B
 
 
-def check_dimensionless(kappa, h, T):
+def check_dimensionless(kappa: float, h: float, T: float) -> None:
     positive('kappa', kappa)
     require('h', h, isinstance(h, (int, float)) and h >= 0, '>= 0')
     positive('T', T)
 
 
-def char_poly_translation(h, T):
+def char_poly_translation(h: float, T: float) -> np.ndarray:
     """chi_10 of (2.3): (T l + 1)(l^2 - 1) + h l, coefficients highest power first."""
     return np.array([T, 1.0, h - T, -1.0])
 
 
-def char_poly_tilt(kappa, h, T):
+def char_poly_tilt(kappa: float, h: float, T: float) -> np.ndarray:
     """chi_20 of (2.3): (T l + 1)(l^2 - kappa) + h kappa l."""
     return np.array([T, 1.0, h * kappa - T * kappa, -kappa])
 

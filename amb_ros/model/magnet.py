@@ -68,7 +68,7 @@ class MagnetPair:
                 self.v_min <= self.bias_voltage <= self.v_max,
                 'R * bias_current within [v_min, v_max] = [%g, %g] V' % (self.v_min, self.v_max))
 
-    def with_(self, **kw):
+    def with_(self, **kw: float) -> MagnetPair:
         return replace(self, **kw)
 
     # -- the magnetic circuit -------------------------------------------------

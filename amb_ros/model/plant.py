@@ -18,7 +18,10 @@ per state (n trajectories at once, for maps and sweeps: ``step_batch``).
 ``LinearVoronkovPlant`` is Voronkov's (2.2) and its axial analogue, exactly
 discretised, with the same interface, for the 1991 experiment.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -64,13 +67,13 @@ class PlantParams:
         self.touchdown.check_inside(self.radial.gap, self.axial.gap)
 
     @property
-    def gravity_bearing_axes(self):
+    def gravity_bearing_axes(self) -> tuple[float, float, float]:
         """(g_x, g_y, g_z) on the bearing axes [m/s^2]."""
         gX, gY, gZ = self.gravity
         c, s = math.cos(self.axes_angle), math.sin(self.axes_angle)
         return (gX * c + gY * s, -gX * s + gY * c, gZ)
 
-    def radial_plane(self):
+    def radial_plane(self) -> RadialPlaneParams:
         """Voronkov's RadialPlaneParams of this machine (needs bearings at +-l/2)."""
         r = self.rotor
         require('rotor.s_a', r.s_a, r.symmetric, '= -s_b (bearings at +-l/2 for the model '
@@ -92,7 +95,7 @@ class NonlinearPlant:
     theta_index = 20
     probe_planes = False               # capability: probes apart from the bearings' planes
 
-    def __init__(self, p: PlantParams):
+    def __init__(self, p: PlantParams) -> None:
         self.p = p
         r = p.rotor
         self.m, self.Jp = r.m, r.Jp
@@ -125,7 +128,7 @@ class NonlinearPlant:
         self._kargs = None
 
     # ------------------------------------------------------------ compiled steps
-    def use_kernels(self):
+    def use_kernels(self) -> bool:
         """Step with the compiled RK4 (model.kernels) where it applies (no contact
         model); False when numba is not installed (the plant then steps in Python)."""
         from amb_ros.model import kernels
@@ -184,7 +187,7 @@ class NonlinearPlant:
             ca, cA, cB = ca or c0, cA or c1, cB or c2
         return s, (ca, cA, cB)
 
-    def add_unbalance(self, eccentricity, phase):
+    def add_unbalance(self, eccentricity: float, phase: float) -> None:
         """A sudden unbalance (blade loss): m e_new e^(i phase_new) = m e e^(i phase) +
         m eccentricity e^(i phase), from now on."""
         m = self.m
@@ -194,11 +197,11 @@ class NonlinearPlant:
         self._kargs = None
 
     @property
-    def load(self):
+    def load(self) -> list[float]:
         return self._load
 
     @load.setter
-    def load(self, forces):
+    def load(self, forces: Sequence[float]) -> None:
         """External forces on (z, xa, ya, xb, yb) [N] from now on (e.g. a weight step)."""
         new = [float(f) for f in forces]
         if new != self._load:
@@ -207,7 +210,9 @@ class NonlinearPlant:
             self._kargs = None
 
     # ------------------------------------------------------------ states
-    def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, currents=None, theta=0.0):
+    def state(self, positions: Sequence[float] = (0.0,) * 5,
+              velocities: Sequence[float] = (0.0,) * 5, currents: Sequence[float] | None = None,
+              theta: float = 0.0) -> list[float]:
         """A state from positions, velocities and coil currents (default: bias currents)."""
         if currents is None:
             currents = [self.ax.bias_current] * 2 + [self.rad.bias_current] * 8
@@ -217,7 +222,7 @@ class NonlinearPlant:
             psi.extend(mp.flux(x, currents[2 * j], currents[2 * j + 1]))
         return [float(v) for v in (*positions, *velocities, *psi, theta)]
 
-    def resting_state(self):
+    def resting_state(self) -> list[float]:
         """At rest on the backup bearing along gravity, coils off (the lift-off start)."""
         gx, gy, gz = self.g
         gr = math.hypot(gx, gy)
@@ -226,15 +231,15 @@ class NonlinearPlant:
         pos = (z, self.c_r * ux, self.c_r * uy, self.c_r * ux, self.c_r * uy)
         return self.state(pos, currents=[0.0] * 10)
 
-    def positions(self, s):
+    def positions(self, s: Sequence[float]) -> list[float]:
         return list(s[POS])
 
-    def velocities(self, s):
+    def velocities(self, s: Sequence[float]) -> list[float]:
         return list(s[VEL])
 
     # ---------------------------------------------------------- the loop's view
     # (the same four methods as model.flexible.FlexiblePlant: analysis.sensitivity.loops)
-    def probe_map(self, sensor_interp=None):
+    def probe_map(self, sensor_interp: tuple[float, float] | None = None) -> np.ndarray:
         """P (5 x 5): the probes' readings (z, xa, ya, xb, yb) from the bearing
         coordinates, the radial probes at fractions ``sensor_interp`` = (fa, fb) of the
         way from bearing A to B (model.sensors); the identity without."""
@@ -246,22 +251,26 @@ class NonlinearPlant:
                 P[row + 1, 2], P[row + 1, 4] = 1 - f, f
         return P
 
-    def probe_setpoints(self, setpoints, sensor_interp=None):
+    def probe_setpoints(self, setpoints: Sequence[float],
+                        sensor_interp: tuple[float, float] | None = None) -> np.ndarray:
         """The bearing positions at which the probes read ``setpoints``."""
         return np.linalg.solve(self.probe_map(sensor_interp), np.asarray(setpoints, float))
 
-    def probe_rows(self, sensor_interp=None):
+    def probe_rows(self,
+                   sensor_interp: tuple[float, float] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
         """(Cp, Cv): the probe positions and velocities as linear maps of the state
         without theta."""
         P, eye = self.probe_map(sensor_interp), np.eye(self.n_states - 1)
         return P @ eye[:5], P @ eye[5:10]
 
     @staticmethod
-    def loop_states(axial):
+    def loop_states(axial: bool) -> list[int]:
         """The states of the axial or the radial loop (the rest do not couple)."""
         return list(AXIAL_STATES if axial else RADIAL_STATES)
 
-    def operating_point(self, positions, bias_voltages):
+    def operating_point(self, positions: Sequence[float],
+                        bias_voltages: Sequence[float]) -> tuple[list[float], list[float]]:
         """(state, voltages): levitated at ``positions`` (bearing axes), each pair at its
         bias voltage +/- the difference that carries the load (steady currents v/R)."""
         from scipy.optimize import root
@@ -289,24 +298,25 @@ class NonlinearPlant:
                                  [float('%.4g' % x) for x in positions], res))
         return s, v
 
-    def fd_scale(self, s0):
+    def fd_scale(self, s0: Sequence[float]) -> np.ndarray:
         """Finite-difference steps per state (without theta) for the step map
         (analysis.sensitivity.plant_map): positions, velocities, flux linkages."""
         return np.array([1e-9] * 5 + [1e-7] * 5 + [max(abs(x), 1e-6) * 1e-6 for x in s0[10:20]])
 
-    def currents(self, s):
+    def currents(self, s: Sequence[float]) -> list[float]:
         """Coil currents (z+, z-, xa+, ..., yb-) [A] (``rigid.coil_currents``)."""
         out = [0.0] * 10
         coil_currents(s, s, 10, self._rows()[0], out, 0)
         return out
 
-    def clip(self, v):
+    def clip(self, v: Sequence[float]) -> list[float]:
         """The amplifier: each coil voltage within its limits [V]."""
         return [lo if x < lo else hi if x > hi else float(x)
                 for x, lo, hi in zip(v, self.v_lo, self.v_hi)]
 
     # ------------------------------------------------------------ dynamics
-    def derivative(self, s, v, om, dom, cos=math.cos, sin=math.sin):
+    def derivative(self, s: Sequence[float], v: Sequence[float], om: float, dom: float,
+                   cos: Callable = math.cos, sin: Callable = math.sin) -> list[float]:
         """ds/dt for voltages v (10), spin speed om and acceleration dom
         (``rigid_derivative``, with the backup bearing's contact forces of the contact
         model at this motion; ``cos``, ``sin``: numpy's for ``step_batch``)."""
@@ -323,7 +333,9 @@ class NonlinearPlant:
         rigid_derivative(s, v, om, dom, cs, sn, c, q, load, loaded, con, contacted, d)
         return d
 
-    def external(self, fz, fxa, fya, fxb, fyb, xa, ya, vxa, vya, xb, yb, vxb, vyb, om):
+    def external(self, fz: float, fxa: float, fya: float, fxb: float, fyb: float, xa: float,
+                 ya: float, vxa: float, vya: float, xb: float, yb: float, vxb: float, vyb: float,
+                 om: float) -> tuple[float, float, float, float, float]:
         """The bearing-plane forces plus the external load and the backup bearing's
         contact forces (at the bearing-plane motion; spin om)."""
         if self.loaded:
@@ -357,7 +369,8 @@ class NonlinearPlant:
         stages = [(v, om, dom, math.cos, math.sin) for om, dom in self._spin_stages(t0, h)]
         return self.contact.rk4(self.derivative, list(s), h, stages)
 
-    def step(self, s, t, v, dt, substeps=1):
+    def step(self, s: Sequence[float], t: float, v: Sequence[float], dt: float,
+             substeps: int = 1) -> tuple[list[float], tuple[bool, bool, bool]]:
         """Advance one control period with voltages v held (ZOH); RK4 sub-steps.
 
         Returns (state, contact) with contact = (axial, bearing A, bearing B) true if
@@ -406,7 +419,8 @@ class NonlinearPlant:
         p, touching = self.positions(s), self.contact.touching
         return s, c0, touching(0, p[1], p[2]) or c1, touching(1, p[3], p[4]) or c2
 
-    def step_batch(self, S, t, V, dt, substeps=1):
+    def step_batch(self, S: np.ndarray, t: float, V: np.ndarray, dt: float,
+                   substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """``step`` for many trajectories: S (n, 21), V (n, 10) or (10,). Returns (S, contact (n,
         3)).
         The backup bearing is the projection here (maps and sweeps), whatever the
@@ -454,7 +468,8 @@ class LinearVoronkovPlant:
 
     n_states = 15
 
-    def __init__(self, kappa, h, T, axial_h=None, axial_T=None, bias=0.0):
+    def __init__(self, kappa: float, h: float, T: float, axial_h: float | None = None,
+                 axial_T: float | None = None, bias: float = 0.0) -> None:
         self.A_r, self.B_r = radial_plane_dimensionless(kappa, h, T)
         self.A_z, self.B_z = axial_dimensionless(h if axial_h is None else axial_h,
                                                  T if axial_T is None else axial_T)
@@ -475,31 +490,35 @@ class LinearVoronkovPlant:
     # column of B per axis (plane x: xa, xb; plane y: ya, yb; axial)
     _U = (4, 0, 2, 1, 3)
 
-    def state(self, positions=(0.0,) * 5, velocities=(0.0,) * 5, I=(0.0,) * 5):
+    def state(self, positions: Sequence[float] = (0.0,) * 5,
+              velocities: Sequence[float] = (0.0,) * 5,
+              I: Sequence[float] = (0.0,) * 5) -> list[float]:
         s = [0.0] * 15
         for j, (ip, iv, ii) in enumerate(self._IDX):
             s[ip], s[iv], s[ii] = float(positions[j]), float(velocities[j]), float(I[j])
         return s
 
-    def state_from_planes(self, x_plane=(0.0,) * 6, y_plane=(0.0,) * 6, axial=(0.0,) * 3):
+    def state_from_planes(self, x_plane: Sequence[float] = (0.0,) * 6,
+                          y_plane: Sequence[float] = (0.0,) * 6,
+                          axial: Sequence[float] = (0.0,) * 3) -> list[float]:
         return [float(v) for v in (*x_plane, *y_plane, *axial)]
 
-    def positions(self, s):
+    def positions(self, s: Sequence[float]) -> list[float]:
         return [s[i[0]] for i in self._IDX]
 
-    def velocities(self, s):
+    def velocities(self, s: Sequence[float]) -> list[float]:
         return [s[i[1]] for i in self._IDX]
 
-    def currents(self, s):
+    def currents(self, s: Sequence[float]) -> list[float]:
         out = []
         for i in self._IDX:
             out += [self.bias - s[i[2]], self.bias + s[i[2]]]
         return out
 
-    def clip(self, v):
+    def clip(self, v: Sequence[float]) -> list[float]:
         return [float(x) for x in v]
 
-    def discretised(self, dt):
+    def discretised(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """(Ad, Bd) of the exact ZOH discretisation, cached per dt."""
         if dt not in self._disc:
             M = np.zeros((20, 20))
@@ -509,7 +528,8 @@ class LinearVoronkovPlant:
             self._disc[dt] = (E[:15, :15], E[:15, 15:])
         return self._disc[dt]
 
-    def step(self, s, t, v, dt, substeps=1):
+    def step(self, s: Sequence[float], t: float, v: Sequence[float], dt: float,
+             substeps: int = 1) -> tuple[list[float], tuple[bool, bool, bool]]:
         Ad, Bd = self.discretised(dt)
         u = np.empty(5)
         for j, c in enumerate(self._U):

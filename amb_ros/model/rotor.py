@@ -38,19 +38,19 @@ class RotorParams:
         require('s_b', self.s_b, self.s_b > self.s_a, '> s_a = %g m' % self.s_a)
         non_negative('unbalance', self.unbalance)
 
-    def with_(self, **kw):
+    def with_(self, **kw: float) -> RotorParams:
         return replace(self, **kw)
 
     @property
-    def span(self):
+    def span(self) -> float:
         return self.s_b - self.s_a
 
     @property
-    def symmetric(self):
+    def symmetric(self) -> bool:
         return abs(self.s_a + self.s_b) <= 1e-12 * self.span
 
     @property
-    def kappa(self):
+    def kappa(self) -> float:
         """Voronkov's kappa = m l^2/(4 J) for bearings at +-l/2."""
         return self.m * self.span ** 2 / (4.0 * self.Jt)
 

@@ -42,7 +42,7 @@ class ProbeEffects:
                 'an integer 0..1000 samples')
 
     @property
-    def ideal(self):
+    def ideal(self) -> bool:
         return self == ProbeEffects()
 
 
@@ -88,7 +88,7 @@ class ChannelBank:
     (``channel_front``, the low-pass and the delay, ``channel_back`` per channel, on the
     effects' row ``F``)."""
 
-    def __init__(self, n, effects, dt, seed=0):
+    def __init__(self, n: int, effects: ProbeEffects, dt: float, seed: int = 0) -> None:
         self.n, self.fx = n, effects
         self.ideal = effects.ideal
         self.a = math.exp(-2.0 * math.pi * effects.bandwidth * dt) if effects.bandwidth else 0.0
@@ -135,8 +135,10 @@ class SensorModel:
     Velocities are the true ones through the same offset-free path (delay, bandwidth).
     """
 
-    def __init__(self, dt, position=ProbeEffects(), current=ProbeEffects(), seed=0,
-                 bearing_planes=(0.0, 1.0), sensor_planes=None):
+    def __init__(self, dt: float, position: ProbeEffects = ProbeEffects(),
+                 current: ProbeEffects = ProbeEffects(), seed: int = 0,
+                 bearing_planes: tuple[float, float] = (0.0, 1.0),
+                 sensor_planes: tuple[float, float] | None = None) -> None:
         self.pos = ChannelBank(5, position, dt, seed)
         self.cur = ChannelBank(10, current, dt, seed + 1)
         self.vel = ChannelBank(5, ProbeEffects(delay=position.delay,
@@ -157,7 +159,9 @@ class SensorModel:
         return [z, xa + fa * (xb - xa), ya + fa * (yb - ya), xa + fb * (xb - xa),
                 ya + fb * (yb - ya)]
 
-    def measure(self, positions, velocities, currents, theta=0.0):
+    def measure(self, positions: Sequence[float], velocities: Sequence[float],
+                currents: Sequence[float],
+                theta: float = 0.0) -> tuple[list[float], list[float], list[float]]:
         """(positions, velocities, currents) measured."""
         return (self.pos.apply(self._planes(positions), theta),
                 self.vel.apply(self._planes(velocities)),
@@ -212,14 +216,14 @@ class Keyphasor:
     ``measure(t, angle) -> (phase [rad], speed [rad/s])``, the angle the plant's, in
     [0, 2 pi) (``keyphasor_measure`` on the state row ``K``)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.K = [0.0] * N_KEY
 
-    def reset(self):
+    def reset(self) -> None:
         self.K[:] = [0.0] * N_KEY
 
     @property
-    def marks(self):
+    def marks(self) -> list[float]:
         """The times of the last (up to three) marks [s]."""
         return self.K[K_M0:K_M0 + int(self.K[K_MARKS])]
 

@@ -21,8 +21,11 @@ the tests check them against the closed forms instead.
 ``modal_reduction`` keeps the rigid-body modes and the first N bending modes of the
 free-free rotor per plane, mass-normalised, with modal damping on the bending modes.
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass, field
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -41,7 +44,7 @@ class Material:
         positive('shaft.density', self.rho)
 
     @property
-    def G(self):
+    def G(self) -> float:
         return self.E / (2.0 * (1.0 + self.nu))
 
 
@@ -59,21 +62,22 @@ class Element:
                 '[0, the outer diameter %g m)' % self.od)
 
     @property
-    def area(self):
+    def area(self) -> float:
         return math.pi * (self.od ** 2 - self.id ** 2) / 4.0
 
     @property
-    def inertia(self):
+    def inertia(self) -> float:
         """Second moment of area I [m^4]."""
         return math.pi * (self.od ** 4 - self.id ** 4) / 64.0
 
-    def shear_factor(self, nu):
+    def shear_factor(self, nu: float) -> float:
         """Cowper's kappa of a hollow circular section."""
         m = self.id / self.od
         a = (1.0 + m * m) ** 2
         return 6.0 * (1.0 + nu) * a / ((7.0 + 6.0 * nu) * a + (20.0 + 12.0 * nu) * m * m)
 
-    def matrices(self, mat, shear=True, rotary=True):
+    def matrices(self, mat: Material, shear: bool = True,
+                 rotary: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, K, Gp) of one plane, 4x4 on (u_i, a_i, u_j, a_j); ``shear`` False: no
         shear deformation (Rayleigh); ``rotary`` False too: no rotary inertia and no
         gyroscopic term of the section either (Euler-Bernoulli)."""
@@ -135,14 +139,14 @@ class ShaftRotor:
                     'a node of the shaft: 0 to %d' % len(self.elements))
 
     @property
-    def n_nodes(self):
+    def n_nodes(self) -> int:
         return len(self.elements) + 1
 
     @property
-    def nodes_z(self):
+    def nodes_z(self) -> np.ndarray:
         return np.concatenate([[0.0], np.cumsum([e.length for e in self.elements])])
 
-    def plane_matrices(self):
+    def plane_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(M, K, Gp) of one plane, (2 n_nodes)^2, disks included."""
         n = 2 * self.n_nodes
         M, K, G = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
@@ -158,13 +162,13 @@ class ShaftRotor:
             G[2 * d.node + 1, 2 * d.node + 1] += d.Ip
         return M, K, G
 
-    def translation(self):
+    def translation(self) -> np.ndarray:
         """One plane's DOF vector of a unit rigid translation (u = 1, a = 0)."""
         one = np.zeros(2 * self.n_nodes)
         one[0::2] = 1.0
         return one
 
-    def rigid_properties(self):
+    def rigid_properties(self) -> tuple[float, float, float, float]:
         """(mass, z of the centre of mass, Jt about it, Jp) of the whole rotor."""
         M, _, G = self.plane_matrices()
         T = np.zeros((2 * self.n_nodes, 2))    # rigid translation and rotation about z=0
@@ -179,7 +183,8 @@ class ShaftRotor:
         return m, zc, Jt, Jp
 
 
-def whirl_frequencies(M, K, Gp, speed, C=None):
+def whirl_frequencies(M: np.ndarray, K: np.ndarray, Gp: np.ndarray, speed: float,
+                      C: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(forward, backward) whirl frequencies [rad/s], lowest first, of an isotropic rotor
     from one plane's matrices: with p = u + i v the two planes are one complex equation
     M p'' + (C - i speed Gp) p' + K p = 0, whose solutions p = P e^(i w t) turn with the
@@ -204,12 +209,12 @@ class ModalModel:
     damping: float
     n_rigid: int
 
-    def at_nodes(self, nodes):
+    def at_nodes(self, nodes: Sequence[int]) -> np.ndarray:
         """Rows of Phi giving the displacement u at these nodes (one plane)."""
         return self.Phi[[2 * n for n in nodes], :]
 
 
-def modal_reduction(rotor, n_bending, damping=0.01):
+def modal_reduction(rotor: ShaftRotor, n_bending: int, damping: float = 0.01) -> ModalModel:
     """The free-free rotor's 2 rigid-body modes per plane (translation, rotation) and
     its first ``n_bending`` bending modes, mass-normalised."""
     M, K, Gp = rotor.plane_matrices()
@@ -228,7 +233,7 @@ def modal_reduction(rotor, n_bending, damping=0.01):
     return ModalModel(Phi, omega, Phi.T @ Gp @ Phi, damping, 2)
 
 
-def free_free_frequencies(rotor, n=6):
+def free_free_frequencies(rotor: ShaftRotor, n: int = 6) -> np.ndarray:
     """The first n bending natural frequencies of the free rotor [Hz]."""
     M, K, _ = rotor.plane_matrices()
     from scipy.linalg import eigh
@@ -236,7 +241,7 @@ def free_free_frequencies(rotor, n=6):
     return np.sqrt(np.maximum(w2[2:2 + n], 0.0)) / (2 * math.pi)
 
 
-def pinned_frequencies(rotor, nodes, n=6):
+def pinned_frequencies(rotor: ShaftRotor, nodes: Sequence[int], n: int = 6) -> np.ndarray:
     """The first n natural frequencies [Hz] with u = 0 at these nodes (one plane)."""
     M, K, _ = rotor.plane_matrices()
     keep = [j for j in range(M.shape[0]) if not (j % 2 == 0 and j // 2 in nodes)]

@@ -30,8 +30,11 @@ towards rolling until the hard stop (docs/faults.md). A damped mount takes it: t
 whip settles on the orbit where the friction's power equals c_m's (Black 1968; Bartha
 2000), and its frequency and force converge with the step (test_touchdown).
 """
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -50,7 +53,7 @@ class TouchdownBearing:
         positive('axial_clearance', self.axial_clearance)
         require('restitution', self.restitution, 0.0 <= self.restitution <= 1.0, '[0, 1]')
 
-    def check_inside(self, radial_gap, axial_gap):
+    def check_inside(self, radial_gap: float, axial_gap: float) -> None:
         """The backup bearing must catch the rotor before a magnet does."""
         require('radial_clearance', self.radial_clearance, self.radial_clearance < radial_gap,
                 '< the radial air gap %g m' % radial_gap)
@@ -74,7 +77,7 @@ class ContactModel:
     mount_mass: float = 0.0       # mass of the housing on the mount m_h [kg]
 
     @property
-    def mounted(self):
+    def mounted(self) -> bool:
         """True when the race sits in a housing on a mount of its own (module doc)."""
         return self.mount_stiffness > 0.0
 
@@ -98,13 +101,14 @@ class ContactModel:
                 self.mount_mass > 0 if self.mounted else self.mount_mass == 0,
                 '> 0 with touchdown.mount_stiffness > 0' if self.mounted else rigid)
 
-    def contact_frequency(self, rotor_mass):
+    def contact_frequency(self, rotor_mass: float) -> float:
         """The contact's own oscillation [rad/s]: sqrt(k / (m/2)) of half the rotor on
         one bearing, or of the rotor half and the housing in series on a mount."""
         inv = 2.0 / rotor_mass + (1.0 / self.mount_mass if self.mounted else 0.0)
         return math.sqrt(self.stiffness * inv)
 
-    def force(self, x, y, vx, vy, om, race):
+    def force(self, x: float, y: float, vx: float, vy: float, om: float,
+              race: float) -> tuple[float, float, float, float]:
         """(fx, fy, N, slip) on the shaft of one bearing plane; race: its speed [rad/s]."""
         r2 = x * x + y * y
         c = self.clearance
@@ -132,7 +136,7 @@ class ContactState:
     (contacts of one bearing less than ``MERGE_S`` apart) its severity: start and end,
     peak force, impulse, friction energy, time in backward whirl, whirl angle."""
 
-    def __init__(self, model):
+    def __init__(self, model: ContactModel) -> None:
         self.model = model
         self.race = [0.0, 0.0]
         self.peak_force = [0.0, 0.0]
@@ -151,21 +155,23 @@ class ContactState:
         self.peak_mount = [0.0, 0.0]
         self._f = (0.0, 0.0, 0.0, 0.0)
 
-    def relative(self, j, x, y, vx, vy, u=None):
+    def relative(self, j: int, x: float, y: float, vx: float, vy: float,
+                 u: Sequence[float] | None = None) -> tuple[float, float, float, float]:
         """The shaft's motion at bearing j relative to its race's housing."""
         if not self.mounted:
             return x, y, vx, vy
         u = self.stage if u is None else u
         return x - u[2 * j], y - u[2 * j + 1], vx - u[4 + 2 * j], vy - u[5 + 2 * j]
 
-    def forces(self, xa, ya, vxa, vya, xb, yb, vxb, vyb, om):
+    def forces(self, xa: float, ya: float, vxa: float, vya: float, xb: float, yb: float,
+               vxb: float, vyb: float, om: float) -> list[float]:
         m, r = self.model, self.race
         fa = m.force(*self.relative(0, xa, ya, vxa, vya), om, r[0])
         fb = m.force(*self.relative(1, xb, yb, vxb, vyb), om, r[1])
         self._f = (fa[0], fa[1], fb[0], fb[1])
         return self._f
 
-    def mount_rate(self):
+    def mount_rate(self) -> list[float]:
         """d/dt of the housing state at ``stage``, with the contact forces of the last
         ``forces`` call: m_h u'' = -F - k_m u - c_m u' (module doc)."""
         m, u, f = self.model, self.stage, self._f
@@ -173,7 +179,8 @@ class ContactState:
         return [u[4], u[5], u[6], u[7]] + [(-f[j] - k * u[j] - c * u[4 + j]) * im
                                            for j in range(4)]
 
-    def rk4(self, f, s, h, stages):
+    def rk4(self, f: Callable, s: Sequence[float], h: float,
+            stages: Sequence[tuple]) -> list[float]:
         """One RK4 sub-step (``model.integrate``) of the rotor's state s (a list; its
         derivative f(s, *stage)) together with the housings on their mounts; stages: the
         arguments at t0, t0 + h/2 and t0 + h. Returns the rotor's new state; the
@@ -204,14 +211,14 @@ class ContactState:
         rk4_combine(s, d1, d2, d3, d4, h, x)
         return x
 
-    def touching(self, j, x, y):
+    def touching(self, j: int, x: float, y: float) -> bool:
         """True if the shaft at bearing j is past the clearance of its race."""
         if self.mounted:
             x, y = x - self.u[2 * j], y - self.u[2 * j + 1]
         c = self.model.clearance
         return x * x + y * y > c * c
 
-    def after_substep(self, s, om, h):
+    def after_substep(self, s: Sequence[float], om: float, h: float) -> None:
         """Book-keeping at the end of a sub-step of length h: race speeds (never past
         rolling: the sign of the slip is kept, the race sticks at the no-slip speed),
         peak force, friction energy, whirl angle."""
@@ -272,7 +279,7 @@ class ContactState:
         if turn < 0.0:                  # against the spin (+z): backward
             ev['backward_whirl_s'] += h
 
-    def touchdowns(self):
+    def touchdowns(self) -> list[dict]:
         """The touchdowns in order, each with its whirl frequency [Hz] over its contact
         time where the centre turned at least once round (None: it bounced or slid)."""
         out = []
@@ -284,12 +291,12 @@ class ContactState:
             out.append(e)
         return out
 
-    def whirl_hz(self):
+    def whirl_hz(self) -> list[float]:
         """Mean whirl frequency of each bearing's centre while in contact [Hz]
         (negative: backward, against the spin)."""
         return [w / (2.0 * math.pi * t) if t > 0 else 0.0 for w, t in zip(self.whirl, self.time)]
 
-    def summary(self):
+    def summary(self) -> dict:
         return {'peak_contact_force_N': list(self.peak_force),
                 'friction_energy_J': list(self.energy),
                 'contact_time_s': list(self.time), 'whirl_hz': self.whirl_hz(),
@@ -298,7 +305,8 @@ class ContactState:
 
 
 @jitable
-def project_radial(x, y, vx, vy, c, e):
+def project_radial(x: float, y: float, vx: float, vy: float, c: float,
+                   e: float) -> tuple[float, float, float, float, bool]:
     """Scalar contact of one radial bearing: (x, y, vx, vy, in_contact)."""
     r2 = x * x + y * y
     if r2 <= c * c:
@@ -313,7 +321,7 @@ def project_radial(x, y, vx, vy, c, e):
 
 
 @jitable
-def project_axial(z, vz, c, e):
+def project_axial(z: float, vz: float, c: float, e: float) -> tuple[float, float, bool]:
     if -c <= z <= c:
         return z, vz, False
     side = 1.0 if z > 0 else -1.0
@@ -322,7 +330,9 @@ def project_axial(z, vz, c, e):
     return side * c, vz, True
 
 
-def project_radial_array(x, y, vx, vy, c, e):
+def project_radial_array(x: np.ndarray, y: np.ndarray, vx: np.ndarray, vy: np.ndarray, c: float,
+                         e: float
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The same on arrays (one row per trajectory)."""
     r = np.sqrt(x * x + y * y)
     out = r > c
@@ -333,7 +343,8 @@ def project_radial_array(x, y, vx, vy, c, e):
     return (np.where(out, c * nx, x), np.where(out, c * ny, y), vx - k * nx, vy - k * ny, out)
 
 
-def project_axial_array(z, vz, c, e):
+def project_axial_array(z: np.ndarray, vz: np.ndarray, c: float,
+                        e: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     out = np.abs(z) > c
     side = np.sign(z)
     vz = np.where(out & (vz * side > 0), -e * vz, vz)
