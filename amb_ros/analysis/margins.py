@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -21,6 +21,47 @@ if TYPE_CHECKING:
 
 ZONE_LIMITS = (3.0, 4.0, 5.0)      # ISO 14839-3 peak |S| at the A/B, B/C, C/D boundaries
 AXIS_NAMES = ('z', 'xa', 'ya', 'xb', 'yb')
+
+
+class AxisMargin(TypedDict, total=False):
+    """One axis's margins (``margins``): a typed record, the very row summary.json,
+    /diagnostics and the speed map carry (so no conversion stands between the analysis
+    and what it is printed as). An unstable loop's row has ``axis``, ``stable`` (False)
+    and ``spectral_radius`` alone.
+
+    Attributes
+    ----------
+    axis : str
+        'z', 'xa', 'ya', 'xb' or 'yb'.
+    stable : bool
+        The loop's spectral radius below 1.
+    peak : float
+        Peak |S| (a ratio).
+    peak_db : float
+        20 log10 of it [dB].
+    f_peak_hz : float
+        Its frequency [Hz].
+    gain_margin_db : float or None
+        The gain increase to instability [dB] (None: no phase crossing above 1).
+    gain_reduction_margin_db : float or None
+        The gain decrease to instability [dB] (None: none below 1).
+    phase_margin_deg : float or None
+        [deg] (None: no gain crossing).
+    zone : str
+        ISO 14839-3 zone of the peak ('A' .. 'D').
+    spectral_radius : float
+        max |eig| of the closed loop.
+    """
+    axis: str
+    stable: bool
+    peak: float
+    peak_db: float
+    f_peak_hz: float
+    gain_margin_db: float | None
+    gain_reduction_margin_db: float | None
+    phase_margin_deg: float | None
+    zone: str
+    spectral_radius: float
 
 
 def zone(peak: float, limits: Sequence[float] = ZONE_LIMITS) -> str:
@@ -109,7 +150,7 @@ def resonances(loop: Loop, radius: float = 0.98) -> np.ndarray:
 
 
 def margins(loop: Loop, limits: Sequence[float] = ZONE_LIMITS,
-            f: ArrayLike | None = None) -> list[dict]:
+            f: ArrayLike | None = None) -> list[AxisMargin]:
     """Per axis: peak |S|, its frequency, the gain and phase margins of L = 1/S - 1, the zone.
 
     Parameters
@@ -124,11 +165,8 @@ def margins(loop: Loop, limits: Sequence[float] = ZONE_LIMITS,
 
     Returns
     -------
-    list of dict
-        Per axis: 'axis', 'stable', 'peak', 'peak_db', 'f_peak_hz', 'gain_margin_db',
-        'gain_reduction_margin_db', 'phase_margin_deg', 'zone', 'spectral_radius'; an
-        unstable loop's: 'axis', 'stable' False and 'spectral_radius'. The rows are what
-        summary.json, /diagnostics and the speed map carry.
+    list of AxisMargin
+        One per axis of the loop.
     """
     f = frequency_grid(loop.dt) if f is None else f
     f = np.union1d(f, resonances(loop))

@@ -7,15 +7,31 @@ that speed (``analysis.sensitivity.loops``); the figure apart (``speed_map_plot`
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
 import os
+from collections.abc import Callable, Sequence
+from typing import TypedDict
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from amb_ros.analysis.margins import AXIS_NAMES, ZONE_LIMITS, margins
+from amb_ros.analysis.margins import AXIS_NAMES, ZONE_LIMITS, AxisMargin, margins
 
 RPM = 60.0 / (2.0 * math.pi)          # rpm per rad/s
+
+
+class SpeedRow(TypedDict):
+    """The margins at one speed (``margins_over_speed``), as summary.json and
+    ``amb-analyze sensitivity --json`` carry it.
+
+    Attributes
+    ----------
+    speed_rad_s : float
+        Spin speed [rad/s].
+    axes : list of AxisMargin
+        The margins of each axis there.
+    """
+    speed_rad_s: float
+    axes: list[AxisMargin]
 
 
 def speed_range(lo: float, hi: float, n: int, top: float) -> np.ndarray:
@@ -43,7 +59,7 @@ def speed_range(lo: float, hi: float, n: int, top: float) -> np.ndarray:
 
 def margins_over_speed(loops_at: Callable, speeds: ArrayLike,
                        limits: Sequence[float] = ZONE_LIMITS,
-                       f: ArrayLike | None = None) -> list[dict]:
+                       f: ArrayLike | None = None) -> list[SpeedRow]:
     """The margins of the loops at each speed.
 
     Parameters
@@ -60,8 +76,8 @@ def margins_over_speed(loops_at: Callable, speeds: ArrayLike,
 
     Returns
     -------
-    list of dict
-        {'speed_rad_s', 'axes': [margins per axis]} per speed.
+    list of SpeedRow
+        One per speed.
     """
     rows = []
     for w in speeds:
@@ -72,12 +88,12 @@ def margins_over_speed(loops_at: Callable, speeds: ArrayLike,
     return rows
 
 
-def speed_map(rows: list[dict]) -> dict:
+def speed_map(rows: list[SpeedRow]) -> dict:
     """Per axis, the peak |S|, its frequency and zone at each speed.
 
     Parameters
     ----------
-    rows : list of dict
+    rows : list of SpeedRow
         ``margins_over_speed``'s rows.
 
     Returns
@@ -96,27 +112,27 @@ def speed_map(rows: list[dict]) -> dict:
     return {k: out[k] for k in AXIS_NAMES if k in out}
 
 
-def worst(ms: list[dict]) -> dict:
+def worst(ms: list[AxisMargin]) -> AxisMargin:
     """The worst axis of margins: an unstable one, else the highest peak |S|.
 
     Parameters
     ----------
-    ms : list of dict
+    ms : list of AxisMargin
         Margins per axis (``analysis.margins.margins``).
 
     Returns
     -------
-    dict
+    AxisMargin
     """
     return max(ms, key=lambda m: m['peak'] if m['stable'] else math.inf)
 
 
-def first_lost(rows: list[dict], limit: float) -> tuple | None:
+def first_lost(rows: list[SpeedRow], limit: float) -> tuple[float, AxisMargin] | None:
     """The lowest speed where an axis is unstable or its peak |S| reaches ``limit``.
 
     Parameters
     ----------
-    rows : list of dict
+    rows : list of SpeedRow
         ``margins_over_speed``'s rows.
     limit : float
         The peak |S| (ratio) that counts as lost.
@@ -134,7 +150,7 @@ def first_lost(rows: list[dict], limit: float) -> tuple | None:
     return None
 
 
-def speed_map_plot(path: str | os.PathLike, rows: list[dict],
+def speed_map_plot(path: str | os.PathLike, rows: list[SpeedRow],
                    limits: Sequence[float] = ZONE_LIMITS, title: str | None = None,
                    others: dict | None = None) -> str:
     """The speed map as a PNG: each axis's peak |S| over the speed [rpm] on the ISO 14839-3
@@ -144,7 +160,7 @@ def speed_map_plot(path: str | os.PathLike, rows: list[dict],
     ----------
     path : str or os.PathLike
         The PNG to write.
-    rows : list of dict
+    rows : list of SpeedRow
         ``margins_over_speed``'s rows.
     limits : sequence of float, optional
         The zone limits of |S| (ratios).
