@@ -10,12 +10,12 @@ per-process stacks and their options (``run``).
 
 ``TOPICS``: every topic, with its key, its relative name (a namespace moves it),
 message type, publisher, channel names and what it carries. Everything that names
-a topic reads it here: the nodes (``nodes.common.TOPICS``), the recorder's default
+a topic reads it here: the nodes (``nodes.base.TOPICS``), the recorder's default
 topics and their types (``params``, ``bag``), the graph's owners
 (``nodes.graph``), the summary's bag check (``report``).
 
 docs/interfaces.md is generated from both (``python -m amb_ros.interfaces``) and
-kept in step by a test. One QoS for every topic (``nodes.common.QOS``): RELIABLE,
+kept in step by a test. One QoS for every topic (``nodes.base.QOS``): RELIABLE,
 VOLATILE, KEEP_LAST 1000.
 """
 from dataclasses import dataclass

@@ -270,7 +270,7 @@ def main(argv=None):
     ap.add_argument('--out', default=str(LAYOUT_DIR), help='folder (default: %(default)s)')
     a = ap.parse_args(argv)
     from amb_ros.config import ConfigError
-    from amb_ros.cli.run.graph import check_namespace
+    from amb_ros.cli.run.namespace import check_namespace
     try:
         ns = check_namespace(a.namespace)
         files = texts(ns, a.config, a.injection_axis)

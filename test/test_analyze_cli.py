@@ -145,7 +145,7 @@ def test_loop_and_sensitivity_answer_on_every_shipped_config(capsys, name):
     assert analyze.main(['loop', '--config', path, '--json']) == 0
     loop = json.loads(capsys.readouterr().out)
     assert {'axial_controller', 'radial_controller'} <= set(loop), loop
-    from amb_ros.cli.analyze.common import analysed_stack
+    from amb_ros.cli.analyze.inputs import analysed_stack
     if analysed_stack(path)['plant']['model'] == 'voronkov_linear':
         assert analyze.main(['sensitivity', '--config', path]) == 2
         assert "model = 'voronkov_linear' is out of range" in capsys.readouterr().err

@@ -12,9 +12,9 @@ from amb_ros.analysis.cascade_loop import (cascade_roots, magnet_axis, place_cas
                                            sampled_spectral_radius)
 from amb_ros.engine.simulate import run_loop
 from amb_ros.analysis.voronkov_nonlinear import simulate_full
-from amb_ros.control.cascade import CascadeAxis, CascadeGains
+from amb_ros.control.cascade_axis import CascadeAxis, CascadeGains
 from amb_ros.control.laws import three_loop_law
-from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
+from amb_ros.control.voronkov_law import VoronkovAxialLaw, VoronkovRadialLaw
 from amb_ros.model.magnet import MagnetPair
 from amb_ros.model.plant import G_STD, LinearVoronkovPlant, NonlinearPlant, PlantParams
 from amb_ros.model.rotor import RotorParams

@@ -328,7 +328,7 @@ def test_a_forged_trip_is_ignored_and_an_operator_trip_is_obeyed(tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.node import Node
 
-    from amb_ros.nodes.common import QOS, TOPICS, trip_message
+    from amb_ros.nodes.base import QOS, TOPICS, trip_message
     st = _stack(tmp_path)
     try:
         op = Node('operator', context=st.ctx)

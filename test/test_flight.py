@@ -104,8 +104,8 @@ def test_a_tripped_run_leaves_the_window_in_its_trips_folder(tmp_path, record):
     import sys
 
     from amb_ros.bag import read_bag
-    from amb_ros.cli.analyze.common import default_config as shipped
-    from amb_ros.cli.run.common import default_config
+    from amb_ros.cli.analyze.inputs import default_config as shipped
+    from amb_ros.cli.run.outputs import default_config
     drops = tmp_path / 'machine' / 'drops.jsonl'
     (tmp_path / 'log.yaml').write_text('plant:\n  ros__parameters:\n    touchdown:\n'
                                        '      drop_log: %s\n' % drops)
@@ -168,8 +168,8 @@ def test_a_flight_folder_that_cannot_be_written_is_named_and_the_verdict_stands(
     import subprocess
     import sys
 
-    from amb_ros.cli.analyze.common import default_config as shipped
-    from amb_ros.cli.run.common import default_config
+    from amb_ros.cli.analyze.inputs import default_config as shipped
+    from amb_ros.cli.run.outputs import default_config
     blocker = tmp_path / 'not_a_folder'
     blocker.write_text('x')
     (tmp_path / 'flight.yaml').write_text('monitor:\n  ros__parameters:\n    flight:\n'
@@ -194,7 +194,7 @@ def test_a_sweep_that_stops_itself_leaves_its_window_without_a_bag(tmp_path):
     import sys
 
     from amb_ros.bag import read_bag
-    from amb_ros.cli.analyze.common import default_config as shipped
+    from amb_ros.cli.analyze.inputs import default_config as shipped
     (tmp_path / 'unsafe.yaml').write_text('/**/radial_controller:\n  ros__parameters:\n'
                                           '    injection: {safe: false}\n')
     r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--config',
@@ -222,7 +222,7 @@ def test_a_sweep_that_stops_itself_leaves_its_window_without_a_bag(tmp_path):
 def test_a_sweep_stop_counts_only_where_a_controller_was_given_a_sweep():
     """Without a bag the summary takes a stopped sweep from the controllers; a status of
     that name in a run without a sweep (diagnostics is everyone's topic) flips nothing."""
-    from amb_ros.cli.analyze.common import default_config as shipped
+    from amb_ros.cli.analyze.inputs import default_config as shipped
     from amb_ros.report import summarize
     from amb_ros.stack import load_stack
     stop = {'t': 1.8, 'text': 'radial_controller: the sweep stopped itself at t = 1.8 s'}

@@ -23,9 +23,9 @@ from sensor_msgs.msg import JointState
 from amb_ros.bag import Foreign, read_bag, stamp_of
 from amb_ros.cdr import JointStateCodec
 from amb_ros.interfaces import JUDGED, NAMES, TOPICS
-from amb_ros.nodes.common import QOS
+from amb_ros.nodes.base import QOS
 from amb_ros.nodes.tap import hidden_subscription
-from amb_ros.cli.run.common import default_config
+from amb_ros.cli.run.outputs import default_config
 
 DT_NS = 100_000                      # the default config's step
 STEPS = 6000                         # --duration 0.6

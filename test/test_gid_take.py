@@ -4,7 +4,7 @@ import time
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from amb_ros.nodes.common import QOS
+from amb_ros.nodes.base import QOS
 from amb_ros.nodes.gid_take import GidTake
 from amb_ros.nodes.tap import TAP_QOS, destroy_hidden, hidden_subscription
 

@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.bag import Foreign, read_bag, step_series
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec
-from amb_ros.nodes.common import QOS
+from amb_ros.nodes.base import QOS
 from amb_ros.cli.run import InProcessStack
 from amb_ros.stack import load_stack
 

@@ -49,7 +49,7 @@ def test_the_cache_stamps_an_entry_with_the_hash_of_all_those_files(tmp_path):
 
 def test_marking_a_function_does_not_import_numba():
     """A Python-only run (the model, the laws) never loads numba; the kernels do."""
-    code = ('import sys; import amb_ros.control.cascade, amb_ros.model.plant; '
+    code = ('import sys; import amb_ros.control.cascade_axis, amb_ros.model.plant; '
             'print("numba" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout

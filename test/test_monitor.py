@@ -129,7 +129,7 @@ def _replay_reports(cfg, bag, slow):
     from rclpy.serialization import deserialize_message
 
     from amb_ros.interfaces import NAMES
-    from amb_ros.nodes.common import overrides
+    from amb_ros.nodes.base import overrides
     from amb_ros.nodes.monitor import STEPPED, Monitor
     from core_runs import messages
     key = {'/' + NAMES[k]: k for k in STEPPED}

@@ -72,7 +72,7 @@ def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
                            env=dict(os.environ, AMB_DISCOVERY_WAIT='5'))
         assert r.returncode == 2, r.stderr
         lines = r.stderr.strip().splitlines()
-        # on one machine the first's lock answers at once (run.graph.lock_namespace)
+        # on one machine the first's lock answers at once (cli.run.namespace.lock_namespace)
         assert len(lines) == 1 and lines[0] == (
             'amb-run: another amb-run stack (pid %d) runs in namespace / on ROS domain %s on '
             'this machine; stop it, or run this stack with its own --namespace' % (
@@ -86,7 +86,7 @@ def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
 
 @pytest.mark.parametrize('mode, gap', [(['--processes'], None), ([], 0.3)])
 def test_of_two_stacks_started_close_together_the_later_is_refused(tmp_path, mode, gap):
-    """A stack claims its namespace from its first second (run.graph.Claim), before any of
+    """A stack claims its namespace from its first second (cli.run.namespace.Claim), before any of
     its nodes is up (--processes takes seconds to start its children): a second stack
     started ``gap`` s later (None: as soon as the first is past its checks and starts its
     children) is refused in one line (exit 2, nothing created), while the first lifts off
@@ -106,7 +106,7 @@ def test_of_two_stacks_started_close_together_the_later_is_refused(tmp_path, mod
                                           for ln in list(lines_a)) if m]
         return max(ts, default=0.0)
     try:
-        from amb_ros.cli.run.graph import lock_path
+        from amb_ros.cli.run.namespace import lock_path
         lock = lock_path('/')
 
         def claimed():                       # the first holds the namespace (its lock)
@@ -155,7 +155,7 @@ def test_a_claim_in_the_domain_names_the_earlier_stack_to_the_later_one():
     amb/stack/claim tells a later one (in the same namespace, on any of the same nodes)
     that it came first; the earlier one sees no earlier claim; other nodes or another
     namespace do not conflict."""
-    from amb_ros.cli.run.graph import Claim
+    from amb_ros.cli.run.namespace import Claim
     a = Claim('/', ['plant', 'sensors'])
     b = c = d = None
     try:
@@ -302,7 +302,7 @@ def test_a_restarted_plant_is_followed(tmp_path):
     """The plant node is replaced mid-run (time goes back to 0): the controllers,
     sensors and monitor reset and the new run is the same as a fresh one."""
 
-    from amb_ros.nodes.common import overrides
+    from amb_ros.nodes.base import overrides
     from amb_ros.nodes.plant import Plant
     cfg = load_stack(DEFAULT)
     cfg['plant']['duration'] = 0.05
@@ -436,7 +436,7 @@ def test_a_foreign_reader_there_first_does_not_open_the_plant_s_gate(names):
     stack with ``ros2 bag record``) any subscription counts, as documented."""
     from sensor_msgs.msg import JointState
 
-    from amb_ros.nodes.common import QOS, overrides
+    from amb_ros.nodes.base import QOS, overrides
     from amb_ros.nodes.plant import Plant
     cfg = load_stack(DEFAULT)
     ctx = rclpy.Context()

@@ -15,7 +15,7 @@ from amb_ros import stack
 from amb_ros.analysis.cascade import A_W, G_KI, CascadeGains
 from amb_ros.analysis.margins import margins
 from amb_ros.config import ConfigError
-from amb_ros.control.cascade import CascadeAxis
+from amb_ros.control.cascade_axis import CascadeAxis
 from amb_ros.control.schedule import GainSchedule, ScheduledCascade, schedule_point
 from amb_ros.errors import ParameterError
 from amb_ros.model.rotor import SpinProfile

@@ -223,7 +223,7 @@ def test_the_starikov_bearing_measured_through_the_graph_matches_the_computed(tm
     cycle documented in the README), a 50 nm stepped sine on xa through the 12-bit PWM:
     the peak within 0.5 dB and 5 % of the computed one, every point within 2 %, at rest
     and at 250 Hz. The margin limit is raised for the run: the bearing is known bad."""
-    from amb_ros.cli.analyze.common import starikov_stack
+    from amb_ros.cli.analyze.inputs import starikov_stack
     cfg = starikov_stack(STARIKOV)
     freqs = [120.0, 150.0, 165.0, 172.0, 178.0, 185.0, 200.0, 250.0]
     for p in cfg.values():

@@ -7,7 +7,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from amb_ros.cdr import JointStateCodec, JointStateDecoder
-from amb_ros.nodes.common import QOS
+from amb_ros.nodes.base import QOS
 from amb_ros.nodes.executor import make_executor
 from amb_ros.nodes.tap import Companion, Tap
 

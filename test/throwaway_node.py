@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.config import Schema
 from amb_ros.interfaces import NAMES
-from amb_ros.nodes.common import QOS
+from amb_ros.nodes.base import QOS
 
 SCHEMA = Schema()
 SCHEMA.add('marker', '', 'file the count of state messages is written to')

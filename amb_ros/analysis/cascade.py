@@ -1,7 +1,7 @@
 """The cascade law of one bearing axis, dV = -(Kdd y'' + Kd y' + Kp y + Ki w), w' = y:
 its gains (``CascadeGains``, and the paper's three loops expanded into them,
 ``three_loop_gains``) and its discrete update written once over two rows of named
-fields (``ramp_next``, ``cascade_update``: what ``control.cascade`` runs and the
+fields (``ramp_next``, ``cascade_update``: what ``control.cascade_axis`` runs and the
 compiled loop compiles), with the linear form derived from that update
 (``cascade_linear``). Below the control layer that runs it; the linear loop it
 closes with the plant is ``analysis.cascade_loop``.
@@ -71,7 +71,7 @@ N_CONST = 12
 
 @jitable
 def ramp_next(A: Row, G: Row, x: float) -> float:
-    """The lift-off ramp's setpoint of this step (``control.cascade.SetpointRamp``).
+    """The lift-off ramp's setpoint of this step (``control.cascade_axis.SetpointRamp``).
 
     From the first measurement ``x`` to G[G_TARGET] in G[G_RAMP_STEPS] steps, then the
     target.
@@ -103,7 +103,7 @@ def ramp_next(A: Row, G: Row, x: float) -> float:
 
 @jitable
 def cascade_update(A: Row, G: Row, x: float) -> tuple[float, float]:
-    """One control period of one axis, discrete as ``control.cascade`` describes it.
+    """One control period of one axis, discrete as ``control.cascade_axis`` describes it.
 
     Parameters
     ----------

@@ -192,7 +192,7 @@ def sampled_loop_matrix(m: float, axis: dict, gains: CascadeGains, dt: float,
     """The implemented sampled-data loop as one linear map z_k+1 = M z_k.
 
     Plant (y, y', i2, i4) discretised exactly with the voltage held over dt (ZOH); the law
-    as ``control.cascade.CascadeAxis`` computes it (backward-Euler filtered derivatives,
+    as ``control.cascade_axis.CascadeAxis`` computes it (backward-Euler filtered derivatives,
     rectangular integral, output applied for the next period), without its saturation and
     quantisation. z = (plant, e_k-1, d1_k-1, d2_k-1, w_k-1). Stable when the spectral
     radius of M is below 1.

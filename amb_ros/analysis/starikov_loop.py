@@ -238,7 +238,7 @@ def closed_loop_state_space(p: ThreeLoopParams,
     (for (11): ki2 = k_em I40/(I20+I40)^2, ki4 = -k_em I20/(I20+I40)^2), the sensor k_os
     and the regulator (the reading that gives (17)):
         N = -k_pd (T_pd s + 1) (k_v s + k_p + k_p/(T_i s)) k_os y,
-    i.e. the cascade of ``control.cascade`` with ``three_loop_gains``, realised with the
+    i.e. the cascade of ``control.cascade_axis`` with ``three_loop_gains``, realised with the
     states (y, y', i2, i4, integral of y).
 
     Parameters

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from amb_ros.control.cascade import CascadeAxis, three_loop_gains
+from amb_ros.control.cascade_axis import CascadeAxis, three_loop_gains
 
 if TYPE_CHECKING:
     from amb_ros.analysis.cascade import CascadeGains

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from amb_ros.analysis.cascade import ramp_next
-from amb_ros.control.cascade import SetpointRamp
+from amb_ros.control.cascade_axis import SetpointRamp
 from amb_ros.control.laws import Law
 from amb_ros.errors import ParameterError
 from amb_ros.jit import Row, jitable

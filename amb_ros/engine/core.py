@@ -63,7 +63,7 @@ ERROR, WARN = 2, 1
 
 
 def trip_bytes(stamp_ns: int, trip: dict, by: str) -> bytes:
-    """The ``amb/protection/trip`` message of a trip, as nodes.common.trip_message."""
+    """The ``amb/protection/trip`` message of a trip, as nodes.base.trip_message."""
     return _diag_bytes(stamp_ns, [(ERROR, 'amb_ros/%s/trip' % by, describe(dict(trip, by=by)),
                                    [(k, str(trip[k])) for k in ('rule', 'channel', 'value',
                                                                 'limit', 't')])])

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from amb_ros.analysis.cascade import A_LAW_SATURATED
-from amb_ros.control.cascade import CascadeAxis
+from amb_ros.control.cascade_axis import CascadeAxis
 from amb_ros.control.laws import PerAxisCascade
 from amb_ros.control.lti import N_SOS, LtiLaw
 from amb_ros.engine import layout as ly

@@ -33,7 +33,7 @@ class StepResult:
 class PlantStation:
     """The plant of one parameter set ``p`` (the plant node's), stepping in lockstep.
 
-    ``bound_velocity`` [m/s]: the largest speed a receiver accepts (nodes.common); a
+    ``bound_velocity`` [m/s]: the largest speed a receiver accepts (nodes.base); a
     state beyond it is a failure, never an output."""
 
     def __init__(self, p: dict, bound_velocity: float) -> None:

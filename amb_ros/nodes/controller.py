@@ -19,7 +19,7 @@ from amb_ros.control.protection import describe
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec
 from amb_ros.interfaces import sweep_status
-from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail,
+from amb_ros.nodes.base import (QOS, TOPICS, InputHealth, declare_schema, fail,
                                   node_main, publish_status, read_trip,
                                   set_stamp, trip_message, wall_timer)
 from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate

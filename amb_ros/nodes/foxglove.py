@@ -24,7 +24,7 @@ from rclpy.node import Node
 
 from amb_ros.bag import stamp_of, typestore
 from amb_ros.interfaces import BY_NAME, JOINT_STATE
-from amb_ros.nodes.common import declare_schema, node_main
+from amb_ros.nodes.base import declare_schema, node_main
 from amb_ros.nodes.recorder import MSG
 from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS

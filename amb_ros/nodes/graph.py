@@ -6,7 +6,7 @@ stack in the same namespace, a hand-started node, ``ros2 topic pub``. The entry
 script refuses to start beside one; the monitor reports one that appears mid-run.
 """
 from amb_ros.interfaces import TOPICS as _CONTRACT
-from amb_ros.nodes.common import TOPICS
+from amb_ros.nodes.base import TOPICS
 
 OWNERS = {t.key: t.owner for t in _CONTRACT if t.owner}     # key -> its one publisher
 

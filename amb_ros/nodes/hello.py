@@ -8,7 +8,7 @@ import sys
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from amb_ros.nodes.common import node_main
+from amb_ros.nodes.base import node_main
 
 
 class Hello(Node):

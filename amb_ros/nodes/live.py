@@ -30,7 +30,7 @@ from rclpy.parameter_service import ParameterService
 
 from amb_ros.config import ROS_OWN, ConfigError
 from amb_ros.errors import ParameterError
-from amb_ros.nodes.common import param_type, where_of
+from amb_ros.nodes.base import param_type, where_of
 
 IN_FORCE = 'in force from the next control step (the old values run until then)'
 

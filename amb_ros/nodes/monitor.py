@@ -30,7 +30,7 @@ from amb_ros.report.loopstats import LoopStatistics
 from amb_ros.model.channels import AXES, AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateBatch
 from amb_ros.interfaces import CONTROLLERS, sweep_status
-from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail, node_main,
+from amb_ros.nodes.base import (QOS, TOPICS, InputHealth, declare_schema, fail, node_main,
                                   set_stamp, wall_timer)
 from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
 from amb_ros.nodes.inbox import (CONFLICT, EFFORT, HISTORY, POSITION, REPEAT, RESTART, Inbox,
@@ -237,7 +237,7 @@ class Monitor(Node):
                     self.in_state.agree(msg)
 
     def on_trip(self, raw):
-        from amb_ros.nodes.common import read_trip
+        from amb_ros.nodes.base import read_trip
         trip = read_trip(raw)
         if trip is not None and len(self.trips) < 64:
             self.trips.append(trip)

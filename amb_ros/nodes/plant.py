@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXIAL_COILS, COILS, RADIAL_COILS
 from amb_ros.cdr import JointStateCodec, clock_bytes
-from amb_ros.nodes.common import (BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
+from amb_ros.nodes.base import (BOUND_VELOCITY, QOS, TOPICS, InputHealth, declare_schema,
                                   node_main, read_trip, set_stamp,
                                   trip_message, wall_timer)
 from amb_ros.nodes.bus import forwarder, own_publisher, release

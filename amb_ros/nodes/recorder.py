@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 from amb_ros.bag import TYPES, BagWriter
 from amb_ros.interfaces import BY_NAME, CLOCK, DIAGNOSTIC_ARRAY, JOINT_STATE, TOPICS
 from amb_ros.kept import Kept
-from amb_ros.nodes.common import declare_schema, node_main
+from amb_ros.nodes.base import declare_schema, node_main
 from amb_ros.nodes.tap import HOLD, Tap
 from amb_ros.params import NODE_SCHEMAS
 from amb_ros.provenance import SourceLog

@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 
 from amb_ros.model.channels import AXES, COILS
 from amb_ros.cdr import JointStateCodec
-from amb_ros.nodes.common import (QOS, TOPICS, InputHealth, declare_schema, fail,
+from amb_ros.nodes.base import (QOS, TOPICS, InputHealth, declare_schema, fail,
                                   node_main)
 from amb_ros.nodes.live import live_parameters
 from amb_ros.nodes.inbox import CONFLICT, REPEAT, RESTART, Inbox, StepGate
@@ -151,7 +151,7 @@ class Sensors(Node):
     def _report_faults(self, ns, events):
         from diagnostic_msgs.msg import DiagnosticStatus
 
-        from amb_ros.nodes.common import publish_status
+        from amb_ros.nodes.base import publish_status
         for ev in events:
             msg = 'fault injected at t = %.4f s: %s' % ev
             self.get_logger().warning(msg)

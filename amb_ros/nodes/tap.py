@@ -145,7 +145,7 @@ class Tap:
     """
 
     def __init__(self, node, period=0.02, after=None, hold=0.0):
-        from amb_ros.nodes.common import wall_timer
+        from amb_ros.nodes.base import wall_timer
         self.node = node
         self.entries = []                        # _Entry per subscription
         self.overflows = 0

@@ -7,12 +7,12 @@ and benchmarks build the same objects without any node. The kind strings
 import math
 from dataclasses import dataclass
 
-from amb_ros.control.cascade import CascadeGains, three_loop_gains
+from amb_ros.control.cascade_axis import CascadeGains, three_loop_gains
 from amb_ros.control.laws import cascade_law
 from amb_ros.control.lti import LtiLaw, LtiSpec
 from amb_ros.control.schedule import (ScheduledCascade, ScheduledLti, gain_schedule,
                                      lti_schedule_specs)
-from amb_ros.control.voronkov import VoronkovAxialLaw, VoronkovRadialLaw
+from amb_ros.control.voronkov_law import VoronkovAxialLaw, VoronkovRadialLaw
 from amb_ros.errors import ParameterError
 from amb_ros.model.channels import PROBE_JOINTS, STATE_JOINTS
 from amb_ros.model.magnet import MagnetPair

@@ -14,7 +14,7 @@ import argparse
 import json
 import sys
 
-from amb_ros.cli.analyze.common import default_config, to_jsonable
+from amb_ros.cli.analyze.inputs import default_config, to_jsonable
 from amb_ros.cli.analyze.design import cmd_design
 from amb_ros.cli.analyze.identify import MAX_DELAY
 from amb_ros.cli.analyze.loop import cmd_loop

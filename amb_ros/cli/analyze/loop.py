@@ -10,7 +10,7 @@ def cmd_loop(a):
                                                sampled_poles, sampled_spectral_radius)
     from amb_ros import stack
     from amb_ros.analysis.starikov_loop import sort_roots
-    from amb_ros.cli.analyze.common import analysed_stack
+    from amb_ros.cli.analyze.inputs import analysed_stack
     cfg = analysed_stack(a.config)
     poles = None
     if a.place:

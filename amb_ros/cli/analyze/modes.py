@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from amb_ros.cli.analyze.common import speed_grid
+from amb_ros.cli.analyze.inputs import speed_grid
 from amb_ros.errors import ParameterError
 
 

@@ -3,7 +3,7 @@
 
 import numpy as np
 
-from amb_ros.cli.analyze.common import VORONKOV, STARIKOV, section
+from amb_ros.cli.analyze.inputs import VORONKOV, STARIKOV, section
 
 
 def cmd_roa(a):

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from amb_ros.cli.analyze.common import _is_starikov, analysed_stack
+from amb_ros.cli.analyze.inputs import _is_starikov, analysed_stack
 from amb_ros.config import ConfigError
 from amb_ros.errors import ParameterError
 
@@ -71,7 +71,7 @@ def speed_margins(a, cfg, axes, limits, starikov):
     from amb_ros.analysis.speedmap import (RPM, first_lost, margins_over_speed, speed_map,
                                            speed_map_plot, worst)
     from amb_ros.analysis.margins import frequency_grid
-    from amb_ros.cli.analyze.common import speed_grid
+    from amb_ros.cli.analyze.inputs import speed_grid
     if a.speeds and a.speeds_rpm:
         raise ParameterError('--speeds-rpm', a.speeds_rpm, 'either --speeds or --speeds-rpm')
     if a.speed is not None:

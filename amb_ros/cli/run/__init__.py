@@ -7,8 +7,8 @@ matrix), ``graph`` (discovery, namespace, another stack), ``common`` (exit codes
 the run folder).
 """
 from amb_ros.cli.run.cli import main
-from amb_ros.cli.run.common import default_config, params_file
-from amb_ros.cli.run.graph import localhost_only, other_publishers
+from amb_ros.cli.run.outputs import default_config, params_file
+from amb_ros.cli.run.namespace import localhost_only, other_publishers
 from amb_ros.cli.run.inprocess import InProcessStack, run_in_process
 
 __all__ = ['main', 'default_config', 'InProcessStack', 'run_in_process', 'params_file',

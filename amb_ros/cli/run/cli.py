@@ -34,11 +34,11 @@ from pathlib import Path
 
 from amb_ros.config import ConfigError
 from amb_ros.interfaces import NODE, NODES
-from amb_ros.cli.run.common import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_TRIPPED,
+from amb_ros.cli.run.outputs import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_TRIPPED,
                                 EXIT_USAGE, RUN_FOLDER_BYTES, check_outputs, check_space,
                                 default_config, free_bytes, jsonable, make_dirs, params_file,
                                 remove_created)
-from amb_ros.cli.run.graph import (Claim, check_namespace, discovery_wait, localhost_only,
+from amb_ros.cli.run.namespace import (Claim, check_namespace, discovery_wait, localhost_only,
                                lock_namespace, other_publishers)
 from amb_ros.cli.run.inprocess import Progress, run_in_process
 from amb_ros.cli.run.matrix import run_matrix
@@ -270,7 +270,7 @@ def _main(a, painters):
     localhost_only()
     sig = Signals()
     sig.late_fault = None
-    # the stack's claim on its namespace, before anything else of it exists (run.graph):
+    # the stack's claim on its namespace, before anything else of it exists (cli.run.namespace):
     # this machine's lock (a whole stack, not one half of a split one), and in the domain
     graph_run = a.engine == 'graph' and not (a.faults or a.sweep)
     try:

@@ -7,7 +7,7 @@ import time
 from amb_ros.interfaces import (BUILD_ORDER, CLOCK_OWNER, CONTROLLERS, NAMES, NODE, STACK,
                                 left_out)
 from amb_ros.nodes import bus as local_bus
-from amb_ros.cli.run.graph import node_args
+from amb_ros.cli.run.namespace import node_args
 
 STATE_TOPIC = '/' + NAMES['state']           # the end of its resolved name, in any namespace
 
@@ -74,7 +74,7 @@ class InProcessStack:
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
 
-        from amb_ros.nodes.common import overrides
+        from amb_ros.nodes.base import overrides
         from amb_ros.nodes.executor import make_executor
 
         lockstep = cfg[CLOCK_OWNER]['mode'] == 'lockstep'

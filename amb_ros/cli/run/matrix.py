@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from amb_ros.config import ConfigError
-from amb_ros.cli.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
+from amb_ros.cli.run.outputs import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
 
 
 def outcome(summary):

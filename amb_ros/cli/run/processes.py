@@ -10,8 +10,8 @@ from pathlib import Path
 from amb_ros.entry import command, signals_blocked
 from amb_ros.executables import TARGETS
 from amb_ros.interfaces import BY_NAME, NAMES, NODE, NODES, PROCESS_NODES, left_out
-from amb_ros.cli.run.common import params_file
-from amb_ros.cli.run.graph import node_args
+from amb_ros.cli.run.outputs import params_file
+from amb_ros.cli.run.namespace import node_args
 from amb_ros.cli.run.inprocess import drain_recorder
 
 
@@ -29,7 +29,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
-    from amb_ros.nodes.common import overrides
+    from amb_ros.nodes.base import overrides
     from amb_ros.nodes.executor import make_executor
     from amb_ros.nodes.recorder import Recorder
 
@@ -183,7 +183,7 @@ def listen_to_plant_report(node, final):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
     from amb_ros.interfaces import CONTROLLERS, sweep_status
-    from amb_ros.nodes.common import QOS, TOPICS
+    from amb_ros.nodes.base import QOS, TOPICS
     sweeps = {sweep_status(n) for n in CONTROLLERS}
     ERROR = DiagnosticStatus.ERROR
 

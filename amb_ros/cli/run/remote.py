@@ -4,8 +4,8 @@ import sys
 import time
 
 from amb_ros.config import ConfigError
-from amb_ros.cli.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE
-from amb_ros.cli.run.graph import discovery_wait
+from amb_ros.cli.run.outputs import EXIT_FAIL, EXIT_OK, EXIT_USAGE
+from amb_ros.cli.run.namespace import discovery_wait
 from amb_ros.cli.run.inprocess import InProcessStack
 from amb_ros.cli.run.processes import listen_to_plant_report, plant_reported_fault
 
@@ -19,7 +19,7 @@ def run_remote(a, path, cfg, stop):
     from rclpy.node import Node
     from sensor_msgs.msg import JointState
 
-    from amb_ros.nodes.common import QOS, TOPICS
+    from amb_ros.nodes.base import QOS, TOPICS
     p = cfg['plant']
     here = ', '.join(a.local)
     there = ', '.join(n for n in a.stack_nodes if n not in a.local)

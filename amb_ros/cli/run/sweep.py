@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from amb_ros.config import ConfigError
-from amb_ros.cli.run.common import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
+from amb_ros.cli.run.outputs import EXIT_FAIL, EXIT_OK, EXIT_USAGE, jsonable
 
 KEYS = ('seed', 'draws', 'duration', 'random', 'grid', 'keep_bags')
 COLUMNS = ('levitated', 'tripped', 'trip_rule', 'peak_orbit_over_clearance', 'iso_14839_2',

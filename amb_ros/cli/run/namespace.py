@@ -6,7 +6,7 @@ import time
 from pathlib import Path
 
 from amb_ros.config import ConfigError
-from amb_ros.cli.run.common import default_config
+from amb_ros.cli.run.outputs import default_config
 
 
 def localhost_only(env=os.environ):
