@@ -54,7 +54,7 @@ class NodeSpec:
     A station of a node that is not one of the loop's (plant, sensors, controllers) is a
     listener: the core engine hands it every message of the topics it names in its
     ``topics`` (keys of ``TOPICS``), as ``take(key, stamp_ns, raw)`` with the bytes a
-    node would receive, and calls its ``close()`` (if it has one) at the end.
+    node would receive, and calls its ``close()`` at the end (``engine.core.ListenerStation``).
     """
     name: str
     module: str

@@ -127,3 +127,32 @@ class _Bad:
 
     def __init__(self, params, name, say):
         pass
+
+    def take(self, key, stamp_ns, raw):
+        pass
+
+    def close(self):
+        pass
+
+
+class _NoListener:
+    def __init__(self, params, name, say):
+        pass
+
+
+def test_a_station_that_is_no_listener_is_named():
+    """A registered station without ``topics``, ``take`` and ``close``: one line naming
+    the node and what a listener station needs."""
+    import sys
+
+    from amb_ros.engine.core import CoreStack
+    bad = NodeSpec('counter', 'throwaway_node', 'Counter', 'main', 'throwaway_node:SCHEMA',
+                   'a test', rank=1, station='test_interfaces_register:_NoListener')
+    sys.path.insert(0, HERE)
+    try:
+        with interfaces.register(bad):
+            with pytest.raises(ValueError, match=r'the station of node counter is not a '
+                                                 r'listener station: it needs `topics`'):
+                CoreStack(_config('', duration=0.01))
+    finally:
+        sys.path.remove(HERE)

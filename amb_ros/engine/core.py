@@ -23,6 +23,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -69,6 +70,21 @@ def trip_bytes(stamp_ns: int, trip: dict, by: str) -> bytes:
                                                                 'limit', 't')])])
 
 
+@runtime_checkable
+class ListenerStation(Protocol):
+    """The station of a registered node outside the loop (``interfaces.NodeSpec.station``):
+    it names the topic keys it takes, is handed every message of them as the bytes a
+    node would receive, and is closed at the end of the run."""
+
+    topics: tuple
+
+    def take(self, key: str, stamp_ns: int, raw: bytes) -> None:
+        """One message of topic ``key`` stamped ``stamp_ns`` [ns]."""
+
+    def close(self) -> None:
+        """The run ended."""
+
+
 class CoreStack:
     """The stack of a validated config ``cfg`` ({node: params}); ``bag_dir``: where to
     write the bag (None: no bag); ``keep``: without a bag, what it would hold kept in
@@ -100,7 +116,11 @@ class CoreStack:
         self.listeners = [(n, st) for n, st in self.stations.items() if n not in LOOP]
         self._takers = {}                  # topic key -> the listeners' take functions
         for n, st in self.listeners:
-            for key in getattr(st, 'topics', ()):
+            if not isinstance(st, ListenerStation):
+                raise ValueError('the station of node %s is not a listener station: it needs '
+                                 '`topics` (topic keys), `take(key, stamp_ns, raw)` and '
+                                 '`close()` (engine.core.ListenerStation)' % n)
+            for key in st.topics:
                 if key not in BY_KEY:
                     raise ValueError('the station of node %s takes topic %r: not a topic '
                                      'key (%s)' % (n, key, ', '.join(BY_KEY)))
@@ -344,8 +364,7 @@ class CoreStack:
                 self.bag.close()
         finally:
             for _, st in self.listeners:
-                if hasattr(st, 'close'):
-                    st.close()
+                st.close()
 
 
 def run_core(cfg: dict, bag_dir: str | os.PathLike | None, stop: object,
