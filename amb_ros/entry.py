@@ -59,9 +59,8 @@ def start(name, argv=None):
         import site
         site.main()
     target = name if ':' in name else TARGETS[ALIASES.get(name, name)]
-    mod, func = target.split(':')
-    import importlib
-    main = getattr(importlib.import_module(mod), func)
+    from amb_ros.interfaces import resolve
+    main = resolve(target)
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _raise_interrupt)
     try:

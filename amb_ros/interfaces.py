@@ -34,6 +34,17 @@ BOUND_VELOCITY = 1e4         # [m/s]
 BOUND_SPEED = 1e6            # [rad/s]
 
 
+def resolve(target: str) -> object:
+    """The object a ``module:attr`` target names (``attr`` may be dotted, ``Class.method``):
+    imported only when asked, so that reading the registry imports nothing."""
+    import importlib
+    module, _, attr = target.partition(':')
+    out = importlib.import_module(module)
+    for part in attr.split('.'):
+        out = getattr(out, part)
+    return out
+
+
 @dataclass(frozen=True)
 class NodeSpec:
     """One node of the stack.
@@ -77,17 +88,11 @@ class NodeSpec:
     def load(self):
         """The rclpy node class the stacks build (imported here, not at the registry's
         import: setup.py and the bootstrap read the registry without ROS)."""
-        import importlib
-        return getattr(importlib.import_module(self.module), self.cls)
+        return resolve('%s:%s' % (self.module, self.cls))
 
     def build_station(self, params, say=print):
         """The core engine's station of this node (``station``) for its ``params``."""
-        import importlib
-        module, _, attr = self.station.partition(':')
-        f = importlib.import_module(module)
-        for part in attr.split('.'):
-            f = getattr(f, part)
-        return f(params, self.name, say)
+        return resolve(self.station)(params, self.name, say)
 
 
 NODES = [

@@ -583,9 +583,8 @@ def own_schema(spec):
     """The Schema a registry entry names: an attribute of this module, or
     ``module:ATTR`` (a node registered from elsewhere)."""
     if ':' in spec.schema:
-        import importlib
-        mod, attr = spec.schema.split(':')
-        return getattr(importlib.import_module(mod), attr)
+        from amb_ros.interfaces import resolve
+        return resolve(spec.schema)
     return globals()[spec.schema]
 
 

@@ -14,7 +14,8 @@ import argparse
 import json
 import sys
 
-from amb_ros.cli.analyze.inputs import default_config, to_jsonable
+from amb_ros.analysis.results import plain
+from amb_ros.cli.analyze.inputs import default_config
 from amb_ros.cli.analyze.design import cmd_design
 from amb_ros.cli.analyze.identify import MAX_DELAY
 from amb_ros.cli.analyze.loop import cmd_loop
@@ -181,9 +182,9 @@ def main(argv=None):
         print('amb-analyze: %s' % config_error_from(e, where), file=sys.stderr)
         return 2
     if a.json:
-        print(json.dumps(to_jsonable(out)))
+        print(json.dumps(plain(out)))
     else:
-        print(text(to_jsonable(out)))
+        print(text(plain(out)))
     return 0
 
 
@@ -201,5 +202,5 @@ def _run_folder(a):
     except OSError as e:
         print('amb-analyze: %s: %s' % (where, e), file=sys.stderr)
         return 2
-    print(json.dumps(to_jsonable(out)) if a.json else text(to_jsonable(out)))
+    print(json.dumps(plain(out)) if a.json else text(plain(out)))
     return 0

@@ -1,5 +1,5 @@
 """What the amb-analyze commands share: the papers' parameter schemas, a config
-section, JSON of numpy values, the Starikov stack and the default configs."""
+section, the Starikov stack and the default configs."""
 
 import numpy as np
 
@@ -57,12 +57,6 @@ def section(path, schema, prefix):
                        if k.startswith(prefix)})
     vals = schema.validate(merged, where=path, prefix=prefix)
     return {k[len(prefix):]: v for k, v in vals.items()}
-
-
-def to_jsonable(o):
-    """``o`` as ``json.dumps`` takes it (``analysis.results.plain``)."""
-    from amb_ros.analysis.results import plain
-    return plain(o)
 
 
 # -------------------------------------------------------------------- commands
