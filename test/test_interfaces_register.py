@@ -76,50 +76,29 @@ def test_processes_start_a_registered_node_as_a_child(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize('compiled', [True, False])
-def test_the_core_engine_steps_a_registered_node_s_station(tmp_path, compiled):
+def test_the_core_engine_steps_a_registered_node_s_station(tmp_path, monkeypatch, compiled):
     """The station of the registered node is handed every state message, the compiled
     step then leaves the steps to the stations (it does not hand messages out), and the
     run is the one without the node: the same final state."""
-    import sys
     from amb_ros.engine.core import CoreStack
     from amb_ros.engine.fused import covers
-    sys.path.insert(0, HERE)
+    monkeypatch.syspath_prepend(HERE)
     marker = tmp_path / 'count'
-    try:
-        with interfaces.register(SPEC):
-            cfg = _config(marker, duration=0.02)
-            st = CoreStack(cfg, compiled=compiled)
-            assert [n for n, _ in st.listeners] == ['counter']
-            assert 'counter' in covers(st)
-            try:
-                st.run()
-            finally:
-                st.close()
-        alone = CoreStack({k: v for k, v in cfg.items() if k != 'counter'})
-        alone.run()
-        alone.close()
-    finally:
-        sys.path.remove(HERE)
+    with interfaces.register(SPEC):
+        cfg = _config(marker, duration=0.02)
+        st = CoreStack(cfg, compiled=compiled)
+        assert [n for n, _ in st.listeners] == ['counter']
+        assert 'counter' in covers(st)
+        try:
+            st.run()
+        finally:
+            st.close()
+    alone = CoreStack({k: v for k, v in cfg.items() if k != 'counter'})
+    alone.run()
+    alone.close()
     assert st.fault is None and st.plant.k == round(0.02 / cfg['plant']['dt'])
     assert int(marker.read_text()) == st.plant.k + 1          # steps 0 .. k_end
     assert st.final()['positions'] == alone.final()['positions']
-
-
-def test_a_station_that_takes_no_topic_is_named():
-    """A registered station naming a topic key that does not exist: one line naming the
-    node, the key and the allowed keys."""
-    from amb_ros.engine.core import CoreStack
-    bad = NodeSpec('counter', 'throwaway_node', 'Counter', 'main', 'throwaway_node:SCHEMA',
-                   'a test', rank=1, station='test_interfaces_register:_Bad')
-    import sys
-    sys.path.insert(0, HERE)
-    try:
-        with interfaces.register(bad):
-            with pytest.raises(ValueError, match=r"node counter takes topic 'rotor': not a "
-                                                 r"topic key \(clock, state,"):
-                CoreStack(_config('', duration=0.01))
-    finally:
-        sys.path.remove(HERE)
 
 
 class _Bad:
@@ -140,19 +119,19 @@ class _NoListener:
         pass
 
 
-def test_a_station_that_is_no_listener_is_named():
-    """A registered station without ``topics``, ``take`` and ``close``: one line naming
-    the node and what a listener station needs."""
-    import sys
-
+@pytest.mark.parametrize('station, message', [
+    ('_Bad', r"the station of node counter takes topic 'rotor': not a topic key "
+             r"\(clock, state,"),
+    ('_NoListener', r'the station of node counter is not a listener station: it needs '
+                    r'`topics`')])
+def test_a_station_that_is_no_listener_or_takes_no_topic_is_named(monkeypatch, station,
+                                                                     message):
+    """A registered station without ``topics``, ``take`` and ``close``, or naming a topic
+    key that does not exist: one line naming the node and what is allowed."""
     from amb_ros.engine.core import CoreStack
+    monkeypatch.syspath_prepend(HERE)
     bad = NodeSpec('counter', 'throwaway_node', 'Counter', 'main', 'throwaway_node:SCHEMA',
-                   'a test', rank=1, station='test_interfaces_register:_NoListener')
-    sys.path.insert(0, HERE)
-    try:
-        with interfaces.register(bad):
-            with pytest.raises(ValueError, match=r'the station of node counter is not a '
-                                                 r'listener station: it needs `topics`'):
-                CoreStack(_config('', duration=0.01))
-    finally:
-        sys.path.remove(HERE)
+                   'a test', rank=1, station='test_interfaces_register:' + station)
+    with interfaces.register(bad):
+        with pytest.raises(ValueError, match=message):
+            CoreStack(_config('', duration=0.01))
