@@ -1,7 +1,8 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!-- amb_ros: Fast DDS on this machine only. amb-run points FASTRTPS_DEFAULT_PROFILES_FILE here
      unless you set a profile or a discovery range yourself: UDP bound to 127.0.0.1 plus shared
-     memory, so no socket listens on a public interface. -->
+     memory, so no socket listens on a public interface; and the writers' heartbeat of
+     config/fastdds_writers.xml (the same data_writer profile). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
 <profiles>
   <transport_descriptors>
@@ -24,5 +25,10 @@
       <useBuiltinTransports>false</useBuiltinTransports>
     </rtps>
   </participant>
+  <data_writer profile_name="amb_ros_writers" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
 </profiles>
 </dds>

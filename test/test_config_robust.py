@@ -190,6 +190,7 @@ def test_the_default_config_still_loads():
 
 def test_amb_run_keeps_dds_on_this_machine_unless_told_otherwise():
     from pathlib import Path
+    from xml.etree import ElementTree
 
     from amb_ros.cli.run import localhost_only
     env = {}
@@ -199,14 +200,28 @@ def test_amb_run_keeps_dds_on_this_machine_unless_told_otherwise():
     text = profile.read_text()
     assert '<address>127.0.0.1</address>' in text and \
         '<useBuiltinTransports>false</useBuiltinTransports>' in text
+
+    def writers(path):
+        ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+        (w,) = ElementTree.parse(path).getroot().findall('d:profiles/d:data_writer', ns)
+        hb = w.find('d:times/d:heartbeatPeriod', ns)
+        return w.get('is_default_profile'), int(hb.find('d:sec', ns).text) + 1e-9 * int(
+            hb.find('d:nanosec', ns).text)
     for chose in ({'ROS_STATIC_PEERS': '10.0.0.2'}, {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'},
                   {'ROS_LOCALHOST_ONLY': '0'}):
         env = dict(chose)
         localhost_only(env)
-        assert env == chose                   # the user's choice stands
-    env = {'FASTRTPS_DEFAULT_PROFILES_FILE': '/my/profile.xml'}
-    localhost_only(env)
-    assert env['FASTRTPS_DEFAULT_PROFILES_FILE'] == '/my/profile.xml'
+        # the user's choice of discovery stands; the writers' heartbeat is the same
+        assert {k: v for k, v in env.items() if k in chose} == chose
+        assert 'ROS_AUTOMATIC_DISCOVERY_RANGE' not in env or chose.get(
+            'ROS_AUTOMATIC_DISCOVERY_RANGE') == env['ROS_AUTOMATIC_DISCOVERY_RANGE']
+        other = Path(env['FASTRTPS_DEFAULT_PROFILES_FILE'])
+        assert '127.0.0.1' not in other.read_text()
+        assert writers(other) == writers(profile) == ('true', 0.1)
+    for name in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE'):
+        env = {name: '/my/profile.xml'}
+        localhost_only(env)
+        assert env == {name: '/my/profile.xml', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
 
 
 def test_yaml_booleans_read_as_the_string_choice_they_spell(tmp_path):

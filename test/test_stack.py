@@ -239,6 +239,36 @@ def test_one_process_and_process_per_node_give_the_same_trajectory(tmp_path):
         assert integ['steps'] == 2001 and integ['missing_steps'] == 0, integ
         assert integ['conflicting'] == 0, integ
     assert np.array_equal(Xm, Xs)
+    # the plant's step 0 waited for amb-run's word (nodes.plant.StartHold), given once the
+    # recorder had matched every other child: each child's topic holds step 0 on
+    multi = read_bag(str(tmp_path / 'multi'), ['amb/sensor/position', 'amb/axial/voltage',
+                                               'amb/radial/voltage'])
+    for topic, field in (('amb/sensor/position', 'position'), ('amb/axial/voltage', 'effort'),
+                         ('amb/radial/voltage', 'effort')):
+        t, _, _, integ = step_series(multi[topic], field, dt)
+        assert t[0] == 0.0 and integ['steps'] == 2001 and integ['missing_steps'] == 0, (
+            topic, integ)
+
+
+def test_the_plant_s_start_hold_waits_for_a_line_and_an_end_of_file_holds_on():
+    from amb_ros.nodes.plant import HOLD_ENV, StartHold
+    assert not StartHold({}).held()                 # a plant started by hand: no hold
+    r, w = os.pipe()
+    try:
+        hold = StartHold({HOLD_ENV: 'stdin'})
+        hold.fd = r
+        assert hold.held() and hold.held()           # nothing written yet
+        os.write(w, b'go\n')
+        assert not hold.held() and not hold.held()   # released for good
+        r2, w2 = os.pipe()
+        hold = StartHold({HOLD_ENV: 'stdin'})
+        hold.fd = r2
+        os.close(w2)                                 # amb-run gone without its word
+        assert hold.held() and hold.eof and hold.held()
+        os.close(r2)
+    finally:
+        os.close(r)
+        os.close(w)
 
 
 def _wait_for(pred, timeout):

@@ -15,6 +15,8 @@ non-finite is a fault too. Real time: a wall timer of period dt / realtime_facto
 advances with the latest valid commands.
 """
 import json
+import os
+import select
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -36,6 +38,32 @@ from amb_ros.stack import state_joints
 
 REPUBLISH_S = 0.25
 MAX_TRIPS = 8                      # trips kept for the final report
+# amb-run --processes starts the plant beside the other nodes (its imports and its
+# discovery overlap theirs) but holds its step 0 until amb-run's recorder has matched
+# every other node's publishers: a line on the plant's stdin (StartHold)
+HOLD_ENV = 'AMB_PLANT_HOLD'
+
+
+class StartHold:
+    """Whether step 0 waits for amb-run's word: with ``AMB_PLANT_HOLD=stdin`` in the
+    environment, until a line arrives on stdin (an end of file without it holds on: the
+    parent is gone, and its death ends this process too). Without it, never."""
+
+    def __init__(self, env=os.environ):
+        self.fd = 0 if env.get(HOLD_ENV) == 'stdin' else None
+        self.eof = False
+
+    def held(self):
+        """True while the word has not come (a look without waiting)."""
+        if self.fd is None:
+            return False
+        if self.eof or not select.select([self.fd], [], [], 0)[0]:
+            return True
+        if os.read(self.fd, 64):
+            self.fd = None
+            return False
+        self.eof = True
+        return True
 
 
 class Plant(Node):
@@ -91,6 +119,7 @@ class Plant(Node):
         self.listener_nodes = {x for x in p['listener_nodes'] if x}
         self.settle = p['start_settle']
         self.gate_since = None
+        self.hold = StartHold()
         if self.mode == 'realtime':
             wall_timer(self, self.dt / p['realtime_factor'], self.on_tick)
         wall_timer(self, 0.05, self.on_watchdog)
@@ -225,7 +254,11 @@ class Plant(Node):
         return n if want <= have and n >= len(infos) else 0
 
     def gate_open(self):
-        """Before step 0: enough listeners and both controllers matched, then a settle."""
+        """Before step 0: amb-run's word if it holds the plant (its start-up time counts
+        from that word), enough listeners and both controllers matched, then a settle."""
+        if self.hold.held():
+            self.t_progress = time.monotonic()
+            return False
         if self.listeners() < self.min_subs or \
                 self.count_publishers(self.sub_axial.topic_name) < 1 or \
                 self.count_publishers(self.sub_radial.topic_name) < 1:

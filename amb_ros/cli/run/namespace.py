@@ -12,13 +12,17 @@ from amb_ros.cli.run.outputs import default_config
 def localhost_only(env=os.environ):
     """DDS stays on this machine unless the user chose otherwise (README: across hosts):
     localhost discovery, and Fast DDS's sockets bound to 127.0.0.1
-    (config/fastdds_localhost.xml). Inherited by the --processes children."""
+    (config/fastdds_localhost.xml). Unless the user named a profile file, the writers'
+    heartbeat is 0.1 s too (config/fastdds_writers.xml when the user chose the discovery,
+    so that a node's stop waits that long at most for its last messages' acknowledgement,
+    not Fast DDS's 3 s). Inherited by the --processes children."""
     chose = any(k in env for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY',
                                    'ROS_STATIC_PEERS'))
     if not chose:
         env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    profile = Path(default_config()).parent / 'fastdds_localhost.xml'
-    if not chose and profile.is_file() and not any(
+    profile = Path(default_config()).parent / (
+        'fastdds_writers.xml' if chose else 'fastdds_localhost.xml')
+    if profile.is_file() and not any(
             k in env for k in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')):
         env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(profile)
 

@@ -2,6 +2,7 @@
 recorder in amb-run so that the bag is always closed, and the plant's final report
 read from /diagnostics."""
 import json
+import os
 import signal
 import subprocess
 import time
@@ -31,6 +32,7 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
 
     from amb_ros.nodes.base import overrides
     from amb_ros.nodes.executor import make_executor
+    from amb_ros.nodes.plant import HOLD_ENV
     from amb_ros.nodes.recorder import Recorder
 
     lockstep = cfg['plant']['mode'] == 'lockstep'
@@ -71,21 +73,22 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
                                            cli_args=node_args(namespace)))
                 ex.add_node(here[-1])
 
-        def start(n):
+        def start(n, env=None):
             # a node registered from elsewhere runs its target (module:function)
             cmd = command(n if n in TARGETS else NODE[n].target,
                           with_parent=True) + node_args(namespace) + [
                 '--params-file', str(path)]
             log = open(Path(run_dir) / ('%s.log' % n), 'w')
             with signals_blocked():     # quiet even in the child's interpreter start-up
-                children[n] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                                stdin=subprocess.DEVNULL,
-                                                start_new_session=True), log)
-        for n in names:
-            if n != 'plant':
-                start(n)
-        # the plant starts last, once the recorder has matched every other node's
+                children[n] = (subprocess.Popen(
+                    cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                    stdin=subprocess.DEVNULL if env is None else subprocess.PIPE,
+                    env=None if env is None else dict(os.environ, **env)), log)
+        # the plant starts with the others, but its step 0 waits for a word on its stdin
+        # (nodes.plant.StartHold), given once the recorder has matched every other node's
         # publishers (its own start gate covers its own topics): no early step is lost
+        for n in names:
+            start(n, {HOLD_ENV: 'stdin'} if n == 'plant' else None)
         if rec is not None:
             others = [s for t, s in rec.subs.items()
                       if BY_NAME[t].owner not in ('', 'plant')]
@@ -94,7 +97,12 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
                     any(s.get_publisher_count() < 1 for s in others) and \
                     all(p.poll() is None for p, _ in children.values()):
                 ex.spin_once(timeout_sec=0.05)
-        start('plant')
+        go = children['plant'][0].stdin
+        try:
+            go.write(b'go\n')
+            go.close()
+        except OSError:                 # the plant has ended already: the loop below says so
+            pass
         t0 = time.monotonic()
         dt = cfg['plant']['dt']
         total = int(round(cfg['plant']['duration'] / dt))
