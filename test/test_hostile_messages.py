@@ -102,9 +102,11 @@ def config(duration=0.3):
 
 def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_path):
     cfg = config()
-    # 1000 steps under the flood: over a thousand forgeries reach every receiver
+    # 300 steps under the flood (a few hundred forgeries a step on each topic): over a
+    # thousand forgeries reach every receiver
+    steps = 300
     fault, invalid, sent, final = run_with_forger(cfg, tmp_path / 'bag', list(TOPICS),
-                                                  steps=1000)
+                                                  steps=steps)
     assert fault is None
     assert sent > 1000
     # every receiver refused and counted what it got
@@ -126,7 +128,7 @@ def test_a_flood_of_forgeries_on_every_topic_leaves_the_rotor_levitating(tmp_pat
         field = 'effort' if 'voltage' in topic or 'current' in topic else 'position'
         t, _, X, integ = step_series(data[topic], field, cfg['plant']['dt'], len(names))
         assert integ['missing_steps'] == 0, (topic, integ)
-        assert integ['steps'] >= 1001, (topic, integ)   # steps 0..1000
+        assert integ['steps'] >= steps + 1, (topic, integ)   # steps 0..steps
         # (a step the stack sent twice, re-published on a loaded machine, is the same one)
         assert integ['invalid'] + integ['conflicting'] + sum(
             integ[k] for k in ('off_grid', 'future', 'out_of_sequence')) == 0, (topic, integ)

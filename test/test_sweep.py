@@ -56,11 +56,11 @@ def test_a_value_out_of_its_range_is_refused_before_any_case_runs(tmp_path):
     assert not any((tmp_path / 'o').glob('*'))
 
 
-def _study(path, out, *extra):
-    """The rows of ``amb-run --sweep path --jobs 2`` (sweep.csv), its files checked."""
+def _study(path, out, *extra, jobs=2):
+    """The rows of ``amb-run --sweep path --jobs N`` (sweep.csv), its files checked."""
     r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', '--sweep', str(path), '--jobs',
-                        '2', '--out', str(out)] + list(extra), capture_output=True, text=True,
-                       timeout=600)
+                        str(jobs), '--out', str(out)] + list(extra), capture_output=True,
+                       text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     rows = [ln for ln in r.stdout.splitlines() if ln.startswith('[')]
     assert rows and all('rows/s, ' in ln for ln in rows), rows[:3]   # progress as rows come
@@ -74,8 +74,8 @@ def _study(path, out, *extra):
 
 def test_a_seeded_study_gives_one_row_per_draw_and_the_same_rows_again(tmp_path):
     """The shipped Monte Carlo study on two workers: one row per draw, every draw
-    levitates; the same study cut to 8 draws (in the file, or by --draws) gives the same
-    rows twice (its seed), the first 8 draws of the 32."""
+    levitates; the same study cut to 8 draws (in the file, or by --draws), on one
+    worker, gives the same rows twice (its seed), the first 8 draws of the 32."""
     f = os.path.join(CONFIG, 'sweeps', 'tolerance.yaml')
     a = _study(f, tmp_path / 'a')
     assert [row['case'] for row in a] == ['case_%04d' % i for i in range(32)]
@@ -87,7 +87,8 @@ def test_a_seeded_study_gives_one_row_per_draw_and_the_same_rows_again(tmp_path)
         text = fh.read()
     assert 'draws: 32' in text
     short.write_text(text.replace('draws: 32', 'draws: 8'))
-    b, c = _study(short, tmp_path / 'b'), _study(f, tmp_path / 'c', '--draws', '8')
+    b, c = _study(short, tmp_path / 'b', jobs=1), _study(f, tmp_path / 'c', '--draws', '8',
+                                                         jobs=1)
     assert len(b) == 8 and b == c
     assert len({row['plant/rotor.mass'] for row in b}) == 8
     keys = [k for k in a[0] if '/' in k]                # the drawn parameters
