@@ -134,16 +134,39 @@ def test_a_case_keeps_its_summary_alone_unless_asked_for_its_bag_and_plots(tmp_p
             assert x[k] == y[k], k
 
 
+def _cases(n, duration=0.3, substeps=1):
+    return [('c%d' % i, {'plant': {'duration': duration, 'dt': 1e-4, 'substeps': substeps}})
+            for i in range(n)]
+
+
 def test_batches_keep_every_case_once_in_order_and_the_workers_busy():
     from amb_ros.cli.run.study import batches
-    cases = list(range(1000))
+    cases = _cases(1000)
     b = batches(cases, 2)
-    assert [c for x in b for c in x] == cases
+    assert [c for x in b for c in x] == cases            # equal costs: in their order
     assert max(map(len, b)) == 16 and len(b) >= 16
-    assert batches(list(range(15)), 2) == [[i] for i in range(15)]    # one case a task
+    assert batches(_cases(15), 2) == [[c] for c in _cases(15)]    # one case a task
     assert batches([], 2) == []
-    small = batches(list(range(40)), 2)
+    small = batches(_cases(40), 2)
     assert len(small) == 20 and all(len(x) == 2 for x in small)
+
+
+def test_the_costliest_cases_go_first():
+    """The fault matrix's two drops at speed (0.6 and 0.4 s at 8 RK4 sub-steps) take most
+    of its time: they start first, one on each worker, and the short cases fill in."""
+    from amb_ros.cli.run.study import batches, case_cost
+    from amb_ros.stack import load_stack
+    faults = os.path.join(CONFIG, 'faults')
+    names = sorted(f[:-5] for f in os.listdir(faults) if f.endswith('.yaml'))
+    cases = [(n, load_stack([os.path.join(CONFIG, 'default.yaml'),
+                             os.path.join(faults, n + '.yaml')])) for n in names]
+    order = [x[0][0] for x in batches(cases, 2)]
+    assert order[:2] == ['drop_at_speed', 'drop_at_speed_no_friction'], order
+    costs = [case_cost(dict(cases)[n]) for n in order]
+    assert costs == sorted(costs, reverse=True) and costs[1] > 5 * costs[-1]
+    rest = [n for n in names if not n.startswith('drop_at_speed')]
+    assert [n for n in order if n in rest and case_cost(dict(cases)[n]) == costs[-1]] == [
+        n for n in rest if case_cost(dict(cases)[n]) == costs[-1]]   # among equals, in order
 
 
 def test_a_scheduler_that_is_not_there_is_one_line(tmp_path):

@@ -237,6 +237,9 @@ def main(argv=None):
 
 def _main(a, painters):
     from amb_ros.signals import Signals
+    if (a.faults or a.sweep) and a.jobs > 1 and not a.scheduler:
+        from amb_ros.cli.run.study import fork_server
+        fork_server(early=True)     # the workers' modules load beside this process's start
     try:
         path, cfg = configure(a)
         stamp = time.strftime('%Y%m%d-%H%M%S')

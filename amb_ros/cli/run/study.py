@@ -65,10 +65,19 @@ def batch_task(fn, batch, engine):
             for name, cfg, case, ns, extra in batch]
 
 
+def case_cost(cfg):
+    """What a case costs to step, against the others of its study: its plant's RK4
+    evaluations (steps times sub-steps; a contact model asks for more sub-steps)."""
+    p = cfg['plant']
+    return p['duration'] / p['dt'] * p.get('substeps', 1)
+
+
 def batches(cases, workers, most=16):
     """``cases`` cut into batches: about eight per worker, so that the workers stay
     busy to the end and the rows arrive as they go, of at most ``most`` cases (a lost
-    worker costs one batch's rerun), at least one."""
+    worker costs one batch's rerun), at least one; the costliest cases first
+    (``case_cost``, in their order among equals), so that the last to finish are short."""
+    cases = sorted(cases, key=lambda c: -case_cost(c[1]))
     size = max(1, min(most, len(cases) // (8 * max(1, workers))))
     return [cases[i:i + size] for i in range(0, len(cases), size)]
 
@@ -105,16 +114,47 @@ def client_for(a):
             raise ConfigError('--scheduler = %r: cannot reach a Dask scheduler there (%s): '
                               'allowed the address of a running `dask scheduler`, e.g. '
                               'tcp://127.0.0.1:8786' % (a.scheduler[:100], e)) from None
-    # the workers ignore SIGINT (inherited through exec): a Ctrl-C reaches the whole
-    # process group, and it is this process's to decide (it cancels the cases and
-    # closes the cluster, which ends the workers)
+    # the workers ignore SIGINT (fork_server): a Ctrl-C reaches the whole process group,
+    # and it is this process's to decide (it cancels the cases and closes the cluster,
+    # which ends the workers)
+    import dask
+    fork_server()
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        cluster = LocalCluster(n_workers=a.jobs, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+        with dask.config.set({'distributed.worker.multiprocessing-method': 'forkserver'}):
+            cluster = LocalCluster(n_workers=a.jobs, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
     finally:
         signal.signal(signal.SIGINT, old)
     return Client(cluster)
+
+
+PRELOAD = ['distributed', 'amb_ros.cli.run.preload']
+
+
+def fork_server(early=False):
+    """Start the server the LocalCluster's workers are forked from (multiprocessing's
+    'forkserver': one process, single-threaded, so safe to fork, unlike this one with
+    Dask's threads). It imports ``PRELOAD`` first: the case modules and the compiled
+    kernels are loaded once, beside this process's own start, instead of once per worker
+    in its first case. It ignores SIGINT, and so do the workers forked from it.
+    ``early``: only when numba's cache is ready (otherwise the kernels are compiled here
+    first, and the server is started after that). Does nothing when it is running."""
+    import dask
+    from multiprocessing import forkserver
+
+    from distributed.utils import get_mp_context
+    if early:
+        from amb_ros.engine.loop_kernel import cache_ready
+        if not cache_ready():
+            return
+    with dask.config.set({'distributed.worker.multiprocessing-method': 'forkserver'}):
+        get_mp_context().set_forkserver_preload(PRELOAD)   # in the place of Dask's own
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        forkserver.ensure_running()
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 class RowRate:
@@ -159,9 +199,11 @@ def run_cases(fn, cases, a, stop, on_row):
     client = client_for(a)
     try:
         workers = sum(client.nthreads().values()) or a.jobs
+        todo = batches(cases, workers)
         futures = {client.submit(batch_task, fn, b, a.engine, pure=False, retries=1,
+                                 priority=len(todo) - i,      # in the order of batches()
                                  key='cases-%s-%d' % (b[0][0], i)): [c[0] for c in b]
-                   for i, b in enumerate(batches(cases, workers))}
+                   for i, b in enumerate(todo)}
         pending = set(futures)
         while pending and stop.signum is None:
             try:
