@@ -79,7 +79,19 @@ def start(name, argv=None):
     # ends the process at once with that code, silently
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda signum, frame: os._exit(code if isinstance(code, int) else 1))
+    freeze_for_exit()
     return code
+
+
+def freeze_for_exit():
+    """Before the interpreter's exit, once the work is done: every object so far out of
+    the cyclic garbage collector's passes (``gc.freeze``). Python's shutdown would
+    otherwise search them all for cycles, the compiled kernels' numba and LLVM objects
+    among them: 0.3 to 0.4 s of every amb-run. Reference counts still free what they free,
+    and the atexit handlers and the flush of stdout and stderr still run; the memory
+    goes back with the process."""
+    import gc
+    gc.freeze()
 
 
 # a child that must not outlive its parent (amb-run's --processes nodes): Linux sends
