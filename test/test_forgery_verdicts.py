@@ -79,7 +79,7 @@ def run_forged(tmp_path, ns, kinds, processes=False):
     topic)."""
     # the forger is a declared listener: step 0 waits until its reader of the state is
     # matched, so its process is known to the stack's before the run begins, and its
-    # publishers, made once the start's check is past, match at once
+    # publishers, made once the start's check is past (step 0 is out), match at once
     extra = tmp_path / 'forger_listens.yaml'
     extra.write_text('plant:\n  ros__parameters:\n    listener_nodes: [forger]\n')
     cmd = [sys.executable, '-m', 'amb_ros.cli.run', '--duration', str(STEPS * DT_NS * 1e-9),
@@ -98,14 +98,14 @@ def run_forged(tmp_path, ns, kinds, processes=False):
         # reader of depth 1: the forger keeps up with the loop however slow it is
         subs = {t: hidden_subscription(node, JointState, t, LATEST) for t in STEPPED}
         clock = hidden_subscription(node, Clock, NAMES['clock'], LATEST)
-        pubs = {}            # made once the plant is up: the start's check would refuse them
+        pubs = {}            # made once step 0 is out: the start's check would refuse them
         stage = 0
         while run.poll() is None:
             time.sleep(0.005)
             for t, sub in subs.items():
                 while (got := sub.handle.take_message(JointState, True)) is not None:
                     seen[t] = got[0]
-            if not pubs and ('plant', '/' + ns) in node.get_node_names_and_namespaces():
+            if not pubs and 'amb/rotor/state' in seen:     # the plant's step 0 waited for it
                 pubs = {t: node.create_publisher(JointState, t, QOS) for t in STEPPED}
             if 'amb/rotor/state' not in seen or not pubs:
                 continue

@@ -58,3 +58,27 @@ def test_each_message_comes_with_its_publishers_gid_as_the_graph_names_it(ros_co
     finally:
         for n in (a, b, r):
             n.destroy_node()
+
+
+def test_a_publishers_own_gid_is_the_one_the_graph_names(ros_context):
+    """publisher_gid: what amb-run's look for another stack tells its own publishers by
+    (cli.run.namespace.Probe), for publishers of two nodes of one context, each its own."""
+    from amb_ros.nodes.gid_take import publisher_gid
+    a = Node('own_a', context=ros_context)
+    b = Node('own_b', context=ros_context)
+    try:
+        pubs = {'own_a': a.create_publisher(JointState, 'own_topic', QOS),
+                'own_b': b.create_publisher(JointState, 'own_topic', QOS)}
+        mine = {n: publisher_gid(p) for n, p in pubs.items()}
+        assert all(g is not None and len(g) == 16 for g in mine.values())
+        assert mine['own_a'] != mine['own_b']
+        t_end = time.monotonic() + 30
+        graph = {}
+        while len(graph) < 2 and time.monotonic() < t_end:
+            graph = {i.node_name: bytes(i.endpoint_gid)
+                     for i in a.get_publishers_info_by_topic('/own_topic')}
+            time.sleep(0.05)
+        assert graph == mine
+    finally:
+        a.destroy_node()
+        b.destroy_node()

@@ -84,6 +84,42 @@ def test_a_second_stack_in_the_same_namespace_is_refused(tmp_path):
     assert first.returncode == 130 and 'Traceback' not in err
 
 
+@pytest.mark.parametrize('mode', [[], ['--processes']])
+def test_a_hand_started_publisher_on_the_topics_is_refused_and_nothing_is_kept(tmp_path,
+                                                                                mode):
+    """A node of this process (no amb-run stack: no lock, no claim) publishes on the
+    state topic of namespace /intruded: amb-run there is refused in one line naming the
+    topic and the node, exit 2, no run folder and no bag. In one process the look goes
+    on beside the stack's build and holds its step 0 (cli.run.namespace.Probe: its own
+    publishers told by their GIDs); with --processes before the children start."""
+    from sensor_msgs.msg import JointState
+
+    from amb_ros.nodes.base import QOS
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Node('intruder', namespace='intruded', context=ctx)
+        node.create_publisher(JointState, 'amb/rotor/state', QOS)
+        r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run', *mode, '--duration', '0.3',
+                            '--namespace', 'intruded', '--quiet', '--out', str(tmp_path / 'o'),
+                            '--record', str(tmp_path / 'bag')], capture_output=True,
+                           text=True, timeout=300,
+                           # the look ends when it finds one: a long wait costs nothing here
+                           env=dict(os.environ, AMB_DISCOVERY_WAIT='5'))
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    lines = r.stderr.strip().splitlines()
+    # (in one process the stack's nodes had started and logged their start)
+    assert r.returncode == 2 and 'Traceback' not in r.stderr, r.stdout + r.stderr
+    assert len(lines) == 1 or not mode and all('] [intruded.' in ln for ln in lines[:-1]), lines
+    assert lines[-1].startswith("amb-run: another publisher is already on this stack's topics "
+                               'in namespace /intruded: /intruded/amb/rotor/state (nodes '
+                               '/intruded/intruder)'), lines
+    assert not (tmp_path / 'bag').exists()
+    assert not any((tmp_path / 'o').iterdir()) if (tmp_path / 'o').exists() else True
+
+
 @pytest.mark.parametrize('mode, gap', [(['--processes'], None), ([], 0.3)])
 def test_of_two_stacks_started_close_together_the_later_is_refused(tmp_path, mode, gap):
     """A stack claims its namespace from its first second (cli.run.namespace.Claim), before any of

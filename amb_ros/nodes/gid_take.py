@@ -14,8 +14,8 @@ stays rclpy's and gives no GID (``None``), which the recorder reports as "not ma
 rather than guess. About 5 us a take here (rclpy's: 3 to 5 us).
 """
 import ctypes
-from ctypes import (Structure, byref, c_bool, c_char_p, c_int32, c_int64, c_size_t,
-                    c_uint8, c_uint64, c_void_p)
+from ctypes import (POINTER, Structure, byref, c_bool, c_char_p, c_int32, c_int64,
+                    c_size_t, c_uint8, c_uint64, c_void_p)
 
 GID_SIZE = 16                        # RMW_GID_STORAGE_SIZE (Jazzy)
 RCL_RET_OK = 0
@@ -65,6 +65,30 @@ def _libs():
         except (OSError, AttributeError, ImportError):
             _LIBS.append(None)
     return _LIBS[0]
+
+
+def publisher_gid(pub):
+    """The GID (16 bytes) of the rclpy publisher ``pub``, as ``get_publishers_info_by_topic``
+    reports it (``TopicEndpointInfo.endpoint_gid``): rmw's ``rmw_get_gid_for_publisher``
+    on the publisher's own handle. None where it cannot be had (no librcl, another
+    layout)."""
+    libs = _libs()
+    if libs is None:
+        return None
+    rcl, _, rmw_id = libs
+    try:
+        handle = rcl.rcl_publisher_get_rmw_handle
+        handle.restype, handle.argtypes = c_void_p, [c_void_p]
+        get = ctypes.CDLL('librcl.so').rmw_get_gid_for_publisher
+        get.restype, get.argtypes = c_int32, [c_void_p, POINTER(_Gid)]
+        rmw_pub = handle(pub.handle.pointer)
+        gid = _Gid()
+        if not rmw_pub or get(rmw_pub, byref(gid)) != RCL_RET_OK or \
+                gid.implementation_identifier != rmw_id:
+            return None
+        return bytes(gid.data)
+    except (AttributeError, OSError):
+        return None
 
 
 class GidTake:

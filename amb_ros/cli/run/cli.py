@@ -38,8 +38,8 @@ from amb_ros.cli.run.outputs import (BAG_START_BYTES, EXIT_FAIL, EXIT_OK, EXIT_T
                                 EXIT_USAGE, RUN_FOLDER_BYTES, check_outputs, check_space,
                                 default_config, free_bytes, jsonable, make_dirs, params_file,
                                 remove_created)
-from amb_ros.cli.run.namespace import (Claim, check_namespace, discovery_wait, localhost_only,
-                               lock_namespace, other_publishers)
+from amb_ros.cli.run.namespace import (Claim, Probe, Refused, check_namespace, discovery_wait,
+                               localhost_only, lock_namespace, other_publishers)
 from amb_ros.cli.run.inprocess import Progress, run_in_process
 from amb_ros.cli.run.matrix import run_matrix
 from amb_ros.cli.run.processes import run_processes
@@ -283,17 +283,15 @@ def _main(a, painters):
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE
     claim = Claim(a.namespace, a.local) if graph_run else None
+    # the look for another publisher on the stack's topics: beside the build of a stack in
+    # this process (it tells the stack's own publishers by their GIDs), before any other
+    beside = graph_run and not a.processes and not a.split and 'plant' in a.local
+    probe = Probe(a.namespace) if beside else None
     try:
         others = other_publishers(a.namespace, owners=set(a.local) if a.split else None) \
-            if a.engine == 'graph' else []
+            if a.engine == 'graph' and not beside else []
         if others:
-            topics = sorted({t for t, _ in others})
-            who = sorted({w for _, w in others if 'not yet named' not in w})
-            print('amb-run: another publisher is already on this stack\'s topics in namespace '
-                  '%s: %s%s (%s); stop it, or run this stack with its own --namespace' % (
-                      a.namespace, ', '.join(topics[:3]), ' ...' if len(topics) > 3 else '',
-                      'nodes ' + ', '.join(who[:3]) if who else 'from another process'),
-                  file=sys.stderr)
+            print(already(a.namespace, others), file=sys.stderr)
             return EXIT_USAGE
         first = claim.earlier() if claim is not None else []
         if first:
@@ -327,9 +325,16 @@ def _main(a, painters):
             print('amb-run: cannot create the run folder %s: %s' % (run_dir, e.strerror or e),
                   file=sys.stderr)
             return EXIT_USAGE
-        return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig,
-                    painters[0].paint if painters else None)
+        try:
+            return _run(a, path, cfg, run_dir, bag_dir, plots_dir, sig,
+                        painters[0].paint if painters else None, probe)
+        except Refused as e:             # before the first step: nothing of the run kept
+            remove_created(created + ([bag_dir] if bag_dir is not None else []))
+            print(already(a.namespace, e.args[0]), file=sys.stderr)
+            return EXIT_USAGE
     finally:
+        if probe is not None:
+            probe.close()
         if claim is not None:
             claim.close()
         if lock is not None:
@@ -345,7 +350,18 @@ def _compile_once(cfg, say):
         compile_once(say)
 
 
-def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
+def already(ns, others):
+    """The one line of a refusal to start beside another publisher on the stack's topics
+    (``others``: [(topic, node)])."""
+    topics = sorted({t for t, _ in others})
+    who = sorted({w for _, w in others if 'not yet named' not in w})
+    return ('amb-run: another publisher is already on this stack\'s topics in namespace '
+            '%s: %s%s (%s); stop it, or run this stack with its own --namespace' % (
+                ns, ', '.join(topics[:3]), ' ...' if len(topics) > 3 else '',
+                'nodes ' + ', '.join(who[:3]) if who else 'from another process'))
+
+
+def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None, probe=None):
     p = cfg['plant']
     print('amb-run: %s, %s, %g s simulated at dt = %g s, %s%s%s' % (
         path, p['model'], p['duration'], p['dt'], p['mode'],
@@ -370,7 +386,7 @@ def _run(a, path, cfg, run_dir, bag_dir, plots_dir, stop, paint=None):
                 cfg, bag_dir, not a.no_monitor, stop, progress, a.namespace,
                 only=a.local if a.split else None,
                 listeners=sum(NODE[n].listens for n in a.stack_nodes) if a.split else None,
-                join=a.join)
+                join=a.join, probe=probe)
     except (ConfigError, ValueError) as e:
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE

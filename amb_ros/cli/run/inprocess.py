@@ -7,7 +7,7 @@ import time
 from amb_ros.interfaces import (BUILD_ORDER, CLOCK_OWNER, CONTROLLERS, NAMES, NODE, STACK,
                                 left_out)
 from amb_ros.nodes import bus as local_bus
-from amb_ros.cli.run.namespace import node_args
+from amb_ros.cli.run.namespace import Refused, node_args
 
 STATE_TOPIC = '/' + NAMES['state']           # the end of its resolved name, in any namespace
 
@@ -180,21 +180,29 @@ class InProcessStack:
 
 
 def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=None,
-                   listeners=None, join=()):
+                   listeners=None, join=(), probe=None):
     """The whole stack (or the nodes ``only``, the plant among them, with ``listeners``
     state subscribers in the whole stack) on one executor. Returns (steps, wall_s,
     fault, k_end, final, kept): ``kept`` what the recorder's bag writer was handed
-    (``kept.Kept``), None without a recorder."""
+    (``kept.Kept``), None without a recorder. ``probe``: amb-run's look for another
+    publisher (namespace.Probe), which goes on beside the build; the plant's step 0
+    waits for it, and ``namespace.Refused`` ends the run when it found one."""
     st = InProcessStack(cfg, bag_dir, monitor, only=only, namespace=namespace,
                         listeners=listeners, join=join)
     try:
         plant = st.plant
+        if probe is not None:
+            from amb_ros.nodes.gid_take import publisher_gid
+            probe.own(publisher_gid(p) for n in st.nodes.values() for p in n.publishers)
+            plant.hold = probe
         total = plant.n_end
         t0 = None
         k_start = 0
         fault = None
         while st.ctx.ok() and not plant.finished and stop.signum is None:
             st.spin_once(0.1, until=lambda: plant.finished or t0 is None and plant.started)
+            if probe is not None and probe.done() and probe.found:
+                raise Refused(probe.found)
             if t0 is None and plant.started:
                 t0, k_start = time.monotonic(), plant.k
             progress(plant.k, total)

@@ -57,10 +57,13 @@ def discovery_wait():
     return w
 
 
-def other_publishers(ns, wait_s=None, owners=None):
+def other_publishers(ns, wait_s=None, owners=None, ours=None, stop=None):
     """[(topic, node)] already publishing on the stack's topics in ``ns`` (another stack,
     a hand-started node): a probe node of its own Context listens for ``wait_s``
-    (default ``discovery_wait()``); ``owners``: only the topics of these nodes."""
+    (default ``discovery_wait()``); ``owners``: only the topics of these nodes.
+    ``ours``: a callable giving the GIDs of this stack's own publishers, or None while
+    it is being built (``Probe``: the look then goes on until it gives them, or until
+    ``stop`` is set)."""
     wait_s = discovery_wait() if wait_s is None else wait_s
     import rclpy
     from rclpy.node import Node
@@ -69,22 +72,85 @@ def other_publishers(ns, wait_s=None, owners=None):
     from amb_ros.nodes.graph import UNKNOWN, foreign_publishers
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    gids = (lambda: frozenset()) if ours is None else ours
     try:
         probe = Node('amb_run_probe', namespace=ns, context=ctx,
                      start_parameter_services=False, enable_rosout=False)
         t_end = time.monotonic() + wait_s
         found = []
-        while time.monotonic() < t_end and not found:
+
+        def look():
+            mine = gids()
+            if mine == BY_NAME:             # no GIDs to be had: the owners by their names
+                return foreign_publishers(probe, owners=owners)
+            return foreign_publishers(probe, ours={}, owners=owners, gids=mine)
+        while not found and not (stop is not None and stop.is_set()):
             time.sleep(0.05)
-            found = foreign_publishers(probe, ours={}, owners=owners)
+            if gids() is None:              # the stack is being built: not yet judged
+                continue
+            found = look()
+            if time.monotonic() >= t_end:
+                break
         t_end = time.monotonic() + 1.0      # a little longer for their node names
         while found and any(UNKNOWN in w for _, w in found) and time.monotonic() < t_end:
             time.sleep(0.05)
-            found = foreign_publishers(probe, ours={}, owners=owners) or found
+            found = look() or found
         probe.destroy_node()
         return found
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+BY_NAME = 'by name'
+
+
+class Refused(Exception):
+    """The look found another publisher on the stack's topics (``Probe``): the stack
+    stops before its first step, and amb-run says so."""
+
+
+class Probe:
+    """``other_publishers`` in a thread of its own, beside the stack's build and its start
+    gate, instead of before them (the look's ``discovery_wait()`` is most of what a run
+    waits for before its first step). The stack's own publishers have the same names as
+    another stack's: it tells them by their GIDs (``own(gids)``, once the stack is built);
+    until then it judges nothing. The plant holds step 0 while the look goes on
+    (``held()``, nodes.plant.StartHold's question), and for good when it found another
+    publisher (``found``: [(topic, node)])."""
+
+    def __init__(self, ns, owners=None):
+        import threading
+        self.found = None
+        self._gids = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._look, args=(ns, owners), daemon=True,
+                                        name='amb_run_probe')
+        self._thread.start()
+
+    def _look(self, ns, owners):
+        try:
+            self.found = other_publishers(ns, owners=owners, ours=lambda: self._gids,
+                                          stop=self._stop)
+        except Exception:  # noqa: BLE001 - a context that fails to start: nothing seen
+            self.found = []
+
+    def own(self, gids):
+        """The GIDs of the stack's own publishers: from now on the look judges (by their
+        names, as before the stack was built, when one of them could not be had)."""
+        gids = list(gids)
+        self._gids = BY_NAME if None in gids else frozenset(gids)
+
+    def done(self):
+        return not self._thread.is_alive()
+
+    def held(self):
+        """True while step 0 must wait: the look goes on, or it found another publisher."""
+        return not self.done() or bool(self.found)
+
+    def close(self):
+        """End the look (a stack that stops before it was judged) and wait for it."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
 
 
 CLAIM_STATUS = 'amb_ros/claim'
