@@ -17,9 +17,9 @@ CONFIG = os.path.join(HERE, '..', 'config')
 COMMISSIONING = os.path.join(CONFIG, 'commissioning.yaml')
 
 
-def amb_run(tmp, *overlays, name='run'):
+def amb_run(tmp, *overlays, name='run', plots=False):
     """amb-run on the core engine over the commissioning sweep: (run folder, exit code,
-    stdout)."""
+    stdout); its plots drawn only when asked (the report embeds them)."""
     args = ['--config', COMMISSIONING]
     for i, text in enumerate(overlays):
         f = tmp / ('%s_%d.yaml' % (name, i))
@@ -27,8 +27,8 @@ def amb_run(tmp, *overlays, name='run'):
         args += ['--config', str(f)]
     out = tmp / name
     r = subprocess.run([sys.executable, '-m', 'amb_ros.cli.run'] + args + [
-        '--engine', 'core', '--out', str(out), '--quiet'], capture_output=True, text=True,
-        timeout=600)
+        '--engine', 'core', '--out', str(out), '--quiet'] + ([] if plots else ['--no-plots']),
+        capture_output=True, text=True, timeout=600)
     runs = sorted(p for p in out.glob('*') if p.is_dir())
     assert runs, r.stdout + r.stderr
     return runs[-1], r.returncode, r.stdout
@@ -53,7 +53,7 @@ def stronger_magnets(tmp_path_factory):
     the model's (the controllers' and the analyses' value)."""
     from amb_ros.stack import load_stack
     k = load_stack(COMMISSIONING)['plant']['radial_bearing.k'] * 1.10
-    run, rc, out = amb_run(tmp_path_factory.mktemp('truth'), TRUTH % k)
+    run, rc, out = amb_run(tmp_path_factory.mktemp('truth'), TRUTH % k, plots=True)
     return run, rc, out, k
 
 
