@@ -250,6 +250,29 @@ def test_one_process_and_process_per_node_give_the_same_trajectory(tmp_path):
             topic, integ)
 
 
+def test_an_in_process_stack_s_step_0_waits_for_its_hold_from_the_plant_s_construction():
+    """amb-run's look for another stack (cli.run.namespace.Probe) holds step 0 from the
+    plant's first look, which its construction makes: nothing is published while it
+    holds, and the run is the same once it lets go."""
+    class Hold:
+        on = True
+
+        def held(self):
+            return self.on
+    hold = Hold()
+    cfg = config(duration=0.01)
+    st = InProcessStack(cfg, None, monitor=False, hold=hold)
+    try:
+        assert st.plant.hold is hold and st.plant.t_pub is None
+        st.spin_until(lambda: st.plant.t_pub is not None, 1.0)    # held: not reached
+        assert st.plant.t_pub is None and st.plant.k == 0 and not st.plant.started
+        hold.on = False
+        assert st.spin_until(lambda: st.plant.finished, 60)
+        assert st.fault() is None and st.plant.k == 100
+    finally:
+        st.close()
+
+
 def test_the_plant_s_start_hold_waits_for_a_line_and_an_end_of_file_holds_on():
     from amb_ros.nodes.plant import HOLD_ENV, StartHold
     assert not StartHold({}).held()                 # a plant started by hand: no hold

@@ -67,7 +67,9 @@ class StartHold:
 
 
 class Plant(Node):
-    def __init__(self, **kw):
+    def __init__(self, hold=None, **kw):
+        """``hold``: what step 0 waits for (an object whose ``held()`` says so: amb-run's
+        look for another stack, cli.run.namespace.Probe); default ``StartHold()``."""
         super().__init__('plant', start_parameter_services=False, **kw)
         schema = NODE_SCHEMAS['plant']
         self.params = p = declare_schema(self, schema)
@@ -119,7 +121,7 @@ class Plant(Node):
         self.listener_nodes = {x for x in p['listener_nodes'] if x}
         self.settle = p['start_settle']
         self.gate_since = None
-        self.hold = StartHold()
+        self.hold = StartHold() if hold is None else hold
         if self.mode == 'realtime':
             wall_timer(self, self.dt / p['realtime_factor'], self.on_tick)
         wall_timer(self, 0.05, self.on_watchdog)

@@ -69,7 +69,7 @@ class InProcessStack:
     """
 
     def __init__(self, cfg, bag_dir=None, monitor=True, only=None, extra=None, namespace='/',
-                 listeners=None, bus=True, join=()):
+                 listeners=None, bus=True, join=(), hold=None):
         import rclpy
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
@@ -112,8 +112,12 @@ class InProcessStack:
                 ov = overrides(vals)
                 if name != CLOCK_OWNER and lockstep:
                     ov.append(Parameter('use_sim_time', value=True))
+                # ``hold``: what the plant's step 0 waits for (namespace.Probe), from its
+                # first look, which its construction makes
                 self.nodes[name] = cls(context=self.ctx, parameter_overrides=ov,
-                                       cli_args=node_args(namespace))
+                                       cli_args=node_args(namespace), **(
+                                           {'hold': hold} if name == CLOCK_OWNER and
+                                           hold is not None else {}))
             if self.bus is not None:
                 self.bus.settle()           # the plant's voltages
             self.ex = make_executor(self.ctx)
@@ -188,13 +192,12 @@ def run_in_process(cfg, bag_dir, monitor, stop, progress, namespace='/', only=No
     publisher (namespace.Probe), which goes on beside the build; the plant's step 0
     waits for it, and ``namespace.Refused`` ends the run when it found one."""
     st = InProcessStack(cfg, bag_dir, monitor, only=only, namespace=namespace,
-                        listeners=listeners, join=join)
+                        listeners=listeners, join=join, hold=probe)
     try:
         plant = st.plant
         if probe is not None:
             from amb_ros.nodes.gid_take import publisher_gid
             probe.own(publisher_gid(p) for n in st.nodes.values() for p in n.publishers)
-            plant.hold = probe
         total = plant.n_end
         t0 = None
         k_start = 0
