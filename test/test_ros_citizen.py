@@ -506,3 +506,33 @@ def test_a_foreign_reader_there_first_does_not_open_the_plant_s_gate(names):
         assert spin_until(lambda: plant.listeners() == 2)
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('gids, refused', [([], True), ([None], False)])
+def test_the_look_beside_the_build_tells_its_own_by_gid_or_else_by_name(gids, refused,
+                                                                        monkeypatch):
+    """A node named ``plant`` (not this stack's) publishes the state in /lookalike: told by
+    GIDs (none of them ours) it is another stack's; where a GID of ours could not be had
+    (``None``) the look falls back to the names, and a node of the owner's name passes."""
+    from sensor_msgs.msg import JointState
+
+    from amb_ros.cli.run.namespace import Probe
+    from amb_ros.nodes.base import QOS
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Node('plant', namespace='lookalike', context=ctx)
+        node.create_publisher(JointState, 'amb/rotor/state', QOS)
+        # the look ends early when it finds one; passing one by name takes the whole wait
+        monkeypatch.setenv('AMB_DISCOVERY_WAIT', '5' if refused else '2')
+        probe = Probe('/lookalike')
+        assert probe.held()                         # nothing judged before own()
+        probe.own(gids)
+        probe._thread.join(60)
+        assert probe.done()
+        assert (probe.found == [('/lookalike/amb/rotor/state', '/lookalike/plant')]) == refused
+        assert probe.held() == refused and (refused or probe.found == []), probe.found
+        probe.close()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -81,7 +81,7 @@ def other_publishers(ns, wait_s=None, owners=None, ours=None, stop=None):
 
         def look():
             mine = gids()
-            if mine == BY_NAME:             # no GIDs to be had: the owners by their names
+            if mine == OWNERS_BY_NAME:      # no GIDs: the owners by their names
                 return foreign_publishers(probe, owners=owners)
             return foreign_publishers(probe, ours={}, owners=owners, gids=mine)
         while not found and not (stop is not None and stop.is_set()):
@@ -94,14 +94,15 @@ def other_publishers(ns, wait_s=None, owners=None, ours=None, stop=None):
         t_end = time.monotonic() + 1.0      # a little longer for their node names
         while found and any(UNKNOWN in w for _, w in found) and time.monotonic() < t_end:
             time.sleep(0.05)
-            found = look() or found
+            # (told by names, a name that arrives may be the owner's: then none is left)
+            found = look() if gids() == OWNERS_BY_NAME else look() or found
         probe.destroy_node()
         return found
     finally:
         rclpy.try_shutdown(context=ctx)
 
 
-BY_NAME = 'by name'
+OWNERS_BY_NAME = 'by name'           # Probe.own without GIDs: the owners told by their names
 
 
 class Refused(Exception):
@@ -138,7 +139,7 @@ class Probe:
         """The GIDs of the stack's own publishers: from now on the look judges (by their
         names, as before the stack was built, when one of them could not be had)."""
         gids = list(gids)
-        self._gids = BY_NAME if None in gids else frozenset(gids)
+        self._gids = OWNERS_BY_NAME if None in gids else frozenset(gids)
 
     def done(self):
         return not self._thread.is_alive()
