@@ -73,8 +73,9 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
                                            cli_args=node_args(namespace)))
                 ex.add_node(here[-1])
 
-        def start(n, env=None):
-            # a node registered from elsewhere runs its target (module:function)
+        def start(n, hold=False):
+            # a node registered from elsewhere runs its target (module:function);
+            # ``hold``: its step 0 waits for a line on its stdin (the plant's StartHold)
             cmd = command(n if n in TARGETS else NODE[n].target,
                           with_parent=True) + node_args(namespace) + [
                 '--params-file', str(path)]
@@ -82,13 +83,13 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
             with signals_blocked():     # quiet even in the child's interpreter start-up
                 children[n] = (subprocess.Popen(
                     cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                    stdin=subprocess.DEVNULL if env is None else subprocess.PIPE,
-                    env=None if env is None else dict(os.environ, **env)), log)
+                    stdin=subprocess.PIPE if hold else subprocess.DEVNULL,
+                    env=dict(os.environ, **{HOLD_ENV: 'stdin'}) if hold else None), log)
         # the plant starts with the others, but its step 0 waits for a word on its stdin
         # (nodes.plant.StartHold), given once the recorder has matched every other node's
         # publishers (its own start gate covers its own topics): no early step is lost
         for n in names:
-            start(n, {HOLD_ENV: 'stdin'} if n == 'plant' else None)
+            start(n, hold=n == 'plant')
         if rec is not None:
             others = [s for t, s in rec.subs.items()
                       if BY_NAME[t].owner not in ('', 'plant')]
