@@ -380,7 +380,7 @@ def _controller_schema(axial):
     c = Schema()
     c.add('law', 'cascade', 'control law', choices=LAWS)
     _kernel(c, 'trip rules and law, the same arithmetic as the Python',
-            'other laws, a trip, an injection or unbalance control')
+            'other laws, a trip, the step a sweep stops at, or unbalance control')
     if axial:
         c.add('setpoint', 0.0, 'axial position to hold, inside the axial clearance [m]',
               lo=-0.1, hi=0.1, read_only=False)

@@ -151,3 +151,40 @@ def test_a_machine_without_the_compiled_step_in_its_cache_is_told_so(tmp_path):
                         'cache_ready; print(cache_ready())'], capture_output=True, text=True,
                        env=env, timeout=120)
     assert r.stdout.strip() == 'False', r.stderr
+
+
+# ISO 14839-3 sweeps: the shipped one (radial, computed amplitudes), one without them
+# that saturates at 1 kHz and stops itself, an axial one whose orbit guard stops it
+SWEEPS = {
+    'shipped': ({}, None),
+    'saturates': ({'radial_controller': {'injection.safe': False}}, 'saturated'),
+    'orbit': ({'radial_controller': {'injection.axis': ''},
+               'axial_controller': {'injection.axis': 'z', 'injection.safe': False,
+                                    'injection.max_orbit': 0.002,
+                                    'injection.frequencies': [50.0, 400.0]}},
+              'the orbit grew')}
+
+
+@pytest.mark.parametrize('sweep', sorted(SWEEPS))
+def test_a_commissioning_sweep_is_compiled_and_its_guard_stops_it_as_the_stations_do(
+        tmp_path, sweep):
+    """config/commissioning.yaml: the stepped sine added at the law's input and its
+    messages (control.injection, one source with the stations), compiled; the step at
+    which the sweep's guard stops it is the stations' (they say why), and the steps after
+    it are compiled again, without the sine."""
+    nodes, stop = SWEEPS[sweep]
+    duration = 2.0 if sweep == 'saturates' else 0.8
+    fast, ref, n, msgs = _both(tmp_path, ['commissioning.yaml'], duration, **nodes)
+    inj = msgs['/amb/injection']
+    assert len(inj) > 20
+    notes = [x for x in ref.notes if 'the sweep stopped itself' in x]
+    if stop is None:
+        assert fast.fused.steps == n and not notes
+        # one message per step from injection.start to the run's end
+        assert len(inj) == n + 1 - int(round(0.5 / 1e-4))
+    else:
+        assert len(notes) == 1 and stop in notes[0], ref.notes
+        assert fast.fused.steps == n - 1          # only the guard's step is the stations'
+        # one message per step from injection.start to the guard's step, none after it
+        t_stop = float(notes[0].split('t = ')[1].split(' s')[0])
+        assert len(inj) == int(round((t_stop - 0.5) / 1e-4)) + 1

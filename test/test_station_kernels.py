@@ -121,3 +121,17 @@ def test_a_live_halt_is_the_stations(tmp_path):
     fast, ref, n, _ = _both(tmp_path, ['default.yaml'], 0.2, at=(500,), action=action)
     assert ref.radial.stopped and fast.radial.stopped
     assert fast.radial.compiled_steps == 1000      # steps 0..999, then the halt
+
+
+@pytest.mark.parametrize('safe', [True, False])
+def test_a_commissioning_sweep_is_the_stations(tmp_path, safe):
+    """config/commissioning.yaml, the radial controller's sweep in its compiled step: the
+    stepped sine and its messages; without the computed amplitudes its guard stops it
+    at 1 kHz, a step the station takes, and the steps after it are compiled again."""
+    fast, ref, n, msgs = _both(tmp_path, ['commissioning.yaml'], 0.8 if safe else 2.0,
+                               radial_controller={'injection.safe': safe})
+    assert len(msgs['/amb/injection']) > 3000
+    stopped = [x for x in ref.notes if 'the sweep stopped itself' in x]
+    assert len(stopped) == (0 if safe else 1)
+    assert fast.radial.compiled_steps == n + 1 - len(stopped)
+    assert fast.radial.injection_stop == ref.radial.injection_stop

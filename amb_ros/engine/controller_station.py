@@ -9,10 +9,12 @@ trip obeyed (de-levitation), the keyphasor, the injection, the law.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from amb_ros.control.injection import (GUARD_OK, GUARD_SATURATED, IJ_CH, IJ_MAX_SAT,
+                                       IJ_ORBIT, IJ_WINDOW, guard_state, injection_guard,
+                                       injection_row, injection_sample)
 from amb_ros.control.protection import Delevitation, Protection
 from amb_ros.control.unbalance import CompensatedLaw
 from amb_ros.errors import ParameterError
@@ -65,12 +67,16 @@ class ControllerStation:
         self.injection = safe_injection(p, axial, injection_plan(p, axial))
         self.injection_stop = None
         self.injection_stop_t = None
+        # the sweep's row and its guard's state (control.injection: one source with the
+        # compiled step)
+        self.IJ = self.IG = None
         if self.injection is not None:
             sp = [p['setpoint']] if axial else radial_setpoints(p)
             c = p['touchdown.axial_clearance' if axial else 'touchdown.radial_clearance']
-            self._guard = (sp, p['injection.max_orbit'] * c, p['injection.max_saturation'],
-                           int(round(p['injection.dwell'] / p['dt'])))
-            self._window, self._window_saturated = None, 0
+            self.IJ = injection_row(self.injection, sp, p['injection.max_orbit'] * c,
+                                    p['injection.max_saturation'],
+                                    int(round(p['injection.dwell'] / p['dt'])), axial)
+            self.IG = guard_state()
         self.trip = None
         self.stopped = False
         self.stop_at = p['fault.stop_at']
@@ -107,9 +113,8 @@ class ControllerStation:
     @property
     def python_only(self) -> bool:
         """A step only the Python takes (the compiled ones do not cover it, whatever the
-        law): a trip in force, a halt, an injection, unbalance control."""
-        return self.trip is not None or self.stopped or self.injection is not None or \
-            self.needs_key
+        law): a trip in force, a halt, unbalance control."""
+        return self.trip is not None or self.stopped or self.needs_key
 
     def _drop_kernel(self):
         """The compiled step's state back into the law and the trip rules, before they
@@ -230,7 +235,7 @@ class ControllerStation:
             v = kern.step(self, t, positions)
             if v is not None:
                 self.compiled_steps += 1
-                return StepOut(v)
+                return StepOut(v, injection=kern.injected)
             kern.leave()                    # this step is the Python's
         out = StepOut()
         if 0.0 <= self.stop_at <= t:
@@ -254,7 +259,6 @@ class ControllerStation:
             self.law.sync(key[0], key[1])
         pos = positions[self.sel]
         if self.injection is not None:
-            measured = pos
             pos, out.injection = self._inject(t, list(pos))
         cur = currents[self.csel] if self.needs_current else ()
         v = self.law.step(t, pos, velocities[self.sel], cur)
@@ -266,46 +270,38 @@ class ControllerStation:
         if self.law.saturated:
             self.saturated_steps += 1
         if out.injection is not None:
-            out.injection_stopped = self._watch(t, measured, out.injection[1])
+            out.injection_stopped = self._watch(t, positions, out.injection[1])
         out.voltages = v
         return out
 
-    def _watch(self, t, measured, f):
-        """The sweep's own guard: why it stops at this step (the injection is off from
-        the next), or None. Too many saturated steps at one frequency, or a bearing
-        out of the zone the sweep must stay in."""
-        sp, orbit, max_sat, n_window = self._guard
-        if f != self._window:
-            self._window, self._window_saturated = f, 0
-        self._window_saturated += bool(self.law.saturated)
-        why = None
-        if self._window_saturated > max_sat * n_window:
-            why = ('the amplifiers saturated in %d steps at %g Hz (injection.max_saturation '
-                   '= %g of %d)' % (self._window_saturated, f, max_sat, n_window))
-        else:
-            r = [abs(measured[0] - sp[0])] if self.axial else [
-                math.hypot(measured[0] - sp[0], measured[1] - sp[1]),
-                math.hypot(measured[2] - sp[2], measured[3] - sp[3])]
-            if max(r) > orbit:
-                why = ('the orbit grew to %.1f um at %g Hz (injection.max_orbit: %.1f um)' % (
-                    1e6 * max(r), f, 1e6 * orbit))
-        if why is None:
+    def _watch(self, t, positions, f):
+        """The sweep's own guard (control.injection_guard) on the measured ``positions``
+        (five axes): why it stops at this step (the injection is off from the next), or
+        None."""
+        IJ = self.IJ
+        code, value = injection_guard(IJ, self.IG, positions, self.sel.start,
+                                      bool(self.law.saturated), f)
+        if code == GUARD_OK:
             return None
-        self.injection = None
+        if code == GUARD_SATURATED:
+            why = ('the amplifiers saturated in %d steps at %g Hz (injection.max_saturation '
+                   '= %g of %d)' % (value, f, IJ[IJ_MAX_SAT], IJ[IJ_WINDOW]))
+        else:
+            why = ('the orbit grew to %.1f um at %g Hz (injection.max_orbit: %.1f um)' % (
+                1e6 * value, f, 1e6 * IJ[IJ_ORBIT]))
+        self.injection = self.IJ = None
         self.injection_stop = '%s: the sweep stopped itself at t = %.4f s: %s' % (
             self.name, t, why)
         self.injection_stop_t = t
         return self.injection_stop
 
     def _inject(self, t, pos):
-        """The stepped sine added at the controller input (ISO 14839-3): (the law's
-        input, (d [m], f [Hz], e = measured + d [m]) or None outside the sweep)."""
-        j, amps, freqs, dwell, start = self.injection
-        t = t - start
-        if 0.0 <= t < len(freqs) * dwell:
-            i = int(t // dwell)
-            f = freqs[i]
-            d = amps[i] * math.sin(2.0 * math.pi * f * (t - i * dwell))
-            pos[j] += d
-            return pos, (d, f, pos[j])
-        return pos, None
+        """The stepped sine (control.injection_sample) added to the measured ``pos`` of
+        the controller's axes, at the law's input: (the law's input, (d [m], f [Hz],
+        e = measured + d [m]) or None outside the sweep)."""
+        i, d, f = injection_sample(self.IJ, t)
+        if i < 0:
+            return pos, None
+        j = int(self.IJ[IJ_CH])
+        pos[j] += d
+        return pos, (d, f, pos[j])

@@ -144,9 +144,13 @@ class CoreStack:
         self.enc_coils = self.codecs['coil_current'].encode
         self.enc_pos = self.codecs['sensor_position'].encode
         self.enc_key = self.codecs['keyphasor'].encode
-        axis = next((cfg[c.name]['injection.axis'] for c in self.controllers
-                     if c.injection is not None), None)
-        self.enc_inj = JointStateCodec([axis]).encode if axis is not None else None
+        inj = next(((c, key) for c, _, _, key in self._answers if c.injection is not None),
+                   (None, None))
+        # the sweep's codec, and the topic of the voltages its message comes before
+        self.codec_inj, self._inj_before = None, inj[1]
+        if inj[0] is not None:
+            self.codec_inj = JointStateCodec([cfg[inj[0].name]['injection.axis']])
+        self.enc_inj = self.codec_inj.encode if self.codec_inj is not None else None
         self.bag = None
         if bag_dir is not None or keep:
             from amb_ros.bag import BagWriter
@@ -194,20 +198,35 @@ class CoreStack:
         ks = k0 + np.arange(m, dtype=np.int64)
         ns = ks * self.dt_ns
         clock = (ks % self.clock_every == 0) if 'clock' in self._record else np.zeros(m, bool)
-        per = len(order) + clock.astype(np.int64)             # messages per step
+        # the sweep's messages (their steps), each just before its controller's voltages
+        inj = np.zeros(m, np.int64)
+        if self.codec_inj is not None and 'injection' in self._record:
+            inj = (rows[:, ly.O_INJ_ON] != 0.0).astype(np.int64)
+        at = STEPPED.index(self._inj_before) if self._inj_before else len(STEPPED)
+        before = sum(1 for k in order if STEPPED.index(k) < at)   # topics written before it
+        per = len(order) + clock.astype(np.int64) + inj        # messages per step
         base = self._seq + np.cumsum(per) - per               # the _seq before each step
         log0 = self._t0 + ns
         if clock.any():
             topic = self._record['clock']
             self._flush_topic(topic)
             self.bag.write_block(topic, clock_block(ns[clock]), log0[clock] + base[clock] + 1)
+        if inj.any():
+            on = inj != 0
+            topic = self._record['injection']
+            self._flush_topic(topic)
+            o = ly.O_INJ
+            fields = [rows[on, o:o + 1], rows[on, o + 1:o + 2], rows[on, o + 2:o + 3]]
+            self.bag.write_values(topic, self.codec_inj, ns[on], fields,
+                                  (log0 + base + clock + before + 1)[on])
         for idx, key in enumerate(order):
             topic = self._record[key]
             self._flush_topic(topic)
             fields = [None if c is None else rows[:, c[0]:c[1]] for c in cols[key]]
             # encoded into the bag, or kept as values by a MemoryBag (no bytes)
             self.bag.write_values(topic, self.codecs[key], ns, fields,
-                                  log0 + base + clock + idx + 1)
+                                  log0 + base + clock + idx + 1 + (inj if idx >= before
+                                                                   else 0))
         self._seq += int(per.sum())
 
     def _flush_topic(self, topic):

@@ -4,7 +4,7 @@ blocks of steps, and back.
 ``CoreStack`` steps its stations one at a time in Python (the reference). Where a
 scenario is one the compiled step covers (``covers``: the rigid or flexible nonlinear
 plant on its compiled kernel without the contact model, cascade, PID, three-loop or
-lti laws, probes without bandwidth or delay, no injection or unbalance control),
+lti laws, probes without bandwidth or delay, no unbalance control),
 ``FusedLoop`` copies the stations' state into arrays (``enter``), runs blocks of steps
 in ``loop_kernel.loop_block``, records each block's messages in one go
 (``cdr.JointStateCodec.encode_block``, ``bag.BagWriter.write_block``), and copies the
@@ -56,7 +56,7 @@ def covers(st: CoreStack) -> str | None:
         if not pk.law_covered(c.law):
             return 'the %s runs a law other than the cascade or lti' % c.name
         if c.python_only:
-            return 'the %s injects, compensates, has tripped or halted' % c.name
+            return 'the %s compensates, has tripped or halted' % c.name
     lim = fault_limit(st)
     if lim is not None and lim <= pl.k:
         return 'a fault acts from this step'
@@ -130,6 +130,8 @@ class FusedLoop:
             pk.law_enter(c.law, a0, ci, self.AX, self.GA, self.LS, self.n_sec)
         # noise rows in the order the banks would hand them out
         self.noise = [pk.noise_rows(b) for b in self.banks]
+        self.IJ, self.IG = pk.injection_rows([st.axial, st.radial]), pk.guard_rows(
+            [st.axial, st.radial])
         self.c, self.q, self.load, self.loaded = pl.model._kernel_args()
         self.active = True
 
@@ -160,6 +162,7 @@ class FusedLoop:
             if c.protect is not None:
                 pk.protect_restore(c.protect, self.PR[ci])
             pk.law_restore(c.law, a0, ci, self.AX, self.LS)
+            pk.guard_restore(c, self.IG[ci])
         for i, b in enumerate(self.banks):
             pk.noise_restore(b, self.noise[i][self.CI[ly.CI_NOISE_POS + i]:])
 
@@ -177,7 +180,7 @@ class FusedLoop:
                                 self.AX, self.out, self.PP, self.c, self.q, self.load,
                                 self.loaded, self.VL, self.BP, NP, NC, self.RULES, self.GA,
                                 self.CTL, self.LAW, self.LG, self.SOS, self.FO, self.LS,
-                                *self.modal)
+                                self.IJ, self.IG, *self.modal)
         if done:
             self.steps += done
             self.st._record_block(k0, self.out[:done], self.cols)

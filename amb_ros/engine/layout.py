@@ -7,7 +7,8 @@ effects and the keyphasor (``model.sensors``), the rigid rotor's (``model.rigid`
 Importing this module does not import numba.
 """
 __all__ = ['O_POS', 'O_VEL', 'O_CUR', 'O_KEY', 'O_MCUR', 'O_VOLT', 'O_MPOS', 'O_MVEL',
-           'N_OUT', 'PP_DT', 'PP_DT_NS', 'PP_SUBSTEPS', 'PP_C_A', 'PP_C_R', 'PP_E',
+           'O_INJ', 'O_INJ_ON', 'N_OUT',
+           'PP_DT', 'PP_DT_NS', 'PP_SUBSTEPS', 'PP_C_A', 'PP_C_R', 'PP_E',
            'PP_CLAMP', 'PP_BOUND', 'PP_SPEED', 'PP_RATE', 'PP_SPIN_START', 'PP_OC_LIMIT',
            'PP_OC_SAMPLES', 'PP_INTERP', 'PP_FA', 'PP_FB', 'N_PP', 'CI_K', 'CI_CONTACTS',
            'CI_LAST_CONTACT', 'CI_NOISE_POS', 'CI_NOISE_CUR', 'CI_SATURATED', 'N_CI',
@@ -15,7 +16,10 @@ __all__ = ['O_POS', 'O_VEL', 'O_CUR', 'O_KEY', 'O_MCUR', 'O_VOLT', 'O_MPOS', 'O_
 
 # The columns of an OUT row: where each block of values starts.
 O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O_MPOS, O_MVEL = 0, 10, 20, 30, 32, 42, 52, 57
-N_OUT = 62
+# the injection of the step (ISO 14839-3 sweep): d [m], f [Hz], e [m], and whether there
+# was one (1) or not (0)
+O_INJ, O_INJ_ON = 62, 65
+N_OUT = 66
 # PP, the plant's and the probes' constants: the control period [s] and [ns], RK4
 # sub-steps, the backup bearing's clearances and restitution, whether the amplifiers
 # clamp, the velocity bound, the spin profile, the over-current trip (limit 0: none),

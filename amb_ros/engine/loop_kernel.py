@@ -15,7 +15,7 @@ It covers only the steps where nothing happens that a station reports: any step 
 a trip rule fires, a law gives a non-finite voltage, the state leaves its bounds or a
 controller halts is left undone (every array as it was before the step) for the stations
 to take. What it does not cover at all (faults after their onset, the contact model,
-other laws, injections, filtered or delayed probes) ``engine.fused.covers`` names, and
+other laws, unbalance control, filtered or delayed probes) ``engine.fused.covers`` names, and
 the stations run it.
 
 Arrays (filled and read by ``engine.packing``): ``S`` the plant state (21), ``V`` the
@@ -34,10 +34,13 @@ import math
 import numpy as np
 
 from amb_ros.analysis.cascade import A_LAW_SATURATED, A_SATURATED, cascade_update
+from amb_ros.control.injection import (GUARD_OK, IJ_CH, IJ_ON, injection_guard,
+                                       injection_sample)
 from amb_ros.control.lti import lti_update
 from amb_ros.control.protection import (R_ACTIVE, TRIP_NONE, overcurrent_check,
                                         protect_check)
 from amb_ros.engine.layout import (O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O_MPOS, O_MVEL,
+                                   O_INJ, O_INJ_ON,
                                    PP_DT, PP_DT_NS, PP_SUBSTEPS, PP_C_A, PP_C_R, PP_E, PP_CLAMP,
                                    PP_BOUND, PP_SPEED, PP_RATE, PP_SPIN_START, PP_OC_LIMIT,
                                    PP_OC_SAMPLES, PP_INTERP, PP_FA, PP_FB, CI_K, CI_CONTACTS,
@@ -221,12 +224,15 @@ def sense_in(IN: np.ndarray, n: int, row: np.ndarray, t: float, PP: np.ndarray, 
 @compiled
 def control(ci: int, row: np.ndarray, t: float, CTL: np.ndarray, PR: np.ndarray, RULES: np.ndarray,
             AX: np.ndarray, GA: np.ndarray, LAW: np.ndarray, LG: np.ndarray, SOS: np.ndarray,
-            FO: np.ndarray, LS: np.ndarray, CI: np.ndarray) -> bool:
+            FO: np.ndarray, LS: np.ndarray, CI: np.ndarray, IJ: np.ndarray,
+            IG: np.ndarray) -> bool:
     """ControllerStation.step of controller ci (0 the axial, 1 the radial) at time t from
-    the measured positions in ``row``: the trip rules, the law, the voltages into row's
-    O_VOLT block and the saturated steps (CI[CI_SATURATED + ci]) counted. False when the step is
-    one the station must take (halted, a rule trips, non-finite voltages): the arrays
-    are then changed, and the caller puts them back."""
+    the measured positions in ``row``: the trip rules, the sweep's sine added at the law's
+    input (IJ[ci], control.injection; row's O_INJ block), the law, the voltages into row's
+    O_VOLT block, the saturated steps (CI[CI_SATURATED + ci]) counted, the sweep's guard
+    (IG[ci]). False when the step is one the station must take (halted, a rule trips,
+    non-finite voltages, the guard stops the sweep): the arrays are then changed, and
+    the caller puts them back."""
     if 0.0 <= CTL[ci] <= t:
         return False
     mp = row[O_MPOS:O_MPOS + 5]
@@ -234,14 +240,28 @@ def control(ci: int, row: np.ndarray, t: float, CTL: np.ndarray, PR: np.ndarray,
         return False
     sat = False
     a0, na = (0, 1) if ci == 0 else (1, 4)
+    IJc = IJ[ci]
+    f = 0.0
+    injected = False
+    law_in = mp
+    if IJc[IJ_ON] != 0.0:
+        i, d, f = injection_sample(IJc, t)
+        if i >= 0:
+            injected = True
+            law_in = mp.copy()
+            j = a0 + int(IJc[IJ_CH])
+            law_in[j] += d
+            row[O_INJ], row[O_INJ + 1], row[O_INJ + 2] = d, f, law_in[j]
+            row[O_INJ_ON] = 1.0
     if LAW[ci] == 1:
         LSc = LS[ci]
-        sat = lti_update(AX, GA, a0, na, mp, LG[ci], SOS[ci], FO[ci], LSc, np.empty((5, 4)),
-                         np.empty_like(LSc), np.empty_like(LSc), row, O_VOLT + 2 * a0)
+        sat = lti_update(AX, GA, a0, na, law_in, LG[ci], SOS[ci], FO[ci], LSc,
+                         np.empty((5, 4)), np.empty_like(LSc), np.empty_like(LSc), row,
+                         O_VOLT + 2 * a0)
         AX[a0, A_LAW_SATURATED] = 1.0 if sat else 0.0
     else:
         for a in range(a0, a0 + na):
-            vp, vm = cascade_update(AX[a], GA[a], mp[a])
+            vp, vm = cascade_update(AX[a], GA[a], law_in[a])
             sat = sat or AX[a, A_SATURATED] != 0.0
             row[O_VOLT + 2 * a], row[O_VOLT + 1 + 2 * a] = vp, vm
     if ci == 0:
@@ -255,6 +275,8 @@ def control(ci: int, row: np.ndarray, t: float, CTL: np.ndarray, PR: np.ndarray,
             return False
     if sat:
         CI[CI_SATURATED + ci] += 1
+    if injected and injection_guard(IJc, IG[ci], mp, a0, sat, f)[0] != GUARD_OK:
+        return False
     return True
 
 
@@ -262,13 +284,14 @@ def control(ci: int, row: np.ndarray, t: float, CTL: np.ndarray, PR: np.ndarray,
 def control_step(ci: int, row: np.ndarray, t: float, CTL: np.ndarray, PR: np.ndarray,
                  RULES: np.ndarray, AX: np.ndarray, GA: np.ndarray, LAW: np.ndarray,
                  LG: np.ndarray, SOS: np.ndarray, FO: np.ndarray, LS: np.ndarray,
-                 CI: np.ndarray) -> bool:
+                 CI: np.ndarray, IJ: np.ndarray, IG: np.ndarray) -> bool:
     """``control``: a controller station's compiled step (engine.station_kernels). False,
     with every array as it was, when the step is the station's."""
-    PR0, AX0, LS0, CI0 = PR.copy(), AX.copy(), LS.copy(), CI.copy()
-    if control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
+    PR0, AX0, LS0, CI0, IG0 = PR.copy(), AX.copy(), LS.copy(), CI.copy(), IG.copy()
+    row[O_INJ_ON] = 0.0
+    if control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI, IJ, IG):
         return True
-    PR[:], AX[:], LS[:], CI[:] = PR0, AX0, LS0, CI0
+    PR[:], AX[:], LS[:], CI[:], IG[:] = PR0, AX0, LS0, CI0, IG0
     return False
 
 
@@ -278,8 +301,9 @@ def loop_block(n: int, S: np.ndarray, V: np.ndarray, OC: np.ndarray, CI: np.ndar
                c: np.ndarray, q: np.ndarray, load: np.ndarray, loaded: bool, VL: np.ndarray,
                BP: np.ndarray, NP: np.ndarray, NC: np.ndarray, RULES: np.ndarray, GA: np.ndarray,
                CTL: np.ndarray, LAW: np.ndarray, LG: np.ndarray, SOS: np.ndarray, FO: np.ndarray,
-               LS: np.ndarray, nm: int, Pb: np.ndarray, Ps: np.ndarray, Pinv: np.ndarray,
-               gv: np.ndarray, G: np.ndarray, Kd: np.ndarray, Cd: np.ndarray) -> tuple[int, int]:
+               LS: np.ndarray, IJ: np.ndarray, IG: np.ndarray, nm: int, Pb: np.ndarray,
+               Ps: np.ndarray, Pinv: np.ndarray, gv: np.ndarray, G: np.ndarray, Kd: np.ndarray,
+               Cd: np.ndarray) -> tuple[int, int]:
     """Up to ``n`` steps from step CI[CI_K]; returns (steps done, DONE or STOPPED).
 
     PP, VL, BP: the plant's and probes' constants, the amplifiers' limits and the banks'
@@ -288,22 +312,26 @@ def loop_block(n: int, S: np.ndarray, V: np.ndarray, OC: np.ndarray, CI: np.ndar
     CI[CI_NOISE_POS], CI[CI_NOISE_CUR]; RULES the two controllers' trip rules; GA the
     axes' constants; CTL: each controller's stop_at (axial, radial). LAW: each
     controller's law (0 the cascade, 1 lti: LG, SOS, FO, LS its rows, see
-    ``control.lti.lti_update``; LS is state). A flexible rotor of ``nm`` modes: Pb, Ps its
-    bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
+    ``control.lti.lti_update``; LS is state). IJ, IG: each controller's sweep and its
+    guard's state (control.injection; IJ_ON 0: none). A flexible rotor of ``nm`` modes:
+    Pb, Ps its bearing and probe rows, Pinv the rigid columns of Pb inverted, gv, G, Kd, Cd
     (FlexiblePlant.modal_args; flat rows, model.modal); nm = 0: the rigid rotor (those unused)."""
     dt_ns = np.int64(PP[PP_DT_NS])
     for i in range(n):
         k = CI[CI_K]
         S0, V0, OC0, CI0 = S.copy(), V.copy(), OC.copy(), CI.copy()
         KP0, PR0, AX0, LS0 = KP.copy(), PR.copy(), AX.copy(), LS.copy()
+        IG0 = IG.copy()
         ns = k * dt_ns
         t = ns * 1e-9
         row = OUT[i]
         plant_outputs(S, k, PP, c, nm, Pb, Ps, row)
         sense(row, t, PP, BP, NP, NC, CI, KP, nm)
+        row[O_INJ_ON] = 0.0
         undo = False
         for ci in range(2):
-            if not control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI):
+            if not control(ci, row, t, CTL, PR, RULES, AX, GA, LAW, LG, SOS, FO, LS, CI, IJ,
+                           IG):
                 undo = True
                 break
         if not undo:
@@ -313,7 +341,7 @@ def loop_block(n: int, S: np.ndarray, V: np.ndarray, OC: np.ndarray, CI: np.ndar
                                      gv, G, Kd, Cd)
         if undo:
             S[:], V[:], OC[:], CI[:] = S0, V0, OC0, CI0
-            KP[:], PR[:], AX[:], LS[:] = KP0, PR0, AX0, LS0
+            KP[:], PR[:], AX[:], LS[:], IG[:] = KP0, PR0, AX0, LS0, IG0
             return i, STOPPED
     return n, DONE
 

@@ -6,10 +6,13 @@ docstring); every ``*_row`` here has its ``*_restore``.
 from __future__ import annotations
 
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
+
 import numpy as np
 
 from amb_ros.analysis.cascade import A_LAW_SATURATED
+from amb_ros.control.injection import N_IG, N_IJ
 from amb_ros.control.cascade_axis import CascadeAxis
 from amb_ros.control.laws import PerAxisCascade
 from amb_ros.control.lti import N_SOS, LtiLaw
@@ -21,6 +24,7 @@ from amb_ros.model.sensors import N_EFFECTS, NOISE_BLOCK, SensorModel
 if TYPE_CHECKING:
     from amb_ros.control.laws import Law
     from amb_ros.control.protection import Protection
+    from amb_ros.engine.controller_station import ControllerStation
     from amb_ros.engine.plant_station import PlantStation
     from amb_ros.model.sensors import ChannelBank, Keyphasor
 
@@ -140,6 +144,31 @@ def noise_more(b: ChannelBank, rows: np.ndarray, n: int) -> np.ndarray:
 def noise_restore(b: ChannelBank, rows: np.ndarray) -> None:
     if not b.ideal and b.fx.noise:
         b.noise = rows[::-1].tolist()
+
+
+def injection_rows(stations: Sequence[ControllerStation]) -> np.ndarray:
+    """IJ (one row per ControllerStation): each one's sweep (its ``IJ``, control.injection)
+    padded to the longest, zeros (IJ_ON 0) for one without a sweep in progress."""
+    rows = [c.IJ if c.injection is not None and c.IJ is not None else [] for c in stations]
+    IJ = np.zeros((len(stations), max([N_IJ] + [len(r) for r in rows])))
+    for i, r in enumerate(rows):
+        IJ[i, :len(r)] = r
+    return IJ
+
+
+def guard_rows(stations: Sequence[ControllerStation]) -> np.ndarray:
+    """IG (one row per ControllerStation): each sweep's guard state (its ``IG``)."""
+    IG = np.zeros((len(stations), N_IG))
+    for i, c in enumerate(stations):
+        if c.IG is not None:
+            IG[i] = c.IG
+    return IG
+
+
+def guard_restore(c: ControllerStation, IG: np.ndarray) -> None:
+    """A guard state row back into the ControllerStation ``c`` (while it sweeps)."""
+    if c.IG is not None:
+        c.IG[:] = IG.tolist()
 
 
 def lti_arrays(law: LtiLaw, n_sections: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -170,7 +170,8 @@ class SensorKernel:
 
 class ControllerKernel:
     """The compiled step of a ControllerStation ``st`` whose law ``law_covered`` says it
-    covers (halted, tripped, injecting or keyed steps are the station's: it asks)."""
+    covers (halted, tripped or keyed steps are the station's: it asks). ``injected``:
+    the sweep's (d, f, e) of the last step it took, or None."""
 
     def __init__(self, st: ControllerStation) -> None:
         self.law, self.protect = st.law, st.protect
@@ -196,7 +197,17 @@ class ControllerKernel:
         self.LS = np.zeros((2, self.n_sec, 2))
         self.CI = np.zeros(ly.N_CI, dtype=np.int64)
         self.row = np.zeros(ly.N_OUT)
+        self.IJ, self.IG = self._sweep(st)
+        self.injected = None
         self.entered = False
+
+    def _sweep(self, st: ControllerStation) -> tuple[np.ndarray, np.ndarray]:
+        """(IJ, IG): the station's sweep and its guard's state in row ci, zeros (no sweep)
+        in the other."""
+        ij, ig = pk.injection_rows([st])[0], pk.guard_rows([st])[0]
+        IJ, IG = np.zeros((2, len(ij))), np.zeros((2, len(ig)))
+        IJ[self.ci], IG[self.ci] = ij, ig
+        return IJ, IG
 
     def warm(self, st: ControllerStation) -> None:
         """One throw-away call (see PlantKernel.warm) on the station's state packed."""
@@ -204,13 +215,15 @@ class ControllerKernel:
         self.entered = False
         lk.control_step(self.ci, self.row.copy(), -1.0, self.CTL, self.PR.copy(), self.RULES,
                         self.AX.copy(), self.GA.copy(), self.LAW, self.LG, self.SOS, self.FO,
-                        self.LS.copy(), self.CI.copy())
+                        self.LS.copy(), self.CI.copy(), self.IJ, self.IG.copy())
 
     def enter(self, st: ControllerStation) -> None:
         if self.protect is not None:
             self.PR[self.ci] = pk.protect_row(self.protect)
         pk.law_enter(self.law, self.a0, self.ci, self.AX, self.GA, self.LS, self.n_sec)
         self.CI[ly.CI_SATURATED + self.ci] = st.saturated_steps
+        self.IJ, self.IG = self._sweep(st)      # a sweep stopped by the station has none
+        self.st = st
         self.entered = True
 
     def leave(self) -> None:
@@ -219,6 +232,7 @@ class ControllerKernel:
             if self.protect is not None:
                 pk.protect_restore(self.protect, self.PR[self.ci])
             pk.law_restore(self.law, self.a0, self.ci, self.AX, self.LS)
+            pk.guard_restore(self.st, self.IG[self.ci])
         self.entered = False
 
     def step(self, st: ControllerStation, t: float,
@@ -232,8 +246,10 @@ class ControllerKernel:
         self.CTL[self.ci] = st.stop_at          # a live fault.stop_at sets it on the station
         if not lk.control_step(self.ci, row, t, self.CTL, self.PR, self.RULES, self.AX,
                                self.GA, self.LAW, self.LG, self.SOS, self.FO, self.LS,
-                               self.CI):
+                               self.CI, self.IJ, self.IG):
             return None
         st.saturated_steps = int(self.CI[ly.CI_SATURATED + self.ci])
+        self.injected = tuple(row[ly.O_INJ:ly.O_INJ + 3].tolist()) \
+            if row[ly.O_INJ_ON] != 0.0 else None
         o = ly.O_VOLT + 2 * self.a0
         return row[o:o + self.n].tolist()
