@@ -79,3 +79,63 @@ def test_node_main_stops_on_sigint_and_sigterm():
             if p.poll() is None:
                 p.kill()
                 p.wait()
+
+
+READER = '''
+import sys, time, rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from amb_ros.nodes.base import QOS
+rclpy.init()
+n = Node('amb_test_stopped_reader')
+subs = [n.create_subscription(JointState, '/amb/test/flush%d' % i, lambda m: None, QOS)
+        for i in range(int(sys.argv[1]))]
+print('ready', flush=True)
+time.sleep(120)
+'''
+
+
+def test_a_stop_waits_for_a_dead_reader_once_not_once_per_publisher(ros_context):
+    """nodes.base.flush against a reader whose process stopped (SIGSTOP: it never
+    acknowledges, as a killed node's reader until DDS sees it gone): the first
+    publisher's wait takes the whole bound and fails; the others are given only what is
+    left of it, so a stop costs the bound once however many publishers the node has."""
+    from amb_ros.nodes.base import QOS, flush
+    n = 4
+    reader = subprocess.Popen([sys.executable, '-c', READER, str(n)], stdout=subprocess.PIPE,
+                              text=True)
+    node = Node('amb_test_flusher', context=ros_context)
+    try:
+        assert reader.stdout.readline().strip() == 'ready'
+        pubs = [node.create_publisher(JointState, '/amb/test/flush%d' % i, QOS)
+                for i in range(n)]
+        t_end = time.monotonic() + 60
+        while any(p.get_subscription_count() < 1 for p in pubs) and time.monotonic() < t_end:
+            time.sleep(0.05)
+        assert all(p.get_subscription_count() == 1 for p in pubs)
+        os.kill(reader.pid, signal.SIGSTOP)
+        for p in pubs:
+            p.publish(JointState())
+        asked = []                        # (the bound each wait was given [s], acked)
+
+        def spy(p):
+            real = p.wait_for_all_acked
+
+            def wait(timeout):
+                ok = real(timeout)
+                asked.append((timeout.nanoseconds * 1e-9, ok))
+                return ok
+            return wait
+        for p in pubs:
+            p.wait_for_all_acked = spy(p)
+        flush(node, timeout_s=0.5)
+    finally:
+        reader.kill()
+        reader.wait()
+        node.destroy_node()
+    assert len(asked) == n
+    bounds = [b for b, _ in asked]
+    assert 0.0 < bounds[0] <= 0.5 and not asked[0][1]     # never acknowledged
+    # each wait is given what is left of the one bound: never more than the one before
+    assert all(b2 <= b1 for b1, b2 in zip(bounds, bounds[1:]))
+    assert sum(bounds[1:]) < 0.5

@@ -3,6 +3,7 @@ stack schemas (amb_ros.stack), and the standard ``main``."""
 import gc
 import math
 import sys
+import time
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -216,12 +217,16 @@ def overrides(values):
 
 
 def flush(node, timeout_s=1.0):
-    """Wait (bounded) until every subscriber acknowledged what ``node`` published, so
-    that stopping a node never loses its last messages."""
+    """Wait (bounded: ``timeout_s`` in all) until every subscriber acknowledged what
+    ``node`` published, so that stopping a node never loses its last messages. A live
+    reader acknowledges every publisher within the same heartbeats; a dead one (its
+    process killed, not yet seen gone by DDS) never does, and costs the stop
+    ``timeout_s`` once, not once per publisher."""
     from rclpy.duration import Duration
+    t_end = time.monotonic() + timeout_s
     for pub in list(node.publishers):
         try:
-            pub.wait_for_all_acked(Duration(seconds=timeout_s))
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, t_end - time.monotonic())))
         except Exception:   # noqa: BLE001 - a context already shut down has nothing to flush
             return
 
