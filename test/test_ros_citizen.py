@@ -237,6 +237,33 @@ def test_the_start_probe_counts_a_namesake_node_as_another_stack():
         rclpy.try_shutdown(context=ctx_b)
 
 
+@pytest.mark.parametrize('args,beside', [
+    ([], True), (['--namespace', 'rig2', '--no-record'], True),
+    (['--processes'], False), (['--nodes', 'plant,recorder'], False),
+    (['--engine', 'core'], False), (['--faults', 'config/faults'], False),
+    (['--namespace', '2bad'], False)])
+def test_the_look_beside_the_build_is_told_from_the_command_line_alone(args, beside,
+                                                                      monkeypatch):
+    """amb-run starts its look for another stack (namespace.Probe) before it reads the
+    configs when it will build a whole stack in this process; any other command line
+    looks before anything starts (or is refused by ``configure``: no look at all)."""
+    from amb_ros.cli.run.cli import early_probe, parse_args
+    from amb_ros.cli.run.namespace import Probe
+    monkeypatch.setenv('AMB_DISCOVERY_WAIT', '0.1')
+    for k in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTRTPS_DEFAULT_PROFILES_FILE'):
+        monkeypatch.setenv(k, os.environ.get(k, ''))    # what amb-run sets is undone after
+        if not os.environ[k]:
+            monkeypatch.delenv(k)
+    probe = early_probe(parse_args(args))
+    try:
+        assert isinstance(probe, Probe) == beside
+    finally:
+        if probe is not None:
+            probe.close()
+    monkeypatch.setenv('AMB_DISCOVERY_WAIT', 'soon')       # configure says so, in one line
+    assert early_probe(parse_args(args)) is None
+
+
 def _node(ctx, args):
     """A plant node as `ros2 run amb_ros plant --ros-args ARGS` makes it."""
     from amb_ros.nodes.plant import Plant

@@ -236,10 +236,37 @@ def main(argv=None):
 
 
 def _main(a, painters):
-    from amb_ros.signals import Signals
     if (a.faults or a.sweep) and a.jobs > 1 and not a.scheduler:
         from amb_ros.cli.run.study import fork_server
         fork_server(early=True)     # the workers' modules load beside this process's start
+    probe = early_probe(a)
+    try:
+        return _main_probed(a, painters, probe)
+    finally:
+        if probe is not None:
+            probe.close()
+
+
+def early_probe(a):
+    """The look for another publisher on the stack's topics (``namespace.Probe``) when it
+    goes on beside the build of a whole stack in this process, told from the command line
+    alone: started before the configs are read, so that its discovery wait overlaps
+    their validation too. None otherwise (the look then comes before anything starts),
+    and for a command line ``configure`` refuses."""
+    if a.faults or a.sweep or a.processes or a.nodes is not None or \
+            a.engine not in (None, 'graph'):
+        return None
+    try:
+        ns = check_namespace(a.namespace)
+        discovery_wait()
+    except ConfigError:
+        return None
+    localhost_only()
+    return Probe(ns)
+
+
+def _main_probed(a, painters, probe):
+    from amb_ros.signals import Signals
     try:
         path, cfg = configure(a)
         stamp = time.strftime('%Y%m%d-%H%M%S')
@@ -273,9 +300,9 @@ def _main(a, painters):
     localhost_only()
     sig = Signals()
     sig.late_fault = None
+    graph_run = a.engine == 'graph' and not (a.faults or a.sweep)
     # the stack's claim on its namespace, before anything else of it exists (cli.run.namespace):
     # this machine's lock (a whole stack, not one half of a split one), and in the domain
-    graph_run = a.engine == 'graph' and not (a.faults or a.sweep)
     try:
         lock = lock_namespace(a.namespace) if graph_run and not a.split else None
     except ConfigError as e:
@@ -283,13 +310,11 @@ def _main(a, painters):
         print('amb-run: %s' % e, file=sys.stderr)
         return EXIT_USAGE
     claim = Claim(a.namespace, a.local) if graph_run else None
-    # the look for another publisher on the stack's topics: beside the build of a stack in
-    # this process (it tells the stack's own publishers by their GIDs), before any other
-    beside = graph_run and not a.processes and not a.split and 'plant' in a.local
-    probe = Probe(a.namespace) if beside else None
     try:
+        # the look for another publisher on the stack's topics: beside the build (``probe``,
+        # started in _main), or before anything starts
         others = other_publishers(a.namespace, owners=set(a.local) if a.split else None) \
-            if a.engine == 'graph' and not beside else []
+            if a.engine == 'graph' and probe is None else []
         if others:
             print(already(a.namespace, others), file=sys.stderr)
             return EXIT_USAGE
@@ -333,8 +358,6 @@ def _main(a, painters):
             print(already(a.namespace, e.args[0]), file=sys.stderr)
             return EXIT_USAGE
     finally:
-        if probe is not None:
-            probe.close()
         if claim is not None:
             claim.close()
         if lock is not None:
