@@ -83,14 +83,15 @@ def test_broken_or_outdated_venv_is_detected_for_rebuild(tmp_path):
     amb = load_amb(proj)
     venv = proj / '.venv'
     (venv / 'bin').mkdir(parents=True)
-    assert not amb.venv_healthy(False)                       # no python, no stamp
+    assert amb.venv_problem(False) == 'its python is missing'
     sound_python(venv)
+    assert amb.venv_problem(False) == 'it was never completed'   # no stamp
     (venv / amb.STAMP_NAME).write_text(amb.wanted_stamp(False) + '\n')
     assert amb.venv_healthy(False)                           # complete
     assert not amb.venv_healthy(True)                        # built for another ROS source
     with open(proj / 'requirements.txt', 'a') as f:          # a changed pin list
         f.write('# changed\n')
-    assert not amb.venv_healthy(False)
+    assert 'requirements.txt' in amb.venv_problem(False)
     (venv / amb.STAMP_NAME).write_text(amb.wanted_stamp(False) + '\n')
     (venv / 'bin' / 'python').unlink()                       # base Python gone: dangling
     os.symlink(str(tmp_path / 'gone' / 'python3.12'), venv / 'bin' / 'python')
@@ -115,10 +116,15 @@ def test_a_damaged_venv_is_noticed_and_rebuilt(tmp_path):
     wrapper.write_text('#!/bin/sh\nPYTHONPATH=%s exec %s "$@"\n' % (broken.parent, sys.executable))
     wrapper.chmod(0o755)
     assert not amb.venv_healthy(False)
-    rebuilt = []
+    assert 'librclpy.so: file too short' in amb.venv_problem(False)
+    rebuilt, said = [], []
     amb.build_venv = lambda: rebuilt.append(True)
+    amb.say = said.append
     amb.ensure_venv()
     assert rebuilt == [True]
+    # the user is told why, in one line
+    assert said == ['.venv is outdated or broken (its check failed: ImportError: librclpy.so: '
+                    'file too short): rebuilding it'], said
 
 
 def test_a_file_missing_or_truncated_against_pips_record_is_noticed(tmp_path):
@@ -144,6 +150,8 @@ def test_a_file_missing_or_truncated_against_pips_record_is_noticed(tmp_path):
     assert amb.venv_healthy(False)                           # every file as recorded
     (pkg / 'lib.so').write_bytes(b'\0' * 10)                 # truncated
     assert not amb.venv_healthy(False)
+    assert 'damaged: ' in amb.venv_problem(False) and 'lib.so (fakepkg)' in \
+        amb.venv_problem(False)
     (pkg / 'lib.so').write_bytes(b'\0' * 64)
     assert amb.venv_healthy(False)
     (pkg / 'node.py').unlink()                               # deleted
