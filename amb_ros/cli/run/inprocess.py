@@ -36,22 +36,35 @@ class Progress:
               % (k * self.dt, total * self.dt, rate, rate * self.dt), flush=True)
 
 
-def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, monitor=None):
+# the quiet that ends a drain once every stepped topic holds the run's last step [s]: what
+# is still in flight then (the monitor's last statuses, the plant's report) comes in ms
+QUIET_COMPLETE_S = 0.05
+
+
+def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, monitor=None, k_end=None):
     """Spin ``ex`` until the recorder ``rec`` got nothing new for ``quiet_s`` (the
-    messages still in flight at the end of a run), at most ``timeout`` s. A ``monitor``
-    of the same process processes what it holds first, each time, so that its last
-    statuses are in the bag."""
+    messages still in flight at the end of a run), at most ``timeout`` s; once it holds
+    steps 0 .. ``k_end`` (the plant's last) of every stepped topic it records, for
+    QUIET_COMPLETE_S. A ``monitor`` of the same process processes what it holds first,
+    each time, so that its last statuses are in the bag."""
+    from amb_ros.interfaces import BY_NAME
+    stepped = [name for t, name in rec.names.items() if BY_NAME[t].stepped] \
+        if k_end is not None else []
     t_end = time.monotonic() + timeout
     last, t_quiet = -1, time.monotonic()
+    wait = quiet_s
     while time.monotonic() < t_end and ok():
         ex.spin_once(timeout_sec=0.02)
         if monitor is not None:
             monitor.flush()
         rec.drain()
-        n = sum(rec.bag.count.values())
+        count = rec.bag.count
+        n = sum(count.values())
         if n != last:
             last, t_quiet = n, time.monotonic()
-        elif time.monotonic() - t_quiet > quiet_s:
+            if stepped and all(count.get(name, 0) > k_end for name in stepped):
+                wait = min(quiet_s, QUIET_COMPLETE_S)
+        elif time.monotonic() - t_quiet > wait:
             return
 
 
@@ -165,7 +178,9 @@ class InProcessStack:
         if self.ex is None:
             return
         if rec is not None:
-            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok, mon)
+            plant = self.nodes.get('plant')
+            k_end = plant.k if plant is not None and plant.finished else None
+            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok, mon, k_end)
         elif mon is not None:
             mon.flush()
 
