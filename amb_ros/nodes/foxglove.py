@@ -104,6 +104,11 @@ class FoxgloveServer(Node):
             self.sent[topic] += n
         return on_batch
 
+    def flush(self):
+        """Forward what is queued and held now (the run's end: its last messages reach the
+        clients before the server stops)."""
+        return self.tap.drain(flush=True)
+
     def destroy_node(self):
         self.tap.close()
         if getattr(self, 'server', None) is not None:

@@ -41,12 +41,14 @@ class Progress:
 QUIET_COMPLETE_S = 0.05
 
 
-def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, monitor=None, k_end=None):
+def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, listeners=(), k_end=None):
     """Spin ``ex`` until the recorder ``rec`` got nothing new for ``quiet_s`` (the
     messages still in flight at the end of a run), at most ``timeout`` s; once it holds
     steps 0 .. ``k_end`` (the plant's last) of every stepped topic it records, for
-    QUIET_COMPLETE_S. A ``monitor`` of the same process processes what it holds first,
-    each time, so that its last statuses are in the bag."""
+    QUIET_COMPLETE_S. The other ``listeners`` of the same process (the monitor, the
+    Foxglove server: nodes with a ``flush()``) hand on what they hold first, each time,
+    so that the monitor's last statuses are in the bag and a viewer gets the last
+    messages."""
     from amb_ros.interfaces import BY_NAME
     stepped = [name for t, name in rec.names.items() if BY_NAME[t].stepped] \
         if k_end is not None else []
@@ -55,8 +57,8 @@ def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, monitor=None, k_e
     wait = quiet_s
     while time.monotonic() < t_end and ok():
         ex.spin_once(timeout_sec=0.02)
-        if monitor is not None:
-            monitor.flush()
+        for n in listeners:
+            n.flush()
         rec.drain()
         count = rec.bag.count
         n = sum(count.values())
@@ -174,15 +176,18 @@ class InProcessStack:
 
     def drain(self, quiet_s=0.2, timeout=3.0):
         """Spin until the recorder got nothing new for ``quiet_s`` (messages in flight)."""
-        rec, mon = self.nodes.get('recorder'), self.nodes.get('monitor')
+        rec = self.nodes.get('recorder')
         if self.ex is None:
             return
+        listeners = [n for name, n in self.nodes.items()
+                     if name != 'recorder' and callable(getattr(n, 'flush', None))]
         if rec is not None:
             plant = self.nodes.get('plant')
             k_end = plant.k if plant is not None and plant.finished else None
-            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok, mon, k_end)
-        elif mon is not None:
-            mon.flush()
+            drain_recorder(self.ex, rec, quiet_s, timeout, self.ctx.ok, listeners, k_end)
+        else:
+            for n in listeners:
+                n.flush()
 
     def close(self):
         import rclpy
