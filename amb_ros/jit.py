@@ -188,6 +188,25 @@ def _locators():
 _LOCATORS = None
 
 
+def cache_ready(fs) -> bool:
+    """False when one of the compiled functions ``fs`` has no up-to-date entry in numba's
+    disk cache yet (its first call then compiles it: about a minute on a small machine,
+    once); True without numba. Asked as numba asks when it loads: the index's source
+    stamp (``compiled``'s hash of the files, not their modification times, which a
+    checkout changes alone) against the files'."""
+    for f in fs:
+        try:
+            load_index = f._cache._cache_file._load_index
+        except AttributeError:            # numba missing, or another numba: not ours to say
+            return True
+        try:
+            if not load_index():
+                return False
+        except Exception:                 # noqa: BLE001 - an unreadable index: numba compiles
+            return False
+    return True
+
+
 def compiled(f: Callable) -> Callable:
     """``f`` compiled by numba (nopython, cached on disk, its entries stamped with the
     hash of ``sources(f)``), or ``f`` itself without numba."""

@@ -188,6 +188,14 @@ def _constant_spin(plant_params, speed):
                    spin=SpinProfile(speed, 1e12, 0.0) if speed > 0 else SpinProfile())
 
 
+def _use_kernels(plant: Plant) -> None:
+    """The plant's steps through model.kernels where numba's cache has them (never a
+    compile inside an analysis)."""
+    from amb_ros.model import kernels
+    if kernels.available() and kernels.cache_ready() and hasattr(plant, 'use_kernels'):
+        plant.use_kernels()
+
+
 def plant_map(plant: Plant, s0: Sequence[float], v0: Sequence[float], dt: float,
               substeps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The plant's sampled step map linearised at an operating point.
@@ -510,7 +518,8 @@ _SENSOR_CACHE = {}     # nor the probes' chain (a few kinds of probes per proces
 def loops(plant_params: PlantParams, sensors: SensorModel | None,
           axial_law: LinearisableLaw | None, radial_law: LinearisableLaw | None,
           setpoints: Sequence[float], bias: Sequence[float], dt: float, substeps: int,
-          speed: float = 0.0, sensor_interp: tuple[float, ...] | None = None) -> dict:
+          speed: float = 0.0, sensor_interp: tuple[float, ...] | None = None,
+          compiled: bool = False) -> dict:
     """The closed loops of the stack at a spin speed.
 
     Parameters
@@ -533,6 +542,10 @@ def loops(plant_params: PlantParams, sensors: SensorModel | None,
         Spin speed [rad/s].
     sensor_interp : tuple of float, optional
         The probe planes' (fa, fb) of SensorModel.
+    compiled : bool, optional
+        Linearise the plant through its compiled RK4 (model.kernels: its Python step bit
+        for bit) when numba's cache holds it: for a caller that builds the loops of many
+        machines (a fit), not one (loading the kernels costs more than one map saves).
 
     Returns
     -------
@@ -545,6 +558,8 @@ def loops(plant_params: PlantParams, sensors: SensorModel | None,
     positions = plant.probe_setpoints(setpoints, sensor_interp)
     key = (repr(plant_params), tuple(positions), tuple(bias), dt, substeps, speed)
     if key not in _PLANT_CACHE:
+        if compiled:
+            _use_kernels(plant)
         s0, v0 = plant.operating_point(positions, bias)
         if len(_PLANT_CACHE) >= 16:
             _PLANT_CACHE.pop(next(iter(_PLANT_CACHE)))

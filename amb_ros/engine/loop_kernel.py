@@ -46,6 +46,7 @@ from amb_ros.engine.layout import (O_POS, O_VEL, O_CUR, O_KEY, O_MCUR, O_VOLT, O
                                    PP_OC_SAMPLES, PP_INTERP, PP_FA, PP_FB, CI_K, CI_CONTACTS,
                                    CI_LAST_CONTACT, CI_NOISE_POS, CI_NOISE_CUR, CI_SATURATED,
                                    B_POS, B_VEL, B_CUR, VL_LO, VL_HI)
+from amb_ros.jit import cache_ready as jit_cache_ready
 from amb_ros.jit import compiled
 from amb_ros.model.kernels import flexible_at, flexible_project, flexible_rk4, rigid_rk4
 from amb_ros.model.rigid import coil_currents, rigid_project
@@ -351,18 +352,9 @@ def cache_ready() -> bool:
     ``sense_in``, ``control_step``) has no up-to-date entry in numba's disk cache yet
     (its first call then compiles it: about a minute on a small machine, once). Asked as
     numba asks when it loads: the index's source stamp (numba's hash of this file, not
-    its modification time, which a checkout changes alone) against this file's."""
-    for f in (loop_block, plant_block, sense_in, control_step):
-        try:
-            load_index = f._cache._cache_file._load_index
-        except AttributeError:            # numba missing, or another numba: not ours to say
-            return True
-        try:
-            if not load_index():
-                return False
-        except Exception:                 # noqa: BLE001 - an unreadable index: numba compiles
-            return False
-    return True
+    its modification time, which a checkout changes alone) against this file's
+    (``jit.cache_ready``)."""
+    return jit_cache_ready((loop_block, plant_block, sense_in, control_step))
 
 
 def columns(n_joints: int) -> dict:

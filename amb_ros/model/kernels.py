@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from amb_ros.jit import available, compiled, jitable  # noqa: F401 (available: re-export)
+from amb_ros.jit import cache_ready as jit_cache_ready
 from amb_ros.model.integrate import rk4_combine, rk4_point
 from amb_ros.model.modal import modal_at, modal_derivative, modal_project
 from amb_ros.model.rigid import Q_ME, Q_PHASE, rigid_derivative
@@ -97,3 +98,9 @@ def flexible_project(s: np.ndarray, nm: int, Pb: np.ndarray, Pinv: np.ndarray, c
     """model.modal.modal_project in place on ``s`` without the contact model (one
     restitution e); returns (axial, A, B) contact."""
     return modal_project(s, nm, Pb, Pinv, c_a, e, c_r, e, clamp, np.empty(10))
+
+
+def cache_ready() -> bool:
+    """True when numba's disk cache holds every plant kernel of this module (their first
+    call loads them instead of compiling them: ``jit.cache_ready``)."""
+    return jit_cache_ready((rigid_rk4, flexible_rk4, flexible_project, flexible_at))

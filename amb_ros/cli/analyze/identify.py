@@ -100,7 +100,8 @@ class BearingModel:
         sm = self.sensors(self._gain(values))
         L = loops(pp, sm, self.law if self.axial else None,
                   None if self.axial else self.law, self.sp, self._bias(pp), self.p['dt'],
-                  self.substeps, self.speed, sm.interp)['axial' if self.axial else 'radial']
+                  self.substeps, self.speed, sm.interp, compiled=True)[
+                      'axial' if self.axial else 'radial']
         i = L.axes.index(self.j)
         return L.S(freqs)[:, i, i]
 
