@@ -45,16 +45,17 @@ def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, listeners=(), k_e
     """Spin ``ex`` until the recorder ``rec`` got nothing new for ``quiet_s`` (the
     messages still in flight at the end of a run), at most ``timeout`` s; once it holds
     steps 0 .. ``k_end`` (the plant's last) of every stepped topic it records, for
-    QUIET_COMPLETE_S. The other ``listeners`` of the same process (the monitor, the
+    QUIET_COMPLETE_S (``k_end``: the step, or a callable that gives it once known, else
+    None). The other ``listeners`` of the same process (the monitor, the
     Foxglove server: nodes with a ``flush()``) hand on what they hold first, each time,
     so that the monitor's last statuses are in the bag and a viewer gets the last
     messages."""
     from amb_ros.interfaces import BY_NAME
-    stepped = [name for t, name in rec.names.items() if BY_NAME[t].stepped] \
-        if k_end is not None else []
+    stepped = [name for t, name in rec.names.items() if BY_NAME[t].stepped]
+    last_step = k_end if callable(k_end) else lambda: k_end
     t_end = time.monotonic() + timeout
     last, t_quiet = -1, time.monotonic()
-    wait = quiet_s
+    wait = quiet_s                     # the quiet that ends the drain
     while time.monotonic() < t_end and ok():
         ex.spin_once(timeout_sec=0.02)
         for n in listeners:
@@ -64,9 +65,10 @@ def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, listeners=(), k_e
         n = sum(count.values())
         if n != last:
             last, t_quiet = n, time.monotonic()
-            if stepped and all(count.get(name, 0) > k_end for name in stepped):
-                wait = min(quiet_s, QUIET_COMPLETE_S)
-        elif time.monotonic() - t_quiet > wait:
+        elif wait > QUIET_COMPLETE_S and stepped and last_step() is not None and all(
+                count.get(name, 0) > int(last_step()) for name in stepped):
+            wait = QUIET_COMPLETE_S
+        if time.monotonic() - t_quiet > wait:
             return
 
 

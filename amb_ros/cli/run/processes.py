@@ -21,8 +21,8 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
     and so do the nodes of ``join`` that are no child (the Foxglove server).
 
     A child that exits before the plant finished (crash, kill) stops the run with a
-    message naming it. At the end (or on a signal) the plant stops first, the
-    recorder drains what is in flight, then the others stop: no tail is lost.
+    message naming it. At the end (or on a signal) the plant stops first, then the
+    others while the recorder drains what is in flight: no tail is lost.
     Returns (steps, wall_s, fault, k_end, final, kept) (``kept``: what the recorder's bag
     writer was handed, or None).
     """
@@ -140,8 +140,13 @@ def run_processes(cfg, run_dir, bag_dir, monitor, stop, progress, namespace='/',
                 plant.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 plant.kill()
+        # the loop is over: the others stop while the recorder drains what is in flight
+        # (what they still send reaches it before it closes: its destroy drains again)
+        for n, (p, _) in children.items():
+            if n != 'plant' and p.poll() is None:
+                p.send_signal(signal.SIGINT)
         if rec is not None:
-            drain_recorder(ex, rec, 0.3, 5.0)
+            drain_recorder(ex, rec, 0.3, 5.0, k_end=lambda: final.get('step'))
         else:
             t_end = time.monotonic() + 0.5  # the plant's final report
             while time.monotonic() < t_end and 'step' not in final:
