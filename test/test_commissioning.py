@@ -356,6 +356,49 @@ def test_the_report_renders_in_a_headless_browser(stronger_magnets, tmp_path):
     assert float(np.std(img[..., :3])) > 0.05                   # not a blank page
 
 
+def test_the_report_after_identify_shows_that_identification(stronger_magnets, tmp_path):
+    """amb-analyze identify keeps its identification in the run folder; the next identify
+    and the report show it instead of fitting again (and say so), the same numbers; a
+    change of the run, the arguments or amb_ros makes it stale."""
+    from amb_ros.cli.analyze import identified
+    run = tmp_path / 'run'
+    shutil.copytree(stronger_magnets[0], run)
+    kept = run / identified.NAME
+    kept.unlink(missing_ok=True)
+    first = analyze('identify', str(run), '--json')
+    assert first.returncode == 0, first.stderr
+    o1 = json.loads(first.stdout)
+    assert 'reused' not in o1 and kept.is_file()
+    again = analyze('identify', str(run))
+    assert again.returncode == 0 and 'the identification kept in %s' % kept in again.stdout
+    o2 = json.loads(analyze('identify', str(run), '--json').stdout)
+    assert o2.pop('reused') == str(kept) and o2 == o1
+    rep = analyze('report', str(run), '--out', str(tmp_path / 'report'), '--json')
+    assert rep.returncode == 0, rep.stderr
+    o3 = json.loads(rep.stdout)['identified']
+    assert o3['reused'] == str(kept)
+    for k in ('ks_N_m', 'ki_N_A', 'fit_percent', 'probe_gain', 'delay_samples'):
+        assert o3[k] == o1[k], k
+    # the key: everything the fit depends on
+    from amb_ros.cli.analyze.sensitivity import run_config
+    cfg = run_config(str(run))
+    args = (0.9, None, 3)
+    key = identified.key_of(str(run), str(run / 'bag'), args, cfg)
+    assert key == identified.key_of(str(run), str(run / 'bag'), args, run_config(str(run)))
+    assert identified.key_of(str(run), str(run / 'bag'), (0.95, None, 3), cfg) != key
+    assert identified.key_of(str(run), str(run / 'bag'), (0.9, None, 2), cfg) != key
+    cfg['plant']['initial'] = 'levitated'             # a config a caller changed
+    assert identified.key_of(str(run), str(run / 'bag'), args, cfg) != key
+    cfg['plant']['initial'] = 'resting'
+    st = os.stat(run / 'params.yaml')
+    os.utime(run / 'params.yaml', ns=(st.st_atime_ns, st.st_mtime_ns + 1))
+    assert identified.key_of(str(run), str(run / 'bag'), args, cfg) != key
+    assert identified.key_of(str(run), str(tmp_path / 'no_bag'), args, cfg) is None
+    assert identified.load(str(run), None) is None
+    kept.write_text('{"key": ')                      # damaged: made again, never an error
+    assert identified.load(str(run), key) is None
+
+
 @pytest.mark.parametrize('command', ['identify', 'report'])
 def test_a_folder_that_is_not_a_sweep_is_one_line_exit_2(tmp_path, command):
     """No params.yaml; a run without injection; a coherence out of [0, 1]."""

@@ -19,12 +19,13 @@ BENDING = ('shaft.E', 'shaft.modal_damping')
 BEND_GRID = np.linspace(0.8, 1.2, 41)   # the first bending mode tried at these shares
 
 
-def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None):
+def sweep_of(run, bag=None, coherence=COHERENCE, sweep=None, cfg=None):
     """(cfg, controller key, axis, {f: (S, coherence)} trusted, excluded [(f, why)]) of
-    a recorded sweep: the run folder's params.yaml and its bag's amb/injection
-    (``sweep``: what ``recorded_sweep`` read of them already)."""
+    a recorded sweep: the run folder's params.yaml (or ``cfg``, read from it already)
+    and its bag's amb/injection (``sweep``: what ``recorded_sweep`` read of them
+    already)."""
     from amb_ros.cli.analyze.sensitivity import recorded_sweep, synchronous_lines
-    cfg, key, axis, meas = sweep or recorded_sweep(run, bag)
+    cfg, key, axis, meas = sweep or recorded_sweep(run, bag, cfg=cfg)
     at_speed = synchronous_lines(cfg, key, meas, cfg['plant']['spin.speed'])
     good, excluded = {}, []
     for f, (S, coh) in sorted(meas.items()):
@@ -261,9 +262,26 @@ def _bending_start(model, fs, meas):
 
 def identify(run, bag=None, coherence=COHERENCE, speed=None, sweep=None, max_delay=MAX_DELAY):
     """The identification of ``run``'s swept bearing and probes as a dict (see
-    ``cmd_identify``); ``sweep``: what ``recorded_sweep`` read of the run already."""
+    ``cmd_identify``); ``sweep``: what ``recorded_sweep`` read of the run already (its
+    config as the caller changed it, if it did). The one kept in the run folder when its
+    inputs have not changed since (``cli.analyze.identified``: then ``reused`` names
+    the file), else made and kept."""
+    from amb_ros.cli.analyze import identified
+    from amb_ros.cli.analyze.sensitivity import run_config
+    cfg = sweep[0] if sweep is not None else run_config(run)
+    stamp = identified.key_of(run, bag or os.path.join(run, 'bag'),
+                              (coherence, speed, max_delay), cfg)
+    kept = identified.load(run, stamp)
+    if kept is not None:
+        return kept
+    out = _identify(run, bag, coherence, speed, sweep, max_delay, cfg)
+    identified.keep(run, stamp, out)
+    return out
+
+
+def _identify(run, bag, coherence, speed, sweep, max_delay, cfg):
     from amb_ros.analysis.identify import IDENTIFIABLE, fit_percent, identifiable
-    cfg, key, axis, good, excluded = sweep_of(run, bag, coherence, sweep)
+    cfg, key, axis, good, excluded = sweep_of(run, bag, coherence, sweep, cfg)
     if len(good) < 3:
         raise ConfigError('%s: %d trusted sweep points (coherence >= %g): at least 3 are needed '
                           'to fit the loop' % (run, len(good), coherence))
@@ -449,4 +467,7 @@ def text(o):
     for e in o['excluded']:
         lines.append('excluded %g Hz: %s' % (e['f_hz'], e['why']))
     lines.append('overlay: %s' % o['overlay'])
+    if o.get('reused'):
+        lines.append('(the identification kept in %s: the run, the arguments and amb_ros '
+                     'unchanged since it was made)' % o['reused'])
     return '\n'.join(lines)

@@ -384,7 +384,7 @@ def cmd_report(a):
     res = {'report': path, 'bytes': len(page), 'ok': bool(d['summary'].get('ok')),
            'sweep_axis': (d['sweep'] or {}).get('axis'),
            'identified': None if d['identified'] is None else {
-               k: d['identified'][k] for k in ('ks_N_m', 'ki_N_A', 'model_ks_N_m',
-                                               'model_ki_N_A', 'probe_gain', 'delay_samples',
-                                               'fit_percent', 'model_fit_percent')}}
+               k: d['identified'].get(k) for k in (
+                   'ks_N_m', 'ki_N_A', 'model_ks_N_m', 'model_ki_N_A', 'probe_gain',
+                   'delay_samples', 'fit_percent', 'model_fit_percent', 'reused')}}
     return res, lambda o: 'report: %s (%d kB)' % (o['report'], o['bytes'] // 1024)
