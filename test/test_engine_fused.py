@@ -154,10 +154,13 @@ def test_a_machine_without_the_compiled_step_in_its_cache_is_told_so(tmp_path):
 
 
 # ISO 14839-3 sweeps: the shipped one (radial, computed amplitudes), one without them
-# that saturates at 1 kHz and stops itself, an axial one whose orbit guard stops it
+# that saturates at 1 kHz (its second frequency here) and stops itself, an axial one
+# whose orbit guard stops it
 SWEEPS = {
     'shipped': ({}, None),
-    'saturates': ({'radial_controller': {'injection.safe': False}}, 'saturated'),
+    'saturates': ({'radial_controller': {'injection.safe': False,
+                                         'injection.frequencies': [100.0, 1000.0]}},
+                  'saturated'),
     'orbit': ({'radial_controller': {'injection.axis': ''},
                'axial_controller': {'injection.axis': 'z', 'injection.safe': False,
                                     'injection.max_orbit': 0.002,
@@ -173,8 +176,7 @@ def test_a_commissioning_sweep_is_compiled_and_its_guard_stops_it_as_the_station
     which the sweep's guard stops it is the stations' (they say why), and the steps after
     it are compiled again, without the sine."""
     nodes, stop = SWEEPS[sweep]
-    duration = 2.0 if sweep == 'saturates' else 0.8
-    fast, ref, n, msgs = _both(tmp_path, ['commissioning.yaml'], duration, **nodes)
+    fast, ref, n, msgs = _both(tmp_path, ['commissioning.yaml'], 0.8, **nodes)
     inj = msgs['/amb/injection']
     assert len(inj) > 20
     notes = [x for x in ref.notes if 'the sweep stopped itself' in x]

@@ -127,10 +127,11 @@ def test_a_live_halt_is_the_stations(tmp_path):
 def test_a_commissioning_sweep_is_the_stations(tmp_path, safe):
     """config/commissioning.yaml, the radial controller's sweep in its compiled step: the
     stepped sine and its messages; without the computed amplitudes its guard stops it
-    at 1 kHz, a step the station takes, and the steps after it are compiled again."""
-    fast, ref, n, msgs = _both(tmp_path, ['commissioning.yaml'], 0.8 if safe else 2.0,
-                               radial_controller={'injection.safe': safe})
-    assert len(msgs['/amb/injection']) > 3000
+    at 1 kHz (here its second frequency), a step the station takes, and the steps after
+    it are compiled again."""
+    fast, ref, n, msgs = _both(tmp_path, ['commissioning.yaml'], 0.8, radial_controller={
+        'injection.safe': safe, 'injection.frequencies': [100.0, 1000.0]})
+    assert len(msgs['/amb/injection']) > 1000
     stopped = [x for x in ref.notes if 'the sweep stopped itself' in x]
     assert len(stopped) == (0 if safe else 1)
     assert fast.radial.compiled_steps == n + 1 - len(stopped)
