@@ -59,6 +59,10 @@ class NodeSpec:
     whatever a child does); ``listens``: subscribes to the plant's state (the
     plant's start gate waits for it); ``leave_out``: the amb-run option that drops it;
     ``join``: the amb-run option that adds it (a node the stacks build only when asked);
+    ``holds``: a listener other than the recorder (whose drain ends a run) that holds
+    what it takes for a while and hands it on in batches (``Tap`` with a hold): the end
+    of a run in one process calls its ``flush()`` while the recorder drains, so that
+    what it sends last is in the bag and reaches its clients;
     ``station``: ``module:callable`` of what the core engine (``engine.core``, no DDS)
     steps in the node's place, called as ``callable(params, name, say)`` (''': the core
     engine runs without the node, as it runs without the monitor and records itself).
@@ -78,6 +82,7 @@ class NodeSpec:
     listens: bool = False
     leave_out: str = ''
     join: str = ''
+    holds: bool = False
     station: str = ''
 
     @property
@@ -114,14 +119,14 @@ NODES = [
              station='amb_ros.engine.controller_station:ControllerStation.for_node'),
     NodeSpec('monitor', 'amb_ros.nodes.monitor', 'Monitor', 'main', 'MONITOR',
              'levitation, orbit zone, saturation, lockstep health, 1x, margins, trips on '
-             '/diagnostics', rank=1, listens=True, leave_out='--no-monitor'),
+             '/diagnostics', rank=1, listens=True, leave_out='--no-monitor', holds=True),
     NodeSpec('recorder', 'amb_ros.nodes.recorder', 'Recorder', 'main', 'RECORDER',
              'the rosbag2 MCAP bag of the contract topics', rank=0, child=False,
              listens=True, leave_out='--no-record'),
     NodeSpec('foxglove', 'amb_ros.nodes.foxglove', 'FoxgloveServer', 'main', 'FOXGLOVE',
              'a Foxglove WebSocket server (Foxglove SDK) of the contract topics, the stepped '
              'ones decimated to `rate` per second of sim time', rank=0, child=False,
-             join='--foxglove'),
+             join='--foxglove', holds=True),
 ]
 # executables that are not nodes of the stack: name -> module:function
 TOOLS = {'hello': 'amb_ros.nodes.hello:main', 'analyze': 'amb_ros.cli.analyze:main',

@@ -27,6 +27,11 @@ def test_every_node_and_topic_derives_from_the_registry():
     text = graph_mermaid()
     for n in NODES:
         assert n.name == 'recorder' or n.join or '%s([%s])' % (n.name, n.name) in text
+    # a node that holds what it takes hands it on when the run's end asks (its flush())
+    holders = [n.name for n in NODES if n.holds]
+    assert 'monitor' in holders and 'foxglove' in holders and 'recorder' not in holders
+    for n in NODES:
+        assert callable(getattr(n.load(), 'flush', None)) == n.holds, n.name
 
 
 def test_the_graph_of_a_stack_is_the_registry(tmp_path):

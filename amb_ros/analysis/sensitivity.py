@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
     from amb_ros.model.interface import Plant
-    from amb_ros.model.plant import PlantParams
+    from amb_ros.model.plant import NonlinearPlant, PlantParams
     from amb_ros.model.sensors import ProbeEffects, SensorModel
 
 AXIAL_COILS, RADIAL_COILS = (0, 1), tuple(range(2, 10))
@@ -188,11 +188,11 @@ def _constant_spin(plant_params, speed):
                    spin=SpinProfile(speed, 1e12, 0.0) if speed > 0 else SpinProfile())
 
 
-def _use_kernels(plant: Plant) -> None:
-    """The plant's steps through model.kernels where numba's cache has them (never a
-    compile inside an analysis)."""
+def _use_kernels(plant: NonlinearPlant) -> None:
+    """The plant's steps (``make_plant``'s: rigid or flexible) through model.kernels where
+    numba's cache has them (never a compile inside an analysis)."""
     from amb_ros.model import kernels
-    if kernels.available() and kernels.cache_ready() and hasattr(plant, 'use_kernels'):
+    if kernels.available() and kernels.cache_ready():
         plant.use_kernels()
 
 

@@ -46,8 +46,8 @@ def drain_recorder(ex, rec, quiet_s, timeout, ok=lambda: True, listeners=(), k_e
     messages still in flight at the end of a run), at most ``timeout`` s; once it holds
     steps 0 .. ``k_end`` (the plant's last) of every stepped topic it records, for
     QUIET_COMPLETE_S (``k_end``: the step, or a callable that gives it once known, else
-    None). The other ``listeners`` of the same process (the monitor, the
-    Foxglove server: nodes with a ``flush()``) hand on what they hold first, each time,
+    None). The other ``listeners`` of the same process (the registry's nodes that
+    ``hold``: the monitor, the Foxglove server) hand on what they hold first, each time,
     so that the monitor's last statuses are in the bag and a viewer gets the last
     messages."""
     from amb_ros.interfaces import BY_NAME
@@ -181,8 +181,7 @@ class InProcessStack:
         rec = self.nodes.get('recorder')
         if self.ex is None:
             return
-        listeners = [n for name, n in self.nodes.items()
-                     if name != 'recorder' and callable(getattr(n, 'flush', None))]
+        listeners = [n for name, n in self.nodes.items() if NODE[name].holds]
         if rec is not None:
             plant = self.nodes.get('plant')
             k_end = plant.k if plant is not None and plant.finished else None
