@@ -130,8 +130,8 @@ class FusedLoop:
             pk.law_enter(c.law, a0, ci, self.AX, self.GA, self.LS, self.n_sec)
         # noise rows in the order the banks would hand them out
         self.noise = [pk.noise_rows(b) for b in self.banks]
-        self.IJ, self.IG = pk.injection_rows([st.axial, st.radial]), pk.guard_rows(
-            [st.axial, st.radial])
+        ctl = [st.axial, st.radial]
+        self.IJ, self.IG = pk.injection_rows(ctl), pk.guard_rows(ctl)
         self.c, self.q, self.load, self.loaded = pl.model._kernel_args()
         self.active = True
 

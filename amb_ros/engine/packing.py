@@ -148,8 +148,9 @@ def noise_restore(b: ChannelBank, rows: np.ndarray) -> None:
 
 def injection_rows(stations: Sequence[ControllerStation]) -> np.ndarray:
     """IJ (one row per ControllerStation): each one's sweep (its ``IJ``, control.injection)
-    padded to the longest, zeros (IJ_ON 0) for one without a sweep in progress."""
-    rows = [c.IJ if c.injection is not None and c.IJ is not None else [] for c in stations]
+    padded to the longest, zeros (IJ_ON 0) for one without a sweep in progress (its IJ is
+    None: none configured, or stopped by its guard)."""
+    rows = [c.IJ or [] for c in stations]
     IJ = np.zeros((len(stations), max([N_IJ] + [len(r) for r in rows])))
     for i, r in enumerate(rows):
         IJ[i, :len(r)] = r
