@@ -47,8 +47,8 @@ _LIBS = []
 
 
 def _libs():
-    """(rcl called with the GIL held, rcutils, the rmw's identifier) or None where they
-    cannot be loaded."""
+    """(rcl called with the GIL held, rcutils, the rmw's identifier, the rmw's
+    ``rmw_get_gid_for_publisher`` or None) or None where they cannot be loaded."""
     if not _LIBS:
         try:
             import rclpy._rclpy_pybind11  # noqa: F401 - loads librcl, librcutils, librmw
@@ -59,12 +59,25 @@ def _libs():
             rcu.rcutils_uint8_array_init.restype = c_int32
             rcu.rcutils_uint8_array_fini.restype = c_int32
             # rcl's dependencies (librmw_implementation) resolve the rmw's own functions
-            ident = ctypes.CDLL('librcl.so').rmw_get_implementation_identifier
+            rmw = ctypes.CDLL('librcl.so')
+            ident = rmw.rmw_get_implementation_identifier
             ident.restype = c_char_p
-            _LIBS.append((rcl, rcu, ident()))
+            _LIBS.append((rcl, rcu, ident(), _gid_of(rcl, rmw)))
         except (OSError, AttributeError, ImportError):
             _LIBS.append(None)
     return _LIBS[0]
+
+
+def _gid_of(rcl, rmw):
+    """``publisher_gid``'s two functions set up once: (rcl's handle of a publisher, rmw's
+    GID of it), or None where this rcl or rmw has them not (the takes still work)."""
+    try:
+        handle, gid_of = rcl.rcl_publisher_get_rmw_handle, rmw.rmw_get_gid_for_publisher
+    except AttributeError:
+        return None
+    handle.restype, handle.argtypes = c_void_p, [c_void_p]
+    gid_of.restype, gid_of.argtypes = c_int32, [c_void_p, POINTER(_Gid)]
+    return handle, gid_of
 
 
 def publisher_gid(pub):
@@ -73,17 +86,13 @@ def publisher_gid(pub):
     on the publisher's own handle. None where it cannot be had (no librcl, another
     layout)."""
     libs = _libs()
-    if libs is None:
+    if libs is None or libs[3] is None:
         return None
-    rcl, _, rmw_id = libs
+    _, _, rmw_id, (handle, gid_of) = libs
     try:
-        handle = rcl.rcl_publisher_get_rmw_handle
-        handle.restype, handle.argtypes = c_void_p, [c_void_p]
-        get = ctypes.CDLL('librcl.so').rmw_get_gid_for_publisher
-        get.restype, get.argtypes = c_int32, [c_void_p, POINTER(_Gid)]
         rmw_pub = handle(pub.handle.pointer)
         gid = _Gid()
-        if not rmw_pub or get(rmw_pub, byref(gid)) != RCL_RET_OK or \
+        if not rmw_pub or gid_of(rmw_pub, byref(gid)) != RCL_RET_OK or \
                 gid.implementation_identifier != rmw_id:
             return None
         return bytes(gid.data)
@@ -107,7 +116,7 @@ class GidTake:
         self.checked = False
         if not self.gids:
             return
-        self.rcl, self.rcu, self.rmw_id = libs
+        self.rcl, self.rcu, self.rmw_id, _ = libs
         self.msg = _Serialized()
         alloc = self.rcu.rcutils_get_default_allocator()
         if self.rcu.rcutils_uint8_array_init(byref(self.msg), self.CAPACITY, byref(alloc)):
