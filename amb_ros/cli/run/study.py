@@ -121,7 +121,7 @@ def client_for(a):
     fork_server()
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        with dask.config.set({'distributed.worker.multiprocessing-method': 'forkserver'}):
+        with dask.config.set(FORKSERVER):
             cluster = LocalCluster(n_workers=a.jobs, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.ERROR)
     finally:
@@ -130,6 +130,8 @@ def client_for(a):
 
 
 PRELOAD = ['distributed', 'amb_ros.cli.run.preload']
+# the workers forked from one server (fork_server), for the cluster and the server alike
+FORKSERVER = {'distributed.worker.multiprocessing-method': 'forkserver'}
 
 
 def fork_server(early=False):
@@ -148,7 +150,7 @@ def fork_server(early=False):
         from amb_ros.engine.loop_kernel import cache_ready
         if not cache_ready():
             return
-    with dask.config.set({'distributed.worker.multiprocessing-method': 'forkserver'}):
+    with dask.config.set(FORKSERVER):
         get_mp_context().set_forkserver_preload(PRELOAD)   # in the place of Dask's own
     old = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
