@@ -44,6 +44,24 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def _unraisable(u):
+    """sys.unraisablehook while the target runs: a KeyboardInterrupt that ``_raise_interrupt``
+    raised inside a finaliser or a weakref callback (an import's module lock, at any
+    moment of a start-up that imports in two threads) cannot propagate; Python would print
+    it as a traceback and go on as if no signal had come. It is kept (``signal_taken``),
+    silently; anything else is Python's to print."""
+    if issubclass(u.exc_type, KeyboardInterrupt) and _signalled:
+        return
+    sys.__unraisablehook__(u)
+
+
+def signal_taken():
+    """The first SIGINT/SIGTERM turned into a KeyboardInterrupt in this process, or None:
+    ``signals.Signals`` adopts it when it is installed, so that one swallowed where it
+    could not propagate (``_unraisable``) still stops the run."""
+    return _signalled[0] if _signalled else None
+
+
 def quiet_start(name):
     """From now until the target runs, a signal ends the process: one line, exit 130."""
     h = _early_handler(name)
@@ -61,6 +79,7 @@ def start(name, argv=None):
     target = name if ':' in name else TARGETS[ALIASES.get(name, name)]
     from amb_ros.interfaces import resolve
     main = resolve(target)
+    sys.unraisablehook = _unraisable
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _raise_interrupt)
     try:

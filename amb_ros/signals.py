@@ -9,7 +9,11 @@ class Signals:
 
     def __init__(self):
         import signal
-        self.signum = None
+
+        from amb_ros.entry import signal_taken
+        # a signal that came before, where its KeyboardInterrupt could not propagate (in a
+        # weakref callback during the imports: entry._unraisable), is this one's too
+        self.signum = signal_taken()
         self.old = {s: signal.signal(s, self._handler) for s in (signal.SIGINT,
                                                                   signal.SIGTERM)}
 

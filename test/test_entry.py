@@ -92,6 +92,46 @@ def test_a_signal_at_any_moment_of_start_up_is_quiet(tmp_path, delay):
     assert not left, left
 
 
+SWALLOWED = """
+import gc, os, signal, sys, weakref
+
+
+class Lock:
+    pass
+
+
+def main():
+    # a signal that arrives while a weakref callback runs (as an import's module lock's
+    # does, in a start-up that imports in two threads): its KeyboardInterrupt cannot
+    # propagate from there
+    lock = Lock()
+    ref = weakref.ref(lock, lambda r: os.kill(os.getpid(), signal.SIG))
+    del lock
+    gc.collect()
+    from amb_ros.signals import Signals
+    sig = Signals()                      # amb-run's and the nodes' own, installed later
+    print('adopted', sig.signum, flush=True)
+    sig.restore()
+    return 3 if sig.signum is None else 0
+"""
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_swallowed_where_it_cannot_propagate_still_stops_the_run(tmp_path, sig):
+    """A signal whose KeyboardInterrupt is raised inside a weakref callback (Python can
+    only print it there and go on): no traceback, and the stop flag the run installs
+    next (signals.Signals) has it, so the run stops as on any signal."""
+    (tmp_path / 'swallowed.py').write_text(SWALLOWED.replace('signal.SIG)', 'signal.%s)' %
+                                                             signal.Signals(sig).name))
+    code = ('import sys; sys.path[:0] = [%r, %r]; from amb_ros import entry; '
+            'sys.exit(entry.start("swallowed:main"))' % (str(tmp_path), entry.package_root()))
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                       timeout=HANG_S)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.strip() == 'adopted %d' % int(sig), r.stdout + r.stderr
+    assert not any(w in r.stdout + r.stderr for w in NOISE), r.stderr
+
+
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_during_the_imports_is_one_line_and_exit_130(sig):
     """The window the entry exists for: a signal while the target's imports run ends
