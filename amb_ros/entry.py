@@ -18,6 +18,7 @@ import signal
 import sys
 
 from amb_ros.executables import ALIASES, TARGETS
+from amb_ros.signals import TAKEN
 
 EXIT_SIGNAL = 130
 
@@ -36,7 +37,7 @@ def _early_handler(name):
     return handler
 
 
-_signalled = []                        # signals taken by _raise_interrupt
+_signalled = TAKEN                     # signals taken by _raise_interrupt (signals.TAKEN)
 
 
 def _raise_interrupt(signum, frame):
@@ -48,18 +49,11 @@ def _unraisable(u):
     """sys.unraisablehook while the target runs: a KeyboardInterrupt that ``_raise_interrupt``
     raised inside a finaliser or a weakref callback (an import's module lock, at any
     moment of a start-up that imports in two threads) cannot propagate; Python would print
-    it as a traceback and go on as if no signal had come. It is kept (``signal_taken``),
-    silently; anything else is Python's to print."""
+    it as a traceback and go on as if no signal had come. It is kept
+    (``signals.signal_taken``), silently; anything else is Python's to print."""
     if issubclass(u.exc_type, KeyboardInterrupt) and _signalled:
         return
     sys.__unraisablehook__(u)
-
-
-def signal_taken():
-    """The first SIGINT/SIGTERM turned into a KeyboardInterrupt in this process, or None:
-    ``signals.Signals`` adopts it when it is installed, so that one swallowed where it
-    could not propagate (``_unraisable``) still stops the run."""
-    return _signalled[0] if _signalled else None
 
 
 def quiet_start(name):
